@@ -1,0 +1,47 @@
+#pragma once
+// Fitting primitives to a demonstration: the AL-DMP estimation of Section III (Eqs. 14-27) and
+// the standard DMP fit, for comparison.
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "aldmp/demonstration.hpp"
+#include "aldmp/primitive.hpp"
+
+namespace aldmp {
+
+struct FitOptions {
+  Kind kind = Kind::kAlDmp;
+  int basis_count = 30;  // N
+  Gains gains;
+  ForcingScaling scaling = ForcingScaling::kFixed;
+  // delta of Eq. (18), the smallest arc-length step of a numerical derivative, in path units.
+  // Unset: 1e-3 L (well above the round-off of clean data; raise it to the noise amplitude for
+  // recorded data).
+  std::optional<double> min_arc_step;
+  // sigma [s] of the optional smoothing of the demonstration before differentiation; 0 = off.
+  double smoothing = 0.0;
+  // Per-DOF weights of the arc-length norm (Eq. 6); empty = all ones.
+  Eigen::VectorXd metric;
+  std::string name;
+};
+
+// Arc-length parametrization of a demonstration (Eqs. 14-18, 23), exposed for tests and plots.
+struct ArcLengthSamples {
+  Eigen::VectorXd speed;       // ||ydot_k|| in the metric (Eq. 17, central differences)
+  Eigen::VectorXd arc_length;  // s_k, trapezoidal rule on the real time stamps (Eq. 14)
+  Eigen::VectorXd phase;       // x_k = exp(-alpha_x s_k / L) (Eq. 23)
+  Eigen::MatrixXd first;       // K x d, y'_k (Eq. 18)
+  Eigen::MatrixXd second;      // K x d, y''_k (Eq. 18)
+  double length = 0.0;         // L (Eq. 16)
+  double min_arc_step = 0.0;   // the delta used
+};
+
+// Throws aldmp::Error for bad input (see validate()) and for a zero path length.
+ArcLengthSamples arc_length_samples(const Demonstration& demo, const FitOptions& options);
+
+// Fits the primitive of options.kind. Throws aldmp::Error naming the problem and where.
+Primitive fit(const Demonstration& demo, const FitOptions& options = {});
+
+}  // namespace aldmp

@@ -1,0 +1,131 @@
+#pragma once
+// A fitted movement primitive: a standard DMP (Eqs. 1-5) or an AL-DMP (Eqs. 9-12, 25, 27).
+// An immutable value, validated when it is made; the contract between fitting and execution.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <Eigen/Core>
+
+#include "aldmp/basis.hpp"
+
+namespace aldmp {
+
+enum class Kind : std::uint8_t { kAlDmp, kDmp };
+
+// How the forcing term follows the start and goal.
+//   kFixed:      F(x) = sum w phi(x); independent of g - y0, so it never explodes when a
+//                motion returns near its start. New goals move the attractor only.
+//   kGoalOffset: F(x) = sum w phi(x) * (g - y0) per degree of freedom, the paper's Eq. (3):
+//                the shape scales with a new start or goal; ill-posed where g ~ y0.
+enum class ForcingScaling : std::uint8_t { kFixed, kGoalOffset };
+
+std::string_view to_string(Kind kind);
+std::string_view to_string(ForcingScaling scaling);
+std::optional<Kind> parse_kind(std::string_view text);
+std::optional<ForcingScaling> parse_scaling(std::string_view text);
+
+// Floor of the executed arc-length speed of an AL-DMP, as a fraction of the mean speed L / T:
+// sdot_executed(x) = smooth_max(sdot(x), kSpeedFloorFraction * L / T). A demonstration that
+// starts and ends at rest has sdot = 0 there, and Eq. (37) would never leave x = 1 nor reach
+// the end of the path. Part of the model: the speed profile is fitted through the same floor.
+inline constexpr double kSpeedFloorFraction = 3e-4;
+
+// Smooth maximum of a and a positive floor b: >= b, smooth, ~a for a >> b; *slope = d/da.
+double speed_floor_max(double a, double b, double* slope) noexcept;
+
+// Terminal envelope of the executed AL-DMP speed over the last stretch w of the path:
+// E(u) = (u (2 - u))^(2/3) with u = (L - s) / w in [0, 1], E = 1 before it. The motion then
+// arrives at the end of the path at rest, like a minimum-jerk motion (L - s ~ (t_end - t)^3),
+// even where the speed basis is too coarse to follow the demonstration's last deceleration;
+// without it the motion reached s = L still moving and overshot g. C1 at u = 1.
+// Returns E and, if slope is given, dE/du (0 at u <= 0 where it is unbounded but multiplied
+// by a vanishing speed).
+double terminal_envelope(double u, double* slope) noexcept;
+// w / L for a basis of N functions: two basis spacings in arc length, at most L / 2.
+double terminal_envelope_width(int basis_count) noexcept;
+
+// The executed arc-length speed of an AL-DMP: smooth_max(sdot(x) E(s), floor), with
+// sdot(x) = v_ref (1 + sum v^s phi(x)) from `fitted`, s = s(x) from Eq. (12). The derivative
+// d/dx of the result goes to *slope_x when fitted_slope_x (d sdot / dx) is given.
+struct ExecutedSpeed {
+  double speed;
+  double slope_x;
+};
+ExecutedSpeed executed_speed(double fitted, double fitted_slope_x, double x, double alpha_x,
+                             double length, double envelope_width, double floor) noexcept;
+
+// Gains of the transformation system and of the phase. Defaults are those of Ude, Gams, Asfour
+// and Morimoto (T-RO 2010), the statistical-generalization work this paper builds on:
+// alpha_z = 4 beta_z makes Eqs. (1)-(2) critically damped; alpha_x = 2 lets the phase end at
+// exp(-2) = 0.135 on the path, so the forcing term is still well resolved at the goal.
+struct Gains {
+  double alpha_z = 48.0;
+  double beta_z = 12.0;
+  double alpha_x = 2.0;
+  bool operator==(const Gains& o) const {
+    return alpha_z == o.alpha_z && beta_z == o.beta_z && alpha_x == o.alpha_x;
+  }
+};
+
+// The fields of a primitive. Sizes: d = dofs, N = basis count.
+struct PrimitiveData {
+  std::string name;
+  Kind kind = Kind::kAlDmp;
+  Gains gains;
+  ForcingScaling scaling = ForcingScaling::kFixed;
+  Eigen::VectorXd centers;        // N, basis centers c_i
+  Eigen::VectorXd widths;         // N, basis widths h_i
+  Eigen::VectorXd start;          // d, y0 of the demonstration
+  Eigen::VectorXd goal;           // d, g of the demonstration
+  double duration = 0.0;          // T [s]; tau of the standard DMP
+  Eigen::MatrixXd weights;        // d x N, shape weights w (Eqs. 3, 24)
+  // AL-DMP only (empty / zero for a standard DMP):
+  double length = 0.0;            // L, Eq. (8), in the metric below
+  Eigen::VectorXd metric;         // d, positive weights m of ||dy||^2 = sum m_j dy_j^2 (Eq. 6)
+  Eigen::VectorXd start_tangent;  // d, y'(s = 0): the initial z is L y'(0) (Eq. 32)
+  // Speed profile, Eq. (25) with a reference speed: sdot(x) = v_ref (1 + sum v^s phi(x)).
+  // v_ref = L / T by default, so the weights are unitless and, beyond the path, sdot tends to
+  // the mean demonstrated speed; v_ref = 1 is the paper's Eq. (25) exactly.
+  double speed_reference = 0.0;
+  Eigen::VectorXd speed_weights;  // N
+  // Arc-length acceleration, Eq. (27): sddot(x) = a_ref * sum v^a phi(x), a_ref = v_ref / T.
+  double accel_reference = 0.0;
+  Eigen::VectorXd accel_weights;  // N
+
+  bool operator==(const PrimitiveData& o) const;
+};
+
+class Primitive {
+ public:
+  // Validates every field (sizes, finiteness, signs); throws aldmp::Error naming the field.
+  explicit Primitive(PrimitiveData data);
+
+  const PrimitiveData& data() const { return data_; }
+  const Basis& basis() const { return basis_; }
+  const std::string& name() const { return data_.name; }
+  Kind kind() const { return data_.kind; }
+  int dofs() const { return static_cast<int>(data_.start.size()); }
+  int basis_count() const { return basis_.size(); }
+  const Gains& gains() const { return data_.gains; }
+  double duration() const { return data_.duration; }
+  double length() const { return data_.length; }
+  // Phase at the end of the demonstrated path: exp(-alpha_x) (Eq. 12 at s = L).
+  double end_phase() const;
+
+  // Evaluations for analysis and plots (not for the tick; allocate nothing but are not noexcept).
+  Eigen::VectorXd forcing_weights_at(double x) const;  // sum w phi(x) per DOF, unscaled
+  double speed_at(double x) const;                      // Eq. (25), without the floor
+  double executed_speed_at(double x) const;             // Eq. (25) through the floor
+  double acceleration_at(double x) const;               // Eq. (27)
+
+  bool operator==(const Primitive& other) const { return data_ == other.data_; }
+  bool operator!=(const Primitive& other) const { return !(*this == other); }
+
+ private:
+  PrimitiveData data_;
+  Basis basis_;
+};
+
+}  // namespace aldmp

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Idempotent setup for a fresh Debian 12 machine (run as root, or with sudo available):
+# the Debian packages aldmp builds against, and a project-local venv holding the
+# PyPI LCM wheel (lcm==1.5.3) plus the Python tools of the experiments.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libsundials-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
+  libglib2.0-0 python3 python3-venv python3-pip default-jdk-headless
+  iproute2 rt-tests util-linux procps
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+venv="$here/.venv"
+if [ ! -x "$venv/bin/python" ]; then
+  echo "setup: creating $venv"
+  python3 -m venv "$venv"
+fi
+if ! cmp -s "$here/requirements.txt" "$venv/.requirements.installed" 2>/dev/null; then
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check -r "$here/requirements.txt"
+  cp "$here/requirements.txt" "$venv/.requirements.installed"
+fi
+echo "setup: done (LCM prefix: $("$venv/bin/python" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))'))"

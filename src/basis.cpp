@@ -1,0 +1,104 @@
+#include "aldmp/basis.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "aldmp/error.hpp"
+
+namespace aldmp {
+namespace {
+// Basis functions whose exponent exceeds the smallest one by more than this contribute less
+// than exp(-46) ~ 1e-20 of the largest and are skipped.
+constexpr double kNegligibleExponent = 46.0;
+}  // namespace
+
+Basis Basis::paper_layout(int count, double alpha_x) {
+  if (count < 2) {
+    throw Error("basis count must be at least 2, got " + std::to_string(count));
+  }
+  if (!(alpha_x > 0.0) || !std::isfinite(alpha_x)) {
+    throw Error("alpha_x must be positive and finite, got " + std::to_string(alpha_x));
+  }
+  Eigen::VectorXd centers(count);
+  Eigen::VectorXd widths(count);
+  for (int i = 0; i < count; ++i) {
+    centers[i] = std::exp(-alpha_x * i / (count - 1));
+  }
+  for (int i = 0; i + 1 < count; ++i) {
+    const double gap = centers[i + 1] - centers[i];
+    widths[i] = 2.0 / (gap * gap);
+  }
+  widths[count - 1] = widths[count - 2];
+  return Basis(std::move(centers), std::move(widths));
+}
+
+Basis::Basis(Eigen::VectorXd centers, Eigen::VectorXd widths)
+    : centers_(std::move(centers)), widths_(std::move(widths)) {
+  if (centers_.size() < 2) {
+    throw Error("basis: at least 2 centers are needed, got " + std::to_string(centers_.size()));
+  }
+  if (widths_.size() != centers_.size()) {
+    throw Error("basis: " + std::to_string(centers_.size()) + " centers but " +
+                std::to_string(widths_.size()) + " widths");
+  }
+  for (Eigen::Index i = 0; i < centers_.size(); ++i) {
+    if (!std::isfinite(centers_[i])) {
+      throw Error("basis: center " + std::to_string(i) + " is not finite");
+    }
+    if (!(widths_[i] > 0.0) || !std::isfinite(widths_[i])) {
+      throw Error("basis: width " + std::to_string(i) + " must be positive and finite, got " +
+                  std::to_string(widths_[i]));
+    }
+  }
+}
+
+BasisSpan Basis::evaluate(double x, double* phi, double* dphi) const noexcept {
+  const int n = size();
+  const double* c = centers_.data();
+  const double* h = widths_.data();
+  double min_exponent = INFINITY;
+  for (int i = 0; i < n; ++i) {
+    const double d = x - c[i];
+    const double e = h[i] * d * d;
+    if (e < min_exponent) min_exponent = e;
+  }
+  BasisSpan span{n, -1};
+  double sum = 0.0;
+  double sum_derivative = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double d = x - c[i];
+    const double e = h[i] * d * d - min_exponent;
+    if (e > kNegligibleExponent) continue;
+    if (span.first > i) span.first = i;
+    span.last = i;
+  }
+  // Psi_i scaled by exp(min_exponent): the ratios of Eq. (3) are unchanged.
+  for (int i = span.first; i <= span.last; ++i) {
+    const double d = x - c[i];
+    const double psi = std::exp(-(h[i] * d * d - min_exponent));
+    phi[i] = psi;
+    sum += psi;
+    if (dphi != nullptr) {
+      dphi[i] = -2.0 * h[i] * d * psi;  // dPsi_i/dx (same scale)
+      sum_derivative += dphi[i];
+    }
+  }
+  const double inv_sum = 1.0 / sum;
+  for (int i = span.first; i <= span.last; ++i) {
+    const double psi = phi[i];
+    phi[i] = psi * x * inv_sum;
+    if (dphi != nullptr) {
+      // d/dx [Psi x / S] = (Psi' x + Psi) / S - Psi x S' / S^2
+      dphi[i] = (dphi[i] * x + psi) * inv_sum - psi * x * sum_derivative * inv_sum * inv_sum;
+    }
+  }
+  return span;
+}
+
+double Basis::dot(const BasisSpan& span, const double* phi, const double* weights) noexcept {
+  double value = 0.0;
+  for (int i = span.first; i <= span.last; ++i) value += weights[i] * phi[i];
+  return value;
+}
+
+}  // namespace aldmp

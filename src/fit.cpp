@@ -1,0 +1,462 @@
+#include "aldmp/fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+
+#include "aldmp/error.hpp"
+#include "least_squares.hpp"
+
+namespace aldmp {
+namespace detail {
+ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& options);
+}
+namespace {
+
+std::string where(const Demonstration& demo) {
+  return demo.source.empty() ? std::string("demonstration") : demo.source;
+}
+
+// First and second derivative weights, at `at`, of the quadratic through three abscissae.
+struct Quadratic {
+  double first[3];
+  double second[3];
+};
+Quadratic quadratic(double s0, double s1, double s2, double at) {
+  const double d0 = (s0 - s1) * (s0 - s2);
+  const double d1 = (s1 - s0) * (s1 - s2);
+  const double d2 = (s2 - s0) * (s2 - s1);
+  return {{((at - s1) + (at - s2)) / d0, ((at - s0) + (at - s2)) / d1,
+           ((at - s0) + (at - s1)) / d2},
+          {2.0 / d0, 2.0 / d1, 2.0 / d2}};
+}
+
+// Three sample indices around k whose abscissae differ by at least `step` (central where
+// possible, one-sided at the ends): the stencil of Eq. (18) with a minimum step.
+struct Stencil {
+  int index[3];
+};
+
+// Time derivatives of the columns of `values` at every sample (3-point, non-uniform).
+void time_derivatives(const Eigen::VectorXd& t, const Eigen::MatrixXd& values,
+                      Eigen::MatrixXd& first, Eigen::MatrixXd* second) {
+  const int k_count = static_cast<int>(t.size());
+  first.resize(values.rows(), values.cols());
+  if (second != nullptr) second->resize(values.rows(), values.cols());
+  for (int k = 0; k < k_count; ++k) {
+    const int c = std::clamp(k, 1, k_count - 2);
+    const Quadratic q = quadratic(t[c - 1], t[c], t[c + 1], t[k]);
+    first.row(k) = q.first[0] * values.row(c - 1) + q.first[1] * values.row(c) +
+                   q.first[2] * values.row(c + 1);
+    if (second != nullptr) {
+      second->row(k) = q.second[0] * values.row(c - 1) + q.second[1] * values.row(c) +
+                       q.second[2] * values.row(c + 1);
+    }
+  }
+}
+
+Eigen::VectorXd metric_of(const Demonstration& demo, const FitOptions& options) {
+  if (options.metric.size() == 0) return Eigen::VectorXd::Ones(demo.dofs());
+  if (options.metric.size() != demo.dofs()) {
+    throw Error(where(demo) + ": metric has " + std::to_string(options.metric.size()) +
+                " values for " + std::to_string(demo.dofs()) + " degrees of freedom");
+  }
+  for (int j = 0; j < demo.dofs(); ++j) {
+    if (!(options.metric[j] > 0.0) || !std::isfinite(options.metric[j])) {
+      std::ostringstream message;
+      message << where(demo) << ": metric[" << j << "] must be positive and finite, got "
+              << options.metric[j];
+      throw Error(message.str());
+    }
+  }
+  return options.metric;
+}
+
+void check_options(const Demonstration& demo, const FitOptions& options) {
+  if (options.basis_count < 2) {
+    throw Error(where(demo) + ": basis count must be at least 2, got " +
+                std::to_string(options.basis_count));
+  }
+  const auto positive = [&](double value, const char* name) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      std::ostringstream message;
+      message << where(demo) << ": " << name << " must be positive and finite, got " << value;
+      throw Error(message.str());
+    }
+  };
+  positive(options.gains.alpha_z, "alpha_z");
+  positive(options.gains.beta_z, "beta_z");
+  positive(options.gains.alpha_x, "alpha_x");
+  if (options.min_arc_step) positive(*options.min_arc_step, "min_arc_step");
+  if (!(options.smoothing >= 0.0) || !std::isfinite(options.smoothing)) {
+    throw Error(where(demo) + ": smoothing must be >= 0, got " + std::to_string(options.smoothing));
+  }
+}
+
+Demonstration prepared(const Demonstration& demo, const FitOptions& options) {
+  validate(demo, 3);
+  check_options(demo, options);
+  return options.smoothing > 0.0 ? smooth(demo, options.smoothing) : demo;
+}
+
+// Scale of the forcing term per degree of freedom (Eq. 3), or an error where it vanishes.
+Eigen::VectorXd forcing_scale(const Demonstration& demo, const FitOptions& options) {
+  const int dofs = demo.dofs();
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(dofs);
+  if (options.scaling == ForcingScaling::kFixed) return scale;
+  for (int j = 0; j < dofs; ++j) {
+    const double offset = demo.positions(demo.samples() - 1, j) - demo.positions(0, j);
+    const double range =
+        demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
+    if (!(std::abs(offset) > 1e-6 * range) || offset == 0.0) {
+      std::ostringstream message;
+      message << where(demo) << ": degree of freedom " << j
+              << (static_cast<int>(demo.names.size()) > j ? " (" + demo.names[j] + ")" : "")
+              << ": g - y0 = " << offset << " (range " << range
+              << ") is too small for scaling goal-offset, the weights would explode; use "
+                 "scaling fixed";
+      throw Error(message.str());
+    }
+    scale[j] = offset;
+  }
+  return scale;
+}
+
+PrimitiveData common_fields(const Demonstration& demo, const FitOptions& options) {
+  PrimitiveData data;
+  data.name = options.name;
+  data.kind = options.kind;
+  data.gains = options.gains;
+  data.scaling = options.scaling;
+  const Basis basis = Basis::paper_layout(options.basis_count, options.gains.alpha_x);
+  data.centers = basis.centers();
+  data.widths = basis.widths();
+  data.start = demo.positions.row(0).transpose();
+  data.goal = demo.positions.row(demo.samples() - 1).transpose();
+  data.duration = demo.time[demo.samples() - 1] - demo.time[0];
+  return data;
+}
+
+// Trapezoid weights of the abscissae (sum = range): a least-squares fit weighted by them
+// approximates the integral of the squared error, independent of how densely it was sampled.
+Eigen::VectorXd trapezoid_weights(const Eigen::VectorXd& abscissae) {
+  const int k_count = static_cast<int>(abscissae.size());
+  Eigen::VectorXd weights(k_count);
+  for (int k = 0; k < k_count; ++k) {
+    const double left = k > 0 ? abscissae[k] - abscissae[k - 1] : 0.0;
+    const double right = k + 1 < k_count ? abscissae[k + 1] - abscissae[k] : 0.0;
+    weights[k] = 0.5 * (left + right);
+  }
+  return weights;
+}
+
+// The speed weights of Eq. (25) refined so that the executed profile reproduces the
+// demonstration's timing: Levenberg-Marquardt from the linear solution of Eq. (26) on two kinds
+// of residuals at up to ~1000 demonstration samples,
+//   time:  t_model(s_k) - t_k, with t_model(s) = int_0^s ds / sdot_executed(x(s))   [s]
+//   speed: (sdot_executed(x_k) - ||ydot_k||) T / v_ref                              [s]
+// Eq. (26) alone fits speed residuals, which weigh the slow ends of a rest-to-rest motion
+// (little arc length, much time) too little: the executed motion then runs several % fast.
+// sdot_executed includes the terminal envelope and the floor, exactly as the stepper runs it.
+Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples& arc,
+                                     const Eigen::VectorXd& time, double alpha_x,
+                                     double speed_reference, Eigen::VectorXd weights) {
+  const int n = basis.size();
+  const int k_count = static_cast<int>(time.size());
+  const double floor = kSpeedFloorFraction * speed_reference;
+  const double duration = time[k_count - 1] - time[0];
+  const double width = terminal_envelope_width(n) * arc.length;
+  const auto envelope_at = [&](double s) {
+    return terminal_envelope((arc.length - s) / width, nullptr);
+  };
+  const auto basis_rows = [&](const Eigen::VectorXd& phases) {
+    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(phases.size(), n);
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
+    for (Eigen::Index m = 0; m < phases.size(); ++m) {
+      const BasisSpan span = basis.evaluate(phases[m], row.data());
+      for (int i = span.first; i <= span.last; ++i) rows(m, i) = row[i];
+    }
+    return rows;
+  };
+
+  // Quadrature of t_model: midpoint rule on cells of s. At s = L the envelope takes the speed
+  // to the floor, so a node there would count 1 / floor.
+  const int cells = std::max(1000, 40 * n);
+  const double h = arc.length / cells;
+  Eigen::VectorXd cell_phase(cells);
+  Eigen::VectorXd cell_envelope(cells);
+  for (int m = 0; m < cells; ++m) {
+    const double s_mid = (m + 0.5) * h;
+    cell_phase[m] = std::exp(-alpha_x * s_mid / arc.length);  // Eq. (12)
+    cell_envelope[m] = envelope_at(s_mid);
+  }
+  const Eigen::MatrixXd cell_phi = basis_rows(cell_phase);
+
+  std::vector<int> picked;
+  const int stride = std::max(1, k_count / 1000);
+  for (int k = 0; k < k_count; k += stride) picked.push_back(k);
+  if (picked.back() != k_count - 1) picked.push_back(k_count - 1);
+  const int r_count = static_cast<int>(picked.size());
+  Eigen::VectorXd sample_time(r_count);
+  Eigen::VectorXd sample_phase(r_count);
+  Eigen::VectorXd sample_envelope(r_count);
+  for (int r = 0; r < r_count; ++r) {
+    sample_time[r] = time[picked[r]] - time[0];
+    sample_phase[r] = arc.phase[picked[r]];
+    sample_envelope[r] = envelope_at(arc.arc_length[picked[r]]);
+  }
+  const Eigen::MatrixXd sample_phi = basis_rows(sample_phase);
+  const Eigen::VectorXd sample_weight = trapezoid_weights(sample_time);
+  Eigen::VectorXd row_weight(2 * r_count);
+  row_weight << sample_weight, sample_weight;
+
+  Eigen::VectorXd cumulative(cells + 1);
+  Eigen::MatrixXd cumulative_jacobian(cells + 1, n);
+  Eigen::VectorXd residual(2 * r_count);
+  Eigen::MatrixXd jacobian(2 * r_count, n);
+  const double speed_scale = duration / speed_reference;
+  const auto evaluate = [&](const Eigen::VectorXd& v, bool with_jacobian) {
+    const Eigen::VectorXd cell_fit = speed_reference * (1.0 + (cell_phi * v).array()).matrix();
+    cumulative[0] = 0.0;
+    if (with_jacobian) cumulative_jacobian.row(0).setZero();
+    for (int m = 0; m < cells; ++m) {
+      double slope = 0.0;
+      const double speed = speed_floor_max(cell_fit[m] * cell_envelope[m], floor, &slope);
+      cumulative[m + 1] = cumulative[m] + h / speed;
+      if (with_jacobian) {
+        const double d_inverse = -slope * cell_envelope[m] * speed_reference / (speed * speed);
+        cumulative_jacobian.row(m + 1) = cumulative_jacobian.row(m) + (h * d_inverse) * cell_phi.row(m);
+      }
+    }
+    const Eigen::VectorXd sample_fit = speed_reference * (1.0 + (sample_phi * v).array()).matrix();
+    double cost = 0.0;
+    for (int r = 0; r < r_count; ++r) {
+      const double u = std::clamp(arc.arc_length[picked[r]] / h, 0.0, double(cells));
+      const int i = std::min(static_cast<int>(u), cells - 1);
+      const double w = u - i;
+      residual[r] = (1 - w) * cumulative[i] + w * cumulative[i + 1] - sample_time[r];
+      double slope = 0.0;
+      const double speed = speed_floor_max(sample_fit[r] * sample_envelope[r], floor, &slope);
+      residual[r_count + r] = (speed - arc.speed[picked[r]]) * speed_scale;
+      if (with_jacobian) {
+        jacobian.row(r) = (1 - w) * cumulative_jacobian.row(i) + w * cumulative_jacobian.row(i + 1);
+        jacobian.row(r_count + r) =
+            (speed_scale * slope * sample_envelope[r] * speed_reference) * sample_phi.row(r);
+      }
+      cost += sample_weight[r] * (residual[r] * residual[r] +
+                                  residual[r_count + r] * residual[r_count + r]);
+    }
+    return cost;
+  };
+
+  double cost = evaluate(weights, true);
+  double damping = 1e-3;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    const Eigen::MatrixXd weighted = row_weight.asDiagonal() * jacobian;
+    const Eigen::MatrixXd normal = jacobian.transpose() * weighted;
+    const Eigen::VectorXd gradient = weighted.transpose() * residual;
+    bool improved = false;
+    while (damping < 1e12) {
+      Eigen::MatrixXd system = normal;
+      system.diagonal() += damping * normal.diagonal() +
+                           Eigen::VectorXd::Constant(n, 1e-12 * normal.diagonal().maxCoeff());
+      const Eigen::VectorXd trial = weights - system.ldlt().solve(gradient);
+      const double trial_cost = evaluate(trial, false);
+      if (std::isfinite(trial_cost) && trial_cost < cost) {
+        const double decrease = (cost - trial_cost) / cost;
+        weights = trial;
+        cost = evaluate(weights, true);
+        damping = std::max(damping / 3.0, 1e-9);
+        improved = decrease > 1e-10;
+        break;
+      }
+      damping *= 4.0;
+    }
+    if (!improved) break;
+  }
+  return weights;
+}
+
+Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
+  const ArcLengthSamples arc = detail::arc_length_of(demo, options);
+  const int k_count = demo.samples();
+  const int dofs = demo.dofs();
+  const int n = options.basis_count;
+  const Gains& gains = options.gains;
+  PrimitiveData data = common_fields(demo, options);
+  const double length = arc.length;
+  const double duration = data.duration;
+  data.length = length;
+  data.metric = metric_of(demo, options);
+  data.start_tangent = arc.first.row(0).transpose();
+  data.speed_reference = length / duration;
+  data.accel_reference = data.speed_reference / duration;
+  const Eigen::VectorXd scale = forcing_scale(demo, options);
+
+  // d(speed)/dt, the data of Eq. (27).
+  Eigen::MatrixXd speed_rate;
+  time_derivatives(demo.time, arc.speed, speed_rate, nullptr);
+
+  const Basis basis(data.centers, data.widths);
+  const Eigen::VectorXd arc_weights = trapezoid_weights(arc.arc_length);
+  const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
+  detail::BandedLeastSquares shape(n, dofs);
+  detail::BandedLeastSquares timing(n, 2);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd target(dofs);
+  for (int k = 0; k < k_count; ++k) {
+    const BasisSpan span = basis.evaluate(arc.phase[k], phi.data());
+    for (int j = 0; j < dofs; ++j) {
+      // Eq. (22): f_k = L^2 y''_k - alpha_z (beta_z (g - y_k) - L y'_k)
+      const double f = length * length * arc.second(k, j) -
+                       gains.alpha_z * (gains.beta_z * (data.goal[j] - demo.positions(k, j)) -
+                                        length * arc.first(k, j));
+      target[j] = f / scale[j];
+    }
+    shape.add_row(span, phi.data(), target.data(), arc_weights[k]);
+    // Eq. (26): ||ydot_k|| / v_ref - 1 = sum v^s phi(x_k);  Eq. (27) likewise for sddot.
+    const double timing_target[2] = {arc.speed[k] / data.speed_reference - 1.0,
+                                     speed_rate(k, 0) / data.accel_reference};
+    timing.add_row(span, phi.data(), timing_target, time_weights[k]);
+  }
+  data.weights = shape.solve().transpose();
+  const Eigen::MatrixXd timing_weights = timing.solve();
+  data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x, data.speed_reference,
+                                            timing_weights.col(0));
+  data.accel_weights = timing_weights.col(1);
+  return Primitive(std::move(data));
+}
+
+Primitive fit_dmp(const Demonstration& demo, const FitOptions& options) {
+  const int k_count = demo.samples();
+  const int dofs = demo.dofs();
+  const int n = options.basis_count;
+  const Gains& gains = options.gains;
+  PrimitiveData data = common_fields(demo, options);
+  const double tau = data.duration;
+  const Eigen::VectorXd scale = forcing_scale(demo, options);
+  Eigen::MatrixXd velocity;
+  Eigen::MatrixXd acceleration;
+  time_derivatives(demo.time, demo.positions, velocity, &acceleration);
+  const Basis basis(data.centers, data.widths);
+  const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
+  detail::BandedLeastSquares shape(n, dofs);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd target(dofs);
+  for (int k = 0; k < k_count; ++k) {
+    const double x = std::exp(-gains.alpha_x * (demo.time[k] - demo.time[0]) / tau);  // Eq. (5)
+    const BasisSpan span = basis.evaluate(x, phi.data());
+    for (int j = 0; j < dofs; ++j) {
+      // Eqs. (1)-(2): F = tau^2 yddot - alpha_z (beta_z (g - y) - tau ydot)
+      const double f = tau * tau * acceleration(k, j) -
+                       gains.alpha_z * (gains.beta_z * (data.goal[j] - demo.positions(k, j)) -
+                                        tau * velocity(k, j));
+      target[j] = f / scale[j];
+    }
+    shape.add_row(span, phi.data(), target.data(), time_weights[k]);
+  }
+  data.weights = shape.solve().transpose();
+  return Primitive(std::move(data));
+}
+
+}  // namespace
+
+ArcLengthSamples arc_length_samples(const Demonstration& input, const FitOptions& options) {
+  return detail::arc_length_of(prepared(input, options), options);
+}
+
+namespace detail {
+ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& options) {
+  const int k_count = demo.samples();
+  const int dofs = demo.dofs();
+  const Eigen::VectorXd metric = metric_of(demo, options);
+  ArcLengthSamples arc;
+
+  // Eq. (17) with second-order central differences on the real time stamps.
+  Eigen::MatrixXd velocity;
+  time_derivatives(demo.time, demo.positions, velocity, nullptr);
+  arc.speed = (velocity.array().square().rowwise() * metric.transpose().array())
+                  .rowwise()
+                  .sum()
+                  .sqrt();
+  // Eqs. (14)-(16): the trapezoidal rule on the real (possibly non-uniform) stamps.
+  arc.arc_length.resize(k_count);
+  arc.arc_length[0] = 0.0;
+  for (int k = 1; k < k_count; ++k) {
+    arc.arc_length[k] = arc.arc_length[k - 1] +
+                        0.5 * (demo.time[k] - demo.time[k - 1]) * (arc.speed[k - 1] + arc.speed[k]);
+  }
+  arc.length = arc.arc_length[k_count - 1];
+  double extent = 0.0;
+  for (int j = 0; j < dofs; ++j) {
+    extent = std::max(extent, std::sqrt(metric[j]) * demo.positions.col(j).cwiseAbs().maxCoeff());
+  }
+  if (!(arc.length > 1e-12 * std::max(1.0, extent))) {
+    std::ostringstream message;
+    message << where(demo) << ": the path length is zero (L = " << arc.length
+            << "): the demonstration does not move";
+    throw Error(message.str());
+  }
+  arc.min_arc_step = options.min_arc_step.value_or(1e-3 * arc.length);
+  if (!(arc.min_arc_step <= 0.25 * arc.length)) {
+    std::ostringstream message;
+    message << where(demo) << ": min_arc_step " << arc.min_arc_step
+            << " is larger than a quarter of the path length " << arc.length;
+    throw Error(message.str());
+  }
+  arc.phase = (-options.gains.alpha_x / arc.length * arc.arc_length).array().exp();  // Eq. (23)
+
+  // Eq. (18): derivatives in s over steps of at least delta, so that slow and paused parts of
+  // the demonstration do not divide by ~0. Central (second order) where both neighbours exist,
+  // one-sided at the ends.
+  const Eigen::VectorXd& s = arc.arc_length;
+  const double delta = arc.min_arc_step;
+  std::vector<int> forward(k_count, -1);
+  std::vector<int> backward(k_count, -1);
+  for (int k = 0, f = 0; k < k_count; ++k) {
+    f = std::max(f, k);
+    while (f < k_count && s[f] - s[k] < delta) ++f;
+    forward[k] = f < k_count ? f : -1;
+  }
+  for (int k = k_count - 1, b = k_count - 1; k >= 0; --k) {
+    b = std::min(b, k);
+    while (b >= 0 && s[k] - s[b] < delta) --b;
+    backward[k] = b;
+  }
+  arc.first.resize(k_count, dofs);
+  arc.second.resize(k_count, dofs);
+  for (int k = 0; k < k_count; ++k) {
+    Stencil stencil{};
+    if (backward[k] >= 0 && forward[k] >= 0) {
+      stencil = {{backward[k], k, forward[k]}};
+    } else if (forward[k] >= 0 && forward[forward[k]] >= 0) {
+      stencil = {{k, forward[k], forward[forward[k]]}};
+    } else if (backward[k] >= 0 && backward[backward[k]] >= 0) {
+      stencil = {{backward[backward[k]], backward[k], k}};
+    } else {
+      std::ostringstream message;
+      message << where(demo) << ": sample " << k << ": no neighbours " << delta
+              << " apart in arc length (min_arc_step too large for L = " << arc.length << ")";
+      throw Error(message.str());
+    }
+    const Quadratic q =
+        quadratic(s[stencil.index[0]], s[stencil.index[1]], s[stencil.index[2]], s[k]);
+    arc.first.row(k).setZero();
+    arc.second.row(k).setZero();
+    for (int i = 0; i < 3; ++i) {
+      arc.first.row(k) += q.first[i] * demo.positions.row(stencil.index[i]);
+      arc.second.row(k) += q.second[i] * demo.positions.row(stencil.index[i]);
+    }
+  }
+  return arc;
+}
+}  // namespace detail
+
+Primitive fit(const Demonstration& demo, const FitOptions& options) {
+  if (options.kind == Kind::kAlDmp) return fit_al_dmp(prepared(demo, options), options);
+  return fit_dmp(prepared(demo, options), options);
+}
+
+}  // namespace aldmp

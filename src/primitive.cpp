@@ -1,0 +1,180 @@
+#include "aldmp/primitive.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "aldmp/error.hpp"
+
+namespace aldmp {
+
+std::string_view to_string(Kind kind) { return kind == Kind::kAlDmp ? "al-dmp" : "dmp"; }
+std::string_view to_string(ForcingScaling scaling) {
+  return scaling == ForcingScaling::kFixed ? "fixed" : "goal-offset";
+}
+std::optional<Kind> parse_kind(std::string_view text) {
+  if (text == "al-dmp") return Kind::kAlDmp;
+  if (text == "dmp") return Kind::kDmp;
+  return std::nullopt;
+}
+std::optional<ForcingScaling> parse_scaling(std::string_view text) {
+  if (text == "fixed") return ForcingScaling::kFixed;
+  if (text == "goal-offset") return ForcingScaling::kGoalOffset;
+  return std::nullopt;
+}
+
+bool PrimitiveData::operator==(const PrimitiveData& o) const {
+  const auto same = [](const auto& a, const auto& b) {
+    return a.rows() == b.rows() && a.cols() == b.cols() && a == b;
+  };
+  return name == o.name && kind == o.kind && gains == o.gains && scaling == o.scaling &&
+         same(centers, o.centers) && same(widths, o.widths) && same(start, o.start) &&
+         same(goal, o.goal) && duration == o.duration && same(weights, o.weights) &&
+         length == o.length && same(metric, o.metric) && same(start_tangent, o.start_tangent) &&
+         speed_reference == o.speed_reference && same(speed_weights, o.speed_weights) &&
+         accel_reference == o.accel_reference && same(accel_weights, o.accel_weights);
+}
+
+namespace {
+
+template <typename Derived>
+void require_finite(const Eigen::DenseBase<Derived>& values, const char* field) {
+  for (Eigen::Index r = 0; r < values.rows(); ++r) {
+    for (Eigen::Index c = 0; c < values.cols(); ++c) {
+      if (!std::isfinite(values(r, c))) {
+        std::ostringstream message;
+        message << "primitive: " << field << " has a non-finite value (" << values(r, c)
+                << ") at index " << (values.cols() == 1 ? r : r * values.cols() + c);
+        throw Error(message.str());
+      }
+    }
+  }
+}
+
+void require_size(Eigen::Index size, Eigen::Index expected, const char* field) {
+  if (size != expected) {
+    throw Error("primitive: " + std::string(field) + " has " + std::to_string(size) +
+                " values, expected " + std::to_string(expected));
+  }
+}
+
+void require_positive(double value, const char* field) {
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    std::ostringstream message;
+    message << "primitive: " << field << " must be positive and finite, got " << value;
+    throw Error(message.str());
+  }
+}
+
+PrimitiveData validated(PrimitiveData d) {
+  require_positive(d.gains.alpha_z, "gains.alpha_z");
+  require_positive(d.gains.beta_z, "gains.beta_z");
+  require_positive(d.gains.alpha_x, "gains.alpha_x");
+  require_positive(d.duration, "duration");
+  const Eigen::Index dofs = d.start.size();
+  if (dofs < 1) throw Error("primitive: start is empty (at least one degree of freedom)");
+  require_size(d.goal.size(), dofs, "goal");
+  require_finite(d.start, "start");
+  require_finite(d.goal, "goal");
+  const Eigen::Index n = d.centers.size();
+  if (d.weights.rows() != dofs || d.weights.cols() != n) {
+    throw Error("primitive: weights is " + std::to_string(d.weights.rows()) + " x " +
+                std::to_string(d.weights.cols()) + ", expected " + std::to_string(dofs) +
+                " x " + std::to_string(n) + " (dofs x basis count)");
+  }
+  require_finite(d.weights, "weights");
+  if (d.kind == Kind::kAlDmp) {
+    require_positive(d.length, "length");
+    require_size(d.metric.size(), dofs, "metric");
+    for (Eigen::Index j = 0; j < dofs; ++j) require_positive(d.metric[j], "metric");
+    require_size(d.start_tangent.size(), dofs, "start_tangent");
+    require_finite(d.start_tangent, "start_tangent");
+    require_positive(d.speed_reference, "speed_reference");
+    require_size(d.speed_weights.size(), n, "speed_weights");
+    require_finite(d.speed_weights, "speed_weights");
+    require_positive(d.accel_reference, "accel_reference");
+    require_size(d.accel_weights.size(), n, "accel_weights");
+    require_finite(d.accel_weights, "accel_weights");
+  }
+  return d;
+}
+
+}  // namespace
+
+Primitive::Primitive(PrimitiveData data)
+    : data_(validated(std::move(data))), basis_(data_.centers, data_.widths) {}
+
+double Primitive::end_phase() const { return std::exp(-data_.gains.alpha_x); }
+
+Eigen::VectorXd Primitive::forcing_weights_at(double x) const {
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
+  const BasisSpan span = basis_.evaluate(x, phi.data());
+  Eigen::VectorXd result(dofs());
+  for (int j = 0; j < dofs(); ++j) {
+    Eigen::VectorXd row = data_.weights.row(j).transpose();
+    result[j] = Basis::dot(span, phi.data(), row.data());
+  }
+  return result;
+}
+
+double Primitive::speed_at(double x) const {
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
+  const BasisSpan span = basis_.evaluate(x, phi.data());
+  return data_.speed_reference * (1.0 + Basis::dot(span, phi.data(), data_.speed_weights.data()));
+}
+
+double speed_floor_max(double a, double b, double* slope) noexcept {
+  const double gap = a - b;
+  const double root = std::sqrt(gap * gap + b * b);
+  if (slope != nullptr) *slope = 0.5 * (1.0 + gap / root);
+  return 0.5 * (a + b + root);
+}
+
+double terminal_envelope(double u, double* slope) noexcept {
+  if (u >= 1.0) {
+    if (slope != nullptr) *slope = 0.0;
+    return 1.0;
+  }
+  if (u <= 0.0) {
+    if (slope != nullptr) *slope = 0.0;
+    return 0.0;
+  }
+  const double q = u * (2.0 - u);
+  const double value = std::cbrt(q * q);
+  if (slope != nullptr) *slope = (2.0 / 3.0) * value / q * (2.0 - 2.0 * u);
+  return value;
+}
+
+double terminal_envelope_width(int basis_count) noexcept {
+  return std::min(0.5, 2.0 / (basis_count - 1));
+}
+
+ExecutedSpeed executed_speed(double fitted, double fitted_slope_x, double x, double alpha_x,
+                             double length, double envelope_width, double floor) noexcept {
+  const double s = -length * std::log(x) / alpha_x;  // Eq. (12)
+  const double width = envelope_width * length;
+  double envelope_slope = 0.0;
+  const double envelope = terminal_envelope((length - s) / width, &envelope_slope);
+  double floor_slope = 0.0;
+  const double speed = speed_floor_max(fitted * envelope, floor, &floor_slope);
+  // du/dx = (-1/w) ds/dx = L / (w alpha_x x)
+  const double du_dx = length / (width * alpha_x * x);
+  const double slope =
+      floor_slope * (fitted_slope_x * envelope + fitted * envelope_slope * du_dx);
+  return {speed, slope};
+}
+
+double Primitive::executed_speed_at(double x) const {
+  return executed_speed(speed_at(x), 0.0, x, data_.gains.alpha_x, data_.length,
+                        terminal_envelope_width(basis_count()),
+                        kSpeedFloorFraction * data_.length / data_.duration)
+      .speed;
+}
+
+double Primitive::acceleration_at(double x) const {
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
+  const BasisSpan span = basis_.evaluate(x, phi.data());
+  return data_.accel_reference * Basis::dot(span, phi.data(), data_.accel_weights.data());
+}
+
+}  // namespace aldmp

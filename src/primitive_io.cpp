@@ -1,0 +1,274 @@
+#include "aldmp/primitive_io.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "aldmp/error.hpp"
+
+namespace aldmp {
+namespace {
+
+std::string number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.17g", value);
+  return buffer;
+}
+
+template <typename Vector>
+std::string flow_list(const Vector& values) {
+  std::string out = "[";
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    if (i > 0) out += ", ";
+    out += number(values[i]);
+  }
+  return out + "]";
+}
+
+std::string quoted(const std::string& text) {
+  YAML::Emitter emitter;
+  emitter << YAML::DoubleQuoted << text;
+  return emitter.c_str();
+}
+
+// Reads a YAML document with messages "<source>:<line>: <key path>: <problem>".
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
+                         const std::string& problem) const {
+    std::ostringstream message;
+    message << source_;
+    if (node.IsDefined() && node.Mark().line >= 0) message << ":" << node.Mark().line + 1;
+    message << ": " << key << ": " << problem;
+    throw Error(message.str());
+  }
+
+  YAML::Node required(const YAML::Node& parent, const std::string& key,
+                      const std::string& path) const {
+    if (!parent.IsMap()) fail(parent, path.empty() ? "document" : path, "expected a mapping");
+    YAML::Node child = parent[key];
+    if (!child.IsDefined() || child.IsNull()) {
+      fail(parent, path.empty() ? key : path + "." + key, "missing (required key)");
+    }
+    return child;
+  }
+
+  double real(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected a number");
+    double value = 0.0;
+    try {
+      value = node.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not a number");
+    }
+    if (!std::isfinite(value)) fail(node, key, "'" + node.Scalar() + "' is not finite");
+    return value;
+  }
+
+  int integer(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected an integer");
+    try {
+      return node.as<int>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not an integer");
+    }
+  }
+
+  std::string text(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected a string");
+    return node.Scalar();
+  }
+
+  Eigen::VectorXd vector(const YAML::Node& node, const std::string& key, Eigen::Index size) const {
+    if (!node.IsSequence()) fail(node, key, "expected a list of numbers");
+    if (size >= 0 && static_cast<Eigen::Index>(node.size()) != size) {
+      fail(node, key, std::to_string(node.size()) + " values, expected " + std::to_string(size));
+    }
+    Eigen::VectorXd out(node.size());
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      out[static_cast<Eigen::Index>(i)] = real(node[i], key + "[" + std::to_string(i) + "]");
+    }
+    return out;
+  }
+
+  const std::string& source() const { return source_; }
+
+ private:
+  std::string source_;
+};
+
+}  // namespace
+
+std::string to_yaml(const Primitive& primitive) {
+  const PrimitiveData& d = primitive.data();
+  std::ostringstream out;
+  out << "# aldmp movement primitive; schema: docs/primitive-format.md\n";
+  out << "format: " << kPrimitiveFormat << "\n";
+  out << "name: " << quoted(d.name) << "\n";
+  out << "kind: " << to_string(d.kind) << "\n";
+  out << "dofs: " << primitive.dofs() << "\n";
+  out << "basis:\n";
+  out << "  count: " << primitive.basis_count() << "\n";
+  out << "  centers: " << flow_list(d.centers) << "\n";
+  out << "  widths: " << flow_list(d.widths) << "\n";
+  out << "gains: {alpha_z: " << number(d.gains.alpha_z) << ", beta_z: " << number(d.gains.beta_z)
+      << ", alpha_x: " << number(d.gains.alpha_x) << "}\n";
+  out << "scaling: " << to_string(d.scaling) << "\n";
+  out << "start: " << flow_list(d.start) << "\n";
+  out << "goal: " << flow_list(d.goal) << "\n";
+  out << "duration: " << number(d.duration) << "\n";
+  out << "weights:\n";
+  for (int j = 0; j < primitive.dofs(); ++j) {
+    out << "  - " << flow_list(Eigen::VectorXd(d.weights.row(j).transpose())) << "\n";
+  }
+  if (d.kind == Kind::kAlDmp) {
+    out << "length: " << number(d.length) << "\n";
+    out << "metric: " << flow_list(d.metric) << "\n";
+    out << "start_tangent: " << flow_list(d.start_tangent) << "\n";
+    out << "speed_reference: " << number(d.speed_reference) << "\n";
+    out << "speed_weights: " << flow_list(d.speed_weights) << "\n";
+    out << "accel_reference: " << number(d.accel_reference) << "\n";
+    out << "accel_weights: " << flow_list(d.accel_weights) << "\n";
+  }
+  return out.str();
+}
+
+Primitive primitive_from_yaml(const std::string& text, const std::string& source) {
+  const Reader r(source);
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (!root.IsMap()) throw Error(source + ": not a primitive file (expected a YAML mapping)");
+  const std::string format = r.text(r.required(root, "format", ""), "format");
+  if (format != kPrimitiveFormat) {
+    r.fail(root["format"], "format",
+           "'" + format + "' is not supported (expected '" + kPrimitiveFormat + "')");
+  }
+  static const std::set<std::string> known = {
+      "format", "name", "kind", "dofs", "basis", "gains", "scaling", "start", "goal",
+      "duration", "weights", "length", "metric", "start_tangent", "speed_reference",
+      "speed_weights", "accel_reference", "accel_weights", "fit"};
+  for (const auto& entry : root) {
+    const std::string key = entry.first.Scalar();
+    if (known.count(key) == 0) r.fail(entry.first, key, "unknown key");
+  }
+  PrimitiveData d;
+  if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
+  const std::string kind = r.text(r.required(root, "kind", ""), "kind");
+  const auto parsed_kind = parse_kind(kind);
+  if (!parsed_kind) r.fail(root["kind"], "kind", "'" + kind + "' is not al-dmp or dmp");
+  d.kind = *parsed_kind;
+  const int dofs = r.integer(r.required(root, "dofs", ""), "dofs");
+  if (dofs < 1) r.fail(root["dofs"], "dofs", std::to_string(dofs) + " must be at least 1");
+  const YAML::Node basis = r.required(root, "basis", "");
+  const int count = r.integer(r.required(basis, "count", "basis"), "basis.count");
+  if (count < 2) r.fail(basis["count"], "basis.count", std::to_string(count) + " must be at least 2");
+  d.centers = r.vector(r.required(basis, "centers", "basis"), "basis.centers", count);
+  d.widths = r.vector(r.required(basis, "widths", "basis"), "basis.widths", count);
+  const YAML::Node gains = r.required(root, "gains", "");
+  d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
+  d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
+  d.gains.alpha_x = r.real(r.required(gains, "alpha_x", "gains"), "gains.alpha_x");
+  const std::string scaling = r.text(r.required(root, "scaling", ""), "scaling");
+  const auto parsed_scaling = parse_scaling(scaling);
+  if (!parsed_scaling) {
+    r.fail(root["scaling"], "scaling", "'" + scaling + "' is not fixed or goal-offset");
+  }
+  d.scaling = *parsed_scaling;
+  d.start = r.vector(r.required(root, "start", ""), "start", dofs);
+  d.goal = r.vector(r.required(root, "goal", ""), "goal", dofs);
+  d.duration = r.real(r.required(root, "duration", ""), "duration");
+  const YAML::Node weights = r.required(root, "weights", "");
+  if (!weights.IsSequence() || static_cast<int>(weights.size()) != dofs) {
+    r.fail(weights, "weights", "expected " + std::to_string(dofs) +
+                                   " lists (one per degree of freedom) of " +
+                                   std::to_string(count) + " numbers");
+  }
+  d.weights.resize(dofs, count);
+  for (int j = 0; j < dofs; ++j) {
+    d.weights.row(j) =
+        r.vector(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
+  }
+  if (d.kind == Kind::kAlDmp) {
+    d.length = r.real(r.required(root, "length", ""), "length");
+    d.metric = r.vector(r.required(root, "metric", ""), "metric", dofs);
+    d.start_tangent = r.vector(r.required(root, "start_tangent", ""), "start_tangent", dofs);
+    d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
+    d.speed_weights = r.vector(r.required(root, "speed_weights", ""), "speed_weights", count);
+    d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
+    d.accel_weights = r.vector(r.required(root, "accel_weights", ""), "accel_weights", count);
+  }
+  try {
+    return Primitive(std::move(d));
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+void write_file_atomically(const std::string& path, const std::string& contents) {
+  const auto slash = path.find_last_of('/');
+  const std::string folder = slash == std::string::npos ? "." : path.substr(0, slash + 1);
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  std::string temporary = (slash == std::string::npos ? "" : folder) + "." + base + ".tmp.XXXXXX";
+  const int fd = ::mkstemp(temporary.data());
+  if (fd < 0) {
+    throw Error(path + ": cannot create a temporary file in " + folder + " (" +
+                std::strerror(errno) + ")");
+  }
+  const auto fail = [&](const char* step) {
+    const int saved = errno;
+    ::close(fd);
+    ::unlink(temporary.c_str());
+    throw Error(path + ": " + step + " failed (" + std::strerror(saved) + ")");
+  };
+  std::size_t written = 0;
+  while (written < contents.size()) {
+    const ssize_t n = ::write(fd, contents.data() + written, contents.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail("write");
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  if (::fchmod(fd, 0644) != 0) fail("chmod");
+  if (::fsync(fd) != 0) fail("fsync");
+  if (::close(fd) != 0) {
+    const int saved = errno;
+    ::unlink(temporary.c_str());
+    throw Error(path + ": close failed (" + std::string(std::strerror(saved)) + ")");
+  }
+  if (::rename(temporary.c_str(), path.c_str()) != 0) {
+    const int saved = errno;
+    ::unlink(temporary.c_str());
+    throw Error(path + ": rename failed (" + std::string(std::strerror(saved)) + ")");
+  }
+}
+
+void save_primitive(const Primitive& primitive, const std::string& path) {
+  write_file_atomically(path, to_yaml(primitive));
+}
+
+Primitive load_primitive(const std::string& path) {
+  std::ifstream file(path);
+  if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
+  std::stringstream buffer;
+  buffer << file.rdbuf();
+  return primitive_from_yaml(buffer.str(), path);
+}
+
+}  // namespace aldmp

@@ -1,0 +1,160 @@
+#include "aldmp/rollout.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "aldmp/error.hpp"
+
+namespace aldmp {
+
+Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
+  const int dofs = primitive.dofs();
+  const auto check = [&](const Eigen::VectorXd& v, const char* what) {
+    if (v.size() != 0 && v.size() != dofs) {
+      throw Error(std::string("rollout: ") + what + " has " + std::to_string(v.size()) +
+                  " values, the primitive has " + std::to_string(dofs) + " degrees of freedom");
+    }
+    if (!v.allFinite()) throw Error(std::string("rollout: ") + what + " is not finite");
+  };
+  check(options.start, "start");
+  check(options.goal, "goal");
+  if (!(options.speed_scale > 0.0) || !std::isfinite(options.speed_scale)) {
+    throw Error("rollout: speed scale must be positive, got " + std::to_string(options.speed_scale));
+  }
+  const double max_time = options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
+  if (!(max_time > 0.0)) throw Error("rollout: max_time must be positive");
+
+  Stepper stepper(primitive, options.stepper);
+  const Eigen::VectorXd start = options.start.size() ? options.start : primitive.data().start;
+  const Eigen::VectorXd goal = options.goal.size() ? options.goal : primitive.data().goal;
+  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(dofs);
+  stepper.hold(start.data());
+  stepper.set_speed_scale(options.speed_scale);
+  stepper.start(start.data(), rest.data(), goal.data());
+
+  const double period = options.stepper.period;
+  const auto capacity = static_cast<std::size_t>(std::ceil(max_time / period)) + 2;
+  std::vector<Setpoint> setpoints;
+  setpoints.reserve(std::min<std::size_t>(capacity, 1u << 22));
+  Setpoint first = stepper.make_setpoint();
+  first.position = start;
+  first.state = MotionState::kRunning;
+  setpoints.push_back(first);
+  Trajectory out;
+  bool path_done = false;
+  Setpoint setpoint = stepper.make_setpoint();
+  const double end_phase = primitive.end_phase();
+  while (setpoint.time < max_time) {
+    const StepResult result = stepper.step(setpoint);
+    if (result != StepResult::kOk) {
+      throw Error("rollout of '" + primitive.name() + "': step failed at t = " +
+                  std::to_string(setpoint.time));
+    }
+    setpoints.push_back(setpoint);
+    if (!path_done && setpoint.phase <= end_phase) {
+      path_done = true;
+      out.path_end_time = setpoint.time;
+      out.path_end_position = setpoint.position;
+    }
+    if (setpoint.state == MotionState::kFinished) {
+      out.finished = true;
+      break;
+    }
+  }
+  const int samples = static_cast<int>(setpoints.size());
+  out.time.resize(samples);
+  out.phase.resize(samples);
+  out.arc_length.resize(samples);
+  out.arc_speed.resize(samples);
+  out.position.resize(samples, dofs);
+  out.velocity.resize(samples, dofs);
+  out.acceleration.resize(samples, dofs);
+  for (int k = 0; k < samples; ++k) {
+    const Setpoint& p = setpoints[k];
+    out.time[k] = p.time;
+    out.phase[k] = p.phase;
+    out.arc_length[k] = p.arc_length;
+    out.arc_speed[k] = p.arc_speed;
+    out.position.row(k) = p.position.transpose();
+    out.velocity.row(k) = p.velocity.transpose();
+    out.acceleration.row(k) = p.acceleration.transpose();
+  }
+  if (!path_done) {
+    out.path_end_time = out.time[samples - 1];
+    out.path_end_position = out.position.row(samples - 1).transpose();
+  }
+  return out;
+}
+
+namespace {
+
+double segment_distance(const Eigen::MatrixXd& path, int segment, const Eigen::RowVectorXd& point) {
+  const Eigen::RowVectorXd a = path.row(segment);
+  const Eigen::RowVectorXd ab = path.row(segment + 1) - a;
+  const double length2 = ab.squaredNorm();
+  const double u = length2 > 0.0 ? std::clamp((point - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+  return (a + u * ab - point).norm();
+}
+
+}  // namespace
+
+// First time after which every later sample stays within `radius` of `goal`.
+double arrival(const Eigen::VectorXd& time, const Eigen::MatrixXd& position,
+               const Eigen::VectorXd& goal, double radius) {
+  int k = static_cast<int>(time.size()) - 1;
+  while (k > 0 && (position.row(k - 1).transpose() - goal).norm() <= radius) --k;
+  return time[k] - time[0];
+}
+
+Reproduction assess(const Primitive& primitive, const Demonstration& demo,
+                    const RolloutOptions& options, double arrival_tolerance) {
+  validate(demo);
+  if (demo.dofs() != primitive.dofs()) {
+    throw Error("assess: the demonstration has " + std::to_string(demo.dofs()) +
+                " degrees of freedom, the primitive " + std::to_string(primitive.dofs()));
+  }
+  const Trajectory run = rollout(primitive, options);
+  Reproduction r;
+  const int samples = demo.samples();
+  const int run_samples = run.samples();
+  double temporal = 0.0;
+  double spatial = 0.0;
+  int segment = 0;
+  const int window = 50 + 10 * std::max(1, run_samples / samples);
+  for (int k = 0; k < samples; ++k) {
+    const double t = demo.time[k] - demo.time[0];
+    // Linear interpolation of the rollout at the demonstration's time stamp.
+    const double u = std::clamp(t / options.stepper.period, 0.0, run_samples - 1.0);
+    const int i = std::min(static_cast<int>(u), run_samples - 2);
+    const double w = u - i;
+    const Eigen::RowVectorXd y = (1 - w) * run.position.row(i) + w * run.position.row(i + 1);
+    const Eigen::RowVectorXd target = demo.positions.row(k);
+    temporal += (y - target).squaredNorm();
+    // Nearest point of the executed path, searched forward from the last match.
+    double best = segment_distance(run.position, segment, target);
+    int best_segment = segment;
+    for (int j = segment + 1; j < std::min(run_samples - 1, best_segment + window); ++j) {
+      const double distance = segment_distance(run.position, j, target);
+      if (distance < best) {
+        best = distance;
+        best_segment = j;
+      }
+    }
+    segment = best_segment;
+    spatial += best * best;
+  }
+  r.temporal_rms = std::sqrt(temporal / samples);
+  r.spatial_rms = std::sqrt(spatial / samples);
+  r.goal_error = (run.path_end_position - demo.positions.row(samples - 1).transpose()).norm();
+  double length = 0.0;
+  for (int k = 1; k < samples; ++k) length += (demo.positions.row(k) - demo.positions.row(k - 1)).norm();
+  r.length = length;
+  const Eigen::VectorXd goal = demo.positions.row(samples - 1).transpose();
+  r.demo_arrival_time = arrival(demo.time, demo.positions, goal, arrival_tolerance * length);
+  r.arrival_time = arrival(run.time, run.position, goal, arrival_tolerance * length);
+  r.duration_error = r.arrival_time - r.demo_arrival_time;
+  return r;
+}
+
+}  // namespace aldmp

@@ -1,0 +1,7 @@
+include(GoogleTest)
+add_subdirectory(support)
+add_subdirectory(core)
+add_subdirectory(cli)
+if(ALDMP_BUILD_LCM)
+  add_subdirectory(daemon)
+endif()

@@ -1,0 +1,1 @@
+# tests/support: filled in by its issue
