@@ -1,5 +1,6 @@
 #include "aldmp/demonstration.hpp"
 
+#include <charconv>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -21,6 +22,13 @@ std::string trim(const std::string& text) {
   if (first == std::string::npos) return {};
   const auto last = text.find_last_not_of(" \t\r");
   return text.substr(first, last - first + 1);
+}
+
+// The shortest text that reads back as the same double (0.1, not 0.10000000000000001).
+std::string shortest(double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  return std::string(buffer, result.ptr);
 }
 
 std::vector<std::string> split(const std::string& line) {
@@ -59,11 +67,9 @@ void validate(const Demonstration& demo, int min_samples) {
       }
     }
     if (k > 0 && !(demo.time[k] > demo.time[k - 1])) {
-      std::ostringstream message;
-      message.precision(17);
-      message << where(demo) << ": sample " << k << ": time " << demo.time[k]
-              << " does not increase (previous " << demo.time[k - 1] << ")";
-      throw Error(message.str());
+      throw Error(where(demo) + ": sample " + std::to_string(k) + ": time " +
+                  shortest(demo.time[k]) + " does not increase (previous " +
+                  shortest(demo.time[k - 1]) + ")");
     }
   }
 }
@@ -150,13 +156,10 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
     };
     const double t = number(options.time_column) * options.time_scale;
     if (!times.empty() && !(t > times.back())) {
-      std::ostringstream message;
-      message.precision(17);
-      message << path << ":" << line_number << ": column " << options.time_column + 1 << " ("
-              << header[options.time_column] << "): time " << t
-              << " does not increase (previous row " << lines.back() << ": " << times.back()
-              << ")";
-      throw Error(message.str());
+      throw Error(path + ":" + std::to_string(line_number) + ": column " +
+                  std::to_string(options.time_column + 1) + " (" + header[options.time_column] +
+                  "): time " + shortest(t) + " does not increase (line " +
+                  std::to_string(lines.back()) + ": " + shortest(times.back()) + ")");
     }
     times.push_back(t);
     lines.push_back(line_number);

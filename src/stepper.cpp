@@ -88,6 +88,9 @@ struct Stepper::Impl {
   bool paused = false;
   bool stopping = false;
   bool finished = false;
+  bool seek_pending = false;   // a seek waits for the speed ramp to reach 0
+  bool resume_after_seek = false;
+  double seek_target = 1.0;
   double speed_target = 1.0;   // the commanded speed scale (kept while paused)
   double speed_cap = std::numeric_limits<double>::infinity();
   Ramp ramp;
@@ -252,13 +255,33 @@ struct Stepper::Impl {
 
   void enter_hold(const double* position) noexcept {
     mode = Mode::kIdle;
-    paused = stopping = finished = false;
+    paused = stopping = finished = seek_pending = false;
     ramp = Ramp{time, 0.0, 0.0, 0.0, 0.0};
     for (int j = 0; j < dofs; ++j) {
       hold_position[j] = position[j];
       last_position[j] = position[j];
       last_velocity[j] = 0.0;
     }
+  }
+
+  // Performs a pending seek once the speed scale is 0 (nothing moves): the phase jumps, z takes
+  // the path direction there (the velocity is 0 whatever z is), and the speed ramps back up.
+  void apply_pending_seek() noexcept {
+    if (!seek_pending || !ramp.done(time) || ramp.k1 != 0.0) return;
+    double* y = solver.state();
+    if (arc_length_model) {
+      mode = Mode::kPath;
+      tangent_at(arc_length_of(seek_target), y + dofs);  // z = L y'(s)
+      for (int j = 0; j < dofs; ++j) y[dofs + j] *= length;
+    }
+    y[2 * dofs] = seek_target;
+    seek_pending = false;
+    finished = false;
+    if (resume_after_seek) {
+      paused = false;
+      start_ramp(speed_target, options.speed_ramp_time);
+    }
+    dirty = true;
   }
 
   MotionState state() const noexcept {
@@ -392,7 +415,7 @@ CommandResult Stepper::start(const double* position, const double* velocity,
   y[2 * d] = 1.0;
   s.goal_t0 = s.time;
   s.mode = Mode::kPath;
-  s.paused = s.stopping = s.finished = false;
+  s.paused = s.stopping = s.finished = s.seek_pending = false;
   s.chord_length = 0.0;
   const double target = s.speed_target;
   if (s.arc_length_model) {
@@ -445,6 +468,10 @@ CommandResult Stepper::set_speed_scale(double scale) noexcept {
 
 CommandResult Stepper::pause() noexcept {
   Impl& s = *impl_;
+  if (s.seek_pending && s.resume_after_seek) {  // a seek is ramping down: stay paused after it
+    s.resume_after_seek = false;
+    return CommandResult::kAccepted;
+  }
   if (s.mode == Mode::kIdle || s.paused || s.stopping) return CommandResult::kNotApplicable;
   s.paused = true;
   s.start_ramp(0.0, s.options.speed_ramp_time);
@@ -454,6 +481,11 @@ CommandResult Stepper::pause() noexcept {
 
 CommandResult Stepper::resume() noexcept {
   Impl& s = *impl_;
+  if (s.seek_pending) {  // resume once the seek is done
+    if (s.resume_after_seek) return CommandResult::kNotApplicable;
+    s.resume_after_seek = true;
+    return CommandResult::kAccepted;
+  }
   if (s.mode == Mode::kIdle || !s.paused || s.stopping) return CommandResult::kNotApplicable;
   s.paused = false;
   s.start_ramp(s.speed_target, s.options.speed_ramp_time);
@@ -466,6 +498,7 @@ CommandResult Stepper::stop() noexcept {
   if (s.mode == Mode::kIdle || s.stopping) return CommandResult::kNotApplicable;
   s.stopping = true;
   s.paused = false;
+  s.seek_pending = false;
   s.start_ramp(0.0, s.options.speed_ramp_time);
   s.dirty = true;
   return CommandResult::kAccepted;
@@ -477,32 +510,16 @@ CommandResult Stepper::seek_phase(double phase) noexcept {
   const double lowest = s.arc_length_model ? s.end_phase : 0.0;
   if (!(phase > lowest * (1.0 - 1e-12) && phase <= 1.0)) return CommandResult::kOutOfRange;
   if (s.mode == Mode::kIdle || s.stopping) return CommandResult::kNotApplicable;
-  double* y = s.solver.state();
-  const int d = s.dofs;
-  if (s.arc_length_model) {
-    // Keep ydot = k sdot(x) z / L continuous: rescale z by the old over the new factor.
-    double k = 0.0;
-    double slope = 0.0;
-    s.speed_scale_at(s.time, k, slope);
-    const double old_factor = k * s.unit_factor(y[2 * d]);
-    const bool from_settle = s.mode == Mode::kSettle;
-    s.mode = Mode::kPath;
-    const double new_factor = k * s.unit_factor(phase);
-    double speed = 0.0;
-    for (int j = 0; j < d; ++j) speed += s.last_velocity[j] * s.last_velocity[j];
-    if (speed > 0.0 && new_factor > 0.0) {
-      for (int j = 0; j < d; ++j) {
-        y[d + j] = from_settle ? s.last_velocity[j] / new_factor
-                               : y[d + j] * old_factor / new_factor;
-      }
-    } else {
-      s.tangent_at(s.arc_length_of(phase), y + d);  // from rest: z = L y'(s)
-      for (int j = 0; j < d; ++j) y[d + j] *= s.length;
-    }
-    s.finished = false;
-  }
-  y[2 * d] = phase;
+  // A phase jump under way would make the forcing term jump (an acceleration step of order
+  // alpha_z beta_z sdot^2 / L^2 times the distance to the new part of the path). So: ramp the
+  // speed scale to 0, jump while frozen, and ramp back up unless the motion was paused.
+  s.seek_target = phase;
+  if (!s.seek_pending) s.resume_after_seek = !s.paused;
+  s.seek_pending = true;
+  s.paused = true;
+  s.start_ramp(0.0, s.options.speed_ramp_time);
   s.dirty = true;
+  s.apply_pending_seek();
   return CommandResult::kAccepted;
 }
 
@@ -512,6 +529,31 @@ CommandResult Stepper::seek_arc_length(double arc_length) noexcept {
   if (!s.arc_length_model) return CommandResult::kNotApplicable;
   if (arc_length < 0.0 || arc_length > s.length) return CommandResult::kOutOfRange;
   return seek_phase(std::exp(-s.alpha_x * arc_length / s.length));  // Eq. (12)
+}
+
+CommandResult Stepper::reset_state(const double* position, const double* velocity) noexcept {
+  Impl& s = *impl_;
+  const int d = s.dofs;
+  if (position == nullptr || velocity == nullptr || !s.all_finite(position, d) ||
+      !s.all_finite(velocity, d)) {
+    return CommandResult::kNonFinite;
+  }
+  if (s.mode == Mode::kIdle) return CommandResult::kNotApplicable;
+  double* y = s.solver.state();
+  double k = 0.0;
+  double slope = 0.0;
+  s.speed_scale_at(s.time, k, slope);
+  const double factor = k * s.unit_factor(y[2 * d]);  // ydot = factor z
+  for (int j = 0; j < d; ++j) {
+    y[j] = position[j];
+    // With the motion paused (factor 0) z cannot carry a velocity: keep it.
+    if (factor > 0.0) y[d + j] = velocity[j] / factor;
+    s.last_position[j] = position[j];
+    s.last_velocity[j] = factor > 0.0 ? velocity[j] : 0.0;
+  }
+  s.finished = false;
+  s.dirty = true;
+  return CommandResult::kAccepted;
 }
 
 CommandResult Stepper::hold(const double* position) noexcept {
@@ -622,6 +664,7 @@ StepResult Stepper::step(Setpoint& out) noexcept {
                    tau * std::sqrt(motion) <= s.options.finish_tolerance * reference;
     }
   }
+  s.apply_pending_seek();
   out.time = s.time;
   out.tick = s.tick;
   out.state = s.state();

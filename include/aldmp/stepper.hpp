@@ -37,7 +37,7 @@ struct StepperOptions {
   // Ramp for pause, resume, stop and speed-scale changes (cubic, C1 in the speed scale).
   double speed_ramp_time = 0.2;  // [s]
   // First-order filter of goal changes, so that the acceleration stays continuous; 0 = step.
-  double goal_time_constant = 0.02;  // [s]
+  double goal_time_constant = 0.05;  // [s]
   // The motion counts as finished when |y - g| and T |ydot| are below this fraction of L
   // (of |g - y0| + 1e-9 for a standard DMP).
   double finish_tolerance = 1e-6;
@@ -109,8 +109,14 @@ class Stepper {
   CommandResult pause() noexcept;
   CommandResult resume() noexcept;
   CommandResult stop() noexcept;  // decelerate along the path, then idle
+  // Seek: the speed scale ramps to 0 (like pause), the phase jumps while nothing moves, and the
+  // speed ramps back up (unless paused): position, velocity and acceleration stay continuous.
+  // The attractor then joins the path at the new phase from wherever the robot is.
   CommandResult seek_phase(double phase) noexcept;
   CommandResult seek_arc_length(double arc_length) noexcept;
+  // Re-synchronize with a measured state (after a push or a collision) keeping the phase: the
+  // attractor of Eqs. (35)-(36) then brings the motion back to the path. Not while idle.
+  CommandResult reset_state(const double* position, const double* velocity) noexcept;
   // Hold `position` at rest (idle), e.g. at start-up from the robot's measured position.
   CommandResult hold(const double* position) noexcept;
   // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits; the cap

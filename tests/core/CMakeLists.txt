@@ -1,1 +1,10 @@
-# tests/core: filled in by its issue
+add_executable(aldmp_core_tests
+  test_basis.cpp
+  test_demonstration.cpp
+  test_fit.cpp
+  test_io.cpp
+  test_stepper.cpp)
+target_link_libraries(aldmp_core_tests PRIVATE aldmp::aldmp aldmp_allocation_counter GTest::gtest_main)
+target_compile_definitions(aldmp_core_tests PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+aldmp_target_warnings(aldmp_core_tests)
+gtest_discover_tests(aldmp_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)

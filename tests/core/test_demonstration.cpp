@@ -1,0 +1,101 @@
+// Reading demonstrations from CSV: every bad input names file, line and column.
+#include "aldmp/demonstration.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "aldmp/error.hpp"
+#include "test_util.hpp"
+
+namespace aldmp {
+namespace {
+
+std::string write_temp(const std::string& contents) {
+  char pattern[] = "/tmp/aldmp-csv-XXXXXX";
+  const int fd = ::mkstemp(pattern);
+  EXPECT_GE(fd, 0);
+  ::close(fd);
+  std::ofstream(pattern) << contents;
+  return pattern;
+}
+
+std::string error_of(const std::string& contents, const CsvOptions& options = {}) {
+  const std::string path = write_temp(contents);
+  std::string message;
+  try {
+    read_csv(path, options);
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  std::remove(path.c_str());
+  return message;
+}
+
+TEST(Csv, ReadsBundledData) {
+  const Demonstration demo = read_csv(test::data_file("arm7.csv"));
+  EXPECT_EQ(demo.samples(), 3001);
+  EXPECT_EQ(demo.dofs(), 7);
+  EXPECT_EQ(demo.names.front(), "joint1");
+  EXPECT_DOUBLE_EQ(demo.time[3000], 3.0);
+}
+
+TEST(Csv, CommentsColumnsAndTimeScale) {
+  const std::string path =
+      write_temp("# recorded by hand\nms,a,b,c\n0,1,2,3\n\n# gap\n10,1.5,2.5,3.5\n20,2,3,4\n");
+  CsvOptions options;
+  options.time_scale = 1e-3;
+  options.columns = {"c", "a"};
+  const Demonstration demo = read_csv(path, options);
+  std::remove(path.c_str());
+  ASSERT_EQ(demo.samples(), 3);
+  ASSERT_EQ(demo.dofs(), 2);
+  EXPECT_DOUBLE_EQ(demo.time[2], 0.02);
+  EXPECT_DOUBLE_EQ(demo.positions(1, 0), 3.5);
+  EXPECT_DOUBLE_EQ(demo.positions(1, 1), 1.5);
+  EXPECT_EQ(demo.names[0], "c");
+}
+
+TEST(Csv, BadInputs) {
+  const std::string header = "t,x,y\n";
+  EXPECT_NE(error_of("").find("no header row"), std::string::npos);
+  EXPECT_NE(error_of("0,1,2\n1,2,3\n").find(":1: the first row must be a header"), std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,abc,3\n0.2,1,1\n").find(":3: column 2 (x): 'abc' is not a number"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,nan,3\n0.2,1,1\n").find(":3: column 2 (x): 'nan' is not finite"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1\n0.2,1,1\n").find(":3: 2 columns, the header has 3"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.1,1,1\n").find(":4: column 1 (t): time 0.1 does not increase"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n").find("2 data rows, at least 3"), std::string::npos);
+  CsvOptions unknown;
+  unknown.columns = {"z"};
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.2,1,2\n", unknown).find(":1: no column named 'z'"),
+            std::string::npos);
+  EXPECT_NE(error_of("t\n0\n1\n2\n").find("no position column"), std::string::npos);
+  try {
+    read_csv("/nonexistent/demo.csv");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/demo.csv: cannot open"), std::string::npos);
+  }
+}
+
+TEST(Smoothing, KeepsLinesAndEndPoints) {
+  Demonstration line;
+  line.time = Eigen::VectorXd::LinSpaced(101, 0.0, 1.0);
+  line.positions = (3.0 * line.time.array() - 1.0).matrix();
+  const Demonstration smoothed = smooth(line, 0.05);
+  EXPECT_LE((smoothed.positions - line.positions).cwiseAbs().maxCoeff(), 1e-12);
+  const Demonstration noisy = test::with_noise(line, 0.01, 7);
+  const Demonstration denoised = smooth(noisy, 0.05);
+  EXPECT_LT((denoised.positions - line.positions).norm(), 0.4 * (noisy.positions - line.positions).norm());
+}
+
+}  // namespace
+}  // namespace aldmp

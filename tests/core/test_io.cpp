@@ -1,0 +1,136 @@
+// Primitive files: bit-exact round trip, atomic writes, errors naming file, line and key.
+#include "aldmp/primitive_io.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include <gtest/gtest.h>
+
+#include "aldmp/error.hpp"
+#include "aldmp/fit.hpp"
+#include "test_util.hpp"
+
+namespace aldmp {
+namespace {
+
+namespace fs = std::filesystem;
+
+class PrimitiveFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char pattern[] = "/tmp/aldmp-io-XXXXXX";
+    ASSERT_NE(::mkdtemp(pattern), nullptr);
+    dir_ = pattern;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+Primitive fitted(Kind kind, ForcingScaling scaling = ForcingScaling::kFixed) {
+  FitOptions options;
+  options.kind = kind;
+  options.scaling = scaling;
+  options.name = "curve \"2d\": test";
+  return fit(read_csv(test::data_file("curve2d.csv")), options);
+}
+
+TEST_F(PrimitiveFiles, RoundTripIsBitExact) {
+  for (Kind kind : {Kind::kAlDmp, Kind::kDmp}) {
+    for (ForcingScaling scaling : {ForcingScaling::kFixed, ForcingScaling::kGoalOffset}) {
+      const Primitive original = fitted(kind, scaling);
+      save_primitive(original, path("p.yaml"));
+      const Primitive loaded = load_primitive(path("p.yaml"));
+      EXPECT_TRUE(loaded == original) << to_string(kind) << " " << to_string(scaling);
+      EXPECT_EQ(to_yaml(loaded), to_yaml(original));
+    }
+  }
+}
+
+// The schema's required keys are there for tools outside the project.
+TEST_F(PrimitiveFiles, RequiredKeysArePresent) {
+  const std::string text = to_yaml(fitted(Kind::kAlDmp));
+  for (const char* key : {"format: aldmp-primitive/1", "\nkind: al-dmp", "\ndofs: 2", "\nbasis:",
+                          "  count: 30", "  centers: [", "  widths: [", "\ngains: {alpha_z: ",
+                          "\nscaling: fixed", "\nstart: [", "\ngoal: [", "\nduration: ",
+                          "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
+                          "\naccel_weights: ["}) {
+    EXPECT_NE(text.find(key), std::string::npos) << key;
+  }
+}
+
+TEST_F(PrimitiveFiles, WritesAtomicallyAndLeavesNothingOnFailure) {
+  const Primitive primitive = fitted(Kind::kAlDmp);
+  save_primitive(primitive, path("p.yaml"));
+  const std::string before = to_yaml(primitive);
+  // A folder that does not exist: an error naming the path, nothing created.
+  EXPECT_THROW(save_primitive(primitive, path("missing/p.yaml")), Error);
+  // A read-only folder (root ignores permissions, so only checked for other users).
+  if (::geteuid() != 0) {
+    fs::create_directory(path("ro"));
+    ::chmod(path("ro").c_str(), 0555);
+    EXPECT_THROW(save_primitive(primitive, path("ro/p.yaml")), Error);
+    ::chmod(path("ro").c_str(), 0755);
+  }
+  std::size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    if (entry.is_regular_file()) ++files;
+  }
+  EXPECT_EQ(files, 1u);  // no temporary left
+  std::ifstream in(path("p.yaml"));
+  const std::string after((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(after, before);
+}
+
+// Replacing one line of a valid file must give an error naming the file, the line and the key.
+struct Corruption {
+  std::string pattern;      // regex of the line to replace
+  std::string replacement;  // the new line
+  std::string message;      // expected fragment of the error
+};
+
+TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
+  const std::string good = to_yaml(fitted(Kind::kAlDmp));
+  const std::vector<Corruption> cases = {
+      {"^format: .*$", "format: aldmp-primitive/2", ":2: format: 'aldmp-primitive/2' is not supported"},
+      {"^kind: .*$", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
+      {"^dofs: .*$", "dofs: 3", "start: 2 values, expected 3"},
+      {"^  count: .*$", "  count: 29", "basis.centers: 30 values, expected 29"},
+      {"^duration: .*$", "duration: -1", "duration must be positive"},
+      {"^duration: .*$", "duration: abc", ":14: duration: 'abc' is not a number"},
+      {"^duration: .*$", "duration: .nan", "duration: '.nan' is not finite"},
+      {"^length: .*$", "", "length: missing (required key)"},
+      {"^scaling: .*$", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
+      {"^goal: .*$", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
+      {"^speed_weights: .*$", "speed_weights: [1, 2]", "speed_weights: 2 values, expected 30"},
+      {"^gains: .*$", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
+      {"^metric: .*$", "metric: [1, 0]", "metric must be positive"},
+      {"^name: .*$", "name: x\ncolour: red", "colour: unknown key"},
+      {"^start: .*$", "start: [1, 2", "not valid YAML"},
+  };
+  for (const Corruption& c : cases) {
+    const std::string text = std::regex_replace(good, std::regex(c.pattern, std::regex::multiline), c.replacement);
+    ASSERT_NE(text, good) << c.pattern;
+    {
+      std::ofstream out(path("bad.yaml"));
+      out << text;
+    }
+    try {
+      load_primitive(path("bad.yaml"));
+      ADD_FAILURE() << "no error for " << c.replacement;
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      EXPECT_EQ(message.rfind(path("bad.yaml"), 0), 0u) << message;  // starts with the file
+      EXPECT_NE(message.find(c.message), std::string::npos) << "expected '" << c.message << "' in: " << message;
+    }
+  }
+  EXPECT_THROW(load_primitive(path("does-not-exist.yaml")), Error);
+}
+
+}  // namespace
+}  // namespace aldmp
