@@ -1,1 +1,4 @@
-# (filled in by its issue)
+# The README's C++ example, built with the project (and against an install in the tests).
+add_executable(aldmp_quickstart quickstart.cpp)
+target_link_libraries(aldmp_quickstart PRIVATE aldmp::aldmp)
+aldmp_target_warnings(aldmp_quickstart)

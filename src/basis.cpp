@@ -1,5 +1,6 @@
 #include "aldmp/basis.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -50,28 +51,52 @@ Basis::Basis(Eigen::VectorXd centers, Eigen::VectorXd widths)
                   std::to_string(widths_[i]));
     }
   }
+  decreasing_ = true;
+  for (Eigen::Index i = 1; i < centers_.size(); ++i) decreasing_ = decreasing_ && centers_[i] < centers_[i - 1];
 }
 
 BasisSpan Basis::evaluate(double x, double* phi, double* dphi) const noexcept {
   const int n = size();
   const double* c = centers_.data();
   const double* h = widths_.data();
-  double min_exponent = INFINITY;
-  for (int i = 0; i < n; ++i) {
+  const auto exponent = [&](int i) {
     const double d = x - c[i];
-    const double e = h[i] * d * d;
-    if (e < min_exponent) min_exponent = e;
-  }
+    return h[i] * d * d;
+  };
   BasisSpan span{n, -1};
+  double min_exponent = INFINITY;
+  if (decreasing_) {
+    // Bisection for the first center below x, then the smallest exponent next to it; the
+    // exponents grow away from there, so the span is where they stay within the cut-off.
+    int lo = 0;
+    int hi = n;
+    while (lo < hi) {
+      const int mid = (lo + hi) / 2;
+      if (c[mid] > x) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    int best = std::min(lo, n - 1);
+    if (lo > 0 && exponent(lo - 1) < exponent(best)) best = lo - 1;
+    while (best > 0 && exponent(best - 1) < exponent(best)) --best;
+    while (best + 1 < n && exponent(best + 1) < exponent(best)) ++best;
+    min_exponent = exponent(best);
+    span.first = best;
+    span.last = best;
+    while (span.first > 0 && exponent(span.first - 1) - min_exponent <= kNegligibleExponent) --span.first;
+    while (span.last + 1 < n && exponent(span.last + 1) - min_exponent <= kNegligibleExponent) ++span.last;
+  } else {
+    for (int i = 0; i < n; ++i) min_exponent = std::min(min_exponent, exponent(i));
+    for (int i = 0; i < n; ++i) {
+      if (exponent(i) - min_exponent > kNegligibleExponent) continue;
+      span.first = std::min(span.first, i);
+      span.last = i;
+    }
+  }
   double sum = 0.0;
   double sum_derivative = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double d = x - c[i];
-    const double e = h[i] * d * d - min_exponent;
-    if (e > kNegligibleExponent) continue;
-    if (span.first > i) span.first = i;
-    span.last = i;
-  }
   // Psi_i scaled by exp(min_exponent): the ratios of Eq. (3) are unchanged.
   for (int i = span.first; i <= span.last; ++i) {
     const double d = x - c[i];

@@ -154,7 +154,7 @@ Eigen::VectorXd trapezoid_weights(const Eigen::VectorXd& abscissae) {
 
 // The speed weights of Eq. (25) refined so that the executed profile reproduces the
 // demonstration's timing: Levenberg-Marquardt from the linear solution of Eq. (26) on two kinds
-// of residuals at up to ~1000 demonstration samples,
+// of residuals at a subset of the demonstration's samples,
 //   time:  t_model(s_k) - t_k, with t_model(s) = int_0^s ds / sdot_executed(x(s))   [s]
 //   speed: (sdot_executed(x_k) - ||ydot_k||) T / v_ref                              [s]
 // Eq. (26) alone fits speed residuals, which weigh the slow ends of a rest-to-rest motion
@@ -183,7 +183,7 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
 
   // Quadrature of t_model: midpoint rule on cells of s. At s = L the envelope takes the speed
   // to the floor, so a node there would count 1 / floor.
-  const int cells = std::max(1000, 40 * n);
+  const int cells = std::max(1000, 20 * n);
   const double h = arc.length / cells;
   Eigen::VectorXd cell_phase(cells);
   Eigen::VectorXd cell_envelope(cells);
@@ -194,8 +194,10 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   }
   const Eigen::MatrixXd cell_phi = basis_rows(cell_phase);
 
+  // ~10 residual samples per basis function (at least 300) are plenty for N unknowns and keep
+  // the normal equations (samples x N^2) cheap.
   std::vector<int> picked;
-  const int stride = std::max(1, k_count / 1000);
+  const int stride = std::max(1, k_count / std::max(300, 10 * n));
   for (int k = 0; k < k_count; k += stride) picked.push_back(k);
   if (picked.back() != k_count - 1) picked.push_back(k_count - 1);
   const int r_count = static_cast<int>(picked.size());
@@ -254,9 +256,11 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   double cost = evaluate(weights, true);
   double damping = 1e-3;
   for (int iteration = 0; iteration < 50; ++iteration) {
-    const Eigen::MatrixXd weighted = row_weight.asDiagonal() * jacobian;
-    const Eigen::MatrixXd normal = jacobian.transpose() * weighted;
-    const Eigen::VectorXd gradient = weighted.transpose() * residual;
+    const Eigen::MatrixXd weighted = row_weight.cwiseSqrt().asDiagonal() * jacobian;
+    Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+    normal.selfadjointView<Eigen::Lower>().rankUpdate(weighted.transpose());
+    normal = normal.selfadjointView<Eigen::Lower>();
+    const Eigen::VectorXd gradient = jacobian.transpose() * row_weight.cwiseProduct(residual);
     bool improved = false;
     while (damping < 1e12) {
       Eigen::MatrixXd system = normal;

@@ -9,8 +9,8 @@ namespace aldmp::detail {
 BandedLeastSquares::BandedLeastSquares(int unknowns, int right_hand_sides)
     : n_(unknowns),
       m_(right_hand_sides),
-      r_(Eigen::MatrixXd::Zero(unknowns, unknowns)),
-      qtb_(Eigen::MatrixXd::Zero(unknowns, right_hand_sides)),
+      r_(RowMajor::Zero(unknowns, unknowns)),
+      qtb_(RowMajor::Zero(unknowns, right_hand_sides)),
       row_end_(Eigen::VectorXi::Constant(unknowns, -1)),
       a_(Eigen::VectorXd::Zero(unknowns)),
       b_(right_hand_sides) {}
@@ -33,7 +33,7 @@ void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const
     }
     const double rjj = r_(j, j);
     const double aj = a_[j];
-    const double radius = std::hypot(rjj, aj);
+    const double radius = std::sqrt(rjj * rjj + aj * aj);  // no overflow: |entries| << 1e150
     const double cosine = rjj / radius;
     const double sine = aj / radius;
     const int end = std::max(last, row_end_[j]);
@@ -57,7 +57,7 @@ void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const
 
 Eigen::MatrixXd BandedLeastSquares::solve() const {
   Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> decomposition(r_);
-  return decomposition.solve(qtb_);
+  return decomposition.solve(Eigen::MatrixXd(qtb_));
 }
 
 }  // namespace aldmp::detail

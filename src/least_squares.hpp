@@ -20,8 +20,9 @@ class BandedLeastSquares {
  private:
   int n_;
   int m_;
-  Eigen::MatrixXd r_;    // N x N upper triangular
-  Eigen::MatrixXd qtb_;  // N x m
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor r_;    // N x N upper triangular (rotations walk along rows)
+  RowMajor qtb_;  // N x m
   Eigen::VectorXi row_end_;
   Eigen::VectorXd a_;
   Eigen::VectorXd b_;

@@ -34,13 +34,14 @@ class Basis {
   // sum_i weights_i phi_i over a span evaluated before.
   static double dot(const BasisSpan& span, const double* phi, const double* weights) noexcept;
 
-  bool operator==(const Basis& other) const {
+  bool operator==(const Basis& other) const {  // same functions (decreasing_ is derived)
     return centers_ == other.centers_ && widths_ == other.widths_;
   }
 
  private:
   Eigen::VectorXd centers_;
   Eigen::VectorXd widths_;
+  bool decreasing_ = false;  // centers sorted (the paper's layout): find the span by bisection
 };
 
 }  // namespace aldmp

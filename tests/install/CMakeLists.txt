@@ -1,0 +1,10 @@
+# find_package(aldmp) works on an install; the README example builds against it.
+add_test(NAME install.find_package_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_and_consume.cmake)
+set_tests_properties(install.find_package_consumer PROPERTIES LABELS install TIMEOUT 300)
+add_test(NAME examples.quickstart
+  COMMAND aldmp_quickstart ${PROJECT_SOURCE_DIR}/data/curve2d.csv ${CMAKE_CURRENT_BINARY_DIR}/quickstart.yaml)
+set_tests_properties(examples.quickstart PROPERTIES LABELS examples
+  PASS_REGULAR_EXPRESSION "finished at t = [0-9.]+ s, \\|y - g\\| = [0-9.]+e-0[6-9]")

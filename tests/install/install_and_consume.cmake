@@ -1,0 +1,22 @@
+# Installs the build tree into a scratch prefix, builds examples/consumer against it with
+# find_package(aldmp), and runs the result on a bundled demonstration.
+# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=...
+file(REMOVE_RECURSE "${WORK_DIR}")
+file(MAKE_DIRECTORY "${WORK_DIR}")
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+  set(last_output "${out}" PARENT_SCOPE)
+endfunction()
+run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix" --component Unspecified)
+run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/consumer" -B "${WORK_DIR}/build" -G Ninja
+    -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release)
+run(${CMAKE_COMMAND} --build "${WORK_DIR}/build")
+run("${WORK_DIR}/build/quickstart" "${SOURCE_DIR}/data/curve2d.csv" "${WORK_DIR}/curve2d.yaml")
+if(NOT last_output MATCHES "finished at t = ")
+  message(FATAL_ERROR "unexpected output: ${last_output}")
+endif()
+message(STATUS "consumer ran: ${last_output}")
+file(REMOVE_RECURSE "${WORK_DIR}")
