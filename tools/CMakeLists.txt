@@ -1,1 +1,33 @@
-# (filled in by its issue)
+# aldmp: the shell tool (docs/cli.md). Offline subcommands here; `send` and `echo` (the LCM
+# client, issue 4) come from lcm_client.cpp when ALDMP_BUILD_LCM is ON and that file exists.
+add_executable(aldmp_cli
+  main.cpp
+  cli_args.cpp
+  cli_common.cpp
+  fit_command.cpp
+  features_command.cpp
+  rollout_command.cpp
+  inspect_command.cpp
+  plot_command.cpp
+)
+set_target_properties(aldmp_cli PROPERTIES OUTPUT_NAME aldmp)
+target_link_libraries(aldmp_cli PRIVATE aldmp::aldmp Threads::Threads)
+target_compile_definitions(aldmp_cli PRIVATE
+  ALDMP_VERSION="${PROJECT_VERSION}"
+  # `aldmp plot` runs the drawing script with the project venv's Python (env ALDMP_PYTHON wins).
+  ALDMP_DEFAULT_PYTHON="${PROJECT_SOURCE_DIR}/.venv/bin/python"
+  ALDMP_SOURCE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/aldmp_plot.py"
+  ALDMP_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/aldmp/aldmp_plot.py")
+aldmp_target_warnings(aldmp_cli)
+
+if(ALDMP_BUILD_LCM AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lcm_client.cpp)
+  target_sources(aldmp_cli PRIVATE lcm_client.cpp)
+  target_link_libraries(aldmp_cli PRIVATE aldmp_lcmtypes lcm)
+  target_compile_definitions(aldmp_cli PRIVATE ALDMP_HAVE_LCM_CLIENT=1)
+endif()
+
+# The installed binary finds libaldmp (and the venv's liblcm) through its install RPATH.
+set_target_properties(aldmp_cli PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS aldmp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES aldmp_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/aldmp)

@@ -1,0 +1,530 @@
+// End-to-end tests of the `aldmp` program: the real binary, spawned in a fresh folder per
+// test, its exit code, stdout, stderr and files checked.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "aldmp/primitive_io.hpp"
+#include "aldmp/rollout.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kData = ALDMP_DATA_DIR;
+
+struct Result {
+  int code = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const fs::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream buffer;
+  buffer << file.rdbuf();
+  return buffer.str();
+}
+
+std::vector<std::string> split(const std::string& text, char separator) {
+  std::vector<std::string> items;
+  std::string item;
+  std::istringstream stream(text);
+  while (std::getline(stream, item, separator)) items.push_back(item);
+  return items;
+}
+
+std::vector<std::vector<double>> read_table(const fs::path& path, std::string* header) {
+  std::istringstream lines(slurp(path));
+  std::string line;
+  std::getline(lines, *header);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(lines, line)) {
+    std::vector<double> row;
+    for (const auto& cell : split(line, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "aldmp-cli-test.XXXXXX").string();
+    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
+    root_ = pattern;
+    work_ = root_ / "work";
+    fs::create_directory(work_);
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(root_, ignored);
+  }
+
+  fs::path at(const std::string& name) const { return work_ / name; }
+  std::string file(const std::string& name) const { return at(name).string(); }
+
+  void write(const std::string& name, const std::string& contents) const {
+    std::ofstream(at(name), std::ios::binary) << contents;
+  }
+
+  // The names in the work folder (to check that nothing else was left behind).
+  std::set<std::string> listing() const {
+    std::set<std::string> names;
+    for (const auto& entry : fs::directory_iterator(work_)) {
+      names.insert(entry.path().filename().string());
+    }
+    return names;
+  }
+
+  // Runs the aldmp binary in the work folder; `environment` entries ("NAME=value") are added to ours.
+  Result run(const std::vector<std::string>& arguments,
+             const std::vector<std::string>& environment = {}) const {
+    std::vector<std::string> words = {ALDMP_CLI};
+    words.insert(words.end(), arguments.begin(), arguments.end());
+    std::vector<char*> argv;
+    for (auto& word : words) argv.push_back(word.data());
+    argv.push_back(nullptr);
+    std::vector<std::string> variables = environment;
+    for (char** entry = environ; *entry != nullptr; ++entry) variables.emplace_back(*entry);
+    std::vector<char*> envp;
+    for (auto& variable : variables) envp.push_back(variable.data());
+    envp.push_back(nullptr);
+
+    const std::string out = (root_ / "stdout.txt").string();
+    const std::string err = (root_ / "stderr.txt").string();
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    // Relative paths in the arguments are in the work folder.
+    posix_spawn_file_actions_addchdir_np(&actions, work_.c_str());
+    pid_t child = 0;
+    Result result;
+    const int spawned = ::posix_spawn(&child, argv[0], &actions, nullptr, argv.data(), envp.data());
+    posix_spawn_file_actions_destroy(&actions);
+    if (spawned != 0) {
+      ADD_FAILURE() << "cannot spawn " << argv[0];
+      return result;
+    }
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    result.out = slurp(out);
+    result.err = slurp(err);
+    return result;
+  }
+
+  fs::path root_;
+  fs::path work_;
+};
+
+// The number after `key` in `text` (e.g. the percentage in "spatial 1e-05 (0.0006% of L)").
+double number_after(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  if (at == std::string::npos) return NAN;
+  return std::strtod(text.c_str() + at + key.size(), nullptr);
+}
+
+TEST_F(Cli, FitWritesALoadablePrimitiveAndSummarizesTheReproduction) {
+  const Result r = run({"fit", kData + "/curve2d.csv", "-o", file("curve2d.yaml")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_NE(r.out.find("al-dmp, 2001 samples, 2 dofs, N = 30"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("T = 2 s"), std::string::npos) << r.out;
+  // A clean synthetic demonstration: reproduced within 0.1 % of L in space, 1 % in time.
+  const double spatial_percent = number_after(r.out, "spatial ");
+  EXPECT_GT(spatial_percent, 0.0);
+  EXPECT_LT(number_after(r.out.substr(r.out.find("spatial")), "("), 0.1) << r.out;
+  EXPECT_LT(number_after(r.out.substr(r.out.find("temporal")), "("), 1.0) << r.out;
+
+  const aldmp::Primitive primitive = aldmp::load_primitive(file("curve2d.yaml"));
+  EXPECT_EQ(primitive.name(), "curve2d");
+  EXPECT_EQ(primitive.kind(), aldmp::Kind::kAlDmp);
+  EXPECT_EQ(primitive.dofs(), 2);
+  EXPECT_EQ(primitive.basis_count(), 30);
+  EXPECT_EQ(listing(), std::set<std::string>{"curve2d.yaml"});  // no temporary left
+}
+
+TEST_F(Cli, FitOptionsReachThePrimitive) {
+  const Result r = run({"fit", kData + "/viapoint3d.csv", "-o", file("v.yaml"), "--kind", "dmp",
+                        "--basis=12", "--alpha-z", "40", "--beta-z", "10", "--alpha-x", "3",
+                        "--name", "via", "--no-assess"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("RMS"), std::string::npos) << "--no-assess still assessed: " << r.out;
+  const aldmp::Primitive primitive = aldmp::load_primitive(file("v.yaml"));
+  EXPECT_EQ(primitive.kind(), aldmp::Kind::kDmp);
+  EXPECT_EQ(primitive.basis_count(), 12);
+  EXPECT_EQ(primitive.name(), "via");
+  EXPECT_EQ(primitive.gains(), (aldmp::Gains{40.0, 10.0, 3.0}));
+
+  const Result picked = run({"fit", kData + "/viapoint3d.csv", "-o", file("xz.yaml"),
+                             "--columns", "x,z", "--metric", "1,4", "--smooth", "0.02", "-q"});
+  ASSERT_EQ(picked.code, 0) << picked.err;
+  EXPECT_EQ(picked.out, "");
+  const aldmp::Primitive xz = aldmp::load_primitive(file("xz.yaml"));
+  EXPECT_EQ(xz.dofs(), 2);
+  EXPECT_EQ(xz.data().metric, Eigen::Vector2d(1.0, 4.0));
+}
+
+TEST_F(Cli, FitReadsOtherCsvLayouts) {
+  // Time in milliseconds in the last column.
+  std::string csv = "# a comment\nx,y,stamp_ms\n";
+  for (int k = 0; k <= 100; ++k) {
+    const double u = k / 100.0;
+    csv += std::to_string(u) + "," + std::to_string(u * u) + "," + std::to_string(10 * k) + "\n";
+  }
+  write("ms.csv", csv);
+  const Result r = run({"fit", file("ms.csv"), "-o", file("ms.yaml"), "--time-column", "2",
+                        "--time-scale", "1e-3", "--no-assess"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const aldmp::Primitive primitive = aldmp::load_primitive(file("ms.yaml"));
+  EXPECT_EQ(primitive.dofs(), 2);
+  EXPECT_NEAR(primitive.duration(), 1.0, 1e-12);
+}
+
+TEST_F(Cli, RolloutWritesTheStepperSetpointsAndReachesTheGoal) {
+  ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"rollout", file("p.yaml"), "-o", file("run.csv")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("finished"), std::string::npos) << r.out;
+  std::string header;
+  const auto rows = read_table(at("run.csv"), &header);
+  EXPECT_EQ(header, "t,phase,s,sdot,pos_1,pos_2,vel_1,vel_2,acc_1,acc_2");
+  ASSERT_GT(rows.size(), 2000u);
+  for (const auto& row : rows) ASSERT_EQ(row.size(), 10u);
+
+  const aldmp::Primitive primitive = aldmp::load_primitive(file("p.yaml"));
+  const double length = primitive.length();
+  EXPECT_DOUBLE_EQ(rows[0][0], 0.0);
+  EXPECT_DOUBLE_EQ(rows[0][4], primitive.data().start[0]);
+  EXPECT_NEAR(rows[1][0], 1e-3, 1e-15);  // 1 kHz
+  const auto& last = rows.back();
+  EXPECT_LT(std::hypot(last[4] - primitive.data().goal[0], last[5] - primitive.data().goal[1]),
+            1e-3 * length);
+
+  // The same numbers as the library's rollout (17 digits read back exactly).
+  const aldmp::Trajectory reference = aldmp::rollout(primitive);
+  ASSERT_EQ(static_cast<int>(rows.size()), reference.samples());
+  const int k = reference.samples() / 2;
+  EXPECT_EQ(rows[k][1], reference.phase[k]);
+  EXPECT_EQ(rows[k][5], reference.position(k, 1));
+  EXPECT_EQ(rows[k][7], reference.velocity(k, 1));
+  EXPECT_EQ(rows[k][9], reference.acceleration(k, 1));
+}
+
+TEST_F(Cli, RolloutTakesANewGoalRateAndSpeed) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_slow.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"rollout", file("p.yaml"), "-o", file("run.csv"), "--rate", "500",
+                        "--goal", "-2.5,1.5", "--speed-scale", "2", "--integrator", "cvode"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string header;
+  const auto rows = read_table(at("run.csv"), &header);
+  ASSERT_GT(rows.size(), 10u);
+  EXPECT_NEAR(rows[1][0], 2e-3, 1e-15);  // 500 Hz
+  const double length = aldmp::load_primitive(file("p.yaml")).length();
+  EXPECT_LT(std::hypot(rows.back()[4] + 2.5, rows.back()[5] - 1.5), 1e-3 * length);
+  // Twice the speed: the demonstrated path (T = 1.06 s) ends well before T.
+  EXPECT_LT(number_after(r.out, "path end at t = "), 0.75) << r.out;
+}
+
+TEST_F(Cli, FeaturesAreTheYamlWeightsOneRowPerPrimitive) {
+  const Result fitted = run({"fit", kData + "/fig1_slow.csv", kData + "/fig1_fast.csv",
+                             kData + "/pause2d.csv", "--out-dir", file("prims"), "--basis", "20"});
+  ASSERT_EQ(fitted.code, 0) << fitted.err;
+  const std::vector<std::string> names = {"fig1_slow", "fig1_fast", "pause2d"};
+  std::vector<std::string> inputs = {"features"};
+  for (const auto& name : names) inputs.push_back(file("prims/" + name + ".yaml"));
+  inputs.insert(inputs.end(), {"-o", file("features.csv")});
+  const Result r = run(inputs);
+  ASSERT_EQ(r.code, 0) << r.err;
+
+  std::istringstream lines(slurp(at("features.csv")));
+  std::string line;
+  std::getline(lines, line);
+  const auto header = split(line, ',');
+  ASSERT_EQ(header.size(), 1u + 2 * 20);
+  EXPECT_EQ(header[0], "name");
+  EXPECT_EQ(header[1], "w_1_1");
+  EXPECT_EQ(header[20], "w_1_20");
+  EXPECT_EQ(header[21], "w_2_1");
+  std::size_t row = 0;
+  for (; std::getline(lines, line); ++row) {
+    ASSERT_LT(row, names.size());
+    const auto cells = split(line, ',');
+    ASSERT_EQ(cells.size(), header.size());
+    EXPECT_EQ(cells[0], names[row]);
+    const aldmp::Primitive p = aldmp::load_primitive(file("prims/" + names[row] + ".yaml"));
+    for (int j = 0; j < 2; ++j) {
+      for (int i = 0; i < 20; ++i) {
+        EXPECT_EQ(std::strtod(cells[1 + 20 * j + i].c_str(), nullptr), p.data().weights(j, i))
+            << names[row] << " w_" << j + 1 << "_" << i + 1;
+      }
+    }
+  }
+  EXPECT_EQ(row, names.size());
+}
+
+TEST_F(Cli, FeaturesRejectPrimitivesOfAnotherShape) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("a.yaml"), "--no-assess"}).code, 0);
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess",
+                 "--basis", "25"}).code, 0);
+  const Result r = run({"features", file("a.yaml"), file("b.yaml"), "-o", file("f.csv")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err.rfind("aldmp features: " + file("b.yaml") + ": 2 dofs and 25 basis", 0), 0u)
+      << r.err;
+  EXPECT_EQ(listing(), (std::set<std::string>{"a.yaml", "b.yaml"}));
+}
+
+TEST_F(Cli, InspectSummarizesAValidFileAndRejectsAnInvalidOne) {
+  ASSERT_EQ(run({"fit", kData + "/arm7.csv", "-o", file("arm.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"inspect", file("arm.yaml")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* expected : {"name:      arm7", "kind:      al-dmp", "dofs:      7",
+                               "N = 30", "alpha_z = 48", "scaling:   fixed", "T = 3 s"}) {
+    EXPECT_NE(r.out.find(expected), std::string::npos) << expected << " not in\n" << r.out;
+  }
+  std::string text = slurp(at("arm.yaml"));
+  const auto gain = text.find("alpha_z: 48");
+  ASSERT_NE(gain, std::string::npos);
+  write("bad.yaml", text.replace(gain, 11, "alpha_z: -4"));
+  const Result bad = run({"inspect", file("bad.yaml")});
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("bad.yaml"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("alpha_z"), std::string::npos) << bad.err;
+  EXPECT_EQ(bad.out, "");
+}
+
+TEST_F(Cli, PlotWritesAPng) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"plot", kData + "/fig1_fast.csv", file("p.yaml"), "-o", file("fig.png")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string png = slurp(at("fig.png"));
+  ASSERT_GT(png.size(), 10000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(listing(), (std::set<std::string>{"p.yaml", "fig.png"}));
+}
+
+TEST_F(Cli, PlotFailureLeavesNoFigure) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"plot", kData + "/fig1_fast.csv", file("p.yaml"), "-o", file("fig.png")},
+                       {"ALDMP_PYTHON=/bin/false"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("aldmp plot: '/bin/false"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(), std::set<std::string>{"p.yaml"});
+  const Result wrong = run({"plot", kData + "/arm7.csv", file("p.yaml"), "-o", file("fig.png")});
+  EXPECT_EQ(wrong.code, 1);
+  EXPECT_NE(wrong.err.find("7 degrees of freedom"), std::string::npos) << wrong.err;
+}
+
+// Bad demonstrations: exit 1, one line naming the file, line and column, no output.
+struct BadInput {
+  const char* label;
+  const char* csv;    // nullptr: the file does not exist
+  const char* where;  // right after "aldmp fit: <path>": ":line: column N (name)" or ":"
+  const char* what;   // in the rest of the message
+};
+
+void PrintTo(const BadInput& bad, std::ostream* out) { *out << bad.label; }
+
+class CliBadInput : public Cli, public ::testing::WithParamInterface<BadInput> {};
+
+TEST_P(CliBadInput, FitFailsWithFileLineAndColumnAndWritesNothing) {
+  const BadInput& bad = GetParam();
+  if (bad.csv) write("demo.csv", bad.csv);
+  write("old.yaml", "untouched");
+  const std::set<std::string> before = listing();
+  const Result r = run({"fit", file("demo.csv"), "-o", file("out.yaml")});
+  EXPECT_EQ(r.code, 1) << r.err;
+  const std::string prefix = "aldmp fit: " + file("demo.csv") + bad.where;
+  EXPECT_EQ(r.err.rfind(prefix, 0), 0u) << r.err << "does not start with " << prefix;
+  EXPECT_NE(r.err.find(bad.what, prefix.size()), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(listing(), before);
+
+  // Over an existing file: the old contents stay.
+  const Result over = run({"fit", file("demo.csv"), "-o", file("old.yaml")});
+  EXPECT_EQ(over.code, 1);
+  EXPECT_EQ(slurp(at("old.yaml")), "untouched");
+  EXPECT_EQ(listing(), before);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Csv, CliBadInput,
+    ::testing::Values(
+        BadInput{"missing", nullptr, ": cannot open", "No such file or directory"},
+        BadInput{"empty", "# only a comment\n\n", ":", "no header row"},
+        BadInput{"no_header", "0,1,2\n0.1,1,2\n0.2,1,2\n0.3,1,3\n", ":1:", "header"},
+        BadInput{"non_numeric", "t,a,b\n0,0,0\n0.1,x,1\n0.2,1,2\n", ":3: column 2 (a)",
+                 "'x' is not a number"},
+        BadInput{"nan", "t,a,b\n# c\n0,0,0\n0.1,0.5,1\n0.2,nan,2\n0.3,1,3\n",
+                 ":5: column 2 (a)", "'nan' is not finite"},
+        BadInput{"time_not_increasing", "t,a,b\n0,0,0\n0.1,1,1\n0.1,2,2\n0.3,3,3\n",
+                 ":4: column 1 (t)", "does not increase"},
+        BadInput{"too_few_rows", "t,a,b\n0,0,0\n0.1,1,1\n", ":", "at least 3"},
+        BadInput{"ragged", "t,a,b\n0,0,0\n0.1,1,1\n0.2,2\n0.3,3,3\n", ":4:",
+                 "2 columns, the header has 3"},
+        BadInput{"not_moving", "t,a,b\n0,1,1\n0.1,1,1\n0.2,1,1\n", ":",
+                 "the demonstration does not move"}),
+    [](const ::testing::TestParamInfo<BadInput>& case_info) {
+      return std::string(case_info.param.label);
+    });
+
+TEST_F(Cli, FitIntoAMissingFolderLeavesNothing) {
+  const Result r = run({"fit", kData + "/fig1_fast.csv", "-o", file("no/such/dir/p.yaml")});
+  EXPECT_EQ(r.code, 1);
+  // The input is named too: the library's message names only the output.
+  EXPECT_EQ(r.err.rfind("aldmp fit: " + kData + "/fig1_fast.csv: " + file("no/such/dir/p.yaml") +
+                            ": cannot create",
+                        0),
+            0u)
+      << r.err;
+  EXPECT_TRUE(listing().empty());
+}
+
+TEST_F(Cli, BatchWritesTheGoodFilesAndNamesTheBrokenOne) {
+  write("broken.csv", "t,a,b\n0,0,0\n0.1,1,1\n0.2,oops,2\n0.3,3,3\n");
+  const std::vector<std::string> good = {"fig1_fast", "viapoint3d", "pause2d", "curve2d"};
+  std::vector<std::string> args = {"fit"};
+  for (const auto& name : good) args.push_back(kData + "/" + name + ".csv");
+  args.insert(args.begin() + 3, file("broken.csv"));
+  args.insert(args.end(), {"--out-dir", file("out"), "--jobs", "2"});
+  const Result r = run(args);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("aldmp fit: " + file("broken.csv") + ":4: column 2 (a): 'oops'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("1 of 5 files failed: " + file("broken.csv")), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("fitted 4 of 5 files"), std::string::npos) << r.out;
+  std::set<std::string> written;
+  for (const auto& entry : fs::directory_iterator(at("out"))) {
+    written.insert(entry.path().filename().string());
+  }
+  EXPECT_EQ(written, (std::set<std::string>{"fig1_fast.yaml", "viapoint3d.yaml", "pause2d.yaml",
+                                            "curve2d.yaml"}));
+  // A batch fits exactly what a single call fits.
+  ASSERT_EQ(run({"fit", kData + "/pause2d.csv", "-o", file("single.yaml"), "-q"}).code, 0);
+  EXPECT_EQ(slurp(at("out/pause2d.yaml")), slurp(at("single.yaml")));
+}
+
+TEST_F(Cli, QuietBatchOnAPipePrintsNothingAndVerbosePrintsEveryFile) {
+  const Result quiet = run({"fit", kData + "/fig1_fast.csv", kData + "/fig1_slow.csv",
+                            "--out-dir", file("out"), "-q"});
+  EXPECT_EQ(quiet.code, 0) << quiet.err;
+  EXPECT_EQ(quiet.out, "");
+  EXPECT_EQ(quiet.err, "");  // no progress bar: stderr is not a terminal
+  const Result verbose = run({"fit", kData + "/fig1_fast.csv", kData + "/fig1_slow.csv",
+                              "--out-dir", file("out"), "-v", "--assess"});
+  EXPECT_EQ(verbose.code, 0) << verbose.err;
+  EXPECT_NE(verbose.out.find("fig1_fast.yaml: al-dmp, 535 samples"), std::string::npos);
+  EXPECT_NE(verbose.out.find("fig1_slow.yaml: al-dmp, 1059 samples"), std::string::npos);
+  EXPECT_NE(verbose.out.find("largest spatial RMS error"), std::string::npos) << verbose.out;
+  EXPECT_EQ(verbose.err, "");
+}
+
+struct Usage {
+  const char* label;
+  std::vector<std::string> args;
+  const char* expected;  // in stderr
+};
+
+void PrintTo(const Usage& usage, std::ostream* out) { *out << usage.label; }
+
+class CliUsage : public Cli, public ::testing::WithParamInterface<Usage> {};
+
+TEST_P(CliUsage, ExitsTwoWithTheReason) {
+  std::vector<std::string> args;
+  for (const auto& word : GetParam().args) {
+    args.push_back(word.rfind("@", 0) == 0 ? kData + "/" + word.substr(1) : word);
+  }
+  const Result r = run(args);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(GetParam().expected), std::string::npos) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_TRUE(listing().empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Args, CliUsage,
+    ::testing::Values(
+        Usage{"no_command", {}, "usage: aldmp <command>"},
+        Usage{"unknown_command", {"frobnicate"}, "aldmp: unknown command 'frobnicate'"},
+        Usage{"unknown_option", {"fit", "@curve2d.csv", "-o", "x.yaml", "--bases", "3"},
+              "aldmp fit: unknown option '--bases'"},
+        Usage{"no_output", {"fit", "@curve2d.csv"}, "no output: give -o PRIM.yaml"},
+        Usage{"no_input", {"fit", "-o", "x.yaml"}, "expected at least 1 input"},
+        Usage{"missing_value", {"fit", "@curve2d.csv", "-o"}, "option --output needs a value"},
+        Usage{"two_inputs_one_output", {"fit", "@curve2d.csv", "@arm7.csv", "-o", "x.yaml"},
+              "-o takes one input, got 2"},
+        Usage{"both_outputs", {"fit", "@curve2d.csv", "-o", "x.yaml", "--out-dir", "d"},
+              "either -o FILE or --out-dir DIR"},
+        Usage{"same_stem", {"fit", "@curve2d.csv", "@../data/curve2d.csv", "--out-dir", "d"},
+              "would both write d/curve2d.yaml"},
+        Usage{"bad_integer", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "ten"},
+              "option --basis: 'ten' is not an integer"},
+        Usage{"small_basis", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "1"},
+              "option --basis: '1' is not an integer in [2, 1000000]"},
+        Usage{"bad_kind", {"fit", "@curve2d.csv", "-o", "x.yaml", "--kind", "promp"},
+              "option --kind: 'promp' is not al-dmp or dmp"},
+        Usage{"bad_scaling", {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
+              "option --scaling: 'auto' is not fixed or goal-offset"},
+        Usage{"negative_gain", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "-1"},
+              "option --alpha-z: must be positive, got '-1'"},
+        Usage{"bad_list", {"fit", "@curve2d.csv", "-o", "x.yaml", "--metric", "1,x"},
+              "option --metric: item 2 'x' of '1,x' is not a finite number"},
+        Usage{"flag_with_value", {"fit", "@curve2d.csv", "-o", "x.yaml", "--quiet=yes"},
+              "option --quiet takes no value"},
+        Usage{"jobs_zero", {"fit", "@curve2d.csv", "--out-dir", "d", "--jobs", "0"},
+              "option --jobs: '0' is not an integer in [1, 1000000]"},
+        Usage{"name_in_batch", {"fit", "@curve2d.csv", "@arm7.csv", "--out-dir", "d", "--name", "n"},
+              "option --name needs a single input"},
+        Usage{"rollout_rate", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "0"},
+              "option --rate: must be positive, got '0'"},
+        Usage{"rollout_integrator", {"rollout", "@x.yaml", "-o", "r.csv", "--integrator", "rk4"},
+              "option --integrator: 'rk4' is not erk or cvode"},
+        Usage{"inspect_two", {"inspect", "a.yaml", "b.yaml"}, "expected 1 input file(s), got 2"},
+        Usage{"plot_one", {"plot", "@curve2d.csv", "-o", "f.png"}, "expected at least 2 input"},
+        Usage{"features_no_output", {"features", "a.yaml"}, "no output: give -o FEATURES.csv"}),
+    [](const ::testing::TestParamInfo<Usage>& case_info) { return std::string(case_info.param.label); });
+
+TEST_F(Cli, EveryCommandHasHelp) {
+  const Result top = run({"--help"});
+  EXPECT_EQ(top.code, 0);
+  for (const char* command : {"fit", "features", "rollout", "inspect", "plot"}) {
+    EXPECT_NE(top.out.find(std::string("  ") + command + " "), std::string::npos) << command;
+    const Result r = run({command, "--help"});
+    EXPECT_EQ(r.code, 0) << command;
+    EXPECT_EQ(r.out.rfind(std::string("usage: aldmp ") + command, 0), 0u) << r.out;
+    EXPECT_NE(r.out.find("-h, --help"), std::string::npos) << r.out;
+  }
+}
+
+TEST_F(Cli, RolloutRejectsAGoalOfTheWrongSize) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--goal", "1,2,3"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("goal has 3 values, the primitive has 2 degrees of freedom"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(listing(), std::set<std::string>{"p.yaml"});
+}
+
+}  // namespace

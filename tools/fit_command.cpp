@@ -1,0 +1,313 @@
+// aldmp fit: demonstrations (CSV) to primitive files (YAML), one file or a batch in parallel.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "aldmp/error.hpp"
+#include "aldmp/fit.hpp"
+#include "aldmp/primitive_io.hpp"
+#include "aldmp/rollout.hpp"
+#include "cli_common.hpp"
+#include "commands.hpp"
+
+namespace aldmp::cli {
+namespace {
+
+struct FitJob {
+  std::string input;
+  std::string output;
+};
+
+struct FitOutcome {
+  bool ok = false;
+  std::string summary;  // the one-line summary, or the error message
+  std::optional<Reproduction> reproduction;
+};
+
+struct FitSettings {
+  FitOptions fit;
+  CsvOptions csv;
+  bool assess = false;
+};
+
+std::string percent_of(double value, double length) {
+  return length > 0.0 ? short_number(100.0 * value / length, 3) + "% of L" : "L = 0";
+}
+
+FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
+  const Demonstration demo = read_csv(job.input, settings.csv);
+  FitOptions options = settings.fit;
+  if (options.name.empty()) options.name = file_stem(job.input);
+  const Primitive primitive = fit(demo, options);
+  FitOutcome outcome;
+  const double length = polyline_length(demo);
+  std::string summary = job.input + " -> " + job.output + ": " +
+                        std::string(to_string(primitive.kind())) + ", " +
+                        std::to_string(demo.samples()) + " samples, " +
+                        std::to_string(demo.dofs()) + " dofs, N = " +
+                        std::to_string(primitive.basis_count()) + ", L = " +
+                        short_number(length) + ", T = " + short_number(primitive.duration()) +
+                        " s";
+  if (settings.assess) {
+    const Reproduction r = assess(primitive, demo);
+    summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
+               percent_of(r.spatial_rms, length) + "), temporal " +
+               short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";
+    outcome.reproduction = r;
+  }
+  save_primitive(primitive, job.output);  // last: a failure above leaves no file
+  outcome.ok = true;
+  outcome.summary = std::move(summary);
+  return outcome;
+}
+
+// Library messages name the file they are about; add the input's name where one does not.
+std::string with_input(const std::string& input, const std::string& message) {
+  return message.find(input) == std::string::npos ? input + ": " + message : message;
+}
+
+FitOutcome fit_guarded(const FitJob& job, const FitSettings& settings) {
+  // Workers cannot let exceptions escape their thread; every file's failure is reported.
+  try {
+    return fit_one(job, settings);
+  } catch (const std::exception& e) {
+    FitOutcome failed;
+    failed.summary = with_input(job.input, e.what());
+    return failed;
+  }
+}
+
+class ProgressBar {
+ public:
+  explicit ProgressBar(int total) : total_(total) {}
+  void draw(int done, int failed) const {
+    constexpr int kWidth = 40;
+    const int filled = total_ > 0 ? done * kWidth / total_ : kWidth;
+    std::string line = "\r[" + std::string(filled, '#') + std::string(kWidth - filled, '.') +
+                       "] " + std::to_string(done) + "/" + std::to_string(total_);
+    if (failed > 0) line += ", " + std::to_string(failed) + " failed";
+    std::fputs(line.c_str(), stderr);
+    std::fflush(stderr);
+  }
+  static void clear() {
+    std::fputs("\r\033[K", stderr);
+    std::fflush(stderr);
+  }
+
+ private:
+  int total_;
+};
+
+std::vector<FitOutcome> run_jobs(const std::vector<FitJob>& jobs, const FitSettings& settings,
+                                 int threads, bool progress) {
+  std::vector<FitOutcome> outcomes(jobs.size());
+  if (threads <= 1 && !progress) {
+    for (std::size_t i = 0; i < jobs.size(); ++i) outcomes[i] = fit_guarded(jobs[i], settings);
+    return outcomes;
+  }
+  std::atomic<std::size_t> next{0};
+  std::mutex mutex;
+  std::condition_variable changed;
+  int done = 0;
+  int failed = 0;
+  const auto work = [&] {
+    for (std::size_t i = next++; i < jobs.size(); i = next++) {
+      FitOutcome outcome = fit_guarded(jobs[i], settings);
+      const std::lock_guard<std::mutex> lock(mutex);
+      ++done;
+      failed += outcome.ok ? 0 : 1;
+      outcomes[i] = std::move(outcome);
+      changed.notify_one();
+    }
+  };
+  std::vector<std::thread> workers;
+  const int count = std::max(1, std::min<int>(threads, static_cast<int>(jobs.size())));
+  workers.reserve(static_cast<std::size_t>(count));
+  for (int w = 0; w < count; ++w) workers.emplace_back(work);
+  if (progress) {
+    const ProgressBar bar(static_cast<int>(jobs.size()));
+    std::unique_lock<std::mutex> lock(mutex);
+    while (done < static_cast<int>(jobs.size())) {
+      bar.draw(done, failed);
+      changed.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    lock.unlock();
+    ProgressBar::clear();
+  }
+  for (auto& worker : workers) worker.join();
+  return outcomes;
+}
+
+FitSettings settings_from(const Arguments& args, bool batch) {
+  FitSettings settings;
+  FitOptions& fit = settings.fit;
+  if (const auto kind = args.text("--kind")) {
+    const auto parsed = parse_kind(*kind);
+    if (!parsed) throw UsageError("option --kind: '" + *kind + "' is not al-dmp or dmp");
+    fit.kind = *parsed;
+  }
+  if (const auto basis = args.integer("--basis", 2)) fit.basis_count = *basis;
+  using Range = Arguments::Range;
+  if (const auto value = args.real("--alpha-z", Range::kPositive)) fit.gains.alpha_z = *value;
+  if (const auto value = args.real("--beta-z", Range::kPositive)) fit.gains.beta_z = *value;
+  if (const auto value = args.real("--alpha-x", Range::kPositive)) fit.gains.alpha_x = *value;
+  if (const auto value = args.real("--min-arc-step", Range::kPositive)) fit.min_arc_step = *value;
+  if (const auto scaling = args.text("--scaling")) {
+    const auto parsed = parse_scaling(*scaling);
+    if (!parsed) {
+      throw UsageError("option --scaling: '" + *scaling + "' is not fixed or goal-offset");
+    }
+    fit.scaling = *parsed;
+  }
+  if (const auto sigma = args.real("--smooth", Range::kNonNegative)) fit.smoothing = *sigma;
+  if (const auto metric = args.reals("--metric")) fit.metric = *metric;
+  if (const auto name = args.text("--name")) {
+    if (batch) throw UsageError("option --name needs a single input (names default to the stems)");
+    fit.name = *name;
+  }
+  settings.csv = csv_options(args);
+  if (args.has("--assess") && args.has("--no-assess")) {
+    throw UsageError("options --assess and --no-assess exclude each other");
+  }
+  settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
+  return settings;
+}
+
+std::vector<FitJob> jobs_from(const Arguments& args) {
+  const std::vector<std::string>& inputs = args.positional();
+  const auto output = args.text("--output");
+  const auto folder = args.text("--out-dir");
+  if (output && folder) throw UsageError("give either -o FILE or --out-dir DIR, not both");
+  if (!output && !folder) throw UsageError("no output: give -o PRIM.yaml or --out-dir DIR");
+  if (output) {
+    if (inputs.size() != 1) {
+      throw UsageError("-o takes one input, got " + std::to_string(inputs.size()) +
+                       " (use --out-dir DIR for several)");
+    }
+    return {{inputs.front(), *output}};
+  }
+  std::vector<FitJob> jobs;
+  std::map<std::string, std::string> claimed;  // output -> input
+  const std::string prefix = folder->empty() || folder->back() == '/' ? *folder : *folder + "/";
+  for (const auto& input : inputs) {
+    std::string target = prefix + file_stem(input) + ".yaml";
+    const auto [it, fresh] = claimed.emplace(target, input);
+    if (!fresh) {
+      throw UsageError("inputs '" + it->second + "' and '" + input + "' would both write " +
+                       target);
+    }
+    jobs.push_back({input, std::move(target)});
+  }
+  return jobs;
+}
+
+}  // namespace
+
+const CommandSpec& fit_command() {
+  static const CommandSpec spec = [] {
+    const Gains gains;
+    CommandSpec c;
+    c.name = "fit";
+    c.synopsis = "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]";
+    c.summary = "Fit a primitive to each demonstration (CSV) and write it as YAML.";
+    c.details =
+        "One input: prints a summary (samples, dofs, path length L, duration T and the RMS\n"
+        "reproduction error, spatial and temporal, of a rollout at 1 kHz). Several inputs\n"
+        "(--out-dir): fits in parallel, writes DIR/<stem>.yaml per input, reports every failed\n"
+        "file by name and exits 1 if any failed; the others are still written. Output files are\n"
+        "written atomically: a failure never leaves a partial file.";
+    c.options = {
+        {"--output", "-o", "PRIM.yaml", "output file (one input)"},
+        {"--out-dir", "", "DIR", "output folder for DIR/<stem>.yaml per input (made if missing)"},
+        {"--kind", "", "al-dmp|dmp", "arc-length DMP or standard DMP (default al-dmp)"},
+        {"--basis", "", "N", "number of basis functions (default 30)"},
+        {"--alpha-z", "", "A", "gain alpha_z (default " + short_number(gains.alpha_z) + ")"},
+        {"--beta-z", "", "B", "gain beta_z (default " + short_number(gains.beta_z) + ")"},
+        {"--alpha-x", "", "A", "phase gain alpha_x (default " + short_number(gains.alpha_x) + ")"},
+        {"--min-arc-step", "", "DELTA", "smallest arc-length step of derivatives (default 1e-3 L)"},
+        {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
+        {"--smooth", "", "SIGMA", "Gaussian smoothing in time [s] before fitting (default 0: off)"},
+        {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
+        {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
+        {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
+        {"--assess", "", "", "roll out and report the RMS errors (default for one input)"},
+        {"--no-assess", "", "", "skip the rollout (default for several inputs)"},
+        {"--verbose", "-v", "", "several inputs: a summary line per file"},
+        {"--quiet", "-q", "", "print nothing on stdout (errors still go to stderr)"},
+    };
+    append(c.options, csv_option_specs());
+    c.min_positional = 1;
+    return c;
+  }();
+  return spec;
+}
+
+int run_fit(const Arguments& args) {
+  const std::vector<FitJob> jobs = jobs_from(args);
+  const bool batch = args.has("--out-dir");
+  const FitSettings settings = settings_from(args, batch);
+  const int hardware = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = args.integer("--jobs", 1).value_or(hardware);
+  const bool quiet = args.has("--quiet");
+  const bool verbose = args.has("--verbose") || !batch;
+  if (batch) {
+    std::error_code error;
+    std::filesystem::create_directories(*args.text("--out-dir"), error);
+    if (error) {
+      throw Error(*args.text("--out-dir") + ": cannot create the output folder (" +
+                  error.message() + ")");
+    }
+  }
+  const bool progress = batch && !quiet && jobs.size() > 1 && ::isatty(STDERR_FILENO) == 1;
+  const std::vector<FitOutcome> outcomes = run_jobs(jobs, settings, threads, progress);
+
+  std::vector<std::string> failed;
+  // The worst relative spatial error of an assessed batch, to point at a file to look at.
+  const auto relative = [](const Reproduction& r) {
+    return r.length > 0.0 ? r.spatial_rms / r.length : 0.0;
+  };
+  const FitOutcome* worst = nullptr;
+  std::size_t worst_index = 0;
+  for (std::size_t i = 0; i < outcomes.size(); ++i) {
+    const FitOutcome& outcome = outcomes[i];
+    if (!outcome.ok) {
+      std::cerr << "aldmp fit: " << outcome.summary << "\n";
+      failed.push_back(jobs[i].input);
+      continue;
+    }
+    if (verbose && !quiet) std::cout << outcome.summary << "\n";
+    if (outcome.reproduction &&
+        (!worst || relative(*outcome.reproduction) > relative(*worst->reproduction))) {
+      worst = &outcome;
+      worst_index = i;
+    }
+  }
+  if (batch && !quiet) {
+    std::cout << "fitted " << jobs.size() - failed.size() << " of " << jobs.size()
+              << " files into " << *args.text("--out-dir");
+    if (worst) {
+      const Reproduction& r = *worst->reproduction;
+      std::cout << "; largest spatial RMS error " << percent_of(r.spatial_rms, r.length) << " ("
+                << jobs[worst_index].input << ")";
+    }
+    std::cout << "\n";
+  }
+  if (batch && !failed.empty()) {
+    std::cerr << "aldmp fit: " << failed.size() << " of " << jobs.size() << " files failed:";
+    for (const auto& name : failed) std::cerr << " " << name;
+    std::cerr << "\n";
+  }
+  return failed.empty() ? 0 : 1;
+}
+
+}  // namespace aldmp::cli

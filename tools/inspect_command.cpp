@@ -1,0 +1,55 @@
+// aldmp inspect: validate a primitive file and summarize it.
+#include <iostream>
+
+#include "aldmp/primitive_io.hpp"
+#include "cli_common.hpp"
+#include "commands.hpp"
+
+namespace aldmp::cli {
+
+const CommandSpec& inspect_command() {
+  static const CommandSpec spec = [] {
+    CommandSpec c;
+    c.name = "inspect";
+    c.synopsis = "PRIM.yaml";
+    c.summary = "Validate a primitive file and print a summary; exit 1 with the reason if invalid.";
+    c.min_positional = 1;
+    c.max_positional = 1;
+    return c;
+  }();
+  return spec;
+}
+
+int run_inspect(const Arguments& args) {
+  const std::string& input = args.positional().front();
+  const Primitive primitive = load_primitive(input);
+  const PrimitiveData& d = primitive.data();
+  std::string weight_norms;
+  for (int j = 0; j < primitive.dofs(); ++j) {
+    if (j > 0) weight_norms += ", ";
+    weight_norms += short_number(d.weights.row(j).norm());
+  }
+  std::cout << "file:      " << input << " (valid)\n"
+            << "name:      " << d.name << "\n"
+            << "kind:      " << to_string(d.kind) << "\n"
+            << "dofs:      " << primitive.dofs() << "\n"
+            << "basis:     N = " << primitive.basis_count() << "\n"
+            << "gains:     alpha_z = " << short_number(d.gains.alpha_z)
+            << ", beta_z = " << short_number(d.gains.beta_z)
+            << ", alpha_x = " << short_number(d.gains.alpha_x) << "\n"
+            << "scaling:   " << to_string(d.scaling) << "\n"
+            << "duration:  T = " << short_number(d.duration) << " s\n";
+  if (d.kind == Kind::kAlDmp) {
+    std::cout << "length:    L = " << short_number(d.length) << " (metric " << join_numbers(d.metric)
+              << ")\n"
+              << "speed:     v_ref = " << short_number(d.speed_reference)
+              << ", |v^s| = " << short_number(d.speed_weights.norm())
+              << ", |v^a| = " << short_number(d.accel_weights.norm()) << "\n";
+  }
+  std::cout << "start:     " << join_numbers(d.start) << "\n"
+            << "goal:      " << join_numbers(d.goal) << "\n"
+            << "|w| per dof: " << weight_norms << "\n";
+  return 0;
+}
+
+}  // namespace aldmp::cli

@@ -1,0 +1,51 @@
+// aldmp rollout: execute a primitive offline with the daemon's Stepper and write the setpoints.
+#include <iostream>
+
+#include "aldmp/primitive_io.hpp"
+#include "aldmp/rollout.hpp"
+#include "cli_common.hpp"
+#include "commands.hpp"
+
+namespace aldmp::cli {
+
+const CommandSpec& rollout_command() {
+  static const CommandSpec spec = [] {
+    CommandSpec c;
+    c.name = "rollout";
+    c.synopsis = "PRIM.yaml -o OUT.csv [options]";
+    c.summary = "Execute a primitive with the real-time Stepper and write its setpoints as CSV.";
+    c.details =
+        "Columns: t,phase,s,sdot,pos_1..pos_d,vel_1..vel_d,acc_1..acc_d, one row per control\n"
+        "period from t = 0 (the start, at rest) until the motion finished at the goal.";
+    c.options = {{"--output", "-o", "OUT.csv", "output file (required)"},
+                 {"--quiet", "-q", "", "print nothing on stdout"}};
+    append(c.options, rollout_option_specs());
+    c.min_positional = 1;
+    c.max_positional = 1;
+    return c;
+  }();
+  return spec;
+}
+
+int run_rollout(const Arguments& args) {
+  const auto output = args.text("--output");
+  if (!output) throw UsageError("no output: give -o OUT.csv");
+  const RolloutOptions options = rollout_options(args);
+  const std::string& input = args.positional().front();
+  const Primitive primitive = load_primitive(input);
+  const Trajectory trajectory = rollout(primitive, options);
+  write_file_atomically(*output, trajectory_csv(trajectory));
+  if (!args.has("--quiet")) {
+    const Eigen::VectorXd goal = options.goal.size() ? options.goal : primitive.data().goal;
+    const Eigen::VectorXd last = trajectory.position.row(trajectory.samples() - 1).transpose();
+    std::cout << input << " -> " << *output << ": " << trajectory.samples() << " samples at "
+              << short_number(1.0 / options.stepper.period) << " Hz, "
+              << (trajectory.finished ? "finished" : "not finished") << " at t = "
+              << short_number(trajectory.time[trajectory.samples() - 1])
+              << " s, path end at t = " << short_number(trajectory.path_end_time)
+              << " s, final |y - g| = " << short_number((last - goal).norm()) << "\n";
+  }
+  return 0;
+}
+
+}  // namespace aldmp::cli
