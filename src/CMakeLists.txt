@@ -2,6 +2,7 @@ add_library(aldmp
   basis.cpp
   demonstration.cpp
   fit.cpp
+  generalize.cpp
   least_squares.cpp
   ode_solver.cpp
   path.cpp

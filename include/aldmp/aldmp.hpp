@@ -4,6 +4,7 @@
 #include "aldmp/demonstration.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/generalize.hpp"
 #include "aldmp/path.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/primitive_io.hpp"

@@ -2,6 +2,7 @@ add_executable(aldmp_core_tests
   test_basis.cpp
   test_demonstration.cpp
   test_fit.cpp
+  test_generalize.cpp
   test_io.cpp
   test_stepper.cpp)
 target_link_libraries(aldmp_core_tests PRIVATE aldmp::aldmp aldmp_allocation_counter GTest::gtest_main)

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -89,33 +89,47 @@ TEST_F(PrimitiveFiles, WritesAtomicallyAndLeavesNothingOnFailure) {
 
 // Replacing one line of a valid file must give an error naming the file, the line and the key.
 struct Corruption {
-  std::string pattern;      // regex of the line to replace
-  std::string replacement;  // the new line
+  std::string prefix;       // the line to replace starts with this
+  std::string replacement;  // the new line ("" removes it)
   std::string message;      // expected fragment of the error
 };
+
+std::string replace_line(const std::string& text, const std::string& prefix, const std::string& line) {
+  std::istringstream in(text);
+  std::string out;
+  std::string current;
+  while (std::getline(in, current)) {
+    if (current.rfind(prefix, 0) == 0) {
+      if (!line.empty()) out += line + "\n";
+    } else {
+      out += current + "\n";
+    }
+  }
+  return out;
+}
 
 TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
   const std::string good = to_yaml(fitted(Kind::kAlDmp));
   const std::vector<Corruption> cases = {
-      {"^format: .*$", "format: aldmp-primitive/2", ":2: format: 'aldmp-primitive/2' is not supported"},
-      {"^kind: .*$", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
-      {"^dofs: .*$", "dofs: 3", "start: 2 values, expected 3"},
-      {"^  count: .*$", "  count: 29", "basis.centers: 30 values, expected 29"},
-      {"^duration: .*$", "duration: -1", "duration must be positive"},
-      {"^duration: .*$", "duration: abc", ":14: duration: 'abc' is not a number"},
-      {"^duration: .*$", "duration: .nan", "duration: '.nan' is not finite"},
-      {"^length: .*$", "", "length: missing (required key)"},
-      {"^scaling: .*$", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
-      {"^goal: .*$", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
-      {"^speed_weights: .*$", "speed_weights: [1, 2]", "speed_weights: 2 values, expected 30"},
-      {"^gains: .*$", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
-      {"^metric: .*$", "metric: [1, 0]", "metric must be positive"},
-      {"^name: .*$", "name: x\ncolour: red", "colour: unknown key"},
-      {"^start: .*$", "start: [1, 2", "not valid YAML"},
+      {"format: ", "format: aldmp-primitive/2", ":2: format: 'aldmp-primitive/2' is not supported"},
+      {"kind: ", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
+      {"dofs: ", "dofs: 3", "start: 2 values, expected 3"},
+      {"  count: ", "  count: 29", "basis.centers: 30 values, expected 29"},
+      {"duration: ", "duration: -1", "duration must be positive"},
+      {"duration: ", "duration: abc", ":14: duration: 'abc' is not a number"},
+      {"duration: ", "duration: .nan", "duration: '.nan' is not finite"},
+      {"length: ", "", "length: missing (required key)"},
+      {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
+      {"goal: ", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
+      {"speed_weights: ", "speed_weights: [1, 2]", "speed_weights: 2 values, expected 30"},
+      {"gains: ", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
+      {"metric: ", "metric: [1, 0]", "metric must be positive"},
+      {"name: ", "name: x\ncolour: red", "colour: unknown key"},
+      {"start: ", "start: [1, 2", "not valid YAML"},
   };
   for (const Corruption& c : cases) {
-    const std::string text = std::regex_replace(good, std::regex(c.pattern, std::regex::multiline), c.replacement);
-    ASSERT_NE(text, good) << c.pattern;
+    const std::string text = replace_line(good, c.prefix, c.replacement);
+    ASSERT_NE(text, good) << c.prefix;
     {
       std::ofstream out(path("bad.yaml"));
       out << text;
