@@ -1,0 +1,230 @@
+// aldmpd: the fixed-rate real-time executive of aldmp over LCM (docs/daemon.md).
+// This file is the thin part: command line, configuration, LCM, threads and real-time setup.
+// The tick is aldmp::Executive, the LCM side aldmp::ExecutiveNode.
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <future>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "aldmp/daemon_config.hpp"
+#include "aldmp/error.hpp"
+#include "aldmp/executive.hpp"
+#include "aldmp/executive_node.hpp"
+#include "aldmp/realtime.hpp"
+
+namespace {
+
+std::atomic<bool> g_signalled{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
+
+extern "C" void on_signal(int) { g_signalled.store(true); }
+
+constexpr const char* kUsage =
+    "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--check]\n"
+    "\n"
+    "The fixed-rate real-time executive of aldmp: loads fitted primitives, takes commands\n"
+    "over LCM and publishes a position/velocity/acceleration setpoint every tick.\n"
+    "\n"
+    "  --config FILE          YAML configuration (config/aldmpd.yaml documents the keys)\n"
+    "  --lcm-url URL          LCM URL, over the configuration (default: LCM's own,\n"
+    "                         env LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
+    "  --primitive FILE|DIR   a primitive file or a folder of them; repeatable; replaces\n"
+    "                         the configuration's list\n"
+    "  --check                load everything, print a summary and exit\n"
+    "  -h, --help             this help\n"
+    "\n"
+    "Exit status: 0 after SIGINT/SIGTERM or --check, 1 on a bad configuration or an LCM\n"
+    "failure, 2 on a usage error.\n";
+
+struct CommandLine {
+  std::string config;
+  std::string lcm_url;
+  bool has_lcm_url = false;
+  std::vector<std::string> primitives;
+  bool check = false;
+};
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+CommandLine parse_command_line(int argc, char** argv) {
+  CommandLine line;
+  for (int i = 1; i < argc; ++i) {
+    std::string word = argv[i];
+    std::string value;
+    bool inline_value = false;
+    if (const auto equals = word.find('='); word.rfind("--", 0) == 0 && equals != std::string::npos) {
+      value = word.substr(equals + 1);
+      word = word.substr(0, equals);
+      inline_value = true;
+    }
+    const auto take = [&]() {
+      if (inline_value) return value;
+      if (i + 1 >= argc) throw UsageError(word + " needs a value");
+      return std::string(argv[++i]);
+    };
+    if (word == "-h" || word == "--help") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else if (word == "--config") {
+      line.config = take();
+    } else if (word == "--lcm-url") {
+      line.lcm_url = take();
+      line.has_lcm_url = true;
+    } else if (word == "--primitive") {
+      line.primitives.push_back(take());
+    } else if (word == "--check") {
+      line.check = true;
+    } else {
+      throw UsageError("unknown argument '" + word + "'");
+    }
+  }
+  return line;
+}
+
+void log_line(const std::string& text) { std::cerr << "aldmpd: " << text << std::endl; }
+
+std::string summary(const char* what, const aldmp::TimingSummary& t) {
+  char buffer[160];
+  std::snprintf(buffer, sizeof buffer, "%s p50 %.1f us, p99 %.1f us, max %.1f us (%llu ticks)",
+                what, t.p50_us, t.p99_us, t.max_us, static_cast<unsigned long long>(t.samples));
+  return buffer;
+}
+
+int run(const CommandLine& line) {
+  aldmp::DaemonConfig config =
+      line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
+  if (line.has_lcm_url) config.lcm_url = line.lcm_url;
+  if (!line.primitives.empty()) config.primitives = line.primitives;
+  if (config.primitives.empty()) {
+    throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
+  }
+  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives);
+  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.source);
+  std::vector<std::string> names;
+  for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
+
+  lcm::LCM lcm(config.lcm_url);
+  if (!lcm.good()) {
+    throw aldmp::Error("cannot open LCM at '" +
+                       (config.lcm_url.empty() ? std::string("(LCM default)") : config.lcm_url) +
+                       "' (for udpm: is there a multicast route? see docs/daemon.md)");
+  }
+  aldmp::LcmSetpointPublisher publisher(lcm, config.channels.setpoint, names,
+                                        primitives.front().dofs());
+  aldmp::Executive executive(std::move(primitives), config.executive, publisher);
+  {
+    std::string loaded;
+    for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
+    log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
+             std::to_string(executive.dofs()) + " degrees of freedom: " + loaded);
+  }
+  if (line.check) {
+    log_line("configuration " + config.source + " is valid");
+    return 0;
+  }
+
+  aldmp::RealtimeReport realtime;
+  aldmp::lock_memory(config.realtime, realtime);
+
+  // Signals go to this (the LCM) thread only: the tick thread blocks them.
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  sigset_t blocked;
+  sigemptyset(&blocked);
+  sigaddset(&blocked, SIGINT);
+  sigaddset(&blocked, SIGTERM);
+
+  std::atomic<bool> stop{false};
+  std::promise<aldmp::RealtimeReport> prepared;
+  std::future<aldmp::RealtimeReport> ready = prepared.get_future();
+  aldmp::MonotonicClock clock;
+  pthread_sigmask(SIG_BLOCK, &blocked, nullptr);
+  std::thread tick_thread([&, report = realtime]() mutable {
+    aldmp::prepare_realtime_thread(config.realtime, report);
+    prepared.set_value(report);
+    if (config.realtime.enforce && !aldmp::complete(config.realtime, report)) {
+      return;  // the main thread reports and exits
+    }
+    const std::int64_t origin = clock.now();
+    executive.begin(origin, aldmp::epoch_microseconds());
+    executive.run(clock, stop);
+  });
+  pthread_sigmask(SIG_UNBLOCK, &blocked, nullptr);
+  realtime = ready.get();
+  try {
+    aldmp::enforce(config.realtime, realtime);
+  } catch (...) {
+    stop.store(true);
+    tick_thread.join();
+    throw;
+  }
+
+  aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
+  char rate[64];
+  std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
+  log_line(std::string("running at ") + rate + " on " +
+           (config.lcm_url.empty() ? std::string("LCM's default URL") : config.lcm_url) +
+           "; setpoints on " + config.channels.setpoint + ", status on " + config.channels.status +
+           ", commands on " + config.channels.target + " and " + config.channels.phase);
+  log_line(std::string("real time: ") +
+           (realtime.fifo ? "SCHED_FIFO priority " + std::to_string(realtime.priority)
+                          : std::string("SCHED_OTHER")) +
+           (realtime.memory_locked ? ", memory locked" : ", memory not locked") +
+           (realtime.pinned ? ", pinned to CPU " + std::to_string(config.realtime.cpu) : "") +
+           (realtime.note.empty() ? "" : " (" + realtime.note + ")"));
+
+  int status = 0;
+  while (!g_signalled.load()) {
+    if (node.spin_once(5) < 0 && !g_signalled.load()) {
+      log_line("LCM failed while handling messages; stopping");
+      status = 1;
+      break;
+    }
+  }
+  stop.store(true);
+  tick_thread.join();
+  node.spin_once(0);
+  node.publish_status(true);
+
+  const aldmp::ExecutiveCounters c = executive.counters();
+  log_line("stopped after " + std::to_string(c.ticks) + " ticks: " +
+           std::to_string(c.deadline_misses) + " deadline misses, " +
+           std::to_string(c.skipped_ticks) + " skipped ticks, " +
+           std::to_string(publisher.failures()) + " publish failures");
+  log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
+  log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
+  return status;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(parse_command_line(argc, argv));
+  } catch (const UsageError& e) {
+    std::cerr << "aldmpd: " << e.what() << "\n\n" << kUsage;
+    return 2;
+  } catch (const aldmp::Error& e) {
+    std::cerr << "aldmpd: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "aldmpd: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,38 @@
+#pragma once
+// The configuration of aldmpd (config/aldmpd.yaml documents every key), and loading the
+// primitives it names. Errors name the file, the line and the key.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "aldmp/executive.hpp"
+#include "aldmp/executive_node.hpp"
+#include "aldmp/primitive.hpp"
+#include "aldmp/realtime.hpp"
+#include "aldmp/stepper.hpp"
+
+namespace aldmp {
+
+struct DaemonConfig {
+  std::string source = "<defaults>";  // where it came from, for messages
+  std::string lcm_url;                // empty: LCM's default (env LCM_DEFAULT_URL, else udpm)
+  Channels channels;
+  std::vector<std::string> primitives;  // files, or folders of *.yaml files
+  double status_rate = 10.0;            // [Hz]
+  RealtimeOptions realtime;
+  ExecutiveOptions executive;           // rate, stepper, limits, initial position, ...
+};
+
+// Parses the YAML text; relative primitive paths are taken relative to `base_directory`.
+// Throws aldmp::Error "<source>:<line>: <key>: <problem>" for unknown keys, wrong types and
+// values out of range.
+DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
+                                     const std::string& base_directory);
+DaemonConfig load_daemon_config(const std::string& path);
+
+// Files as given; folders contribute their *.yaml files in name order. Throws aldmp::Error
+// naming the file for a missing path, an empty folder or a bad primitive file.
+std::vector<Primitive> load_primitives(const std::vector<std::string>& paths);
+
+}  // namespace aldmp

@@ -1,0 +1,180 @@
+#pragma once
+// The fixed-rate executive of aldmpd: one Stepper per loaded primitive, commands handed in
+// wait-free from another thread, one setpoint per tick to a sink, deadline bookkeeping and
+// timing statistics. No LCM and no threads in here: the daemon (daemon/aldmpd.cpp) adds those,
+// and tests drive the tick with their own clock.
+//
+// Real-time contract: the constructor allocates everything. tick(), run() and everything the
+// tick calls are noexcept, allocation-free and lock-free, and use no strings.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "aldmp/limits.hpp"
+#include "aldmp/primitive.hpp"
+#include "aldmp/spsc_queue.hpp"
+#include "aldmp/stepper.hpp"
+#include "aldmp/timing.hpp"
+
+namespace aldmp {
+
+// The most degrees of freedom a command carries (commands are fixed-size values).
+inline constexpr int kMaxCommandDofs = 32;
+
+enum class CommandKind : std::uint8_t {
+  kStart,          // begin `primitive` (from the current setpoint, or at rest from a position)
+  kSetGoal,        // move the goal of the motion in progress
+  kPause,
+  kResume,
+  kStop,
+  kSpeed,          // value = speed scale
+  kSeekPhase,      // value = phase
+  kSeekArcLength,  // value = arc length
+};
+const char* to_string(CommandKind kind) noexcept;
+
+// A command validated on the LCM thread, copied through the queue.
+struct Command {
+  std::int64_t sequence = 0;
+  CommandKind kind = CommandKind::kPause;
+  int primitive = -1;      // kStart: index of the primitive; kSetGoal: -1 or the one expected
+  bool has_start = false;  // kStart: start_position holds the start (at rest)
+  bool has_goal = false;   // kStart: goal holds the goal (else the primitive's); kSetGoal: true
+  double value = 0.0;
+  std::array<double, kMaxCommandDofs> start_position{};
+  std::array<double, kMaxCommandDofs> goal{};
+};
+
+enum class Rejection : std::uint8_t {
+  kNone,
+  kUnknownPrimitive,
+  kWrongDofCount,
+  kNonFinite,
+  kOutsideLimits,     // a goal or start outside the position limits
+  kOutOfSequence,     // sequence not above the last one received
+  kOutOfRange,        // speed < 0, phase or arc length outside the path
+  kNotApplicable,     // e.g. resume while not paused, a goal while idle
+  kStartWhileMoving,  // an explicit start position while not at rest (would jump)
+  kWrongPrimitive,    // a goal for a primitive other than the active one
+  kUnknownAction,
+  kQueueFull,
+};
+const char* to_string(Rejection rejection) noexcept;
+
+// What the tick did with a command.
+struct CommandOutcome {
+  std::int64_t sequence = 0;
+  CommandKind kind = CommandKind::kPause;
+  Rejection rejection = Rejection::kNone;
+  MotionState state = MotionState::kIdle;  // of the active stepper, before the command
+  int requested = -1;                      // kStart, kSetGoal: the primitive named
+  int primitive = -1;                      // the active primitive after the command
+  double value = 0.0;
+  std::int64_t tick = 0;                   // applied after this tick's setpoint
+};
+
+// Called once per tick with the setpoint for the current time.
+struct SetpointInfo {
+  std::int64_t tick = 0;       // executive tick: time = origin + tick * period
+  std::int64_t utime = 0;      // [us since the epoch] of that time
+  int primitive = 0;           // active primitive
+  std::int64_t sequence = 0;   // last command accepted before this setpoint
+};
+class SetpointSink {
+ public:
+  virtual ~SetpointSink() = default;
+  virtual void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept = 0;
+};
+
+// Time for the tick loop: a monotonic clock [ns] and absolute-deadline sleeps. Tests inject
+// one that never sleeps.
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual std::int64_t now() noexcept = 0;
+  virtual void sleep_until(std::int64_t deadline) noexcept = 0;
+};
+
+struct ExecutiveOptions {
+  double rate = 1000.0;     // ticks per second
+  StepperOptions stepper;   // stepper.period is set to 1 / rate
+  Limits limits;
+  Eigen::VectorXd initial_position;  // held until the first start; empty: the first primitive's start
+  // A wake-up more than this many ticks late integrates only this many periods (the motion
+  // loses the rest, as if paused) instead of catching up at the cost of more lateness.
+  int max_catch_up_ticks = 50;
+  int timing_window = 1000;  // ticks over which the status reports percentiles
+};
+
+// Counters since the start, readable from any thread.
+struct ExecutiveCounters {
+  std::int64_t ticks = 0;            // setpoints published
+  std::int64_t last_tick = 0;
+  std::int64_t deadline_misses = 0;  // late wake-ups (>= 1 period) and overruns
+  std::int64_t skipped_ticks = 0;
+  std::int64_t lost_outcomes = 0;    // outcomes dropped because nobody drained them
+  std::int64_t step_failures = 0;    // integrator failures (the motion then holds)
+  std::int64_t last_sequence = 0;    // last command accepted by the tick
+  MotionState state = MotionState::kIdle;
+  int primitive = 0;
+  double speed_cap = 0.0;
+};
+
+class Executive {
+ public:
+  using CommandQueue = SpscQueue<Command, 64>;
+  using OutcomeQueue = SpscQueue<CommandOutcome, 128>;
+
+  // Builds one Stepper per primitive. Throws aldmp::Error for no primitives, primitives with
+  // different numbers of degrees of freedom or duplicate names, more than kMaxCommandDofs
+  // degrees of freedom, bad options or limits, or an initial position outside the limits.
+  Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options,
+            SetpointSink& sink);
+  ~Executive();
+  Executive(const Executive&) = delete;
+  Executive& operator=(const Executive&) = delete;
+
+  // Fixed after construction; any thread.
+  int dofs() const noexcept;
+  int primitive_count() const noexcept;
+  const Primitive& primitive(int index) const;
+  int find_primitive(std::string_view name) const noexcept;  // -1 if none
+  std::int64_t period_ns() const noexcept;
+  const ExecutiveOptions& options() const noexcept;
+
+  // The producer side belongs to one command thread, the consumer side of outcomes too.
+  CommandQueue& commands() noexcept;
+  OutcomeQueue& outcomes() noexcept;
+
+  // Tick thread. begin() puts tick 0 at origin (monotonic ns, and its utime); the first
+  // deadline is origin + period.
+  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept;
+  // One wake-up at `now`: applies the queued commands at the last tick's time, integrates up
+  // to the tick whose time has come (skipping the setpoints of missed ticks, so there is no
+  // burst), publishes that tick's setpoint and returns the next deadline. A wake-up before the
+  // next deadline does nothing.
+  std::int64_t tick(std::int64_t now) noexcept;
+  // Records wake-up latency and compute time, counts an overrun past `next_deadline`.
+  void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
+                     std::int64_t next_deadline) noexcept;
+  // Sleeps to each deadline and ticks until `stop` is set (after begin()).
+  void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
+
+  // Any thread.
+  ExecutiveCounters counters() const noexcept;
+  const TimingWindow& compute_window() const noexcept;
+  const TimingWindow& latency_window() const noexcept;
+  const TimingHistogram& compute_histogram() const noexcept;
+  const TimingHistogram& latency_histogram() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace aldmp

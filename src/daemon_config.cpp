@@ -1,0 +1,307 @@
+#include "aldmp/daemon_config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "aldmp/error.hpp"
+#include "aldmp/primitive_io.hpp"
+
+namespace aldmp {
+namespace {
+
+namespace fs = std::filesystem;
+
+// One mapping of the document, strict: every key must be handled, unknown keys are errors.
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string path, const std::string& source)
+      : node_(node), path_(std::move(path)), source_(source) {
+    if (!node_.IsMap()) fail(node_, path_.empty() ? "document" : path_, "expected a mapping");
+  }
+
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
+                         const std::string& problem) const {
+    std::ostringstream message;
+    message << source_;
+    if (node.IsDefined() && node.Mark().line >= 0) message << ":" << node.Mark().line + 1;
+    message << ": " << key << ": " << problem;
+    throw Error(message.str());
+  }
+
+  std::string key_path(const std::string& key) const {
+    return path_.empty() ? key : path_ + "." + key;
+  }
+
+  // Calls `read(value node, key path)` for `key` if present (and not null).
+  void with(const std::string& key, const std::function<void(const YAML::Node&, const std::string&)>& read) {
+    known_.push_back(key);
+    const YAML::Node child = node_[key];
+    if (child.IsDefined() && !child.IsNull()) read(child, key_path(key));
+  }
+
+  Section section(const std::string& key) {
+    known_.push_back(key);
+    const YAML::Node child = node_[key];
+    if (!child.IsDefined() || child.IsNull()) return Section(YAML::Node(YAML::NodeType::Map), key_path(key), source_);
+    return Section(child, key_path(key), source_);
+  }
+
+  // After all keys were declared: any other key is a typo or unsupported.
+  void finish() const {
+    for (const auto& item : node_) {
+      const std::string key = item.first.as<std::string>();
+      if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
+        std::string known;
+        for (const std::string& k : known_) known += (known.empty() ? "" : ", ") + k;
+        fail(item.first, key_path(key), "unknown key (known here: " + known + ")");
+      }
+    }
+  }
+
+  double real(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected a number");
+    double value = 0.0;
+    try {
+      value = node.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not a number");
+    }
+    if (!std::isfinite(value)) fail(node, key, "'" + node.Scalar() + "' is not finite");
+    return value;
+  }
+
+  double positive(const YAML::Node& node, const std::string& key) const {
+    const double value = real(node, key);
+    if (!(value > 0.0)) fail(node, key, "must be > 0, got " + node.Scalar());
+    return value;
+  }
+
+  double non_negative(const YAML::Node& node, const std::string& key) const {
+    const double value = real(node, key);
+    if (!(value >= 0.0)) fail(node, key, "must be >= 0, got " + node.Scalar());
+    return value;
+  }
+
+  int integer(const YAML::Node& node, const std::string& key, int minimum, int maximum) const {
+    if (!node.IsScalar()) fail(node, key, "expected an integer");
+    long long value = 0;
+    try {
+      value = node.as<long long>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not an integer");
+    }
+    if (value < minimum || value > maximum) {
+      fail(node, key, "must be in " + std::to_string(minimum) + ".." + std::to_string(maximum) +
+                          ", got " + node.Scalar());
+    }
+    return static_cast<int>(value);
+  }
+
+  bool boolean(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected true or false");
+    try {
+      return node.as<bool>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not true or false");
+    }
+  }
+
+  std::string text(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected a string");
+    return node.Scalar();
+  }
+
+  std::string choice(const YAML::Node& node, const std::string& key,
+                     const std::vector<std::string>& options) const {
+    const std::string value = text(node, key);
+    if (std::find(options.begin(), options.end(), value) == options.end()) {
+      std::string known;
+      for (const std::string& o : options) known += (known.empty() ? "" : ", ") + o;
+      fail(node, key, "'" + value + "' is not one of " + known);
+    }
+    return value;
+  }
+
+  Eigen::VectorXd reals(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsSequence() || node.size() == 0) fail(node, key, "expected a list of numbers");
+    Eigen::VectorXd values(static_cast<Eigen::Index>(node.size()));
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      values[static_cast<Eigen::Index>(i)] = real(node[i], key + "[" + std::to_string(i) + "]");
+    }
+    return values;
+  }
+
+  std::vector<std::string> texts(const YAML::Node& node, const std::string& key) const {
+    std::vector<std::string> values;
+    if (node.IsScalar()) return {node.Scalar()};
+    if (!node.IsSequence()) fail(node, key, "expected a file name or a list of them");
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      values.push_back(text(node[i], key + "[" + std::to_string(i) + "]"));
+    }
+    return values;
+  }
+
+ private:
+  YAML::Node node_;
+  std::string path_;
+  const std::string& source_;
+  std::vector<std::string> known_;
+};
+
+std::string channel_name(const Section& section, const YAML::Node& node, const std::string& key) {
+  const std::string name = section.text(node, key);
+  if (name.empty() || name.find_first_of(" \t\n") != std::string::npos) {
+    section.fail(node, key, "a channel name must be non-empty, without spaces");
+  }
+  return name;
+}
+
+}  // namespace
+
+DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
+                                     const std::string& base_directory) {
+  DaemonConfig config;
+  config.source = source;
+  YAML::Node document;
+  try {
+    document = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (document.IsNull()) return config;  // an empty file: the defaults
+  Section top(document, "", config.source);
+  top.with("rate", [&](const YAML::Node& n, const std::string& k) {
+    config.executive.rate = top.positive(n, k);
+    if (config.executive.rate > 1e5) top.fail(n, k, "at most 100000 Hz, got " + n.Scalar());
+  });
+  top.with("lcm_url", [&](const YAML::Node& n, const std::string& k) { config.lcm_url = top.text(n, k); });
+  top.with("status_rate", [&](const YAML::Node& n, const std::string& k) {
+    config.status_rate = top.positive(n, k);
+  });
+  top.with("primitives", [&](const YAML::Node& n, const std::string& k) {
+    for (const std::string& path : top.texts(n, k)) {
+      const fs::path p(path);
+      config.primitives.push_back(p.is_absolute() || base_directory.empty()
+                                      ? path
+                                      : (fs::path(base_directory) / p).lexically_normal().string());
+    }
+  });
+  top.with("initial_position", [&](const YAML::Node& n, const std::string& k) {
+    config.executive.initial_position = top.reals(n, k);
+  });
+  top.with("max_catch_up_ticks", [&](const YAML::Node& n, const std::string& k) {
+    config.executive.max_catch_up_ticks = top.integer(n, k, 1, 1000000);
+  });
+  top.with("timing_window", [&](const YAML::Node& n, const std::string& k) {
+    config.executive.timing_window = top.integer(n, k, 1, 10000000);
+  });
+  top.with("integrator", [&](const YAML::Node& n, const std::string& k) {
+    config.executive.stepper.integrator =
+        top.choice(n, k, {"erk", "cvode"}) == "erk" ? Integrator::kErk : Integrator::kCvode;
+  });
+
+  Section channels = top.section("channels");
+  channels.with("setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.setpoint = channel_name(channels, n, k); });
+  channels.with("status", [&](const YAML::Node& n, const std::string& k) { config.channels.status = channel_name(channels, n, k); });
+  channels.with("target", [&](const YAML::Node& n, const std::string& k) { config.channels.target = channel_name(channels, n, k); });
+  channels.with("phase", [&](const YAML::Node& n, const std::string& k) { config.channels.phase = channel_name(channels, n, k); });
+  channels.finish();
+
+  Section stepper = top.section("stepper");
+  StepperOptions& so = config.executive.stepper;
+  stepper.with("erk_order", [&](const YAML::Node& n, const std::string& k) { so.erk_order = stepper.integer(n, k, 2, 8); });
+  stepper.with("cvode_relative_tolerance", [&](const YAML::Node& n, const std::string& k) { so.cvode_relative_tolerance = stepper.positive(n, k); });
+  stepper.with("cvode_absolute_tolerance", [&](const YAML::Node& n, const std::string& k) { so.cvode_absolute_tolerance = stepper.positive(n, k); });
+  stepper.with("acceleration", [&](const YAML::Node& n, const std::string& k) {
+    so.acceleration = stepper.choice(n, k, {"chain_rule", "fitted_profile"}) == "chain_rule"
+                          ? AccelerationSource::kChainRule
+                          : AccelerationSource::kFittedProfile;
+  });
+  stepper.with("start_ramp_time", [&](const YAML::Node& n, const std::string& k) { so.start_ramp_time = stepper.non_negative(n, k); });
+  stepper.with("speed_ramp_time", [&](const YAML::Node& n, const std::string& k) { so.speed_ramp_time = stepper.non_negative(n, k); });
+  stepper.with("goal_time_constant", [&](const YAML::Node& n, const std::string& k) { so.goal_time_constant = stepper.non_negative(n, k); });
+  stepper.with("finish_tolerance", [&](const YAML::Node& n, const std::string& k) { so.finish_tolerance = stepper.positive(n, k); });
+  stepper.finish();
+
+  Section realtime = top.section("realtime");
+  RealtimeOptions& ro = config.realtime;
+  realtime.with("scheduling", [&](const YAML::Node& n, const std::string& k) {
+    ro.fifo = realtime.choice(n, k, {"fifo", "other"}) == "fifo";
+  });
+  realtime.with("priority", [&](const YAML::Node& n, const std::string& k) { ro.priority = realtime.integer(n, k, 1, 99); });
+  realtime.with("cpu", [&](const YAML::Node& n, const std::string& k) { ro.cpu = realtime.integer(n, k, -1, 4095); });
+  realtime.with("lock_memory", [&](const YAML::Node& n, const std::string& k) { ro.lock_memory = realtime.boolean(n, k); });
+  realtime.with("enforce", [&](const YAML::Node& n, const std::string& k) { ro.enforce = realtime.boolean(n, k); });
+  realtime.finish();
+
+  Section limits = top.section("limits");
+  Limits& lo = config.executive.limits;
+  limits.with("position_min", [&](const YAML::Node& n, const std::string& k) { lo.position_min = limits.reals(n, k); });
+  limits.with("position_max", [&](const YAML::Node& n, const std::string& k) { lo.position_max = limits.reals(n, k); });
+  limits.with("velocity", [&](const YAML::Node& n, const std::string& k) { lo.velocity = limits.reals(n, k); });
+  limits.with("acceleration", [&](const YAML::Node& n, const std::string& k) { lo.acceleration = limits.reals(n, k); });
+  limits.with("margin", [&](const YAML::Node& n, const std::string& k) {
+    lo.margin = limits.positive(n, k);
+    if (lo.margin > 1.0) limits.fail(n, k, "must be in (0, 1], got " + n.Scalar());
+  });
+  limits.finish();
+  // Sizes against each other here; against the primitives once they are loaded.
+  const std::vector<std::pair<const char*, const Eigen::VectorXd*>> vectors = {
+      {"position_min", &lo.position_min}, {"position_max", &lo.position_max},
+      {"velocity", &lo.velocity}, {"acceleration", &lo.acceleration}};
+  Eigen::Index size = 0;
+  for (const auto& [name, vector] : vectors) {
+    if (vector->size() == 0) continue;
+    if (size != 0 && vector->size() != size) {
+      throw Error(source + ": limits." + name + ": has " + std::to_string(vector->size()) +
+                  " values, the other limits " + std::to_string(size));
+    }
+    size = vector->size();
+  }
+  validate(lo, static_cast<int>(size), source);
+
+  top.finish();
+  return config;
+}
+
+DaemonConfig load_daemon_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open the configuration file");
+  std::stringstream text;
+  text << in.rdbuf();
+  const fs::path directory = fs::path(path).parent_path();
+  return daemon_config_from_yaml(text.str(), path, directory.string());
+}
+
+std::vector<Primitive> load_primitives(const std::vector<std::string>& paths) {
+  std::vector<Primitive> primitives;
+  for (const std::string& path : paths) {
+    std::error_code error;
+    if (fs::is_directory(path, error)) {
+      std::vector<std::string> files;
+      for (const auto& entry : fs::directory_iterator(path)) {
+        const std::string extension = entry.path().extension().string();
+        if (entry.is_regular_file() && (extension == ".yaml" || extension == ".yml")) {
+          files.push_back(entry.path().string());
+        }
+      }
+      if (files.empty()) throw Error(path + ": no primitive files (*.yaml) in this folder");
+      std::sort(files.begin(), files.end());
+      for (const std::string& file : files) primitives.push_back(load_primitive(file));
+    } else if (fs::exists(path, error)) {
+      primitives.push_back(load_primitive(path));
+    } else {
+      throw Error(path + ": no such primitive file or folder");
+    }
+  }
+  return primitives;
+}
+
+}  // namespace aldmp

@@ -1,0 +1,99 @@
+#include "aldmp/limits.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "aldmp/error.hpp"
+
+namespace aldmp {
+namespace {
+
+void check_size(const Eigen::VectorXd& values, int dofs, const std::string& where,
+                const char* field) {
+  if (values.size() != 0 && values.size() != dofs) {
+    std::ostringstream message;
+    message << where << ": limits." << field << " has " << values.size()
+            << " values, the primitives have " << dofs << " degrees of freedom";
+    throw Error(message.str());
+  }
+  for (Eigen::Index j = 0; j < values.size(); ++j) {
+    if (!std::isfinite(values[j])) {
+      std::ostringstream message;
+      message << where << ": limits." << field << "[" << j << "] is not finite (" << values[j]
+              << ")";
+      throw Error(message.str());
+    }
+  }
+}
+
+void check_positive(const Eigen::VectorXd& values, const std::string& where, const char* field) {
+  for (Eigen::Index j = 0; j < values.size(); ++j) {
+    if (!(values[j] > 0.0)) {
+      std::ostringstream message;
+      message << where << ": limits." << field << "[" << j << "] must be > 0, got " << values[j];
+      throw Error(message.str());
+    }
+  }
+}
+
+}  // namespace
+
+void validate(const Limits& limits, int dofs, const std::string& where) {
+  check_size(limits.position_min, dofs, where, "position_min");
+  check_size(limits.position_max, dofs, where, "position_max");
+  check_size(limits.velocity, dofs, where, "velocity");
+  check_size(limits.acceleration, dofs, where, "acceleration");
+  if (limits.position_min.size() != limits.position_max.size()) {
+    throw Error(where + ": limits.position_min and limits.position_max go together (give both)");
+  }
+  for (Eigen::Index j = 0; j < limits.position_min.size(); ++j) {
+    if (!(limits.position_min[j] < limits.position_max[j])) {
+      std::ostringstream message;
+      message << where << ": limits.position_min[" << j << "] = " << limits.position_min[j]
+              << " is not below limits.position_max[" << j << "] = " << limits.position_max[j];
+      throw Error(message.str());
+    }
+  }
+  check_positive(limits.velocity, where, "velocity");
+  check_positive(limits.acceleration, where, "acceleration");
+  if (!(limits.margin > 0.0 && limits.margin <= 1.0)) {
+    throw Error(where + ": limits.margin must be in (0, 1], got " + std::to_string(limits.margin));
+  }
+}
+
+int position_violation(const Limits& limits, const double* values) noexcept {
+  for (Eigen::Index j = 0; j < limits.position_min.size(); ++j) {
+    if (!(values[j] >= limits.position_min[j] && values[j] <= limits.position_max[j])) {
+      return static_cast<int>(j);
+    }
+  }
+  return -1;
+}
+
+double speed_cap(const Limits& limits, const Setpoint& setpoint, double previous) noexcept {
+  const double k = setpoint.speed_scale;
+  if (!(k > 0.0) || !std::isfinite(k)) return previous;
+  // Below this the ratios carry only round-off.
+  constexpr double kTiny = 1e-12;
+  double ratio = std::numeric_limits<double>::infinity();
+  bool informed = false;
+  for (Eigen::Index j = 0; j < limits.velocity.size(); ++j) {
+    const double v = std::abs(setpoint.velocity[j]);
+    if (v > kTiny) {
+      ratio = std::min(ratio, limits.margin * limits.velocity[j] / v);
+      informed = true;
+    }
+  }
+  for (Eigen::Index j = 0; j < limits.acceleration.size(); ++j) {
+    const double a = std::abs(setpoint.acceleration[j]);
+    if (a > kTiny) {
+      ratio = std::min(ratio, std::sqrt(limits.margin * limits.acceleration[j] / a));
+      informed = true;
+    }
+  }
+  return informed ? k * ratio : previous;
+}
+
+}  // namespace aldmp

@@ -1,0 +1,541 @@
+#include "lcm_client.hpp"
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "aldmp/error.hpp"
+#include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_setpoint.hpp"
+#include "aldmp/lcmt_status.hpp"
+#include "aldmp/lcmt_target_command.hpp"
+#include "cli_args.hpp"
+
+namespace {
+
+using aldmp::cli::Arguments;
+using aldmp::cli::CommandSpec;
+using aldmp::cli::UsageError;
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kSetpointChannel = "ALDMP_SETPOINT";
+constexpr const char* kStatusChannel = "ALDMP_STATUS";
+constexpr const char* kTargetChannel = "ALDMP_TARGET";
+constexpr const char* kPhaseChannel = "ALDMP_PHASE";
+
+std::int64_t epoch_microseconds() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string lcm_url(const Arguments& args) { return args.text("--lcm-url").value_or(""); }
+
+void check_lcm(const lcm::LCM& lcm, const std::string& url) {
+  if (!lcm.good()) {
+    throw aldmp::Error("cannot open LCM at '" + (url.empty() ? std::string("(LCM default)") : url) +
+                       "' (for udpm: is there a multicast route?)");
+  }
+}
+
+double positive_seconds(const Arguments& args, const char* name, double fallback) {
+  const auto value = args.real(name, Arguments::Range::kPositive);
+  return value ? *value : fallback;
+}
+
+// Handles LCM until `done()` or the deadline; false on timeout.
+template <typename Done>
+bool handle_until(lcm::LCM& lcm, Clock::time_point deadline, Done done) {
+  while (!done()) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    if (left.count() <= 0) return false;
+    if (lcm.handleTimeout(static_cast<int>(std::min<long long>(left.count(), 100))) < 0) {
+      throw aldmp::Error("LCM failed while waiting for messages");
+    }
+  }
+  return true;
+}
+
+// ------------------------------------------------------------------------------------- JSON
+class Json {
+ public:
+  Json& key(const char* name) {
+    text_ += first_ ? "{\"" : ",\"";
+    text_ += name;
+    text_ += "\":";
+    first_ = false;
+    return *this;
+  }
+  Json& number(double value) {
+    if (!std::isfinite(value)) {
+      text_ += "null";  // JSON has no NaN or Inf
+      return *this;
+    }
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.17g", value);
+    text_ += buffer;
+    return *this;
+  }
+  Json& integer(long long value) {
+    text_ += std::to_string(value);
+    return *this;
+  }
+  Json& boolean(bool value) {
+    text_ += value ? "true" : "false";
+    return *this;
+  }
+  Json& string(const std::string& value) {
+    text_ += '"';
+    for (const char c : value) {
+      switch (c) {
+        case '"': text_ += "\\\""; break;
+        case '\\': text_ += "\\\\"; break;
+        case '\n': text_ += "\\n"; break;
+        case '\t': text_ += "\\t"; break;
+        default:
+          if (static_cast<unsigned char>(c) < 0x20) {
+            char buffer[8];
+            std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
+            text_ += buffer;
+          } else {
+            text_ += c;
+          }
+      }
+    }
+    text_ += '"';
+    return *this;
+  }
+  template <typename T, typename Write>
+  Json& array(const std::vector<T>& values, Write write) {
+    text_ += '[';
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (i) text_ += ',';
+      write(*this, values[i]);
+    }
+    text_ += ']';
+    return *this;
+  }
+  Json& raw(const std::string& json) {
+    text_ += json;
+    return *this;
+  }
+  Json& numbers(const std::vector<double>& values) {
+    return array(values, [](Json& j, double v) { j.number(v); });
+  }
+  std::string finish() { return (first_ ? std::string("{") : text_) + "}"; }
+
+ private:
+  std::string text_;
+  bool first_ = true;
+};
+
+const char* state_name(std::int8_t state) {
+  switch (state) {
+    case aldmp::lcmt_setpoint::IDLE: return "idle";
+    case aldmp::lcmt_setpoint::RUNNING: return "running";
+    case aldmp::lcmt_setpoint::PAUSED: return "paused";
+    case aldmp::lcmt_setpoint::SETTLING: return "settling";
+    case aldmp::lcmt_setpoint::FINISHED: return "finished";
+  }
+  return "unknown";
+}
+
+void write(Json& j, const aldmp::lcmt_setpoint& m) {
+  j.key("utime").integer(m.utime).key("tick").integer(m.tick);
+  j.key("state").string(state_name(m.state)).key("primitive").string(m.primitive);
+  j.key("sequence").integer(m.sequence).key("phase").number(m.phase);
+  j.key("arc_length").number(m.arc_length).key("arc_speed").number(m.arc_speed);
+  j.key("speed_scale").number(m.speed_scale);
+  j.key("position").numbers(m.position).key("velocity").numbers(m.velocity);
+  j.key("acceleration").numbers(m.acceleration);
+}
+
+void write(Json& j, const aldmp::lcmt_status& m) {
+  j.key("utime").integer(m.utime).key("tick").integer(m.tick);
+  j.key("state").string(state_name(m.state)).key("primitive").string(m.primitive);
+  j.key("primitives").array(m.primitives, [](Json& o, const std::string& s) { o.string(s); });
+  j.key("dofs").integer(m.num_dofs).key("rate").number(m.rate);
+  j.key("shutting_down").boolean(m.shutting_down);
+  j.key("last_sequence").integer(m.last_sequence);
+  std::vector<int> acks(static_cast<std::size_t>(m.num_acks));
+  for (int i = 0; i < m.num_acks; ++i) acks[static_cast<std::size_t>(i)] = i;
+  j.key("acks").array(acks, [&m](Json& o, int i) {
+    const auto k = static_cast<std::size_t>(i);
+    Json ack;
+    ack.key("sequence").integer(m.ack_sequence[k]).key("accepted").boolean(m.ack_accepted[k]);
+    ack.key("tick").integer(m.ack_tick[k]).key("command").string(m.ack_command[k]);
+    ack.key("reason").string(m.ack_reason[k]);
+    o.raw(ack.finish());
+  });
+  j.key("ticks").integer(m.ticks).key("deadline_misses").integer(m.deadline_misses);
+  j.key("skipped_ticks").integer(m.skipped_ticks);
+  j.key("commands_accepted").integer(m.commands_accepted);
+  j.key("commands_rejected").integer(m.commands_rejected);
+  j.key("decode_errors").integer(m.decode_errors).key("step_failures").integer(m.step_failures);
+  j.key("window_ticks").integer(m.window_ticks);
+  j.key("compute_p50_us").number(m.compute_p50_us).key("compute_p99_us").number(m.compute_p99_us);
+  j.key("compute_max_us").number(m.compute_max_us);
+  j.key("latency_p50_us").number(m.latency_p50_us).key("latency_p99_us").number(m.latency_p99_us);
+  j.key("latency_max_us").number(m.latency_max_us);
+  j.key("realtime_scheduling").boolean(m.realtime_scheduling);
+  j.key("realtime_priority").integer(m.realtime_priority);
+  j.key("memory_locked").boolean(m.memory_locked).key("realtime_note").string(m.realtime_note);
+  j.key("speed_cap").number(m.speed_cap);
+}
+
+void write(Json& j, const aldmp::lcmt_target_command& m) {
+  j.key("utime").integer(m.utime).key("sequence").integer(m.sequence);
+  j.key("action").string(m.action == aldmp::lcmt_target_command::START      ? "start"
+                         : m.action == aldmp::lcmt_target_command::SET_GOAL ? "goal"
+                                                                             : "unknown");
+  j.key("primitive").string(m.primitive);
+  j.key("start_position").numbers(m.start_position).key("goal").numbers(m.goal);
+}
+
+const char* phase_action(std::int8_t action) {
+  switch (action) {
+    case aldmp::lcmt_phase_command::PAUSE: return "pause";
+    case aldmp::lcmt_phase_command::RESUME: return "resume";
+    case aldmp::lcmt_phase_command::STOP: return "stop";
+    case aldmp::lcmt_phase_command::SPEED: return "speed";
+    case aldmp::lcmt_phase_command::SEEK_PHASE: return "seek";
+    case aldmp::lcmt_phase_command::SEEK_ARC_LENGTH: return "seek_arc_length";
+  }
+  return "unknown";
+}
+
+void write(Json& j, const aldmp::lcmt_phase_command& m) {
+  j.key("utime").integer(m.utime).key("sequence").integer(m.sequence);
+  j.key("action").string(phase_action(m.action)).key("value").number(m.value);
+}
+
+// Decodes `data` as the aldmp type whose fingerprint it carries.
+template <typename T>
+bool try_write(Json& j, const char* type, const void* data, int size) {
+  std::int64_t hash = 0;
+  if (size < 8 || __int64_t_decode_array(data, 0, size, &hash, 1) != 8 ||
+      hash != T::getHash()) {
+    return false;
+  }
+  T message;
+  if (message.decode(data, 0, size) < 0) return false;
+  j.key("type").string(type);
+  write(j, message);
+  return true;
+}
+
+std::string to_json(const std::string& channel, const lcm::ReceiveBuffer& buffer) {
+  Json j;
+  j.key("channel").string(channel);
+  const int size = static_cast<int>(buffer.data_size);
+  if (!try_write<aldmp::lcmt_setpoint>(j, "lcmt_setpoint", buffer.data, size) &&
+      !try_write<aldmp::lcmt_status>(j, "lcmt_status", buffer.data, size) &&
+      !try_write<aldmp::lcmt_target_command>(j, "lcmt_target_command", buffer.data, size) &&
+      !try_write<aldmp::lcmt_phase_command>(j, "lcmt_phase_command", buffer.data, size)) {
+    j.key("type").raw("null").key("size").integer(size);
+  }
+  return j.finish();
+}
+
+// ------------------------------------------------------------------------------------- send
+const CommandSpec& send_spec() {
+  static const CommandSpec spec{
+      "send",
+      "ACTION [ARGS] [options]",
+      "Send a command to aldmpd over LCM and wait for its acknowledgement.",
+      "Actions:\n"
+      "  start NAME [--start Y0] [--goal G]  run primitive NAME: from the current setpoint\n"
+      "                                      (position and velocity), or at rest from Y0\n"
+      "                                      (accepted only at rest); towards G or its own goal\n"
+      "  goal G                              move the goal of the motion in progress\n"
+      "  pause | resume | stop               ramp the speed down / back up / down to idle\n"
+      "  speed K                             speed scale K >= 0 (1 = as demonstrated)\n"
+      "  seek PHASE | seek --arc-length S    jump to phase x in (exp(-alpha_x), 1] or to arc\n"
+      "                                      length s in [0, L]\n"
+      "Vectors are comma lists (0.5,0.2). Start a negative one with '=': --goal=-0.5,0.2, or\n"
+      "put it after '--' (aldmp send goal -- -0.5,0.2).\n"
+      "The sequence number is the daemon's last one + 1, read from its status; exit 0 when the\n"
+      "command is accepted, 1 when it is rejected (the reason is printed) or nothing answers.",
+      {
+          {"--start", "", "Y0", "start: start position (the daemon must be at rest)"},
+          {"--goal", "", "G", "start, goal: goal position"},
+          {"--arc-length", "", "S", "seek: an arc length instead of a phase"},
+          {"--lcm-url", "", "URL", "LCM URL (default: LCM's own, env LCM_DEFAULT_URL)"},
+          {"--sequence", "", "N", "use this sequence number instead of asking the status"},
+          {"--timeout", "", "SEC", "how long to wait for the status and the acknowledgement (2)"},
+          {"--no-wait", "", "", "do not wait for the acknowledgement"},
+          {"--target-channel", "", "C", "channel of target commands (ALDMP_TARGET)"},
+          {"--phase-channel", "", "C", "channel of phase commands (ALDMP_PHASE)"},
+          {"--status-channel", "", "C", "channel of the status (ALDMP_STATUS)"},
+          {"--quiet", "-q", "", "print nothing on success"},
+      },
+      1,
+      -1};
+  return spec;
+}
+
+std::vector<double> vector_of(const Arguments& args, const char* option) {
+  const auto values = args.reals(option);
+  if (!values) return {};
+  return std::vector<double>(values->data(), values->data() + values->size());
+}
+
+double parse_number(const std::string& text, const char* what) {
+  char* end = nullptr;
+  errno = 0;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(value)) {
+    throw UsageError(std::string(what) + ": '" + text + "' is not a finite number");
+  }
+  return value;
+}
+
+std::vector<double> parse_numbers(const std::string& text, const char* what) {
+  std::vector<double> values;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', begin);
+    values.push_back(parse_number(text.substr(begin, comma - begin), what));
+    if (comma == std::string::npos) break;
+    begin = comma + 1;
+  }
+  return values;
+}
+
+struct Outgoing {
+  bool target = false;
+  aldmp::lcmt_target_command target_command;
+  aldmp::lcmt_phase_command phase_command;
+  std::string description;
+};
+
+Outgoing build_command(const Arguments& args) {
+  const std::vector<std::string>& words = args.positional();
+  const std::string& action = words.front();
+  const auto expect = [&](std::size_t count, const char* synopsis) {
+    if (words.size() != count) {
+      throw UsageError("'" + action + "' takes " + synopsis + " (got " +
+                       std::to_string(words.size() - 1) + " argument(s))");
+    }
+  };
+  const auto refuse = [&](const char* option) {
+    if (args.has(option)) throw UsageError(std::string(option) + " does not apply to '" + action + "'");
+  };
+  Outgoing out;
+  out.description = action;
+  if (action == "start" || action == "goal") {
+    refuse("--arc-length");
+    out.target = true;
+    aldmp::lcmt_target_command& m = out.target_command;
+    if (action == "start") {
+      expect(2, "the primitive's name: start NAME");
+      m.action = aldmp::lcmt_target_command::START;
+      m.primitive = words[1];
+      m.start_position = vector_of(args, "--start");
+      m.goal = vector_of(args, "--goal");
+      out.description += " " + words[1];
+    } else {
+      refuse("--start");
+      m.action = aldmp::lcmt_target_command::SET_GOAL;
+      if (words.size() == 2 && !args.has("--goal")) {
+        m.goal = parse_numbers(words[1], "goal");
+      } else if (words.size() == 1 && args.has("--goal")) {
+        m.goal = vector_of(args, "--goal");
+      } else {
+        throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
+      }
+    }
+    m.num_start = static_cast<std::int32_t>(m.start_position.size());
+    m.num_goal = static_cast<std::int32_t>(m.goal.size());
+    return out;
+  }
+  refuse("--start");
+  refuse("--goal");
+  aldmp::lcmt_phase_command& m = out.phase_command;
+  m.value = 0.0;
+  if (action == "pause" || action == "resume" || action == "stop") {
+    refuse("--arc-length");
+    expect(1, "no arguments");
+    m.action = action == "pause"    ? aldmp::lcmt_phase_command::PAUSE
+               : action == "resume" ? aldmp::lcmt_phase_command::RESUME
+                                    : aldmp::lcmt_phase_command::STOP;
+  } else if (action == "speed") {
+    refuse("--arc-length");
+    expect(2, "the speed scale: speed K");
+    m.action = aldmp::lcmt_phase_command::SPEED;
+    m.value = parse_number(words[1], "speed");
+    out.description += " " + words[1];
+  } else if (action == "seek") {
+    if (args.has("--arc-length")) {
+      expect(1, "either a phase or --arc-length S");
+      m.action = aldmp::lcmt_phase_command::SEEK_ARC_LENGTH;
+      m.value = *args.real("--arc-length");
+    } else {
+      expect(2, "the phase: seek PHASE (or seek --arc-length S)");
+      m.action = aldmp::lcmt_phase_command::SEEK_PHASE;
+      m.value = parse_number(words[1], "seek");
+    }
+  } else {
+    throw UsageError("unknown action '" + action +
+                     "' (start, goal, pause, resume, stop, speed, seek)");
+  }
+  return out;
+}
+
+class StatusWatch {
+ public:
+  void on_status(const lcm::ReceiveBuffer* buffer, const std::string&) {
+    aldmp::lcmt_status status;
+    if (status.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) return;
+    latest = std::move(status);
+  }
+  std::optional<aldmp::lcmt_status> latest;
+};
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+int aldmp_send_main(int argc, char** argv) {
+  const CommandSpec& spec = send_spec();
+  const Arguments args = Arguments::parse(spec, argc, argv);
+  if (args.help()) {
+    std::cout << aldmp::cli::help_text(spec);
+    return 0;
+  }
+  if (args.positional().empty()) throw UsageError("expected an action (start, goal, pause, ...)");
+  Outgoing out = build_command(args);
+  const auto timeout = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(positive_seconds(args, "--timeout", 2.0)));
+  const std::string status_channel = args.text("--status-channel").value_or(kStatusChannel);
+  const bool quiet = args.has("--quiet");
+
+  lcm::LCM lcm(lcm_url(args));
+  check_lcm(lcm, lcm_url(args));
+  StatusWatch watch;
+  lcm.subscribe(status_channel, &StatusWatch::on_status, &watch);
+
+  std::int64_t sequence = 0;
+  if (const auto given = args.integer("--sequence", 1)) {
+    sequence = *given;
+  } else {
+    if (!handle_until(lcm, Clock::now() + timeout, [&] { return watch.latest.has_value(); })) {
+      throw aldmp::Error("no status from aldmpd on " + status_channel + " within " +
+                         std::to_string(std::chrono::duration<double>(timeout).count()) +
+                         " s (is it running, on this LCM URL?)");
+    }
+    sequence = watch.latest->last_sequence + 1;
+  }
+
+  const std::int64_t now = epoch_microseconds();
+  if (out.target) {
+    out.target_command.utime = now;
+    out.target_command.sequence = sequence;
+    lcm.publish(args.text("--target-channel").value_or(kTargetChannel), &out.target_command);
+  } else {
+    out.phase_command.utime = now;
+    out.phase_command.sequence = sequence;
+    lcm.publish(args.text("--phase-channel").value_or(kPhaseChannel), &out.phase_command);
+  }
+  if (args.has("--no-wait")) {
+    if (!quiet) std::cout << "sent #" << sequence << " " << out.description << "\n";
+    return 0;
+  }
+
+  int found = -1;
+  const bool acknowledged = handle_until(lcm, Clock::now() + timeout, [&] {
+    if (!watch.latest) return false;
+    for (int i = 0; i < watch.latest->num_acks; ++i) {
+      if (watch.latest->ack_sequence[static_cast<std::size_t>(i)] == sequence) {
+        found = i;
+        return true;
+      }
+    }
+    return false;
+  });
+  if (!acknowledged) {
+    std::cerr << "aldmp send: sent #" << sequence << " " << out.description
+              << " but aldmpd did not acknowledge it within the timeout\n";
+    return 1;
+  }
+  const auto k = static_cast<std::size_t>(found);
+  const aldmp::lcmt_status& status = *watch.latest;
+  if (status.ack_accepted[k]) {
+    if (!quiet) {
+      std::cout << "accepted #" << sequence << " " << status.ack_command[k] << " (after tick "
+                << status.ack_tick[k] << ")\n";
+    }
+    return 0;
+  }
+  std::cerr << "aldmp send: rejected #" << sequence << " " << status.ack_command[k] << ": "
+            << status.ack_reason[k] << "\n";
+  return 1;
+}
+
+// ------------------------------------------------------------------------------------- echo
+namespace {
+
+const CommandSpec& echo_spec() {
+  static const CommandSpec spec{
+      "echo",
+      "[--channel C] [--count N] [options]",
+      "Print the messages of aldmpd's LCM channels, one JSON object per line.",
+      "Decodes every aldmp type (setpoints, status, commands) by its fingerprint; a message of\n"
+      "another type prints as {\"channel\": ..., \"type\": null, \"size\": N}. Non-finite numbers\n"
+      "print as null. Exit 0 after --count messages, 1 if --timeout passes first.",
+      {
+          {"--channel", "-c", "C", "channel or regular expression (default ALDMP_SETPOINT)"},
+          {"--count", "-n", "N", "exit after N messages (default: run until interrupted)"},
+          {"--timeout", "", "SEC", "exit 1 if fewer than N messages came in this time"},
+          {"--lcm-url", "", "URL", "LCM URL (default: LCM's own, env LCM_DEFAULT_URL)"},
+      },
+      0,
+      0};
+  return spec;
+}
+
+struct Printer {
+  long long printed = 0;
+  void on_message(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+    std::cout << to_json(channel, *buffer) << "\n";
+    ++printed;
+  }
+};
+
+}  // namespace
+
+int aldmp_echo_main(int argc, char** argv) {
+  const CommandSpec& spec = echo_spec();
+  const Arguments args = Arguments::parse(spec, argc, argv);
+  if (args.help()) {
+    std::cout << aldmp::cli::help_text(spec);
+    return 0;
+  }
+  const auto count = args.integer("--count", 1);
+  const std::string channel = args.text("--channel").value_or(kSetpointChannel);
+  lcm::LCM lcm(lcm_url(args));
+  check_lcm(lcm, lcm_url(args));
+  Printer printer;
+  lcm.subscribe(channel, &Printer::on_message, &printer);
+  const auto deadline = args.has("--timeout")
+                            ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                 std::chrono::duration<double>(
+                                                     positive_seconds(args, "--timeout", 1.0)))
+                            : Clock::time_point::max();
+  const bool complete = handle_until(lcm, deadline, [&] { return count && printer.printed >= *count; });
+  std::cout.flush();
+  if (!complete) {
+    std::cerr << "aldmp echo: " << printer.printed << " message(s) on " << channel
+              << " before the timeout\n";
+    return 1;
+  }
+  return 0;
+}
