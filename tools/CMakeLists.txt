@@ -17,7 +17,7 @@ target_compile_definitions(aldmp_cli PRIVATE
   # `aldmp plot` runs the drawing script with the project venv's Python (env ALDMP_PYTHON wins).
   ALDMP_DEFAULT_PYTHON="${PROJECT_SOURCE_DIR}/.venv/bin/python"
   ALDMP_SOURCE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/aldmp_plot.py"
-  ALDMP_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/aldmp/aldmp_plot.py")
+  ALDMP_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_DATADIR}/aldmp/aldmp_plot.py")
 aldmp_target_warnings(aldmp_cli)
 
 if(ALDMP_BUILD_LCM AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lcm_client.cpp)

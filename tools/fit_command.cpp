@@ -117,7 +117,7 @@ std::vector<FitOutcome> run_jobs(const std::vector<FitJob>& jobs, const FitSetti
   }
   std::atomic<std::size_t> next{0};
   std::mutex mutex;
-  std::condition_variable changed;
+  std::condition_variable finished;
   int done = 0;
   int failed = 0;
   const auto work = [&] {
@@ -127,7 +127,7 @@ std::vector<FitOutcome> run_jobs(const std::vector<FitJob>& jobs, const FitSetti
       ++done;
       failed += outcome.ok ? 0 : 1;
       outcomes[i] = std::move(outcome);
-      changed.notify_one();
+      if (done == static_cast<int>(jobs.size())) finished.notify_one();
     }
   };
   std::vector<std::thread> workers;
@@ -137,9 +137,9 @@ std::vector<FitOutcome> run_jobs(const std::vector<FitJob>& jobs, const FitSetti
   if (progress) {
     const ProgressBar bar(static_cast<int>(jobs.size()));
     std::unique_lock<std::mutex> lock(mutex);
-    while (done < static_cast<int>(jobs.size())) {
+    while (done < static_cast<int>(jobs.size())) {  // redrawn ten times a second
       bar.draw(done, failed);
-      changed.wait_for(lock, std::chrono::milliseconds(100));
+      finished.wait_for(lock, std::chrono::milliseconds(100));
     }
     lock.unlock();
     ProgressBar::clear();

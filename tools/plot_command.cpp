@@ -73,12 +73,17 @@ std::string python_program() {
   return chosen && *chosen ? chosen : ALDMP_DEFAULT_PYTHON;
 }
 
+// The drawing script: $ALDMP_PLOT_SCRIPT, else the source tree's, else the installed one
+// (<prefix>/share/aldmp beside <prefix>/bin/aldmp, wherever the prefix was moved).
 std::string plot_script() {
   const char* chosen = std::getenv("ALDMP_PLOT_SCRIPT");
   if (chosen && *chosen) return chosen;
   std::error_code ignored;
   if (std::filesystem::exists(ALDMP_SOURCE_PLOT_SCRIPT, ignored)) return ALDMP_SOURCE_PLOT_SCRIPT;
-  return ALDMP_INSTALLED_PLOT_SCRIPT;
+  const std::filesystem::path program = std::filesystem::read_symlink("/proc/self/exe", ignored);
+  const std::filesystem::path installed =
+      program.parent_path().parent_path() / ALDMP_INSTALLED_PLOT_SCRIPT;
+  return installed.string();
 }
 
 void run_program(const std::vector<std::string>& command) {
