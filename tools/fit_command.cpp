@@ -259,16 +259,18 @@ int run_fit(const Arguments& args) {
   const int hardware = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = args.integer("--jobs", 1).value_or(hardware);
   const bool quiet = args.has("--quiet");
-  const bool verbose = args.has("--verbose") || !batch;
-  if (batch) {
-    std::error_code error;
-    std::filesystem::create_directories(*args.text("--out-dir"), error);
-    if (error) {
-      throw Error(*args.text("--out-dir") + ": cannot create the output folder (" +
-                  error.message() + ")");
-    }
+  const bool verbose = args.has("--verbose");
+  if (!batch) {
+    // One file: its error, if any, goes to main like any other command's.
+    const FitOutcome outcome = fit_one(jobs.front(), settings);
+    if (!quiet) std::cout << outcome.summary << "\n";
+    return 0;
   }
-  const bool progress = batch && !quiet && jobs.size() > 1 && ::isatty(STDERR_FILENO) == 1;
+  const std::string folder = *args.text("--out-dir");
+  std::error_code error;
+  std::filesystem::create_directories(folder, error);
+  if (error) throw Error(folder + ": cannot create the output folder (" + error.message() + ")");
+  const bool progress = !quiet && jobs.size() > 1 && ::isatty(STDERR_FILENO) == 1;
   const std::vector<FitOutcome> outcomes = run_jobs(jobs, settings, threads, progress);
 
   std::vector<std::string> failed;
@@ -292,9 +294,9 @@ int run_fit(const Arguments& args) {
       worst_index = i;
     }
   }
-  if (batch && !quiet) {
+  if (!quiet) {
     std::cout << "fitted " << jobs.size() - failed.size() << " of " << jobs.size()
-              << " files into " << *args.text("--out-dir");
+              << " files into " << folder;
     if (worst) {
       const Reproduction& r = *worst->reproduction;
       std::cout << "; largest spatial RMS error " << percent_of(r.spatial_rms, r.length) << " ("
@@ -302,7 +304,7 @@ int run_fit(const Arguments& args) {
     }
     std::cout << "\n";
   }
-  if (batch && !failed.empty()) {
+  if (!failed.empty()) {
     std::cerr << "aldmp fit: " << failed.size() << " of " << jobs.size() << " files failed:";
     for (const auto& name : failed) std::cerr << " " << name;
     std::cerr << "\n";
