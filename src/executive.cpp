@@ -182,7 +182,7 @@ struct Executive::Impl {
 
   void advance() noexcept {
     if (has_dynamic_limits) {
-      cap = speed_cap(options.limits, setpoint, cap);
+      cap = speed_cap(options.limits, setpoint, options.stepper.period, cap);
       stepper().set_speed_cap(cap);
     }
     // A failed step holds the last position inside the stepper; the setpoint says so (idle).

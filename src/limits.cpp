@@ -72,28 +72,35 @@ int position_violation(const Limits& limits, const double* values) noexcept {
   return -1;
 }
 
-double speed_cap(const Limits& limits, const Setpoint& setpoint, double previous) noexcept {
+double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
+                 double previous) noexcept {
   const double k = setpoint.speed_scale;
-  if (!(k > 0.0) || !std::isfinite(k)) return previous;
+  if (!(k > 0.0) || !std::isfinite(k)) return previous;  // nothing moves: nothing to learn
   // Below this the ratios carry only round-off.
   constexpr double kTiny = 1e-12;
   double ratio = std::numeric_limits<double>::infinity();
+  double rate = std::numeric_limits<double>::infinity();
   bool informed = false;
-  for (Eigen::Index j = 0; j < limits.velocity.size(); ++j) {
-    const double v = std::abs(setpoint.velocity[j]);
-    if (v > kTiny) {
-      ratio = std::min(ratio, limits.margin * limits.velocity[j] / v);
+  const Eigen::Index dofs = setpoint.velocity.size();
+  const bool velocity_limits = limits.velocity.size() == dofs;
+  const bool acceleration_limits = limits.acceleration.size() == dofs;
+  for (Eigen::Index j = 0; j < dofs; ++j) {
+    const double velocity = std::abs(setpoint.velocity[j]);
+    const double acceleration = std::abs(setpoint.acceleration[j]);
+    if (velocity_limits && velocity > kTiny) {
+      ratio = std::min(ratio, limits.margin * limits.velocity[j] / velocity);
       informed = true;
     }
-  }
-  for (Eigen::Index j = 0; j < limits.acceleration.size(); ++j) {
-    const double a = std::abs(setpoint.acceleration[j]);
-    if (a > kTiny) {
-      ratio = std::min(ratio, std::sqrt(limits.margin * limits.acceleration[j] / a));
+    if (!acceleration_limits) continue;
+    const double budget = limits.margin * limits.acceleration[j];
+    if (acceleration > kTiny) {
+      ratio = std::min(ratio, std::sqrt(budget / acceleration));
       informed = true;
     }
+    if (velocity > kTiny) rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
   }
-  return informed ? k * ratio : previous;
+  if (!informed) return previous;
+  return std::min(k * ratio, k + rate * period);
 }
 
 }  // namespace aldmp

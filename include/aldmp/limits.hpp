@@ -1,6 +1,7 @@
 #pragma once
 // Per-DOF joint (or Cartesian) limits of the executive, and the speed-scale cap that keeps the
 // setpoints inside them by slowing the motion along its path instead of clipping it.
+#include <limits>
 #include <string>
 
 #include <Eigen/Core>
@@ -31,11 +32,19 @@ void validate(const Limits& limits, int dofs, const std::string& where);
 // when there are no position limits).
 int position_violation(const Limits& limits, const double* values) noexcept;
 
-// The largest speed scale that keeps the motion inside the velocity and acceleration limits,
-// from the last setpoint (Inf where nothing binds). Along a fixed path the velocity scales with
-// the speed scale k and the path-following acceleration with k^2, so with the setpoint's k:
-//   cap = k * min_j( margin v_max_j / |v_j| , sqrt(margin a_max_j / |a_j|) ).
-// Returns `previous` when the setpoint carries no information (k = 0 or at rest).
-double speed_cap(const Limits& limits, const Setpoint& setpoint, double previous) noexcept;
+// The cap on the speed scale k for the next period, from the last setpoint, that keeps the
+// motion inside the velocity and acceleration limits by slowing it along its path. Along a
+// fixed path the velocity scales with k and the path-following acceleration with k^2, so with
+// the setpoint's k, velocity v and acceleration a:
+//   cap = min_j( k margin v_max_j / |v_j| , k sqrt(margin a_max_j / |a_j|) ),
+// and the cap rises no faster than the acceleration left over allows,
+//   k_next <= k + dt (margin a_max_j - |a_j|) / |v_j / k|,
+// so that k stays continuous when a limit stops binding (a rising k adds k' v / k to the
+// acceleration). Decelerating ramps of the stepper (pause, stop, a lower speed) are not
+// slowed: their k' is set by speed_ramp_time.
+// Returns `previous` when the setpoint carries no information (k = 0 or at rest), Inf when
+// nothing binds.
+double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
+                 double previous) noexcept;
 
 }  // namespace aldmp

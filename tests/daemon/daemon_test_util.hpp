@@ -1,0 +1,117 @@
+#pragma once
+// Shared pieces of the daemon tests: the private network namespace the test binary enters
+// (udpm never leaves it), fitted primitives, a recording setpoint sink, an offline replay of
+// commands with a plain Stepper, continuity measures and child processes.
+#include <sys/types.h>
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "aldmp/executive.hpp"
+#include "aldmp/primitive.hpp"
+#include "aldmp/stepper.hpp"
+
+namespace aldmp::test {
+
+// udpm inside the private network namespace made by main() (loopback only).
+inline constexpr const char* kUdpmUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+// Called once by main() before any thread exists: unshare(CLONE_NEWNET) (as root) or a user +
+// network namespace (unprivileged), then loopback up with a multicast route.
+void enter_private_network();
+bool private_network_ready();
+const std::string& private_network_note();  // why not, when not
+
+std::string data_file(const std::string& name);
+// Fits data/<csv> as an AL-DMP with `basis` functions and the given name (cached per key).
+const Primitive& fitted(const std::string& csv, int basis = 30, const std::string& name = "");
+// A fresh folder under /tmp, removed by the caller if wanted.
+std::string temporary_folder(const std::string& tag);
+
+// Keeps every published setpoint (preallocated; publish() itself never allocates until the
+// capacity is reached, after which it drops and counts).
+class RecordingSink final : public SetpointSink {
+ public:
+  RecordingSink(int dofs, std::size_t capacity);
+  void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
+  std::size_t size() const noexcept { return count_; }
+  const SetpointInfo& info(std::size_t i) const { return infos_[i]; }
+  Eigen::VectorXd position(std::size_t i) const { return positions_.col(static_cast<Eigen::Index>(i)); }
+  Eigen::VectorXd velocity(std::size_t i) const { return velocities_.col(static_cast<Eigen::Index>(i)); }
+  Eigen::VectorXd acceleration(std::size_t i) const {
+    return accelerations_.col(static_cast<Eigen::Index>(i));
+  }
+  MotionState state(std::size_t i) const { return states_[i]; }
+  double speed_scale(std::size_t i) const { return speed_scales_[i]; }
+  double phase(std::size_t i) const { return phases_[i]; }
+  // Raises `stop` once this many setpoints arrived (0: never).
+  void stop_after(std::size_t count, std::atomic<bool>* stop) { stop_count_ = count; stop_ = stop; }
+
+ private:
+  std::vector<SetpointInfo> infos_;
+  Eigen::MatrixXd positions_, velocities_, accelerations_;  // dofs x capacity
+  std::vector<MotionState> states_;
+  std::vector<double> speed_scales_, phases_;
+  std::size_t count_ = 0;
+  std::size_t stop_count_ = 0;
+  std::atomic<bool>* stop_ = nullptr;
+};
+
+// A setpoint as received, from any source (sink, LCM).
+struct Sample {
+  std::int64_t tick = 0;
+  int state = 0;
+  std::int64_t sequence = 0;
+  double phase = 0.0;
+  Eigen::VectorXd position, velocity, acceleration;
+};
+
+// An accepted command and the tick after which it was applied.
+struct Applied {
+  std::int64_t tick = 0;
+  Command command;
+};
+
+// Replays commands with one plain Stepper per primitive, like the daemon but without it:
+// hold the initial position, step once per tick, apply each command after its tick. Returns
+// the setpoints of ticks 1..last_tick (index = tick - 1). Only kStart from the current
+// setpoint, kSetGoal, pause, resume, stop, speed and seek.
+std::vector<Sample> replay(const std::vector<Primitive>& primitives, const StepperOptions& options,
+                           const Eigen::VectorXd& initial, const std::vector<Applied>& commands,
+                           std::int64_t last_tick);
+
+// Largest deviation of consecutive samples (one tick apart) from the trapezoidal rule:
+// position against velocity, and velocity against acceleration; a jump shows as a residual of
+// its size. The steps say what is large: the largest per-tick change the motion itself makes.
+struct Continuity {
+  double position = 0.0;       // max |p1 - p0 - dt (v0 + v1) / 2|
+  double velocity = 0.0;       // max |v1 - v0 - dt (a0 + a1) / 2|
+  double position_step = 0.0;  // max |v| dt
+  double velocity_step = 0.0;  // max |a| dt
+};
+Continuity continuity(const std::vector<Sample>& samples, double period);
+
+// A command helper for tests that build them by hand.
+Command make_command(CommandKind kind, std::int64_t sequence, double value = 0.0);
+Command make_start(std::int64_t sequence, int primitive, const double* goal = nullptr, int dofs = 0);
+Command make_goal(std::int64_t sequence, const Eigen::VectorXd& goal);
+
+// A child process with stdout and stderr to a file.
+struct Child {
+  pid_t pid = -1;
+  std::string log;
+};
+Child spawn(const std::vector<std::string>& argv, const std::string& log_file);
+// Exit code, or -(signal), or nullopt after the timeout (then the child is killed).
+std::optional<int> wait_for(Child& child, double timeout_seconds);
+std::string read_file(const std::string& path);
+// Runs a command to completion; returns its exit code and fills `output` (stdout + stderr).
+int run_command(const std::vector<std::string>& argv, std::string& output, double timeout_seconds = 30);
+
+}  // namespace aldmp::test

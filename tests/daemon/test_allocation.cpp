@@ -1,0 +1,162 @@
+// No heap allocation on the tick path: the real loop (MonotonicClock, clock_nanosleep) for
+// thousands of ticks, publishing every setpoint with lcm_publish over udpm (in this test's
+// private network namespace), while another thread decodes and validates commands exactly as
+// the LCM thread does and drains the outcomes. The counter sees every thread of the process.
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "aldmp/executive_node.hpp"
+#include "aldmp/realtime.hpp"
+#include "allocation_counter.hpp"
+#include "daemon_test_util.hpp"
+
+namespace aldmp::test {
+namespace {
+
+struct Encoded {
+  bool target = false;
+  std::vector<std::uint8_t> bytes;
+};
+
+template <typename Message>
+Encoded encode(const Message& message, bool target) {
+  Encoded e;
+  e.target = target;
+  e.bytes.resize(static_cast<std::size_t>(message.getEncodedSize()));
+  message.encode(e.bytes.data(), 0, static_cast<int>(e.bytes.size()));
+  return e;
+}
+
+// Valid commands of every kind (some of which the tick itself rejects for the state, which is
+// a tick path too), with increasing sequence numbers.
+std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
+  std::vector<Encoded> stream;
+  std::int64_t sequence = 0;
+  const auto phase = [&](std::int8_t action, double value) {
+    lcmt_phase_command m;
+    m.utime = 0;
+    m.sequence = ++sequence;
+    m.action = action;
+    m.value = value;
+    stream.push_back(encode(m, false));
+  };
+  for (int round = 0; round < rounds; ++round) {
+    lcmt_target_command start;
+    start.utime = 0;
+    start.sequence = ++sequence;
+    start.action = lcmt_target_command::START;
+    start.primitive = primitive.name();
+    start.num_start = 0;
+    start.num_goal = 2;
+    start.goal = {primitive.data().goal[0] + 0.01 * round, primitive.data().goal[1]};
+    stream.push_back(encode(start, true));
+    lcmt_target_command goal = start;
+    goal.sequence = ++sequence;
+    goal.action = lcmt_target_command::SET_GOAL;
+    goal.primitive = "";
+    goal.goal = {primitive.data().goal[0] - 0.05, primitive.data().goal[1] + 0.05};
+    stream.push_back(encode(goal, true));
+    phase(lcmt_phase_command::PAUSE, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more: rejected by the tick
+    phase(lcmt_phase_command::SPEED, 1.5);
+    phase(lcmt_phase_command::SEEK_PHASE, 0.6);
+    phase(lcmt_phase_command::STOP, 0.0);
+  }
+  return stream;
+}
+
+TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
+  if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
+  if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
+  const Primitive& curve = fitted("curve2d.csv");
+  lcm::LCM lcm(kUdpmUrl);
+  ASSERT_TRUE(lcm.good());
+  LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {curve.name()}, 2);
+  ExecutiveOptions options;
+  options.rate = 5000.0;  // thousands of ticks in about a second
+  options.limits.velocity = Eigen::Vector2d(1.0, 1.0);  // the limit cap on the path too
+  options.limits.acceleration = Eigen::Vector2d(20.0, 20.0);
+  Executive executive({curve}, options, publisher);
+  CommandIntake intake(executive);
+  const std::vector<Encoded> stream = command_stream(curve, 40);
+  std::vector<CommandOutcome> outcomes(stream.size() + 8);
+
+  MonotonicClock clock;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> armed{false};
+  std::atomic<bool> producer_done{false};
+  std::size_t outcome_count = 0;
+  executive.begin(clock.now(), epoch_microseconds());
+  std::thread tick_thread([&] { executive.run(clock, stop); });
+  std::thread producer([&] {
+    while (!armed.load()) std::this_thread::yield();
+    for (const Encoded& e : stream) {
+      if (e.target) {
+        intake.on_target(e.bytes.data(), e.bytes.size());
+      } else {
+        intake.on_phase(e.bytes.data(), e.bytes.size());
+      }
+      // About one command every 20 ticks; drain outcomes meanwhile.
+      const std::int64_t until = clock.now() + 4'000'000;
+      while (clock.now() < until) {
+        CommandOutcome o;
+        while (executive.outcomes().try_pop(o)) {
+          if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
+        }
+        std::this_thread::yield();
+      }
+    }
+    producer_done = true;
+  });
+
+  // Warm up (first ticks, first publishes), then count over the rest of the run.
+  while (executive.counters().ticks < 200) std::this_thread::yield();
+  const std::int64_t ticks_before = executive.counters().ticks;
+  std::uint64_t allocations = 0;
+  {
+    CountAllocations count;
+    armed = true;
+    while (!producer_done.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    allocations = count.count();
+  }
+  stop = true;
+  tick_thread.join();
+  producer.join();
+  const std::int64_t ticks = executive.counters().ticks - ticks_before;
+
+  EXPECT_EQ(allocations, 0u) << "over " << ticks << " ticks";
+  EXPECT_GT(ticks, 3000);
+  EXPECT_TRUE(intake.take_rejections().empty()) << "every command was valid on receipt";
+  ASSERT_EQ(outcome_count, stream.size()) << "every command reached the tick";
+  int accepted = 0;
+  int refused = 0;
+  for (std::size_t i = 0; i < outcome_count; ++i) {
+    (outcomes[i].rejection == Rejection::kNone ? accepted : refused) += 1;
+  }
+  EXPECT_GT(accepted, 200);
+  EXPECT_GE(refused, 40) << "the tick's own rejections ran too";
+  EXPECT_EQ(publisher.failures(), 0);
+}
+
+// The counter is live in this binary and sees the LCM thread's kind of work: a typed publish
+// allocates its buffer.
+TEST(TickAllocations, TheCounterSeesATypedPublish) {
+  if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
+  lcm::LCM lcm("memq://");
+  lcmt_phase_command m;
+  m.utime = 0;
+  m.sequence = 1;
+  m.action = lcmt_phase_command::PAUSE;
+  m.value = 0.0;
+  CountAllocations count;
+  lcm.publish("ALDMP_PHASE", &m);
+  EXPECT_GT(count.count(), 0u);
+}
+
+}  // namespace
+}  // namespace aldmp::test
