@@ -69,23 +69,42 @@ def fit_features(aldmp, paths, folder, kind, scaling, basis, jobs):
     return weights[:count], weights[count:]
 
 
-def accuracy(model, features, labels):
-    return float(np.mean(model.predict(features) == labels))
-
-
 def evaluate(features, labels, train_fraction, seed, kernel):
     """Train on the unmodified training movements; test on the rest, unmodified and modified."""
+    from sklearn.metrics import confusion_matrix
     unmodified, modified = features
     train, test = split(labels, train_fraction, seed)
     model = classifier(kernel).fit(unmodified[train], labels[train])
+    predicted = {"unmodified": model.predict(unmodified[test]),
+                 "speed_modified": model.predict(modified[test])}
+    classes = np.unique(labels)
     return {
         "train": int(len(train)), "test": int(len(test)),
-        "unmodified": accuracy(model, unmodified[test], labels[test]),
-        "speed_modified": accuracy(model, modified[test], labels[test]),
+        "unmodified": float(np.mean(predicted["unmodified"] == labels[test])),
+        "speed_modified": float(np.mean(predicted["speed_modified"] == labels[test])),
+        # rows: true class, columns: predicted class
+        "confusion_speed_modified":
+            confusion_matrix(labels[test], predicted["speed_modified"], labels=classes).tolist(),
         "test_indices": test.tolist(),
-        "predicted_unmodified": model.predict(unmodified[test]).tolist(),
-        "predicted_speed_modified": model.predict(modified[test]).tolist(),
+        "predicted_unmodified": predicted["unmodified"].tolist(),
+        "predicted_speed_modified": predicted["speed_modified"].tolist(),
     }
+
+
+def feature_shift(features, labels, train_fraction, seed):
+    """Median distance of test features to the nearest training feature, in the units of the
+    training set's StandardScaler: how far outside the training data the test movements lie."""
+    from sklearn.preprocessing import StandardScaler
+    unmodified, modified = features
+    train, test = split(labels, train_fraction, seed)
+    scaler = StandardScaler().fit(unmodified[train])
+    reference = scaler.transform(unmodified[train])
+
+    def nearest(rows):
+        gaps = scaler.transform(rows)[:, None, :] - reference[None, :, :]
+        return float(np.median(np.linalg.norm(gaps, axis=2).min(axis=1)))
+
+    return {"unmodified": nearest(unmodified[test]), "speed_modified": nearest(modified[test])}
 
 
 def evaluate_mixed(features, labels, train_fraction, seed, kernel, coin):
@@ -93,7 +112,7 @@ def evaluate_mixed(features, labels, train_fraction, seed, kernel, coin):
     pool = np.where(coin[:, None], features[1], features[0])
     train, test = split(labels, train_fraction, seed)
     model = classifier(kernel).fit(pool[train], labels[train])
-    return accuracy(model, pool[test], labels[test])
+    return float(np.mean(model.predict(pool[test]) == labels[test]))
 
 
 def sweep(features, labels, seed, repeats, coin):
@@ -155,6 +174,7 @@ def run_experiment(aldmp, out_dir, per_class=161, seed=5, rate=1000.0, basis=20,
     for key, pair in features.items():
         results["main"][key] = {kernel: evaluate(pair, labels, train_fraction, seed, kernel)
                                 for kernel in KERNELS}
+        results["main"][key]["feature_shift"] = feature_shift(pair, labels, train_fraction, seed)
         if repeats > 0:
             results["sweep"][key] = sweep(pair, labels, seed, repeats, coin)
     clock.lap("SVMs")
@@ -308,6 +328,10 @@ def summary(results):
             lines.append(f"  {key:<20}{KERNEL_NAME[kernel]:<14}{r['train']:>6}{r['test']:>6}"
                          f"{100 * r['unmodified']:>11.1f}%{100 * r['speed_modified']:>11.1f}%   "
                          f"{100 * results['weights'][key]['median_relative_difference']:.2f} %")
+        shift = entry["feature_shift"]
+        lines.append(f"  {'':<20}median distance to the nearest training movement (standardized): "
+                     f"unmodified {shift['unmodified']:.2f}, speed-modified "
+                     f"{shift['speed_modified']:.2f}")
     for key, table in results["sweep"].items():
         for kernel in KERNELS:
             cells = " ".join(f"{100 * row['speed_modified']['mean']:5.1f}" for row in table[kernel])
