@@ -11,7 +11,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libsundials-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
   libglib2.0-0 python3 python3-venv python3-pip default-jdk-headless
-  iproute2 rt-tests util-linux procps
+  iproute2 rt-tests util-linux procps hyperfine
 )
 missing=()
 for p in "${packages[@]}"; do

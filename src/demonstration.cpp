@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "aldmp/error.hpp"
 
@@ -33,11 +34,29 @@ std::string shortest(double value) {
 
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> cells;
-  std::string cell;
-  std::istringstream stream(line);
-  while (std::getline(stream, cell, ',')) cells.push_back(trim(cell));
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', begin);
+    cells.push_back(trim(line.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin)));
+    if (comma == std::string::npos) break;
+    begin = comma + 1;
+  }
   return cells;
+}
+
+// The cells of a data row as views into `line` (no copies), trimmed of blanks.
+void split_views(std::string_view line, std::vector<std::string_view>& cells) {
+  cells.clear();
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', begin);
+    std::string_view cell = line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin);
+    while (!cell.empty() && (cell.front() == ' ' || cell.front() == '\t')) cell.remove_prefix(1);
+    while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t' || cell.back() == '\r')) cell.remove_suffix(1);
+    cells.push_back(cell);
+    if (comma == std::string_view::npos) break;
+    begin = comma + 1;
+  }
 }
 
 }  // namespace
@@ -128,28 +147,33 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   std::vector<double> times;
   std::vector<double> values;
   std::vector<int> lines;
+  std::vector<std::string_view> cells;
   while (std::getline(file, line)) {
     ++line_number;
-    const std::string content = trim(line);
+    std::string_view content(line);
+    while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
+    while (!content.empty() && (content.back() == '\r' || content.back() == ' ')) content.remove_suffix(1);
     if (content.empty() || content[0] == '#') continue;
-    const std::vector<std::string> cells = split(content);
+    split_views(content, cells);
     if (static_cast<int>(cells.size()) != columns) {
       throw Error(path + ":" + std::to_string(line_number) + ": " + std::to_string(cells.size()) +
                   " columns, the header has " + std::to_string(columns));
     }
     const auto number = [&](int c) {
-      const std::string& cell = cells[c];
-      char* end = nullptr;
-      errno = 0;
-      const double value = std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size()) {
+      const std::string_view cell = cells[c];
+      double value = 0.0;
+      const char* first = cell.data();
+      if (!cell.empty() && cell.front() == '+') ++first;  // from_chars takes no '+'
+      const auto parsed = std::from_chars(first, cell.data() + cell.size(), value);
+      if (cell.empty() || parsed.ec == std::errc::invalid_argument ||
+          parsed.ptr != cell.data() + cell.size()) {
         throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                    std::to_string(c + 1) + " (" + header[c] + "): '" + cell +
+                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
                     "' is not a number");
       }
-      if (!std::isfinite(value)) {
+      if (parsed.ec == std::errc::result_out_of_range || !std::isfinite(value)) {
         throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                    std::to_string(c + 1) + " (" + header[c] + "): '" + cell +
+                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
                     "' is not finite");
       }
       return value;

@@ -220,14 +220,22 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   }
 }
 
-void write_file_atomically(const std::string& path, const std::string& contents) {
+namespace {
+
+std::string folder_of(const std::string& path) {
   const auto slash = path.find_last_of('/');
-  const std::string folder = slash == std::string::npos ? "." : path.substr(0, slash + 1);
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash + 1);
+}
+
+// Writes `contents` to a new temporary file beside `path` and returns its name; fsync'ed if
+// `flush`. On failure nothing is left behind.
+std::string write_temporary(const std::string& path, const std::string& contents, bool flush) {
+  const auto slash = path.find_last_of('/');
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  std::string temporary = (slash == std::string::npos ? "" : folder) + "." + base + ".tmp.XXXXXX";
+  std::string temporary = (slash == std::string::npos ? "" : path.substr(0, slash + 1)) + "." + base + ".tmp.XXXXXX";
   const int fd = ::mkstemp(temporary.data());
   if (fd < 0) {
-    throw Error(path + ": cannot create a temporary file in " + folder + " (" +
+    throw Error(path + ": cannot create a temporary file in " + folder_of(path) + " (" +
                 std::strerror(errno) + ")");
   }
   const auto fail = [&](const char* step) {
@@ -246,17 +254,63 @@ void write_file_atomically(const std::string& path, const std::string& contents)
     written += static_cast<std::size_t>(n);
   }
   if (::fchmod(fd, 0644) != 0) fail("chmod");
-  if (::fsync(fd) != 0) fail("fsync");
+  if (flush && ::fsync(fd) != 0) fail("fsync");
   if (::close(fd) != 0) {
     const int saved = errno;
     ::unlink(temporary.c_str());
     throw Error(path + ": close failed (" + std::string(std::strerror(saved)) + ")");
   }
+  return temporary;
+}
+
+void rename_over(const std::string& temporary, const std::string& path) {
   if (::rename(temporary.c_str(), path.c_str()) != 0) {
     const int saved = errno;
     ::unlink(temporary.c_str());
     throw Error(path + ": rename failed (" + std::string(std::strerror(saved)) + ")");
   }
+}
+
+}  // namespace
+
+void write_file_atomically(const std::string& path, const std::string& contents) {
+  rename_over(write_temporary(path, contents, true), path);
+}
+
+AtomicFileBatch::~AtomicFileBatch() {
+  for (const Pending& p : pending_) ::unlink(p.temporary.c_str());
+}
+
+void AtomicFileBatch::add(const std::string& path, const std::string& contents) {
+  std::string temporary = write_temporary(path, contents, false);
+  const std::lock_guard<std::mutex> lock(mutex_);
+  pending_.push_back({std::move(temporary), path});
+}
+
+std::vector<AtomicFileBatch::Failure> AtomicFileBatch::commit() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<Failure> failures;
+  std::set<std::string> folders;
+  for (const Pending& p : pending_) folders.insert(folder_of(p.target));
+  std::set<std::string> unflushed;
+  for (const std::string& folder : folders) {
+    const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY);
+    if (fd < 0 || ::syncfs(fd) != 0) unflushed.insert(folder);
+    if (fd >= 0) ::close(fd);
+  }
+  for (const Pending& p : pending_) {
+    try {
+      if (unflushed.count(folder_of(p.target)) != 0) {
+        ::unlink(p.temporary.c_str());
+        throw Error(p.target + ": flushing " + folder_of(p.target) + " failed");
+      }
+      rename_over(p.temporary, p.target);
+    } catch (const Error& e) {
+      failures.push_back({p.target, e.what()});
+    }
+  }
+  pending_.clear();
+  return failures;
 }
 
 void save_primitive(const Primitive& primitive, const std::string& path) {

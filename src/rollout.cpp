@@ -34,24 +34,41 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
   stepper.start(start.data(), rest.data(), goal.data());
 
   const double period = options.stepper.period;
-  const auto capacity = static_cast<std::size_t>(std::ceil(max_time / period)) + 2;
-  std::vector<Setpoint> setpoints;
-  setpoints.reserve(std::min<std::size_t>(capacity, 1u << 22));
-  Setpoint first = stepper.make_setpoint();
-  first.position = start;
-  first.state = MotionState::kRunning;
-  setpoints.push_back(first);
+  const Eigen::Index capacity = static_cast<Eigen::Index>(std::ceil(max_time / period)) + 2;
+  if (capacity > (Eigen::Index{1} << 26)) {
+    throw Error("rollout: " + std::to_string(capacity) + " samples is too long a rollout (max_time / period)");
+  }
   Trajectory out;
-  bool path_done = false;
+  out.time.resize(capacity);
+  out.phase.resize(capacity);
+  out.arc_length.resize(capacity);
+  out.arc_speed.resize(capacity);
+  out.position.resize(capacity, dofs);
+  out.velocity.resize(capacity, dofs);
+  out.acceleration.resize(capacity, dofs);
+  Eigen::Index samples = 0;
+  const auto record = [&](const Setpoint& p) {
+    out.time[samples] = p.time;
+    out.phase[samples] = p.phase;
+    out.arc_length[samples] = p.arc_length;
+    out.arc_speed[samples] = p.arc_speed;
+    out.position.row(samples) = p.position.transpose();
+    out.velocity.row(samples) = p.velocity.transpose();
+    out.acceleration.row(samples) = p.acceleration.transpose();
+    ++samples;
+  };
   Setpoint setpoint = stepper.make_setpoint();
+  setpoint.position = start;  // t = 0: the start, at rest
+  record(setpoint);
+  bool path_done = false;
   const double end_phase = primitive.end_phase();
-  while (setpoint.time < max_time) {
+  while (setpoint.time < max_time && samples < capacity) {
     const StepResult result = stepper.step(setpoint);
     if (result != StepResult::kOk) {
       throw Error("rollout of '" + primitive.name() + "': step failed at t = " +
                   std::to_string(setpoint.time));
     }
-    setpoints.push_back(setpoint);
+    record(setpoint);
     if (!path_done && setpoint.phase <= end_phase) {
       path_done = true;
       out.path_end_time = setpoint.time;
@@ -61,25 +78,15 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
       out.finished = true;
       break;
     }
+    if (path_done && options.stop_within && (setpoint.position - goal).norm() <= *options.stop_within) break;
   }
-  const int samples = static_cast<int>(setpoints.size());
-  out.time.resize(samples);
-  out.phase.resize(samples);
-  out.arc_length.resize(samples);
-  out.arc_speed.resize(samples);
-  out.position.resize(samples, dofs);
-  out.velocity.resize(samples, dofs);
-  out.acceleration.resize(samples, dofs);
-  for (int k = 0; k < samples; ++k) {
-    const Setpoint& p = setpoints[k];
-    out.time[k] = p.time;
-    out.phase[k] = p.phase;
-    out.arc_length[k] = p.arc_length;
-    out.arc_speed[k] = p.arc_speed;
-    out.position.row(k) = p.position.transpose();
-    out.velocity.row(k) = p.velocity.transpose();
-    out.acceleration.row(k) = p.acceleration.transpose();
-  }
+  out.time.conservativeResize(samples);
+  out.phase.conservativeResize(samples);
+  out.arc_length.conservativeResize(samples);
+  out.arc_speed.conservativeResize(samples);
+  out.position.conservativeResize(samples, dofs);
+  out.velocity.conservativeResize(samples, dofs);
+  out.acceleration.conservativeResize(samples, dofs);
   if (!path_done) {
     out.path_end_time = out.time[samples - 1];
     out.path_end_position = out.position.row(samples - 1).transpose();
@@ -89,12 +96,22 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
 
 namespace {
 
+// Distance of `point` to the segment between rows `segment` and `segment + 1` (no temporaries).
 double segment_distance(const Eigen::MatrixXd& path, int segment, const Eigen::RowVectorXd& point) {
-  const Eigen::RowVectorXd a = path.row(segment);
-  const Eigen::RowVectorXd ab = path.row(segment + 1) - a;
-  const double length2 = ab.squaredNorm();
-  const double u = length2 > 0.0 ? std::clamp((point - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
-  return (a + u * ab - point).norm();
+  double ab_ab = 0.0;
+  double ap_ab = 0.0;
+  for (Eigen::Index j = 0; j < path.cols(); ++j) {
+    const double ab = path(segment + 1, j) - path(segment, j);
+    ab_ab += ab * ab;
+    ap_ab += (point[j] - path(segment, j)) * ab;
+  }
+  const double u = ab_ab > 0.0 ? std::clamp(ap_ab / ab_ab, 0.0, 1.0) : 0.0;
+  double distance2 = 0.0;
+  for (Eigen::Index j = 0; j < path.cols(); ++j) {
+    const double e = path(segment, j) + u * (path(segment + 1, j) - path(segment, j)) - point[j];
+    distance2 += e * e;
+  }
+  return std::sqrt(distance2);
 }
 
 }  // namespace
@@ -114,13 +131,24 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
     throw Error("assess: the demonstration has " + std::to_string(demo.dofs()) +
                 " degrees of freedom, the primitive " + std::to_string(primitive.dofs()));
   }
-  const Trajectory run = rollout(primitive, options);
+  // Past the end of its path an AL-DMP converges monotonically (Eqs. 39-40 from near rest):
+  // once within a tenth of the arrival radius it stays inside, so the rollout can stop there.
+  // A standard DMP's forcing term is still active after T (x = exp(-alpha_x)): no shortcut.
+  double length = 0.0;
+  for (int k = 1; k < demo.samples(); ++k) length += (demo.positions.row(k) - demo.positions.row(k - 1)).norm();
+  RolloutOptions until_arrival = options;
+  if (!until_arrival.stop_within && primitive.kind() == Kind::kAlDmp) {
+    until_arrival.stop_within = 0.1 * arrival_tolerance * length;
+  }
+  const Trajectory run = rollout(primitive, until_arrival);
   Reproduction r;
   const int samples = demo.samples();
   const int run_samples = run.samples();
   double temporal = 0.0;
   double spatial = 0.0;
   int segment = 0;
+  // The match only moves forward; the window covers how far it can advance per demonstration
+  // sample, generously (a pause in either trajectory piles up samples at one point).
   const int window = 50 + 10 * std::max(1, run_samples / samples);
   for (int k = 0; k < samples; ++k) {
     const double t = demo.time[k] - demo.time[0];
@@ -147,8 +175,6 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   r.temporal_rms = std::sqrt(temporal / samples);
   r.spatial_rms = std::sqrt(spatial / samples);
   r.goal_error = (run.path_end_position - demo.positions.row(samples - 1).transpose()).norm();
-  double length = 0.0;
-  for (int k = 1; k < samples; ++k) length += (demo.positions.row(k) - demo.positions.row(k - 1)).norm();
   r.length = length;
   const Eigen::VectorXd goal = demo.positions.row(samples - 1).transpose();
   r.demo_arrival_time = arrival(demo.time, demo.positions, goal, arrival_tolerance * length);

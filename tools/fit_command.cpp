@@ -38,6 +38,8 @@ struct FitSettings {
   FitOptions fit;
   CsvOptions csv;
   bool assess = false;
+  // Batch mode: files go through one AtomicFileBatch (one flush for all, not an fsync each).
+  AtomicFileBatch* batch = nullptr;
 };
 
 std::string percent_of(double value, double length) {
@@ -65,7 +67,12 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
                short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";
     outcome.reproduction = r;
   }
-  save_primitive(primitive, job.output);  // last: a failure above leaves no file
+  // Last: a failure above leaves no file.
+  if (settings.batch != nullptr) {
+    settings.batch->add(job.output, to_yaml(primitive));
+  } else {
+    save_primitive(primitive, job.output);
+  }
   outcome.ok = true;
   outcome.summary = std::move(summary);
   return outcome;
@@ -255,7 +262,7 @@ const CommandSpec& fit_command() {
 int run_fit(const Arguments& args) {
   const std::vector<FitJob> jobs = jobs_from(args);
   const bool batch = args.has("--out-dir");
-  const FitSettings settings = settings_from(args, batch);
+  FitSettings settings = settings_from(args, batch);
   const int hardware = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = args.integer("--jobs", 1).value_or(hardware);
   const bool quiet = args.has("--quiet");
@@ -271,7 +278,17 @@ int run_fit(const Arguments& args) {
   std::filesystem::create_directories(folder, error);
   if (error) throw Error(folder + ": cannot create the output folder (" + error.message() + ")");
   const bool progress = !quiet && jobs.size() > 1 && ::isatty(STDERR_FILENO) == 1;
-  const std::vector<FitOutcome> outcomes = run_jobs(jobs, settings, threads, progress);
+  AtomicFileBatch files;
+  settings.batch = &files;
+  std::vector<FitOutcome> outcomes = run_jobs(jobs, settings, threads, progress);
+  for (const AtomicFileBatch::Failure& f : files.commit()) {
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      if (jobs[i].output == f.path) {
+        outcomes[i].ok = false;
+        outcomes[i].summary = f.message;
+      }
+    }
+  }
 
   std::vector<std::string> failed;
   // The worst relative spatial error of an assessed batch, to point at a file to look at.

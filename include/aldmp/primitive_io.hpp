@@ -1,6 +1,8 @@
 #pragma once
 // Primitive files: YAML, schema `aldmp-primitive/1` (docs/primitive-format.md).
+#include <mutex>
 #include <string>
+#include <vector>
 
 #include "aldmp/primitive.hpp"
 
@@ -21,5 +23,33 @@ Primitive load_primitive(const std::string& path);
 
 // Writes `contents` to `path` atomically (temporary file + fsync + rename).
 void write_file_atomically(const std::string& path, const std::string& contents);
+
+// Many files written atomically with one flush (for batches: an fsync per file costs far more
+// than the work). add() writes each to a temporary beside its target; commit() flushes them
+// with one syncfs() per folder and renames each over its target. Every target is either
+// untouched or complete, never half written; temporaries not committed are removed.
+class AtomicFileBatch {
+ public:
+  AtomicFileBatch() = default;
+  ~AtomicFileBatch();
+  AtomicFileBatch(const AtomicFileBatch&) = delete;
+  AtomicFileBatch& operator=(const AtomicFileBatch&) = delete;
+  // Thread-safe. Throws aldmp::Error naming `path` (nothing left behind for it).
+  void add(const std::string& path, const std::string& contents);
+  struct Failure {
+    std::string path;
+    std::string message;
+  };
+  // The targets that could not be put in place (the others are).
+  std::vector<Failure> commit();
+
+ private:
+  struct Pending {
+    std::string temporary;
+    std::string target;
+  };
+  std::mutex mutex_;
+  std::vector<Pending> pending_;
+};
 
 }  // namespace aldmp

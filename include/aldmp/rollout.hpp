@@ -17,6 +17,8 @@ struct RolloutOptions {
   double speed_scale = 1.0;
   // Stop after the motion finished (state kFinished), or at this time [s]; unset = 3 T + 1 s.
   std::optional<double> max_time;
+  // Also stop once the path is complete and |y - goal| <= stop_within (e.g. for measuring).
+  std::optional<double> stop_within;
 };
 
 struct Trajectory {
