@@ -20,4 +20,10 @@ int run_inspect(const Arguments& args);
 const CommandSpec& plot_command();
 int run_plot(const Arguments& args);
 
+const CommandSpec& library_command();
+int run_library(const Arguments& args);
+
+const CommandSpec& generalize_command();
+int run_generalize(const Arguments& args);
+
 }  // namespace aldmp::cli

@@ -30,6 +30,8 @@ constexpr Offline kOffline[] = {
     {aldmp::cli::rollout_command, aldmp::cli::run_rollout},
     {aldmp::cli::inspect_command, aldmp::cli::run_inspect},
     {aldmp::cli::plot_command, aldmp::cli::run_plot},
+    {aldmp::cli::library_command, aldmp::cli::run_library},
+    {aldmp::cli::generalize_command, aldmp::cli::run_generalize},
 };
 
 // Commands with their own parser (argv[0] is the command name).
@@ -57,10 +59,10 @@ void print_usage(std::ostream& out) {
          "inspect and execute primitives.\n\ncommands:\n";
   for (const Offline& command : kOffline) {
     const CommandSpec& spec = command.spec();
-    out << "  " << spec.name << std::string(10 - spec.name.size(), ' ') << spec.summary << "\n";
+    out << "  " << spec.name << std::string(12 - spec.name.size(), ' ') << spec.summary << "\n";
   }
   for (const Online& online : online_commands()) {
-    out << "  " << online.name << std::string(10 - std::strlen(online.name), ' ')
+    out << "  " << online.name << std::string(12 - std::strlen(online.name), ' ')
         << online.summary << "\n";
   }
   out << "\n'aldmp <command> --help' describes a command. Exit status: 0 ok, 1 bad input,\n"

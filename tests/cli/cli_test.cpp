@@ -16,6 +16,7 @@
 
 #include <gtest/gtest.h>
 
+#include "aldmp/generalize.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
 
@@ -504,7 +505,7 @@ INSTANTIATE_TEST_SUITE_P(
 TEST_F(Cli, EveryCommandHasHelp) {
   const Result top = run({"--help"});
   EXPECT_EQ(top.code, 0);
-  for (const char* command : {"fit", "features", "rollout", "inspect", "plot"}) {
+  for (const char* command : {"fit", "features", "rollout", "inspect", "plot", "library", "generalize"}) {
     EXPECT_NE(top.out.find(std::string("  ") + command + " "), std::string::npos) << command;
     const Result r = run({command, "--help"});
     EXPECT_EQ(r.code, 0) << command;
@@ -521,6 +522,85 @@ TEST_F(Cli, RolloutRejectsAGoalOfTheWrongSize) {
             std::string::npos)
       << r.err;
   EXPECT_EQ(listing(), std::set<std::string>{"p.yaml"});
+}
+
+// A family of 2-DOF reaches whose shape depends on a query (a, b), as CSV text.
+std::string family_csv(double a, double b) {
+  std::string text = "t,x,y\n";
+  for (int k = 0; k <= 300; ++k) {
+    const double t = k / 200.0;
+    const double v = t / 1.5;
+    const double u = v * v * v * (10 - 15 * v + 6 * v * v);
+    text += std::to_string(t) + "," + std::to_string(u + a * std::sin(M_PI * u)) + "," +
+            std::to_string(b * std::sin(2 * M_PI * u) + 0.3 * u * u) + "\n";
+  }
+  return text;
+}
+
+class CliGeneralize : public Cli {
+ protected:
+  // Four primitives at the corners of [0.1, 0.3] x [0, 0.2] and their library.
+  void make_library(const std::string& kind) {
+    std::vector<std::string> fit_args = {"fit"};
+    std::string queries = "primitive,a,b\n";
+    int i = 0;
+    for (double a : {0.1, 0.3}) {
+      for (double b : {0.0, 0.2}) {
+        const std::string name = "d" + std::to_string(i++);
+        write(name + ".csv", family_csv(a, b));
+        fit_args.push_back(name + ".csv");
+        queries += "prims/" + name + ".yaml," + std::to_string(a) + "," + std::to_string(b) + "\n";
+      }
+    }
+    for (const char* extra : {"--out-dir", "prims", "--kind", kind.c_str(), "-q"}) fit_args.push_back(extra);
+    ASSERT_EQ(run(fit_args).code, 0);
+    write("queries.csv", queries);
+    const Result library = run({"library", "queries.csv", "-o", "prims/library.yaml"});
+    ASSERT_EQ(library.code, 0) << library.err;
+    EXPECT_NE(library.out.find("4 primitives, queries of dimension 2"), std::string::npos) << library.out;
+  }
+};
+
+TEST_F(CliGeneralize, GeneralizesLikeTheLibraryAndRefusesExtrapolation) {
+  make_library("al-dmp");
+  const Result r = run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o", "new.yaml",
+                        "--speed-from", "1"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("al-dmp for query 0.2, 0.1 from 4 primitives"), std::string::npos) << r.out;
+  // The same as the library's Generalizer in-process, bit for bit.
+  aldmp::GeneralizerOptions options;
+  options.speed_from = 1;
+  const aldmp::Generalizer generalizer(aldmp::load_library(file("prims/library.yaml")), options);
+  EXPECT_TRUE(aldmp::load_primitive(file("new.yaml")) == generalizer.generalize(Eigen::Vector2d(0.2, 0.1), "new"));
+
+  const Result outside = run({"generalize", "--library", "prims/library.yaml", "--query", "0.6,0.1", "-o", "far.yaml"});
+  EXPECT_EQ(outside.code, 1);
+  EXPECT_NE(outside.err.find("outside the library's span"), std::string::npos) << outside.err;
+  EXPECT_FALSE(fs::exists(at("far.yaml")));
+  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.35,0.1", "-o", "far.yaml",
+                 "--allow-extrapolation"}).code, 0);
+  const Result wrong = run({"generalize", "--library", "prims/library.yaml", "--query", "0.2", "-o", "w.yaml"});
+  EXPECT_EQ(wrong.code, 1);
+  EXPECT_NE(wrong.err.find("the query has 1 values, the library's 2"), std::string::npos) << wrong.err;
+  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "-o", "w.yaml"}).code, 2);
+  EXPECT_FALSE(fs::exists(at("w.yaml")));
+}
+
+TEST_F(CliGeneralize, RefusesMixedLibrariesAndBadTables) {
+  make_library("dmp");
+  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o", "n.yaml",
+                 "--speed-from", "0"}).code, 2);  // a DMP has no speed profile
+  ASSERT_EQ(run({"fit", kData + "/viapoint3d.csv", "-o", "prims/three.yaml", "--kind", "dmp", "--no-assess"}).code, 0);
+  write("mixed.csv", "primitive,a,b\nprims/d0.yaml,0.1,0\nprims/three.yaml,0.3,0.2\n");
+  const Result mixed = run({"library", "mixed.csv", "-o", "mixed.yaml"});
+  EXPECT_EQ(mixed.code, 1);
+  EXPECT_NE(mixed.err.find("prims/three.yaml: 3 degrees of freedom"), std::string::npos) << mixed.err;
+  EXPECT_FALSE(fs::exists(at("mixed.yaml")));
+  write("bad.csv", "primitive,a,b\nprims/d0.yaml,0.1,zero\n");
+  const Result bad = run({"library", "bad.csv", "-o", "bad.yaml"});
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("bad.csv:2: column 3 (b): 'zero' is not a finite number"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(at("bad.yaml")));
 }
 
 }  // namespace
