@@ -421,7 +421,14 @@ int aldmp_send_main(int argc, char** argv) {
   lcm::LCM lcm(lcm_url(args));
   check_lcm(lcm, lcm_url(args));
   StatusWatch watch;
-  lcm.subscribe(status_channel, &StatusWatch::on_status, &watch);
+  // Plain-function subscriptions: LCM's member-function ones crash under GCC's
+  // -fsanitize=vptr (a pointer-to-member call through its template).
+  lcm.subscribeFunction(
+      status_channel,
+      +[](const lcm::ReceiveBuffer* buffer, const std::string& channel, StatusWatch* w) {
+        w->on_status(buffer, channel);
+      },
+      &watch);
 
   std::int64_t sequence = 0;
   if (const auto given = args.integer("--sequence", 1)) {
@@ -524,7 +531,12 @@ int aldmp_echo_main(int argc, char** argv) {
   lcm::LCM lcm(lcm_url(args));
   check_lcm(lcm, lcm_url(args));
   Printer printer;
-  lcm.subscribe(channel, &Printer::on_message, &printer);
+  lcm.subscribeFunction(
+      channel,
+      +[](const lcm::ReceiveBuffer* buffer, const std::string& name, Printer* p) {
+        p->on_message(buffer, name);
+      },
+      &printer);
   const auto deadline = args.has("--timeout")
                             ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                  std::chrono::duration<double>(

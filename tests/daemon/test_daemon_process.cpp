@@ -47,8 +47,16 @@ class DaemonRun {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);  // readable by nobody
     save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
     std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
-    lcm_.subscribe("ALDMP_SETPOINT", &DaemonRun::on_setpoint, this);
-    lcm_.subscribe("ALDMP_STATUS", &DaemonRun::on_status, this);
+    // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
+    lcm_.subscribe<lcmt_setpoint>("ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer* b,
+                                                           const std::string& c,
+                                                           const lcmt_setpoint* m) {
+      on_setpoint(b, c, m);
+    });
+    lcm_.subscribe<lcmt_status>("ALDMP_STATUS", [this](const lcm::ReceiveBuffer* b,
+                                                       const std::string& c, const lcmt_status* m) {
+      on_status(b, c, m);
+    });
     std::vector<std::string> argv = prefix;
     for (const std::string& a : {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
                                  std::string("--primitive"), folder_ + "/curve2d.yaml",

@@ -91,8 +91,16 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
   realtime.note = "not asked for in this test";
   ExecutiveNode node(lcm, executive, channels, 50.0, realtime);
   Client client;
-  lcm.subscribe(channels.setpoint, &Client::on_setpoint, &client);
-  lcm.subscribe(channels.status, &Client::on_status, &client);
+  // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
+  lcm.subscribe<lcmt_setpoint>(channels.setpoint, [&client](const lcm::ReceiveBuffer* b,
+                                                            const std::string& c,
+                                                            const lcmt_setpoint* m) {
+    client.on_setpoint(b, c, m);
+  });
+  lcm.subscribe<lcmt_status>(channels.status, [&client](const lcm::ReceiveBuffer* b,
+                                                        const std::string& c, const lcmt_status* m) {
+    client.on_status(b, c, m);
+  });
 
   MonotonicClock clock;
   std::atomic<bool> stop{false};

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The whole pipeline on this machine, end to end:
+#   set up (scripts/setup.sh) and build if needed, fit the bundled 2-D demonstration with
+#   `aldmp fit`, start aldmpd in a private network namespace over udpm, command a motion with
+#   `aldmp send` (start, a goal change mid-motion, a pause and a resume), record everything with
+#   lcm-logger, and draw the demonstration against the executed setpoints (PNG).
+#
+#   scripts/demo.sh [OUT_DIR]          (default: out/demo/)
+#   env ALDMP_BUILD=build/release      the build folder (configured and built if incomplete)
+#
+# udpm stays inside the namespace (its own loopback): nothing is sent on this host's network.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=$(realpath -m "${ALDMP_BUILD:-$here/build/release}")
+out=$(realpath -m "${1:-$here/out/demo}")
+url="udpm://239.255.76.67:7667?ttl=0"
+
+if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
+  cd "$here"
+  if [ ! -x .venv/bin/python ]; then bash scripts/setup.sh; fi
+  if [ ! -x "$build/daemon/aldmpd" ] || [ ! -x "$build/tools/aldmp" ] ||
+     [ ! -f "$build/lcmtypes/aldmp/lcmt_setpoint.py" ]; then
+    echo "demo: building in $build"
+    cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+    cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_lcmtypes_python
+  fi
+  mkdir -p "$out"
+  "$build/tools/aldmp" fit data/curve2d.csv -o "$out/curve2d.yaml"
+  # A private network namespace: as root directly, otherwise inside a user namespace.
+  if [ "$(id -u)" -eq 0 ]; then ns=(unshare --net); else ns=(unshare --user --map-root-user --net); fi
+  ALDMP_DEMO_IN_NETNS=1 exec "${ns[@]}" "$0" "$out"
+fi
+
+ip link set lo up
+ip route add 224.0.0.0/4 dev lo
+aldmp="$build/tools/aldmp"
+lcm_bin=$("$here/.venv/bin/python" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')/bin
+
+rm -f "$out/demo.lcm"
+"$lcm_bin/lcm-logger" --quiet --lcm-url="$url" "$out/demo.lcm" &
+logger=$!
+"$build/daemon/aldmpd" --primitive "$out/curve2d.yaml" --lcm-url "$url" 2>"$out/aldmpd.log" &
+daemon=$!
+trap 'kill -TERM $daemon $logger 2>/dev/null || true' EXIT
+"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 10 >/dev/null
+sed 's/^/  /' "$out/aldmpd.log"
+sleep 0.3
+
+send() { echo "  aldmp send $*"; "$aldmp" send --lcm-url "$url" "$@" | sed 's/^/    /'; }
+send start curve2d
+sleep 0.4
+send goal --goal=-0.3,-0.45  # the goal moves mid-motion (demonstrated goal: -0.4,-0.3)
+sleep 0.3
+send pause
+sleep 0.6
+send resume
+# Until the motion has finished (state "finished" in the status), at most 10 s.
+for _ in $(seq 100); do
+  if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+     grep -q '"state":"finished"'; then
+    break
+  fi
+  sleep 0.1
+done
+sleep 0.2
+"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/status.json"
+kill -TERM $daemon
+wait $daemon
+kill -INT $logger
+wait $logger || true
+trap - EXIT
+tail -3 "$out/aldmpd.log" | sed 's/^/  /'
+
+PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/daemon/scripts/plot_run.py" \
+  "$out/demo.lcm" "$here/data/curve2d.csv" "$out/demo.png"
+echo "demo: log $out/demo.lcm, plot $out/demo.png"
