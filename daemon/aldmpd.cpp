@@ -40,7 +40,8 @@ constexpr const char* kUsage =
     "                         env LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
     "  --primitive FILE|DIR   a primitive file or a folder of them; repeatable; replaces\n"
     "                         the configuration's list\n"
-    "  --check                load everything, print a summary and exit\n"
+    "  --check                load the configuration and primitives (no network), print a\n"
+    "                         summary and exit\n"
     "  -h, --help             this help\n"
     "\n"
     "Exit status: 0 after SIGINT/SIGTERM or --check, 1 on a bad configuration or an LCM\n"
@@ -52,6 +53,11 @@ struct CommandLine {
   bool has_lcm_url = false;
   std::vector<std::string> primitives;
   bool check = false;
+};
+
+class NullSink final : public aldmp::SetpointSink {
+ public:
+  void publish(const aldmp::Setpoint&, const aldmp::SetpointInfo&) noexcept override {}
 };
 
 class UsageError : public std::runtime_error {
@@ -116,6 +122,20 @@ int run(const CommandLine& line) {
   std::vector<std::string> names;
   for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
 
+  const auto log_loaded = [&](int dofs) {
+    std::string loaded;
+    for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
+    log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
+             std::to_string(dofs) + " degrees of freedom: " + loaded);
+  };
+  if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
+    NullSink sink;
+    const aldmp::Executive executive(std::move(primitives), config.executive, sink);
+    log_loaded(executive.dofs());
+    log_line("configuration " + config.source + " is valid");
+    return 0;
+  }
+
   lcm::LCM lcm(config.lcm_url);
   if (!lcm.good()) {
     throw aldmp::Error("cannot open LCM at '" +
@@ -125,21 +145,12 @@ int run(const CommandLine& line) {
   aldmp::LcmSetpointPublisher publisher(lcm, config.channels.setpoint, names,
                                         primitives.front().dofs());
   aldmp::Executive executive(std::move(primitives), config.executive, publisher);
-  {
-    std::string loaded;
-    for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
-    log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
-             std::to_string(executive.dofs()) + " degrees of freedom: " + loaded);
-  }
-  if (line.check) {
-    log_line("configuration " + config.source + " is valid");
-    return 0;
-  }
+  log_loaded(executive.dofs());
 
   aldmp::RealtimeReport realtime;
   aldmp::lock_memory(config.realtime, realtime);
 
-  // Signals go to this (the LCM) thread only: the tick thread blocks them.
+  // The tick thread blocks SIGINT/SIGTERM; the handler only sets a flag the LCM loop polls.
   struct sigaction action {};
   action.sa_handler = on_signal;
   sigemptyset(&action.sa_mask);
@@ -191,7 +202,8 @@ int run(const CommandLine& line) {
 
   int status = 0;
   while (!g_signalled.load()) {
-    if (node.spin_once(5) < 0 && !g_signalled.load()) {
+    // Wakes for commands at once; otherwise every 20 ms (acknowledgements, status, signals).
+    if (node.spin_once(20) < 0 && !g_signalled.load()) {
       log_line("LCM failed while handling messages; stopping");
       status = 1;
       break;

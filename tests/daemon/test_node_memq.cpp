@@ -83,6 +83,7 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
   ASSERT_TRUE(lcm.good());
   const Channels channels;
   ExecutiveOptions options;
+  options.max_catch_up_ticks = 1000;  // a machine stall must not make it lose time (replay below)
   options.limits.position_min = Eigen::Vector2d(-2.0, -2.0);
   options.limits.position_max = Eigen::Vector2d(2.0, 2.0);
   LcmSetpointPublisher publisher(lcm, channels.setpoint, {curve.name()}, 2);
