@@ -3,6 +3,7 @@
 # and aldmpd's tick compute time, for a 7-DOF N = 50 primitive with commands flowing
 # (docs/daemon.md, "Measured"). Needs root (SCHED_FIFO) and rt-tests.
 #   daemon/scripts/measure_latency.sh [BUILD_DIR] [SECONDS] [PRIORITY] [OUT_DIR]
+#   env ALDMPD_CPU=N pins aldmpd's tick thread to CPU N (realtime.cpu); default: not pinned
 # Runs inside a private network namespace (udpm on its loopback only), with an `aldmp echo`
 # subscriber receiving every setpoint (as a robot driver would).
 set -euo pipefail
@@ -16,7 +17,7 @@ mkdir -p "$out"
 if [ -z "${ALDMP_IN_NETNS:-}" ]; then
   "$build/tools/aldmp" fit "$here/data/arm7.csv" --basis 50 --name arm7_n50 --no-assess -q \
     -o "$out/arm7_n50.yaml"
-  printf 'realtime:\n  priority: %s\n' "$priority" >"$out/aldmpd.yaml"
+  printf 'realtime:\n  priority: %s\n  cpu: %s\n' "$priority" "${ALDMPD_CPU:--1}" >"$out/aldmpd.yaml"
   exec unshare --net env ALDMP_IN_NETNS=1 "$0" "$build" "$seconds" "$priority" "$out"
 fi
 
