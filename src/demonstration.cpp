@@ -94,6 +94,9 @@ void validate(const Demonstration& demo, int min_samples) {
 }
 
 Demonstration read_csv(const std::string& path, const CsvOptions& options) {
+  if (!(options.time_scale > 0.0) || !std::isfinite(options.time_scale)) {
+    throw Error(path + ": time scale must be positive and finite, got " + shortest(options.time_scale));
+  }
   std::ifstream file(path);
   if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
   std::string line;
@@ -119,6 +122,14 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   }
   const int header_line = line_number;
   const int columns = static_cast<int>(header.size());
+  for (int a = 0; a < columns; ++a) {
+    for (int b = a + 1; b < columns; ++b) {
+      if (header[a] == header[b]) {
+        throw Error(path + ":" + std::to_string(header_line) + ": columns " + std::to_string(a + 1) +
+                    " and " + std::to_string(b + 1) + " are both named '" + header[a] + "'");
+      }
+    }
+  }
   if (options.time_column < 0 || options.time_column >= columns) {
     throw Error(path + ":" + std::to_string(header_line) + ": time column " +
                 std::to_string(options.time_column) + " does not exist (" +
@@ -171,7 +182,12 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
                     std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
                     "' is not a number");
       }
-      if (parsed.ec == std::errc::result_out_of_range || !std::isfinite(value)) {
+      if (parsed.ec == std::errc::result_out_of_range) {
+        throw Error(path + ":" + std::to_string(line_number) + ": column " +
+                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
+                    "' is out of the range of a double");
+      }
+      if (!std::isfinite(value)) {
         throw Error(path + ":" + std::to_string(line_number) + ": column " +
                     std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
                     "' is not finite");

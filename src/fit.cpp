@@ -393,6 +393,12 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
                         0.5 * (demo.time[k] - demo.time[k - 1]) * (arc.speed[k - 1] + arc.speed[k]);
   }
   arc.length = arc.arc_length[k_count - 1];
+  if (!std::isfinite(arc.length)) {
+    std::ostringstream message;
+    message << where(demo) << ": the path length is not finite (L = " << arc.length
+            << "): the speeds overflow; are the time stamps in seconds (time scale)?";
+    throw Error(message.str());
+  }
   double extent = 0.0;
   for (int j = 0; j < dofs; ++j) {
     extent = std::max(extent, std::sqrt(metric[j]) * demo.positions.col(j).cwiseAbs().maxCoeff());

@@ -83,6 +83,19 @@ PrimitiveData validated(PrimitiveData d) {
                 " x " + std::to_string(n) + " (dofs x basis count)");
   }
   require_finite(d.weights, "weights");
+  if (d.scaling == ForcingScaling::kGoalOffset) {
+    // Eq. (3) scales by (g - y0) and the start tangent by its ratio to the demonstration's:
+    // a zero offset in the demonstration is ill-posed (the fitter refuses it too).
+    for (Eigen::Index j = 0; j < dofs; ++j) {
+      const double offset = d.goal[j] - d.start[j];
+      if (!(std::abs(offset) > 1e-12 * std::max({std::abs(d.goal[j]), std::abs(d.start[j]), 1e-300}))) {
+        std::ostringstream message;
+        message << "primitive: scaling goal-offset needs goal != start, but goal[" << j << "] = " << d.goal[j]
+                << " and start[" << j << "] = " << d.start[j] << " (use scaling fixed)";
+        throw Error(message.str());
+      }
+    }
+  }
   if (d.kind == Kind::kAlDmp) {
     require_positive(d.length, "length");
     require_size(d.metric.size(), dofs, "metric");

@@ -92,6 +92,12 @@ struct Stepper::Impl {
   bool resume_after_seek = false;
   double seek_target = 1.0;
   double speed_target = 1.0;   // the commanded speed scale (kept while paused)
+  // A start from a moving state (AL-DMP): the executed arc speed blends from the measured one,
+  // sdot = (1 - b) entry_speed + b k sdot(x), b ramping 0 -> 1, so |ydot| stays between the
+  // entry speed and the primitive's own (a speed scale |v| / sdot(1) would multiply the much
+  // larger sdot further along the path).
+  Ramp blend{0.0, 0.0, 1.0, 0.0, 1.0};
+  double entry_speed = 0.0;
   double speed_cap = std::numeric_limits<double>::infinity();
   Ramp ramp;
   std::vector<double> run_start;   // y0 of the running motion (Eq. 3 scaling)
@@ -172,16 +178,21 @@ struct Stepper::Impl {
       span = primitive.basis().evaluate(x, phi.data(), with_rate ? dphi.data() : nullptr);
       double speed_slope = 0.0;
       const double speed = executed_speed_at(span, x, with_rate ? &speed_slope : nullptr);
-      factor = k * speed / length;                     // sdot / L in Eqs. (35)-(37)
+      double b = 1.0;
+      double b_rate = 0.0;
+      blend.evaluate(t, b, b_rate);
+      const double executed = (1.0 - b) * entry_speed + b * k * speed;
+      factor = executed / length;                      // sdot / L in Eqs. (35)-(37)
       ydot[2 * dofs] = -factor * alpha_x * x;          // Eq. (37)
       if (with_rate) {
-        double sddot = 0.0;                            // d(k sdot)/dt
+        double own_rate = 0.0;                         // d(k sdot(x))/dt
         if (options.acceleration == AccelerationSource::kChainRule) {
-          sddot = k_rate * speed + k * speed_slope * ydot[2 * dofs];
+          own_rate = k_rate * speed + k * speed_slope * ydot[2 * dofs];
         } else {
-          sddot = k_rate * speed +
-                  k * k * accel_reference * Basis::dot(span, phi.data(), accel_weights);
+          own_rate = k_rate * speed +
+                     k * k * accel_reference * Basis::dot(span, phi.data(), accel_weights);
         }
+        const double sddot = b_rate * (k * speed - entry_speed) + b * own_rate;
         factor_rate = sddot / length;
       }
     } else {
@@ -285,12 +296,9 @@ struct Stepper::Impl {
   }
 
   MotionState state() const noexcept {
-    switch (mode) {
-      case Mode::kIdle: return MotionState::kIdle;
-      case Mode::kSettle: return finished ? MotionState::kFinished : MotionState::kSettling;
-      case Mode::kPath: break;
-    }
+    if (mode == Mode::kIdle) return MotionState::kIdle;
     if (paused && ramp.done(time)) return MotionState::kPaused;
+    if (mode == Mode::kSettle) return finished ? MotionState::kFinished : MotionState::kSettling;
     if (!arc_length_model && solver.state()[2 * dofs] < end_phase) {
       return finished ? MotionState::kFinished : MotionState::kSettling;
     }
@@ -416,23 +424,26 @@ CommandResult Stepper::start(const double* position, const double* velocity,
   s.goal_t0 = s.time;
   s.mode = Mode::kPath;
   s.paused = s.stopping = s.finished = s.seek_pending = false;
+  s.blend = Ramp{s.time, 0.0, 1.0, 0.0, 1.0};
+  s.entry_speed = 0.0;
   s.chord_length = 0.0;
   const double target = s.speed_target;
   if (s.arc_length_model) {
     if (speed > 0.0) {
-      // Keep the velocity: z along it with |z| = L (as on the path), and a speed scale that
-      // gives |ydot| = speed, ramping to 1.
-      const double natural = s.unit_factor(1.0) * s.length;  // sdot at x = 1
+      // Keep the velocity: z along it with |z| = L (as on the path); the executed arc speed
+      // starts at |v| and blends into the primitive's own over the speed ramp time.
       for (int j = 0; j < d; ++j) y[d + j] = s.length * y[d + j] / speed;
-      s.ramp = Ramp{s.time, s.options.speed_ramp_time, speed / natural, 0.0, target};
+      s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
+      s.blend = Ramp{s.time, s.options.speed_ramp_time, 0.0, 0.0, 1.0};
+      s.entry_speed = speed;
     } else {
       for (int j = 0; j < d; ++j) y[d + j] = s.length * data.start_tangent[j];  // Eq. (32)
       s.scale_like_forcing(y + d);
       s.ramp = Ramp{s.time, s.options.start_ramp_time, 0.0, 0.0, target};
     }
   } else {
-    // z = tau ydot keeps the velocity exactly; from rest ydot(0) = 0 without a ramp.
-    for (int j = 0; j < d; ++j) y[d + j] *= s.duration;
+    // z = tau ydot / k keeps the velocity exactly; from rest ydot(0) = 0 without a ramp.
+    for (int j = 0; j < d; ++j) y[d + j] *= target > 0.0 ? s.duration / target : s.duration;
     s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
   }
   s.dirty = true;
@@ -540,16 +551,30 @@ CommandResult Stepper::reset_state(const double* position, const double* velocit
   }
   if (s.mode == Mode::kIdle) return CommandResult::kNotApplicable;
   double* y = s.solver.state();
-  double k = 0.0;
-  double slope = 0.0;
-  s.speed_scale_at(s.time, k, slope);
-  const double factor = k * s.unit_factor(y[2 * d]);  // ydot = factor z
+  double factor = 0.0;  // ydot = factor z, as executed now (speed ramps and blend included)
+  s.rhs(s.time, y, s.derivative.data(), &factor, nullptr, false);
+  const double target = s.speed_target * s.unit_factor(y[2 * d]);
+  // Nearly stopped (a pause or a stop ramp): z = v / factor would amplify the measured
+  // velocity, noise included, by 1 / k when the speed ramps back up. Keep z, drop v.
+  const bool carries = factor > 0.05 * target;
+  double norm = 0.0;
   for (int j = 0; j < d; ++j) {
     y[j] = position[j];
-    // With the motion paused (factor 0) z cannot carry a velocity: keep it.
-    if (factor > 0.0) y[d + j] = velocity[j] / factor;
     s.last_position[j] = position[j];
-    s.last_velocity[j] = factor > 0.0 ? velocity[j] : 0.0;
+    if (carries) {
+      y[d + j] = velocity[j] / factor;
+      norm += (s.arc_length_model ? s.primitive.data().metric[j] : 1.0) * y[d + j] * y[d + j];
+    }
+  }
+  // On the path |z| = L (AL-DMP): more than twice that is a measurement, not a motion to follow.
+  const double bound = 2.0 * s.length;
+  const double shrink =
+      (carries && s.arc_length_model && s.mode == Mode::kPath && std::sqrt(norm) > bound)
+          ? bound / std::sqrt(norm)
+          : 1.0;
+  for (int j = 0; j < d; ++j) {
+    if (carries) y[d + j] *= shrink;
+    s.last_velocity[j] = carries ? factor * y[d + j] : 0.0;
   }
   s.finished = false;
   s.dirty = true;
@@ -648,18 +673,21 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       for (int j = 0; j < d; ++j) y[d + j] = s.settle_tau * s.last_velocity[j];
       s.dirty = true;
     } else if (s.mode == Mode::kSettle || (!s.arc_length_model && y[2 * d] < s.end_phase)) {
-      const double reference = s.arc_length_model
-                                   ? s.length
-                                   : 1e-9 + (Eigen::Map<const Eigen::VectorXd>(s.goal_to.data(), d) -
-                                             Eigen::Map<const Eigen::VectorXd>(s.run_start.data(), d))
-                                                .norm();
-      const double tau = s.arc_length_model ? s.settle_tau : s.duration;
+      // |y - g| and tau |ydot| against a fraction of L (in the metric) for an AL-DMP; of the
+      // larger of |g - y0| and the distance travelled for a standard DMP (a closed motion has
+      // g = y0).
       double offset = 0.0;
       double motion = 0.0;
+      double span = 0.0;
       for (int j = 0; j < d; ++j) {
-        offset += (y[j] - s.goal_to[j]) * (y[j] - s.goal_to[j]);
-        motion += s.last_velocity[j] * s.last_velocity[j];
+        const double m = s.arc_length_model ? s.primitive.data().metric[j] : 1.0;
+        offset += m * (y[j] - s.goal_to[j]) * (y[j] - s.goal_to[j]);
+        motion += m * s.last_velocity[j] * s.last_velocity[j];
+        span += (s.goal_to[j] - s.run_start[j]) * (s.goal_to[j] - s.run_start[j]);
       }
+      const double reference =
+          s.arc_length_model ? s.length : std::max({std::sqrt(span), s.chord_length, 1e-12});
+      const double tau = s.arc_length_model ? s.settle_tau : s.duration;
       s.finished = std::sqrt(offset) <= s.options.finish_tolerance * reference &&
                    tau * std::sqrt(motion) <= s.options.finish_tolerance * reference;
     }

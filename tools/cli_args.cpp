@@ -87,10 +87,14 @@ Arguments Arguments::parse(const CommandSpec& command, int argc, char** argv) {
     const OptionSpec* option = find_option(command, name);
     if (option == nullptr && word[1] != '-' && word.size() > 2) {
       // "-j4": a short option with its value attached.
+      // Only options with a value take it attached; "-vq" (bundled flags) is not supported and
+      // must not silently run as "-v".
       option = find_option(command, word.substr(0, 2));
       if (option != nullptr && !option->value.empty()) {
         equals = 1;
         name = word.substr(0, 2);
+      } else {
+        option = nullptr;
       }
     }
     if (option == nullptr) throw UsageError("unknown option '" + name + "'");

@@ -1,6 +1,7 @@
 // aldmp features: the shape weights of many primitives as one CSV table, for learning and
 // recognition (Section V-B: N weights per degree of freedom as the feature vector).
 #include <iostream>
+#include <optional>
 
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
@@ -47,6 +48,7 @@ int run_features(const Arguments& args) {
   std::string table;
   int dofs = 0;
   int basis = 0;
+  std::optional<Primitive> first;
   for (std::size_t f = 0; f < inputs.size(); ++f) {
     const Primitive primitive = load_primitive(inputs[f]);
     if (f == 0) {
@@ -65,6 +67,13 @@ int run_features(const Arguments& args) {
                   inputs.front() + " has " + std::to_string(dofs) + " and " +
                   std::to_string(basis) + " (all primitives of a table must agree)");
     }
+    if (first && (primitive.kind() != first->kind() || !(primitive.basis() == first->basis()) ||
+                  !(primitive.gains() == first->gains()) ||
+                  primitive.data().scaling != first->data().scaling)) {
+      throw Error(inputs[f] + ": kind, basis, gains or scaling differ from " + inputs.front() +
+                  " (the weights of a table must mean the same thing)");
+    }
+    if (!first) first = primitive;
     table += csv_field(primitive.name().empty() ? file_stem(inputs[f]) : primitive.name());
     const Eigen::MatrixXd& weights = primitive.data().weights;  // d x N
     for (int j = 0; j < dofs; ++j) {

@@ -52,7 +52,8 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   if (options.name.empty()) options.name = file_stem(job.input);
   const Primitive primitive = fit(demo, options);
   FitOutcome outcome;
-  const double length = polyline_length(demo);
+  // L as the primitive defines it (in the metric) for an AL-DMP; the polyline length for a DMP.
+  const double length = primitive.kind() == Kind::kAlDmp ? primitive.length() : polyline_length(demo);
   std::string summary = job.input + " -> " + job.output + ": " +
                         std::string(to_string(primitive.kind())) + ", " +
                         std::to_string(demo.samples()) + " samples, " +

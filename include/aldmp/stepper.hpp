@@ -115,12 +115,16 @@ class Stepper {
   CommandResult seek_phase(double phase) noexcept;
   CommandResult seek_arc_length(double arc_length) noexcept;
   // Re-synchronize with a measured state (after a push or a collision) keeping the phase: the
-  // attractor of Eqs. (35)-(36) then brings the motion back to the path. Not while idle.
+  // attractor of Eqs. (35)-(36) then brings the motion back to the path. Not while idle. While
+  // (nearly) stopped, below 5 % of the commanded speed, the measured velocity is dropped (it
+  // would be amplified when the speed ramps back up); an AL-DMP's z is bounded by 2 L.
   CommandResult reset_state(const double* position, const double* velocity) noexcept;
   // Hold `position` at rest (idle), e.g. at start-up from the robot's measured position.
   CommandResult hold(const double* position) noexcept;
-  // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits; the cap
-  // applies from the next tick and is C0 in the speed scale.
+  // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits. The cap
+  // bounds k from the next tick on: lowering it below the current k steps the velocity, so the
+  // caller moves it smoothly (the executive's limits raise and lower it within the
+  // acceleration budget).
   CommandResult set_speed_cap(double cap) noexcept;
 
   // Advances exactly one period and writes the setpoint at the new time.

@@ -604,3 +604,44 @@ TEST_F(CliGeneralize, RefusesMixedLibrariesAndBadTables) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, FeaturesRejectPrimitivesOfAnotherKind) {
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("a.yaml"), "--no-assess"}).code, 0);
+  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess", "--kind", "dmp"}).code, 0);
+  const Result r = run({"features", file("a.yaml"), file("b.yaml"), "-o", file("f.csv")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("kind, basis, gains or scaling differ"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(at("f.csv")));
+}
+
+TEST_F(Cli, BundledShortFlagsAreRefusedNotHalfRead) {
+  const Result r = run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "-vq"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown option '-vq'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(at("p.yaml")));
+}
+
+// With a metric the summary reports L as the primitive defines it.
+TEST_F(Cli, FitSummaryReportsLInTheMetric) {
+  const Result r = run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--metric", "1,100"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const double length = aldmp::load_primitive(file("p.yaml")).length();
+  EXPECT_NEAR(number_after(r.out, "L = "), length, 1e-4 * length) << r.out;
+}
+
+TEST_F(Cli, CsvMessagesNameTheColumnAndTheProblem) {
+  write("dup.csv", "t,x,x\n0,1,2\n1,2,3\n2,3,4\n");
+  const Result dup = run({"fit", "dup.csv", "-o", "p.yaml"});
+  EXPECT_EQ(dup.code, 1);
+  EXPECT_NE(dup.err.find("dup.csv:1: columns 2 and 3 are both named 'x'"), std::string::npos) << dup.err;
+  write("tiny.csv", "t,x\n0,1\n1,1e-400\n2,3\n");
+  const Result tiny = run({"fit", "tiny.csv", "-o", "p.yaml"});
+  EXPECT_EQ(tiny.code, 1);
+  EXPECT_NE(tiny.err.find("tiny.csv:3: column 2 (x): '1e-400' is out of the range of a double"), std::string::npos)
+      << tiny.err;
+  EXPECT_FALSE(fs::exists(at("p.yaml")));
+}
+
+}  // namespace

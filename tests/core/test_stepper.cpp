@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/path.hpp"
 #include "aldmp/rollout.hpp"
@@ -450,6 +451,131 @@ TEST(Commands, SpeedCapSlowsAlongThePath) {
   for (const auto& v : f.velocity) free_peak = std::max(free_peak, v.norm());
   EXPECT_NEAR(peak, 0.5 * free_peak, 0.01 * free_peak);
   EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
+}
+
+}  // namespace
+}  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+double peak(const std::vector<Eigen::VectorXd>& series, int from) {
+  double m = 0.0;
+  for (std::size_t k = static_cast<std::size_t>(from); k < series.size(); ++k) m = std::max(m, series[k].norm());
+  return m;
+}
+
+// Restarting a primitive from a moving state near its start (how the executive chains or switches
+// primitives while moving) keeps the velocity and stays within the speeds and accelerations of a
+// normal run. (A restart far from the primitive's start is a large perturbation: the attractor
+// corrects the offset over ~L/24 of arc length, with accelerations to match.)
+TEST(Commands, RestartWhileMovingStaysBounded) {
+  Stepper reference(curve());
+  start(reference);
+  const Recording normal = record(reference, 3000);
+  for (int at : {100, 200, 250}) {
+    Stepper stepper(curve());
+    start(stepper);
+    const Recording r = record(stepper, 6000, [&](int tick, Stepper& s) {
+      if (tick == at) {
+        const Eigen::VectorXd position = normal.position[at - 1];
+        const Eigen::VectorXd velocity = normal.velocity[at - 1];
+        EXPECT_EQ(s.start(position.data(), velocity.data(), nullptr), CommandResult::kAccepted);
+      }
+    });
+    // Continuous velocity: the first step is explained by the acceleration.
+    EXPECT_LE((r.velocity[at] - normal.velocity[at - 1]).norm(), 1.5e-3 * r.acceleration[at].norm() + 1e-9);
+    EXPECT_LE(peak(r.velocity, at), 1.2 * peak(normal.velocity, 0)) << "restart at tick " << at;
+    EXPECT_LE(peak(r.acceleration, at), 3.0 * peak(normal.acceleration, 0)) << "restart at tick " << at;
+    EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
+  }
+}
+
+// A measured state near the end of a pause ramp (k ~ 3e-4) with a little velocity noise must
+// not come back amplified by 1 / k when the motion resumes.
+TEST(Commands, ResetStateWhileStoppingDoesNotAmplifyNoise) {
+  Stepper stepper(curve());
+  start(stepper);
+  Setpoint last = stepper.make_setpoint();
+  const Recording r = record(stepper, 6000, [&](int tick, Stepper& s) {
+    if (tick == 800) {
+      EXPECT_EQ(s.pause(), CommandResult::kAccepted);
+    }
+    if (tick == 998) {
+      const Eigen::Vector2d noisy = Eigen::Vector2d(0.01, -0.01);
+      Setpoint now = s.make_setpoint();
+      EXPECT_EQ(s.reset_state(now.position.data(), noisy.data()), CommandResult::kAccepted);
+    }
+    if (tick == 1300) {
+      EXPECT_EQ(s.resume(), CommandResult::kAccepted);
+    }
+  });
+  (void)last;
+  EXPECT_LE(peak(r.velocity, 998), 1.2 * peak(r.velocity, 0));
+  EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
+}
+
+// A pause after the end of the path is reported as paused.
+TEST(Commands, PauseWhileSettlingIsReported) {
+  Stepper stepper(curve());
+  start(stepper);
+  int end = -1;
+  const Recording r = record(stepper, 3500, [&](int tick, Stepper& s) {
+    if (end < 0 && s.state() == MotionState::kSettling) {
+      end = tick;
+      EXPECT_EQ(s.pause(), CommandResult::kAccepted);
+    }
+  });
+  ASSERT_GT(end, 0);
+  EXPECT_EQ(r.state[end + 300], MotionState::kPaused);
+  EXPECT_EQ(r.velocity[end + 300].norm(), 0.0);
+}
+
+// The finish test measures in the metric: the same motion in other units finishes at the same time.
+TEST(Convergence, FinishIsMeasuredInTheMetric) {
+  Demonstration metres = read_csv(data_file("curve2d.csv"));
+  Demonstration millimetres = metres;
+  millimetres.positions.col(1) *= 1000.0;
+  FitOptions metric;
+  metric.metric = Eigen::Vector2d(1.0, 1e-6);
+  const Trajectory a = rollout(fit(metres, {}));
+  const Trajectory b = rollout(fit(millimetres, metric));
+  ASSERT_TRUE(a.finished);
+  ASSERT_TRUE(b.finished);
+  EXPECT_NEAR(a.time[a.samples() - 1], b.time[b.samples() - 1], 0.01);
+}
+
+// A standard DMP of a closed motion (start == goal) finishes.
+TEST(Convergence, ClosedStandardDmpFinishes) {
+  Demonstration circle = test::sample(
+      [](double u) {
+        Eigen::VectorXd y(2);
+        y << std::cos(2 * M_PI * u), std::sin(2 * M_PI * u);
+        return y;
+      },
+      [](double t) { return test::minimum_jerk(t / 2.0); }, 2.0, 500.0);
+  FitOptions dmp;
+  dmp.kind = Kind::kDmp;
+  RolloutOptions options;
+  options.max_time = 30.0;
+  const Trajectory run = rollout(fit(circle, dmp), options);
+  EXPECT_TRUE(run.finished);
+  EXPECT_LE((run.position.row(run.samples() - 1) - circle.positions.row(0)).norm(), 1e-5);
+}
+
+// goal-offset scaling with goal == start in some degree of freedom is refused when the primitive
+// is made (a file written by hand or by another tool), not turned into NaN by the stepper.
+TEST(Primitive, GoalOffsetNeedsGoalApartFromStart) {
+  FitOptions paper;
+  paper.scaling = ForcingScaling::kGoalOffset;
+  PrimitiveData data = fit(read_csv(data_file("curve2d.csv")), paper).data();
+  data.goal[1] = data.start[1];
+  try {
+    Primitive broken(data);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("goal-offset needs goal != start, but goal[1]"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -277,7 +277,9 @@ TEST(Executive, CommandsAndPrimitiveSwitchesKeepTheMotionContinuous) {
   const Continuity at_switch = continuity(across, period);
   EXPECT_LE(at_switch.position, 0.02 * at_switch.position_step);
   const double acceleration_step = (run[1900].acceleration - run[1899].acceleration).cwiseAbs().maxCoeff();
-  EXPECT_LE(at_switch.velocity, 0.5 * period * acceleration_step + 1e-6);
+  // (0.6, not 0.5: the new motion blends its speed in, so the acceleration also bends within
+  // the first tick.)
+  EXPECT_LE(at_switch.velocity, 0.6 * period * acceleration_step + 1e-6);
   run.erase(run.begin() + 1900);
   // Elsewhere a jump of a setpoint would show as a residual of its size; the smooth motion
   // leaves only the O(dt^3 jerk) error of the trapezoidal rule, a few percent of a step.
