@@ -16,6 +16,12 @@ channels:
 primitives:
   - ../build/primitives      # example
 
+# A library of primitives with their task parameters (aldmp library; docs/generalization.md):
+# 'aldmp send start NAME --query Q' (NAME = the file's stem) generalizes it at Q on the LCM
+# thread and runs the new primitive (examples; by default there is none).
+# library: viapoints/library.yaml
+# library_speed_from: 0          # AL-DMP: the speed profile of this entry (default: generalized)
+
 # initial_position: [0.6, 0.0]   # example: held until the first start; default: the first
                                  # primitive's start
 

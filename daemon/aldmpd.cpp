@@ -5,6 +5,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <filesystem>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -19,6 +20,7 @@
 #include "aldmp/daemon_config.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/executive.hpp"
+#include "aldmp/generalize.hpp"
 #include "aldmp/executive_node.hpp"
 #include "aldmp/realtime.hpp"
 
@@ -30,7 +32,8 @@ static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler
 extern "C" void on_signal(int) { g_signalled.store(true); }
 
 constexpr const char* kUsage =
-    "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--check]\n"
+    "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--library FILE]\n"
+    "              [--check]\n"
     "\n"
     "The fixed-rate real-time executive of aldmp: loads fitted primitives, takes commands\n"
     "over LCM and publishes a position/velocity/acceleration setpoint every tick.\n"
@@ -40,6 +43,8 @@ constexpr const char* kUsage =
     "                         env LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
     "  --primitive FILE|DIR   a primitive file or a folder of them; repeatable; replaces\n"
     "                         the configuration's list\n"
+    "  --library FILE         a library (docs/generalization.md): 'aldmp send start NAME\n"
+    "                         --query Q' (NAME: the file's stem) generalizes it at Q\n"
     "  --check                load the configuration and primitives (no network), print a\n"
     "                         summary and exit\n"
     "  -h, --help             this help\n"
@@ -52,6 +57,7 @@ struct CommandLine {
   std::string lcm_url;
   bool has_lcm_url = false;
   std::vector<std::string> primitives;
+  std::string library;
   bool check = false;
 };
 
@@ -91,6 +97,8 @@ CommandLine parse_command_line(int argc, char** argv) {
       line.has_lcm_url = true;
     } else if (word == "--primitive") {
       line.primitives.push_back(take());
+    } else if (word == "--library") {
+      line.library = take();
     } else if (word == "--check") {
       line.check = true;
     } else {
@@ -119,6 +127,25 @@ int run(const CommandLine& line) {
   }
   std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives);
   aldmp::validate(config.executive.limits, primitives.front().dofs(), config.source);
+  if (!line.library.empty()) config.library = line.library;
+  // The library is loaded and checked before anything runs; queries are generalized on the
+  // LCM thread, never on the tick.
+  std::unique_ptr<aldmp::Generalizer> generalizer;
+  std::string library_name;
+  if (!config.library.empty()) {
+    aldmp::GeneralizerOptions options;
+    if (config.library_speed_from >= 0) options.speed_from = config.library_speed_from;
+    generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+    if (generalizer->entries().front().primitive.dofs() != primitives.front().dofs()) {
+      throw aldmp::Error(config.library + ": its primitives have " +
+                         std::to_string(generalizer->entries().front().primitive.dofs()) +
+                         " degrees of freedom, the loaded ones " + std::to_string(primitives.front().dofs()));
+    }
+    library_name = std::filesystem::path(config.library).stem().string();
+    log_line("library " + config.library + " ('" + library_name + "'): " +
+             std::to_string(generalizer->entries().size()) + " primitives, queries of dimension " +
+             std::to_string(generalizer->query_dimension()));
+  }
   std::vector<std::string> names;
   for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
 
@@ -187,6 +214,7 @@ int run(const CommandLine& line) {
   }
 
   aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
+  if (generalizer) node.set_library(generalizer.get(), library_name);
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
   log_line(std::string("running at ") + rate + " on " +

@@ -193,6 +193,15 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
                                       : (fs::path(base_directory) / p).lexically_normal().string());
     }
   });
+  top.with("library", [&](const YAML::Node& n, const std::string& k) {
+    const fs::path p(top.text(n, k));
+    config.library = p.is_absolute() || base_directory.empty()
+                         ? p.string()
+                         : (fs::path(base_directory) / p).lexically_normal().string();
+  });
+  top.with("library_speed_from", [&](const YAML::Node& n, const std::string& k) {
+    config.library_speed_from = top.integer(n, k, 0, 1000000);
+  });
   top.with("initial_position", [&](const YAML::Node& n, const std::string& k) {
     config.executive.initial_position = top.reals(n, k);
   });

@@ -1,5 +1,6 @@
 #include "aldmp/executive.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -67,6 +68,11 @@ struct Executive::Impl {
   ExecutiveOptions options;
   SetpointSink& sink;
   std::vector<std::unique_ptr<Stepper>> steppers;
+  // Installed primitives (generalized on the command thread). A slot is written by the command
+  // thread only while not busy; busy is set (release) before its start is queued and cleared by
+  // the tick (release) when the slot is no longer needed.
+  std::array<std::unique_ptr<Stepper>, 2> slots;
+  std::array<std::atomic<bool>, 2> slot_busy{};
   int dofs = 0;
   std::int64_t period_ns = 0;
   bool has_dynamic_limits = false;
@@ -105,7 +111,16 @@ struct Executive::Impl {
   Impl(const ExecutiveOptions& o, SetpointSink& s)
       : options(o), sink(s), compute_window(o.timing_window), latency_window(o.timing_window) {}
 
-  Stepper& stepper() noexcept { return *steppers[static_cast<std::size_t>(active)]; }
+  Stepper& at(int index) noexcept {
+    const int loaded = static_cast<int>(steppers.size());
+    return index < loaded ? *steppers[static_cast<std::size_t>(index)]
+                          : *slots[static_cast<std::size_t>(index - loaded)];
+  }
+  Stepper& stepper() noexcept { return at(active); }
+  void release_slot(int index) noexcept {
+    const int slot = index - static_cast<int>(steppers.size());
+    if (slot >= 0) slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
+  }
 
   std::int64_t deadline_of(std::int64_t tick) const noexcept { return origin_ns + tick * period_ns; }
 
@@ -128,7 +143,7 @@ struct Executive::Impl {
     if (command.has_start && now != MotionState::kIdle && now != MotionState::kFinished) {
       return Rejection::kStartWhileMoving;
     }
-    Stepper& next = *steppers[static_cast<std::size_t>(command.primitive)];
+    Stepper& next = at(command.primitive);
     if (&next != &current) {
       next.set_speed_scale(speed_scale);
       next.set_speed_cap(cap);
@@ -139,7 +154,12 @@ struct Executive::Impl {
     const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
     const double* goal = command.has_goal ? command.goal.data() : nullptr;
     const Rejection rejection = rejection_of(next.start(position, velocity, goal));
-    if (rejection == Rejection::kNone) active = command.primitive;
+    if (rejection != Rejection::kNone) {
+      if (command.primitive != active) release_slot(command.primitive);
+      return rejection;
+    }
+    if (command.primitive != active) release_slot(active);
+    active = command.primitive;
     return rejection;
   }
 
@@ -249,7 +269,31 @@ Executive::~Executive() = default;
 int Executive::dofs() const noexcept { return impl_->dofs; }
 int Executive::primitive_count() const noexcept { return static_cast<int>(impl_->steppers.size()); }
 const Primitive& Executive::primitive(int index) const {
+  const int loaded = static_cast<int>(impl_->steppers.size());
+  if (index >= loaded && index < loaded + 2 && impl_->slots[static_cast<std::size_t>(index - loaded)]) {
+    return impl_->slots[static_cast<std::size_t>(index - loaded)]->primitive();
+  }
   return impl_->steppers.at(static_cast<std::size_t>(index))->primitive();
+}
+
+void Executive::abandon(int index) noexcept { impl_->release_slot(index); }
+
+int Executive::install(Primitive primitive) {
+  Impl& s = *impl_;
+  if (primitive.dofs() != s.dofs) {
+    throw Error("executive: primitive '" + primitive.name() + "' has " + std::to_string(primitive.dofs()) +
+                " degrees of freedom, the loaded ones " + std::to_string(s.dofs));
+  }
+  const int loaded = static_cast<int>(s.steppers.size());
+  for (int slot = 0; slot < 2; ++slot) {
+    const int index = loaded + slot;
+    if (s.slot_busy[static_cast<std::size_t>(slot)].load(std::memory_order_acquire)) continue;
+    if (s.active_primitive.load(std::memory_order_acquire) == index) continue;
+    s.slots[static_cast<std::size_t>(slot)] = std::make_unique<Stepper>(std::move(primitive), s.options.stepper);
+    s.slot_busy[static_cast<std::size_t>(slot)].store(true, std::memory_order_release);
+    return index;
+  }
+  return -1;
 }
 int Executive::find_primitive(std::string_view name) const noexcept {
   for (std::size_t i = 0; i < impl_->steppers.size(); ++i) {

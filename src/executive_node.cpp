@@ -26,6 +26,11 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
                                            std::vector<std::string> primitives, int dofs)
     : lcm_(lcm.getUnderlyingLCM()), channel_(std::move(channel)), primitives_(std::move(primitives)) {
   if (lcm_ == nullptr) throw Error("setpoint publisher: the LCM instance is not initialized");
+  // The executive's two slots for installed (generalized) primitives come after the loaded
+  // ones; their names change on the LCM thread, so setpoints carry a fixed label (the status
+  // names the generalized primitive).
+  primitives_.push_back("generalized-1");
+  primitives_.push_back("generalized-2");
   std::size_t longest = 0;
   for (const std::string& name : primitives_) longest = std::max(longest, name.size());
   message_.primitive.reserve(longest);
@@ -104,6 +109,9 @@ bool CommandIntake::sequence_ok(std::int64_t sequence, const char* verb, std::st
 
 void CommandIntake::submit(const Command& command, const char* verb, std::string_view name) {
   if (!executive_.commands().try_push(command)) {
+    if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
+      executive_.abandon(command.primitive);  // an installed primitive nobody will start
+    }
     reject(command.sequence, verb, name, Rejection::kQueueFull,
            std::to_string(Executive::CommandQueue::capacity()) + " commands waiting");
   }
@@ -140,6 +148,40 @@ bool CommandIntake::take_vector(const Command& command, const char* verb, std::s
   return true;
 }
 
+void CommandIntake::set_library(const Generalizer* generalizer, std::string name) {
+  generalizer_ = generalizer;
+  library_name_ = std::move(name);
+}
+
+int CommandIntake::generalized(const lcmt_target_command& m, const char* verb) {
+  if (generalizer_ == nullptr || m.primitive != library_name_) {
+    reject(m.sequence, verb, m.primitive, Rejection::kUnknownPrimitive,
+           generalizer_ == nullptr ? "a query, but no library is loaded (--library)"
+                                   : "a query for '" + m.primitive + "', the library is '" + library_name_ + "'");
+    return -1;
+  }
+  const Eigen::Map<const Eigen::VectorXd> query(m.query.data(), static_cast<Eigen::Index>(m.query.size()));
+  if (m.num_query != static_cast<int>(m.query.size()) || !query.allFinite()) {
+    reject(m.sequence, verb, m.primitive, Rejection::kNonFinite, "the query is not finite");
+    return -1;
+  }
+  std::string name = library_name_ + "(";
+  for (Eigen::Index k = 0; k < query.size(); ++k) name += (k ? "," : "") + number(query[k]);
+  name += ")";
+  try {
+    // Outside the tick: the regression, the new Stepper (allocations), then a wait-free slot.
+    const int index = executive_.install(generalizer_->generalize(query, name));
+    if (index < 0) {
+      reject(m.sequence, verb, m.primitive, Rejection::kQueueFull,
+             "both generalization slots are busy (one running, one queued)");
+    }
+    return index;
+  } catch (const Error& e) {
+    reject(m.sequence, verb, m.primitive, Rejection::kOutOfRange, e.what());
+    return -1;
+  }
+}
+
 void CommandIntake::on_target(const void* data, std::size_t size) {
   if (target_.decode(data, 0, static_cast<int>(size)) < 0) {
     ++decode_errors_;
@@ -152,7 +194,19 @@ void CommandIntake::on_target(const void* data, std::size_t size) {
     command.kind = CommandKind::kStart;
     const char* verb = to_string(command.kind);
     if (!sequence_ok(m.sequence, verb, m.primitive)) return;
-    command.primitive = executive_.find_primitive(m.primitive);
+    // Validate start and goal before generalizing (which takes a slot).
+    if (m.num_query > 0 && (m.num_start != 0 || m.num_goal != 0)) {
+      std::array<double, kMaxCommandDofs> scratch{};
+      if (m.num_start != 0 && !take_vector(command, verb, m.primitive, "start_position", m.start_position,
+                                           m.num_start, scratch)) {
+        return;
+      }
+      if (m.num_goal != 0 && !take_vector(command, verb, m.primitive, "goal", m.goal, m.num_goal, scratch)) {
+        return;
+      }
+    }
+    command.primitive = m.num_query > 0 ? generalized(m, verb) : executive_.find_primitive(m.primitive);
+    if (m.num_query > 0 && command.primitive < 0) return;  // rejected with its reason
     if (command.primitive < 0) {
       std::string loaded;
       for (int i = 0; i < executive_.primitive_count(); ++i) {
@@ -242,7 +296,9 @@ std::string describe(const CommandOutcome& outcome, const Executive& executive) 
   std::string text = to_string(outcome.kind);
   switch (outcome.kind) {
     case CommandKind::kStart:
-      if (outcome.requested >= 0 && outcome.requested < executive.primitive_count()) {
+      // Installed (generalized) primitives follow the loaded ones; this runs on the LCM
+      // thread, which installs them, so reading the slot is safe.
+      if (outcome.requested >= 0 && outcome.requested < executive.primitive_count() + 2) {
         text += " " + executive.primitive(outcome.requested).name();
       }
       break;

@@ -301,11 +301,18 @@ Primitive Generalizer::generalize(const Eigen::VectorXd& query, const std::strin
   }
   if (!query.allFinite()) throw Error("generalize: the query is not finite");
   if (!options_.allow_extrapolation && !in_span(query)) {
-    std::ostringstream message;
-    message << "generalize: query [" << query.transpose() << "] is outside the library's span [" << lower_.transpose()
-            << "] .. [" << upper_.transpose() << "] (+" << 100 * options_.span_margin
-            << " %); extrapolation is refused (allow it explicitly)";
-    throw Error(message.str());
+    const auto list = [](const Eigen::VectorXd& v) {
+      std::string text = "[";
+      for (Eigen::Index k = 0; k < v.size(); ++k) {
+        char buffer[32];
+        std::snprintf(buffer, sizeof buffer, "%.6g", v[k]);
+        text += (k ? ", " : "") + std::string(buffer);
+      }
+      return text + "]";
+    };
+    throw Error("generalize: query " + list(query) + " is outside the library's span " + list(lower_) + " .. " +
+                list(upper_) + " (+" + std::to_string(static_cast<int>(100 * options_.span_margin)) +
+                " %); extrapolation is refused (allow it explicitly)");
   }
   const Eigen::VectorXd normalized = (query - center_).array() / scale_.array();
   const Eigen::VectorXd predicted = predict(parameters_, normalized, width_, -1);

@@ -256,6 +256,8 @@ const CommandSpec& send_spec() {
       "  start NAME [--start Y0] [--goal G]  run primitive NAME: from the current setpoint\n"
       "                                      (position and velocity), or at rest from Y0\n"
       "                                      (accepted only at rest); towards G or its own goal\n"
+      "  start LIBRARY --query Q             generalize the daemon's library at task parameters\n"
+      "                                      Q (outside the tick) and run the new primitive\n"
       "  goal G                              move the goal of the motion in progress\n"
       "  pause | resume | stop               ramp the speed down / back up / down to idle\n"
       "  speed K                             speed scale K >= 0 (1 = as demonstrated)\n"
@@ -268,6 +270,7 @@ const CommandSpec& send_spec() {
       {
           {"--start", "", "Y0", "start: start position (the daemon must be at rest)"},
           {"--goal", "", "G", "start, goal: goal position"},
+          {"--query", "", "Q", "start: generalize library NAME at these task parameters"},
           {"--arc-length", "", "S", "seek: an arc length instead of a phase"},
           {"--lcm-url", "", "URL", "LCM URL (default: LCM's own, env LCM_DEFAULT_URL)"},
           {"--sequence", "", "N", "use this sequence number instead of asking the status"},
@@ -342,9 +345,11 @@ Outgoing build_command(const Arguments& args) {
       m.primitive = words[1];
       m.start_position = vector_of(args, "--start");
       m.goal = vector_of(args, "--goal");
+      m.query = vector_of(args, "--query");
       out.description += " " + words[1];
     } else {
       refuse("--start");
+      refuse("--query");
       m.action = aldmp::lcmt_target_command::SET_GOAL;
       if (words.size() == 2 && !args.has("--goal")) {
         m.goal = parse_numbers(words[1], "goal");
@@ -356,10 +361,12 @@ Outgoing build_command(const Arguments& args) {
     }
     m.num_start = static_cast<std::int32_t>(m.start_position.size());
     m.num_goal = static_cast<std::int32_t>(m.goal.size());
+    m.num_query = static_cast<std::int32_t>(m.query.size());
     return out;
   }
   refuse("--start");
   refuse("--goal");
+  refuse("--query");
   aldmp::lcmt_phase_command& m = out.phase_command;
   m.value = 0.0;
   if (action == "pause" || action == "resume" || action == "stop") {

@@ -19,6 +19,10 @@ struct DaemonConfig {
   std::string lcm_url;                // empty: LCM's default (env LCM_DEFAULT_URL, else udpm)
   Channels channels;
   std::vector<std::string> primitives;  // files, or folders of *.yaml files
+  // A library (docs/generalization.md) to generalize from when a START carries a query; its
+  // name in commands is the file's stem. Empty: none.
+  std::string library;
+  int library_speed_from = -1;  // AL-DMP: take the speed profile of this entry (-1: generalize)
   double status_rate = 10.0;            // [Hz]
   RealtimeOptions realtime;
   ExecutiveOptions executive;           // rate, stepper, limits, initial position, ...

@@ -141,11 +141,21 @@ class Executive {
 
   // Fixed after construction; any thread.
   int dofs() const noexcept;
-  int primitive_count() const noexcept;
+  int primitive_count() const noexcept;  // the loaded primitives, indices 0 .. count - 1
+  // Loaded primitives, and (command thread only) installed ones, indices count, count + 1.
   const Primitive& primitive(int index) const;
   int find_primitive(std::string_view name) const noexcept;  // -1 if none
   std::int64_t period_ns() const noexcept;
   const ExecutiveOptions& options() const noexcept;
+
+  // Command thread: a primitive made outside the tick (by generalization), its Stepper built
+  // here (this allocates, the tick never does) in one of two slots that the tick neither uses
+  // nor has a queued start for. Returns the index to start it with, -1 if both slots are busy
+  // (one running, one queued). The tick frees a slot when a start for it is refused or when it
+  // switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
+  int install(Primitive primitive);
+  // Command thread: frees a slot from install() whose start could not be queued.
+  void abandon(int index) noexcept;
 
   // The producer side belongs to one command thread, the consumer side of outcomes too.
   CommandQueue& commands() noexcept;

@@ -14,6 +14,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/executive.hpp"
+#include "aldmp/generalize.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
@@ -63,6 +64,10 @@ class CommandIntake {
  public:
   explicit CommandIntake(Executive& executive);
 
+  // A library to generalize from (START with a query; `name` is what `primitive` must say).
+  // The generalizer must outlive the intake.
+  void set_library(const Generalizer* generalizer, std::string name);
+
   // Raw message bytes from the command channels.
   void on_target(const void* data, std::size_t size);
   void on_phase(const void* data, std::size_t size);
@@ -83,7 +88,12 @@ class CommandIntake {
                    const char* field, const std::vector<double>& values, int count,
                    std::array<double, kMaxCommandDofs>& out);
 
+  // START with a query: generalize, install; the index to start or -1 (rejected here).
+  int generalized(const lcmt_target_command& m, const char* verb);
+
   Executive& executive_;
+  const Generalizer* generalizer_ = nullptr;
+  std::string library_name_;
   lcmt_target_command target_;
   lcmt_phase_command phase_;
   std::int64_t last_sequence_ = 0;
@@ -108,6 +118,10 @@ class ExecutiveNode {
   void publish_status(bool shutting_down);
   lcmt_status make_status(bool shutting_down) const;
   const std::deque<Ack>& acks() const noexcept { return acks_; }
+  // See CommandIntake::set_library.
+  void set_library(const Generalizer* generalizer, std::string name) {
+    intake_.set_library(generalizer, std::move(name));
+  }
 
   static constexpr std::size_t kAcksKept = 8;
 

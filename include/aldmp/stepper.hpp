@@ -122,8 +122,8 @@ class Stepper {
   // Hold `position` at rest (idle), e.g. at start-up from the robot's measured position.
   CommandResult hold(const double* position) noexcept;
   // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits. The cap
-  // bounds k from the next tick on: lowering it below the current k steps the velocity, so the
-  // caller moves it smoothly (the executive's limits raise and lower it within the
+  // bounds k from the next tick on: lowering it below the current k steps the velocity (the
+  // executive lowers it at once where a velocity limit demands, and raises it only within the
   // acceleration budget).
   CommandResult set_speed_cap(double cap) noexcept;
 

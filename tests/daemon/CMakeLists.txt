@@ -8,6 +8,7 @@ add_executable(aldmp_daemon_tests
   test_executive.cpp
   test_config.cpp
   test_node_memq.cpp
+  test_generalized_start.cpp
   test_allocation.cpp
   test_daemon_process.cpp
 )

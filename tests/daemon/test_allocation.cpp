@@ -52,6 +52,7 @@ std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
     start.primitive = primitive.name();
     start.num_start = 0;
     start.num_goal = 2;
+    start.num_query = 0;
     start.goal = {primitive.data().goal[0] + 0.01 * round, primitive.data().goal[1]};
     stream.push_back(encode(start, true));
     lcmt_target_command goal = start;

@@ -165,6 +165,7 @@ class DaemonRun {
     m.action = action;
     m.num_start = 0;
     m.num_goal = static_cast<std::int32_t>(goal.size());
+    m.num_query = 0;
     m.goal = std::move(goal);
     return m;
   }

@@ -64,6 +64,7 @@ lcmt_target_command target(std::int64_t sequence, std::int8_t action, const std:
   m.primitive = primitive;
   m.num_start = 0;
   m.num_goal = static_cast<std::int32_t>(goal.size());
+  m.num_query = 0;
   m.goal = std::move(goal);
   return m;
 }

@@ -1,0 +1,114 @@
+// The executive started with a query (issue 6): the LCM thread generalizes the library and
+// installs the new primitive's Stepper outside the tick; the tick takes it wait-free.
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "aldmp/executive_node.hpp"
+#include "aldmp/fit.hpp"
+#include "aldmp/generalize.hpp"
+#include "daemon_test_util.hpp"
+
+namespace aldmp::test {
+namespace {
+
+// 2-DOF rest-to-rest reaches whose shape depends on the query (a, b).
+Demonstration reach(double a, double b) {
+  Demonstration demo;
+  demo.time = Eigen::VectorXd::LinSpaced(751, 0.0, 1.5);
+  demo.positions.resize(751, 2);
+  for (int k = 0; k < 751; ++k) {
+    const double v = demo.time[k] / 1.5;
+    const double u = v * v * v * (10 - 15 * v + 6 * v * v);
+    demo.positions(k, 0) = u + a * std::sin(M_PI * u);
+    demo.positions(k, 1) = b * std::sin(2 * M_PI * u) + 0.3 * u * u;
+  }
+  return demo;
+}
+
+lcmt_target_command start_query(std::int64_t sequence, const std::string& library, std::vector<double> query) {
+  lcmt_target_command m;
+  m.utime = 0;
+  m.sequence = sequence;
+  m.action = lcmt_target_command::START;
+  m.primitive = library;
+  m.num_start = 0;
+  m.num_goal = 0;
+  m.num_query = static_cast<std::int32_t>(query.size());
+  m.query = std::move(query);
+  return m;
+}
+
+TEST(GeneralizedStart, QueriesAreGeneralizedOutsideTheTickAndRun) {
+  std::vector<LibraryEntry> entries;
+  for (double a : {0.1, 0.3}) {
+    for (double b : {0.0, 0.2}) entries.push_back({fit(reach(a, b), {}), Eigen::Vector2d(a, b), ""});
+  }
+  const Generalizer generalizer(entries);
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  const Channels channels;
+  ExecutiveOptions options;
+  options.max_catch_up_ticks = 1000;
+  LcmSetpointPublisher publisher(lcm, channels.setpoint, {entries[0].primitive.name()}, 2);
+  Executive executive({entries[0].primitive}, options, publisher);
+  RealtimeReport realtime;
+  realtime.note = "not asked for in this test";
+  ExecutiveNode node(lcm, executive, channels, 50.0, realtime);
+  node.set_library(&generalizer, "reaches");
+
+  MonotonicClock clock;
+  std::atomic<bool> stop{false};
+  executive.begin(clock.now(), epoch_microseconds());
+  std::thread tick_thread([&] { executive.run(clock, stop); });
+  const auto spin_for = [&](double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(1e3 * seconds));
+    while (std::chrono::steady_clock::now() < until) node.spin_once(2);
+  };
+  const auto ack_of = [&](std::int64_t sequence) {
+    for (const Ack& a : node.acks()) {
+      if (a.sequence == sequence) return a;
+    }
+    return Ack{};
+  };
+  const auto send = [&](const lcmt_target_command& m) { lcm.publish(channels.target, &m); };
+
+  spin_for(0.05);
+  // Three generalized starts in a row (the two slots are reused), then out-of-span and wrong
+  // library name queries, which are refused while the last motion goes on.
+  send(start_query(1, "reaches", {0.2, 0.1}));
+  spin_for(0.3);
+  send(start_query(2, "reaches", {0.15, 0.05}));
+  spin_for(0.3);
+  send(start_query(3, "reaches", {0.25, 0.15}));
+  spin_for(0.1);
+  send(start_query(4, "reaches", {0.9, 0.1}));
+  send(start_query(5, "elsewhere", {0.2, 0.1}));
+  spin_for(2.5);
+  stop = true;
+  tick_thread.join();
+
+  for (std::int64_t sequence : {1, 2, 3}) {
+    const Ack a = ack_of(sequence);
+    EXPECT_TRUE(a.accepted) << sequence << ": " << a.reason;
+    EXPECT_NE(a.command.find("start reaches"), std::string::npos) << a.command;
+  }
+  EXPECT_FALSE(ack_of(4).accepted);
+  EXPECT_NE(ack_of(4).reason.find("outside the library's span"), std::string::npos) << ack_of(4).reason;
+  EXPECT_FALSE(ack_of(5).accepted);
+  EXPECT_NE(ack_of(5).reason.find("the library is 'reaches'"), std::string::npos) << ack_of(5).reason;
+  // The last accepted motion ran to the goal of the primitive generalized at its query.
+  const Primitive expected = generalizer.generalize(Eigen::Vector2d(0.25, 0.15));
+  const ExecutiveCounters counters = executive.counters();
+  EXPECT_EQ(counters.last_sequence, 3);
+  EXPECT_EQ(executive.primitive(counters.primitive).name(), "reaches(0.25,0.15)");
+  EXPECT_TRUE(executive.primitive(counters.primitive).data().weights == expected.data().weights);
+  EXPECT_EQ(counters.state, MotionState::kFinished);
+  EXPECT_EQ(node.make_status(false).primitive, "reaches(0.25,0.15)");
+}
+
+}  // namespace
+}  // namespace aldmp::test
