@@ -35,4 +35,10 @@ target_compile_definitions(aldmp_daemon_tests PRIVATE
   LCMTYPES_JAR="${ALDMP_LCMTYPES_JAR}"
   DECODE_JAR="${_aldmp_decode_jar}")
 aldmp_target_warnings(aldmp_daemon_tests)
-gtest_discover_tests(aldmp_daemon_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon TIMEOUT 120)
+# Serial: the process tests measure a real-time rate, which a CPU-heavy test beside them on a
+# 2-core machine would starve. Under the sanitizers the rate itself is not asserted (the
+# instrumented daemon is no real-time program); everything else is.
+if(ALDMP_SANITIZE)
+  target_compile_definitions(aldmp_daemon_tests PRIVATE ALDMP_SANITIZED=1)
+endif()
+gtest_discover_tests(aldmp_daemon_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS daemon TIMEOUT 120 RUN_SERIAL TRUE)

@@ -277,9 +277,15 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
       best_span = static_cast<double>(got[end - 1].sample.tick - got[begin].sample.tick + 1);
     }
   }
+#if defined(ALDMP_SANITIZED)
+  // An ASan/UBSan daemon is several times slower per tick and not a real-time program: the
+  // rate is asserted in the normal build only (CI runs both).
+  EXPECT_GT(best, 0.0);
+#else
   EXPECT_GE(best, 0.99 * 2000.0) << "setpoints received in the best 2 s";
   EXPECT_GE(best, 0.99 * best_span) << "ticks lost";
   EXPECT_NEAR(best_span, 2000.0, 40.0) << "ticks per 2 s of wall time";
+#endif
 
   // No NaN, ever; continuous across every command (relative to the motion's own steps).
   for (const Sample& s : samples) {

@@ -2,6 +2,7 @@
 add_test(NAME install.find_package_consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+          "-DCONSUMER_FLAGS=$<$<BOOL:${ALDMP_SANITIZE}>:-fsanitize=address,undefined>"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install_and_consume.cmake)
 set_tests_properties(install.find_package_consumer PROPERTIES LABELS install TIMEOUT 300)
 add_test(NAME examples.quickstart

@@ -1,6 +1,6 @@
 # Installs the build tree into a scratch prefix, builds examples/consumer against it with
 # find_package(aldmp), and runs the result on a bundled demonstration.
-# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=...
+# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DCONSUMER_FLAGS=...]
 file(REMOVE_RECURSE "${WORK_DIR}")
 file(MAKE_DIRECTORY "${WORK_DIR}")
 function(run)
@@ -11,8 +11,10 @@ function(run)
   set(last_output "${out}" PARENT_SCOPE)
 endfunction()
 run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix" --component Unspecified)
+# CONSUMER_FLAGS: the sanitizer flags when the installed library was built with them.
 run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/consumer" -B "${WORK_DIR}/build" -G Ninja
-    -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release)
+    -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
+    "-DCMAKE_CXX_FLAGS=${CONSUMER_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${CONSUMER_FLAGS}")
 run(${CMAKE_COMMAND} --build "${WORK_DIR}/build")
 run("${WORK_DIR}/build/quickstart" "${SOURCE_DIR}/data/curve2d.csv" "${WORK_DIR}/curve2d.yaml")
 if(NOT last_output MATCHES "finished at t = ")
