@@ -281,6 +281,7 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
   // An ASan/UBSan daemon is several times slower per tick and not a real-time program: the
   // rate is asserted in the normal build only (CI runs both).
   EXPECT_GT(best, 0.0);
+  EXPECT_GT(best_span, 0.0);
 #else
   EXPECT_GE(best, 0.99 * 2000.0) << "setpoints received in the best 2 s";
   EXPECT_GE(best, 0.99 * best_span) << "ticks lost";
