@@ -147,9 +147,13 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   double temporal = 0.0;
   double spatial = 0.0;
   int segment = 0;
-  // The match only moves forward; the window covers how far it can advance per demonstration
-  // sample, generously (a pause in either trajectory piles up samples at one point).
-  const int window = 50 + 10 * std::max(1, run_samples / samples);
+  int spatial_samples = 0;
+  // The spatial error is measured on at most ~2000 evenly spaced demonstration samples (an RMS
+  // over a dense recording does not need all of them; the temporal one uses every sample).
+  const int stride = std::max(1, samples / 2000);
+  // The match only moves forward; the window covers how far it can advance between two measured
+  // samples, generously (a pause in either trajectory piles up samples at one point).
+  const int window = 50 + 10 * stride * std::max(1, run_samples / samples);
   for (int k = 0; k < samples; ++k) {
     const double t = demo.time[k] - demo.time[0];
     // Linear interpolation of the rollout at the demonstration's time stamp.
@@ -159,6 +163,7 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
     const Eigen::RowVectorXd y = (1 - w) * run.position.row(i) + w * run.position.row(i + 1);
     const Eigen::RowVectorXd target = demo.positions.row(k);
     temporal += (y - target).squaredNorm();
+    if (k % stride != 0 && k != samples - 1) continue;
     // Nearest point of the executed path, searched forward from the last match.
     double best = segment_distance(run.position, segment, target);
     int best_segment = segment;
@@ -171,9 +176,10 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
     }
     segment = best_segment;
     spatial += best * best;
+    ++spatial_samples;
   }
   r.temporal_rms = std::sqrt(temporal / samples);
-  r.spatial_rms = std::sqrt(spatial / samples);
+  r.spatial_rms = std::sqrt(spatial / spatial_samples);
   r.goal_error = (run.path_end_position - demo.positions.row(samples - 1).transpose()).norm();
   r.length = length;
   const Eigen::VectorXd goal = demo.positions.row(samples - 1).transpose();

@@ -335,7 +335,9 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   speed_weights = d.speed_weights.data();
   accel_weights = d.accel_weights.data();
   if (arc_length_model) {
-    const PathSamples path = evaluate_path(primitive, 1001);
+    // 257 samples: the tangent is smooth on the scale L / N; linear interpolation between them
+    // is accurate to ~1e-5 for N <= 100, and a daemon with 100 primitives starts quickly.
+    const PathSamples path = evaluate_path(primitive, 257);
     tangent_samples = static_cast<int>(path.arc_length.size());
     tangent_table.resize(static_cast<std::size_t>(tangent_samples) * dofs);
     for (int i = 0; i < tangent_samples; ++i) {
