@@ -12,6 +12,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
+#include "yaml_values.hpp"
 
 namespace aldmp {
 namespace {
@@ -19,20 +20,11 @@ namespace {
 namespace fs = std::filesystem;
 
 // One mapping of the document, strict: every key must be handled, unknown keys are errors.
-class Section {
+class Section : public detail::YamlValues {
  public:
   Section(const YAML::Node& node, std::string path, const std::string& source)
-      : node_(node), path_(std::move(path)), source_(source) {
+      : YamlValues(source), node_(node), path_(std::move(path)) {
     if (!node_.IsMap()) fail(node_, path_.empty() ? "document" : path_, "expected a mapping");
-  }
-
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
-                         const std::string& problem) const {
-    std::ostringstream message;
-    message << source_;
-    if (node.IsDefined() && node.Mark().line >= 0) message << ":" << node.Mark().line + 1;
-    message << ": " << key << ": " << problem;
-    throw Error(message.str());
   }
 
   std::string key_path(const std::string& key) const {
@@ -49,8 +41,8 @@ class Section {
   Section section(const std::string& key) {
     known_.push_back(key);
     const YAML::Node child = node_[key];
-    if (!child.IsDefined() || child.IsNull()) return Section(YAML::Node(YAML::NodeType::Map), key_path(key), source_);
-    return Section(child, key_path(key), source_);
+    if (!child.IsDefined() || child.IsNull()) return Section(YAML::Node(YAML::NodeType::Map), key_path(key), source());
+    return Section(child, key_path(key), source());
   }
 
   // After all keys were declared: any other key is a typo or unsupported.
@@ -65,18 +57,6 @@ class Section {
     }
   }
 
-  double real(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, key, "expected a number");
-    double value = 0.0;
-    try {
-      value = node.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(node, key, "'" + node.Scalar() + "' is not a number");
-    }
-    if (!std::isfinite(value)) fail(node, key, "'" + node.Scalar() + "' is not finite");
-    return value;
-  }
-
   double positive(const YAML::Node& node, const std::string& key) const {
     const double value = real(node, key);
     if (!(value > 0.0)) fail(node, key, "must be > 0, got " + node.Scalar());
@@ -89,21 +69,6 @@ class Section {
     return value;
   }
 
-  int integer(const YAML::Node& node, const std::string& key, int minimum, int maximum) const {
-    if (!node.IsScalar()) fail(node, key, "expected an integer");
-    long long value = 0;
-    try {
-      value = node.as<long long>();
-    } catch (const YAML::Exception&) {
-      fail(node, key, "'" + node.Scalar() + "' is not an integer");
-    }
-    if (value < minimum || value > maximum) {
-      fail(node, key, "must be in " + std::to_string(minimum) + ".." + std::to_string(maximum) +
-                          ", got " + node.Scalar());
-    }
-    return static_cast<int>(value);
-  }
-
   bool boolean(const YAML::Node& node, const std::string& key) const {
     if (!node.IsScalar()) fail(node, key, "expected true or false");
     try {
@@ -111,11 +76,6 @@ class Section {
     } catch (const YAML::Exception&) {
       fail(node, key, "'" + node.Scalar() + "' is not true or false");
     }
-  }
-
-  std::string text(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, key, "expected a string");
-    return node.Scalar();
   }
 
   std::string choice(const YAML::Node& node, const std::string& key,
@@ -127,15 +87,6 @@ class Section {
       fail(node, key, "'" + value + "' is not one of " + known);
     }
     return value;
-  }
-
-  Eigen::VectorXd reals(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsSequence() || node.size() == 0) fail(node, key, "expected a list of numbers");
-    Eigen::VectorXd values(static_cast<Eigen::Index>(node.size()));
-    for (std::size_t i = 0; i < node.size(); ++i) {
-      values[static_cast<Eigen::Index>(i)] = real(node[i], key + "[" + std::to_string(i) + "]");
-    }
-    return values;
   }
 
   std::vector<std::string> texts(const YAML::Node& node, const std::string& key) const {
@@ -151,7 +102,6 @@ class Section {
  private:
   YAML::Node node_;
   std::string path_;
-  const std::string& source_;
   std::vector<std::string> known_;
 };
 

@@ -15,6 +15,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "aldmp/error.hpp"
+#include "yaml_values.hpp"
 
 namespace aldmp {
 namespace {
@@ -41,19 +42,10 @@ std::string quoted(const std::string& text) {
   return emitter.c_str();
 }
 
-// Reads a YAML document with messages "<source>:<line>: <key path>: <problem>".
-class Reader {
+// The required keys of a primitive file, on top of the shared value readers.
+class Reader : public detail::YamlValues {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
-                         const std::string& problem) const {
-    std::ostringstream message;
-    message << source_;
-    if (node.IsDefined() && node.Mark().line >= 0) message << ":" << node.Mark().line + 1;
-    message << ": " << key << ": " << problem;
-    throw Error(message.str());
-  }
+  using YamlValues::YamlValues;
 
   YAML::Node required(const YAML::Node& parent, const std::string& key,
                       const std::string& path) const {
@@ -64,49 +56,6 @@ class Reader {
     }
     return child;
   }
-
-  double real(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, key, "expected a number");
-    double value = 0.0;
-    try {
-      value = node.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(node, key, "'" + node.Scalar() + "' is not a number");
-    }
-    if (!std::isfinite(value)) fail(node, key, "'" + node.Scalar() + "' is not finite");
-    return value;
-  }
-
-  int integer(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, key, "expected an integer");
-    try {
-      return node.as<int>();
-    } catch (const YAML::Exception&) {
-      fail(node, key, "'" + node.Scalar() + "' is not an integer");
-    }
-  }
-
-  std::string text(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, key, "expected a string");
-    return node.Scalar();
-  }
-
-  Eigen::VectorXd vector(const YAML::Node& node, const std::string& key, Eigen::Index size) const {
-    if (!node.IsSequence()) fail(node, key, "expected a list of numbers");
-    if (size >= 0 && static_cast<Eigen::Index>(node.size()) != size) {
-      fail(node, key, std::to_string(node.size()) + " values, expected " + std::to_string(size));
-    }
-    Eigen::VectorXd out(node.size());
-    for (std::size_t i = 0; i < node.size(); ++i) {
-      out[static_cast<Eigen::Index>(i)] = real(node[i], key + "[" + std::to_string(i) + "]");
-    }
-    return out;
-  }
-
-  const std::string& source() const { return source_; }
-
- private:
-  std::string source_;
 };
 
 }  // namespace
@@ -178,8 +127,8 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   const YAML::Node basis = r.required(root, "basis", "");
   const int count = r.integer(r.required(basis, "count", "basis"), "basis.count");
   if (count < 2) r.fail(basis["count"], "basis.count", std::to_string(count) + " must be at least 2");
-  d.centers = r.vector(r.required(basis, "centers", "basis"), "basis.centers", count);
-  d.widths = r.vector(r.required(basis, "widths", "basis"), "basis.widths", count);
+  d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
+  d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
   const YAML::Node gains = r.required(root, "gains", "");
   d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
   d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
@@ -190,8 +139,8 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
     r.fail(root["scaling"], "scaling", "'" + scaling + "' is not fixed or goal-offset");
   }
   d.scaling = *parsed_scaling;
-  d.start = r.vector(r.required(root, "start", ""), "start", dofs);
-  d.goal = r.vector(r.required(root, "goal", ""), "goal", dofs);
+  d.start = r.reals(r.required(root, "start", ""), "start", dofs);
+  d.goal = r.reals(r.required(root, "goal", ""), "goal", dofs);
   d.duration = r.real(r.required(root, "duration", ""), "duration");
   const YAML::Node weights = r.required(root, "weights", "");
   if (!weights.IsSequence() || static_cast<int>(weights.size()) != dofs) {
@@ -202,16 +151,16 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   d.weights.resize(dofs, count);
   for (int j = 0; j < dofs; ++j) {
     d.weights.row(j) =
-        r.vector(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
+        r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
   }
   if (d.kind == Kind::kAlDmp) {
     d.length = r.real(r.required(root, "length", ""), "length");
-    d.metric = r.vector(r.required(root, "metric", ""), "metric", dofs);
-    d.start_tangent = r.vector(r.required(root, "start_tangent", ""), "start_tangent", dofs);
+    d.metric = r.reals(r.required(root, "metric", ""), "metric", dofs);
+    d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", dofs);
     d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
-    d.speed_weights = r.vector(r.required(root, "speed_weights", ""), "speed_weights", count);
+    d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
     d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
-    d.accel_weights = r.vector(r.required(root, "accel_weights", ""), "accel_weights", count);
+    d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
   }
   try {
     return Primitive(std::move(d));
