@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <future>
+#include <memory>
 #include <iostream>
 #include <string>
 #include <thread>
@@ -163,13 +164,26 @@ int run(const CommandLine& line) {
     return 0;
   }
 
-  lcm::LCM lcm(config.lcm_url);
-  if (!lcm.good()) {
-    throw aldmp::Error("cannot open LCM at '" +
-                       (config.lcm_url.empty() ? std::string("(LCM default)") : config.lcm_url) +
-                       "' (for udpm: is there a multicast route? see docs/daemon.md)");
-  }
-  aldmp::LcmSetpointPublisher publisher(lcm, config.channels.setpoint, names,
+  // Two LCM instances: the tick publishes its setpoints alone on one (no lock or connection
+  // shared with the LCM thread: LCM's transmit mutex has no priority inheritance, and two
+  // threads publishing on one tcpq connection interleave their frames); the LCM thread
+  // receives commands and publishes statuses on the other.
+  const auto open_lcm = [&](const char* role) {
+    auto instance = std::make_unique<lcm::LCM>(config.lcm_url);
+    if (!instance->good()) {
+      const std::string url = config.lcm_url.empty() ? std::string("(LCM default)") : config.lcm_url;
+      const bool tcpq = url.rfind("tcpq://", 0) == 0;
+      throw aldmp::Error(std::string("cannot open LCM (") + role + ") at '" + url + "'" +
+                         (tcpq ? " (tcpq needs LCM's TCP service running at that address: "
+                                 "java -cp lcm.jar lcm.lcm.TCPService PORT; see docs/daemon.md)"
+                               : " (for udpm: is there a multicast route? see docs/daemon.md)"));
+    }
+    return instance;
+  };
+  std::unique_ptr<lcm::LCM> tick_lcm = open_lcm("setpoints");
+  std::unique_ptr<lcm::LCM> command_lcm = open_lcm("commands and status");
+  lcm::LCM& lcm = *command_lcm;
+  aldmp::LcmSetpointPublisher publisher(*tick_lcm, config.channels.setpoint, names,
                                         primitives.front().dofs());
   aldmp::Executive executive(std::move(primitives), config.executive, publisher);
   log_loaded(executive.dofs());
@@ -214,6 +228,7 @@ int run(const CommandLine& line) {
   }
 
   aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
+  node.set_publish_failures(&publisher.failure_counter());
   if (generalizer) node.set_library(generalizer.get(), library_name);
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);

@@ -5,6 +5,7 @@ set(ALDMP_LCM_TYPES
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_target_command.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_phase_command.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_setpoint.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_ack.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_status.lcm
 )
 

@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "aldmp/error.hpp"
+#include "aldmp/rollout.hpp"
 
 namespace aldmp {
 
@@ -41,6 +42,9 @@ const char* to_string(Rejection rejection) noexcept {
     case Rejection::kWrongPrimitive: return "the goal names a primitive that is not active";
     case Rejection::kUnknownAction: return "unknown action";
     case Rejection::kQueueFull: return "command queue full";
+    case Rejection::kAboveMaxSpeed: return "speed scale above limits.max_speed_scale";
+    case Rejection::kDuringApproach: return "not applicable while approaching the start position";
+    case Rejection::kMalformed: return "malformed message";
   }
   return "unknown";
 }
@@ -62,6 +66,110 @@ void bump(std::atomic<std::int64_t>& counter, std::int64_t by = 1) noexcept {
   counter.store(counter.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
 }
 
+// The setpoint state of an approach move (lcmt_setpoint.APPROACHING).
+constexpr MotionState kApproaching = static_cast<MotionState>(6);
+
+// Cubic ramp of a time scale from (k0, slope0) to (k1, 0): C1, like the stepper's speed ramps.
+struct ScaleRamp {
+  double t0 = 0.0, duration = 0.0, k0 = 1.0, slope0 = 0.0, k1 = 1.0;
+  void at(double t, double& k, double& slope) const noexcept {
+    if (duration <= 0.0 || t >= t0 + duration) {
+      k = k1;
+      slope = 0.0;
+      return;
+    }
+    const double u = std::max(0.0, (t - t0) / duration);
+    k = (2 * u * u * u - 3 * u * u + 1) * k0 + (u * u * u - 2 * u * u + u) * duration * slope0 +
+        (3 * u * u - 2 * u * u * u) * k1;
+    slope = (6 * u * u - 6 * u) * (k0 - k1) / duration + (3 * u * u - 4 * u + 1) * slope0;
+    if (k < 0.0) {
+      k = 0.0;
+      slope = 0.0;
+    }
+  }
+};
+
+// A straight, minimum-jerk move from rest to rest (the approach to an explicit start position)
+// whose progress runs at a time scale k that pause, resume and stop ramp like a path's speed.
+struct Approach {
+  bool active = false;
+  bool stopping = false;   // ends where it is once k reaches 0
+  bool paused = false;
+  double duration = 0.0;   // at k = 1 [s]
+  double u = 0.0;          // progress 0 .. 1
+  double time = 0.0;       // [s] since the approach began
+  double k = 1.0;          // time scale at `time`
+  ScaleRamp ramp;
+  Command start;           // the start to make at the end (has_start: its position)
+  std::array<double, kMaxCommandDofs> from{};
+
+  static double sigma(double u, double& d1, double& d2) noexcept {
+    const double u2 = u * u;
+    const double u3 = u2 * u;
+    d1 = 30 * u2 - 60 * u3 + 30 * u3 * u;
+    d2 = 60 * u - 180 * u2 + 120 * u3;
+    return 10 * u3 - 15 * u3 * u + 6 * u3 * u2;
+  }
+  // Time of a minimum-jerk move over `distance` with peak velocity 1.875 d / T <= v and peak
+  // acceleration 5.774 d / T^2 <= a.
+  static double duration_for(double distance, double v, double a) noexcept {
+    return std::max(1.875 * distance / v, std::sqrt(5.7736 * distance / a));
+  }
+};
+
+// Moves the goal toward its target per DOF with bounded velocity and acceleration (a
+// time-optimal double integrator with a braking curve), so that a far goal does not become an
+// acceleration step through the attractor.
+struct GoalShaper {
+  bool active = false;
+  std::array<double, kMaxCommandDofs> goal{}, rate{}, target{};
+  // Returns true while moving.
+  bool advance(int dofs, const double* vmax, const double* amax, double dt) noexcept {
+    bool moving = false;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double error = target[i] - goal[i];
+      const double a = amax[j];
+      if (std::abs(error) <= 0.5 * a * dt * dt && std::abs(rate[i]) <= a * dt) {
+        goal[i] = target[i];
+        rate[i] = 0.0;
+        continue;
+      }
+      moving = true;
+      const double brake = std::sqrt(2.0 * a * std::max(0.0, std::abs(error) - 0.5 * a * dt * dt));
+      const double wanted = std::copysign(std::min(vmax[j], brake), error);
+      const double change = std::clamp(wanted - rate[i], -a * dt, a * dt);
+      const double next = rate[i] + change;
+      goal[i] += 0.5 * (rate[i] + next) * dt;
+      rate[i] = next;
+    }
+    return moving;
+  }
+};
+
+// Extremes of a primitive's own rollout at speed scale 1 (for derived limits).
+LimitEnvelope limit_envelope(const Primitive& primitive, double rate) {
+  RolloutOptions options;
+  options.stepper.period = 1.0 / std::min(rate, 1000.0);
+  options.max_time = std::min(3.0 * primitive.data().duration + 1.0, 120.0);
+  Trajectory t;
+  try {
+    t = rollout(primitive, options);
+  } catch (const Error& e) {
+    throw Error("executive: primitive '" + primitive.name() + "': its rollout failed: " + e.what());
+  }
+  LimitEnvelope e;
+  e.position_min = t.position.colwise().minCoeff().transpose();
+  e.position_max = t.position.colwise().maxCoeff().transpose();
+  e.velocity_peak = t.velocity.cwiseAbs().colwise().maxCoeff().transpose();
+  e.acceleration_peak = t.acceleration.cwiseAbs().colwise().maxCoeff().transpose();
+  if (!e.position_min.allFinite() || !e.position_max.allFinite() || !e.velocity_peak.allFinite() ||
+      !e.acceleration_peak.allFinite()) {
+    throw Error("executive: primitive '" + primitive.name() + "': its rollout is not finite");
+  }
+  return e;
+}
+
 }  // namespace
 
 struct Executive::Impl {
@@ -75,15 +183,17 @@ struct Executive::Impl {
   std::array<std::atomic<bool>, 2> slot_busy{};
   int dofs = 0;
   std::int64_t period_ns = 0;
+  double dt = 0.0;
   bool has_dynamic_limits = false;
+  bool has_guard = false;  // velocity and acceleration limits for every DOF
 
   CommandQueue commands;
   OutcomeQueue outcomes;
 
   // Tick-thread state.
   int active = 0;
-  Setpoint setpoint;
-  Eigen::VectorXd rest;  // zeros: the velocity of an explicit start
+  Setpoint setpoint;      // what the active stepper (or the approach) made this tick
+  Eigen::VectorXd rest;   // zeros: the velocity of an explicit start
   double speed_scale = 1.0;  // the commanded speed scale, kept across primitives
   double cap = std::numeric_limits<double>::infinity();
   std::int64_t origin_ns = 0;
@@ -91,6 +201,15 @@ struct Executive::Impl {
   std::int64_t last_tick = 0;
   std::int64_t next_deadline = 0;
   std::int64_t accepted_sequence = 0;
+  Approach approach;
+  GoalShaper shaper;
+  std::array<double, kMaxCommandDofs> goal_in_force{};  // of the active motion (shaped)
+  // Bounds of the shaped transitions (fractions of the limits) and of the output guard.
+  std::array<double, kMaxCommandDofs> shape_velocity{}, shape_acceleration{};
+  std::array<double, kMaxCommandDofs> guard_velocity{}, guard_acceleration{};
+  // The output guard: the last published position and velocity, and a brake after a fault.
+  std::array<double, kMaxCommandDofs> published_position{}, published_velocity{};
+  bool braking = false;
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0};
@@ -99,6 +218,7 @@ struct Executive::Impl {
   std::atomic<std::int64_t> skipped_ticks{0};
   std::atomic<std::int64_t> lost_outcomes{0};
   std::atomic<std::int64_t> step_failures{0};
+  std::atomic<std::int64_t> limit_interventions{0};
   std::atomic<std::int64_t> last_sequence{0};
   std::atomic<std::uint8_t> state{static_cast<std::uint8_t>(MotionState::kIdle)};
   std::atomic<int> active_primitive{0};
@@ -124,8 +244,16 @@ struct Executive::Impl {
 
   std::int64_t deadline_of(std::int64_t tick) const noexcept { return origin_ns + tick * period_ns; }
 
+  MotionState current_state() const noexcept {
+    if (approach.active) {
+      return approach.paused && approach.k <= 0.0 ? MotionState::kPaused : kApproaching;
+    }
+    return setpoint.state;
+  }
+
   void report(const Command& command, Rejection rejection, MotionState before) noexcept {
     CommandOutcome outcome;
+    outcome.sender = command.sender;
     outcome.sequence = command.sequence;
     outcome.kind = command.kind;
     outcome.rejection = rejection;
@@ -137,18 +265,15 @@ struct Executive::Impl {
     if (!outcomes.try_push(outcome)) bump(lost_outcomes);
   }
 
-  Rejection start(const Command& command) noexcept {
+  // Starts `command` at once: from the current setpoint (position and velocity), or at rest
+  // from its start position, which must then be where the setpoint is.
+  Rejection start_now(const Command& command) noexcept {
     Stepper& current = stepper();
-    const MotionState now = current.state();
-    if (command.has_start && now != MotionState::kIdle && now != MotionState::kFinished) {
-      return Rejection::kStartWhileMoving;
-    }
     Stepper& next = at(command.primitive);
     if (&next != &current) {
       next.set_speed_scale(speed_scale);
       next.set_speed_cap(cap);
     }
-    // From the current setpoint (position and velocity), so a switch mid-motion is continuous.
     const double* position =
         command.has_start ? command.start_position.data() : setpoint.position.data();
     const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
@@ -160,21 +285,116 @@ struct Executive::Impl {
     }
     if (command.primitive != active) release_slot(active);
     active = command.primitive;
+    shaper.active = false;
+    const Eigen::VectorXd& own = next.primitive().data().goal;
+    for (int j = 0; j < dofs; ++j) {
+      goal_in_force[static_cast<std::size_t>(j)] = command.has_goal ? command.goal[static_cast<std::size_t>(j)] : own[j];
+    }
     return rejection;
   }
 
+  Rejection start(const Command& command) noexcept {
+    const MotionState now = current_state();
+    if (command.has_start && now != MotionState::kIdle && now != MotionState::kFinished) {
+      return Rejection::kStartWhileMoving;
+    }
+    if (approach.active) {  // a start from the current setpoint ends the approach, continuously
+      approach.active = false;
+      const Rejection rejection = start_now(command);
+      if (rejection != Rejection::kNone) stepper().hold(setpoint.position.data());
+      return rejection;
+    }
+    if (!command.has_start) return start_now(command);
+    // An explicit start position away from the setpoint: move there first (rest to rest,
+    // within the shaping fractions of the limits), then start.
+    double duration = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const double distance =
+          std::abs(command.start_position[static_cast<std::size_t>(j)] - setpoint.position[j]);
+      if (distance <= 1e-12 * (1.0 + std::abs(setpoint.position[j]))) continue;
+      duration = std::max(duration, Approach::duration_for(
+                                        distance, shape_velocity[static_cast<std::size_t>(j)],
+                                        shape_acceleration[static_cast<std::size_t>(j)]));
+    }
+    if (duration <= 0.0 || !has_guard) return start_now(command);
+    approach = Approach{};
+    approach.active = true;
+    approach.duration = std::max(duration, 10.0 * dt);
+    approach.start = command;
+    for (int j = 0; j < dofs; ++j) approach.from[static_cast<std::size_t>(j)] = setpoint.position[j];
+    return Rejection::kNone;  // an installed primitive's slot stays busy until the start
+  }
+
+  Rejection apply_to_approach(const Command& command) noexcept {
+    const double ramp = options.stepper.speed_ramp_time;
+    double k = 0.0;
+    double slope = 0.0;
+    approach.ramp.at(approach.time, k, slope);
+    switch (command.kind) {
+      case CommandKind::kStart: return start(command);
+      case CommandKind::kSetGoal:  // the goal of the start that follows
+        if (command.primitive >= 0 && command.primitive != approach.start.primitive) {
+          return Rejection::kWrongPrimitive;
+        }
+        approach.start.goal = command.goal;
+        approach.start.has_goal = true;
+        return Rejection::kNone;
+      case CommandKind::kPause:
+        if (approach.stopping || approach.paused) return Rejection::kNone;
+        approach.paused = true;
+        approach.ramp = ScaleRamp{approach.time, ramp, k, slope, 0.0};
+        return Rejection::kNone;
+      case CommandKind::kResume:
+        if (!approach.paused || approach.stopping) return Rejection::kNotApplicable;
+        approach.paused = false;
+        approach.ramp = ScaleRamp{approach.time, ramp, k, slope, 1.0};
+        return Rejection::kNone;
+      case CommandKind::kStop:
+        if (approach.stopping) return Rejection::kNone;
+        approach.stopping = true;
+        approach.paused = false;
+        approach.ramp = ScaleRamp{approach.time, ramp, k, slope, 0.0};
+        return Rejection::kNone;
+      case CommandKind::kSpeed:  // for the primitive; the approach keeps its own timing
+        speed_scale = command.value;
+        at(approach.start.primitive).set_speed_scale(command.value);
+        return Rejection::kNone;
+      case CommandKind::kSeekPhase:
+      case CommandKind::kSeekArcLength: return Rejection::kDuringApproach;
+    }
+    return Rejection::kUnknownAction;
+  }
+
+  Rejection set_goal(const Command& command) noexcept {
+    if (command.primitive >= 0 && command.primitive != active) return Rejection::kWrongPrimitive;
+    const MotionState now = stepper().state();
+    if (now == MotionState::kIdle) return Rejection::kNotApplicable;
+    if (!has_guard) return rejection_of(stepper().set_goal(command.goal.data()));
+    if (!shaper.active) {  // shaping starts from the goal in force, at rest
+      shaper.goal = goal_in_force;
+      shaper.rate.fill(0.0);
+    }
+    shaper.target = command.goal;
+    shaper.active = true;
+    return Rejection::kNone;
+  }
+
   Rejection apply(const Command& command) noexcept {
+    if (approach.active) return apply_to_approach(command);
     Stepper& current = stepper();
     switch (command.kind) {
       case CommandKind::kStart: return start(command);
-      case CommandKind::kSetGoal:
-        if (command.primitive >= 0 && command.primitive != active) {
-          return Rejection::kWrongPrimitive;
-        }
-        return rejection_of(current.set_goal(command.goal.data()));
-      case CommandKind::kPause: return rejection_of(current.pause());
+      case CommandKind::kSetGoal: return set_goal(command);
+      case CommandKind::kPause: {
+        const Rejection r = rejection_of(current.pause());
+        return r == Rejection::kNotApplicable && idle_or_resting() ? Rejection::kNone : r;
+      }
       case CommandKind::kResume: return rejection_of(current.resume());
-      case CommandKind::kStop: return rejection_of(current.stop());
+      case CommandKind::kStop: {
+        const Rejection r = rejection_of(current.stop());
+        // A stop always works: at rest, or already stopping, it is done.
+        return r == Rejection::kNotApplicable ? Rejection::kNone : r;
+      }
       case CommandKind::kSpeed: {
         const Rejection rejection = rejection_of(current.set_speed_scale(command.value));
         if (rejection == Rejection::kNone) speed_scale = command.value;
@@ -187,10 +407,15 @@ struct Executive::Impl {
     return Rejection::kUnknownAction;
   }
 
+  bool idle_or_resting() noexcept {
+    const MotionState now = stepper().state();
+    return now == MotionState::kIdle || now == MotionState::kPaused || now == MotionState::kFinished;
+  }
+
   void drain_commands() noexcept {
     Command command;
-    while (commands.try_pop(command)) {
-      const MotionState before = stepper().state();
+    for (int n = 0; n < options.max_commands_per_tick && commands.try_pop(command); ++n) {
+      const MotionState before = current_state();
       const Rejection rejection = apply(command);
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
@@ -200,13 +425,145 @@ struct Executive::Impl {
     }
   }
 
-  void advance() noexcept {
-    if (has_dynamic_limits) {
-      cap = speed_cap(options.limits, setpoint, options.stepper.period, cap);
-      stepper().set_speed_cap(cap);
+  // One period of the approach move; at its end the start it was made for.
+  void advance_approach() noexcept {
+    Approach& m = approach;
+    const double k_before = m.k;
+    m.time += dt;
+    double slope = 0.0;
+    m.ramp.at(m.time, m.k, slope);
+    m.u = std::min(1.0, m.u + 0.5 * (k_before + m.k) * dt / m.duration);
+    double d1 = 0.0;
+    double d2 = 0.0;
+    const double s = Approach::sigma(m.u, d1, d2);
+    const double rate = m.k / m.duration;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double span = m.start.start_position[i] - m.from[i];
+      setpoint.position[j] = m.from[i] + span * s;
+      setpoint.velocity[j] = span * d1 * rate;
+      setpoint.acceleration[j] = span * (d2 * rate * rate + d1 * slope / m.duration);
     }
-    // A failed step holds the last position inside the stepper; the setpoint says so (idle).
-    if (stepper().step(setpoint) != StepResult::kOk) bump(step_failures);
+    setpoint.phase = 1.0;
+    setpoint.arc_length = 0.0;
+    setpoint.arc_speed = setpoint.velocity.norm();
+    setpoint.speed_scale = m.k;
+    setpoint.state = current_state();
+    if (m.u >= 1.0) {
+      m.active = false;
+      for (int j = 0; j < dofs; ++j) {
+        setpoint.position[j] = m.start.start_position[static_cast<std::size_t>(j)];
+        setpoint.velocity[j] = 0.0;
+        setpoint.acceleration[j] = 0.0;
+      }
+      if (start_now(m.start) != Rejection::kNone) stepper().hold(setpoint.position.data());
+    } else if (m.stopping && m.k <= 0.0) {
+      m.active = false;
+      if (m.start.primitive != active) release_slot(m.start.primitive);
+      stepper().hold(setpoint.position.data());
+      for (int j = 0; j < dofs; ++j) {
+        setpoint.velocity[j] = 0.0;
+        setpoint.acceleration[j] = 0.0;
+      }
+      setpoint.state = MotionState::kIdle;
+    }
+  }
+
+  // The output guard, behind everything: every published value finite, |v| and |a| within
+  // the limits, |v| changing by at most a_max dt and the position by at most v_max dt per
+  // tick. A non-finite setpoint or a failed step brakes from the last published state at the
+  // acceleration limit and then holds. Returns true when it had to bound something.
+  bool guard() noexcept {
+    bool finite = true;
+    for (int j = 0; j < dofs; ++j) {
+      finite = finite && std::isfinite(setpoint.position[j]) && std::isfinite(setpoint.velocity[j]) &&
+               std::isfinite(setpoint.acceleration[j]);
+    }
+    if (!finite || !std::isfinite(setpoint.phase) || !std::isfinite(setpoint.arc_length) ||
+        !std::isfinite(setpoint.arc_speed) || !std::isfinite(setpoint.speed_scale)) {
+      braking = true;
+    }
+    if (braking) {
+      brake();
+      return true;
+    }
+    if (!has_guard) return false;
+    bool bounded = false;
+    constexpr double kSlack = 1.0 + 1e-9;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double vmax = guard_velocity[i];
+      const double amax = guard_acceleration[i];
+      double v = setpoint.velocity[j];
+      double a = setpoint.acceleration[j];
+      const double dv = v - published_velocity[i];
+      if (std::abs(dv) > amax * dt * kSlack) v = published_velocity[i] + std::copysign(amax * dt, dv);
+      if (std::abs(v) > vmax * kSlack) v = std::copysign(vmax, v);
+      if (std::abs(a) > amax * kSlack) a = std::copysign(amax, a);
+      const double dp = setpoint.position[j] - published_position[i];
+      double p = setpoint.position[j];
+      if (std::abs(dp) > vmax * dt * kSlack) p = published_position[i] + std::copysign(vmax * dt, dp);
+      if (v != setpoint.velocity[j] || a != setpoint.acceleration[j] || p != setpoint.position[j]) {
+        bounded = true;
+      }
+      setpoint.position[j] = p;
+      setpoint.velocity[j] = v;
+      setpoint.acceleration[j] = a;
+    }
+    return bounded;
+  }
+
+  // Decelerates each DOF from the last published velocity to 0 at its acceleration limit (or
+  // within one tick without limits), then holds there.
+  void brake() noexcept {
+    bool moving = false;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double v0 = published_velocity[i];
+      const double step = has_guard ? guard_acceleration[i] * dt : std::abs(v0);
+      const double v1 = std::abs(v0) <= step ? 0.0 : v0 - std::copysign(step, v0);
+      setpoint.position[j] = published_position[i] + 0.5 * (v0 + v1) * dt;
+      setpoint.velocity[j] = v1;
+      setpoint.acceleration[j] = (v1 - v0) / dt;
+      moving = moving || v1 != 0.0;
+    }
+    setpoint.phase = std::isfinite(setpoint.phase) ? setpoint.phase : 1.0;
+    setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
+    setpoint.arc_speed = 0.0;
+    setpoint.speed_scale = 0.0;
+    setpoint.state = moving ? MotionState::kSettling : MotionState::kIdle;
+    if (!moving) {
+      braking = false;
+      approach.active = false;
+      shaper.active = false;
+      stepper().hold(setpoint.position.data());
+    }
+  }
+
+  void advance() noexcept {
+    if (approach.active) {
+      advance_approach();
+    } else {
+      if (shaper.active) {
+        shaper.active = shaper.advance(dofs, shape_velocity.data(), shape_acceleration.data(), dt);
+        goal_in_force = shaper.goal;
+        if (stepper().set_goal(shaper.goal.data()) != CommandResult::kAccepted) shaper.active = false;
+      }
+      if (has_dynamic_limits) {
+        cap = speed_cap(options.limits, setpoint, options.stepper.period, cap);
+        stepper().set_speed_cap(cap);
+      }
+      // A failed step holds inside the stepper; the guard brakes from the published state.
+      if (stepper().step(setpoint) != StepResult::kOk) {
+        bump(step_failures);
+        braking = true;
+      }
+    }
+    if (guard()) bump(limit_interventions);
+    for (int j = 0; j < dofs; ++j) {
+      published_position[static_cast<std::size_t>(j)] = setpoint.position[j];
+      published_velocity[static_cast<std::size_t>(j)] = setpoint.velocity[j];
+    }
   }
 };
 
@@ -237,10 +594,32 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   validate(options.limits, dofs, "executive");
   impl_ = std::make_unique<Impl>(options, sink);
   Impl& s = *impl_;
+  if (options.derive_limits) {
+    std::vector<LimitEnvelope> envelopes;
+    for (const Primitive& p : primitives) envelopes.push_back(limit_envelope(p, options.rate));
+    derive_missing_limits(s.options.limits, envelopes, options.initial_position);
+  } else {
+    derive_missing_limits(s.options.limits, {});
+  }
+  const Limits& limits = s.options.limits;
+  s.has_guard = limits.velocity.size() == dofs && limits.acceleration.size() == dofs;
+  for (int j = 0; j < dofs && s.has_guard; ++j) {
+    const std::size_t i = static_cast<std::size_t>(j);
+    s.guard_velocity[i] = limits.velocity[j];
+    s.guard_acceleration[i] = limits.acceleration[j];
+    s.shape_velocity[i] = options.shaping_velocity_fraction * limits.velocity[j];
+    s.shape_acceleration[i] = options.shaping_acceleration_fraction * limits.acceleration[j];
+  }
+  if (!(options.shaping_velocity_fraction > 0.0 && options.shaping_velocity_fraction <= 1.0) ||
+      !(options.shaping_acceleration_fraction > 0.0 && options.shaping_acceleration_fraction <= 1.0)) {
+    throw Error("executive: the shaping fractions must be in (0, 1]");
+  }
+  if (options.max_commands_per_tick < 1) throw Error("executive: max_commands_per_tick must be >= 1");
   s.dofs = dofs;
   s.period_ns = std::llround(1e9 / options.rate);
   s.options.stepper.period = static_cast<double>(s.period_ns) * 1e-9;
-  s.has_dynamic_limits = options.limits.has_dynamics();
+  s.dt = s.options.stepper.period;
+  s.has_dynamic_limits = limits.has_dynamics();
   s.steppers.reserve(primitives.size());
   for (Primitive& p : primitives) {
     s.steppers.push_back(std::make_unique<Stepper>(std::move(p), s.options.stepper));
@@ -251,22 +630,27 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   if (initial.size() != dofs || !initial.allFinite()) {
     throw Error("executive: initial_position needs " + std::to_string(dofs) + " finite values");
   }
-  const int outside = position_violation(options.limits, initial.data());
+  const int outside = position_violation(limits, initial.data());
   if (outside >= 0) {
     std::ostringstream message;
     message << "executive: the initial position [" << outside << "] = " << initial[outside]
-            << " is outside the position limits [" << options.limits.position_min[outside]
-            << ", " << options.limits.position_max[outside] << "]";
+            << " is outside the position limits [" << limits.position_min[outside]
+            << ", " << limits.position_max[outside] << "]";
     throw Error(message.str());
   }
   for (auto& stepper : s.steppers) stepper->hold(initial.data());
   s.setpoint = s.steppers.front()->make_setpoint();
   s.rest = Eigen::VectorXd::Zero(dofs);
+  for (int j = 0; j < dofs; ++j) {
+    s.published_position[static_cast<std::size_t>(j)] = initial[j];
+    s.goal_in_force[static_cast<std::size_t>(j)] = initial[j];
+  }
 }
 
 Executive::~Executive() = default;
 
 int Executive::dofs() const noexcept { return impl_->dofs; }
+const Limits& Executive::limits() const noexcept { return impl_->options.limits; }
 int Executive::primitive_count() const noexcept { return static_cast<int>(impl_->steppers.size()); }
 const Primitive& Executive::primitive(int index) const {
   const int loaded = static_cast<int>(impl_->steppers.size());
@@ -377,6 +761,7 @@ ExecutiveCounters Executive::counters() const noexcept {
   c.skipped_ticks = s.skipped_ticks.load(std::memory_order_relaxed);
   c.lost_outcomes = s.lost_outcomes.load(std::memory_order_relaxed);
   c.step_failures = s.step_failures.load(std::memory_order_relaxed);
+  c.limit_interventions = s.limit_interventions.load(std::memory_order_relaxed);
   c.last_sequence = s.last_sequence.load(std::memory_order_relaxed);
   c.state = static_cast<MotionState>(s.state.load(std::memory_order_relaxed));
   c.primitive = s.active_primitive.load(std::memory_order_relaxed);

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "aldmp/error.hpp"
+#include "lcm_wire.hpp"
 
 namespace aldmp {
 namespace {
@@ -16,8 +18,6 @@ std::string number(double value) {
   return out.str();
 }
 
-// Capacity kept in the decoded messages so that a valid command decodes without allocating.
-constexpr std::size_t kNameCapacity = 256;
 
 }  // namespace
 
@@ -69,41 +69,106 @@ void LcmSetpointPublisher::publish(const Setpoint& setpoint, const SetpointInfo&
 }
 
 // ---------------------------------------------------------------------------------------------
-CommandIntake::CommandIntake(Executive& executive) : executive_(executive) {
-  target_.primitive.reserve(kNameCapacity);
-  target_.start_position.reserve(kMaxCommandDofs);
-  target_.goal.reserve(kMaxCommandDofs);
-  rejections_.reserve(16);
+const SenderTable::Entry* SenderTable::find(std::int64_t sender) const noexcept {
+  for (std::size_t i = 0; i < used_; ++i) {
+    if (entries_[i].sender == sender) return &entries_[i];
+  }
+  return nullptr;
+}
+SenderTable::Entry* SenderTable::find(std::int64_t sender) noexcept {
+  return const_cast<Entry*>(static_cast<const SenderTable*>(this)->find(sender));
+}
+
+std::int64_t SenderTable::last(std::int64_t sender) const noexcept {
+  const Entry* e = find(sender);
+  return e != nullptr ? e->queued : 0;
+}
+
+void SenderTable::queued(std::int64_t sender, std::int64_t sequence) noexcept {
+  Entry* e = find(sender);
+  if (e == nullptr) {
+    if (used_ < kCapacity) {
+      e = &entries_[used_++];
+    } else {  // the least recently heard sender makes room
+      e = &entries_[0];
+      for (Entry& candidate : entries_) {
+        if (candidate.heard < e->heard) e = &candidate;
+      }
+    }
+    *e = Entry{sender, 0, 0, 0};
+  }
+  e->queued = std::max(e->queued, sequence);
+  e->heard = ++clock_;
+}
+
+void SenderTable::outcome(std::int64_t sender, std::int64_t sequence, bool accepted) noexcept {
+  Entry* e = find(sender);
+  if (e == nullptr) return;
+  if (accepted) {
+    e->accepted = std::max(e->accepted, sequence);
+  } else if (e->queued == sequence) {
+    e->queued = e->accepted;  // as if it had never come
+  }
+}
+
+// The decoded command messages, in fixed storage.
+struct CommandIntake::Target {
+  std::int64_t utime = 0, sender = 0, sequence = 0;
+  std::int8_t action = 0;
+  std::array<char, kMaxNameBytes> primitive{};
+  std::size_t primitive_length = 0;
+  std::int32_t num_start = 0, num_goal = 0, num_query = 0;
+  std::array<double, kMaxCommandDofs> start_position{}, goal{}, query{};
+  std::string_view name() const noexcept { return {primitive.data(), primitive_length}; }
+};
+struct CommandIntake::Phase {
+  std::int64_t utime = 0, sender = 0, sequence = 0;
+  std::int8_t action = 0;
+  double value = 0.0;
+};
+
+CommandIntake::CommandIntake(Executive& executive)
+    : executive_(executive),
+      target_hash_(lcmt_target_command::getHash()),
+      phase_hash_(lcmt_phase_command::getHash()) {
+  rejections_.reserve(64);
 }
 
 std::vector<Ack> CommandIntake::take_rejections() {
   std::vector<Ack> out;
   out.swap(rejections_);
-  rejections_.reserve(16);
+  rejections_.reserve(64);
   return out;
 }
 
 // The strings of a rejection are made here only: a valid command builds none.
-void CommandIntake::reject(std::int64_t sequence, const char* verb, std::string_view name,
+void CommandIntake::reject(const Command& command, const char* verb, std::string_view name,
                            Rejection rejection, const std::string& detail) {
+  if (rejections_.size() >= kMaxPending) {
+    ++rejections_dropped_;
+    return;
+  }
   Ack ack;
-  ack.sequence = sequence;
+  ack.sender = command.sender;
+  ack.sequence = command.sequence;
   ack.accepted = false;
+  ack.code = rejection;
   ack.command = verb;
-  if (!name.empty()) ack.command.append(" ").append(name);
+  if (!name.empty()) ack.command.append(" ").append(name.substr(0, 64));
   ack.reason = to_string(rejection);
   if (!detail.empty()) ack.reason += ": " + detail;
   rejections_.push_back(std::move(ack));
 }
 
-bool CommandIntake::sequence_ok(std::int64_t sequence, const char* verb, std::string_view name) {
-  if (sequence <= last_sequence_) {
-    reject(sequence, verb, name, Rejection::kOutOfSequence,
-           "sequence " + std::to_string(sequence) + " is not above the last one received (" +
-               std::to_string(last_sequence_) + ")");
+bool CommandIntake::sequence_ok(const Command& command, const char* verb, std::string_view name) {
+  if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) return true;
+  const std::int64_t last = senders_.last(command.sender);
+  if (command.sequence <= last) {
+    reject(command, verb, name, Rejection::kOutOfSequence,
+           "sequence " + std::to_string(command.sequence) + " is not above the last one from sender " +
+               std::to_string(command.sender) + " (" + std::to_string(last) + ")");
     return false;
   }
-  last_sequence_ = sequence;
   return true;
 }
 
@@ -112,37 +177,43 @@ void CommandIntake::submit(const Command& command, const char* verb, std::string
     if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
       executive_.abandon(command.primitive);  // an installed primitive nobody will start
     }
-    reject(command.sequence, verb, name, Rejection::kQueueFull,
+    reject(command, verb, name, Rejection::kQueueFull,
            std::to_string(Executive::CommandQueue::capacity()) + " commands waiting");
+    return;
   }
+  senders_.queued(command.sender, command.sequence);
+}
+
+void CommandIntake::on_outcome(const CommandOutcome& outcome) noexcept {
+  senders_.outcome(outcome.sender, outcome.sequence, outcome.rejection == Rejection::kNone);
 }
 
 bool CommandIntake::take_vector(const Command& command, const char* verb, std::string_view name,
-                                const char* field, const std::vector<double>& values, int count,
+                                const char* field, const double* values, int count,
                                 std::array<double, kMaxCommandDofs>& out) {
   const int dofs = executive_.dofs();
-  if (count != dofs || values.size() != static_cast<std::size_t>(count)) {
-    reject(command.sequence, verb, name, Rejection::kWrongDofCount,
+  if (count != dofs) {
+    reject(command, verb, name, Rejection::kWrongDofCount,
            std::string(field) + " has " + std::to_string(count) + " values, the primitives have " +
                std::to_string(dofs) + " degrees of freedom");
     return false;
   }
   for (int j = 0; j < dofs; ++j) {
-    const double value = values[static_cast<std::size_t>(j)];
+    const double value = values[j];
     if (!std::isfinite(value)) {
-      reject(command.sequence, verb, name, Rejection::kNonFinite,
+      reject(command, verb, name, Rejection::kNonFinite,
              std::string(field) + "[" + std::to_string(j) + "] = " + number(value));
       return false;
     }
     out[static_cast<std::size_t>(j)] = value;
   }
-  const Limits& limits = executive_.options().limits;
+  const Limits& limits = executive_.limits();
   const int outside = position_violation(limits, out.data());
   if (outside >= 0) {
-    reject(command.sequence, verb, name, Rejection::kOutsideLimits,
-           std::string(field) + "[" + std::to_string(outside) + "] = " + number(out[outside]) +
+    reject(command, verb, name, Rejection::kOutsideLimits,
+           std::string(field) + "[" + std::to_string(outside) + "] = " + number(out[static_cast<std::size_t>(outside)]) +
                " is outside [" + number(limits.position_min[outside]) + ", " +
-               number(limits.position_max[outside]) + "]");
+               number(limits.position_max[outside]) + "] (" + limits.position_source + ")");
     return false;
   }
   return true;
@@ -153,113 +224,144 @@ void CommandIntake::set_library(const Generalizer* generalizer, std::string name
   library_name_ = std::move(name);
 }
 
-int CommandIntake::generalized(const lcmt_target_command& m, const char* verb) {
-  if (generalizer_ == nullptr || m.primitive != library_name_) {
-    reject(m.sequence, verb, m.primitive, Rejection::kUnknownPrimitive,
+int CommandIntake::generalized(const Command& command, std::string_view name, const double* query,
+                               int count, const char* verb) {
+  if (generalizer_ == nullptr || name != library_name_) {
+    reject(command, verb, name, Rejection::kUnknownPrimitive,
            generalizer_ == nullptr ? "a query, but no library is loaded (--library)"
-                                   : "a query for '" + m.primitive + "', the library is '" + library_name_ + "'");
+                                   : "a query for '" + std::string(name) + "', the library is '" + library_name_ + "'");
     return -1;
   }
-  const Eigen::Map<const Eigen::VectorXd> query(m.query.data(), static_cast<Eigen::Index>(m.query.size()));
-  if (m.num_query != static_cast<int>(m.query.size()) || !query.allFinite()) {
-    reject(m.sequence, verb, m.primitive, Rejection::kNonFinite, "the query is not finite");
+  const Eigen::Map<const Eigen::VectorXd> q(query, count);
+  if (!q.allFinite()) {
+    reject(command, verb, name, Rejection::kNonFinite, "the query is not finite");
     return -1;
   }
-  std::string name = library_name_ + "(";
-  for (Eigen::Index k = 0; k < query.size(); ++k) name += (k ? "," : "") + number(query[k]);
-  name += ")";
+  std::string label = library_name_ + "(";
+  for (Eigen::Index k = 0; k < q.size(); ++k) label += (k ? "," : "") + number(q[k]);
+  label += ")";
   try {
     // Outside the tick: the regression, the new Stepper (allocations), then a wait-free slot.
-    const int index = executive_.install(generalizer_->generalize(query, name));
+    const int index = executive_.install(generalizer_->generalize(q, label));
     if (index < 0) {
-      reject(m.sequence, verb, m.primitive, Rejection::kQueueFull,
+      reject(command, verb, name, Rejection::kQueueFull,
              "both generalization slots are busy (one running, one queued)");
     }
     return index;
   } catch (const Error& e) {
-    reject(m.sequence, verb, m.primitive, Rejection::kOutOfRange, e.what());
+    reject(command, verb, name, Rejection::kOutOfRange, e.what());
     return -1;
   }
 }
 
-void CommandIntake::on_target(const void* data, std::size_t size) {
-  if (target_.decode(data, 0, static_cast<int>(size)) < 0) {
-    ++decode_errors_;
+// Handlers run on the LCM thread: nothing may escape them (LCM would terminate the process).
+void CommandIntake::on_target(const void* data, std::size_t size) noexcept {
+  try {
+    handle_target(data, size);
+  } catch (...) {  // only std::bad_alloc can come here (rejection strings)
+    ++decode_errors_target_;
+  }
+}
+
+void CommandIntake::on_phase(const void* data, std::size_t size) noexcept {
+  try {
+    handle_phase(data, size);
+  } catch (...) {
+    ++decode_errors_phase_;
+  }
+}
+
+void CommandIntake::handle_target(const void* data, std::size_t size) {
+  Target m;
+  detail::WireReader in(data, size);
+  std::int64_t hash = 0;
+  const bool header = in.i64(hash) && (hash == target_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+                      in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
+  const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
+                        in.doubles(m.num_start, m.start_position, kMaxCommandDofs) &&
+                        in.doubles(m.num_goal, m.goal, kMaxCommandDofs) &&
+                        in.doubles(m.num_query, m.query, kMaxQueryDimension) && in.finish();
+  Command command;
+  command.sender = m.sender;
+  command.sequence = m.sequence;
+  command.kind = CommandKind::kStart;
+  if (!complete) {
+    ++decode_errors_target_;
+    if (header) reject(command, "target", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
-  const lcmt_target_command& m = target_;
-  Command command;
-  command.sequence = m.sequence;
+  const std::string_view name = m.name();
   if (m.action == lcmt_target_command::START) {
-    command.kind = CommandKind::kStart;
     const char* verb = to_string(command.kind);
-    if (!sequence_ok(m.sequence, verb, m.primitive)) return;
+    if (!sequence_ok(command, verb, name)) return;
     // Validate start and goal before generalizing (which takes a slot).
-    if (m.num_query > 0 && (m.num_start != 0 || m.num_goal != 0)) {
-      std::array<double, kMaxCommandDofs> scratch{};
-      if (m.num_start != 0 && !take_vector(command, verb, m.primitive, "start_position", m.start_position,
-                                           m.num_start, scratch)) {
-        return;
-      }
-      if (m.num_goal != 0 && !take_vector(command, verb, m.primitive, "goal", m.goal, m.num_goal, scratch)) {
-        return;
-      }
+    std::array<double, kMaxCommandDofs> scratch{};
+    if (m.num_start != 0 && !take_vector(command, verb, name, "start_position", m.start_position.data(),
+                                         m.num_start, scratch)) {
+      return;
     }
-    command.primitive = m.num_query > 0 ? generalized(m, verb) : executive_.find_primitive(m.primitive);
+    if (m.num_goal != 0 && !take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, scratch)) {
+      return;
+    }
+    command.primitive = m.num_query > 0 ? generalized(command, name, m.query.data(), m.num_query, verb)
+                                        : executive_.find_primitive(name);
     if (m.num_query > 0 && command.primitive < 0) return;  // rejected with its reason
     if (command.primitive < 0) {
       std::string loaded;
-      for (int i = 0; i < executive_.primitive_count(); ++i) {
+      for (int i = 0; i < executive_.primitive_count() && i < 20; ++i) {
         loaded += (i ? ", " : "") + executive_.primitive(i).name();
       }
-      reject(m.sequence, verb, m.primitive, Rejection::kUnknownPrimitive,
-             "'" + m.primitive + "' (loaded: " + loaded + ")");
+      if (executive_.primitive_count() > 20) loaded += ", ...";
+      reject(command, verb, name, Rejection::kUnknownPrimitive,
+             "'" + std::string(name.substr(0, 64)) + "' (loaded: " + loaded + ")");
       return;
     }
     if (m.num_start != 0) {
-      if (!take_vector(command, verb, m.primitive, "start_position", m.start_position,
-                       m.num_start, command.start_position)) {
-        return;
-      }
+      take_vector(command, verb, name, "start_position", m.start_position.data(), m.num_start,
+                  command.start_position);
       command.has_start = true;
     }
     if (m.num_goal != 0) {
-      if (!take_vector(command, verb, m.primitive, "goal", m.goal, m.num_goal, command.goal)) {
-        return;
-      }
+      take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, command.goal);
       command.has_goal = true;
     }
-    submit(command, verb, m.primitive);
+    submit(command, verb, name);
   } else if (m.action == lcmt_target_command::SET_GOAL) {
     command.kind = CommandKind::kSetGoal;
     const char* verb = to_string(command.kind);
-    if (!sequence_ok(m.sequence, verb, {})) return;
-    if (!m.primitive.empty()) {
-      command.primitive = executive_.find_primitive(m.primitive);
+    if (!sequence_ok(command, verb, {})) return;
+    if (!name.empty()) {
+      command.primitive = executive_.find_primitive(name);
       if (command.primitive < 0) {
-        reject(m.sequence, verb, {}, Rejection::kUnknownPrimitive, "'" + m.primitive + "'");
+        reject(command, verb, {}, Rejection::kUnknownPrimitive, "'" + std::string(name.substr(0, 64)) + "'");
         return;
       }
     }
-    if (!take_vector(command, verb, {}, "goal", m.goal, m.num_goal, command.goal)) return;
+    if (!take_vector(command, verb, {}, "goal", m.goal.data(), m.num_goal, command.goal)) return;
     command.has_goal = true;
     submit(command, verb, {});
   } else {
-    if (!sequence_ok(m.sequence, "target", {})) return;
-    reject(m.sequence, "target", {}, Rejection::kUnknownAction,
+    reject(command, "target", {}, Rejection::kUnknownAction,
            "action " + std::to_string(m.action) + " (START = 1, SET_GOAL = 2)");
   }
 }
 
-void CommandIntake::on_phase(const void* data, std::size_t size) {
-  if (phase_.decode(data, 0, static_cast<int>(size)) < 0) {
-    ++decode_errors_;
-    return;
-  }
-  const lcmt_phase_command& m = phase_;
+void CommandIntake::handle_phase(const void* data, std::size_t size) {
+  Phase m;
+  detail::WireReader in(data, size);
+  std::int64_t hash = 0;
+  const bool header = in.i64(hash) && (hash == phase_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+                      in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
+  const bool complete = header && in.i8(m.action) && in.f64(m.value) && in.finish();
   Command command;
+  command.sender = m.sender;
   command.sequence = m.sequence;
   command.value = m.value;
+  if (!complete) {
+    ++decode_errors_phase_;
+    if (header) reject(command, "phase", {}, Rejection::kMalformed, detail::to_string(in.error()));
+    return;
+  }
   bool with_value = true;
   switch (m.action) {
     case lcmt_phase_command::PAUSE: command.kind = CommandKind::kPause; with_value = false; break;
@@ -269,22 +371,27 @@ void CommandIntake::on_phase(const void* data, std::size_t size) {
     case lcmt_phase_command::SEEK_PHASE: command.kind = CommandKind::kSeekPhase; break;
     case lcmt_phase_command::SEEK_ARC_LENGTH: command.kind = CommandKind::kSeekArcLength; break;
     default:
-      if (!sequence_ok(m.sequence, "phase", {})) return;
-      reject(m.sequence, "phase", {}, Rejection::kUnknownAction,
+      reject(command, "phase", {}, Rejection::kUnknownAction,
              "action " + std::to_string(m.action) + " (PAUSE = 1 ... SEEK_ARC_LENGTH = 6)");
       return;
   }
   const char* verb = to_string(command.kind);
-  if (!sequence_ok(m.sequence, verb, {})) return;
+  if (!sequence_ok(command, verb, {})) return;
   if (with_value) {
     if (!std::isfinite(m.value)) {
-      reject(m.sequence, verb, {}, Rejection::kNonFinite, "value = " + number(m.value));
+      reject(command, verb, {}, Rejection::kNonFinite, "value = " + number(m.value));
       return;
     }
     const bool phase = command.kind == CommandKind::kSeekPhase;
     if (phase ? !(m.value > 0.0 && m.value <= 1.0) : !(m.value >= 0.0)) {
-      reject(m.sequence, verb, {}, Rejection::kOutOfRange,
+      reject(command, verb, {}, Rejection::kOutOfRange,
              "value = " + number(m.value) + (phase ? " (a phase is in (0, 1])" : " (must be >= 0)"));
+      return;
+    }
+    const double top = executive_.limits().max_speed_scale;
+    if (command.kind == CommandKind::kSpeed && m.value > top) {
+      reject(command, verb, {}, Rejection::kAboveMaxSpeed,
+             "value = " + number(m.value) + ", limits.max_speed_scale = " + number(top));
       return;
     }
   }
@@ -311,19 +418,24 @@ std::string describe(const CommandOutcome& outcome, const Executive& executive) 
 }
 
 ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels channels,
-                             double status_rate, RealtimeReport realtime)
+                             double status_rate, RealtimeReport realtime, lcm::LCM* publish_lcm)
     : lcm_(lcm),
+      publish_lcm_(publish_lcm != nullptr ? *publish_lcm : lcm),
       executive_(executive),
       channels_(std::move(channels)),
       realtime_(std::move(realtime)),
       intake_(executive) {
-  if (!lcm_.good()) throw Error("executive node: the LCM instance is not initialized");
-  if (!(status_rate > 0.0) || !std::isfinite(status_rate)) {
-    throw Error("executive node: status rate must be positive, got " + number(status_rate));
+  if (!lcm_.good() || !publish_lcm_.good()) {
+    throw Error("executive node: the LCM instance is not initialized");
+  }
+  if (!(status_rate > 0.0) || !std::isfinite(status_rate) || status_rate > 1000.0) {
+    throw Error("executive node: status rate must be in (0, 1000] Hz, got " + number(status_rate));
   }
   status_period_ = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
       std::chrono::duration<double>(1.0 / status_rate));
   next_status_ = std::chrono::steady_clock::now();
+  last_status_ = next_status_ - status_period_;
+  pending_.reserve(kMaxAcksPerStatus);
   subscriptions_.push_back(lcm_.subscribeFunction(
       channels_.target,
       +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
@@ -348,19 +460,27 @@ void ExecutiveNode::remember(Ack ack) {
   } else {
     ++rejected_;
   }
-  acks_.push_front(std::move(ack));
-  while (acks_.size() > kAcksKept) acks_.pop_back();
-  ack_pending_ = true;
+  recent_.push_front(ack);
+  while (recent_.size() > kAcksKept) recent_.pop_back();
+  // Acceptances always go out (the queue bounds them); rejections while there is room.
+  if (ack.accepted || pending_.size() < kMaxAcksPerStatus) {
+    pending_.push_back(std::move(ack));
+  } else {
+    ++acks_dropped_;
+  }
 }
 
 void ExecutiveNode::collect() {
   for (Ack& ack : intake_.take_rejections()) remember(std::move(ack));
   CommandOutcome outcome;
   while (executive_.outcomes().try_pop(outcome)) {
+    intake_.on_outcome(outcome);
     Ack ack;
+    ack.sender = outcome.sender;
     ack.sequence = outcome.sequence;
     ack.accepted = outcome.rejection == Rejection::kNone;
     ack.tick = outcome.tick;
+    ack.code = outcome.rejection;
     ack.command = describe(outcome, executive_);
     if (!ack.accepted) {
       ack.reason = to_string(outcome.rejection);
@@ -373,10 +493,18 @@ void ExecutiveNode::collect() {
 }
 
 int ExecutiveNode::spin_once(int timeout_ms) {
+  // With acknowledgements waiting, wake when the next status may go out.
+  auto now = std::chrono::steady_clock::now();
+  if (!pending_.empty()) {
+    const auto until = last_status_ + kAckInterval - now;
+    const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until).count() + 1;
+    timeout_ms = static_cast<int>(std::clamp<long long>(ms, 0, timeout_ms));
+  }
   const int result = lcm_.handleTimeout(timeout_ms);
   collect();
-  const auto now = std::chrono::steady_clock::now();
-  if (ack_pending_ || now >= next_status_) {
+  now = std::chrono::steady_clock::now();
+  const bool acks_due = !pending_.empty() && now >= last_status_ + kAckInterval;
+  if (acks_due || now >= next_status_) {
     publish_status(false);
     if (now >= next_status_) {
       next_status_ += status_period_;
@@ -385,6 +513,13 @@ int ExecutiveNode::spin_once(int timeout_ms) {
   }
   return result;
 }
+
+namespace {
+std::vector<double> values_or_nan(const Eigen::VectorXd& values, int dofs, double none) {
+  if (values.size() != dofs) return std::vector<double>(static_cast<std::size_t>(dofs), none);
+  return std::vector<double>(values.data(), values.data() + dofs);
+}
+}  // namespace
 
 lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   const ExecutiveCounters c = executive_.counters();
@@ -398,22 +533,29 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.num_dofs = executive_.dofs();
   s.rate = executive_.options().rate;
   s.shutting_down = shutting_down;
-  s.last_sequence = intake_.last_sequence();
-  s.num_acks = static_cast<std::int32_t>(acks_.size());
-  for (const Ack& ack : acks_) {
-    s.ack_sequence.push_back(ack.sequence);
-    s.ack_accepted.push_back(ack.accepted);
-    s.ack_tick.push_back(ack.tick);
-    s.ack_command.push_back(ack.command);
-    s.ack_reason.push_back(ack.reason);
+  s.num_acks = static_cast<std::int32_t>(pending_.size());
+  for (const Ack& ack : pending_) {
+    lcmt_ack a;
+    a.sender = ack.sender;
+    a.sequence = ack.sequence;
+    a.accepted = ack.accepted;
+    a.tick = ack.tick;
+    a.code = static_cast<std::int8_t>(ack.code);
+    a.command = ack.command;
+    a.reason = ack.reason;
+    s.acks.push_back(std::move(a));
   }
+  s.acks_dropped = acks_dropped_ + intake_.rejections_dropped();
   s.ticks = c.ticks;
   s.deadline_misses = c.deadline_misses;
   s.skipped_ticks = c.skipped_ticks;
   s.commands_accepted = accepted_;
   s.commands_rejected = rejected_;
-  s.decode_errors = intake_.decode_errors();
+  s.decode_errors_target = intake_.decode_errors_target();
+  s.decode_errors_phase = intake_.decode_errors_phase();
   s.step_failures = c.step_failures;
+  s.limit_interventions = c.limit_interventions;
+  s.publish_failures = publish_failures_ != nullptr ? publish_failures_->load(std::memory_order_relaxed) : 0;
   const TimingSummary compute = executive_.compute_window().summarize();
   const TimingSummary latency = executive_.latency_window().summarize();
   s.window_ticks = static_cast<std::int32_t>(compute.samples);
@@ -428,13 +570,26 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.memory_locked = realtime_.memory_locked;
   s.realtime_note = realtime_.note;
   s.speed_cap = c.speed_cap;
+  const Limits& limits = executive_.limits();
+  const int dofs = executive_.dofs();
+  const double inf = std::numeric_limits<double>::infinity();
+  s.max_speed_scale = limits.max_speed_scale;
+  s.position_min = values_or_nan(limits.position_min, dofs, -inf);
+  s.position_max = values_or_nan(limits.position_max, dofs, inf);
+  s.velocity_limit = values_or_nan(limits.velocity, dofs, inf);
+  s.acceleration_limit = values_or_nan(limits.acceleration, dofs, inf);
+  s.position_limits_source = limits.position_source;
+  s.velocity_limits_source = limits.velocity_source;
+  s.acceleration_limits_source = limits.acceleration_source;
   return s;
 }
 
 void ExecutiveNode::publish_status(bool shutting_down) {
   const lcmt_status status = make_status(shutting_down);
-  lcm_.publish(channels_.status, &status);
-  ack_pending_ = false;
+  publish_lcm_.publish(channels_.status, &status);
+  pending_.clear();
+  last_status_ = std::chrono::steady_clock::now();
+  ++statuses_;
 }
 
 }  // namespace aldmp

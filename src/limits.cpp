@@ -58,8 +58,84 @@ void validate(const Limits& limits, int dofs, const std::string& where) {
   }
   check_positive(limits.velocity, where, "velocity");
   check_positive(limits.acceleration, where, "acceleration");
+  if (!(limits.max_speed_scale > 0.0) || !std::isfinite(limits.max_speed_scale) ||
+      limits.max_speed_scale > 100.0) {
+    throw Error(where + ": limits.max_speed_scale must be in (0, 100], got " +
+                std::to_string(limits.max_speed_scale));
+  }
+  if (!(limits.derived_factor >= 1.0) || !(limits.derived_factor <= 100.0)) {
+    throw Error(where + ": limits.derived_factor must be in [1, 100], got " +
+                std::to_string(limits.derived_factor));
+  }
   if (!(limits.margin > 0.0 && limits.margin <= 1.0)) {
     throw Error(where + ": limits.margin must be in (0, 1], got " + std::to_string(limits.margin));
+  }
+}
+
+namespace {
+
+// max over the envelopes of |field_j|, then floored at `floor_fraction` of the largest j.
+Eigen::VectorXd peaks(const std::vector<LimitEnvelope>& envelopes,
+                      Eigen::VectorXd LimitEnvelope::*field, double floor_fraction) {
+  const Eigen::Index dofs = (envelopes.front().*field).size();
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(dofs);
+  for (const LimitEnvelope& e : envelopes) out = out.cwiseMax((e.*field).cwiseAbs());
+  const double largest = out.maxCoeff();
+  return out.cwiseMax(floor_fraction * largest);
+}
+
+std::string factor_text(double f) {
+  std::ostringstream out;
+  out << f;
+  return out.str();
+}
+
+}  // namespace
+
+void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& envelopes,
+                           const Eigen::VectorXd& must_hold) {
+  if (limits.position_min.size() != 0) limits.position_source = "configured";
+  if (limits.velocity.size() != 0) limits.velocity_source = "configured";
+  if (limits.acceleration.size() != 0) limits.acceleration_source = "configured";
+  if (envelopes.empty()) return;
+  const double f = limits.derived_factor;
+  const double k = limits.max_speed_scale;
+  const std::string scale = factor_text(f) + " x the primitives' peak";
+  if (limits.velocity.size() == 0) {
+    Eigen::VectorXd v = f * k * peaks(envelopes, &LimitEnvelope::velocity_peak, 0.1);
+    if (v.maxCoeff() > 0.0 && v.allFinite()) {
+      limits.velocity = v;
+      limits.velocity_source = "derived: " + scale + " |v| at speed scale " + factor_text(k);
+    }
+  }
+  if (limits.acceleration.size() == 0) {
+    Eigen::VectorXd a = f * k * k * peaks(envelopes, &LimitEnvelope::acceleration_peak, 0.1);
+    if (a.maxCoeff() > 0.0 && a.allFinite()) {
+      limits.acceleration = a;
+      limits.acceleration_source = "derived: " + scale + " |a| at speed scale " + factor_text(k);
+    }
+  }
+  if (limits.position_min.size() == 0) {
+    Eigen::VectorXd low = envelopes.front().position_min;
+    Eigen::VectorXd high = envelopes.front().position_max;
+    for (const LimitEnvelope& e : envelopes) {
+      low = low.cwiseMin(e.position_min);
+      high = high.cwiseMax(e.position_max);
+    }
+    Eigen::VectorXd extent = high - low;
+    const double largest = extent.maxCoeff();
+    if (!(largest > 0.0) || !low.allFinite() || !high.allFinite()) return;
+    extent = extent.cwiseMax(0.1 * largest);
+    low -= (f - 1.0) * extent;
+    high += (f - 1.0) * extent;
+    if (must_hold.size() == low.size() && must_hold.allFinite()) {
+      low = low.cwiseMin(must_hold);
+      high = high.cwiseMax(must_hold);
+    }
+    limits.position_min = low;
+    limits.position_max = high;
+    limits.position_source = "derived: the primitives' range widened by " +
+                             factor_text(f - 1.0) + " x its extent on each side";
   }
 }
 

@@ -1,6 +1,8 @@
 #include "lcm_client.hpp"
 
 #include <cerrno>
+#include <climits>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/error.hpp"
+#include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
@@ -145,6 +148,8 @@ const char* state_name(std::int8_t state) {
     case aldmp::lcmt_setpoint::PAUSED: return "paused";
     case aldmp::lcmt_setpoint::SETTLING: return "settling";
     case aldmp::lcmt_setpoint::FINISHED: return "finished";
+    case 5: return "stopping";
+    case aldmp::lcmt_setpoint::APPROACHING: return "approaching";
   }
   return "unknown";
 }
@@ -165,22 +170,23 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("primitives").array(m.primitives, [](Json& o, const std::string& s) { o.string(s); });
   j.key("dofs").integer(m.num_dofs).key("rate").number(m.rate);
   j.key("shutting_down").boolean(m.shutting_down);
-  j.key("last_sequence").integer(m.last_sequence);
-  std::vector<int> acks(static_cast<std::size_t>(m.num_acks));
-  for (int i = 0; i < m.num_acks; ++i) acks[static_cast<std::size_t>(i)] = i;
-  j.key("acks").array(acks, [&m](Json& o, int i) {
-    const auto k = static_cast<std::size_t>(i);
+  j.key("acks").array(m.acks, [](Json& o, const aldmp::lcmt_ack& a) {
     Json ack;
-    ack.key("sequence").integer(m.ack_sequence[k]).key("accepted").boolean(m.ack_accepted[k]);
-    ack.key("tick").integer(m.ack_tick[k]).key("command").string(m.ack_command[k]);
-    ack.key("reason").string(m.ack_reason[k]);
+    ack.key("sender").integer(a.sender).key("sequence").integer(a.sequence);
+    ack.key("accepted").boolean(a.accepted).key("tick").integer(a.tick).key("code").integer(a.code);
+    ack.key("command").string(a.command).key("reason").string(a.reason);
     o.raw(ack.finish());
   });
+  j.key("acks_dropped").integer(m.acks_dropped);
   j.key("ticks").integer(m.ticks).key("deadline_misses").integer(m.deadline_misses);
   j.key("skipped_ticks").integer(m.skipped_ticks);
   j.key("commands_accepted").integer(m.commands_accepted);
   j.key("commands_rejected").integer(m.commands_rejected);
-  j.key("decode_errors").integer(m.decode_errors).key("step_failures").integer(m.step_failures);
+  j.key("decode_errors_target").integer(m.decode_errors_target);
+  j.key("decode_errors_phase").integer(m.decode_errors_phase);
+  j.key("step_failures").integer(m.step_failures);
+  j.key("limit_interventions").integer(m.limit_interventions);
+  j.key("publish_failures").integer(m.publish_failures);
   j.key("window_ticks").integer(m.window_ticks);
   j.key("compute_p50_us").number(m.compute_p50_us).key("compute_p99_us").number(m.compute_p99_us);
   j.key("compute_max_us").number(m.compute_max_us);
@@ -189,11 +195,17 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("realtime_scheduling").boolean(m.realtime_scheduling);
   j.key("realtime_priority").integer(m.realtime_priority);
   j.key("memory_locked").boolean(m.memory_locked).key("realtime_note").string(m.realtime_note);
-  j.key("speed_cap").number(m.speed_cap);
+  j.key("speed_cap").number(m.speed_cap).key("max_speed_scale").number(m.max_speed_scale);
+  j.key("position_min").numbers(m.position_min).key("position_max").numbers(m.position_max);
+  j.key("velocity_limit").numbers(m.velocity_limit);
+  j.key("acceleration_limit").numbers(m.acceleration_limit);
+  j.key("position_limits_source").string(m.position_limits_source);
+  j.key("velocity_limits_source").string(m.velocity_limits_source);
+  j.key("acceleration_limits_source").string(m.acceleration_limits_source);
 }
 
 void write(Json& j, const aldmp::lcmt_target_command& m) {
-  j.key("utime").integer(m.utime).key("sequence").integer(m.sequence);
+  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
   j.key("action").string(m.action == aldmp::lcmt_target_command::START      ? "start"
                          : m.action == aldmp::lcmt_target_command::SET_GOAL ? "goal"
                                                                              : "unknown");
@@ -214,7 +226,7 @@ const char* phase_action(std::int8_t action) {
 }
 
 void write(Json& j, const aldmp::lcmt_phase_command& m) {
-  j.key("utime").integer(m.utime).key("sequence").integer(m.sequence);
+  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
   j.key("action").string(phase_action(m.action)).key("value").number(m.value);
 }
 
@@ -226,8 +238,12 @@ bool try_write(Json& j, const char* type, const void* data, int size) {
       hash != T::getHash()) {
     return false;
   }
-  T message;
-  if (message.decode(data, 0, size) < 0) return false;
+  T message{};
+  try {  // lcm-gen's decode throws on negative counts (std::length_error)
+    if (message.decode(data, 0, size) < 0) return false;
+  } catch (const std::exception&) {
+    return false;
+  }
   j.key("type").string(type);
   write(j, message);
   return true;
@@ -265,15 +281,17 @@ const CommandSpec& send_spec() {
       "                                      length s in [0, L]\n"
       "Vectors are comma lists (0.5,0.2). Start a negative one with '=': --goal=-0.5,0.2, or\n"
       "put it after '--' (aldmp send goal -- -0.5,0.2).\n"
-      "The sequence number is the daemon's last one + 1, read from its status; exit 0 when the\n"
-      "command is accepted, 1 when it is rejected (the reason is printed) or nothing answers.",
+      "Each run is a new sender (a random id) whose first command has sequence 1; the daemon\n"
+      "acknowledges it by sender and sequence. Exit 0 when the command is accepted, 1 when it\n"
+      "is rejected (the reason is printed) or nothing answers.",
       {
           {"--start", "", "Y0", "start: start position (the daemon must be at rest)"},
           {"--goal", "", "G", "start, goal: goal position"},
           {"--query", "", "Q", "start: generalize library NAME at these task parameters"},
           {"--arc-length", "", "S", "seek: an arc length instead of a phase"},
           {"--lcm-url", "", "URL", "LCM URL (default: LCM's own, env LCM_DEFAULT_URL)"},
-          {"--sequence", "", "N", "use this sequence number instead of asking the status"},
+          {"--sender", "", "ID", "send as this sender id (default: a random one)"},
+          {"--sequence", "", "N", "use this sequence number (default 1)"},
           {"--timeout", "", "SEC", "how long to wait for the status and the acknowledgement (2)"},
           {"--no-wait", "", "", "do not wait for the acknowledgement"},
           {"--target-channel", "", "C", "channel of target commands (ALDMP_TARGET)"},
@@ -312,6 +330,17 @@ std::vector<double> parse_numbers(const std::string& text, const char* what) {
     begin = comma + 1;
   }
   return values;
+}
+
+std::int64_t parse_int64(const std::string& text, const char* what, std::int64_t minimum) {
+  char* end = nullptr;
+  errno = 0;
+  const long long value = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || value < minimum) {
+    throw UsageError(std::string(what) + ": '" + text + "' is not an integer" +
+                     (minimum == 1 ? " >= 1" : "") + " in range");
+  }
+  return value;
 }
 
 struct Outgoing {
@@ -398,15 +427,42 @@ Outgoing build_command(const Arguments& args) {
   return out;
 }
 
-class StatusWatch {
+// Looks for the acknowledgement of (sender, sequence) in every status that arrives: each status
+// carries the acknowledgements made since the previous one.
+class AckWatch {
  public:
+  AckWatch(std::int64_t sender, std::int64_t sequence) : sender_(sender), sequence_(sequence) {}
   void on_status(const lcm::ReceiveBuffer* buffer, const std::string&) {
     aldmp::lcmt_status status;
-    if (status.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) return;
-    latest = std::move(status);
+    try {
+      if (status.decode(buffer->data, 0, static_cast<int>(buffer->data_size)) < 0) return;
+    } catch (const std::exception&) {
+      return;
+    }
+    ++statuses;
+    for (const aldmp::lcmt_ack& ack : status.acks) {
+      if (ack.sender == sender_ && ack.sequence == sequence_) found = ack;
+    }
   }
-  std::optional<aldmp::lcmt_status> latest;
+  long long statuses = 0;
+  std::optional<aldmp::lcmt_ack> found;
+
+ private:
+  std::int64_t sender_;
+  std::int64_t sequence_;
 };
+
+// A sender id that no other run is likely to have (63 random bits, never 0).
+std::int64_t random_sender() {
+  std::uint64_t bits = 0;
+  if (std::FILE* f = std::fopen("/dev/urandom", "rb")) {
+    if (std::fread(&bits, sizeof bits, 1, f) != 1) bits = 0;
+    std::fclose(f);
+  }
+  bits ^= static_cast<std::uint64_t>(Clock::now().time_since_epoch().count());
+  const std::int64_t id = static_cast<std::int64_t>(bits >> 1);
+  return id == 0 ? 1 : id;
+}
 
 }  // namespace
 
@@ -425,37 +481,32 @@ int aldmp_send_main(int argc, char** argv) {
   const std::string status_channel = args.text("--status-channel").value_or(kStatusChannel);
   const bool quiet = args.has("--quiet");
 
+  const std::int64_t sender =
+      args.has("--sender") ? parse_int64(*args.text("--sender"), "--sender", INT64_MIN) : random_sender();
+  const std::int64_t sequence =
+      args.has("--sequence") ? parse_int64(*args.text("--sequence"), "--sequence", 1) : 1;
+
   lcm::LCM lcm(lcm_url(args));
   check_lcm(lcm, lcm_url(args));
-  StatusWatch watch;
+  AckWatch watch(sender, sequence);
   // Plain-function subscriptions: LCM's member-function ones crash under GCC's
   // -fsanitize=vptr (a pointer-to-member call through its template).
   lcm.subscribeFunction(
       status_channel,
-      +[](const lcm::ReceiveBuffer* buffer, const std::string& channel, StatusWatch* w) {
+      +[](const lcm::ReceiveBuffer* buffer, const std::string& channel, AckWatch* w) {
         w->on_status(buffer, channel);
       },
       &watch);
 
-  std::int64_t sequence = 0;
-  if (const auto given = args.integer("--sequence", 1)) {
-    sequence = *given;
-  } else {
-    if (!handle_until(lcm, Clock::now() + timeout, [&] { return watch.latest.has_value(); })) {
-      throw aldmp::Error("no status from aldmpd on " + status_channel + " within " +
-                         std::to_string(std::chrono::duration<double>(timeout).count()) +
-                         " s (is it running, on this LCM URL?)");
-    }
-    sequence = watch.latest->last_sequence + 1;
-  }
-
   const std::int64_t now = epoch_microseconds();
   if (out.target) {
     out.target_command.utime = now;
+    out.target_command.sender = sender;
     out.target_command.sequence = sequence;
     lcm.publish(args.text("--target-channel").value_or(kTargetChannel), &out.target_command);
   } else {
     out.phase_command.utime = now;
+    out.phase_command.sender = sender;
     out.phase_command.sequence = sequence;
     lcm.publish(args.text("--phase-channel").value_or(kPhaseChannel), &out.phase_command);
   }
@@ -464,33 +515,27 @@ int aldmp_send_main(int argc, char** argv) {
     return 0;
   }
 
-  int found = -1;
-  const bool acknowledged = handle_until(lcm, Clock::now() + timeout, [&] {
-    if (!watch.latest) return false;
-    for (int i = 0; i < watch.latest->num_acks; ++i) {
-      if (watch.latest->ack_sequence[static_cast<std::size_t>(i)] == sequence) {
-        found = i;
-        return true;
-      }
-    }
-    return false;
-  });
+  const bool acknowledged =
+      handle_until(lcm, Clock::now() + timeout, [&] { return watch.found.has_value(); });
   if (!acknowledged) {
-    std::cerr << "aldmp send: sent #" << sequence << " " << out.description
-              << " but aldmpd did not acknowledge it within the timeout\n";
+    std::cerr << "aldmp send: sent #" << sequence << " " << out.description << " but "
+              << (watch.statuses == 0
+                      ? "no status came from aldmpd on " + status_channel +
+                            " (is it running, on this LCM URL?)"
+                      : std::string("aldmpd did not acknowledge it within the timeout"))
+              << "\n";
     return 1;
   }
-  const auto k = static_cast<std::size_t>(found);
-  const aldmp::lcmt_status& status = *watch.latest;
-  if (status.ack_accepted[k]) {
+  const aldmp::lcmt_ack& ack = *watch.found;
+  if (ack.accepted) {
     if (!quiet) {
-      std::cout << "accepted #" << sequence << " " << status.ack_command[k] << " (after tick "
-                << status.ack_tick[k] << ")\n";
+      std::cout << "accepted #" << sequence << " " << ack.command << " (after tick " << ack.tick
+                << ")\n";
     }
     return 0;
   }
-  std::cerr << "aldmp send: rejected #" << sequence << " " << status.ack_command[k] << ": "
-            << status.ack_reason[k] << "\n";
+  std::cerr << "aldmp send: rejected #" << sequence << " " << ack.command << ": " << ack.reason
+            << "\n";
   return 1;
 }
 

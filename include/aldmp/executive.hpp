@@ -40,6 +40,7 @@ const char* to_string(CommandKind kind) noexcept;
 
 // A command validated on the LCM thread, copied through the queue.
 struct Command {
+  std::int64_t sender = 0;    // the sender's id (acknowledgements echo it)
   std::int64_t sequence = 0;
   CommandKind kind = CommandKind::kPause;
   int primitive = -1;      // kStart: index of the primitive; kSetGoal: -1 or the one expected
@@ -63,11 +64,15 @@ enum class Rejection : std::uint8_t {
   kWrongPrimitive,    // a goal for a primitive other than the active one
   kUnknownAction,
   kQueueFull,
+  kAboveMaxSpeed,     // a speed scale above limits.max_speed_scale
+  kDuringApproach,    // not applicable while approaching a start position
+  kMalformed,         // the message did not decode (bad counts, truncated, ...)
 };
 const char* to_string(Rejection rejection) noexcept;
 
 // What the tick did with a command.
 struct CommandOutcome {
+  std::int64_t sender = 0;
   std::int64_t sequence = 0;
   CommandKind kind = CommandKind::kPause;
   Rejection rejection = Rejection::kNone;
@@ -103,7 +108,17 @@ class Clock {
 struct ExecutiveOptions {
   double rate = 1000.0;     // ticks per second
   StepperOptions stepper;   // stepper.period is set to 1 / rate
+  // Limits in force. The kinds not configured are derived from the loaded primitives' own
+  // rollouts when derive_limits is set (derive_missing_limits in limits.hpp).
   Limits limits;
+  bool derive_limits = true;
+  // Transitions the executive shapes itself (goal changes, approach moves to an explicit start
+  // position) use these fractions of the velocity and acceleration limits, leaving the rest
+  // for the motion they are added to.
+  double shaping_velocity_fraction = 0.5;
+  double shaping_acceleration_fraction = 0.25;
+  // At most this many queued commands are applied per tick (bounded tick time).
+  int max_commands_per_tick = 8;
   Eigen::VectorXd initial_position;  // held until the first start; empty: the first primitive's start
   // A wake-up more than this many ticks late integrates only this many periods (the motion
   // loses the rest, as if paused) instead of catching up at the cost of more lateness.
@@ -118,7 +133,8 @@ struct ExecutiveCounters {
   std::int64_t deadline_misses = 0;  // late wake-ups (>= 1 period) and overruns
   std::int64_t skipped_ticks = 0;
   std::int64_t lost_outcomes = 0;    // outcomes dropped because nobody drained them
-  std::int64_t step_failures = 0;    // integrator failures (the motion then holds)
+  std::int64_t step_failures = 0;    // integrator failures (the motion then brakes and holds)
+  std::int64_t limit_interventions = 0;  // ticks on which the output guard bounded a setpoint
   std::int64_t last_sequence = 0;    // last command accepted by the tick
   MotionState state = MotionState::kIdle;
   int primitive = 0;
@@ -141,6 +157,8 @@ class Executive {
 
   // Fixed after construction; any thread.
   int dofs() const noexcept;
+  // The limits in force (configured, with the derived ones filled in).
+  const Limits& limits() const noexcept;
   int primitive_count() const noexcept;  // the loaded primitives, indices 0 .. count - 1
   // Loaded primitives, and (command thread only) installed ones, indices count, count + 1.
   const Primitive& primitive(int index) const;

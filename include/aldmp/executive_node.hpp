@@ -15,6 +15,7 @@
 
 #include "aldmp/executive.hpp"
 #include "aldmp/generalize.hpp"
+#include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
@@ -38,6 +39,7 @@ class LcmSetpointPublisher final : public SetpointSink {
                        int dofs);
   void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
   std::int64_t failures() const noexcept { return failures_.load(std::memory_order_relaxed); }
+  const std::atomic<std::int64_t>& failure_counter() const noexcept { return failures_; }
 
  private:
   lcm_t* lcm_;
@@ -48,18 +50,56 @@ class LcmSetpointPublisher final : public SetpointSink {
   std::atomic<std::int64_t> failures_{0};
 };
 
-// An acknowledgement as the status carries it.
+// An acknowledgement as the status carries it (lcmt_ack).
 struct Ack {
+  std::int64_t sender = 0;
   std::int64_t sequence = 0;
   bool accepted = false;
   std::int64_t tick = -1;  // -1: rejected on receipt, never reached the tick
+  Rejection code = Rejection::kNone;
   std::string command;     // "start curve2d", "pause", "speed 0.5", ...
   std::string reason;      // empty when accepted
 };
 
-// The LCM thread's side of the command queue. Decodes into preallocated messages and validates
-// against what is fixed (names, degrees of freedom, finiteness, position limits, sequence);
-// the state-dependent checks happen in the tick. A valid command costs no allocation.
+// Sequence numbers per sender, in fixed storage (the least recently heard sender makes room
+// for a new one). A command is fresh when its sequence is above the last one queued from its
+// sender (> 0 for a sender not in the table). Only queued commands move a sender's sequence,
+// and a command the tick refuses moves it back: a rejected command changes nothing.
+class SenderTable {
+ public:
+  static constexpr std::size_t kCapacity = 256;
+  // The last sequence queued from `sender` (0 if unknown).
+  std::int64_t last(std::int64_t sender) const noexcept;
+  void queued(std::int64_t sender, std::int64_t sequence) noexcept;
+  void outcome(std::int64_t sender, std::int64_t sequence, bool accepted) noexcept;
+  std::size_t size() const noexcept { return used_; }
+
+ private:
+  struct Entry {
+    std::int64_t sender = 0;
+    std::int64_t queued = 0;    // highest sequence handed to the tick
+    std::int64_t accepted = 0;  // highest sequence the tick accepted
+    std::uint64_t heard = 0;    // for eviction
+  };
+  Entry* find(std::int64_t sender) noexcept;
+  const Entry* find(std::int64_t sender) const noexcept;
+  std::array<Entry, kCapacity> entries_{};
+  std::size_t used_ = 0;
+  std::uint64_t clock_ = 0;
+};
+
+// The largest bounded string a command carries (a primitive's name), with its NUL.
+inline constexpr std::size_t kMaxNameBytes = 256;
+// The most task parameters a generalization query carries.
+inline constexpr int kMaxQueryDimension = 32;
+
+// The LCM thread's side of the command queue. Decodes the bytes itself (every count checked
+// against the bound and the bytes left before anything is read; no allocation, no exception),
+// validates against what is fixed (names, degrees of freedom, finiteness, position limits,
+// the speed-scale bound, the sender's sequence) and hands valid commands over wait-free; the
+// state-dependent checks happen in the tick. PAUSE and STOP skip the sequence check: stopping
+// always works. Messages that do not decode are counted per channel; those whose sender and
+// sequence could be read are also acknowledged as rejected.
 class CommandIntake {
  public:
   explicit CommandIntake(Executive& executive);
@@ -68,46 +108,67 @@ class CommandIntake {
   // The generalizer must outlive the intake.
   void set_library(const Generalizer* generalizer, std::string name);
 
-  // Raw message bytes from the command channels.
-  void on_target(const void* data, std::size_t size);
-  void on_phase(const void* data, std::size_t size);
+  // Raw message bytes from the command channels. Never throw.
+  void on_target(const void* data, std::size_t size) noexcept;
+  void on_phase(const void* data, std::size_t size) noexcept;
+  // The tick's verdict on a queued command (moves the sender's sequence back when refused).
+  void on_outcome(const CommandOutcome& outcome) noexcept;
 
   // Rejections made here since the last call, oldest first (moved out).
   std::vector<Ack> take_rejections();
-  std::int64_t decode_errors() const noexcept { return decode_errors_; }
-  std::int64_t last_sequence() const noexcept { return last_sequence_; }
+  std::int64_t decode_errors_target() const noexcept { return decode_errors_target_; }
+  std::int64_t decode_errors_phase() const noexcept { return decode_errors_phase_; }
+  std::int64_t decode_errors() const noexcept { return decode_errors_target_ + decode_errors_phase_; }
+  // Rejections that could not be recorded (the list was full: more than kMaxPending between
+  // two take_rejections()).
+  std::int64_t rejections_dropped() const noexcept { return rejections_dropped_; }
+  const SenderTable& senders() const noexcept { return senders_; }
+
+  static constexpr std::size_t kMaxPending = 1024;
 
  private:
+  struct Target;
+  struct Phase;
+  void handle_target(const void* data, std::size_t size);
+  void handle_phase(const void* data, std::size_t size);
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
-  bool sequence_ok(std::int64_t sequence, const char* verb, std::string_view name);
-  void reject(std::int64_t sequence, const char* verb, std::string_view name,
+  bool sequence_ok(const Command& command, const char* verb, std::string_view name);
+  void reject(const Command& command, const char* verb, std::string_view name,
               Rejection rejection, const std::string& detail);
   void submit(const Command& command, const char* verb, std::string_view name);
   // Copies `count` values into `out`, or rejects (wrong count, non-finite, outside limits).
   bool take_vector(const Command& command, const char* verb, std::string_view name,
-                   const char* field, const std::vector<double>& values, int count,
+                   const char* field, const double* values, int count,
                    std::array<double, kMaxCommandDofs>& out);
 
   // START with a query: generalize, install; the index to start or -1 (rejected here).
-  int generalized(const lcmt_target_command& m, const char* verb);
+  int generalized(const Command& command, std::string_view name, const double* query, int count,
+                  const char* verb);
 
   Executive& executive_;
   const Generalizer* generalizer_ = nullptr;
   std::string library_name_;
-  lcmt_target_command target_;
-  lcmt_phase_command phase_;
-  std::int64_t last_sequence_ = 0;
-  std::int64_t decode_errors_ = 0;
+  std::int64_t target_hash_ = 0;
+  std::int64_t phase_hash_ = 0;
+  SenderTable senders_;
+  std::int64_t decode_errors_target_ = 0;
+  std::int64_t decode_errors_phase_ = 0;
+  std::int64_t rejections_dropped_ = 0;
   std::vector<Ack> rejections_;
 };
 
 // Subscribes the intake to the command channels, turns the tick's outcomes into
-// acknowledgements and publishes lcmt_status at a fixed rate and after every acknowledgement.
-// Runs on the LCM thread (allocates; never on the tick).
+// acknowledgements and publishes lcmt_status at a fixed rate, and soon after acknowledgements:
+// every status carries the acknowledgements made since the previous one (at most
+// kMaxAcksPerStatus; rejections beyond that are counted as dropped, acceptances always go),
+// and statuses for acknowledgements come at most every kAckInterval, so that a flood of
+// rejectable messages is answered by a bounded status rate. Runs on the LCM thread (allocates;
+// never on the tick). It publishes on its own LCM instance: the tick publishes on another.
 class ExecutiveNode {
  public:
+  // `publish_lcm`: where the statuses go; null = `lcm` (e.g. a single memq:// instance).
   ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels channels, double status_rate,
-                RealtimeReport realtime);
+                RealtimeReport realtime, lcm::LCM* publish_lcm = nullptr);
   ~ExecutiveNode();
   ExecutiveNode(const ExecutiveNode&) = delete;
   ExecutiveNode& operator=(const ExecutiveNode&) = delete;
@@ -117,29 +178,43 @@ class ExecutiveNode {
   int spin_once(int timeout_ms);
   void publish_status(bool shutting_down);
   lcmt_status make_status(bool shutting_down) const;
-  const std::deque<Ack>& acks() const noexcept { return acks_; }
+  // The most recent acknowledgements (newest first, at most kAcksKept), for tests and logs.
+  const std::deque<Ack>& acks() const noexcept { return recent_; }
+  const CommandIntake& intake() const noexcept { return intake_; }
+  std::int64_t statuses_published() const noexcept { return statuses_; }
   // See CommandIntake::set_library.
   void set_library(const Generalizer* generalizer, std::string name) {
     intake_.set_library(generalizer, std::move(name));
   }
+  // Setpoints the tick's publisher failed to send (shown in the status).
+  void set_publish_failures(const std::atomic<std::int64_t>* failures) noexcept {
+    publish_failures_ = failures;
+  }
 
   static constexpr std::size_t kAcksKept = 8;
+  static constexpr std::size_t kMaxAcksPerStatus = 256;
+  static constexpr std::chrono::milliseconds kAckInterval{5};
 
  private:
   void collect();
   void remember(Ack ack);
 
   lcm::LCM& lcm_;
+  lcm::LCM& publish_lcm_;
   Executive& executive_;
   Channels channels_;
   RealtimeReport realtime_;
   CommandIntake intake_;
   std::chrono::steady_clock::duration status_period_;
   std::chrono::steady_clock::time_point next_status_;
-  std::deque<Ack> acks_;
+  std::chrono::steady_clock::time_point last_status_;
+  std::vector<Ack> pending_;   // since the last status
+  std::deque<Ack> recent_;
+  std::int64_t acks_dropped_ = 0;
   std::int64_t accepted_ = 0;
   std::int64_t rejected_ = 0;
-  bool ack_pending_ = false;
+  std::int64_t statuses_ = 0;
+  const std::atomic<std::int64_t>* publish_failures_ = nullptr;
   std::vector<lcm::Subscription*> subscriptions_;
 };
 

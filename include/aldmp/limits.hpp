@@ -3,6 +3,7 @@
 // setpoints inside them by slowing the motion along its path instead of clipping it.
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -19,6 +20,15 @@ struct Limits {
   // Fraction of the velocity and acceleration limits the cap aims at: the cap is computed from
   // the last setpoint and applies one tick later, so it needs a little room.
   double margin = 0.98;
+  // SPEED commands above this are refused (a speed override, not a way past the limits).
+  double max_speed_scale = 2.0;
+  // Where limits are not configured they are derived from the loaded primitives (see
+  // derive_missing_limits): this factor times their peaks at max_speed_scale.
+  double derived_factor = 1.5;
+  // Where each kind came from, for the status ("configured", "derived: ...").
+  std::string position_source = "none";
+  std::string velocity_source = "none";
+  std::string acceleration_source = "none";
 
   bool has_position() const { return position_min.size() != 0; }
   bool has_dynamics() const { return velocity.size() != 0 || acceleration.size() != 0; }
@@ -27,6 +37,23 @@ struct Limits {
 // Throws aldmp::Error naming `where` and the field unless every vector is empty or has `dofs`
 // finite values, min < max, velocity and acceleration > 0 and margin in (0, 1].
 void validate(const Limits& limits, int dofs, const std::string& where);
+
+// What a primitive's own rollout at speed scale 1 spans and peaks at, per degree of freedom.
+struct LimitEnvelope {
+  Eigen::VectorXd position_min, position_max, velocity_peak, acceleration_peak;
+};
+
+// Fills the kinds of limits that are not configured from the primitives' envelopes:
+//   velocity_j     = f k_max   max_p peak|v_pj|      (at least 0.1 of the largest over j)
+//   acceleration_j = f k_max^2 max_p peak|a_pj|      (at least 0.1 of the largest over j)
+//   position       = the union of the envelopes' ranges widened by (f - 1) x its extent on
+//                    each side (extent at least 0.1 of the largest extent over j), and
+//                    widened further to hold `must_hold` (the initial position) if given,
+// with f = derived_factor and k_max = max_speed_scale, and records the sources. A motion at
+// the highest speed scale then stays inside with the margin f; a goal far outside the
+// demonstrated workspace is refused.
+void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& envelopes,
+                           const Eigen::VectorXd& must_hold = {});
 
 // The first index j with values[j] outside [position_min_j, position_max_j], or -1 (also
 // when there are no position limits).

@@ -11,6 +11,7 @@ add_executable(aldmp_daemon_tests
   test_generalized_start.cpp
   test_allocation.cpp
   test_daemon_process.cpp
+  test_hostile.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)
@@ -22,13 +23,19 @@ add_jar(aldmp_decode_log java/DecodeLog.java
   OUTPUT_NAME aldmp_decode_log)
 get_target_property(_aldmp_decode_jar aldmp_decode_log JAR_FILE)
 get_filename_component(_aldmp_lcm_prefix "${lcm_DIR}/../../.." ABSOLUTE)
-add_dependencies(aldmp_daemon_tests aldmpd aldmp_cli aldmp_decode_log)
+# The hostile sender of the flood test and of daemon/scripts/flood.sh.
+add_executable(aldmp_flood flood_sender.cpp daemon_test_util.cpp)
+target_link_libraries(aldmp_flood PRIVATE aldmp_executive)
+target_compile_definitions(aldmp_flood PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+aldmp_target_warnings(aldmp_flood)
+add_dependencies(aldmp_daemon_tests aldmpd aldmp_cli aldmp_decode_log aldmp_flood)
 
 target_compile_definitions(aldmp_daemon_tests PRIVATE
   ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   ALDMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   ALDMPD="$<TARGET_FILE:aldmpd>"
   ALDMP_CLI="$<TARGET_FILE:aldmp_cli>"
+  ALDMP_FLOOD="$<TARGET_FILE:aldmp_flood>"
   LCM_LOGGER="${_aldmp_lcm_prefix}/bin/lcm-logger"
   JAVA="${Java_JAVA_EXECUTABLE}"
   LCM_JAR="${ALDMP_LCM_JAR}"

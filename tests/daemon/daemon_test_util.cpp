@@ -20,6 +20,8 @@
 #include "aldmp/demonstration.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_target_command.hpp"
 
 extern char** environ;
 
@@ -114,52 +116,32 @@ void RecordingSink::publish(const Setpoint& setpoint, const SetpointInfo& info) 
   if (stop_ != nullptr && stop_count_ != 0 && count_ >= stop_count_) stop_->store(true);
 }
 
-std::vector<Sample> replay(const std::vector<Primitive>& primitives, const StepperOptions& options,
-                           const Eigen::VectorXd& initial, const std::vector<Applied>& commands,
-                           std::int64_t last_tick) {
-  std::vector<std::unique_ptr<Stepper>> steppers;
-  for (const Primitive& p : primitives) {
-    steppers.push_back(std::make_unique<Stepper>(p, options));
-    steppers.back()->hold(initial.data());
-  }
-  int active = 0;
-  double speed_scale = 1.0;
-  Setpoint setpoint = steppers.front()->make_setpoint();
-  std::vector<Sample> out;
+std::vector<Sample> replay(const std::vector<Primitive>& primitives, const ExecutiveOptions& options,
+                           const std::vector<Applied>& commands, std::int64_t last_tick) {
+  RecordingSink sink(primitives.front().dofs(), static_cast<std::size_t>(last_tick) + 1);
+  Executive executive(primitives, options, sink);
+  const std::int64_t period = executive.period_ns();
+  executive.begin(0, 0);
   std::size_t next = 0;
   for (std::int64_t tick = 1; tick <= last_tick; ++tick) {
+    // A command applied after tick T's setpoint is drained at the start of tick T + 1.
     for (; next < commands.size() && commands[next].tick == tick - 1; ++next) {
-      const Command& c = commands[next].command;
-      Stepper& s = *steppers[static_cast<std::size_t>(active)];
-      switch (c.kind) {
-        case CommandKind::kStart: {
-          Stepper& n = *steppers[static_cast<std::size_t>(c.primitive)];
-          if (&n != &s) n.set_speed_scale(speed_scale);
-          n.start(setpoint.position.data(), setpoint.velocity.data(),
-                  c.has_goal ? c.goal.data() : nullptr);
-          active = c.primitive;
-          break;
-        }
-        case CommandKind::kSetGoal: s.set_goal(c.goal.data()); break;
-        case CommandKind::kPause: s.pause(); break;
-        case CommandKind::kResume: s.resume(); break;
-        case CommandKind::kStop: s.stop(); break;
-        case CommandKind::kSpeed:
-          s.set_speed_scale(c.value);
-          speed_scale = c.value;
-          break;
-        case CommandKind::kSeekPhase: s.seek_phase(c.value); break;
-        case CommandKind::kSeekArcLength: s.seek_arc_length(c.value); break;
-      }
+      if (!executive.commands().try_push(commands[next].command)) std::abort();
     }
-    steppers[static_cast<std::size_t>(active)]->step(setpoint);
+    executive.tick(tick * period);
+    CommandOutcome outcome;
+    while (executive.outcomes().try_pop(outcome)) {
+    }
+  }
+  std::vector<Sample> out;
+  for (std::size_t i = 0; i < sink.size(); ++i) {
     Sample sample;
-    sample.tick = tick;
-    sample.state = static_cast<int>(setpoint.state);
-    sample.phase = setpoint.phase;
-    sample.position = setpoint.position;
-    sample.velocity = setpoint.velocity;
-    sample.acceleration = setpoint.acceleration;
+    sample.tick = sink.info(i).tick;
+    sample.state = static_cast<int>(sink.state(i));
+    sample.phase = sink.phase(i);
+    sample.position = sink.position(i);
+    sample.velocity = sink.velocity(i);
+    sample.acceleration = sink.acceleration(i);
     out.push_back(std::move(sample));
   }
   return out;
@@ -267,6 +249,64 @@ int run_command(const std::vector<std::string>& argv, std::string& output, doubl
   output = read_file(log);
   unlink(log);
   return code.value_or(-1000);
+}
+
+}  // namespace aldmp::test
+
+namespace aldmp::test {
+namespace {
+void put(std::vector<std::uint8_t>& out, std::uint64_t value, int bytes) {
+  for (int i = bytes - 1; i >= 0; --i) out.push_back(static_cast<std::uint8_t>(value >> (8 * i)));
+}
+void put_double(std::vector<std::uint8_t>& out, double value) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof bits);
+  put(out, bits, 8);
+}
+}  // namespace
+
+std::vector<std::uint8_t> encode(const RawTarget& m) {
+  std::vector<std::uint8_t> out;
+  const std::int64_t hash = lcmt_target_command::getHash();
+  put(out, static_cast<std::uint64_t>(m.wrong_fingerprint ? hash ^ 0x5a5a : hash), 8);
+  put(out, static_cast<std::uint64_t>(m.utime), 8);
+  put(out, static_cast<std::uint64_t>(m.sender), 8);
+  put(out, static_cast<std::uint64_t>(m.sequence), 8);
+  put(out, static_cast<std::uint8_t>(m.action), 1);
+  put(out, static_cast<std::uint32_t>(m.primitive.size() + 1), 4);
+  for (const char c : m.primitive) out.push_back(static_cast<std::uint8_t>(c));
+  out.push_back(0);
+  put(out, static_cast<std::uint32_t>(m.num_start), 4);
+  for (const double v : m.start) put_double(out, v);
+  put(out, static_cast<std::uint32_t>(m.num_goal), 4);
+  for (const double v : m.goal) put_double(out, v);
+  put(out, static_cast<std::uint32_t>(m.num_query), 4);
+  for (const double v : m.query) put_double(out, v);
+  out.resize(out.size() - std::min(m.drop_last, out.size()));
+  return out;
+}
+
+std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence, std::int8_t action,
+                                       double value, bool wrong_fingerprint, std::size_t drop_last) {
+  std::vector<std::uint8_t> out;
+  const std::int64_t hash = lcmt_phase_command::getHash();
+  put(out, static_cast<std::uint64_t>(wrong_fingerprint ? hash ^ 0x5a5a : hash), 8);
+  put(out, 0, 8);
+  put(out, static_cast<std::uint64_t>(sender), 8);
+  put(out, static_cast<std::uint64_t>(sequence), 8);
+  put(out, static_cast<std::uint8_t>(action), 1);
+  put_double(out, value);
+  out.resize(out.size() - std::min(drop_last, out.size()));
+  return out;
+}
+
+long resident_kb(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::strtol(line.c_str() + 6, nullptr, 10);
+  }
+  return -1;
 }
 
 }  // namespace aldmp::test

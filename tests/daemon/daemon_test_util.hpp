@@ -78,13 +78,11 @@ struct Applied {
   Command command;
 };
 
-// Replays commands with one plain Stepper per primitive, like the daemon but without it:
-// hold the initial position, step once per tick, apply each command after its tick. Returns
-// the setpoints of ticks 1..last_tick (index = tick - 1). Only kStart from the current
-// setpoint, kSetGoal, pause, resume, stop, speed and seek.
-std::vector<Sample> replay(const std::vector<Primitive>& primitives, const StepperOptions& options,
-                           const Eigen::VectorXd& initial, const std::vector<Applied>& commands,
-                           std::int64_t last_tick);
+// Replays commands through an Executive made with the same options, ticked by a synthetic clock
+// (no LCM, no threads): each command is applied after its tick, as the daemon applied it.
+// Returns the setpoints of ticks 1..last_tick (index = tick - 1).
+std::vector<Sample> replay(const std::vector<Primitive>& primitives, const ExecutiveOptions& options,
+                           const std::vector<Applied>& commands, std::int64_t last_tick);
 
 // Largest deviation of consecutive samples (one tick apart) from the trapezoidal rule:
 // position against velocity, and velocity against acceleration; a jump shows as a residual of
@@ -113,5 +111,35 @@ std::optional<int> wait_for(Child& child, double timeout_seconds);
 std::string read_file(const std::string& path);
 // Runs a command to completion; returns its exit code and fills `output` (stdout + stderr).
 int run_command(const std::vector<std::string>& argv, std::string& output, double timeout_seconds = 30);
+
+}  // namespace aldmp::test
+
+namespace aldmp::test {
+
+// A target command written byte by byte, so that its counts can lie (lcmt_target_command's
+// wire layout): the fingerprint, then the fields in order, big-endian.
+struct RawTarget {
+  std::int64_t utime = 0;
+  std::int64_t sender = 1;
+  std::int64_t sequence = 1;
+  std::int8_t action = 1;  // START
+  std::string primitive = "curve2d";
+  std::int32_t num_start = 0;
+  std::vector<double> start;  // written as given, whatever num_start says
+  std::int32_t num_goal = 0;
+  std::vector<double> goal;
+  std::int32_t num_query = 0;
+  std::vector<double> query;
+  bool wrong_fingerprint = false;
+  std::size_t drop_last = 0;  // bytes cut off the end
+};
+std::vector<std::uint8_t> encode(const RawTarget& m);
+// A phase command (lcmt_phase_command), with the same options of corruption.
+std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence, std::int8_t action,
+                                       double value, bool wrong_fingerprint = false,
+                                       std::size_t drop_last = 0);
+
+// Peak resident set size of a process now [kB] (VmRSS of /proc/PID/status), -1 if unknown.
+long resident_kb(pid_t pid);
 
 }  // namespace aldmp::test

@@ -37,7 +37,7 @@ std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
   std::vector<Encoded> stream;
   std::int64_t sequence = 0;
   const auto phase = [&](std::int8_t action, double value) {
-    lcmt_phase_command m;
+    lcmt_phase_command m{};
     m.utime = 0;
     m.sequence = ++sequence;
     m.action = action;
@@ -45,7 +45,7 @@ std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
     stream.push_back(encode(m, false));
   };
   for (int round = 0; round < rounds; ++round) {
-    lcmt_target_command start;
+    lcmt_target_command start{};
     start.utime = 0;
     start.sequence = ++sequence;
     start.action = lcmt_target_command::START;
@@ -149,7 +149,7 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
 TEST(TickAllocations, TheCounterSeesATypedPublish) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   lcm::LCM lcm("memq://");
-  lcmt_phase_command m;
+  lcmt_phase_command m{};
   m.utime = 0;
   m.sequence = 1;
   m.action = lcmt_phase_command::PAUSE;

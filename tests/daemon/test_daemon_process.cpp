@@ -27,181 +27,13 @@
 #include "aldmp/lcmt_target_command.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
+#include "daemon_run.hpp"
 #include "daemon_test_util.hpp"
 
 namespace aldmp::test {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-// One aldmpd process and an LCM client next to it.
-class DaemonRun {
- public:
-  // A stall of the machine longer than the catch-up limit would make the motion lose time
-  // and differ from the offline replay: the tests allow 1 s.
-  explicit DaemonRun(const std::string& tag,
-                     const std::string& config_text = "status_rate: 20\nmax_catch_up_ticks: 1000\n",
-                     const std::vector<std::string>& prefix = {})
-      : folder_(temporary_folder(tag)), lcm_(kUdpmUrl) {
-    std::filesystem::permissions(folder_, std::filesystem::perms::all);  // readable by nobody
-    save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
-    std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
-    // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
-    lcm_.subscribe<lcmt_setpoint>("ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer* b,
-                                                           const std::string& c,
-                                                           const lcmt_setpoint* m) {
-      on_setpoint(b, c, m);
-    });
-    lcm_.subscribe<lcmt_status>("ALDMP_STATUS", [this](const lcm::ReceiveBuffer* b,
-                                                       const std::string& c, const lcmt_status* m) {
-      on_status(b, c, m);
-    });
-    std::vector<std::string> argv = prefix;
-    for (const std::string& a : {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
-                                 std::string("--primitive"), folder_ + "/curve2d.yaml",
-                                 std::string("--lcm-url"), std::string(kUdpmUrl)}) {
-      argv.push_back(a);
-    }
-    daemon_ = spawn(argv, folder_ + "/aldmpd.log");
-  }
-  ~DaemonRun() {
-    if (daemon_.pid > 0) {
-      kill(daemon_.pid, SIGKILL);
-      wait_for(daemon_, 5);
-    }
-    std::filesystem::remove_all(folder_);
-  }
-
-  const std::string& folder() const { return folder_; }
-  lcm::LCM& lcm() { return lcm_; }
-  std::string log() const { return read_file(folder_ + "/aldmpd.log"); }
-
-  void pump(double seconds) {
-    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                          std::chrono::duration<double>(seconds));
-    while (Clock::now() < until) lcm_.handleTimeout(2);
-  }
-  template <typename Predicate>
-  bool pump_until(Predicate done, double timeout) {
-    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                          std::chrono::duration<double>(timeout));
-    while (!done()) {
-      if (Clock::now() >= until) return false;
-      lcm_.handleTimeout(2);
-    }
-    return true;
-  }
-  bool wait_until_up() {
-    return pump_until([&] { return statuses_ > 0; }, 10.0);
-  }
-
-  std::int64_t send_start(const std::string& primitive) {
-    lcmt_target_command m = target(lcmt_target_command::START, {});
-    m.primitive = primitive;
-    lcm_.publish("ALDMP_TARGET", &m);
-    return m.sequence;
-  }
-  std::int64_t send_goal(const std::vector<double>& goal) {
-    const lcmt_target_command m = target(lcmt_target_command::SET_GOAL, goal);
-    lcm_.publish("ALDMP_TARGET", &m);
-    return m.sequence;
-  }
-  std::int64_t send_phase(std::int8_t action, double value = 0.0) {
-    lcmt_phase_command m;
-    m.utime = 0;
-    m.sequence = ++sequence_;
-    m.action = action;
-    m.value = value;
-    lcm_.publish("ALDMP_PHASE", &m);
-    return m.sequence;
-  }
-  // Waits for the acknowledgement of `sequence`.
-  std::optional<Ack> ack(std::int64_t sequence, double timeout = 3.0) {
-    std::optional<Ack> found;
-    pump_until([&] {
-      const auto it = acks_.find(sequence);
-      if (it != acks_.end()) found = it->second;
-      return found.has_value();
-    }, timeout);
-    return found;
-  }
-  // SIGTERM (or another signal), then the exit code.
-  std::optional<int> stop(int signal = SIGTERM) {
-    kill(daemon_.pid, signal);
-    const auto until = Clock::now() + std::chrono::seconds(5);
-    std::optional<int> code;
-    while (Clock::now() < until) {
-      lcm_.handleTimeout(5);  // keep receiving: the final status
-      int status = 0;
-      if (waitpid(daemon_.pid, &status, WNOHANG) == daemon_.pid) {
-        daemon_.pid = -1;
-        code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-        break;
-      }
-    }
-    pump(0.1);
-    return code;
-  }
-
-  struct Received {
-    Sample sample;
-    Clock::time_point when;
-  };
-  std::vector<Received> setpoints;
-  std::map<std::int64_t, Ack> acks_;
-  lcmt_status last_status;
-  int statuses_ = 0;
-  bool final_status = false;
-
- private:
-  lcmt_target_command target(std::int8_t action, std::vector<double> goal) {
-    lcmt_target_command m;
-    m.utime = 0;
-    m.sequence = ++sequence_;
-    m.action = action;
-    m.num_start = 0;
-    m.num_goal = static_cast<std::int32_t>(goal.size());
-    m.num_query = 0;
-    m.goal = std::move(goal);
-    return m;
-  }
-  void on_setpoint(const lcm::ReceiveBuffer*, const std::string&, const lcmt_setpoint* m) {
-    Received r;
-    r.when = Clock::now();
-    r.sample.tick = m->tick;
-    r.sample.state = m->state;
-    r.sample.sequence = m->sequence;
-    r.sample.phase = m->phase;
-    r.sample.position = Eigen::Map<const Eigen::VectorXd>(m->position.data(), m->num_dofs);
-    r.sample.velocity = Eigen::Map<const Eigen::VectorXd>(m->velocity.data(), m->num_dofs);
-    r.sample.acceleration = Eigen::Map<const Eigen::VectorXd>(m->acceleration.data(), m->num_dofs);
-    setpoints.push_back(std::move(r));
-  }
-  void on_status(const lcm::ReceiveBuffer*, const std::string&, const lcmt_status* m) {
-    for (int i = 0; i < m->num_acks; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      acks_[m->ack_sequence[k]] = Ack{m->ack_sequence[k], m->ack_accepted[k] != 0, m->ack_tick[k],
-                                      m->ack_command[k], m->ack_reason[k]};
-    }
-    sequence_ = std::max(sequence_, m->last_sequence);
-    last_status = *m;
-    final_status = final_status || m->shutting_down != 0;
-    ++statuses_;
-  }
-
-  std::string folder_;
-  lcm::LCM lcm_;
-  Child daemon_;
-  std::int64_t sequence_ = 0;
-};
-
-#define REQUIRE_NETWORK()                                                              \
-  if (!private_network_ready()) GTEST_SKIP() << "no private network namespace: "      \
-                                             << private_network_note()
 
 TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
   REQUIRE_NETWORK();
@@ -305,7 +137,7 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
       {tick_of(resume), make_command(CommandKind::kResume, resume)},
   };
   const std::vector<Sample> reference =
-      replay({curve}, StepperOptions{}, curve.data().start, applied, samples.back().tick);
+      replay({curve}, ExecutiveOptions{}, applied, samples.back().tick);
   double worst = 0.0;
   for (const Sample& s : samples) {
     const Sample& r = reference[static_cast<std::size_t>(s.tick - 1)];
@@ -346,11 +178,14 @@ TEST(DaemonProcess, CommandLineClientSendsAndEchoes) {
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "start", "curve2d", url}, out), 0) << out;
   EXPECT_NE(out.find("accepted #1 start curve2d"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "goal", "0.1", url}, out), 1) << out;
-  EXPECT_NE(out.find("rejected #2 goal: wrong number of degrees of freedom"), std::string::npos) << out;
+  EXPECT_NE(out.find("rejected #1 goal: wrong number of degrees of freedom"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "goal", "--goal=0.2,0.9", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "speed", "0.5", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 0) << out;
-  EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 1) << "already paused: " << out;
+  EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 0) << "paused again: a no-op, accepted: " << out;
+  EXPECT_EQ(run_command({ALDMP_CLI, "send", "speed", "1e6", url}, out), 1) << out;
+  EXPECT_NE(out.find("speed scale above limits.max_speed_scale: value = 1000000, limits.max_speed_scale = 2"),
+            std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "resume", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "seek", "0.5", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "jump", url}, out), 2) << out;
@@ -370,8 +205,9 @@ TEST(DaemonProcess, CommandLineClientSendsAndEchoes) {
   }
   EXPECT_EQ(setpoints, 3);
   EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "ALDMP_STATUS", "--count", "1", url}, out), 0);
-  for (const char* key : {"\"ticks\":", "\"deadline_misses\":", "\"decode_errors\":0",
-                          "\"commands_rejected\":2", "\"realtime_scheduling\":", "\"acks\":[{"}) {
+  for (const char* key : {"\"ticks\":", "\"deadline_misses\":", "\"decode_errors_target\":0",
+                          "\"commands_rejected\":2", "\"realtime_scheduling\":", "\"acks\":[",
+                          "\"velocity_limits_source\":\"derived: 1.5 x the primitives' peak |v| at speed scale 2\""}) {
     EXPECT_NE(out.find(key), std::string::npos) << key << " in " << out;
   }
   EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "NOBODY", "--count", "1", "--timeout",
@@ -437,7 +273,7 @@ TEST(DaemonProcess, RefusesBadStartsWithAMessage) {
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/none.yaml"}, out), 1);
   EXPECT_NE(out.find("none.yaml: no such primitive file or folder"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "bogus://x"}, out), 1);
-  EXPECT_NE(out.find("cannot open LCM at 'bogus://x'"), std::string::npos) << out;
+  EXPECT_NE(out.find("cannot open LCM (setpoints) at 'bogus://x'"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--frobnicate"}, out), 2);
   EXPECT_NE(out.find("unknown argument '--frobnicate'"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--check"}, out), 0) << out;

@@ -100,9 +100,16 @@ TEST(Executive, IdlePublishesTheHeldPositionEveryTick) {
   EXPECT_EQ(c.skipped_ticks, 0);
 }
 
+// Without limits (none configured, none derived) the executive is the plain Stepper.
+ExecutiveOptions unlimited() {
+  ExecutiveOptions options;
+  options.derive_limits = false;
+  return options;
+}
+
 TEST(Executive, EqualsTheOfflineStepperAndRolloutAcrossCommands) {
   const Primitive& curve = fitted("curve2d.csv");
-  Harness h({curve});
+  Harness h({curve}, unlimited());
   const Eigen::VectorXd moved_goal = curve.data().goal + Eigen::Vector2d(0.1, -0.15);
   const std::vector<std::pair<std::int64_t, Command>> plan = {
       {50, make_start(1, 0)},
@@ -126,7 +133,7 @@ TEST(Executive, EqualsTheOfflineStepperAndRolloutAcrossCommands) {
   }
   const std::vector<Sample> run = h.samples();
   const std::vector<Sample> reference =
-      replay({curve}, StepperOptions{}, curve.data().start, accepted(outcomes, sent), 5000);
+      replay({curve}, unlimited(), accepted(outcomes, sent), 5000);
   EXPECT_LE(deviation(run, reference), 1e-9);
 
   // Up to the goal change it is the plain rollout of the primitive (sample k at tick 50 + k).
@@ -167,7 +174,7 @@ TEST(Executive, ALateWakeUpPublishesOnlyTheCurrentTick) {
   EXPECT_EQ(c.skipped_ticks, 2);
 
   const std::vector<Sample> reference =
-      replay({curve}, StepperOptions{}, curve.data().start, {{0, make_start(1, 0)}}, 200);
+      replay({curve}, options, {{0, make_start(1, 0)}}, 200);
   EXPECT_EQ(h.sink.position(10), reference[12].position) << "the setpoint is for tick 13";
   EXPECT_EQ(h.sink.velocity(10), reference[12].velocity);
 
@@ -287,9 +294,9 @@ TEST(Executive, CommandsAndPrimitiveSwitchesKeepTheMotionContinuous) {
   EXPECT_LE(c.position, 0.02 * c.position_step);
   EXPECT_LE(c.velocity, 0.05 * c.velocity_step);
   EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kIdle)) << "stopped";
+  EXPECT_EQ(h.executive.counters().limit_interventions, 0) << "the output guard never had to act";
   EXPECT_LE(run.back().velocity.norm(), 0.0);
-  EXPECT_LE(deviation(run, replay({curve, other}, StepperOptions{}, curve.data().start,
-                                  accepted(outcomes, sent), 3200)),
+  EXPECT_LE(deviation(run, replay({curve, other}, {}, accepted(outcomes, sent), 3200)),
             1e-9);
 }
 
@@ -325,7 +332,7 @@ TEST(Executive, StateDependentRejectionsLeaveTheMotionAlone) {
   EXPECT_EQ(outcomes[5].rejection, Rejection::kOutOfRange);
   EXPECT_EQ(h.executive.counters().primitive, 0);
   const std::vector<Sample> reference =
-      replay({curve, other}, StepperOptions{}, curve.data().start, {{5, make_start(2, 0)}}, 800);
+      replay({curve, other}, {}, {{5, make_start(2, 0)}}, 800);
   EXPECT_EQ(deviation(h.samples(), reference), 0.0) << "the rejected commands changed nothing";
 }
 

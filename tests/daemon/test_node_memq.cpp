@@ -18,6 +18,7 @@ namespace aldmp::test {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr std::int64_t kSender = 4242;
 
 struct Client {
   std::vector<Sample> setpoints;
@@ -39,13 +40,18 @@ struct Client {
     setpoints.push_back(std::move(s));
   }
   void on_status(const lcm::ReceiveBuffer*, const std::string&, const lcmt_status* m) {
-    for (int i = 0; i < m->num_acks; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      const Ack ack{m->ack_sequence[k], m->ack_accepted[k] != 0, m->ack_tick[k], m->ack_command[k],
-                    m->ack_reason[k]};
+    for (const lcmt_ack& a : m->acks) {
+      Ack ack;
+      ack.sender = a.sender;
+      ack.sequence = a.sequence;
+      ack.accepted = a.accepted != 0;
+      ack.tick = a.tick;
+      ack.command = a.command;
+      ack.reason = a.reason;
+      EXPECT_EQ(a.sender, kSender) << "acknowledgements echo the sender";
       std::vector<Ack>& seen = acks[ack.sequence];
-      const bool known = std::any_of(seen.begin(), seen.end(), [&](const Ack& a) {
-        return a.reason == ack.reason && a.tick == ack.tick;
+      const bool known = std::any_of(seen.begin(), seen.end(), [&](const Ack& other) {
+        return other.reason == ack.reason && other.tick == ack.tick;
       });
       if (!known) seen.push_back(ack);
     }
@@ -59,6 +65,7 @@ lcmt_target_command target(std::int64_t sequence, std::int8_t action, const std:
                            std::vector<double> goal) {
   lcmt_target_command m;
   m.utime = 0;
+  m.sender = kSender;
   m.sequence = sequence;
   m.action = action;
   m.primitive = primitive;
@@ -72,6 +79,7 @@ lcmt_target_command target(std::int64_t sequence, std::int8_t action, const std:
 lcmt_phase_command phase(std::int64_t sequence, std::int8_t action, double value = 0.0) {
   lcmt_phase_command m;
   m.utime = 0;
+  m.sender = kSender;
   m.sequence = sequence;
   m.action = action;
   m.value = value;
@@ -127,8 +135,11 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
                                    target(4, lcmt_target_command::START, "nothere", {})));
   lcm.publish(channels.target, &static_cast<const lcmt_target_command&>(
                                    target(5, lcmt_target_command::SET_GOAL, "", {1.0, 2.5})));
+  // Out of sequence: 1 was accepted. The rejected 2 changed nothing: 2 is still fresh.
   lcm.publish(channels.target, &static_cast<const lcmt_target_command&>(
-                                   target(3, lcmt_target_command::SET_GOAL, "", {1.0, 0.5})));
+                                   target(1, lcmt_target_command::SET_GOAL, "", {1.0, 0.5})));
+  lcm.publish(channels.target, &static_cast<const lcmt_target_command&>(
+                                   target(2, lcmt_target_command::SET_GOAL, "", {1.0, 0.5})));
   const std::uint8_t garbage[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
   lcm.publish(channels.target, garbage, sizeof garbage);
   lcm.publish(channels.phase, &static_cast<const lcmt_phase_command&>(phase(6, 99)));
@@ -153,28 +164,38 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
     return all;
   };
   const auto first = [&](std::int64_t sequence) { return client.acks[sequence].at(0); };
+  const auto accepted_ack = [&](std::int64_t sequence) {
+    for (const Ack& a : client.acks[sequence]) {
+      if (a.accepted) return a;
+    }
+    return Ack{};
+  };
   ASSERT_EQ(client.acks.size(), 10u) << "every command with a sequence is acknowledged";
-  for (const std::int64_t accepted : {1, 8, 9, 10}) {
-    EXPECT_TRUE(first(accepted).accepted) << accepted << ": " << reason(accepted);
+  for (const std::int64_t accepted : {1, 2, 8, 9, 10}) {
+    EXPECT_TRUE(accepted_ack(accepted).accepted) << accepted << ": " << reason(accepted);
   }
   EXPECT_EQ(first(1).command, "start curve2d");
   EXPECT_NE(reason(2).find("wrong number of degrees of freedom: goal has 3 values"), std::string::npos) << reason(2);
   EXPECT_NE(reason(3).find("NaN or Inf in the command: goal[1] = nan"), std::string::npos) << reason(3);
   EXPECT_NE(reason(4).find("unknown primitive: 'nothere' (loaded: curve2d)"), std::string::npos) << reason(4);
-  EXPECT_NE(reason(5).find("outside the position limits: goal[1] = 2.5 is outside [-2, 2]"), std::string::npos) << reason(5);
+  EXPECT_NE(reason(5).find("outside the position limits: goal[1] = 2.5 is outside [-2, 2] (configured)"), std::string::npos) << reason(5);
   EXPECT_NE(reason(6).find("unknown action: action 99"), std::string::npos) << reason(6);
   EXPECT_NE(reason(7).find("value out of range: value = -1"), std::string::npos) << reason(7);
-  EXPECT_NE(reason(3).find("out of sequence: sequence 3 is not above the last one received (5)"),
-            std::string::npos) << reason(3);
+  EXPECT_NE(reason(1).find("out of sequence: sequence 1 is not above the last one from sender 4242 (1)"),
+            std::string::npos) << reason(1);
   EXPECT_EQ(first(4).tick, -1) << "rejected on receipt, never reached the tick";
 
   ASSERT_TRUE(client.final_seen);
   const lcmt_status& s = client.last_status;
   EXPECT_TRUE(s.shutting_down);
-  EXPECT_EQ(s.decode_errors, 1);
-  EXPECT_EQ(s.commands_accepted, 4);
+  EXPECT_EQ(s.decode_errors_target, 1);
+  EXPECT_EQ(s.decode_errors_phase, 0);
+  EXPECT_EQ(s.commands_accepted, 5);
   EXPECT_EQ(s.commands_rejected, 7);
-  EXPECT_EQ(s.last_sequence, 10);
+  EXPECT_EQ(s.acks_dropped, 0);
+  EXPECT_EQ(s.limit_interventions, 0);
+  EXPECT_EQ(s.position_limits_source, "configured");
+  EXPECT_NE(s.velocity_limits_source.find("derived"), std::string::npos) << s.velocity_limits_source;
   EXPECT_EQ(s.num_primitives, 1);
   EXPECT_EQ(s.realtime_note, "not asked for in this test");
   EXPECT_GT(s.window_ticks, 0);
@@ -187,14 +208,15 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
     ASSERT_GT(client.setpoints[i].tick, client.setpoints[i - 1].tick);
   }
   std::vector<Applied> applied;
-  applied.push_back({first(1).tick, make_start(1, 0)});
+  applied.push_back({accepted_ack(1).tick, make_start(1, 0)});
+  applied.push_back({accepted_ack(2).tick, make_goal(2, Eigen::Vector2d(1.0, 0.5))});
   applied.push_back({first(8).tick, make_command(CommandKind::kPause, 8)});
   applied.push_back({first(9).tick, make_command(CommandKind::kResume, 9)});
   Command goal = make_goal(10, Eigen::Vector2d(0.5, 0.9));
   goal.primitive = 0;
   applied.push_back({first(10).tick, goal});
   const std::vector<Sample> reference =
-      replay({curve}, StepperOptions{}, curve.data().start, applied, client.setpoints.back().tick);
+      replay({curve}, options, applied, client.setpoints.back().tick);
   double worst = 0.0;
   for (const Sample& got : client.setpoints) {
     const Sample& want = reference[static_cast<std::size_t>(got.tick - 1)];
