@@ -2,7 +2,8 @@
 # marked "example". Unknown keys are errors. Command-line --lcm-url and --primitive win.
 
 rate: 1000            # ticks per second [Hz]; one setpoint per tick
-status_rate: 10       # lcmt_status per second (also sent after every acknowledged command)
+status_rate: 10       # lcmt_status per second, at most 1000 (also soon after acknowledgements,
+                      # at most every 5 ms, each status carrying the acks made since the last)
 lcm_url: ""           # "" = LCM's default: env LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0
 
 channels:
@@ -43,15 +44,22 @@ realtime:
   lock_memory: true   # mlockall(MCL_CURRENT | MCL_FUTURE)
   enforce: false      # true: exit with an error instead of falling back
 
-# Per-DOF limits (examples; by default there are none). Goals and starts outside the position
-# limits are rejected; velocity and acceleration are kept by slowing along the path (a cap on
-# the speed scale), never by clipping.
-# limits:
-#   position_min: [-1.0, -1.0]
+# Limits. Each per-DOF kind not given here is derived from the loaded primitives' own
+# rollouts at speed scale 1 (docs/daemon.md, "Limits"): velocity = derived_factor x
+# max_speed_scale x their peak |v|, acceleration = derived_factor x max_speed_scale^2 x their
+# peak |a|, the position range = their range widened by (derived_factor - 1) x its extent on
+# each side. The status says which limits are in force and where they came from. Goals and
+# starts outside the position range are refused; velocity and acceleration are kept by slowing
+# along the path (a cap on the speed scale), goal changes and approach moves are shaped within
+# them, and an output guard bounds whatever is left.
+limits:
+  max_speed_scale: 2.0        # SPEED commands above this are refused
+  derived_factor: 1.5         # margin of the derived limits over the primitives' peaks
+  margin: 0.98                # fraction of the velocity/acceleration limits the cap aims at
+#   position_min: [-1.0, -1.0]   # examples: configured limits replace the derived ones
 #   position_max: [ 1.5,  1.5]
 #   velocity: [2.0, 2.0]         # [/s]
 #   acceleration: [20.0, 20.0]   # [/s^2]
-#   margin: 0.98                 # fraction of the velocity/acceleration limits aimed at
 
 max_catch_up_ticks: 50   # a wake-up later than this integrates only this many periods
 timing_window: 1000      # ticks of the p50/p99/max in the status

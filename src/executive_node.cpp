@@ -494,12 +494,12 @@ void ExecutiveNode::collect() {
 
 int ExecutiveNode::spin_once(int timeout_ms) {
   // With acknowledgements waiting, wake when the next status may go out.
+  // Wake for the next periodic status, and with acknowledgements waiting, when the next
+  // status may go out.
   auto now = std::chrono::steady_clock::now();
-  if (!pending_.empty()) {
-    const auto until = last_status_ + kAckInterval - now;
-    const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until).count() + 1;
-    timeout_ms = static_cast<int>(std::clamp<long long>(ms, 0, timeout_ms));
-  }
+  const auto wake = pending_.empty() ? next_status_ : std::min(next_status_, last_status_ + kAckInterval);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(wake - now).count() + 1;
+  timeout_ms = static_cast<int>(std::clamp<long long>(ms, 0, timeout_ms));
   const int result = lcm_.handleTimeout(timeout_ms);
   collect();
   now = std::chrono::steady_clock::now();

@@ -33,9 +33,8 @@ def read_run(path):
             states.append(m.state)
         elif event.channel == "ALDMP_STATUS":
             m = lcmt_status.decode(event.data)
-            for i in range(m.num_acks):
-                acks[m.ack_sequence[i]] = (m.ack_accepted[i], m.ack_tick[i], m.ack_command[i],
-                                           m.ack_reason[i])
+            for a in m.acks:  # the acknowledgements since the previous status
+                acks[(a.sender, a.sequence)] = (a.accepted, a.tick, a.command, a.reason)
     order = np.argsort(ticks)
     return (np.asarray(ticks)[order], np.asarray(positions)[order], np.asarray(velocities)[order],
             np.asarray(speed_scales)[order], np.asarray(phases)[order], acks)

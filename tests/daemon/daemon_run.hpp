@@ -40,8 +40,9 @@ class DaemonRun {
   explicit DaemonRun(const std::string& tag,
                      const std::string& config_text = "status_rate: 20\nmax_catch_up_ticks: 1000\n",
                      const std::vector<std::string>& prefix = {},
-                     const std::vector<std::string>& extra_arguments = {})
-      : folder_(temporary_folder(tag)), lcm_(kUdpmUrl) {
+                     const std::vector<std::string>& extra_arguments = {},
+                     const std::string& url = kUdpmUrl)
+      : folder_(temporary_folder(tag)), lcm_(url) {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);  // readable by nobody
     save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
     std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
@@ -58,7 +59,7 @@ class DaemonRun {
     std::vector<std::string> argv = prefix;
     for (const std::string& a : {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
                                  std::string("--primitive"), folder_ + "/curve2d.yaml",
-                                 std::string("--lcm-url"), std::string(kUdpmUrl)}) {
+                                 std::string("--lcm-url"), url}) {
       argv.push_back(a);
     }
     for (const std::string& a : extra_arguments) argv.push_back(a);

@@ -41,7 +41,9 @@ TEST(DaemonConfig, TheShippedExampleParses) {
   ASSERT_EQ(config.primitives.size(), 1u);
   // Relative to the configuration file's folder.
   EXPECT_EQ(config.primitives[0], std::string(ALDMP_SOURCE_DIR) + "/build/primitives");
-  EXPECT_FALSE(config.executive.limits.has_position());
+  EXPECT_FALSE(config.executive.limits.has_position()) << "derived at start, not configured";
+  EXPECT_EQ(config.executive.limits.max_speed_scale, 2.0);
+  EXPECT_EQ(config.executive.limits.derived_factor, 1.5);
 }
 
 TEST(DaemonConfig, ReadsEveryKey) {
@@ -55,7 +57,7 @@ TEST(DaemonConfig, ReadsEveryKey) {
       "          cvode_relative_tolerance: 1e-6, cvode_absolute_tolerance: 1e-9}\n"
       "realtime: {scheduling: other, priority: 10, cpu: 1, lock_memory: false, enforce: true}\n"
       "limits: {position_min: [-1, -2], position_max: [1, 2], velocity: [3, 4],\n"
-      "         acceleration: [5, 6], margin: 0.9}\n",
+      "         acceleration: [5, 6], margin: 0.9, max_speed_scale: 1.5, derived_factor: 2}\n",
       "test.yaml", "/configs");
   EXPECT_EQ(c.executive.rate, 500.0);
   EXPECT_EQ(c.status_rate, 4.0);
@@ -85,6 +87,8 @@ TEST(DaemonConfig, ReadsEveryKey) {
   EXPECT_EQ(c.executive.limits.position_max, Eigen::Vector2d(1, 2));
   EXPECT_EQ(c.executive.limits.acceleration, Eigen::Vector2d(5, 6));
   EXPECT_EQ(c.executive.limits.margin, 0.9);
+  EXPECT_EQ(c.executive.limits.max_speed_scale, 1.5);
+  EXPECT_EQ(c.executive.limits.derived_factor, 2.0);
   // An empty document is the defaults.
   EXPECT_EQ(daemon_config_from_yaml("", "empty.yaml", "").executive.rate, 1000.0);
 }
@@ -106,6 +110,10 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"limits:\n  velocity: [1, 0]", "limits.velocity[1] must be > 0, got 0"},
       {"limits:\n  margin: 1.5", "limits.margin: must be in (0, 1], got 1.5"},
       {"limits: [1, 2]", "test.yaml:1: limits: expected a mapping"},
+      {"limits:\n  max_speed_scale: 1e6", "test.yaml:2: limits.max_speed_scale: at most 100, got 1e6"},
+      {"limits:\n  max_speed_scale: -1", "limits.max_speed_scale: must be > 0, got -1"},
+      {"limits:\n  derived_factor: 0.5", "limits.derived_factor: must be in [1, 100], got 0.5"},
+      {"status_rate: 1e9", "test.yaml:1: status_rate: at most 1000 Hz, got 1e9"},
       {"channels:\n  setpoint: 'A B'", "channels.setpoint: a channel name must be non-empty"},
       {"stepper:\n  erk_order: 9", "test.yaml:2: stepper.erk_order: must be in 2..8, got 9"},
       {"stepper:\n  speed_ramp_time: -1", "stepper.speed_ramp_time: must be >= 0, got -1"},

@@ -3,10 +3,15 @@
 // senders, absurd values, a far goal, an explicit start away from the setpoint, an
 // implausible primitive and a short flood. In every case the daemon stays up and commandable
 // and every setpoint it publishes stays finite and within the limits it reports in force.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <iostream>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -291,50 +296,151 @@ TEST(HostileTraffic, AnImplausiblePrimitiveIsRefusedAtLoad) {
   std::filesystem::remove_all(folder);
 }
 
-TEST(HostileTraffic, AShortFloodChangesNothing) {
+// The flood of issue 9: rejectable messages at 10,000/s (2,000/s under the sanitizers) while a
+// legitimate sender keeps restarting the motion. The same length of time without the flood
+// comes first, for the deadline misses to compare with. ALDMP_FLOOD_SECONDS sets the length
+// (default 4; daemon/scripts/flood.sh runs 60 and prints the figures).
+TEST(HostileTraffic, AFloodChangesNothing) {
   REQUIRE_NETWORK();
+  const char* env = std::getenv("ALDMP_FLOOD_SECONDS");
+  const double seconds = env != nullptr ? std::strtod(env, nullptr) : 4.0;
+  ASSERT_TRUE(seconds >= 1.0 && seconds <= 600.0);
   DaemonRun run("flood");
   ASSERT_TRUE(run.wait_until_up()) << run.log();
-  const std::int64_t start = run.send_start("curve2d");
-  const auto started = run.ack(start);
-  ASSERT_TRUE(started && started->accepted);
+  std::vector<Applied> applied;
+  int legitimate = 0;
+  int answered = 0;
+  // Restarts the motion whenever it has finished, alternating the goal, and checks each ack.
+  const auto keep_moving = [&](double for_seconds) {
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(for_seconds));
+    while (Clock::now() < until) {
+      const bool resting = applied.empty() || (!run.setpoints.empty() &&
+                                               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED);
+      if (resting) {
+        const std::int64_t sequence = run.send_start("curve2d");
+        ++legitimate;
+        const auto a = run.ack(sequence, 2.0);
+        if (a && a->accepted) {
+          ++answered;
+          applied.push_back({a->tick, make_start(sequence, 0)});
+        }
+      }
+      run.pump(0.02);
+    }
+  };
+  keep_moving(seconds);
+  const lcmt_status quiet = run.last_status;
   const long rss_before = resident_kb(run.pid());
   const auto flood_began = Clock::now();
 #if defined(ALDMP_SANITIZED)
-  const char* rate = "2000";
+  const std::string rate = "2000";
 #else
-  const char* rate = "10000";
+  const std::string rate = "10000";
 #endif
-  Child flood = spawn({ALDMP_FLOOD, "--lcm-url", kUdpmUrl, "--rate", rate, "--seconds", "4"},
+  Child flood = spawn({ALDMP_FLOOD, "--lcm-url", kUdpmUrl, "--rate", rate, "--seconds",
+                       std::to_string(seconds)},
                       run.folder() + "/flood.log");
-  run.pump(1.0);
-  // A legitimate sender learns the fate of its command during the flood.
-  const std::int64_t speed = run.send_phase(lcmt_phase_command::SPEED, 0.7);
-  const auto slowed = run.ack(speed);
-  ASSERT_TRUE(slowed && slowed->accepted) << (slowed ? slowed->reason : "no ack during the flood");
+  keep_moving(seconds);
   std::optional<int> code;
   for (int k = 0; k < 2000 && !code; ++k) {
     code = poll_exit(flood);
     run.pump(0.005);
   }
   if (!code) wait_for(flood, 0.1);
-  ASSERT_TRUE(code && *code == 0) << read_file(flood.log);
   const double flood_seconds = seconds_since(flood_began);
-  run.pump(0.3);
+  run.pump(0.2);
+  ASSERT_TRUE(code && *code == 0) << read_file(flood.log);
   ASSERT_TRUE(run.alive()) << run.log();
-  std::size_t during = 0;
-  for (const auto& t : run.status_times) during += (t >= flood_began) ? 1 : 0;
-  EXPECT_LE(static_cast<double>(during) / flood_seconds, 230.0)
-      << "statuses per second: bounded by the 5 ms acknowledgement interval + the status rate";
-  EXPECT_GT(run.last_status.decode_errors_target + run.last_status.decode_errors_phase, 100);
+  const lcmt_status after = run.last_status;
   const long rss_after = resident_kb(run.pid());
-  EXPECT_LT(rss_after - rss_before, 8192) << "RSS " << rss_before << " -> " << rss_after << " kB";
+  std::size_t statuses = 0;
+  for (const auto& t : run.status_times) statuses += (t >= flood_began) ? 1 : 0;
+  const long long sent = std::strtoll(read_file(flood.log).c_str(), nullptr, 10);
+  const std::int64_t quiet_misses = quiet.deadline_misses;
+  const std::int64_t flood_misses = after.deadline_misses - quiet.deadline_misses;
   const std::vector<Sample> samples = run.samples();
+  const double deviation = deviation_from_replay(samples, applied);
+  std::cout << "flood: " << sent << " hostile messages in " << flood_seconds << " s ("
+            << static_cast<double>(sent) / flood_seconds << "/s); statuses "
+            << static_cast<double>(statuses) / flood_seconds << "/s; decode errors "
+            << after.decode_errors_target + after.decode_errors_phase << ", rejected "
+            << after.commands_rejected << ", acks dropped " << after.acks_dropped
+            << "; legitimate commands " << answered << "/" << legitimate
+            << " acknowledged; deadline misses " << quiet_misses << " quiet vs " << flood_misses
+            << " flooded; RSS " << rss_before << " -> " << rss_after << " kB; deviation from the "
+            << "undisturbed motion " << deviation << "; setpoints " << samples.size() << "\n";
+  EXPECT_EQ(answered, legitimate) << "a legitimate sender always learns the fate of its command";
+  EXPECT_GE(legitimate, static_cast<int>(seconds / 3.0));  // a motion takes ~2.2 s
+  EXPECT_LE(static_cast<double>(statuses) / flood_seconds, 230.0)
+      << "bounded by the 5 ms acknowledgement interval + the status rate";
+  EXPECT_GT(after.decode_errors_target + after.decode_errors_phase, static_cast<std::int64_t>(sent / 3));
+  EXPECT_LT(rss_after - rss_before, 8192) << "RSS " << rss_before << " -> " << rss_after << " kB";
+  EXPECT_LE(flood_misses, 10 + 5 * quiet_misses) << "deadline misses: the factor docs/daemon.md gives";
+  EXPECT_EQ(check_bounded(samples, after), "");
+  EXPECT_EQ(after.limit_interventions, 0);
+  EXPECT_LE(deviation, 1e-9) << "the flood changed the motion";
+}
+
+// The tick publishes alone (its own LCM instance): with statuses at 500 Hz on the other one,
+// every setpoint arrives intact and in order, over tcpq (LCM's TCP service, whose single
+// connection two threads' frames would interleave on) and over udpm.
+void expect_every_setpoint(DaemonRun& run) {
+  ASSERT_TRUE(run.wait_until_up()) << run.log();
+  const auto started = run.ack(run.send_start("curve2d"));
+  ASSERT_TRUE(started && started->accepted);
+  run.pump(2.0);
+  const std::int64_t statuses_before = static_cast<std::int64_t>(run.status_times.size());
+  run.pump(1.0);
+  const auto code = run.stop(SIGTERM);
+  ASSERT_TRUE(code && *code == 0) << run.log();
+  const std::vector<Sample> samples = run.samples();
+  ASSERT_GT(samples.size(), 2500u);
+  // Ticks missing between received setpoints can only be ticks the daemon skipped (late
+  // wake-ups on this shared VM), never setpoints lost on the way.
+  std::int64_t missing = 0;
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    ASSERT_GT(samples[i].tick, samples[i - 1].tick) << "in order";
+    missing += samples[i].tick - samples[i - 1].tick - 1;
+  }
+  EXPECT_LE(missing, run.last_status.skipped_ticks) << "setpoints were lost";
+  EXPECT_GE(static_cast<std::int64_t>(run.status_times.size()) - statuses_before, 300)
+      << "statuses at a high rate meanwhile";
+  EXPECT_EQ(run.last_status.publish_failures, 0);
   EXPECT_EQ(check_bounded(samples, run.last_status), "");
-  EXPECT_LE(deviation_from_replay(samples, {{started->tick, make_start(start, 0)},
-                                            {slowed->tick, make_command(CommandKind::kSpeed, speed, 0.7)}}),
-            1e-9)
-      << "the flood changed the motion";
+}
+
+TEST(TickPublishing, EverySetpointArrivesOverUdpmWithStatusesAt500Hz) {
+  REQUIRE_NETWORK();
+  DaemonRun run("udpm500", "status_rate: 500\nmax_catch_up_ticks: 1000\n");
+  expect_every_setpoint(run);
+}
+
+TEST(TickPublishing, EverySetpointArrivesOverTcpqWithStatusesAt500Hz) {
+  REQUIRE_NETWORK();
+  const int port = 7000 + static_cast<int>(getpid() % 2000);
+  Child hub = spawn({JAVA, "-cp", LCM_JAR, "lcm.lcm.TCPService", std::to_string(port)},
+                    temporary_folder("tcpq") + "/hub.log");
+  // Wait until the hub accepts connections.
+  bool listening = false;
+  for (int k = 0; k < 200 && !listening; ++k) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    listening = connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0;
+    close(fd);
+    if (!listening) usleep(50'000);
+  }
+  ASSERT_TRUE(listening) << read_file(hub.log);
+  {
+    const std::string url = "tcpq://127.0.0.1:" + std::to_string(port);
+    DaemonRun run("tcpq500", "status_rate: 500\nmax_catch_up_ticks: 1000\n", {}, {}, url);
+    expect_every_setpoint(run);
+  }
+  kill(hub.pid, SIGTERM);
+  wait_for(hub, 5);
 }
 
 }  // namespace
