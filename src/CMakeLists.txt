@@ -1,6 +1,7 @@
 add_library(aldmp
   basis.cpp
   demonstration.cpp
+  envelope.cpp
   fit.cpp
   generalize.cpp
   least_squares.cpp
@@ -28,7 +29,16 @@ install(TARGETS aldmp EXPORT aldmpTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/aldmp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The core's headers only: the executive's (daemon/) are not an installed library's API, and
+# they include generated LCM headers that are not installed either.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/aldmp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  PATTERN "executive.hpp" EXCLUDE
+  PATTERN "executive_node.hpp" EXCLUDE
+  PATTERN "daemon_config.hpp" EXCLUDE
+  PATTERN "limits.hpp" EXCLUDE
+  PATTERN "realtime.hpp" EXCLUDE
+  PATTERN "spsc_queue.hpp" EXCLUDE
+  PATTERN "timing.hpp" EXCLUDE)
 install(EXPORT aldmpTargets NAMESPACE aldmp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aldmp)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/aldmpConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/aldmpConfig.cmake

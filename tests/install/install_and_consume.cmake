@@ -11,6 +11,22 @@ function(run)
   set(last_output "${out}" PARENT_SCOPE)
 endfunction()
 run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix" --component Unspecified)
+# Every installed header compiles on its own against the install (and the installed
+# library's dependencies): the installed headers are exactly the installed library's API.
+file(GLOB installed_headers RELATIVE "${WORK_DIR}/prefix/include" "${WORK_DIR}/prefix/include/aldmp/*.hpp")
+list(LENGTH installed_headers header_count)
+if(header_count LESS 5)
+  message(FATAL_ERROR "only ${header_count} headers installed")
+endif()
+foreach(header IN LISTS installed_headers)
+  if(header MATCHES "executive|daemon_config|realtime|spsc_queue|timing|limits")
+    message(FATAL_ERROR "an executive header is installed: ${header}")
+  endif()
+  file(WRITE "${WORK_DIR}/header_check.cpp" "#include \"${header}\"\nint main() { return 0; }\n")
+  run(c++ -std=c++17 -fsyntax-only -I${WORK_DIR}/prefix/include -I/usr/include/eigen3
+      "${WORK_DIR}/header_check.cpp")
+endforeach()
+message(STATUS "${header_count} installed headers compile on their own")
 # CONSUMER_FLAGS: the sanitizer flags when the installed library was built with them.
 run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/consumer" -B "${WORK_DIR}/build" -G Ninja
     -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
