@@ -10,6 +10,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "yaml_values.hpp"
@@ -48,7 +49,8 @@ class Section : public detail::YamlValues {
   // After all keys were declared: any other key is a typo or unsupported.
   void finish() const {
     for (const auto& item : node_) {
-      const std::string key = item.first.as<std::string>();
+      if (!item.first.IsScalar()) fail(item.first, path_.empty() ? "document" : path_, "a key must be a plain name");
+      const std::string key = item.first.Scalar();
       if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
         std::string known;
         for (const std::string& k : known_) known += (known.empty() ? "" : ", ") + k;
@@ -134,6 +136,7 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   top.with("lcm_url", [&](const YAML::Node& n, const std::string& k) { config.lcm_url = top.text(n, k); });
   top.with("status_rate", [&](const YAML::Node& n, const std::string& k) {
     config.status_rate = top.positive(n, k);
+    if (config.status_rate > 1000.0) top.fail(n, k, "at most 1000 Hz, got " + n.Scalar());
   });
   top.with("primitives", [&](const YAML::Node& n, const std::string& k) {
     for (const std::string& path : top.texts(n, k)) {
@@ -206,6 +209,16 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   limits.with("position_max", [&](const YAML::Node& n, const std::string& k) { lo.position_max = limits.reals(n, k); });
   limits.with("velocity", [&](const YAML::Node& n, const std::string& k) { lo.velocity = limits.reals(n, k); });
   limits.with("acceleration", [&](const YAML::Node& n, const std::string& k) { lo.acceleration = limits.reals(n, k); });
+  limits.with("max_speed_scale", [&](const YAML::Node& n, const std::string& k) {
+    lo.max_speed_scale = limits.positive(n, k);
+    if (lo.max_speed_scale > 100.0) limits.fail(n, k, "at most 100, got " + n.Scalar());
+  });
+  limits.with("derived_factor", [&](const YAML::Node& n, const std::string& k) {
+    lo.derived_factor = limits.positive(n, k);
+    if (lo.derived_factor < 1.0 || lo.derived_factor > 100.0) {
+      limits.fail(n, k, "must be in [1, 100], got " + n.Scalar());
+    }
+  });
   limits.with("margin", [&](const YAML::Node& n, const std::string& k) {
     lo.margin = limits.positive(n, k);
     if (lo.margin > 1.0) limits.fail(n, k, "must be in (0, 1], got " + n.Scalar());
@@ -253,9 +266,13 @@ std::vector<Primitive> load_primitives(const std::vector<std::string>& paths) {
       }
       if (files.empty()) throw Error(path + ": no primitive files (*.yaml) in this folder");
       std::sort(files.begin(), files.end());
-      for (const std::string& file : files) primitives.push_back(load_primitive(file));
+      for (const std::string& file : files) {
+        primitives.push_back(load_primitive(file));
+        check_plausible(primitives.back(), file);
+      }
     } else if (fs::exists(path, error)) {
       primitives.push_back(load_primitive(path));
+      check_plausible(primitives.back(), path);
     } else {
       throw Error(path + ": no such primitive file or folder");
     }

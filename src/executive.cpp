@@ -8,7 +8,7 @@
 #include <unordered_set>
 
 #include "aldmp/error.hpp"
-#include "aldmp/rollout.hpp"
+#include "aldmp/envelope.hpp"
 
 namespace aldmp {
 
@@ -67,7 +67,7 @@ void bump(std::atomic<std::int64_t>& counter, std::int64_t by = 1) noexcept {
 }
 
 // The setpoint state of an approach move (lcmt_setpoint.APPROACHING).
-constexpr MotionState kApproaching = static_cast<MotionState>(6);
+constexpr MotionState kApproaching = MotionState::kApproaching;
 
 // Cubic ramp of a time scale from (k0, slope0) to (k1, 0): C1, like the stepper's speed ramps.
 struct ScaleRamp {
@@ -148,25 +148,18 @@ struct GoalShaper {
 };
 
 // Extremes of a primitive's own rollout at speed scale 1 (for derived limits).
-LimitEnvelope limit_envelope(const Primitive& primitive, double rate) {
-  RolloutOptions options;
-  options.stepper.period = 1.0 / std::min(rate, 1000.0);
-  options.max_time = std::min(3.0 * primitive.data().duration + 1.0, 120.0);
-  Trajectory t;
+LimitEnvelope limit_envelope(const Primitive& primitive) {
+  MotionEnvelope m;
   try {
-    t = rollout(primitive, options);
+    m = motion_envelope(primitive);
   } catch (const Error& e) {
-    throw Error("executive: primitive '" + primitive.name() + "': its rollout failed: " + e.what());
+    throw Error("executive: " + std::string(e.what()));
   }
   LimitEnvelope e;
-  e.position_min = t.position.colwise().minCoeff().transpose();
-  e.position_max = t.position.colwise().maxCoeff().transpose();
-  e.velocity_peak = t.velocity.cwiseAbs().colwise().maxCoeff().transpose();
-  e.acceleration_peak = t.acceleration.cwiseAbs().colwise().maxCoeff().transpose();
-  if (!e.position_min.allFinite() || !e.position_max.allFinite() || !e.velocity_peak.allFinite() ||
-      !e.acceleration_peak.allFinite()) {
-    throw Error("executive: primitive '" + primitive.name() + "': its rollout is not finite");
-  }
+  e.position_min = m.position_min;
+  e.position_max = m.position_max;
+  e.velocity_peak = m.velocity_peak;
+  e.acceleration_peak = m.acceleration_peak;
   return e;
 }
 
@@ -231,6 +224,23 @@ struct Executive::Impl {
   Impl(const ExecutiveOptions& o, SetpointSink& s)
       : options(o), sink(s), compute_window(o.timing_window), latency_window(o.timing_window) {}
 
+  // A Stepper whose transitions (seeks, restarts, speed ramps, the settle switch) are shaped
+  // within min(its primitive's own peaks, the shaping fractions of the limits): with limits far
+  // above the motion (derived ones included) an unmodified motion is the primitive's rollout bit
+  // for bit, and tight configured limits tighten the transitions. Allocates.
+  std::unique_ptr<Stepper> make_stepper(Primitive primitive) const {
+    auto stepper = std::make_unique<Stepper>(primitive, options.stepper);
+    if (!has_guard) return stepper;
+    StepperOptions o = options.stepper;
+    o.velocity_bound = stepper->peak_velocity().cwiseMin(options.shaping_velocity_fraction * options.limits.velocity);
+    o.acceleration_bound =
+        stepper->peak_acceleration().cwiseMin(options.shaping_acceleration_fraction * options.limits.acceleration);
+    if (o.velocity_bound == stepper->velocity_bound() && o.acceleration_bound == stepper->acceleration_bound()) {
+      return stepper;
+    }
+    return std::make_unique<Stepper>(std::move(primitive), o);
+  }
+
   Stepper& at(int index) noexcept {
     const int loaded = static_cast<int>(steppers.size());
     return index < loaded ? *steppers[static_cast<std::size_t>(index)]
@@ -267,6 +277,15 @@ struct Executive::Impl {
 
   // Starts `command` at once: from the current setpoint (position and velocity), or at rest
   // from its start position, which must then be where the setpoint is.
+  // Starts `command` at once: from the current setpoint (position and velocity), or at rest
+  // from its start position, which must then be where the setpoint is.
+  //
+  // With limits in force the primitive starts translated to where the robot is, towards its
+  // own goal translated alike, and the goal is then shaped to the one wanted. Both kinds are
+  // translation invariant (the forcing term does not depend on y), so the translated start
+  // has no attractor jump; started as it is from elsewhere, the spring of Eqs. (1)/(35) would
+  // pull towards the demonstrated path with about alpha_z beta_z |y - y0| (sdot / L)^2, e.g.
+  // 78 /s^2 for a 1 s standard DMP half a unit away.
   Rejection start_now(const Command& command) noexcept {
     Stepper& current = stepper();
     Stepper& next = at(command.primitive);
@@ -277,18 +296,31 @@ struct Executive::Impl {
     const double* position =
         command.has_start ? command.start_position.data() : setpoint.position.data();
     const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
-    const double* goal = command.has_goal ? command.goal.data() : nullptr;
-    const Rejection rejection = rejection_of(next.start(position, velocity, goal));
+    const double* acceleration = command.has_start ? rest.data() : setpoint.acceleration.data();
+    const PrimitiveData& data = next.primitive().data();
+    std::array<double, kMaxCommandDofs> wanted{};
+    std::array<double, kMaxCommandDofs> translated{};
+    bool shaped = false;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      wanted[i] = command.has_goal ? command.goal[i] : data.goal[j];
+      translated[i] = has_guard ? data.goal[j] + (position[j] - data.start[j]) : wanted[i];
+      shaped = shaped || translated[i] != wanted[i];
+    }
+    const Rejection rejection =
+        rejection_of(next.start(position, velocity, translated.data(), acceleration));
     if (rejection != Rejection::kNone) {
       if (command.primitive != active) release_slot(command.primitive);
       return rejection;
     }
     if (command.primitive != active) release_slot(active);
     active = command.primitive;
-    shaper.active = false;
-    const Eigen::VectorXd& own = next.primitive().data().goal;
-    for (int j = 0; j < dofs; ++j) {
-      goal_in_force[static_cast<std::size_t>(j)] = command.has_goal ? command.goal[static_cast<std::size_t>(j)] : own[j];
+    goal_in_force = translated;
+    shaper.active = shaped;
+    if (shaped) {
+      shaper.goal = translated;
+      shaper.rate.fill(0.0);
+      shaper.target = wanted;
     }
     return rejection;
   }
@@ -300,6 +332,8 @@ struct Executive::Impl {
     }
     if (approach.active) {  // a start from the current setpoint ends the approach, continuously
       approach.active = false;
+      const int pending = approach.start.primitive;
+      if (pending != command.primitive && pending != active) release_slot(pending);
       const Rejection rejection = start_now(command);
       if (rejection != Rejection::kNone) stepper().hold(setpoint.position.data());
       return rejection;
@@ -380,14 +414,28 @@ struct Executive::Impl {
   }
 
   Rejection apply(const Command& command) noexcept {
+    if (braking) {  // after a fault: nothing but stopping until at rest
+      if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) {
+        return Rejection::kNone;
+      }
+      if (command.kind == CommandKind::kStart && command.primitive != active) {
+        release_slot(command.primitive);
+      }
+      return Rejection::kNotApplicable;
+    }
     if (approach.active) return apply_to_approach(command);
     Stepper& current = stepper();
     switch (command.kind) {
       case CommandKind::kStart: return start(command);
       case CommandKind::kSetGoal: return set_goal(command);
       case CommandKind::kPause: {
+        // Idle or already stopping: nothing to pause, and nothing moves on: done.
         const Rejection r = rejection_of(current.pause());
-        return r == Rejection::kNotApplicable && idle_or_resting() ? Rejection::kNone : r;
+        const MotionState now = current.state();
+        return r == Rejection::kNotApplicable &&
+                       (now == MotionState::kIdle || now == MotionState::kStopping)
+                   ? Rejection::kNone
+                   : r;
       }
       case CommandKind::kResume: return rejection_of(current.resume());
       case CommandKind::kStop: {
@@ -405,11 +453,6 @@ struct Executive::Impl {
         return rejection_of(current.seek_arc_length(command.value));
     }
     return Rejection::kUnknownAction;
-  }
-
-  bool idle_or_resting() noexcept {
-    const MotionState now = stepper().state();
-    return now == MotionState::kIdle || now == MotionState::kPaused || now == MotionState::kFinished;
   }
 
   void drain_commands() noexcept {
@@ -531,7 +574,7 @@ struct Executive::Impl {
     setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
     setpoint.arc_speed = 0.0;
     setpoint.speed_scale = 0.0;
-    setpoint.state = moving ? MotionState::kSettling : MotionState::kIdle;
+    setpoint.state = moving ? MotionState::kStopping : MotionState::kIdle;
     if (!moving) {
       braking = false;
       approach.active = false;
@@ -596,7 +639,7 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   Impl& s = *impl_;
   if (options.derive_limits) {
     std::vector<LimitEnvelope> envelopes;
-    for (const Primitive& p : primitives) envelopes.push_back(limit_envelope(p, options.rate));
+    for (const Primitive& p : primitives) envelopes.push_back(limit_envelope(p));
     derive_missing_limits(s.options.limits, envelopes, options.initial_position);
   } else {
     derive_missing_limits(s.options.limits, {});
@@ -622,7 +665,7 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   s.has_dynamic_limits = limits.has_dynamics();
   s.steppers.reserve(primitives.size());
   for (Primitive& p : primitives) {
-    s.steppers.push_back(std::make_unique<Stepper>(std::move(p), s.options.stepper));
+    s.steppers.push_back(s.make_stepper(std::move(p)));
   }
   Eigen::VectorXd initial = options.initial_position.size() != 0
                                 ? options.initial_position
@@ -673,7 +716,7 @@ int Executive::install(Primitive primitive) {
     const int index = loaded + slot;
     if (s.slot_busy[static_cast<std::size_t>(slot)].load(std::memory_order_acquire)) continue;
     if (s.active_primitive.load(std::memory_order_acquire) == index) continue;
-    s.slots[static_cast<std::size_t>(slot)] = std::make_unique<Stepper>(std::move(primitive), s.options.stepper);
+    s.slots[static_cast<std::size_t>(slot)] = s.make_stepper(std::move(primitive));
     s.slot_busy[static_cast<std::size_t>(slot)].store(true, std::memory_order_release);
     return index;
   }

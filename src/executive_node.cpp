@@ -5,6 +5,7 @@
 #include <limits>
 #include <sstream>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "lcm_wire.hpp"
 
@@ -242,7 +243,9 @@ int CommandIntake::generalized(const Command& command, std::string_view name, co
   label += ")";
   try {
     // Outside the tick: the regression, the new Stepper (allocations), then a wait-free slot.
-    const int index = executive_.install(generalizer_->generalize(q, label));
+    Primitive primitive = generalizer_->generalize(q, label);
+    check_plausible(primitive, "generalization");  // as the loaded ones were at load
+    const int index = executive_.install(std::move(primitive));
     if (index < 0) {
       reject(command, verb, name, Rejection::kQueueFull,
              "both generalization slots are busy (one running, one queued)");

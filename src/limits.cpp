@@ -162,17 +162,25 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
   const bool acceleration_limits = limits.acceleration.size() == dofs;
   for (Eigen::Index j = 0; j < dofs; ++j) {
     const double velocity = std::abs(setpoint.velocity[j]);
-    const double acceleration = std::abs(setpoint.acceleration[j]);
     if (velocity_limits && velocity > kTiny) {
       ratio = std::min(ratio, limits.margin * limits.velocity[j] / velocity);
       informed = true;
     }
     if (!acceleration_limits) continue;
     const double budget = limits.margin * limits.acceleration[j];
-    if (acceleration > kTiny) {
-      ratio = std::min(ratio, std::sqrt(budget / acceleration));
+    // Along the path a = k^2 a_1 + (k' / k) v: only the first part scales with k^2. In a
+    // speed ramp (a start from rest above all) the second dominates, and taking it for the
+    // first would hold the ramp back far from every limit; the ramps themselves are shaped
+    // within the Stepper's acceleration bound. k' as the Stepper executed it.
+    const double k_rate = setpoint.speed_scale_rate;
+    const double path_part = std::abs(setpoint.acceleration[j] - (k_rate / k) * setpoint.velocity[j]);
+    if (path_part > kTiny) {
+      ratio = std::min(ratio, std::sqrt(budget / path_part));
       informed = true;
     }
+    // The cap rises no faster than the acceleration left over allows: a rising k adds
+    // k' v / k.
+    const double acceleration = std::abs(setpoint.acceleration[j]);
     if (velocity > kTiny) rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
   }
   if (!informed) return previous;

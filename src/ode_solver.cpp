@@ -6,6 +6,7 @@
 #include <sundials/sundials_context.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
+#include <cmath>
 #include <string>
 
 #include "aldmp/error.hpp"
@@ -22,8 +23,20 @@ struct OdeSolver::Handles {
 struct RhsCall {
   static int call(realtype t, N_Vector y, N_Vector ydot, void* self) {
     auto* solver = static_cast<OdeSolver*>(self);
-    solver->rhs_(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot), solver->user_);
+    double* rate = N_VGetArrayPointer(ydot);
+    solver->rhs_(t, N_VGetArrayPointer(y), rate, solver->user_);
+    for (int i = 0; i < solver->size_; ++i) {
+      if (!std::isfinite(rate[i])) return -1;  // unrecoverable: the caller holds its last state
+    }
     return 0;
+  }
+};
+
+// Replaces SUNDIALS' default handler (an fprintf to stderr from the caller's thread, which is
+// the control tick): count, print nothing.
+struct ErrorCall {
+  static void call(int, const char*, const char*, char*, void* self) {
+    ++static_cast<OdeSolver*>(self)->errors_;
   }
 };
 
@@ -46,7 +59,8 @@ OdeSolver::OdeSolver(int size, Rhs rhs, void* user, Integrator integrator, doubl
     if (ERKStepSetUserData(handles_->memory, this) != 0 ||
         ERKStepSetOrder(handles_->memory, erk_order) != 0 ||
         ERKStepSetFixedStep(handles_->memory, fixed_step) != 0 ||
-        ERKStepSetMaxNumSteps(handles_->memory, 16) != 0) {
+        ERKStepSetMaxNumSteps(handles_->memory, 16) != 0 ||
+        ERKStepSetErrHandlerFn(handles_->memory, &ErrorCall::call, this) != 0) {
       fail("ERKStep options rejected (order " + std::to_string(erk_order) + ")");
     }
   } else {
@@ -58,7 +72,8 @@ OdeSolver::OdeSolver(int size, Rhs rhs, void* user, Integrator integrator, doubl
         CVodeSetUserData(handles_->memory, this) != 0 ||
         CVodeSStolerances(handles_->memory, relative_tolerance, absolute_tolerance) != 0 ||
         CVodeSetNonlinearSolver(handles_->memory, handles_->nonlinear) != 0 ||
-        CVodeSetMaxNumSteps(handles_->memory, 100000) != 0) {
+        CVodeSetMaxNumSteps(handles_->memory, 100000) != 0 ||
+        CVodeSetErrHandlerFn(handles_->memory, &ErrorCall::call, this) != 0) {
       fail("CVODE options rejected");
     }
   }

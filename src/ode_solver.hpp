@@ -1,7 +1,9 @@
 #pragma once
 // A small owner of a SUNDIALS integrator (ARKODE ERKStep with a fixed step, or CVODE Adams
 // with a fixed-point solver) for y' = f(t, y). The state lives in the solver; after the
-// constructor, reset() and advance() allocate nothing.
+// constructor, reset() and advance() allocate nothing and print nothing: a SUNDIALS error
+// handler that only counts is installed (SUNDIALS' default one fprintf's to stderr), and a
+// right-hand side that returns a non-finite value is reported to SUNDIALS as a failure.
 #include "aldmp/stepper.hpp"
 
 namespace aldmp::detail {
@@ -26,9 +28,12 @@ class OdeSolver {
   // Integrates from the current time to exactly t_out; state() holds y(t_out). Returns 0 on
   // success, the SUNDIALS error code (< 0) otherwise.
   int advance(double t_out) noexcept;
+  // Errors SUNDIALS reported (through the counting handler) since construction.
+  long error_count() const noexcept { return errors_; }
 
  private:
   friend struct RhsCall;
+  friend struct ErrorCall;
   void release() noexcept;
   struct Handles;
   Handles* handles_;
@@ -37,6 +42,7 @@ class OdeSolver {
   Integrator integrator_;
   int size_;
   double* data_ = nullptr;
+  long errors_ = 0;
 };
 
 }  // namespace aldmp::detail

@@ -66,7 +66,47 @@ void require_positive(double value, const char* field) {
   }
 }
 
+// A name is what commands and setpoints carry: at most 255 bytes of valid UTF-8 without
+// control characters (a NUL could never be addressed by an LCM string; invalid bytes would
+// not survive a YAML round trip).
+void require_name(const std::string& name) {
+  if (name.size() > 255) {
+    throw Error("primitive: name has " + std::to_string(name.size()) + " bytes, at most 255");
+  }
+  for (std::size_t i = 0; i < name.size();) {
+    const auto c = static_cast<unsigned char>(name[i]);
+    std::size_t extra = 0;
+    if (c < 0x20 || c == 0x7f) {
+      throw Error("primitive: name has a control character (byte " + std::to_string(c) + ") at " +
+                  std::to_string(i));
+    } else if (c < 0x80) {
+      extra = 0;
+    } else if ((c & 0xe0) == 0xc0 && c >= 0xc2) {
+      extra = 1;
+    } else if ((c & 0xf0) == 0xe0) {
+      extra = 2;
+    } else if ((c & 0xf8) == 0xf0 && c <= 0xf4) {
+      extra = 3;
+    } else {
+      throw Error("primitive: name is not valid UTF-8 (byte " + std::to_string(c) + " at " +
+                  std::to_string(i) + ")");
+    }
+    if (i + extra >= name.size()) {
+      throw Error("primitive: name is not valid UTF-8 (truncated sequence at " + std::to_string(i) + ")");
+    }
+    for (std::size_t k = 1; k <= extra; ++k) {
+      if ((static_cast<unsigned char>(name[i + k]) & 0xc0) != 0x80) {
+        throw Error("primitive: name is not valid UTF-8 (byte " +
+                    std::to_string(static_cast<unsigned char>(name[i + k])) + " at " +
+                    std::to_string(i + k) + ")");
+      }
+    }
+    i += extra + 1;
+  }
+}
+
 PrimitiveData validated(PrimitiveData d) {
+  require_name(d.name);
   require_positive(d.gains.alpha_z, "gains.alpha_z");
   require_positive(d.gains.beta_z, "gains.beta_z");
   require_positive(d.gains.alpha_x, "gains.alpha_x");

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "aldmp/error.hpp"
-#include "aldmp/path.hpp"
 #include "ode_solver.hpp"
 
 namespace aldmp {
@@ -18,6 +18,8 @@ const char* to_string(MotionState state) noexcept {
     case MotionState::kPaused: return "paused";
     case MotionState::kSettling: return "settling";
     case MotionState::kFinished: return "finished";
+    case MotionState::kStopping: return "stopping";
+    case MotionState::kApproaching: return "approaching";
   }
   return "unknown";
 }
@@ -34,8 +36,8 @@ const char* to_string(CommandResult result) noexcept {
 
 namespace {
 
-// Cubic Hermite ramp of the speed scale from (k0, k0') at t0 to (k1, 0) at t0 + duration:
-// C1, so the acceleration of Eq. (38) stays continuous when the speed changes.
+// Cubic Hermite ramp from (k0, k0') at t0 to (k1, 0) at t0 + duration: C1, so the acceleration
+// of Eq. (38) stays continuous when the speed scale changes.
 struct Ramp {
   double t0 = 0.0;
   double duration = 0.0;
@@ -43,7 +45,7 @@ struct Ramp {
   double slope0 = 0.0;
   double k1 = 0.0;
 
-  bool done(double t) const noexcept { return duration <= 0.0 || t >= t0 + duration; }
+  bool done(double t) const noexcept { return duration <= 0.0 || t >= t0 + duration - 1e-12; }
   void evaluate(double t, double& k, double& slope) const noexcept {
     if (done(t)) {
       k = k1;
@@ -63,7 +65,88 @@ struct Ramp {
   }
 };
 
-enum class Mode : std::uint8_t { kIdle, kPath, kSettle };
+// Quintic Hermite blend of an offset to a zero end state: o(u) = p0 H0 + v0 T H1 + a0 T^2 H2
+// with u = (t - t0) / T; the peak |H0''| = 10 / sqrt(3), the peak |H1''| = 3.94, |H2''| <= 1.
+constexpr double kPeakH0Acceleration = 5.7736;
+constexpr double kPeakH1Acceleration = 3.95;
+constexpr double kPeakH0Velocity = 1.875;
+
+void quintic_position(double u, double& h, double& dh, double& ddh) noexcept {
+  const double u2 = u * u;
+  const double u3 = u2 * u;
+  h = 1.0 - 10.0 * u3 + 15.0 * u3 * u - 6.0 * u3 * u2;
+  dh = -30.0 * u2 + 60.0 * u3 - 30.0 * u2 * u2;
+  ddh = -60.0 * u + 180.0 * u2 - 120.0 * u3;
+}
+void quintic_velocity(double u, double& h, double& dh, double& ddh) noexcept {
+  const double u2 = u * u;
+  const double u3 = u2 * u;
+  h = u - 6.0 * u3 + 8.0 * u3 * u - 3.0 * u3 * u2;
+  dh = 1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u2 * u2;
+  ddh = -36.0 * u + 96.0 * u2 - 60.0 * u3;
+}
+void quintic_acceleration(double u, double& h, double& dh, double& ddh) noexcept {
+  const double u2 = u * u;
+  const double u3 = u2 * u;
+  h = 0.5 * (u2 - 3.0 * u3 + 3.0 * u3 * u - u3 * u2);
+  dh = 0.5 * (2.0 * u - 9.0 * u2 + 12.0 * u3 - 5.0 * u2 * u2);
+  ddh = 0.5 * (2.0 - 18.0 * u + 36.0 * u2 - 20.0 * u3);
+}
+
+// exp(A u) for the transformation system in u (u = s / L or t / tau) without forcing:
+// d(y - g)/du = z, dz/du = -alpha beta (y - g) - alpha z, i.e. A = [[0, 1], [-ab, -a]].
+struct Flow {
+  double m00, m01, m10, m11;
+};
+Flow attractor_flow(double alpha, double beta, double u) noexcept {
+  const double mu = -0.5 * alpha;
+  const double discriminant = 0.25 * alpha * alpha - alpha * beta;
+  double c = 1.0;
+  double s = u;
+  const double q = std::sqrt(std::abs(discriminant));
+  if (q * u > 1e-6) {
+    if (discriminant > 0.0) {
+      c = std::cosh(q * u);
+      s = std::sinh(q * u) / q;
+    } else {
+      c = std::cos(q * u);
+      s = std::sin(q * u) / q;
+    }
+  } else {
+    c = 1.0 + 0.5 * discriminant * u * u;
+    s = u * (1.0 + discriminant * u * u / 6.0);
+  }
+  const double e = std::exp(mu * u);
+  // exp(A u) = e^(mu u) (c I + s (A - mu I)), since (A - mu I)^2 = discriminant I.
+  return Flow{e * (c + 0.5 * alpha * s), e * s, e * (-alpha * beta * s), e * (c - 0.5 * alpha * s)};
+}
+
+double round_up(double duration, double period) noexcept {
+  if (duration <= 0.0) return 0.0;
+  return std::ceil(duration / period - 1e-9) * period;
+}
+
+// The explicit motion state (see the table in stepper.hpp).
+enum class Motion : std::uint8_t {
+  kIdle,
+  kStarting,
+  kRunning,
+  kPausing,
+  kPaused,
+  kResuming,
+  kStopping,
+  kSettling,
+  kFinished,
+};
+
+// Which equations the integrator runs: the primitive (Eqs. 35-37 or 1-2, 5) or, for an AL-DMP
+// beyond its path, Eqs. (39)-(40). Not a command state: it follows the phase.
+enum class Dynamics : std::uint8_t { kPath, kSettle };
+
+// Below this executed speed scale a measured velocity is noise (reset_state).
+constexpr double kResetSpeedFloor = 0.02;
+// A standard DMP's phase is flushed to 0 below this (no denormals; F(x) ~ x is 0 to 1e-12).
+constexpr double kPhaseFlush = 1e-12;
 
 }  // namespace
 
@@ -73,38 +156,58 @@ struct Stepper::Impl {
   int dofs;
   int basis_count;
   bool arc_length_model;
+  bool offset_scaling;
   // Constants of the model.
   double length, duration, alpha_z, beta_z, alpha_x, end_phase;
   double speed_reference, accel_reference, speed_floor, envelope_width, settle_tau;
   std::vector<double> weights;  // dofs x N, row-major
   const double* speed_weights;
   const double* accel_weights;
-  // Path tangent y'(s) sampled uniformly in s (AL-DMP), for seeks from rest.
-  std::vector<double> tangent_table;
-  int tangent_samples = 0;
+  std::vector<double> metric;
 
-  // Commanded motion.
-  Mode mode = Mode::kIdle;
-  bool paused = false;
-  bool stopping = false;
-  bool finished = false;
-  bool seek_pending = false;   // a seek waits for the speed ramp to reach 0
-  bool resume_after_seek = false;
-  double seek_target = 1.0;
-  double speed_target = 1.0;   // the commanded speed scale (kept while paused)
-  // A start from a moving state (AL-DMP): the executed arc speed blends from the measured one,
-  // sdot = (1 - b) entry_speed + b k sdot(x), b ramping 0 -> 1, so |ydot| stays between the
-  // entry speed and the primitive's own (a speed scale |v| / sdot(1) would multiply the much
-  // larger sdot further along the path).
-  Ramp blend{0.0, 0.0, 1.0, 0.0, 1.0};
-  double entry_speed = 0.0;
+  // Reference table: the primitive's own motion (its start, goal, z0) in u = s / L (AL-DMP,
+  // Eqs. 9-11) or u = t / tau (DMP, Eqs. 1-2, 5): y, z and dz/du at uniform u, for seeks.
+  int table_samples = 0;
+  double table_step = 0.0;
+  double table_end = 0.0;
+  std::vector<double> table_y, table_z, table_dz;
+  Eigen::VectorXd peak_velocity, peak_acceleration, velocity_bound, acceleration_bound;
+  double speed_shaping = 0.0;  // max_j peak_v_j / A_j: time per unit of speed-scale change
+
+  // The state machine.
+  Motion motion = Motion::kIdle;
+  Dynamics dynamics = Dynamics::kPath;
+  double speed_target = 1.0;  // the commanded speed scale (kept while paused or idle)
   double speed_cap = std::numeric_limits<double>::infinity();
-  Ramp ramp;
-  std::vector<double> run_start;   // y0 of the running motion (Eq. 3 scaling)
-  std::vector<double> goal_from;   // goal filter: g(t) = to + (from - to) exp(-(t - t0)/T_g)
+  Ramp ramp;  // the planned speed scale; executed k = min(ramp, cap)
+  // A start from a moving state (AL-DMP): executed sdot = k ((1 - b) entry_unit + b sdot(x)),
+  // b ramping 0 -> 1, so |ydot| starts at the entry speed along the start tangent.
+  Ramp blend{0.0, 0.0, 1.0, 0.0, 1.0};
+  double entry_unit = 0.0;
+  std::vector<double> run_start;  // y0 of the running motion (Eq. 3 scaling)
+  // Goal filter, critically damped (C1: the goal's rate is continuous, so a goal change steps
+  // neither the acceleration nor the jerk): with e0 = from - to and r0 the rate at t0,
+  // g(t) = to + (e0 + (e0 / T_g + r0) t) exp(-t / T_g), t from t0.
+  std::vector<double> goal_from;
   std::vector<double> goal_to;
+  std::vector<double> goal_rate0;
   double goal_t0 = 0.0;
+  double goal_tau = 0.0;
+  bool goal_changed = false;  // since start(): a seek then runs the path towards the new goal
   std::vector<double> hold_position;
+  // Eqs. (39)-(40) run with tau_s = max(settle_tau, sqrt(alpha_z beta_z |g_j - y_j| / A_j)),
+  // chosen at the switch: a motion that reaches the end of its path away from g (a late goal
+  // change) converges within the acceleration bound instead of at the model's stiffness.
+  double settle_tau_run = 0.0;
+
+  // The published offset (published - nominal), blended to zero by quintics: position and
+  // velocity over offset_duration, the acceleration mismatch over offset_accel_duration.
+  bool offset_active = false;
+  bool offset_frozen = false;  // held at (p0, 0, 0) while paused
+  double offset_t0 = 0.0;
+  double offset_duration = 0.0;
+  double offset_accel_duration = 0.0;
+  std::vector<double> offset_p0, offset_v0, offset_a0;
 
   // Integration.
   detail::OdeSolver solver;
@@ -112,7 +215,9 @@ struct Stepper::Impl {
   std::uint64_t tick = 0;
   double time = 0.0;
   double chord_length = 0.0;  // arc length of a standard DMP, accumulated per tick
-  std::vector<double> phi, dphi, derivative, goal_now, last_position, last_velocity;
+  std::vector<double> phi, dphi, derivative, goal_now, last_position, last_good;
+  // Scratch of the commands (published and nominal state at the command's time).
+  std::vector<double> pub_p, pub_v, pub_a, nom_p, nom_v, nom_a, off_v;
 
   Impl(Primitive p, const StepperOptions& o);
 
@@ -126,16 +231,23 @@ struct Stepper::Impl {
     }
   }
 
-  void goal_at(double t, double* g) const noexcept {
-    const double tc = options.goal_time_constant;
-    const double decay = tc > 0.0 ? std::exp(-std::max(0.0, t - goal_t0) / tc) : 0.0;
-    for (int j = 0; j < dofs; ++j) g[j] = goal_to[j] + (goal_from[j] - goal_to[j]) * decay;
+  void goal_at(double t, double* g, double* rate = nullptr) const noexcept {
+    const double elapsed = std::max(0.0, t - goal_t0);
+    const double T = goal_tau;
+    const double decay = T > 0.0 ? std::exp(-elapsed / T) : 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const double e0 = goal_from[j] - goal_to[j];
+      const double slope = T > 0.0 ? e0 / T + goal_rate0[j] : 0.0;
+      g[j] = goal_to[j] + (e0 + slope * elapsed) * decay;
+      if (rate != nullptr) {
+        rate[j] = T > 0.0 ? (goal_rate0[j] - slope * elapsed / T) * decay : 0.0;
+      }
+    }
   }
 
   // Eq. (25) with the floor, its phase derivative, and the fitted Eq. (27).
   double executed_speed_at(const BasisSpan& span, double x, double* derivative_x) noexcept {
-    const double fitted =
-        speed_reference * (1.0 + Basis::dot(span, phi.data(), speed_weights));
+    const double fitted = speed_reference * (1.0 + Basis::dot(span, phi.data(), speed_weights));
     const double fitted_slope =
         derivative_x != nullptr ? speed_reference * Basis::dot(span, dphi.data(), speed_weights)
                                 : 0.0;
@@ -145,8 +257,12 @@ struct Stepper::Impl {
     return e.speed;
   }
 
+  double forcing_scale(int j, const double* g) const noexcept {
+    return offset_scaling ? g[j] - run_start[j] : 1.0;
+  }
+
   // The right-hand side of Eqs. (35)-(37) (AL-DMP), (1)-(2),(5) (DMP) or (39)-(40) (settle).
-  // Also returns the common time factor (sdot / L, 1 / tau) and its time derivative.
+  // Also returns the common time factor (sdot / L, k / tau) and its time derivative.
   void rhs(double t, const double* y, double* ydot, double* factor_out,
            double* factor_rate_out, bool with_rate) noexcept {
     const double* position = y;
@@ -154,7 +270,7 @@ struct Stepper::Impl {
     const double x = y[2 * dofs];
     double* position_rate = ydot;
     double* z_rate = ydot + dofs;
-    if (mode == Mode::kIdle) {
+    if (motion == Motion::kIdle) {
       for (int i = 0; i < 2 * dofs + 1; ++i) ydot[i] = 0.0;
       if (factor_out) *factor_out = 0.0;
       if (factor_rate_out) *factor_rate_out = 0.0;
@@ -169,9 +285,9 @@ struct Stepper::Impl {
     double factor_rate = 0.0;
     bool forcing = true;
     BasisSpan span{};
-    if (mode == Mode::kSettle) {
-      factor = k / settle_tau;
-      factor_rate = k_rate / settle_tau;
+    if (dynamics == Dynamics::kSettle) {
+      factor = k / settle_tau_run;
+      factor_rate = k_rate / settle_tau_run;
       forcing = false;
       ydot[2 * dofs] = 0.0;
     } else if (arc_length_model) {
@@ -181,32 +297,29 @@ struct Stepper::Impl {
       double b = 1.0;
       double b_rate = 0.0;
       blend.evaluate(t, b, b_rate);
-      const double executed = (1.0 - b) * entry_speed + b * k * speed;
-      factor = executed / length;                      // sdot / L in Eqs. (35)-(37)
-      ydot[2 * dofs] = -factor * alpha_x * x;          // Eq. (37)
+      const double unit = (1.0 - b) * entry_unit + b * speed;  // executed sdot at k = 1
+      factor = k * unit / length;                              // sdot / L in Eqs. (35)-(37)
+      ydot[2 * dofs] = -factor * alpha_x * x;                  // Eq. (37)
       if (with_rate) {
-        double own_rate = 0.0;                         // d(k sdot(x))/dt
+        double speed_rate = 0.0;  // d sdot(x) / dt
         if (options.acceleration == AccelerationSource::kChainRule) {
-          own_rate = k_rate * speed + k * speed_slope * ydot[2 * dofs];
+          speed_rate = speed_slope * ydot[2 * dofs];
         } else {
-          own_rate = k_rate * speed +
-                     k * k * accel_reference * Basis::dot(span, phi.data(), accel_weights);
+          speed_rate = k * accel_reference * Basis::dot(span, phi.data(), accel_weights);
         }
-        const double sddot = b_rate * (k * speed - entry_speed) + b * own_rate;
+        const double sddot = k_rate * unit + k * (b_rate * (speed - entry_unit) + b * speed_rate);
         factor_rate = sddot / length;
       }
     } else {
       span = primitive.basis().evaluate(x, phi.data());
-      factor = k / duration;                           // 1 / tau in Eqs. (1), (2), (5)
+      factor = k / duration;  // 1 / tau in Eqs. (1), (2), (5)
       factor_rate = k_rate / duration;
-      ydot[2 * dofs] = -factor * alpha_x * x;          // Eq. (5)
+      ydot[2 * dofs] = -factor * alpha_x * x;  // Eq. (5)
     }
-    const bool offset_scaling = primitive.data().scaling == ForcingScaling::kGoalOffset;
     for (int j = 0; j < dofs; ++j) {
       double f = 0.0;
       if (forcing) {
-        f = Basis::dot(span, phi.data(), weights.data() + j * basis_count);  // Eq. (3)
-        if (offset_scaling) f *= g[j] - run_start[j];
+        f = Basis::dot(span, phi.data(), weights.data() + j * basis_count) * forcing_scale(j, g);
       }
       // Eq. (35) / (1): L zdot = sdot (alpha_z (beta_z (g - y) - z) + F)
       z_rate[j] = factor * (alpha_z * (beta_z * (g[j] - position[j]) - z[j]) + f);
@@ -220,41 +333,164 @@ struct Stepper::Impl {
     static_cast<Impl*>(self)->rhs(t, y, ydot, nullptr, nullptr, false);
   }
 
-  // Arc length of the AL-DMP from the phase (Eq. 12).
-  double arc_length_of(double x) const noexcept { return -length * std::log(x) / alpha_x; }
-
-  // Path tangent y'(s) at the arc length s, scaled like Eq. (3) for the running motion.
-  void tangent_at(double s, double* out) const noexcept {
-    const double u = std::clamp(s / length, 0.0, 1.0) * (tangent_samples - 1);
-    const int i = std::min(static_cast<int>(u), tangent_samples - 2);
-    const double w = u - i;
-    for (int j = 0; j < dofs; ++j) {
-      out[j] = (1 - w) * tangent_table[i * dofs + j] + w * tangent_table[(i + 1) * dofs + j];
+  // Nominal position, velocity and acceleration (Eq. 38) at the current time and state.
+  double nominal_now(double* p, double* v, double* a) noexcept {
+    if (motion == Motion::kIdle) {
+      for (int j = 0; j < dofs; ++j) {
+        p[j] = hold_position[j];
+        v[j] = 0.0;
+        a[j] = 0.0;
+      }
+      return 0.0;
     }
-    scale_like_forcing(out);
+    const double* y = solver.state();
+    double factor = 0.0;
+    double factor_rate = 0.0;
+    rhs(time, y, derivative.data(), &factor, &factor_rate, true);
+    for (int j = 0; j < dofs; ++j) {
+      p[j] = y[j];
+      v[j] = derivative[j];
+      // Eq. (38): yddot = (sdot zdot + sddot z) / L, i.e. factor zdot + factor' z.
+      a[j] = factor * derivative[dofs + j] + factor_rate * y[dofs + j];
+    }
+    return factor;
   }
 
-  void scale_like_forcing(double* vector) const noexcept {
-    if (primitive.data().scaling != ForcingScaling::kGoalOffset) return;
-    const PrimitiveData& d = primitive.data();
-    for (int j = 0; j < dofs; ++j) {
-      vector[j] *= (goal_to[j] - run_start[j]) / (d.goal[j] - d.start[j]);
+  bool offset_moving(double t) const noexcept {
+    return offset_active && !offset_frozen &&
+           t < offset_t0 + std::max(offset_duration, offset_accel_duration) - 1e-12;
+  }
+
+  void offset_at(double t, int j, double& p, double& v, double& a) const noexcept {
+    p = v = a = 0.0;
+    if (!offset_active) return;
+    if (offset_frozen) {
+      p = offset_p0[j];
+      return;
+    }
+    const double elapsed = t - offset_t0;
+    if (offset_duration > 0.0 && elapsed < offset_duration) {
+      const double T = offset_duration;
+      const double u = std::max(0.0, elapsed / T);
+      double h0, dh0, ddh0, h1, dh1, ddh1;
+      quintic_position(u, h0, dh0, ddh0);
+      quintic_velocity(u, h1, dh1, ddh1);
+      p += offset_p0[j] * h0 + offset_v0[j] * T * h1;
+      v += offset_p0[j] * dh0 / T + offset_v0[j] * dh1;
+      a += offset_p0[j] * ddh0 / (T * T) + offset_v0[j] * ddh1 / T;
+    }
+    if (offset_accel_duration > 0.0 && elapsed < offset_accel_duration) {
+      const double T = offset_accel_duration;
+      const double u = std::max(0.0, elapsed / T);
+      double h2, dh2, ddh2;
+      quintic_acceleration(u, h2, dh2, ddh2);
+      p += offset_a0[j] * T * T * h2;
+      v += offset_a0[j] * T * dh2;
+      a += offset_a0[j] * ddh2;
     }
   }
 
-  // The executed sdot / L (AL-DMP path) or 1 / tau, at the current state, with k = 1.
-  double unit_factor(double x) noexcept {
-    if (mode == Mode::kSettle) return 1.0 / settle_tau;
-    if (!arc_length_model) return 1.0 / duration;
-    const BasisSpan span = primitive.basis().evaluate(x, phi.data());
-    return executed_speed_at(span, x, nullptr) / length;
+  // Published = nominal + offset, at the current time.
+  void published_now(double* p, double* v, double* a) noexcept {
+    nominal_now(p, v, a);
+    for (int j = 0; j < dofs; ++j) {
+      double op, ov, oa;
+      offset_at(time, j, op, ov, oa);
+      p[j] += op;
+      v[j] += ov;
+      a[j] += oa;
+    }
   }
 
-  void start_ramp(double k1, double duration_s) noexcept {
+  // Starts a new offset so that the published state at the current time is (p, v, a): the
+  // offset is (p, v, a) - nominal. Its blend time keeps the added acceleration within the
+  // bound A_j (5.77 |dp| / T^2 + 3.95 |dv| / T <= A_j) and the added velocity of the position
+  // part within V_j (1.875 |dp| / T <= V_j); the acceleration mismatch decays over
+  // min(acceleration_blend_time, T). Frozen: (p0, 0, 0), held until unfreeze_offset().
+  void set_offset(const double* p, const double* v, const double* a, bool frozen) noexcept {
+    nominal_now(nom_p.data(), nom_v.data(), nom_a.data());
+    double blend_time = options.blend_min_time;
+    bool any = false;
+    for (int j = 0; j < dofs; ++j) {
+      offset_p0[j] = p[j] - nom_p[j];
+      offset_v0[j] = frozen ? 0.0 : v[j] - nom_v[j];
+      offset_a0[j] = frozen ? 0.0 : a[j] - nom_a[j];
+      const double dp = std::abs(offset_p0[j]);
+      const double dv = std::abs(offset_v0[j]);
+      const double bound = acceleration_bound[j];
+      const double by_acceleration =
+          (kPeakH1Acceleration * dv +
+           std::sqrt(kPeakH1Acceleration * kPeakH1Acceleration * dv * dv +
+                     4.0 * bound * kPeakH0Acceleration * dp)) /
+          (2.0 * bound);
+      const double by_velocity = kPeakH0Velocity * dp / velocity_bound[j];
+      blend_time = std::max({blend_time, by_acceleration, by_velocity});
+      any = any || dp > 0.0 || dv > 0.0 || offset_a0[j] != 0.0;
+    }
+    offset_active = any;
+    offset_frozen = frozen && any;
+    offset_t0 = time;
+    offset_duration = round_up(blend_time, period());
+    offset_accel_duration =
+        round_up(std::min(options.acceleration_blend_time, offset_duration), period());
+  }
+
+  void unfreeze_offset() noexcept {
+    if (!offset_active || !offset_frozen) return;
+    published_now(pub_p.data(), pub_v.data(), pub_a.data());
+    set_offset(pub_p.data(), pub_v.data(), pub_a.data(), false);
+  }
+
+  // Velocity of the nominal motion at speed scale 1 at the current state (for shaping ramps).
+  double unit_speed_ratio() noexcept {
+    const double* y = solver.state();
+    double unit = 0.0;
+    if (dynamics == Dynamics::kSettle) {
+      unit = 1.0 / settle_tau_run;
+    } else if (arc_length_model) {
+      const double x = y[2 * dofs];
+      const BasisSpan span = primitive.basis().evaluate(x, phi.data());
+      unit = executed_speed_at(span, x, nullptr) / length;
+    } else {
+      unit = 1.0 / duration;
+    }
+    double ratio = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      ratio = std::max(ratio, std::abs(unit * y[dofs + j]) / acceleration_bound[j]);
+    }
+    return ratio;
+  }
+
+  bool moving_state() const noexcept {
+    return motion == Motion::kStarting || motion == Motion::kRunning ||
+           motion == Motion::kResuming || motion == Motion::kSettling ||
+           motion == Motion::kFinished;
+  }
+
+  double state_speed_target() const noexcept { return moving_state() ? speed_target : 0.0; }
+
+  // Re-plans the speed scale from its current value and slope to min(state target, cap): C1,
+  // over max(base, 1.5 |dk| max_j |v_unit_j| / A_j) so that the k' ydot / k term of the
+  // acceleration stays within A; shortened (never below two periods) where the cubic would
+  // overshoot its target. Never steps k except below a lowered cap (set_speed_cap).
+  void replan_speed(double base) noexcept {
     double k = 0.0;
     double slope = 0.0;
-    ramp.evaluate(time, k, slope);
-    ramp = Ramp{time, duration_s, k, slope, k1};
+    speed_scale_at(time, k, slope);
+    const double target = std::min(state_speed_target(), speed_cap);
+    const double change = std::abs(target - k);
+    if (change == 0.0 && slope == 0.0) {
+      ramp = Ramp{time, 0.0, target, 0.0, target};
+      return;
+    }
+    // 1.25: the unit velocity changes along the ramp.
+    const double shaping = 1.5 * change * 1.25 * std::max(unit_speed_ratio(), 0.0);
+    double T = round_up(std::max(base, shaping), period());
+    if (slope * (target - k) > 0.0 && slope * T > 3.0 * change) {
+      T = std::max(2.0 * period(), std::floor(3.0 * change / std::abs(slope) / period()) * period());
+    }
+    if (T <= 0.0) T = period();
+    ramp = Ramp{time, T, k, slope, target};
   }
 
   bool all_finite(const double* values, int count) const noexcept {
@@ -265,46 +501,165 @@ struct Stepper::Impl {
   }
 
   void enter_hold(const double* position) noexcept {
-    mode = Mode::kIdle;
-    paused = stopping = finished = seek_pending = false;
+    motion = Motion::kIdle;
+    dynamics = Dynamics::kPath;
+    offset_active = offset_frozen = false;
     ramp = Ramp{time, 0.0, 0.0, 0.0, 0.0};
+    blend = Ramp{time, 0.0, 1.0, 0.0, 1.0};
+    entry_unit = 0.0;
     for (int j = 0; j < dofs; ++j) {
       hold_position[j] = position[j];
       last_position[j] = position[j];
-      last_velocity[j] = 0.0;
     }
   }
 
-  // Performs a pending seek once the speed scale is 0 (nothing moves): the phase jumps, z takes
-  // the path direction there (the velocity is 0 whatever z is), and the speed ramps back up.
-  void apply_pending_seek() noexcept {
-    if (!seek_pending || !ramp.done(time) || ramp.k1 != 0.0) return;
-    double* y = solver.state();
-    if (arc_length_model) {
-      mode = Mode::kPath;
-      tangent_at(arc_length_of(seek_target), y + dofs);  // z = L y'(s)
-      for (int j = 0; j < dofs; ++j) y[dofs + j] *= length;
+  // Arc length of the AL-DMP from the phase (Eq. 12).
+  double arc_length_of(double x) const noexcept { return -length * std::log(x) / alpha_x; }
+  double u_of(double x) const noexcept { return -std::log(x) / alpha_x; }
+
+  // The path of the running motion at u (its start, its target goal): the reference table
+  // (cubic Hermite in u) moved by the linearity of Eqs. (9)-(10) in y0 and g:
+  //   y - g = c (y_ref - g_ref) + [exp(A u) (D, 0)]_0,  z = c z_ref + [exp(A u) (D, 0)]_1,
+  // D = (y0 - g) - c (y0_ref - g_ref), c = (g - y0) / (g_ref - y0_ref) for goal-offset scaling
+  // (also the scale of z0, as in start()) and 1 for fixed scaling.
+  void reference_at(double u, double* y_out, double* z_out) const noexcept {
+    const PrimitiveData& d = primitive.data();
+    const double u_table = std::min(u, table_end);
+    const double rest = u - u_table;
+    const double position = u_table / table_step;
+    const int i = std::clamp(static_cast<int>(position), 0, table_samples - 2);
+    const double w = std::clamp(position - i, 0.0, 1.0);
+    const double h = table_step;
+    const double w2 = w * w;
+    const double w3 = w2 * w;
+    const double h00 = 2 * w3 - 3 * w2 + 1;
+    const double h10 = w3 - 2 * w2 + w;
+    const double h01 = 3 * w2 - 2 * w3;
+    const double h11 = w3 - w2;
+    const Flow tail = attractor_flow(alpha_z, beta_z, rest);
+    const Flow flow = attractor_flow(alpha_z, beta_z, u);
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t a = static_cast<std::size_t>(i) * dofs + j;
+      const std::size_t b = a + dofs;
+      double y = h00 * table_y[a] + h10 * h * table_z[a] + h01 * table_y[b] + h11 * h * table_z[b];
+      double z = h00 * table_z[a] + h10 * h * table_dz[a] + h01 * table_z[b] + h11 * h * table_dz[b];
+      if (rest > 0.0) {  // beyond the table (a standard DMP's late phase): F ~ 0 there
+        const double e = y - d.goal[j];
+        y = d.goal[j] + tail.m00 * e + tail.m01 * z;
+        z = tail.m10 * e + tail.m11 * z;
+      }
+      const double c =
+          offset_scaling ? (goal_to[j] - run_start[j]) / (d.goal[j] - d.start[j]) : 1.0;
+      const double D = (run_start[j] - goal_to[j]) - c * (d.start[j] - d.goal[j]);
+      y_out[j] = goal_to[j] + c * (y - d.goal[j]) + flow.m00 * D;
+      z_out[j] = c * z + flow.m10 * D;
     }
-    y[2 * dofs] = seek_target;
-    seek_pending = false;
-    finished = false;
-    if (resume_after_seek) {
-      paused = false;
-      start_ramp(speed_target, options.speed_ramp_time);
-    }
-    dirty = true;
   }
 
-  MotionState state() const noexcept {
-    if (mode == Mode::kIdle) return MotionState::kIdle;
-    if (paused && ramp.done(time)) return MotionState::kPaused;
-    if (mode == Mode::kSettle) return finished ? MotionState::kFinished : MotionState::kSettling;
-    if (!arc_length_model && solver.state()[2 * dofs] < end_phase) {
-      return finished ? MotionState::kFinished : MotionState::kSettling;
-    }
-    return MotionState::kRunning;
+  bool beyond_path() const noexcept {
+    if (arc_length_model) return dynamics == Dynamics::kSettle;
+    return solver.state()[2 * dofs] < end_phase;
   }
+
+  MotionState public_state() const noexcept {
+    switch (motion) {
+      case Motion::kIdle: return MotionState::kIdle;
+      case Motion::kStarting:
+      case Motion::kRunning: return MotionState::kRunning;
+      case Motion::kPausing:
+      case Motion::kResuming:
+        return beyond_path() ? MotionState::kSettling : MotionState::kRunning;
+      case Motion::kPaused: return MotionState::kPaused;
+      case Motion::kStopping: return MotionState::kStopping;
+      case Motion::kSettling: return MotionState::kSettling;
+      case Motion::kFinished: return MotionState::kFinished;
+    }
+    return MotionState::kIdle;
+  }
+
+  void build_reference_table();
 };
+
+void Stepper::Impl::build_reference_table() {
+  const PrimitiveData& d = primitive.data();
+  // u in [0, 1] on the path of an AL-DMP; a standard DMP's phase goes on: to x = 1e-3.
+  table_end = arc_length_model ? 1.0 : std::max(1.0, std::log(1e3) / alpha_x);
+  table_samples = arc_length_model ? 1025 : 2049;
+  table_step = table_end / (table_samples - 1);
+  const std::size_t size = static_cast<std::size_t>(table_samples) * dofs;
+  table_y.assign(size, 0.0);
+  table_z.assign(size, 0.0);
+  table_dz.assign(size, 0.0);
+  std::vector<double> state(2 * dofs + 1), k1(2 * dofs + 1), k2(2 * dofs + 1), k3(2 * dofs + 1),
+      k4(2 * dofs + 1), trial(2 * dofs + 1);
+  // d/du of (y, z, x) for the primitive's own start and goal (Eqs. 9-11 / 1-2, 5 over u).
+  const auto rate = [&](const std::vector<double>& s, std::vector<double>& out) {
+    const double x = s[2 * dofs];
+    const BasisSpan span = primitive.basis().evaluate(x, phi.data());
+    for (int j = 0; j < dofs; ++j) {
+      double f = Basis::dot(span, phi.data(), weights.data() + j * basis_count);
+      if (offset_scaling) f *= d.goal[j] - d.start[j];
+      out[dofs + j] = alpha_z * (beta_z * (d.goal[j] - s[j]) - s[dofs + j]) + f;
+      out[j] = s[dofs + j];
+    }
+    out[2 * dofs] = -alpha_x * x;
+  };
+  for (int j = 0; j < dofs; ++j) {
+    state[j] = d.start[j];
+    state[dofs + j] = arc_length_model ? length * d.start_tangent[j] : 0.0;  // Eq. (32)
+  }
+  state[2 * dofs] = 1.0;
+  const int substeps = 4;
+  const double h = table_step / substeps;
+  const int n = 2 * dofs + 1;
+  for (int i = 0; i < table_samples; ++i) {
+    rate(state, k1);
+    for (int j = 0; j < dofs; ++j) {
+      table_y[static_cast<std::size_t>(i) * dofs + j] = state[j];
+      table_z[static_cast<std::size_t>(i) * dofs + j] = state[dofs + j];
+      table_dz[static_cast<std::size_t>(i) * dofs + j] = k1[dofs + j];
+    }
+    if (i + 1 == table_samples) break;
+    for (int step = 0; step < substeps; ++step) {  // classical Runge-Kutta
+      rate(state, k1);
+      for (int m = 0; m < n; ++m) trial[m] = state[m] + 0.5 * h * k1[m];
+      rate(trial, k2);
+      for (int m = 0; m < n; ++m) trial[m] = state[m] + 0.5 * h * k2[m];
+      rate(trial, k3);
+      for (int m = 0; m < n; ++m) trial[m] = state[m] + h * k3[m];
+      rate(trial, k4);
+      for (int m = 0; m < n; ++m) state[m] += h / 6.0 * (k1[m] + 2 * k2[m] + 2 * k3[m] + k4[m]);
+    }
+  }
+  // Own peaks at speed scale 1: AL-DMP ydot = y' sdot, yddot = y'' sdot^2 + y' sddot
+  // (Eqs. 28-29) with the executed speed and sddot = dsdot/dx xdot; DMP ydot = z / tau,
+  // yddot = (dz/du) / tau^2.
+  peak_velocity = Eigen::VectorXd::Zero(dofs);
+  peak_acceleration = Eigen::VectorXd::Zero(dofs);
+  for (int i = 0; i < table_samples; ++i) {
+    const double u = i * table_step;
+    const double x = std::exp(-alpha_x * u);
+    double velocity_factor = 1.0 / duration;
+    double acceleration_factor = 1.0 / (duration * duration);
+    double tangent_rate = 0.0;
+    if (arc_length_model) {
+      const BasisSpan span = primitive.basis().evaluate(x, phi.data(), dphi.data());
+      double slope_x = 0.0;
+      const double sdot = executed_speed_at(span, x, &slope_x);
+      const double sddot = slope_x * (-sdot * alpha_x * x / length);
+      velocity_factor = sdot / length;
+      acceleration_factor = sdot * sdot / (length * length);
+      tangent_rate = sddot / length;
+    }
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t a = static_cast<std::size_t>(i) * dofs + j;
+      peak_velocity[j] = std::max(peak_velocity[j], std::abs(velocity_factor * table_z[a]));
+      peak_acceleration[j] = std::max(
+          peak_acceleration[j],
+          std::abs(acceleration_factor * table_dz[a] + tangent_rate * table_z[a]));
+    }
+  }
+}
 
 Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
     : primitive(std::move(p)),
@@ -312,6 +667,7 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
       dofs(primitive.dofs()),
       basis_count(primitive.basis_count()),
       arc_length_model(primitive.kind() == Kind::kAlDmp),
+      offset_scaling(primitive.data().scaling == ForcingScaling::kGoalOffset),
       solver(2 * primitive.dofs() + 1, &Impl::rhs_callback, this, o.integrator, o.period,
              o.erk_order, o.cvode_relative_tolerance, o.cvode_absolute_tolerance) {
   const PrimitiveData& d = primitive.data();
@@ -328,32 +684,56 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   // Beyond the path: Eqs. (39)-(40) with tau = L / v_ref (= T by default, = L as in the
   // paper when v_ref = 1).
   settle_tau = arc_length_model ? length / speed_reference : duration;
+  settle_tau_run = settle_tau;
   weights.resize(static_cast<std::size_t>(dofs) * basis_count);
   for (int j = 0; j < dofs; ++j) {
     for (int i = 0; i < basis_count; ++i) weights[j * basis_count + i] = d.weights(j, i);
   }
   speed_weights = d.speed_weights.data();
   accel_weights = d.accel_weights.data();
-  if (arc_length_model) {
-    // 257 samples: the tangent is smooth on the scale L / N; linear interpolation between them
-    // is accurate to ~1e-5 for N <= 100, and a daemon with 100 primitives starts quickly.
-    const PathSamples path = evaluate_path(primitive, 257);
-    tangent_samples = static_cast<int>(path.arc_length.size());
-    tangent_table.resize(static_cast<std::size_t>(tangent_samples) * dofs);
-    for (int i = 0; i < tangent_samples; ++i) {
-      for (int j = 0; j < dofs; ++j) tangent_table[i * dofs + j] = path.tangent(i, j);
-    }
-  }
+  metric.assign(dofs, 1.0);
+  if (arc_length_model) metric.assign(d.metric.data(), d.metric.data() + dofs);
   phi.assign(basis_count, 0.0);
   dphi.assign(basis_count, 0.0);
   derivative.assign(2 * dofs + 1, 0.0);
+  last_good.assign(2 * dofs + 1, 0.0);
   goal_now.assign(dofs, 0.0);
   run_start.assign(d.start.data(), d.start.data() + dofs);
   goal_from.assign(d.goal.data(), d.goal.data() + dofs);
   goal_to = goal_from;
+  goal_rate0.assign(dofs, 0.0);
   hold_position = run_start;
   last_position = run_start;
-  last_velocity.assign(dofs, 0.0);
+  for (auto* v : {&offset_p0, &offset_v0, &offset_a0, &pub_p, &pub_v, &pub_a, &nom_p, &nom_v,
+                  &nom_a, &off_v}) {
+    v->assign(dofs, 0.0);
+  }
+  build_reference_table();
+  const auto bound_of = [&](const Eigen::VectorXd& given, const Eigen::VectorXd& peak,
+                            const char* name) {
+    Eigen::VectorXd bound = given.size() == 0 ? peak : given;
+    if (bound.size() != dofs) {
+      throw Error(std::string("stepper: ") + name + " needs " + std::to_string(dofs) +
+                  " values, got " + std::to_string(given.size()));
+    }
+    for (int j = 0; j < dofs; ++j) {
+      if (!(bound[j] > 0.0) || !std::isfinite(bound[j])) {
+        if (given.size() != 0) {
+          throw Error(std::string("stepper: ") + name + "[" + std::to_string(j) +
+                      "] must be positive and finite, got " + std::to_string(bound[j]));
+        }
+      }
+    }
+    const double largest = std::isfinite(bound.maxCoeff()) && bound.maxCoeff() > 0.0
+                               ? bound.maxCoeff()
+                               : 1.0;
+    for (int j = 0; j < dofs; ++j) {
+      if (!(bound[j] >= 1e-3 * largest) || !std::isfinite(bound[j])) bound[j] = 1e-3 * largest;
+    }
+    return bound;
+  };
+  velocity_bound = bound_of(o.velocity_bound, peak_velocity, "velocity_bound");
+  acceleration_bound = bound_of(o.acceleration_bound, peak_acceleration, "acceleration_bound");
 }
 
 Stepper::Stepper(Primitive primitive, StepperOptions options) {
@@ -361,9 +741,10 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
     throw Error("stepper: period must be positive, got " + std::to_string(options.period));
   }
   for (double value : {options.start_ramp_time, options.speed_ramp_time,
-                       options.goal_time_constant}) {
+                       options.goal_time_constant, options.blend_min_time,
+                       options.acceleration_blend_time}) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
-      throw Error("stepper: ramp times and the goal time constant must be >= 0 and finite");
+      throw Error("stepper: ramp, blend and goal times must be >= 0 and finite");
     }
   }
   if (options.erk_order < 2 || options.erk_order > 8) {
@@ -372,7 +753,7 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
   impl_ = std::make_unique<Impl>(std::move(primitive), options);
   // Warm up: the first evolve of ERKStep allocates, so run one step here, then go idle.
   Impl& s = *impl_;
-  s.mode = Mode::kPath;
+  s.motion = Motion::kRunning;
   double* y = s.solver.state();
   for (int j = 0; j < s.dofs; ++j) {
     y[j] = s.run_start[j];
@@ -381,6 +762,8 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
   y[2 * s.dofs] = 1.0;
   s.solver.reset(0.0);
   s.solver.advance(s.period());
+  y[2 * s.dofs] = 1.0;
+  for (int j = 0; j < s.dofs; ++j) y[j] = s.run_start[j];
   s.solver.reset(0.0);
   s.enter_hold(s.run_start.data());
   s.dirty = true;
@@ -390,8 +773,17 @@ Stepper::~Stepper() = default;
 
 const Primitive& Stepper::primitive() const noexcept { return impl_->primitive; }
 const StepperOptions& Stepper::options() const noexcept { return impl_->options; }
-MotionState Stepper::state() const noexcept { return impl_->state(); }
+MotionState Stepper::state() const noexcept { return impl_->public_state(); }
 double Stepper::time() const noexcept { return impl_->time; }
+const Eigen::VectorXd& Stepper::peak_velocity() const noexcept { return impl_->peak_velocity; }
+const Eigen::VectorXd& Stepper::peak_acceleration() const noexcept {
+  return impl_->peak_acceleration;
+}
+const Eigen::VectorXd& Stepper::velocity_bound() const noexcept { return impl_->velocity_bound; }
+const Eigen::VectorXd& Stepper::acceleration_bound() const noexcept {
+  return impl_->acceleration_bound;
+}
+long Stepper::solver_errors() const noexcept { return impl_->solver.error_count(); }
 
 Setpoint Stepper::make_setpoint() const {
   Setpoint setpoint;
@@ -401,68 +793,112 @@ Setpoint Stepper::make_setpoint() const {
   return setpoint;
 }
 
-CommandResult Stepper::start(const double* position, const double* velocity,
-                             const double* goal) noexcept {
+CommandResult Stepper::start(const double* position, const double* velocity, const double* goal,
+                             const double* acceleration) noexcept {
   Impl& s = *impl_;
   const int d = s.dofs;
   if ((position && !s.all_finite(position, d)) || (velocity && !s.all_finite(velocity, d)) ||
-      (goal && !s.all_finite(goal, d))) {
+      (goal && !s.all_finite(goal, d)) || (acceleration && !s.all_finite(acceleration, d))) {
     return CommandResult::kNonFinite;
   }
   const PrimitiveData& data = s.primitive.data();
+  s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+  if (position) std::copy(position, position + d, s.pub_p.begin());
+  if (velocity) std::copy(velocity, velocity + d, s.pub_v.begin());
+  if (acceleration) std::copy(acceleration, acceleration + d, s.pub_a.begin());
   double* y = s.solver.state();
-  double speed = 0.0;  // |v| in the metric
   for (int j = 0; j < d; ++j) {
-    const double p = position ? position[j] : s.last_position[j];
-    const double v = velocity ? velocity[j] : s.last_velocity[j];
-    s.run_start[j] = p;
+    s.run_start[j] = s.pub_p[j];
     s.goal_to[j] = s.goal_from[j] = goal ? goal[j] : data.goal[j];
-    y[j] = p;
-    y[d + j] = v;  // temporarily the velocity
-    speed += (s.arc_length_model ? data.metric[j] : 1.0) * v * v;
+    y[j] = s.pub_p[j];
+    y[d + j] = 0.0;
   }
-  speed = std::sqrt(speed);
   y[2 * d] = 1.0;
   s.goal_t0 = s.time;
-  s.mode = Mode::kPath;
-  s.paused = s.stopping = s.finished = s.seek_pending = false;
+  s.goal_tau = 0.0;
+  s.goal_changed = false;
+  std::fill(s.goal_rate0.begin(), s.goal_rate0.end(), 0.0);
+  s.motion = Motion::kStarting;
+  s.dynamics = Dynamics::kPath;
+  s.offset_active = s.offset_frozen = false;
   s.blend = Ramp{s.time, 0.0, 1.0, 0.0, 1.0};
-  s.entry_speed = 0.0;
+  s.entry_unit = 0.0;
   s.chord_length = 0.0;
-  const double target = s.speed_target;
+  const double target = std::min(s.speed_target, s.speed_cap);
+  s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
   if (s.arc_length_model) {
-    if (speed > 0.0) {
-      // Keep the velocity: z along it with |z| = L (as on the path); the executed arc speed
-      // starts at |v| and blends into the primitive's own over the speed ramp time.
-      for (int j = 0; j < d; ++j) y[d + j] = s.length * y[d + j] / speed;
-      s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
-      s.blend = Ramp{s.time, s.options.speed_ramp_time, 0.0, 0.0, 1.0};
-      s.entry_speed = speed;
-    } else {
-      for (int j = 0; j < d; ++j) y[d + j] = s.length * data.start_tangent[j];  // Eq. (32)
-      s.scale_like_forcing(y + d);
-      s.ramp = Ramp{s.time, s.options.start_ramp_time, 0.0, 0.0, target};
+    // z = L y'(0) (Eq. 32), scaled like Eq. (3) for goal-offset scaling.
+    double along = 0.0;
+    double norm = 0.0;
+    for (int j = 0; j < d; ++j) {
+      const double c = s.offset_scaling
+                           ? (s.goal_to[j] - s.run_start[j]) / (data.goal[j] - data.start[j])
+                           : 1.0;
+      y[d + j] = s.length * data.start_tangent[j] * c;
+      const double tangent = y[d + j] / s.length;
+      along += s.metric[j] * s.pub_v[j] * tangent;
+      norm += s.metric[j] * tangent * tangent;
     }
-  } else {
-    // z = tau ydot / k keeps the velocity exactly; from rest ydot(0) = 0 without a ramp.
-    for (int j = 0; j < d; ++j) y[d + j] *= target > 0.0 ? s.duration / target : s.duration;
-    s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
+    // The entry arc speed: the velocity's component along the start tangent (>= 0), at most
+    // the speed at which the attractor's correction of a start away from the demonstrated
+    // one, |d2y/du2| <= alpha_z beta_z |D_j| (D as in reference_at), stays within A_j.
+    double entry = norm > 0.0 ? std::max(0.0, along / norm) : 0.0;
+    for (int j = 0; j < d; ++j) {
+      const double c = s.offset_scaling
+                           ? (s.goal_to[j] - s.run_start[j]) / (data.goal[j] - data.start[j])
+                           : 1.0;
+      const double D = std::abs((s.run_start[j] - s.goal_to[j]) - c * (data.start[j] - data.goal[j]));
+      if (D > 0.0) {
+        entry = std::min(entry, s.length * std::sqrt(s.acceleration_bound[j] / (s.alpha_z * s.beta_z * D)));
+      }
+    }
+    if (entry > 0.0 && target > 1e-6) {
+      s.entry_unit = entry / target;
+      double shaping = 0.0;
+      for (int j = 0; j < d; ++j) {
+        shaping = std::max(shaping, entry * std::abs(y[d + j] / s.length) / s.acceleration_bound[j]);
+      }
+      s.blend = Ramp{s.time,
+                     round_up(std::max(s.options.speed_ramp_time, 1.5 * shaping), s.period()), 0.0,
+                     0.0, 1.0};
+    } else {
+      // From rest over start_ramp_time, longer where k' ydot / k would exceed A (fast speed
+      // scales, or a path that does not start at rest).
+      const double shaping = 1.5 * target * s.unit_speed_ratio();
+      s.ramp = Ramp{s.time, round_up(std::max(s.options.start_ramp_time, shaping), s.period()),
+                    0.0, 0.0, target};
+    }
   }
   s.dirty = true;
+  // From a moving state, the rest of the published state (velocity across the tangent, a
+  // standard DMP's whole velocity, the acceleration) is an offset blended out. From rest the
+  // primitive starts as the model says (a standard DMP with its own initial acceleration,
+  // Eq. 1 at t = 0; rollouts and envelopes depend on it).
+  bool at_rest = true;
+  for (int j = 0; j < d; ++j) at_rest = at_rest && s.pub_v[j] == 0.0 && s.pub_a[j] == 0.0;
+  if (!at_rest) s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), false);
   return CommandResult::kAccepted;
 }
 
 CommandResult Stepper::set_goal(const double* goal) noexcept {
   Impl& s = *impl_;
   if (goal == nullptr || !s.all_finite(goal, s.dofs)) return CommandResult::kNonFinite;
-  if (s.mode == Mode::kIdle) return CommandResult::kNotApplicable;
-  s.goal_at(s.time, s.goal_now.data());
+  if (s.motion == Motion::kIdle) return CommandResult::kNotApplicable;
+  s.goal_at(s.time, s.goal_now.data(), s.off_v.data());
+  double shaping = 0.0;
   for (int j = 0; j < s.dofs; ++j) {
+    shaping = std::max(shaping, std::abs(goal[j] - s.goal_now[j]) / s.acceleration_bound[j]);
     s.goal_from[j] = s.goal_now[j];
     s.goal_to[j] = goal[j];
+    s.goal_rate0[j] = s.goal_tau > 0.0 ? s.off_v[j] : 0.0;
   }
   s.goal_t0 = s.time;
-  s.finished = false;
+  s.goal_changed = true;
+  // The filtered goal has |g''| = |dg| / T_g^2 at the change (from rest): T_g >= sqrt(|dg| / A).
+  s.goal_tau = s.options.goal_time_constant > 0.0
+                   ? std::max(s.options.goal_time_constant, std::sqrt(shaping))
+                   : 0.0;
+  if (s.motion == Motion::kFinished) s.motion = Motion::kSettling;
   s.dirty = true;
   return CommandResult::kAccepted;
 }
@@ -472,48 +908,42 @@ CommandResult Stepper::set_speed_scale(double scale) noexcept {
   if (!std::isfinite(scale)) return CommandResult::kNonFinite;
   if (scale < 0.0) return CommandResult::kOutOfRange;
   s.speed_target = scale;
-  if (s.mode != Mode::kIdle && !s.paused && !s.stopping) {
-    s.start_ramp(scale, s.options.speed_ramp_time);
-    s.dirty = true;
-  }
+  if (s.moving_state()) s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
 
 CommandResult Stepper::pause() noexcept {
   Impl& s = *impl_;
-  if (s.seek_pending && s.resume_after_seek) {  // a seek is ramping down: stay paused after it
-    s.resume_after_seek = false;
-    return CommandResult::kAccepted;
+  switch (s.motion) {
+    case Motion::kIdle:
+    case Motion::kStopping: return CommandResult::kNotApplicable;
+    case Motion::kPausing:
+    case Motion::kPaused: return CommandResult::kAccepted;  // idempotent
+    default: break;
   }
-  if (s.mode == Mode::kIdle || s.paused || s.stopping) return CommandResult::kNotApplicable;
-  s.paused = true;
-  s.start_ramp(0.0, s.options.speed_ramp_time);
-  s.dirty = true;
+  s.motion = Motion::kPausing;
+  s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
 
 CommandResult Stepper::resume() noexcept {
   Impl& s = *impl_;
-  if (s.seek_pending) {  // resume once the seek is done
-    if (s.resume_after_seek) return CommandResult::kNotApplicable;
-    s.resume_after_seek = true;
-    return CommandResult::kAccepted;
+  if (s.motion != Motion::kPausing && s.motion != Motion::kPaused) {
+    return CommandResult::kNotApplicable;
   }
-  if (s.mode == Mode::kIdle || !s.paused || s.stopping) return CommandResult::kNotApplicable;
-  s.paused = false;
-  s.start_ramp(s.speed_target, s.options.speed_ramp_time);
-  s.dirty = true;
+  s.motion = Motion::kResuming;
+  s.unfreeze_offset();
+  s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
 
 CommandResult Stepper::stop() noexcept {
   Impl& s = *impl_;
-  if (s.mode == Mode::kIdle || s.stopping) return CommandResult::kNotApplicable;
-  s.stopping = true;
-  s.paused = false;
-  s.seek_pending = false;
-  s.start_ramp(0.0, s.options.speed_ramp_time);
-  s.dirty = true;
+  if (s.motion == Motion::kIdle || s.motion == Motion::kStopping) {
+    return CommandResult::kAccepted;  // idempotent
+  }
+  s.motion = Motion::kStopping;
+  s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
 
@@ -522,17 +952,43 @@ CommandResult Stepper::seek_phase(double phase) noexcept {
   if (!std::isfinite(phase)) return CommandResult::kNonFinite;
   const double lowest = s.arc_length_model ? s.end_phase : 0.0;
   if (!(phase > lowest * (1.0 - 1e-12) && phase <= 1.0)) return CommandResult::kOutOfRange;
-  if (s.mode == Mode::kIdle || s.stopping) return CommandResult::kNotApplicable;
-  // A phase jump under way would make the forcing term jump (an acceleration step of order
-  // alpha_z beta_z sdot^2 / L^2 times the distance to the new part of the path). So: ramp the
-  // speed scale to 0, jump while frozen, and ramp back up unless the motion was paused.
-  s.seek_target = phase;
-  if (!s.seek_pending) s.resume_after_seek = !s.paused;
-  s.seek_pending = true;
-  s.paused = true;
-  s.start_ramp(0.0, s.options.speed_ramp_time);
+  if (s.motion == Motion::kIdle || s.motion == Motion::kStopping) {
+    return CommandResult::kNotApplicable;
+  }
+  const int d = s.dofs;
+  s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+  // The nominal joins the path towards the target goal: the goal filter is complete from now
+  // on (what it had left is part of the offset), else the attractor would pull towards g(t).
+  s.goal_from = s.goal_to;
+  std::fill(s.goal_rate0.begin(), s.goal_rate0.end(), 0.0);
+  if (s.goal_changed && !s.offset_scaling) {
+    // After a goal change the path is the demonstrated one towards the new goal (translated
+    // so that it ends there): the path from the old start would carry the attractor's
+    // correction of the start-goal difference, |d2y/du2| ~ alpha_z beta_z |D|, at the path's
+    // beginning (goal-offset scaling has D = 0 by construction).
+    const PrimitiveData& data = s.primitive.data();
+    for (int j = 0; j < d; ++j) s.run_start[j] = s.goal_to[j] - (data.goal[j] - data.start[j]);
+    s.goal_changed = false;
+  }
+  double* y = s.solver.state();
+  s.reference_at(s.u_of(phase), y, y + d);
+  y[2 * d] = phase;
+  s.dynamics = Dynamics::kPath;
   s.dirty = true;
-  s.apply_pending_seek();
+  if (s.motion == Motion::kSettling || s.motion == Motion::kFinished) {
+    s.motion = (s.arc_length_model || phase >= s.end_phase) ? Motion::kRunning : Motion::kSettling;
+  }
+  // A speed ramp under way (e.g. the 10 ms start ramp, made for the slow start of the path)
+  // is re-planned for the speed at the new phase, from k' = 0: its k' ydot / k term at the new
+  // phase would be another speed's (the acceleration this changes is in the offset below).
+  if (s.motion != Motion::kPaused && !s.ramp.done(s.time)) {
+    double k = 0.0;
+    double slope = 0.0;
+    s.speed_scale_at(s.time, k, slope);
+    s.ramp = Ramp{s.time, 0.0, k, 0.0, k};
+    s.replan_speed(s.options.speed_ramp_time);
+  }
+  s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), s.motion == Motion::kPaused);
   return CommandResult::kAccepted;
 }
 
@@ -551,35 +1007,24 @@ CommandResult Stepper::reset_state(const double* position, const double* velocit
       !s.all_finite(velocity, d)) {
     return CommandResult::kNonFinite;
   }
-  if (s.mode == Mode::kIdle) return CommandResult::kNotApplicable;
-  double* y = s.solver.state();
-  double factor = 0.0;  // ydot = factor z, as executed now (speed ramps and blend included)
-  s.rhs(s.time, y, s.derivative.data(), &factor, nullptr, false);
-  const double target = s.speed_target * s.unit_factor(y[2 * d]);
-  // Nearly stopped (a pause or a stop ramp): z = v / factor would amplify the measured
-  // velocity, noise included, by 1 / k when the speed ramps back up. Keep z, drop v.
-  const bool carries = factor > 0.05 * target;
-  double norm = 0.0;
+  if (s.motion == Motion::kIdle) return CommandResult::kNotApplicable;
+  s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+  double k = 0.0;
+  double slope = 0.0;
+  s.speed_scale_at(s.time, k, slope);
+  // Nearly stopped: the measured velocity is noise. Compared with the executed speed scale
+  // (and a floor), never with the commanded one (0 after a speed 0).
+  const double planned = std::max(k, std::min(s.ramp.k1, s.speed_cap));
+  const bool carries = k > std::max(kResetSpeedFloor, 0.05 * planned);
   for (int j = 0; j < d; ++j) {
-    y[j] = position[j];
-    s.last_position[j] = position[j];
+    s.pub_p[j] = position[j];
     if (carries) {
-      y[d + j] = velocity[j] / factor;
-      norm += (s.arc_length_model ? s.primitive.data().metric[j] : 1.0) * y[d + j] * y[d + j];
+      const double bound = s.peak_velocity[j] * std::max(1.0, k) + s.velocity_bound[j];
+      s.pub_v[j] = std::clamp(velocity[j], -bound, bound);
     }
   }
-  // On the path |z| = L (AL-DMP): more than twice that is a measurement, not a motion to follow.
-  const double bound = 2.0 * s.length;
-  const double shrink =
-      (carries && s.arc_length_model && s.mode == Mode::kPath && std::sqrt(norm) > bound)
-          ? bound / std::sqrt(norm)
-          : 1.0;
-  for (int j = 0; j < d; ++j) {
-    if (carries) y[d + j] *= shrink;
-    s.last_velocity[j] = carries ? factor * y[d + j] : 0.0;
-  }
-  s.finished = false;
-  s.dirty = true;
+  if (s.motion == Motion::kFinished) s.motion = Motion::kSettling;
+  s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), s.motion == Motion::kPaused);
   return CommandResult::kAccepted;
 }
 
@@ -594,10 +1039,37 @@ CommandResult Stepper::set_speed_cap(double cap) noexcept {
   Impl& s = *impl_;
   if (std::isnan(cap)) return CommandResult::kNonFinite;
   if (cap < 0.0) return CommandResult::kOutOfRange;
-  if (cap != s.speed_cap) {
+  if (cap == s.speed_cap) return CommandResult::kAccepted;
+  if (s.motion == Motion::kIdle || s.motion == Motion::kPaused) {
     s.speed_cap = cap;
-    s.dirty = true;
+    return CommandResult::kAccepted;
   }
+  double k = 0.0;
+  double slope = 0.0;
+  s.speed_scale_at(s.time, k, slope);
+  if (cap < k) {
+    // A limit demands it at once: k steps to the cap (the velocity steps by that ratio), and
+    // the acceleration step this causes is blended out (position, offset velocity kept).
+    s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+    for (int j = 0; j < s.dofs; ++j) {
+      double op, ov, oa;
+      s.offset_at(s.time, j, op, ov, oa);
+      s.off_v[j] = ov;
+    }
+    const bool frozen = s.offset_frozen;
+    s.speed_cap = cap;
+    s.ramp = Ramp{s.time, 0.0, cap, 0.0, cap};
+    s.replan_speed(s.options.speed_ramp_time);
+    s.nominal_now(s.nom_p.data(), s.nom_v.data(), s.nom_a.data());
+    for (int j = 0; j < s.dofs; ++j) s.pub_v[j] = s.nom_v[j] + s.off_v[j];
+    s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), frozen);
+    return CommandResult::kAccepted;
+  }
+  const double before = std::min(s.state_speed_target(), s.speed_cap);
+  s.speed_cap = cap;
+  const double after = std::min(s.state_speed_target(), s.speed_cap);
+  // Only a change of the executed target re-plans (no integrator re-initialization either).
+  if (after != before || s.ramp.k1 > cap) s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
 
@@ -610,26 +1082,29 @@ StepResult Stepper::step(Setpoint& out) noexcept {
   const std::uint64_t next_tick = s.tick + 1;
   const double next_time = static_cast<double>(next_tick) * s.period();  // not by adding h
   StepResult result = StepResult::kOk;
-  double factor = 0.0;
-  double factor_rate = 0.0;
   double* y = s.solver.state();
-  if (s.mode != Mode::kIdle) {
+  if (s.motion != Motion::kIdle) {
+    std::copy(y, y + 2 * d + 1, s.last_good.begin());
     if (s.dirty) {
       s.solver.reset(s.time);
       s.dirty = false;
     }
     const int flag = s.solver.advance(next_time);
     if (flag != 0 || !s.all_finite(y, 2 * d + 1)) {
+      // Hold the last good state (finite phase) and the last published position.
       result = flag != 0 ? StepResult::kSolverFailure : StepResult::kNonFinite;
-      s.time = next_time;
+      std::copy(s.last_good.begin(), s.last_good.end(), y);
       s.tick = next_tick;
+      s.time = next_time;
       s.enter_hold(s.last_position.data());
+      s.dirty = true;
     }
   }
   s.tick = next_tick;
   s.time = next_time;
 
-  if (s.mode == Mode::kIdle) {
+  double factor = 0.0;
+  if (s.motion == Motion::kIdle) {
     for (int j = 0; j < d; ++j) {
       out.position[j] = s.hold_position[j];
       out.velocity[j] = 0.0;
@@ -638,43 +1113,108 @@ StepResult Stepper::step(Setpoint& out) noexcept {
     out.phase = y[2 * d];
     out.arc_speed = 0.0;
     out.speed_scale = 0.0;
+    out.speed_scale_rate = 0.0;
   } else {
-    s.rhs(s.time, y, s.derivative.data(), &factor, &factor_rate, true);
+    std::copy(s.last_position.begin(), s.last_position.end(), s.pub_p.begin());  // last published
+    factor = s.nominal_now(s.nom_p.data(), s.nom_v.data(), s.nom_a.data());
+    if (s.offset_active && !s.offset_frozen && !s.offset_moving(s.time)) s.offset_active = false;
     double speed = 0.0;
     double chord = 0.0;
     for (int j = 0; j < d; ++j) {
-      const double velocity = s.derivative[j];
-      // Eq. (38): yddot = (sdot zdot + sddot z) / L, i.e. factor zdot + factor' z.
-      const double acceleration = factor * s.derivative[d + j] + factor_rate * y[d + j];
-      const double step_length = y[j] - s.last_position[j];
+      double op, ov, oa;
+      s.offset_at(s.time, j, op, ov, oa);
+      const double position = s.nom_p[j] + op;
+      const double velocity = s.nom_v[j] + ov;
+      const double step_length = position - s.last_position[j];
       chord += step_length * step_length;
-      const double m = s.arc_length_model ? s.primitive.data().metric[j] : 1.0;
-      speed += m * velocity * velocity;
-      out.position[j] = y[j];
+      speed += s.metric[j] * velocity * velocity;
+      out.position[j] = position;
       out.velocity[j] = velocity;
-      out.acceleration[j] = acceleration;
-      s.last_position[j] = y[j];
-      s.last_velocity[j] = velocity;
+      out.acceleration[j] = s.nom_a[j] + oa;
+      s.last_position[j] = position;
+    }
+    if (!s.all_finite(out.position.data(), d) || !s.all_finite(out.velocity.data(), d) ||
+        !s.all_finite(out.acceleration.data(), d) || !std::isfinite(speed) ||
+        !std::isfinite(chord)) {
+      // Finite state, non-finite setpoint (overflow in Eq. 38): hold as for a solver failure.
+      result = StepResult::kNonFinite;
+      std::copy(s.last_good.begin(), s.last_good.end(), y);
+      s.enter_hold(s.pub_p.data());
+      s.dirty = true;
+      for (int j = 0; j < d; ++j) {
+        out.position[j] = s.hold_position[j];
+        out.velocity[j] = 0.0;
+        out.acceleration[j] = 0.0;
+      }
+      out.phase = y[2 * d];
+      out.arc_speed = 0.0;
+      out.speed_scale = 0.0;
+      out.speed_scale_rate = 0.0;
+      out.time = s.time;
+      out.tick = s.tick;
+      out.state = s.public_state();
+      out.arc_length = s.chord_length;
+      return result;
     }
     s.chord_length += std::sqrt(chord);
     double k = 0.0;
     double slope = 0.0;
     s.speed_scale_at(s.time, k, slope);
     out.speed_scale = k;
+    out.speed_scale_rate = slope;
     out.phase = y[2 * d];
-    out.arc_speed =
-        (s.arc_length_model && s.mode == Mode::kPath) ? factor * s.length : std::sqrt(speed);
+    out.arc_speed = (s.arc_length_model && s.dynamics == Dynamics::kPath && !s.offset_active)
+                        ? factor * s.length
+                        : std::sqrt(speed);
 
-    // Transitions at the end of the tick.
-    if (s.stopping && s.ramp.done(s.time)) {
-      s.enter_hold(y);
-    } else if (s.arc_length_model && s.mode == Mode::kPath && y[2 * d] <= s.end_phase) {
-      // End of the demonstrated path: continue with Eqs. (39)-(40), z = tau ydot (Section
-      // IV-B), keeping the velocity continuous.
-      s.mode = Mode::kSettle;
-      for (int j = 0; j < d; ++j) y[d + j] = s.settle_tau * s.last_velocity[j];
+    // Automatic transitions at the end of the tick.
+    if (s.arc_length_model && s.dynamics == Dynamics::kPath && y[2 * d] <= s.end_phase) {
+      // End of the demonstrated path: Eqs. (39)-(40), z = tau ydot / k so that the velocity
+      // (k / tau) z is kept; the acceleration mismatch of the switch is blended out.
+      double stiffness = 0.0;
+      for (int j = 0; j < d; ++j) {
+        stiffness = std::max(stiffness, std::abs(s.goal_to[j] - y[j]) / s.acceleration_bound[j]);
+      }
+      s.settle_tau_run = std::max(s.settle_tau, std::sqrt(s.alpha_z * s.beta_z * stiffness));
+      for (int j = 0; j < d; ++j) {
+        s.pub_p[j] = out.position[j];
+        s.pub_v[j] = out.velocity[j];
+        s.pub_a[j] = out.acceleration[j];
+        y[d + j] = k > 1e-9 ? s.settle_tau_run * s.nom_v[j] / k : 0.0;
+      }
+      s.dynamics = Dynamics::kSettle;
       s.dirty = true;
-    } else if (s.mode == Mode::kSettle || (!s.arc_length_model && y[2 * d] < s.end_phase)) {
+      if (s.motion == Motion::kRunning) s.motion = Motion::kSettling;
+      s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), s.offset_frozen);
+    }
+    if (!s.arc_length_model && y[2 * d] < kPhaseFlush && y[2 * d] != 0.0) {
+      y[2 * d] = 0.0;  // no denormals: F(x) ~ x is 0 here
+      s.dirty = true;
+    }
+    const bool ramp_done = s.ramp.done(s.time);
+    switch (s.motion) {
+      case Motion::kStarting:
+        if (ramp_done && s.blend.done(s.time)) {
+          s.motion = s.beyond_path() ? Motion::kSettling : Motion::kRunning;
+        }
+        break;
+      case Motion::kResuming:
+        if (ramp_done) s.motion = s.beyond_path() ? Motion::kSettling : Motion::kRunning;
+        break;
+      case Motion::kRunning:
+        if (s.beyond_path()) s.motion = Motion::kSettling;
+        break;
+      case Motion::kPausing:
+        if (ramp_done && k == 0.0 && !s.offset_moving(s.time)) s.motion = Motion::kPaused;
+        break;
+      case Motion::kStopping:
+        if (ramp_done && k == 0.0 && !s.offset_moving(s.time)) {
+          s.enter_hold(s.last_position.data());
+        }
+        break;
+      default: break;
+    }
+    if (s.motion == Motion::kSettling && !s.offset_active) {
       // |y - g| and tau |ydot| against a fraction of L (in the metric) for an AL-DMP; of the
       // larger of |g - y0| and the distance travelled for a standard DMP (a closed motion has
       // g = y0).
@@ -682,24 +1222,25 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       double motion = 0.0;
       double span = 0.0;
       for (int j = 0; j < d; ++j) {
-        const double m = s.arc_length_model ? s.primitive.data().metric[j] : 1.0;
+        const double m = s.metric[j];
         offset += m * (y[j] - s.goal_to[j]) * (y[j] - s.goal_to[j]);
-        motion += m * s.last_velocity[j] * s.last_velocity[j];
+        motion += m * out.velocity[j] * out.velocity[j];
         span += (s.goal_to[j] - s.run_start[j]) * (s.goal_to[j] - s.run_start[j]);
       }
       const double reference =
           s.arc_length_model ? s.length : std::max({std::sqrt(span), s.chord_length, 1e-12});
       const double tau = s.arc_length_model ? s.settle_tau : s.duration;
-      s.finished = std::sqrt(offset) <= s.options.finish_tolerance * reference &&
-                   tau * std::sqrt(motion) <= s.options.finish_tolerance * reference;
+      if (std::sqrt(offset) <= s.options.finish_tolerance * reference &&
+          tau * std::sqrt(motion) <= s.options.finish_tolerance * reference) {
+        s.motion = Motion::kFinished;
+      }
     }
   }
-  s.apply_pending_seek();
   out.time = s.time;
   out.tick = s.tick;
-  out.state = s.state();
-  out.arc_length = (s.arc_length_model && s.mode != Mode::kIdle) ? s.arc_length_of(y[2 * d])
-                                                                  : s.chord_length;
+  out.state = s.public_state();
+  out.arc_length = (s.arc_length_model && s.motion != Motion::kIdle) ? s.arc_length_of(y[2 * d])
+                                                                      : s.chord_length;
   return result;
 }
 

@@ -1,6 +1,8 @@
 // aldmp inspect: validate a primitive file and summarize it.
 #include <iostream>
 
+#include "aldmp/envelope.hpp"
+#include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
@@ -12,7 +14,9 @@ const CommandSpec& inspect_command() {
     CommandSpec c;
     c.name = "inspect";
     c.synopsis = "PRIM.yaml";
-    c.summary = "Validate a primitive file and print a summary; exit 1 with the reason if invalid.";
+    c.summary =
+        "Validate a primitive file and its motion envelope, print a summary; exit 1 with the "
+        "reason if invalid or implausible.";
     c.min_positional = 1;
     c.max_positional = 1;
     return c;
@@ -23,6 +27,14 @@ const CommandSpec& inspect_command() {
 int run_inspect(const Arguments& args) {
   const std::string& input = args.positional().front();
   const Primitive primitive = load_primitive(input);
+  // Before printing anything: an implausible primitive is an error like an invalid file.
+  MotionEnvelope envelope;
+  try {
+    envelope = motion_envelope(primitive);
+  } catch (const Error& e) {
+    throw Error(input + ": " + e.what());
+  }
+  check_plausible(primitive, envelope, input);
   const PrimitiveData& d = primitive.data();
   std::string weight_norms;
   for (int j = 0; j < primitive.dofs(); ++j) {
@@ -49,6 +61,15 @@ int run_inspect(const Arguments& args) {
   std::cout << "start:     " << join_numbers(d.start) << "\n"
             << "goal:      " << join_numbers(d.goal) << "\n"
             << "|w| per dof: " << weight_norms << "\n";
+  // The envelope of its own rollout at speed scale 1 (src/envelope.cpp: the bounds it passed).
+  std::cout << "envelope:  rollout at speed 1, path completed at t = "
+            << short_number(envelope.duration) << " s\n";
+  for (int j = 0; j < primitive.dofs(); ++j) {
+    std::cout << "  dof " << j << ": position [" << short_number(envelope.position_min[j]) << ", "
+              << short_number(envelope.position_max[j]) << "], peak |v| "
+              << short_number(envelope.velocity_peak[j]) << " /s, peak |a| "
+              << short_number(envelope.acceleration_peak[j]) << " /s^2\n";
+  }
   return 0;
 }
 

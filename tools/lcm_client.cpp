@@ -148,7 +148,7 @@ const char* state_name(std::int8_t state) {
     case aldmp::lcmt_setpoint::PAUSED: return "paused";
     case aldmp::lcmt_setpoint::SETTLING: return "settling";
     case aldmp::lcmt_setpoint::FINISHED: return "finished";
-    case 5: return "stopping";
+    case aldmp::lcmt_setpoint::STOPPING: return "stopping";
     case aldmp::lcmt_setpoint::APPROACHING: return "approaching";
   }
   return "unknown";

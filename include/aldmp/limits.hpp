@@ -61,16 +61,18 @@ int position_violation(const Limits& limits, const double* values) noexcept;
 
 // The cap on the speed scale k for the next period, from the last setpoint, that keeps the
 // motion inside the velocity and acceleration limits by slowing it along its path. Along a
-// fixed path the velocity scales with k and the path-following acceleration with k^2, so with
-// the setpoint's k, velocity v and acceleration a:
-//   cap = min_j( k margin v_max_j / |v_j| , k sqrt(margin a_max_j / |a_j|) ),
-// and the cap rises no faster than the acceleration left over allows,
-//   k_next <= k + dt (margin a_max_j - |a_j|) / |v_j / k|,
-// so that k stays continuous when a limit stops binding (a rising k adds k' v / k to the
-// acceleration). Decelerating ramps of the stepper (pause, stop, a lower speed) are not
-// slowed: their k' is set by speed_ramp_time.
-// Returns `previous` when the setpoint carries no information (k = 0 or at rest), Inf when
-// nothing binds.
+// fixed path the velocity scales with k and the path-following acceleration with k^2,
+// a = k^2 a_1 + (k'/k) v, so with the setpoint's k, k' (speed_scale_rate), v and a:
+//   cap = min_j( k margin v_max_j / |v_j| , k sqrt(margin a_max_j / |a_j - (k'/k) v_j|) ).
+// The k' part is left out because a speed ramp's own acceleration is bounded by the Stepper
+// (its acceleration_bound), and counting it would hold a start ramp back far from every
+// limit. The cap also rises no faster than the acceleration left over allows (a rising k adds
+// k' v / k): k_next <= k + dt (margin a_max_j - |a_j|) k / |v_j|. (This holds a start ramp back
+// a little: with the limits derived from curve2d the motion lags its unlimited rollout by up
+// to 0.02 in position during the first 0.4 s, docs/daemon.md.)
+// The Stepper follows a rising cap with a C1 re-plan of k and applies a lower one at once
+// (docs/design.md). Returns `previous` when the setpoint carries no information (k = 0 or
+// at rest), Inf when nothing binds.
 double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
                  double previous) noexcept;
 

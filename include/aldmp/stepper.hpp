@@ -34,21 +34,41 @@ struct StepperOptions {
   // AL-DMP: ramp of the speed scale from 0 when a motion starts from rest, so that ydot
   // starts at exactly 0 (z0 = L y'(0) is not 0, Eq. 32). The motion lags by half of it.
   double start_ramp_time = 0.01;  // [s]
-  // Ramp for pause, resume, stop and speed-scale changes (cubic, C1 in the speed scale).
+  // Ramp for pause, resume, stop, cap and speed-scale changes (cubic, C1 in the speed scale);
+  // the shortest one: longer where the ramp's k' ydot / k would exceed acceleration_bound.
   double speed_ramp_time = 0.2;  // [s]
-  // First-order filter of goal changes, so that the acceleration stays continuous; 0 = step.
+  // Critically damped (C1) filter of goal changes, so that acceleration and jerk stay
+  // continuous; the shortest time constant (longer for far goals, see set_goal()); 0 = step.
   double goal_time_constant = 0.05;  // [s]
   // The motion counts as finished when |y - g| and T |ydot| are below this fraction of L
   // (of |g - y0| + 1e-9 for a standard DMP).
   double finish_tolerance = 1e-6;
+  // Per-DOF bounds that shape transitions (units of the DOF per s and per s^2). Empty: the
+  // primitive's own peaks |v_j|, |a_j| at speed scale 1 (Stepper::peak_velocity(),
+  // peak_acceleration()). A transition (seek, restart, re-sync, the switch at the end of the
+  // path, a speed change, a goal change) adds at most acceleration_bound_j to |a_j| on top of
+  // the decaying acceleration mismatch at the moment of the command; see "Motion state
+  // machine" in docs/design.md for the exact statement. The executive fills them from its
+  // limits. Sizes: 0 or dofs, entries > 0 and finite.
+  Eigen::VectorXd velocity_bound;
+  Eigen::VectorXd acceleration_bound;
+  // Shortest blend of a position/velocity offset (seek, restart, re-sync) [s]; longer when the
+  // offset is large: T = max(blend_min_time, T_a, T_v) with T_a, T_v from the bounds above.
+  double blend_min_time = 0.05;
+  // Blend of an acceleration mismatch alone (a quintic over this time, at most that of the
+  // position/velocity blend): the mismatch decays from its value to 0 [s].
+  double acceleration_blend_time = 0.1;
 };
 
+// The state reported with every setpoint (on the wire: keep the numbers).
 enum class MotionState : std::uint8_t {
-  kIdle,      // holding a position, zero velocity
-  kRunning,   // following the primitive
-  kPaused,    // speed scale ramped to zero; resume continues on the same path
-  kSettling,  // past the end of the path, converging to g (Section IV-B)
-  kFinished,  // at the goal within finish_tolerance (still integrating, goal changes work)
+  kIdle = 0,      // holding a position, zero velocity
+  kRunning = 1,   // following the primitive (also while starting, resuming or pausing)
+  kPaused = 2,    // speed scale at zero and at rest; resume continues on the same path
+  kSettling = 3,  // past the end of the path, converging to g (Section IV-B)
+  kFinished = 4,  // at the goal within finish_tolerance (still integrating, goal changes work)
+  kStopping = 5,  // decelerating along the path; idle once at rest
+  kApproaching = 6,  // reserved for the executive (moving to a primitive's start); never a Stepper's
 };
 
 enum class CommandResult : std::uint8_t {
@@ -76,6 +96,7 @@ struct Setpoint {
   double arc_length = 0.0;  // s
   double arc_speed = 0.0;   // sdot as executed (speed scale included)
   double speed_scale = 0.0; // k as executed (ramps included)
+  double speed_scale_rate = 0.0;  // dk/dt as executed [1/s] (the executive's cap needs it)
   Eigen::VectorXd position;
   Eigen::VectorXd velocity;
   Eigen::VectorXd acceleration;
@@ -94,37 +115,66 @@ class Stepper {
   // A setpoint sized for this primitive (allocates; call outside the tick).
   Setpoint make_setpoint() const;
 
-  // Commands. Each takes effect at the current time (the last tick) and keeps position and
-  // velocity continuous. Arrays hold dofs() values; nullptr means "keep".
+  // The primitive's own peaks |v_j| and |a_j| over a run at speed scale 1 (start at rest,
+  // path, the first part of the settling), computed in the constructor from the reference
+  // table (Eqs. 9-11 integrated in u = s / L, or Eqs. 1-2 in u = t / tau), with the executed
+  // speed of Eq. (25) and its chain-rule derivative for the AL-DMP (Eqs. 28-29).
+  const Eigen::VectorXd& peak_velocity() const noexcept;
+  const Eigen::VectorXd& peak_acceleration() const noexcept;
+  // The bounds in use (the options' or, where empty, the peaks above; floored at 1e-3 of the
+  // largest entry so that a DOF that does not move still gets finite blend times).
+  const Eigen::VectorXd& velocity_bound() const noexcept;
+  const Eigen::VectorXd& acceleration_bound() const noexcept;
+  // SUNDIALS errors seen since construction (counted by a silent handler, never printed).
+  long solver_errors() const noexcept;
+
+  // Commands. Each takes effect at the current time (the last tick) and keeps position,
+  // velocity and acceleration continuous, except where noted (reset_state and hold re-sync to
+  // a measurement; a speed cap below the executed speed steps the velocity, as a limit
+  // demands). Arrays hold dofs() values; nullptr means "keep". The outcome of every command in
+  // every state is the table at the end of this header.
   // start: begin at phase 1 from `position` (nullptr: the current setpoint) moving with
   // `velocity` (nullptr: the current setpoint velocity), towards `goal` (nullptr: the
   // primitive's goal), ramping up to the commanded speed scale (1 unless set_speed_scale()).
-  // From rest the speed scale ramps from 0 (ydot starts at exactly 0); from a moving state it
-  // starts at the value that keeps |ydot| and ramps to the commanded one.
-  CommandResult start(const double* position, const double* velocity,
-                      const double* goal) noexcept;
+  // From rest the AL-DMP's speed scale ramps from 0 (ydot starts at exactly 0). From a moving
+  // state the part of the velocity along the path's start tangent becomes the entry arc speed
+  // (blended into the primitive's own), and what remains (the velocity across the tangent; all
+  // of it for a standard DMP, whose nominal starts from rest) is an offset that a quintic blends
+  // out within the bounds; the acceleration at the command is blended out the same way.
+  // `acceleration` (nullptr: this stepper's current one) is the acceleration the robot has at
+  // the command: give it when another stepper made the last setpoint (a primitive switch).
+  CommandResult start(const double* position, const double* velocity, const double* goal,
+                      const double* acceleration = nullptr) noexcept;
+  // A first-order goal filter, time constant max(goal_time_constant, sqrt(|dg_j| / A_j)) so that
+  // far goals stay within the acceleration bound A. Not while idle.
   CommandResult set_goal(const double* goal) noexcept;
-  // Multiplies sdot; the path stays. Persists across motions (like a speed override).
+  // Multiplies sdot; the path stays. Persists across motions (like a speed override). Changes
+  // ramp (cubic, C1) over max(speed_ramp_time, 1.5 |dk| max_j peak_v_j / A_j).
   CommandResult set_speed_scale(double scale) noexcept;
-  CommandResult pause() noexcept;
-  CommandResult resume() noexcept;
-  CommandResult stop() noexcept;  // decelerate along the path, then idle
-  // Seek: the speed scale ramps to 0 (like pause), the phase jumps while nothing moves, and the
-  // speed ramps back up (unless paused): position, velocity and acceleration stay continuous.
-  // The attractor then joins the path at the new phase from wherever the robot is.
+  CommandResult pause() noexcept;   // ramp to 0; idempotent while pausing or paused
+  CommandResult resume() noexcept;  // from pausing or paused: ramp back to the speed scale
+  CommandResult stop() noexcept;    // decelerate along the path, then idle; idempotent
+  // Seek: the nominal state jumps at once to the path at the new phase (position and z of the
+  // reference table, transformed to this motion's start and goal), and the difference to what
+  // was published (position, velocity, acceleration) is an offset blended out by a quintic
+  // within the bounds: nothing jumps and the stiff attractor does not pull. While paused the
+  // offset is held (the robot stays at rest) until resume; the state stays paused.
   CommandResult seek_phase(double phase) noexcept;
   CommandResult seek_arc_length(double arc_length) noexcept;
   // Re-synchronize with a measured state (after a push or a collision) keeping the phase: the
-  // attractor of Eqs. (35)-(36) then brings the motion back to the path. Not while idle. While
-  // (nearly) stopped, below 5 % of the commanded speed, the measured velocity is dropped (it
-  // would be amplified when the speed ramps back up); an AL-DMP's z is bounded by 2 L.
+  // published state becomes the measurement and the difference to the nominal motion is
+  // blended out (as for a seek). Not while idle. While (nearly) stopped, i.e. an executed speed
+  // scale below max(0.02, 5 % of the planned one), the measured velocity is dropped (noise);
+  // otherwise it is clamped to peak_v_j max(1, k) + V_j. Never amplified.
   CommandResult reset_state(const double* position, const double* velocity) noexcept;
-  // Hold `position` at rest (idle), e.g. at start-up from the robot's measured position.
+  // Hold `position` at rest (idle), e.g. at start-up from the robot's measured position. A hard
+  // re-sync: from a moving state the velocity steps to 0.
   CommandResult hold(const double* position) noexcept;
-  // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits. The cap
-  // bounds k from the next tick on: lowering it below the current k steps the velocity (the
-  // executive lowers it at once where a velocity limit demands, and raises it only within the
-  // acceleration budget).
+  // Cap the speed scale (>= 0, Inf = none) from outside, e.g. for velocity limits. A cap below
+  // the executed k takes effect at once (the velocity steps by what the limit demands; the
+  // acceleration step is blended out); otherwise the executed k is re-planned C1 towards
+  // min(speed scale, cap), so raising the cap (even to Inf) ramps like a speed change and a
+  // ramp never runs into the cap. Changing only the cap never re-initializes the integrator.
   CommandResult set_speed_cap(double cap) noexcept;
 
   // Advances exactly one period and writes the setpoint at the new time.
@@ -137,5 +187,46 @@ class Stepper {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+
+// Motion state machine. Internal states (MotionState reported in brackets):
+//   idle [idle], starting [running], running [running], pausing [running, settling beyond the
+//   path], paused [paused], resuming [running / settling], stopping [stopping],
+//   settling [settling], finished [finished].
+// Automatic transitions at the end of a tick:
+//   starting -> running when the start ramp and the entry blend are done;
+//   pausing -> paused when the speed scale is 0 and no offset is blending (at rest);
+//   resuming -> running (settling beyond the path) when the ramp is done;
+//   stopping -> idle (holding the published position) when the speed scale is 0 and no offset
+//     is blending; running -> settling at the end of the path (AL-DMP: x <= exp(-alpha_x),
+//     Eqs. 39-40 from there; DMP: x < exp(-alpha_x)); settling -> finished at the goal.
+// Commands ("=" stays, NA = kNotApplicable; bad arguments are refused first in every state):
+//   command       | idle      | starting | running  | pausing  | paused    | resuming | stopping | settling | finished
+//   start         | starting  | starting | starting | starting | starting  | starting | starting | starting | starting
+//   set_goal      | NA        | =        | =        | =        | =         | =        | =        | =        | settling
+//   speed_scale   | = (kept)  | = ramp   | = ramp   | = (kept) | = (kept)  | = ramp   | = (kept) | = ramp   | = ramp
+//   pause         | NA        | pausing  | pausing  | = (ok)   | = (ok)    | pausing  | NA       | pausing  | pausing
+//   resume        | NA        | NA       | NA       | resuming | resuming  | NA       | NA       | NA       | NA
+//   stop          | = (ok)    | stopping | stopping | stopping | stopping  | stopping | = (ok)   | stopping | stopping
+//   seek          | NA        | = blend  | = blend  | = blend  | = held    | = blend  | NA       | running  | running
+//   reset_state   | NA        | = blend  | = blend  | = blend  | = held    | = blend  | = blend  | = blend  | settling
+//   hold          | idle      | idle     | idle     | idle     | idle      | idle     | idle     | idle     | idle
+//   speed_cap     | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
+// "blend": an offset (published - nominal) decays by a quintic; "held": the offset is kept
+// constant while paused (at rest) and blended from resume on. A seek beyond the path (a
+// standard DMP's phase below exp(-alpha_x)) from settling stays settling.
+//
+// Bounds (per DOF j; peak_* the own peaks, A, V the bounds in use, k the largest speed scale
+// commanded): every command sequence keeps position, velocity and acceleration continuous,
+// except the documented re-syncs (reset_state, hold, a cap below the executed speed, a
+// solver failure) and a standard DMP started from rest (Eq. 1 at t = 0). Each transition adds
+// at most A_j to |a_j| (blends: 5.77 |dp| / T^2 + 3.95 |dv| / T <= A_j; speed ramps:
+// 1.5 |dk| |v_unit| / T <= A_j; goal filter: |dg| / T_g^2 <= A_j; settle switch:
+// alpha_z beta_z |g - y| / tau_s^2 <= A_j; entry speed of a restart: alpha_z beta_z |D| sdot^2 /
+// L^2 <= A_j) plus the acceleration it had at the command, which decays within
+// acceleration_blend_time. tests/core/test_stepper_properties.cpp checks, over random command
+// sequences through both kinds, |a_j| <= 2 peak_a_j max(1, k)^2 + 3 A_j and
+// |v_j| <= 2 peak_v_j max(1, k) + 2 V_j on every tick, and the trapezoid agreement of
+// position, velocity and acceleration within h^2 / 12 of the motion's jerk and snap.
 
 }  // namespace aldmp

@@ -313,6 +313,47 @@ TEST_F(Cli, InspectSummarizesAValidFileAndRejectsAnInvalidOne) {
   EXPECT_EQ(bad.out, "");
 }
 
+// issue 9: a primitive whose own rollout is absurd is refused like an invalid file.
+TEST_F(Cli, InspectPrintsTheEnvelopeAndRefusesAnImplausiblePrimitive) {
+  ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("curve.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"inspect", file("curve.yaml")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  // curve2d runs from (0.6, 0) to (-0.4, -0.3) through y = 0.66 (data/generate.py).
+  for (const char* expected : {"envelope:  rollout at speed 1", "  dof 0: position [-0.40",
+                               "  dof 1: position [-0.30", "peak |v| ", "peak |a| "}) {
+    EXPECT_NE(r.out.find(expected), std::string::npos) << expected << " not in\n" << r.out;
+  }
+  const std::string text = slurp(at("curve.yaml"));
+  const auto weights = text.find("weights:\n  - [");
+  ASSERT_NE(weights, std::string::npos);
+  const auto first = weights + std::string("weights:\n  - [").size();
+  const auto comma = text.find(',', first);
+  for (const char* weight : {"1e308", "1e6"}) {
+    std::string absurd = text;
+    absurd.replace(first, comma - first, weight);
+    write("absurd.yaml", absurd);
+    const Result bad = run({"inspect", file("absurd.yaml")});
+    EXPECT_EQ(bad.code, 1) << weight;
+    EXPECT_EQ(bad.out, "") << weight;
+    EXPECT_EQ(bad.err.rfind("aldmp inspect: " + file("absurd.yaml") + ": ", 0), 0u) << bad.err;
+    EXPECT_NE(bad.err.find("'curve2d'"), std::string::npos) << bad.err;
+    if (std::string(weight) == "1e6") {
+      EXPECT_NE(bad.err.find("position of DOF 0 reaches"), std::string::npos) << bad.err;
+    } else {  // the state overflows: a non-finite value, or a step the Stepper reports failed
+      EXPECT_TRUE(bad.err.find(" is inf at t = ") != std::string::npos ||
+                  bad.err.find("step failed at t = ") != std::string::npos) << bad.err;
+    }
+  }
+  std::string slow = text;
+  const auto duration = slow.find("duration: 2");
+  ASSERT_NE(duration, std::string::npos);
+  slow.replace(duration, 11, "duration: 1e300");
+  write("slow.yaml", slow);
+  const Result bad = run({"inspect", file("slow.yaml")});
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("duration 1e+300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
+}
+
 TEST_F(Cli, PlotWritesAPng) {
   ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
   const Result r = run({"plot", kData + "/fig1_fast.csv", file("p.yaml"), "-o", file("fig.png")});

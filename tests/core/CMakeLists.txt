@@ -1,10 +1,12 @@
 add_executable(aldmp_core_tests
   test_basis.cpp
   test_demonstration.cpp
+  test_envelope.cpp
   test_fit.cpp
   test_generalize.cpp
   test_io.cpp
-  test_stepper.cpp)
+  test_stepper.cpp
+  test_stepper_properties.cpp)
 target_link_libraries(aldmp_core_tests PRIVATE aldmp::aldmp aldmp_allocation_counter GTest::gtest_main)
 target_compile_definitions(aldmp_core_tests PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 aldmp_target_warnings(aldmp_core_tests)

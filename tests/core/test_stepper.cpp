@@ -296,27 +296,41 @@ TEST(Commands, SpeedScaleKeepsThePath) {
 }
 
 // Pause: decelerates smoothly to rest and holds exactly; resume continues on the same path.
+// A second pause is an idempotent retry (accepted, changes nothing). The ramp lasts
+// speed_ramp_time (0.2 s) or longer where the deceleration k' ydot / k would exceed the
+// acceleration bound (here, curve2d near its peak speed: 0.37 s); the acceleration stays within
+// peak |a_j| + A_j throughout.
 TEST(Commands, PauseAndResume) {
   Stepper stepper(curve());
   start(stepper);
   const int pause_at = 700;
-  const int resume_at = 1600;
+  const int resume_at = 1900;
   const Recording r = record(stepper, 6000, [&](int tick, Stepper& s) {
     if (tick == pause_at) {
       EXPECT_EQ(s.pause(), CommandResult::kAccepted);
     }
     if (tick == pause_at + 1) {
-      EXPECT_EQ(s.pause(), CommandResult::kNotApplicable);
+      EXPECT_EQ(s.pause(), CommandResult::kAccepted);
     }
     if (tick == resume_at) {
       EXPECT_EQ(s.resume(), CommandResult::kAccepted);
     }
   });
-  const int paused_from = pause_at + 200 + 1;  // the ramp is 0.2 s
-  EXPECT_EQ(r.state[paused_from + 10], MotionState::kPaused);
+  int paused_from = pause_at;
+  while (paused_from < resume_at && r.state[paused_from] != MotionState::kPaused) ++paused_from;
+  ASSERT_LT(paused_from, resume_at - 100) << "never paused";
+  EXPECT_GE(paused_from, pause_at + 200);  // at least speed_ramp_time
   for (int k = paused_from; k < resume_at; ++k) {
     ASSERT_EQ(r.velocity[k].norm(), 0.0) << "tick " << k;
     ASSERT_EQ(r.position[k], r.position[paused_from]) << "tick " << k;
+    ASSERT_EQ(r.state[k], MotionState::kPaused) << "tick " << k;
+  }
+  for (int k = pause_at; k < r.samples(); ++k) {
+    for (int j = 0; j < 2; ++j) {
+      ASSERT_LE(std::abs(r.acceleration[k][j]),
+                stepper.peak_acceleration()[j] + stepper.acceleration_bound()[j])
+          << "tick " << k << " dof " << j;
+    }
   }
   expect_continuous(r, 1, r.samples());
   EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
@@ -344,9 +358,14 @@ TEST(Commands, StopDeceleratesThenHolds) {
   expect_continuous(r, 1, r.samples());
 }
 
-// Seek under way: ramp down, jump the phase while frozen, ramp up; every tick continuous, and
-// the motion joins the path at the new phase and finishes.
+// Seek under way: the nominal state jumps to the path at the new phase at once (the published
+// phase jumps in the same tick), the offset to what was published is blended out: every tick
+// continuous, the peak |a| stays near the undisturbed motion's (with the stiff attractor
+// pulling instead it was 74.7 against 9.0 for a seek to 0.5), and the motion finishes.
 TEST(Commands, SeekIsContinuousAndFinishes) {
+  Stepper reference(curve());
+  start(reference);
+  const Recording undisturbed = record(reference, 6000);
   Stepper stepper(curve());
   start(stepper);
   const int seek_at = 500;
@@ -357,12 +376,16 @@ TEST(Commands, SeekIsContinuousAndFinishes) {
     }
   });
   expect_continuous(r, 1, r.samples());
-  int jump = seek_at;
-  while (jump < r.samples() && std::abs(r.phase[jump] - target) > 1e-6) ++jump;
-  ASSERT_LT(jump, r.samples()) << "the phase never jumped";
-  EXPECT_NEAR(r.time[jump], 1e-3 * seek_at + StepperOptions{}.speed_ramp_time, 1.5e-3);
-  EXPECT_GT(r.phase[jump - 1], 0.5);            // it was well before the target
-  EXPECT_EQ(r.velocity[jump - 1].norm(), 0.0);  // and at rest when it jumped
+  EXPECT_GT(r.phase[seek_at - 1], 0.5);  // it was well before the target
+  EXPECT_NEAR(r.phase[seek_at], target, 0.01);  // and jumped in the tick of the command
+  EXPECT_EQ(r.state[seek_at], MotionState::kRunning);
+  double peak = 0.0;
+  double own = 0.0;
+  for (int k = 0; k < r.samples(); ++k) {
+    peak = std::max(peak, r.acceleration[k].norm());
+    own = std::max(own, undisturbed.acceleration[k].norm());
+  }
+  EXPECT_LE(peak, 2.0 * own);
   EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
 }
 

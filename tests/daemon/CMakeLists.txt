@@ -6,6 +6,7 @@ add_executable(aldmp_daemon_tests
   daemon_test_util.cpp
   test_spsc_queue.cpp
   test_executive.cpp
+  test_executive_properties.cpp
   test_config.cpp
   test_node_memq.cpp
   test_generalized_start.cpp

@@ -35,9 +35,26 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Limits far above the motion's own (configured, so none are derived): then the daemon is the
+// offline Stepper and rollout exactly. (With the default derived limits the speed cap's rate
+// bound holds the start ramp back slightly; HostileTraffic.* run with those.)
+ExecutiveOptions wide_limits() {
+  ExecutiveOptions options;
+  options.limits.position_min = Eigen::Vector2d(-10, -10);
+  options.limits.position_max = Eigen::Vector2d(10, 10);
+  options.limits.velocity = Eigen::Vector2d(50, 50);
+  options.limits.acceleration = Eigen::Vector2d(5000, 5000);
+  options.max_catch_up_ticks = 1000;
+  return options;
+}
+constexpr const char* kWideLimits =
+    "status_rate: 20\nmax_catch_up_ticks: 1000\n"
+    "limits: {position_min: [-10, -10], position_max: [10, 10], velocity: [50, 50],\n"
+    "         acceleration: [5000, 5000]}\n";
+
 TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
   REQUIRE_NETWORK();
-  DaemonRun run("daemon");
+  DaemonRun run("daemon", kWideLimits);
   ASSERT_TRUE(run.wait_until_up()) << run.log();
   const Primitive& curve = fitted("curve2d.csv");
   const std::vector<double> moved_goal = {curve.data().goal[0] + 0.1, curve.data().goal[1] - 0.1};
@@ -137,7 +154,7 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
       {tick_of(resume), make_command(CommandKind::kResume, resume)},
   };
   const std::vector<Sample> reference =
-      replay({curve}, ExecutiveOptions{}, applied, samples.back().tick);
+      replay({curve}, wide_limits(), applied, samples.back().tick);
   double worst = 0.0;
   for (const Sample& s : samples) {
     const Sample& r = reference[static_cast<std::size_t>(s.tick - 1)];

@@ -345,6 +345,7 @@ TEST(Executive, LimitsSlowTheMotionAlongItsPathInsteadOfClipping) {
   Harness h({curve}, options);
   h.push(make_start(1, 0));
   h.run_to(10000);
+  EXPECT_EQ(h.executive.counters().limit_interventions, 0) << "bounded by the cap, not by the guard";
   const std::vector<Sample> run = h.samples();
   double velocity_ratio = 0.0;
   double acceleration_ratio = 0.0;
@@ -365,7 +366,10 @@ TEST(Executive, LimitsSlowTheMotionAlongItsPathInsteadOfClipping) {
     if (finished_at == 0 && s.state == static_cast<int>(MotionState::kFinished)) finished_at = s.tick;
   }
   EXPECT_LE(velocity_ratio, 1.0);
-  EXPECT_GE(velocity_ratio, 0.95) << "the cap should use the limit, not stay far below it";
+  // The cap acts through the Stepper's C1 re-plans of k (no velocity or acceleration steps when
+  // it takes hold or lets go, rising only within the acceleration bound), which leave some of
+  // the velocity limit unused: 0.72 of it here (0.95 with the old min(k, cap), which stepped).
+  EXPECT_GE(velocity_ratio, 0.7) << "the cap should use most of the limit, not stay far below it";
   EXPECT_LE(acceleration_ratio, 1.0);
   EXPECT_LE(off_path, 2e-3) << "the same path, only slower";
   ASSERT_GT(finished_at, 0);

@@ -88,6 +88,9 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOutsideTheTickAndRun) {
   send(start_query(4, "reaches", {0.9, 0.1}));
   send(start_query(5, "elsewhere", {0.2, 0.1}));
   spin_for(2.5);
+  // A restart mid-motion starts the new primitive translated to where the robot is and then
+  // shapes its goal: allow for that before it has settled.
+  for (int k = 0; k < 60 && executive.counters().state != MotionState::kFinished; ++k) spin_for(0.1);
   stop = true;
   tick_thread.join();
 

@@ -1,0 +1,2 @@
+primitives: [a.yaml]
+realtime: {priority: 1000}

@@ -1,0 +1,2 @@
+primitives: [a.yaml]
+status_rate: 0

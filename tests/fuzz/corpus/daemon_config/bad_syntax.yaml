@@ -1,0 +1,2 @@
+primitives: [a.yaml
+rate: 1000

@@ -1,0 +1,2 @@
+primitives: [a.yaml]
+rat: 1000

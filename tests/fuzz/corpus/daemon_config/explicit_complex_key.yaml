@@ -1,0 +1,3 @@
+primitives: [a.yaml]
+? [complex, key]
+: 1

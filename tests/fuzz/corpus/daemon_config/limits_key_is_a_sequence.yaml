@@ -1,0 +1,2 @@
+primitives: [a.yaml]
+limits: {position_min: [1],  [,2]}

@@ -1,0 +1,57 @@
+# aldmpd configuration (docs/daemon.md). Every key is optional; shown are the defaults unless
+# marked "example". Unknown keys are errors. Command-line --lcm-url and --primitive win.
+
+rate: 1000            # ticks per second [Hz]; one setpoint per tick
+status_rate: 10       # lcmt_status per second (also sent after every acknowledged command)
+lcm_url: ""           # "" = LCM's default: env LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0
+
+channels:
+  setpoint: ALDMP_SETPOINT   # lcmt_setpoint, every tick
+  status: ALDMP_STATUS       # lcmt_status
+  target: ALDMP_TARGET       # lcmt_target_command (start, goal)
+  phase: ALDMP_PHASE         # lcmt_phase_command (pause, resume, stop, speed, seek)
+
+# Primitive files (aldmp fit ... -o FILE.yaml) or folders of them (every *.yaml, in name
+# order), relative to this file. All must have the same degrees of freedom and distinct names.
+primitives:
+  - ../build/primitives      # example
+
+# A library of primitives with their task parameters (aldmp library; docs/generalization.md):
+# 'aldmp send start NAME --query Q' (NAME = the file's stem) generalizes it at Q on the LCM
+# thread and runs the new primitive (examples; by default there is none).
+# library: viapoints/library.yaml
+# library_speed_from: 0          # AL-DMP: the speed profile of this entry (default: generalized)
+
+# initial_position: [0.6, 0.0]   # example: held until the first start; default: the first
+                                 # primitive's start
+
+integrator: erk       # erk (ARKODE ERKStep, one step per tick) | cvode (Adams, adaptive)
+stepper:
+  erk_order: 4
+  cvode_relative_tolerance: 1.0e-8
+  cvode_absolute_tolerance: 1.0e-10
+  acceleration: chain_rule   # chain_rule | fitted_profile (sddot of Eq. 38)
+  start_ramp_time: 0.01      # [s] speed-scale ramp when a motion starts from rest
+  speed_ramp_time: 0.2       # [s] ramp of pause, resume, stop and speed changes
+  goal_time_constant: 0.05   # [s] first-order filter of goal changes
+  finish_tolerance: 1.0e-6   # fraction of L: "finished" when |y - g| and T|ydot| are below it
+
+realtime:
+  scheduling: fifo    # fifo (SCHED_FIFO) | other; refused -> runs with SCHED_OTHER, says so
+  priority: 80        # 1..99
+  cpu: -1             # pin the tick thread to this CPU; -1 = anywhere
+  lock_memory: true   # mlockall(MCL_CURRENT | MCL_FUTURE)
+  enforce: false      # true: exit with an error instead of falling back
+
+# Per-DOF limits (examples; by default there are none). Goals and starts outside the position
+# limits are rejected; velocity and acceleration are kept by slowing along the path (a cap on
+# the speed scale), never by clipping.
+# limits:
+#   position_min: [-1.0, -1.0]
+#   position_max: [ 1.5,  1.5]
+#   velocity: [2.0, 2.0]         # [/s]
+#   acceleration: [20.0, 20.0]   # [/s^2]
+#   margin: 0.98                 # fraction of the velocity/acceleration limits aimed at
+
+max_catch_up_ticks: 50   # a wake-up later than this integrates only this many periods
+timing_window: 1000      # ticks of the p50/p99/max in the status

@@ -1,0 +1,199 @@
+// Writes the seed corpora of the LCM intake fuzz targets, encoded with the generated types of
+// lcmtypes/*.lcm (so they follow the wire contract as it changes):
+//   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin
+// Valid commands of every action, commands the intake must refuse (NaN, far goals, unknown
+// names and actions, INT64_MAX sequences) and malformed messages: array counts of -1, 2^30 and
+// 2^31-1 (patched into a valid encoding, found by a marker value in the array), truncations,
+// a wrong fingerprint and trailing bytes. tests/fuzz/corpus holds a copy (run with
+// OUT = tests/fuzz/corpus to refresh it); the replay tests run both.
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_target_command.hpp"
+
+namespace fs = std::filesystem;
+using Bytes = std::vector<std::uint8_t>;
+
+namespace {
+
+constexpr double kMarker = 1234.5678125;  // exact in binary: found again in the encoding
+constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+
+template <typename Message>
+Bytes encode(const Message& message) {
+  Bytes bytes(static_cast<std::size_t>(message.getEncodedSize()));
+  if (message.encode(bytes.data(), 0, static_cast<int>(bytes.size())) != static_cast<int>(bytes.size())) {
+    std::fprintf(stderr, "make_lcm_seeds: encode failed\n");
+    std::exit(1);
+  }
+  return bytes;
+}
+
+void write(const fs::path& folder, const std::string& name, const Bytes& bytes) {
+  std::ofstream file(folder / (name + ".bin"), std::ios::binary | std::ios::trunc);
+  file.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!file) {
+    std::fprintf(stderr, "make_lcm_seeds: cannot write %s\n", (folder / name).string().c_str());
+    std::exit(1);
+  }
+}
+
+// The count field in front of the first array element equal to kMarker, set to `count`
+// (big-endian, as LCM encodes): the bytes after it stay, so the message claims more than it has.
+Bytes with_count(Bytes bytes, std::int32_t count) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &kMarker, sizeof bits);
+  std::uint8_t marker[8];
+  for (int i = 0; i < 8; ++i) marker[i] = static_cast<std::uint8_t>(bits >> (56 - 8 * i));
+  for (std::size_t at = 12; at + 8 <= bytes.size(); ++at) {
+    if (std::memcmp(bytes.data() + at, marker, 8) == 0) {
+      const auto value = static_cast<std::uint32_t>(count);
+      for (int i = 0; i < 4; ++i) bytes[at - 4 + i] = static_cast<std::uint8_t>(value >> (24 - 8 * i));
+      return bytes;
+    }
+  }
+  std::fprintf(stderr, "make_lcm_seeds: marker not found\n");
+  std::exit(1);
+}
+
+void malformed(const fs::path& folder, const std::string& name, const Bytes& valid) {
+  write(folder, name + "_truncated_empty", {});
+  write(folder, name + "_truncated_hash", Bytes(valid.begin(), valid.begin() + 8));
+  write(folder, name + "_truncated_half", Bytes(valid.begin(), valid.begin() + valid.size() / 2));
+  write(folder, name + "_truncated_last", Bytes(valid.begin(), valid.end() - 1));
+  Bytes wrong = valid;
+  wrong[0] ^= 0x5a;
+  write(folder, name + "_wrong_fingerprint", wrong);
+  Bytes longer = valid;
+  longer.insert(longer.end(), {0xde, 0xad, 0xbe, 0xef});
+  write(folder, name + "_trailing_bytes", longer);
+}
+
+void target_seeds(const fs::path& folder) {
+  using aldmp::lcmt_target_command;
+  const auto command = [](std::int64_t sequence, std::int8_t action, const std::string& primitive) {
+    lcmt_target_command m{};
+    m.utime = 1700000000000000;
+    m.sender = 42;
+    m.sequence = sequence;
+    m.action = action;
+    m.primitive = primitive;
+    m.num_start = m.num_goal = m.num_query = 0;
+    return m;
+  };
+  const auto set = [](std::int32_t& count, std::vector<double>& values, std::vector<double> given) {
+    values = std::move(given);
+    count = static_cast<std::int32_t>(values.size());
+  };
+  const auto start = lcmt_target_command::START;
+  const auto set_goal = lcmt_target_command::SET_GOAL;
+
+  write(folder, "start_line", encode(command(1, start, "line")));
+  lcmt_target_command m = command(2, start, "arc");
+  set(m.num_goal, m.goal, {0.2, 0.3});
+  write(folder, "start_arc_goal", encode(m));
+  m = command(3, start, "line");
+  set(m.num_start, m.start_position, {0.0, 0.0});
+  set(m.num_goal, m.goal, {0.5, -0.3});
+  write(folder, "start_line_from_rest", encode(m));
+  m = command(4, set_goal, "");
+  set(m.num_goal, m.goal, {0.4, -0.2});
+  write(folder, "set_goal", encode(m));
+  m = command(5, start, "library");
+  set(m.num_query, m.query, {0.5});
+  write(folder, "start_query", encode(m));
+  // Refused: non-finite, outside the limits, wrong sizes, unknown names and actions.
+  m = command(6, set_goal, "line");
+  set(m.num_goal, m.goal, {std::nan(""), 0.0});
+  write(folder, "goal_nan", encode(m));
+  m = command(kMax, set_goal, "");
+  set(m.num_goal, m.goal, {std::nan(""), 0.0});
+  write(folder, "goal_nan_sequence_max", encode(m));
+  m = command(7, start, "line");
+  set(m.num_goal, m.goal, {100.0, -100.0});
+  write(folder, "goal_far", encode(m));
+  m = command(8, start, "line");
+  set(m.num_goal, m.goal, {1e308, std::numeric_limits<double>::infinity()});
+  write(folder, "goal_huge", encode(m));
+  m = command(9, start, "line");
+  set(m.num_goal, m.goal, {0.1, 0.2, 0.3});
+  write(folder, "goal_three_dofs", encode(m));
+  write(folder, "start_unknown", encode(command(10, start, "no such primitive")));
+  write(folder, "action_unknown", encode(command(11, 99, "line")));
+  write(folder, "sequence_zero", encode(command(0, start, "line")));
+  write(folder, "sequence_negative", encode(command(std::numeric_limits<std::int64_t>::min(), start, "line")));
+  write(folder, "sequence_max", encode(command(kMax, start, "line")));
+  // Malformed counts, one array at a time (the marker says which).
+  const struct {
+    const char* name;
+    std::int32_t count;
+  } counts[] = {{"minus_one", -1}, {"2p30", 1 << 30}, {"2p31_minus_1", std::numeric_limits<std::int32_t>::max()},
+                {"3", 3}};
+  for (const auto& c : counts) {
+    m = command(12, start, "line");
+    set(m.num_start, m.start_position, {kMarker, 0.0});
+    write(folder, std::string("num_start_") + c.name, with_count(encode(m), c.count));
+    m = command(12, start, "line");
+    set(m.num_goal, m.goal, {kMarker, 0.0});
+    write(folder, std::string("num_goal_") + c.name, with_count(encode(m), c.count));
+    m = command(12, start, "library");
+    set(m.num_query, m.query, {kMarker});
+    write(folder, std::string("num_query_") + c.name, with_count(encode(m), c.count));
+  }
+  m = command(13, start, "arc");
+  set(m.num_goal, m.goal, {0.2, 0.3});
+  malformed(folder, "start_arc_goal", encode(m));
+}
+
+void phase_seeds(const fs::path& folder) {
+  using aldmp::lcmt_phase_command;
+  const auto command = [](std::int64_t sequence, std::int8_t action, double value) {
+    lcmt_phase_command m{};
+    m.utime = 1700000000000000;
+    m.sender = 42;
+    m.sequence = sequence;
+    m.action = action;
+    m.value = value;
+    return m;
+  };
+  write(folder, "pause", encode(command(1, lcmt_phase_command::PAUSE, 0.0)));
+  write(folder, "resume", encode(command(2, lcmt_phase_command::RESUME, 0.0)));
+  write(folder, "stop", encode(command(3, lcmt_phase_command::STOP, 0.0)));
+  write(folder, "speed_half", encode(command(4, lcmt_phase_command::SPEED, 0.5)));
+  write(folder, "seek_phase", encode(command(5, lcmt_phase_command::SEEK_PHASE, 0.5)));
+  write(folder, "seek_arc_length", encode(command(6, lcmt_phase_command::SEEK_ARC_LENGTH, 0.1)));
+  write(folder, "speed_1e6", encode(command(7, lcmt_phase_command::SPEED, 1e6)));
+  write(folder, "speed_1e308", encode(command(8, lcmt_phase_command::SPEED, 1e308)));
+  write(folder, "speed_nan", encode(command(9, lcmt_phase_command::SPEED, std::nan(""))));
+  write(folder, "speed_negative", encode(command(10, lcmt_phase_command::SPEED, -1.0)));
+  write(folder, "seek_phase_inf", encode(command(11, lcmt_phase_command::SEEK_PHASE,
+                                                 std::numeric_limits<double>::infinity())));
+  write(folder, "action_unknown", encode(command(12, 99, 0.0)));
+  write(folder, "stop_sequence_max", encode(command(kMax, lcmt_phase_command::STOP, 0.0)));
+  write(folder, "pause_sequence_negative",
+        encode(command(std::numeric_limits<std::int64_t>::min(), lcmt_phase_command::PAUSE, 0.0)));
+  malformed(folder, "speed_half", encode(command(13, lcmt_phase_command::SPEED, 0.5)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_lcm_seeds OUT\n");
+    return 2;
+  }
+  const fs::path out(argv[1]);
+  for (const char* kind : {"target_command", "phase_command"}) fs::create_directories(out / kind);
+  target_seeds(out / "target_command");
+  phase_seeds(out / "phase_command");
+  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command}\n", out.string().c_str());
+  return 0;
+}
