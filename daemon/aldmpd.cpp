@@ -150,6 +150,26 @@ int run(const CommandLine& line) {
   std::vector<std::string> names;
   for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
 
+  // The limits in force, one line per kind, with where they came from.
+  const auto log_limits = [&](const aldmp::Limits& limits) {
+    const auto vector = [](const Eigen::VectorXd& values) {
+      std::string text = "[";
+      char buffer[32];
+      for (Eigen::Index j = 0; j < values.size(); ++j) {
+        std::snprintf(buffer, sizeof buffer, "%s%.4g", j ? ", " : "", values[j]);
+        text += buffer;
+      }
+      return text + "]";
+    };
+    char speed[64];
+    std::snprintf(speed, sizeof speed, "%g", limits.max_speed_scale);
+    log_line("limits: position " + vector(limits.position_min) + " .. " + vector(limits.position_max) +
+             " (" + limits.position_source + ")");
+    log_line("limits: velocity " + vector(limits.velocity) + " (" + limits.velocity_source + ")");
+    log_line("limits: acceleration " + vector(limits.acceleration) + " (" +
+             limits.acceleration_source + ")");
+    log_line(std::string("limits: speed scale at most ") + speed);
+  };
   const auto log_loaded = [&](int dofs) {
     std::string loaded;
     for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
@@ -160,6 +180,7 @@ int run(const CommandLine& line) {
     NullSink sink;
     const aldmp::Executive executive(std::move(primitives), config.executive, sink);
     log_loaded(executive.dofs());
+    log_limits(executive.limits());
     log_line("configuration " + config.source + " is valid");
     return 0;
   }
@@ -187,6 +208,7 @@ int run(const CommandLine& line) {
                                         primitives.front().dofs());
   aldmp::Executive executive(std::move(primitives), config.executive, publisher);
   log_loaded(executive.dofs());
+  log_limits(executive.limits());
 
   aldmp::RealtimeReport realtime;
   aldmp::lock_memory(config.realtime, realtime);

@@ -360,10 +360,18 @@ struct Executive::Impl {
   }
 
   Rejection apply_to_approach(const Command& command) noexcept {
-    const double ramp = options.stepper.speed_ramp_time;
     double k = 0.0;
     double slope = 0.0;
     approach.ramp.at(approach.time, k, slope);
+    // A ramp of the time scale by dk adds up to v_peak 1.5 dk / duration to the acceleration
+    // (v_peak = 1.875 |span| / T, the cubic's steepest slope): at least speed_ramp_time, longer
+    // where that would exceed the shaping acceleration.
+    double ramp = options.stepper.speed_ramp_time;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double peak = 1.875 * std::abs(approach.start.start_position[i] - approach.from[i]) / approach.duration;
+      ramp = std::max(ramp, 1.5 * std::max(k, 1.0) * peak / shape_acceleration[i]);
+    }
     switch (command.kind) {
       case CommandKind::kStart: return start(command);
       case CommandKind::kSetGoal:  // the goal of the start that follows

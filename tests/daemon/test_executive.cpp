@@ -421,3 +421,56 @@ TEST(Executive, RefusesInconsistentPrimitivesAndLimits) {
 
 }  // namespace
 }  // namespace aldmp::test
+
+namespace aldmp::test {
+namespace {
+
+// An explicit start away from the setpoint is approached first (minimum jerk, within the
+// shaping fractions of tight configured limits), and pause, resume and stop act on the
+// approach smoothly: no guard intervention, every setpoint within the limits.
+TEST(Executive, AnApproachIsBoundedAndCanBePausedAndStopped) {
+  const Primitive& curve = fitted("curve2d.csv");
+  const Trajectory free = rollout(curve);
+  ExecutiveOptions options;
+  options.limits.velocity = 0.5 * free.velocity.cwiseAbs().colwise().maxCoeff().transpose();
+  options.limits.acceleration = 0.4 * free.acceleration.cwiseAbs().colwise().maxCoeff().transpose();
+  options.initial_position = curve.data().goal;  // far from the primitive's start
+  for (const bool stop : {false, true}) {
+    Harness h({curve}, options, 40001);
+    Command start = make_start(1, 0);
+    start.has_start = true;
+    for (int j = 0; j < 2; ++j) start.start_position[static_cast<std::size_t>(j)] = curve.data().start[j];
+    h.push(start);
+    h.run_to(300);
+    h.push(make_command(stop ? CommandKind::kStop : CommandKind::kPause, 2));
+    h.run_to(3500);  // the ramp down takes 1.5 s at these limits
+    if (!stop) h.push(make_command(CommandKind::kResume, 3));
+    h.run_to(40000);
+    for (const CommandOutcome& o : h.outcomes()) EXPECT_EQ(o.rejection, Rejection::kNone) << o.sequence;
+    const std::vector<Sample> run = h.samples();
+    bool approached = false;
+    bool paused = false;
+    for (std::size_t i = 0; i < run.size(); ++i) {
+      approached = approached || run[i].state == static_cast<int>(MotionState::kApproaching);
+      paused = paused || run[i].state == static_cast<int>(MotionState::kPaused);
+      EXPECT_LE(run[i].velocity.cwiseAbs().cwiseQuotient(options.limits.velocity).maxCoeff(), 1.0) << i;
+      EXPECT_LE(run[i].acceleration.cwiseAbs().cwiseQuotient(options.limits.acceleration).maxCoeff(), 1.0) << i;
+    }
+    EXPECT_TRUE(approached);
+    EXPECT_EQ(paused, !stop);
+    const Continuity c = continuity(run, 1e-3);
+    EXPECT_LE(c.position, 0.02 * c.position_step);
+    EXPECT_LE(c.velocity, 0.05 * c.velocity_step);
+    EXPECT_EQ(h.executive.counters().limit_interventions, 0) << (stop ? "stop" : "pause");
+    if (stop) {
+      EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kIdle));
+      EXPECT_GT((run.back().position - curve.data().start).norm(), 0.05) << "stopped on the way";
+    } else {
+      EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kFinished)) << "approached, then ran";
+      EXPECT_LE((run.back().position - curve.data().goal).norm(), 1e-5);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace aldmp::test
