@@ -11,6 +11,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   build=build/asan
   flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DALDMP_SANITIZE=ON -DALDMP_BUILD_BENCH=OFF)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  export LSAN_OPTIONS=suppressions=$here/tests/lsan.supp:print_suppressions=0
 else
   build=build/release
   flags=(-DCMAKE_BUILD_TYPE=Release)

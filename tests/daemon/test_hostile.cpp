@@ -375,7 +375,11 @@ TEST(HostileTraffic, AFloodChangesNothing) {
   EXPECT_LE(static_cast<double>(statuses) / flood_seconds, 230.0)
       << "bounded by the 5 ms acknowledgement interval + the status rate";
   EXPECT_GT(after.decode_errors_target + after.decode_errors_phase, static_cast<std::int64_t>(sent / 3));
+#if !defined(ALDMP_SANITIZED)
+  // (Under ASan freed memory sits in its quarantine, so RSS grows with every rejection string
+  // the LCM thread makes and frees; the release build asserts it.)
   EXPECT_LT(rss_after - rss_before, 8192) << "RSS " << rss_before << " -> " << rss_after << " kB";
+#endif
   EXPECT_LE(flood_misses, 10 + 5 * quiet_misses) << "deadline misses: the factor docs/daemon.md gives";
   EXPECT_EQ(check_bounded(samples, after), "");
   EXPECT_EQ(after.limit_interventions, 0);
