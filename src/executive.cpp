@@ -147,22 +147,6 @@ struct GoalShaper {
   }
 };
 
-// Extremes of a primitive's own rollout at speed scale 1 (for derived limits).
-LimitEnvelope limit_envelope(const Primitive& primitive) {
-  MotionEnvelope m;
-  try {
-    m = motion_envelope(primitive);
-  } catch (const Error& e) {
-    throw Error("executive: " + std::string(e.what()));
-  }
-  LimitEnvelope e;
-  e.position_min = m.position_min;
-  e.position_max = m.position_max;
-  e.velocity_peak = m.velocity_peak;
-  e.acceleration_peak = m.acceleration_peak;
-  return e;
-}
-
 }  // namespace
 
 struct Executive::Impl {
@@ -646,8 +630,14 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   impl_ = std::make_unique<Impl>(options, sink);
   Impl& s = *impl_;
   if (options.derive_limits) {
-    std::vector<LimitEnvelope> envelopes;
-    for (const Primitive& p : primitives) envelopes.push_back(limit_envelope(p));
+    std::vector<MotionEnvelope> envelopes;
+    for (const Primitive& p : primitives) {
+      try {
+        envelopes.push_back(motion_envelope(p));
+      } catch (const Error& e) {
+        throw Error("executive: " + std::string(e.what()));
+      }
+    }
     derive_missing_limits(s.options.limits, envelopes, options.initial_position);
   } else {
     derive_missing_limits(s.options.limits, {});

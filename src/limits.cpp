@@ -75,11 +75,11 @@ void validate(const Limits& limits, int dofs, const std::string& where) {
 namespace {
 
 // max over the envelopes of |field_j|, then floored at `floor_fraction` of the largest j.
-Eigen::VectorXd peaks(const std::vector<LimitEnvelope>& envelopes,
-                      Eigen::VectorXd LimitEnvelope::*field, double floor_fraction) {
+Eigen::VectorXd peaks(const std::vector<MotionEnvelope>& envelopes,
+                      Eigen::VectorXd MotionEnvelope::*field, double floor_fraction) {
   const Eigen::Index dofs = (envelopes.front().*field).size();
   Eigen::VectorXd out = Eigen::VectorXd::Zero(dofs);
-  for (const LimitEnvelope& e : envelopes) out = out.cwiseMax((e.*field).cwiseAbs());
+  for (const MotionEnvelope& e : envelopes) out = out.cwiseMax((e.*field).cwiseAbs());
   const double largest = out.maxCoeff();
   return out.cwiseMax(floor_fraction * largest);
 }
@@ -92,7 +92,7 @@ std::string factor_text(double f) {
 
 }  // namespace
 
-void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& envelopes,
+void derive_missing_limits(Limits& limits, const std::vector<MotionEnvelope>& envelopes,
                            const Eigen::VectorXd& must_hold) {
   if (limits.position_min.size() != 0) limits.position_source = "configured";
   if (limits.velocity.size() != 0) limits.velocity_source = "configured";
@@ -102,14 +102,14 @@ void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& env
   const double k = limits.max_speed_scale;
   const std::string scale = factor_text(f) + " x the primitives' peak";
   if (limits.velocity.size() == 0) {
-    Eigen::VectorXd v = f * k * peaks(envelopes, &LimitEnvelope::velocity_peak, 0.1);
+    Eigen::VectorXd v = f * k * peaks(envelopes, &MotionEnvelope::velocity_peak, 0.1);
     if (v.maxCoeff() > 0.0 && v.allFinite()) {
       limits.velocity = v;
       limits.velocity_source = "derived: " + scale + " |v| at speed scale " + factor_text(k);
     }
   }
   if (limits.acceleration.size() == 0) {
-    Eigen::VectorXd a = f * k * k * peaks(envelopes, &LimitEnvelope::acceleration_peak, 0.1);
+    Eigen::VectorXd a = f * k * k * peaks(envelopes, &MotionEnvelope::acceleration_peak, 0.1);
     if (a.maxCoeff() > 0.0 && a.allFinite()) {
       limits.acceleration = a;
       limits.acceleration_source = "derived: " + scale + " |a| at speed scale " + factor_text(k);
@@ -118,7 +118,7 @@ void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& env
   if (limits.position_min.size() == 0) {
     Eigen::VectorXd low = envelopes.front().position_min;
     Eigen::VectorXd high = envelopes.front().position_max;
-    for (const LimitEnvelope& e : envelopes) {
+    for (const MotionEnvelope& e : envelopes) {
       low = low.cwiseMin(e.position_min);
       high = high.cwiseMax(e.position_max);
     }

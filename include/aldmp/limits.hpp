@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/stepper.hpp"
 
 namespace aldmp {
@@ -38,12 +39,8 @@ struct Limits {
 // finite values, min < max, velocity and acceleration > 0 and margin in (0, 1].
 void validate(const Limits& limits, int dofs, const std::string& where);
 
-// What a primitive's own rollout at speed scale 1 spans and peaks at, per degree of freedom.
-struct LimitEnvelope {
-  Eigen::VectorXd position_min, position_max, velocity_peak, acceleration_peak;
-};
-
-// Fills the kinds of limits that are not configured from the primitives' envelopes:
+// Fills the kinds of limits that are not configured from the primitives' envelopes
+// (aldmp::motion_envelope):
 //   velocity_j     = f k_max   max_p peak|v_pj|      (at least 0.1 of the largest over j)
 //   acceleration_j = f k_max^2 max_p peak|a_pj|      (at least 0.1 of the largest over j)
 //   position       = the union of the envelopes' ranges widened by (f - 1) x its extent on
@@ -52,7 +49,7 @@ struct LimitEnvelope {
 // with f = derived_factor and k_max = max_speed_scale, and records the sources. A motion at
 // the highest speed scale then stays inside with the margin f; a goal far outside the
 // demonstrated workspace is refused.
-void derive_missing_limits(Limits& limits, const std::vector<LimitEnvelope>& envelopes,
+void derive_missing_limits(Limits& limits, const std::vector<MotionEnvelope>& envelopes,
                            const Eigen::VectorXd& must_hold = {});
 
 // The first index j with values[j] outside [position_min_j, position_max_j], or -1 (also

@@ -147,6 +147,17 @@ std::vector<Sample> replay(const std::vector<Primitive>& primitives, const Execu
   return out;
 }
 
+double deviation(const std::vector<Sample>& run, const std::vector<Sample>& reference) {
+  double worst = 0.0;
+  for (const Sample& s : run) {
+    const Sample& r = reference.at(static_cast<std::size_t>(s.tick - 1));
+    worst = std::max({worst, (s.position - r.position).cwiseAbs().maxCoeff(),
+                      (s.velocity - r.velocity).cwiseAbs().maxCoeff(),
+                      (s.acceleration - r.acceleration).cwiseAbs().maxCoeff()});
+  }
+  return worst;
+}
+
 Continuity continuity(const std::vector<Sample>& samples, double period) {
   Continuity c;
   for (const Sample& s : samples) {

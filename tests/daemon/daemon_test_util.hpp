@@ -84,6 +84,10 @@ struct Applied {
 std::vector<Sample> replay(const std::vector<Primitive>& primitives, const ExecutiveOptions& options,
                            const std::vector<Applied>& commands, std::int64_t last_tick);
 
+// Largest |difference| of position, velocity or acceleration between each sample of `run` and
+// the sample of `reference` for the same tick (reference index = tick - 1, as replay() gives).
+double deviation(const std::vector<Sample>& run, const std::vector<Sample>& reference);
+
 // Largest deviation of consecutive samples (one tick apart) from the trapezoidal rule:
 // position against velocity, and velocity against acceleration; a jump shows as a residual of
 // its size. The steps say what is large: the largest per-tick change the motion itself makes.

@@ -155,14 +155,7 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
   };
   const std::vector<Sample> reference =
       replay({curve}, wide_limits(), applied, samples.back().tick);
-  double worst = 0.0;
-  for (const Sample& s : samples) {
-    const Sample& r = reference[static_cast<std::size_t>(s.tick - 1)];
-    worst = std::max({worst, (s.position - r.position).cwiseAbs().maxCoeff(),
-                      (s.velocity - r.velocity).cwiseAbs().maxCoeff(),
-                      (s.acceleration - r.acceleration).cwiseAbs().maxCoeff()});
-  }
-  EXPECT_LE(worst, 1e-9);
+  EXPECT_LE(deviation(samples, reference), 1e-9);
   // Until the goal change it is aldmp::rollout of the primitive.
   const Trajectory offline = rollout(curve);
   double rollout_worst = 0.0;

@@ -58,17 +58,6 @@ struct Harness {
 };
 
 // Largest |a - b| over the samples of `run` and the replay at the same ticks.
-double deviation(const std::vector<Sample>& run, const std::vector<Sample>& reference) {
-  double worst = 0.0;
-  for (const Sample& s : run) {
-    const Sample& r = reference.at(static_cast<std::size_t>(s.tick - 1));
-    worst = std::max({worst, (s.position - r.position).cwiseAbs().maxCoeff(),
-                      (s.velocity - r.velocity).cwiseAbs().maxCoeff(),
-                      (s.acceleration - r.acceleration).cwiseAbs().maxCoeff()});
-  }
-  return worst;
-}
-
 std::vector<Applied> accepted(const std::vector<CommandOutcome>& outcomes,
                               const std::vector<Command>& sent) {
   std::vector<Applied> out;

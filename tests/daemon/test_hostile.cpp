@@ -47,16 +47,7 @@ std::size_t recent_setpoints(const DaemonRun& run, double seconds) {
 
 // The deviation of the run from the executive replayed offline with `applied`.
 double deviation_from_replay(const std::vector<Sample>& samples, const std::vector<Applied>& applied) {
-  const std::vector<Sample> reference =
-      replay({fitted("curve2d.csv")}, ExecutiveOptions{}, applied, samples.back().tick);
-  double worst = 0.0;
-  for (const Sample& s : samples) {
-    const Sample& r = reference[static_cast<std::size_t>(s.tick - 1)];
-    worst = std::max({worst, (s.position - r.position).cwiseAbs().maxCoeff(),
-                      (s.velocity - r.velocity).cwiseAbs().maxCoeff(),
-                      (s.acceleration - r.acceleration).cwiseAbs().maxCoeff()});
-  }
-  return worst;
+  return deviation(samples, replay({fitted("curve2d.csv")}, ExecutiveOptions{}, applied, samples.back().tick));
 }
 
 TEST(HostileTraffic, MalformedCountsNeitherKillNorGrowIt) {
