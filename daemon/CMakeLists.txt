@@ -1,19 +1,5 @@
-# aldmpd, the real-time executive over LCM (docs/daemon.md), and the library it is made of.
-# aldmp_executive: the tick (Executive), its LCM side (ExecutiveNode), configuration and
-# real-time setup. Tests link it; aldmpd.cpp is only the program around it.
-add_library(aldmp_executive STATIC
-  ${PROJECT_SOURCE_DIR}/src/executive.cpp
-  ${PROJECT_SOURCE_DIR}/src/executive_node.cpp
-  ${PROJECT_SOURCE_DIR}/src/daemon_config.cpp
-  ${PROJECT_SOURCE_DIR}/src/limits.cpp
-  ${PROJECT_SOURCE_DIR}/src/realtime.cpp
-  ${PROJECT_SOURCE_DIR}/src/timing.cpp
-)
-target_link_libraries(aldmp_executive
-  PUBLIC aldmp::aldmp aldmp_lcmtypes lcm Threads::Threads
-  PRIVATE yaml-cpp::yaml-cpp)
-aldmp_target_warnings(aldmp_executive)
-
+# aldmpd, the real-time executive over LCM (docs/daemon.md): a thin program over
+# aldmp_executive (executive/).
 add_executable(aldmpd aldmpd.cpp)
 target_link_libraries(aldmpd PRIVATE aldmp_executive)
 aldmp_target_warnings(aldmpd)

@@ -18,12 +18,12 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/daemon_config.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 #include "aldmp/generalize.hpp"
-#include "aldmp/executive_node.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/realtime.hpp"
 
 namespace {
 

@@ -18,10 +18,10 @@
 
 #include "aldmp/demonstration.hpp"
 #include "aldmp/error.hpp"
-#include "aldmp/executive.hpp"
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/executive_node.hpp"
 #include "aldmp/fit.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/realtime.hpp"
 
 namespace {
 

@@ -29,16 +29,7 @@ install(TARGETS aldmp EXPORT aldmpTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# The core's headers only: the executive's (daemon/) are not an installed library's API, and
-# they include generated LCM headers that are not installed either.
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/aldmp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-  PATTERN "executive.hpp" EXCLUDE
-  PATTERN "executive_node.hpp" EXCLUDE
-  PATTERN "daemon_config.hpp" EXCLUDE
-  PATTERN "limits.hpp" EXCLUDE
-  PATTERN "realtime.hpp" EXCLUDE
-  PATTERN "spsc_queue.hpp" EXCLUDE
-  PATTERN "timing.hpp" EXCLUDE)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/aldmp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT aldmpTargets NAMESPACE aldmp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/aldmp)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/aldmpConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/aldmpConfig.cmake

@@ -13,7 +13,7 @@
 
 #include <Eigen/Core>
 
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/stepper.hpp"
 

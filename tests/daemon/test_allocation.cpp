@@ -9,8 +9,8 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive_node.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/realtime.hpp"
 #include "allocation_counter.hpp"
 #include "daemon_test_util.hpp"
 

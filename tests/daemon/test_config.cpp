@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "aldmp/daemon_config.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "daemon_test_util.hpp"

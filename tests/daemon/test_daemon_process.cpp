@@ -20,7 +20,7 @@
 #include <lcm/eventlog.h>
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive_node.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"

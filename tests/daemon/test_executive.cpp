@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "aldmp/error.hpp"
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 #include "aldmp/rollout.hpp"
 #include "daemon_test_util.hpp"
 

@@ -13,7 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "aldmp/demonstration.hpp"
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 #include "aldmp/fit.hpp"
 #include "daemon_test_util.hpp"
 

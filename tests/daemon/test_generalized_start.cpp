@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive_node.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/generalize.hpp"
 #include "daemon_test_util.hpp"

@@ -10,8 +10,8 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive_node.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/realtime.hpp"
 #include "daemon_test_util.hpp"
 
 namespace aldmp::test {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "aldmp/spsc_queue.hpp"
+#include "aldmp/executive/spsc_queue.hpp"
 
 namespace aldmp {
 namespace {

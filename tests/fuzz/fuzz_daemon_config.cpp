@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "aldmp/daemon_config.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
 #include "fuzz_target.hpp"
 

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "aldmp/executive.hpp"
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/executive_node.hpp"
 #include "aldmp/fit.hpp"
 #include "fuzz_target.hpp"
 

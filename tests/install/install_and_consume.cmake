@@ -13,7 +13,7 @@ endfunction()
 run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix" --component Unspecified)
 # Every installed header compiles on its own against the install (and the installed
 # library's dependencies): the installed headers are exactly the installed library's API.
-file(GLOB installed_headers RELATIVE "${WORK_DIR}/prefix/include" "${WORK_DIR}/prefix/include/aldmp/*.hpp")
+file(GLOB_RECURSE installed_headers RELATIVE "${WORK_DIR}/prefix/include" "${WORK_DIR}/prefix/include/*.hpp")
 list(LENGTH installed_headers header_count)
 if(header_count LESS 5)
   message(FATAL_ERROR "only ${header_count} headers installed")

@@ -15,11 +15,11 @@
 
 #include <Eigen/Core>
 
-#include "aldmp/limits.hpp"
+#include "aldmp/executive/limits.hpp"
 #include "aldmp/primitive.hpp"
-#include "aldmp/spsc_queue.hpp"
+#include "aldmp/executive/spsc_queue.hpp"
 #include "aldmp/stepper.hpp"
-#include "aldmp/timing.hpp"
+#include "aldmp/executive/tick_timing.hpp"
 
 namespace aldmp {
 

@@ -1,4 +1,4 @@
-#include "aldmp/timing.hpp"
+#include "aldmp/executive/tick_timing.hpp"
 
 #include <algorithm>
 #include <string>

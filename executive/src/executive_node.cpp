@@ -1,4 +1,4 @@
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive_node.hpp"
 
 #include <algorithm>
 #include <cmath>

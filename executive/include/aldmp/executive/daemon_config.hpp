@@ -6,10 +6,10 @@
 
 #include <Eigen/Core>
 
-#include "aldmp/executive.hpp"
-#include "aldmp/executive_node.hpp"
+#include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/executive_node.hpp"
 #include "aldmp/primitive.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/realtime.hpp"
 #include "aldmp/stepper.hpp"
 
 namespace aldmp {

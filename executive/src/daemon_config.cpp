@@ -1,4 +1,4 @@
-#include "aldmp/daemon_config.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 
 #include <array>
 #include <cmath>

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 
 namespace aldmp {
 

@@ -13,14 +13,14 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive.hpp"
+#include "aldmp/executive/executive.hpp"
 #include "aldmp/generalize.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/realtime.hpp"
 
 namespace aldmp {
 

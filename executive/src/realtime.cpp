@@ -1,4 +1,4 @@
-#include "aldmp/realtime.hpp"
+#include "aldmp/executive/realtime.hpp"
 
 #include <pthread.h>
 #include <sched.h>

@@ -1,4 +1,4 @@
-#include "aldmp/limits.hpp"
+#include "aldmp/executive/limits.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,0 +1,19 @@
+# aldmp_executive: the library aldmpd is made of, between the core (aldmp::aldmp) and the
+# program (daemon/): the tick (Executive), its LCM side (ExecutiveNode), the robot loop,
+# configuration, limits, real-time setup and tick timing. Its headers are private to this
+# build (they include generated LCM headers); the library is not installed.
+add_library(aldmp_executive STATIC
+  src/daemon_config.cpp
+  src/executive.cpp
+  src/executive_node.cpp
+  src/limits.cpp
+  src/realtime.cpp
+  src/tick_timing.cpp
+)
+target_include_directories(aldmp_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  # The core's header-only YAML value reader (file:line: key: problem), shared with primitive_io.
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(aldmp_executive
+  PUBLIC aldmp::aldmp aldmp_lcmtypes lcm Threads::Threads
+  PRIVATE yaml-cpp::yaml-cpp)
+aldmp_target_warnings(aldmp_executive)
