@@ -13,3 +13,12 @@ target_link_libraries(aldmpd_bench_tick PRIVATE aldmp_executive)
 target_compile_definitions(aldmpd_bench_tick PRIVATE
   ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 aldmp_target_warnings(aldmpd_bench_tick)
+
+# A simulated robot (tests and the demo): follows the setpoints with a lag, publishes
+# lcmt_robot_state, scripted holds, pushes and silence.
+add_executable(aldmp_sim_robot sim_robot.cpp)
+target_link_libraries(aldmp_sim_robot PRIVATE aldmp_lcmtypes lcm)
+aldmp_target_warnings(aldmp_sim_robot)
+set_target_properties(aldmp_sim_robot PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS aldmp_sim_robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

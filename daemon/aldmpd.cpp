@@ -5,6 +5,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +25,7 @@
 #include "aldmp/generalize.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/realtime.hpp"
+#include "aldmp/executive/systemd_notify.hpp"
 
 namespace {
 
@@ -34,7 +36,7 @@ extern "C" void on_signal(int) { g_signalled.store(true); }
 
 constexpr const char* kUsage =
     "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--library FILE]\n"
-    "              [--check]\n"
+    "              [--robot-state] [--channel-prefix PREFIX] [--robot-id ID] [--check]\n"
     "\n"
     "The fixed-rate real-time executive of aldmp: loads fitted primitives, takes commands\n"
     "over LCM and publishes a position/velocity/acceleration setpoint every tick.\n"
@@ -46,6 +48,13 @@ constexpr const char* kUsage =
     "                         the configuration's list\n"
     "  --library FILE         a library (docs/generalization.md): 'aldmp send start NAME\n"
     "                         --query Q' (NAME: the file's stem) generalizes it at Q\n"
+    "  --robot-state          the robot in the loop (robot.state: true): no setpoint until a\n"
+    "                         valid lcmt_robot_state arrives on ALDMP_ROBOT_STATE, then hold\n"
+    "                         there; phase stopping, tracking tolerances, a stale-state stop\n"
+    "                         (docs/daemon.md, \"Robot in the loop\")\n"
+    "  --channel-prefix P     P in front of every channel name (channel_prefix), e.g. ROBOT1_\n"
+    "  --robot-id ID          carried by setpoints and statuses (robot_id); robot states\n"
+    "                         that name another robot are refused\n"
     "  --check                load the configuration and primitives (no network), print a\n"
     "                         summary and exit\n"
     "  -h, --help             this help\n"
@@ -60,6 +69,11 @@ struct CommandLine {
   std::vector<std::string> primitives;
   std::string library;
   bool check = false;
+  bool robot_state = false;
+  bool has_prefix = false;
+  std::string channel_prefix;
+  bool has_robot_id = false;
+  std::string robot_id;
 };
 
 class NullSink final : public aldmp::SetpointSink {
@@ -102,6 +116,18 @@ CommandLine parse_command_line(int argc, char** argv) {
       line.library = take();
     } else if (word == "--check") {
       line.check = true;
+    } else if (word == "--robot-state") {
+      line.robot_state = true;
+    } else if (word == "--channel-prefix") {
+      line.channel_prefix = take();
+      line.has_prefix = true;
+      if (line.channel_prefix.size() > 64 || line.channel_prefix.find_first_of(" \t\n") != std::string::npos) {
+        throw UsageError("--channel-prefix: at most 64 characters, without spaces: '" + line.channel_prefix + "'");
+      }
+    } else if (word == "--robot-id") {
+      line.robot_id = take();
+      line.has_robot_id = true;
+      if (line.robot_id.size() > 64) throw UsageError("--robot-id: at most 64 characters");
     } else {
       throw UsageError("unknown argument '" + word + "'");
     }
@@ -123,11 +149,20 @@ int run(const CommandLine& line) {
       line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
   if (line.has_lcm_url) config.lcm_url = line.lcm_url;
   if (!line.primitives.empty()) config.primitives = line.primitives;
+  if (line.robot_state) config.executive.robot.enabled = true;
+  if (line.has_prefix) config.channel_prefix = line.channel_prefix;
+  if (line.has_robot_id) config.identity.robot_id = line.robot_id;
+  config.channels = aldmp::with_prefix(config.channels, config.channel_prefix);
   if (config.primitives.empty()) {
     throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
   std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives);
   aldmp::validate(config.executive.limits, primitives.front().dofs(), config.source);
+  try {
+    aldmp::joint_names(config.identity, primitives.front().dofs());
+  } catch (const aldmp::Error& e) {
+    throw aldmp::Error(config.source + ": " + e.what());
+  }
   if (!line.library.empty()) config.library = line.library;
   // The library is loaded and checked before anything runs; queries are generalized on the
   // LCM thread, never on the tick.
@@ -176,11 +211,28 @@ int run(const CommandLine& line) {
     log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
              std::to_string(dofs) + " degrees of freedom: " + loaded);
   };
+  const auto log_robot = [&]() {
+    const aldmp::RobotLoopOptions& r = config.executive.robot;
+    if (!r.enabled) {
+      log_line("robot loop off: setpoints from the start, no measured state (--robot-state)");
+      return;
+    }
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "robot loop on: states on %s, stale after %g s; phase stopping from %g to %g, "
+                  "pause beyond %g, stop beyond %g%s",
+                  config.channels.robot_state.c_str(),
+                  r.state_timeout > 0.0 ? r.state_timeout : 5.0 / config.executive.rate, r.slow_from,
+                  r.halt_at, r.pause_beyond, r.stop_beyond,
+                  r.commander_timeout > 0.0 ? "; commander watched" : "");
+    log_line(text);
+  };
   if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
     NullSink sink;
     const aldmp::Executive executive(std::move(primitives), config.executive, sink);
     log_loaded(executive.dofs());
     log_limits(executive.limits());
+    log_robot();
     log_line("configuration " + config.source + " is valid");
     return 0;
   }
@@ -205,10 +257,11 @@ int run(const CommandLine& line) {
   std::unique_ptr<lcm::LCM> command_lcm = open_lcm("commands and status");
   lcm::LCM& lcm = *command_lcm;
   aldmp::LcmSetpointPublisher publisher(*tick_lcm, config.channels.setpoint, names,
-                                        primitives.front().dofs());
+                                        primitives.front().dofs(), config.identity);
   aldmp::Executive executive(std::move(primitives), config.executive, publisher);
   log_loaded(executive.dofs());
   log_limits(executive.limits());
+  log_robot();
 
   aldmp::RealtimeReport realtime;
   aldmp::lock_memory(config.realtime, realtime);
@@ -251,19 +304,28 @@ int run(const CommandLine& line) {
 
   aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
   node.set_publish_failures(&publisher.failure_counter());
+  node.set_identity(config.identity);
   if (generalizer) node.set_library(generalizer.get(), library_name);
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
   log_line(std::string("running at ") + rate + " on " +
            (config.lcm_url.empty() ? std::string("LCM's default URL") : config.lcm_url) +
            "; setpoints on " + config.channels.setpoint + ", status on " + config.channels.status +
-           ", commands on " + config.channels.target + " and " + config.channels.phase);
+           ", commands on " + config.channels.target + " and " + config.channels.phase +
+           (config.executive.robot.enabled ? ", robot state on " + config.channels.robot_state : std::string()));
   log_line(std::string("real time: ") +
            (realtime.fifo ? "SCHED_FIFO priority " + std::to_string(realtime.priority)
                           : std::string("SCHED_OTHER")) +
            (realtime.memory_locked ? ", memory locked" : ", memory not locked") +
            (realtime.pinned ? ", pinned to CPU " + std::to_string(config.realtime.cpu) : "") +
            (realtime.note.empty() ? "" : " (" + realtime.note + ")"));
+
+  // systemd (Type=notify): ready now; the watchdog is fed only while the tick advances.
+  aldmp::SystemdNotifier systemd;
+  systemd.notify("READY=1");
+  const auto watchdog_period = std::chrono::microseconds(systemd.watchdog_usec() / 2);
+  auto next_watchdog = std::chrono::steady_clock::now();
+  std::int64_t watched_ticks = -1;
 
   int status = 0;
   while (!g_signalled.load()) {
@@ -273,7 +335,15 @@ int run(const CommandLine& line) {
       status = 1;
       break;
     }
+    if (systemd.watchdog_usec() > 0 && std::chrono::steady_clock::now() >= next_watchdog) {
+      // The tick counts even while waiting for the robot (last_tick advances).
+      const std::int64_t ticks = executive.counters().last_tick;
+      if (ticks != watched_ticks) systemd.notify("WATCHDOG=1");
+      watched_ticks = ticks;
+      next_watchdog += watchdog_period;
+    }
   }
+  systemd.notify("STOPPING=1");
   stop.store(true);
   tick_thread.join();
   node.spin_once(0);

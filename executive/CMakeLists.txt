@@ -8,6 +8,7 @@ add_library(aldmp_executive STATIC
   src/executive_node.cpp
   src/limits.cpp
   src/realtime.cpp
+  src/systemd_notify.cpp
   src/tick_timing.cpp
 )
 target_include_directories(aldmp_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

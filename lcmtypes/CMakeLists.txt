@@ -7,6 +7,7 @@ set(ALDMP_LCM_TYPES
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_setpoint.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_ack.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_status.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_robot_state.lcm
 )
 
 lcm_wrap_types(

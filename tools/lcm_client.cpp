@@ -19,6 +19,7 @@
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
+#include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 #include "cli_args.hpp"
@@ -150,18 +151,27 @@ const char* state_name(std::int8_t state) {
     case aldmp::lcmt_setpoint::FINISHED: return "finished";
     case aldmp::lcmt_setpoint::STOPPING: return "stopping";
     case aldmp::lcmt_setpoint::APPROACHING: return "approaching";
+    case aldmp::lcmt_setpoint::WAITING: return "waiting for the robot";
   }
   return "unknown";
 }
 
 void write(Json& j, const aldmp::lcmt_setpoint& m) {
   j.key("utime").integer(m.utime).key("tick").integer(m.tick);
-  j.key("state").string(state_name(m.state)).key("primitive").string(m.primitive);
+  j.key("state").string(state_name(m.state)).key("robot_id").string(m.robot_id);
+  j.key("primitive").string(m.primitive);
   j.key("sequence").integer(m.sequence).key("phase").number(m.phase);
   j.key("arc_length").number(m.arc_length).key("arc_speed").number(m.arc_speed);
   j.key("speed_scale").number(m.speed_scale);
+  j.key("joint_names").array(m.joint_names, [](Json& o, const std::string& s) { o.string(s); });
   j.key("position").numbers(m.position).key("velocity").numbers(m.velocity);
   j.key("acceleration").numbers(m.acceleration);
+}
+
+void write(Json& j, const aldmp::lcmt_robot_state& m) {
+  j.key("utime").integer(m.utime).key("robot_id").string(m.robot_id);
+  j.key("position").numbers(m.position).key("velocity").numbers(m.velocity);
+  j.key("joint_names").array(m.joint_names, [](Json& o, const std::string& s) { o.string(s); });
 }
 
 void write(Json& j, const aldmp::lcmt_status& m) {
@@ -170,6 +180,12 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("primitives").array(m.primitives, [](Json& o, const std::string& s) { o.string(s); });
   j.key("dofs").integer(m.num_dofs).key("rate").number(m.rate);
   j.key("shutting_down").boolean(m.shutting_down);
+  j.key("robot_id").string(m.robot_id).key("state_text").string(m.state_text);
+  j.key("reason").string(m.reason);
+  j.key("joint_names").array(m.joint_names, [](Json& o, const std::string& s) { o.string(s); });
+  j.key("goal").numbers(m.goal).key("path_length").number(m.path_length);
+  j.key("duration").number(m.duration).key("arc_length").number(m.arc_length);
+  j.key("progress").number(m.progress).key("speed_scale").number(m.speed_scale);
   j.key("acks").array(m.acks, [](Json& o, const aldmp::lcmt_ack& a) {
     Json ack;
     ack.key("sender").integer(a.sender).key("sequence").integer(a.sequence);
@@ -202,6 +218,18 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("position_limits_source").string(m.position_limits_source);
   j.key("velocity_limits_source").string(m.velocity_limits_source);
   j.key("acceleration_limits_source").string(m.acceleration_limits_source);
+  j.key("robot_state_enabled").boolean(m.robot_state_enabled);
+  j.key("robot_state_fresh").boolean(m.robot_state_fresh);
+  j.key("robot_states_received").integer(m.robot_states_received);
+  j.key("robot_states_rejected").integer(m.robot_states_rejected);
+  j.key("robot_state_error").string(m.robot_state_error);
+  j.key("robot_state_age").number(m.robot_state_age);
+  j.key("measured_position").numbers(m.measured_position);
+  j.key("tracking_error").number(m.tracking_error).key("phase_stop_factor").number(m.phase_stop_factor);
+  j.key("tracking_slow_from").number(m.tracking_slow_from).key("tracking_halt_at").number(m.tracking_halt_at);
+  j.key("tracking_pause_beyond").number(m.tracking_pause_beyond);
+  j.key("tracking_stop_beyond").number(m.tracking_stop_beyond);
+  j.key("commander_age").number(m.commander_age);
 }
 
 void write(Json& j, const aldmp::lcmt_target_command& m) {
@@ -221,6 +249,7 @@ const char* phase_action(std::int8_t action) {
     case aldmp::lcmt_phase_command::SPEED: return "speed";
     case aldmp::lcmt_phase_command::SEEK_PHASE: return "seek";
     case aldmp::lcmt_phase_command::SEEK_ARC_LENGTH: return "seek_arc_length";
+    case aldmp::lcmt_phase_command::HEARTBEAT: return "heartbeat";
   }
   return "unknown";
 }
@@ -256,7 +285,8 @@ std::string to_json(const std::string& channel, const lcm::ReceiveBuffer& buffer
   if (!try_write<aldmp::lcmt_setpoint>(j, "lcmt_setpoint", buffer.data, size) &&
       !try_write<aldmp::lcmt_status>(j, "lcmt_status", buffer.data, size) &&
       !try_write<aldmp::lcmt_target_command>(j, "lcmt_target_command", buffer.data, size) &&
-      !try_write<aldmp::lcmt_phase_command>(j, "lcmt_phase_command", buffer.data, size)) {
+      !try_write<aldmp::lcmt_phase_command>(j, "lcmt_phase_command", buffer.data, size) &&
+      !try_write<aldmp::lcmt_robot_state>(j, "lcmt_robot_state", buffer.data, size)) {
     j.key("type").raw("null").key("size").integer(size);
   }
   return j.finish();

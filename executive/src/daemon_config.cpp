@@ -169,11 +169,54 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
         top.choice(n, k, {"erk", "cvode"}) == "erk" ? Integrator::kErk : Integrator::kCvode;
   });
 
+  top.with("channel_prefix", [&](const YAML::Node& n, const std::string& k) {
+    config.channel_prefix = top.text(n, k);
+    if (config.channel_prefix.find_first_of(" \t\n") != std::string::npos || config.channel_prefix.size() > 64) {
+      top.fail(n, k, "a prefix must be at most 64 characters, without spaces");
+    }
+  });
+  top.with("robot_id", [&](const YAML::Node& n, const std::string& k) {
+    config.identity.robot_id = top.text(n, k);
+    if (config.identity.robot_id.size() > 64) top.fail(n, k, "at most 64 characters");
+  });
+  top.with("joint_names", [&](const YAML::Node& n, const std::string& k) {
+    if (!n.IsSequence()) top.fail(n, k, "expected a list of names, one per degree of freedom");
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string key = k + "[" + std::to_string(i) + "]";
+      const std::string name = top.text(n[i], key);
+      if (name.empty() || name.size() > 64) top.fail(n[i], key, "a name of 1 to 64 characters");
+      config.identity.joint_names.push_back(name);
+    }
+  });
+
+  Section robot = top.section("robot");
+  RobotLoopOptions& rl = config.executive.robot;
+  robot.with("state", [&](const YAML::Node& n, const std::string& k) { rl.enabled = robot.boolean(n, k); });
+  robot.with("state_timeout", [&](const YAML::Node& n, const std::string& k) { rl.state_timeout = robot.non_negative(n, k); });
+  robot.with("error_filter_time", [&](const YAML::Node& n, const std::string& k) { rl.error_filter_time = robot.non_negative(n, k); });
+  robot.with("commander_timeout", [&](const YAML::Node& n, const std::string& k) { rl.commander_timeout = robot.non_negative(n, k); });
+  Section tracking = robot.section("tracking");
+  tracking.with("slow_from", [&](const YAML::Node& n, const std::string& k) { rl.slow_from = tracking.non_negative(n, k); });
+  tracking.with("halt_at", [&](const YAML::Node& n, const std::string& k) { rl.halt_at = tracking.positive(n, k); });
+  tracking.with("pause_beyond", [&](const YAML::Node& n, const std::string& k) { rl.pause_beyond = tracking.positive(n, k); });
+  tracking.with("stop_beyond", [&](const YAML::Node& n, const std::string& k) { rl.stop_beyond = tracking.positive(n, k); });
+  tracking.finish();
+  robot.finish();
+  const YAML::Node robot_node = document["robot"];
+  try {
+    validate(rl, source);
+  } catch (const Error& e) {
+    const int line = robot_node.IsDefined() ? robot_node.Mark().line + 1 : 0;
+    const std::string message = e.what();
+    throw Error(line > 0 ? source + ":" + std::to_string(line) + message.substr(source.size()) : message);
+  }
+
   Section channels = top.section("channels");
   channels.with("setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.setpoint = channel_name(channels, n, k); });
   channels.with("status", [&](const YAML::Node& n, const std::string& k) { config.channels.status = channel_name(channels, n, k); });
   channels.with("target", [&](const YAML::Node& n, const std::string& k) { config.channels.target = channel_name(channels, n, k); });
   channels.with("phase", [&](const YAML::Node& n, const std::string& k) { config.channels.phase = channel_name(channels, n, k); });
+  channels.with("robot_state", [&](const YAML::Node& n, const std::string& k) { config.channels.robot_state = channel_name(channels, n, k); });
   channels.finish();
 
   Section stepper = top.section("stepper");

@@ -45,8 +45,53 @@ const char* to_string(Rejection rejection) noexcept {
     case Rejection::kAboveMaxSpeed: return "speed scale above limits.max_speed_scale";
     case Rejection::kDuringApproach: return "not applicable while approaching the start position";
     case Rejection::kMalformed: return "malformed message";
+    case Rejection::kWaitingForRobot: return "waiting for the first robot state";
+    case Rejection::kRobotStateStale: return "the robot state is stale";
+    case Rejection::kTrackingError: return "the robot is too far from the setpoint";
+    case Rejection::kFaultRecovery:
+      return "recovering from a tracking fault: only stop and pause until at rest";
   }
   return "unknown";
+}
+
+const char* to_string(HoldReason reason) noexcept {
+  switch (reason) {
+    case HoldReason::kNone: return "";
+    case HoldReason::kWaitingForRobot: return "waiting for the robot state";
+    case HoldReason::kRobotStateStale: return "robot state stale";
+    case HoldReason::kPhaseStopping: return "slowed by phase stopping";
+    case HoldReason::kTrackingPause: return "paused: tracking error";
+    case HoldReason::kTrackingStop: return "stopped: tracking error";
+    case HoldReason::kCommanderSilent: return "paused: commander silent";
+  }
+  return "unknown";
+}
+
+void validate(const RobotLoopOptions& o, const std::string& where) {
+  const auto fail = [&](const char* key, double value, const char* bound) {
+    std::ostringstream message;
+    message << where << ": robot." << key << ": " << bound << ", got " << value;
+    throw Error(message.str());
+  };
+  const auto finite = [&](const char* key, double value, double low, double high) {
+    if (!(value >= low && value <= high)) {
+      std::ostringstream bound;
+      bound << "must be in [" << low << ", " << high << "]";
+      fail(key, value, bound.str().c_str());
+    }
+  };
+  finite("state_timeout", o.state_timeout, 0.0, 10.0);
+  finite("error_filter_time", o.error_filter_time, 0.0, 1.0);
+  finite("commander_timeout", o.commander_timeout, 0.0, 3600.0);
+  finite("tracking.slow_from", o.slow_from, 0.0, 1e6);
+  finite("tracking.stop_beyond", o.stop_beyond, 0.0, 1e6);
+  if (!(o.halt_at > o.slow_from)) fail("tracking.halt_at", o.halt_at, "must be above tracking.slow_from");
+  if (!(o.pause_beyond >= o.halt_at)) {
+    fail("tracking.pause_beyond", o.pause_beyond, "must be at least tracking.halt_at");
+  }
+  if (!(o.stop_beyond >= o.pause_beyond)) {
+    fail("tracking.stop_beyond", o.stop_beyond, "must be at least tracking.pause_beyond");
+  }
 }
 
 namespace {
@@ -65,6 +110,9 @@ Rejection rejection_of(CommandResult result) noexcept {
 void bump(std::atomic<std::int64_t>& counter, std::int64_t by = 1) noexcept {
   counter.store(counter.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
 }
+
+// The shortest speed ramp with the robot in the loop [s] (phase stopping reacts within it).
+constexpr double kRobotLoopRampTime = 0.05;
 
 // The setpoint state of an approach move (lcmt_setpoint.APPROACHING).
 constexpr MotionState kApproaching = MotionState::kApproaching;
@@ -188,6 +236,26 @@ struct Executive::Impl {
   std::array<double, kMaxCommandDofs> published_position{}, published_velocity{};
   bool braking = false;
 
+  // The robot loop (options.robot): the newest measured state, its supervision, and the
+  // latched reason the executive itself holds the motion back.
+  LatestValue<RobotState> robot_mailbox;        // written by the LCM thread
+  std::atomic<std::int64_t> last_command_ns{0};  // stored by the LCM thread
+  RobotState robot;
+  bool have_robot = false;
+  bool robot_fresh = false;
+  bool publishing = true;   // false until the first robot state (robot loop on)
+  bool stale = false;
+  std::int64_t state_timeout_ns = 0;
+  std::int64_t now_ns = 0;  // this wake-up
+  double tracking_error = 0.0;      // low-passed
+  double phase_factor_sent = 1.0;   // in the active stepper's speed scale
+  HoldReason latched = HoldReason::kNone;
+  double latched_value = 0.0;
+  double latched_limit = 0.0;
+  bool retarget_pending = false;    // after the brake of a hard tracking fault
+  std::array<double, kMaxCommandDofs> retarget{};
+  std::int64_t robot_states_taken = 0;
+
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0};
   std::atomic<std::int64_t> published_tick{0};
@@ -204,6 +272,14 @@ struct Executive::Impl {
   TimingWindow latency_window;
   TimingHistogram compute_histogram;
   TimingHistogram latency_histogram;
+  struct Report {
+    std::atomic<bool> waiting{false}, fresh{false};
+    std::atomic<std::int64_t> received{0};
+    std::atomic<double> age{-1.0}, error{0.0}, factor{1.0}, commander_age{-1.0};
+    std::atomic<std::uint8_t> reason{0};
+    std::atomic<double> value{0.0}, limit{0.0}, arc_length{0.0}, progress{0.0}, speed_scale{1.0};
+    std::array<std::atomic<double>, kMaxCommandDofs> measured{}, goal{};
+  } report_out;
 
   Impl(const ExecutiveOptions& o, SetpointSink& s)
       : options(o), sink(s), compute_window(o.timing_window), latency_window(o.timing_window) {}
@@ -219,7 +295,15 @@ struct Executive::Impl {
     o.velocity_bound = stepper->peak_velocity().cwiseMin(options.shaping_velocity_fraction * options.limits.velocity);
     o.acceleration_bound =
         stepper->peak_acceleration().cwiseMin(options.shaping_acceleration_fraction * options.limits.acceleration);
-    if (o.velocity_bound == stepper->velocity_bound() && o.acceleration_bound == stepper->acceleration_bound()) {
+    if (options.robot.enabled) {
+      // Phase stopping has to slow the path as fast as the limits allow (a held robot sees the
+      // setpoints run ahead while the speed ramps down): speed ramps use the shaping share of
+      // the limits, not the primitive's own peaks, and no longer floor.
+      o.acceleration_bound = options.shaping_acceleration_fraction * options.limits.acceleration;
+      o.speed_ramp_time = std::min(o.speed_ramp_time, kRobotLoopRampTime);
+    }
+    if (o.velocity_bound == stepper->velocity_bound() && o.acceleration_bound == stepper->acceleration_bound() &&
+        o.speed_ramp_time == options.stepper.speed_ramp_time) {
       return stepper;
     }
     return std::make_unique<Stepper>(std::move(primitive), o);
@@ -231,6 +315,7 @@ struct Executive::Impl {
                           : *slots[static_cast<std::size_t>(index - loaded)];
   }
   Stepper& stepper() noexcept { return at(active); }
+  const Stepper& stepper() const noexcept { return const_cast<Impl*>(this)->at(active); }
   void release_slot(int index) noexcept {
     const int slot = index - static_cast<int>(steppers.size());
     if (slot >= 0) slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
@@ -274,7 +359,7 @@ struct Executive::Impl {
     Stepper& current = stepper();
     Stepper& next = at(command.primitive);
     if (&next != &current) {
-      next.set_speed_scale(speed_scale);
+      next.set_speed_scale(speed_scale * phase_factor_sent);
       next.set_speed_cap(cap);
     }
     const double* position =
@@ -325,22 +410,32 @@ struct Executive::Impl {
     if (!command.has_start) return start_now(command);
     // An explicit start position away from the setpoint: move there first (rest to rest,
     // within the shaping fractions of the limits), then start.
-    double duration = 0.0;
-    for (int j = 0; j < dofs; ++j) {
-      const double distance =
-          std::abs(command.start_position[static_cast<std::size_t>(j)] - setpoint.position[j]);
-      if (distance <= 1e-12 * (1.0 + std::abs(setpoint.position[j]))) continue;
-      duration = std::max(duration, Approach::duration_for(
-                                        distance, shape_velocity[static_cast<std::size_t>(j)],
-                                        shape_acceleration[static_cast<std::size_t>(j)]));
-    }
+    const double duration = approach_duration(command.start_position.data());
     if (duration <= 0.0 || !has_guard) return start_now(command);
+    begin_approach(command, duration);
+    return Rejection::kNone;  // an installed primitive's slot stays busy until the start
+  }
+
+  // Rest-to-rest minimum-jerk move from the setpoint to command.start_position over
+  // `duration` (at time scale 1); then the start of command.primitive, or (-1) a hold there.
+  void begin_approach(const Command& command, double duration) noexcept {
     approach = Approach{};
     approach.active = true;
     approach.duration = std::max(duration, 10.0 * dt);
     approach.start = command;
     for (int j = 0; j < dofs; ++j) approach.from[static_cast<std::size_t>(j)] = setpoint.position[j];
-    return Rejection::kNone;  // an installed primitive's slot stays busy until the start
+  }
+
+  // The shortest approach within the shaping limits from the setpoint to `target`.
+  double approach_duration(const double* target) const noexcept {
+    double duration = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double distance = std::abs(target[j] - setpoint.position[j]);
+      if (distance <= 1e-12 * (1.0 + std::abs(setpoint.position[j]))) continue;
+      duration = std::max(duration, Approach::duration_for(distance, shape_velocity[i], shape_acceleration[i]));
+    }
+    return duration;
   }
 
   Rejection apply_to_approach(const Command& command) noexcept {
@@ -383,7 +478,9 @@ struct Executive::Impl {
         return Rejection::kNone;
       case CommandKind::kSpeed:  // for the primitive; the approach keeps its own timing
         speed_scale = command.value;
-        at(approach.start.primitive).set_speed_scale(command.value);
+        if (approach.start.primitive >= 0) {
+          at(approach.start.primitive).set_speed_scale(command.value * phase_factor_sent);
+        }
         return Rejection::kNone;
       case CommandKind::kSeekPhase:
       case CommandKind::kSeekArcLength: return Rejection::kDuringApproach;
@@ -406,14 +503,22 @@ struct Executive::Impl {
   }
 
   Rejection apply(const Command& command) noexcept {
-    if (braking) {  // after a fault: nothing but stopping until at rest
-      if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) {
-        return Rejection::kNone;
-      }
+    const bool stopping = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
+    const bool recovering = braking || (approach.active && approach.start.primitive < 0);
+    if (recovering && !(stopping && approach.active)) {
+      // After a fault: nothing but stopping until at rest.
+      if (stopping) return Rejection::kNone;
       if (command.kind == CommandKind::kStart && command.primitive != active) {
         release_slot(command.primitive);
       }
-      return Rejection::kNotApplicable;
+      return latched == HoldReason::kTrackingStop ? Rejection::kFaultRecovery
+                                                  : Rejection::kNotApplicable;
+    }
+    if (const Rejection gated = robot_gate(command); gated != Rejection::kNone) {
+      if (command.kind == CommandKind::kStart && command.primitive != active) {
+        release_slot(command.primitive);
+      }
+      return gated;
     }
     if (approach.active) return apply_to_approach(command);
     Stepper& current = stepper();
@@ -436,7 +541,8 @@ struct Executive::Impl {
         return r == Rejection::kNotApplicable ? Rejection::kNone : r;
       }
       case CommandKind::kSpeed: {
-        const Rejection rejection = rejection_of(current.set_speed_scale(command.value));
+        const Rejection rejection =
+            rejection_of(current.set_speed_scale(command.value * phase_factor_sent));
         if (rejection == Rejection::kNone) speed_scale = command.value;
         return rejection;
       }
@@ -451,13 +557,197 @@ struct Executive::Impl {
     Command command;
     for (int n = 0; n < options.max_commands_per_tick && commands.try_pop(command); ++n) {
       const MotionState before = current_state();
-      const Rejection rejection = apply(command);
+      const Rejection rejection = publishing ? apply(command) : refuse_while_waiting(command);
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
         last_sequence.store(command.sequence, std::memory_order_relaxed);
+        // A start or a resume the operator gave clears what the executive had latched.
+        if ((command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) &&
+            latched != HoldReason::kWaitingForRobot) {
+          latched = HoldReason::kNone;
+        }
       }
       report(command, rejection, before);
     }
+  }
+
+  // Before the first robot state nothing moves: stop and pause are no-ops, the rest waits.
+  Rejection refuse_while_waiting(const Command& command) noexcept {
+    if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) return Rejection::kNone;
+    if (command.kind == CommandKind::kStart && command.primitive != active) release_slot(command.primitive);
+    return Rejection::kWaitingForRobot;
+  }
+
+  // ---- The robot loop ----------------------------------------------------------------------
+  bool robot_loop() const noexcept { return options.robot.enabled; }
+
+  // What the robot loop refuses: starts and resumes on a stale state or with the robot far from
+  // the setpoint (it would have to catch up first).
+  Rejection robot_gate(const Command& command) const noexcept {
+    if (!robot_loop()) return Rejection::kNone;
+    if (command.kind != CommandKind::kStart && command.kind != CommandKind::kResume) return Rejection::kNone;
+    if (stale || !robot_fresh) return Rejection::kRobotStateStale;
+    if (raw_tracking_error() > options.robot.pause_beyond) return Rejection::kTrackingError;
+    return Rejection::kNone;
+  }
+
+  double raw_tracking_error() const noexcept {
+    if (!have_robot) return 0.0;
+    double error = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      error = std::max(error, std::abs(robot.position[i] - published_position[i]));
+    }
+    return error;
+  }
+
+  void latch(HoldReason reason, double value, double limit) noexcept {
+    latched = reason;
+    latched_value = value;
+    latched_limit = limit;
+  }
+
+  // A motion the robot should be following (not at rest holding a position).
+  bool in_motion() const noexcept {
+    if (approach.active || braking) return true;
+    const MotionState now = stepper().state();
+    return now == MotionState::kRunning || now == MotionState::kPaused ||
+           now == MotionState::kSettling || now == MotionState::kStopping;
+  }
+  // Moving on along the path (what a pause would stop).
+  bool advancing() const noexcept {
+    if (approach.active) return !approach.paused && !approach.stopping;
+    const MotionState now = stepper().state();
+    return now == MotionState::kRunning || now == MotionState::kSettling;
+  }
+
+  void command_self(CommandKind kind) noexcept {
+    Command command;
+    command.kind = kind;
+    apply(command);
+  }
+
+  // Takes the newest robot state, then supervises the motion with it: once per wake-up, before
+  // the periods are integrated.
+  void supervise(std::int64_t steps) noexcept {
+    const RobotLoopOptions& o = options.robot;
+    RobotState newest;
+    if (robot_mailbox.read(newest)) {
+      robot = newest;
+      have_robot = true;
+      ++robot_states_taken;
+    }
+    robot_fresh = have_robot && now_ns - robot.received_ns <= state_timeout_ns;
+    if (!publishing) {
+      if (!robot_fresh) return;
+      // The first valid state: hold exactly there, from rest.
+      for (auto& each : steppers) each->hold(robot.position.data());
+      for (int j = 0; j < dofs; ++j) {
+        const std::size_t i = static_cast<std::size_t>(j);
+        published_position[i] = robot.position[i];
+        published_velocity[i] = 0.0;
+        goal_in_force[i] = robot.position[i];
+        setpoint.position[j] = robot.position[i];
+        setpoint.velocity[j] = 0.0;
+        setpoint.acceleration[j] = 0.0;
+      }
+      publishing = true;
+      latched = HoldReason::kNone;
+    }
+    const double raw = raw_tracking_error();
+    const double span = static_cast<double>(steps) * dt;
+    tracking_error += (raw - tracking_error) * span / (o.error_filter_time + span);
+
+    if (!robot_fresh) {
+      if (!stale) {  // stop along the path within the limits, then hold; START again later
+        stale = true;
+        const double age = have_robot ? 1e-9 * static_cast<double>(now_ns - robot.received_ns) : -1.0;
+        latch(HoldReason::kRobotStateStale, age, 1e-9 * static_cast<double>(state_timeout_ns));
+        command_self(CommandKind::kStop);
+      }
+    } else {
+      stale = false;
+      if (in_motion() && !braking && !(approach.active && approach.start.primitive < 0)) {
+        if (tracking_error > o.stop_beyond) {
+          // Hard fault: brake at the limits, then move to where the robot was measured, hold.
+          latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
+          retarget = robot.position;
+          retarget_pending = true;
+          braking = true;
+          approach.active = false;
+          shaper.active = false;
+        } else if (tracking_error > o.pause_beyond && advancing()) {
+          latch(HoldReason::kTrackingPause, tracking_error, o.pause_beyond);
+          command_self(CommandKind::kPause);
+        }
+      }
+    }
+
+    // Phase stopping on the path (the approach keeps its own timing).
+    double factor = 1.0;
+    if (robot_fresh && !approach.active) {
+      const double u = (o.halt_at - tracking_error) / (o.halt_at - o.slow_from);
+      const double c = std::clamp(u, 0.0, 1.0);
+      factor = c * c * (3.0 - 2.0 * c);
+    }
+    const bool reached_end = (factor == 0.0) != (phase_factor_sent == 0.0) ||
+                             (factor == 1.0 && phase_factor_sent != 1.0);
+    if (std::abs(factor - phase_factor_sent) >= 0.02 || reached_end) {
+      if (stepper().set_speed_scale(speed_scale * factor) == CommandResult::kAccepted) {
+        phase_factor_sent = factor;
+      }
+    }
+
+    const double commander_timeout = o.commander_timeout;
+    if (commander_timeout > 0.0) {
+      const double silent = 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed));
+      if (silent > commander_timeout && advancing()) {
+        latch(HoldReason::kCommanderSilent, silent, commander_timeout);
+        command_self(CommandKind::kPause);
+      }
+    }
+  }
+
+  // The report for the status (relaxed stores; the status reads each value whole).
+  void store_report() noexcept {
+    Report& r = report_out;
+    r.waiting.store(!publishing, std::memory_order_relaxed);
+    r.fresh.store(robot_fresh, std::memory_order_relaxed);
+    r.received.store(robot_states_taken, std::memory_order_relaxed);
+    r.age.store(have_robot ? 1e-9 * static_cast<double>(now_ns - robot.received_ns) : -1.0,
+                std::memory_order_relaxed);
+    r.error.store(tracking_error, std::memory_order_relaxed);
+    r.factor.store(phase_factor_sent, std::memory_order_relaxed);
+    const double commander_timeout = options.robot.commander_timeout;
+    r.commander_age.store(
+        commander_timeout > 0.0
+            ? 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed))
+            : -1.0,
+        std::memory_order_relaxed);
+    HoldReason reason = latched;
+    double value = latched_value;
+    double limit = latched_limit;
+    if (!publishing) {
+      reason = HoldReason::kWaitingForRobot;
+    } else if (reason == HoldReason::kNone && phase_factor_sent < 1.0 && in_motion()) {
+      reason = HoldReason::kPhaseStopping;
+      value = tracking_error;
+      limit = options.robot.slow_from;
+    }
+    r.reason.store(static_cast<std::uint8_t>(reason), std::memory_order_relaxed);
+    r.value.store(value, std::memory_order_relaxed);
+    r.limit.store(limit, std::memory_order_relaxed);
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      r.measured[i].store(robot.position[i], std::memory_order_relaxed);
+      r.goal[i].store(goal_in_force[i], std::memory_order_relaxed);
+    }
+    const Primitive& p = stepper().primitive();
+    const double end = p.end_phase();
+    const double progress = (1.0 - setpoint.phase) / (1.0 - end);
+    r.arc_length.store(setpoint.arc_length, std::memory_order_relaxed);
+    r.progress.store(std::clamp(progress, 0.0, 1.0), std::memory_order_relaxed);
+    r.speed_scale.store(speed_scale, std::memory_order_relaxed);
   }
 
   // One period of the approach move; at its end the start it was made for.
@@ -491,7 +781,10 @@ struct Executive::Impl {
         setpoint.velocity[j] = 0.0;
         setpoint.acceleration[j] = 0.0;
       }
-      if (start_now(m.start) != Rejection::kNone) stepper().hold(setpoint.position.data());
+      if (m.start.primitive < 0 || start_now(m.start) != Rejection::kNone) {
+        stepper().hold(setpoint.position.data());
+        if (m.start.primitive < 0) setpoint.state = MotionState::kIdle;
+      }
     } else if (m.stopping && m.k <= 0.0) {
       m.active = false;
       if (m.start.primitive != active) release_slot(m.start.primitive);
@@ -572,6 +865,18 @@ struct Executive::Impl {
       approach.active = false;
       shaper.active = false;
       stepper().hold(setpoint.position.data());
+      if (retarget_pending) {  // a hard tracking fault: on to where the robot was measured
+        retarget_pending = false;
+        const double duration = approach_duration(retarget.data());
+        if (duration > 0.0 && has_guard) {
+          Command hold_there;
+          hold_there.kind = CommandKind::kStart;
+          hold_there.primitive = -1;
+          hold_there.has_start = true;
+          hold_there.start_position = retarget;
+          begin_approach(hold_there, duration);
+        }
+      }
     }
   }
 
@@ -656,8 +961,14 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
     throw Error("executive: the shaping fractions must be in (0, 1]");
   }
   if (options.max_commands_per_tick < 1) throw Error("executive: max_commands_per_tick must be >= 1");
+  validate(options.robot, "executive");
   s.dofs = dofs;
   s.period_ns = std::llround(1e9 / options.rate);
+  s.state_timeout_ns = options.robot.state_timeout > 0.0
+                           ? std::llround(options.robot.state_timeout * 1e9)
+                           : 5 * s.period_ns;
+  s.publishing = !options.robot.enabled;
+  if (options.robot.enabled) s.latched = HoldReason::kWaitingForRobot;
   s.options.stepper.period = static_cast<double>(s.period_ns) * 1e-9;
   s.dt = s.options.stepper.period;
   s.has_dynamic_limits = limits.has_dynamics();
@@ -731,9 +1042,40 @@ const ExecutiveOptions& Executive::options() const noexcept { return impl_->opti
 Executive::CommandQueue& Executive::commands() noexcept { return impl_->commands; }
 Executive::OutcomeQueue& Executive::outcomes() noexcept { return impl_->outcomes; }
 
+void Executive::submit_robot_state(const RobotState& state) noexcept {
+  impl_->robot_mailbox.write(state);
+}
+void Executive::note_command(std::int64_t now_ns) noexcept {
+  impl_->last_command_ns.store(now_ns, std::memory_order_relaxed);
+}
+
+RobotLoopReport Executive::robot_report() const noexcept {
+  const Impl::Report& r = impl_->report_out;
+  RobotLoopReport out;
+  out.waiting = r.waiting.load(std::memory_order_relaxed);
+  out.fresh = r.fresh.load(std::memory_order_relaxed);
+  out.received = r.received.load(std::memory_order_relaxed);
+  out.age = r.age.load(std::memory_order_relaxed);
+  out.tracking_error = r.error.load(std::memory_order_relaxed);
+  out.phase_stop_factor = r.factor.load(std::memory_order_relaxed);
+  out.commander_age = r.commander_age.load(std::memory_order_relaxed);
+  out.reason = static_cast<HoldReason>(r.reason.load(std::memory_order_relaxed));
+  out.reason_value = r.value.load(std::memory_order_relaxed);
+  out.reason_limit = r.limit.load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < out.measured.size(); ++i) {
+    out.measured[i] = r.measured[i].load(std::memory_order_relaxed);
+    out.goal[i] = r.goal[i].load(std::memory_order_relaxed);
+  }
+  out.arc_length = r.arc_length.load(std::memory_order_relaxed);
+  out.progress = r.progress.load(std::memory_order_relaxed);
+  out.speed_scale = r.speed_scale.load(std::memory_order_relaxed);
+  return out;
+}
+
 void Executive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
   Impl& s = *impl_;
   s.origin_ns = origin_ns;
+  s.last_command_ns.store(origin_ns, std::memory_order_relaxed);
   s.origin_utime = origin_utime;
   s.last_tick = 0;
   s.next_deadline = s.deadline_of(1);
@@ -749,11 +1091,22 @@ std::int64_t Executive::tick(std::int64_t now) noexcept {
     bump(s.deadline_misses);
     bump(s.skipped_ticks, missed);
   }
-  s.drain_commands();
   const std::int64_t steps =
       std::min<std::int64_t>(due - s.last_tick, s.options.max_catch_up_ticks);
+  s.now_ns = now;
+  if (s.robot_loop()) s.supervise(steps);
+  if (!s.publishing) {  // no robot state yet: nothing is published, nothing moves
+    s.drain_commands();
+    s.last_tick = due;
+    s.store_report();
+    s.published_tick.store(due, std::memory_order_relaxed);
+    s.next_deadline = s.deadline_of(due + 1);
+    return s.next_deadline;
+  }
+  s.drain_commands();
   for (std::int64_t k = 0; k < steps; ++k) s.advance();
   s.last_tick = due;
+  s.store_report();
 
   SetpointInfo info;
   info.tick = due;

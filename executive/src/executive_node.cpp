@@ -22,9 +22,31 @@ std::string number(double value) {
 
 }  // namespace
 
+Channels with_prefix(const Channels& channels, const std::string& prefix) {
+  Channels out = channels;
+  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state}) {
+    *name = prefix + *name;
+  }
+  return out;
+}
+
+std::vector<std::string> joint_names(const RobotIdentity& identity, int dofs) {
+  if (!identity.joint_names.empty()) {
+    if (static_cast<int>(identity.joint_names.size()) != dofs) {
+      throw Error("joint_names: " + std::to_string(identity.joint_names.size()) +
+                  " names for " + std::to_string(dofs) + " degrees of freedom");
+    }
+    return identity.joint_names;
+  }
+  std::vector<std::string> names;
+  for (int j = 0; j < dofs; ++j) names.push_back("dof" + std::to_string(j));
+  return names;
+}
+
 // ---------------------------------------------------------------------------------------------
 LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
-                                           std::vector<std::string> primitives, int dofs)
+                                           std::vector<std::string> primitives, int dofs,
+                                           const RobotIdentity& identity)
     : lcm_(lcm.getUnderlyingLCM()), channel_(std::move(channel)), primitives_(std::move(primitives)) {
   if (lcm_ == nullptr) throw Error("setpoint publisher: the LCM instance is not initialized");
   // The executive's two slots for installed (generalized) primitives come after the loaded
@@ -36,6 +58,9 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
   for (const std::string& name : primitives_) longest = std::max(longest, name.size());
   message_.primitive.reserve(longest);
   message_.num_dofs = dofs;
+  // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
+  message_.robot_id = identity.robot_id;
+  message_.joint_names = joint_names(identity, dofs);
   message_.position.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.velocity.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.acceleration.assign(static_cast<std::size_t>(dofs), 0.0);
@@ -131,7 +156,8 @@ struct CommandIntake::Phase {
 CommandIntake::CommandIntake(Executive& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
-      phase_hash_(lcmt_phase_command::getHash()) {
+      phase_hash_(lcmt_phase_command::getHash()),
+      robot_state_hash_(lcmt_robot_state::getHash()) {
   rejections_.reserve(64);
 }
 
@@ -293,6 +319,7 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     if (header) reject(command, "target", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
+  executive_.note_command(MonotonicClock().now());
   const std::string_view name = m.name();
   if (m.action == lcmt_target_command::START) {
     const char* verb = to_string(command.kind);
@@ -365,6 +392,8 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     if (header) reject(command, "phase", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
+  executive_.note_command(MonotonicClock().now());
+  if (m.action == lcmt_phase_command::HEARTBEAT) return;  // alive; nothing else to do
   bool with_value = true;
   switch (m.action) {
     case lcmt_phase_command::PAUSE: command.kind = CommandKind::kPause; with_value = false; break;
@@ -375,7 +404,7 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     case lcmt_phase_command::SEEK_ARC_LENGTH: command.kind = CommandKind::kSeekArcLength; break;
     default:
       reject(command, "phase", {}, Rejection::kUnknownAction,
-             "action " + std::to_string(m.action) + " (PAUSE = 1 ... SEEK_ARC_LENGTH = 6)");
+             "action " + std::to_string(m.action) + " (PAUSE = 1 ... HEARTBEAT = 7)");
       return;
   }
   const char* verb = to_string(command.kind);
@@ -399,6 +428,64 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     }
   }
   submit(command, verb, {});
+}
+
+// ---------------------------------------------------------------------------------------------
+void CommandIntake::on_robot_state(const void* data, std::size_t size) noexcept {
+  const std::int64_t arrived = MonotonicClock().now();
+  detail::WireReader in(data, size);
+  std::int64_t hash = 0;
+  RobotState state;
+  state.received_ns = arrived;
+  std::array<char, kMaxNameBytes> text{};
+  std::size_t length = 0;
+  std::int32_t count = 0;
+  std::int32_t names = 0;
+  const int dofs = executive_.dofs();
+  bool ok = in.i64(hash) && (hash == robot_state_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+            in.i64(state.utime) && in.string(text, length) && in.i32(count);
+  if (ok && count != dofs) {
+    refuse_robot_state(count < 0 || count > kMaxCommandDofs ? "bad array count"
+                                                            : "wrong number of degrees of freedom");
+    return;
+  }
+  if (ok && !robot_id_.empty() && length != 0 && std::string_view(text.data(), length) != robot_id_) {
+    refuse_robot_state("another robot_id");
+    return;
+  }
+  for (int j = 0; ok && j < dofs; ++j) ok = in.f64(state.position[static_cast<std::size_t>(j)]);
+  for (int j = 0; ok && j < dofs; ++j) ok = in.f64(state.velocity[static_cast<std::size_t>(j)]);
+  ok = ok && in.i32(names);
+  if (ok && names != 0 && names != dofs) {
+    refuse_robot_state("bad array count");
+    return;
+  }
+  for (std::int32_t k = 0; ok && k < names; ++k) ok = in.string(text, length);
+  ok = ok && in.finish();
+  if (!ok) {
+    refuse_robot_state(detail::to_string(in.error()));
+    return;
+  }
+  for (int j = 0; j < dofs; ++j) {
+    const std::size_t i = static_cast<std::size_t>(j);
+    if (!(std::abs(state.position[i]) <= kMaxRobotValue) ||
+        !(std::abs(state.velocity[i]) <= kMaxRobotValue)) {
+      refuse_robot_state(std::isfinite(state.position[i]) && std::isfinite(state.velocity[i])
+                             ? "a value beyond 1e6"
+                             : "NaN or Inf in the state");
+      return;
+    }
+  }
+  ++robot_states_received_;
+  executive_.submit_robot_state(state);
+}
+
+void CommandIntake::refuse_robot_state(const char* why) {
+  ++robot_states_rejected_;
+  try {
+    robot_state_error_ = why;
+  } catch (...) {  // an allocation failure on a reason: the count stays right
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -451,6 +538,21 @@ ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels chann
         intake->on_phase(buffer->data, buffer->data_size);
       },
       &intake_));
+  if (executive_.options().robot.enabled) {
+    subscriptions_.push_back(lcm_.subscribeFunction(
+        channels_.robot_state,
+        +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+          intake->on_robot_state(buffer->data, buffer->data_size);
+        },
+        &intake_));
+  }
+  identity_.joint_names = joint_names({}, executive_.dofs());
+}
+
+void ExecutiveNode::set_identity(const RobotIdentity& identity) {
+  identity_.robot_id = identity.robot_id;
+  identity_.joint_names = joint_names(identity, executive_.dofs());
+  intake_.set_robot_id(identity.robot_id);
 }
 
 ExecutiveNode::~ExecutiveNode() {
@@ -584,6 +686,59 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.position_limits_source = limits.position_source;
   s.velocity_limits_source = limits.velocity_source;
   s.acceleration_limits_source = limits.acceleration_source;
+
+  // Readable: who, what state in words, why held back, the motion in progress.
+  const RobotLoopReport r = executive_.robot_report();
+  const RobotLoopOptions& robot = executive_.options().robot;
+  s.robot_id = identity_.robot_id;
+  s.joint_names = identity_.joint_names;
+  if (r.waiting) s.state = 7;  // lcmt_setpoint.WAITING
+  s.state_text = r.waiting ? "waiting for the robot" : to_string(c.state);
+  std::string reason = to_string(r.reason);
+  switch (r.reason) {
+    case HoldReason::kNone:
+    case HoldReason::kWaitingForRobot: break;
+    case HoldReason::kRobotStateStale:
+      reason += r.reason_value < 0.0 ? std::string(": none arrived")
+                                     : ": " + number(r.reason_value) + " s old > " + number(r.reason_limit) + " s";
+      reason += "; START again once it is fresh";
+      break;
+    case HoldReason::kCommanderSilent:
+      reason += ": " + number(r.reason_value) + " s > " + number(r.reason_limit) + " s; RESUME continues";
+      break;
+    case HoldReason::kTrackingPause:
+      reason += " " + number(r.reason_value) + " > " + number(r.reason_limit) + "; RESUME continues";
+      break;
+    case HoldReason::kTrackingStop:
+      reason += " " + number(r.reason_value) + " > " + number(r.reason_limit) +
+                "; holding the measured position, START again";
+      break;
+    case HoldReason::kPhaseStopping:
+      reason += ": tracking error " + number(r.reason_value) + " > " + number(r.reason_limit);
+      break;
+  }
+  s.reason = reason;
+  const Primitive& active = executive_.primitive(c.primitive);
+  s.goal.assign(r.goal.begin(), r.goal.begin() + dofs);
+  s.path_length = active.kind() == Kind::kAlDmp ? active.length() : (active.data().goal - active.data().start).norm();
+  s.duration = active.duration();
+  s.arc_length = r.arc_length;
+  s.progress = r.progress;
+  s.speed_scale = r.speed_scale;
+  s.robot_state_enabled = robot.enabled;
+  s.robot_state_fresh = r.fresh;
+  s.robot_states_received = intake_.robot_states_received();
+  s.robot_states_rejected = intake_.robot_states_rejected();
+  s.robot_state_error = intake_.robot_state_error();
+  s.robot_state_age = r.age;
+  s.measured_position.assign(r.measured.begin(), r.measured.begin() + dofs);
+  s.tracking_error = r.tracking_error;
+  s.phase_stop_factor = r.phase_stop_factor;
+  s.tracking_slow_from = robot.slow_from;
+  s.tracking_halt_at = robot.halt_at;
+  s.tracking_pause_beyond = robot.pause_beyond;
+  s.tracking_stop_beyond = robot.stop_beyond;
+  s.commander_age = r.commander_age;
   return s;
 }
 

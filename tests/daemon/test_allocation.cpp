@@ -3,6 +3,7 @@
 // private network namespace), while another thread decodes and validates commands exactly as
 // the LCM thread does and drains the outcomes. The counter sees every thread of the process.
 #include <atomic>
+#include <cmath>
 #include <thread>
 #include <vector>
 
@@ -71,20 +72,48 @@ std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
   return stream;
 }
 
-TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
+// Robot states around the primitive's path, some far from it (phase stopping, pauses and the
+// hard-fault brake all run on the tick), one per `stream` command and four in between.
+std::vector<std::vector<std::uint8_t>> robot_states(const Primitive& primitive, std::size_t count) {
+  std::vector<std::vector<std::uint8_t>> states;
+  for (std::size_t i = 0; i < count; ++i) {
+    lcmt_robot_state m{};
+    m.utime = 0;
+    m.robot_id = "arm";
+    m.num_dofs = 2;
+    const double offset = 0.3 * std::sin(0.05 * static_cast<double>(i));
+    m.position = {primitive.data().start[0] + offset, primitive.data().start[1]};
+    m.velocity = {0.0, 0.0};
+    m.num_joint_names = 2;
+    m.joint_names = {"x", "y"};
+    states.push_back(encode(m, false).bytes);
+  }
+  return states;
+}
+
+void count_tick_allocations(bool robot_loop) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
   const Primitive& curve = fitted("curve2d.csv");
   lcm::LCM lcm(kUdpmUrl);
   ASSERT_TRUE(lcm.good());
-  LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {curve.name()}, 2);
+  RobotIdentity identity;
+  identity.robot_id = "arm";
+  identity.joint_names = {"x", "y"};
+  LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {curve.name()}, 2, identity);
   ExecutiveOptions options;
   options.rate = 5000.0;  // thousands of ticks in about a second
   options.limits.velocity = Eigen::Vector2d(1.0, 1.0);  // the limit cap on the path too
   options.limits.acceleration = Eigen::Vector2d(20.0, 20.0);
+  options.robot.enabled = robot_loop;
+  options.robot.state_timeout = 0.05;
+  options.robot.commander_timeout = 0.003;  // silences between commands pause the motion
   Executive executive({curve}, options, publisher);
   CommandIntake intake(executive);
+  intake.set_robot_id("arm");
   const std::vector<Encoded> stream = command_stream(curve, 40);
+  const std::vector<std::vector<std::uint8_t>> states = robot_states(curve, 5 * stream.size());
+  if (robot_loop) intake.on_robot_state(states[0].data(), states[0].size());
   std::vector<CommandOutcome> outcomes(stream.size() + 8);
 
   MonotonicClock clock;
@@ -96,20 +125,27 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
   std::thread tick_thread([&] { executive.run(clock, stop); });
   std::thread producer([&] {
     while (!armed.load()) std::this_thread::yield();
+    std::size_t state = 0;
     for (const Encoded& e : stream) {
       if (e.target) {
         intake.on_target(e.bytes.data(), e.bytes.size());
       } else {
         intake.on_phase(e.bytes.data(), e.bytes.size());
       }
-      // About one command every 20 ticks; drain outcomes meanwhile.
-      const std::int64_t until = clock.now() + 4'000'000;
-      while (clock.now() < until) {
-        CommandOutcome o;
-        while (executive.outcomes().try_pop(o)) {
-          if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
+      // About one command every 20 ticks, a robot state every 4; drain outcomes meanwhile.
+      for (int part = 0; part < 5; ++part) {
+        if (robot_loop) {
+          const std::vector<std::uint8_t>& bytes = states[state++ % states.size()];
+          intake.on_robot_state(bytes.data(), bytes.size());
         }
-        std::this_thread::yield();
+        const std::int64_t until = clock.now() + 800'000;
+        while (clock.now() < until) {
+          CommandOutcome o;
+          while (executive.outcomes().try_pop(o)) {
+            if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
+          }
+          std::this_thread::yield();
+        }
       }
     }
     producer_done = true;
@@ -139,10 +175,20 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
   for (std::size_t i = 0; i < outcome_count; ++i) {
     (outcomes[i].rejection == Rejection::kNone ? accepted : refused) += 1;
   }
-  EXPECT_GT(accepted, 200);
+  EXPECT_GT(accepted, robot_loop ? 100 : 200);
   EXPECT_GE(refused, 40) << "the tick's own rejections ran too";
   EXPECT_EQ(publisher.failures(), 0);
+  if (robot_loop) {
+    EXPECT_EQ(intake.robot_states_rejected(), 0) << intake.robot_state_error();
+    EXPECT_GT(executive.robot_report().received, 100);
+  }
 }
+
+TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) { count_tick_allocations(false); }
+
+// With the robot in the loop: robot states through the intake's decoder and the wait-free
+// mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
+TEST(TickAllocations, NoneWithTheRobotInTheLoop) { count_tick_allocations(true); }
 
 // The counter is live in this binary and sees the LCM thread's kind of work: a typed publish
 // allocates its buffer.

@@ -17,7 +17,9 @@ namespace aldmp {
 struct DaemonConfig {
   std::string source = "<defaults>";  // where it came from, for messages
   std::string lcm_url;                // empty: LCM's default (env LCM_DEFAULT_URL, else udpm)
-  Channels channels;
+  Channels channels;           // as named (aldmpd puts channel_prefix in front)
+  std::string channel_prefix;  // in front of every channel name (several robots, one network)
+  RobotIdentity identity;      // robot_id, joint_names: carried by setpoints and statuses
   std::vector<std::string> primitives;  // files, or folders of *.yaml files
   // A library (docs/generalization.md) to generalize from when a START carries a query; its
   // name in commands is the file's stem. Empty: none.

@@ -10,11 +10,13 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "aldmp/executive/latest_value.hpp"
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/executive/spsc_queue.hpp"
@@ -67,6 +69,10 @@ enum class Rejection : std::uint8_t {
   kAboveMaxSpeed,     // a speed scale above limits.max_speed_scale
   kDuringApproach,    // not applicable while approaching a start position
   kMalformed,         // the message did not decode (bad counts, truncated, ...)
+  kWaitingForRobot,   // the robot loop is on and no valid robot state has arrived yet
+  kRobotStateStale,   // the robot state is older than robot.state_timeout
+  kTrackingError,     // the robot is too far from the setpoint (beyond robot.tracking.pause_beyond)
+  kFaultRecovery,     // after a hard tracking fault: only stop and pause until at rest
 };
 const char* to_string(Rejection rejection) noexcept;
 
@@ -81,6 +87,72 @@ struct CommandOutcome {
   int primitive = -1;                      // the active primitive after the command
   double value = 0.0;
   std::int64_t tick = 0;                   // applied after this tick's setpoint
+};
+
+// A measured robot state, validated on the LCM thread (degrees of freedom, finite, bounded).
+struct RobotState {
+  std::int64_t received_ns = 0;  // monotonic clock of the daemon, when it arrived
+  std::int64_t utime = 0;        // the robot's time stamp [us since the epoch]
+  std::array<double, kMaxCommandDofs> position{};
+  std::array<double, kMaxCommandDofs> velocity{};
+};
+
+// The robot in the loop (docs/daemon.md "Robot in the loop"). Distances are tracking errors
+// max_j |measured_j - setpoint_j| in the units of the DOFs (m or rad).
+struct RobotLoopOptions {
+  bool enabled = false;
+  // A state older than this (by when it arrived) is stale: the motion stops within the limits
+  // and holds, and a start waits for fresh states; 0 = 5 periods.
+  double state_timeout = 0.0;  // [s]
+  // Phase stopping (after Ijspeert et al. 2013): the speed scale is multiplied by a factor that
+  // falls smoothly (a smoothstep of the low-passed error) from 1 at slow_from to 0 at halt_at,
+  // so that the setpoints wait for a robot that lags or is held and go on along the same path
+  // when it follows again.
+  double slow_from = 0.02;
+  double halt_at = 0.05;
+  double pause_beyond = 0.1;  // the motion pauses (RESUME continues once the error is below)
+  double stop_beyond = 0.2;   // brake, move to the measured position, hold (START again)
+  double error_filter_time = 0.01;  // [s] first-order low-pass of the tracking error
+  // A commander silent for longer than this (no command message, HEARTBEAT included) pauses a
+  // moving motion; 0 = not watched.
+  double commander_timeout = 0.0;  // [s]
+};
+
+// Throws aldmp::Error "<where>: robot.<key>: ..." unless 0 <= slow_from < halt_at <=
+// pause_beyond <= stop_beyond (finite), state_timeout in [0, 10] s, error_filter_time in
+// [0, 1] s and commander_timeout in [0, 3600] s.
+void validate(const RobotLoopOptions& options, const std::string& where);
+
+// Why the executive itself holds the motion back (lcmt_status.reason).
+enum class HoldReason : std::uint8_t {
+  kNone,
+  kWaitingForRobot,   // no valid robot state yet: nothing is published
+  kRobotStateStale,   // stopped: robot state older than state_timeout
+  kPhaseStopping,     // slowed by phase stopping (not latched)
+  kTrackingPause,     // paused: tracking error beyond pause_beyond
+  kTrackingStop,      // stopped and moved to the measured position: beyond stop_beyond
+  kCommanderSilent,   // paused: no command message within commander_timeout
+};
+const char* to_string(HoldReason reason) noexcept;
+
+// The robot loop and the motion as the tick saw them last, for the status (any thread; each
+// value whole, the arrays element by element).
+struct RobotLoopReport {
+  bool waiting = false;         // no setpoint published yet: waiting for a robot state
+  bool fresh = false;
+  std::int64_t received = 0;    // states the tick took (the newest of each burst)
+  double age = -1.0;            // [s]
+  double tracking_error = 0.0;  // low-passed
+  double phase_stop_factor = 1.0;
+  double commander_age = -1.0;  // [s]
+  HoldReason reason = HoldReason::kNone;
+  double reason_value = 0.0;    // the error or the age that tripped it
+  double reason_limit = 0.0;    // the tolerance or timeout it exceeded
+  std::array<double, kMaxCommandDofs> measured{};
+  std::array<double, kMaxCommandDofs> goal{};  // the goal in force
+  double arc_length = 0.0;
+  double progress = 0.0;
+  double speed_scale = 1.0;     // commanded
 };
 
 // Called once per tick with the setpoint for the current time.
@@ -124,6 +196,7 @@ struct ExecutiveOptions {
   // loses the rest, as if paused) instead of catching up at the cost of more lateness.
   int max_catch_up_ticks = 50;
   int timing_window = 1000;  // ticks over which the status reports percentiles
+  RobotLoopOptions robot;
 };
 
 // Counters since the start, readable from any thread.
@@ -193,8 +266,14 @@ class Executive {
   // Sleeps to each deadline and ticks until `stop` is set (after begin()).
   void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
 
+  // LCM thread (one producer): the newest validated robot state, and "a command message
+  // arrived" (for commander_timeout), both at monotonic `now_ns`. Wait-free.
+  void submit_robot_state(const RobotState& state) noexcept;
+  void note_command(std::int64_t now_ns) noexcept;
+
   // Any thread.
   ExecutiveCounters counters() const noexcept;
+  RobotLoopReport robot_report() const noexcept;
   const TimingWindow& compute_window() const noexcept;
   const TimingWindow& latency_window() const noexcept;
   const TimingHistogram& compute_histogram() const noexcept;

@@ -17,6 +17,7 @@
 #include "aldmp/generalize.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
@@ -29,14 +30,25 @@ struct Channels {
   std::string status = "ALDMP_STATUS";
   std::string target = "ALDMP_TARGET";
   std::string phase = "ALDMP_PHASE";
+  std::string robot_state = "ALDMP_ROBOT_STATE";  // read only with the robot loop on
 };
+// Every channel with `prefix` in front (aldmpd --channel-prefix: several robots on one network).
+Channels with_prefix(const Channels& channels, const std::string& prefix);
+
+// Who the setpoints are for: a robot id and one name per degree of freedom.
+struct RobotIdentity {
+  std::string robot_id;                  // "" if none
+  std::vector<std::string> joint_names;  // empty: "dof0", "dof1", ...
+};
+// The joint names for `dofs` degrees of freedom (the configured ones, or dof<i>).
+std::vector<std::string> joint_names(const RobotIdentity& identity, int dofs);
 
 // The tick's sink: fills a preallocated lcmt_setpoint, encodes it into a preallocated buffer
 // and publishes the bytes with lcm_publish (the typed publish allocates).
 class LcmSetpointPublisher final : public SetpointSink {
  public:
   LcmSetpointPublisher(lcm::LCM& lcm, std::string channel, std::vector<std::string> primitives,
-                       int dofs);
+                       int dofs, const RobotIdentity& identity = {});
   void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
   std::int64_t failures() const noexcept { return failures_.load(std::memory_order_relaxed); }
   const std::atomic<std::int64_t>& failure_counter() const noexcept { return failures_; }
@@ -111,6 +123,15 @@ class CommandIntake {
   // Raw message bytes from the command channels. Never throw.
   void on_target(const void* data, std::size_t size) noexcept;
   void on_phase(const void* data, std::size_t size) noexcept;
+  // Raw bytes of an lcmt_robot_state: decoded with bounds, validated (degrees of freedom,
+  // finite, |value| <= kMaxRobotValue, the robot id if one is configured) and handed to the
+  // tick with the time it arrived; refused ones are counted and the last reason kept.
+  void on_robot_state(const void* data, std::size_t size) noexcept;
+  void set_robot_id(std::string robot_id) { robot_id_ = std::move(robot_id); }
+  std::int64_t robot_states_received() const noexcept { return robot_states_received_; }
+  std::int64_t robot_states_rejected() const noexcept { return robot_states_rejected_; }
+  const std::string& robot_state_error() const noexcept { return robot_state_error_; }
+  static constexpr double kMaxRobotValue = 1e6;
   // The tick's verdict on a queued command (moves the sender's sequence back when refused).
   void on_outcome(const CommandOutcome& outcome) noexcept;
 
@@ -131,6 +152,7 @@ class CommandIntake {
   struct Phase;
   void handle_target(const void* data, std::size_t size);
   void handle_phase(const void* data, std::size_t size);
+  void refuse_robot_state(const char* why);
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
   void reject(const Command& command, const char* verb, std::string_view name,
@@ -155,6 +177,11 @@ class CommandIntake {
   std::int64_t decode_errors_phase_ = 0;
   std::int64_t rejections_dropped_ = 0;
   std::vector<Ack> rejections_;
+  std::int64_t robot_state_hash_ = 0;
+  std::string robot_id_;
+  std::int64_t robot_states_received_ = 0;
+  std::int64_t robot_states_rejected_ = 0;
+  std::string robot_state_error_;
 };
 
 // Subscribes the intake to the command channels, turns the tick's outcomes into
@@ -186,6 +213,8 @@ class ExecutiveNode {
   void set_library(const Generalizer* generalizer, std::string name) {
     intake_.set_library(generalizer, std::move(name));
   }
+  // The robot id and joint names the status carries.
+  void set_identity(const RobotIdentity& identity);
   // Setpoints the tick's publisher failed to send (shown in the status).
   void set_publish_failures(const std::atomic<std::int64_t>* failures) noexcept {
     publish_failures_ = failures;
@@ -215,6 +244,7 @@ class ExecutiveNode {
   std::int64_t rejected_ = 0;
   std::int64_t statuses_ = 0;
   const std::atomic<std::int64_t>* publish_failures_ = nullptr;
+  RobotIdentity identity_;
   std::vector<lcm::Subscription*> subscriptions_;
 };
 
