@@ -10,7 +10,13 @@ channels:
   setpoint: ALDMP_SETPOINT   # lcmt_setpoint, every tick
   status: ALDMP_STATUS       # lcmt_status
   target: ALDMP_TARGET       # lcmt_target_command (start, goal)
-  phase: ALDMP_PHASE         # lcmt_phase_command (pause, resume, stop, speed, seek)
+  phase: ALDMP_PHASE         # lcmt_phase_command (pause, resume, stop, speed, seek, heartbeat)
+  robot_state: ALDMP_ROBOT_STATE  # lcmt_robot_state from the robot's driver (robot loop on)
+channel_prefix: ""           # put in front of every channel above (--channel-prefix), e.g. LEFT_
+robot_id: ""                 # carried by setpoints and statuses (--robot-id); robot states
+                             # naming another robot are refused
+# joint_names: [x, y]        # example: one per DOF, carried by setpoints and statuses;
+                             # default dof0, dof1, ...
 
 # Primitive files (aldmp fit ... -o FILE.yaml) or folders of them (every *.yaml, in name
 # order), relative to this file. All must have the same degrees of freedom and distinct names.
@@ -63,3 +69,22 @@ limits:
 
 max_catch_up_ticks: 50   # a wake-up later than this integrates only this many periods
 timing_window: 1000      # ticks of the p50/p99/max in the status
+
+# The robot in the loop (docs/daemon.md, "Robot in the loop"), off by default (--robot-state).
+# On: no setpoint until a valid lcmt_robot_state arrives, then a hold exactly there; starts
+# begin where the robot is. The tracking error is max_j |measured_j - setpoint_j| in the DOFs'
+# units (m or rad). Phase stopping multiplies the speed scale by a factor that falls smoothly
+# from 1 at slow_from to 0 at halt_at; beyond pause_beyond the motion pauses (RESUME continues
+# once the error is below it); beyond stop_beyond it brakes, moves to where the robot was
+# measured and holds there (START again).
+robot:
+  state: false
+  state_timeout: 0        # [s] older states are stale: stop within the limits, hold; 0 = 5 ticks
+  error_filter_time: 0.01 # [s] low-pass of the tracking error
+  commander_timeout: 0    # [s] no command message (HEARTBEAT included) for this long while
+                          # moving: pause; 0 = not watched
+  tracking:
+    slow_from: 0.02
+    halt_at: 0.05
+    pause_beyond: 0.1
+    stop_beyond: 0.2

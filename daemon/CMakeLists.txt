@@ -22,3 +22,13 @@ aldmp_target_warnings(aldmp_sim_robot)
 set_target_properties(aldmp_sim_robot PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS aldmp_sim_robot RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The service: the unit (written at install time with that install's paths), the example
+# configuration in <sysconfdir>/aldmp/, and the sysusers.d entry of its user.
+install(FILES ${PROJECT_SOURCE_DIR}/config/aldmpd.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/aldmp)
+install(CODE "
+  set(ALDMP_UNIT_TEMPLATE \"${PROJECT_SOURCE_DIR}/config/aldmpd.service.in\")
+  set(ALDMP_SYSUSERS \"${PROJECT_SOURCE_DIR}/config/aldmpd.sysusers\")
+  set(ALDMP_BINDIR \"${CMAKE_INSTALL_BINDIR}\")
+  set(ALDMP_SYSCONFDIR \"${CMAKE_INSTALL_SYSCONFDIR}\")
+  include(\"${PROJECT_SOURCE_DIR}/cmake/AldmpInstallUnit.cmake\")")

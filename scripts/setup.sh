@@ -12,6 +12,8 @@ packages=(
   libeigen3-dev libsundials-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
   libglib2.0-0 python3 python3-venv python3-pip default-jdk-headless
   iproute2 rt-tests util-linux procps hyperfine
+  # tests/install/verify_unit.cmake: systemd-analyze verify of the installed unit
+  systemd
   # scripts/fuzz.sh: clang with libFuzzer and its sanitizer runtimes; OpenMP for clang, which
   # the SUNDIALS CMake package asks for
   clang-14 libfuzzer-14-dev libclang-rt-14-dev libomp-14-dev

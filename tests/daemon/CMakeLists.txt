@@ -14,6 +14,7 @@ add_executable(aldmp_daemon_tests
   test_daemon_process.cpp
   test_hostile.cpp
   test_robot_loop.cpp
+  test_robot_process.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)
@@ -30,7 +31,7 @@ add_executable(aldmp_flood flood_sender.cpp daemon_test_util.cpp)
 target_link_libraries(aldmp_flood PRIVATE aldmp_executive)
 target_compile_definitions(aldmp_flood PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 aldmp_target_warnings(aldmp_flood)
-add_dependencies(aldmp_daemon_tests aldmpd aldmp_cli aldmp_decode_log aldmp_flood)
+add_dependencies(aldmp_daemon_tests aldmpd aldmp_cli aldmp_decode_log aldmp_flood aldmp_sim_robot)
 
 target_compile_definitions(aldmp_daemon_tests PRIVATE
   ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
@@ -38,6 +39,7 @@ target_compile_definitions(aldmp_daemon_tests PRIVATE
   ALDMPD="$<TARGET_FILE:aldmpd>"
   ALDMP_CLI="$<TARGET_FILE:aldmp_cli>"
   ALDMP_FLOOD="$<TARGET_FILE:aldmp_flood>"
+  ALDMP_SIM_ROBOT="$<TARGET_FILE:aldmp_sim_robot>"
   LCM_LOGGER="${_aldmp_lcm_prefix}/bin/lcm-logger"
   JAVA="${Java_JAVA_EXECUTABLE}"
   LCM_JAR="${ALDMP_LCM_JAR}"

@@ -41,18 +41,18 @@ class DaemonRun {
                      const std::string& config_text = "status_rate: 20\nmax_catch_up_ticks: 1000\n",
                      const std::vector<std::string>& prefix = {},
                      const std::vector<std::string>& extra_arguments = {},
-                     const std::string& url = kUdpmUrl)
-      : folder_(temporary_folder(tag)), lcm_(url) {
+                     const std::string& url = kUdpmUrl, const std::string& channel_prefix = "")
+      : folder_(temporary_folder(tag)), lcm_(url), prefix_(channel_prefix) {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);  // readable by nobody
     save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
     std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
     // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
-    lcm_.subscribe<lcmt_setpoint>("ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer* b,
+    lcm_.subscribe<lcmt_setpoint>(prefix_ + "ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer* b,
                                                            const std::string& c,
                                                            const lcmt_setpoint* m) {
       on_setpoint(b, c, m);
     });
-    lcm_.subscribe<lcmt_status>("ALDMP_STATUS", [this](const lcm::ReceiveBuffer* b,
+    lcm_.subscribe<lcmt_status>(prefix_ + "ALDMP_STATUS", [this](const lcm::ReceiveBuffer* b,
                                                        const std::string& c, const lcmt_status* m) {
       on_status(b, c, m);
     });
@@ -121,13 +121,13 @@ class DaemonRun {
     lcmt_target_command m = target(lcmt_target_command::START, {});
     m.primitive = primitive;
     acks_.erase(m.sequence);  // a sequence used again: its new fate only
-    lcm_.publish("ALDMP_TARGET", &m);
+    lcm_.publish(prefix_ + "ALDMP_TARGET", &m);
     return m.sequence;
   }
   std::int64_t send_goal(const std::vector<double>& goal) {
     const lcmt_target_command m = target(lcmt_target_command::SET_GOAL, goal);
     acks_.erase(m.sequence);
-    lcm_.publish("ALDMP_TARGET", &m);
+    lcm_.publish(prefix_ + "ALDMP_TARGET", &m);
     return m.sequence;
   }
   std::int64_t send_phase(std::int8_t action, double value = 0.0) {
@@ -138,7 +138,7 @@ class DaemonRun {
     m.action = action;
     m.value = value;
     acks_.erase(m.sequence);
-    lcm_.publish("ALDMP_PHASE", &m);
+    lcm_.publish(prefix_ + "ALDMP_PHASE", &m);
     return m.sequence;
   }
   // Waits for the acknowledgement of `sequence`.
@@ -172,6 +172,8 @@ class DaemonRun {
   struct Received {
     Sample sample;
     Clock::time_point when;
+    std::string robot_id;
+    std::vector<std::string> joint_names;
   };
   std::vector<Received> setpoints;
   std::map<std::int64_t, Ack> acks_;  // this client's (by its sender), by sequence
@@ -203,6 +205,8 @@ class DaemonRun {
     r.sample.position = Eigen::Map<const Eigen::VectorXd>(m->position.data(), m->num_dofs);
     r.sample.velocity = Eigen::Map<const Eigen::VectorXd>(m->velocity.data(), m->num_dofs);
     r.sample.acceleration = Eigen::Map<const Eigen::VectorXd>(m->acceleration.data(), m->num_dofs);
+    r.robot_id = m->robot_id;
+    r.joint_names = m->joint_names;
     setpoints.push_back(std::move(r));
   }
   void on_status(const lcm::ReceiveBuffer*, const std::string&, const lcmt_status* m) {
@@ -226,6 +230,7 @@ class DaemonRun {
 
   std::string folder_;
   lcm::LCM lcm_;
+  std::string prefix_;
   Child daemon_;
   std::int64_t sequence_ = 0;
   std::int64_t sender_ = 77;

@@ -121,11 +121,53 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"initial_position: 3", "initial_position: expected a list of numbers"},
       {"max_catch_up_ticks: 0", "max_catch_up_ticks: must be in 1..1000000, got 0"},
       {"rate: [1", "test.yaml:1: not valid YAML"},
+      {"robot:\n  state: yes please", "test.yaml:2: robot.state: 'yes please' is not true or false"},
+      {"robot:\n  state_timeout: -1", "test.yaml:2: robot.state_timeout: must be >= 0, got -1"},
+      {"robot:\n  state_timeout: 60", "test.yaml:2: robot.state_timeout: must be in [0, 10], got 60"},
+      {"robot:\n  tracking:\n    halt_at: 0.01", "robot.tracking.halt_at: must be above tracking.slow_from"},
+      {"robot:\n  tracking:\n    stop_beyond: 0.06",
+       "robot.tracking.stop_beyond: must be at least tracking.pause_beyond"},
+      {"robot:\n  tracking:\n    brake: 1", "test.yaml:3: robot.tracking.brake: unknown key"},
+      {"robot:\n  commander_timeout: .inf", "robot.commander_timeout: '.inf' is not finite"},
+      {"channel_prefix: 'A B'", "test.yaml:1: channel_prefix: a prefix must be at most 64 characters"},
+      {"joint_names: x", "test.yaml:1: joint_names: expected a list of names"},
+      {"joint_names: ['']", "test.yaml:1: joint_names[0]: a name of 1 to 64 characters"},
+      {"channels:\n  robot_state: ''", "channels.robot_state: a channel name must be non-empty"},
   };
   for (const auto& [yaml, expected] : cases) {
     EXPECT_NE(error_of(yaml).find(expected), std::string::npos)
         << "config:\n" << yaml << "\nerror: " << error_of(yaml) << "\nexpected: " << expected;
   }
+}
+
+TEST(DaemonConfig, ReadsTheRobotLoopKeys) {
+  const DaemonConfig config = daemon_config_from_yaml(
+      "channel_prefix: LEFT_\nrobot_id: left\njoint_names: [shoulder, elbow]\n"
+      "channels:\n  robot_state: MEASURED\n"
+      "robot:\n  state: true\n  state_timeout: 0.02\n  error_filter_time: 0.005\n"
+      "  commander_timeout: 0.5\n"
+      "  tracking: {slow_from: 0.01, halt_at: 0.03, pause_beyond: 0.04, stop_beyond: 0.08}\n",
+      "test.yaml", "");
+  const RobotLoopOptions& r = config.executive.robot;
+  EXPECT_TRUE(r.enabled);
+  EXPECT_EQ(r.state_timeout, 0.02);
+  EXPECT_EQ(r.error_filter_time, 0.005);
+  EXPECT_EQ(r.commander_timeout, 0.5);
+  EXPECT_EQ(r.slow_from, 0.01);
+  EXPECT_EQ(r.halt_at, 0.03);
+  EXPECT_EQ(r.pause_beyond, 0.04);
+  EXPECT_EQ(r.stop_beyond, 0.08);
+  EXPECT_EQ(config.channel_prefix, "LEFT_");
+  EXPECT_EQ(config.identity.robot_id, "left");
+  EXPECT_EQ(config.identity.joint_names, (std::vector<std::string>{"shoulder", "elbow"}));
+  EXPECT_EQ(config.channels.robot_state, "MEASURED") << "as named; aldmpd adds the prefix";
+  const Channels prefixed = with_prefix(config.channels, config.channel_prefix);
+  EXPECT_EQ(prefixed.robot_state, "LEFT_MEASURED");
+  EXPECT_EQ(prefixed.setpoint, "LEFT_ALDMP_SETPOINT");
+  EXPECT_EQ(prefixed.status, "LEFT_ALDMP_STATUS");
+  EXPECT_EQ(prefixed.target, "LEFT_ALDMP_TARGET");
+  EXPECT_EQ(prefixed.phase, "LEFT_ALDMP_PHASE");
+  EXPECT_FALSE(daemon_config_from_yaml("rate: 500", "t", "").executive.robot.enabled) << "off by default";
 }
 
 TEST(DaemonConfig, LoadsPrimitiveFilesAndFolders) {

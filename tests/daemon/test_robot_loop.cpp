@@ -302,6 +302,25 @@ TEST(RobotLoop, ASilentCommanderPausesAMovingMotion) {
   EXPECT_EQ(loop.bounded(), "");
 }
 
+// Decided (docs/daemon.md, "Behaviour"): the commanded speed scale is an override, like a
+// teach pendant's: it stays for the next motions until changed, and the status says it.
+TEST(RobotLoop, TheCommandedSpeedScaleCarriesIntoTheNextMotion) {
+  Loop loop(loop_options(), fitted("curve2d.csv").data().start);
+  loop.run(0.01);
+  ASSERT_EQ(loop.start(), Rejection::kNone);
+  loop.run(0.3);
+  ASSERT_EQ(loop.command(make_command(CommandKind::kSpeed, 0, 0.5)), Rejection::kNone);
+  loop.run(6.0);
+  ASSERT_EQ(loop.state(), MotionState::kFinished);
+  EXPECT_EQ(loop.executive.robot_report().speed_scale, 0.5);
+  ASSERT_EQ(loop.start(), Rejection::kNone);
+  loop.run(1.0);
+  EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 0.5, 1e-12) << "the next motion at 0.5 too";
+  ASSERT_EQ(loop.command(make_command(CommandKind::kSpeed, 0, 1.0)), Rejection::kNone);
+  loop.run(1.0);
+  EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 1.0, 1e-12);
+}
+
 TEST(RobotLoop, RejectsBadOptionsNamingTheKey) {
   RobotLoopOptions o;
   o.halt_at = o.slow_from;

@@ -1,6 +1,7 @@
 // Writes the seed corpora of the LCM intake fuzz targets, encoded with the generated types of
 // lcmtypes/*.lcm (so they follow the wire contract as it changes):
-//   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin
+//   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin,
+//                           OUT/robot_state/*.bin
 // Valid commands of every action, commands the intake must refuse (NaN, far goals, unknown
 // names and actions, INT64_MAX sequences) and malformed messages: array counts of -1, 2^30 and
 // 2^31-1 (patched into a valid encoding, found by a marker value in the array), truncations,
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 
 namespace fs = std::filesystem;
@@ -183,6 +185,35 @@ void phase_seeds(const fs::path& folder) {
   malformed(folder, "speed_half", encode(command(13, lcmt_phase_command::SPEED, 0.5)));
 }
 
+void robot_state_seeds(const fs::path& folder) {
+  using aldmp::lcmt_robot_state;
+  const auto state = [](std::vector<double> position, std::vector<double> velocity) {
+    lcmt_robot_state m{};
+    m.utime = 1700000000000000;
+    m.robot_id = "";
+    m.num_dofs = static_cast<std::int32_t>(position.size());
+    m.position = std::move(position);
+    m.velocity = std::move(velocity);
+    m.num_joint_names = 0;
+    return m;
+  };
+  write(folder, "valid", encode(state({0.1, -0.2}, {0.0, 0.0})));
+  lcmt_robot_state named = state({0.1, -0.2}, {0.5, 0.0});
+  named.robot_id = "arm";
+  named.num_joint_names = 2;
+  named.joint_names = {"x", "y"};
+  write(folder, "named", encode(named));
+  write(folder, "three_dofs", encode(state({0.1, 0.2, 0.3}, {0.0, 0.0, 0.0})));
+  write(folder, "nan", encode(state({std::nan(""), 0.0}, {0.0, 0.0})));
+  write(folder, "huge", encode(state({1e300, 0.0}, {0.0, -1e300})));
+  write(folder, "inf_velocity", encode(state({0.0, 0.0}, {std::numeric_limits<double>::infinity(), 0.0})));
+  const Bytes marked = encode(state({kMarker, 0.0}, {0.0, 0.0}));
+  write(folder, "count_negative", with_count(marked, -1));
+  write(folder, "count_huge", with_count(marked, 1 << 30));
+  write(folder, "count_max", with_count(marked, std::numeric_limits<std::int32_t>::max()));
+  malformed(folder, "valid", encode(state({0.1, -0.2}, {0.0, 0.0})));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -191,9 +222,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out(argv[1]);
-  for (const char* kind : {"target_command", "phase_command"}) fs::create_directories(out / kind);
+  for (const char* kind : {"target_command", "phase_command", "robot_state"}) fs::create_directories(out / kind);
   target_seeds(out / "target_command");
   phase_seeds(out / "phase_command");
-  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command}\n", out.string().c_str());
+  robot_state_seeds(out / "robot_state");
+  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state}\n", out.string().c_str());
   return 0;
 }
