@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The whole pipeline on this machine, end to end:
 #   set up (scripts/setup.sh) and build if needed, fit the bundled 2-D demonstration with
-#   `aldmp fit`, start aldmpd in a private network namespace over udpm, command a motion with
-#   `aldmp send` (start, a goal change mid-motion, a pause and a resume), record everything with
-#   lcm-logger, and draw the demonstration against the executed setpoints (PNG).
+#   `aldmp fit`, start aldmpd with a simulated robot in the loop (aldmp_sim_robot) in a private
+#   network namespace over udpm, command a motion with `aldmp send` (start from where the robot
+#   stands, a goal change mid-motion, a pause and a resume; the robot is held for 0.5 s, which
+#   phase stopping absorbs), record everything with lcm-logger, and draw the demonstration
+#   against the executed setpoints and the measured robot (PNG).
 #
 #   scripts/demo.sh [OUT_DIR]          (default: out/demo/)
 #   env ALDMP_BUILD=build/release      the build folder (configured and built if incomplete)
@@ -19,10 +21,10 @@ if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
   cd "$here"
   if [ ! -x .venv/bin/python ]; then bash scripts/setup.sh; fi
   if [ ! -x "$build/daemon/aldmpd" ] || [ ! -x "$build/tools/aldmp" ] ||
-     [ ! -f "$build/lcmtypes/aldmp/lcmt_setpoint.py" ]; then
+     [ ! -x "$build/daemon/aldmp_sim_robot" ] || [ ! -f "$build/lcmtypes/aldmp/lcmt_robot_state.py" ]; then
     echo "demo: building in $build"
     cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-    cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_lcmtypes_python
+    cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_sim_robot aldmp_lcmtypes_python
   fi
   mkdir -p "$out"
   "$build/tools/aldmp" fit data/curve2d.csv -o "$out/curve2d.yaml"
@@ -39,12 +41,23 @@ lcm_bin=$("$here/.venv/bin/python" -c 'import lcm,os;print(os.path.dirname(os.pa
 rm -f "$out/demo.lcm"
 "$lcm_bin/lcm-logger" --quiet --lcm-url="$url" "$out/demo.lcm" &
 logger=$!
-"$build/daemon/aldmpd" --primitive "$out/curve2d.yaml" --lcm-url "$url" 2>"$out/aldmpd.log" &
+"$build/daemon/aldmpd" --config "$here/config/sim_robot.yaml" --primitive "$out/curve2d.yaml" \
+  --lcm-url "$url" 2>"$out/aldmpd.log" &
 daemon=$!
-trap 'kill -TERM $daemon $logger 2>/dev/null || true' EXIT
+trap 'kill -TERM $daemon $logger $robot 2>/dev/null || true' EXIT
 "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 10 >/dev/null
 sed 's/^/  /' "$out/aldmpd.log"
-sleep 0.3
+# The robot stands 0.38 away from the demonstration's start (aldmpd publishes nothing until it
+# reports, then holds there); 1.5 s into the motion it is held for 0.5 s.
+echo "  aldmp_sim_robot --initial 0.25,-0.15 --lag 0.01 --hold-at 1.5 --hold-for 0.5"
+"$build/daemon/aldmp_sim_robot" --lcm-url "$url" --initial 0.25,-0.15 --lag 0.01 \
+  --hold-at 1.5 --hold-for 0.5 2>"$out/sim_robot.log" &
+robot=$!
+for _ in $(seq 50); do
+  "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+    grep -q '"robot_state_fresh":true' && break
+  sleep 0.1
+done
 
 send() { echo "  aldmp send $*"; "$aldmp" send --lcm-url "$url" "$@" | sed 's/^/    /'; }
 send start curve2d
@@ -66,6 +79,8 @@ sleep 0.2
 "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/status.json"
 kill -TERM $daemon
 wait $daemon
+kill -TERM $robot
+wait $robot || true
 kill -INT $logger
 wait $logger || true
 trap - EXIT

@@ -890,7 +890,10 @@ struct Executive::Impl {
         if (stepper().set_goal(shaper.goal.data()) != CommandResult::kAccepted) shaper.active = false;
       }
       if (has_dynamic_limits) {
-        cap = speed_cap(options.limits, setpoint, options.stepper.period, cap);
+        // With the robot in the loop the cap may lead the executed k by one (short) speed
+        // ramp: the Stepper reaches a raised cap by such a ramp, within its acceleration bound,
+        // so a cap one tick ahead would only creep back to speed after phase stopping.
+        cap = speed_cap(options.limits, setpoint, robot_loop() ? kRobotLoopRampTime : options.stepper.period, cap);
         stepper().set_speed_cap(cap);
       }
       // A failed step holds inside the stepper; the guard brakes from the published state.

@@ -148,7 +148,7 @@ int position_violation(const Limits& limits, const double* values) noexcept {
   return -1;
 }
 
-double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
+double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
                  double previous) noexcept {
   const double k = setpoint.speed_scale;
   if (!(k > 0.0) || !std::isfinite(k)) return previous;  // nothing moves: nothing to learn
@@ -184,7 +184,7 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double period,
     if (velocity > kTiny) rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
   }
   if (!informed) return previous;
-  return std::min(k * ratio, k + rate * period);
+  return std::min(k * ratio, k + rate * lead);
 }
 
 }  // namespace aldmp

@@ -85,6 +85,21 @@ struct Loop {
   MotionState state() const { return sink.size() ? sink.state(sink.size() - 1) : MotionState::kIdle; }
   Eigen::VectorXd last_position() const { return sink.position(sink.size() - 1); }
 
+  // The largest |v1 - v0 - dt (a0 + a1) / 2| / (a_max dt) over consecutive setpoints: a
+  // velocity change the published accelerations do not explain (1 = a full a_max dt).
+  double worst_velocity_residual() const {
+    const Limits& limits = executive.limits();
+    double worst = 0.0;
+    for (std::size_t i = 1; i < sink.size(); ++i) {
+      for (int j = 0; j < 2; ++j) {
+        const double residual = sink.velocity(i)[j] - sink.velocity(i - 1)[j] -
+                                0.5 * kDt * (sink.acceleration(i)[j] + sink.acceleration(i - 1)[j]);
+        worst = std::max(worst, std::abs(residual) / (limits.acceleration[j] * kDt));
+      }
+    }
+    return worst;
+  }
+
   // Empty, or the first setpoint that is not finite, beyond |v| or |a| of the limits, or that
   // moves farther than v_max dt or changes its velocity by more than a_max dt in one tick.
   std::string bounded() const {
@@ -194,6 +209,7 @@ TEST(RobotLoop, PhaseStoppingWaitsForAHeldRobotAndGoesOnAlongTheSamePath) {
   held.held = false;
   held.run(4.0);
   EXPECT_EQ(held.bounded(), "");
+  EXPECT_LT(held.worst_velocity_residual(), 0.01) << "phase stopping is smooth";
   EXPECT_EQ(held.state(), MotionState::kFinished) << "released, the motion goes on by itself";
   EXPECT_EQ(held.executive.robot_report().phase_stop_factor, 1.0);
   EXPECT_EQ(held.executive.robot_report().reason, HoldReason::kNone);
@@ -388,6 +404,11 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
   loop.held = false;
   loop.run(2.0);
   EXPECT_EQ(loop.bounded(), "") << "seed " << seed;
+  // Smooth: velocity changes the published accelerations explain, to 10 % of a_max dt, except
+  // where a hard tracking fault braked (the guard's brake steps the acceleration to the limit:
+  // half an a_max dt in the trapezoid).
+  const double residual = loop.worst_velocity_residual();
+  EXPECT_LE(residual, loop.executive.counters().limit_interventions == 0 ? 0.1 : 0.6) << "seed " << seed;
   EXPECT_EQ(loop.executive.counters().step_failures, 0);
   EXPECT_GE(accepted, 10);
 }
