@@ -667,13 +667,15 @@ struct Executive::Impl {
       }
     } else {
       stale = false;
-      if (in_motion() && !braking && !(approach.active && approach.start.primitive < 0)) {
+      if (!braking && !(approach.active && approach.start.primitive < 0)) {
         if (tracking_error > o.stop_beyond) {
-          // Hard fault: brake at the limits, then move to where the robot was measured, hold.
+          // Hard fault (moving or at rest): brake at the limits, then move to where the robot
+          // was measured, hold there.
           latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
           retarget = robot.position;
           retarget_pending = true;
           braking = true;
+          if (approach.active && approach.start.primitive != active) release_slot(approach.start.primitive);
           approach.active = false;
           shaper.active = false;
         } else if (tracking_error > o.pause_beyond && advancing()) {

@@ -297,6 +297,23 @@ TEST(RobotLoop, BeyondTheStopToleranceItBrakesMovesToTheMeasuredPoseAndHolds) {
   EXPECT_EQ(loop.bounded(), "");
 }
 
+TEST(RobotLoop, AtRestARobotMovedBeyondTheStopToleranceGetsTheHoldMovedToIt) {
+  Loop loop(loop_options(), fitted("curve2d.csv").data().start);
+  loop.run(0.1);
+  loop.robot += Eigen::Vector2d(0.0, 0.3);  // moved by hand between 0.2 (pause) and 0.4 (stop)
+  loop.held = true;
+  loop.run(0.1);
+  EXPECT_EQ(loop.start(), Rejection::kTrackingError) << "it would first pull the robot back";
+  loop.robot += Eigen::Vector2d(0.0, 0.2);  // now beyond the stop tolerance
+  const Eigen::VectorXd moved_to = loop.robot;
+  loop.run(2.0);
+  EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
+  EXPECT_LT((loop.last_position() - moved_to).norm(), 1e-12) << "the hold is where the robot is";
+  EXPECT_EQ(loop.bounded(), "");
+  loop.held = false;
+  EXPECT_EQ(loop.start(), Rejection::kNone);
+}
+
 TEST(RobotLoop, ASilentCommanderPausesAMovingMotion) {
   ExecutiveOptions options = loop_options();
   options.robot.commander_timeout = 0.3;
