@@ -1153,7 +1153,7 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       out.time = s.time;
       out.tick = s.tick;
       out.state = s.public_state();
-      out.arc_length = s.chord_length;
+      out.arc_length = s.arc_length_model ? s.arc_length_of(y[2 * d]) : s.chord_length;
       return result;
     }
     s.chord_length += std::sqrt(chord);
@@ -1239,8 +1239,9 @@ StepResult Stepper::step(Setpoint& out) noexcept {
   out.time = s.time;
   out.tick = s.tick;
   out.state = s.public_state();
-  out.arc_length = (s.arc_length_model && s.motion != Motion::kIdle) ? s.arc_length_of(y[2 * d])
-                                                                      : s.chord_length;
+  // AL-DMP: from the phase (Eq. 12) also at rest, so that a finished stop keeps the arc length
+  // where it stopped (the distance travelled, chord_length, is another quantity).
+  out.arc_length = s.arc_length_model ? s.arc_length_of(y[2 * d]) : s.chord_length;
   return result;
 }
 

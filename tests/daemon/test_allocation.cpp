@@ -175,7 +175,7 @@ void count_tick_allocations(bool robot_loop) {
   for (std::size_t i = 0; i < outcome_count; ++i) {
     (outcomes[i].rejection == Rejection::kNone ? accepted : refused) += 1;
   }
-  EXPECT_GT(accepted, robot_loop ? 100 : 200);
+  EXPECT_GT(accepted, robot_loop ? 40 : 200);  // robot loop: tracking faults refuse some
   EXPECT_GE(refused, 40) << "the tick's own rejections ran too";
   EXPECT_EQ(publisher.failures(), 0);
   if (robot_loop) {

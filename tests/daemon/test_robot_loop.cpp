@@ -354,6 +354,27 @@ TEST(RobotLoop, TheCommandedSpeedScaleCarriesIntoTheNextMotion) {
   EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 1.0, 1e-12);
 }
 
+// The arc length stays where a stop left it (it jumped from 0.485 to 1.950, L = 2.11, when the
+// stop finished: the distance travelled was reported at rest).
+TEST(RobotLoop, TheArcLengthStaysWhereAStopEnded) {
+  Loop loop(loop_options(), fitted("curve2d.csv").data().start);
+  loop.run(0.01);
+  ASSERT_EQ(loop.start(), Rejection::kNone);
+  loop.run(0.7);
+  ASSERT_EQ(loop.command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
+  double previous = loop.executive.robot_report().arc_length;
+  double largest_step = 0.0;
+  loop.run(1.0, [&] {
+    const double now = loop.executive.robot_report().arc_length;
+    largest_step = std::max(largest_step, std::abs(now - previous));
+    previous = now;
+  });
+  EXPECT_EQ(loop.state(), MotionState::kIdle);
+  EXPECT_LT(largest_step, 0.01) << "per tick";
+  EXPECT_GT(previous, 0.1);
+  EXPECT_LT(previous, fitted("curve2d.csv").data().length);
+}
+
 TEST(RobotLoop, RejectsBadOptionsNamingTheKey) {
   RobotLoopOptions o;
   o.halt_at = o.slow_from;
