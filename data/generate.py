@@ -10,6 +10,10 @@ differentiation sees the motion, not the rounding.
   fig1_fast.csv    paper Fig. 1: the same path, speed x 2(t+1)exp((t+1)^2-2), T = 0.5345 s
   viapoint3d.csv   3-D reach to a via point and back near the start (g ~ y0), 100 Hz
   pause2d.csv      2-DOF reach that stops for 0.5 s half way (zero-speed samples), 500 Hz
+  noisy/           handwriting-like 2-D strokes (issue 12), 1000 samples each, in mm: the clean
+                   stroke <shape>_clean.csv and the same with white Gaussian noise of 0.1 % and
+                   0.5 % of its length L per coordinate (<shape>_noise01.csv, _noise05.csv;
+                   fixed seeds). Synthetic: no recorded dataset is copied.
 """
 import os
 
@@ -83,5 +87,88 @@ def main():
     write("pause2d.csv", t, y, ["x", "y"])
 
 
+# Handwriting-like strokes (issue 12): a path p(u), u in [0, 1], in mm.
+STROKES = {
+    # An S: two opposite bends.
+    "scurve": (3.1, lambda u: np.stack([-45.0 + 45.0 * u, 18.0 * np.sin(2 * np.pi * u) * (1.0 - 0.4 * u)], axis=1)),
+    # A trochoid with two loops: the path crosses itself.
+    "loops": (3.6, lambda u: np.stack([-40.0 + 40.0 * u - 7.0 * np.sin(4 * np.pi * u),
+                                       9.0 * (1.0 - np.cos(4 * np.pi * u)) * (1.0 - 0.5 * u)], axis=1)),
+    # A small hook at the start that comes back near the start, then a wide arc.
+    "hook": (2.7, lambda u: hook_path(u)),
+    # A rounded corner (an angle of ~60 degrees, radius ~2 mm).
+    "angle": (2.4, lambda u: angle_path(u)),
+    # An inward spiral, one and a half turns.
+    "spiral": (4.0, lambda u: np.stack([(30.0 - 20.0 * u) * np.cos(3 * np.pi * u), (30.0 - 20.0 * u) * np.sin(3 * np.pi * u)], axis=1)),
+}
+
+
+def hook_path(u):
+    # First 30 % of the stroke: a small hook to the left that curls back near the start (C1 into
+    # the rest, a wide bend to the upper right).
+    v = np.clip(u / 0.3, 0.0, 1.0)
+    window = (1.0 - v) ** 2
+    return np.stack([-30.0 + 40.0 * u - 5.0 * np.sin(2 * np.pi * v) * window,
+                     25.0 * np.sin(np.pi * u) * u + 4.0 * (1.0 - np.cos(2 * np.pi * v)) * window], axis=1)
+
+
+def angle_path(u):
+    # Two straight legs joined by a circular corner, parametrized by arc length.
+    a = np.array([-40.0, 10.0])
+    corner = np.array([0.0, -10.0])
+    b = np.array([-20.0, 25.0])
+    d1 = (corner - a) / np.linalg.norm(corner - a)
+    d2 = (b - corner) / np.linalg.norm(b - corner)
+    turn = np.arccos(np.clip(d1 @ d2, -1, 1))
+    radius = 2.0
+    cut = radius * np.tan(turn / 2)
+    l1 = np.linalg.norm(corner - a) - cut
+    l2 = np.linalg.norm(b - corner) - cut
+    arc = radius * turn
+    total = l1 + arc + l2
+    s = u * total
+    out = np.zeros((len(u), 2))
+    p1 = a + d1 * l1
+    normal = np.array([-d1[1], d1[0]])
+    if normal @ d2 < 0:
+        normal = -normal
+    center = p1 + normal * radius
+    for k, sk in enumerate(s):
+        if sk <= l1:
+            out[k] = a + d1 * sk
+        elif sk <= l1 + arc:
+            phi = (sk - l1) / radius
+            r0 = p1 - center
+            sign = np.sign(r0[0] * d1[1] - r0[1] * d1[0])
+            c, sn = np.cos(-sign * phi), np.sin(-sign * phi)
+            out[k] = center + np.array([c * r0[0] - sn * r0[1], sn * r0[0] + c * r0[1]])
+        else:
+            out[k] = corner + d2 * cut + d2 * (sk - l1 - arc)
+    return out
+
+
+def stroke_timing(tau):
+    """A human-like stroke timing: a skewed bell (longer deceleration) with speed modulations."""
+    u = minimum_jerk(tau ** 0.8) + 0.012 * np.sin(6 * np.pi * tau) * np.sin(np.pi * tau) ** 2
+    assert np.all(np.diff(u) > 0), "stroke timing must be monotone"
+    return u
+
+
+def strokes():
+    folder = os.path.join(HERE, "noisy")
+    os.makedirs(folder, exist_ok=True)
+    for index, (name, (duration, path)) in enumerate(STROKES.items()):
+        t = np.linspace(0.0, duration, 1000)
+        y = path(stroke_timing(t / duration))
+        dense = path(np.linspace(0.0, 1.0, 200001))
+        length = np.sum(np.linalg.norm(np.diff(dense, axis=0), axis=1))
+        write(os.path.join("noisy", f"{name}_clean.csv"), t, y, ["x", "y"])
+        for level, tag in ((0.001, "01"), (0.005, "05")):
+            rng = np.random.default_rng(1000 + 10 * index + int(tag))
+            write(os.path.join("noisy", f"{name}_noise{tag}.csv"), t,
+                  y + rng.normal(0.0, level * length, y.shape), ["x", "y"])
+
+
 if __name__ == "__main__":
     main()
+    strokes()

@@ -1,11 +1,15 @@
 #include "aldmp/demonstration.hpp"
 
+#include <algorithm>
+#include <array>
 #include <charconv>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string_view>
 
@@ -222,43 +226,297 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   return demo;
 }
 
+namespace {
+
+// The local-linear Gaussian estimate at sample k (weighted linear least squares in
+// u = t_i - t_k, its value at u = 0; the weighted mean if !linear) written to `out`. `lo`/`hi` is the window of samples within
+// 3 sigma, advanced for increasing k. Returns the weight of sample k itself and the sum of the
+// squared weights (the variance gain for white noise).
+struct LocalWeights {
+  double self = 0.0;
+  double squared = 0.0;
+};
+LocalWeights local_linear(const Eigen::VectorXd& abscissa, const Eigen::MatrixXd& positions, int k,
+                          double sigma, int& lo, int& hi,
+                          Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> out,
+                          bool linear_fit = true) {
+  const int samples = static_cast<int>(abscissa.size());
+  const double t = abscissa[k];
+  const double reach = 3.0 * sigma;
+  while (abscissa[lo] < t - reach) ++lo;
+  hi = std::max(hi, k);
+  while (hi + 1 < samples && abscissa[hi + 1] <= t + reach) ++hi;
+  double s0 = 0, s1 = 0, s2 = 0;
+  for (int i = lo; i <= hi; ++i) {
+    const double u = abscissa[i] - t;
+    const double w = std::exp(-0.5 * u * u / (sigma * sigma));
+    s0 += w;
+    s1 += w * u;
+    s2 += w * u * u;
+  }
+  const double det = s0 * s2 - s1 * s1;
+  const bool linear = linear_fit && det > 1e-12 * s0 * s2 && hi > lo;
+  LocalWeights result;
+  out.setZero();
+  for (int i = lo; i <= hi; ++i) {
+    const double u = abscissa[i] - t;
+    const double w = std::exp(-0.5 * u * u / (sigma * sigma));
+    const double l = linear ? w * (s2 - s1 * u) / det : w / s0;
+    out += l * positions.row(i);
+    result.squared += l * l;
+    if (i == k) result.self = l;
+  }
+  return result;
+}
+
+double median_of(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+double median_step(const Demonstration& demo) {
+  std::vector<double> steps;
+  steps.reserve(static_cast<std::size_t>(demo.samples()));
+  for (int k = 1; k < demo.samples(); ++k) steps.push_back(demo.time[k] - demo.time[k - 1]);
+  return median_of(std::move(steps));
+}
+
+double polyline_length_in(const Demonstration& demo, const Eigen::VectorXd& metric) {
+  double length = 0.0;
+  for (int k = 1; k < demo.samples(); ++k) {
+    length += std::sqrt(((demo.positions.row(k) - demo.positions.row(k - 1)).array().square() *
+                         metric.transpose().array())
+                            .sum());
+  }
+  return length;
+}
+
+// Mallows' C_p of the smoothing at `sigma`, summed over DOFs in the metric: the unbiased
+// estimate of the mean squared error of the smoothed positions, RSS/n - s^2 + 2 s^2 tr(S)/n per
+// DOF (s: its noise). Evaluated on every stride-th sample (sums over k, so a subset estimates
+// them without bias) to bound the cost on long recordings.
+double mallows_cp(const Demonstration& demo, double sigma, const Eigen::VectorXd& noise,
+                  const Eigen::VectorXd& metric, int stride) {
+  int lo = 0;
+  int hi = 0;
+  Eigen::RowVectorXd fitted(demo.dofs());
+  Eigen::VectorXd rss = Eigen::VectorXd::Zero(demo.dofs());
+  double trace = 0.0;
+  int count = 0;
+  for (int k = 0; k < demo.samples(); k += stride) {
+    const LocalWeights weights = local_linear(demo.time, demo.positions, k, sigma, lo, hi, fitted);
+    rss += (demo.positions.row(k) - fitted).array().square().matrix().transpose();
+    trace += weights.self;
+    ++count;
+  }
+  double cp = 0.0;
+  for (int j = 0; j < demo.dofs(); ++j) {
+    const double variance = noise[j] * noise[j];
+    cp += metric[j] * (rss[j] / count - variance + 2.0 * variance * trace / count);
+  }
+  return cp;
+}
+
+std::string percent(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g %%", 100.0 * value);
+  return buffer;
+}
+
+}  // namespace
+
 Demonstration smooth(const Demonstration& demo, double sigma) {
   validate(demo);
   if (!(sigma >= 0.0) || !std::isfinite(sigma)) {
-    throw Error(where(demo) + ": smoothing sigma must be >= 0 and finite, got " +
-                std::to_string(sigma));
+    throw Error(where(demo) + ": smoothing sigma must be >= 0 and finite, got " + shortest(sigma));
   }
   if (sigma == 0.0) return demo;
   Demonstration out = demo;
-  const int samples = demo.samples();
-  const double reach = 3.0 * sigma;
   int lo = 0;
   int hi = 0;
-  for (int k = 0; k < samples; ++k) {
-    const double t = demo.time[k];
-    while (demo.time[lo] < t - reach) ++lo;
-    while (hi + 1 < samples && demo.time[hi + 1] <= t + reach) ++hi;
-    // Weighted linear least squares in (u = t_i - t): the value of the fit at u = 0.
-    double s0 = 0, s1 = 0, s2 = 0;
-    Eigen::RowVectorXd b0 = Eigen::RowVectorXd::Zero(demo.dofs());
-    Eigen::RowVectorXd b1 = Eigen::RowVectorXd::Zero(demo.dofs());
-    for (int i = lo; i <= hi; ++i) {
-      const double u = demo.time[i] - t;
-      const double w = std::exp(-0.5 * u * u / (sigma * sigma));
-      s0 += w;
-      s1 += w * u;
-      s2 += w * u * u;
-      b0 += w * demo.positions.row(i);
-      b1 += (w * u) * demo.positions.row(i);
+  for (int k = 0; k < demo.samples(); ++k) local_linear(demo.time, demo.positions, k, sigma, lo, hi, out.positions.row(k));
+  return out;
+}
+
+Eigen::VectorXd estimate_noise(const Demonstration& demo) {
+  validate(demo, 1);
+  const int samples = demo.samples();
+  Eigen::VectorXd noise = Eigen::VectorXd::Zero(demo.dofs());
+  if (samples < 4) return noise;
+  // The third divided difference over four consecutive stamps (any spacing) annihilates
+  // quadratics; scaled to unit gain for white noise (sum of squared coefficients 1), it is
+  // (1, -3, 3, -1) / sqrt(20) on a uniform grid.
+  std::vector<double> magnitudes(static_cast<std::size_t>(samples - 3));
+  std::vector<std::array<double, 4>> coefficients(static_cast<std::size_t>(samples - 3));
+  for (int k = 3; k < samples; ++k) {
+    std::array<double, 4>& c = coefficients[static_cast<std::size_t>(k - 3)];
+    double gain = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      double product = 1.0;
+      for (int m = 0; m < 4; ++m) {
+        if (m != i) product *= (demo.time[k - 3 + i] - demo.time[k - 3 + m]) / (demo.time[k] - demo.time[k - 3]);
+      }
+      c[static_cast<std::size_t>(i)] = 1.0 / product;
+      gain += 1.0 / (product * product);
     }
-    const double det = s0 * s2 - s1 * s1;
-    if (det > 1e-12 * s0 * s2 && hi > lo) {
-      out.positions.row(k) = (s2 * b0 - s1 * b1) / det;
-    } else {
-      out.positions.row(k) = b0 / s0;
+    for (double& value : c) value /= std::sqrt(gain);
+  }
+  for (int j = 0; j < demo.dofs(); ++j) {
+    const auto y = demo.positions.col(j);
+    for (int k = 3; k < samples; ++k) {
+      const std::array<double, 4>& c = coefficients[static_cast<std::size_t>(k - 3)];
+      magnitudes[static_cast<std::size_t>(k - 3)] =
+          std::abs(c[0] * y[k - 3] + c[1] * y[k - 2] + c[2] * y[k - 1] + c[3] * y[k]);
+    }
+    noise[j] = 1.4826 * median_of(magnitudes);
+  }
+  return noise;
+}
+
+Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options) {
+  validate(demo);
+  const Eigen::VectorXd metric =
+      options.metric.size() == demo.dofs() ? options.metric : Eigen::VectorXd::Ones(demo.dofs());
+  if (options.smoothing && (!(*options.smoothing >= 0.0) || !std::isfinite(*options.smoothing))) {
+    throw Error(where(demo) + ": smoothing sigma must be >= 0 and finite, got " +
+                shortest(*options.smoothing));
+  }
+  if (options.min_arc_step &&
+      (!(*options.min_arc_step > 0.0) || !std::isfinite(*options.min_arc_step))) {
+    throw Error(where(demo) + ": min_arc_step must be positive and finite, got " +
+                shortest(*options.min_arc_step));
+  }
+  Preprocessed out;
+  out.noise = estimate_noise(demo);
+  out.noise_norm = std::sqrt((out.noise.array().square() * metric.array()).sum());
+  out.min_arc_step = options.min_arc_step;
+  const double raw_length = polyline_length_in(demo, metric);
+  const bool noisy = out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
+  const double step = median_step(demo);
+  const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+
+  // The automatic sigma: the minimum of C_p over a geometric grid of widths from half a sample to
+  // 64 samples (at most an eighth of the duration).
+  double automatic = 0.0;
+  if (noisy) {
+    const int stride = std::max(1, demo.samples() / 4000);
+    double best = std::numeric_limits<double>::infinity();
+    for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001; samples_wide *= std::sqrt(2.0)) {
+      const double sigma = samples_wide * step;
+      if (sigma > duration / 8.0) break;
+      const double cp = mallows_cp(demo, sigma, out.noise, metric, stride);
+      if (cp < best) {
+        best = cp;
+        automatic = sigma;
+      }
     }
   }
+  out.automatic = !options.smoothing.has_value();
+  out.smoothing = options.smoothing.value_or(automatic);
+
+  // Smooth and measure the noise left (the white-noise variance gain of the local weights).
+  out.demo = demo;
+  if (out.smoothing > 0.0) {
+    int lo = 0;
+    int hi = 0;
+    double gain = 0.0;
+    for (int k = 0; k < demo.samples(); ++k) {
+      gain += local_linear(demo.time, demo.positions, k, out.smoothing, lo, hi, out.demo.positions.row(k)).squared;
+    }
+    out.residual_noise = out.noise_norm * std::sqrt(gain / demo.samples());
+  } else {
+    out.residual_noise = out.noise_norm;
+  }
+  out.length = polyline_length_in(out.demo, metric);
+  if (!noisy) return out;
+  // Second pass, in arc length: the time-domain pass leaves noise where the motion is slow (at
+  // rest every sample adds its noise to the arc length, and a rest-to-rest motion spends its
+  // first and last ~10 % of the time there). A Gaussian weighted mean over the arc length of
+  // the first pass, of width kArcLengthBandwidthFactor times the residual noise, averages many
+  // samples where the motion is slow and few where it is fast. A mean, not a local line: at rest
+  // the samples pile up at one abscissa, where a line is ill-conditioned and extrapolates.
+  if (out.smoothing > 0.0) {
+    const int samples = demo.samples();
+    Eigen::VectorXd arc(samples);
+    arc[0] = 0.0;
+    for (int k = 1; k < samples; ++k) {
+      arc[k] = arc[k - 1] +
+               std::sqrt(((out.demo.positions.row(k) - out.demo.positions.row(k - 1)).array().square() *
+                          metric.transpose().array())
+                             .sum());
+    }
+    const Eigen::MatrixXd first = out.demo.positions;
+    const double width = kArcLengthBandwidthFactor * out.residual_noise;
+    int lo = 0;
+    int hi = 0;
+    for (int k = 0; k < samples; ++k) {
+      local_linear(arc, first, k, width, lo, hi, out.demo.positions.row(k), false);
+    }
+    out.length = polyline_length_in(out.demo, metric);
+  }
+  if (!out.min_arc_step && out.smoothing > 0.0) {
+    out.min_arc_step = std::max(1e-3 * out.length, kArcStepNoiseFactor * out.residual_noise);
+  }
+  const double reference_sigma = 2.0 * std::max(out.smoothing, automatic);
+  if (reference_sigma > 0.0) {
+    out.path_inflation = out.length / polyline_length_in(smooth(demo, reference_sigma), metric) - 1.0;
+  }
+  if (out.path_inflation > kInflationWarning) {
+    out.warnings.push_back(
+        where(demo) + ": noise of " + shortest(out.noise_norm) + " (" +
+        percent(out.noise_norm / out.length) + " of L) still inflates the path by about " +
+        percent(out.path_inflation) + " with " +
+        (out.smoothing > 0.0 ? "smoothing sigma " + shortest(out.smoothing) + " s"
+                             : std::string("no smoothing")) +
+        ": the fit will follow the noise; use --smooth auto (the default) or a larger --smooth");
+  }
   return out;
+}
+
+std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given) {
+  validate(demo);
+  std::vector<std::string> warnings;
+  const double step = median_step(demo);
+  const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+  if (duration > 1e5) {
+    warnings.push_back(where(demo) + ": time stamps look like microseconds (T = " + shortest(duration) +
+                       " s, median step " + shortest(step) +
+                       " s): give --time-scale 1e-6 if they are");
+  } else if (duration > 100.0 && step >= 0.5) {
+    warnings.push_back(where(demo) + ": time stamps look like milliseconds (T = " + shortest(duration) +
+                       " s, median step " + shortest(step) +
+                       " s): give --time-scale 1e-3 if they are");
+  }
+  if (!metric_given && demo.dofs() > 1) {
+    Eigen::VectorXd range(demo.dofs());
+    for (int j = 0; j < demo.dofs(); ++j) {
+      range[j] = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
+    }
+    Eigen::Index widest = 0;
+    Eigen::Index narrowest = 0;
+    range.maxCoeff(&widest);
+    range.minCoeff(&narrowest);
+    if (range[narrowest] > 0.0 && range[widest] >= 100.0 * range[narrowest]) {
+      const auto name = [&](Eigen::Index j) {
+        return static_cast<Eigen::Index>(demo.names.size()) > j ? demo.names[static_cast<std::size_t>(j)]
+                                                                : "dof " + std::to_string(j);
+      };
+      std::string suggestion;
+      for (int j = 0; j < demo.dofs(); ++j) {
+        const double decades = std::round(std::log10(range[narrowest] / range[j]));
+        suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
+      }
+      warnings.push_back(where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
+                         shortest(std::round(range[widest] / range[narrowest])) + " (" +
+                         name(widest) + " " + shortest(range[widest]) + ", " + name(narrowest) +
+                         " " + shortest(range[narrowest]) +
+                         "): if their units differ, weigh them with --metric (e.g. --metric " +
+                         suggestion + ")");
+    }
+  }
+  return warnings;
 }
 
 }  // namespace aldmp

@@ -90,15 +90,17 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
   positive(options.gains.beta_z, "beta_z");
   positive(options.gains.alpha_x, "alpha_x");
   if (options.min_arc_step) positive(*options.min_arc_step, "min_arc_step");
-  if (!(options.smoothing >= 0.0) || !std::isfinite(options.smoothing)) {
-    throw Error(where(demo) + ": smoothing must be >= 0, got " + std::to_string(options.smoothing));
-  }
 }
 
-Demonstration prepared(const Demonstration& demo, const FitOptions& options) {
+// The demonstration smoothed as options.smoothing says (automatic when unset), with the delta
+// the noise calls for in `resolved` (preprocess(), demonstration.hpp).
+Demonstration prepared(const Demonstration& demo, const FitOptions& options, FitOptions& resolved) {
   validate(demo, 3);
   check_options(demo, options);
-  return options.smoothing > 0.0 ? smooth(demo, options.smoothing) : demo;
+  resolved = options;
+  Preprocessed pre = preprocess(demo, {options.smoothing, options.min_arc_step, options.metric});
+  resolved.min_arc_step = pre.min_arc_step;
+  return std::move(pre.demo);
 }
 
 // Scale of the forcing term per degree of freedom (Eq. 3), or an error where it vanishes.
@@ -368,7 +370,9 @@ Primitive fit_dmp(const Demonstration& demo, const FitOptions& options) {
 }  // namespace
 
 ArcLengthSamples arc_length_samples(const Demonstration& input, const FitOptions& options) {
-  return detail::arc_length_of(prepared(input, options), options);
+  FitOptions resolved;
+  const Demonstration demo = prepared(input, options, resolved);
+  return detail::arc_length_of(demo, resolved);
 }
 
 namespace detail {
@@ -464,9 +468,11 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
 }
 }  // namespace detail
 
-Primitive fit(const Demonstration& demo, const FitOptions& options) {
-  if (options.kind == Kind::kAlDmp) return fit_al_dmp(prepared(demo, options), options);
-  return fit_dmp(prepared(demo, options), options);
+Primitive fit(const Demonstration& input, const FitOptions& options) {
+  FitOptions resolved;
+  const Demonstration demo = prepared(input, options, resolved);
+  if (options.kind == Kind::kAlDmp) return fit_al_dmp(demo, resolved);
+  return fit_dmp(demo, resolved);
 }
 
 }  // namespace aldmp

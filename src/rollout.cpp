@@ -114,6 +114,65 @@ double segment_distance(const Eigen::MatrixXd& path, int segment, const Eigen::R
   return std::sqrt(distance2);
 }
 
+// Exact distance from a point to a polyline (the executed path), with no assumption on where
+// the nearest point is: the segments are grouped in blocks of consecutive segments, each with a
+// bounding sphere of its vertices (which contains the block's segments, their convex hull).
+// A query first searches the neighbourhood of its previous match (a good upper bound for
+// ordered queries), then every block whose sphere can still hold a closer point. The result is
+// the global minimum whatever the path does (a hook back near its start, a loop, a pause).
+class PolylineDistance {
+ public:
+  explicit PolylineDistance(const Eigen::MatrixXd& path) : path_(path) {
+    const int segments = std::max(0, static_cast<int>(path.rows()) - 1);
+    const int blocks = (segments + kBlock - 1) / kBlock;
+    centers_.resize(blocks, path.cols());
+    radii_.resize(blocks);
+    for (int b = 0; b < blocks; ++b) {
+      const int first = b * kBlock;
+      const int last = std::min(segments, first + kBlock);  // vertices first..last
+      centers_.row(b) = path.middleRows(first, last - first + 1).colwise().mean();
+      double radius = 0.0;
+      for (int i = first; i <= last; ++i) {
+        radius = std::max(radius, (path.row(i) - centers_.row(b)).norm());
+      }
+      radii_[b] = radius;
+    }
+  }
+
+  // Distance of `point` to the polyline; `hint` is a segment to start from (updated to the
+  // segment of the nearest point).
+  double operator()(const Eigen::RowVectorXd& point, int& hint) const {
+    const int segments = static_cast<int>(path_.rows()) - 1;
+    if (segments < 1) return (path_.row(0) - point).norm();
+    hint = std::clamp(hint, 0, segments - 1);
+    double best = segment_distance(path_, hint, point);
+    int best_segment = hint;
+    const auto visit = [&](int first, int last) {
+      for (int j = first; j < last; ++j) {
+        const double distance = segment_distance(path_, j, point);
+        if (distance < best) {
+          best = distance;
+          best_segment = j;
+        }
+      }
+    };
+    visit(std::max(0, hint - kBlock), std::min(segments, hint + kBlock));
+    for (Eigen::Index b = 0; b < radii_.size(); ++b) {
+      if ((centers_.row(b) - point).norm() - radii_[b] >= best) continue;
+      const int first = static_cast<int>(b) * kBlock;
+      visit(first, std::min(segments, first + kBlock));
+    }
+    hint = best_segment;
+    return best;
+  }
+
+ private:
+  static constexpr int kBlock = 16;
+  const Eigen::MatrixXd& path_;
+  Eigen::MatrixXd centers_;
+  Eigen::VectorXd radii_;
+};
+
 }  // namespace
 
 // First time after which every later sample stays within `radius` of `goal`.
@@ -146,40 +205,26 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   const int run_samples = run.samples();
   double temporal = 0.0;
   double spatial = 0.0;
+  // Every sample's distance to the executed path is at most its distance to the rollout at the
+  // same time (that point lies on the path), so spatial <= temporal sample by sample.
+  const PolylineDistance distance_to_path(run.position);
   int segment = 0;
-  int spatial_samples = 0;
-  // The spatial error is measured on at most ~2000 evenly spaced demonstration samples (an RMS
-  // over a dense recording does not need all of them; the temporal one uses every sample).
-  const int stride = std::max(1, samples / 2000);
-  // The match only moves forward; the window covers how far it can advance between two measured
-  // samples, generously (a pause in either trajectory piles up samples at one point).
-  const int window = 50 + 10 * stride * std::max(1, run_samples / samples);
   for (int k = 0; k < samples; ++k) {
     const double t = demo.time[k] - demo.time[0];
     // Linear interpolation of the rollout at the demonstration's time stamp.
     const double u = std::clamp(t / options.stepper.period, 0.0, run_samples - 1.0);
-    const int i = std::min(static_cast<int>(u), run_samples - 2);
-    const double w = u - i;
-    const Eigen::RowVectorXd y = (1 - w) * run.position.row(i) + w * run.position.row(i + 1);
+    const int i = std::max(0, std::min(static_cast<int>(u), run_samples - 2));
+    const double w = run_samples > 1 ? u - i : 0.0;
+    const Eigen::RowVectorXd y =
+        run_samples > 1 ? Eigen::RowVectorXd((1 - w) * run.position.row(i) + w * run.position.row(i + 1))
+                        : Eigen::RowVectorXd(run.position.row(0));
     const Eigen::RowVectorXd target = demo.positions.row(k);
     temporal += (y - target).squaredNorm();
-    if (k % stride != 0 && k != samples - 1) continue;
-    // Nearest point of the executed path, searched forward from the last match.
-    double best = segment_distance(run.position, segment, target);
-    int best_segment = segment;
-    for (int j = segment + 1; j < std::min(run_samples - 1, best_segment + window); ++j) {
-      const double distance = segment_distance(run.position, j, target);
-      if (distance < best) {
-        best = distance;
-        best_segment = j;
-      }
-    }
-    segment = best_segment;
-    spatial += best * best;
-    ++spatial_samples;
+    const double nearest = distance_to_path(target, segment);
+    spatial += nearest * nearest;
   }
   r.temporal_rms = std::sqrt(temporal / samples);
-  r.spatial_rms = std::sqrt(spatial / spatial_samples);
+  r.spatial_rms = std::sqrt(spatial / samples);
   r.goal_error = (run.path_end_position - demo.positions.row(samples - 1).transpose()).norm();
   r.length = length;
   const Eigen::VectorXd goal = demo.positions.row(samples - 1).transpose();

@@ -1,5 +1,6 @@
 #pragma once
 // A recorded demonstration G = {y_k, t_k} (Eq. 13), and reading one from CSV.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,5 +37,65 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options = {});
 // Local-linear Gaussian smoothing of the positions in time (sigma in seconds, window +-3 sigma).
 // Unlike a moving average it keeps linear trends and the end points unbiased.
 Demonstration smooth(const Demonstration& demo, double sigma);
+
+// The white-noise level of a recording, per DOF (same units as the positions): the robust scale
+// (1.4826 MAD, the standard deviation of a Gaussian) of the third divided differences over four
+// consecutive samples, scaled to unit gain for white noise; on a uniform grid that is
+// (y[k] - 3 y[k-1] + 3 y[k-2] - y[k-3]) / sqrt(20). They annihilate quadratics: a smooth motion
+// sampled densely contributes only ~dt^3 times its third derivative, far below sensor noise,
+// and the median ignores the few differences at corners. Throws like validate(); 0 below 4
+// samples.
+Eigen::VectorXd estimate_noise(const Demonstration& demo);
+
+// How a demonstration is prepared for differentiation (docs/design.md, "Noise").
+struct PreprocessOptions {
+  // sigma [s] of the smoothing (smooth()); unset = automatic, 0 = off.
+  std::optional<double> smoothing;
+  // delta of Eq. (18) [path units]; unset = automatic (the fit's 1e-3 L, raised to
+  // kArcStepNoiseFactor times the noise left after smoothing when noise was found).
+  std::optional<double> min_arc_step;
+  // Per-DOF weights of the arc-length norm; empty = all ones.
+  Eigen::VectorXd metric;
+};
+
+struct Preprocessed {
+  Demonstration demo;                   // the demonstration as the fit differentiates it
+  double smoothing = 0.0;               // sigma used [s] (0: none)
+  bool automatic = false;               // sigma was chosen by preprocess()
+  std::optional<double> min_arc_step;   // delta to use (unset: the fit's default, 1e-3 L)
+  Eigen::VectorXd noise;                // estimate_noise() of the input, per DOF
+  double noise_norm = 0.0;              // the same in the metric norm (sqrt(sum m_j sigma_j^2))
+  double residual_noise = 0.0;          // noise left after the smoothing, metric norm
+  double length = 0.0;                  // polyline length of `demo` in the metric
+  // Estimated relative excess of `length` due to noise (0.02: the path is 2 % too long): the
+  // length over that of the input smoothed in time at twice the larger of the chosen and the
+  // automatic sigma, minus 1; 0 when no noise was found.
+  double path_inflation = 0.0;
+  std::vector<std::string> warnings;    // noise that still inflates the path
+};
+
+// Estimates the noise and smooths in two passes (docs/design.md, "Noise"): in time, the
+// local-linear smooth() with an explicit sigma or the automatic one, the sigma that minimizes
+// Mallows' C_p (the unbiased estimate of the mean squared error of the smoothed positions,
+// given the estimated noise); then, when noise was found and sigma > 0, a Gaussian mean over
+// the arc length of width kArcLengthBandwidthFactor times the residual noise, which removes the
+// noise left where the motion is slow. Nothing is changed when the noise is below kNoiseFloor
+// of the path length (clean data pass unchanged) or sigma is 0. Throws aldmp::Error like
+// validate() and for a negative or non-finite sigma or delta.
+Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options = {});
+
+// Below this noise (relative to the path length) a recording counts as clean.
+inline constexpr double kNoiseFloor = 1e-5;
+// Width of the arc-length pass in residual noise (measured: 5 of {2, 5, 10, 15, 20}).
+inline constexpr double kArcLengthBandwidthFactor = 5.0;
+// Automatic delta = this times the residual noise (when noise was found).
+inline constexpr double kArcStepNoiseFactor = 4.0;
+// Warn when the estimated path inflation exceeds this.
+inline constexpr double kInflationWarning = 0.02;
+
+// Units warnings for a demonstration read from a file, each naming the option that fixes it:
+// time stamps that look like milliseconds or microseconds (--time-scale), DOF ranges that
+// differ by a factor of 100 or more without a metric (--metric).
+std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given);
 
 }  // namespace aldmp

@@ -17,11 +17,12 @@ struct FitOptions {
   Gains gains;
   ForcingScaling scaling = ForcingScaling::kFixed;
   // delta of Eq. (18), the smallest arc-length step of a numerical derivative, in path units.
-  // Unset: 1e-3 L (well above the round-off of clean data; raise it to the noise amplitude for
-  // recorded data).
+  // Unset: 1e-3 L (well above the round-off of clean data), raised to a few times the noise
+  // left after smoothing for a noisy recording (preprocess() in demonstration.hpp).
   std::optional<double> min_arc_step;
-  // sigma [s] of the optional smoothing of the demonstration before differentiation; 0 = off.
-  double smoothing = 0.0;
+  // sigma [s] of the smoothing of the demonstration before differentiation: unset = automatic
+  // (from the estimated noise; clean data are not smoothed), 0 = off.
+  std::optional<double> smoothing;
   // Per-DOF weights of the arc-length norm (Eq. 6); empty = all ones.
   Eigen::VectorXd metric;
   std::string name;
