@@ -319,6 +319,12 @@ double mallows_cp(const Demonstration& demo, double sigma, const Eigen::VectorXd
   return cp;
 }
 
+std::string short_text(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", value);
+  return buffer;
+}
+
 std::string percent(double value) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.3g %%", 100.0 * value);
@@ -464,11 +470,12 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
     out.path_inflation = out.length / polyline_length_in(smooth(demo, reference_sigma), metric) - 1.0;
   }
   if (out.path_inflation > kInflationWarning) {
+    const double reference_length = out.length / (1.0 + out.path_inflation);
     out.warnings.push_back(
-        where(demo) + ": noise of " + shortest(out.noise_norm) + " (" +
-        percent(out.noise_norm / out.length) + " of L) still inflates the path by about " +
+        where(demo) + ": noise of " + short_text(out.noise_norm) + " (" +
+        percent(out.noise_norm / reference_length) + " of the path length) still inflates the path by about " +
         percent(out.path_inflation) + " with " +
-        (out.smoothing > 0.0 ? "smoothing sigma " + shortest(out.smoothing) + " s"
+        (out.smoothing > 0.0 ? "smoothing sigma " + short_text(out.smoothing) + " s"
                              : std::string("no smoothing")) +
         ": the fit will follow the noise; use --smooth auto (the default) or a larger --smooth");
   }

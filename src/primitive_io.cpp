@@ -1,12 +1,15 @@
 #include "aldmp/primitive_io.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <set>
@@ -14,6 +17,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "yaml_values.hpp"
 
@@ -126,7 +130,10 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   if (dofs < 1) r.fail(root["dofs"], "dofs", std::to_string(dofs) + " must be at least 1");
   const YAML::Node basis = r.required(root, "basis", "");
   const int count = r.integer(r.required(basis, "count", "basis"), "basis.count");
-  if (count < 2) r.fail(basis["count"], "basis.count", std::to_string(count) + " must be at least 2");
+  if (count < 2 || count > kMaxBasisCount) {
+    r.fail(basis["count"], "basis.count",
+           std::to_string(count) + " is outside [2, " + std::to_string(kMaxBasisCount) + "]");
+  }
   d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
   d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
   const YAML::Node gains = r.required(root, "gains", "");
@@ -142,6 +149,11 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   d.start = r.reals(r.required(root, "start", ""), "start", dofs);
   d.goal = r.reals(r.required(root, "goal", ""), "goal", dofs);
   d.duration = r.real(r.required(root, "duration", ""), "duration");
+  static_assert(kMinDuration == 1e-3 && kMaxDuration == 1e5, "the message below spells them");
+  if (!(d.duration >= kMinDuration && d.duration <= kMaxDuration)) {
+    r.fail(root["duration"], "duration",
+           r.text(root["duration"], "duration") + " s is outside [0.001, 100000] s");
+  }
   const YAML::Node weights = r.required(root, "weights", "");
   if (!weights.IsSequence() || static_cast<int>(weights.size()) != dofs) {
     r.fail(weights, "weights", "expected " + std::to_string(dofs) +
@@ -176,12 +188,38 @@ std::string folder_of(const std::string& path) {
   return slash == std::string::npos ? std::string(".") : path.substr(0, slash + 1);
 }
 
+// Temporaries are named ".<name>.aldmp-tmp-<pid>-XXXXXX" beside their target: the pid says
+// whether the process that wrote one still runs (sweep_stale_temporaries).
+constexpr const char* kTemporaryTag = ".aldmp-tmp-";
+
+// Removes the temporaries in `folder` left by processes that no longer run (a batch killed
+// before it renamed them). Best effort: what cannot be listed or removed stays.
+void sweep_stale_temporaries(const std::string& folder) {
+  DIR* listing = ::opendir(folder.c_str());
+  if (listing == nullptr) return;
+  const std::string prefix = folder.empty() || folder.back() == '/' ? folder : folder + "/";
+  while (const dirent* entry = ::readdir(listing)) {
+    const std::string name = entry->d_name;
+    const auto tag = name.find(kTemporaryTag);
+    if (name.empty() || name[0] != '.' || tag == std::string::npos) continue;
+    const char* digits = name.c_str() + tag + std::strlen(kTemporaryTag);
+    char* end = nullptr;
+    const long pid = std::strtol(digits, &end, 10);
+    if (end == digits || *end != '-' || pid <= 0) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+      ::unlink((prefix + name).c_str());
+    }
+  }
+  ::closedir(listing);
+}
+
 // Writes `contents` to a new temporary file beside `path` and returns its name; fsync'ed if
 // `flush`. On failure nothing is left behind.
 std::string write_temporary(const std::string& path, const std::string& contents, bool flush) {
   const auto slash = path.find_last_of('/');
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  std::string temporary = (slash == std::string::npos ? "" : path.substr(0, slash + 1)) + "." + base + ".tmp.XXXXXX";
+  std::string temporary = (slash == std::string::npos ? "" : path.substr(0, slash + 1)) + "." + base +
+                          kTemporaryTag + std::to_string(::getpid()) + "-XXXXXX";
   const int fd = ::mkstemp(temporary.data());
   if (fd < 0) {
     throw Error(path + ": cannot create a temporary file in " + folder_of(path) + " (" +
@@ -231,6 +269,10 @@ AtomicFileBatch::~AtomicFileBatch() {
 }
 
 void AtomicFileBatch::add(const std::string& path, const std::string& contents) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (swept_.insert(folder_of(path)).second) sweep_stale_temporaries(folder_of(path));
+  }
   std::string temporary = write_temporary(path, contents, false);
   const std::lock_guard<std::mutex> lock(mutex_);
   pending_.push_back({std::move(temporary), path});

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 
@@ -156,18 +157,45 @@ std::optional<double> Arguments::real(std::string_view name, Range range) const 
   return number;
 }
 
-std::optional<int> Arguments::integer(std::string_view name, int minimum) const {
+std::optional<int> Arguments::integer(std::string_view name, int minimum, int maximum) const {
   const auto value = text(name);
   if (!value) return std::nullopt;
   char* end = nullptr;
   errno = 0;
   const long number = std::strtol(value->c_str(), &end, 10);
   if (value->empty() || end != value->c_str() + value->size() || errno == ERANGE ||
-      number < minimum || number > 1000000) {
+      number < minimum || number > maximum) {
     throw UsageError("option " + std::string(name) + ": '" + *value +
-                     "' is not an integer in [" + std::to_string(minimum) + ", 1000000]");
+                     "' is not an integer in [" + std::to_string(minimum) + ", " +
+                     std::to_string(maximum) + "]");
   }
   return static_cast<int>(number);
+}
+
+std::optional<double> Arguments::bounded(std::string_view name, double minimum, double maximum) const {
+  const auto number = real(name);
+  if (number && !(*number >= minimum && *number <= maximum)) {
+    char range[64];
+    std::snprintf(range, sizeof range, "[%g, %g]", minimum, maximum);
+    throw UsageError("option " + std::string(name) + ": must be in " + range + ", got '" +
+                     *text(name) + "'");
+  }
+  return number;
+}
+
+std::optional<Eigen::VectorXd> Arguments::reals(std::string_view name, double magnitude) const {
+  const auto numbers = reals(name);
+  if (numbers) {
+    for (Eigen::Index i = 0; i < numbers->size(); ++i) {
+      if (std::abs((*numbers)[i]) > magnitude) {
+        char bound[32];
+        std::snprintf(bound, sizeof bound, "%g", magnitude);
+        throw UsageError("option " + std::string(name) + ": item " + std::to_string(i + 1) +
+                         " of '" + *text(name) + "' exceeds " + bound + " in magnitude");
+      }
+    }
+  }
+  return numbers;
 }
 
 std::optional<Eigen::VectorXd> Arguments::reals(std::string_view name) const {

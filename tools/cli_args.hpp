@@ -50,7 +50,11 @@ class Arguments {
   // Typed values; a malformed value throws UsageError naming the option and the value.
   enum class Range { kAny, kPositive, kNonNegative };
   std::optional<double> real(std::string_view name, Range range = Range::kAny) const;
-  std::optional<int> integer(std::string_view name, int minimum) const;
+  std::optional<int> integer(std::string_view name, int minimum, int maximum = 1000000) const;
+  // A finite number in [minimum, maximum] (documented in docs/cli.md, "Bounds").
+  std::optional<double> bounded(std::string_view name, double minimum, double maximum) const;
+  // A list whose every item has |x| <= magnitude.
+  std::optional<Eigen::VectorXd> reals(std::string_view name, double magnitude) const;
   std::optional<Eigen::VectorXd> reals(std::string_view name) const;   // "a,b,c"
   std::optional<std::vector<std::string>> names(std::string_view name) const;  // "a,b,c"
 

@@ -1,7 +1,11 @@
 #include "cli_common.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
+
+#include "aldmp/envelope.hpp"
+#include "aldmp/error.hpp"
 
 namespace aldmp::cli {
 
@@ -15,8 +19,10 @@ std::vector<OptionSpec> csv_option_specs() {
 
 CsvOptions csv_options(const Arguments& args) {
   CsvOptions options;
-  if (const auto column = args.integer("--time-column", 0)) options.time_column = *column;
-  if (const auto scale = args.real("--time-scale", Arguments::Range::kPositive)) {
+  if (const auto column = args.integer("--time-column", 0, bounds::kMaxTimeColumn)) {
+    options.time_column = *column;
+  }
+  if (const auto scale = args.bounded("--time-scale", bounds::kMinTimeScale, bounds::kMaxTimeScale)) {
     options.time_scale = *scale;
   }
   if (auto columns = args.names("--columns")) options.columns = std::move(*columns);
@@ -36,12 +42,12 @@ std::vector<OptionSpec> rollout_option_specs() {
 
 RolloutOptions rollout_options(const Arguments& args) {
   RolloutOptions options;
-  if (const auto rate = args.real("--rate", Arguments::Range::kPositive)) {
+  if (const auto rate = args.bounded("--rate", bounds::kMinRate, bounds::kMaxRate)) {
     options.stepper.period = 1.0 / *rate;
   }
-  if (const auto start = args.reals("--start")) options.start = *start;
-  if (const auto goal = args.reals("--goal")) options.goal = *goal;
-  if (const auto scale = args.real("--speed-scale", Arguments::Range::kPositive)) {
+  if (const auto start = args.reals("--start", bounds::kMaxPosition)) options.start = *start;
+  if (const auto goal = args.reals("--goal", bounds::kMaxPosition)) options.goal = *goal;
+  if (const auto scale = args.bounded("--speed-scale", bounds::kMinSpeedScale, bounds::kMaxSpeedScale)) {
     options.speed_scale = *scale;
   }
   if (const auto integrator = args.text("--integrator")) {
@@ -54,9 +60,56 @@ RolloutOptions rollout_options(const Arguments& args) {
     }
   }
   if (const auto max_time = args.real("--max-time", Arguments::Range::kPositive)) {
+    if (*max_time > bounds::kMaxTime) {
+      throw UsageError("option --max-time: must be in (0, " + short_number(bounds::kMaxTime) +
+                       "], got '" + *args.text("--max-time") + "'");
+    }
     options.max_time = *max_time;
   }
   return options;
+}
+
+namespace {
+
+void check_rollout_length(const Primitive& primitive, const RolloutOptions& options,
+                          const std::string& input) {
+  const double max_time =
+      options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
+  const double samples = max_time / options.stepper.period;
+  if (!(samples <= bounds::kMaxRolloutSamples)) {
+    throw Error(input + ": a rollout of up to " + short_number(max_time) + " s at " +
+                short_number(1.0 / options.stepper.period) + " Hz is " + short_number(samples) +
+                " samples, more than " + short_number(bounds::kMaxRolloutSamples) +
+                " (T = " + short_number(primitive.duration()) +
+                " s): lower --rate or --max-time, or raise --speed-scale");
+  }
+}
+
+void check_finite(const Trajectory& trajectory, const std::string& input) {
+  for (int k = 0; k < trajectory.samples(); ++k) {
+    if (!trajectory.position.row(k).allFinite() || !trajectory.velocity.row(k).allFinite() ||
+        !trajectory.acceleration.row(k).allFinite() || !std::isfinite(trajectory.arc_speed[k]) ||
+        !std::isfinite(trajectory.arc_length[k]) || !std::isfinite(trajectory.phase[k])) {
+      throw Error(input + ": the rollout is not finite at t = " + short_number(trajectory.time[k]) +
+                  " s (the primitive's motion overflows); nothing written");
+    }
+  }
+}
+
+}  // namespace
+
+Trajectory checked_rollout(const Primitive& primitive, const RolloutOptions& options,
+                           const std::string& input) {
+  check_plausible(primitive, input);
+  check_rollout_length(primitive, options, input);
+  Trajectory trajectory;
+  try {
+    trajectory = rollout(primitive, options);
+  } catch (const Error& e) {
+    throw Error(input + ": " + e.what());
+  }
+  check_finite(trajectory, input);
+  return trajectory;
 }
 
 void append(std::vector<OptionSpec>& to, const std::vector<OptionSpec>& more) {

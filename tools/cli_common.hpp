@@ -5,11 +5,32 @@
 #include <vector>
 
 #include "aldmp/demonstration.hpp"
+#include "aldmp/envelope.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/rollout.hpp"
 #include "cli_args.hpp"
 
 namespace aldmp::cli {
+
+// Bounds of option values (docs/cli.md, "Bounds"): beyond them a run would take minutes, ask for
+// gigabytes or overflow, so they are refused at once (exit 2).
+namespace bounds {
+inline constexpr int kMaxBasis = kMaxBasisCount;    // --basis (envelope.hpp)
+inline constexpr double kMaxGain = 1e4;              // --alpha-z, --beta-z
+inline constexpr double kMaxPhaseGain = 100.0;       // --alpha-x
+inline constexpr double kMaxSmoothing = 60.0;        // --smooth [s]
+inline constexpr double kMinTimeScale = 1e-9;        // --time-scale
+inline constexpr double kMaxTimeScale = 1e3;
+inline constexpr int kMaxTimeColumn = 100000;        // --time-column
+inline constexpr int kMaxJobs = 256;                 // --jobs
+inline constexpr double kMinRate = 1.0;              // --rate [Hz]
+inline constexpr double kMaxRate = 1e4;
+inline constexpr double kMinSpeedScale = 1e-3;       // --speed-scale
+inline constexpr double kMaxSpeedScale = 1e3;
+inline constexpr double kMaxTime = 1e5;              // --max-time [s]
+inline constexpr double kMaxPosition = 1e6;          // --start, --goal, --query items
+inline constexpr double kMaxRolloutSamples = 2e6;    // max time x rate of a rollout
+}  // namespace bounds
 
 // --time-column, --time-scale, --columns
 std::vector<OptionSpec> csv_option_specs();
@@ -18,6 +39,11 @@ CsvOptions csv_options(const Arguments& args);
 // --rate, --start, --goal, --speed-scale, --integrator, --max-time
 std::vector<OptionSpec> rollout_option_specs();
 RolloutOptions rollout_options(const Arguments& args);
+// The rollout of a primitive loaded from `input`, refused (aldmp::Error naming `input`) before
+// it runs if the primitive is implausible (check_plausible, as aldmpd and `aldmp inspect` do)
+// or it would exceed bounds::kMaxRolloutSamples samples, and after it if any value is not finite.
+Trajectory checked_rollout(const Primitive& primitive, const RolloutOptions& options,
+                           const std::string& input);
 
 // Appends specs to a list (for building a command's option table from shared parts).
 void append(std::vector<OptionSpec>& to, const std::vector<OptionSpec>& more);

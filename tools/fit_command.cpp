@@ -31,6 +31,7 @@ struct FitJob {
 struct FitOutcome {
   bool ok = false;
   std::string summary;  // the one-line summary, or the error message
+  std::vector<std::string> warnings;  // units and noise warnings (printed to stderr)
   std::optional<Reproduction> reproduction;
 };
 
@@ -42,16 +43,36 @@ struct FitSettings {
   AtomicFileBatch* batch = nullptr;
 };
 
+void append(std::vector<std::string>& to, const std::vector<std::string>& more) {
+  to.insert(to.end(), more.begin(), more.end());
+}
+
 std::string percent_of(double value, double length) {
   return length > 0.0 ? short_number(100.0 * value / length, 3) + "% of L" : "L = 0";
+}
+
+// "smoothing auto: sigma 31 ms, delta 0.0047 L, noise 0.7% of L" for the summary line.
+std::string preprocessing_summary(const Preprocessed& pre, double length) {
+  std::string text = std::string("smoothing ") + (pre.automatic ? "auto: " : "") + "sigma " +
+                     (pre.smoothing > 0.0 ? short_number(1e3 * pre.smoothing, 3) + " ms" : std::string("0 (off)"));
+  if (pre.min_arc_step) text += ", delta " + short_number(*pre.min_arc_step / length, 2) + " L";
+  text += ", noise " + percent_of(pre.noise_norm, length);
+  return text;
 }
 
 FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   const Demonstration demo = read_csv(job.input, settings.csv);
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
-  const Primitive primitive = fit(demo, options);
   FitOutcome outcome;
+  outcome.warnings = units_warnings(demo, options.metric.size() > 0);
+  // The preprocessing once, here, so that the summary can say what it chose; the fit then takes
+  // the prepared demonstration as it is.
+  Preprocessed pre = preprocess(demo, {options.smoothing, options.min_arc_step, options.metric});
+  append(outcome.warnings, pre.warnings);
+  options.smoothing = 0.0;
+  options.min_arc_step = pre.min_arc_step;
+  const Primitive primitive = fit(pre.demo, options);
   // L as the primitive defines it (in the metric) for an AL-DMP; the polyline length for a DMP.
   const double length = primitive.kind() == Kind::kAlDmp ? primitive.length() : polyline_length(demo);
   std::string summary = job.input + " -> " + job.output + ": " +
@@ -60,7 +81,7 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
                         std::to_string(demo.dofs()) + " dofs, N = " +
                         std::to_string(primitive.basis_count()) + ", L = " +
                         short_number(length) + ", T = " + short_number(primitive.duration()) +
-                        " s";
+                        " s, " + preprocessing_summary(pre, length);
   if (settings.assess) {
     const Reproduction r = assess(primitive, demo);
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
@@ -164,11 +185,19 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     if (!parsed) throw UsageError("option --kind: '" + *kind + "' is not al-dmp or dmp");
     fit.kind = *parsed;
   }
-  if (const auto basis = args.integer("--basis", 2)) fit.basis_count = *basis;
+  if (const auto basis = args.integer("--basis", 2, bounds::kMaxBasis)) fit.basis_count = *basis;
   using Range = Arguments::Range;
-  if (const auto value = args.real("--alpha-z", Range::kPositive)) fit.gains.alpha_z = *value;
-  if (const auto value = args.real("--beta-z", Range::kPositive)) fit.gains.beta_z = *value;
-  if (const auto value = args.real("--alpha-x", Range::kPositive)) fit.gains.alpha_x = *value;
+  const auto gain = [&](const char* name, double maximum) {
+    const auto value = args.real(name, Range::kPositive);
+    if (value && *value > maximum) {
+      throw UsageError(std::string("option ") + name + ": must be in (0, " + short_number(maximum) +
+                       "], got '" + *args.text(name) + "'");
+    }
+    return value;
+  };
+  if (const auto value = gain("--alpha-z", bounds::kMaxGain)) fit.gains.alpha_z = *value;
+  if (const auto value = gain("--beta-z", bounds::kMaxGain)) fit.gains.beta_z = *value;
+  if (const auto value = gain("--alpha-x", bounds::kMaxPhaseGain)) fit.gains.alpha_x = *value;
   if (const auto value = args.real("--min-arc-step", Range::kPositive)) fit.min_arc_step = *value;
   if (const auto scaling = args.text("--scaling")) {
     const auto parsed = parse_scaling(*scaling);
@@ -177,7 +206,9 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     }
     fit.scaling = *parsed;
   }
-  if (const auto sigma = args.real("--smooth", Range::kNonNegative)) fit.smoothing = *sigma;
+  if (args.text("--smooth") != "auto") {
+    if (const auto sigma = args.bounded("--smooth", 0.0, bounds::kMaxSmoothing)) fit.smoothing = *sigma;
+  }
   if (const auto metric = args.reals("--metric")) fit.metric = *metric;
   if (const auto name = args.text("--name")) {
     if (batch) throw UsageError("option --name needs a single input (names default to the stems)");
@@ -229,11 +260,12 @@ const CommandSpec& fit_command() {
     c.synopsis = "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]";
     c.summary = "Fit a primitive to each demonstration (CSV) and write it as YAML.";
     c.details =
-        "One input: prints a summary (samples, dofs, path length L, duration T and the RMS\n"
-        "reproduction error, spatial and temporal, of a rollout at 1 kHz). Several inputs\n"
+        "One input: prints a summary (samples, dofs, path length L, duration T, the smoothing\n"
+        "chosen and the estimated noise, and the RMS reproduction error, spatial and temporal,\n"
+        "of a rollout at 1 kHz). Warnings (noise, units) go to stderr. Several inputs\n"
         "(--out-dir): fits in parallel, writes DIR/<stem>.yaml per input, reports every failed\n"
         "file by name and exits 1 if any failed; the others are still written. Output files are\n"
-        "written atomically: a failure never leaves a partial file.";
+        "written atomically: a failure or a kill never leaves a partial file (docs/cli.md).";
     c.options = {
         {"--output", "-o", "PRIM.yaml", "output file (one input)"},
         {"--out-dir", "", "DIR", "output folder for DIR/<stem>.yaml per input (made if missing)"},
@@ -242,9 +274,11 @@ const CommandSpec& fit_command() {
         {"--alpha-z", "", "A", "gain alpha_z (default " + short_number(gains.alpha_z) + ")"},
         {"--beta-z", "", "B", "gain beta_z (default " + short_number(gains.beta_z) + ")"},
         {"--alpha-x", "", "A", "phase gain alpha_x (default " + short_number(gains.alpha_x) + ")"},
-        {"--min-arc-step", "", "DELTA", "smallest arc-length step of derivatives (default 1e-3 L)"},
+        {"--min-arc-step", "", "DELTA",
+         "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
-        {"--smooth", "", "SIGMA", "Gaussian smoothing in time [s] before fitting (default 0: off)"},
+        {"--smooth", "", "auto|SIGMA",
+         "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
@@ -265,12 +299,13 @@ int run_fit(const Arguments& args) {
   const bool batch = args.has("--out-dir");
   FitSettings settings = settings_from(args, batch);
   const int hardware = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int threads = args.integer("--jobs", 1).value_or(hardware);
+  const int threads = args.integer("--jobs", 1, bounds::kMaxJobs).value_or(hardware);
   const bool quiet = args.has("--quiet");
   const bool verbose = args.has("--verbose");
   if (!batch) {
     // One file: its error, if any, goes to main like any other command's.
     const FitOutcome outcome = fit_one(jobs.front(), settings);
+    for (const auto& warning : outcome.warnings) std::cerr << "aldmp fit: warning: " << warning << "\n";
     if (!quiet) std::cout << outcome.summary << "\n";
     return 0;
   }
@@ -305,6 +340,7 @@ int run_fit(const Arguments& args) {
       failed.push_back(jobs[i].input);
       continue;
     }
+    for (const auto& warning : outcome.warnings) std::cerr << "aldmp fit: warning: " << warning << "\n";
     if (verbose && !quiet) std::cout << outcome.summary << "\n";
     if (outcome.reproduction &&
         (!worst || relative(*outcome.reproduction) > relative(*worst->reproduction))) {

@@ -2,6 +2,7 @@
 // Errors go to stderr as "aldmp <command>: <message>"; this is the only place they are caught.
 #include <cstring>
 #include <iostream>
+#include <new>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -113,6 +114,11 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const aldmp::Error& e) {
     std::cerr << "aldmp " << name << ": " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // The bounds of docs/cli.md keep every option below this; an input file can still be huge.
+    std::cerr << "aldmp " << name << ": out of memory: an input file is too large for this "
+              << "machine (options are bounded, docs/cli.md \"Bounds\")\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "aldmp " << name << ": " << e.what() << "\n";

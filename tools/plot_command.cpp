@@ -152,7 +152,7 @@ int run_plot(const Arguments& args) {
   arc_options.kind = primitive.kind();
   arc_options.metric = metric;
   const ArcLengthSamples arc = arc_length_samples(demo, arc_options);
-  const Trajectory run = rollout(primitive, options);
+  const Trajectory run = checked_rollout(primitive, options, primitive_path);
 
   // The executed speed |ydot| in the same metric, and its arc length by the trapezoidal rule.
   const Eigen::VectorXd run_speed =

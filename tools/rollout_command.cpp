@@ -33,7 +33,7 @@ int run_rollout(const Arguments& args) {
   const RolloutOptions options = rollout_options(args);
   const std::string& input = args.positional().front();
   const Primitive primitive = load_primitive(input);
-  const Trajectory trajectory = rollout(primitive, options);
+  const Trajectory trajectory = checked_rollout(primitive, options, input);
   write_file_atomically(*output, trajectory_csv(trajectory));
   if (!args.has("--quiet")) {
     const Eigen::VectorXd goal = options.goal.size() ? options.goal : primitive.data().goal;

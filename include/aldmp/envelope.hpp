@@ -38,6 +38,9 @@ inline constexpr double kBoxFactor = 10.0;            // margin of the box, in r
 inline constexpr double kVelocityFactor = 100.0;      // peak |v_j| <= factor L_j / T
 inline constexpr double kAccelerationFactor = 1e4;    // peak |a_j| <= factor L_j / T^2
 inline constexpr double kMinReferenceLength = 1e-4;   // floor of L_j [m or rad]
+// Bound of basis.count in a primitive file (and of `aldmp fit --basis`): the fit grows with
+// N^2 (N = 500 fits and assesses a 2000-sample demonstration in 1.6 s on the 2-core VM).
+inline constexpr int kMaxBasisCount = 500;
 
 // Per-DOF reference length L_j of a primitive, the scale its bounds are relative to:
 //   AL-DMP: L / sqrt(m_j), the most DOF j can travel along a path of length L in the metric m;

@@ -1,6 +1,7 @@
 #pragma once
 // Primitive files: YAML, schema `aldmp-primitive/1` (docs/primitive-format.md).
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,9 @@ void write_file_atomically(const std::string& path, const std::string& contents)
 // Many files written atomically with one flush (for batches: an fsync per file costs far more
 // than the work). add() writes each to a temporary beside its target; commit() flushes them
 // with one syncfs() per folder and renames each over its target. Every target is either
-// untouched or complete, never half written; temporaries not committed are removed.
+// untouched or complete, never half written; temporaries not committed are removed. A process
+// killed with temporaries pending (SIGKILL) cannot remove them: the first add() into a folder
+// removes those that processes no longer running left there (".<name>.aldmp-tmp-<pid>-*").
 class AtomicFileBatch {
  public:
   AtomicFileBatch() = default;
@@ -50,6 +53,7 @@ class AtomicFileBatch {
   };
   std::mutex mutex_;
   std::vector<Pending> pending_;
+  std::set<std::string> swept_;  // folders already swept of stale temporaries
 };
 
 }  // namespace aldmp

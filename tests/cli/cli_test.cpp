@@ -351,7 +351,7 @@ TEST_F(Cli, InspectPrintsTheEnvelopeAndRefusesAnImplausiblePrimitive) {
   write("slow.yaml", slow);
   const Result bad = run({"inspect", file("slow.yaml")});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_NE(bad.err.find("duration 1e+300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("slow.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
 }
 
 TEST_F(Cli, PlotWritesAPng) {
@@ -519,7 +519,7 @@ INSTANTIATE_TEST_SUITE_P(
         Usage{"bad_integer", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "ten"},
               "option --basis: 'ten' is not an integer"},
         Usage{"small_basis", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "1"},
-              "option --basis: '1' is not an integer in [2, 1000000]"},
+              "option --basis: '1' is not an integer in [2, 500]"},
         Usage{"bad_kind", {"fit", "@curve2d.csv", "-o", "x.yaml", "--kind", "promp"},
               "option --kind: 'promp' is not al-dmp or dmp"},
         Usage{"bad_scaling", {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
@@ -531,11 +531,32 @@ INSTANTIATE_TEST_SUITE_P(
         Usage{"flag_with_value", {"fit", "@curve2d.csv", "-o", "x.yaml", "--quiet=yes"},
               "option --quiet takes no value"},
         Usage{"jobs_zero", {"fit", "@curve2d.csv", "--out-dir", "d", "--jobs", "0"},
-              "option --jobs: '0' is not an integer in [1, 1000000]"},
+              "option --jobs: '0' is not an integer in [1, 256]"},
         Usage{"name_in_batch", {"fit", "@curve2d.csv", "@arm7.csv", "--out-dir", "d", "--name", "n"},
               "option --name needs a single input"},
         Usage{"rollout_rate", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "0"},
-              "option --rate: must be positive, got '0'"},
+              "option --rate: must be in [1, 10000], got '0'"},
+        // The bounds of docs/cli.md ("Bounds"), refused before any file is read.
+        Usage{"basis_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "20000"},
+              "option --basis: '20000' is not an integer in [2, 500]"},
+        Usage{"rate_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "1e6"},
+              "option --rate: must be in [1, 10000], got '1e6'"},
+        Usage{"speed_scale_tiny", {"rollout", "@x.yaml", "-o", "r.csv", "--speed-scale", "1e-300"},
+              "option --speed-scale: must be in [0.001, 1000], got '1e-300'"},
+        Usage{"max_time_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--max-time", "1e300"},
+              "option --max-time: must be in (0, 100000], got '1e300'"},
+        Usage{"goal_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--goal", "1e300,0"},
+              "option --goal: item 1 of '1e300,0' exceeds 1e+06 in magnitude"},
+        Usage{"smooth_word", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "strong"},
+              "option --smooth: 'strong' is not a finite number"},
+        Usage{"smooth_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "1e9"},
+              "option --smooth: must be in [0, 60], got '1e9'"},
+        Usage{"gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "1e300"},
+              "option --alpha-z: must be in (0, 10000], got '1e300'"},
+        Usage{"phase_gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-x", "1e3"},
+              "option --alpha-x: must be in (0, 100], got '1e3'"},
+        Usage{"time_scale_tiny", {"fit", "@curve2d.csv", "-o", "x.yaml", "--time-scale", "1e-300"},
+              "option --time-scale: must be in [1e-09, 1000], got '1e-300'"},
         Usage{"rollout_integrator", {"rollout", "@x.yaml", "-o", "r.csv", "--integrator", "rk4"},
               "option --integrator: 'rk4' is not erk or cvode"},
         Usage{"inspect_two", {"inspect", "a.yaml", "b.yaml"}, "expected 1 input file(s), got 2"},
