@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -704,6 +705,91 @@ TEST_F(Cli, CsvMessagesNameTheColumnAndTheProblem) {
   EXPECT_NE(tiny.err.find("tiny.csv:3: column 2 (x): '1e-400' is out of the range of a double"), std::string::npos)
       << tiny.err;
   EXPECT_FALSE(fs::exists(at("p.yaml")));
+}
+
+// Issue 12: the default fit of a noisy recording smooths by itself and says what it chose;
+// with smoothing off it warns and names the option.
+TEST_F(Cli, NoisyRecordingIsSmoothedByDefaultAndOffWarns) {
+  const Result automatic = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("a.yaml"), "--no-assess"});
+  ASSERT_EQ(automatic.code, 0) << automatic.err;
+  EXPECT_NE(automatic.out.find("smoothing auto: sigma 28.8 ms"), std::string::npos) << automatic.out;
+  EXPECT_EQ(automatic.err, "");
+  const Result off = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("b.yaml"), "--no-assess",
+                          "--smooth", "0"});
+  ASSERT_EQ(off.code, 0) << off.err;
+  EXPECT_NE(off.out.find("smoothing sigma 0 (off)"), std::string::npos) << off.out;
+  EXPECT_NE(off.err.find("aldmp fit: warning: "), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("still inflates the path"), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("--smooth"), std::string::npos) << off.err;
+  const Result clean = run({"fit", kData + "/curve2d.csv", "-o", file("c.yaml"), "--no-assess"});
+  EXPECT_NE(clean.out.find("smoothing auto: sigma 0 (off)"), std::string::npos) << clean.out;
+  EXPECT_EQ(clean.err, "");
+}
+
+// Time stamps in milliseconds and DOFs in different units: a warning naming the option.
+TEST_F(Cli, UnitsWarningsNameTheOption) {
+  std::ifstream in(kData + "/curve2d.csv");
+  std::string line;
+  std::string ms = "t,q1,q2\n";
+  std::string mixed = "t,q1,q2\n";
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 't') continue;
+    std::istringstream cells(line);
+    double t = 0, a = 0, b = 0;
+    char comma = 0;
+    cells >> t >> comma >> a >> comma >> b;
+    ms += std::to_string(t * 1e3) + "," + std::to_string(a) + "," + std::to_string(b) + "\n";
+    mixed += std::to_string(t) + "," + std::to_string(a) + "," + std::to_string(b * 1e3) + "\n";
+  }
+  write("ms.csv", ms);
+  write("mixed.csv", mixed);
+  const Result r = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess"});
+  EXPECT_NE(r.err.find("time stamps look like milliseconds"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--time-scale 1e-3"), std::string::npos) << r.err;
+  const Result scaled = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess", "--time-scale", "1e-3"});
+  EXPECT_EQ(scaled.err.find("milliseconds"), std::string::npos) << scaled.err;
+  const Result m = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess"});
+  EXPECT_NE(m.err.find("weigh them with --metric"), std::string::npos) << m.err;
+  const Result weighed = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess", "--metric", "1,1e-6"});
+  EXPECT_EQ(weighed.err.find("--metric"), std::string::npos) << weighed.err;
+}
+
+// Extreme primitive files and rollouts are refused quickly, naming the file and what to change;
+// nothing is written.
+TEST_F(Cli, ExtremeRolloutsAreRefusedQuickly) {
+  ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const auto start = std::chrono::steady_clock::now();
+  const Result cap = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--rate", "10000", "--max-time", "1e5"});
+  EXPECT_EQ(cap.code, 1);
+  EXPECT_NE(cap.err.find("p.yaml: a rollout of up to 100000 s at 10000 Hz is 1e+09 samples"), std::string::npos) << cap.err;
+  EXPECT_NE(cap.err.find("lower --rate or --max-time"), std::string::npos) << cap.err;
+  std::string text = slurp(file("p.yaml"));
+  text.replace(text.find("duration: "), std::string("duration: ").size(), "duration: 1e300 #");
+  write("long.yaml", text);
+  const Result duration = run({"rollout", file("long.yaml"), "-o", file("r.csv")});
+  EXPECT_EQ(duration.code, 1);
+  EXPECT_NE(duration.err.find("long.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos)
+      << duration.err;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+  EXPECT_FALSE(fs::exists(at("r.csv")));
+}
+
+// A batch killed with temporaries pending (SIGKILL) cannot remove them; the next batch into the
+// folder removes those of processes that no longer run and keeps those of running ones.
+TEST_F(Cli, BatchSweepsTemporariesOfKilledRuns) {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ::waitpid(child, nullptr, 0);  // a pid that no longer runs
+  fs::create_directory(at("out"));
+  const std::string stale = ".curve2d.yaml.aldmp-tmp-" + std::to_string(child) + "-AbCdEf";
+  const std::string live = ".arm7.yaml.aldmp-tmp-" + std::to_string(::getpid()) + "-AbCdEf";
+  write("out/" + stale, "partial");
+  write("out/" + live, "partial");
+  const Result r = run({"fit", kData + "/curve2d.csv", kData + "/arm7.csv", "--out-dir", file("out"), "-q"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(at("out"))) names.insert(entry.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"curve2d.yaml", "arm7.yaml", live}));
 }
 
 }  // namespace

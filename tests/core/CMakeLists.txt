@@ -5,6 +5,7 @@ add_executable(aldmp_core_tests
   test_fit.cpp
   test_generalize.cpp
   test_io.cpp
+  test_noise.cpp
   test_stepper.cpp
   test_stepper_properties.cpp)
 target_link_libraries(aldmp_core_tests PRIVATE aldmp::aldmp aldmp_allocation_counter GTest::gtest_main)

@@ -115,7 +115,7 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"kind: ", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
       {"dofs: ", "dofs: 3", "start: 2 values, expected 3"},
       {"  count: ", "  count: 29", "basis.centers: 30 values, expected 29"},
-      {"duration: ", "duration: -1", "duration must be positive"},
+      {"duration: ", "duration: -1", "bad.yaml:14: duration: -1 s is outside [0.001, 100000] s"},
       {"duration: ", "duration: abc", ":14: duration: 'abc' is not a number"},
       {"duration: ", "duration: .nan", "duration: '.nan' is not finite"},
       {"length: ", "", "length: missing (required key)"},

@@ -1,0 +1,201 @@
+// Noisy recordings (issue 12): the noise estimate, the automatic smoothing against the clean
+// fit, units warnings, and the honest spatial error of assess().
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "aldmp/demonstration.hpp"
+#include "aldmp/fit.hpp"
+#include "aldmp/rollout.hpp"
+#include "test_util.hpp"
+
+namespace aldmp {
+namespace {
+
+using test::data_file;
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
+FitOptions smoothing_off() {
+  FitOptions options;
+  options.smoothing = 0.0;
+  return options;
+}
+
+// White noise of known sigma is estimated within 10 % on a smooth motion, per DOF; a clean
+// recording reads as (almost) noise-free.
+TEST(Noise, EstimateMatchesTheAddedNoise) {
+  const Demonstration clean = test::arc_demo(0.4, 2.5, 2.0, 1000.0);
+  for (const double sigma : {1e-4, 1e-3, 5e-3}) {
+    const Eigen::VectorXd estimate = estimate_noise(test::with_noise(clean, sigma, 7));
+    for (int j = 0; j < 2; ++j) EXPECT_NEAR(estimate[j], sigma, 0.1 * sigma) << "sigma " << sigma;
+  }
+  EXPECT_LT(estimate_noise(clean).maxCoeff(), 1e-8);
+}
+
+// Non-uniform stamps: the divided differences do not mistake the spacing for noise.
+TEST(Noise, NonUniformCleanRecordingIsClean) {
+  const Demonstration dense = test::arc_demo(1.0, 1.0, 1.0, 1000.0);
+  Demonstration sparse;
+  std::vector<int> keep;
+  for (int k = 0; k < dense.samples(); k += (k % 3 == 0 ? 1 : 4)) keep.push_back(k);
+  sparse.time.resize(static_cast<int>(keep.size()));
+  sparse.positions.resize(static_cast<int>(keep.size()), 2);
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    sparse.time[static_cast<int>(i)] = dense.time[keep[i]];
+    sparse.positions.row(static_cast<int>(i)) = dense.positions.row(keep[i]);
+  }
+  const Preprocessed pre = preprocess(sparse);
+  EXPECT_EQ(pre.smoothing, 0.0);
+  EXPECT_FALSE(pre.min_arc_step.has_value());
+  EXPECT_TRUE(pre.warnings.empty());
+}
+
+// Clean data: the default (automatic) fit does not move the weights by more than 0.5 %
+// against smoothing off, on every bundled demonstration (it leaves them exactly unchanged).
+TEST(Noise, CleanDataAreNotSmoothed) {
+  for (const char* name : {"curve2d.csv", "arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv",
+                           "pause2d.csv", "noisy/scurve_clean.csv", "noisy/loops_clean.csv",
+                           "noisy/hook_clean.csv", "noisy/angle_clean.csv", "noisy/spiral_clean.csv"}) {
+    const Demonstration demo = read_csv(data_file(name));
+    const Primitive automatic = fit(demo);
+    const Primitive off = fit(demo, smoothing_off());
+    EXPECT_LE(test::relative_difference(off.data().weights, automatic.data().weights), 5e-3) << name;
+    EXPECT_TRUE(preprocess(demo).warnings.empty()) << name;
+  }
+}
+
+// The targets of issue 12 on the bundled strokes (data/generate.py) with white noise of 0.5 %
+// of L: the default fit's rollout within 0.5 % of L of the clean demonstration (spatial and
+// temporal, median; 1 % worst) and weights within 10 % of the clean fit (median); with smoothing
+// off it is far worse (which is what the default is for).
+TEST(Noise, DefaultFitOfNoisyStrokesFollowsTheCleanOne) {
+  std::vector<double> spatial, temporal, weights, spatial_off;
+  for (const char* shape : {"scurve", "loops", "hook", "angle", "spiral"}) {
+    const Demonstration clean = read_csv(data_file(std::string("noisy/") + shape + "_clean.csv"));
+    const Demonstration noisy = read_csv(data_file(std::string("noisy/") + shape + "_noise05.csv"));
+    const Primitive reference = fit(clean, smoothing_off());
+    const Primitive automatic = fit(noisy);
+    const Reproduction r = assess(automatic, clean);
+    spatial.push_back(r.spatial_rms / r.length);
+    temporal.push_back(r.temporal_rms / r.length);
+    weights.push_back(test::relative_difference(reference.data().weights, automatic.data().weights));
+    const Reproduction off = assess(fit(noisy, smoothing_off()), clean);
+    spatial_off.push_back(off.spatial_rms / off.length);
+    EXPECT_TRUE(preprocess(noisy).warnings.empty()) << shape;
+    EXPECT_FALSE(preprocess(noisy, {0.0, std::nullopt, {}}).warnings.empty()) << shape;
+  }
+  EXPECT_LE(median(spatial), 5e-3);
+  EXPECT_LE(*std::max_element(spatial.begin(), spatial.end()), 1e-2);
+  EXPECT_LE(median(temporal), 5e-3);
+  EXPECT_LE(*std::max_element(temporal.begin(), temporal.end()), 1e-2);
+  EXPECT_LE(median(weights), 0.10);
+  EXPECT_GE(median(spatial_off), 4.0 * median(spatial));
+  RecordProperty("median_spatial_percent", std::to_string(100 * median(spatial)));
+  RecordProperty("median_weights_percent", std::to_string(100 * median(weights)));
+}
+
+// An explicit sigma is honoured as given, 0 turns smoothing off.
+TEST(Noise, ExplicitSmoothingIsHonoured) {
+  const Demonstration noisy = read_csv(data_file("noisy/loops_noise05.csv"));
+  EXPECT_DOUBLE_EQ(preprocess(noisy, {0.02, std::nullopt, {}}).smoothing, 0.02);
+  const Preprocessed off = preprocess(noisy, {0.0, std::nullopt, {}});
+  EXPECT_EQ(off.smoothing, 0.0);
+  EXPECT_EQ(off.demo.positions, noisy.positions);
+  const Preprocessed automatic = preprocess(noisy);
+  EXPECT_TRUE(automatic.automatic);
+  EXPECT_GT(automatic.smoothing, 0.0);
+  EXPECT_GT(*automatic.min_arc_step, 1e-3 * automatic.length);
+}
+
+TEST(Units, MillisecondsAndMixedRangesAreFlagged) {
+  Demonstration demo = read_csv(data_file("curve2d.csv"));
+  EXPECT_TRUE(units_warnings(demo, false).empty());
+  Demonstration ms = demo;
+  ms.time *= 1e3;
+  const auto warnings = units_warnings(ms, false);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("milliseconds"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("--time-scale 1e-3"), std::string::npos) << warnings[0];
+  Demonstration us = demo;
+  us.time *= 1e6;
+  EXPECT_NE(units_warnings(us, false).at(0).find("--time-scale 1e-6"), std::string::npos);
+  Demonstration mixed = demo;
+  mixed.positions.col(1) *= 1000.0;
+  const auto mixed_warnings = units_warnings(mixed, false);
+  ASSERT_EQ(mixed_warnings.size(), 1u);
+  EXPECT_NE(mixed_warnings[0].find("--metric 1,1e-06"), std::string::npos) << mixed_warnings[0];
+  EXPECT_TRUE(units_warnings(mixed, true).empty());
+  for (const char* name : {"arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv", "pause2d.csv"}) {
+    EXPECT_TRUE(units_warnings(read_csv(data_file(name)), false).empty()) << name;
+  }
+}
+
+// A demonstration that hooks back near its start: the nearest point of the executed path to a
+// late sample is far along the path from the previous match. A forward-only windowed search
+// reported 20 % of L here; the true distance is tiny, and <= the temporal error.
+TEST(Assess, HookBackNearTheStart) {
+  const Demonstration demo = test::sample(
+      [](double u) {
+        Eigen::VectorXd y(2);
+        // A small hook (radius 0.01) around the start, then a long straight stroke.
+        const double hook = std::clamp(u / 0.15, 0.0, 1.0);
+        const double line = std::clamp((u - 0.15) / 0.85, 0.0, 1.0);
+        y << 0.01 * std::sin(2 * M_PI * hook) + line, 0.01 * (1 - std::cos(2 * M_PI * hook));
+        return y;
+      },
+      [](double t) { return test::minimum_jerk(t / 2.0); }, 2.0, 1000.0);
+  const Primitive primitive = fit(demo);
+  const Reproduction r = assess(primitive, demo);
+  EXPECT_LE(r.spatial_rms, 2e-3 * r.length);
+  EXPECT_LE(r.spatial_rms, r.temporal_rms);
+}
+
+// Property: the distance to the executed path never exceeds the distance to the executed
+// point at the same time, so spatial <= temporal on any demonstration (random smooth 2-D and
+// 3-D curves with random timing and random noise, 20 seeds).
+TEST(Assess, SpatialNeverExceedsTemporal) {
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    std::mt19937 generator(seed);
+    std::uniform_real_distribution<double> coefficient(-1.0, 1.0);
+    const int dofs = seed % 2 ? 2 : 3;
+    Eigen::MatrixXd a(dofs, 4);
+    for (int j = 0; j < dofs; ++j) {
+      for (int m = 0; m < 4; ++m) a(j, m) = coefficient(generator) / (m + 1);
+    }
+    const double warp = 0.3 * coefficient(generator);
+    const double duration = 1.0 + 0.5 * (coefficient(generator) + 1.0);
+    Demonstration demo = test::sample(
+        [&](double u) {
+          Eigen::VectorXd y(dofs);
+          for (int j = 0; j < dofs; ++j) {
+            y[j] = 0.0;
+            for (int m = 0; m < 4; ++m) y[j] += a(j, m) * std::sin((m + 1) * M_PI * u);
+            y[j] += 0.5 * a(j, 0) * u;
+          }
+          return y;
+        },
+        [&](double t) {
+          const double v = t / duration;
+          return test::minimum_jerk(v + warp * v * (1 - v) * (1 - v));
+        },
+        duration, 500.0);
+    if (seed % 3 == 0) demo = test::with_noise(demo, 2e-3, seed);
+    FitOptions options;
+    options.basis_count = 10 + static_cast<int>(seed);
+    const Primitive primitive = fit(demo, options);
+    const Reproduction r = assess(primitive, demo);
+    EXPECT_LE(r.spatial_rms, r.temporal_rms * (1.0 + 1e-12)) << "seed " << seed;
+    EXPECT_GE(r.spatial_rms, 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace aldmp
