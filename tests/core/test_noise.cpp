@@ -2,6 +2,7 @@
 // fit, units warnings, and the honest spatial error of assess().
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -138,24 +139,42 @@ TEST(Units, MillisecondsAndMixedRangesAreFlagged) {
   }
 }
 
-// A demonstration that hooks back near its start: the nearest point of the executed path to a
-// late sample is far along the path from the previous match. A forward-only windowed search
-// reported 20 % of L here; the true distance is tiny, and <= the temporal error.
+// A demonstration that hooks back near its start (a loop of radius 0.03 in the first 5 % of
+// the path, sampled at 50 Hz): the forward-only windowed search of the first implementation
+// reported 1.08 % of L here, more than the temporal error beside it (0.13 %), which a distance
+// to the path can never exceed; the true distance is 0.09 % of L.
 TEST(Assess, HookBackNearTheStart) {
   const Demonstration demo = test::sample(
       [](double u) {
         Eigen::VectorXd y(2);
-        // A small hook (radius 0.01) around the start, then a long straight stroke.
-        const double hook = std::clamp(u / 0.15, 0.0, 1.0);
-        const double line = std::clamp((u - 0.15) / 0.85, 0.0, 1.0);
-        y << 0.01 * std::sin(2 * M_PI * hook) + line, 0.01 * (1 - std::cos(2 * M_PI * hook));
+        const double hook = std::clamp(u / 0.05, 0.0, 1.0);
+        const double line = std::clamp((u - 0.05) / 0.95, 0.0, 1.0);
+        y << 0.03 * std::sin(2 * M_PI * hook) + line,
+            0.03 * (1 - std::cos(2 * M_PI * hook)) + 0.3 * std::sin(M_PI * line);
         return y;
       },
-      [](double t) { return test::minimum_jerk(t / 2.0); }, 2.0, 1000.0);
+      [](double t) { return test::minimum_jerk(t / 2.0); }, 2.0, 50.0);
   const Primitive primitive = fit(demo);
   const Reproduction r = assess(primitive, demo);
   EXPECT_LE(r.spatial_rms, 2e-3 * r.length);
   EXPECT_LE(r.spatial_rms, r.temporal_rms);
+  // The brute-force distance of every sample to every segment of the rollout agrees.
+  RolloutOptions until_arrival;
+  until_arrival.stop_within = 1e-4 * r.length;
+  const Trajectory run = rollout(primitive, until_arrival);
+  double sum = 0.0;
+  for (int k = 0; k < demo.samples(); ++k) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i + 1 < run.samples(); ++i) {
+      const Eigen::RowVectorXd a = run.position.row(i);
+      const Eigen::RowVectorXd ab = run.position.row(i + 1) - a;
+      const double squared = ab.squaredNorm();
+      const double u = squared > 0 ? std::clamp((demo.positions.row(k) - a).dot(ab) / squared, 0.0, 1.0) : 0.0;
+      best = std::min(best, (a + u * ab - demo.positions.row(k)).norm());
+    }
+    sum += best * best;
+  }
+  EXPECT_NEAR(r.spatial_rms, std::sqrt(sum / demo.samples()), 1e-12 * r.length);
 }
 
 // Property: the distance to the executed path never exceeds the distance to the executed
