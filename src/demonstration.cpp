@@ -283,12 +283,12 @@ double median_step(const Demonstration& demo) {
   return median_of(std::move(steps));
 }
 
+// In the metric; stableNorm: no overflow for positions near the largest double.
 double polyline_length_in(const Demonstration& demo, const Eigen::VectorXd& metric) {
+  const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
   double length = 0.0;
   for (int k = 1; k < demo.samples(); ++k) {
-    length += std::sqrt(((demo.positions.row(k) - demo.positions.row(k - 1)).array().square() *
-                         metric.transpose().array())
-                            .sum());
+    length += (demo.positions.row(k) - demo.positions.row(k - 1)).cwiseProduct(scale).stableNorm();
   }
   return length;
 }
@@ -396,10 +396,13 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   }
   Preprocessed out;
   out.noise = estimate_noise(demo);
-  out.noise_norm = std::sqrt((out.noise.array().square() * metric.array()).sum());
+  out.noise_norm = out.noise.cwiseProduct(metric.cwiseSqrt()).stableNorm();
   out.min_arc_step = options.min_arc_step;
   const double raw_length = polyline_length_in(demo, metric);
-  const bool noisy = out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
+  // Values near the overflow threshold (differences of 1e308) make the estimate infinite: such
+  // a recording is passed through (the fit then names the overflow).
+  const bool noisy = std::isfinite(out.noise_norm) && std::isfinite(raw_length) &&
+                     out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
   const double step = median_step(demo);
   const double duration = demo.time[demo.samples() - 1] - demo.time[0];
 
@@ -432,6 +435,9 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
       gain += local_linear(demo.time, demo.positions, k, out.smoothing, lo, hi, out.demo.positions.row(k)).squared;
     }
     out.residual_noise = out.noise_norm * std::sqrt(gain / demo.samples());
+    if (!out.demo.positions.allFinite()) {
+      throw Error(where(demo) + ": smoothing overflowed (positions near the largest double)");
+    }
   } else {
     out.residual_noise = out.noise_norm;
   }
@@ -447,11 +453,10 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
     const int samples = demo.samples();
     Eigen::VectorXd arc(samples);
     arc[0] = 0.0;
+    const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
     for (int k = 1; k < samples; ++k) {
       arc[k] = arc[k - 1] +
-               std::sqrt(((out.demo.positions.row(k) - out.demo.positions.row(k - 1)).array().square() *
-                          metric.transpose().array())
-                             .sum());
+               (out.demo.positions.row(k) - out.demo.positions.row(k - 1)).cwiseProduct(scale).stableNorm();
     }
     const Eigen::MatrixXd first = out.demo.positions;
     const double width = kArcLengthBandwidthFactor * out.residual_noise;

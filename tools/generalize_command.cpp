@@ -145,13 +145,13 @@ const CommandSpec& generalize_command() {
 
 int run_generalize(const Arguments& args) {
   const auto library = args.text("--library");
-  const auto query = args.reals("--query");
+  const auto query = args.reals("--query", bounds::kMaxPosition);
   const auto output = args.text("--output");
   if (!library) throw UsageError("missing --library LIB.yaml");
   if (!query) throw UsageError("missing --query Q1,Q2,..");
   if (!output) throw UsageError("missing -o PRIM.yaml");
   GeneralizerOptions options;
-  options.width = args.real("--width", Arguments::Range::kPositive);
+  options.width = args.bounded("--width", 1e-3, 1e3);
   options.speed_from = args.integer("--speed-from", 0);
   options.allow_extrapolation = args.has("--allow-extrapolation");
   const Generalizer generalizer(load_library(*library), options);

@@ -51,6 +51,7 @@ endfunction()
 
 aldmp_fuzz_target(primitive_yaml aldmp::aldmp)
 aldmp_fuzz_target(demonstration_csv aldmp::aldmp)
+aldmp_fuzz_target(library_yaml aldmp::aldmp)
 if(ALDMP_BUILD_LCM)
   aldmp_fuzz_target(daemon_config aldmp_executive)
   aldmp_fuzz_target(target_command aldmp_executive)

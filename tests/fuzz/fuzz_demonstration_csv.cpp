@@ -2,6 +2,7 @@
 // process (read_csv takes a path; in /dev/shm where there is one: truncating a file on a disk
 // made a run wait on I/O 20 times longer than it computed) and read twice: with the default
 // options and, if that succeeds, taking only its last column with the time in milliseconds.
+// What reads is also preprocessed as `aldmp fit` would (units warnings, noise, smoothing).
 // Accepted demonstrations must be finite with strictly increasing time (what read_csv promises).
 #include <unistd.h>
 
@@ -44,6 +45,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const aldmp::Demonstration demo = aldmp::read_csv(path);
     require_valid(demo);
+    // What `aldmp fit` does next: units warnings and the noise-aware preprocessing.
+    aldmp::units_warnings(demo, false);
+    const aldmp::Preprocessed pre = aldmp::preprocess(demo);
+    aldmp::fuzz::require(pre.demo.positions.allFinite() && std::isfinite(pre.smoothing) &&
+                             std::isfinite(pre.length) && pre.noise.allFinite(),
+                         "preprocessing returned a non-finite value");
     if (!demo.names.empty()) {
       aldmp::CsvOptions options;
       options.time_scale = 1e-3;

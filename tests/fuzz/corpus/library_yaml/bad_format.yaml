@@ -1,0 +1,1 @@
+format: aldmp-library/2

@@ -1,0 +1,2 @@
+format: aldmp-library/1
+entries: []

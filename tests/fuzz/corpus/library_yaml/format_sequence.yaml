@@ -1,0 +1,2 @@
+format: [a, b]
+entries: {x: 1}

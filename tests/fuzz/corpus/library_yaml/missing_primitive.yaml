@@ -1,0 +1,3 @@
+format: aldmp-library/1
+entries:
+  - {primitive: missing.yaml, query: [1]}
