@@ -2,6 +2,7 @@
 // test, its exit code, stdout, stderr and files checked.
 #include <fcntl.h>
 #include <spawn.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -790,6 +791,47 @@ TEST_F(Cli, BatchSweepsTemporariesOfKilledRuns) {
   std::set<std::string> names;
   for (const auto& entry : fs::directory_iterator(at("out"))) names.insert(entry.path().filename().string());
   EXPECT_EQ(names, (std::set<std::string>{"curve2d.yaml", "arm7.yaml", live}));
+}
+
+// A real kill: SIGKILL while a batch of 300 fits runs (its temporaries are pending until all
+// fits are done), then the same batch again: every output complete, no temporary left.
+TEST_F(Cli, KilledBatchLeavesNothingAfterTheNextRun) {
+  std::vector<std::string> arguments = {ALDMP_CLI, "fit"};
+  fs::create_directory(at("in"));
+  for (int i = 0; i < 300; ++i) {
+    const std::string input = file("in/d" + std::to_string(i) + ".csv");
+    fs::copy_file(kData + "/curve2d.csv", input);
+    arguments.push_back(input);
+  }
+  arguments.insert(arguments.end(), {"--out-dir", file("out"), "-q", "--jobs", "2"});
+  std::vector<char*> argv;
+  for (auto& word : arguments) argv.push_back(word.data());
+  argv.push_back(nullptr);
+  pid_t child = 0;
+  ASSERT_EQ(::posix_spawn(&child, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  // Kill once temporaries exist (or after 5 s, if the batch was faster than the polling).
+  const auto temporaries = [&] {
+    int count = 0;
+    std::error_code error;
+    for (const auto& entry : fs::directory_iterator(at("out"), error)) {
+      count += entry.path().filename().string().find(".aldmp-tmp-") != std::string::npos;
+    }
+    return count;
+  };
+  for (int poll = 0; poll < 5000 && temporaries() < 20; ++poll) ::usleep(1000);
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  RecordProperty("temporaries_left_by_the_kill", temporaries());
+  std::vector<std::string> again(arguments.begin() + 1, arguments.end());
+  const Result r = run(again);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(temporaries(), 0);
+  int outputs = 0;
+  for (const auto& entry : fs::directory_iterator(at("out"))) {
+    outputs += entry.path().extension() == ".yaml";
+    EXPECT_EQ(slurp(entry.path().string()).rfind("# aldmp movement primitive", 0), 0u) << entry.path();
+  }
+  EXPECT_EQ(outputs, 300);
 }
 
 }  // namespace
