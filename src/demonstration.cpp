@@ -399,9 +399,12 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   out.noise_norm = out.noise.cwiseProduct(metric.cwiseSqrt()).stableNorm();
   out.min_arc_step = options.min_arc_step;
   const double raw_length = polyline_length_in(demo, metric);
+  if (!std::isfinite(raw_length)) {
+    throw Error(where(demo) + ": the path length overflows (positions near the largest double)");
+  }
   // Values near the overflow threshold (differences of 1e308) make the estimate infinite: such
   // a recording is passed through (the fit then names the overflow).
-  const bool noisy = std::isfinite(out.noise_norm) && std::isfinite(raw_length) &&
+  const bool noisy = std::isfinite(out.noise_norm) &&
                      out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
   const double step = median_step(demo);
   const double duration = demo.time[demo.samples() - 1] - demo.time[0];

@@ -81,7 +81,7 @@ struct Preprocessed {
 // the arc length of width kArcLengthBandwidthFactor times the residual noise, which removes the
 // noise left where the motion is slow. Nothing is changed when the noise is below kNoiseFloor
 // of the path length (clean data pass unchanged) or sigma is 0. Throws aldmp::Error like
-// validate() and for a negative or non-finite sigma or delta.
+// validate() and for a negative or non-finite sigma or delta, or a path length that overflows.
 Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options = {});
 
 // Below this noise (relative to the path length) a recording counts as clean.
