@@ -13,6 +13,7 @@
 #include <optional>
 #include <thread>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/primitive_io.hpp"
@@ -22,6 +23,8 @@
 
 namespace aldmp::cli {
 namespace {
+
+constexpr double kAssessSamplesPerDuration = 1e5;
 
 struct FitJob {
   std::string input;
@@ -83,10 +86,20 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
                         short_number(length) + ", T = " + short_number(primitive.duration()) +
                         " s, " + preprocessing_summary(pre, length);
   if (settings.assess) {
-    const Reproduction r = assess(primitive, demo);
+    // As aldmpd will at load (an outlier in a recording can fit a primitive whose motion
+    // explodes): refused here, naming the input, before the rollout of the assessment.
+    check_plausible(primitive, job.input);
+    // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
+    // per T): a recording in ms read as seconds (T = 2000 s) would otherwise take 13 s here.
+    RolloutOptions rollout;
+    rollout.stepper.period = std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
+    const Reproduction r = assess(primitive, demo, rollout);
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
                percent_of(r.spatial_rms, length) + "), temporal " +
                short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";
+    if (rollout.stepper.period > 1e-3) {
+      summary += " (rollout at " + short_number(1.0 / rollout.stepper.period, 3) + " Hz)";
+    }
     outcome.reproduction = r;
   }
   // Last: a failure above leaves no file.
@@ -282,7 +295,7 @@ const CommandSpec& fit_command() {
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
-        {"--assess", "", "", "roll out and report the RMS errors (default for one input)"},
+        {"--assess", "", "", "check the primitive's motion, roll out, report the RMS errors (default for one input)"},
         {"--no-assess", "", "", "skip the rollout (default for several inputs)"},
         {"--verbose", "-v", "", "several inputs: a summary line per file"},
         {"--quiet", "-q", "", "print nothing on stdout (errors still go to stderr)"},
@@ -303,8 +316,15 @@ int run_fit(const Arguments& args) {
   const bool quiet = args.has("--quiet");
   const bool verbose = args.has("--verbose");
   if (!batch) {
-    // One file: its error, if any, goes to main like any other command's.
-    const FitOutcome outcome = fit_one(jobs.front(), settings);
+    // One file: its error, if any, goes to main like any other command's (naming the input).
+    FitOutcome outcome;
+    try {
+      outcome = fit_one(jobs.front(), settings);
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      if (message.find(jobs.front().output) != std::string::npos) throw;  // about the output
+      throw Error(with_input(jobs.front().input, message));
+    }
     for (const auto& warning : outcome.warnings) std::cerr << "aldmp fit: warning: " << warning << "\n";
     if (!quiet) std::cout << outcome.summary << "\n";
     return 0;

@@ -834,4 +834,26 @@ TEST_F(Cli, KilledBatchLeavesNothingAfterTheNextRun) {
   EXPECT_EQ(outputs, 300);
 }
 
+// An outlier of 1e6 in a recording fits a primitive whose motion explodes: refused naming the
+// input (as aldmpd would refuse it at load), nothing written. A recording in ms read as seconds
+// (T = 2000 s) is assessed at a coarser rate, not for 13 s.
+TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
+  std::string text = slurp(kData + "/noisy/hook_noise05.csv");
+  const auto row = text.find("\n2.372972973,");
+  ASSERT_NE(row, std::string::npos);
+  const auto comma = text.find(',', row + 1);
+  text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "1e6");
+  write("outlier.csv", text);
+  const Result r = run({"fit", "outlier.csv", "-o", "o.yaml"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("aldmp fit: outlier.csv: motion envelope of 'outlier': peak arc-length speed"),
+            std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(at("o.yaml")));
+  const auto start = std::chrono::steady_clock::now();
+  const Result slow = run({"fit", kData + "/curve2d.csv", "-o", "s.yaml", "--time-scale", "1000"});
+  EXPECT_EQ(slow.code, 0) << slow.err;
+  EXPECT_NE(slow.out.find("(rollout at 50 Hz)"), std::string::npos) << slow.out;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 3.0);
+}
+
 }  // namespace
