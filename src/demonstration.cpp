@@ -246,10 +246,14 @@ LocalWeights local_linear(const Eigen::VectorXd& abscissa, const Eigen::MatrixXd
   while (abscissa[lo] < t - reach) ++lo;
   hi = std::max(hi, k);
   while (hi + 1 < samples && abscissa[hi + 1] <= t + reach) ++hi;
+  // The kernel weights once (exp dominates the cost), in a buffer reused across calls.
+  thread_local std::vector<double> kernel;
+  kernel.resize(static_cast<std::size_t>(hi - lo + 1));
   double s0 = 0, s1 = 0, s2 = 0;
   for (int i = lo; i <= hi; ++i) {
     const double u = abscissa[i] - t;
     const double w = std::exp(-0.5 * u * u / (sigma * sigma));
+    kernel[static_cast<std::size_t>(i - lo)] = w;
     s0 += w;
     s1 += w * u;
     s2 += w * u * u;
@@ -260,7 +264,7 @@ LocalWeights local_linear(const Eigen::VectorXd& abscissa, const Eigen::MatrixXd
   out.setZero();
   for (int i = lo; i <= hi; ++i) {
     const double u = abscissa[i] - t;
-    const double w = std::exp(-0.5 * u * u / (sigma * sigma));
+    const double w = kernel[static_cast<std::size_t>(i - lo)];
     const double l = linear ? w * (s2 - s1 * u) / det : w / s0;
     out += l * positions.row(i);
     result.squared += l * l;
@@ -413,15 +417,21 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   // 64 samples (at most an eighth of the duration).
   double automatic = 0.0;
   if (noisy) {
-    const int stride = std::max(1, demo.samples() / 4000);
+    // C_p falls while the smoothing removes more noise than it adds bias and then rises; the
+    // search stops after two widths in a row above the best (the widest ones cost the most).
+    const int stride = std::max(1, demo.samples() / 1000);
     double best = std::numeric_limits<double>::infinity();
-    for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001; samples_wide *= std::sqrt(2.0)) {
+    int worse = 0;
+    for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001 && worse < 2; samples_wide *= std::sqrt(2.0)) {
       const double sigma = samples_wide * step;
       if (sigma > duration / 8.0) break;
       const double cp = mallows_cp(demo, sigma, out.noise, metric, stride);
       if (cp < best) {
         best = cp;
         automatic = sigma;
+        worse = 0;
+      } else {
+        ++worse;
       }
     }
   }
