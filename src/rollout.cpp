@@ -96,60 +96,78 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
 
 namespace {
 
-// Distance of `point` to the segment between rows `segment` and `segment + 1` (no temporaries).
-double segment_distance(const Eigen::MatrixXd& path, int segment, const Eigen::RowVectorXd& point) {
+// Distance of `point` to the segment between columns `segment` and `segment + 1` of `points`
+// (d x n: each point contiguous), without temporaries.
+double segment_distance(const Eigen::MatrixXd& points, int segment, const double* point) {
+  const Eigen::Index dofs = points.rows();
+  const double* a = points.data() + segment * dofs;
+  const double* b = a + dofs;
   double ab_ab = 0.0;
   double ap_ab = 0.0;
-  for (Eigen::Index j = 0; j < path.cols(); ++j) {
-    const double ab = path(segment + 1, j) - path(segment, j);
+  for (Eigen::Index j = 0; j < dofs; ++j) {
+    const double ab = b[j] - a[j];
     ab_ab += ab * ab;
-    ap_ab += (point[j] - path(segment, j)) * ab;
+    ap_ab += (point[j] - a[j]) * ab;
   }
   const double u = ab_ab > 0.0 ? std::clamp(ap_ab / ab_ab, 0.0, 1.0) : 0.0;
   double distance2 = 0.0;
-  for (Eigen::Index j = 0; j < path.cols(); ++j) {
-    const double e = path(segment, j) + u * (path(segment + 1, j) - path(segment, j)) - point[j];
+  for (Eigen::Index j = 0; j < dofs; ++j) {
+    const double e = a[j] + u * (b[j] - a[j]) - point[j];
     distance2 += e * e;
   }
   return std::sqrt(distance2);
 }
 
 // Exact distance from a point to a polyline (the executed path), with no assumption on where
-// the nearest point is: the segments are grouped in blocks of consecutive segments, each with a
-// bounding sphere of its vertices (which contains the block's segments, their convex hull).
-// A query first searches the neighbourhood of its previous match (a good upper bound for
-// ordered queries), then every block whose sphere can still hold a closer point. The result is
-// the global minimum whatever the path does (a hook back near its start, a loop, a pause).
+// the nearest point is: the segments are grouped in blocks of kBlock consecutive segments, each
+// with a bounding sphere of its vertices (which contains the block's segments, their convex
+// hull), and the blocks in groups of kBlock with a sphere around theirs. A query first searches
+// the neighbourhood of its previous match (a tight upper bound for ordered queries), then every
+// group and block whose sphere can still hold a closer point. The result is the global minimum
+// whatever the path does (a hook back near its start, a loop, a pause).
 class PolylineDistance {
  public:
-  explicit PolylineDistance(const Eigen::MatrixXd& path) : path_(path) {
+  explicit PolylineDistance(const Eigen::MatrixXd& path) : points_(path.transpose()) {
     const int segments = std::max(0, static_cast<int>(path.rows()) - 1);
     const int blocks = (segments + kBlock - 1) / kBlock;
-    centers_.resize(blocks, path.cols());
-    radii_.resize(blocks);
+    block_centers_.resize(blocks, path.cols());
+    block_radii_.resize(blocks);
     for (int b = 0; b < blocks; ++b) {
       const int first = b * kBlock;
       const int last = std::min(segments, first + kBlock);  // vertices first..last
-      centers_.row(b) = path.middleRows(first, last - first + 1).colwise().mean();
+      block_centers_.row(b) = path.middleRows(first, last - first + 1).colwise().mean();
       double radius = 0.0;
       for (int i = first; i <= last; ++i) {
-        radius = std::max(radius, (path.row(i) - centers_.row(b)).norm());
+        radius = std::max(radius, (path.row(i) - block_centers_.row(b)).norm());
       }
-      radii_[b] = radius;
+      block_radii_[b] = radius;
+    }
+    const int groups = (blocks + kBlock - 1) / kBlock;
+    group_centers_.resize(groups, path.cols());
+    group_radii_.resize(groups);
+    for (int g = 0; g < groups; ++g) {
+      const int first = g * kBlock;
+      const int count = std::min(blocks, first + kBlock) - first;
+      group_centers_.row(g) = block_centers_.middleRows(first, count).colwise().mean();
+      double radius = 0.0;
+      for (int b = first; b < first + count; ++b) {
+        radius = std::max(radius, (block_centers_.row(b) - group_centers_.row(g)).norm() + block_radii_[b]);
+      }
+      group_radii_[g] = radius;
     }
   }
 
   // Distance of `point` to the polyline; `hint` is a segment to start from (updated to the
   // segment of the nearest point).
   double operator()(const Eigen::RowVectorXd& point, int& hint) const {
-    const int segments = static_cast<int>(path_.rows()) - 1;
-    if (segments < 1) return (path_.row(0) - point).norm();
+    const int segments = static_cast<int>(points_.cols()) - 1;
+    if (segments < 1) return (points_.col(0).transpose() - point).norm();
     hint = std::clamp(hint, 0, segments - 1);
-    double best = segment_distance(path_, hint, point);
+    double best = segment_distance(points_, hint, point.data());
     int best_segment = hint;
     const auto visit = [&](int first, int last) {
       for (int j = first; j < last; ++j) {
-        const double distance = segment_distance(path_, j, point);
+        const double distance = segment_distance(points_, j, point.data());
         if (distance < best) {
           best = distance;
           best_segment = j;
@@ -157,10 +175,14 @@ class PolylineDistance {
       }
     };
     visit(std::max(0, hint - kBlock), std::min(segments, hint + kBlock));
-    for (Eigen::Index b = 0; b < radii_.size(); ++b) {
-      if ((centers_.row(b) - point).norm() - radii_[b] >= best) continue;
-      const int first = static_cast<int>(b) * kBlock;
-      visit(first, std::min(segments, first + kBlock));
+    const int blocks = static_cast<int>(block_radii_.size());
+    for (Eigen::Index g = 0; g < group_radii_.size(); ++g) {
+      if ((group_centers_.row(g) - point).norm() - group_radii_[g] >= best) continue;
+      const int first_block = static_cast<int>(g) * kBlock;
+      for (int b = first_block; b < std::min(blocks, first_block + kBlock); ++b) {
+        if ((block_centers_.row(b) - point).norm() - block_radii_[b] >= best) continue;
+        visit(b * kBlock, std::min(segments, (b + 1) * kBlock));
+      }
     }
     hint = best_segment;
     return best;
@@ -168,9 +190,9 @@ class PolylineDistance {
 
  private:
   static constexpr int kBlock = 16;
-  const Eigen::MatrixXd& path_;
-  Eigen::MatrixXd centers_;
-  Eigen::VectorXd radii_;
+  Eigen::MatrixXd points_;  // d x n, the path's points as columns
+  Eigen::MatrixXd block_centers_, group_centers_;
+  Eigen::VectorXd block_radii_, group_radii_;
 };
 
 }  // namespace
@@ -209,16 +231,20 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   // same time (that point lies on the path), so spatial <= temporal sample by sample.
   const PolylineDistance distance_to_path(run.position);
   int segment = 0;
+  Eigen::RowVectorXd y(demo.dofs());
+  Eigen::RowVectorXd target(demo.dofs());
   for (int k = 0; k < samples; ++k) {
     const double t = demo.time[k] - demo.time[0];
     // Linear interpolation of the rollout at the demonstration's time stamp.
     const double u = std::clamp(t / options.stepper.period, 0.0, run_samples - 1.0);
     const int i = std::max(0, std::min(static_cast<int>(u), run_samples - 2));
     const double w = run_samples > 1 ? u - i : 0.0;
-    const Eigen::RowVectorXd y =
-        run_samples > 1 ? Eigen::RowVectorXd((1 - w) * run.position.row(i) + w * run.position.row(i + 1))
-                        : Eigen::RowVectorXd(run.position.row(0));
-    const Eigen::RowVectorXd target = demo.positions.row(k);
+    if (run_samples > 1) {
+      y = (1 - w) * run.position.row(i) + w * run.position.row(i + 1);
+    } else {
+      y = run.position.row(0);
+    }
+    target = demo.positions.row(k);
     temporal += (y - target).squaredNorm();
     const double nearest = distance_to_path(target, segment);
     spatial += nearest * nearest;
