@@ -98,6 +98,7 @@ Demonstration prepared(const Demonstration& demo, const FitOptions& options, Fit
   validate(demo, 3);
   check_options(demo, options);
   resolved = options;
+  if (options.smoothing == 0.0) return demo;  // off: preprocess() would return it unchanged
   Preprocessed pre = preprocess(demo, {options.smoothing, options.min_arc_step, options.metric});
   resolved.min_arc_step = pre.min_arc_step;
   return std::move(pre.demo);

@@ -228,12 +228,16 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   double temporal = 0.0;
   double spatial = 0.0;
   // Every sample's distance to the executed path is at most its distance to the rollout at the
-  // same time (that point lies on the path), so spatial <= temporal sample by sample.
+  // same time (that point lies on the path), so spatial <= temporal sample by sample. Both are
+  // taken over the same samples: every one up to 2000, evenly spaced ones beyond (an RMS over a
+  // dense recording does not need all of them, and the exact distance costs a search each).
   const PolylineDistance distance_to_path(run.position);
+  const int stride = std::max(1, samples / 2000);
+  int measured = 0;
   int segment = 0;
   Eigen::RowVectorXd y(demo.dofs());
   Eigen::RowVectorXd target(demo.dofs());
-  for (int k = 0; k < samples; ++k) {
+  for (int k = 0; k < samples; k = k == samples - 1 ? samples : std::min(k + stride, samples - 1)) {
     const double t = demo.time[k] - demo.time[0];
     // Linear interpolation of the rollout at the demonstration's time stamp.
     const double u = std::clamp(t / options.stepper.period, 0.0, run_samples - 1.0);
@@ -248,9 +252,10 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
     temporal += (y - target).squaredNorm();
     const double nearest = distance_to_path(target, segment);
     spatial += nearest * nearest;
+    ++measured;
   }
-  r.temporal_rms = std::sqrt(temporal / samples);
-  r.spatial_rms = std::sqrt(spatial / samples);
+  r.temporal_rms = std::sqrt(temporal / measured);
+  r.spatial_rms = std::sqrt(spatial / measured);
   r.goal_error = (run.path_end_position - demo.positions.row(samples - 1).transpose()).norm();
   r.length = length;
   const Eigen::VectorXd goal = demo.positions.row(samples - 1).transpose();

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
@@ -86,14 +87,23 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
                         short_number(length) + ", T = " + short_number(primitive.duration()) +
                         " s, " + preprocessing_summary(pre, length);
   if (settings.assess) {
-    // As aldmpd will at load (an outlier in a recording can fit a primitive whose motion
-    // explodes): refused here, naming the input, before the rollout of the assessment.
-    check_plausible(primitive, job.input);
     // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
     // per T): a recording in ms read as seconds (T = 2000 s) would otherwise take 13 s here.
     RolloutOptions rollout;
     rollout.stepper.period = std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
-    const Reproduction r = assess(primitive, demo, rollout);
+    // A rollout that fails or strays: the plausibility check aldmpd runs at load says why (an
+    // outlier in a recording can fit a primitive whose motion explodes), naming the input.
+    // Run only then: it costs a rollout of its own.
+    Reproduction r;
+    try {
+      r = assess(primitive, demo, rollout);
+    } catch (const Error&) {
+      check_plausible(primitive, job.input);
+      throw;
+    }
+    if (!std::isfinite(r.spatial_rms) || !std::isfinite(r.temporal_rms) || !(r.spatial_rms <= 0.05 * length)) {
+      check_plausible(primitive, job.input);
+    }
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
                percent_of(r.spatial_rms, length) + "), temporal " +
                short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";

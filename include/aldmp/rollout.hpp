@@ -38,9 +38,10 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options = {
 
 // How well a primitive reproduces a demonstration, in the demonstration's units.
 struct Reproduction {
-  double temporal_rms = 0.0;   // RMS |y_rollout(t_k) - y_k| over the demonstration's stamps
-  double spatial_rms = 0.0;    // RMS over every y_k of its exact distance to the executed path
-                               // (the polyline of the rollout, timing ignored); <= temporal_rms
+  // Both over the demonstration's samples (evenly spaced ones, at most ~2000, for longer ones):
+  double temporal_rms = 0.0;   // RMS |y_rollout(t_k) - y_k|
+  double spatial_rms = 0.0;    // RMS exact distance of y_k to the executed path (the polyline
+                               // of the rollout, timing ignored); never above temporal_rms
   double goal_error = 0.0;     // |y(path end) - g|: where the demonstrated path ends
   // Arrival time: the first time after which |y - g| stays <= arrival_tolerance * L. The
   // duration error compares it for the rollout and for the demonstration (a rest-to-rest
