@@ -2,9 +2,11 @@
 // test, its exit code, stdout, stderr and files checked.
 #include <fcntl.h>
 #include <spawn.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -351,7 +353,7 @@ TEST_F(Cli, InspectPrintsTheEnvelopeAndRefusesAnImplausiblePrimitive) {
   write("slow.yaml", slow);
   const Result bad = run({"inspect", file("slow.yaml")});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_NE(bad.err.find("duration 1e+300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("slow.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
 }
 
 TEST_F(Cli, PlotWritesAPng) {
@@ -519,7 +521,7 @@ INSTANTIATE_TEST_SUITE_P(
         Usage{"bad_integer", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "ten"},
               "option --basis: 'ten' is not an integer"},
         Usage{"small_basis", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "1"},
-              "option --basis: '1' is not an integer in [2, 1000000]"},
+              "option --basis: '1' is not an integer in [2, 500]"},
         Usage{"bad_kind", {"fit", "@curve2d.csv", "-o", "x.yaml", "--kind", "promp"},
               "option --kind: 'promp' is not al-dmp or dmp"},
         Usage{"bad_scaling", {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
@@ -531,11 +533,32 @@ INSTANTIATE_TEST_SUITE_P(
         Usage{"flag_with_value", {"fit", "@curve2d.csv", "-o", "x.yaml", "--quiet=yes"},
               "option --quiet takes no value"},
         Usage{"jobs_zero", {"fit", "@curve2d.csv", "--out-dir", "d", "--jobs", "0"},
-              "option --jobs: '0' is not an integer in [1, 1000000]"},
+              "option --jobs: '0' is not an integer in [1, 256]"},
         Usage{"name_in_batch", {"fit", "@curve2d.csv", "@arm7.csv", "--out-dir", "d", "--name", "n"},
               "option --name needs a single input"},
         Usage{"rollout_rate", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "0"},
-              "option --rate: must be positive, got '0'"},
+              "option --rate: must be in [1, 10000], got '0'"},
+        // The bounds of docs/cli.md ("Bounds"), refused before any file is read.
+        Usage{"basis_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "20000"},
+              "option --basis: '20000' is not an integer in [2, 500]"},
+        Usage{"rate_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "1e6"},
+              "option --rate: must be in [1, 10000], got '1e6'"},
+        Usage{"speed_scale_tiny", {"rollout", "@x.yaml", "-o", "r.csv", "--speed-scale", "1e-300"},
+              "option --speed-scale: must be in [0.001, 1000], got '1e-300'"},
+        Usage{"max_time_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--max-time", "1e300"},
+              "option --max-time: must be in (0, 100000], got '1e300'"},
+        Usage{"goal_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--goal", "1e300,0"},
+              "option --goal: item 1 of '1e300,0' exceeds 1e+06 in magnitude"},
+        Usage{"smooth_word", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "strong"},
+              "option --smooth: 'strong' is not a finite number"},
+        Usage{"smooth_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "1e9"},
+              "option --smooth: must be in [0, 60], got '1e9'"},
+        Usage{"gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "1e300"},
+              "option --alpha-z: must be in (0, 10000], got '1e300'"},
+        Usage{"phase_gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-x", "1e3"},
+              "option --alpha-x: must be in (0, 100], got '1e3'"},
+        Usage{"time_scale_tiny", {"fit", "@curve2d.csv", "-o", "x.yaml", "--time-scale", "1e-300"},
+              "option --time-scale: must be in [1e-09, 1000], got '1e-300'"},
         Usage{"rollout_integrator", {"rollout", "@x.yaml", "-o", "r.csv", "--integrator", "rk4"},
               "option --integrator: 'rk4' is not erk or cvode"},
         Usage{"inspect_two", {"inspect", "a.yaml", "b.yaml"}, "expected 1 input file(s), got 2"},
@@ -683,6 +706,154 @@ TEST_F(Cli, CsvMessagesNameTheColumnAndTheProblem) {
   EXPECT_NE(tiny.err.find("tiny.csv:3: column 2 (x): '1e-400' is out of the range of a double"), std::string::npos)
       << tiny.err;
   EXPECT_FALSE(fs::exists(at("p.yaml")));
+}
+
+// Issue 12: the default fit of a noisy recording smooths by itself and says what it chose;
+// with smoothing off it warns and names the option.
+TEST_F(Cli, NoisyRecordingIsSmoothedByDefaultAndOffWarns) {
+  const Result automatic = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("a.yaml"), "--no-assess"});
+  ASSERT_EQ(automatic.code, 0) << automatic.err;
+  EXPECT_NE(automatic.out.find("smoothing auto: sigma 28.8 ms"), std::string::npos) << automatic.out;
+  EXPECT_EQ(automatic.err, "");
+  const Result off = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("b.yaml"), "--no-assess",
+                          "--smooth", "0"});
+  ASSERT_EQ(off.code, 0) << off.err;
+  EXPECT_NE(off.out.find("smoothing sigma 0 (off)"), std::string::npos) << off.out;
+  EXPECT_NE(off.err.find("aldmp fit: warning: "), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("still inflates the path"), std::string::npos) << off.err;
+  EXPECT_NE(off.err.find("--smooth"), std::string::npos) << off.err;
+  const Result clean = run({"fit", kData + "/curve2d.csv", "-o", file("c.yaml"), "--no-assess"});
+  EXPECT_NE(clean.out.find("smoothing auto: sigma 0 (off)"), std::string::npos) << clean.out;
+  EXPECT_EQ(clean.err, "");
+}
+
+// Time stamps in milliseconds and DOFs in different units: a warning naming the option.
+TEST_F(Cli, UnitsWarningsNameTheOption) {
+  std::ifstream in(kData + "/curve2d.csv");
+  std::string line;
+  std::string ms = "t,q1,q2\n";
+  std::string mixed = "t,q1,q2\n";
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 't') continue;
+    std::istringstream cells(line);
+    double t = 0, a = 0, b = 0;
+    char comma = 0;
+    cells >> t >> comma >> a >> comma >> b;
+    ms += std::to_string(t * 1e3) + "," + std::to_string(a) + "," + std::to_string(b) + "\n";
+    mixed += std::to_string(t) + "," + std::to_string(a) + "," + std::to_string(b * 1e3) + "\n";
+  }
+  write("ms.csv", ms);
+  write("mixed.csv", mixed);
+  const Result r = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess"});
+  EXPECT_NE(r.err.find("time stamps look like milliseconds"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--time-scale 1e-3"), std::string::npos) << r.err;
+  const Result scaled = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess", "--time-scale", "1e-3"});
+  EXPECT_EQ(scaled.err.find("milliseconds"), std::string::npos) << scaled.err;
+  const Result m = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess"});
+  EXPECT_NE(m.err.find("weigh them with --metric"), std::string::npos) << m.err;
+  const Result weighed = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess", "--metric", "1,1e-6"});
+  EXPECT_EQ(weighed.err.find("--metric"), std::string::npos) << weighed.err;
+}
+
+// Extreme primitive files and rollouts are refused quickly, naming the file and what to change;
+// nothing is written.
+TEST_F(Cli, ExtremeRolloutsAreRefusedQuickly) {
+  ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const auto start = std::chrono::steady_clock::now();
+  const Result cap = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--rate", "10000", "--max-time", "1e5"});
+  EXPECT_EQ(cap.code, 1);
+  EXPECT_NE(cap.err.find("p.yaml: a rollout of up to 100000 s at 10000 Hz is 1e+09 samples"), std::string::npos) << cap.err;
+  EXPECT_NE(cap.err.find("lower --rate or --max-time"), std::string::npos) << cap.err;
+  std::string text = slurp(file("p.yaml"));
+  text.replace(text.find("duration: "), std::string("duration: ").size(), "duration: 1e300 #");
+  write("long.yaml", text);
+  const Result duration = run({"rollout", file("long.yaml"), "-o", file("r.csv")});
+  EXPECT_EQ(duration.code, 1);
+  EXPECT_NE(duration.err.find("long.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos)
+      << duration.err;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+  EXPECT_FALSE(fs::exists(at("r.csv")));
+}
+
+// A batch killed with temporaries pending (SIGKILL) cannot remove them; the next batch into the
+// folder removes those of processes that no longer run and keeps those of running ones.
+TEST_F(Cli, BatchSweepsTemporariesOfKilledRuns) {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ::waitpid(child, nullptr, 0);  // a pid that no longer runs
+  fs::create_directory(at("out"));
+  const std::string stale = ".curve2d.yaml.aldmp-tmp-" + std::to_string(child) + "-AbCdEf";
+  const std::string live = ".arm7.yaml.aldmp-tmp-" + std::to_string(::getpid()) + "-AbCdEf";
+  write("out/" + stale, "partial");
+  write("out/" + live, "partial");
+  const Result r = run({"fit", kData + "/curve2d.csv", kData + "/arm7.csv", "--out-dir", file("out"), "-q"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(at("out"))) names.insert(entry.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"curve2d.yaml", "arm7.yaml", live}));
+}
+
+// A real kill: SIGKILL while a batch of 300 fits runs (its temporaries are pending until all
+// fits are done), then the same batch again: every output complete, no temporary left.
+TEST_F(Cli, KilledBatchLeavesNothingAfterTheNextRun) {
+  std::vector<std::string> arguments = {ALDMP_CLI, "fit"};
+  fs::create_directory(at("in"));
+  for (int i = 0; i < 300; ++i) {
+    const std::string input = file("in/d" + std::to_string(i) + ".csv");
+    fs::copy_file(kData + "/curve2d.csv", input);
+    arguments.push_back(input);
+  }
+  arguments.insert(arguments.end(), {"--out-dir", file("out"), "-q", "--jobs", "2"});
+  std::vector<char*> argv;
+  for (auto& word : arguments) argv.push_back(word.data());
+  argv.push_back(nullptr);
+  pid_t child = 0;
+  ASSERT_EQ(::posix_spawn(&child, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  // Kill once temporaries exist (or after 5 s, if the batch was faster than the polling).
+  const auto temporaries = [&] {
+    int count = 0;
+    std::error_code error;
+    for (const auto& entry : fs::directory_iterator(at("out"), error)) {
+      count += entry.path().filename().string().find(".aldmp-tmp-") != std::string::npos;
+    }
+    return count;
+  };
+  for (int poll = 0; poll < 5000 && temporaries() < 20; ++poll) ::usleep(1000);
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  RecordProperty("temporaries_left_by_the_kill", temporaries());
+  std::vector<std::string> again(arguments.begin() + 1, arguments.end());
+  const Result r = run(again);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(temporaries(), 0);
+  int outputs = 0;
+  for (const auto& entry : fs::directory_iterator(at("out"))) {
+    outputs += entry.path().extension() == ".yaml";
+    EXPECT_EQ(slurp(entry.path().string()).rfind("# aldmp movement primitive", 0), 0u) << entry.path();
+  }
+  EXPECT_EQ(outputs, 300);
+}
+
+// An outlier of 1e6 in a recording fits a primitive whose motion explodes: refused naming the
+// input (as aldmpd would refuse it at load), nothing written. A recording in ms read as seconds
+// (T = 2000 s) is assessed at a coarser rate, not for 13 s.
+TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
+  std::string text = slurp(kData + "/noisy/hook_noise05.csv");
+  const auto row = text.find("\n2.372972973,");
+  ASSERT_NE(row, std::string::npos);
+  const auto comma = text.find(',', row + 1);
+  text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "1e6");
+  write("outlier.csv", text);
+  const Result r = run({"fit", "outlier.csv", "-o", "o.yaml"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("aldmp fit: outlier.csv: motion envelope of 'outlier': peak arc-length speed"),
+            std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(at("o.yaml")));
+  const auto start = std::chrono::steady_clock::now();
+  const Result slow = run({"fit", kData + "/curve2d.csv", "-o", "s.yaml", "--time-scale", "1000"});
+  EXPECT_EQ(slow.code, 0) << slow.err;
+  EXPECT_NE(slow.out.find("(rollout at 50 Hz)"), std::string::npos) << slow.out;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 3.0);
 }
 
 }  // namespace
