@@ -14,6 +14,8 @@ option(ALDMP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer"
 option(ALDMP_BUILD_TESTS "Build the tests" ON)
 option(ALDMP_BUILD_BENCH "Build the benchmarks" ON)
 option(ALDMP_BUILD_LCM "Build the LCM types, the daemon and the LCM client commands" ON)
+# The Python package's extension module (python/, docs/python.md); pyproject.toml turns it on.
+option(ALDMP_BUILD_PYTHON "Build the Python extension module aldmp._core" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AldmpWarnings)
@@ -43,6 +45,9 @@ if(ALDMP_BUILD_LCM)
   add_subdirectory(daemon)
 endif()
 add_subdirectory(examples)
+if(ALDMP_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(ALDMP_BUILD_TESTS)
   enable_testing()
