@@ -43,6 +43,15 @@ from ._core import (  # noqa: F401
     smooth,
 )
 
+# The LCM types of aldmpd (lcmtypes/*.lcm, by lcm-gen --python), as lcm-gen's own package
+# exports them: `from aldmp import lcmt_setpoint` is the class.
+from .lcmt_ack import lcmt_ack  # noqa: E402,F401
+from .lcmt_phase_command import lcmt_phase_command  # noqa: E402,F401
+from .lcmt_robot_state import lcmt_robot_state  # noqa: E402,F401
+from .lcmt_setpoint import lcmt_setpoint  # noqa: E402,F401
+from .lcmt_status import lcmt_status  # noqa: E402,F401
+from .lcmt_target_command import lcmt_target_command  # noqa: E402,F401
+
 __version__ = _core.__version__
 
 __all__ = [

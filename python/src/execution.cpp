@@ -144,9 +144,11 @@ void bind_execution(nb::module_& m) {
       .def("seek_phase", [](Stepper& s, double x) { accepted(s.seek_phase(x), "seek_phase", s); }, "phase"_a, "Jump the phase to x in (0, 1], blending the offset out.")
       .def("seek_arc_length", [](Stepper& s, double arc) { accepted(s.seek_arc_length(arc), "seek_arc_length", s); }, "arc_length"_a, "Jump to arc length s in [0, L], blending the offset out.")
       .def("reset_state", [](Stepper& s, nb::handle position, nb::handle velocity) {
-             const DofArgument p(position, "reset_state: position", s), v(velocity, "reset_state: velocity", s);
-             accepted(s.reset_state(p.get(), v.get()), "reset_state", s);
-           }, "position"_a, "velocity"_a = nb::none(), "Re-synchronize with a measured state, keeping the phase.")
+             const long dofs = s.primitive().dofs();
+             const Eigen::VectorXd p = to_vector(position, "reset_state: position", dofs);
+             const Eigen::VectorXd v = to_vector(velocity, "reset_state: velocity", dofs);
+             accepted(s.reset_state(p.data(), v.data()), "reset_state", s);
+           }, "position"_a, "velocity"_a, "Re-synchronize with a measured state (position, velocity), keeping the phase.")
       .def("hold", [](Stepper& s, nb::handle position) {
              const Eigen::VectorXd p = to_vector(position, "hold: position", s.primitive().dofs());
              accepted(s.hold(p.data()), "hold", s);

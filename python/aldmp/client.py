@@ -1,0 +1,197 @@
+"""aldmp.Client: commands to a running aldmpd over LCM, and its setpoints and statuses.
+
+The wire contract is lcmtypes/*.lcm (docs/daemon.md): commands on ALDMP_TARGET
+(lcmt_target_command: start, set goal) and ALDMP_PHASE (lcmt_phase_command: pause, resume,
+stop, speed, seek, heartbeat) carry this client's sender id (63 random bits) and a sequence
+number that increases with every command; aldmpd acknowledges each in the lcmt_ack list of
+its next lcmt_status on ALDMP_STATUS, and the client waits for that ack (as `aldmp send`
+does). The types are those of lcm-gen --python, built into this package.
+"""
+import collections
+import os
+import time
+
+import lcm
+
+from .lcmt_phase_command import lcmt_phase_command
+from .lcmt_setpoint import lcmt_setpoint
+from .lcmt_status import lcmt_status
+from .lcmt_target_command import lcmt_target_command
+
+# Messages kept for setpoints() and statuses() between reads (the oldest are dropped beyond).
+QUEUE_LENGTH = 10000
+
+
+def _random_sender():
+    sender = int.from_bytes(os.urandom(8), "little") >> 1
+    return sender or 1
+
+
+def _values(array, what):
+    values = [float(v) for v in (array if array is not None else [])]
+    for value in values:
+        if value != value or value in (float("inf"), float("-inf")):
+            raise ValueError(f"{what}: {value} is not finite")
+    return values
+
+
+class Client:
+    """A commander of aldmpd. url: an LCM URL (None: LCM's default, env LCM_DEFAULT_URL);
+    channel_prefix: as aldmpd's --channel-prefix; timeout [s]: how long a command waits for
+    its acknowledgement. Each command returns the lcmt_ack (accepted, tick, code, command,
+    reason); no ack within the timeout raises TimeoutError. Usable as a context manager."""
+
+    def __init__(self, url=None, *, channel_prefix="", timeout=2.0, sender=None):
+        self.url = url
+        self.lcm = lcm.LCM(url) if url else lcm.LCM()
+        self.timeout = timeout
+        self.sender = sender if sender is not None else _random_sender()
+        self.sequence = 0  # the last one sent
+        self.channels = {name: channel_prefix + "ALDMP_" + name.upper()
+                         for name in ("target", "phase", "status", "setpoint")}
+        self._statuses = collections.deque(maxlen=QUEUE_LENGTH)
+        self._setpoints = collections.deque(maxlen=QUEUE_LENGTH)
+        self._acks = {}  # sequence -> lcmt_ack, for this sender
+        self._status_count = 0
+        self._subscriptions = [self.lcm.subscribe(self.channels["status"], self._on_status)]
+        self._setpoint_subscription = None
+
+    # -- commands ------------------------------------------------------------------------
+    def start(self, primitive, start=None, goal=None, query=None, timeout=None):
+        """Start the named primitive at phase 1, from `start` (None: the current setpoint)
+        towards `goal` (None: its own); `query`: generalize the daemon's library there."""
+        message = lcmt_target_command()
+        message.action = lcmt_target_command.START
+        message.primitive = primitive
+        message.start_position = _values(start, "start")
+        message.goal = _values(goal, "goal")
+        message.query = _values(query, "query")
+        return self._send_target(message, timeout)
+
+    def set_goal(self, goal, primitive="", timeout=None):
+        """Move the goal of the motion in progress."""
+        message = lcmt_target_command()
+        message.action = lcmt_target_command.SET_GOAL
+        message.primitive = primitive
+        message.goal = _values(goal, "goal")
+        return self._send_target(message, timeout)
+
+    def pause(self, timeout=None):
+        return self._send_phase(lcmt_phase_command.PAUSE, 0.0, timeout)
+
+    def resume(self, timeout=None):
+        return self._send_phase(lcmt_phase_command.RESUME, 0.0, timeout)
+
+    def stop(self, timeout=None):
+        return self._send_phase(lcmt_phase_command.STOP, 0.0, timeout)
+
+    def set_speed_scale(self, scale, timeout=None):
+        return self._send_phase(lcmt_phase_command.SPEED, float(scale), timeout)
+
+    def seek_phase(self, phase, timeout=None):
+        return self._send_phase(lcmt_phase_command.SEEK_PHASE, float(phase), timeout)
+
+    def seek_arc_length(self, arc_length, timeout=None):
+        return self._send_phase(lcmt_phase_command.SEEK_ARC_LENGTH, float(arc_length), timeout)
+
+    def heartbeat(self):
+        """'The commander is alive' (not acknowledged; no sequence number used)."""
+        message = lcmt_phase_command()
+        message.utime = int(time.time() * 1e6)
+        message.sender = self.sender
+        message.sequence = self.sequence
+        message.action = lcmt_phase_command.HEARTBEAT
+        self.lcm.publish(self.channels["phase"], message.encode())
+
+    # -- what the daemon publishes ---------------------------------------------------------
+    def status(self, timeout=None):
+        """The next lcmt_status that arrives (TimeoutError after `timeout`, default the client's)."""
+        return next(self.statuses(timeout=timeout, count=1))
+
+    def statuses(self, timeout=None, count=None):
+        """lcmt_status messages as they arrive (queued ones first), until `count` or until
+        none arrived for `timeout` seconds (then TimeoutError)."""
+        return self._iterate(self._statuses, "status", timeout, count)
+
+    def setpoints(self, timeout=None, count=None):
+        """lcmt_setpoint messages from now on (the subscription starts with the first call
+        and stays), until `count` or until none arrived for `timeout` s (TimeoutError)."""
+        if self._setpoint_subscription is None:
+            self._setpoint_subscription = self.lcm.subscribe(self.channels["setpoint"],
+                                                             self._on_setpoint)
+        return self._iterate(self._setpoints, "setpoint", timeout, count)
+
+    def close(self):
+        for subscription in self._subscriptions + [self._setpoint_subscription]:
+            if subscription is not None:
+                self.lcm.unsubscribe(subscription)
+        self._subscriptions, self._setpoint_subscription = [], None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- plumbing --------------------------------------------------------------------------
+    def _on_status(self, channel, data):
+        status = lcmt_status.decode(data)
+        self._status_count += 1
+        for ack in status.acks:
+            if ack.sender == self.sender:
+                self._acks[ack.sequence] = ack
+        self._statuses.append(status)
+
+    def _on_setpoint(self, channel, data):
+        self._setpoints.append(lcmt_setpoint.decode(data))
+
+    def _stamp(self, message):
+        self.sequence += 1
+        message.utime = int(time.time() * 1e6)
+        message.sender = self.sender
+        message.sequence = self.sequence
+        return self.sequence
+
+    def _send_target(self, message, timeout):
+        message.num_start = len(message.start_position)
+        message.num_goal = len(message.goal)
+        message.num_query = len(message.query)
+        sequence = self._stamp(message)
+        self.lcm.publish(self.channels["target"], message.encode())
+        return self._wait_ack(sequence, timeout)
+
+    def _send_phase(self, action, value, timeout):
+        message = lcmt_phase_command()
+        message.action = action
+        message.value = value
+        sequence = self._stamp(message)
+        self.lcm.publish(self.channels["phase"], message.encode())
+        return self._wait_ack(sequence, timeout)
+
+    def _wait_ack(self, sequence, timeout):
+        seen = self._status_count
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        while sequence not in self._acks:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                why = ("aldmpd did not acknowledge it within the timeout"
+                       if self._status_count > seen else
+                       f"no status came from aldmpd on {self.channels['status']} "
+                       f"(is it running, on this LCM URL: {self.url or 'default'}?)")
+                raise TimeoutError(f"sent #{sequence} but {why}")
+            self.lcm.handle_timeout(max(1, int(left * 1000)))
+        return self._acks.pop(sequence)
+
+    def _iterate(self, queue, what, timeout, count):
+        timeout = self.timeout if timeout is None else timeout
+        delivered = 0
+        while count is None or delivered < count:
+            deadline = time.monotonic() + timeout
+            while not queue:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"no {what} from aldmpd on {self.channels[what]} "
+                                       f"within {timeout} s")
+                self.lcm.handle_timeout(max(1, int(left * 1000)))
+            yield queue.popleft()
+            delivered += 1
