@@ -20,6 +20,8 @@ from .lcmt_target_command import lcmt_target_command
 
 # Messages kept for setpoints() and statuses() between reads (the oldest are dropped beyond).
 QUEUE_LENGTH = 10000
+# Messages LCM holds per subscription until handled (1 s of setpoints at 1 kHz).
+LCM_QUEUE_CAPACITY = 1000
 
 
 def _random_sender():
@@ -53,7 +55,7 @@ class Client:
         self._setpoints = collections.deque(maxlen=QUEUE_LENGTH)
         self._acks = {}  # sequence -> lcmt_ack, for this sender
         self._status_count = 0
-        self._subscriptions = [self.lcm.subscribe(self.channels["status"], self._on_status)]
+        self._subscriptions = [self._subscribe("status", self._on_status)]
         self._setpoint_subscription = None
 
     # -- commands ------------------------------------------------------------------------
@@ -105,7 +107,9 @@ class Client:
 
     # -- what the daemon publishes ---------------------------------------------------------
     def status(self, timeout=None):
-        """The next lcmt_status that arrives (TimeoutError after `timeout`, default the client's)."""
+        """The next lcmt_status that arrives from now on (those queued before are dropped);
+        TimeoutError after `timeout` s (default: the client's)."""
+        self._statuses.clear()
         return next(self.statuses(timeout=timeout, count=1))
 
     def statuses(self, timeout=None, count=None):
@@ -117,8 +121,7 @@ class Client:
         """lcmt_setpoint messages from now on (the subscription starts with the first call
         and stays), until `count` or until none arrived for `timeout` s (TimeoutError)."""
         if self._setpoint_subscription is None:
-            self._setpoint_subscription = self.lcm.subscribe(self.channels["setpoint"],
-                                                             self._on_setpoint)
+            self._setpoint_subscription = self._subscribe("setpoint", self._on_setpoint)
         return self._iterate(self._setpoints, "setpoint", timeout, count)
 
     def close(self):
@@ -134,6 +137,12 @@ class Client:
         self.close()
 
     # -- plumbing --------------------------------------------------------------------------
+    def _subscribe(self, what, handler):
+        subscription = self.lcm.subscribe(self.channels[what], handler)
+        # LCM keeps 30 undelivered messages per subscription by default: 30 ms of setpoints.
+        subscription.set_queue_capacity(LCM_QUEUE_CAPACITY)
+        return subscription
+
     def _on_status(self, channel, data):
         status = lcmt_status.decode(data)
         self._status_count += 1
