@@ -1,17 +1,24 @@
 """Shared plumbing of the paper-reproduction experiments (docs/reproduction.md).
 
-Everything numerical about primitives goes through the real `aldmp` program: `aldmp fit` (batch),
-`aldmp features` and `aldmp rollout`. This module only writes demonstrations as CSV, runs the
-program and reads its tables back; it fits nothing itself.
+Everything numerical about primitives goes through the aldmp library, called through the Python
+package (`import aldmp`: the same C++ library as the `aldmp` program, and the same primitives
+bit for bit, tests/python/test_cli_roundtrip.py). This module writes demonstrations as CSV, fits
+them as `aldmp fit` does and reads tables back; it computes nothing about primitives itself.
 """
 import argparse
+import concurrent.futures
 import os
-import shutil
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+try:
+    import aldmp
+except ImportError as error:  # reported when an experiment needs it (ExperimentError)
+    aldmp = None
+    _ALDMP_IMPORT_ERROR = error
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_OUT = os.path.join(REPO, "out", "experiments")
@@ -20,36 +27,6 @@ DATA = os.path.join(REPO, "data")
 
 class ExperimentError(Exception):
     """A failure with a message meant for the user (printed by main, exit status 1)."""
-
-
-def find_aldmp(explicit=None):
-    """The aldmp binary: --aldmp, else $ALDMP, else the usual build folders, else PATH."""
-    candidates = [explicit] if explicit else []
-    if not explicit:
-        if os.environ.get("ALDMP"):
-            candidates.append(os.environ["ALDMP"])
-        candidates += [os.path.join(REPO, folder, "tools", "aldmp")
-                       for folder in ("build/release", "build", "build-exp")]
-        on_path = shutil.which("aldmp")
-        if on_path:
-            candidates.append(on_path)
-    for candidate in candidates:
-        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
-            return candidate
-    tried = ", ".join(c for c in candidates if c) or "nothing"
-    raise ExperimentError(
-        f"no aldmp binary found (tried {tried}); build it (cmake --build BUILD --target "
-        "aldmp_cli) and pass --aldmp BUILD/tools/aldmp")
-
-
-def run(command):
-    """Runs a command; raises ExperimentError with its stderr if it fails."""
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        shown = " ".join(command[:8]) + (" ..." if len(command) > 8 else "")
-        raise ExperimentError(f"`{shown}` exited with {result.returncode}:\n"
-                              f"{result.stderr.strip() or result.stdout.strip()}")
-    return result.stdout
 
 
 def write_demonstration(path, time_stamps, positions, columns):
@@ -61,39 +38,55 @@ def write_demonstration(path, time_stamps, positions, columns):
         f.write("\n".join(lines) + "\n")
 
 
-def fit_batch(aldmp, inputs, out_dir, kind, basis, scaling, jobs=None):
-    """`aldmp fit IN... --out-dir DIR` (one call for all inputs); returns the YAML paths."""
-    command = [aldmp, "fit", *inputs, "--out-dir", out_dir, "--basis", str(basis),
-               "--kind", kind, "--scaling", scaling, "--quiet"]
-    if jobs:
-        command += ["--jobs", str(jobs)]
-    run(command)
-    stems = [os.path.splitext(os.path.basename(path))[0] for path in inputs]
-    return [os.path.join(out_dir, stem + ".yaml") for stem in stems]
+def require_package():
+    if aldmp is None:
+        raise ExperimentError(
+            f"the aldmp package is missing from {sys.executable} ({_ALDMP_IMPORT_ERROR}); "
+            "install it: .venv/bin/pip install --no-build-isolation . (scripts/setup.sh does)")
 
 
-def features(aldmp, primitives, output):
-    """`aldmp features PRIM... -o CSV`; returns (names, matrix rows in the order given)."""
-    run([aldmp, "features", *primitives, "-o", output])
-    with open(output) as f:
-        header = f.readline().strip().split(",")
-        if not header or header[0] != "name":
-            raise ExperimentError(f"{output}: header does not start with 'name'")
-        names, rows = [], []
-        for line_number, line in enumerate(f, start=2):
-            cells = line.strip().split(",")
-            if len(cells) != len(header):
-                raise ExperimentError(f"{output}:{line_number}: {len(cells)} cells, "
-                                      f"header has {len(header)}")
-            names.append(cells[0])
-            rows.append([float(cell) for cell in cells[1:]])
-    return names, np.array(rows)
+def fit_batch(inputs, kind, basis, scaling, jobs=None):
+    """Fits each demonstration CSV as `aldmp fit IN... --out-dir DIR --kind K --basis N
+    --scaling S` does (read_csv, then fit named by the file stem), in `jobs` threads (the fit
+    releases the GIL); returns the primitives in the order of the inputs."""
+    require_package()
+
+    def fit_one(path):
+        demo = aldmp.read_csv(path)
+        stem = os.path.splitext(os.path.basename(path))[0]
+        return aldmp.fit(demo.time, demo.positions, kind=kind, basis=basis, scaling=scaling,
+                         name=stem)
+
+    with concurrent.futures.ThreadPoolExecutor(jobs or os.cpu_count()) as pool:
+        futures = [pool.submit(fit_one, path) for path in inputs]
+    failed = [(path, f.exception()) for path, f in zip(inputs, futures) if f.exception()]
+    if failed:
+        lines = [f"{path}: {error}" for path, error in failed]
+        lines.append(f"{len(failed)} of {len(inputs)} files failed: "
+                     + " ".join(path for path, _ in failed))
+        raise ExperimentError("\n".join(lines))
+    return [f.result() for f in futures]
 
 
-def rollout(aldmp, primitive, output):
-    """`aldmp rollout PRIM -o CSV`; returns the columns as a dict of arrays."""
-    run([aldmp, "rollout", primitive, "-o", output, "--quiet"])
-    return read_table(output)
+def features(primitives):
+    """The names and the weight table (a row per primitive) of `aldmp features`."""
+    try:
+        return [p.name for p in primitives], aldmp.features(primitives)
+    except aldmp.Error as error:
+        raise ExperimentError(str(error))
+
+
+def rollout(primitive):
+    """aldmp.rollout as the columns of `aldmp rollout -o CSV` (t, phase, s, sdot, pos_j,
+    vel_j, acc_j for j = 1..dofs), a dict of arrays."""
+    trajectory = aldmp.rollout(primitive)
+    table = {"t": trajectory.t, "phase": trajectory.phase, "s": trajectory.s,
+             "sdot": trajectory.sdot}
+    for prefix, block in (("pos", trajectory.position), ("vel", trajectory.velocity),
+                          ("acc", trajectory.acceleration)):
+        for j in range(block.shape[1]):
+            table[f"{prefix}_{j + 1}"] = block[:, j]
+    return table
 
 
 def read_table(path):
@@ -151,11 +144,12 @@ class Stopwatch:
 
 
 def argument_parser(doc, experiment):
-    """The options every experiment takes: --aldmp and --out-dir (results in OUT/experiment/)."""
+    """The options every experiment takes: --out-dir (results in OUT/experiment/) and --basis."""
     parser = argparse.ArgumentParser(description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--aldmp", help="the aldmp binary (default: $ALDMP, build/release/tools/"
-                        "aldmp, build/tools/aldmp, build-exp/tools/aldmp, PATH)")
+    # Accepted and unused: these experiments run the aldmp package, no binary (older command
+    # lines pass one).
+    parser.add_argument("--aldmp", help=argparse.SUPPRESS)
     parser.add_argument("--out-dir", default=DEFAULT_OUT,
                         help=f"output folder; results go to OUT/{experiment}/ "
                              "(default %(default)s)")

@@ -2,9 +2,10 @@
 """Paper Fig. 1: one 2-DOF joint path at two speeds; AL-DMP weights agree, DMP weights do not.
 
 Fits data/fig1_slow.csv and data/fig1_fast.csv (the same path; the fast one's speed is the slow
-one's times 2(t+1)exp((t+1)^2-2), T = 0.5345 s; see data/generate.py) with `aldmp fit` as AL-DMP
-and as standard DMP, for both forcing-term scalings, reads the weights with `aldmp features`,
-executes the AL-DMPs with `aldmp rollout`, and writes into OUT/fig1/:
+one's times 2(t+1)exp((t+1)^2-2), T = 0.5345 s; see data/generate.py) with the aldmp package
+(aldmp.fit, as `aldmp fit` does) as AL-DMP and as standard DMP, for both forcing-term
+scalings, compares their weights (aldmp.features), executes the AL-DMPs (aldmp.rollout), and
+writes into OUT/fig1/:
   results.json   the numbers (relative weight differences, path agreement, speeds)
   fig1.png       the paper's three panels
 """
@@ -41,16 +42,7 @@ def on_path(table, length):
     return {name: column[keep] for name, column in table.items()}
 
 
-def primitive_length(path):
-    """L from a primitive file (the 'length:' line of docs/primitive-format.md)."""
-    with open(path) as f:
-        for line in f:
-            if line.startswith("length:"):
-                return float(line.split(":", 1)[1])
-    raise ax.ExperimentError(f"{path}: no 'length:' line (not an AL-DMP?)")
-
-
-def run_experiment(aldmp, out_dir, basis=20, figure_scaling="goal-offset", plot=True,
+def run_experiment(out_dir, basis=20, figure_scaling="goal-offset", plot=True,
                    slow_csv=None, fast_csv=None):
     slow_csv = slow_csv or os.path.join(ax.DATA, "fig1_slow.csv")
     fast_csv = fast_csv or os.path.join(ax.DATA, "fig1_fast.csv")
@@ -59,10 +51,9 @@ def run_experiment(aldmp, out_dir, basis=20, figure_scaling="goal-offset", plot=
     primitives = {}
     for kind in KINDS:
         for scaling in SCALINGS:
-            folder = os.path.join(out_dir, f"{kind}-{scaling}")
-            slow, fast = ax.fit_batch(aldmp, [slow_csv, fast_csv], folder, kind, basis, scaling)
+            slow, fast = ax.fit_batch([slow_csv, fast_csv], kind, basis, scaling)
             primitives[kind, scaling] = (slow, fast)
-            _, weights = ax.features(aldmp, [slow, fast], os.path.join(folder, "features.csv"))
+            _, weights = ax.features([slow, fast])
             per_dof = weights.reshape(2, -1, basis)
             results["weights"][f"{kind} {scaling}"] = {
                 "relative_difference": ax.relative_difference(weights[0], weights[1]),
@@ -72,13 +63,11 @@ def run_experiment(aldmp, out_dir, basis=20, figure_scaling="goal-offset", plot=
             }
 
     # Execution of both AL-DMPs: the same path, at their own speeds.
-    slow_yaml, fast_yaml = primitives["al-dmp", figure_scaling]
-    length_slow, length_fast = primitive_length(slow_yaml), primitive_length(fast_yaml)
+    slow_primitive, fast_primitive = primitives["al-dmp", figure_scaling]
+    length_slow, length_fast = slow_primitive.length, fast_primitive.length
     runs = {
-        "slow": on_path(ax.rollout(aldmp, slow_yaml, os.path.join(out_dir, "rollout_slow.csv")),
-                        length_slow),
-        "fast": on_path(ax.rollout(aldmp, fast_yaml, os.path.join(out_dir, "rollout_fast.csv")),
-                        length_fast),
+        "slow": on_path(ax.rollout(slow_primitive), length_slow),
+        "fast": on_path(ax.rollout(fast_primitive), length_fast),
     }
     demos = {"slow": ax.read_table(slow_csv), "fast": ax.read_table(fast_csv)}
     demo_path = np.column_stack([demos["slow"]["j1"], demos["slow"]["j2"]])
@@ -201,7 +190,7 @@ def main():
     if args.basis < 2:
         parser.error(f"--basis must be at least 2, got {args.basis}")
     out_dir = os.path.join(args.out_dir, "fig1")
-    results = run_experiment(ax.find_aldmp(args.aldmp), out_dir, args.basis,
+    results = run_experiment(out_dir, args.basis,
                              args.figure_scaling, not args.no_plot)
     print(summary(results))
     print(f"  written: {out_dir}/results.json" + ("" if args.no_plot else ", fig1.png"))

@@ -3,8 +3,9 @@
 
 Generates the data set of experiments/reaching.py (5 classes x 161 reaches of a planar 2-link
 arm, and the same reaches with the speed multiplied by 2(t+1)exp((t+1)^2-2)), fits every
-movement with `aldmp fit` (one batch per representation) as standard DMP and AL-DMP with N
-basis functions, reads the 2 N weights per movement with `aldmp features`, and classifies them
+movement with the aldmp package (aldmp.fit on the CSV files, as `aldmp fit` does) as standard
+DMP and AL-DMP with N basis functions, takes the 2 N weights per movement (aldmp.features), and
+classifies them
 with scikit-learn SVMs: StandardScaler fitted on the training set, then SVC (libsvm, one-vs-one
 for several classes), linear kernel or Gaussian kernel (gamma = 1 / (2 N) on the standardized
 features), C = 1 -- the defaults of Matlab's Classification Learner that the paper used.
@@ -57,14 +58,14 @@ def split(labels, train_fraction, seed):
                             random_state=seed)
 
 
-def fit_features(aldmp, paths, folder, kind, scaling, basis, jobs):
+def fit_features(paths, kind, scaling, basis, jobs):
     """Weights of the unmodified and the modified movements, (n, 2N) each, via aldmp."""
     inputs = paths[False] + paths[True]
-    primitives = ax.fit_batch(aldmp, inputs, folder, kind, basis, scaling, jobs)
-    names, weights = ax.features(aldmp, primitives, os.path.join(folder, "features.csv"))
+    primitives = ax.fit_batch(inputs, kind, basis, scaling, jobs)
+    names, weights = ax.features(primitives)
     expected = [os.path.splitext(os.path.basename(path))[0] for path in inputs]
     if names != expected:
-        raise ax.ExperimentError(f"{folder}/features.csv: rows are not in the order of the inputs")
+        raise ax.ExperimentError(f"{kind} {scaling}: rows are not in the order of the inputs")
     count = len(paths[False])
     return weights[:count], weights[count:]
 
@@ -134,7 +135,7 @@ def sweep(features, labels, seed, repeats, coin):
     return table
 
 
-def run_experiment(aldmp, out_dir, per_class=161, seed=5, rate=1000.0, basis=20,
+def run_experiment(out_dir, per_class=161, seed=5, rate=1000.0, basis=20,
                    train_fraction=0.2, scalings=SCALINGS, repeats=10, jobs=None, plot=True,
                    base=reaching.BASE, figure_scaling=None):
     require_sklearn()
@@ -159,9 +160,8 @@ def run_experiment(aldmp, out_dir, per_class=161, seed=5, rate=1000.0, basis=20,
     for scaling in scalings:
         for kind in KINDS:
             key = f"{kind} {scaling}"
-            folder = os.path.join(out_dir, "fits", f"{kind}-{scaling}")
             try:
-                features[key] = fit_features(aldmp, paths, folder, kind, scaling, basis, jobs)
+                features[key] = fit_features(paths, kind, scaling, basis, jobs)
             except ax.ExperimentError as error:
                 # goal-offset refuses a joint with g ~ y0; the other settings still run.
                 results["settings_refused"][key] = str(error).splitlines()[-1]
@@ -378,7 +378,7 @@ def main():
     scalings = SCALINGS if args.scaling == "both" else (args.scaling,)
     out_dir = os.path.join(args.out_dir, "recognition")
     try:
-        results = run_experiment(ax.find_aldmp(args.aldmp), out_dir, args.per_class, args.seed,
+        results = run_experiment(out_dir, args.per_class, args.seed,
                                  args.rate, args.basis, args.train_fraction, scalings,
                                  args.repeats, args.jobs, not args.no_plot, args.base)
     except ValueError as error:

@@ -44,4 +44,6 @@ if ! cmp -s "$here/requirements.txt" "$venv/.requirements.installed" 2>/dev/null
   "$venv/bin/python" -m pip install -q --disable-pip-version-check -r "$here/requirements.txt"
   cp "$here/requirements.txt" "$venv/.requirements.installed"
 fi
+# The Python package aldmp (pyproject.toml, docs/python.md); rebuilds incrementally in build/python/.
+"$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation "$here"
 echo "setup: done (LCM prefix: $("$venv/bin/python" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))'))"

@@ -10,7 +10,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXPERIMENTS = os.path.join(os.path.dirname(os.path.dirname(HERE)), "experiments")
-REQUIRED = ("numpy", "sklearn", "matplotlib")
+REQUIRED = ("numpy", "sklearn", "matplotlib", "aldmp")
 
 
 def setup(description):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Paper Fig. 1 through the real aldmp binary (experiments/fig1.py at full size, N = 20).
+"""Paper Fig. 1 through the aldmp package (experiments/fig1.py at full size, N = 20).
 
 Claims: the bundled pair is the same path with the speed multiplied by 2(t+1)exp((t+1)^2-2);
 AL-DMP weights of the two speeds agree within 1 % (both forcing-term scalings), standard DMP
@@ -29,7 +29,7 @@ warped = max(np.abs(np.interp(phi, slow["t"], slow[j]) - fast[j]).max() for j in
 checks.at_most(warped, 1e-4, "max |slow(phi(t)) - fast(t)| (linear interpolation at 1 kHz)",
                " rad")
 
-results = fig1.run_experiment(args.aldmp, args.work_dir, basis=20, plot=True)
+results = fig1.run_experiment(args.work_dir, basis=20, plot=True)
 for scaling in fig1.SCALINGS:
     checks.at_most(100 * results["weights"][f"al-dmp {scaling}"]["relative_difference"], 1.0,
                    f"AL-DMP ({scaling}) ||w_slow - w_fast|| / ||w_slow||", " %")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Paper Section V-B.1 through the real aldmp binary, reduced: 5 classes x 40 reaches at 500 Hz
+"""Paper Section V-B.1 through the aldmp package, reduced: 5 classes x 40 reaches at 500 Hz
 (the full experiment: 5 x 161 at 1 kHz, docs/reproduction.md), N = 20, linear SVM trained on a
 stratified 20 % of the unmodified movements, fixed seed.
 
@@ -17,7 +17,7 @@ args = expectations.setup(__doc__)
 import recognition  # noqa: E402
 
 checks = expectations.Checks()
-results = recognition.run_experiment(args.aldmp, args.work_dir, per_class=40, seed=5, rate=500.0,
+results = recognition.run_experiment(args.work_dir, per_class=40, seed=5, rate=500.0,
                                      basis=20, train_fraction=0.2, repeats=0, plot=False)
 checks.check(not results["settings_refused"],
              f"no representation refused by aldmp fit: {results['settings_refused']}")
