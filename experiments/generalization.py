@@ -7,23 +7,25 @@ Each demonstration has its own timing with a discontinuous change of speed at th
 (Fig. 4): the way out accelerates to 1/T1, the way back starts at 1/T2 and decelerates, with
 T1 and T2 drawn per demonstration.
 
-Pipeline, all through the `aldmp` tool: `aldmp fit` (batch, AL-DMP and DMP), `aldmp library`,
-`aldmp generalize` at held-out via points (for the AL-DMP with the speed profile of one
-demonstration, the paper's choice, and generalized), `aldmp rollout` at 1 kHz. Reported: the
-mean distance of each generated path to the held-out ground-truth path, and its closest
-approach to the via point.
+Pipeline, all through the aldmp package (the library of the `aldmp` tool, with the same
+results): the demonstrations as CSV, fitted (aldmp.fit, as `aldmp fit` does; AL-DMP and DMP),
+a library of them at their via points (the queries as `aldmp library` reads them from a CSV,
+10 significant digits), aldmp.Generalizer at held-out via points (for the AL-DMP with the
+speed profile of one demonstration, the paper's choice, and generalized, as `aldmp generalize`),
+aldmp.rollout at 1 kHz. Reported: the mean distance of each generated path to the held-out
+ground-truth path, and its closest approach to the via point.
 
-    experiments/generalization.py --aldmp build/release/tools/aldmp --out out/experiments/generalization
+    experiments/generalization.py --out out/experiments/generalization
 """
 import argparse
-import csv
 import json
 import os
-import subprocess
 import sys
 import time
 
 import numpy as np
+
+import aldmp
 
 START = np.array([0.45, 0.10, 0.55])
 VIA_Z = 0.75
@@ -66,22 +68,6 @@ def write_csv(name, t, y):
             f.write(",".join(f"{v:.10g}" for v in [t[k], *y[k]]) + "\n")
 
 
-def run(cmd):
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    if result.returncode != 0:
-        sys.exit(f"failed: {' '.join(cmd)}\n{result.stderr}")
-    return result.stdout
-
-
-def read_rollout(name):
-    with open(name) as f:
-        rows = list(csv.reader(f))
-    header = rows[0]
-    data = np.array(rows[1:], dtype=float)
-    columns = [header.index(f"pos_{j}") for j in (1, 2, 3)]
-    return data[:, columns]
-
-
 def distance_to_polyline(points, line):
     """For each point, the distance to the nearest vertex of `line` (dense: 2001 vertices on the
     truth, ~1 kHz samples on a rollout, so vertices stand for the polyline to < 0.1 mm)."""
@@ -89,7 +75,7 @@ def distance_to_polyline(points, line):
     return d.min(axis=1)
 
 
-def experiment(aldmp, out, grid, held_out, seed=7, jobs=2):
+def experiment(out, grid, held_out, seed=7):
     os.makedirs(out, exist_ok=True)
     rng = np.random.default_rng(seed)
     demos = []
@@ -100,33 +86,26 @@ def experiment(aldmp, out, grid, held_out, seed=7, jobs=2):
             name = os.path.join(out, f"demo_{len(demos):02d}.csv")
             write_csv(name, t, y)
             demos.append((name, via))
-    results = {}
+    libraries = {}
     for kind in ("al-dmp", "dmp"):
-        folder = os.path.join(out, kind)
-        os.makedirs(folder, exist_ok=True)
-        run([aldmp, "fit", *[d[0] for d in demos], "--kind", kind, "--basis", "30",
-             "--out-dir", folder, "--jobs", str(jobs)])
-        queries = os.path.join(folder, "queries.csv")
-        with open(queries, "w") as f:
-            f.write("primitive,via_x,via_y\n")
-            for name, via in demos:
-                stem = os.path.splitext(os.path.basename(name))[0]
-                f.write(f"{stem}.yaml,{via[0]:.10g},{via[1]:.10g}\n")
-        run([aldmp, "library", queries, "-o", os.path.join(folder, "library.yaml")])
-    variants = {"AL-DMP (speed of demo 0)": ("al-dmp", ["--speed-from", "0"]),
-                "AL-DMP (speed generalized)": ("al-dmp", []),
-                "DMP": ("dmp", [])}
-    for label, (kind, extra) in variants.items():
-        folder = os.path.join(out, kind)
+        entries = []
+        for name, via in demos:
+            demo = aldmp.read_csv(name)
+            primitive = aldmp.fit(demo.time, demo.positions, kind=kind, basis=30,
+                                  name=os.path.splitext(os.path.basename(name))[0])
+            query = [float(f"{via[0]:.10g}"), float(f"{via[1]:.10g}")]  # as a library CSV holds it
+            entries.append(aldmp.LibraryEntry(primitive, query, name))
+        libraries[kind] = entries
+    variants = {"AL-DMP (speed of demo 0)": ("al-dmp", {"speed_from": 0}),
+                "AL-DMP (speed generalized)": ("al-dmp", {}),
+                "DMP": ("dmp", {})}
+    results = {}
+    for label, (kind, options) in variants.items():
+        generalizer = aldmp.Generalizer(libraries[kind], **options)
         rows = []
-        for i, (qx, qy) in enumerate(held_out):
+        for qx, qy in held_out:
             via = np.array([qx, qy, VIA_Z])
-            primitive = os.path.join(folder, f"query_{i}{'_' + extra[-1] if extra else ''}.yaml")
-            run([aldmp, "generalize", "--library", os.path.join(folder, "library.yaml"),
-                 "--query", f"{qx},{qy}", "-o", primitive, *extra])
-            rollout = primitive.replace(".yaml", "_rollout.csv")
-            run([aldmp, "rollout", primitive, "-o", rollout])
-            executed = read_rollout(rollout)
+            executed = aldmp.rollout(generalizer.generalize([qx, qy])).position
             truth = ground_truth(via)
             # Symmetric: a path that falls short of part of the truth is as wrong as one that
             # strays from it.
@@ -183,7 +162,9 @@ def plot(demos, results, held_out, out):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--aldmp", required=True, help="path of the aldmp binary")
+    # Accepted and unused: the experiment runs the aldmp package, no binary (older command
+    # lines pass one).
+    parser.add_argument("--aldmp", help=argparse.SUPPRESS)
     parser.add_argument("--out", default="out/experiments/generalization")
     parser.add_argument("--grid", type=int, default=4, help="via points per axis in the library")
     parser.add_argument("--seed", type=int, default=7)
@@ -198,7 +179,10 @@ def main():
     cy = 0.5 * (ys[:-1] + ys[1:])
     held_out = [(x, y) for x in cx for y in cy]
     begin = time.time()
-    demos, results = experiment(args.aldmp, args.out, (xs, ys), held_out, args.seed)
+    try:
+        demos, results = experiment(args.out, (xs, ys), held_out, args.seed)
+    except aldmp.Error as error:
+        sys.exit(f"generalization.py: {error}")
     table = summarize(results)
     table["_meta"] = {"demonstrations": len(demos), "held_out": len(held_out), "seconds": time.time() - begin}
     with open(os.path.join(args.out, "results.json"), "w") as f:
