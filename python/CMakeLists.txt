@@ -18,6 +18,9 @@ nanobind_add_module(aldmp_python NB_STATIC
 set_target_properties(aldmp_python PROPERTIES OUTPUT_NAME _core)
 target_link_libraries(aldmp_python PRIVATE aldmp::aldmp)
 target_compile_definitions(aldmp_python PRIVATE ALDMP_VERSION="${PROJECT_VERSION}")
+# Our warning set on our sources; nanobind's headers are not ours to keep warning-free.
+set_target_properties(nanobind-static PROPERTIES SYSTEM ON)
+aldmp_target_warnings(aldmp_python)
 install(TARGETS aldmp_python LIBRARY DESTINATION aldmp COMPONENT python)
 
 nanobind_add_stub(aldmp_python_stub
