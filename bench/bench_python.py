@@ -5,7 +5,8 @@ Runs the C++ benchmarks of bench/bench_core.cpp (fit of a 7-DOF, 10 s, 1 kHz dem
 N = 50; one ERK tick of that primitive) and the same work through `import aldmp`, one after the
 other on the same machine, and prints a Markdown table with the overheads:
   fit:  aldmp.fit(t, Y, basis=50) (arrays in, Primitive out) against aldmp::fit, minimum and
-        median over all repetitions (Google Benchmark's per repetition);
+        median over all repetitions (Google Benchmark's: the mean of a repetition; Python: one
+        call each), and the wrapper's own cost measured alone (see wrapper_cost);
   step: stepper.step(out) into a preallocated setpoint, --steps ticks per round, restarted at
         10.5 s as in the C++ benchmark: the loop's mean per tick, and p50/p99/max of every call
         timed with time.perf_counter_ns (C++: clock_gettime), medians over the rounds.
@@ -57,6 +58,23 @@ def python_fits(t, Y, count):
     return durations
 
 
+def wrapper_cost(t, Y, count):
+    """What aldmp.fit adds to aldmp::fit, alone: the keywords, the conversion of t and Y into
+    the library's storage, the call and an exception back. A NaN in the last sample makes the
+    library refuse the demonstration after its validation scan (part of aldmp::fit too)."""
+    bad = Y.copy()
+    bad[-1, -1] = np.nan
+    durations = []
+    for _ in range(count):
+        begin = time.perf_counter()
+        try:
+            aldmp.fit(t, bad, basis=50)
+        except aldmp.Error:
+            pass
+        durations.append(time.perf_counter() - begin)
+    return durations
+
+
 def python_steps(primitive, steps):
     """The loop's mean per tick (no timer inside), then every call timed: p50, p99, max."""
     stepper = aldmp.Stepper(primitive)
@@ -103,10 +121,11 @@ def main():
     primitive = aldmp.fit(t, Y, basis=50)  # also the warm-up
     # Rounds alternate C++ and Python so that both see the same load; fit: minimum and median
     # over every repetition of every round.
-    cpp_fit, py_fit, cpp_tick, py_tick = [], [], [], []
+    cpp_fit, py_fit, cpp_tick, py_tick, wrapper = [], [], [], [], []
     for _ in range(args.rounds):
         cpp_fit += [seconds(row) for row in cpp_runs(args.bench, "BM_Fit7Dof10sN50/0", 5)]
-        py_fit += python_fits(t, Y, 5 * max(1, round(0.2 / 0.0076 / 5)))
+        py_fit += python_fits(t, Y, 25)
+        wrapper += wrapper_cost(t, Y, 200)
         row = cpp_runs(args.bench, "BM_Tick7DofN50_Erk", 1)[0]
         cpp_tick.append((seconds(row), row["p50_us"] * 1e-6, row["p99_us"] * 1e-6,
                          row["max_us"] * 1e-6))
@@ -125,6 +144,10 @@ def main():
         print(f"| fit AL-DMP, 7 DOF, 10 s at 1 kHz, N = 50: {label} of {len(cpp_fit)} (C++), "
               f"{len(py_fit)} (Python) | {cpp * 1e3:.2f} ms | {py * 1e3:.2f} ms | "
               f"{100 * overhead:+.1f} % | <= 10 %: {'met' if overhead <= 0.10 else 'NOT met'} |")
+    cost = np.median(wrapper)
+    print(f"| aldmp.fit's own cost (keywords, 10 001 x 7 doubles in, call, exception out), median "
+          f"of {len(wrapper)} | | {cost * 1e6:.0f} us | {100 * cost / np.median(cpp_fit):.2f} % "
+          f"of the C++ median fit | <= 10 %: {'met' if cost <= 0.1 * np.median(cpp_fit) else 'NOT met'} |")
     names = ("mean per tick (loop)", "p50", "p99", "max")
     for k, name in enumerate(names):
         overhead = py_tick[k] - cpp_tick[k]
