@@ -96,7 +96,8 @@ def _document(function, positional, option_types, exclude=()):
             doc = (vars(options_type)[name].__doc__ or "").strip()
             lines.append(f"    {name} = {default!r}: {doc}" if doc else f"    {name} = {default!r}")
     function.__signature__ = _inspect.Signature(parameters)
-    function.__doc__ = (function.__doc__ or "") + "\n\nKeywords:\n" + "\n".join(lines) + "\n"
+    function.__doc__ = (_inspect.cleandoc(function.__doc__ or "") + "\n\nKeywords:\n"
+                        + "\n".join(lines) + "\n")
     return function
 
 
