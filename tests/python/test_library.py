@@ -74,3 +74,16 @@ def test_library_files(library, tmp_path):
         aldmp.Generalizer(library).generalize([0.4, 0.3])
     with pytest.raises(aldmp.Error, match="nowhere.yaml"):
         aldmp.load_library(str(tmp_path / "nowhere.yaml"))
+
+
+def test_generalizer_entries_and_errors(library):
+    generalizer = aldmp.Generalizer(library)
+    assert [e.primitive for e in generalizer.entries] == [p for p, _ in library]
+    t, Y = reach([0.5, 0.3])
+    other = aldmp.fit(t, Y, basis=10)
+    with pytest.raises(aldmp.Error):
+        aldmp.Generalizer(library + [(other, np.array([0.6, 0.3]))])
+    with pytest.raises(aldmp.Error):
+        aldmp.Generalizer(library[:1])
+    with pytest.raises(aldmp.Error, match="query"):  # a non-finite query
+        aldmp.Generalizer([(library[0][0], [np.nan, 1.0])] + library[1:])

@@ -109,3 +109,24 @@ def test_step_into_a_foreign_setpoint(primitive):
         stepper.step(aldmp.Stepper(other).make_setpoint())
     fresh = stepper.step()  # a new setpoint each call
     assert fresh.position.shape == (2,) and fresh.tick == 1
+
+
+def test_setpoint_fields_and_bounds(primitive):
+    stepper = aldmp.Stepper(primitive, velocity_bound=[2.0, 3.0], acceleration_bound=[20.0, 30.0])
+    np.testing.assert_array_equal(stepper.velocity_bound, [2.0, 3.0])
+    np.testing.assert_array_equal(stepper.acceleration_bound, [20.0, 30.0])
+    np.testing.assert_array_equal(stepper.options.velocity_bound, [2.0, 3.0])
+    assert aldmp.Stepper(primitive).options.velocity_bound is None
+    assert stepper.primitive == primitive
+    stepper.start()
+    out = stepper.make_setpoint()
+    for _ in range(1000):
+        stepper.step(out)
+    assert 0.0 < out.phase < 1.0 and 0.0 < out.arc_length < primitive.length
+    assert out.arc_speed > 0 and out.speed_scale == pytest.approx(1.0)
+    assert out.speed_scale_rate == pytest.approx(0.0, abs=1e-9)
+    assert out.time == pytest.approx(1.0, abs=1e-9)
+    with pytest.raises(aldmp.Error, match="velocity_bound: expected a 1-D array"):
+        aldmp.Stepper(primitive, velocity_bound=[[1.0, 1.0]])
+    with pytest.raises(aldmp.Error):
+        aldmp.Stepper(primitive, velocity_bound=[1.0, 1.0, 1.0])  # 0 or dofs values
