@@ -2,6 +2,11 @@
 add_executable(aldmp_bench_core bench_core.cpp)
 target_link_libraries(aldmp_bench_core PRIVATE aldmp::aldmp benchmark::benchmark)
 aldmp_target_warnings(aldmp_bench_core)
+# Timing accuracy on synthetic demonstrations (issue 11): a report, not a speed benchmark.
+add_executable(aldmp_timing_accuracy timing_accuracy.cpp)
+target_link_libraries(aldmp_timing_accuracy PRIVATE aldmp::aldmp)
+target_include_directories(aldmp_timing_accuracy PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+aldmp_target_warnings(aldmp_timing_accuracy)
 foreach(area cli daemon)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})

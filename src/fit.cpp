@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 #include "aldmp/error.hpp"
 #include "least_squares.hpp"
@@ -90,6 +91,12 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
   positive(options.gains.beta_z, "beta_z");
   positive(options.gains.alpha_x, "alpha_x");
   if (options.min_arc_step) positive(*options.min_arc_step, "min_arc_step");
+  if (!(options.start_ramp_time >= 0.0) || !std::isfinite(options.start_ramp_time)) {
+    std::ostringstream message;
+    message << where(demo) << ": start_ramp_time must be >= 0 and finite, got "
+            << options.start_ramp_time;
+    throw Error(message.str());
+  }
   if (!(options.smoothing >= 0.0) || !std::isfinite(options.smoothing)) {
     throw Error(where(demo) + ": smoothing must be >= 0, got " + std::to_string(options.smoothing));
   }
@@ -160,9 +167,19 @@ Eigen::VectorXd trapezoid_weights(const Eigen::VectorXd& abscissae) {
 // Eq. (26) alone fits speed residuals, which weigh the slow ends of a rest-to-rest motion
 // (little arc length, much time) too little: the executed motion then runs several % fast.
 // sdot_executed includes the terminal envelope and the floor, exactly as the stepper runs it.
+// The motion's own clock at time t after a start from rest: the Stepper ramps the speed scale
+// k from 0 to 1 over `ramp` (cubic, 3 u^2 - 2 u^3), so the clock is int_0^t k = ramp (u^3 -
+// u^4 / 2), u = t / ramp, and t - ramp / 2 after the ramp.
+double ramp_clock(double t, double ramp) {
+  if (!(ramp > 0.0) || t >= ramp) return t - 0.5 * std::max(ramp, 0.0);
+  const double u = t / ramp;
+  return ramp * u * u * u * (1.0 - 0.5 * u);
+}
+
 Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples& arc,
                                      const Eigen::VectorXd& time, double alpha_x,
-                                     double speed_reference, Eigen::VectorXd weights) {
+                                     double speed_reference, double start_ramp_time,
+                                     Eigen::VectorXd weights) {
   const int n = basis.size();
   const int k_count = static_cast<int>(time.size());
   const double floor = kSpeedFloorFraction * speed_reference;
@@ -205,7 +222,8 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   Eigen::VectorXd sample_phase(r_count);
   Eigen::VectorXd sample_envelope(r_count);
   for (int r = 0; r < r_count; ++r) {
-    sample_time[r] = time[picked[r]] - time[0];
+    // The model's time is the motion's clock (the start ramp makes it lag real time).
+    sample_time[r] = ramp_clock(time[picked[r]] - time[0], start_ramp_time);
     sample_phase[r] = arc.phase[picked[r]];
     sample_envelope[r] = envelope_at(arc.arc_length[picked[r]]);
   }
@@ -283,6 +301,83 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   return weights;
 }
 
+// Time-phase timing (docs/design.md, "Timing"). With u = (t - t_0) / T, x_t = exp(-alpha_x u)
+// and sdot = v_ref sum_i v_i phi_i(x_t), v_ref = L / T, the arc length is linear in v:
+//   s(t) / L = sum_i v_i C_i(u),  C_i(u) = int_0^u phi_i(x_t(u')) du'
+// (C by the trapezoidal rule over the demonstration's own samples, O(samples x span)). Least
+// squares on s / L at ~10 N of the samples, weighted by their trapezoid weights in u (the
+// integral of the squared timing error), plus three heavily weighted rows: s(T) = L, and the
+// demonstration's speeds at t_0 and T (sdot = 0 for a rest-to-rest motion, so no start ramp is
+// needed). The fitted Eq. (27) over the same phase comes from a banded fit at every sample.
+struct TimePhaseFit {
+  Eigen::VectorXd speed;
+  Eigen::VectorXd accel;
+};
+TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
+                            const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
+                            double alpha_x, double speed_reference, double accel_reference) {
+  constexpr double kEndRowWeight = 1e4;    // against row weights summing to 1
+  constexpr double kSpeedRowWeight = 1e2;  // speeds in v_ref
+  const int n = basis.size();
+  const int k_count = static_cast<int>(time.size());
+  const double duration = time[k_count - 1] - time[0];
+  const int stride = std::max(1, (k_count - 1) / std::max(200, 10 * n));
+  const int rows = (k_count - 1 + stride - 1) / stride + 1;
+  Eigen::MatrixXd design(rows + 3, n);
+  Eigen::VectorXd target(rows + 3);
+  Eigen::VectorXd row_phase(rows);
+  Eigen::VectorXd cumulative = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd previous = Eigen::VectorXd::Zero(n);
+  BasisSpan previous_span{};
+  double previous_u = 0.0;
+  const Eigen::VectorXd time_weights = trapezoid_weights(time);
+  detail::BandedLeastSquares accel(n, 1);
+  int r = 0;
+  for (int k = 0; k < k_count; ++k) {
+    const double u = (time[k] - time[0]) / duration;
+    const BasisSpan span = basis.evaluate(std::exp(-alpha_x * u), phi.data());
+    if (k > 0) {
+      const double half = 0.5 * (u - previous_u);
+      for (int i = previous_span.first; i <= previous_span.last; ++i) cumulative[i] += half * previous[i];
+      for (int i = span.first; i <= span.last; ++i) cumulative[i] += half * phi[i];
+    }
+    const double accel_target = speed_rate(k, 0) / accel_reference;
+    accel.add_row(span, phi.data(), &accel_target, time_weights[k]);
+    if (k % stride == 0 || k == k_count - 1) {
+      design.row(r) = cumulative.transpose();
+      target[r] = arc.arc_length[k] / arc.length;
+      row_phase[r] = u;
+      ++r;
+    }
+    previous.swap(phi);
+    previous_span = span;
+    previous_u = u;
+  }
+  const Eigen::VectorXd row_weights = trapezoid_weights(row_phase.head(r));
+  for (int m = 0; m < r; ++m) {
+    const double root = std::sqrt(row_weights[m]);
+    design.row(m) *= root;
+    target[m] *= root;
+  }
+  const double end_root = std::sqrt(kEndRowWeight);
+  design.row(r) = end_root * cumulative.transpose();
+  target[r] = end_root;
+  const double speed_root = std::sqrt(kSpeedRowWeight);
+  for (int end = 0; end < 2; ++end) {
+    phi.setZero();
+    basis.evaluate(end == 0 ? 1.0 : std::exp(-alpha_x), phi.data());
+    design.row(r + 1 + end) = speed_root * phi.transpose();
+    target[r + 1 + end] = speed_root * arc.speed[end == 0 ? 0 : k_count - 1] / speed_reference;
+  }
+  const int used = r + 3;
+  TimePhaseFit result;
+  result.speed = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(design.topRows(used))
+                     .solve(target.head(used));
+  result.accel = accel.solve().col(0);
+  return result;
+}
+
 Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   const ArcLengthSamples arc = detail::arc_length_of(demo, options);
   const int k_count = demo.samples();
@@ -295,6 +390,7 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   data.length = length;
   data.metric = metric_of(demo, options);
   data.start_tangent = arc.first.row(0).transpose();
+  data.timing = options.timing;
   data.speed_reference = length / duration;
   data.accel_reference = data.speed_reference / duration;
   const Eigen::VectorXd scale = forcing_scale(demo, options);
@@ -306,8 +402,9 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   const Basis basis(data.centers, data.widths);
   const Eigen::VectorXd arc_weights = trapezoid_weights(arc.arc_length);
   const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
+  const bool arc_phase = options.timing == Timing::kArcPhase;
   detail::BandedLeastSquares shape(n, dofs);
-  detail::BandedLeastSquares timing(n, 2);
+  detail::BandedLeastSquares timing(n, arc_phase ? 2 : 1);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd target(dofs);
   for (int k = 0; k < k_count; ++k) {
@@ -320,16 +417,26 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
       target[j] = f / scale[j];
     }
     shape.add_row(span, phi.data(), target.data(), arc_weights[k]);
-    // Eq. (26): ||ydot_k|| / v_ref - 1 = sum v^s phi(x_k);  Eq. (27) likewise for sddot.
-    const double timing_target[2] = {arc.speed[k] / data.speed_reference - 1.0,
-                                     speed_rate(k, 0) / data.accel_reference};
-    timing.add_row(span, phi.data(), timing_target, time_weights[k]);
+    if (arc_phase) {
+      // Eq. (26): ||ydot_k|| / v_ref - 1 = sum v^s phi(x_k);  Eq. (27) likewise for sddot.
+      const double timing_target[2] = {arc.speed[k] / data.speed_reference - 1.0,
+                                       speed_rate(k, 0) / data.accel_reference};
+      timing.add_row(span, phi.data(), timing_target, time_weights[k]);
+    }
   }
   data.weights = shape.solve().transpose();
-  const Eigen::MatrixXd timing_weights = timing.solve();
-  data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x, data.speed_reference,
-                                            timing_weights.col(0));
-  data.accel_weights = timing_weights.col(1);
+  if (arc_phase) {
+    const Eigen::MatrixXd timing_weights = timing.solve();
+    data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x,
+                                              data.speed_reference, options.start_ramp_time,
+                                              timing_weights.col(0));
+    data.accel_weights = timing_weights.col(1);
+  } else {
+    TimePhaseFit timed = fit_time_phase(basis, arc, demo.time, speed_rate, gains.alpha_x,
+                                        data.speed_reference, data.accel_reference);
+    data.speed_weights = std::move(timed.speed);
+    data.accel_weights = std::move(timed.accel);
+  }
   return Primitive(std::move(data));
 }
 

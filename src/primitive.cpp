@@ -12,6 +12,14 @@ std::string_view to_string(Kind kind) { return kind == Kind::kAlDmp ? "al-dmp" :
 std::string_view to_string(ForcingScaling scaling) {
   return scaling == ForcingScaling::kFixed ? "fixed" : "goal-offset";
 }
+std::string_view to_string(Timing timing) {
+  return timing == Timing::kTimePhase ? "time-phase" : "arc-phase";
+}
+std::optional<Timing> parse_timing(std::string_view text) {
+  if (text == "time-phase") return Timing::kTimePhase;
+  if (text == "arc-phase") return Timing::kArcPhase;
+  return std::nullopt;
+}
 std::optional<Kind> parse_kind(std::string_view text) {
   if (text == "al-dmp") return Kind::kAlDmp;
   if (text == "dmp") return Kind::kDmp;
@@ -30,7 +38,7 @@ bool PrimitiveData::operator==(const PrimitiveData& o) const {
   return name == o.name && kind == o.kind && gains == o.gains && scaling == o.scaling &&
          same(centers, o.centers) && same(widths, o.widths) && same(start, o.start) &&
          same(goal, o.goal) && duration == o.duration && same(weights, o.weights) &&
-         length == o.length && same(metric, o.metric) && same(start_tangent, o.start_tangent) &&
+         length == o.length && timing == o.timing && same(metric, o.metric) && same(start_tangent, o.start_tangent) &&
          speed_reference == o.speed_reference && same(speed_weights, o.speed_weights) &&
          accel_reference == o.accel_reference && same(accel_weights, o.accel_weights);
 }
@@ -146,6 +154,17 @@ PrimitiveData validated(PrimitiveData d) {
     require_size(d.speed_weights.size(), n, "speed_weights");
     require_finite(d.speed_weights, "speed_weights");
     require_positive(d.accel_reference, "accel_reference");
+    if (d.timing == Timing::kTimePhase) {
+      // The timing clock runs over T = L / v_ref (the duration when fitted); a clock that
+      // disagrees with the duration by orders of magnitude is not a primitive of that duration.
+      const double clock = d.length / d.speed_reference;
+      if (!(clock >= 1e-3 * d.duration && clock <= 1e3 * d.duration)) {
+        std::ostringstream message;
+        message << "primitive: timing time-phase runs over length / speed_reference = " << clock
+                << " s, not within a factor 1000 of the duration " << d.duration << " s";
+        throw Error(message.str());
+      }
+    }
     require_size(d.accel_weights.size(), n, "accel_weights");
     require_finite(d.accel_weights, "accel_weights");
   }
@@ -173,7 +192,22 @@ Eigen::VectorXd Primitive::forcing_weights_at(double x) const {
 double Primitive::speed_at(double x) const {
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
   const BasisSpan span = basis_.evaluate(x, phi.data());
-  return data_.speed_reference * (1.0 + Basis::dot(span, phi.data(), data_.speed_weights.data()));
+  const double sum = Basis::dot(span, phi.data(), data_.speed_weights.data());
+  return data_.speed_reference * (data_.timing == Timing::kTimePhase ? sum : 1.0 + sum);
+}
+
+double speed_clamp(double fitted, double knee, double* slope) noexcept {
+  if (fitted >= knee) {
+    if (slope != nullptr) *slope = 1.0;
+    return fitted;
+  }
+  if (fitted <= 0.0) {
+    if (slope != nullptr) *slope = 0.0;
+    return 0.0;
+  }
+  const double inverse = 1.0 / (knee * knee);
+  if (slope != nullptr) *slope = fitted * (4.0 * knee - 3.0 * fitted) * inverse;
+  return fitted * fitted * (2.0 * knee - fitted) * inverse;
 }
 
 double speed_floor_max(double a, double b, double* slope) noexcept {
@@ -218,6 +252,9 @@ ExecutedSpeed executed_speed(double fitted, double fitted_slope_x, double x, dou
 }
 
 double Primitive::executed_speed_at(double x) const {
+  if (data_.timing == Timing::kTimePhase) {
+    return speed_clamp(speed_at(x), kSpeedClampFraction * data_.speed_reference, nullptr);
+  }
   return executed_speed(speed_at(x), 0.0, x, data_.gains.alpha_x, data_.length,
                         terminal_envelope_width(basis_count()),
                         kSpeedFloorFraction * data_.length / data_.duration)

@@ -84,6 +84,7 @@ std::string to_yaml(const Primitive& primitive) {
   }
   if (d.kind == Kind::kAlDmp) {
     out << "length: " << number(d.length) << "\n";
+    out << "timing: " << to_string(d.timing) << "\n";
     out << "metric: " << flow_list(d.metric) << "\n";
     out << "start_tangent: " << flow_list(d.start_tangent) << "\n";
     out << "speed_reference: " << number(d.speed_reference) << "\n";
@@ -104,17 +105,25 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   }
   if (!root.IsMap()) throw Error(source + ": not a primitive file (expected a YAML mapping)");
   const std::string format = r.text(r.required(root, "format", ""), "format");
-  if (format != kPrimitiveFormat) {
+  const bool version1 = format == kPrimitiveFormatV1;
+  if (format != kPrimitiveFormat && !version1) {
     r.fail(root["format"], "format",
-           "'" + format + "' is not supported (expected '" + kPrimitiveFormat + "')");
+           "'" + format + "' is not supported (expected '" + kPrimitiveFormat + "' or '" +
+               kPrimitiveFormatV1 + "')");
   }
   static const std::set<std::string> known = {
       "format", "name", "kind", "dofs", "basis", "gains", "scaling", "start", "goal",
       "duration", "weights", "length", "metric", "start_tangent", "speed_reference",
-      "speed_weights", "accel_reference", "accel_weights", "fit"};
+      "speed_weights", "accel_reference", "accel_weights", "fit", "timing"};
   for (const auto& entry : root) {
     const std::string key = entry.first.Scalar();
-    if (known.count(key) == 0) r.fail(entry.first, key, "unknown key");
+    if (known.count(key) == 0 || (version1 && key == "timing")) {
+      r.fail(entry.first, key, version1 && key == "timing"
+                                   ? "not a key of " + std::string(kPrimitiveFormatV1) +
+                                         " (its timing is arc-phase; write format " +
+                                         kPrimitiveFormat + " to choose one)"
+                                   : "unknown key");
+    }
   }
   PrimitiveData d;
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
@@ -154,6 +163,16 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
         r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
   }
   if (d.kind == Kind::kAlDmp) {
+    // Version 1 files were fitted for the arc-phase speed profile (Eq. 25) and run with it.
+    d.timing = Timing::kArcPhase;
+    if (!version1) {
+      const std::string timing = r.text(r.required(root, "timing", ""), "timing");
+      const auto parsed_timing = parse_timing(timing);
+      if (!parsed_timing) {
+        r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
+      }
+      d.timing = *parsed_timing;
+    }
     d.length = r.real(r.required(root, "length", ""), "length");
     d.metric = r.reals(r.required(root, "metric", ""), "metric", dofs);
     d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", dofs);

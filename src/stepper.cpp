@@ -143,6 +143,12 @@ enum class Motion : std::uint8_t {
 // beyond its path, Eqs. (39)-(40). Not a command state: it follows the phase.
 enum class Dynamics : std::uint8_t { kPath, kSettle };
 
+// Time-phase timing: a fitted end speed above this fraction of v_ref is a demonstration that
+// ends moving (its path is completed at that speed beyond the demonstrated time).
+constexpr double kEndsMovingFraction = 0.02;
+// A seek re-synchronizes the timing clock at the earliest time the fitted arc length is within
+// this fraction of L of the target (0.1 ms early at the mean speed, the fit's own error).
+constexpr double kSeekArcTolerance = 1e-4;
 // Below this executed speed scale a measured velocity is noise (reset_state).
 constexpr double kResetSpeedFloor = 0.02;
 // A standard DMP's phase is flushed to 0 below this (no denormals; F(x) ~ x is 0 to 1e-12).
@@ -156,7 +162,12 @@ struct Stepper::Impl {
   int dofs;
   int basis_count;
   bool arc_length_model;
+  bool time_phase;  // an AL-DMP with time-phase timing (Timing::kTimePhase)
   bool offset_scaling;
+  // The integrated state: y (d), z (d), the arc-length phase x, and the timing clock u_t (time
+  // phase x_t = exp(-alpha_x u_t), du_t/dt = k v_ref / L = k / T; constant 0 unless
+  // time_phase).
+  int state_size;
   // Constants of the model.
   double length, duration, alpha_z, beta_z, alpha_x, end_phase;
   double speed_reference, accel_reference, speed_floor, envelope_width, settle_tau;
@@ -171,6 +182,13 @@ struct Stepper::Impl {
   double table_step = 0.0;
   double table_end = 0.0;
   std::vector<double> table_y, table_z, table_dz;
+  // Time-phase timing table over the clock u_t in [0, 1] (uniform): the fitted speed
+  // v_ref sum v^s phi(x_t) and its d/du_t, exact at the nodes, cubic Hermite between (so the
+  // tick evaluates no second basis), and s / L of the executed (clamped) speed, for seeks.
+  int timing_samples = 0;
+  double timing_step = 0.0;
+  double speed_knee = 0.0;  // of the clamp (kSpeedClampFraction v_ref)
+  std::vector<double> timing_fitted, timing_fitted_rate, timing_arc;
   Eigen::VectorXd peak_velocity, peak_acceleration, velocity_bound, acceleration_bound;
   double speed_shaping = 0.0;  // max_j peak_v_j / A_j: time per unit of speed-scale change
 
@@ -257,6 +275,55 @@ struct Stepper::Impl {
     return e.speed;
   }
 
+  // The fitted time-phase speed at clock u (held beyond [0, 1]) and its d/du.
+  void timing_at(double u, double& fitted, double& rate_u) const noexcept {
+    const double clamped = std::clamp(u, 0.0, 1.0);
+    const double position = clamped / timing_step;
+    const int i = std::min(static_cast<int>(position), timing_samples - 2);
+    const double w = position - i;
+    const double h = timing_step;
+    const double f0 = timing_fitted[i];
+    const double f1 = timing_fitted[i + 1];
+    const double d0 = timing_fitted_rate[i] * h;
+    const double d1 = timing_fitted_rate[i + 1] * h;
+    const double w2 = w * w;
+    const double w3 = w2 * w;
+    fitted = (2 * w3 - 3 * w2 + 1) * f0 + (w3 - 2 * w2 + w) * d0 + (3 * w2 - 2 * w3) * f1 +
+             (w3 - w2) * d1;
+    rate_u = (u < 0.0 || u > 1.0)
+                 ? 0.0
+                 : ((6 * w2 - 6 * w) * (f0 - f1) + (3 * w2 - 4 * w + 1) * d0 + (3 * w2 - 2 * w) * d1) / h;
+  }
+
+  // Time-phase timing: the demonstrated time is over. A demonstration that ends at rest has s
+  // within the fit's error of L then; one that ends moving goes on at its end speed (the
+  // speed is held beyond u_t = 1) until s = L, at most one more T.
+  bool timing_done(double clock) const noexcept {
+    if (!time_phase) return false;
+    if (clock >= 2.0) return true;
+    return clock >= 1.0 - 1e-12 && timing_fitted[timing_samples - 1] < kEndsMovingFraction * speed_reference;
+  }
+
+  // The earliest clock at which the executed time-phase motion reaches s = sigma L: the
+  // re-synchronization of a seek.
+  double timing_of_arc(double sigma) const noexcept {
+    if (!(sigma > 0.0)) return 0.0;
+    if (timing_arc[timing_samples - 1] < sigma) return 1.0;
+    int lo = 1;
+    int hi = timing_samples - 1;
+    while (lo < hi) {  // smallest i with timing_arc[i] >= sigma
+      const int mid = (lo + hi) / 2;
+      if (timing_arc[mid] >= sigma) {
+        hi = mid;
+      } else {
+        lo = mid + 1;
+      }
+    }
+    const double below = timing_arc[lo - 1];
+    const double w = (sigma - below) / (timing_arc[lo] - below);
+    return (lo - 1 + std::clamp(w, 0.0, 1.0)) * timing_step;
+  }
+
   double forcing_scale(int j, const double* g) const noexcept {
     return offset_scaling ? g[j] - run_start[j] : 1.0;
   }
@@ -271,7 +338,7 @@ struct Stepper::Impl {
     double* position_rate = ydot;
     double* z_rate = ydot + dofs;
     if (motion == Motion::kIdle) {
-      for (int i = 0; i < 2 * dofs + 1; ++i) ydot[i] = 0.0;
+      for (int i = 0; i < state_size; ++i) ydot[i] = 0.0;
       if (factor_out) *factor_out = 0.0;
       if (factor_rate_out) *factor_rate_out = 0.0;
       return;
@@ -285,11 +352,41 @@ struct Stepper::Impl {
     double factor_rate = 0.0;
     bool forcing = true;
     BasisSpan span{};
+    ydot[2 * dofs + 1] = 0.0;  // the timing clock (set below for time-phase timing)
     if (dynamics == Dynamics::kSettle) {
       factor = k / settle_tau_run;
       factor_rate = k_rate / settle_tau_run;
       forcing = false;
       ydot[2 * dofs] = 0.0;
+    } else if (time_phase) {
+      // sdot = k v_ref clamp(sum v^s phi(x_t)) over the timing phase; Eqs. (35)-(37) with it.
+      span = primitive.basis().evaluate(x, phi.data());
+      // T xdot_t = -k alpha_x x_t with T = L / v_ref (the duration when fitted; a v_ref
+      // scaled by hand scales the whole motion's speed, as it does for arc-phase timing).
+      const double clock_rate = k * speed_reference / length;
+      ydot[2 * dofs + 1] = clock_rate;
+      double fitted = 0.0;
+      double fitted_rate = 0.0;
+      timing_at(y[2 * dofs + 1], fitted, fitted_rate);
+      double clamp_slope = 0.0;
+      const double speed = speed_clamp(fitted, speed_knee, &clamp_slope);
+      double b = 1.0;
+      double b_rate = 0.0;
+      blend.evaluate(t, b, b_rate);
+      const double unit = (1.0 - b) * entry_unit + b * speed;
+      factor = k * unit / length;
+      ydot[2 * dofs] = -factor * alpha_x * x;  // Eq. (37)
+      if (with_rate) {
+        double speed_rate = 0.0;
+        if (options.acceleration == AccelerationSource::kChainRule) {
+          speed_rate = clamp_slope * fitted_rate * clock_rate;
+        } else {  // Eq. (27) over the timing phase (a second basis evaluation; not the default)
+          const double x_t = std::exp(-alpha_x * y[2 * dofs + 1]);
+          const BasisSpan timing_span = primitive.basis().evaluate(x_t, dphi.data());
+          speed_rate = k * accel_reference * Basis::dot(timing_span, dphi.data(), accel_weights);
+        }
+        factor_rate = (k_rate * unit + k * (b_rate * (speed - entry_unit) + b * speed_rate)) / length;
+      }
     } else if (arc_length_model) {
       span = primitive.basis().evaluate(x, phi.data(), with_rate ? dphi.data() : nullptr);
       double speed_slope = 0.0;
@@ -447,6 +544,11 @@ struct Stepper::Impl {
     double unit = 0.0;
     if (dynamics == Dynamics::kSettle) {
       unit = 1.0 / settle_tau_run;
+    } else if (time_phase) {
+      double fitted = 0.0;
+      double rate_u = 0.0;
+      timing_at(y[2 * dofs + 1], fitted, rate_u);
+      unit = speed_clamp(fitted, speed_knee, nullptr) / length;
     } else if (arc_length_model) {
       const double x = y[2 * dofs];
       const BasisSpan span = primitive.basis().evaluate(x, phi.data());
@@ -578,7 +680,34 @@ struct Stepper::Impl {
   }
 
   void build_reference_table();
+  void build_timing_table();
 };
+
+void Stepper::Impl::build_timing_table() {
+  timing_samples = std::max(1025, 20 * basis_count + 1);
+  timing_step = 1.0 / (timing_samples - 1);
+  timing_fitted.assign(timing_samples, 0.0);
+  timing_fitted_rate.assign(timing_samples, 0.0);
+  timing_arc.assign(timing_samples, 0.0);
+  for (int i = 0; i < timing_samples; ++i) {
+    const double x_t = std::exp(-alpha_x * i * timing_step);
+    const BasisSpan span = primitive.basis().evaluate(x_t, phi.data(), dphi.data());
+    timing_fitted[i] = speed_reference * Basis::dot(span, phi.data(), speed_weights);
+    timing_fitted_rate[i] =
+        speed_reference * Basis::dot(span, dphi.data(), speed_weights) * (-alpha_x * x_t);
+  }
+  // s / L = int sdot / v_ref du, Simpson's rule per cell with the Hermite midpoint.
+  for (int i = 1; i < timing_samples; ++i) {
+    const double h = timing_step;
+    const double f0 = timing_fitted[i - 1];
+    const double f1 = timing_fitted[i];
+    const double middle = 0.5 * (f0 + f1) + 0.125 * h * (timing_fitted_rate[i - 1] - timing_fitted_rate[i]);
+    const double cell = h / 6.0 *
+                        (speed_clamp(f0, speed_knee, nullptr) + 4.0 * speed_clamp(middle, speed_knee, nullptr) +
+                         speed_clamp(f1, speed_knee, nullptr));
+    timing_arc[i] = timing_arc[i - 1] + cell / speed_reference;
+  }
+}
 
 void Stepper::Impl::build_reference_table() {
   const PrimitiveData& d = primitive.data();
@@ -611,7 +740,7 @@ void Stepper::Impl::build_reference_table() {
   state[2 * dofs] = 1.0;
   const int substeps = 4;
   const double h = table_step / substeps;
-  const int n = 2 * dofs + 1;
+  const int n = 2 * dofs + 1;  // the table integrates in u = s / L: no timing clock
   for (int i = 0; i < table_samples; ++i) {
     rate(state, k1);
     for (int j = 0; j < dofs; ++j) {
@@ -636,6 +765,27 @@ void Stepper::Impl::build_reference_table() {
   // yddot = (dz/du) / tau^2.
   peak_velocity = Eigen::VectorXd::Zero(dofs);
   peak_acceleration = Eigen::VectorXd::Zero(dofs);
+  if (time_phase) {
+    build_timing_table();
+    // Along the executed timing: at clock u, s = timing_arc L; y', y'' from the path table.
+    for (int i = 0; i < timing_samples; ++i) {
+      double slope = 0.0;
+      const double sdot = speed_clamp(timing_fitted[i], speed_knee, &slope);
+      const double sddot = slope * timing_fitted_rate[i] * speed_reference / length;
+      const double position = std::clamp(timing_arc[i], 0.0, 1.0) / table_step;
+      const int cell = std::clamp(static_cast<int>(position), 0, table_samples - 2);
+      const double w = std::clamp(position - cell, 0.0, 1.0);
+      for (int j = 0; j < dofs; ++j) {
+        const std::size_t a = static_cast<std::size_t>(cell) * dofs + j;
+        const double z = (1 - w) * table_z[a] + w * table_z[a + dofs];
+        const double dz = (1 - w) * table_dz[a] + w * table_dz[a + dofs];
+        peak_velocity[j] = std::max(peak_velocity[j], std::abs(sdot / length * z));
+        peak_acceleration[j] = std::max(
+            peak_acceleration[j], std::abs(sdot * sdot / (length * length) * dz + sddot / length * z));
+      }
+    }
+    return;
+  }
   for (int i = 0; i < table_samples; ++i) {
     const double u = i * table_step;
     const double x = std::exp(-alpha_x * u);
@@ -667,8 +817,10 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
       dofs(primitive.dofs()),
       basis_count(primitive.basis_count()),
       arc_length_model(primitive.kind() == Kind::kAlDmp),
+      time_phase(arc_length_model && primitive.data().timing == Timing::kTimePhase),
       offset_scaling(primitive.data().scaling == ForcingScaling::kGoalOffset),
-      solver(2 * primitive.dofs() + 1, &Impl::rhs_callback, this, o.integrator, o.period,
+      state_size(2 * primitive.dofs() + 2),
+      solver(2 * primitive.dofs() + 2, &Impl::rhs_callback, this, o.integrator, o.period,
              o.erk_order, o.cvode_relative_tolerance, o.cvode_absolute_tolerance) {
   const PrimitiveData& d = primitive.data();
   length = d.length;
@@ -681,6 +833,7 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   accel_reference = d.accel_reference;
   envelope_width = terminal_envelope_width(basis_count);
   speed_floor = kSpeedFloorFraction * (arc_length_model ? length / duration : 0.0);
+  speed_knee = kSpeedClampFraction * speed_reference;
   // Beyond the path: Eqs. (39)-(40) with tau = L / v_ref (= T by default, = L as in the
   // paper when v_ref = 1).
   settle_tau = arc_length_model ? length / speed_reference : duration;
@@ -695,8 +848,8 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   if (arc_length_model) metric.assign(d.metric.data(), d.metric.data() + dofs);
   phi.assign(basis_count, 0.0);
   dphi.assign(basis_count, 0.0);
-  derivative.assign(2 * dofs + 1, 0.0);
-  last_good.assign(2 * dofs + 1, 0.0);
+  derivative.assign(state_size, 0.0);
+  last_good.assign(state_size, 0.0);
   goal_now.assign(dofs, 0.0);
   run_start.assign(d.start.data(), d.start.data() + dofs);
   goal_from.assign(d.goal.data(), d.goal.data() + dofs);
@@ -760,9 +913,11 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
     y[s.dofs + j] = 0.0;
   }
   y[2 * s.dofs] = 1.0;
+  y[2 * s.dofs + 1] = 0.0;
   s.solver.reset(0.0);
   s.solver.advance(s.period());
   y[2 * s.dofs] = 1.0;
+  y[2 * s.dofs + 1] = 0.0;
   for (int j = 0; j < s.dofs; ++j) y[j] = s.run_start[j];
   s.solver.reset(0.0);
   s.enter_hold(s.run_start.data());
@@ -814,6 +969,7 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
     y[d + j] = 0.0;
   }
   y[2 * d] = 1.0;
+  y[2 * d + 1] = 0.0;  // the timing clock starts with the motion
   s.goal_t0 = s.time;
   s.goal_tau = 0.0;
   s.goal_changed = false;
@@ -861,9 +1017,10 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
       s.blend = Ramp{s.time,
                      round_up(std::max(s.options.speed_ramp_time, 1.5 * shaping), s.period()), 0.0,
                      0.0, 1.0};
-    } else {
+    } else if (!s.time_phase || s.timing_fitted[0] > s.speed_knee) {
       // From rest over start_ramp_time, longer where k' ydot / k would exceed A (fast speed
-      // scales, or a path that does not start at rest).
+      // scales, or a path that does not start at rest). Time-phase timing fitted to a start at
+      // rest has sdot(0) = 0 and needs no ramp: ydot(0) = 0 at the full speed scale.
       const double shaping = 1.5 * target * s.unit_speed_ratio();
       s.ramp = Ramp{s.time, round_up(std::max(s.options.start_ramp_time, shaping), s.period()),
                     0.0, 0.0, target};
@@ -973,6 +1130,11 @@ CommandResult Stepper::seek_phase(double phase) noexcept {
   double* y = s.solver.state();
   s.reference_at(s.u_of(phase), y, y + d);
   y[2 * d] = phase;
+  // Time-phase timing: the clock moves to the earliest time the fitted timing is at this arc
+  // length (within kSeekArcTolerance: in a dwell the fitted arc length creeps by ~1e-5 L, and
+  // the clock must land at the dwell's beginning), so that the rest of the motion keeps the
+  // demonstration's timing from there.
+  if (s.time_phase) y[2 * d + 1] = s.timing_of_arc(s.u_of(phase) - kSeekArcTolerance);
   s.dynamics = Dynamics::kPath;
   s.dirty = true;
   if (s.motion == Motion::kSettling || s.motion == Motion::kFinished) {
@@ -1084,13 +1246,13 @@ StepResult Stepper::step(Setpoint& out) noexcept {
   StepResult result = StepResult::kOk;
   double* y = s.solver.state();
   if (s.motion != Motion::kIdle) {
-    std::copy(y, y + 2 * d + 1, s.last_good.begin());
+    std::copy(y, y + s.state_size, s.last_good.begin());
     if (s.dirty) {
       s.solver.reset(s.time);
       s.dirty = false;
     }
     const int flag = s.solver.advance(next_time);
-    if (flag != 0 || !s.all_finite(y, 2 * d + 1)) {
+    if (flag != 0 || !s.all_finite(y, s.state_size)) {
       // Hold the last good state (finite phase) and the last published position.
       result = flag != 0 ? StepResult::kSolverFailure : StepResult::kNonFinite;
       std::copy(s.last_good.begin(), s.last_good.end(), y);
@@ -1168,8 +1330,10 @@ StepResult Stepper::step(Setpoint& out) noexcept {
                         : std::sqrt(speed);
 
     // Automatic transitions at the end of the tick.
-    if (s.arc_length_model && s.dynamics == Dynamics::kPath && y[2 * d] <= s.end_phase) {
-      // End of the demonstrated path: Eqs. (39)-(40), z = tau ydot / k so that the velocity
+    if (s.arc_length_model && s.dynamics == Dynamics::kPath &&
+        (y[2 * d] <= s.end_phase || s.timing_done(y[2 * d + 1]))) {
+      // End of the demonstrated path (or, with time-phase timing, of the demonstrated time):
+      // Eqs. (39)-(40), z = tau ydot / k so that the velocity
       // (k / tau) z is kept; the acceleration mismatch of the switch is blended out.
       double stiffness = 0.0;
       for (int j = 0; j < d; ++j) {
@@ -1184,6 +1348,8 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       }
       s.dynamics = Dynamics::kSettle;
       s.dirty = true;
+      // The path is complete (its phase says so to the setpoint and to seeks).
+      y[2 * d] = std::min(y[2 * d], s.end_phase);
       if (s.motion == Motion::kRunning) s.motion = Motion::kSettling;
       s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), s.offset_frozen);
     }

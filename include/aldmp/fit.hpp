@@ -22,6 +22,11 @@ struct FitOptions {
   std::optional<double> min_arc_step;
   // sigma [s] of the optional smoothing of the demonstration before differentiation; 0 = off.
   double smoothing = 0.0;
+  // AL-DMP timing (see Timing in primitive.hpp); the shape weights do not depend on it.
+  Timing timing = Timing::kTimePhase;
+  // arc-phase only: the Stepper's StepperOptions::start_ramp_time [s] that the timing fit
+  // accounts for (the motion's clock lags the ramp's integral of 1 - k, half of it).
+  double start_ramp_time = 0.01;
   // Per-DOF weights of the arc-length norm (Eq. 6); empty = all ones.
   Eigen::VectorXd metric;
   std::string name;

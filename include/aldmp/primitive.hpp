@@ -21,10 +21,29 @@ enum class Kind : std::uint8_t { kAlDmp, kDmp };
 //                the shape scales with a new start or goal; ill-posed where g ~ y0.
 enum class ForcingScaling : std::uint8_t { kFixed, kGoalOffset };
 
+// What the AL-DMP's arc-length speed is a function of (docs/design.md, "Timing").
+//   kTimePhase: a timing phase x_t = exp(-alpha_x u_t), u_t = (int k dt) / T, with the speed
+//               sdot = k v_ref clamp(sum v^s phi(x_t)) over the same basis layout; fitted
+//               linearly to the demonstration's s(t). It reproduces the demonstration's timing,
+//               its starts and stops at rest and its dwells. The default (format 2).
+//   kArcPhase:  the paper's Eq. (25), sdot(x) over the arc-length phase, executed through a
+//               floor and a terminal envelope and a start ramp of the speed scale; what every
+//               format-1 file was fitted for.
+enum class Timing : std::uint8_t { kTimePhase, kArcPhase };
+
 std::string_view to_string(Kind kind);
 std::string_view to_string(ForcingScaling scaling);
+std::string_view to_string(Timing timing);
 std::optional<Kind> parse_kind(std::string_view text);
 std::optional<ForcingScaling> parse_scaling(std::string_view text);
+std::optional<Timing> parse_timing(std::string_view text);
+
+// Time-phase timing: the executed speed is clamp(fitted) with a C1 clamp that is 0 for
+// fitted <= 0, the identity from `knee` on, and a cubic between (fitted^2 (2 knee - fitted) /
+// knee^2): a fitted speed that dips below zero in a dwell holds the motion still, and the
+// acceleration stays continuous. knee = kSpeedClampFraction v_ref. *slope = d/d fitted.
+inline constexpr double kSpeedClampFraction = 1e-3;
+double speed_clamp(double fitted, double knee, double* slope) noexcept;
 
 // Floor of the executed arc-length speed of an AL-DMP, as a fraction of the mean speed L / T:
 // sdot_executed(x) = smooth_max(sdot(x), kSpeedFloorFraction * L / T). A demonstration that
@@ -85,12 +104,16 @@ struct PrimitiveData {
   double length = 0.0;            // L, Eq. (8), in the metric below
   Eigen::VectorXd metric;         // d, positive weights m of ||dy||^2 = sum m_j dy_j^2 (Eq. 6)
   Eigen::VectorXd start_tangent;  // d, y'(s = 0): the initial z is L y'(0) (Eq. 32)
-  // Speed profile, Eq. (25) with a reference speed: sdot(x) = v_ref (1 + sum v^s phi(x)).
-  // v_ref = L / T by default, so the weights are unitless and, beyond the path, sdot tends to
-  // the mean demonstrated speed; v_ref = 1 is the paper's Eq. (25) exactly.
+  // What the speed profile is a function of (see Timing).
+  Timing timing = Timing::kTimePhase;
+  // Speed profile with a reference speed v_ref (L / T when fitted, so the weights are unitless):
+  //   time-phase: sdot(x_t) = v_ref clamp(sum v^s phi(x_t)), x_t the timing phase;
+  //   arc-phase:  sdot(x) = v_ref (1 + sum v^s phi(x)), Eq. (25); beyond the path sdot tends
+  //               to the mean demonstrated speed; v_ref = 1 is the paper's Eq. (25) exactly.
   double speed_reference = 0.0;
   Eigen::VectorXd speed_weights;  // N
-  // Arc-length acceleration, Eq. (27): sddot(x) = a_ref * sum v^a phi(x), a_ref = v_ref / T.
+  // Arc-length acceleration, Eq. (27): sddot = a_ref * sum v^a phi, a_ref = v_ref / T, over
+  // the timing phase (time-phase) or the arc-length phase (arc-phase).
   double accel_reference = 0.0;
   Eigen::VectorXd accel_weights;  // N
 
@@ -114,10 +137,14 @@ class Primitive {
   // Phase at the end of the demonstrated path: exp(-alpha_x) (Eq. 12 at s = L).
   double end_phase() const;
 
+  Timing timing() const { return data_.timing; }
+
   // Evaluations for analysis and plots (not for the tick; allocate nothing but are not noexcept).
+  // The speeds take the phase the profile is a function of: the timing phase x_t for
+  // time-phase timing, the arc-length phase x for arc-phase timing (at speed scale 1).
   Eigen::VectorXd forcing_weights_at(double x) const;  // sum w phi(x) per DOF, unscaled
-  double speed_at(double x) const;                      // Eq. (25), without the floor
-  double executed_speed_at(double x) const;             // Eq. (25) through the floor
+  double speed_at(double x) const;                      // fitted, without clamp or floor
+  double executed_speed_at(double x) const;             // as executed (clamp; floor, envelope)
   double acceleration_at(double x) const;               // Eq. (27)
 
   bool operator==(const Primitive& other) const { return data_ == other.data_; }

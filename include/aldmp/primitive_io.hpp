@@ -1,5 +1,6 @@
 #pragma once
-// Primitive files: YAML, schema `aldmp-primitive/1` (docs/primitive-format.md).
+// Primitive files: YAML, schema `aldmp-primitive/2` (docs/primitive-format.md); version 1
+// files still load (as arc-phase timing, which they were fitted for).
 #include <mutex>
 #include <string>
 #include <vector>
@@ -8,7 +9,8 @@
 
 namespace aldmp {
 
-inline constexpr const char* kPrimitiveFormat = "aldmp-primitive/1";
+inline constexpr const char* kPrimitiveFormat = "aldmp-primitive/2";
+inline constexpr const char* kPrimitiveFormatV1 = "aldmp-primitive/1";
 
 // The YAML text of a primitive: doubles with 17 significant digits, so that
 // parse(to_yaml(p)) == p exactly.

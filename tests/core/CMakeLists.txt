@@ -6,7 +6,8 @@ add_executable(aldmp_core_tests
   test_generalize.cpp
   test_io.cpp
   test_stepper.cpp
-  test_stepper_properties.cpp)
+  test_stepper_properties.cpp
+  test_timing.cpp)
 target_link_libraries(aldmp_core_tests PRIVATE aldmp::aldmp aldmp_allocation_counter GTest::gtest_main)
 target_compile_definitions(aldmp_core_tests PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 aldmp_target_warnings(aldmp_core_tests)

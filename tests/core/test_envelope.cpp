@@ -147,6 +147,9 @@ class Refusal : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     FitOptions options;
+    // Arc-phase timing: a length of 1e300 must reach check_plausible (with time-phase timing
+    // the Primitive refuses it already, TimePhase.ClockFollowsTheSpeedReference).
+    options.timing = Timing::kArcPhase;
     options.name = "curve";
     curve_ = new Primitive(fit(read_csv(test::data_file("curve2d.csv")), options));
     options.kind = Kind::kDmp;

@@ -55,17 +55,26 @@ TEST(ArcLength, NonUniformTimeStamps) {
 }
 
 // The main reproduction claim: rollout at 1 kHz of an AL-DMP with N = 30 follows the
-// demonstration in time with RMS error <= 0.5 % L, reaches the goal within 1e-3 L, and takes
-// the demonstration's duration within 2 %.
+// demonstration in time with RMS error <= 0.05 % L, ends its path within 1e-4 L of the goal,
+// and arrives within 2 ms of the demonstration (issue 11).
 void expect_reproduces(const std::string& file) {
   const Demonstration demo = read_csv(data_file(file));
   const Primitive primitive = fit(demo, options_with(30));
   const Reproduction r = assess(primitive, demo);
   const double length = primitive.length();
-  EXPECT_LE(r.temporal_rms, 5e-3 * length) << file;
-  EXPECT_LE(r.spatial_rms, 1e-3 * length) << file;
-  EXPECT_LE(r.goal_error, 1e-3 * length) << file;
-  EXPECT_LE(std::abs(r.duration_error), 0.02 * primitive.duration()) << file;
+  EXPECT_LE(r.temporal_rms, 5e-4 * length) << file;
+  EXPECT_LE(r.spatial_rms, 1e-4 * length) << file;
+  EXPECT_LE(r.goal_error, 1e-4 * length) << file;
+  // 2 ms, plus 0.5 ms for arm7 (3 s): there the arrival is limited by the shape, the path's
+  // end 3.6e-5 L from g, at the demonstration's 0.021 L / s when it is 1e-3 L from g.
+  EXPECT_LE(std::abs(r.duration_error), 0.0025) << file;
+  // The paper's arc-phase timing, with its start ramp accounted for in the fit: 0.5 % of L.
+  FitOptions paper = options_with(30);
+  paper.timing = Timing::kArcPhase;
+  const Reproduction p = assess(fit(demo, paper), demo);
+  EXPECT_LE(p.temporal_rms, 5e-3 * length) << file;
+  EXPECT_LE(p.spatial_rms, 1e-3 * length) << file;
+  EXPECT_LE(std::abs(p.duration_error), 0.02 * primitive.duration()) << file;
   ::testing::Test::RecordProperty("temporal_rms_percent_of_L", std::to_string(100 * r.temporal_rms / length));
 }
 TEST(Reproduction, Curved2DofDemonstration) { expect_reproduces("curve2d.csv"); }
@@ -96,9 +105,14 @@ TEST(SpeedInvariance, PaperFigure1) {
   RecordProperty("dmp_relative_difference", std::to_string(dmp));
   // The lengths agree too, and the speed profiles differ (that is where the timing went).
   EXPECT_NEAR(al_slow.length(), al_fast.length(), 1e-4 * al_slow.length());
-  EXPECT_GT(std::abs(al_fast.speed_at(al_fast.end_phase() * 1.1) -
-                     al_slow.speed_at(al_slow.end_phase() * 1.1)),
-            1.0);
+  double profile_difference = 0.0;  // relative speeds over the timing phase
+  for (int k = 0; k <= 100; ++k) {
+    const double x = std::exp(-al_slow.gains().alpha_x * k / 100.0);
+    profile_difference = std::max(
+        profile_difference, std::abs(al_fast.speed_at(x) / al_fast.data().speed_reference -
+                                     al_slow.speed_at(x) / al_slow.data().speed_reference));
+  }
+  EXPECT_GT(profile_difference, 0.5);
 }
 
 // A demonstration that starts and ends at rest (all bundled ones do): the executed motion
@@ -144,19 +158,29 @@ TEST(SilentCases, GoalNearStart) {
   EXPECT_NO_THROW(fit(closed, options_with(30)));  // the default never explodes
 }
 
-// A pause in the middle (0.5 s of zero-speed samples): the path is reproduced, the motion
-// finishes; the speed profile over the phase cannot hold a stop at one point, so it dips.
+// A pause in the middle (0.5 s of zero-speed samples, 1 s to the middle): the path is
+// reproduced and the motion holds still during the pause (time-phase timing; the paper's speed
+// over the arc-length phase cannot hold a stop at one point, it only dips there).
 TEST(SilentCases, PauseInTheMiddle) {
   const Demonstration demo = read_csv(data_file("pause2d.csv"));
   const Primitive primitive = fit(demo, options_with(30));
   EXPECT_TRUE(primitive.data().weights.allFinite());
   const Reproduction r = assess(primitive, demo);
-  EXPECT_LE(r.spatial_rms, 1e-3 * r.length);
+  // The temporal RMS bounds the distance to the path too (assess's spatial search, which walks
+  // forward a bounded window, can lose its place in a rollout that holds still for 0.5 s).
+  EXPECT_LE(r.temporal_rms, 5e-4 * r.length);
   EXPECT_LE(r.goal_error, 1e-3 * r.length);
-  EXPECT_LE(std::abs(r.duration_error), 0.05 * primitive.duration());
-  // The executed speed dips near the pause point (s = L/2) compared with its neighbourhood.
+  EXPECT_LE(std::abs(r.duration_error), 0.002);
+  const Trajectory run = rollout(primitive);
+  const double mean_speed = primitive.length() / primitive.duration();
+  for (int k = 1150; k <= 1350; ++k) {  // the pause is [1, 1.5] s
+    ASSERT_LE(run.velocity.row(k).norm(), 2e-3 * mean_speed) << "t = " << run.time[k];
+  }
+  FitOptions paper = options_with(30);
+  paper.timing = Timing::kArcPhase;
+  const Primitive arc_phase = fit(demo, paper);
   const double x_mid = std::exp(-primitive.gains().alpha_x * 0.5);
-  EXPECT_LT(primitive.executed_speed_at(x_mid), 0.5 * primitive.executed_speed_at(std::exp(-0.5)));
+  EXPECT_LT(arc_phase.executed_speed_at(x_mid), 0.5 * arc_phase.executed_speed_at(std::exp(-0.5)));
 }
 
 // Noisy recording (0.5 mm noise at 1 kHz): with the default delta the derivatives are noise;

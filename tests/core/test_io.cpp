@@ -13,6 +13,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/rollout.hpp"
 #include "test_util.hpp"
 
 namespace aldmp {
@@ -55,7 +56,7 @@ TEST_F(PrimitiveFiles, RoundTripIsBitExact) {
 // The schema's required keys are there for tools outside the project.
 TEST_F(PrimitiveFiles, RequiredKeysArePresent) {
   const std::string text = to_yaml(fitted(Kind::kAlDmp));
-  for (const char* key : {"format: aldmp-primitive/1", "\nkind: al-dmp", "\ndofs: 2", "\nbasis:",
+  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: time-phase", "\ndofs: 2", "\nbasis:",
                           "  count: 30", "  centers: [", "  widths: [", "\ngains: {alpha_z: ",
                           "\nscaling: fixed", "\nstart: [", "\ngoal: [", "\nduration: ",
                           "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
@@ -111,7 +112,10 @@ std::string replace_line(const std::string& text, const std::string& prefix, con
 TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
   const std::string good = to_yaml(fitted(Kind::kAlDmp));
   const std::vector<Corruption> cases = {
-      {"format: ", "format: aldmp-primitive/2", ":2: format: 'aldmp-primitive/2' is not supported"},
+      {"format: ", "format: aldmp-primitive/3", ":2: format: 'aldmp-primitive/3' is not supported"},
+      {"timing: ", "", "timing: missing (required key)"},
+      {"timing: ", "timing: sometimes", "timing: 'sometimes' is not time-phase or arc-phase"},
+      {"format: ", "format: aldmp-primitive/1", "timing: not a key of aldmp-primitive/1"},
       {"kind: ", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
       {"dofs: ", "dofs: 3", "start: 2 values, expected 3"},
       {"  count: ", "  count: 29", "basis.centers: 30 values, expected 29"},
@@ -144,6 +148,31 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
     }
   }
   EXPECT_THROW(load_primitive(path("does-not-exist.yaml")), Error);
+}
+
+// Format 1 (written before issue 11) has no timing key: such a file loads as arc-phase timing,
+// the timing it was fitted for, and runs exactly as the same primitive written as format 2.
+TEST_F(PrimitiveFiles, VersionOneFilesLoadWithArcPhaseTiming) {
+  FitOptions options;
+  options.timing = Timing::kArcPhase;
+  options.name = "curve";
+  const Primitive original = fit(read_csv(test::data_file("curve2d.csv")), options);
+  const std::string v2 = to_yaml(original);
+  std::string v1 = replace_line(v2, "format: ", "format: aldmp-primitive/1");
+  v1 = replace_line(v1, "timing: ", "");
+  ASSERT_EQ(v1.find("timing"), std::string::npos);
+  const Primitive loaded = primitive_from_yaml(v1, "old.yaml");
+  EXPECT_EQ(loaded.timing(), Timing::kArcPhase);
+  EXPECT_TRUE(loaded == original);
+  EXPECT_EQ(to_yaml(loaded), v2);  // migration = load and save
+  const Trajectory a = rollout(original);
+  const Trajectory b = rollout(loaded);
+  ASSERT_EQ(a.samples(), b.samples());
+  EXPECT_EQ((a.position - b.position).cwiseAbs().maxCoeff(), 0.0);
+  // Time-phase primitives round-trip too, with their key.
+  const Primitive timed = fitted(Kind::kAlDmp);
+  EXPECT_EQ(timed.timing(), Timing::kTimePhase);
+  EXPECT_TRUE(primitive_from_yaml(to_yaml(timed)) == timed);
 }
 
 }  // namespace

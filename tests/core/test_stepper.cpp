@@ -288,7 +288,7 @@ TEST(Commands, SpeedScaleKeepsThePath) {
       const double u = std::min(r.arc_length[i] / curve().length(), 1.0) * 4000.0;
       const int j = std::min(static_cast<int>(u), 3999);
       const Eigen::RowVectorXd p = (1 - (u - j)) * reference.position.row(j) + (u - j) * reference.position.row(j + 1);
-      if (r.arc_length[i] <= curve().length()) worst = std::max(worst, (p - r.position.row(i)).norm());
+      if (r.time[i] < r.path_end_time) worst = std::max(worst, (p - r.position.row(i)).norm());
     }
     EXPECT_LE(worst, 1e-5 * curve().length()) << "k = " << k;
     EXPECT_NEAR(r.path_end_time * k, rollout(curve()).path_end_time, 0.01 * curve().duration()) << "k = " << k;

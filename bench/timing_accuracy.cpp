@@ -1,0 +1,37 @@
+// Timing accuracy of the AL-DMP (issue 11) on synthetic demonstrations that are not in the
+// repository's data: rest-to-rest minimum-jerk motions on a curved path and a straight line,
+// the paper's Fig. 1 warp of the curved one, and the curved one with a 0.3 s dwell
+// (tests/support/timing_demos.hpp), 1 kHz, rolled out at 1 kHz with the real-time Stepper.
+// Prints a Markdown table for docs/design.md. Usage: aldmp_timing_accuracy
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <aldmp/aldmp.hpp>
+
+#include "timing_demos.hpp"
+
+int main() {
+  try {
+    std::printf("| demonstration | timing | N | temporal RMS / L | spatial RMS / L | arrival - demo arrival |\n");
+    std::printf("|---|---|---|---|---|---|\n");
+    for (const aldmp::Demonstration& demo : aldmp::timing_demos::all()) {
+      for (aldmp::Timing timing : {aldmp::Timing::kTimePhase, aldmp::Timing::kArcPhase}) {
+        for (int n : {20, 30, 50}) {
+          aldmp::FitOptions options;
+          options.basis_count = n;
+          options.timing = timing;
+          const aldmp::Primitive primitive = aldmp::fit(demo, options);
+          const aldmp::Reproduction r = aldmp::assess(primitive, demo);
+          std::printf("| %s | %s | %d | %.4f %% | %.5f %% | %+.1f ms |\n", demo.source.c_str(),
+                      std::string(aldmp::to_string(timing)).c_str(), n, 100 * r.temporal_rms / r.length,
+                      100 * r.spatial_rms / r.length, 1e3 * r.duration_error);
+        }
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "timing_accuracy: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
