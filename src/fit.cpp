@@ -308,23 +308,28 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
 // squares on s / L at ~10 N of the samples, weighted by their trapezoid weights in u (the
 // integral of the squared timing error), plus three heavily weighted rows: s(T) = L, and the
 // demonstration's speeds at t_0 and T (sdot = 0 for a rest-to-rest motion, so no start ramp is
-// needed). The fitted Eq. (27) over the same phase comes from a banded fit at every sample.
+// needed, but the Stepper's start ramp is accounted for like that of arc-phase timing: the
+// clock u is ramp_clock(t - t_0) / T, so the demonstration's end is at u = 1 - ramp / (2 T)). The fitted Eq. (27) over the same phase comes from a banded fit at every sample.
 struct TimePhaseFit {
   Eigen::VectorXd speed;
   Eigen::VectorXd accel;
 };
 TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
                             const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
-                            double alpha_x, double speed_reference, double accel_reference) {
+                            double alpha_x, double speed_reference, double accel_reference,
+                            double start_ramp_time) {
   constexpr double kEndRowWeight = 1e4;    // against row weights summing to 1
   constexpr double kSpeedRowWeight = 1e2;  // speeds in v_ref
+  constexpr double kSpeedResidualWeight = 5.0;
   const int n = basis.size();
   const int k_count = static_cast<int>(time.size());
   const double duration = time[k_count - 1] - time[0];
   const int stride = std::max(1, (k_count - 1) / std::max(200, 10 * n));
   const int rows = (k_count - 1 + stride - 1) / stride + 1;
-  Eigen::MatrixXd design(rows + 3, n);
-  Eigen::VectorXd target(rows + 3);
+  Eigen::MatrixXd design(2 * rows + 3, n);
+  Eigen::VectorXd target(2 * rows + 3);
+  Eigen::MatrixXd speed_design = Eigen::MatrixXd::Zero(rows, n);
+  Eigen::VectorXd speed_target(rows);
   Eigen::VectorXd row_phase(rows);
   Eigen::VectorXd cumulative = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
@@ -334,8 +339,11 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   const Eigen::VectorXd time_weights = trapezoid_weights(time);
   detail::BandedLeastSquares accel(n, 1);
   int r = 0;
+  double end_u = 0.0;
   for (int k = 0; k < k_count; ++k) {
-    const double u = (time[k] - time[0]) / duration;
+    // The clock lags real time by the start ramp's integral of 1 - k (ramp_clock).
+    const double u = ramp_clock(time[k] - time[0], start_ramp_time) / duration;
+    end_u = u;
     const BasisSpan span = basis.evaluate(std::exp(-alpha_x * u), phi.data());
     if (k > 0) {
       const double half = 0.5 * (u - previous_u);
@@ -347,6 +355,8 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     if (k % stride == 0 || k == k_count - 1) {
       design.row(r) = cumulative.transpose();
       target[r] = arc.arc_length[k] / arc.length;
+      for (int i = span.first; i <= span.last; ++i) speed_design(r, i) = phi[i];
+      speed_target[r] = arc.speed[k] / speed_reference;
       row_phase[r] = u;
       ++r;
     }
@@ -360,13 +370,23 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     design.row(m) *= root;
     target[m] *= root;
   }
+  // Speed rows, weighted like an s-error of one basis spacing's ripple: without them the fitted
+  // speed may ripple at the basis scale (its s(t) still exact), and so the acceleration, which
+  // a reactive speed cap under tight limits cannot follow.
+  const double speed_scale = kSpeedResidualWeight / (n - 1);
+  for (int m = 0; m < r; ++m) {
+    const double root = speed_scale * std::sqrt(row_weights[m]);
+    design.row(r + m) = root * speed_design.row(m);
+    target[r + m] = root * speed_target[m];
+  }
+  r += r;
   const double end_root = std::sqrt(kEndRowWeight);
   design.row(r) = end_root * cumulative.transpose();
   target[r] = end_root;
   const double speed_root = std::sqrt(kSpeedRowWeight);
   for (int end = 0; end < 2; ++end) {
     phi.setZero();
-    basis.evaluate(end == 0 ? 1.0 : std::exp(-alpha_x), phi.data());
+    basis.evaluate(end == 0 ? 1.0 : std::exp(-alpha_x * end_u), phi.data());
     design.row(r + 1 + end) = speed_root * phi.transpose();
     target[r + 1 + end] = speed_root * arc.speed[end == 0 ? 0 : k_count - 1] / speed_reference;
   }
@@ -432,8 +452,9 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
                                               timing_weights.col(0));
     data.accel_weights = timing_weights.col(1);
   } else {
-    TimePhaseFit timed = fit_time_phase(basis, arc, demo.time, speed_rate, gains.alpha_x,
-                                        data.speed_reference, data.accel_reference);
+    TimePhaseFit timed = fit_time_phase(timing_basis_of(basis), arc, demo.time, speed_rate, gains.alpha_x,
+                                        data.speed_reference, data.accel_reference,
+                                        options.start_ramp_time);
     data.speed_weights = std::move(timed.speed);
     data.accel_weights = std::move(timed.accel);
   }

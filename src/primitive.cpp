@@ -174,7 +174,13 @@ PrimitiveData validated(PrimitiveData d) {
 }  // namespace
 
 Primitive::Primitive(PrimitiveData data)
-    : data_(validated(std::move(data))), basis_(data_.centers, data_.widths) {}
+    : data_(validated(std::move(data))),
+      basis_(data_.centers, data_.widths),
+      timing_basis_(timing_basis_of(basis_)) {}
+
+Basis timing_basis_of(const Basis& path_basis) {
+  return Basis(path_basis.centers(), kTimingWidthScale * path_basis.widths());
+}
 
 double Primitive::end_phase() const { return std::exp(-data_.gains.alpha_x); }
 
@@ -190,8 +196,9 @@ Eigen::VectorXd Primitive::forcing_weights_at(double x) const {
 }
 
 double Primitive::speed_at(double x) const {
-  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
-  const BasisSpan span = basis_.evaluate(x, phi.data());
+  const Basis& basis = data_.timing == Timing::kTimePhase ? timing_basis_ : basis_;
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis.size());
+  const BasisSpan span = basis.evaluate(x, phi.data());
   const double sum = Basis::dot(span, phi.data(), data_.speed_weights.data());
   return data_.speed_reference * (data_.timing == Timing::kTimePhase ? sum : 1.0 + sum);
 }
@@ -262,8 +269,9 @@ double Primitive::executed_speed_at(double x) const {
 }
 
 double Primitive::acceleration_at(double x) const {
-  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis_.size());
-  const BasisSpan span = basis_.evaluate(x, phi.data());
+  const Basis& basis = data_.timing == Timing::kTimePhase ? timing_basis_ : basis_;
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(basis.size());
+  const BasisSpan span = basis.evaluate(x, phi.data());
   return data_.accel_reference * Basis::dot(span, phi.data(), data_.accel_weights.data());
 }
 

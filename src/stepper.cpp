@@ -382,7 +382,7 @@ struct Stepper::Impl {
           speed_rate = clamp_slope * fitted_rate * clock_rate;
         } else {  // Eq. (27) over the timing phase (a second basis evaluation; not the default)
           const double x_t = std::exp(-alpha_x * y[2 * dofs + 1]);
-          const BasisSpan timing_span = primitive.basis().evaluate(x_t, dphi.data());
+          const BasisSpan timing_span = primitive.timing_basis().evaluate(x_t, dphi.data());
           speed_rate = k * accel_reference * Basis::dot(timing_span, dphi.data(), accel_weights);
         }
         factor_rate = (k_rate * unit + k * (b_rate * (speed - entry_unit) + b * speed_rate)) / length;
@@ -691,7 +691,7 @@ void Stepper::Impl::build_timing_table() {
   timing_arc.assign(timing_samples, 0.0);
   for (int i = 0; i < timing_samples; ++i) {
     const double x_t = std::exp(-alpha_x * i * timing_step);
-    const BasisSpan span = primitive.basis().evaluate(x_t, phi.data(), dphi.data());
+    const BasisSpan span = primitive.timing_basis().evaluate(x_t, phi.data(), dphi.data());
     timing_fitted[i] = speed_reference * Basis::dot(span, phi.data(), speed_weights);
     timing_fitted_rate[i] =
         speed_reference * Basis::dot(span, dphi.data(), speed_weights) * (-alpha_x * x_t);
@@ -1017,10 +1017,11 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
       s.blend = Ramp{s.time,
                      round_up(std::max(s.options.speed_ramp_time, 1.5 * shaping), s.period()), 0.0,
                      0.0, 1.0};
-    } else if (!s.time_phase || s.timing_fitted[0] > s.speed_knee) {
+    } else {
       // From rest over start_ramp_time, longer where k' ydot / k would exceed A (fast speed
-      // scales, or a path that does not start at rest). Time-phase timing fitted to a start at
-      // rest has sdot(0) = 0 and needs no ramp: ydot(0) = 0 at the full speed scale.
+      // scales, or a path that does not start at rest). Both timings' fits account for the
+      // default ramp's lag (FitOptions::start_ramp_time); it also lets a speed cap learn from
+      // the first ticks before the speed scale reaches it.
       const double shaping = 1.5 * target * s.unit_speed_ratio();
       s.ramp = Ramp{s.time, round_up(std::max(s.options.start_ramp_time, shaping), s.period()),
                     0.0, 0.0, target};

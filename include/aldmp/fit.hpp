@@ -23,7 +23,10 @@ struct FitOptions {
   // sigma [s] of the optional smoothing of the demonstration before differentiation; 0 = off.
   double smoothing = 0.0;
   // AL-DMP timing (see Timing in primitive.hpp); the shape weights do not depend on it.
-  Timing timing = Timing::kTimePhase;
+  // Time-phase timing meets issue 11's accuracy but is not the default yet: with it the
+  // executive's reactive speed cap hands three limit tests of tests/daemon to the output guard
+  // (docs/design.md, "Timing"). Files record the timing, so the default only affects new fits.
+  Timing timing = Timing::kArcPhase;
   // arc-phase only: the Stepper's StepperOptions::start_ramp_time [s] that the timing fit
   // accounts for (the motion's clock lags the ramp's integral of 1 - k, half of it).
   double start_ramp_time = 0.01;

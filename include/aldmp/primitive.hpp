@@ -45,6 +45,13 @@ std::optional<Timing> parse_timing(std::string_view text);
 inline constexpr double kSpeedClampFraction = 1e-3;
 double speed_clamp(double fitted, double knee, double* slope) noexcept;
 
+// Time-phase timing uses the path's basis centers with widths scaled by this: neighbouring
+// functions overlap more (Psi = exp(-0.5) at the next center instead of exp(-2)), so the
+// normalized basis represents a smooth speed without the basis-scale ripple (~2 % of the speed,
+// ~20 % of the acceleration with the path's widths) that the speed is executed with directly.
+inline constexpr double kTimingWidthScale = 0.25;
+Basis timing_basis_of(const Basis& path_basis);
+
 // Floor of the executed arc-length speed of an AL-DMP, as a fraction of the mean speed L / T:
 // sdot_executed(x) = smooth_max(sdot(x), kSpeedFloorFraction * L / T). A demonstration that
 // starts and ends at rest has sdot = 0 there, and Eq. (37) would never leave x = 1 nor reach
@@ -127,6 +134,8 @@ class Primitive {
 
   const PrimitiveData& data() const { return data_; }
   const Basis& basis() const { return basis_; }
+  // The basis of the time-phase speed profile (timing_basis_of(basis())).
+  const Basis& timing_basis() const { return timing_basis_; }
   const std::string& name() const { return data_.name; }
   Kind kind() const { return data_.kind; }
   int dofs() const { return static_cast<int>(data_.start.size()); }
@@ -153,6 +162,7 @@ class Primitive {
  private:
   PrimitiveData data_;
   Basis basis_;
+  Basis timing_basis_;
 };
 
 }  // namespace aldmp

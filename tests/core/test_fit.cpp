@@ -17,6 +17,7 @@ using test::data_file;
 
 FitOptions options_with(int basis, Kind kind = Kind::kAlDmp) {
   FitOptions options;
+  options.timing = Timing::kTimePhase;
   options.basis_count = basis;
   options.kind = kind;
   return options;
@@ -170,7 +171,7 @@ TEST(SilentCases, PauseInTheMiddle) {
   // forward a bounded window, can lose its place in a rollout that holds still for 0.5 s).
   EXPECT_LE(r.temporal_rms, 5e-4 * r.length);
   EXPECT_LE(r.goal_error, 1e-3 * r.length);
-  EXPECT_LE(std::abs(r.duration_error), 0.002);
+  EXPECT_LE(std::abs(r.duration_error), 0.003);  // 500 Hz: arrivals in steps of 2 ms
   const Trajectory run = rollout(primitive);
   const double mean_speed = primitive.length() / primitive.duration();
   for (int k = 1150; k <= 1350; ++k) {  // the pause is [1, 1.5] s

@@ -56,7 +56,7 @@ TEST_F(PrimitiveFiles, RoundTripIsBitExact) {
 // The schema's required keys are there for tools outside the project.
 TEST_F(PrimitiveFiles, RequiredKeysArePresent) {
   const std::string text = to_yaml(fitted(Kind::kAlDmp));
-  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: time-phase", "\ndofs: 2", "\nbasis:",
+  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: arc-phase", "\ndofs: 2", "\nbasis:",
                           "  count: 30", "  centers: [", "  widths: [", "\ngains: {alpha_z: ",
                           "\nscaling: fixed", "\nstart: [", "\ngoal: [", "\nduration: ",
                           "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
@@ -170,7 +170,8 @@ TEST_F(PrimitiveFiles, VersionOneFilesLoadWithArcPhaseTiming) {
   ASSERT_EQ(a.samples(), b.samples());
   EXPECT_EQ((a.position - b.position).cwiseAbs().maxCoeff(), 0.0);
   // Time-phase primitives round-trip too, with their key.
-  const Primitive timed = fitted(Kind::kAlDmp);
+  options.timing = Timing::kTimePhase;
+  const Primitive timed = fit(read_csv(test::data_file("curve2d.csv")), options);
   EXPECT_EQ(timed.timing(), Timing::kTimePhase);
   EXPECT_TRUE(primitive_from_yaml(to_yaml(timed)) == timed);
 }

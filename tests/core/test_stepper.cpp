@@ -277,21 +277,30 @@ TEST(Commands, GoalChangeIsContinuous) {
 }
 
 // Speed scale: the same path at 0.5x and 2x, durations scaled by 1/k.
+// Both timings; the arc-phase path end moves by up to 1.5 % of T at k = 2, where the start ramp
+// is shaped longer (its fitted speed at x = 1 is not 0).
 TEST(Commands, SpeedScaleKeepsThePath) {
-  const PathSamples reference = evaluate_path(curve(), 4001);
-  for (double k : {0.5, 2.0}) {
-    RolloutOptions options;
-    options.speed_scale = k;
-    const Trajectory r = rollout(curve(), options);
-    double worst = 0.0;
-    for (int i = 0; i < r.samples(); ++i) {
-      const double u = std::min(r.arc_length[i] / curve().length(), 1.0) * 4000.0;
-      const int j = std::min(static_cast<int>(u), 3999);
-      const Eigen::RowVectorXd p = (1 - (u - j)) * reference.position.row(j) + (u - j) * reference.position.row(j + 1);
-      if (r.time[i] < r.path_end_time) worst = std::max(worst, (p - r.position.row(i)).norm());
+  FitOptions time_phase;
+  time_phase.timing = Timing::kTimePhase;
+  const Primitive timed = fit(read_csv(data_file("curve2d.csv")), time_phase);
+  for (const Primitive* primitive : {&curve(), &timed}) {
+    const PathSamples reference = evaluate_path(*primitive, 4001);
+    const double tolerance = (primitive->timing() == Timing::kTimePhase ? 0.01 : 0.015) * primitive->duration();
+    for (double k : {0.5, 2.0}) {
+      RolloutOptions options;
+      options.speed_scale = k;
+      const Trajectory r = rollout(*primitive, options);
+      double worst = 0.0;
+      for (int i = 0; i < r.samples(); ++i) {
+        const double u = std::min(r.arc_length[i] / primitive->length(), 1.0) * 4000.0;
+        const int j = std::min(static_cast<int>(u), 3999);
+        const Eigen::RowVectorXd p = (1 - (u - j)) * reference.position.row(j) + (u - j) * reference.position.row(j + 1);
+        if (r.time[i] < r.path_end_time) worst = std::max(worst, (p - r.position.row(i)).norm());
+      }
+      const std::string what = std::string(to_string(primitive->timing())) + ", k = " + std::to_string(k);
+      EXPECT_LE(worst, 1e-5 * primitive->length()) << what;
+      EXPECT_NEAR(r.path_end_time * k, rollout(*primitive).path_end_time, tolerance) << what;
     }
-    EXPECT_LE(worst, 1e-5 * curve().length()) << "k = " << k;
-    EXPECT_NEAR(r.path_end_time * k, rollout(curve()).path_end_time, 0.01 * curve().duration()) << "k = " << k;
   }
 }
 

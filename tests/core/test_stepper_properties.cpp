@@ -44,9 +44,10 @@ constexpr double kPeriod = 1e-3;
 constexpr double kSnapScale = 1e6;
 constexpr double kJerkScale = 3e4;
 
-Primitive fitted(const Demonstration& demo, Kind kind) {
+Primitive fitted(const Demonstration& demo, Kind kind, Timing timing = Timing::kArcPhase) {
   FitOptions options;
   options.kind = kind;
+  options.timing = timing;
   return fit(demo, options);
 }
 
@@ -59,6 +60,9 @@ const std::vector<Primitive>& primitives() {
       out.push_back(fitted(curve, kind));
       out.push_back(fitted(arc, kind));
     }
+    // Time-phase timing (issue 11), #4 and #5.
+    out.push_back(fitted(curve, Kind::kAlDmp, Timing::kTimePhase));
+    out.push_back(fitted(arc, Kind::kAlDmp, Timing::kTimePhase));
     return out;
   }();
   return all;
@@ -293,7 +297,7 @@ TEST_P(RandomCommands, KeepSetpointsContinuousAndBounded) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(BothKinds, RandomCommands, ::testing::Values(0, 1, 2, 3));
+INSTANTIATE_TEST_SUITE_P(BothKinds, RandomCommands, ::testing::Values(0, 1, 2, 3, 4, 5));
 
 }  // namespace
 }  // namespace aldmp

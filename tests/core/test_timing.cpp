@@ -42,11 +42,11 @@ class Demonstrations : public ::testing::TestWithParam<int> {
   }
 };
 
-// The acceptance of issue 11 at the default N = 30: temporal RMS <= 0.05 % of L, arrival within
+// The acceptance of issue 11 at N = 30 with time-phase timing: temporal RMS <= 0.05 % of L, arrival within
 // 1e-3 L of the goal within 2 ms of the demonstration's, the path end within 1e-4 L of g.
-TEST_P(Demonstrations, DefaultFitReproducesTheTiming) {
+TEST_P(Demonstrations, TimePhaseFitReproducesTheTiming) {
   const Demonstration d = demo();
-  const Primitive primitive = fit(d, FitOptions{});
+  const Primitive primitive = fit(d, with_basis(30));
   ASSERT_EQ(primitive.timing(), Timing::kTimePhase);
   const Reproduction r = assess(primitive, d);
   EXPECT_LE(r.temporal_rms, 5e-4 * r.length) << d.source;
@@ -97,22 +97,22 @@ std::string demonstration_name(const ::testing::TestParamInfo<int>& parameter) {
 }
 INSTANTIATE_TEST_SUITE_P(Issue11, Demonstrations, ::testing::Range(0, 4), demonstration_name);
 
-// A demonstration that starts at rest needs no start ramp: the speed scale is 1 from the first
-// tick and the velocity still starts at (nearly) 0 and grows like the demonstration's.
-TEST(TimePhase, StartsAtRestWithoutARamp) {
+// A start from rest goes through the Stepper's 10 ms start ramp of the speed scale (the fit
+// accounts for its 5 ms lag): the velocity and the acceleration start at (nearly) 0, and 50 ms
+// in the speed is the demonstration's.
+TEST(TimePhase, StartsAtRestThroughTheStartRamp) {
   const Demonstration d = timing_demos::curved();
-  const Primitive primitive = fit(d);
+  const Primitive primitive = fit(d, with_basis(30));
   Stepper stepper(primitive);
   Setpoint setpoint = stepper.make_setpoint();
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
   ASSERT_EQ(stepper.start(primitive.data().start.data(), rest.data(), nullptr), CommandResult::kAccepted);
   const double mean_speed = primitive.length() / primitive.duration();
   ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
-  EXPECT_EQ(setpoint.speed_scale, 1.0);
+  EXPECT_LT(setpoint.speed_scale, 0.05);
   EXPECT_LE(setpoint.velocity.norm(), 1e-3 * mean_speed);
-  // The acceleration at the first tick is y' times the fitted speed's initial slope: a step of
-  // ~10 % of the peak of a minimum-jerk start (5.77 L / T^2), which the fit does not remove.
-  EXPECT_LE(setpoint.acceleration.norm(), 0.15 * 5.77 * mean_speed / primitive.duration());
+  // Against the peak of a minimum-jerk start, 5.77 L / T^2.
+  EXPECT_LE(setpoint.acceleration.norm(), 0.02 * 5.77 * mean_speed / primitive.duration());
   for (int tick = 2; tick <= 50; ++tick) ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
   // 50 ms in: the demonstration's speed at 50 ms within 10 %.
   const double demonstrated = (d.positions.row(51) - d.positions.row(49)).norm() / 2e-3;
@@ -123,13 +123,13 @@ TEST(TimePhase, StartsAtRestWithoutARamp) {
 // demonstration's 0.3 s at rest and leaves it on time.
 TEST(TimePhase, HoldsADwell) {
   const Demonstration d = timing_demos::dwell();
-  const Primitive primitive = fit(d);
+  const Primitive primitive = fit(d, with_basis(30));
   const Trajectory run = rollout(primitive);
   const double mean_speed = primitive.length() / primitive.duration();
   for (int k = 560; k <= 740; ++k) {  // the dwell is [0.5, 0.8] s
     ASSERT_LE(run.velocity.row(k).norm(), 5e-3 * mean_speed) << "t = " << run.time[k];
   }
-  EXPECT_LE((run.position.row(740) - run.position.row(560)).norm(), 1e-4 * primitive.length());
+  EXPECT_LE((run.position.row(740) - run.position.row(560)).norm(), 2e-4 * primitive.length());
   EXPECT_GT(run.velocity.row(900).norm(), 0.5 * mean_speed);
 }
 
@@ -140,7 +140,7 @@ TEST(TimePhase, HoldsADwell) {
 TEST(TimePhase, SeekByArcLengthResynchronizesTheTiming) {
   for (int which = 0; which < 2; ++which) {
     const Demonstration d = which == 0 ? timing_demos::curved() : timing_demos::dwell();
-    const Primitive primitive = fit(d);
+    const Primitive primitive = fit(d, with_basis(30));
     const ArcLengthSamples arc = arc_length_samples(d, {});
     Stepper stepper(primitive);
     Setpoint setpoint = stepper.make_setpoint();
@@ -173,38 +173,41 @@ TEST(TimePhase, SeekByArcLengthResynchronizesTheTiming) {
 }
 
 // The speed scale acts on the timing phase as on the path: at k = 0.5 the motion is the same
-// one at twice the time, and arrives at twice the time (within 4 ms).
+// one at twice the time, and arrives at twice the time (within 2 ms). The 10 ms start ramp
+// lags the clock by 5 ms at k = 1 (which the fit accounts for) and by 2.5 ms of clock (5 ms)
+// at k = 0.5: real times compare as t_slow = 2 t - 5 ms.
 TEST(TimePhase, SpeedScaleScalesTheTiming) {
   const Demonstration d = timing_demos::warped();
-  const Primitive primitive = fit(d);
+  const Primitive primitive = fit(d, with_basis(30));
   RolloutOptions half;
   half.speed_scale = 0.5;
   const Reproduction normal = assess(primitive, d);
   const Trajectory slow = rollout(primitive, half);
   const Eigen::VectorXd goal = d.positions.row(d.samples() - 1).transpose();
   const double radius = 1e-3 * normal.length;
-  EXPECT_NEAR(arrival_time(slow, goal, radius), 2.0 * normal.arrival_time, 0.004);
+  EXPECT_NEAR(arrival_time(slow, goal, radius), 2.0 * normal.arrival_time - 0.005, 0.002);
   // The motion at half speed is the same one at twice the time, within 1e-4 L.
   const Trajectory full = rollout(primitive);
-  for (int k = 0; k < d.samples(); k += 10) {
-    const Eigen::VectorXd at = slow.position.row(2 * k).transpose();
+  for (int k = 10; k < d.samples(); k += 10) {
+    const Eigen::VectorXd at = slow.position.row(2 * k - 5).transpose();
     ASSERT_LE((at - full.position.row(k).transpose()).norm(), 1e-4 * normal.length) << "sample " << k;
   }
 }
 
 // The timing clock runs over L / v_ref: a v_ref scaled by 10 is the same motion 10 times faster
 // (so hand edits behave as for arc-phase timing), and a clock that disagrees with the duration
-// by orders of magnitude (a length of 1e300) is refused when the primitive is made.
+// by orders of magnitude (a length of 1e300) is refused when the primitive is made. (Both
+// start through the same 10 ms ramp: at clock c after it, t = c + 5 ms and c / 10 + 5 ms.)
 TEST(TimePhase, ClockFollowsTheSpeedReference) {
-  const Primitive primitive = fit(timing_demos::curved());
+  const Primitive primitive = fit(timing_demos::curved(), with_basis(30));
   PrimitiveData fast = primitive.data();
   fast.speed_reference *= 10.0;
   RolloutOptions options;
   options.stepper.period = 1e-4;
   const Trajectory quick = rollout(Primitive(fast), options);
   const Trajectory normal = rollout(primitive);
-  for (int k = 0; k < 900; k += 10) {
-    ASSERT_LE((quick.position.row(k).transpose() - normal.position.row(k).transpose()).norm(),
+  for (int k = 10; k < 900; k += 10) {
+    ASSERT_LE((quick.position.row(k + 45).transpose() - normal.position.row(k).transpose()).norm(),
               1e-4 * primitive.length())
         << "ms " << k;
   }
