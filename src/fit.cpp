@@ -324,47 +324,58 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   const int n = basis.size();
   const int k_count = static_cast<int>(time.size());
   const double duration = time[k_count - 1] - time[0];
-  const int stride = std::max(1, (k_count - 1) / std::max(200, 10 * n));
+  const int stride = std::max(1, (k_count - 1) / std::max(100, 5 * n));
   const int rows = (k_count - 1 + stride - 1) / stride + 1;
   Eigen::MatrixXd design(2 * rows + 3, n);
   Eigen::VectorXd target(2 * rows + 3);
   Eigen::MatrixXd speed_design = Eigen::MatrixXd::Zero(rows, n);
   Eigen::VectorXd speed_target(rows);
+  Eigen::VectorXd accel_target(rows);
+  std::vector<BasisSpan> spans(static_cast<std::size_t>(rows));
   Eigen::VectorXd row_phase(rows);
   Eigen::VectorXd cumulative = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd middle = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(n);
   BasisSpan previous_span{};
   double previous_u = 0.0;
-  const Eigen::VectorXd time_weights = trapezoid_weights(time);
-  detail::BandedLeastSquares accel(n, 1);
   int r = 0;
-  double end_u = 0.0;
-  for (int k = 0; k < k_count; ++k) {
+  // Only the rows' samples: C between consecutive rows by Simpson's rule (the rows are a tenth
+  // of a basis width apart), so the cost is O(rows x span), not O(samples).
+  for (int k = 0;; k = std::min(k + stride, k_count - 1)) {
     // The clock lags real time by the start ramp's integral of 1 - k (ramp_clock).
     const double u = ramp_clock(time[k] - time[0], start_ramp_time) / duration;
-    end_u = u;
     const BasisSpan span = basis.evaluate(std::exp(-alpha_x * u), phi.data());
-    if (k > 0) {
-      const double half = 0.5 * (u - previous_u);
-      for (int i = previous_span.first; i <= previous_span.last; ++i) cumulative[i] += half * previous[i];
-      for (int i = span.first; i <= span.last; ++i) cumulative[i] += half * phi[i];
+    if (r > 0) {
+      const BasisSpan mid = basis.evaluate(std::exp(-alpha_x * 0.5 * (u + previous_u)), middle.data());
+      const double sixth = (u - previous_u) / 6.0;
+      for (int i = previous_span.first; i <= previous_span.last; ++i) cumulative[i] += sixth * previous[i];
+      for (int i = mid.first; i <= mid.last; ++i) cumulative[i] += 4.0 * sixth * middle[i];
+      for (int i = span.first; i <= span.last; ++i) cumulative[i] += sixth * phi[i];
+      for (int i = mid.first; i <= mid.last; ++i) middle[i] = 0.0;
     }
-    const double accel_target = speed_rate(k, 0) / accel_reference;
-    accel.add_row(span, phi.data(), &accel_target, time_weights[k]);
-    if (k % stride == 0 || k == k_count - 1) {
-      design.row(r) = cumulative.transpose();
-      target[r] = arc.arc_length[k] / arc.length;
-      for (int i = span.first; i <= span.last; ++i) speed_design(r, i) = phi[i];
-      speed_target[r] = arc.speed[k] / speed_reference;
-      row_phase[r] = u;
-      ++r;
-    }
+    design.row(r) = cumulative.transpose();
+    target[r] = arc.arc_length[k] / arc.length;
+    for (int i = span.first; i <= span.last; ++i) speed_design(r, i) = phi[i];
+    speed_target[r] = arc.speed[k] / speed_reference;
+    accel_target[r] = speed_rate(k, 0) / accel_reference;
+    spans[static_cast<std::size_t>(r)] = span;
+    row_phase[r] = u;
+    ++r;
+    for (int i = previous_span.first; i <= previous_span.last; ++i) previous[i] = 0.0;
     previous.swap(phi);
     previous_span = span;
     previous_u = u;
+    if (k == k_count - 1) break;
   }
+  const double end_u = previous_u;
   const Eigen::VectorXd row_weights = trapezoid_weights(row_phase.head(r));
+  // The fitted Eq. (27) over the same phase, at the same rows.
+  detail::BandedLeastSquares accel(n, 1);
+  for (int m = 0; m < r; ++m) {
+    const Eigen::VectorXd row = speed_design.row(m).transpose();
+    accel.add_row(spans[static_cast<std::size_t>(m)], row.data(), &accel_target[m], row_weights[m]);
+  }
   for (int m = 0; m < r; ++m) {
     const double root = std::sqrt(row_weights[m]);
     design.row(m) *= root;
@@ -392,8 +403,14 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   }
   const int used = r + 3;
   TimePhaseFit result;
-  result.speed = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(design.topRows(used))
-                     .solve(target.head(used));
+  // Normal equations (N x N, cost rows x N^2 / 2): the columns are smooth integrals and the
+  // problem is well conditioned; a relative ridge of 1e-12 guards the exactly singular case
+  // (fewer samples than basis functions).
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+  normal.selfadjointView<Eigen::Lower>().rankUpdate(design.topRows(used).transpose());
+  normal.diagonal().array() += 1e-12 * normal.diagonal().maxCoeff();
+  const Eigen::VectorXd rhs = design.topRows(used).transpose() * target.head(used);
+  result.speed = normal.selfadjointView<Eigen::Lower>().ldlt().solve(rhs);
   result.accel = accel.solve().col(0);
   return result;
 }
