@@ -177,6 +177,11 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     }
     fit.scaling = *parsed;
   }
+  if (const auto timing = args.text("--timing")) {
+    const auto parsed = parse_timing(*timing);
+    if (!parsed) throw UsageError("option --timing: '" + *timing + "' is not time-phase or arc-phase");
+    fit.timing = *parsed;
+  }
   if (const auto sigma = args.real("--smooth", Range::kNonNegative)) fit.smoothing = *sigma;
   if (const auto metric = args.reals("--metric")) fit.metric = *metric;
   if (const auto name = args.text("--name")) {
@@ -244,6 +249,7 @@ const CommandSpec& fit_command() {
         {"--alpha-x", "", "A", "phase gain alpha_x (default " + short_number(gains.alpha_x) + ")"},
         {"--min-arc-step", "", "DELTA", "smallest arc-length step of derivatives (default 1e-3 L)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
+        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default arc-phase)"},
         {"--smooth", "", "SIGMA", "Gaussian smoothing in time [s] before fitting (default 0: off)"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
