@@ -32,7 +32,8 @@ struct StepperOptions {
   double cvode_absolute_tolerance = 1e-10;
   AccelerationSource acceleration = AccelerationSource::kChainRule;
   // AL-DMP: ramp of the speed scale from 0 when a motion starts from rest, so that ydot
-  // starts at exactly 0 (z0 = L y'(0) is not 0, Eq. 32). The motion lags by half of it.
+  // starts at exactly 0 (z0 = L y'(0) is not 0, Eq. 32). The motion lags by half of it, which
+  // the fit accounts for (FitOptions::start_ramp_time, both timings).
   double start_ramp_time = 0.01;  // [s]
   // Ramp for pause, resume, stop, cap and speed-scale changes (cubic, C1 in the speed scale);
   // the shortest one: longer where the ramp's k' ydot / k would exceed acceleration_bound.
@@ -158,7 +159,10 @@ class Stepper {
   // reference table, transformed to this motion's start and goal), and the difference to what
   // was published (position, velocity, acceleration) is an offset blended out by a quintic
   // within the bounds: nothing jumps and the stiff attractor does not pull. While paused the
-  // offset is held (the robot stays at rest) until resume; the state stays paused.
+  // offset is held (the robot stays at rest) until resume; the state stays paused. With
+  // time-phase timing the timing clock moves to the earliest time at which the fitted timing
+  // is within 1e-4 L of that arc length (a seek into a dwell repeats the dwell), so the rest
+  // of the motion keeps the demonstration's timing; reset_state keeps both phases.
   CommandResult seek_phase(double phase) noexcept;
   CommandResult seek_arc_length(double arc_length) noexcept;
   // Re-synchronize with a measured state (after a push or a collision) keeping the phase: the
