@@ -116,31 +116,39 @@ TEST(Integrator, ErkMatchesTightCvodeReference) {
   }
 }
 
-// The tick allocates nothing: thousands of ticks with every command in between.
+// The tick allocates nothing: thousands of ticks with every command in between, for both
+// timings (time-phase: the clock's re-synchronization on the seeks included).
 TEST(RealTime, TickAndCommandsAllocateNothing) {
   if (!test::allocation_counter_available()) GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
-  Stepper stepper(arm());
-  Setpoint setpoint = stepper.make_setpoint();
-  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(7);
-  const Eigen::VectorXd goal = arm().data().goal.array() + 0.05;
-  std::uint64_t allocations = 0;
-  {
-    test::CountAllocations count;
-    stepper.start(arm().data().start.data(), rest.data(), nullptr);
-    for (int tick = 0; tick < 5000; ++tick) {
-      if (tick == 500) stepper.set_goal(goal.data());
-      if (tick == 900) stepper.set_speed_scale(1.5);
-      if (tick == 1300) stepper.pause();
-      if (tick == 1700) stepper.resume();
-      if (tick == 2000) stepper.seek_phase(0.5);
-      if (tick == 2300) stepper.set_speed_cap(0.7);
-      if (tick == 2600) stepper.reset_state(setpoint.position.data(), setpoint.velocity.data());
-      if (tick == 4000) stepper.stop();
-      stepper.step(setpoint);
+  FitOptions time_phase;
+  time_phase.basis_count = 50;
+  time_phase.timing = Timing::kTimePhase;
+  const Primitive timed = fit(read_csv(data_file("arm7.csv")), time_phase);
+  for (const Primitive* primitive : {&arm(), &timed}) {
+    Stepper stepper(*primitive);
+    Setpoint setpoint = stepper.make_setpoint();
+    const Eigen::VectorXd rest = Eigen::VectorXd::Zero(7);
+    const Eigen::VectorXd goal = primitive->data().goal.array() + 0.05;
+    std::uint64_t allocations = 0;
+    {
+      test::CountAllocations count;
+      stepper.start(primitive->data().start.data(), rest.data(), nullptr);
+      for (int tick = 0; tick < 5000; ++tick) {
+        if (tick == 500) stepper.set_goal(goal.data());
+        if (tick == 900) stepper.set_speed_scale(1.5);
+        if (tick == 1300) stepper.pause();
+        if (tick == 1700) stepper.resume();
+        if (tick == 2000) stepper.seek_phase(0.5);
+        if (tick == 2150) stepper.seek_arc_length(0.3 * primitive->length());
+        if (tick == 2300) stepper.set_speed_cap(0.7);
+        if (tick == 2600) stepper.reset_state(setpoint.position.data(), setpoint.velocity.data());
+        if (tick == 4000) stepper.stop();
+        stepper.step(setpoint);
+      }
+      allocations = count.count();
     }
-    allocations = count.count();
+    EXPECT_EQ(allocations, 0u) << to_string(primitive->timing());
   }
-  EXPECT_EQ(allocations, 0u);
 }
 
 // The counter itself works (so that the test above can fail).

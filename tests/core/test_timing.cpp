@@ -3,7 +3,6 @@
 // (tests/support/timing_demos.hpp), not on the bundled data. Errors are against the
 // demonstration, 1 kHz rollouts with the real-time Stepper.
 #include <cmath>
-#include <cstdint>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -12,7 +11,6 @@
 #include "aldmp/fit.hpp"
 #include "aldmp/rollout.hpp"
 #include "aldmp/stepper.hpp"
-#include "allocation_counter.hpp"
 #include "timing_demos.hpp"
 
 namespace aldmp {
@@ -221,36 +219,6 @@ TEST(TimePhase, ClockFollowsTheSpeedReference) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("length / speed_reference = "), std::string::npos) << e.what();
   }
-}
-
-// The time-phase tick allocates nothing either: ticks with every command in between, seeks by
-// phase and by arc length (the clock's re-synchronization) included.
-TEST(TimePhase, TickAndCommandsAllocateNothing) {
-  if (!test::allocation_counter_available()) GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
-  const Primitive primitive = fit(timing_demos::dwell(), with_basis(30));
-  Stepper stepper(primitive);
-  Setpoint setpoint = stepper.make_setpoint();
-  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
-  const Eigen::VectorXd goal = primitive.data().goal.array() + 0.02;
-  std::uint64_t allocations = 0;
-  {
-    test::CountAllocations count;
-    stepper.start(primitive.data().start.data(), rest.data(), nullptr);
-    for (int tick = 0; tick < 3000; ++tick) {
-      if (tick == 300) stepper.set_goal(goal.data());
-      if (tick == 500) stepper.set_speed_scale(1.5);
-      if (tick == 700) stepper.pause();
-      if (tick == 900) stepper.resume();
-      if (tick == 1000) stepper.seek_phase(0.6);
-      if (tick == 1200) stepper.seek_arc_length(0.3 * primitive.length());
-      if (tick == 1400) stepper.set_speed_cap(0.7);
-      if (tick == 1600) stepper.reset_state(setpoint.position.data(), setpoint.velocity.data());
-      if (tick == 2500) stepper.stop();
-      ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
-    }
-    allocations = count.count();
-  }
-  EXPECT_EQ(allocations, 0u);
 }
 
 }  // namespace
