@@ -301,15 +301,17 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   return weights;
 }
 
-// Time-phase timing (docs/design.md, "Timing"). With u = (t - t_0) / T, x_t = exp(-alpha_x u)
-// and sdot = v_ref sum_i v_i phi_i(x_t), v_ref = L / T, the arc length is linear in v:
-//   s(t) / L = sum_i v_i C_i(u),  C_i(u) = int_0^u phi_i(x_t(u')) du'
-// (C by the trapezoidal rule over the demonstration's own samples, O(samples x span)). Least
-// squares on s / L at ~10 N of the samples, weighted by their trapezoid weights in u (the
-// integral of the squared timing error), plus three heavily weighted rows: s(T) = L, and the
-// demonstration's speeds at t_0 and T (sdot = 0 for a rest-to-rest motion, so no start ramp is
-// needed, but the Stepper's start ramp is accounted for like that of arc-phase timing: the
-// clock u is ramp_clock(t - t_0) / T, so the demonstration's end is at u = 1 - ramp / (2 T)). The fitted Eq. (27) over the same phase comes from a banded fit at every sample.
+// Time-phase timing (docs/design.md, "Timing"). With the clock u, x_t = exp(-alpha_x u) and
+// sdot = v_ref sum_i v_i phi_i(x_t) (phi of the timing basis), v_ref = L / T, the arc length is
+// linear in v:
+//   s(t) / L = sum_i v_i C_i(u),  C_i(u) = int_0^u phi_i(x_t(u')) du'.
+// The clock is that of the Stepper after a start from rest: u = ramp_clock(t - t_0) / T (the
+// demonstration ends at u = 1 - ramp / (2 T)). Least squares on s / L at max(100, 5 N) of the
+// samples (C by Simpson's rule between them: O(rows x span), not O(samples)), weighted by
+// their trapezoid weights in u (the integral of the squared timing error), with speed rows
+// (a smooth speed) and three heavily weighted rows: s(T) = L and the demonstration's speeds at
+// t_0 and T (sdot = 0 for a rest-to-rest motion). The fitted Eq. (27) over the same phase comes
+// from a banded fit at the same rows.
 struct TimePhaseFit {
   Eigen::VectorXd speed;
   Eigen::VectorXd accel;
