@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 #include "aldmp/error.hpp"
 #include "least_squares.hpp"
@@ -90,6 +91,12 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
   positive(options.gains.beta_z, "beta_z");
   positive(options.gains.alpha_x, "alpha_x");
   if (options.min_arc_step) positive(*options.min_arc_step, "min_arc_step");
+  if (!(options.start_ramp_time >= 0.0) || !std::isfinite(options.start_ramp_time)) {
+    std::ostringstream message;
+    message << where(demo) << ": start_ramp_time must be >= 0 and finite, got "
+            << options.start_ramp_time;
+    throw Error(message.str());
+  }
 }
 
 // The demonstration smoothed as options.smoothing says (automatic when unset), with the delta
@@ -163,9 +170,19 @@ Eigen::VectorXd trapezoid_weights(const Eigen::VectorXd& abscissae) {
 // Eq. (26) alone fits speed residuals, which weigh the slow ends of a rest-to-rest motion
 // (little arc length, much time) too little: the executed motion then runs several % fast.
 // sdot_executed includes the terminal envelope and the floor, exactly as the stepper runs it.
+// The motion's own clock at time t after a start from rest: the Stepper ramps the speed scale
+// k from 0 to 1 over `ramp` (cubic, 3 u^2 - 2 u^3), so the clock is int_0^t k = ramp (u^3 -
+// u^4 / 2), u = t / ramp, and t - ramp / 2 after the ramp.
+double ramp_clock(double t, double ramp) {
+  if (!(ramp > 0.0) || t >= ramp) return t - 0.5 * std::max(ramp, 0.0);
+  const double u = t / ramp;
+  return ramp * u * u * u * (1.0 - 0.5 * u);
+}
+
 Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples& arc,
                                      const Eigen::VectorXd& time, double alpha_x,
-                                     double speed_reference, Eigen::VectorXd weights) {
+                                     double speed_reference, double start_ramp_time,
+                                     Eigen::VectorXd weights) {
   const int n = basis.size();
   const int k_count = static_cast<int>(time.size());
   const double floor = kSpeedFloorFraction * speed_reference;
@@ -208,7 +225,8 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   Eigen::VectorXd sample_phase(r_count);
   Eigen::VectorXd sample_envelope(r_count);
   for (int r = 0; r < r_count; ++r) {
-    sample_time[r] = time[picked[r]] - time[0];
+    // The model's time is the motion's clock (the start ramp makes it lag real time).
+    sample_time[r] = ramp_clock(time[picked[r]] - time[0], start_ramp_time);
     sample_phase[r] = arc.phase[picked[r]];
     sample_envelope[r] = envelope_at(arc.arc_length[picked[r]]);
   }
@@ -286,6 +304,122 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
   return weights;
 }
 
+// Time-phase timing (docs/design.md, "Timing"). With the clock u, x_t = exp(-alpha_x u) and
+// sdot = v_ref sum_i v_i phi_i(x_t) (phi of the timing basis), v_ref = L / T, the arc length is
+// linear in v:
+//   s(t) / L = sum_i v_i C_i(u),  C_i(u) = int_0^u phi_i(x_t(u')) du'.
+// The clock is that of the Stepper after a start from rest: u = ramp_clock(t - t_0) / T (the
+// demonstration ends at u = 1 - ramp / (2 T)). Least squares on s / L at max(100, 5 N) of the
+// samples (C by Simpson's rule between them: O(rows x span), not O(samples)), weighted by
+// their trapezoid weights in u (the integral of the squared timing error), with speed rows
+// (a smooth speed) and three heavily weighted rows: s(T) = L and the demonstration's speeds at
+// t_0 and T (sdot = 0 for a rest-to-rest motion). The fitted Eq. (27) over the same phase comes
+// from a banded fit at the same rows.
+struct TimePhaseFit {
+  Eigen::VectorXd speed;
+  Eigen::VectorXd accel;
+};
+TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
+                            const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
+                            double alpha_x, double speed_reference, double accel_reference,
+                            double start_ramp_time) {
+  constexpr double kEndRowWeight = 1e4;    // against row weights summing to 1
+  constexpr double kSpeedRowWeight = 1e2;  // speeds in v_ref
+  constexpr double kSpeedResidualWeight = 5.0;
+  const int n = basis.size();
+  const int k_count = static_cast<int>(time.size());
+  const double duration = time[k_count - 1] - time[0];
+  const int stride = std::max(1, (k_count - 1) / std::max(100, 5 * n));
+  const int rows = (k_count - 1 + stride - 1) / stride + 1;
+  Eigen::MatrixXd design(2 * rows + 3, n);
+  Eigen::VectorXd target(2 * rows + 3);
+  Eigen::MatrixXd speed_design = Eigen::MatrixXd::Zero(rows, n);
+  Eigen::VectorXd speed_target(rows);
+  Eigen::VectorXd accel_target(rows);
+  std::vector<BasisSpan> spans(static_cast<std::size_t>(rows));
+  Eigen::VectorXd row_phase(rows);
+  Eigen::VectorXd cumulative = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd middle = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd previous = Eigen::VectorXd::Zero(n);
+  BasisSpan previous_span{};
+  double previous_u = 0.0;
+  int r = 0;
+  // Only the rows' samples: C between consecutive rows by Simpson's rule (the rows are a tenth
+  // of a basis width apart), so the cost is O(rows x span), not O(samples).
+  for (int k = 0;; k = std::min(k + stride, k_count - 1)) {
+    // The clock lags real time by the start ramp's integral of 1 - k (ramp_clock).
+    const double u = ramp_clock(time[k] - time[0], start_ramp_time) / duration;
+    const BasisSpan span = basis.evaluate(std::exp(-alpha_x * u), phi.data());
+    if (r > 0) {
+      const BasisSpan mid = basis.evaluate(std::exp(-alpha_x * 0.5 * (u + previous_u)), middle.data());
+      const double sixth = (u - previous_u) / 6.0;
+      for (int i = previous_span.first; i <= previous_span.last; ++i) cumulative[i] += sixth * previous[i];
+      for (int i = mid.first; i <= mid.last; ++i) cumulative[i] += 4.0 * sixth * middle[i];
+      for (int i = span.first; i <= span.last; ++i) cumulative[i] += sixth * phi[i];
+      for (int i = mid.first; i <= mid.last; ++i) middle[i] = 0.0;
+    }
+    design.row(r) = cumulative.transpose();
+    target[r] = arc.arc_length[k] / arc.length;
+    for (int i = span.first; i <= span.last; ++i) speed_design(r, i) = phi[i];
+    speed_target[r] = arc.speed[k] / speed_reference;
+    accel_target[r] = speed_rate(k, 0) / accel_reference;
+    spans[static_cast<std::size_t>(r)] = span;
+    row_phase[r] = u;
+    ++r;
+    for (int i = previous_span.first; i <= previous_span.last; ++i) previous[i] = 0.0;
+    previous.swap(phi);
+    previous_span = span;
+    previous_u = u;
+    if (k == k_count - 1) break;
+  }
+  const double end_u = previous_u;
+  const Eigen::VectorXd row_weights = trapezoid_weights(row_phase.head(r));
+  // The fitted Eq. (27) over the same phase, at the same rows.
+  detail::BandedLeastSquares accel(n, 1);
+  for (int m = 0; m < r; ++m) {
+    const Eigen::VectorXd row = speed_design.row(m).transpose();
+    accel.add_row(spans[static_cast<std::size_t>(m)], row.data(), &accel_target[m], row_weights[m]);
+  }
+  for (int m = 0; m < r; ++m) {
+    const double root = std::sqrt(row_weights[m]);
+    design.row(m) *= root;
+    target[m] *= root;
+  }
+  // Speed rows, weighted like an s-error of one basis spacing's ripple: without them the fitted
+  // speed may ripple at the basis scale (its s(t) still exact), and so the acceleration, which
+  // a reactive speed cap under tight limits cannot follow.
+  const double speed_scale = kSpeedResidualWeight / (n - 1);
+  for (int m = 0; m < r; ++m) {
+    const double root = speed_scale * std::sqrt(row_weights[m]);
+    design.row(r + m) = root * speed_design.row(m);
+    target[r + m] = root * speed_target[m];
+  }
+  r += r;
+  const double end_root = std::sqrt(kEndRowWeight);
+  design.row(r) = end_root * cumulative.transpose();
+  target[r] = end_root;
+  const double speed_root = std::sqrt(kSpeedRowWeight);
+  for (int end = 0; end < 2; ++end) {
+    phi.setZero();
+    basis.evaluate(end == 0 ? 1.0 : std::exp(-alpha_x * end_u), phi.data());
+    design.row(r + 1 + end) = speed_root * phi.transpose();
+    target[r + 1 + end] = speed_root * arc.speed[end == 0 ? 0 : k_count - 1] / speed_reference;
+  }
+  const int used = r + 3;
+  TimePhaseFit result;
+  // Normal equations (N x N, cost rows x N^2 / 2): the columns are smooth integrals and the
+  // problem is well conditioned; a relative ridge of 1e-12 guards the exactly singular case
+  // (fewer samples than basis functions).
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+  normal.selfadjointView<Eigen::Lower>().rankUpdate(design.topRows(used).transpose());
+  normal.diagonal().array() += 1e-12 * normal.diagonal().maxCoeff();
+  const Eigen::VectorXd rhs = design.topRows(used).transpose() * target.head(used);
+  result.speed = normal.selfadjointView<Eigen::Lower>().ldlt().solve(rhs);
+  result.accel = accel.solve().col(0);
+  return result;
+}
+
 Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   const ArcLengthSamples arc = detail::arc_length_of(demo, options);
   const int k_count = demo.samples();
@@ -298,6 +432,7 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   data.length = length;
   data.metric = metric_of(demo, options);
   data.start_tangent = arc.first.row(0).transpose();
+  data.timing = options.timing;
   data.speed_reference = length / duration;
   data.accel_reference = data.speed_reference / duration;
   const Eigen::VectorXd scale = forcing_scale(demo, options);
@@ -309,8 +444,9 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   const Basis basis(data.centers, data.widths);
   const Eigen::VectorXd arc_weights = trapezoid_weights(arc.arc_length);
   const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
+  const bool arc_phase = options.timing == Timing::kArcPhase;
   detail::BandedLeastSquares shape(n, dofs);
-  detail::BandedLeastSquares timing(n, 2);
+  detail::BandedLeastSquares timing(n, arc_phase ? 2 : 1);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd target(dofs);
   for (int k = 0; k < k_count; ++k) {
@@ -323,16 +459,27 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
       target[j] = f / scale[j];
     }
     shape.add_row(span, phi.data(), target.data(), arc_weights[k]);
-    // Eq. (26): ||ydot_k|| / v_ref - 1 = sum v^s phi(x_k);  Eq. (27) likewise for sddot.
-    const double timing_target[2] = {arc.speed[k] / data.speed_reference - 1.0,
-                                     speed_rate(k, 0) / data.accel_reference};
-    timing.add_row(span, phi.data(), timing_target, time_weights[k]);
+    if (arc_phase) {
+      // Eq. (26): ||ydot_k|| / v_ref - 1 = sum v^s phi(x_k);  Eq. (27) likewise for sddot.
+      const double timing_target[2] = {arc.speed[k] / data.speed_reference - 1.0,
+                                       speed_rate(k, 0) / data.accel_reference};
+      timing.add_row(span, phi.data(), timing_target, time_weights[k]);
+    }
   }
   data.weights = shape.solve().transpose();
-  const Eigen::MatrixXd timing_weights = timing.solve();
-  data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x, data.speed_reference,
-                                            timing_weights.col(0));
-  data.accel_weights = timing_weights.col(1);
+  if (arc_phase) {
+    const Eigen::MatrixXd timing_weights = timing.solve();
+    data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x,
+                                              data.speed_reference, options.start_ramp_time,
+                                              timing_weights.col(0));
+    data.accel_weights = timing_weights.col(1);
+  } else {
+    TimePhaseFit timed = fit_time_phase(timing_basis_of(basis), arc, demo.time, speed_rate, gains.alpha_x,
+                                        data.speed_reference, data.accel_reference,
+                                        options.start_ramp_time);
+    data.speed_weights = std::move(timed.speed);
+    data.accel_weights = std::move(timed.accel);
+  }
   return Primitive(std::move(data));
 }
 

@@ -229,6 +229,11 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     }
     fit.scaling = *parsed;
   }
+  if (const auto timing = args.text("--timing")) {
+    const auto parsed = parse_timing(*timing);
+    if (!parsed) throw UsageError("option --timing: '" + *timing + "' is not time-phase or arc-phase");
+    fit.timing = *parsed;
+  }
   if (args.text("--smooth") != "auto") {
     if (const auto sigma = args.bounded("--smooth", 0.0, bounds::kMaxSmoothing)) fit.smoothing = *sigma;
   }
@@ -300,6 +305,7 @@ const CommandSpec& fit_command() {
         {"--min-arc-step", "", "DELTA",
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
+        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default arc-phase)"},
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},

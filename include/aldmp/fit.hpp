@@ -23,6 +23,14 @@ struct FitOptions {
   // sigma [s] of the smoothing of the demonstration before differentiation: unset = automatic
   // (from the estimated noise; clean data are not smoothed), 0 = off.
   std::optional<double> smoothing;
+  // AL-DMP timing (see Timing in primitive.hpp); the shape weights do not depend on it.
+  // Time-phase timing meets issue 11's accuracy but is not the default yet: with it the
+  // executive's reactive speed cap hands three limit tests of tests/daemon to the output guard
+  // (docs/design.md, "Timing"). Files record the timing, so the default only affects new fits.
+  Timing timing = Timing::kArcPhase;
+  // arc-phase only: the Stepper's StepperOptions::start_ramp_time [s] that the timing fit
+  // accounts for (the motion's clock lags the ramp's integral of 1 - k, half of it).
+  double start_ramp_time = 0.01;
   // Per-DOF weights of the arc-length norm (Eq. 6); empty = all ones.
   Eigen::VectorXd metric;
   std::string name;
