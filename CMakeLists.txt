@@ -35,6 +35,16 @@ if(ALDMP_BUILD_LCM)
        "${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/lib/lcm/cmake")
   find_package(lcm 1.5 REQUIRED HINTS ${_aldmp_venv_lcm})
   include(${LCM_USE_FILE})
+  # Installed programs run with nothing else set: the wheel's liblcm (found here) is installed
+  # beside them in lib/aldmp, under its soname, and their install RPATH names that folder
+  # (docs/daemon.md, "Installing"). A private folder: no clash with another LCM in lib/.
+  get_target_property(_aldmp_lcm_configs lcm IMPORTED_CONFIGURATIONS)
+  list(GET _aldmp_lcm_configs 0 _aldmp_lcm_config)
+  get_target_property(_aldmp_lcm_file lcm IMPORTED_LOCATION_${_aldmp_lcm_config})
+  get_target_property(_aldmp_lcm_soname lcm IMPORTED_SONAME_${_aldmp_lcm_config})
+  install(PROGRAMS ${_aldmp_lcm_file} DESTINATION ${CMAKE_INSTALL_LIBDIR}/aldmp
+          RENAME ${_aldmp_lcm_soname})
+  set(ALDMP_PROGRAM_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}/aldmp")
   add_subdirectory(lcmtypes)
 endif()
 add_subdirectory(tools)

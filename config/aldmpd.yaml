@@ -15,7 +15,7 @@ channels:
 # Primitive files (aldmp fit ... -o FILE.yaml) or folders of them (every *.yaml, in name
 # order), relative to this file. All must have the same degrees of freedom and distinct names.
 primitives:
-  - ../build/primitives      # example
+  - ../examples/primitives   # example: curve2d.yaml (aldmp fit data/curve2d.csv -o ...)
 
 # A library of primitives with their task parameters (aldmp library; docs/generalization.md):
 # 'aldmp send start NAME --query Q' (NAME = the file's stem) generalizes it at Q on the LCM

@@ -3,8 +3,8 @@
 add_executable(aldmpd aldmpd.cpp)
 target_link_libraries(aldmpd PRIVATE aldmp_executive)
 aldmp_target_warnings(aldmpd)
-set_target_properties(aldmpd PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
-  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+set_property(TARGET aldmpd PROPERTY
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}" ${ALDMP_PROGRAM_INSTALL_RPATH})
 install(TARGETS aldmpd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Tick compute time of a 7-DOF, N = 50 primitive (docs/daemon.md, "Measured").

@@ -23,6 +23,7 @@
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/generalize.hpp"
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/executive/realtime.hpp"
 
 namespace {
@@ -122,12 +123,29 @@ int run(const CommandLine& line) {
   aldmp::DaemonConfig config =
       line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
   if (line.has_lcm_url) config.lcm_url = line.lcm_url;
-  if (!line.primitives.empty()) config.primitives = line.primitives;
+  // Where each value that only loading can check was written: "aldmpd.yaml:12: primitives[0]".
+  std::vector<std::string> origins;
+  if (!line.primitives.empty()) {
+    config.primitives = line.primitives;
+  } else {
+    for (std::size_t i = 0; i < config.primitives.size(); ++i) {
+      const std::string key = "primitives[" + std::to_string(i) + "]";
+      origins.push_back(config.at(key) + ": " + key);
+    }
+  }
   if (config.primitives.empty()) {
     throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
-  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives);
-  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.source);
+  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives, origins);
+  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.at("limits"));
+  const Eigen::VectorXd& initial = config.executive.initial_position;
+  if (initial.size() != 0 && initial.size() != primitives.front().dofs()) {
+    throw aldmp::Error(config.at("initial_position") + ": initial_position: has " +
+                       std::to_string(initial.size()) + " values, the primitives have " +
+                       std::to_string(primitives.front().dofs()) + " degrees of freedom");
+  }
+  const std::string library_origin =
+      line.library.empty() && !config.library.empty() ? config.at("library") + ": library: " : "";
   if (!line.library.empty()) config.library = line.library;
   // The library is loaded and checked before anything runs; queries are generalized on the
   // LCM thread, never on the tick.
@@ -136,9 +154,13 @@ int run(const CommandLine& line) {
   if (!config.library.empty()) {
     aldmp::GeneralizerOptions options;
     if (config.library_speed_from >= 0) options.speed_from = config.library_speed_from;
-    generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+    try {
+      generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+    } catch (const aldmp::Error& e) {
+      throw aldmp::Error(library_origin + e.what());
+    }
     if (generalizer->entries().front().primitive.dofs() != primitives.front().dofs()) {
-      throw aldmp::Error(config.library + ": its primitives have " +
+      throw aldmp::Error(library_origin + config.library + ": its primitives have " +
                          std::to_string(generalizer->entries().front().primitive.dofs()) +
                          " degrees of freedom, the loaded ones " + std::to_string(primitives.front().dofs()));
     }
@@ -192,12 +214,7 @@ int run(const CommandLine& line) {
   const auto open_lcm = [&](const char* role) {
     auto instance = std::make_unique<lcm::LCM>(config.lcm_url);
     if (!instance->good()) {
-      const std::string url = config.lcm_url.empty() ? std::string("(LCM default)") : config.lcm_url;
-      const bool tcpq = url.rfind("tcpq://", 0) == 0;
-      throw aldmp::Error(std::string("cannot open LCM (") + role + ") at '" + url + "'" +
-                         (tcpq ? " (tcpq needs LCM's TCP service running at that address: "
-                                 "java -cp lcm.jar lcm.lcm.TCPService PORT; see docs/daemon.md)"
-                               : " (for udpm: is there a multicast route? see docs/daemon.md)"));
+      throw aldmp::Error(aldmp::lcm_open_failure(config.lcm_url) + " (" + role + " instance)");
     }
     return instance;
   };
@@ -255,7 +272,7 @@ int run(const CommandLine& line) {
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
   log_line(std::string("running at ") + rate + " on " +
-           (config.lcm_url.empty() ? std::string("LCM's default URL") : config.lcm_url) +
+           aldmp::effective_lcm_url(config.lcm_url) + (config.lcm_url.empty() ? " (LCM's default)" : "") +
            "; setpoints on " + config.channels.setpoint + ", status on " + config.channels.status +
            ", commands on " + config.channels.target + " and " + config.channels.phase);
   log_line(std::string("real time: ") +

@@ -6,6 +6,7 @@ add_library(aldmp_executive STATIC
   src/daemon_config.cpp
   src/executive.cpp
   src/executive_node.cpp
+  src/lcm_url.cpp
   src/limits.cpp
   src/realtime.cpp
   src/tick_timing.cpp

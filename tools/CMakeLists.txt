@@ -23,12 +23,12 @@ aldmp_target_warnings(aldmp_cli)
 
 if(ALDMP_BUILD_LCM AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lcm_client.cpp)
   target_sources(aldmp_cli PRIVATE lcm_client.cpp)
-  target_link_libraries(aldmp_cli PRIVATE aldmp_lcmtypes lcm)
+  target_link_libraries(aldmp_cli PRIVATE aldmp_lcmtypes lcm aldmp_executive)  # lcm_url.hpp
   target_compile_definitions(aldmp_cli PRIVATE ALDMP_HAVE_LCM_CLIENT=1)
 endif()
 
-# The installed binary finds libaldmp (and the venv's liblcm) through its install RPATH.
-set_target_properties(aldmp_cli PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
-  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# The installed binary finds LCM through its install RPATH (lib/aldmp, see the top CMakeLists).
+set_property(TARGET aldmp_cli PROPERTY
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}" ${ALDMP_PROGRAM_INSTALL_RPATH})
 install(TARGETS aldmp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES aldmp_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/aldmp)

@@ -16,6 +16,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/error.hpp"
+#include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
@@ -45,8 +46,7 @@ std::string lcm_url(const Arguments& args) { return args.text("--lcm-url").value
 
 void check_lcm(const lcm::LCM& lcm, const std::string& url) {
   if (!lcm.good()) {
-    throw aldmp::Error("cannot open LCM at '" + (url.empty() ? std::string("(LCM default)") : url) +
-                       "' (for udpm: is there a multicast route?)");
+    throw aldmp::Error(aldmp::lcm_open_failure(url));
   }
 }
 

@@ -23,8 +23,10 @@ namespace fs = std::filesystem;
 // One mapping of the document, strict: every key must be handled, unknown keys are errors.
 class Section : public detail::YamlValues {
  public:
-  Section(const YAML::Node& node, std::string path, const std::string& source)
-      : YamlValues(source), node_(node), path_(std::move(path)) {
+  Section(const YAML::Node& node, std::string path, const std::string& source,
+          std::map<std::string, std::string>* origins)
+      : YamlValues(source), node_(node), path_(std::move(path)), origins_(origins) {
+    if (!path_.empty()) record(node_, path_);
     if (!node_.IsMap()) fail(node_, path_.empty() ? "document" : path_, "expected a mapping");
   }
 
@@ -36,14 +38,26 @@ class Section : public detail::YamlValues {
   void with(const std::string& key, const std::function<void(const YAML::Node&, const std::string&)>& read) {
     known_.push_back(key);
     const YAML::Node child = node_[key];
-    if (child.IsDefined() && !child.IsNull()) read(child, key_path(key));
+    if (child.IsDefined() && !child.IsNull()) {
+      record(child, key_path(key));
+      read(child, key_path(key));
+    }
+  }
+
+  // Where `node` is, for messages about its value that only loading can find.
+  void record(const YAML::Node& node, const std::string& key) const {
+    if (node.IsDefined() && node.Mark().line >= 0) {
+      (*origins_)[key] = source() + ":" + std::to_string(node.Mark().line + 1);
+    }
   }
 
   Section section(const std::string& key) {
     known_.push_back(key);
     const YAML::Node child = node_[key];
-    if (!child.IsDefined() || child.IsNull()) return Section(YAML::Node(YAML::NodeType::Map), key_path(key), source());
-    return Section(child, key_path(key), source());
+    if (!child.IsDefined() || child.IsNull()) {
+      return Section(YAML::Node(YAML::NodeType::Map), key_path(key), source(), origins_);
+    }
+    return Section(child, key_path(key), source(), origins_);
   }
 
   // After all keys were declared: any other key is a typo or unsupported.
@@ -105,6 +119,7 @@ class Section : public detail::YamlValues {
   YAML::Node node_;
   std::string path_;
   std::vector<std::string> known_;
+  std::map<std::string, std::string>* origins_;
 };
 
 std::string channel_name(const Section& section, const YAML::Node& node, const std::string& key) {
@@ -128,7 +143,7 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
   }
   if (document.IsNull()) return config;  // an empty file: the defaults
-  Section top(document, "", config.source);
+  Section top(document, "", config.source, &config.origins);
   top.with("rate", [&](const YAML::Node& n, const std::string& k) {
     config.executive.rate = top.positive(n, k);
     if (config.executive.rate > 1e5) top.fail(n, k, "at most 100000 Hz, got " + n.Scalar());
@@ -140,6 +155,8 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   });
   top.with("primitives", [&](const YAML::Node& n, const std::string& k) {
     for (const std::string& path : top.texts(n, k)) {
+      const std::string item = k + "[" + std::to_string(config.primitives.size()) + "]";
+      top.record(n.IsSequence() ? n[config.primitives.size()] : n, item);
       const fs::path p(path);
       config.primitives.push_back(p.is_absolute() || base_directory.empty()
                                       ? path
@@ -232,12 +249,12 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   for (const auto& [name, vector] : vectors) {
     if (vector->size() == 0) continue;
     if (size != 0 && vector->size() != size) {
-      throw Error(source + ": limits." + name + ": has " + std::to_string(vector->size()) +
-                  " values, the other limits " + std::to_string(size));
+      throw Error(config.at(std::string("limits.") + name) + ": limits." + name + ": has " +
+                  std::to_string(vector->size()) + " values, the other limits " + std::to_string(size));
     }
     size = vector->size();
   }
-  validate(lo, static_cast<int>(size), source);
+  validate(lo, static_cast<int>(size), config.at("limits"));
 
   top.finish();
   return config;
@@ -252,9 +269,11 @@ DaemonConfig load_daemon_config(const std::string& path) {
   return daemon_config_from_yaml(text.str(), path, directory.string());
 }
 
-std::vector<Primitive> load_primitives(const std::vector<std::string>& paths) {
+std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
+                                       const std::vector<std::string>& origins) {
   std::vector<Primitive> primitives;
-  for (const std::string& path : paths) {
+  for (std::size_t i = 0; i < paths.size(); ++i) try {
+    const std::string& path = paths[i];
     std::error_code error;
     if (fs::is_directory(path, error)) {
       std::vector<std::string> files;
@@ -276,6 +295,9 @@ std::vector<Primitive> load_primitives(const std::vector<std::string>& paths) {
     } else {
       throw Error(path + ": no such primitive file or folder");
     }
+  } catch (const Error& e) {  // a path from the configuration: where it was written, first
+    if (i >= origins.size() || origins[i].empty()) throw;
+    throw Error(origins[i] + ": " + e.what());
   }
   return primitives;
 }

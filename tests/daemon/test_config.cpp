@@ -40,7 +40,9 @@ TEST(DaemonConfig, TheShippedExampleParses) {
   EXPECT_EQ(config.executive.stepper.goal_time_constant, StepperOptions{}.goal_time_constant);
   ASSERT_EQ(config.primitives.size(), 1u);
   // Relative to the configuration file's folder.
-  EXPECT_EQ(config.primitives[0], std::string(ALDMP_SOURCE_DIR) + "/build/primitives");
+  EXPECT_EQ(config.primitives[0], std::string(ALDMP_SOURCE_DIR) + "/examples/primitives");
+  // ... and loads as it is: the shipped example runs from the repository as shipped.
+  EXPECT_EQ(load_primitives(config.primitives).front().name(), "curve2d");
   EXPECT_FALSE(config.executive.limits.has_position()) << "derived at start, not configured";
   EXPECT_EQ(config.executive.limits.max_speed_scale, 2.0);
   EXPECT_EQ(config.executive.limits.derived_factor, 1.5);
@@ -104,10 +106,10 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"realtime:\n  turbo: 1", "test.yaml:2: realtime.turbo: unknown key"},
       {"limits:\n  velocity: [1, .nan]", "test.yaml:2: limits.velocity[1]: '.nan' is not finite"},
       {"limits:\n  position_min: [0, 0]\n  position_max: [1, -1]",
-       "limits.position_min[1] = 0 is not below limits.position_max[1] = -1"},
+       "test.yaml:2: limits.position_min[1] = 0 is not below limits.position_max[1] = -1"},
       {"limits:\n  position_min: [0, 0]", "limits.position_min and limits.position_max go together"},
-      {"limits:\n  velocity: [1, 2]\n  acceleration: [1, 2, 3]", "limits.acceleration: has 3 values"},
-      {"limits:\n  velocity: [1, 0]", "limits.velocity[1] must be > 0, got 0"},
+      {"limits:\n  velocity: [1, 2]\n  acceleration: [1, 2, 3]", "test.yaml:3: limits.acceleration: has 3 values"},
+      {"limits:\n  velocity: [1, 0]", "test.yaml:2: limits.velocity[1] must be > 0, got 0"},
       {"limits:\n  margin: 1.5", "limits.margin: must be in (0, 1], got 1.5"},
       {"limits: [1, 2]", "test.yaml:1: limits: expected a mapping"},
       {"limits:\n  max_speed_scale: 1e6", "test.yaml:2: limits.max_speed_scale: at most 100, got 1e6"},

@@ -277,13 +277,26 @@ TEST(DaemonProcess, RefusesBadStartsWithAMessage) {
                          folder + "/curve2d.yaml", "--check"},
                         out),
             1);
-  EXPECT_NE(out.find("limits.velocity has 3 values, the primitives have 2"), std::string::npos) << out;
+  EXPECT_NE(out.find("limits.yaml:2: limits.velocity has 3 values, the primitives have 2"), std::string::npos) << out;
+  // Values that only loading can check still name the file, the line and the key.
+  std::ofstream(folder + "/paths.yaml") << "rate: 1000\nprimitives:\n  - curve2d.yaml\n  - gone\n";
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/paths.yaml", "--check"}, out), 1);
+  EXPECT_NE(out.find("paths.yaml:4: primitives[1]: " + folder + "/gone: no such primitive file or folder"),
+            std::string::npos) << out;
+  std::ofstream(folder + "/initial.yaml") << "primitives: curve2d.yaml\ninitial_position: [0, 0, 0]\n";
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/initial.yaml", "--check"}, out), 1);
+  EXPECT_NE(out.find("initial.yaml:2: initial_position: has 3 values, the primitives have 2"),
+            std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD}, out), 1);
   EXPECT_NE(out.find("no primitives"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/none.yaml"}, out), 1);
   EXPECT_NE(out.find("none.yaml: no such primitive file or folder"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "bogus://x"}, out), 1);
-  EXPECT_NE(out.find("cannot open LCM (setpoints) at 'bogus://x'"), std::string::npos) << out;
+  EXPECT_NE(out.find("cannot open LCM at 'bogus://x'"), std::string::npos) << out;
+  // tcpq: the cause is named (nothing listens at the address), not udpm's multicast route.
+  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "tcpq://127.0.0.1:1"}, out), 1);
+  EXPECT_NE(out.find("connecting to 127.0.0.1:1: Connection refused (tcpq needs LCM's TCP service"),
+            std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--frobnicate"}, out), 2);
   EXPECT_NE(out.find("unknown argument '--frobnicate'"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--check"}, out), 0) << out;

@@ -1,7 +1,9 @@
-# find_package(aldmp) works on an install; the README example builds against it.
+# find_package(aldmp) works on an install; the README example builds against it; the installed
+# aldmp and aldmpd run.
 add_test(NAME install.find_package_consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DWITH_LCM=${ALDMP_BUILD_LCM}
+          -DLIBDIR=${CMAKE_INSTALL_LIBDIR}
           "-DCONSUMER_FLAGS=$<$<BOOL:${ALDMP_SANITIZE}>:-fsanitize=address,undefined>"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install_and_consume.cmake)
 set_tests_properties(install.find_package_consumer PROPERTIES LABELS install TIMEOUT 300)

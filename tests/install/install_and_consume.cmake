@@ -1,6 +1,6 @@
-# Installs the build tree into a scratch prefix, builds examples/consumer against it with
+# Installs the build tree into a scratch prefix, runs the installed programs, builds examples/consumer against it with
 # find_package(aldmp), and runs the result on a bundled demonstration.
-# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DCONSUMER_FLAGS=...]
+# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DCONSUMER_FLAGS=...] [-DWITH_LCM=ON]
 file(REMOVE_RECURSE "${WORK_DIR}")
 file(MAKE_DIRECTORY "${WORK_DIR}")
 function(run)
@@ -9,6 +9,7 @@ function(run)
     message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
   endif()
   set(last_output "${out}" PARENT_SCOPE)
+  set(last_error "${err}" PARENT_SCOPE)
 endfunction()
 run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix" --component Unspecified)
 # Every installed header compiles on its own against the install (and the installed
@@ -27,6 +28,32 @@ foreach(header IN LISTS installed_headers)
       "${WORK_DIR}/header_check.cpp")
 endforeach()
 message(STATUS "${header_count} installed headers compile on their own")
+# The installed programs start with nothing else set (no LD_LIBRARY_PATH, no venv on PATH): LCM
+# is installed beside them (lib/aldmp) and found through their RPATH, not through the build.
+if(WITH_LCM)
+  set(clean_env env -i PATH=/usr/bin:/bin)
+  foreach(sanitizer_option ASAN_OPTIONS UBSAN_OPTIONS LSAN_OPTIONS)
+    if(DEFINED ENV{${sanitizer_option}})
+      list(APPEND clean_env "${sanitizer_option}=$ENV{${sanitizer_option}}")
+    endif()
+  endforeach()
+  foreach(program aldmp aldmpd)
+    run(ldd "${WORK_DIR}/prefix/bin/${program}")
+    string(FIND "${last_output}" "=> ${WORK_DIR}/prefix/bin/../${LIBDIR}/aldmp/liblcm.so" found)
+    if(found EQUAL -1)
+      message(FATAL_ERROR "installed ${program} does not take liblcm from the install:\n${last_output}")
+    endif()
+  endforeach()
+  run(${clean_env} "${WORK_DIR}/prefix/bin/aldmp" --help)
+  if(NOT last_output MATCHES "usage: aldmp <command>.*send")
+    message(FATAL_ERROR "installed aldmp --help: ${last_output}")
+  endif()
+  run(${clean_env} "${WORK_DIR}/prefix/bin/aldmpd" --check --config "${SOURCE_DIR}/config/aldmpd.yaml")
+  if(NOT last_error MATCHES "configuration [^\n]*config/aldmpd.yaml is valid")
+    message(FATAL_ERROR "installed aldmpd --check: ${last_error}")
+  endif()
+  message(STATUS "installed aldmp --help and aldmpd --check config/aldmpd.yaml ran")
+endif()
 # CONSUMER_FLAGS: the sanitizer flags when the installed library was built with them.
 run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/consumer" -B "${WORK_DIR}/build" -G Ninja
     -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release

@@ -1,6 +1,7 @@
 #pragma once
 // The configuration of aldmpd (config/aldmpd.yaml documents every key), and loading the
 // primitives it names. Errors name the file, the line and the key.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,13 @@ struct DaemonConfig {
   double status_rate = 10.0;            // [Hz]
   RealtimeOptions realtime;
   ExecutiveOptions executive;           // rate, stepper, limits, initial position, ...
+  // "<source>:<line>" of each key read ("limits", "limits.velocity", "primitives[0]", ...), for
+  // the errors found once the primitives are loaded; at(key) falls back to the source.
+  std::map<std::string, std::string> origins;
+  std::string at(const std::string& key) const {
+    const auto found = origins.find(key);
+    return found == origins.end() ? source : found->second;
+  }
 };
 
 // Parses the YAML text; relative primitive paths are taken relative to `base_directory`.
@@ -36,7 +44,9 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
 DaemonConfig load_daemon_config(const std::string& path);
 
 // Files as given; folders contribute their *.yaml files in name order. Throws aldmp::Error
-// naming the file for a missing path, an empty folder or a bad primitive file.
-std::vector<Primitive> load_primitives(const std::vector<std::string>& paths);
+// naming the file for a missing path, an empty folder or a bad primitive file, after
+// origins[i] ("config.yaml:12: primitives[0]") when given.
+std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
+                                       const std::vector<std::string>& origins = {});
 
 }  // namespace aldmp
