@@ -1,8 +1,10 @@
 #include "aldmp/generalize.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -90,7 +92,7 @@ PrimitiveData unflatten(const Eigen::VectorXd& v, const PrimitiveData& like) {
 
 std::vector<LibraryEntry> load_library(const std::string& path) {
   std::ifstream file(path);
-  if (!file) throw Error(path + ": cannot open");
+  if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
   std::stringstream text;
   text << file.rdbuf();
   YAML::Node root;

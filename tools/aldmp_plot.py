@@ -49,7 +49,7 @@ def draw(args):
     ax_time.set_title("degrees of freedom over time")
     ax_time.legend(loc="best", fontsize="small", ncol=1 if dofs <= 4 else 2)
 
-    path_color = "tab:blue" if dofs < 2 else colors[3 % len(colors)]
+    path_color = "0.2"  # the style legend's colour: the demonstration wide and faded, the rollout thin
     if dofs >= 2:
         ax_path.plot(y_demo[:, 0], y_demo[:, 1], color=path_color, **demo_style)
         ax_path.plot(y_run[:, 0], y_run[:, 1], color=path_color, **run_style)

@@ -39,6 +39,13 @@ std::optional<double> parse_real(const std::string& text) {
   return value;
 }
 
+// "-0.3", "-0.3,-0.2": a value (a negative number or a list of numbers), not an option.
+bool is_number_list(const std::string& word) {
+  const std::vector<std::string> items = split_list(word);
+  return !items.empty() && std::all_of(items.begin(), items.end(),
+                                       [](const std::string& item) { return parse_real(item).has_value(); });
+}
+
 }  // namespace
 
 std::string help_text(const CommandSpec& command) {
@@ -70,7 +77,7 @@ Arguments Arguments::parse(const CommandSpec& command, int argc, char** argv) {
   bool options_done = false;
   for (int i = 1; i < argc; ++i) {
     const std::string word = argv[i];
-    if (options_done || word.size() < 2 || word[0] != '-') {
+    if (options_done || word.size() < 2 || word[0] != '-' || is_number_list(word)) {
       args.positional_.push_back(word);
       continue;
     }

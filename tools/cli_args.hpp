@@ -39,7 +39,8 @@ std::string help_text(const CommandSpec& command);
 class Arguments {
  public:
   // argv[0] is the subcommand name. Accepts "--opt VALUE", "--opt=VALUE", "-o VALUE" and
-  // "--" (everything after it is positional). Throws UsageError.
+  // "--" (everything after it is positional); a word that is a number or a comma list of them
+  // ("-0.3,-0.2") is a value, not an option. Throws UsageError.
   static Arguments parse(const CommandSpec& command, int argc, char** argv);
 
   bool help() const { return help_; }

@@ -59,6 +59,16 @@ RolloutOptions rollout_options(const Arguments& args) {
   return options;
 }
 
+void check_rollout_dofs(const RolloutOptions& options, const Primitive& primitive) {
+  for (const auto& [name, values] : {std::pair{"--start", &options.start}, {"--goal", &options.goal}}) {
+    if (values->size() != 0 && values->size() != primitive.dofs()) {
+      throw UsageError(std::string("option ") + name + ": " + std::to_string(values->size()) +
+                       " values, the primitive has " + std::to_string(primitive.dofs()) +
+                       " degrees of freedom");
+    }
+  }
+}
+
 void append(std::vector<OptionSpec>& to, const std::vector<OptionSpec>& more) {
   to.insert(to.end(), more.begin(), more.end());
 }

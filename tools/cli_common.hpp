@@ -18,6 +18,8 @@ CsvOptions csv_options(const Arguments& args);
 // --rate, --start, --goal, --speed-scale, --integrator, --max-time
 std::vector<OptionSpec> rollout_option_specs();
 RolloutOptions rollout_options(const Arguments& args);
+// --start and --goal have one value per degree of freedom of `primitive` (else UsageError).
+void check_rollout_dofs(const RolloutOptions& options, const Primitive& primitive);
 
 // Appends specs to a list (for building a command's option table from shared parts).
 void append(std::vector<OptionSpec>& to, const std::vector<OptionSpec>& more);

@@ -1,7 +1,9 @@
 // aldmp library / aldmp generalize: statistical generalization over demonstrations
 // (paper Section V-A; docs/generalization.md).
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -59,7 +61,7 @@ int run_library(const Arguments& args) {
   if (!output) throw UsageError("missing -o LIB.yaml");
   // The table is a CSV of numbers but for its first column: read it as text.
   std::ifstream file(table);
-  if (!file) throw Error(table + ": cannot open");
+  if (!file) throw Error(table + ": cannot open (" + std::string(std::strerror(errno)) + ")");
   std::string line;
   int line_number = 0;
   std::vector<std::string> header;

@@ -279,8 +279,9 @@ const CommandSpec& send_spec() {
       "  speed K                             speed scale K >= 0 (1 = as demonstrated)\n"
       "  seek PHASE | seek --arc-length S    jump to phase x in (exp(-alpha_x), 1] or to arc\n"
       "                                      length s in [0, L]\n"
-      "Vectors are comma lists (0.5,0.2). Start a negative one with '=': --goal=-0.5,0.2, or\n"
-      "put it after '--' (aldmp send goal -- -0.5,0.2).\n"
+      "Vectors are comma lists, negative values too (goal -0.5,0.2; --goal -0.5,0.2).\n"
+      "aldmpd refuses queries outside its library's span; it has no way to allow extrapolation\n"
+      "(generalize offline: aldmp generalize --allow-extrapolation).\n"
       "Each run is a new sender (a random id) whose first command has sequence 1; the daemon\n"
       "acknowledges it by sender and sequence. Exit 0 when the command is accepted, 1 when it\n"
       "is rejected (the reason is printed) or nothing answers.",

@@ -141,6 +141,7 @@ int run_plot(const Arguments& args) {
   const std::string& primitive_path = args.positional()[1];
   const Demonstration demo = read_csv(demo_path, csv_options(args));
   const Primitive primitive = load_primitive(primitive_path);
+  check_rollout_dofs(options, primitive);
   if (demo.dofs() != primitive.dofs()) {
     throw Error(demo_path + ": " + std::to_string(demo.dofs()) + " degrees of freedom, but " +
                 primitive_path + " has " + std::to_string(primitive.dofs()));

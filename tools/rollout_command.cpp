@@ -33,6 +33,7 @@ int run_rollout(const Arguments& args) {
   const RolloutOptions options = rollout_options(args);
   const std::string& input = args.positional().front();
   const Primitive primitive = load_primitive(input);
+  check_rollout_dofs(options, primitive);
   const Trajectory trajectory = rollout(primitive, options);
   write_file_atomically(*output, trajectory_csv(trajectory));
   if (!args.has("--quiet")) {

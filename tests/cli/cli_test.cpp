@@ -558,11 +558,37 @@ TEST_F(Cli, EveryCommandHasHelp) {
 TEST_F(Cli, RolloutRejectsAGoalOfTheWrongSize) {
   ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
   const Result r = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--goal", "1,2,3"});
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("goal has 3 values, the primitive has 2 degrees of freedom"),
-            std::string::npos)
+  EXPECT_EQ(r.code, 2) << "a usage error";
+  EXPECT_EQ(r.err.rfind("aldmp rollout: option --goal: 3 values, the primitive has 2 degrees of freedom\n", 0), 0u)
       << r.err;
   EXPECT_EQ(listing(), std::set<std::string>{"p.yaml"});
+}
+
+TEST_F(Cli, NegativeNumbersAreValuesNotOptions) {
+  ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
+  const Result r = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--goal", "-0.3,-0.2"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("final |y - g| = "), std::string::npos) << r.out;
+  std::string header;
+  const auto rows = read_table(file("r.csv"), &header);
+  EXPECT_NEAR(rows.back()[4], -0.3, 1e-4);
+  EXPECT_NEAR(rows.back()[5], -0.2, 1e-4);
+  const Result basis = run({"fit", kData + "/curve2d.csv", "-o", file("q.yaml"), "--basis", "-3"});
+  EXPECT_EQ(basis.code, 2);
+  EXPECT_NE(basis.err.find("option --basis: '-3' is not an integer"), std::string::npos) << basis.err;
+#if ALDMP_CLI_HAS_LCM
+  const Result sent = run({"send", "goal", "-0.3,-0.2", "--no-wait", "--lcm-url", "memq://"});
+  EXPECT_EQ(sent.code, 0) << sent.err;
+  EXPECT_EQ(sent.out, "sent #1 goal\n");
+  const Result seek = run({"send", "seek", "-0.5", "--no-wait", "--lcm-url", "memq://"});
+  EXPECT_EQ(seek.code, 0) << "a negative phase is sent (the daemon refuses it)" << seek.err;
+#endif
+}
+
+TEST_F(Cli, AFileThatCannotBeOpenedSaysWhy) {
+  const Result r = run({"library", file("missing.csv"), "-o", file("library.yaml")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("missing.csv: cannot open (No such file or directory)"), std::string::npos) << r.err;
 }
 
 // A family of 2-DOF reaches whose shape depends on a query (a, b), as CSV text.
