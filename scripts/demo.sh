@@ -21,7 +21,7 @@ if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
   if [ ! -x "$build/daemon/aldmpd" ] || [ ! -x "$build/tools/aldmp" ] ||
      [ ! -f "$build/lcmtypes/aldmp/lcmt_setpoint.py" ]; then
     echo "demo: building in $build"
-    cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+    bash scripts/configure.sh "$build"   # as scripts/test.sh does: they share build/release
     cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_lcmtypes_python
   fi
   mkdir -p "$out"

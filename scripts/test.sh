@@ -9,13 +9,12 @@ bash scripts/setup.sh
 jobs=$(nproc)
 if [ "${1:-}" = "--sanitize" ]; then
   build=build/asan
-  flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DALDMP_SANITIZE=ON -DALDMP_BUILD_BENCH=OFF)
+  bash scripts/configure.sh "$build" --sanitize
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   export LSAN_OPTIONS=suppressions=$here/tests/lsan.supp:print_suppressions=0
 else
   build=build/release
-  flags=(-DCMAKE_BUILD_TYPE=Release)
+  bash scripts/configure.sh "$build"  # the same configuration as scripts/demo.sh's: one build
 fi
-cmake -S . -B "$build" -G Ninja -DALDMP_STRICT=ON "${flags[@]}" >/dev/null
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 600
