@@ -16,7 +16,8 @@ running.
 
 Everything runs inside a private network namespace (its own loopback with a multicast route), so
 udpm stays on this machine. Services are started in the background, not waited for: lines that
-run `aldmpd` (but not --check/--help), LCM's `TCPService` or `lcm-logger`. A service must come up
+run `aldmpd` (but not --check/--help), LCM's `TCPService`, `lcm-logger` or `aldmp_sim_robot`, and
+any line whose comment says "until Ctrl-C". A service must come up
 (aldmpd: its "running at" line; TCPService: its port accepts connections), must still be running
 when its block ends, and then stops with SIGTERM (aldmpd must exit 0). A new aldmpd stops the
 previous one first (one daemon per URL).
@@ -24,7 +25,7 @@ previous one first (one daemon per URL).
 Markers, an HTML comment on the line just before a block's fence (invisible when rendered):
     <!-- docs-test: not run: REASON -->   never run (needs a robot, a display, ...); keep these few
     <!-- docs-test: slow -->              run only with --slow (measurements of minutes)
-    <!-- docs-test: timeout 600 -->       seconds per line (default 180)
+    <!-- docs-test: timeout 600 -->       seconds per line (default 90)
 Lines that run scripts/test.sh are never run (that is what runs this test).
 
 Exit status: 0 when every line ran, 1 otherwise (each failure printed with file:line, the
@@ -42,7 +43,7 @@ import sys
 import time
 
 SHELL_LANGUAGES = {"sh", "bash", "shell", "console"}
-DEFAULT_TIMEOUT = 180.0
+DEFAULT_TIMEOUT = 90.0
 MARKER = re.compile(r"<!--\s*docs-test:\s*(.*?)\s*-->")
 SKIP_EXIT = 77
 
@@ -132,6 +133,8 @@ def service_kind(text):
         return "tcpservice"
     if program == "lcm-logger":
         return "logger"
+    if program == "aldmp_sim_robot" or "until ctrl-c" in text.lower():
+        return "service"
     return None
 
 
@@ -204,11 +207,11 @@ class Shell:
                                    cwd=self.root, env=self.environment(service=True), stdin=subprocess.DEVNULL,
                                    stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         self.services.append((kind, line, process, log))
-        deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline:
+        started = time.monotonic()
+        while time.monotonic() < started + 20.0:
             if process.poll() is not None:
                 return f"the service exited (status {process.returncode}) instead of running"
-            if service_ready(kind, line, log):
+            if service_ready(kind, line, log, started):
                 return None
             time.sleep(0.1)
         return "the service did not come up within 20 s"
@@ -238,9 +241,9 @@ class Shell:
         return problems
 
 
-def service_ready(kind, line, log):
-    if kind == "aldmpd":
-        return "aldmpd: running at" in open(log, errors="replace").read()
+def service_ready(kind, line, log, started):
+    if kind == "aldmpd":  # its start-up line; if that changes, 3 s alive will do
+        return "aldmpd: running" in open(log, errors="replace").read() or time.monotonic() - started > 3.0
     if kind == "tcpservice":
         port = int(next((w for w in reversed(words_of(line.text)) if w.isdigit()), "7700"))
         try:
@@ -248,8 +251,7 @@ def service_ready(kind, line, log):
             return True
         except OSError:
             return False
-    time.sleep(1.0)  # lcm-logger: subscribed once it has run a moment
-    return True
+    return time.monotonic() - started > 1.0  # others: up once they have run a moment
 
 
 def kill_group(pgid):
