@@ -11,6 +11,7 @@
 #include <cstring>
 #include <future>
 #include <memory>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <thread>
@@ -198,9 +199,23 @@ int run(const CommandLine& line) {
     log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
              std::to_string(dofs) + " degrees of freedom: " + loaded);
   };
+  // The one configuration error only the executive finds, a configured initial position
+  // outside the limits (derived from the primitives), names where it was configured.
+  std::optional<aldmp::Executive> executive_storage;
+  const auto make_executive = [&](aldmp::SetpointSink& sink) -> aldmp::Executive& {
+    try {
+      return executive_storage.emplace(std::move(primitives), config.executive, sink);
+    } catch (const aldmp::Error& e) {
+      if (config.origins.count("initial_position") == 0 ||
+          std::string(e.what()).find("initial position") == std::string::npos) {
+        throw;
+      }
+      throw aldmp::Error(config.at("initial_position") + ": initial_position: " + e.what());
+    }
+  };
   if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
     NullSink sink;
-    const aldmp::Executive executive(std::move(primitives), config.executive, sink);
+    const aldmp::Executive& executive = make_executive(sink);
     log_loaded(executive.dofs());
     log_limits(executive.limits());
     log_line("configuration " + config.source + " is valid");
@@ -223,7 +238,7 @@ int run(const CommandLine& line) {
   lcm::LCM& lcm = *command_lcm;
   aldmp::LcmSetpointPublisher publisher(*tick_lcm, config.channels.setpoint, names,
                                         primitives.front().dofs());
-  aldmp::Executive executive(std::move(primitives), config.executive, publisher);
+  aldmp::Executive& executive = make_executive(publisher);
   log_loaded(executive.dofs());
   log_limits(executive.limits());
 

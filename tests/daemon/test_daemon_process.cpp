@@ -287,6 +287,12 @@ TEST(DaemonProcess, RefusesBadStartsWithAMessage) {
   EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/initial.yaml", "--check"}, out), 1);
   EXPECT_NE(out.find("initial.yaml:2: initial_position: has 3 values, the primitives have 2"),
             std::string::npos) << out;
+  std::ofstream(folder + "/outside.yaml")
+      << "primitives: curve2d.yaml\nlimits: {position_min: [-1, -1], position_max: [1, 1]}\n"
+         "initial_position: [50, 0]\n";
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/outside.yaml", "--check"}, out), 1);
+  EXPECT_NE(out.find("outside.yaml:3: initial_position: executive: the initial position [0] = 50 is outside"),
+            std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD}, out), 1);
   EXPECT_NE(out.find("no primitives"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/none.yaml"}, out), 1);
