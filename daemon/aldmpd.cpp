@@ -219,6 +219,7 @@ int run(const CommandLine& line) {
     log_loaded(executive.dofs());
     log_limits(executive.limits());
     log_line("configuration " + config.source + " is valid");
+    executive_storage.reset();  // before its sink
     return 0;
   }
 
@@ -318,6 +319,7 @@ int run(const CommandLine& line) {
            std::to_string(publisher.failures()) + " publish failures");
   log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
   log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
+  executive_storage.reset();  // before the publisher it publishes to
   return status;
 }
 
