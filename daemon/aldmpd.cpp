@@ -319,7 +319,6 @@ int run(const CommandLine& line) {
            std::to_string(publisher.failures()) + " publish failures");
   log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
   log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
-  executive_storage.reset();  // before the publisher it publishes to
   return status;
 }
 
