@@ -51,7 +51,8 @@ cyclictest -m -q -p "$priority" -i 1000 -l $((seconds * 1000)) -h 20000 >"$out/c
 kill -TERM $daemon
 wait $daemon || true
 trap - EXIT
-kill $listener $client 2>/dev/null || true
+kill $listener 2>/dev/null || true
+# The client's loop ends with the daemon; killing it would orphan its current sleep or send.
 wait $listener $client 2>/dev/null || true
 
 # cyclictest's histogram: "<us> <count>" lines; percentiles as the bin (1 us) below which the

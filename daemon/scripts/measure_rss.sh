@@ -59,7 +59,7 @@ done
 "$aldmp" echo --channel ALDMP_STATUS --count 1 >"$out/status.json"
 kill -TERM $daemon
 wait $daemon
-kill $client 2>/dev/null || true
+# The client's loop ends with the daemon; killing it would orphan its current sleep or send.
 wait $client 2>/dev/null || true
 trap - EXIT
 
