@@ -46,6 +46,15 @@ SHELL_LANGUAGES = {"sh", "bash", "shell", "console"}
 DEFAULT_TIMEOUT = 90.0
 MARKER = re.compile(r"<!--\s*docs-test:\s*(.*?)\s*-->")
 SKIP_EXIT = 77
+MAX_NOT_RUN_BLOCKS = 3  # "few": more fails the test
+ACTIVE_GROUPS = set()   # process groups of the running line and services, for a clean abort
+
+
+def abort(signum, _frame):
+    """ctest's timeout or ^C: nothing this test started may outlive it."""
+    for group in list(ACTIVE_GROUPS):
+        kill_group(group)
+    sys.exit(128 + signum)
 
 
 class Line:
@@ -185,6 +194,7 @@ class Shell:
             process = subprocess.Popen(["bash", "--norc", "--noprofile", "-c", self.script(line.text)],
                                        cwd=self.root, env=self.environment(), stdin=subprocess.DEVNULL,
                                        stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+            ACTIVE_GROUPS.add(process.pid)
             try:
                 code = process.wait(timeout=line.options["timeout"])
                 problem = None if code == 0 else f"exit status {code}"
@@ -193,6 +203,7 @@ class Shell:
         # Whatever the line left running in its process group is a bug of the line.
         if kill_group(process.pid) and problem is None:
             problem = "left processes running after it returned"
+        ACTIVE_GROUPS.discard(process.pid)
         if os.path.exists(self.state + ".next"):
             os.replace(self.state + ".next", self.state)
         return problem
@@ -207,6 +218,7 @@ class Shell:
                                    cwd=self.root, env=self.environment(service=True), stdin=subprocess.DEVNULL,
                                    stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         self.services.append((kind, line, process, log))
+        ACTIVE_GROUPS.add(process.pid)
         started = time.monotonic()
         while time.monotonic() < started + 20.0:
             if process.poll() is not None:
@@ -223,7 +235,9 @@ class Shell:
             if only and kind != only:
                 keep.append((kind, line, process, log))
                 continue
+            ACTIVE_GROUPS.discard(process.pid)
             if process.poll() is not None:
+                kill_group(process.pid)
                 problems.append(f"{line.where()}: the service had exited (status {process.returncode}) "
                                 f"before its block ended:\n{tail(log)}")
                 continue
@@ -303,6 +317,8 @@ def main():
     files = args.files or ["README.md"] + sorted(
         "docs/" + f for f in os.listdir(os.path.join(source, "docs")) if f.endswith(".md"))
     enter_network_namespace()
+    signal.signal(signal.SIGTERM, abort)
+    signal.signal(signal.SIGINT, abort)
     os.makedirs(args.work, exist_ok=True)
 
     failures, ran, skipped = [], 0, []
@@ -357,6 +373,12 @@ def main():
                 readme_state = "".join(l for l in f if not l.startswith("cd "))
     for line, reason in skipped:
         print(f"docs: skip {line.where():24s} ({reason}) {line.text.splitlines()[0][:80]}")
+    not_run_blocks = {(line.file, line.block) for line, _ in skipped if "not_run" in line.options}
+    if len(not_run_blocks) > MAX_NOT_RUN_BLOCKS:
+        failures.append(f"{len(not_run_blocks)} blocks are marked not run, at most {MAX_NOT_RUN_BLOCKS}: "
+                        "make them runnable (ship the files they need, or make an earlier line create them)")
+    if ran == 0:
+        failures.append("no command line found to run (is the markdown parser broken?)")
     print(f"docs: {ran} lines run, {len(skipped)} not run, {len(failures)} failed")
     for failure in failures:
         print("\nFAILED " + failure)
