@@ -499,6 +499,11 @@ int aldmp_send_main(int argc, char** argv) {
       },
       &watch);
 
+  // A status first (unless --no-wait): aldmpd is there, and over tcpq its subscriptions have
+  // reached LCM's hub (they precede its statuses on its connection): a command published at once
+  // could be relayed before a freshly started aldmpd listens, and be lost.
+  const Clock::time_point deadline = Clock::now() + timeout;
+  if (!args.has("--no-wait")) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
   const std::int64_t now = epoch_microseconds();
   if (out.target) {
     out.target_command.utime = now;
@@ -517,7 +522,7 @@ int aldmp_send_main(int argc, char** argv) {
   }
 
   const bool acknowledged =
-      handle_until(lcm, Clock::now() + timeout, [&] { return watch.found.has_value(); });
+      handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
   if (!acknowledged) {
     std::cerr << "aldmp send: sent #" << sequence << " " << out.description << " but "
               << (watch.statuses == 0
