@@ -13,6 +13,7 @@ add_executable(aldmp_daemon_tests
   test_allocation.cpp
   test_daemon_process.cpp
   test_hostile.cpp
+  test_lcm_url.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)
