@@ -12,6 +12,7 @@
 #include <cstring>
 #include <future>
 #include <memory>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <thread>
@@ -24,6 +25,7 @@
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/generalize.hpp"
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/executive/systemd_notify.hpp"
 
@@ -148,21 +150,38 @@ int run(const CommandLine& line) {
   aldmp::DaemonConfig config =
       line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
   if (line.has_lcm_url) config.lcm_url = line.lcm_url;
-  if (!line.primitives.empty()) config.primitives = line.primitives;
+  // Where each value that only loading can check was written: "aldmpd.yaml:12: primitives[0]".
+  std::vector<std::string> origins;
   if (line.robot_state) config.executive.robot.enabled = true;
   if (line.has_prefix) config.channel_prefix = line.channel_prefix;
   if (line.has_robot_id) config.identity.robot_id = line.robot_id;
   config.channels = aldmp::with_prefix(config.channels, config.channel_prefix);
+  if (!line.primitives.empty()) {
+    config.primitives = line.primitives;
+  } else {
+    for (std::size_t i = 0; i < config.primitives.size(); ++i) {
+      const std::string key = "primitives[" + std::to_string(i) + "]";
+      origins.push_back(config.at(key) + ": " + key);
+    }
+  }
   if (config.primitives.empty()) {
     throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
-  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives);
-  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.source);
+  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives, origins);
+  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.at("limits"));
+  const Eigen::VectorXd& initial = config.executive.initial_position;
+  if (initial.size() != 0 && initial.size() != primitives.front().dofs()) {
+    throw aldmp::Error(config.at("initial_position") + ": initial_position: has " +
+                       std::to_string(initial.size()) + " values, the primitives have " +
+                       std::to_string(primitives.front().dofs()) + " degrees of freedom");
+  }
   try {
     aldmp::joint_names(config.identity, primitives.front().dofs());
   } catch (const aldmp::Error& e) {
-    throw aldmp::Error(config.source + ": " + e.what());
+    throw aldmp::Error(config.at("joint_names") + ": " + e.what());
   }
+  const std::string library_origin =
+      line.library.empty() && !config.library.empty() ? config.at("library") + ": library: " : "";
   if (!line.library.empty()) config.library = line.library;
   // The library is loaded and checked before anything runs; queries are generalized on the
   // LCM thread, never on the tick.
@@ -171,9 +190,13 @@ int run(const CommandLine& line) {
   if (!config.library.empty()) {
     aldmp::GeneralizerOptions options;
     if (config.library_speed_from >= 0) options.speed_from = config.library_speed_from;
-    generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+    try {
+      generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+    } catch (const aldmp::Error& e) {
+      throw aldmp::Error(library_origin + e.what());
+    }
     if (generalizer->entries().front().primitive.dofs() != primitives.front().dofs()) {
-      throw aldmp::Error(config.library + ": its primitives have " +
+      throw aldmp::Error(library_origin + config.library + ": its primitives have " +
                          std::to_string(generalizer->entries().front().primitive.dofs()) +
                          " degrees of freedom, the loaded ones " + std::to_string(primitives.front().dofs()));
     }
@@ -227,13 +250,28 @@ int run(const CommandLine& line) {
                   r.commander_timeout > 0.0 ? "; commander watched" : "");
     log_line(text);
   };
+  // The one configuration error only the executive finds, a configured initial position
+  // outside the limits (derived from the primitives), names where it was configured.
+  std::optional<aldmp::Executive> executive_storage;
+  const auto make_executive = [&](aldmp::SetpointSink& sink) -> aldmp::Executive& {
+    try {
+      return executive_storage.emplace(std::move(primitives), config.executive, sink);
+    } catch (const aldmp::Error& e) {
+      if (config.origins.count("initial_position") == 0 ||
+          std::string(e.what()).find("initial position") == std::string::npos) {
+        throw;
+      }
+      throw aldmp::Error(config.at("initial_position") + ": initial_position: " + e.what());
+    }
+  };
   if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
     NullSink sink;
-    const aldmp::Executive executive(std::move(primitives), config.executive, sink);
+    const aldmp::Executive& executive = make_executive(sink);
     log_loaded(executive.dofs());
     log_limits(executive.limits());
     log_robot();
     log_line("configuration " + config.source + " is valid");
+    executive_storage.reset();  // before its sink
     return 0;
   }
 
@@ -244,12 +282,7 @@ int run(const CommandLine& line) {
   const auto open_lcm = [&](const char* role) {
     auto instance = std::make_unique<lcm::LCM>(config.lcm_url);
     if (!instance->good()) {
-      const std::string url = config.lcm_url.empty() ? std::string("(LCM default)") : config.lcm_url;
-      const bool tcpq = url.rfind("tcpq://", 0) == 0;
-      throw aldmp::Error(std::string("cannot open LCM (") + role + ") at '" + url + "'" +
-                         (tcpq ? " (tcpq needs LCM's TCP service running at that address: "
-                                 "java -cp lcm.jar lcm.lcm.TCPService PORT; see docs/daemon.md)"
-                               : " (for udpm: is there a multicast route? see docs/daemon.md)"));
+      throw aldmp::Error(aldmp::lcm_open_failure(config.lcm_url) + " (" + role + " instance)");
     }
     return instance;
   };
@@ -258,7 +291,7 @@ int run(const CommandLine& line) {
   lcm::LCM& lcm = *command_lcm;
   aldmp::LcmSetpointPublisher publisher(*tick_lcm, config.channels.setpoint, names,
                                         primitives.front().dofs(), config.identity);
-  aldmp::Executive executive(std::move(primitives), config.executive, publisher);
+  aldmp::Executive& executive = make_executive(publisher);
   log_loaded(executive.dofs());
   log_limits(executive.limits());
   log_robot();
@@ -309,7 +342,7 @@ int run(const CommandLine& line) {
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
   log_line(std::string("running at ") + rate + " on " +
-           (config.lcm_url.empty() ? std::string("LCM's default URL") : config.lcm_url) +
+           aldmp::effective_lcm_url(config.lcm_url) + (config.lcm_url.empty() ? " (LCM's default)" : "") +
            "; setpoints on " + config.channels.setpoint + ", status on " + config.channels.status +
            ", commands on " + config.channels.target + " and " + config.channels.phase +
            (config.executive.robot.enabled ? ", robot state on " + config.channels.robot_state : std::string()));

@@ -23,7 +23,7 @@ if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
   if [ ! -x "$build/daemon/aldmpd" ] || [ ! -x "$build/tools/aldmp" ] ||
      [ ! -x "$build/daemon/aldmp_sim_robot" ] || [ ! -f "$build/lcmtypes/aldmp/lcmt_robot_state.py" ]; then
     echo "demo: building in $build"
-    cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+    bash scripts/configure.sh "$build"   # as scripts/test.sh does: they share build/release
     cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_sim_robot aldmp_lcmtypes_python
   fi
   mkdir -p "$out"

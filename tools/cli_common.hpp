@@ -44,6 +44,8 @@ RolloutOptions rollout_options(const Arguments& args);
 // or it would exceed bounds::kMaxRolloutSamples samples, and after it if any value is not finite.
 Trajectory checked_rollout(const Primitive& primitive, const RolloutOptions& options,
                            const std::string& input);
+// --start and --goal have one value per degree of freedom of `primitive` (else UsageError).
+void check_rollout_dofs(const RolloutOptions& options, const Primitive& primitive);
 
 // Appends specs to a list (for building a command's option table from shared parts).
 void append(std::vector<OptionSpec>& to, const std::vector<OptionSpec>& more);

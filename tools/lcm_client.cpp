@@ -16,6 +16,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/error.hpp"
+#include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
@@ -46,8 +47,7 @@ std::string lcm_url(const Arguments& args) { return args.text("--lcm-url").value
 
 void check_lcm(const lcm::LCM& lcm, const std::string& url) {
   if (!lcm.good()) {
-    throw aldmp::Error("cannot open LCM at '" + (url.empty() ? std::string("(LCM default)") : url) +
-                       "' (for udpm: is there a multicast route?)");
+    throw aldmp::Error(aldmp::lcm_open_failure(url));
   }
 }
 
@@ -309,8 +309,9 @@ const CommandSpec& send_spec() {
       "  speed K                             speed scale K >= 0 (1 = as demonstrated)\n"
       "  seek PHASE | seek --arc-length S    jump to phase x in (exp(-alpha_x), 1] or to arc\n"
       "                                      length s in [0, L]\n"
-      "Vectors are comma lists (0.5,0.2). Start a negative one with '=': --goal=-0.5,0.2, or\n"
-      "put it after '--' (aldmp send goal -- -0.5,0.2).\n"
+      "Vectors are comma lists, negative values too (goal -0.5,0.2; --goal -0.5,0.2).\n"
+      "aldmpd refuses queries outside its library's span; it has no way to allow extrapolation\n"
+      "(generalize offline: aldmp generalize --allow-extrapolation).\n"
       "Each run is a new sender (a random id) whose first command has sequence 1; the daemon\n"
       "acknowledges it by sender and sequence. Exit 0 when the command is accepted, 1 when it\n"
       "is rejected (the reason is printed) or nothing answers.",
@@ -528,6 +529,11 @@ int aldmp_send_main(int argc, char** argv) {
       },
       &watch);
 
+  // A status first (unless --no-wait): aldmpd is there, and over tcpq its subscriptions have
+  // reached LCM's hub (they precede its statuses on its connection): a command published at once
+  // could be relayed before a freshly started aldmpd listens, and be lost.
+  const Clock::time_point deadline = Clock::now() + timeout;
+  if (!args.has("--no-wait")) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
   const std::int64_t now = epoch_microseconds();
   if (out.target) {
     out.target_command.utime = now;
@@ -546,7 +552,7 @@ int aldmp_send_main(int argc, char** argv) {
   }
 
   const bool acknowledged =
-      handle_until(lcm, Clock::now() + timeout, [&] { return watch.found.has_value(); });
+      handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
   if (!acknowledged) {
     std::cerr << "aldmp send: sent #" << sequence << " " << out.description << " but "
               << (watch.statuses == 0
