@@ -397,6 +397,7 @@ struct Executive::Impl {
   Rejection start(const Command& command) noexcept {
     const MotionState now = current_state();
     if (command.has_start && now != MotionState::kIdle && now != MotionState::kFinished) {
+      if (command.primitive != active) release_slot(command.primitive);
       return Rejection::kStartWhileMoving;
     }
     if (approach.active) {  // a start from the current setpoint ends the approach, continuously
@@ -404,7 +405,7 @@ struct Executive::Impl {
       const int pending = approach.start.primitive;
       if (pending != command.primitive && pending != active) release_slot(pending);
       const Rejection rejection = start_now(command);
-      if (rejection != Rejection::kNone) stepper().hold(setpoint.position.data());
+      if (rejection != Rejection::kNone) braking = true;  // moving: brake from the published state
       return rejection;
     }
     if (!command.has_start) return start_now(command);
@@ -477,6 +478,7 @@ struct Executive::Impl {
         approach.ramp = ScaleRamp{approach.time, ramp, k, slope, 0.0};
         return Rejection::kNone;
       case CommandKind::kSpeed:  // for the primitive; the approach keeps its own timing
+        if (!(command.value >= 0.0) || !std::isfinite(command.value)) return Rejection::kOutOfRange;
         speed_scale = command.value;
         if (approach.start.primitive >= 0) {
           at(approach.start.primitive).set_speed_scale(command.value * phase_factor_sent);
@@ -505,8 +507,10 @@ struct Executive::Impl {
   Rejection apply(const Command& command) noexcept {
     const bool stopping = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
     const bool recovering = braking || (approach.active && approach.start.primitive < 0);
-    if (recovering && !(stopping && approach.active)) {
-      // After a fault: nothing but stopping until at rest.
+    if (recovering) {
+      // After a fault: nothing but stopping until at rest. Stop and pause are done already: the
+      // brake ends at rest, and the move after a tracking fault goes towards the robot (a
+      // stale robot state stops it, supervise()).
       if (stopping) return Rejection::kNone;
       if (command.kind == CommandKind::kStart && command.primitive != active) {
         release_slot(command.primitive);
@@ -640,6 +644,11 @@ struct Executive::Impl {
     robot_fresh = have_robot && now_ns - robot.received_ns <= state_timeout_ns;
     if (!publishing) {
       if (!robot_fresh) return;
+      // A robot outside the position limits is not commanded: keep waiting (the status says so).
+      if (position_violation(options.limits, robot.position.data()) >= 0) {
+        latch(HoldReason::kWaitingForRobot, 1.0, 0.0);
+        return;
+      }
       // The first valid state: hold exactly there, from rest.
       for (auto& each : steppers) each->hold(robot.position.data());
       for (int j = 0; j < dofs; ++j) {
@@ -662,18 +671,30 @@ struct Executive::Impl {
       if (!stale) {  // stop along the path within the limits, then hold; START again later
         stale = true;
         const double age = have_robot ? 1e-9 * static_cast<double>(now_ns - robot.received_ns) : -1.0;
-        latch(HoldReason::kRobotStateStale, age, 1e-9 * static_cast<double>(state_timeout_ns));
-        command_self(CommandKind::kStop);
+        if (latched != HoldReason::kTrackingStop) {
+          latch(HoldReason::kRobotStateStale, age, 1e-9 * static_cast<double>(state_timeout_ns));
+        }
+        retarget_pending = false;  // no move towards a robot that is not heard
+        if (approach.active && approach.start.primitive < 0) {
+          Command stop;
+          stop.kind = CommandKind::kStop;
+          apply_to_approach(stop);
+        } else {
+          command_self(CommandKind::kStop);
+        }
       }
     } else {
       stale = false;
       if (!braking && !(approach.active && approach.start.primitive < 0)) {
-        if (tracking_error > o.stop_beyond) {
+        const bool at_rest_away = latched == HoldReason::kTrackingStop && !in_motion() &&
+                                  tracking_error > o.pause_beyond;  // a recovery cut short
+        const bool inside = position_violation(options.limits, robot.position.data()) < 0;
+        if ((tracking_error > o.stop_beyond || at_rest_away) && (inside || !at_rest_away)) {
           // Hard fault (moving or at rest): brake at the limits, then move to where the robot
-          // was measured, hold there.
-          latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
+          // was measured (only inside the position limits), hold there.
+          if (!at_rest_away) latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
           retarget = robot.position;
-          retarget_pending = true;
+          retarget_pending = inside;
           braking = true;
           if (approach.active && approach.start.primitive != active) release_slot(approach.start.primitive);
           approach.active = false;
@@ -864,13 +885,16 @@ struct Executive::Impl {
     setpoint.state = moving ? MotionState::kStopping : MotionState::kIdle;
     if (!moving) {
       braking = false;
+      if (approach.active && approach.start.primitive >= 0 && approach.start.primitive != active) {
+        release_slot(approach.start.primitive);
+      }
       approach.active = false;
       shaper.active = false;
       stepper().hold(setpoint.position.data());
       if (retarget_pending) {  // a hard tracking fault: on to where the robot was measured
         retarget_pending = false;
         const double duration = approach_duration(retarget.data());
-        if (duration > 0.0 && has_guard) {
+        if (duration > 0.0 && has_guard && robot_fresh) {
           Command hold_there;
           hold_there.kind = CommandKind::kStart;
           hold_there.primitive = -1;
@@ -967,6 +991,10 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   }
   if (options.max_commands_per_tick < 1) throw Error("executive: max_commands_per_tick must be >= 1");
   validate(options.robot, "executive");
+  if (options.robot.enabled && !options.derive_limits &&
+      (options.limits.velocity.size() == 0 || options.limits.acceleration.size() == 0)) {
+    throw Error("executive: the robot loop needs velocity and acceleration limits (configured or derived)");
+  }
   s.dofs = dofs;
   s.period_ns = std::llround(1e9 / options.rate);
   s.state_timeout_ns = options.robot.state_timeout > 0.0

@@ -696,8 +696,10 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.state_text = r.waiting ? "waiting for the robot" : to_string(c.state);
   std::string reason = to_string(r.reason);
   switch (r.reason) {
-    case HoldReason::kNone:
-    case HoldReason::kWaitingForRobot: break;
+    case HoldReason::kNone: break;
+    case HoldReason::kWaitingForRobot:
+      if (r.reason_value > 0.0) reason = "waiting: the measured robot is outside the position limits";
+      break;
     case HoldReason::kRobotStateStale:
       reason += r.reason_value < 0.0 ? std::string(": none arrived")
                                      : ": " + number(r.reason_value) + " s old > " + number(r.reason_limit) + " s";

@@ -314,6 +314,45 @@ TEST(RobotLoop, AtRestARobotMovedBeyondTheStopToleranceGetsTheHoldMovedToIt) {
   EXPECT_EQ(loop.start(), Rejection::kNone);
 }
 
+// Review findings: a robot that goes silent while the executive recovers from a tracking fault
+// is not followed blindly, and once heard again the hold still reaches it; a robot measured
+// outside the position limits is not commanded.
+TEST(RobotLoop, ARecoveryCutShortByASilentRobotStillReachesItOnceHeard) {
+  Loop loop(loop_options(), fitted("curve2d.csv").data().start);
+  loop.run(0.01);
+  ASSERT_EQ(loop.start(), Rejection::kNone);
+  loop.run(0.7);
+  loop.robot += Eigen::Vector2d(0.5, 0.0);
+  loop.held = true;
+  const Eigen::VectorXd pushed_to = loop.robot;
+  loop.run(0.1);
+  ASSERT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
+  EXPECT_EQ(loop.command(make_command(CommandKind::kPause, 0)), Rejection::kNone) << "a no-op here";
+  loop.publishing = false;  // silent in the middle of the recovery
+  loop.run(1.0);
+  EXPECT_EQ(loop.state(), MotionState::kIdle);
+  const Eigen::VectorXd stopped_at = loop.last_position();
+  loop.run(0.5);
+  EXPECT_EQ(loop.last_position(), stopped_at) << "nothing moves while the robot is not heard";
+  loop.publishing = true;
+  loop.run(3.0);
+  EXPECT_LT((loop.last_position() - pushed_to).norm(), 1e-9) << "heard again: the hold reaches it";
+  EXPECT_EQ(loop.bounded(), "");
+  loop.held = false;
+  EXPECT_EQ(loop.start(), Rejection::kNone);
+}
+
+TEST(RobotLoop, ARobotMeasuredOutsideThePositionLimitsIsNotCommanded) {
+  ExecutiveOptions options = loop_options();
+  options.limits.position_min = Eigen::Vector2d(-1.0, -1.0);
+  options.limits.position_max = Eigen::Vector2d(1.0, 1.0);
+  Loop loop(options, Eigen::Vector2d(1.5, 0.0));
+  loop.run(0.2);
+  EXPECT_EQ(loop.sink.size(), 0u);
+  EXPECT_TRUE(loop.executive.robot_report().waiting);
+  EXPECT_GT(loop.executive.robot_report().reason_value, 0.0) << "the status says why";
+}
+
 TEST(RobotLoop, ASilentCommanderPausesAMovingMotion) {
   ExecutiveOptions options = loop_options();
   options.robot.commander_timeout = 0.3;
