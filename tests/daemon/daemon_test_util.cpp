@@ -7,7 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <limits>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -318,6 +320,18 @@ long resident_kb(pid_t pid) {
     if (line.rfind("VmRSS:", 0) == 0) return std::strtol(line.c_str() + 6, nullptr, 10);
   }
   return -1;
+}
+
+double distance_to_polyline(const Eigen::VectorXd& point, const Eigen::MatrixXd& path) {
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 1; i < path.rows(); ++i) {
+    const Eigen::VectorXd a = path.row(i - 1).transpose(), b = path.row(i).transpose();
+    const Eigen::VectorXd ab = b - a;
+    const double length2 = ab.squaredNorm();
+    const double u = length2 > 0.0 ? std::clamp((point - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (a + u * ab - point).norm());
+  }
+  return best;
 }
 
 }  // namespace aldmp::test

@@ -99,6 +99,9 @@ struct Continuity {
 };
 Continuity continuity(const std::vector<Sample>& samples, double period);
 
+// Distance from `point` to the polyline through the rows of `path` (samples x dofs).
+double distance_to_polyline(const Eigen::VectorXd& point, const Eigen::MatrixXd& path);
+
 // A command helper for tests that build them by hand.
 Command make_command(CommandKind kind, std::int64_t sequence, double value = 0.0);
 Command make_start(std::int64_t sequence, int primitive, const double* goal = nullptr, int dofs = 0);

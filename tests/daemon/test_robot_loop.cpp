@@ -131,19 +131,6 @@ struct Loop {
   std::vector<CommandOutcome> outcomes;
 };
 
-// Distance from `point` to the polyline through the positions of `run`.
-double distance_to_path(const Eigen::VectorXd& point, const RecordingSink& run) {
-  double best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 1; i < run.size(); ++i) {
-    const Eigen::VectorXd a = run.position(i - 1), b = run.position(i);
-    const Eigen::VectorXd ab = b - a;
-    const double length2 = ab.squaredNorm();
-    const double u = length2 > 0.0 ? std::clamp((point - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (a + u * ab - point).norm());
-  }
-  return best;
-}
-
 TEST(RobotLoop, PublishesNothingUntilAValidStateThenHoldsExactlyThere) {
   Loop loop(loop_options(), Eigen::Vector2d(0.45, -0.35));
   loop.publishing = false;
@@ -223,9 +210,13 @@ TEST(RobotLoop, PhaseStoppingWaitsForAHeldRobotAndGoesOnAlongTheSamePath) {
   std::cout << "held at " << speed_at_hold << " /s: the setpoints ran " << run_ahead
             << " ahead, tracking error at most " << worst_error << "\n";
   // The same path: every setpoint of the held run lies on the reference run's path.
+  Eigen::MatrixXd reference_path(reference.sink.size(), 2);
+  for (std::size_t i = 0; i < reference.sink.size(); ++i) {
+    reference_path.row(static_cast<Eigen::Index>(i)) = reference.sink.position(i).transpose();
+  }
   double off_path = 0.0;
   for (std::size_t i = 0; i < held.sink.size(); i += 5) {
-    off_path = std::max(off_path, distance_to_path(held.sink.position(i), reference.sink));
+    off_path = std::max(off_path, distance_to_polyline(held.sink.position(i), reference_path));
   }
   EXPECT_LT(off_path, 2e-3) << "of a path 2.11 long";
 }

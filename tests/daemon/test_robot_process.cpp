@@ -50,18 +50,6 @@ class SimRobot {
   Child child_;
 };
 
-double distance_to_polyline(const Eigen::VectorXd& point, const Eigen::MatrixXd& path) {
-  double best = std::numeric_limits<double>::infinity();
-  for (Eigen::Index i = 1; i < path.rows(); ++i) {
-    const Eigen::VectorXd a = path.row(i - 1).transpose(), b = path.row(i).transpose();
-    const Eigen::VectorXd ab = b - a;
-    const double length2 = ab.squaredNorm();
-    const double u = length2 > 0.0 ? std::clamp((point - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (a + u * ab - point).norm());
-  }
-  return best;
-}
-
 TEST(RobotProcess, NoSetpointBeforeTheRobotStateThenAHoldExactlyAtTheMeasuredPose) {
   REQUIRE_NETWORK();
   DaemonRun run("robot-wait", kLoopConfig);
