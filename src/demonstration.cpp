@@ -385,8 +385,51 @@ Eigen::VectorXd estimate_noise(const Demonstration& demo) {
   return noise;
 }
 
+namespace {
+
+// A single sample far off its neighbours (a glitch of the recording, e.g. 1e6 in one cell) is
+// refused: every fit would reproduce it, and no smoothing removes it. A spike: the second
+// difference |y[k+1] - 2 y[k] + y[k-1]| is above kSpikeOfRange of the DOF's range and above
+// kSpikeOfTypical times its median over the recording. A motion that turns this sharply in one
+// sample (a quarter of its range) is not one a robot can follow either.
+constexpr double kSpikeOfRange = 0.25;
+constexpr double kSpikeOfTypical = 1e3;
+
+void refuse_spikes(const Demonstration& demo) {
+  const int k_count = demo.samples();
+  if (k_count < 5) return;
+  std::vector<double> second(static_cast<std::size_t>(k_count - 2));
+  for (int j = 0; j < demo.dofs(); ++j) {
+    const Eigen::VectorXd column = demo.positions.col(j);
+    const double range = column.maxCoeff() - column.minCoeff();
+    if (!(range > 0.0) || !std::isfinite(range)) continue;
+    for (int k = 1; k + 1 < k_count; ++k) {
+      second[static_cast<std::size_t>(k - 1)] = std::abs(column[k + 1] - 2.0 * column[k] + column[k - 1]);
+    }
+    const double typical = median_of(second);
+    // The largest one is the spike itself (its neighbours' differences see half of it).
+    const auto largest = std::max_element(second.begin(), second.end());
+    {
+      const int k = static_cast<int>(largest - second.begin()) + 1;
+      const double value = *largest;
+      if (value > kSpikeOfRange * range && value > kSpikeOfTypical * typical) {
+        const std::string column_name =
+            j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)]
+                                                    : "dof " + std::to_string(j);
+        throw Error(where(demo) + ": sample " + std::to_string(k) + " (t = " + shortest(demo.time[k]) +
+                    "), " + column_name + " = " + shortest(column[k]) +
+                    ": a spike against its neighbours (" + shortest(column[k - 1]) + ", " +
+                    shortest(column[k + 1]) + "), an outlier of the recording; remove or repair it");
+      }
+    }
+  }
+}
+
+}  // namespace
+
 Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options) {
   validate(demo);
+  refuse_spikes(demo);
   const Eigen::VectorXd metric =
       options.metric.size() == demo.dofs() ? options.metric : Eigen::VectorXd::Ones(demo.dofs());
   if (options.smoothing && (!(*options.smoothing >= 0.0) || !std::isfinite(*options.smoothing))) {

@@ -212,9 +212,12 @@ double speed_clamp(double fitted, double knee, double* slope) noexcept {
     if (slope != nullptr) *slope = 0.0;
     return 0.0;
   }
-  const double inverse = 1.0 / (knee * knee);
-  if (slope != nullptr) *slope = fitted * (4.0 * knee - 3.0 * fitted) * inverse;
-  return fitted * fitted * (2.0 * knee - fitted) * inverse;
+  // knee P(f / knee), P(t) = 6 t^3 - 8 t^4 + 3 t^5: P(0) = P'(0) = P''(0) = 0, P(1) = P'(1) = 1,
+  // P''(1) = 0, P' > 0 between.
+  const double t = fitted / knee;
+  const double t2 = t * t;
+  if (slope != nullptr) *slope = t2 * (18.0 - 32.0 * t + 15.0 * t2);
+  return knee * t2 * t * (6.0 - 8.0 * t + 3.0 * t2);
 }
 
 double speed_floor_max(double a, double b, double* slope) noexcept {

@@ -149,6 +149,10 @@ constexpr double kEndsMovingFraction = 0.02;
 // A seek re-synchronizes the timing clock at the earliest time the fitted arc length is within
 // this fraction of L of the target (0.1 ms early at the mean speed, the fit's own error).
 constexpr double kSeekArcTolerance = 1e-4;
+// A seek whose velocity mismatch (now vs. the motion at the target) exceeds this many velocity
+// bounds in some DOF goes through rest (seek_pending): blended at speed, an offset of twice the
+// bound plus a pause or a slower nominal would leave the published velocity above it.
+constexpr double kSeekThroughRest = 2.0;
 // Below this executed speed scale a measured velocity is noise (reset_state).
 constexpr double kResetSpeedFloor = 0.02;
 // A standard DMP's phase is flushed to 0 below this (no denormals; F(x) ~ x is 0 to 1e-12).
@@ -191,6 +195,24 @@ struct Stepper::Impl {
   std::vector<double> timing_fitted, timing_fitted_rate, timing_arc;
   Eigen::VectorXd peak_velocity, peak_acceleration, velocity_bound, acceleration_bound;
   double speed_shaping = 0.0;  // max_j peak_v_j / A_j: time per unit of speed-scale change
+  // The primitive's own velocity and acceleration at speed scale 1 along its profile: the
+  // timing table's clock u_t for time-phase timing, the reference table's u otherwise (nodes x
+  // dofs), and the largest du/dt at speed scale 1. With planning limits (set_planning_limits)
+  // `allowed` holds, per node, the largest speed scale within them, as a sparse table of
+  // range minima (level l: the minimum over 2^l nodes from each node).
+  int profile_samples = 0;
+  double profile_step = 0.0;
+  double profile_rate = 0.0;
+  std::vector<double> profile_v, profile_a;
+  std::vector<double> allowed;
+  int allowed_levels = 0;
+  double planned_limit = std::numeric_limits<double>::infinity();  // lookahead() in force
+  // A seek from a moving state whose velocity would differ from the motion's at the target by
+  // more than the velocity bound (a seek back against the direction of motion at speed) is
+  // made at rest: the stepper pauses, seeks once paused and resumes unless paused meanwhile.
+  bool seek_pending = false;
+  bool resume_after_seek = false;
+  double pending_phase = 1.0;
 
   // The state machine.
   Motion motion = Motion::kIdle;
@@ -563,6 +585,72 @@ struct Stepper::Impl {
     return ratio;
   }
 
+  // The smallest allowed speed scale (set_planning_limits) over the stretch of the profile that
+  // the motion covers within one full speed ramp from now; Inf when off or not on the path.
+  double lookahead() const noexcept {
+    const Impl& s = *this;
+    constexpr double kNone = std::numeric_limits<double>::infinity();
+    if (s.allowed_levels == 0 || s.dynamics != Dynamics::kPath) return kNone;
+    if (s.motion == Motion::kIdle || s.motion == Motion::kPaused || s.motion == Motion::kSettling ||
+        s.motion == Motion::kFinished) {
+      return kNone;
+    }
+    const double* y = s.solver.state();
+    double u = 0.0;
+    if (s.time_phase) {
+      u = y[2 * s.dofs + 1];
+    } else {
+      u = -std::log(std::max(y[2 * s.dofs], 1e-300)) / s.alpha_x;
+    }
+    double k = 0.0;
+    double slope = 0.0;
+    s.speed_scale_at(s.time, k, slope);
+    k = std::max(k, std::min(s.speed_target, s.speed_cap));
+    if (!std::isfinite(k)) return kNone;
+    // A ramp from k to 0 takes at most this (replan_speed), plus two ticks of reaction.
+    const double horizon = std::max(s.options.speed_ramp_time, 1.5 * 1.25 * k * s.speed_shaping) +
+                           2.0 * s.period();
+    const int n = s.profile_samples;
+    const double first = std::floor(u / s.profile_step);
+    const double last = std::ceil((u + k * horizon * s.profile_rate) / s.profile_step);
+    if (!(first < n)) return kNone;  // beyond the profile (a standard DMP's long tail)
+    const int i0 = static_cast<int>(std::clamp(first, 0.0, n - 1.0));
+    const int i1 = static_cast<int>(std::clamp(last, static_cast<double>(i0), n - 1.0));
+    int level = 0;
+    while ((2 << level) <= i1 - i0 + 1) ++level;
+    const std::size_t row = static_cast<std::size_t>(level) * n;
+    return std::min(s.allowed[row + i0], s.allowed[row + i1 + 1 - (1 << level)]);
+  }
+
+  // Follows the look-ahead: a lower limit ahead lowers the ramp's target (C1, never a step: the
+  // limit is a ramp's time ahead), a higher one raises it.
+  void update_planned_limit() noexcept {
+    const double limit = lookahead();
+    if (limit == planned_limit) return;
+    const double before = std::min({state_speed_target(), speed_cap, planned_limit});
+    planned_limit = limit;
+    const double after = std::min({state_speed_target(), speed_cap, planned_limit});
+    if (after != before) replan_speed(options.speed_ramp_time);
+  }
+
+  // max_j |ydot_j now - ydot_j of the motion at `phase`| / V_j, the motion at the target taken at
+  // the executed speed scale from the profile (the primitive's own start and goal).
+  double seek_velocity_mismatch(double phase) const noexcept {
+    if (profile_samples == 0) return 0.0;
+    double k = 0.0;
+    double slope = 0.0;
+    speed_scale_at(time, k, slope);
+    const double u = u_of(phase);
+    const double position = time_phase ? timing_of_arc(u - kSeekArcTolerance) / profile_step : u / profile_step;
+    const int node = static_cast<int>(std::clamp(std::round(position), 0.0, profile_samples - 1.0));
+    double worst = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const double target = k * profile_v[static_cast<std::size_t>(node) * dofs + j];
+      worst = std::max(worst, std::abs(pub_v[j] - target) / velocity_bound[j]);
+    }
+    return worst;
+  }
+
   bool moving_state() const noexcept {
     return motion == Motion::kStarting || motion == Motion::kRunning ||
            motion == Motion::kResuming || motion == Motion::kSettling ||
@@ -579,7 +667,7 @@ struct Stepper::Impl {
     double k = 0.0;
     double slope = 0.0;
     speed_scale_at(time, k, slope);
-    const double target = std::min(state_speed_target(), speed_cap);
+    const double target = std::min({state_speed_target(), speed_cap, planned_limit});
     const double change = std::abs(target - k);
     if (change == 0.0 && slope == 0.0) {
       ramp = Ramp{time, 0.0, target, 0.0, target};
@@ -592,6 +680,23 @@ struct Stepper::Impl {
       T = std::max(2.0 * period(), std::floor(3.0 * change / std::abs(slope) / period()) * period());
     }
     if (T <= 0.0) T = period();
+    // Rising while re-targeted below (slope away from the target), the cubic first overshoots
+    // by up to ~slope T / 4; it must not run into the cap (k would kink there: an
+    // acceleration step). Shorter ramps overshoot less (bounded: 12 halvings at most).
+    if (slope > 0.0 && target < k && std::isfinite(speed_cap)) {
+      for (int shorten = 0; shorten < 12 && T > 2.0 * period(); ++shorten) {
+        const Ramp trial{time, T, k, slope, target};
+        double highest = k;
+        for (int i = 1; i < 16; ++i) {
+          double value = 0.0;
+          double rate = 0.0;
+          trial.evaluate(time + T * i / 48.0, value, rate);  // the overshoot is in the first third
+          highest = std::max(highest, value);
+        }
+        if (highest <= speed_cap) break;
+        T = std::max(2.0 * period(), round_up(0.5 * T, period()));
+      }
+    }
     ramp = Ramp{time, T, k, slope, target};
   }
 
@@ -603,6 +708,7 @@ struct Stepper::Impl {
   }
 
   void enter_hold(const double* position) noexcept {
+    seek_pending = false;
     motion = Motion::kIdle;
     dynamics = Dynamics::kPath;
     offset_active = offset_frozen = false;
@@ -767,6 +873,11 @@ void Stepper::Impl::build_reference_table() {
   peak_acceleration = Eigen::VectorXd::Zero(dofs);
   if (time_phase) {
     build_timing_table();
+    profile_samples = timing_samples;
+    profile_step = timing_step;
+    profile_rate = 1.0 / duration;  // du_t/dt = k / T
+    profile_v.assign(static_cast<std::size_t>(timing_samples) * dofs, 0.0);
+    profile_a.assign(static_cast<std::size_t>(timing_samples) * dofs, 0.0);
     // Along the executed timing: at clock u, s = timing_arc L; y', y'' from the path table.
     for (int i = 0; i < timing_samples; ++i) {
       double slope = 0.0;
@@ -779,13 +890,20 @@ void Stepper::Impl::build_reference_table() {
         const std::size_t a = static_cast<std::size_t>(cell) * dofs + j;
         const double z = (1 - w) * table_z[a] + w * table_z[a + dofs];
         const double dz = (1 - w) * table_dz[a] + w * table_dz[a + dofs];
-        peak_velocity[j] = std::max(peak_velocity[j], std::abs(sdot / length * z));
-        peak_acceleration[j] = std::max(
-            peak_acceleration[j], std::abs(sdot * sdot / (length * length) * dz + sddot / length * z));
+        const std::size_t node = static_cast<std::size_t>(i) * dofs + j;
+        profile_v[node] = sdot / length * z;  // signed (seeks compare velocities)
+        profile_a[node] = std::abs(sdot * sdot / (length * length) * dz + sddot / length * z);
+        peak_velocity[j] = std::max(peak_velocity[j], std::abs(profile_v[node]));
+        peak_acceleration[j] = std::max(peak_acceleration[j], profile_a[node]);
       }
     }
     return;
   }
+  profile_samples = table_samples;
+  profile_step = table_step;
+  profile_rate = arc_length_model ? 0.0 : 1.0 / duration;  // AL-DMP: the largest sdot / L below
+  profile_v.assign(static_cast<std::size_t>(table_samples) * dofs, 0.0);
+  profile_a.assign(static_cast<std::size_t>(table_samples) * dofs, 0.0);
   for (int i = 0; i < table_samples; ++i) {
     const double u = i * table_step;
     const double x = std::exp(-alpha_x * u);
@@ -800,13 +918,14 @@ void Stepper::Impl::build_reference_table() {
       velocity_factor = sdot / length;
       acceleration_factor = sdot * sdot / (length * length);
       tangent_rate = sddot / length;
+      profile_rate = std::max(profile_rate, sdot / length);
     }
     for (int j = 0; j < dofs; ++j) {
       const std::size_t a = static_cast<std::size_t>(i) * dofs + j;
-      peak_velocity[j] = std::max(peak_velocity[j], std::abs(velocity_factor * table_z[a]));
-      peak_acceleration[j] = std::max(
-          peak_acceleration[j],
-          std::abs(acceleration_factor * table_dz[a] + tangent_rate * table_z[a]));
+      profile_v[a] = velocity_factor * table_z[a];  // signed (seeks compare velocities)
+      profile_a[a] = std::abs(acceleration_factor * table_dz[a] + tangent_rate * table_z[a]);
+      peak_velocity[j] = std::max(peak_velocity[j], std::abs(profile_v[a]));
+      peak_acceleration[j] = std::max(peak_acceleration[j], profile_a[a]);
     }
   }
 }
@@ -975,11 +1094,13 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
   s.goal_changed = false;
   std::fill(s.goal_rate0.begin(), s.goal_rate0.end(), 0.0);
   s.motion = Motion::kStarting;
+  s.seek_pending = false;
   s.dynamics = Dynamics::kPath;
   s.offset_active = s.offset_frozen = false;
   s.blend = Ramp{s.time, 0.0, 1.0, 0.0, 1.0};
   s.entry_unit = 0.0;
   s.chord_length = 0.0;
+  s.planned_limit = std::numeric_limits<double>::infinity();
   const double target = std::min(s.speed_target, s.speed_cap);
   s.ramp = Ramp{s.time, 0.0, target, 0.0, target};
   if (s.arc_length_model) {
@@ -1076,7 +1197,9 @@ CommandResult Stepper::pause() noexcept {
     case Motion::kIdle:
     case Motion::kStopping: return CommandResult::kNotApplicable;
     case Motion::kPausing:
-    case Motion::kPaused: return CommandResult::kAccepted;  // idempotent
+    case Motion::kPaused:
+      s.resume_after_seek = false;  // a seek through rest stays paused
+      return CommandResult::kAccepted;  // idempotent
     default: break;
   }
   s.motion = Motion::kPausing;
@@ -1088,6 +1211,10 @@ CommandResult Stepper::resume() noexcept {
   Impl& s = *impl_;
   if (s.motion != Motion::kPausing && s.motion != Motion::kPaused) {
     return CommandResult::kNotApplicable;
+  }
+  if (s.seek_pending) {  // the seek happens at rest first; then this resume
+    s.resume_after_seek = true;
+    return CommandResult::kAccepted;
   }
   s.motion = Motion::kResuming;
   s.unfreeze_offset();
@@ -1101,6 +1228,7 @@ CommandResult Stepper::stop() noexcept {
     return CommandResult::kAccepted;  // idempotent
   }
   s.motion = Motion::kStopping;
+  s.seek_pending = false;
   s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
@@ -1115,6 +1243,18 @@ CommandResult Stepper::seek_phase(double phase) noexcept {
   }
   const int d = s.dofs;
   s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+  if (s.motion != Motion::kPaused && s.seek_velocity_mismatch(phase) > kSeekThroughRest) {
+    // Through rest (see seek_pending): pause now, seek when paused.
+    if (!s.seek_pending) s.resume_after_seek = s.motion != Motion::kPausing;
+    s.seek_pending = true;
+    s.pending_phase = phase;
+    if (s.motion != Motion::kPausing) {
+      s.motion = Motion::kPausing;
+      s.replan_speed(s.options.speed_ramp_time);
+    }
+    return CommandResult::kAccepted;
+  }
+  s.seek_pending = false;
   // The nominal joins the path towards the target goal: the goal filter is complete from now
   // on (what it had left is part of the offset), else the attractor would pull towards g(t).
   s.goal_from = s.goal_to;
@@ -1198,6 +1338,52 @@ CommandResult Stepper::hold(const double* position) noexcept {
   return CommandResult::kAccepted;
 }
 
+void Stepper::set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::VectorXd& acceleration) {
+  Impl& s = *impl_;
+  const int d = s.dofs;
+  if (velocity.size() == 0 && acceleration.size() == 0) {
+    s.allowed.clear();
+    s.allowed_levels = 0;
+    return;
+  }
+  for (const Eigen::VectorXd* limit : {&velocity, &acceleration}) {
+    if (limit->size() != d) {
+      throw Error("stepper: planning limits need " + std::to_string(d) + " values, got " +
+                  std::to_string(limit->size()));
+    }
+    for (int j = 0; j < d; ++j) {
+      if (!((*limit)[j] > 0.0)) {
+        throw Error("stepper: planning limit [" + std::to_string(j) + "] must be positive, got " +
+                    std::to_string((*limit)[j]));
+      }
+    }
+  }
+  const int n = s.profile_samples;
+  int levels = 1;
+  while ((1 << levels) <= n) ++levels;
+  s.allowed.assign(static_cast<std::size_t>(levels) * n, std::numeric_limits<double>::infinity());
+  for (int i = 0; i < n; ++i) {
+    double k = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < d; ++j) {
+      const std::size_t a = static_cast<std::size_t>(i) * d + j;
+      if (s.profile_v[a] != 0.0) k = std::min(k, velocity[j] / std::abs(s.profile_v[a]));
+      if (s.profile_a[a] > 0.0) k = std::min(k, std::sqrt(acceleration[j] / s.profile_a[a]));
+    }
+    s.allowed[static_cast<std::size_t>(i)] = k;
+  }
+  for (int l = 1; l < levels; ++l) {
+    const std::size_t row = static_cast<std::size_t>(l) * n;
+    const std::size_t below = static_cast<std::size_t>(l - 1) * n;
+    const int half = 1 << (l - 1);
+    for (int i = 0; i + (1 << l) <= n; ++i) {
+      s.allowed[row + i] = std::min(s.allowed[below + i], s.allowed[below + i + half]);
+    }
+  }
+  s.allowed_levels = levels;
+}
+
+double Stepper::speed_limit_ahead() const noexcept { return impl_->planned_limit; }
+
 CommandResult Stepper::set_speed_cap(double cap) noexcept {
   Impl& s = *impl_;
   if (std::isnan(cap)) return CommandResult::kNonFinite;
@@ -1228,9 +1414,9 @@ CommandResult Stepper::set_speed_cap(double cap) noexcept {
     s.set_offset(s.pub_p.data(), s.pub_v.data(), s.pub_a.data(), frozen);
     return CommandResult::kAccepted;
   }
-  const double before = std::min(s.state_speed_target(), s.speed_cap);
+  const double before = std::min({s.state_speed_target(), s.speed_cap, s.planned_limit});
   s.speed_cap = cap;
-  const double after = std::min(s.state_speed_target(), s.speed_cap);
+  const double after = std::min({s.state_speed_target(), s.speed_cap, s.planned_limit});
   // Only a change of the executed target re-plans (no integrator re-initialization either).
   if (after != before || s.ramp.k1 > cap) s.replan_speed(s.options.speed_ramp_time);
   return CommandResult::kAccepted;
@@ -1247,6 +1433,7 @@ StepResult Stepper::step(Setpoint& out) noexcept {
   StepResult result = StepResult::kOk;
   double* y = s.solver.state();
   if (s.motion != Motion::kIdle) {
+    if (s.allowed_levels > 0) s.update_planned_limit();
     std::copy(y, y + s.state_size, s.last_good.begin());
     if (s.dirty) {
       s.solver.reset(s.time);
@@ -1372,7 +1559,14 @@ StepResult Stepper::step(Setpoint& out) noexcept {
         if (s.beyond_path()) s.motion = Motion::kSettling;
         break;
       case Motion::kPausing:
-        if (ramp_done && k == 0.0 && !s.offset_moving(s.time)) s.motion = Motion::kPaused;
+        if (ramp_done && k == 0.0 && !s.offset_moving(s.time)) {
+          s.motion = Motion::kPaused;
+          if (s.seek_pending) {  // at rest now: the seek, then the resume it stood for
+            s.seek_pending = false;
+            seek_phase(s.pending_phase);
+            if (s.resume_after_seek) resume();
+          }
+        }
         break;
       case Motion::kStopping:
         if (ramp_done && k == 0.0 && !s.offset_moving(s.time)) {

@@ -305,7 +305,7 @@ const CommandSpec& fit_command() {
         {"--min-arc-step", "", "DELTA",
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
-        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default arc-phase)"},
+        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default time-phase)"},
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},

@@ -302,11 +302,20 @@ struct Executive::Impl {
       o.acceleration_bound = options.shaping_acceleration_fraction * options.limits.acceleration;
       o.speed_ramp_time = std::min(o.speed_ramp_time, kRobotLoopRampTime);
     }
-    if (o.velocity_bound == stepper->velocity_bound() && o.acceleration_bound == stepper->acceleration_bound() &&
-        o.speed_ramp_time == options.stepper.speed_ramp_time) {
-      return stepper;
+    if (o.velocity_bound != stepper->velocity_bound() || o.acceleration_bound != stepper->acceleration_bound() ||
+        o.speed_ramp_time != options.stepper.speed_ramp_time) {
+      stepper = std::make_unique<Stepper>(std::move(primitive), o);
     }
-    return std::make_unique<Stepper>(std::move(primitive), o);
+    // The Stepper plans its speed ramps ahead along the primitive's own profile
+    // (Stepper::set_planning_limits): within the margin of the velocity limits, and of the
+    // acceleration limits less the share the shaped transitions (speed ramps) may add on top.
+    // The reactive cap (speed_cap()) covers what the profile does not know (goal changes).
+    const double reserve = options.limits.margin - options.shaping_acceleration_fraction;
+    if (reserve > 0.0) {
+      stepper->set_planning_limits(options.limits.margin * options.limits.velocity,
+                                   reserve * options.limits.acceleration);
+    }
+    return stepper;
   }
 
   Stepper& at(int index) noexcept {

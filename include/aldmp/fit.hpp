@@ -24,10 +24,9 @@ struct FitOptions {
   // (from the estimated noise; clean data are not smoothed), 0 = off.
   std::optional<double> smoothing;
   // AL-DMP timing (see Timing in primitive.hpp); the shape weights do not depend on it.
-  // Time-phase timing meets issue 11's accuracy but is not the default yet: with it the
-  // executive's reactive speed cap hands three limit tests of tests/daemon to the output guard
-  // (docs/design.md, "Timing"). Files record the timing, so the default only affects new fits.
-  Timing timing = Timing::kArcPhase;
+  // Time-phase (the default) reproduces the demonstration's timing, starts, stops and dwells;
+  // arc-phase is the paper's Eq. (25) (docs/design.md, "Timing").
+  Timing timing = Timing::kTimePhase;
   // arc-phase only: the Stepper's StepperOptions::start_ramp_time [s] that the timing fit
   // accounts for (the motion's clock lags the ramp's integral of 1 - k, half of it).
   double start_ramp_time = 0.01;

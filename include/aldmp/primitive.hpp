@@ -38,11 +38,17 @@ std::optional<Kind> parse_kind(std::string_view text);
 std::optional<ForcingScaling> parse_scaling(std::string_view text);
 std::optional<Timing> parse_timing(std::string_view text);
 
-// Time-phase timing: the executed speed is clamp(fitted) with a C1 clamp that is 0 for
-// fitted <= 0, the identity from `knee` on, and a cubic between (fitted^2 (2 knee - fitted) /
-// knee^2): a fitted speed that dips below zero in a dwell holds the motion still, and the
-// acceleration stays continuous. knee = kSpeedClampFraction v_ref. *slope = d/d fitted.
-inline constexpr double kSpeedClampFraction = 1e-3;
+// Time-phase timing: the executed speed is clamp(fitted) with a C2 clamp that is 0 for
+// fitted <= 0, the identity from `knee` on, and knee P(fitted / knee) between, P(t) = 6 t^3 -
+// 8 t^4 + 3 t^5 (monotone; value, slope and curvature match at both ends): a fitted speed that
+// dips below zero in a dwell or at the end holds the motion still, and acceleration and jerk
+// stay continuous. knee = kSpeedClampFraction v_ref. *slope = d/d fitted.
+// Where the fitted speed of a rest-to-rest motion crosses zero with a slope fdot (the linear fit
+// does not know the clamp), the clamp decelerates over knee / fdot: with the earlier C1 cubic and
+// a knee of 1e-3 v_ref the acceleration fell from 4 % of its peak to 0 within 4 ms (a jerk of 7
+// times the motion's peak) and kinked at zero; 3e-3 v_ref and the C2 polynomial smooth that and
+// change the timing by under 1e-5 L (docs/design.md, "Timing").
+inline constexpr double kSpeedClampFraction = 3e-3;
 double speed_clamp(double fitted, double knee, double* slope) noexcept;
 
 // Time-phase timing uses the path's basis centers with widths scaled by this: neighbouring

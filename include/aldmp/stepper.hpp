@@ -181,6 +181,19 @@ class Stepper {
   // ramp never runs into the cap. Changing only the cap never re-initializes the integrator.
   CommandResult set_speed_cap(double cap) noexcept;
 
+  // Look-ahead of limits (docs/design.md, "Limits ahead"). set_planning_limits (allocates;
+  // call outside the tick; empty vectors switch it off) gives per-DOF |v_j| <= V_j and
+  // |a_j| <= A_j; the stepper tabulates, along the primitive's own profile at speed scale 1
+  // (v_1, a_1), the largest speed scale within them, min_j(V_j / |v_1j|, sqrt(A_j / |a_1j|)).
+  // speed_limit_ahead() is the smallest of those over the stretch of the path that the motion
+  // covers at its speed scale within one full speed ramp from now (the time a ramp to rest takes,
+  // plus two ticks): a cap set from it every tick lowers k by C1 ramps before the motion gets
+  // where it must be slower, instead of stepping it there. Inf when off, at rest, paused or
+  // beyond the path. O(1), allocation-free. For the primitive's own start and goal; a moved
+  // goal changes the motion's accelerations, which a reactive cap has to cover.
+  void set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::VectorXd& acceleration);
+  double speed_limit_ahead() const noexcept;
+
   // Advances exactly one period and writes the setpoint at the new time.
   StepResult step(Setpoint& out) noexcept;
 

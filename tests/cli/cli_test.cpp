@@ -860,8 +860,8 @@ TEST_F(Cli, KilledBatchLeavesNothingAfterTheNextRun) {
   EXPECT_EQ(outputs, 300);
 }
 
-// An outlier of 1e6 in a recording fits a primitive whose motion explodes: refused naming the
-// input (as aldmpd would refuse it at load), nothing written. A recording in ms read as seconds
+// An outlier of 1e6 in a recording (one glitched cell) is refused naming the file, the sample
+// and the value, nothing written. A recording in ms read as seconds
 // (T = 2000 s) is assessed at a coarser rate, not for 13 s.
 TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
   std::string text = slurp(kData + "/noisy/hook_noise05.csv");
@@ -872,8 +872,8 @@ TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
   write("outlier.csv", text);
   const Result r = run({"fit", "outlier.csv", "-o", "o.yaml"});
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("aldmp fit: outlier.csv: motion envelope of 'outlier': peak arc-length speed"),
-            std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("outlier.csv: sample "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("= 1e+06: a spike against its neighbours"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(at("o.yaml")));
   const auto start = std::chrono::steady_clock::now();
   const Result slow = run({"fit", kData + "/curve2d.csv", "-o", "s.yaml", "--time-scale", "1000"});

@@ -56,7 +56,7 @@ TEST_F(PrimitiveFiles, RoundTripIsBitExact) {
 // The schema's required keys are there for tools outside the project.
 TEST_F(PrimitiveFiles, RequiredKeysArePresent) {
   const std::string text = to_yaml(fitted(Kind::kAlDmp));
-  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: arc-phase", "\ndofs: 2", "\nbasis:",
+  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: time-phase", "\ndofs: 2", "\nbasis:",
                           "  count: 30", "  centers: [", "  widths: [", "\ngains: {alpha_z: ",
                           "\nscaling: fixed", "\nstart: [", "\ngoal: [", "\nduration: ",
                           "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
