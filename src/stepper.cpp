@@ -1146,6 +1146,14 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
       const double shaping = 1.5 * target * s.unit_speed_ratio();
       s.ramp = Ramp{s.time, round_up(std::max(s.options.start_ramp_time, shaping), s.period()),
                     0.0, 0.0, target};
+      if (s.time_phase) {
+        // The clock runs with k, so a ramp R lags it by k1 R / 2 of real time; the fit models
+        // the default ramp's lag only. A longer ramp (a path that starts moving) would delay the
+        // whole motion by the difference: the clock starts that much ahead instead (the speed
+        // still ramps from 0), and from the ramp's end on it is where the fit put it.
+        const double extra = 0.5 * (s.ramp.duration - s.options.start_ramp_time);
+        if (extra > 0.0) y[2 * d + 1] = std::min(1.0, target * extra * s.speed_reference / s.length);
+      }
     }
   }
   s.dirty = true;

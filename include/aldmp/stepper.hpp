@@ -181,7 +181,7 @@ class Stepper {
   // ramp never runs into the cap. Changing only the cap never re-initializes the integrator.
   CommandResult set_speed_cap(double cap) noexcept;
 
-  // Look-ahead of limits (docs/design.md, "Limits ahead"). set_planning_limits (allocates;
+  // Look-ahead of limits (docs/design.md, "Timing", limits ahead). set_planning_limits (allocates;
   // call outside the tick; empty vectors switch it off) gives per-DOF |v_j| <= V_j and
   // |a_j| <= A_j; the stepper tabulates, along the primitive's own profile at speed scale 1
   // (v_1, a_1), the largest speed scale within them, min_j(V_j / |v_1j|, sqrt(A_j / |a_1j|)).
@@ -230,7 +230,10 @@ class Stepper {
 //   hold          | idle      | idle     | idle     | idle     | idle      | idle     | idle     | idle     | idle
 //   speed_cap     | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
 // "blend": an offset (published - nominal) decays by a quintic; "held": the offset is kept
-// constant while paused (at rest) and blended from resume on. A seek beyond the path (a
+// constant while paused (at rest) and blended from resume on. A seek from a moving state whose
+// velocity would differ from the motion's at the target by more than 2 V_j in some DOF goes
+// through rest: pausing, the seek once paused (held), then resuming, unless paused meanwhile
+// (pause: stays paused; resume meanwhile: kept for after the seek; stop, start, hold: cancel). A seek beyond the path (a
 // standard DMP's phase below exp(-alpha_x)) from settling stays settling.
 //
 // Bounds (per DOF j; peak_* the own peaks, A, V the bounds in use, k the largest speed scale
