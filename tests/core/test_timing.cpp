@@ -2,6 +2,7 @@
 // rest-to-rest starts, nonlinear warps, dwells, abrupt ends — on demonstrations generated here
 // (tests/support/timing_demos.hpp), not on the bundled data. Errors are against the
 // demonstration, 1 kHz rollouts with the real-time Stepper.
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -218,6 +219,140 @@ TEST(TimePhase, ClockFollowsTheSpeedReference) {
     ADD_FAILURE() << "a length of 1e300 was accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("length / speed_reference = "), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+// A demonstration that starts moving (the curved path entered at 30 % of its mean speed, then
+// minimum jerk to rest): the Stepper starts from rest and its speed ramp (~100 ms, within the
+// primitive's own acceleration) is longer than the 10 ms the fit models. The clock starts ahead
+// by the extra lag, so the motion is not late by it all along: the distance lost while speeding
+// up from rest stays what it was at the ramp's end instead of growing with the speed (it grew
+// 6-fold on the bundled viapoint3d: temporal RMS 1.8 % of L, 0.42 % now).
+TEST(TimePhase, AStartAtSpeedDoesNotDelayTheWholeMotion) {
+  const double entry = 0.3;  // the path parameter's initial rate, in units of 1 / T
+  const auto parameter = [&](double t) {
+    // p(0) = 0, p'(0) = entry, p''(0) = 0, p(1) = 1, p'(1) = p''(1) = 0.
+    const double a3 = 10.0 - 6.0 * entry;
+    const double a4 = -15.0 + 8.0 * entry;
+    const double a5 = 6.0 - 3.0 * entry;
+    const double u = std::clamp(t, 0.0, 1.0);
+    return u * (entry + u * u * (a3 + u * (a4 + u * a5)));
+  };
+  const Demonstration d = timing_demos::sampled(timing_demos::curved_path, parameter, 1.0, 1000.0,
+                                                "entered at speed");
+  const Primitive primitive = fit(d, with_basis(30));
+  const Trajectory run = rollout(primitive);
+  const ArcLengthSamples arc = arc_length_samples(d, {});
+  const auto lag = [&](int k) { return arc.arc_length[k] - run.arc_length[k]; };  // 1 kHz both
+  const double after_ramp = lag(150);
+  EXPECT_GT(after_ramp, 0.0) << "from rest the motion lags a demonstration that starts moving";
+  // The ramp to the entry speed v0 = 0.3 L / T lasts R ~ 0.1 s: lost ~ v0 R / 2 (2 % of L here).
+  EXPECT_LE(after_ramp, 0.3 * arc.length * 0.12) << "lost while speeding up";
+  for (int k : {300, 500, 700, 900}) {
+    EXPECT_LE(lag(k), 1.1 * after_ramp) << "at " << k << " ms the lag grew (a late clock)";
+    EXPECT_GE(lag(k), 0.8 * after_ramp) << "at " << k << " ms";
+  }
+  RecordProperty("lag_percent_of_L", std::to_string(100 * after_ramp / arc.length));
+}
+
+// Planning limits (Stepper::set_planning_limits): a motion whose own peaks exceed them slows
+// along its path ahead of time, by C1 ramps: within the limits on every tick, the velocity
+// always what the accelerations explain (no step), and the same path.
+TEST(PlanningLimits, SlowTheMotionAheadWithoutSteps) {
+  const Demonstration d = timing_demos::curved();
+  for (Timing timing : {Timing::kTimePhase, Timing::kArcPhase}) {
+    const Primitive primitive = fit(d, with_basis(30, timing));
+    Stepper free(primitive);
+    Stepper planned(primitive);
+    const Eigen::VectorXd velocity = 0.6 * free.peak_velocity();
+    const Eigen::VectorXd acceleration = 0.5 * free.peak_acceleration();
+    planned.set_planning_limits(velocity, acceleration);
+    const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
+    planned.start(primitive.data().start.data(), rest.data(), nullptr);
+    Setpoint now = planned.make_setpoint();
+    Setpoint before = planned.make_setpoint();
+    double worst_v = 0.0, worst_a = 0.0, worst_residual = 0.0, lowest_k = 1.0;
+    const Trajectory path = rollout(primitive);
+    double off_path = 0.0;
+    for (int tick = 0; tick < 4000 && planned.state() != MotionState::kFinished; ++tick) {
+      before = now;
+      ASSERT_EQ(planned.step(now), StepResult::kOk);
+      lowest_k = std::min(lowest_k, now.speed_scale);
+      for (int j = 0; j < 2; ++j) {
+        worst_v = std::max(worst_v, std::abs(now.velocity[j]) / velocity[j]);
+        worst_a = std::max(worst_a, std::abs(now.acceleration[j]) / acceleration[j]);
+        if (tick > 0) {
+          const double residual = (now.velocity[j] - before.velocity[j]) / 1e-3 -
+                                  0.5 * (now.acceleration[j] + before.acceleration[j]);
+          worst_residual = std::max(worst_residual, std::abs(residual) / acceleration[j]);
+        }
+      }
+      double nearest = INFINITY;  // to the polyline of the unlimited rollout
+      for (int k = 0; k + 1 < path.samples(); ++k) {
+        const Eigen::VectorXd a = path.position.row(k).transpose();
+        const Eigen::VectorXd b = path.position.row(k + 1).transpose();
+        const double length2 = (b - a).squaredNorm();
+        const double w = length2 > 0.0 ? std::clamp((now.position - a).dot(b - a) / length2, 0.0, 1.0) : 0.0;
+        nearest = std::min(nearest, (a + w * (b - a) - now.position).norm());
+      }
+      off_path = std::max(off_path, nearest);
+    }
+    const std::string what(to_string(timing));
+    EXPECT_EQ(planned.state(), MotionState::kFinished) << what;
+    EXPECT_LT(lowest_k, 0.9) << what << ": the limits were binding";
+    EXPECT_LE(worst_v, 1.001) << what;  // the profile's nodes are 1 ms of clock apart
+    // The ramps add up to the shaping share on top of the planned acceleration.
+    EXPECT_LE(worst_a, 1.5) << what;
+    EXPECT_LE(worst_residual, 0.02) << what << ": a velocity step (in units of the limit x 1 s)";
+    EXPECT_LE(off_path, 1e-5 * primitive.length()) << what;
+    EXPECT_TRUE(std::isinf(free.speed_limit_ahead())) << "off without planning limits";
+  }
+}
+
+// A seek back against the direction of motion at speed goes through rest: the stepper pauses,
+// seeks once at rest and resumes; no published velocity exceeds the larger of the one at the
+// command and the motion's own peak at that speed, and the motion then finishes. A pause
+// during it keeps it paused after the seek.
+TEST(SeekThroughRest, AReversingSeekAtSpeedPausesFirst) {
+  const Demonstration d = timing_demos::curved();
+  const Primitive primitive = fit(d, with_basis(30));
+  for (bool pause_meanwhile : {false, true}) {
+    Stepper stepper(primitive);
+    const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
+    stepper.set_speed_scale(2.0);
+    stepper.start(primitive.data().start.data(), rest.data(), nullptr);
+    Setpoint now = stepper.make_setpoint();
+    for (int tick = 0; tick < 330; ++tick) stepper.step(now);  // near the path's fastest part
+    const double speed_at_command = now.velocity.norm();
+    ASSERT_EQ(stepper.seek_phase(0.999), CommandResult::kAccepted);  // back to the start
+    EXPECT_EQ(stepper.state(), MotionState::kRunning) << "pausing first, reported running";
+    double fastest = 0.0;
+    bool reached_rest = false;
+    bool seeked = false;
+    for (int tick = 0; tick < 3000; ++tick) {
+      if (pause_meanwhile && tick == 20) {
+        ASSERT_EQ(stepper.pause(), CommandResult::kAccepted);
+      }
+      ASSERT_EQ(stepper.step(now), StepResult::kOk);
+      fastest = std::max(fastest, now.velocity.norm());
+      if (now.velocity.norm() == 0.0) reached_rest = true;
+      if (now.phase > 0.99) seeked = true;
+      if (stepper.state() == MotionState::kFinished) break;
+    }
+    EXPECT_TRUE(reached_rest);
+    EXPECT_TRUE(seeked) << "the seek happened once at rest";
+    EXPECT_LE(fastest, std::max(speed_at_command, 2.0 * stepper.peak_velocity().norm()) * 1.05);
+    if (pause_meanwhile) {
+      EXPECT_EQ(stepper.state(), MotionState::kPaused) << "a pause during it stays";
+    } else {
+      EXPECT_EQ(stepper.state(), MotionState::kFinished) << "resumed after the seek and finished";
+    }
   }
 }
 
