@@ -7,8 +7,13 @@ add_library(aldmp
   least_squares.cpp
   ode_solver.cpp
   path.cpp
+  pose.cpp
+  pose_io.cpp
+  pose_rollout.cpp
+  pose_stepper.cpp
   primitive.cpp
   primitive_io.cpp
+  quaternion.cpp
   rollout.cpp
   stepper.cpp
 )

@@ -24,43 +24,10 @@
 namespace aldmp {
 namespace {
 
-std::string number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value);
-  return buffer;
-}
-
-template <typename Vector>
-std::string flow_list(const Vector& values) {
-  std::string out = "[";
-  for (Eigen::Index i = 0; i < values.size(); ++i) {
-    if (i > 0) out += ", ";
-    out += number(values[i]);
-  }
-  return out + "]";
-}
-
-std::string quoted(const std::string& text) {
-  YAML::Emitter emitter;
-  emitter << YAML::DoubleQuoted << text;
-  return emitter.c_str();
-}
-
-// The required keys of a primitive file, on top of the shared value readers.
-class Reader : public detail::YamlValues {
- public:
-  using YamlValues::YamlValues;
-
-  YAML::Node required(const YAML::Node& parent, const std::string& key,
-                      const std::string& path) const {
-    if (!parent.IsMap()) fail(parent, path.empty() ? "document" : path, "expected a mapping");
-    YAML::Node child = parent[key];
-    if (!child.IsDefined() || child.IsNull()) {
-      fail(parent, path.empty() ? key : path + "." + key, "missing (required key)");
-    }
-    return child;
-  }
-};
+using detail::flow_list;
+using detail::number;
+using detail::quoted;
+using Reader = detail::YamlValues;
 
 }  // namespace
 
@@ -115,10 +82,15 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
            "'" + format + "' is not supported (expected '" + kPrimitiveFormat + "' or '" +
                kPrimitiveFormatV1 + "')");
   }
+  if (root["space"].IsDefined() && r.text(root["space"], "space") != "joint") {
+    r.fail(root["space"], "space",
+           "'" + root["space"].Scalar() + "': not a joint-space primitive (pose files load with "
+           "load_pose_primitive() or load_any_primitive())");
+  }
   static const std::set<std::string> known = {
       "format", "name", "kind", "dofs", "basis", "gains", "scaling", "start", "goal",
       "duration", "weights", "length", "metric", "start_tangent", "speed_reference",
-      "speed_weights", "accel_reference", "accel_weights", "fit", "timing"};
+      "speed_weights", "accel_reference", "accel_weights", "fit", "timing", "space"};
   for (const auto& entry : root) {
     const std::string key = entry.first.Scalar();
     if (known.count(key) == 0 || (version1 && key == "timing")) {

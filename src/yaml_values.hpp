@@ -2,6 +2,7 @@
 // Reading values from YAML nodes with errors "<source>:<line>: <key>: <problem>" (aldmp::Error):
 // shared by the primitive files and the daemon configuration.
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -55,6 +56,14 @@ class YamlValues {
     return static_cast<int>(value);
   }
 
+  // parent[key], or an error naming `path`.key when it is missing (or parent is no mapping).
+  YAML::Node required(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    if (!parent.IsMap()) fail(parent, path.empty() ? "document" : path, "expected a mapping");
+    YAML::Node child = parent[key];
+    if (!child.IsDefined() || child.IsNull()) fail(parent, path.empty() ? key : path + "." + key, "missing (required key)");
+    return child;
+  }
+
   std::string text(const YAML::Node& node, const std::string& key) const {
     if (!node.IsScalar()) fail(node, key, "expected a string");
     return node.Scalar();
@@ -76,5 +85,28 @@ class YamlValues {
  private:
   std::string source_;
 };
+
+// Writing: doubles with 17 significant digits (they read back exactly), flow lists, quoted text.
+inline std::string number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.17g", value);
+  return buffer;
+}
+
+template <typename Vector>
+std::string flow_list(const Vector& values) {
+  std::string out = "[";
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    if (i > 0) out += ", ";
+    out += number(values[i]);
+  }
+  return out + "]";
+}
+
+inline std::string quoted(const std::string& text) {
+  YAML::Emitter emitter;
+  emitter << YAML::DoubleQuoted << text;
+  return emitter.c_str();
+}
 
 }  // namespace aldmp::detail

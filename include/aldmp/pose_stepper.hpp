@@ -65,11 +65,15 @@ class PoseStepper {
   const PoseStepperOptions& options() const noexcept;
   // The Stepper of the chart primitive (for its peaks, bounds and solver errors).
   const Stepper& chart_stepper() const noexcept;
+  // The chart setpoint of the last tick (position, r; their rates), for analysis and tests.
+  const Setpoint& chart_setpoint() const noexcept;
 
   // Commands: those of Stepper with poses (nullptr = keep / the primitive's, as there). A pose's
-  // quaternion sign is free: it is mapped to the chart the way nearest the current orientation
-  // (goals, holds, starts); quaternions must be unit within 1e-6 (kOutOfRange otherwise) and
-  // within 2 pi - 1e-3 of the chart's far pole (-g_ref; kOutOfRange otherwise).
+  // quaternion sign is free: of the chart points of its rotation (either sign, any number of
+  // full turns) the one nearest the current chart point is taken, so goals are reached the
+  // shortest way and a measured pose equal to the published one re-syncs to it exactly.
+  // Quaternions must be unit within 1e-6, and the chosen point not within 1e-3 rad of a
+  // singular sphere of the chart (|r| = 2 pi m, m >= 1): kOutOfRange otherwise.
   CommandResult start(const Pose* from = nullptr, const Eigen::Vector3d* linear_velocity = nullptr,
                       const Eigen::Vector3d* angular_velocity = nullptr, const Pose* goal = nullptr) noexcept;
   CommandResult set_goal(const Pose& goal) noexcept;

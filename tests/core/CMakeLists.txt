@@ -6,6 +6,8 @@ add_executable(aldmp_core_tests
   test_generalize.cpp
   test_io.cpp
   test_noise.cpp
+  test_pose.cpp
+  test_pose_stepper.cpp
   test_stepper.cpp
   test_stepper_properties.cpp
   test_timing.cpp)

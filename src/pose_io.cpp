@@ -1,0 +1,186 @@
+// Pose primitive files (pose_io.hpp): the primitive format with `space: pose`.
+#include "aldmp/pose_io.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "aldmp/envelope.hpp"
+#include "aldmp/error.hpp"
+#include "aldmp/primitive_io.hpp"
+#include "yaml_values.hpp"
+
+namespace aldmp {
+namespace {
+
+using detail::flow_list;
+using detail::number;
+using detail::quoted;
+
+std::string pose_yaml(const Pose& pose) {
+  const Eigen::Quaterniond& q = pose.orientation;
+  return "{position: " + flow_list(pose.position) + ", orientation: " +
+         flow_list(Eigen::Vector4d(q.w(), q.x(), q.y(), q.z())) + "}";
+}
+
+Pose read_pose(const detail::YamlValues& r, const YAML::Node& node, const std::string& key) {
+  Pose pose;
+  pose.position = r.reals(r.required(node, "position", key), key + ".position", 3);
+  const Eigen::VectorXd q = r.reals(r.required(node, "orientation", key), key + ".orientation", 4);
+  pose.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  const double norm = pose.orientation.norm();
+  if (!(std::abs(norm - 1.0) <= 1e-9)) {
+    r.fail(node["orientation"], key + ".orientation", "norm " + number(norm) + " is not 1 (w, x, y, z)");
+  }
+  return pose;
+}
+
+YAML::Node parse(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (!root.IsMap()) throw Error(source + ": not a primitive file (expected a YAML mapping)");
+  return root;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream file(path);
+  if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
+  std::stringstream buffer;
+  buffer << file.rdbuf();
+  return buffer.str();
+}
+
+PrimitiveSpace space_of(const YAML::Node& root, const detail::YamlValues& r) {
+  if (!root["space"].IsDefined()) return PrimitiveSpace::kJoint;
+  const std::string space = r.text(root["space"], "space");
+  if (space == "joint") return PrimitiveSpace::kJoint;
+  if (space == "pose") return PrimitiveSpace::kPose;
+  r.fail(root["space"], "space", "'" + space + "' is not joint or pose");
+}
+
+}  // namespace
+
+std::string to_yaml(const PosePrimitive& primitive) {
+  const PosePrimitiveData& d = primitive.data();
+  std::ostringstream out;
+  out << "# aldmp movement primitive of a pose; schema: docs/primitive-format.md\n";
+  out << "format: " << kPrimitiveFormat << "\n";
+  out << "space: pose\n";
+  out << "name: " << quoted(d.name) << "\n";
+  out << "kind: " << to_string(d.kind) << "\n";
+  out << "basis:\n";
+  out << "  count: " << primitive.basis_count() << "\n";
+  out << "  centers: " << flow_list(d.centers) << "\n";
+  out << "  widths: " << flow_list(d.widths) << "\n";
+  out << "gains: {alpha_z: " << number(d.gains.alpha_z) << ", beta_z: " << number(d.gains.beta_z)
+      << ", alpha_x: " << number(d.gains.alpha_x) << "}\n";
+  out << "start: " << pose_yaml(d.start) << "\n";
+  out << "goal: " << pose_yaml(d.goal) << "\n";
+  out << "duration: " << number(d.duration) << "\n";
+  out << "weights:  # x, y, z, then the orientation's chart rx, ry, rz\n";
+  for (int j = 0; j < 6; ++j) out << "  - " << flow_list(Eigen::VectorXd(d.weights.row(j).transpose())) << "\n";
+  if (d.kind == Kind::kAlDmp) {
+    out << "length: " << number(d.length) << "\n";
+    out << "angular_scale: " << number(d.angular_scale) << "\n";
+    out << "timing: " << to_string(d.timing) << "\n";
+    out << "start_tangent: " << flow_list(d.start_tangent) << "\n";
+    out << "speed_reference: " << number(d.speed_reference) << "\n";
+    out << "speed_weights: " << flow_list(d.speed_weights) << "\n";
+    out << "accel_reference: " << number(d.accel_reference) << "\n";
+    out << "accel_weights: " << flow_list(d.accel_weights) << "\n";
+  }
+  return out.str();
+}
+
+PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::string& source) {
+  const detail::YamlValues r(source);
+  const YAML::Node root = parse(text, source);
+  const std::string format = r.text(r.required(root, "format", ""), "format");
+  if (format != kPrimitiveFormat) {
+    r.fail(root["format"], "format", "'" + format + "' is not supported for poses (expected '" +
+                                         kPrimitiveFormat + "')");
+  }
+  if (space_of(root, r) != PrimitiveSpace::kPose) {
+    r.fail(root, "space", "missing or joint: a joint-space primitive (load it with load_primitive())");
+  }
+  static const std::set<std::string> known = {
+      "format", "space", "name", "kind", "basis", "gains", "start", "goal", "duration", "weights",
+      "length", "angular_scale", "timing", "start_tangent", "speed_reference", "speed_weights",
+      "accel_reference", "accel_weights", "fit"};
+  for (const auto& entry : root) {
+    if (known.count(entry.first.Scalar()) == 0) r.fail(entry.first, entry.first.Scalar(), "unknown key");
+  }
+  PosePrimitiveData d;
+  if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
+  const std::string kind = r.text(r.required(root, "kind", ""), "kind");
+  const auto parsed_kind = parse_kind(kind);
+  if (!parsed_kind) r.fail(root["kind"], "kind", "'" + kind + "' is not al-dmp or dmp");
+  d.kind = *parsed_kind;
+  const YAML::Node basis = r.required(root, "basis", "");
+  const int count = r.integer(r.required(basis, "count", "basis"), "basis.count", 2, kMaxBasisCount);
+  d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
+  d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
+  const YAML::Node gains = r.required(root, "gains", "");
+  d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
+  d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
+  d.gains.alpha_x = r.real(r.required(gains, "alpha_x", "gains"), "gains.alpha_x");
+  d.start = read_pose(r, r.required(root, "start", ""), "start");
+  d.goal = read_pose(r, r.required(root, "goal", ""), "goal");
+  d.duration = r.real(r.required(root, "duration", ""), "duration");
+  if (!(d.duration >= kMinDuration && d.duration <= kMaxDuration)) {
+    r.fail(root["duration"], "duration", r.text(root["duration"], "duration") + " s is outside [" +
+                                             number(kMinDuration) + ", " + number(kMaxDuration) + "] s");
+  }
+  const YAML::Node weights = r.required(root, "weights", "");
+  if (!weights.IsSequence() || weights.size() != 6) {
+    r.fail(weights, "weights", "expected 6 lists (x, y, z, rx, ry, rz) of " + std::to_string(count) + " numbers");
+  }
+  d.weights.resize(6, count);
+  for (int j = 0; j < 6; ++j) d.weights.row(j) = r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
+  if (d.kind == Kind::kAlDmp) {
+    const std::string timing = r.text(r.required(root, "timing", ""), "timing");
+    const auto parsed_timing = parse_timing(timing);
+    if (!parsed_timing) r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
+    d.timing = *parsed_timing;
+    d.length = r.real(r.required(root, "length", ""), "length");
+    d.angular_scale = r.real(r.required(root, "angular_scale", ""), "angular_scale");
+    d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", 6);
+    d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
+    d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
+    d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
+    d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
+  }
+  try {
+    return PosePrimitive(std::move(d));
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+void save_pose_primitive(const PosePrimitive& primitive, const std::string& path) {
+  write_file_atomically(path, to_yaml(primitive));
+}
+
+PosePrimitive load_pose_primitive(const std::string& path) {
+  return pose_primitive_from_yaml(read_text(path), path);
+}
+
+PrimitiveSpace primitive_space_of(const std::string& text, const std::string& source) {
+  return space_of(parse(text, source), detail::YamlValues(source));
+}
+
+AnyPrimitive load_any_primitive(const std::string& path) {
+  const std::string text = read_text(path);
+  if (primitive_space_of(text, path) == PrimitiveSpace::kPose) return pose_primitive_from_yaml(text, path);
+  return primitive_from_yaml(text, path);
+}
+
+}  // namespace aldmp
