@@ -8,6 +8,7 @@
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/quaternion.hpp"
+#include "profile_fields.hpp"
 
 namespace aldmp {
 namespace {
@@ -102,14 +103,9 @@ PrimitiveData chart_data(const PosePrimitiveData& d) {
   c.weights = d.weights;
   c.timing = d.timing;
   if (d.kind == Kind::kAlDmp) {
-    c.length = d.length;
+    detail::copy_al_dmp_fields(d, c);
     c.metric = Eigen::VectorXd::Ones(6);
     c.metric.tail<3>().setConstant(d.angular_scale * d.angular_scale);
-    c.start_tangent = d.start_tangent;
-    c.speed_reference = d.speed_reference;
-    c.speed_weights = d.speed_weights;
-    c.accel_reference = d.accel_reference;
-    c.accel_weights = d.accel_weights;
   }
   return c;
 }
@@ -297,13 +293,8 @@ PosePrimitive fit_pose(const PoseDemonstration& input, const PoseFitOptions& opt
   data.weights = c.weights;
   data.timing = c.timing;
   if (c.kind == Kind::kAlDmp) {
-    data.length = c.length;
+    detail::copy_al_dmp_fields(c, data);
     data.angular_scale = options.angular_scale;
-    data.start_tangent = c.start_tangent;
-    data.speed_reference = c.speed_reference;
-    data.speed_weights = c.speed_weights;
-    data.accel_reference = c.accel_reference;
-    data.accel_weights = c.accel_weights;
   }
   return PosePrimitive(std::move(data));
 }

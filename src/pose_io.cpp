@@ -9,9 +9,10 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
+#include "primitive_yaml.hpp"
+#include "profile_fields.hpp"
 #include "yaml_values.hpp"
 
 namespace aldmp {
@@ -70,32 +71,24 @@ PrimitiveSpace space_of(const YAML::Node& root, const detail::YamlValues& r) {
 
 std::string to_yaml(const PosePrimitive& primitive) {
   const PosePrimitiveData& d = primitive.data();
+  const PrimitiveData& chart = primitive.chart_primitive().data();
   std::ostringstream out;
   out << "# aldmp movement primitive of a pose; schema: docs/primitive-format.md\n";
   out << "format: " << kPrimitiveFormat << "\n";
   out << "space: pose\n";
   out << "name: " << quoted(d.name) << "\n";
   out << "kind: " << to_string(d.kind) << "\n";
-  out << "basis:\n";
-  out << "  count: " << primitive.basis_count() << "\n";
-  out << "  centers: " << flow_list(d.centers) << "\n";
-  out << "  widths: " << flow_list(d.widths) << "\n";
-  out << "gains: {alpha_z: " << number(d.gains.alpha_z) << ", beta_z: " << number(d.gains.beta_z)
-      << ", alpha_x: " << number(d.gains.alpha_x) << "}\n";
+  detail::write_basis_and_gains(out, chart);
   out << "start: " << pose_yaml(d.start) << "\n";
   out << "goal: " << pose_yaml(d.goal) << "\n";
   out << "duration: " << number(d.duration) << "\n";
-  out << "weights:  # x, y, z, then the orientation's chart rx, ry, rz\n";
-  for (int j = 0; j < 6; ++j) out << "  - " << flow_list(Eigen::VectorXd(d.weights.row(j).transpose())) << "\n";
+  detail::write_weights(out, d.weights, "x, y, z, then the orientation's chart rx, ry, rz");
   if (d.kind == Kind::kAlDmp) {
     out << "length: " << number(d.length) << "\n";
     out << "angular_scale: " << number(d.angular_scale) << "\n";
     out << "timing: " << to_string(d.timing) << "\n";
     out << "start_tangent: " << flow_list(d.start_tangent) << "\n";
-    out << "speed_reference: " << number(d.speed_reference) << "\n";
-    out << "speed_weights: " << flow_list(d.speed_weights) << "\n";
-    out << "accel_reference: " << number(d.accel_reference) << "\n";
-    out << "accel_weights: " << flow_list(d.accel_weights) << "\n";
+    detail::write_speed_profile(out, chart);
   }
   return out.str();
 }
@@ -118,45 +111,25 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
   for (const auto& entry : root) {
     if (known.count(entry.first.Scalar()) == 0) r.fail(entry.first, entry.first.Scalar(), "unknown key");
   }
+  PrimitiveData common;  // the fields both formats share
+  const int count = detail::read_basis_and_gains(r, root, common);
   PosePrimitiveData d;
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
-  const std::string kind = r.text(r.required(root, "kind", ""), "kind");
-  const auto parsed_kind = parse_kind(kind);
-  if (!parsed_kind) r.fail(root["kind"], "kind", "'" + kind + "' is not al-dmp or dmp");
-  d.kind = *parsed_kind;
-  const YAML::Node basis = r.required(root, "basis", "");
-  const int count = r.integer(r.required(basis, "count", "basis"), "basis.count", 2, kMaxBasisCount);
-  d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
-  d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
-  const YAML::Node gains = r.required(root, "gains", "");
-  d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
-  d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
-  d.gains.alpha_x = r.real(r.required(gains, "alpha_x", "gains"), "gains.alpha_x");
+  d.kind = detail::read_kind(r, root);
+  d.gains = common.gains;
+  d.centers = common.centers;
+  d.widths = common.widths;
   d.start = read_pose(r, r.required(root, "start", ""), "start");
   d.goal = read_pose(r, r.required(root, "goal", ""), "goal");
-  d.duration = r.real(r.required(root, "duration", ""), "duration");
-  if (!(d.duration >= kMinDuration && d.duration <= kMaxDuration)) {
-    r.fail(root["duration"], "duration", r.text(root["duration"], "duration") + " s is outside [" +
-                                             number(kMinDuration) + ", " + number(kMaxDuration) + "] s");
-  }
-  const YAML::Node weights = r.required(root, "weights", "");
-  if (!weights.IsSequence() || weights.size() != 6) {
-    r.fail(weights, "weights", "expected 6 lists (x, y, z, rx, ry, rz) of " + std::to_string(count) + " numbers");
-  }
-  d.weights.resize(6, count);
-  for (int j = 0; j < 6; ++j) d.weights.row(j) = r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
+  d.duration = detail::read_duration(r, root);
+  d.weights = detail::read_weights(r, root, 6, count, "x, y, z, rx, ry, rz");
   if (d.kind == Kind::kAlDmp) {
-    const std::string timing = r.text(r.required(root, "timing", ""), "timing");
-    const auto parsed_timing = parse_timing(timing);
-    if (!parsed_timing) r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
-    d.timing = *parsed_timing;
+    d.timing = detail::read_timing(r, root);
     d.length = r.real(r.required(root, "length", ""), "length");
     d.angular_scale = r.real(r.required(root, "angular_scale", ""), "angular_scale");
     d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", 6);
-    d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
-    d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
-    d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
-    d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
+    detail::read_speed_profile(r, root, count, common);
+    detail::copy_speed_profile(common, d);
   }
   try {
     return PosePrimitive(std::move(d));

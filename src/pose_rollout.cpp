@@ -58,15 +58,11 @@ PoseRollout rollout_pose(const PosePrimitive& primitive, const PoseRolloutOption
   command(stepper.start(&start, &rest, &rest, &goal), "goal pose");
 
   PoseRollout out;
-  out.time.resize(capacity);
-  out.phase.resize(capacity);
-  out.arc_length.resize(capacity);
-  out.arc_speed.resize(capacity);
-  out.position.resize(capacity, 3);
-  out.linear_velocity.resize(capacity, 3);
-  out.linear_acceleration.resize(capacity, 3);
-  out.angular_velocity.resize(capacity, 3);
-  out.angular_acceleration.resize(capacity, 3);
+  Eigen::VectorXd* scalars[] = {&out.time, &out.phase, &out.arc_length, &out.arc_speed};
+  Eigen::MatrixXd* vectors[] = {&out.position, &out.linear_velocity, &out.linear_acceleration,
+                                &out.angular_velocity, &out.angular_acceleration};
+  for (Eigen::VectorXd* v : scalars) v->resize(capacity);
+  for (Eigen::MatrixXd* m : vectors) m->resize(capacity, 3);
   out.orientation.reserve(static_cast<std::size_t>(capacity));
   Eigen::Index samples = 0;
   const auto record = [&](const PoseSetpoint& p) {
@@ -106,15 +102,8 @@ PoseRollout rollout_pose(const PosePrimitive& primitive, const PoseRolloutOption
       break;
     }
   }
-  out.time.conservativeResize(samples);
-  out.phase.conservativeResize(samples);
-  out.arc_length.conservativeResize(samples);
-  out.arc_speed.conservativeResize(samples);
-  out.position.conservativeResize(samples, 3);
-  out.linear_velocity.conservativeResize(samples, 3);
-  out.linear_acceleration.conservativeResize(samples, 3);
-  out.angular_velocity.conservativeResize(samples, 3);
-  out.angular_acceleration.conservativeResize(samples, 3);
+  for (Eigen::VectorXd* v : scalars) v->conservativeResize(samples);
+  for (Eigen::MatrixXd* m : vectors) m->conservativeResize(samples, 3);
   if (!path_done) out.path_end_time = out.time[samples - 1];
   return out;
 }

@@ -96,6 +96,14 @@ struct PoseStepper::Impl {
     return CommandResult::kAccepted;
   }
 
+  // `command` with the chart point of `pose` (nearest the published one), or the refusal.
+  template <typename Command>
+  CommandResult with_chart_point(const Pose& pose, Command command) const noexcept {
+    Vector6d point;
+    const CommandResult result = to_chart(pose, chart.position.tail<3>(), point);
+    return result == CommandResult::kAccepted ? command(point.data()) : result;
+  }
+
   // The chart velocity at chart position `at` for the given (or the current) world velocities.
   CommandResult chart_velocity(const Vector6d& at, const Eigen::Vector3d* linear, const Eigen::Vector3d* angular,
                                Vector6d& out) const noexcept {
@@ -136,9 +144,7 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
   Vector6d chart_goal;
   if (!from && !linear_velocity && !angular_velocity) {  // the Stepper's own "keep"
     if (!goal) return m.stepper.start(nullptr, nullptr, nullptr);
-    const CommandResult result = m.to_chart(*goal, m.chart.position.tail<3>(), chart_goal);
-    if (result != CommandResult::kAccepted) return result;
-    return m.stepper.start(nullptr, nullptr, chart_goal.data());
+    return m.with_chart_point(*goal, [&](const double* point) { return m.stepper.start(nullptr, nullptr, point); });
   }
   Vector6d position = m.published_position();
   if (from) {
@@ -156,11 +162,8 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
 }
 
 CommandResult PoseStepper::set_goal(const Pose& goal) noexcept {
-  Impl& m = *impl_;
-  Vector6d chart_goal;
-  const CommandResult result = m.to_chart(goal, m.chart.position.tail<3>(), chart_goal);
-  if (result != CommandResult::kAccepted) return result;
-  return m.stepper.set_goal(chart_goal.data());
+  Stepper& stepper = impl_->stepper;
+  return impl_->with_chart_point(goal, [&](const double* point) { return stepper.set_goal(point); });
 }
 
 CommandResult PoseStepper::set_speed_scale(double scale) noexcept { return impl_->stepper.set_speed_scale(scale); }
@@ -186,11 +189,8 @@ CommandResult PoseStepper::reset_state(const Pose& measured, const Eigen::Vector
 }
 
 CommandResult PoseStepper::hold(const Pose& pose) noexcept {
-  Impl& m = *impl_;
-  Vector6d position;
-  const CommandResult result = m.to_chart(pose, m.chart.position.tail<3>(), position);
-  if (result != CommandResult::kAccepted) return result;
-  return m.stepper.hold(position.data());
+  Stepper& stepper = impl_->stepper;
+  return impl_->with_chart_point(pose, [&](const double* point) { return stepper.hold(point); });
 }
 
 StepResult PoseStepper::step(PoseSetpoint& out) noexcept {

@@ -19,6 +19,7 @@
 
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
+#include "primitive_yaml.hpp"
 #include "yaml_values.hpp"
 
 namespace aldmp {
@@ -39,32 +40,108 @@ std::string to_yaml(const Primitive& primitive) {
   out << "name: " << quoted(d.name) << "\n";
   out << "kind: " << to_string(d.kind) << "\n";
   out << "dofs: " << primitive.dofs() << "\n";
-  out << "basis:\n";
-  out << "  count: " << primitive.basis_count() << "\n";
-  out << "  centers: " << flow_list(d.centers) << "\n";
-  out << "  widths: " << flow_list(d.widths) << "\n";
-  out << "gains: {alpha_z: " << number(d.gains.alpha_z) << ", beta_z: " << number(d.gains.beta_z)
-      << ", alpha_x: " << number(d.gains.alpha_x) << "}\n";
+  detail::write_basis_and_gains(out, d);
   out << "scaling: " << to_string(d.scaling) << "\n";
   out << "start: " << flow_list(d.start) << "\n";
   out << "goal: " << flow_list(d.goal) << "\n";
   out << "duration: " << number(d.duration) << "\n";
-  out << "weights:\n";
-  for (int j = 0; j < primitive.dofs(); ++j) {
-    out << "  - " << flow_list(Eigen::VectorXd(d.weights.row(j).transpose())) << "\n";
-  }
+  detail::write_weights(out, d.weights);
   if (d.kind == Kind::kAlDmp) {
     out << "length: " << number(d.length) << "\n";
     out << "timing: " << to_string(d.timing) << "\n";
     out << "metric: " << flow_list(d.metric) << "\n";
     out << "start_tangent: " << flow_list(d.start_tangent) << "\n";
-    out << "speed_reference: " << number(d.speed_reference) << "\n";
-    out << "speed_weights: " << flow_list(d.speed_weights) << "\n";
-    out << "accel_reference: " << number(d.accel_reference) << "\n";
-    out << "accel_weights: " << flow_list(d.accel_weights) << "\n";
+    detail::write_speed_profile(out, d);
   }
   return out.str();
 }
+
+namespace detail {
+
+void write_basis_and_gains(std::ostream& out, const PrimitiveData& d) {
+  out << "basis:\n";
+  out << "  count: " << d.centers.size() << "\n";
+  out << "  centers: " << flow_list(d.centers) << "\n";
+  out << "  widths: " << flow_list(d.widths) << "\n";
+  out << "gains: {alpha_z: " << number(d.gains.alpha_z) << ", beta_z: " << number(d.gains.beta_z)
+      << ", alpha_x: " << number(d.gains.alpha_x) << "}\n";
+}
+
+void write_weights(std::ostream& out, const Eigen::MatrixXd& weights, const std::string& comment) {
+  out << "weights:" << (comment.empty() ? "" : "  # " + comment) << "\n";
+  for (Eigen::Index j = 0; j < weights.rows(); ++j) {
+    out << "  - " << flow_list(Eigen::VectorXd(weights.row(j).transpose())) << "\n";
+  }
+}
+
+void write_speed_profile(std::ostream& out, const PrimitiveData& d) {
+  out << "speed_reference: " << number(d.speed_reference) << "\n";
+  out << "speed_weights: " << flow_list(d.speed_weights) << "\n";
+  out << "accel_reference: " << number(d.accel_reference) << "\n";
+  out << "accel_weights: " << flow_list(d.accel_weights) << "\n";
+}
+
+Kind read_kind(const YamlValues& r, const YAML::Node& root) {
+  const std::string kind = r.text(r.required(root, "kind", ""), "kind");
+  const auto parsed_kind = parse_kind(kind);
+  if (!parsed_kind) r.fail(root["kind"], "kind", "'" + kind + "' is not al-dmp or dmp");
+  return *parsed_kind;
+}
+
+int read_basis_and_gains(const YamlValues& r, const YAML::Node& root, PrimitiveData& d) {
+  const YAML::Node basis = r.required(root, "basis", "");
+  const int count = r.integer(r.required(basis, "count", "basis"), "basis.count");
+  if (count < 2 || count > kMaxBasisCount) {
+    r.fail(basis["count"], "basis.count",
+           std::to_string(count) + " is outside [2, " + std::to_string(kMaxBasisCount) + "]");
+  }
+  d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
+  d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
+  const YAML::Node gains = r.required(root, "gains", "");
+  d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
+  d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
+  d.gains.alpha_x = r.real(r.required(gains, "alpha_x", "gains"), "gains.alpha_x");
+  return count;
+}
+
+double read_duration(const YamlValues& r, const YAML::Node& root) {
+  const double duration = r.real(r.required(root, "duration", ""), "duration");
+  static_assert(kMinDuration == 1e-3 && kMaxDuration == 1e5, "the message below spells them");
+  if (!(duration >= kMinDuration && duration <= kMaxDuration)) {
+    r.fail(root["duration"], "duration", r.text(root["duration"], "duration") + " s is outside [0.001, 100000] s");
+  }
+  return duration;
+}
+
+Eigen::MatrixXd read_weights(const YamlValues& r, const YAML::Node& root, int rows, int count,
+                             const std::string& rows_are) {
+  const YAML::Node weights = r.required(root, "weights", "");
+  if (!weights.IsSequence() || static_cast<int>(weights.size()) != rows) {
+    r.fail(weights, "weights", "expected " + std::to_string(rows) + " lists (" + rows_are + ") of " +
+                                   std::to_string(count) + " numbers");
+  }
+  Eigen::MatrixXd result(rows, count);
+  for (int j = 0; j < rows; ++j) {
+    result.row(j) = r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
+  }
+  return result;
+}
+
+Timing read_timing(const YamlValues& r, const YAML::Node& root) {
+  const std::string timing = r.text(r.required(root, "timing", ""), "timing");
+  const auto parsed_timing = parse_timing(timing);
+  if (!parsed_timing) r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
+  return *parsed_timing;
+}
+
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, PrimitiveData& d) {
+  d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
+  d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
+  d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
+  d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
+}
+
+}  // namespace detail
 
 Primitive primitive_from_yaml(const std::string& text, const std::string& source) {
   const Reader r(source);
@@ -103,24 +180,10 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   }
   PrimitiveData d;
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
-  const std::string kind = r.text(r.required(root, "kind", ""), "kind");
-  const auto parsed_kind = parse_kind(kind);
-  if (!parsed_kind) r.fail(root["kind"], "kind", "'" + kind + "' is not al-dmp or dmp");
-  d.kind = *parsed_kind;
+  d.kind = detail::read_kind(r, root);
   const int dofs = r.integer(r.required(root, "dofs", ""), "dofs");
   if (dofs < 1) r.fail(root["dofs"], "dofs", std::to_string(dofs) + " must be at least 1");
-  const YAML::Node basis = r.required(root, "basis", "");
-  const int count = r.integer(r.required(basis, "count", "basis"), "basis.count");
-  if (count < 2 || count > kMaxBasisCount) {
-    r.fail(basis["count"], "basis.count",
-           std::to_string(count) + " is outside [2, " + std::to_string(kMaxBasisCount) + "]");
-  }
-  d.centers = r.reals(r.required(basis, "centers", "basis"), "basis.centers", count);
-  d.widths = r.reals(r.required(basis, "widths", "basis"), "basis.widths", count);
-  const YAML::Node gains = r.required(root, "gains", "");
-  d.gains.alpha_z = r.real(r.required(gains, "alpha_z", "gains"), "gains.alpha_z");
-  d.gains.beta_z = r.real(r.required(gains, "beta_z", "gains"), "gains.beta_z");
-  d.gains.alpha_x = r.real(r.required(gains, "alpha_x", "gains"), "gains.alpha_x");
+  const int count = detail::read_basis_and_gains(r, root, d);
   const std::string scaling = r.text(r.required(root, "scaling", ""), "scaling");
   const auto parsed_scaling = parse_scaling(scaling);
   if (!parsed_scaling) {
@@ -129,41 +192,16 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   d.scaling = *parsed_scaling;
   d.start = r.reals(r.required(root, "start", ""), "start", dofs);
   d.goal = r.reals(r.required(root, "goal", ""), "goal", dofs);
-  d.duration = r.real(r.required(root, "duration", ""), "duration");
-  static_assert(kMinDuration == 1e-3 && kMaxDuration == 1e5, "the message below spells them");
-  if (!(d.duration >= kMinDuration && d.duration <= kMaxDuration)) {
-    r.fail(root["duration"], "duration",
-           r.text(root["duration"], "duration") + " s is outside [0.001, 100000] s");
-  }
-  const YAML::Node weights = r.required(root, "weights", "");
-  if (!weights.IsSequence() || static_cast<int>(weights.size()) != dofs) {
-    r.fail(weights, "weights", "expected " + std::to_string(dofs) +
-                                   " lists (one per degree of freedom) of " +
-                                   std::to_string(count) + " numbers");
-  }
-  d.weights.resize(dofs, count);
-  for (int j = 0; j < dofs; ++j) {
-    d.weights.row(j) =
-        r.reals(weights[j], "weights[" + std::to_string(j) + "]", count).transpose();
-  }
+  d.duration = detail::read_duration(r, root);
+  d.weights = detail::read_weights(r, root, dofs, count, "one per degree of freedom");
   if (d.kind == Kind::kAlDmp) {
     // Version 1 files were fitted for the arc-phase speed profile (Eq. 25) and run with it.
     d.timing = Timing::kArcPhase;
-    if (!version1) {
-      const std::string timing = r.text(r.required(root, "timing", ""), "timing");
-      const auto parsed_timing = parse_timing(timing);
-      if (!parsed_timing) {
-        r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
-      }
-      d.timing = *parsed_timing;
-    }
+    if (!version1) d.timing = detail::read_timing(r, root);
     d.length = r.real(r.required(root, "length", ""), "length");
     d.metric = r.reals(r.required(root, "metric", ""), "metric", dofs);
     d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", dofs);
-    d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
-    d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
-    d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
-    d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
+    detail::read_speed_profile(r, root, count, d);
   }
   try {
     return Primitive(std::move(d));

@@ -1,0 +1,32 @@
+#pragma once
+// The parts of a primitive file shared by the joint-space and the pose format (written and read
+// by primitive_io.cpp and pose_io.cpp): basis and gains, duration, weights, timing, speed profile.
+#include <ostream>
+#include <string>
+
+#include <Eigen/Core>
+#include <yaml-cpp/yaml.h>
+
+#include "aldmp/primitive.hpp"
+#include "yaml_values.hpp"
+
+namespace aldmp::detail {
+
+// "basis:" (count, centers, widths) and "gains:" lines.
+void write_basis_and_gains(std::ostream& out, const PrimitiveData& d);
+// "weights:" and one flow list per row.
+void write_weights(std::ostream& out, const Eigen::MatrixXd& weights, const std::string& comment = "");
+// speed_reference, speed_weights, accel_reference, accel_weights.
+void write_speed_profile(std::ostream& out, const PrimitiveData& d);
+
+Kind read_kind(const YamlValues& r, const YAML::Node& root);
+// Fills centers, widths and gains; returns the basis count.
+int read_basis_and_gains(const YamlValues& r, const YAML::Node& root, PrimitiveData& d);
+double read_duration(const YamlValues& r, const YAML::Node& root);
+Eigen::MatrixXd read_weights(const YamlValues& r, const YAML::Node& root, int rows, int count,
+                             const std::string& rows_are);
+Timing read_timing(const YamlValues& r, const YAML::Node& root);
+// Fills speed_reference, speed_weights, accel_reference, accel_weights.
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, PrimitiveData& d);
+
+}  // namespace aldmp::detail
