@@ -251,16 +251,10 @@ PosePrimitive fit_pose(const PoseDemonstration& input, const PoseFitOptions& opt
   for (std::size_t k = 0; k < demo.poses.size(); ++k) demo.poses[k].orientation = orientations[k];
 
   FitOptions fit_options;
-  fit_options.kind = options.kind;
-  fit_options.basis_count = options.basis_count;
-  fit_options.gains = options.gains;
+  copy_shared_fit_options(options, fit_options);
   fit_options.scaling = ForcingScaling::kFixed;
-  fit_options.min_arc_step = options.min_arc_step;
-  fit_options.timing = options.timing;
-  fit_options.start_ramp_time = options.start_ramp_time;
   fit_options.metric = Eigen::VectorXd::Ones(6);
   fit_options.metric.tail<3>().setConstant(options.angular_scale * options.angular_scale);
-  fit_options.name = options.name;
 
   // Noise: preprocess() (estimate, smoothing in time and in arc length) on the chart of the
   // recording's last orientation, then the smoothed poses in the chart of their own goal, so

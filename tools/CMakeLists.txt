@@ -10,6 +10,7 @@ add_executable(aldmp_cli
   inspect_command.cpp
   plot_command.cpp
   generalize_command.cpp
+  pose_commands.cpp
 )
 set_target_properties(aldmp_cli PROPERTIES OUTPUT_NAME aldmp)
 target_link_libraries(aldmp_cli PRIVATE aldmp::aldmp Threads::Threads)

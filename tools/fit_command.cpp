@@ -17,10 +17,12 @@
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "pose_commands.hpp"
 
 namespace aldmp::cli {
 namespace {
@@ -43,6 +45,9 @@ struct FitSettings {
   FitOptions fit;
   CsvOptions csv;
   bool assess = false;
+  // Poses (--pose or detected): the pose fit with these options instead of `fit` and `csv`.
+  std::optional<PoseFitOptions> pose;
+  const Arguments* args = nullptr;  // for the pose CSV options
   // Batch mode: files go through one AtomicFileBatch (one flush for all, not an fsync each).
   AtomicFileBatch* batch = nullptr;
 };
@@ -64,7 +69,51 @@ std::string preprocessing_summary(const Preprocessed& pre, double length) {
   return text;
 }
 
+FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
+  const PoseDemonstration demo = read_pose_input(job.input, *settings.args);
+  PoseFitOptions options = *settings.pose;
+  if (options.name.empty()) options.name = file_stem(job.input);
+  const PosePrimitive primitive = fit_pose(demo, options);
+  FitOutcome outcome;
+  outcome.warnings = demo.warnings;
+  std::string summary = job.input + " -> " + job.output + ": pose " + std::string(to_string(primitive.kind())) + ", " +
+                        std::to_string(demo.samples()) + " samples, N = " + std::to_string(primitive.basis_count()) +
+                        (primitive.kind() == Kind::kAlDmp
+                             ? ", L = " + short_number(primitive.length()) + " (rho " +
+                                   short_number(primitive.angular_scale()) + " per rad)"
+                             : std::string()) +
+                        ", T = " + short_number(primitive.duration()) + " s";
+  if (settings.assess) {
+    PoseRolloutOptions rollout;
+    rollout.stepper.stepper.period =
+        std::max(rollout.stepper.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
+    const PoseReproduction r = assess_pose(primitive, demo, rollout);
+    constexpr double kDegrees = 180.0 / M_PI;
+    const auto of_path = [&](double error) {
+      return r.position_path_length > 0.0 ? short_number(100.0 * error / r.position_path_length, 3) + "%"
+                                          : short_number(error, 3);
+    };
+    summary += ", path " + short_number(r.position_path_length, 4) + " long, turning " +
+               short_number(r.rotation_angle * kDegrees, 4) + " deg; RMS error spatial " +
+               of_path(r.position_spatial_rms) + " of the path length and " +
+               short_number(r.angle_spatial_rms * kDegrees, 3) + " deg, temporal " +
+               of_path(r.position_temporal_rms) + " and " + short_number(r.angle_temporal_rms * kDegrees, 3) + " deg";
+    if (!std::isfinite(r.position_spatial_rms) || !std::isfinite(r.angle_spatial_rms)) {
+      check_plausible(primitive.chart_primitive(), job.input);
+    }
+  }
+  if (settings.batch != nullptr) {
+    settings.batch->add(job.output, to_yaml(primitive));
+  } else {
+    save_pose_primitive(primitive, job.output);
+  }
+  outcome.ok = true;
+  outcome.summary = std::move(summary);
+  return outcome;
+}
+
 FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
+  if (settings.pose) return fit_pose_one(job, settings);
   const Demonstration demo = read_csv(job.input, settings.csv);
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
@@ -247,6 +296,20 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     throw UsageError("options --assess and --no-assess exclude each other");
   }
   settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
+  if (pose_fit_requested(args)) {
+    for (const char* joint_only : {"--scaling", "--metric"}) {
+      if (args.has(joint_only)) throw UsageError(std::string("option ") + joint_only + ": not for poses (--pose)");
+    }
+    PoseFitOptions pose;
+    const Timing pose_default = pose.timing;
+    copy_shared_fit_options(fit, pose);
+    if (!args.has("--timing")) pose.timing = pose_default;
+    if (const auto rho = args.real("--angular-scale", Range::kPositive)) pose.angular_scale = *rho;
+    settings.pose = pose;
+    settings.args = &args;
+  } else if (args.has("--angular-scale")) {
+    throw UsageError("option --angular-scale: only for poses (--pose, or CSV columns t,x,y,z,qw,qx,qy,qz)");
+  }
   return settings;
 }
 
@@ -305,10 +368,13 @@ const CommandSpec& fit_command() {
         {"--min-arc-step", "", "DELTA",
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
-        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default arc-phase)"},
+        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default arc-phase; poses: time-phase)"},
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
+        {"--pose", "", "", "the inputs are poses t,x,y,z,qw,qx,qy,qz (detected from the header; --columns: 8 names, time first)"},
+        {"--angular-scale", "", "RHO", "poses: length per radian of the arc-length metric (default " +
+                                           short_number(kDefaultAngularScale) + ")"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
         {"--assess", "", "", "check the primitive's motion, roll out, report the RMS errors (default for one input)"},

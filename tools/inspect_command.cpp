@@ -3,9 +3,11 @@
 
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "pose_commands.hpp"
 
 namespace aldmp::cli {
 
@@ -26,7 +28,9 @@ const CommandSpec& inspect_command() {
 
 int run_inspect(const Arguments& args) {
   const std::string& input = args.positional().front();
-  const Primitive primitive = load_primitive(input);
+  AnyPrimitive loaded = load_any_primitive(input);
+  if (const auto* pose = std::get_if<PosePrimitive>(&loaded)) return inspect_pose(*pose, input);
+  const Primitive primitive = std::get<Primitive>(std::move(loaded));
   // Before printing anything: an implausible primitive is an error like an invalid file.
   MotionEnvelope envelope;
   try {

@@ -14,10 +14,12 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
+#include "pose_commands.hpp"
 
 extern char** environ;
 
@@ -119,7 +121,9 @@ const CommandSpec& plot_command() {
     c.details =
         "Three panels: each degree of freedom over time, the path in the plane of the first two\n"
         "degrees of freedom, and the speed over normalized arc length s/L (in the primitive's\n"
-        "metric). Drawn by tools/aldmp_plot.py with the project's Python (env ALDMP_PYTHON\n"
+        "metric). A pose primitive (its demonstration t,x,y,z,qw,qx,qy,qz): the 3-D path, the\n"
+        "position and the orientation (quaternion components, angle to the goal) over time.\n"
+        "Drawn by tools/aldmp_plot.py with the project's Python (env ALDMP_PYTHON\n"
         "overrides it, ALDMP_PLOT_SCRIPT the script).";
     c.options = {{"--output", "-o", "FIG.png", "output image (required; format from extension)"},
                  {"--title", "", "TEXT", "figure title (default: the primitive's name and kind)"},
@@ -133,14 +137,52 @@ const CommandSpec& plot_command() {
   return spec;
 }
 
+namespace {
+
+void draw(const std::vector<std::string>& arguments, const std::string& output, bool quiet) {
+  std::vector<std::string> command{python_program(), plot_script()};
+  command.insert(command.end(), arguments.begin(), arguments.end());
+  run_program(command);
+  std::error_code ignored;
+  const auto size = std::filesystem::file_size(output, ignored);
+  if (ignored || size == 0) throw Error(output + ": the plot script wrote no figure");
+  if (!quiet) std::cout << output << ": " << size << " bytes\n";
+}
+
+std::string default_title(const std::string& name, const std::string& path, Kind kind, int basis_count) {
+  return (name.empty() ? file_stem(path) : name) + " (" + std::string(to_string(kind)) +
+         ", N = " + std::to_string(basis_count) + ")";
+}
+
+int plot_pose(const Arguments& args, const PosePrimitive& primitive, const std::string& output) {
+  const std::string& demo_path = args.positional()[0];
+  const std::string& primitive_path = args.positional()[1];
+  const PoseDemonstration demo = read_pose_input(demo_path, args);
+  const PoseRollout run = checked_pose_rollout(primitive, pose_rollout_options(args), primitive_path);
+  const TemporaryFolder folder;
+  const std::string demo_curves = folder.path() + "/demonstration.csv";
+  const std::string run_curves = folder.path() + "/rollout.csv";
+  write_file_atomically(demo_curves, pose_demonstration_csv(demo));
+  write_file_atomically(run_curves, pose_trajectory_csv(run));
+  const std::string title = args.text("--title").value_or(
+      default_title(primitive.name(), primitive_path, primitive.kind(), primitive.basis_count()) + ", pose");
+  draw({"--pose", "--demonstration", demo_curves, "--rollout", run_curves, "--output", output, "--title=" + title},
+       output, args.has("--quiet"));
+  return 0;
+}
+
+}  // namespace
+
 int run_plot(const Arguments& args) {
   const auto output = args.text("--output");
   if (!output) throw UsageError("no output: give -o FIG.png");
-  const RolloutOptions options = rollout_options(args);
+  const RolloutOptions options = rollout_options(args);  // usage errors before any file is read
   const std::string& demo_path = args.positional()[0];
   const std::string& primitive_path = args.positional()[1];
+  AnyPrimitive loaded = load_any_primitive(primitive_path);
+  if (const auto* pose = std::get_if<PosePrimitive>(&loaded)) return plot_pose(args, *pose, *output);
   const Demonstration demo = read_csv(demo_path, csv_options(args));
-  const Primitive primitive = load_primitive(primitive_path);
+  const Primitive primitive = std::get<Primitive>(std::move(loaded));
   check_rollout_dofs(options, primitive);
   if (demo.dofs() != primitive.dofs()) {
     throw Error(demo_path + ": " + std::to_string(demo.dofs()) + " degrees of freedom, but " +
@@ -179,15 +221,10 @@ int run_plot(const Arguments& args) {
   std::string names;
   for (const auto& name : demo.names) names += (names.empty() ? "" : ",") + name;
   const std::string title = args.text("--title").value_or(
-      (primitive.name().empty() ? file_stem(primitive_path) : primitive.name()) + " (" +
-      std::string(to_string(primitive.kind())) + ", N = " +
-      std::to_string(primitive.basis_count()) + ")");
-  run_program({python_program(), plot_script(), "--demonstration", demo_curves, "--rollout",
-               run_curves, "--output", *output, "--names=" + names, "--title=" + title});
-  std::error_code ignored;
-  const auto size = std::filesystem::file_size(*output, ignored);
-  if (ignored || size == 0) throw Error(*output + ": the plot script wrote no figure");
-  if (!args.has("--quiet")) std::cout << *output << ": " << size << " bytes\n";
+      default_title(primitive.name(), primitive_path, primitive.kind(), primitive.basis_count()));
+  draw({"--demonstration", demo_curves, "--rollout", run_curves, "--output", *output, "--names=" + names,
+        "--title=" + title},
+       *output, args.has("--quiet"));
   return 0;
 }
 

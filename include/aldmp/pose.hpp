@@ -132,6 +132,20 @@ struct PoseFitOptions {
   std::string name;
 };
 
+// Copies the settings that FitOptions and PoseFitOptions share (kind, basis count, gains, delta,
+// smoothing, timing, start ramp, name), either way.
+template <typename From, typename To>
+void copy_shared_fit_options(const From& from, To& to) {
+  to.kind = from.kind;
+  to.basis_count = from.basis_count;
+  to.gains = from.gains;
+  to.min_arc_step = from.min_arc_step;
+  to.smoothing = from.smoothing;
+  to.timing = from.timing;
+  to.start_ramp_time = from.start_ramp_time;
+  to.name = from.name;
+}
+
 // Fits a pose primitive: the demonstration in the chart of its last orientation, fitted by
 // fit() with the metric (1, 1, 1, rho^2, rho^2, rho^2) (so the noise handling of the fit --
 // estimate, smoothing in time and in arc length -- applies to the orientation's rotation

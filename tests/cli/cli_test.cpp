@@ -18,7 +18,10 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include "aldmp/generalize.hpp"
+#include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
 
@@ -883,3 +886,122 @@ TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
 }
 
 }  // namespace
+
+// Poses (issue 15): pose CSVs in fit (detected from the columns, or --pose), pose files in
+// inspect, rollout and plot.
+namespace {
+
+// A pose recording t,x,y,z,qw,qx,qy,qz (rest to rest in 2 s, about 0.56 m and 100 degrees),
+// with the quaternion's sign flipped on every seventh row as some sensors do.
+std::string pose_csv(const std::string& header = "t,x,y,z,qw,qx,qy,qz") {
+  std::string out = header + "\n";
+  for (int k = 0; k <= 400; ++k) {
+    const double t = 0.005 * k, u = t / 2.0, s = u * u * u * (10 - 15 * u + 6 * u * u);
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(1.2 * s, Eigen::Vector3d::UnitZ())) *
+                                 Eigen::AngleAxisd(0.6 * std::sin(M_PI * s), Eigen::Vector3d::UnitX()) *
+                                 Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized());
+    const double sign = k % 7 == 3 ? -1.0 : 1.0;
+    char line[300];
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t, 0.4 * s,
+                  0.15 * std::sin(M_PI * s), 0.1 * (1 - std::cos(M_PI * s)), sign * q.w(), sign * q.x(), sign * q.y(),
+                  sign * q.z());
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_F(Cli, PoseFitIsDetectedReproducesAndRollsOut) {
+  write("pose.csv", pose_csv());
+  Result r = run({"fit", "pose.csv", "-o", "pose.yaml"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("pose al-dmp, 401 samples"), std::string::npos) << r.out;
+  // Spatial RMS: position < 0.01 % of the path length (measured 0.0008 %), angle < 0.01 deg
+  // (0.0009); temporal < 0.1 % and 0.1 deg (0.002 %, 0.0025 deg).
+  const std::string spatial = r.out.substr(r.out.find("spatial"));
+  EXPECT_LT(number_after(spatial, "spatial "), 0.01) << r.out;
+  EXPECT_LT(number_after(spatial, "length and "), 0.01) << r.out;
+  const std::string temporal = r.out.substr(r.out.find("temporal"));
+  EXPECT_LT(number_after(temporal, "temporal "), 0.1) << r.out;
+  EXPECT_LT(number_after(temporal, "and "), 0.1) << r.out;
+  const aldmp::PosePrimitive primitive = aldmp::load_pose_primitive(file("pose.yaml"));
+  EXPECT_EQ(primitive.timing(), aldmp::Timing::kTimePhase);
+  EXPECT_EQ(primitive.angular_scale(), aldmp::kDefaultAngularScale);
+
+  r = run({"inspect", "pose.yaml"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("space:     pose"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rotation:  68.75 deg"), std::string::npos) << r.out;
+
+  r = run({"rollout", "pose.yaml", "-o", "run.csv"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string header;
+  const auto rows = read_table(at("run.csv"), &header);
+  EXPECT_EQ(header, "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,awx,awy,awz,phase,s,sdot");
+  ASSERT_GT(rows.size(), 2000u);
+  for (const auto& row : rows) {
+    ASSERT_EQ(row.size(), 23u);
+    ASSERT_NEAR(std::sqrt(row[4] * row[4] + row[5] * row[5] + row[6] * row[6] + row[7] * row[7]), 1.0, 1e-12);
+  }
+  const auto& last = rows.back();
+  const aldmp::Pose& goal = primitive.data().goal;
+  EXPECT_LT((Eigen::Vector3d(last[1], last[2], last[3]) - goal.position).norm(), 1e-6);
+  EXPECT_LT(std::abs(std::abs(Eigen::Vector4d(last[4], last[5], last[6], last[7])
+                                  .dot(Eigen::Vector4d(goal.orientation.w(), goal.orientation.x(),
+                                                       goal.orientation.y(), goal.orientation.z()))) - 1.0),
+            1e-10);
+  // The rollout's own columns read back as a pose recording.
+  r = run({"fit", "run.csv", "-o", "again.yaml", "--no-assess"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("pose al-dmp"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, PoseOptionsColumnsAndRefusals) {
+  write("renamed.csv", pose_csv("time,px,py,pz,w,i,j,k"));
+  Result r = run({"fit", "renamed.csv", "-o", "p.yaml", "--pose", "--columns", "time,px,py,pz,w,i,j,k",
+                  "--angular-scale", "0.25", "--kind", "dmp"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("pose dmp"), std::string::npos) << r.out;
+  EXPECT_EQ(aldmp::load_pose_primitive(file("p.yaml")).kind(), aldmp::Kind::kDmp);
+  r = run({"fit", "renamed.csv", "-o", "q.yaml", "--pose", "--columns", "time,px,py,pz,w,i,j", "--no-assess"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("8 names"), std::string::npos) << r.err;
+  write("pose.csv", pose_csv());
+  r = run({"fit", "pose.csv", "-o", "q.yaml", "--metric", "1,1,1"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--metric"), std::string::npos) << r.err;
+  r = run({"fit", "pose.csv", "-o", "q.yaml", "--columns", "x,y,z", "--angular-scale", "0.2"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--angular-scale"), std::string::npos) << r.err;
+  // A quaternion far from unit norm: refused with file, line, columns and value; nothing written.
+  std::string text = pose_csv();
+  const auto row = text.find("\n0.10000000000000001,");
+  ASSERT_NE(row, std::string::npos);
+  const auto qw = text.find(',', text.find(',', text.find(',', text.find(',', row + 1) + 1) + 1) + 1);
+  text.insert(qw + 1, "3");
+  write("bad.csv", text);
+  r = run({"fit", "bad.csv", "-o", "bad.yaml"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("bad.csv:22: columns qw..qz: quaternion norm"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(at("bad.yaml")));
+  // Rollout goals of a pose are 7 values.
+  ASSERT_EQ(run({"fit", "pose.csv", "-o", "pose.yaml", "--no-assess"}).code, 0);
+  r = run({"rollout", "pose.yaml", "-o", "run.csv", "--goal", "0.4,0,0.2"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("7 values"), std::string::npos) << r.err;
+  r = run({"rollout", "pose.yaml", "-o", "run.csv", "--goal", "0.3,0.1,0.2,0,0,0,1"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("finished"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, PosePlotWritesAPng) {
+  write("pose.csv", pose_csv());
+  ASSERT_EQ(run({"fit", "pose.csv", "-o", "pose.yaml", "--no-assess"}).code, 0);
+  const Result r = run({"plot", "pose.csv", "pose.yaml", "-o", "fig.png"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string png = slurp(at("fig.png"));
+  ASSERT_GT(png.size(), 10000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(listing(), (std::set<std::string>{"pose.csv", "pose.yaml", "fig.png"}));
+}
