@@ -2,6 +2,11 @@
 add_executable(aldmp_bench_core bench_core.cpp)
 target_link_libraries(aldmp_bench_core PRIVATE aldmp::aldmp benchmark::benchmark)
 aldmp_target_warnings(aldmp_bench_core)
+# Poses (issue 15): PoseStepper tick against the chart's Stepper tick, fit_pose.
+add_executable(aldmp_bench_pose bench_pose.cpp)
+target_link_libraries(aldmp_bench_pose PRIVATE aldmp::aldmp benchmark::benchmark)
+target_compile_definitions(aldmp_bench_pose PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+aldmp_target_warnings(aldmp_bench_pose)
 # Timing accuracy on synthetic demonstrations (issue 11): a report, not a speed benchmark.
 add_executable(aldmp_timing_accuracy timing_accuracy.cpp)
 target_link_libraries(aldmp_timing_accuracy PRIVATE aldmp::aldmp)

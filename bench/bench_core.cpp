@@ -14,6 +14,7 @@
 #include <benchmark/benchmark.h>
 
 #include "aldmp/aldmp.hpp"
+#include "tick_timing.hpp"
 
 namespace {
 
@@ -67,12 +68,6 @@ const aldmp::Primitive& primitive_7dof_n50(aldmp::Timing timing) {
   return timing == aldmp::Timing::kTimePhase ? time_phase : arc_phase;
 }
 
-double now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return 1e9 * static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec);
-}
-
 void tick(benchmark::State& state, aldmp::Integrator integrator) {
   aldmp::StepperOptions options;
   options.integrator = integrator;
@@ -84,19 +79,11 @@ void tick(benchmark::State& state, aldmp::Integrator integrator) {
     stepper.start(primitive.data().start.data(), rest.data(), nullptr);
   };
   restart();
-  std::vector<double> durations;
-  durations.reserve(1 << 20);
-  for (auto _ : state) {
-    const double begin = now_ns();
-    benchmark::DoNotOptimize(stepper.step(setpoint));
-    durations.push_back(now_ns() - begin);
-    if (setpoint.time > 10.5) restart();  // keep it on the path (not idle, not settled)
-  }
-  std::sort(durations.begin(), durations.end());
-  const auto at = [&](double q) { return durations[static_cast<std::size_t>(q * static_cast<double>(durations.size() - 1))]; };
-  state.counters["p50_us"] = at(0.50) / 1e3;
-  state.counters["p99_us"] = at(0.99) / 1e3;
-  state.counters["max_us"] = durations.back() / 1e3;
+  aldmp::bench::time_ticks(
+      state, [&] { return stepper.step(setpoint); },
+      [&] {
+        if (setpoint.time > 10.5) restart();  // keep it on the path (not idle, not settled)
+      });
   state.SetLabel(std::string(aldmp::to_string(primitive.timing())));
 }
 

@@ -10,6 +10,9 @@ differentiation sees the motion, not the rounding.
   fig1_fast.csv    paper Fig. 1: the same path, speed x 2(t+1)exp((t+1)^2-2), T = 0.5345 s
   viapoint3d.csv   3-D reach to a via point and back near the start (g ~ y0), 100 Hz
   pause2d.csv      2-DOF reach that stops for 0.5 s half way (zero-speed samples), 500 Hz
+  pose_curve.csv   a Cartesian pose t,x,y,z,qw,qx,qy,qz (issue 15): a 0.56 m curved reach turning
+                   100 degrees about a moving axis, minimum-jerk timing, 2 s at 200 Hz, the
+                   quaternion kept in the hemisphere w >= 0 as many sensors report it
   noisy/           handwriting-like 2-D strokes (issue 12), 1000 samples each, in mm: the clean
                    stroke <shape>_clean.csv and the same with white Gaussian noise of 0.1 % and
                    0.5 % of its length L per coordinate (<shape>_noise01.csv, _noise05.csv;
@@ -169,6 +172,31 @@ def strokes():
                   y + rng.normal(0.0, level * length, y.shape), ["x", "y"])
 
 
+def axis_angle(angle, axis):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+
+
+def quaternion_product(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def pose_curve():
+    t = np.arange(0, 401) / 200.0
+    rows = []
+    for s in minimum_jerk(t / 2.0):
+        q = quaternion_product(quaternion_product(axis_angle(1.2 * s, [0, 0, 1]),
+                                                  axis_angle(0.6 * np.sin(np.pi * s), [1, 0, 0])),
+                               axis_angle(0.3, [1, 1, 0]))
+        q = q if q[0] >= 0 else -q
+        rows.append([0.4 * s, 0.15 * np.sin(np.pi * s), 0.1 * (1 - np.cos(np.pi * s)), *q])
+    write("pose_curve.csv", t, np.array(rows), ["x", "y", "z", "qw", "qx", "qy", "qz"])
+
+
 if __name__ == "__main__":
     main()
     strokes()
+    pose_curve()

@@ -45,8 +45,10 @@ struct FitSettings {
   FitOptions fit;
   CsvOptions csv;
   bool assess = false;
-  // Poses (--pose or detected): the pose fit with these options instead of `fit` and `csv`.
+  // Poses: the pose fit with these options instead of `fit` and `csv`, for every input
+  // (--pose) or for those whose header has the pose columns (pose_detect).
   std::optional<PoseFitOptions> pose;
+  bool pose_detect = false;
   const Arguments* args = nullptr;  // for the pose CSV options
   // Batch mode: files go through one AtomicFileBatch (one flush for all, not an fsync each).
   AtomicFileBatch* batch = nullptr;
@@ -113,7 +115,7 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
 }
 
 FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
-  if (settings.pose) return fit_pose_one(job, settings);
+  if (settings.pose && (!settings.pose_detect || has_pose_columns(job.input))) return fit_pose_one(job, settings);
   const Demonstration demo = read_csv(job.input, settings.csv);
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
@@ -296,7 +298,20 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     throw UsageError("options --assess and --no-assess exclude each other");
   }
   settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
-  if (pose_fit_requested(args)) {
+  // Poses: --pose, or detected per input unless an option says joint space.
+  const bool pose_forced = args.has("--pose");
+  const bool pose_detect = !pose_forced && !args.has("--columns") && !args.has("--metric") &&
+                           !args.has("--scaling") && !args.has("--time-column");
+  const bool all_poses = std::all_of(args.positional().begin(), args.positional().end(), has_pose_columns);
+  if (!pose_forced && !args.has("--columns") && all_poses) {
+    for (const char* joint_only : {"--scaling", "--metric", "--time-column"}) {
+      if (args.has(joint_only)) {
+        throw UsageError(std::string("option ") + joint_only +
+                         ": not for pose recordings (t,x,y,z,qw,qx,qy,qz); give --columns to fit columns as joint values");
+      }
+    }
+  }
+  if (pose_forced || pose_detect) {
     for (const char* joint_only : {"--scaling", "--metric"}) {
       if (args.has(joint_only)) throw UsageError(std::string("option ") + joint_only + ": not for poses (--pose)");
     }
@@ -306,8 +321,10 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     if (!args.has("--timing")) pose.timing = pose_default;
     if (const auto rho = args.real("--angular-scale", Range::kPositive)) pose.angular_scale = *rho;
     settings.pose = pose;
+    settings.pose_detect = pose_detect;
     settings.args = &args;
-  } else if (args.has("--angular-scale")) {
+  }
+  if (args.has("--angular-scale") && !pose_forced && !(pose_detect && all_poses)) {
     throw UsageError("option --angular-scale: only for poses (--pose, or CSV columns t,x,y,z,qw,qx,qy,qz)");
   }
   return settings;

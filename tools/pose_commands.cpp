@@ -71,15 +71,6 @@ bool has_pose_columns(const std::string& path) {
   return true;
 }
 
-bool pose_fit_requested(const Arguments& args) {
-  if (args.has("--pose")) return true;
-  if (args.has("--columns") || args.positional().empty()) return false;
-  for (const auto& input : args.positional()) {
-    if (!has_pose_columns(input)) return false;
-  }
-  return true;
-}
-
 PoseDemonstration read_pose_input(const std::string& path, const Arguments& args) {
   std::vector<std::string> columns;
   if (auto names = args.names("--columns")) {

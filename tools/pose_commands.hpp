@@ -9,11 +9,9 @@
 
 namespace aldmp::cli {
 
-// True if the CSV's header row has all of t, x, y, z, qw, qx, qy, qz (auto-detection of --pose).
+// True if the CSV's header row has all of t, x, y, z, qw, qx, qy, qz (how `aldmp fit` detects
+// a pose recording without --pose).
 bool has_pose_columns(const std::string& path);
-// Whether `aldmp fit` treats its inputs as poses: --pose, or (without --columns) every input
-// has the pose columns.
-bool pose_fit_requested(const Arguments& args);
 
 // The pose demonstration of a CSV as `--columns` (8 names, time first) and `--time-scale` say.
 PoseDemonstration read_pose_input(const std::string& path, const Arguments& args);

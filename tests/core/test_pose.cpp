@@ -88,12 +88,14 @@ TEST(PoseFit, ReproducesAGeneratedDemonstration) {
                 position_percent, 100.0 * r.position_temporal_rms / r.position_path_length,
                 r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg, r.position_goal_error,
                 r.angle_goal_error / kDeg);
-    EXPECT_LT(position_percent, 0.5);
-    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.5);
-    EXPECT_LT(100.0 * r.position_temporal_rms / r.position_path_length, 2.0);
-    EXPECT_LT(r.angle_temporal_rms / kDeg, 2.0);
-    EXPECT_LT(r.position_goal_error, 1e-4);
-    EXPECT_LT(r.angle_goal_error / kDeg, 0.01);
+    // Measured (both kinds): spatial 0.0008-0.0010 % and 0.0009-0.0011 deg, temporal
+    // 0.0016-0.0022 % and 0.0017-0.0025 deg, goal 3e-8 to 2e-6 m and 5e-6 to 5e-4 deg.
+    EXPECT_LT(position_percent, 0.01);
+    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);
+    EXPECT_LT(100.0 * r.position_temporal_rms / r.position_path_length, 0.05);
+    EXPECT_LT(r.angle_temporal_rms / kDeg, 0.05);
+    EXPECT_LT(r.position_goal_error, 1e-5);
+    EXPECT_LT(r.angle_goal_error / kDeg, 0.002);
   }
 }
 
@@ -150,8 +152,9 @@ TEST(PoseFit, ContinuousThroughHalfAndThreeQuarterTurns) {
     std::printf("turn %.0f deg: angle rms spatial %.4f deg, temporal %.4f deg, goal %.2e deg\n", turn / kDeg,
                 r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg, r.angle_goal_error / kDeg);
     EXPECT_NEAR(r.rotation_angle, turn, 1e-9);
-    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.5);
-    EXPECT_LT(r.angle_goal_error / kDeg, 0.01);
+    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);  // measured < 1e-4 deg
+    EXPECT_LT(r.angle_temporal_rms / kDeg, 0.05);  // 0.0056 and 0.0084 deg
+    EXPECT_LT(r.angle_goal_error / kDeg, 0.001);   // 1e-5 deg
   }
 }
 
@@ -170,8 +173,9 @@ TEST(PoseFit, PureRotationInPlace) {
               primitive.length(), kDefaultAngularScale * r.rotation_angle, r.angle_spatial_rms / kDeg,
               r.angle_temporal_rms / kDeg);
   EXPECT_NEAR(primitive.length(), kDefaultAngularScale * r.rotation_angle, 0.03 * primitive.length());  // |dr| in the chart vs the angle
-  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.5);
-  EXPECT_LT(r.angle_goal_error / kDeg, 0.01);
+  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);  // measured 0.0011 deg
+  EXPECT_LT(r.angle_temporal_rms / kDeg, 0.05);  // 0.0077 deg
+  EXPECT_LT(r.angle_goal_error / kDeg, 0.001);
   const PoseRollout run = rollout_pose(primitive);
   double drift = 0.0;
   for (int k = 0; k < run.samples(); ++k) drift = std::max(drift, (run.position.row(k).transpose() - demo.poses[0].position).norm());
@@ -229,9 +233,9 @@ TEST(PoseFit, SpeedInvariantShapeWeights) {
     std::printf("%s: relative difference of the shape weights %.3e\n", std::string(to_string(kind)).c_str(),
                 difference);
     if (kind == Kind::kAlDmp) {
-      EXPECT_LT(difference, 0.02);
+      EXPECT_LT(difference, 2e-3);  // measured 2.8e-4 (numerical differentiation)
     } else {
-      EXPECT_GT(difference, 0.3);  // the standard DMP's weights carry the timing
+      EXPECT_GT(difference, 0.3);  // 0.85: the standard DMP's weights carry the timing
     }
   }
 }
@@ -254,9 +258,11 @@ TEST(PoseFit, NoisyRecordingIsSmoothed) {
               "against the clean path)\n",
               1e3 * automatic.position_temporal_rms, automatic.angle_temporal_rms / kDeg, 1e3 * raw.position_temporal_rms,
               raw.angle_temporal_rms / kDeg);
-  EXPECT_LT(automatic.angle_temporal_rms, raw.angle_temporal_rms);
-  EXPECT_LT(automatic.position_temporal_rms / automatic.position_path_length, 0.01);
-  EXPECT_LT(automatic.angle_temporal_rms / kDeg, 1.0);
+  // Measured: automatic 0.32 mm (0.057 % of the path) and 0.28 deg; none 6.9 mm and 4.4 deg.
+  EXPECT_LT(automatic.angle_temporal_rms, 0.2 * raw.angle_temporal_rms);
+  EXPECT_LT(automatic.position_temporal_rms, 0.2 * raw.position_temporal_rms);
+  EXPECT_LT(automatic.position_temporal_rms / automatic.position_path_length, 2e-3);
+  EXPECT_LT(automatic.angle_temporal_rms / kDeg, 0.5);
 }
 
 TEST(PoseFit, ArcPhaseTimingAlsoWorks) {
@@ -264,8 +270,8 @@ TEST(PoseFit, ArcPhaseTimingAlsoWorks) {
   PoseFitOptions options;
   options.timing = Timing::kArcPhase;
   const PoseReproduction r = assess_pose(fit_pose(demo, options), demo);
-  EXPECT_LT(100.0 * r.position_spatial_rms / r.position_path_length, 0.5);
-  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.5);
+  EXPECT_LT(100.0 * r.position_spatial_rms / r.position_path_length, 0.05);
+  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.05);
 }
 
 TEST(PoseFit, RefusesBadInput) {
