@@ -119,6 +119,24 @@ struct PoseStepper::Impl {
     return CommandResult::kAccepted;
   }
 
+  // The chart acceleration at chart point `at` moving with chart velocity `rate` for the given
+  // (or the current) world accelerations: r_ddot = J^-1 (omega_dot - J_dot r_dot) (P4).
+  CommandResult chart_acceleration(const Vector6d& at, const Vector6d& rate, const Eigen::Vector3d* linear,
+                                   const Eigen::Vector3d* angular, Vector6d& out) const noexcept {
+    const Eigen::Vector3d r = chart.position.tail<3>();
+    const Eigen::Vector3d r_dot = chart.velocity.tail<3>();
+    const Eigen::Vector3d a = linear ? *linear : Eigen::Vector3d(chart.acceleration.head<3>());
+    const Eigen::Vector3d alpha =
+        angular ? *angular
+                : Eigen::Vector3d(so3_left_jacobian(r) * chart.acceleration.tail<3>() + so3_left_jacobian_rate(r, r_dot) * r_dot);
+    if (!a.allFinite() || !alpha.allFinite()) return CommandResult::kNonFinite;
+    const Eigen::Vector3d new_r = at.tail<3>(), new_rate = rate.tail<3>();
+    out.head<3>() = a;
+    out.tail<3>() = so3_left_jacobian_inverse(new_r) * (alpha - so3_left_jacobian_rate(new_r, new_rate) * new_rate);
+    if (!out.allFinite()) return CommandResult::kOutOfRange;
+    return CommandResult::kAccepted;
+  }
+
   PosePrimitive primitive;
   PoseStepperOptions options;
   Stepper stepper;
@@ -139,10 +157,13 @@ MotionState PoseStepper::state() const noexcept { return impl_->stepper.state();
 double PoseStepper::time() const noexcept { return impl_->stepper.time(); }
 
 CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear_velocity,
-                                 const Eigen::Vector3d* angular_velocity, const Pose* goal) noexcept {
+                                 const Eigen::Vector3d* angular_velocity, const Pose* goal,
+                                 const Eigen::Vector3d* linear_acceleration,
+                                 const Eigen::Vector3d* angular_acceleration) noexcept {
   Impl& m = *impl_;
   Vector6d chart_goal;
-  if (!from && !linear_velocity && !angular_velocity) {  // the Stepper's own "keep"
+  if (!from && !linear_velocity && !angular_velocity && !linear_acceleration && !angular_acceleration) {
+    // the Stepper's own "keep"
     if (!goal) return m.stepper.start(nullptr, nullptr, nullptr);
     return m.with_chart_point(*goal, [&](const double* point) { return m.stepper.start(nullptr, nullptr, point); });
   }
@@ -158,7 +179,14 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
     result = m.to_chart(*goal, position.tail<3>(), chart_goal);
     if (result != CommandResult::kAccepted) return result;
   }
-  return m.stepper.start(position.data(), velocity.data(), goal ? chart_goal.data() : nullptr);
+  Vector6d acceleration;
+  const bool accelerations = linear_acceleration || angular_acceleration;
+  if (accelerations) {
+    result = m.chart_acceleration(position, velocity, linear_acceleration, angular_acceleration, acceleration);
+    if (result != CommandResult::kAccepted) return result;
+  }
+  return m.stepper.start(position.data(), velocity.data(), goal ? chart_goal.data() : nullptr,
+                         accelerations ? acceleration.data() : nullptr);
 }
 
 CommandResult PoseStepper::set_goal(const Pose& goal) noexcept {

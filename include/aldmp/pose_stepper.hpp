@@ -74,8 +74,12 @@ class PoseStepper {
   // shortest way and a measured pose equal to the published one re-syncs to it exactly.
   // Quaternions must be unit within 1e-6, and the chosen point not within 1e-3 rad of a
   // singular sphere of the chart (|r| = 2 pi m, m >= 1): kOutOfRange otherwise.
+  // start: as Stepper::start; the accelerations (nullptr: this stepper's current ones) are what
+  // the robot has at the command, for a switch from another stepper's setpoints.
   CommandResult start(const Pose* from = nullptr, const Eigen::Vector3d* linear_velocity = nullptr,
-                      const Eigen::Vector3d* angular_velocity = nullptr, const Pose* goal = nullptr) noexcept;
+                      const Eigen::Vector3d* angular_velocity = nullptr, const Pose* goal = nullptr,
+                      const Eigen::Vector3d* linear_acceleration = nullptr,
+                      const Eigen::Vector3d* angular_acceleration = nullptr) noexcept;
   CommandResult set_goal(const Pose& goal) noexcept;
   CommandResult set_speed_scale(double scale) noexcept;
   CommandResult pause() noexcept;

@@ -316,6 +316,37 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
   }
 }
 
+// A switch to another stepper mid-motion (the executive's primitive switch): the new one starts
+// from the published pose, velocities and accelerations, and the setpoints stay continuous.
+TEST(PoseStepper, SwitchBetweenSteppersIsContinuous) {
+  const PosePrimitive& primitive = curved_primitive();
+  PoseStepper first(primitive), second(primitive);
+  PoseSetpoint p;
+  ContinuityCheck continuity;
+  ASSERT_EQ(first.start(), CommandResult::kAccepted);
+  for (int k = 0; k < 700; ++k) {
+    ASSERT_EQ(first.step(p), StepResult::kOk);
+    continuity.check(p, false);
+  }
+  Pose goal = primitive.data().goal;
+  goal.position += Eigen::Vector3d(0.05, 0.0, -0.02);
+  goal.orientation = axis_angle(0.4, Eigen::Vector3d::UnitX()) * goal.orientation;
+  const Pose from{p.position, p.orientation};
+  ASSERT_EQ(second.hold(from), CommandResult::kAccepted);
+  ASSERT_EQ(second.start(&from, &p.linear_velocity, &p.angular_velocity, &goal, &p.linear_acceleration,
+                         &p.angular_acceleration),
+            CommandResult::kAccepted);
+  for (int k = 0; k < 6000; ++k) {
+    ASSERT_EQ(second.step(p), StepResult::kOk);
+    expect_sane(p);
+    continuity.check(p, false);
+  }
+  std::printf("switch: residuals rotation %.2e, angular velocity %.2e, linear velocity %.2e\n", continuity.worst_rotation,
+              continuity.worst_velocity, continuity.worst_linear);
+  continuity.expect_within();
+  EXPECT_LT(angle_between(p.orientation, goal.orientation), 1e-4);
+}
+
 TEST(PoseStepper, RefusesBadCommands) {
   PoseStepper stepper(curved_primitive());
   Pose goal = curved_primitive().data().goal;
