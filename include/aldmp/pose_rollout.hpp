@@ -40,14 +40,15 @@ struct PoseReproduction {
   double position_temporal_rms = 0.0, position_temporal_max = 0.0;
   double angle_temporal_rms = 0.0, angle_temporal_max = 0.0;
   // Spatial: to the nearest point of the executed path (timing ignored), nearest in the pose
-  // metric (p, rho r) over the rollout's polyline; the position and angle parts of that distance.
+  // metric (p, rho r) over the rollout's polyline (rho: the primitive's angular scale, for a
+  // standard DMP kDefaultAngularScale); the position and angle parts of that distance.
   double position_spatial_rms = 0.0, position_spatial_max = 0.0;
   double angle_spatial_rms = 0.0, angle_spatial_max = 0.0;
   double position_goal_error = 0.0;  // at the end of the rollout
   double angle_goal_error = 0.0;
   double position_path_length = 0.0;  // polyline length of the recorded positions
   double rotation_angle = 0.0;        // total rotation of the recording (sum of sample angles)
-  double length = 0.0;                // pose metric length of the recording
+  double length = 0.0;                // sum of sqrt(|dp|^2 + rho^2 dtheta^2) over the samples
 };
 PoseReproduction assess_pose(const PosePrimitive& primitive, const PoseDemonstration& demo,
                              const PoseRolloutOptions& options = {});
