@@ -681,10 +681,12 @@ struct Stepper::Impl {
     }
     if (T <= 0.0) T = period();
     // Rising while re-targeted below (slope away from the target), the cubic first overshoots
-    // by up to ~slope T / 4; it must not run into the cap (k would kink there: an
-    // acceleration step). Shorter ramps overshoot less (bounded: 12 halvings at most).
+    // by up to ~slope T / 4; it should not run into the cap (k would kink there: an
+    // acceleration step). Shorter ramps overshoot less; never shorter than the acceleration
+    // bound allows (the shaping time above), at most 12 halvings.
+    const double shortest = std::max(2.0 * period(), round_up(shaping, period()));
     if (slope > 0.0 && target < k && std::isfinite(speed_cap)) {
-      for (int shorten = 0; shorten < 12 && T > 2.0 * period(); ++shorten) {
+      for (int shorten = 0; shorten < 12 && T > shortest; ++shorten) {
         const Ramp trial{time, T, k, slope, target};
         double highest = k;
         for (int i = 1; i < 16; ++i) {
@@ -694,7 +696,7 @@ struct Stepper::Impl {
           highest = std::max(highest, value);
         }
         if (highest <= speed_cap) break;
-        T = std::max(2.0 * period(), round_up(0.5 * T, period()));
+        T = std::max(shortest, round_up(0.5 * T, period()));
       }
     }
     ramp = Ramp{time, T, k, slope, target};
