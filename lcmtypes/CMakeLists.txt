@@ -8,6 +8,8 @@ set(ALDMP_LCM_TYPES
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_ack.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_status.lcm
   ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_robot_state.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_pose_setpoint.lcm
+  ${CMAKE_CURRENT_SOURCE_DIR}/lcmt_pose_target.lcm
 )
 
 lcm_wrap_types(

@@ -221,10 +221,7 @@ struct Executive::Impl {
   Eigen::VectorXd rest;   // zeros: the velocity of an explicit start
   double speed_scale = 1.0;  // the commanded speed scale, kept across primitives
   double cap = std::numeric_limits<double>::infinity();
-  std::int64_t origin_ns = 0;
-  std::int64_t origin_utime = 0;
-  std::int64_t last_tick = 0;
-  std::int64_t next_deadline = 0;
+  TickSchedule schedule;
   std::int64_t accepted_sequence = 0;
   Approach approach;
   GoalShaper shaper;
@@ -321,8 +318,6 @@ struct Executive::Impl {
     if (slot >= 0) slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
   }
 
-  std::int64_t deadline_of(std::int64_t tick) const noexcept { return origin_ns + tick * period_ns; }
-
   MotionState current_state() const noexcept {
     if (approach.active) {
       return approach.paused && approach.k <= 0.0 ? MotionState::kPaused : kApproaching;
@@ -340,7 +335,7 @@ struct Executive::Impl {
     outcome.requested = command.primitive;
     outcome.primitive = active;
     outcome.value = command.value;
-    outcome.tick = last_tick;
+    outcome.tick = schedule.last_tick;
     if (!outcomes.try_push(outcome)) bump(lost_outcomes);
   }
 
@@ -997,6 +992,7 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   }
   s.dofs = dofs;
   s.period_ns = std::llround(1e9 / options.rate);
+  s.schedule.period_ns = s.period_ns;
   s.state_timeout_ns = options.robot.state_timeout > 0.0
                            ? std::llround(options.robot.state_timeout * 1e9)
                            : 5 * s.period_ns;
@@ -1043,6 +1039,12 @@ const Primitive& Executive::primitive(int index) const {
     return impl_->slots[static_cast<std::size_t>(index - loaded)]->primitive();
   }
   return impl_->steppers.at(static_cast<std::size_t>(index))->primitive();
+}
+
+const std::string& Executive::primitive_name(int index) const { return primitive(index).name(); }
+ExecutiveBase::Summary Executive::summary(int index) const {
+  const Primitive& p = primitive(index);
+  return {p.kind() == Kind::kAlDmp ? p.length() : (p.data().goal - p.data().start).norm(), p.duration()};
 }
 
 void Executive::abandon(int index) noexcept { impl_->release_slot(index); }
@@ -1107,43 +1109,40 @@ RobotLoopReport Executive::robot_report() const noexcept {
 
 void Executive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
   Impl& s = *impl_;
-  s.origin_ns = origin_ns;
   s.last_command_ns.store(origin_ns, std::memory_order_relaxed);
-  s.origin_utime = origin_utime;
-  s.last_tick = 0;
-  s.next_deadline = s.deadline_of(1);
+  s.schedule.begin(origin_ns, origin_utime);
 }
+std::int64_t Executive::first_deadline() const noexcept { return impl_->schedule.next_deadline; }
 
 std::int64_t Executive::tick(std::int64_t now) noexcept {
   Impl& s = *impl_;
-  const std::int64_t elapsed = now - s.origin_ns;
-  const std::int64_t due = elapsed < 0 ? 0 : elapsed / s.period_ns;  // the tick whose time has come
-  if (due <= s.last_tick) return s.deadline_of(s.last_tick + 1);     // early: nothing to do
-  const std::int64_t missed = due - s.last_tick - 1;
-  if (missed > 0) {
-    bump(s.deadline_misses);
-    bump(s.skipped_ticks, missed);
+  TickSchedule::Due when;
+  if (!s.schedule.due(now, s.options.max_catch_up_ticks, when)) {
+    return s.schedule.deadline_of(s.schedule.last_tick + 1);  // early: nothing to do
   }
-  const std::int64_t steps =
-      std::min<std::int64_t>(due - s.last_tick, s.options.max_catch_up_ticks);
+  const std::int64_t due = when.tick;
+  const std::int64_t steps = when.steps;
+  if (when.missed > 0) {
+    bump(s.deadline_misses);
+    bump(s.skipped_ticks, when.missed);
+  }
   s.now_ns = now;
   if (s.robot_loop()) s.supervise(steps);
   if (!s.publishing) {  // no robot state yet: nothing is published, nothing moves
     s.drain_commands();
-    s.last_tick = due;
+    s.schedule.last_tick = due;
     s.store_report();
     s.published_tick.store(due, std::memory_order_relaxed);
-    s.next_deadline = s.deadline_of(due + 1);
-    return s.next_deadline;
+    return s.schedule.done(due);
   }
   s.drain_commands();
   for (std::int64_t k = 0; k < steps; ++k) s.advance();
-  s.last_tick = due;
+  s.schedule.last_tick = due;
   s.store_report();
 
   SetpointInfo info;
   info.tick = due;
-  info.utime = s.origin_utime + due * s.period_ns / 1000;
+  info.utime = s.schedule.utime_of(due);
   info.primitive = s.active;
   info.sequence = s.accepted_sequence;
   s.sink.publish(s.setpoint, info);
@@ -1153,8 +1152,7 @@ std::int64_t Executive::tick(std::int64_t now) noexcept {
   s.state.store(static_cast<std::uint8_t>(s.setpoint.state), std::memory_order_relaxed);
   s.active_primitive.store(s.active, std::memory_order_relaxed);
   s.published_cap.store(s.cap, std::memory_order_relaxed);
-  s.next_deadline = s.deadline_of(due + 1);
-  return s.next_deadline;
+  return s.schedule.done(due);
 }
 
 void Executive::record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
@@ -1167,8 +1165,8 @@ void Executive::record_timing(std::int64_t latency_ns, std::int64_t compute_ns, 
   if (end > next_deadline) bump(s.deadline_misses);
 }
 
-void Executive::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
-  std::int64_t deadline = impl_->next_deadline;
+void ExecutiveBase::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
+  std::int64_t deadline = first_deadline();
   while (!stop.load(std::memory_order_relaxed)) {
     clock.sleep_until(deadline);
     const std::int64_t woke = clock.now();

@@ -153,7 +153,7 @@ struct CommandIntake::Phase {
   double value = 0.0;
 };
 
-CommandIntake::CommandIntake(Executive& executive)
+CommandIntake::CommandIntake(ExecutiveBase& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
       phase_hash_(lcmt_phase_command::getHash()),
@@ -205,7 +205,7 @@ void CommandIntake::submit(const Command& command, const char* verb, std::string
       executive_.abandon(command.primitive);  // an installed primitive nobody will start
     }
     reject(command, verb, name, Rejection::kQueueFull,
-           std::to_string(Executive::CommandQueue::capacity()) + " commands waiting");
+           std::to_string(ExecutiveBase::CommandQueue::capacity()) + " commands waiting");
     return;
   }
   senders_.queued(command.sender, command.sequence);
@@ -339,7 +339,7 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     if (command.primitive < 0) {
       std::string loaded;
       for (int i = 0; i < executive_.primitive_count() && i < 20; ++i) {
-        loaded += (i ? ", " : "") + executive_.primitive(i).name();
+        loaded += (i ? ", " : "") + executive_.primitive_name(i);
       }
       if (executive_.primitive_count() > 20) loaded += ", ...";
       reject(command, verb, name, Rejection::kUnknownPrimitive,
@@ -489,14 +489,14 @@ void CommandIntake::refuse_robot_state(const char* why) {
 }
 
 // ---------------------------------------------------------------------------------------------
-std::string describe(const CommandOutcome& outcome, const Executive& executive) {
+std::string describe(const CommandOutcome& outcome, const ExecutiveBase& executive) {
   std::string text = to_string(outcome.kind);
   switch (outcome.kind) {
     case CommandKind::kStart:
       // Installed (generalized) primitives follow the loaded ones; this runs on the LCM
       // thread, which installs them, so reading the slot is safe.
       if (outcome.requested >= 0 && outcome.requested < executive.primitive_count() + 2) {
-        text += " " + executive.primitive(outcome.requested).name();
+        text += " " + executive.primitive_name(outcome.requested);
       }
       break;
     case CommandKind::kSpeed:
@@ -507,7 +507,7 @@ std::string describe(const CommandOutcome& outcome, const Executive& executive) 
   return text;
 }
 
-ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels channels,
+ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels channels,
                              double status_rate, RealtimeReport realtime, lcm::LCM* publish_lcm)
     : lcm_(lcm),
       publish_lcm_(publish_lcm != nullptr ? *publish_lcm : lcm),
@@ -632,9 +632,9 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.utime = epoch_microseconds();
   s.tick = c.last_tick;
   s.state = static_cast<std::int8_t>(c.state);
-  s.primitive = executive_.primitive(c.primitive).name();
+  s.primitive = executive_.primitive_name(c.primitive);
   s.num_primitives = executive_.primitive_count();
-  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive(i).name());
+  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive_name(i));
   s.num_dofs = executive_.dofs();
   s.rate = executive_.options().rate;
   s.shutting_down = shutting_down;
@@ -720,10 +720,10 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
       break;
   }
   s.reason = reason;
-  const Primitive& active = executive_.primitive(c.primitive);
+  const ExecutiveBase::Summary active = executive_.summary(c.primitive);
   s.goal.assign(r.goal.begin(), r.goal.begin() + dofs);
-  s.path_length = active.kind() == Kind::kAlDmp ? active.length() : (active.data().goal - active.data().start).norm();
-  s.duration = active.duration();
+  s.path_length = active.path_length;
+  s.duration = active.duration;
   s.arc_length = r.arc_length;
   s.progress = r.progress;
   s.speed_scale = r.speed_scale;

@@ -21,6 +21,7 @@
 #include "aldmp/primitive.hpp"
 #include "aldmp/executive/spsc_queue.hpp"
 #include "aldmp/stepper.hpp"
+#include "aldmp/executive/tick_schedule.hpp"
 #include "aldmp/executive/tick_timing.hpp"
 
 namespace aldmp {
@@ -214,10 +215,58 @@ struct ExecutiveCounters {
   double speed_cap = 0.0;
 };
 
-class Executive {
+// What the command intake, the status and the tick thread of aldmpd need of an executive
+// (executive_node.hpp, daemon/aldmpd.cpp): implemented by the Executive of joint-space
+// primitives below and by the PoseExecutive of pose primitives (pose_executive.hpp). run() is
+// the one tick loop of both.
+class ExecutiveBase {
  public:
   using CommandQueue = SpscQueue<Command, 64>;
   using OutcomeQueue = SpscQueue<CommandOutcome, 128>;
+  // The motion a primitive makes, for the status.
+  struct Summary {
+    double path_length = 0.0;  // L (AL-DMP); a standard DMP: the start-goal distance
+    double duration = 0.0;     // T [s] at speed scale 1
+  };
+
+  virtual ~ExecutiveBase() = default;
+  virtual int dofs() const noexcept = 0;
+  virtual const Limits& limits() const noexcept = 0;
+  virtual int primitive_count() const noexcept = 0;
+  virtual int find_primitive(std::string_view name) const noexcept = 0;  // -1 if none
+  // Names and summaries of loaded (and installed) primitives.
+  virtual const std::string& primitive_name(int index) const = 0;
+  virtual Summary summary(int index) const = 0;
+  virtual std::int64_t period_ns() const noexcept = 0;
+  virtual const ExecutiveOptions& options() const noexcept = 0;
+  // Pose primitives: commands carry 7 values (x, y, z, qw, qx, qy, qz), lcmt_pose_target.
+  virtual bool pose_mode() const noexcept { return false; }
+  virtual int install(Primitive primitive) = 0;
+  virtual void abandon(int index) noexcept = 0;
+  virtual CommandQueue& commands() noexcept = 0;
+  virtual OutcomeQueue& outcomes() noexcept = 0;
+  virtual void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept = 0;
+  virtual std::int64_t tick(std::int64_t now) noexcept = 0;
+  virtual void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
+                             std::int64_t next_deadline) noexcept = 0;
+  // Sleeps to each deadline and ticks until `stop` is set (after begin()).
+  void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
+  virtual void submit_robot_state(const RobotState& state) noexcept = 0;
+  virtual void note_command(std::int64_t now_ns) noexcept = 0;
+  virtual ExecutiveCounters counters() const noexcept = 0;
+  virtual RobotLoopReport robot_report() const noexcept = 0;
+  virtual const TimingWindow& compute_window() const noexcept = 0;
+  virtual const TimingWindow& latency_window() const noexcept = 0;
+  virtual const TimingHistogram& compute_histogram() const noexcept = 0;
+  virtual const TimingHistogram& latency_histogram() const noexcept = 0;
+
+ protected:
+  // The next deadline (after begin()).
+  virtual std::int64_t first_deadline() const noexcept = 0;
+};
+
+class Executive final : public ExecutiveBase {
+ public:
 
   // Builds one Stepper per primitive. Throws aldmp::Error for no primitives, primitives with
   // different numbers of degrees of freedom or duplicate names, more than kMaxCommandDofs
@@ -229,57 +278,58 @@ class Executive {
   Executive& operator=(const Executive&) = delete;
 
   // Fixed after construction; any thread.
-  int dofs() const noexcept;
+  int dofs() const noexcept override;
   // The limits in force (configured, with the derived ones filled in).
-  const Limits& limits() const noexcept;
-  int primitive_count() const noexcept;  // the loaded primitives, indices 0 .. count - 1
+  const Limits& limits() const noexcept override;
+  int primitive_count() const noexcept override;  // the loaded primitives, indices 0 .. count - 1
   // Loaded primitives, and (command thread only) installed ones, indices count, count + 1.
   const Primitive& primitive(int index) const;
-  int find_primitive(std::string_view name) const noexcept;  // -1 if none
-  std::int64_t period_ns() const noexcept;
-  const ExecutiveOptions& options() const noexcept;
+  int find_primitive(std::string_view name) const noexcept override;  // -1 if none
+  const std::string& primitive_name(int index) const override;
+  Summary summary(int index) const override;
+  std::int64_t period_ns() const noexcept override;
+  const ExecutiveOptions& options() const noexcept override;
 
   // Command thread: a primitive made outside the tick (by generalization), its Stepper built
   // here (this allocates, the tick never does) in one of two slots that the tick neither uses
   // nor has a queued start for. Returns the index to start it with, -1 if both slots are busy
   // (one running, one queued). The tick frees a slot when a start for it is refused or when it
   // switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
-  int install(Primitive primitive);
+  int install(Primitive primitive) override;
   // Command thread: frees a slot from install() whose start could not be queued.
-  void abandon(int index) noexcept;
+  void abandon(int index) noexcept override;
 
   // The producer side belongs to one command thread, the consumer side of outcomes too.
-  CommandQueue& commands() noexcept;
-  OutcomeQueue& outcomes() noexcept;
+  CommandQueue& commands() noexcept override;
+  OutcomeQueue& outcomes() noexcept override;
 
   // Tick thread. begin() puts tick 0 at origin (monotonic ns, and its utime); the first
   // deadline is origin + period.
-  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept;
+  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept override;
   // One wake-up at `now`: applies the queued commands at the last tick's time, integrates up
   // to the tick whose time has come (skipping the setpoints of missed ticks, so there is no
   // burst), publishes that tick's setpoint and returns the next deadline. A wake-up before the
   // next deadline does nothing.
-  std::int64_t tick(std::int64_t now) noexcept;
+  std::int64_t tick(std::int64_t now) noexcept override;
   // Records wake-up latency and compute time, counts an overrun past `next_deadline`.
   void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
-                     std::int64_t next_deadline) noexcept;
-  // Sleeps to each deadline and ticks until `stop` is set (after begin()).
-  void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
+                     std::int64_t next_deadline) noexcept override;
 
   // LCM thread (one producer): the newest validated robot state, and "a command message
   // arrived" (for commander_timeout), both at monotonic `now_ns`. Wait-free.
-  void submit_robot_state(const RobotState& state) noexcept;
-  void note_command(std::int64_t now_ns) noexcept;
+  void submit_robot_state(const RobotState& state) noexcept override;
+  void note_command(std::int64_t now_ns) noexcept override;
 
   // Any thread.
-  ExecutiveCounters counters() const noexcept;
-  RobotLoopReport robot_report() const noexcept;
-  const TimingWindow& compute_window() const noexcept;
-  const TimingWindow& latency_window() const noexcept;
-  const TimingHistogram& compute_histogram() const noexcept;
-  const TimingHistogram& latency_histogram() const noexcept;
+  ExecutiveCounters counters() const noexcept override;
+  RobotLoopReport robot_report() const noexcept override;
+  const TimingWindow& compute_window() const noexcept override;
+  const TimingWindow& latency_window() const noexcept override;
+  const TimingHistogram& compute_histogram() const noexcept override;
+  const TimingHistogram& latency_histogram() const noexcept override;
 
  private:
+  std::int64_t first_deadline() const noexcept override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -114,7 +114,7 @@ inline constexpr int kMaxQueryDimension = 32;
 // sequence could be read are also acknowledged as rejected.
 class CommandIntake {
  public:
-  explicit CommandIntake(Executive& executive);
+  explicit CommandIntake(ExecutiveBase& executive);
 
   // A library to generalize from (START with a query; `name` is what `primitive` must say).
   // The generalizer must outlive the intake.
@@ -167,7 +167,7 @@ class CommandIntake {
   int generalized(const Command& command, std::string_view name, const double* query, int count,
                   const char* verb);
 
-  Executive& executive_;
+  ExecutiveBase& executive_;
   const Generalizer* generalizer_ = nullptr;
   std::string library_name_;
   std::int64_t target_hash_ = 0;
@@ -194,7 +194,7 @@ class CommandIntake {
 class ExecutiveNode {
  public:
   // `publish_lcm`: where the statuses go; null = `lcm` (e.g. a single memq:// instance).
-  ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels channels, double status_rate,
+  ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels channels, double status_rate,
                 RealtimeReport realtime, lcm::LCM* publish_lcm = nullptr);
   ~ExecutiveNode();
   ExecutiveNode(const ExecutiveNode&) = delete;
@@ -230,7 +230,7 @@ class ExecutiveNode {
 
   lcm::LCM& lcm_;
   lcm::LCM& publish_lcm_;
-  Executive& executive_;
+  ExecutiveBase& executive_;
   Channels channels_;
   RealtimeReport realtime_;
   CommandIntake intake_;
@@ -249,6 +249,6 @@ class ExecutiveNode {
 };
 
 // "start curve2d", "speed 0.5", ... for an outcome of the tick.
-std::string describe(const CommandOutcome& outcome, const Executive& executive);
+std::string describe(const CommandOutcome& outcome, const ExecutiveBase& executive);
 
 }  // namespace aldmp
