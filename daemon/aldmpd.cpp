@@ -26,6 +26,8 @@
 #include "aldmp/generalize.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/lcm_url.hpp"
+#include "aldmp/executive/pose_executive.hpp"
+#include "aldmp/executive/pose_node.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/executive/systemd_notify.hpp"
 
@@ -81,6 +83,11 @@ struct CommandLine {
 class NullSink final : public aldmp::SetpointSink {
  public:
   void publish(const aldmp::Setpoint&, const aldmp::SetpointInfo&) noexcept override {}
+};
+
+class NullPoseSink final : public aldmp::PoseSetpointSink {
+ public:
+  void publish(const aldmp::PoseSetpoint&, const aldmp::SetpointInfo&) noexcept override {}
 };
 
 class UsageError : public std::runtime_error {
@@ -146,6 +153,27 @@ std::string summary(const char* what, const aldmp::TimingSummary& t) {
   return buffer;
 }
 
+// Pose primitives loaded (docs/daemon.md, "Pose mode"): refuses what pose mode does not support,
+// naming the key (or the option) and where it was set.
+void check_pose_config(const aldmp::DaemonConfig& config, const CommandLine& line) {
+  const auto refuse = [&](const std::string& key, const std::string& option, const std::string& why) {
+    const std::string where = config.origins.count(key) != 0 ? config.at(key) + ": " : std::string();
+    throw aldmp::Error(where + key + (option.empty() ? "" : " (" + option + ")") + ": " + why +
+                       " is not supported with pose primitives (docs/daemon.md, \"Pose mode\")");
+  };
+  if (config.executive.robot.enabled) {
+    refuse("robot.state", line.robot_state ? "--robot-state" : "", "the robot in the loop");
+  }
+  if (!config.library.empty() || !line.library.empty()) refuse("library", line.library.empty() ? "" : "--library", "a library");
+  const aldmp::Limits& limits = config.executive.limits;
+  if (limits.position_min.size() != 0 || limits.position_max.size() != 0 || limits.velocity.size() != 0 ||
+      limits.acceleration.size() != 0) {
+    refuse("limits", "", "per-DOF joint limits (position_min/max, velocity, acceleration; use pose_limits)");
+  }
+  if (config.executive.initial_position.size() != 0) refuse("initial_position", "", "an initial joint position");
+  if (!config.identity.joint_names.empty()) refuse("joint_names", "", "joint names");
+}
+
 int run(const CommandLine& line) {
   aldmp::DaemonConfig config =
       line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
@@ -167,16 +195,20 @@ int run(const CommandLine& line) {
   if (config.primitives.empty()) {
     throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
-  std::vector<aldmp::Primitive> primitives = aldmp::load_primitives(config.primitives, origins);
-  aldmp::validate(config.executive.limits, primitives.front().dofs(), config.at("limits"));
+  aldmp::LoadedPrimitives files = aldmp::load_any_primitives(config.primitives, origins);
+  const bool pose = files.pose_mode();
+  std::vector<aldmp::Primitive> primitives = std::move(files.joint);
+  if (pose) check_pose_config(config, line);
   const Eigen::VectorXd& initial = config.executive.initial_position;
-  if (initial.size() != 0 && initial.size() != primitives.front().dofs()) {
+  if (!pose) aldmp::validate(config.executive.limits, primitives.front().dofs(), config.at("limits"));
+  if (!pose && initial.size() != 0 && initial.size() != primitives.front().dofs()) {
     throw aldmp::Error(config.at("initial_position") + ": initial_position: has " +
                        std::to_string(initial.size()) + " values, the primitives have " +
                        std::to_string(primitives.front().dofs()) + " degrees of freedom");
   }
+  if (pose) config.identity.joint_names = aldmp::pose_value_names();
   try {
-    aldmp::joint_names(config.identity, primitives.front().dofs());
+    aldmp::joint_names(config.identity, pose ? aldmp::kPoseValues : primitives.front().dofs());
   } catch (const aldmp::Error& e) {
     throw aldmp::Error(config.at("joint_names") + ": " + e.what());
   }
@@ -207,6 +239,7 @@ int run(const CommandLine& line) {
   }
   std::vector<std::string> names;
   for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
+  for (const aldmp::PosePrimitive& p : files.pose) names.push_back(p.name());
 
   // The limits in force, one line per kind, with where they came from.
   const auto log_limits = [&](const aldmp::Limits& limits) {
@@ -264,14 +297,37 @@ int run(const CommandLine& line) {
       throw aldmp::Error(config.at("initial_position") + ": initial_position: " + e.what());
     }
   };
+  std::optional<aldmp::PoseExecutive> pose_storage;
+  const auto make_pose_executive = [&](aldmp::PoseSetpointSink& sink) -> aldmp::PoseExecutive& {
+    aldmp::PoseExecutiveOptions options;
+    options.executive = config.executive;
+    options.limits = config.pose_limits;
+    aldmp::PoseExecutive& made = pose_storage.emplace(std::move(files.pose), options, sink);
+    const aldmp::PoseLimits& l = made.pose_limits();
+    char text[256];
+    std::snprintf(text, sizeof text, "pose limits: |v| <= %.4g m/s, |a| <= %.4g m/s^2, |omega| <= %.4g rad/s, "
+                  "|omega_dot| <= %.4g rad/s^2", l.linear_velocity, l.linear_acceleration, l.angular_velocity,
+                  l.angular_acceleration);
+    log_line(text + std::string(" (") + made.pose_limits_source() + ")");
+    log_line("pose mode: setpoints (lcmt_pose_setpoint) on " + config.channels.pose_setpoint + ", frame '" +
+             config.frames.child_frame_id + "' in '" + config.frames.frame_id + "'; pose targets on " +
+             config.channels.pose_target);
+    return made;
+  };
   if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
-    NullSink sink;
-    const aldmp::Executive& executive = make_executive(sink);
-    log_loaded(executive.dofs());
-    log_limits(executive.limits());
+    if (pose) {
+      NullPoseSink sink;
+      log_loaded(make_pose_executive(sink).dofs());
+      pose_storage.reset();  // before its sink
+    } else {
+      NullSink sink;
+      const aldmp::Executive& executive = make_executive(sink);
+      log_loaded(executive.dofs());
+      log_limits(executive.limits());
+      executive_storage.reset();  // before its sink
+    }
     log_robot();
     log_line("configuration " + config.source + " is valid");
-    executive_storage.reset();  // before its sink
     return 0;
   }
 
@@ -289,11 +345,23 @@ int run(const CommandLine& line) {
   std::unique_ptr<lcm::LCM> tick_lcm = open_lcm("setpoints");
   std::unique_ptr<lcm::LCM> command_lcm = open_lcm("commands and status");
   lcm::LCM& lcm = *command_lcm;
-  aldmp::LcmSetpointPublisher publisher(*tick_lcm, config.channels.setpoint, names,
-                                        primitives.front().dofs(), config.identity);
-  aldmp::Executive& executive = make_executive(publisher);
+  std::optional<aldmp::LcmSetpointPublisher> publisher;
+  std::optional<aldmp::LcmPoseSetpointPublisher> pose_publisher;
+  aldmp::ExecutiveBase* made = nullptr;
+  const std::atomic<std::int64_t>* publish_failures = nullptr;
+  if (pose) {
+    pose_publisher.emplace(*tick_lcm, config.channels.pose_setpoint, names, config.identity.robot_id,
+                           config.frames);
+    made = &make_pose_executive(*pose_publisher);
+    publish_failures = &pose_publisher->failure_counter();
+  } else {
+    publisher.emplace(*tick_lcm, config.channels.setpoint, names, primitives.front().dofs(), config.identity);
+    made = &make_executive(*publisher);
+    publish_failures = &publisher->failure_counter();
+    log_limits(made->limits());
+  }
+  aldmp::ExecutiveBase& executive = *made;
   log_loaded(executive.dofs());
-  log_limits(executive.limits());
   log_robot();
 
   aldmp::RealtimeReport realtime;
@@ -336,7 +404,7 @@ int run(const CommandLine& line) {
   }
 
   aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
-  node.set_publish_failures(&publisher.failure_counter());
+  node.set_publish_failures(publish_failures);
   node.set_identity(config.identity);
   if (generalizer) node.set_library(generalizer.get(), library_name);
   char rate[64];
@@ -386,7 +454,7 @@ int run(const CommandLine& line) {
   log_line("stopped after " + std::to_string(c.ticks) + " ticks: " +
            std::to_string(c.deadline_misses) + " deadline misses, " +
            std::to_string(c.skipped_ticks) + " skipped ticks, " +
-           std::to_string(publisher.failures()) + " publish failures");
+           std::to_string(publish_failures->load()) + " publish failures");
   log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
   log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
   return status;

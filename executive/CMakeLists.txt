@@ -7,6 +7,9 @@ add_library(aldmp_executive STATIC
   src/executive.cpp
   src/executive_node.cpp
   src/lcm_url.cpp
+  src/pose_executive.cpp
+  src/pose_intake.cpp
+  src/pose_node.cpp
   src/limits.cpp
   src/realtime.cpp
   src/systemd_notify.cpp

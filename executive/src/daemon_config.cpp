@@ -12,6 +12,7 @@
 
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "yaml_values.hpp"
 
@@ -206,6 +207,21 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     }
   });
 
+  // Pose mode (docs/daemon.md, "Pose mode").
+  const auto frame = [&](std::string& out, const YAML::Node& n, const std::string& k) {
+    out = top.text(n, k);
+    if (out.empty() || out.size() > 64) top.fail(n, k, "a frame name of 1 to 64 characters");
+  };
+  top.with("frame_id", [&](const YAML::Node& n, const std::string& k) { frame(config.frames.frame_id, n, k); });
+  top.with("child_frame_id", [&](const YAML::Node& n, const std::string& k) { frame(config.frames.child_frame_id, n, k); });
+  Section pose_limits = top.section("pose_limits");
+  PoseLimits& pl = config.pose_limits;
+  pose_limits.with("linear_velocity", [&](const YAML::Node& n, const std::string& k) { pl.linear_velocity = pose_limits.positive(n, k); });
+  pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.positive(n, k); });
+  pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.positive(n, k); });
+  pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.positive(n, k); });
+  pose_limits.finish();
+
   Section robot = top.section("robot");
   RobotLoopOptions& rl = config.executive.robot;
   robot.with("state", [&](const YAML::Node& n, const std::string& k) { rl.enabled = robot.boolean(n, k); });
@@ -234,6 +250,8 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   channels.with("target", [&](const YAML::Node& n, const std::string& k) { config.channels.target = channel_name(channels, n, k); });
   channels.with("phase", [&](const YAML::Node& n, const std::string& k) { config.channels.phase = channel_name(channels, n, k); });
   channels.with("robot_state", [&](const YAML::Node& n, const std::string& k) { config.channels.robot_state = channel_name(channels, n, k); });
+  channels.with("pose_setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_setpoint = channel_name(channels, n, k); });
+  channels.with("pose_target", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_target = channel_name(channels, n, k); });
   channels.finish();
 
   Section stepper = top.section("stepper");
@@ -312,9 +330,10 @@ DaemonConfig load_daemon_config(const std::string& path) {
   return daemon_config_from_yaml(text.str(), path, directory.string());
 }
 
-std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
-                                       const std::vector<std::string>& origins) {
-  std::vector<Primitive> primitives;
+namespace {
+// Calls load(file) for each file of `paths` (folders: their *.yaml files in name order).
+void for_each_primitive_file(const std::vector<std::string>& paths, const std::vector<std::string>& origins,
+                             const std::function<void(const std::string&)>& load) {
   for (std::size_t i = 0; i < paths.size(); ++i) try {
     const std::string& path = paths[i];
     std::error_code error;
@@ -328,13 +347,9 @@ std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
       }
       if (files.empty()) throw Error(path + ": no primitive files (*.yaml) in this folder");
       std::sort(files.begin(), files.end());
-      for (const std::string& file : files) {
-        primitives.push_back(load_primitive(file));
-        check_plausible(primitives.back(), file);
-      }
+      for (const std::string& file : files) load(file);
     } else if (fs::exists(path, error)) {
-      primitives.push_back(load_primitive(path));
-      check_plausible(primitives.back(), path);
+      load(path);
     } else {
       throw Error(path + ": no such primitive file or folder");
     }
@@ -342,7 +357,40 @@ std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
     if (i >= origins.size() || origins[i].empty()) throw;
     throw Error(origins[i] + ": " + e.what());
   }
+}
+}  // namespace
+
+std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
+                                       const std::vector<std::string>& origins) {
+  std::vector<Primitive> primitives;
+  for_each_primitive_file(paths, origins, [&](const std::string& file) {
+    primitives.push_back(load_primitive(file));
+    check_plausible(primitives.back(), file);
+  });
   return primitives;
+}
+
+LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
+                                     const std::vector<std::string>& origins) {
+  LoadedPrimitives loaded;
+  std::string first;
+  for_each_primitive_file(paths, origins, [&](const std::string& file) {
+    AnyPrimitive any = load_any_primitive(file);
+    const bool pose = std::holds_alternative<PosePrimitive>(any);
+    if (first.empty()) first = file;
+    if ((pose && !loaded.joint.empty()) || (!pose && !loaded.pose.empty())) {
+      throw Error(file + ": a " + std::string(pose ? "pose" : "joint-space") + " primitive, but " + first +
+                  " is a " + (pose ? "joint-space" : "pose") + " one (one daemon runs one kind)");
+    }
+    if (pose) {
+      loaded.pose.push_back(std::get<PosePrimitive>(std::move(any)));
+      check_plausible(loaded.pose.back().chart_primitive(), file);
+    } else {
+      loaded.joint.push_back(std::get<Primitive>(std::move(any)));
+      check_plausible(loaded.joint.back(), file);
+    }
+  });
+  return loaded;
 }
 
 }  // namespace aldmp

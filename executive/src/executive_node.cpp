@@ -24,7 +24,8 @@ std::string number(double value) {
 
 Channels with_prefix(const Channels& channels, const std::string& prefix) {
   Channels out = channels;
-  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state}) {
+  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state,
+                            &out.pose_setpoint, &out.pose_target}) {
     *name = prefix + *name;
   }
   return out;
@@ -157,6 +158,7 @@ CommandIntake::CommandIntake(ExecutiveBase& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
       phase_hash_(lcmt_phase_command::getHash()),
+      pose_target_hash_(lcmt_pose_target::getHash()),
       robot_state_hash_(lcmt_robot_state::getHash()) {
   rejections_.reserve(64);
 }
@@ -526,12 +528,21 @@ ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels c
   next_status_ = std::chrono::steady_clock::now();
   last_status_ = next_status_ - status_period_;
   pending_.reserve(kMaxAcksPerStatus);
-  subscriptions_.push_back(lcm_.subscribeFunction(
-      channels_.target,
-      +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
-        intake->on_target(buffer->data, buffer->data_size);
-      },
-      &intake_));
+  if (executive_.pose_mode()) {
+    subscriptions_.push_back(lcm_.subscribeFunction(
+        channels_.pose_target,
+        +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+          intake->on_pose_target(buffer->data, buffer->data_size);
+        },
+        &intake_));
+  } else {
+    subscriptions_.push_back(lcm_.subscribeFunction(
+        channels_.target,
+        +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+          intake->on_target(buffer->data, buffer->data_size);
+        },
+        &intake_));
+  }
   subscriptions_.push_back(lcm_.subscribeFunction(
       channels_.phase,
       +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {

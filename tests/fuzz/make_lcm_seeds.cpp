@@ -1,7 +1,7 @@
 // Writes the seed corpora of the LCM intake fuzz targets, encoded with the generated types of
 // lcmtypes/*.lcm (so they follow the wire contract as it changes):
 //   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin,
-//                           OUT/robot_state/*.bin
+//                           OUT/robot_state/*.bin, OUT/pose_target/*.bin
 // Valid commands of every action, commands the intake must refuse (NaN, far goals, unknown
 // names and actions, INT64_MAX sequences) and malformed messages: array counts of -1, 2^30 and
 // 2^31-1 (patched into a valid encoding, found by a marker value in the array), truncations,
@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_pose_target.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 
@@ -214,6 +215,84 @@ void robot_state_seeds(const fs::path& folder) {
   malformed(folder, "valid", encode(state({0.1, -0.2}, {0.0, 0.0})));
 }
 
+void pose_target_seeds(const fs::path& folder) {
+  using aldmp::lcmt_pose_target;
+  // The pose primitive of fuzz_pose_target.cpp: "reach", (0.4, 0, 0.3) identity ->
+  // (0.6, 0.1, 0.4) 90 degrees about z.
+  const auto command = [](std::int64_t sequence, std::int8_t action, const std::string& primitive) {
+    lcmt_pose_target m{};
+    m.utime = 1700000000000000;
+    m.sender = 42;
+    m.sequence = sequence;
+    m.action = action;
+    m.primitive = primitive;
+    m.has_start = false;
+    m.has_goal = false;
+    const double identity[4] = {1.0, 0.0, 0.0, 0.0};
+    for (int i = 0; i < 4; ++i) m.start_orientation[i] = m.goal_orientation[i] = identity[i];
+    return m;
+  };
+  const auto goal = [](lcmt_pose_target& m, double x, double y, double z, double qw, double qx, double qy, double qz) {
+    m.has_goal = true;
+    m.goal_position[0] = x;
+    m.goal_position[1] = y;
+    m.goal_position[2] = z;
+    m.goal_orientation[0] = qw;
+    m.goal_orientation[1] = qx;
+    m.goal_orientation[2] = qy;
+    m.goal_orientation[3] = qz;
+  };
+  const auto start = lcmt_pose_target::START;
+  const auto set_goal = lcmt_pose_target::SET_GOAL;
+  const double h = std::sqrt(0.5);
+  write(folder, "start_reach", encode(command(1, start, "reach")));
+  lcmt_pose_target m = command(2, start, "reach");
+  goal(m, 0.55, 0.15, 0.35, h, 0.0, 0.0, h);
+  write(folder, "start_reach_goal", encode(m));
+  m = command(3, start, "reach");
+  m.has_start = true;
+  m.start_position[0] = 0.4;
+  m.start_position[2] = 0.3;
+  write(folder, "start_reach_from_rest", encode(m));
+  m = command(4, set_goal, "");
+  goal(m, 0.5, 0.0, 0.4, 0.0, 0.0, 0.0, 1.0);
+  write(folder, "set_goal_180", encode(m));
+  m = command(5, set_goal, "reach");
+  goal(m, 0.5, 0.0, 0.4, -h, 0.0, 0.0, -h);
+  write(folder, "set_goal_negative_w", encode(m));
+  m = command(6, set_goal, "reach");
+  goal(m, 0.5, 0.0, 0.4, 1.0005, 0.0, 0.0, 0.0);
+  write(folder, "set_goal_nearly_unit", encode(m));
+  // Refused: not unit, zero, non-finite, unknown names and actions, sequences, no goal.
+  m = command(7, set_goal, "");
+  goal(m, 0.5, 0.0, 0.4, 2.0, 0.0, 0.0, 0.0);
+  write(folder, "goal_not_unit", encode(m));
+  m = command(8, set_goal, "");
+  goal(m, 0.5, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0);
+  write(folder, "goal_zero_quaternion", encode(m));
+  m = command(9, set_goal, "");
+  goal(m, std::nan(""), 0.0, 0.4, 1.0, 0.0, 0.0, 0.0);
+  write(folder, "goal_nan", encode(m));
+  m = command(kMax, set_goal, "");
+  goal(m, 0.5, 0.0, 0.4, std::numeric_limits<double>::infinity(), 0.0, 0.0, 0.0);
+  write(folder, "goal_inf_sequence_max", encode(m));
+  m = command(10, start, "reach");
+  goal(m, 1e308, -1e308, 0.0, 1.0, 0.0, 0.0, 0.0);
+  write(folder, "goal_huge", encode(m));
+  write(folder, "set_goal_without_goal", encode(command(11, set_goal, "")));
+  write(folder, "start_unknown", encode(command(12, start, "no such primitive")));
+  write(folder, "action_unknown", encode(command(13, 99, "reach")));
+  write(folder, "sequence_zero", encode(command(0, start, "reach")));
+  write(folder, "sequence_negative", encode(command(std::numeric_limits<std::int64_t>::min(), start, "reach")));
+  m = command(14, start, "reach");
+  m.has_start = true;
+  m.start_position[0] = 0.1;
+  write(folder, "start_elsewhere", encode(m));
+  m = command(15, start, "reach");
+  goal(m, 0.55, 0.15, 0.35, h, 0.0, 0.0, h);
+  malformed(folder, "start_reach_goal", encode(m));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -222,10 +301,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out(argv[1]);
-  for (const char* kind : {"target_command", "phase_command", "robot_state"}) fs::create_directories(out / kind);
+  for (const char* kind : {"target_command", "phase_command", "robot_state", "pose_target"}) {
+    fs::create_directories(out / kind);
+  }
   target_seeds(out / "target_command");
   phase_seeds(out / "phase_command");
   robot_state_seeds(out / "robot_state");
-  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state}\n", out.string().c_str());
+  pose_target_seeds(out / "pose_target");
+  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state,pose_target}\n",
+              out.string().c_str());
   return 0;
 }

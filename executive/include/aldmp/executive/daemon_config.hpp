@@ -9,6 +9,8 @@
 
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/pose_executive.hpp"
+#include "aldmp/executive/pose_node.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/stepper.hpp"
@@ -21,6 +23,8 @@ struct DaemonConfig {
   Channels channels;           // as named (aldmpd puts channel_prefix in front)
   std::string channel_prefix;  // in front of every channel name (several robots, one network)
   RobotIdentity identity;      // robot_id, joint_names: carried by setpoints and statuses
+  PoseFrames frames;           // pose mode: frame_id, child_frame_id of the pose setpoints
+  PoseLimits pose_limits;      // pose mode: limits on |v|, |a|, |omega|, |omega_dot|
   std::vector<std::string> primitives;  // files, or folders of *.yaml files
   // A library (docs/generalization.md) to generalize from when a START carries a query; its
   // name in commands is the file's stem. Empty: none.
@@ -50,5 +54,15 @@ DaemonConfig load_daemon_config(const std::string& path);
 // origins[i] ("config.yaml:12: primitives[0]") when given.
 std::vector<Primitive> load_primitives(const std::vector<std::string>& paths,
                                        const std::vector<std::string>& origins = {});
+
+// Joint-space or pose primitives (load_any_primitive tells the files apart): all of one kind,
+// else aldmp::Error naming the file of the other kind.
+struct LoadedPrimitives {
+  std::vector<Primitive> joint;
+  std::vector<PosePrimitive> pose;
+  bool pose_mode() const { return !pose.empty(); }
+};
+LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
+                                     const std::vector<std::string>& origins = {});
 
 }  // namespace aldmp

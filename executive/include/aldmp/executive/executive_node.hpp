@@ -17,6 +17,7 @@
 #include "aldmp/generalize.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_pose_target.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
@@ -31,6 +32,10 @@ struct Channels {
   std::string target = "ALDMP_TARGET";
   std::string phase = "ALDMP_PHASE";
   std::string robot_state = "ALDMP_ROBOT_STATE";  // read only with the robot loop on
+  // Pose mode (pose primitives loaded): lcmt_pose_setpoint out, lcmt_pose_target in (instead
+  // of setpoint and target).
+  std::string pose_setpoint = "ALDMP_POSE_SETPOINT";
+  std::string pose_target = "ALDMP_POSE_TARGET";
 };
 // Every channel with `prefix` in front (aldmpd --channel-prefix: several robots on one network).
 Channels with_prefix(const Channels& channels, const std::string& prefix);
@@ -123,6 +128,10 @@ class CommandIntake {
   // Raw message bytes from the command channels. Never throw.
   void on_target(const void* data, std::size_t size) noexcept;
   void on_phase(const void* data, std::size_t size) noexcept;
+  // Raw bytes of an lcmt_pose_target (pose mode, pose_intake.cpp): bounded decoding, finite
+  // values, quaternions unit within kQuaternionNormTolerance (then normalized), counted with
+  // the target channel's decode errors.
+  void on_pose_target(const void* data, std::size_t size) noexcept;
   // Raw bytes of an lcmt_robot_state: decoded with bounds, validated (degrees of freedom,
   // finite, |value| <= kMaxRobotValue, the robot id if one is configured) and handed to the
   // tick with the time it arrived; refused ones are counted and the last reason kept.
@@ -152,6 +161,11 @@ class CommandIntake {
   struct Phase;
   void handle_target(const void* data, std::size_t size);
   void handle_phase(const void* data, std::size_t size);
+  void handle_pose_target(const void* data, std::size_t size);
+  // A pose (position, quaternion) into out[0..6], or rejects (non-finite, not a unit quaternion).
+  bool take_pose(const Command& command, const char* verb, std::string_view name, const char* field,
+                 const std::array<double, 3>& position, const std::array<double, 4>& orientation,
+                 std::array<double, kMaxCommandDofs>& out);
   void refuse_robot_state(const char* why);
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
@@ -172,6 +186,7 @@ class CommandIntake {
   std::string library_name_;
   std::int64_t target_hash_ = 0;
   std::int64_t phase_hash_ = 0;
+  std::int64_t pose_target_hash_ = 0;
   SenderTable senders_;
   std::int64_t decode_errors_target_ = 0;
   std::int64_t decode_errors_phase_ = 0;

@@ -1,0 +1,111 @@
+#pragma once
+// The executive of aldmpd in pose mode (issue 15): one PoseStepper per loaded pose primitive,
+// the same commands, queues, tick loop (ExecutiveBase::run, TickSchedule), acknowledgements
+// and status as the joint-space Executive, one PoseSetpoint per tick to a PoseSetpointSink.
+// Commands carry a pose as 7 values (x, y, z, qw, qx, qy, qz) in Command::goal and
+// Command::start_position (the intake normalizes the quaternion).
+//
+// Limits are on the norms: |v| <= linear_velocity, |a| <= linear_acceleration,
+// |omega| <= angular_velocity, |omega_dot| <= angular_acceleration. They are kept by slowing
+// the motion along its path (speed_cap of limits.hpp on the norms), with the PoseStepper's
+// transitions shaped within shaping fractions of them and an output guard behind both.
+//
+// Not in pose mode (refused by the constructor): the robot loop, installed (generalized)
+// primitives; an explicit start pose is accepted only where the setpoint already is (there is
+// no approach move).
+//
+// Real-time contract as Executive: the constructor allocates everything; tick() and what it
+// calls are noexcept, allocation-free, lock-free and use no strings.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "aldmp/executive/executive.hpp"
+#include "aldmp/pose.hpp"
+#include "aldmp/pose_stepper.hpp"
+
+namespace aldmp {
+
+// Values of a pose in a command: x, y, z, qw, qx, qy, qz.
+inline constexpr int kPoseValues = 7;
+
+// Limits on the norms of the linear and angular velocity and acceleration (0 = derived from
+// the primitives: derived_factor x their peak at limits.max_speed_scale, as for joints).
+struct PoseLimits {
+  double linear_velocity = 0.0;       // [m/s]
+  double linear_acceleration = 0.0;   // [m/s^2]
+  double angular_velocity = 0.0;      // [rad/s]
+  double angular_acceleration = 0.0;  // [rad/s^2]
+};
+
+// Throws aldmp::Error "<where>: pose_limits.<key>: ..." for a negative or non-finite value.
+void validate(const PoseLimits& limits, const std::string& where);
+
+struct PoseExecutiveOptions {
+  // rate, stepper (its bounds must be empty), limits.max_speed_scale / derived_factor / margin,
+  // shaping fractions, max_commands_per_tick, max_catch_up_ticks, timing_window. Its per-DOF
+  // limits and initial_position must be empty and the robot loop off.
+  ExecutiveOptions executive;
+  PoseLimits limits;
+  std::optional<Pose> initial_pose;  // held until the first start; unset: the first primitive's start
+};
+
+class PoseSetpointSink {
+ public:
+  virtual ~PoseSetpointSink() = default;
+  virtual void publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept = 0;
+};
+
+class PoseExecutive final : public ExecutiveBase {
+ public:
+  // Throws aldmp::Error for no primitives, duplicate names, bad options or limits, the robot
+  // loop, per-DOF joint limits or an initial_position.
+  PoseExecutive(std::vector<PosePrimitive> primitives, const PoseExecutiveOptions& options,
+                PoseSetpointSink& sink);
+  ~PoseExecutive() override;
+  PoseExecutive(const PoseExecutive&) = delete;
+  PoseExecutive& operator=(const PoseExecutive&) = delete;
+
+  // The limits in force (configured, the derived ones filled in) and where they came from.
+  const PoseLimits& pose_limits() const noexcept;
+  const std::string& pose_limits_source() const noexcept;
+  const PosePrimitive& primitive(int index) const;
+
+  int dofs() const noexcept override { return kPoseValues; }
+  const Limits& limits() const noexcept override;
+  int primitive_count() const noexcept override;
+  int find_primitive(std::string_view name) const noexcept override;
+  const std::string& primitive_name(int index) const override;
+  Summary summary(int index) const override;
+  std::int64_t period_ns() const noexcept override;
+  const ExecutiveOptions& options() const noexcept override;
+  bool pose_mode() const noexcept override { return true; }
+  int install(Primitive primitive) override;  // throws: no generalization in pose mode
+  void abandon(int) noexcept override {}
+  CommandQueue& commands() noexcept override;
+  OutcomeQueue& outcomes() noexcept override;
+  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept override;
+  std::int64_t tick(std::int64_t now) noexcept override;
+  void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
+                     std::int64_t next_deadline) noexcept override;
+  void submit_robot_state(const RobotState&) noexcept override {}
+  void note_command(std::int64_t) noexcept override {}
+  ExecutiveCounters counters() const noexcept override;
+  RobotLoopReport robot_report() const noexcept override;
+  const TimingWindow& compute_window() const noexcept override;
+  const TimingWindow& latency_window() const noexcept override;
+  const TimingHistogram& compute_histogram() const noexcept override;
+  const TimingHistogram& latency_histogram() const noexcept override;
+
+ private:
+  std::int64_t first_deadline() const noexcept override;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace aldmp
