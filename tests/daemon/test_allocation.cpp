@@ -11,7 +11,10 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/pose_node.hpp"
 #include "aldmp/executive/realtime.hpp"
+#include "aldmp/pose.hpp"
+#include "aldmp/quaternion.hpp"
 #include "allocation_counter.hpp"
 #include "daemon_test_util.hpp"
 
@@ -189,6 +192,115 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) { count_tick_
 // With the robot in the loop: robot states through the intake's decoder and the wait-free
 // mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
 TEST(TickAllocations, NoneWithTheRobotInTheLoop) { count_tick_allocations(true); }
+
+// Pose mode: PoseExecutive (PoseStepper, the speed cap on the norms, the output guard) and the
+// lcmt_pose_setpoint publisher over udpm, with pose targets and phase commands decoded and
+// validated on another thread as the LCM thread does.
+TEST(TickAllocations, NoneInPoseMode) {
+  if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
+  if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
+  PoseFitOptions fit_options;
+  fit_options.name = "reach";
+  fit_options.basis_count = 20;
+  const PosePrimitive reach =
+      fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/reach.csv"), fit_options);
+  lcm::LCM lcm(kUdpmUrl);
+  ASSERT_TRUE(lcm.good());
+  LcmPoseSetpointPublisher publisher(lcm, "ALDMP_POSE_SETPOINT", {reach.name()}, "arm", PoseFrames{});
+  PoseExecutiveOptions options;
+  options.executive.rate = 5000.0;
+  options.limits.linear_velocity = 0.3;  // the cap and the guard bind
+  options.limits.angular_velocity = 1.0;
+  PoseExecutive executive({reach}, options, publisher);
+  CommandIntake intake(executive);
+
+  std::vector<Encoded> stream;
+  std::int64_t sequence = 0;
+  const auto phase = [&](std::int8_t action, double value) {
+    lcmt_phase_command m{};
+    m.sequence = ++sequence;
+    m.action = action;
+    m.value = value;
+    stream.push_back(encode(m, false));
+  };
+  const PosePrimitiveData& d = reach.data();
+  for (int round = 0; round < 40; ++round) {
+    lcmt_pose_target start{};
+    start.sequence = ++sequence;
+    start.action = lcmt_pose_target::START;
+    start.primitive = reach.name();
+    start.has_start = false;
+    start.start_orientation[0] = 1.0;
+    start.has_goal = false;
+    stream.push_back(encode(start, true));
+    lcmt_pose_target goal = start;
+    goal.sequence = ++sequence;
+    goal.action = lcmt_pose_target::SET_GOAL;
+    goal.primitive = "";
+    goal.has_goal = true;
+    const Eigen::Quaterniond q =
+        (quaternion_exp(Eigen::Vector3d(0.01 * round, 0.2, 0.0)) * d.goal.orientation).normalized();
+    for (int i = 0; i < 3; ++i) goal.goal_position[i] = d.goal.position[i] + 0.01 * (i - 1);
+    goal.goal_orientation[0] = q.w();
+    goal.goal_orientation[1] = q.x();
+    goal.goal_orientation[2] = q.y();
+    goal.goal_orientation[3] = q.z();
+    stream.push_back(encode(goal, true));
+    phase(lcmt_phase_command::PAUSE, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more: rejected by the tick
+    phase(lcmt_phase_command::SPEED, 1.5);
+    phase(lcmt_phase_command::SEEK_PHASE, 0.6);
+    phase(lcmt_phase_command::STOP, 0.0);
+  }
+
+  MonotonicClock clock;
+  std::atomic<bool> stop{false}, armed{false}, producer_done{false};
+  std::size_t outcome_count = 0;
+  std::size_t refused = 0;
+  executive.begin(clock.now(), epoch_microseconds());
+  std::thread tick_thread([&] { executive.run(clock, stop); });
+  std::thread producer([&] {
+    while (!armed.load()) std::this_thread::yield();
+    for (const Encoded& e : stream) {
+      if (e.target) {
+        intake.on_pose_target(e.bytes.data(), e.bytes.size());
+      } else {
+        intake.on_phase(e.bytes.data(), e.bytes.size());
+      }
+      const std::int64_t until = clock.now() + 4'000'000;  // a command every 20 ticks
+      while (clock.now() < until) {
+        CommandOutcome o;
+        while (executive.outcomes().try_pop(o)) {
+          ++outcome_count;
+          if (o.rejection != Rejection::kNone) ++refused;
+        }
+        std::this_thread::yield();
+      }
+    }
+    producer_done = true;
+  });
+  while (executive.counters().ticks < 200) std::this_thread::yield();
+  const std::int64_t ticks_before = executive.counters().ticks;
+  std::uint64_t allocations = 0;
+  {
+    CountAllocations count;
+    armed = true;
+    while (!producer_done.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    allocations = count.count();
+  }
+  stop = true;
+  tick_thread.join();
+  producer.join();
+  const std::int64_t ticks = executive.counters().ticks - ticks_before;
+  EXPECT_EQ(allocations, 0u) << "over " << ticks << " ticks";
+  EXPECT_GT(ticks, 3000);
+  EXPECT_TRUE(intake.take_rejections().empty()) << "every command was valid on receipt";
+  EXPECT_EQ(outcome_count, stream.size()) << "every command reached the tick";
+  EXPECT_GE(refused, 40u) << "the tick's own rejections ran too";
+  EXPECT_LT(refused, stream.size() / 2);
+  EXPECT_EQ(publisher.failures(), 0);
+}
 
 // The counter is live in this binary and sees the LCM thread's kind of work: a typed publish
 // allocates its buffer.
