@@ -12,9 +12,20 @@ channels:
   target: ALDMP_TARGET       # lcmt_target_command (start, goal)
   phase: ALDMP_PHASE         # lcmt_phase_command (pause, resume, stop, speed, seek, heartbeat)
   robot_state: ALDMP_ROBOT_STATE  # lcmt_robot_state from the robot's driver (robot loop on)
+  pose_setpoint: ALDMP_POSE_SETPOINT  # lcmt_pose_setpoint, every tick (pose mode)
+  pose_target: ALDMP_POSE_TARGET      # lcmt_pose_target (pose mode: start, goal pose)
 channel_prefix: ""           # put in front of every channel above (--channel-prefix), e.g. LEFT_
 robot_id: ""                 # carried by setpoints and statuses (--robot-id); robot states
                              # naming another robot are refused
+# Pose mode (pose primitives, docs/daemon.md "Pose mode"): the frames of lcmt_pose_setpoint
+# and limits on the norms (0 or left out: derived from the primitives like `limits`).
+frame_id: world              # the parent frame
+child_frame_id: tool         # the commanded frame
+pose_limits:
+  linear_velocity: 0         # |v| [m/s]
+  linear_acceleration: 0     # |a| [m/s^2]
+  angular_velocity: 0        # |omega| [rad/s]
+  angular_acceleration: 0    # |omega_dot| [rad/s^2]
 # joint_names: [x, y]        # example: one per DOF, carried by setpoints and statuses;
                              # default dof0, dof1, ...
 

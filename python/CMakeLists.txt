@@ -14,7 +14,8 @@ nanobind_add_module(aldmp_python NB_STATIC
   src/main.cpp
   src/module.cpp
   src/execution.cpp
-  src/library.cpp)
+  src/library.cpp
+  src/pose.cpp)
 set_target_properties(aldmp_python PROPERTIES OUTPUT_NAME _core)
 target_link_libraries(aldmp_python PRIVATE aldmp::aldmp)
 target_compile_definitions(aldmp_python PRIVATE ALDMP_VERSION="${PROJECT_VERSION}")
@@ -45,7 +46,7 @@ if(NOT ALDMP_LCM_GEN)
   message(FATAL_ERROR "lcm-gen not found: ${Python_EXECUTABLE} needs the lcm wheel (pip install lcm==1.5.3)")
 endif()
 set(_aldmp_lcm_names lcmt_target_command lcmt_phase_command lcmt_setpoint lcmt_ack lcmt_status
-    lcmt_robot_state)
+    lcmt_robot_state lcmt_pose_setpoint lcmt_pose_target)
 set(_aldmp_lcm_sources)
 set(_aldmp_lcm_outputs)
 foreach(name IN LISTS _aldmp_lcm_names)

@@ -216,10 +216,10 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   top.with("child_frame_id", [&](const YAML::Node& n, const std::string& k) { frame(config.frames.child_frame_id, n, k); });
   Section pose_limits = top.section("pose_limits");
   PoseLimits& pl = config.pose_limits;
-  pose_limits.with("linear_velocity", [&](const YAML::Node& n, const std::string& k) { pl.linear_velocity = pose_limits.positive(n, k); });
-  pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.positive(n, k); });
-  pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.positive(n, k); });
-  pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.positive(n, k); });
+  pose_limits.with("linear_velocity", [&](const YAML::Node& n, const std::string& k) { pl.linear_velocity = pose_limits.non_negative(n, k); });
+  pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.non_negative(n, k); });
+  pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.non_negative(n, k); });
+  pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.non_negative(n, k); });
   pose_limits.finish();
 
   Section robot = top.section("robot");

@@ -27,6 +27,11 @@ from ._core import (  # noqa: F401
     GeneralizerOptions,
     LibraryEntry,
     PathSamples,
+    PoseFitOptions,
+    PosePrimitive,
+    PoseSetpoint,
+    PoseStepper,
+    PoseTrajectory,
     Primitive,
     Reproduction,
     RolloutOptions,
@@ -36,9 +41,11 @@ from ._core import (  # noqa: F401
     Trajectory,
     evaluate_path,
     from_yaml,
-    load,
+    load_any,
     load_library,
+    load_pose,
     read_csv,
+    read_pose_csv,
     save_library,
     smooth,
 )
@@ -47,6 +54,8 @@ from ._core import (  # noqa: F401
 # exports them: `from aldmp import lcmt_setpoint` is the class.
 from .lcmt_ack import lcmt_ack  # noqa: E402,F401
 from .lcmt_phase_command import lcmt_phase_command  # noqa: E402,F401
+from .lcmt_pose_setpoint import lcmt_pose_setpoint  # noqa: E402,F401
+from .lcmt_pose_target import lcmt_pose_target  # noqa: E402,F401
 from .lcmt_robot_state import lcmt_robot_state  # noqa: E402,F401
 from .lcmt_setpoint import lcmt_setpoint  # noqa: E402,F401
 from .lcmt_status import lcmt_status  # noqa: E402,F401
@@ -56,10 +65,12 @@ __version__ = _core.__version__
 
 __all__ = [
     "Client", "CommandRejected", "Demonstration", "Error", "FitOptions", "Generalizer",
-    "GeneralizerOptions", "LibraryEntry", "PathSamples", "Primitive", "Reproduction",
+    "GeneralizerOptions", "LibraryEntry", "PathSamples", "PoseFitOptions", "PosePrimitive",
+    "PoseSetpoint", "PoseStepper", "PoseTrajectory", "Primitive", "Reproduction",
     "RolloutOptions", "Setpoint", "StepFailed", "Stepper", "StepperOptions", "Trajectory",
-    "assess", "evaluate_path", "features", "fit", "from_yaml", "load", "load_library",
-    "read_csv", "rollout", "save_library", "smooth",
+    "assess", "assess_pose", "evaluate_path", "features", "fit", "fit_pose", "from_yaml",
+    "load", "load_any", "load_library", "load_pose", "read_csv", "read_pose_csv", "rollout",
+    "rollout_pose", "save_library", "smooth",
 ]
 
 
@@ -130,7 +141,10 @@ def _rollout_options(function, keywords):
 def rollout(primitive, **options):
     """Executes `primitive` offline with the same Stepper as the daemon, from its start (at
     rest) until it finished (or max_time). Returns an aldmp.Trajectory whose arrays t, phase,
-    s, sdot (samples) and position, velocity, acceleration (samples x dofs) are read-only views."""
+    s, sdot (samples) and position, velocity, acceleration (samples x dofs) are read-only views.
+    A PosePrimitive goes to rollout_pose() (its keywords)."""
+    if isinstance(primitive, PosePrimitive):
+        return rollout_pose(primitive, **options)
     return _core._rollout(primitive, _rollout_options("rollout", options))
 
 
@@ -147,6 +161,39 @@ def assess(primitive, t, Y, arrival_tolerance=1e-3, **options):
 _document(assess, [("primitive", _REQUIRED), ("t", _REQUIRED), ("Y", _REQUIRED),
                    ("arrival_tolerance", 1e-3)], [RolloutOptions, StepperOptions],
           exclude=_ROLLOUT_OWN)
+
+
+def load(path):
+    """Reads a primitive file of either kind (the file's `space` key tells them apart): an
+    aldmp.Primitive (joint space) or an aldmp.PosePrimitive."""
+    return _core.load_any(path)
+
+
+def fit_pose(t, positions, orientations, **options):
+    """Fits a pose primitive to a recording: time stamps t (K), positions (K x 3) and unit
+    quaternions (K x 4, w x y z; signs made continuous, | |q| - 1 | <= 1e-3 normalized, beyond
+    refused). Returns an aldmp.PosePrimitive; raises aldmp.Error for bad input."""
+    return _core._fit_pose(t, positions, orientations, _options(PoseFitOptions, "fit_pose", options))
+
+
+_document(fit_pose, [("t", _REQUIRED), ("positions", _REQUIRED), ("orientations", _REQUIRED)],
+          [PoseFitOptions])
+
+
+def rollout_pose(primitive, period=1e-3, speed_scale=1.0, max_time=None, goal_position=None,
+                 goal_orientation=None):
+    """Executes a PosePrimitive offline with the PoseStepper (the daemon's), from its start at
+    rest, towards its own goal or (goal_position, goal_orientation w x y z). Returns an
+    aldmp.PoseTrajectory: t, phase, s, sdot (samples), position, linear/angular velocity and
+    acceleration (samples x 3) and orientation (samples x 4, unit, sign continuous)."""
+    return _core._rollout_pose(primitive, period, speed_scale, max_time, goal_position, goal_orientation)
+
+
+def assess_pose(primitive, t, positions, orientations, period=1e-3):
+    """How well a PosePrimitive reproduces the recording (t, positions, orientations): a dict of
+    position errors [m] and angle errors [rad], temporal (at the time stamps) and spatial (to the
+    executed path), the goal errors and the recording's path length, rotation and pose length."""
+    return _core._assess_pose(primitive, t, positions, orientations, period)
 
 
 class Stepper(_core._Stepper):

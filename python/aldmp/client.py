@@ -6,6 +6,10 @@ stop, speed, seek, heartbeat) carry this client's sender id (63 random bits) and
 number that increases with every command; aldmpd acknowledges each in the lcmt_ack list of
 its next lcmt_status on ALDMP_STATUS, and the client waits for that ack (as `aldmp send`
 does). The types are those of lcm-gen --python, built into this package.
+
+In pose mode (aldmpd with pose primitives) the setpoints are lcmt_pose_setpoint on
+ALDMP_POSE_SETPOINT (pose_setpoints()) and start/goal go as lcmt_pose_target on
+ALDMP_POSE_TARGET (start_pose(), set_pose_goal()); the phase commands are the same.
 """
 import collections
 import os
@@ -14,6 +18,8 @@ import time
 import lcm
 
 from .lcmt_phase_command import lcmt_phase_command
+from .lcmt_pose_setpoint import lcmt_pose_setpoint
+from .lcmt_pose_target import lcmt_pose_target
 from .lcmt_setpoint import lcmt_setpoint
 from .lcmt_status import lcmt_status
 from .lcmt_target_command import lcmt_target_command
@@ -37,6 +43,17 @@ def _values(array, what):
     return values
 
 
+def _pose(pose, what):
+    """(position, orientation w x y z) as two lists of finite numbers (3 and 4 of them)."""
+    position, orientation = pose
+    position = _values(position, what + " position")
+    orientation = _values(orientation, what + " orientation")
+    if len(position) != 3 or len(orientation) != 4:
+        raise ValueError(f"{what}: a position of 3 values and an orientation of 4 (w, x, y, z), "
+                         f"got {len(position)} and {len(orientation)}")
+    return position, orientation
+
+
 class Client:
     """A commander of aldmpd. url: an LCM URL (None: LCM's default, env LCM_DEFAULT_URL);
     channel_prefix: as aldmpd's --channel-prefix; timeout [s]: how long a command waits for
@@ -50,9 +67,12 @@ class Client:
         self.sender = sender if sender is not None else _random_sender()
         self.sequence = 0  # the last one sent
         self.channels = {name: channel_prefix + "ALDMP_" + name.upper()
-                         for name in ("target", "phase", "status", "setpoint")}
+                         for name in ("target", "phase", "status", "setpoint", "pose_target",
+                                      "pose_setpoint")}
         self._statuses = collections.deque(maxlen=QUEUE_LENGTH)
         self._setpoints = collections.deque(maxlen=QUEUE_LENGTH)
+        self._pose_setpoints = collections.deque(maxlen=QUEUE_LENGTH)
+        self._pose_setpoint_subscription = None
         self._acks = {}  # sequence -> lcmt_ack, for this sender
         self._status_count = 0
         self._subscriptions = [self._subscribe("status", self._on_status)]
@@ -77,6 +97,21 @@ class Client:
         message.primitive = primitive
         message.goal = _values(goal, "goal")
         return self._send_target(message, timeout)
+
+    def start_pose(self, primitive, start=None, goal=None, timeout=None):
+        """Pose mode: start the named pose primitive from `start` (None: the current setpoint;
+        else (position, orientation w x y z), at rest, where the setpoint is) towards `goal`
+        (None: its own; else (position, orientation))."""
+        message = self._pose_target(lcmt_pose_target.START, primitive, goal)
+        if start is not None:
+            message.has_start = True
+            message.start_position, message.start_orientation = _pose(start, "start")
+        return self._send_pose_target(message, timeout)
+
+    def set_pose_goal(self, position, orientation, primitive="", timeout=None):
+        """Pose mode: move the goal pose of the motion in progress (orientation w x y z)."""
+        message = self._pose_target(lcmt_pose_target.SET_GOAL, primitive, (position, orientation))
+        return self._send_pose_target(message, timeout)
 
     def pause(self, timeout=None):
         return self._send_phase(lcmt_phase_command.PAUSE, 0.0, timeout)
@@ -124,11 +159,20 @@ class Client:
             self._setpoint_subscription = self._subscribe("setpoint", self._on_setpoint)
         return self._iterate(self._setpoints, "setpoint", timeout, count)
 
+    def pose_setpoints(self, timeout=None, count=None):
+        """lcmt_pose_setpoint messages (pose mode) from now on, as setpoints() does."""
+        if self._pose_setpoint_subscription is None:
+            self._pose_setpoint_subscription = self._subscribe(
+                "pose_setpoint", lambda channel, data: self._pose_setpoints.append(lcmt_pose_setpoint.decode(data)))
+        return self._iterate(self._pose_setpoints, "pose_setpoint", timeout, count)
+
     def close(self):
-        for subscription in self._subscriptions + [self._setpoint_subscription]:
+        for subscription in self._subscriptions + [self._setpoint_subscription,
+                                                   self._pose_setpoint_subscription]:
             if subscription is not None:
                 self.lcm.unsubscribe(subscription)
         self._subscriptions, self._setpoint_subscription = [], None
+        self._pose_setpoint_subscription = None
 
     def __enter__(self):
         return self
@@ -167,6 +211,23 @@ class Client:
         message.num_query = len(message.query)
         sequence = self._stamp(message)
         self.lcm.publish(self.channels["target"], message.encode())
+        return self._wait_ack(sequence, timeout)
+
+    @staticmethod
+    def _pose_target(action, primitive, goal):
+        message = lcmt_pose_target()
+        message.action = action
+        message.primitive = primitive
+        message.start_orientation = [1.0, 0.0, 0.0, 0.0]
+        message.goal_orientation = [1.0, 0.0, 0.0, 0.0]
+        if goal is not None:
+            message.has_goal = True
+            message.goal_position, message.goal_orientation = _pose(goal, "goal")
+        return message
+
+    def _send_pose_target(self, message, timeout):
+        sequence = self._stamp(message)
+        self.lcm.publish(self.channels["pose_target"], message.encode())
         return self._wait_ack(sequence, timeout)
 
     def _send_phase(self, action, value, timeout):

@@ -39,5 +39,6 @@ nb::object copy(const Eigen::MatrixXd& matrix);
 void bind_primitive(nb::module_& m);
 void bind_execution(nb::module_& m);
 void bind_library(nb::module_& m);
+void bind_pose(nb::module_& m);
 
 }  // namespace aldmp::python

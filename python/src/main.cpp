@@ -11,4 +11,5 @@ NB_MODULE(_core, m) {
   aldmp::python::bind_primitive(m);
   aldmp::python::bind_execution(m);
   aldmp::python::bind_library(m);
+  aldmp::python::bind_pose(m);
 }
