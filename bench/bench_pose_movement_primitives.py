@@ -70,8 +70,9 @@ def at(t_ref, t, P, Q):
 
 
 def angles(Q1, Q2):
-    dots = np.clip(np.abs(np.sum(Q1 * Q2, axis=1)), 0.0, 1.0)
-    return 2.0 * np.arccos(dots)
+    """Rotation angles between unit quaternions (rows), sign-blind, accurate near 0."""
+    Q2 = Q2 * np.where(np.sum(Q1 * Q2, axis=1) < 0.0, -1.0, 1.0)[:, None]
+    return 4.0 * np.arctan2(np.linalg.norm(Q1 - Q2, axis=1), np.linalg.norm(Q1 + Q2, axis=1))
 
 
 def errors(t_ref, P_ref, Q_ref, t, P, Q):

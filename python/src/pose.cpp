@@ -202,7 +202,7 @@ void bind_pose(nb::module_& m) {
           const PoseRolloutOptions options = rollout_options(period, speed_scale, max_time, goal_position, goal_orientation);
           nb::gil_scoped_release unlocked;
           return trajectory_of(rollout_pose(p, options));
-        }, "primitive"_a, "period"_a, "speed_scale"_a, "max_time"_a, "goal_position"_a, "goal_orientation"_a);
+        }, "primitive"_a, "period"_a, "speed_scale"_a, "max_time"_a.none(), "goal_position"_a.none(), "goal_orientation"_a.none());
   nb::class_<PoseSetpoint>(m, "PoseSetpoint", "One period of a PoseStepper (make one, pass it to step()).")
       .def(nb::init<>())
       .def_ro("time", &PoseSetpoint::time)

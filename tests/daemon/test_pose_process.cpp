@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -269,6 +270,10 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
     worst_dw = std::max(worst_dw, (vec(m.angular_velocity) - vec(p.angular_velocity)).norm());
     if (quat(m.orientation).dot(quat(p.orientation)) < 0.0) ++sign_flips;
   }
+  std::printf("pose setpoints: %zu (%zu consecutive pairs); max |q|-1 %.2e, |v| %.4f, |a| %.4f, |omega| %.4f, "
+              "|omega_dot| %.4f; per tick: step %.3e, turn %.3e, dv %.3e, dw %.3e\n",
+              got.size(), consecutive, worst_norm, worst_v, worst_a, worst_w, worst_alpha, worst_step, worst_turn,
+              worst_dv, worst_dw);
   EXPECT_GT(consecutive, 0.9 * static_cast<double>(got.size()));
   EXPECT_LE(worst_norm, 1e-12);
   EXPECT_EQ(sign_flips, 0) << "published quaternions are sign continuous";
@@ -290,6 +295,9 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   EXPECT_LE((vec(last.position) - moved.position).norm(), 1e-3);
   EXPECT_LE(angle_between(quat(last.orientation), moved.orientation), 2e-3);
   EXPECT_LE(vec(last.linear_velocity).norm(), 1e-3);
+  std::printf("at the end: position error %.2e m, angle error %.2e rad, limit interventions %lld\n",
+              (vec(last.position) - moved.position).norm(), angle_between(quat(last.orientation), moved.orientation),
+              static_cast<long long>(run.last_status.limit_interventions));
 
   // lcm-spy's decoding (lcm.spy.LCMTypeDatabase over the types jar) of the logged traffic.
   std::string out;

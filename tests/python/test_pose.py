@@ -22,9 +22,11 @@ def recording(name):
 
 
 def angle(q1, q2):
-    """Rotation angle between unit quaternions (rows, w x y z), sign-blind."""
-    dot = np.clip(np.abs(np.sum(np.atleast_2d(q1) * np.atleast_2d(q2), axis=1)), 0.0, 1.0)
-    return 2.0 * np.arccos(dot)
+    """Rotation angle between unit quaternions (rows, w x y z), sign-blind; 4 atan2(|a - b|, |a + b|)
+    is accurate near 0, where 2 acos(|a.b|) loses half the digits."""
+    a, b = np.atleast_2d(q1), np.atleast_2d(q2)
+    b = b * np.where(np.sum(a * b, axis=1) < 0.0, -1.0, 1.0)[:, None]
+    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=1), np.linalg.norm(a + b, axis=1))
 
 
 def test_read_pose_csv_makes_signs_continuous_and_unit():
@@ -36,8 +38,10 @@ def test_read_pose_csv_makes_signs_continuous_and_unit():
     assert np.max(angle(Q, Q0)) <= 1e-9, "the same rotations as the unflipped recording"
 
 
+# Measured (N = 30): spatial max 8 um / 3e-5 rad (reach), 6 um / 2e-5 rad (turn180), 0 / 1e-11 rad
+# (spin); temporal max below 3e-4 rad; the end pose within 2e-8 m and 2e-7 rad.
 @pytest.mark.parametrize("name, position_tolerance, angle_tolerance", [
-    ("reach", 2e-3, 0.01), ("turn180", 2e-3, 0.01), ("spin", 2e-3, 0.01),
+    ("reach", 5e-5, 2e-4), ("turn180", 5e-5, 2e-4), ("spin", 5e-5, 2e-4),
 ])
 def test_fit_and_rollout_reproduce_the_recording(name, position_tolerance, angle_tolerance):
     t, P, Q = recording(name)
@@ -57,6 +61,8 @@ def test_fit_and_rollout_reproduce_the_recording(name, position_tolerance, angle
     errors = aldmp.assess_pose(p, t, P, Q)
     assert errors["position_spatial_max"] <= position_tolerance, errors
     assert errors["angle_spatial_max"] <= angle_tolerance, errors
+    assert errors["angle_temporal_max"] <= 1e-3, errors
+    assert errors["length"] > 0.0
 
 
 def test_files_pickles_and_load_tell_the_kinds_apart(tmp_path):
