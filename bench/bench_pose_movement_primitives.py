@@ -182,10 +182,10 @@ def main():
         for library in (Aldmp("al-dmp", args.basis), Aldmp("dmp", args.basis), MovementPrimitives(args.basis)):
             fit_s = median_time(lambda: library.fit(t, P, Q), args.repeat)
             e = errors(t_ref, P_ref, Q_ref, *library.reproduce())
-            pct = "—" if np.isnan(e["position_max_pct"]) else f"{e['position_max_pct']:.2f} %"
-            print(f"| {name} | {library.label} | {e['position_max_mm']:.2f} ({pct}) | {e['position_rms_mm']:.2f} | "
-                  f"{e['angle_max_deg']:.2f} | {e['angle_rms_deg']:.2f} | {e['goal_mm']:.2f} / {e['goal_deg']:.2f} | "
-                  f"{1e3 * fit_s:.2f} |")
+            pct = "—" if np.isnan(e["position_max_pct"]) else f"{e['position_max_pct']:.2g} %"
+            print(f"| {name} | {library.label} | {e['position_max_mm']:.3g} ({pct}) | {e['position_rms_mm']:.3g} | "
+                  f"{e['angle_max_deg']:.3g} | {e['angle_rms_deg']:.3g} | {e['goal_mm']:.2g} / {e['goal_deg']:.2g} | "
+                  f"{1e3 * fit_s:.3g} |")
             if name == "reach":
                 steps[library.label] = percentiles(library.step_times(args.rounds))
     print()
