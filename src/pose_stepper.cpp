@@ -96,6 +96,14 @@ struct PoseStepper::Impl {
     return CommandResult::kAccepted;
   }
 
+  // `command` with the chart point of `pose` (nearest the published one), or the refusal.
+  template <typename Command>
+  CommandResult with_chart_point(const Pose& pose, Command command) const noexcept {
+    Vector6d point;
+    const CommandResult result = to_chart(pose, chart.position.tail<3>(), point);
+    return result == CommandResult::kAccepted ? command(point.data()) : result;
+  }
+
   // The chart velocity at chart position `at` for the given (or the current) world velocities.
   CommandResult chart_velocity(const Vector6d& at, const Eigen::Vector3d* linear, const Eigen::Vector3d* angular,
                                Vector6d& out) const noexcept {
@@ -107,6 +115,24 @@ struct PoseStepper::Impl {
     if (!v.allFinite() || !omega.allFinite()) return CommandResult::kNonFinite;
     out.head<3>() = v;
     out.tail<3>() = so3_left_jacobian_inverse(at.tail<3>()) * omega;
+    if (!out.allFinite()) return CommandResult::kOutOfRange;
+    return CommandResult::kAccepted;
+  }
+
+  // The chart acceleration at chart point `at` moving with chart velocity `rate` for the given
+  // (or the current) world accelerations: r_ddot = J^-1 (omega_dot - J_dot r_dot) (P4).
+  CommandResult chart_acceleration(const Vector6d& at, const Vector6d& rate, const Eigen::Vector3d* linear,
+                                   const Eigen::Vector3d* angular, Vector6d& out) const noexcept {
+    const Eigen::Vector3d r = chart.position.tail<3>();
+    const Eigen::Vector3d r_dot = chart.velocity.tail<3>();
+    const Eigen::Vector3d a = linear ? *linear : Eigen::Vector3d(chart.acceleration.head<3>());
+    const Eigen::Vector3d alpha =
+        angular ? *angular
+                : Eigen::Vector3d(so3_left_jacobian(r) * chart.acceleration.tail<3>() + so3_left_jacobian_rate(r, r_dot) * r_dot);
+    if (!a.allFinite() || !alpha.allFinite()) return CommandResult::kNonFinite;
+    const Eigen::Vector3d new_r = at.tail<3>(), new_rate = rate.tail<3>();
+    out.head<3>() = a;
+    out.tail<3>() = so3_left_jacobian_inverse(new_r) * (alpha - so3_left_jacobian_rate(new_r, new_rate) * new_rate);
     if (!out.allFinite()) return CommandResult::kOutOfRange;
     return CommandResult::kAccepted;
   }
@@ -131,14 +157,15 @@ MotionState PoseStepper::state() const noexcept { return impl_->stepper.state();
 double PoseStepper::time() const noexcept { return impl_->stepper.time(); }
 
 CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear_velocity,
-                                 const Eigen::Vector3d* angular_velocity, const Pose* goal) noexcept {
+                                 const Eigen::Vector3d* angular_velocity, const Pose* goal,
+                                 const Eigen::Vector3d* linear_acceleration,
+                                 const Eigen::Vector3d* angular_acceleration) noexcept {
   Impl& m = *impl_;
   Vector6d chart_goal;
-  if (!from && !linear_velocity && !angular_velocity) {  // the Stepper's own "keep"
+  if (!from && !linear_velocity && !angular_velocity && !linear_acceleration && !angular_acceleration) {
+    // the Stepper's own "keep"
     if (!goal) return m.stepper.start(nullptr, nullptr, nullptr);
-    const CommandResult result = m.to_chart(*goal, m.chart.position.tail<3>(), chart_goal);
-    if (result != CommandResult::kAccepted) return result;
-    return m.stepper.start(nullptr, nullptr, chart_goal.data());
+    return m.with_chart_point(*goal, [&](const double* point) { return m.stepper.start(nullptr, nullptr, point); });
   }
   Vector6d position = m.published_position();
   if (from) {
@@ -152,15 +179,19 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
     result = m.to_chart(*goal, position.tail<3>(), chart_goal);
     if (result != CommandResult::kAccepted) return result;
   }
-  return m.stepper.start(position.data(), velocity.data(), goal ? chart_goal.data() : nullptr);
+  Vector6d acceleration;
+  const bool accelerations = linear_acceleration || angular_acceleration;
+  if (accelerations) {
+    result = m.chart_acceleration(position, velocity, linear_acceleration, angular_acceleration, acceleration);
+    if (result != CommandResult::kAccepted) return result;
+  }
+  return m.stepper.start(position.data(), velocity.data(), goal ? chart_goal.data() : nullptr,
+                         accelerations ? acceleration.data() : nullptr);
 }
 
 CommandResult PoseStepper::set_goal(const Pose& goal) noexcept {
-  Impl& m = *impl_;
-  Vector6d chart_goal;
-  const CommandResult result = m.to_chart(goal, m.chart.position.tail<3>(), chart_goal);
-  if (result != CommandResult::kAccepted) return result;
-  return m.stepper.set_goal(chart_goal.data());
+  Stepper& stepper = impl_->stepper;
+  return impl_->with_chart_point(goal, [&](const double* point) { return stepper.set_goal(point); });
 }
 
 CommandResult PoseStepper::set_speed_scale(double scale) noexcept { return impl_->stepper.set_speed_scale(scale); }
@@ -186,11 +217,8 @@ CommandResult PoseStepper::reset_state(const Pose& measured, const Eigen::Vector
 }
 
 CommandResult PoseStepper::hold(const Pose& pose) noexcept {
-  Impl& m = *impl_;
-  Vector6d position;
-  const CommandResult result = m.to_chart(pose, m.chart.position.tail<3>(), position);
-  if (result != CommandResult::kAccepted) return result;
-  return m.stepper.hold(position.data());
+  Stepper& stepper = impl_->stepper;
+  return impl_->with_chart_point(pose, [&](const double* point) { return stepper.hold(point); });
 }
 
 StepResult PoseStepper::step(PoseSetpoint& out) noexcept {
