@@ -158,8 +158,13 @@ struct PoseExecutive::Impl {
     const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
     const Eigen::Vector3d& linear = command.has_start ? zero : setpoint.linear_velocity;
     const Eigen::Vector3d& angular = command.has_start ? zero : setpoint.angular_velocity;
+    const Eigen::Vector3d& linear_acceleration = command.has_start ? zero : setpoint.linear_acceleration;
+    const Eigen::Vector3d& angular_acceleration = command.has_start ? zero : setpoint.angular_acceleration;
     const Pose goal = command.has_goal ? pose_of(command.goal) : next.primitive().data().goal;
-    const Rejection rejection = rejection_of(next.start(&from, &linear, &angular, &goal));
+    // From the published state, accelerations included: a switch between primitives is
+    // continuous in acceleration too.
+    const Rejection rejection = rejection_of(
+        next.start(&from, &linear, &angular, &goal, &linear_acceleration, &angular_acceleration));
     if (rejection != Rejection::kNone) return rejection;
     active = command.primitive;
     store_goal(goal);

@@ -127,10 +127,11 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   ASSERT_EQ(h.apply(start_of(0)), Rejection::kNone);
   h.run_ticks(700);
   ASSERT_EQ(h.sink.setpoints.back().state, MotionState::kRunning);
+  const std::size_t before = h.sink.setpoints.size();
   ASSERT_EQ(h.apply(start_of(1)), Rejection::kNone) << "from the current setpoint, moving";
   // Started away from its own path, the spring's transient makes the speed cap bind (k about
   // 0.2) and the cap then rises slowly (docs/daemon.md, "Limitations"): 2.9 s at k = 1, here
-  // 13.8 s after the start.
+  // 13 s after the start.
   h.run_ticks(40000);
   const std::vector<PoseSetpoint>& s = h.sink.setpoints;
   ASSERT_EQ(s.back().state, MotionState::kFinished);
@@ -145,6 +146,20 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   EXPECT_LE(e.turn, 1.0 * dt);
   EXPECT_LE(e.dv, 2.0 * dt);
   EXPECT_LE(e.dw, 5.0 * dt);
+  // Continuous in acceleration through the switch (the new stepper starts from the published
+  // accelerations): measured 0.022 m/s^2 across it (0.010 per tick at most in the 50 before),
+  // against |a| up to the 2 m/s^2 limit that a start from rest or from the stepper's own state
+  // would jump by.
+  const auto jerk = [&](std::size_t k) {
+    return std::max((s[k].linear_acceleration - s[k - 1].linear_acceleration).norm(),
+                    0.1 * (s[k].angular_acceleration - s[k - 1].angular_acceleration).norm());
+  };
+  double usual = 0.0;
+  for (std::size_t k = before - 50; k < before; ++k) usual = std::max(usual, jerk(k));
+  std::printf("acceleration change per tick: %.3g at the switch, %.3g at most in the 50 ticks before\n",
+              jerk(before), usual);
+  EXPECT_LE(jerk(before), 0.02 * 2.0);
+  EXPECT_GT(usual, 0.0);
   const PosePrimitiveData& d = fitted_pose("turn180").data();
   EXPECT_LE((s.back().position - d.goal.position).norm(), 1e-5);
   EXPECT_LE(angle_between(s.back().orientation, d.goal.orientation), 1e-5);
