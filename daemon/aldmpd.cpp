@@ -266,13 +266,15 @@ int run(const CommandLine& line) {
   const auto log_loaded = [&](int dofs) {
     std::string loaded;
     for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
-    log_line("loaded " + std::to_string(names.size()) + " primitive(s) with " +
-             std::to_string(dofs) + " degrees of freedom: " + loaded);
+    log_line("loaded " + std::to_string(names.size()) +
+             (pose ? " pose primitive(s): " : " primitive(s) with " + std::to_string(dofs) + " degrees of freedom: ") +
+             loaded);
   };
   const auto log_robot = [&]() {
     const aldmp::RobotLoopOptions& r = config.executive.robot;
     if (!r.enabled) {
-      log_line("robot loop off: setpoints from the start, no measured state (--robot-state)");
+      log_line(pose ? "robot loop off (not supported in pose mode)"
+                    : "robot loop off: setpoints from the start, no measured state (--robot-state)");
       return;
     }
     char text[320];

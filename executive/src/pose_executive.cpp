@@ -397,15 +397,14 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   const double k = eo.limits.max_speed_scale;
   PoseLimits& l = s.limits;
   l = options.limits;
-  std::ostringstream source;
-  const auto fill = [&](double& value, double derived, const char* key) {
-    source << (source.tellp() > 0 ? ", " : "") << key << " ";
+  std::vector<std::string> configured, derived;
+  const auto fill = [&](double& value, double from_peaks, const char* key) {
     if (value > 0.0) {
-      source << "configured";
-      return;
+      configured.push_back(key);
+    } else {
+      value = from_peaks;
+      derived.push_back(key);
     }
-    value = derived;
-    source << "derived";
   };
   fill(l.linear_velocity, f * k * peak_v, "linear_velocity");
   fill(l.linear_acceleration, f * k * k * peak_a, "linear_acceleration");
@@ -415,9 +414,17 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
         l.angular_acceleration > 0.0)) {
     throw Error("executive: the primitives do not move: configure every pose_limits key");
   }
-  s.limits_source = source.str() + (source.str().find("derived") != std::string::npos
-                                        ? " (derived: derived_factor x the primitives' peak at max_speed_scale)"
-                                        : "");
+  const auto listed = [](const std::vector<std::string>& keys) {
+    std::string text;
+    for (const std::string& key : keys) text += (text.empty() ? "" : ", ") + key;
+    return text;
+  };
+  std::ostringstream rule_text;
+  rule_text << "derived: " << f << " x the primitives' peak at speed scale " << k;
+  const std::string rule = rule_text.str();
+  s.limits_source = derived.empty()      ? "configured"
+                    : configured.empty() ? rule
+                                         : "configured: " + listed(configured) + "; " + rule + ": " + listed(derived);
   s.status_limits.max_speed_scale = eo.limits.max_speed_scale;
   s.status_limits.margin = eo.limits.margin;
   s.status_limits.derived_factor = eo.limits.derived_factor;

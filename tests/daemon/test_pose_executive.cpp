@@ -95,7 +95,7 @@ Extremes extremes(const std::vector<PoseSetpoint>& s) {
 TEST(PoseExecutive, DerivedLimitsHoldAndTheMotionReachesItsGoal) {
   Harness h({fitted_pose("reach")});
   const PoseLimits& l = h.executive.pose_limits();
-  EXPECT_NE(h.executive.pose_limits_source().find("linear_velocity derived"), std::string::npos)
+  EXPECT_EQ(h.executive.pose_limits_source(), "derived: 1.5 x the primitives' peak at speed scale 2")
       << h.executive.pose_limits_source();
   EXPECT_GT(l.linear_velocity, 0.0);
   EXPECT_GT(l.angular_acceleration, 0.0);
@@ -124,6 +124,7 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   PoseExecutiveOptions options;
   options.limits = {0.3, 2.0, 1.0, 5.0};
   Harness h({fitted_pose("reach"), fitted_pose("turn180")}, options);
+  EXPECT_EQ(h.executive.pose_limits_source(), "configured");
   ASSERT_EQ(h.apply(start_of(0)), Rejection::kNone);
   h.run_ticks(700);
   ASSERT_EQ(h.sink.setpoints.back().state, MotionState::kRunning);
