@@ -139,6 +139,9 @@ struct PoseExecutive::Impl {
     const MotionState now = setpoint.state;
     const bool at_rest = now == MotionState::kIdle || now == MotionState::kFinished;
     if (braking) return Rejection::kNotApplicable;
+    if (command.primitive < 0 || command.primitive >= static_cast<int>(steppers.size())) {
+      return Rejection::kUnknownPrimitive;  // the intake names only loaded ones
+    }
     if (command.has_start) {
       if (!at_rest) return Rejection::kStartWhileMoving;
       const Pose from = pose_of(command.start_position);

@@ -196,6 +196,7 @@ TEST(PoseExecutive, RefusesCommandsItCannotCarryOut) {
   wrong.primitive = 1;
   EXPECT_EQ(h.apply(wrong), Rejection::kWrongPrimitive);
   EXPECT_EQ(h.apply(goal), Rejection::kNone) << "moving: a goal change is fine";
+  EXPECT_EQ(h.apply(start_of(3)), Rejection::kUnknownPrimitive);
   EXPECT_THROW(h.executive.install(fitted_pose("reach").chart_primitive()), Error);
 }
 
