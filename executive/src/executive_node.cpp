@@ -24,7 +24,8 @@ std::string number(double value) {
 
 Channels with_prefix(const Channels& channels, const std::string& prefix) {
   Channels out = channels;
-  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state}) {
+  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state,
+                            &out.pose_setpoint, &out.pose_target}) {
     *name = prefix + *name;
   }
   return out;
@@ -153,10 +154,11 @@ struct CommandIntake::Phase {
   double value = 0.0;
 };
 
-CommandIntake::CommandIntake(Executive& executive)
+CommandIntake::CommandIntake(ExecutiveBase& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
       phase_hash_(lcmt_phase_command::getHash()),
+      pose_target_hash_(lcmt_pose_target::getHash()),
       robot_state_hash_(lcmt_robot_state::getHash()) {
   rejections_.reserve(64);
 }
@@ -205,7 +207,7 @@ void CommandIntake::submit(const Command& command, const char* verb, std::string
       executive_.abandon(command.primitive);  // an installed primitive nobody will start
     }
     reject(command, verb, name, Rejection::kQueueFull,
-           std::to_string(Executive::CommandQueue::capacity()) + " commands waiting");
+           std::to_string(ExecutiveBase::CommandQueue::capacity()) + " commands waiting");
     return;
   }
   senders_.queued(command.sender, command.sequence);
@@ -339,7 +341,7 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     if (command.primitive < 0) {
       std::string loaded;
       for (int i = 0; i < executive_.primitive_count() && i < 20; ++i) {
-        loaded += (i ? ", " : "") + executive_.primitive(i).name();
+        loaded += (i ? ", " : "") + executive_.primitive_name(i);
       }
       if (executive_.primitive_count() > 20) loaded += ", ...";
       reject(command, verb, name, Rejection::kUnknownPrimitive,
@@ -489,14 +491,14 @@ void CommandIntake::refuse_robot_state(const char* why) {
 }
 
 // ---------------------------------------------------------------------------------------------
-std::string describe(const CommandOutcome& outcome, const Executive& executive) {
+std::string describe(const CommandOutcome& outcome, const ExecutiveBase& executive) {
   std::string text = to_string(outcome.kind);
   switch (outcome.kind) {
     case CommandKind::kStart:
       // Installed (generalized) primitives follow the loaded ones; this runs on the LCM
       // thread, which installs them, so reading the slot is safe.
       if (outcome.requested >= 0 && outcome.requested < executive.primitive_count() + 2) {
-        text += " " + executive.primitive(outcome.requested).name();
+        text += " " + executive.primitive_name(outcome.requested);
       }
       break;
     case CommandKind::kSpeed:
@@ -507,7 +509,7 @@ std::string describe(const CommandOutcome& outcome, const Executive& executive) 
   return text;
 }
 
-ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels channels,
+ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels channels,
                              double status_rate, RealtimeReport realtime, lcm::LCM* publish_lcm)
     : lcm_(lcm),
       publish_lcm_(publish_lcm != nullptr ? *publish_lcm : lcm),
@@ -526,12 +528,21 @@ ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, Executive& executive, Channels chann
   next_status_ = std::chrono::steady_clock::now();
   last_status_ = next_status_ - status_period_;
   pending_.reserve(kMaxAcksPerStatus);
-  subscriptions_.push_back(lcm_.subscribeFunction(
-      channels_.target,
-      +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
-        intake->on_target(buffer->data, buffer->data_size);
-      },
-      &intake_));
+  if (executive_.pose_mode()) {
+    subscriptions_.push_back(lcm_.subscribeFunction(
+        channels_.pose_target,
+        +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+          intake->on_pose_target(buffer->data, buffer->data_size);
+        },
+        &intake_));
+  } else {
+    subscriptions_.push_back(lcm_.subscribeFunction(
+        channels_.target,
+        +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+          intake->on_target(buffer->data, buffer->data_size);
+        },
+        &intake_));
+  }
   subscriptions_.push_back(lcm_.subscribeFunction(
       channels_.phase,
       +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
@@ -632,9 +643,9 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.utime = epoch_microseconds();
   s.tick = c.last_tick;
   s.state = static_cast<std::int8_t>(c.state);
-  s.primitive = executive_.primitive(c.primitive).name();
+  s.primitive = executive_.primitive_name(c.primitive);
   s.num_primitives = executive_.primitive_count();
-  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive(i).name());
+  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive_name(i));
   s.num_dofs = executive_.dofs();
   s.rate = executive_.options().rate;
   s.shutting_down = shutting_down;
@@ -720,10 +731,10 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
       break;
   }
   s.reason = reason;
-  const Primitive& active = executive_.primitive(c.primitive);
+  const ExecutiveBase::Summary active = executive_.summary(c.primitive);
   s.goal.assign(r.goal.begin(), r.goal.begin() + dofs);
-  s.path_length = active.kind() == Kind::kAlDmp ? active.length() : (active.data().goal - active.data().start).norm();
-  s.duration = active.duration();
+  s.path_length = active.path_length;
+  s.duration = active.duration;
   s.arc_length = r.arc_length;
   s.progress = r.progress;
   s.speed_scale = r.speed_scale;
