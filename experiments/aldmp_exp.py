@@ -81,7 +81,9 @@ def rollout(primitive):
     vel_j, acc_j for j = 1..dofs), a dict of arrays."""
     trajectory = aldmp.rollout(primitive)
     table = {"t": trajectory.t, "phase": trajectory.phase, "s": trajectory.s,
-             "sdot": trajectory.sdot}
+             "sdot": trajectory.sdot,
+             # Time at which the demonstrated path was completed (the switch to Eqs. 39-40).
+             "path_end_time": np.full(len(trajectory.t), trajectory.path_end_time)}
     for prefix, block in (("pos", trajectory.position), ("vel", trajectory.velocity),
                           ("acc", trajectory.acceleration)):
         for j in range(block.shape[1]):

@@ -37,8 +37,9 @@ def path_distance(points, reference):
 
 
 def on_path(table, length):
-    """The rows of a rollout up to the end of the demonstrated path (s <= L)."""
-    keep = table["s"] <= length * (1 + 1e-9)
+    """The rows of a rollout up to the end of the demonstrated path (s <= L, and no later than
+    the switch to Eqs. 39-40: beyond it a time-phase rollout reports s = L while settling)."""
+    keep = (table["s"] <= length * (1 + 1e-9)) & (table["t"] <= table["path_end_time"] + 1e-9)
     return {name: column[keep] for name, column in table.items()}
 
 

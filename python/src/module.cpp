@@ -142,6 +142,12 @@ ForcingScaling scaling_from(const std::string& text) {
   return *scaling;
 }
 
+Timing timing_from(const std::string& text) {
+  const auto timing = parse_timing(text);
+  if (!timing) throw Error("timing: '" + text + "' is not time-phase or arc-phase");
+  return *timing;
+}
+
 // A read-only array property of Primitive (a view into the primitive's own data).
 template <auto Member>
 auto field_view() {
@@ -174,6 +180,7 @@ void bind_primitive(nb::module_& m) {
       .def_rw("min_arc_step", &FitOptions::min_arc_step, "delta of Eq. (18) in path units; None: 1e-3 L")
       .def_rw("smoothing", &FitOptions::smoothing, "sigma [s] of Gaussian smoothing before differentiation; 0: off")
       .def_prop_rw("metric", [](const FitOptions& o) { return copy(o.metric, true); }, [](FitOptions& o, nb::handle v) { o.metric = to_optional_vector(v, "metric"); }, "per-DOF weights of the arc-length norm (Eq. 6); None: all ones")
+      .def_prop_rw("timing", [](const FitOptions& o) { return std::string(to_string(o.timing)); }, [](FitOptions& o, const std::string& v) { o.timing = timing_from(v); }, "AL-DMP speed profile: 'time-phase' (over time: the demonstration's timing, the default) or 'arc-phase' (the paper's Eq. 25)")
       .def_rw("name", &FitOptions::name, "the primitive's name");
 
   nb::class_<Primitive>(m, "Primitive",
@@ -182,6 +189,7 @@ void bind_primitive(nb::module_& m) {
       .def_prop_ro("name", &Primitive::name)
       .def_prop_ro("kind", [](const Primitive& p) { return std::string(to_string(p.kind())); }, "'al-dmp' or 'dmp'")
       .def_prop_ro("scaling", [](const Primitive& p) { return std::string(to_string(p.data().scaling)); })
+      .def_prop_ro("timing", [](const Primitive& p) { return std::string(to_string(p.timing())); }, "'time-phase' or 'arc-phase' (AL-DMP speed profile)")
       .def_prop_ro("alpha_z", [](const Primitive& p) { return p.gains().alpha_z; })
       .def_prop_ro("beta_z", [](const Primitive& p) { return p.gains().beta_z; })
       .def_prop_ro("alpha_x", [](const Primitive& p) { return p.gains().alpha_x; })

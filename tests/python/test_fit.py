@@ -13,10 +13,11 @@ def test_fit_keywords_are_the_fit_options():
     parameters = inspect.signature(aldmp.fit).parameters
     assert list(parameters)[:2] == ["t", "Y"]
     for name in ("kind", "basis", "alpha_z", "beta_z", "alpha_x", "scaling", "min_arc_step",
-                 "smoothing", "metric", "name"):
+                 "smoothing", "metric", "timing", "name"):
         assert name in parameters, name
         assert name in aldmp.fit.__doc__
     assert parameters["basis"].default == 30 and parameters["kind"].default == "al-dmp"
+    assert parameters["timing"].default == "time-phase"
 
 
 def test_fit_al_dmp_fields():
@@ -57,6 +58,18 @@ def test_every_keyword_reaches_the_library():
     metric = aldmp.fit(t, Y, basis=12, metric=[4.0, 1.0], min_arc_step=1e-4, smoothing=0.01)
     np.testing.assert_array_equal(metric.metric, [4.0, 1.0])
     assert metric.length != aldmp.fit(t, Y, basis=12).length
+
+
+def test_timing_keyword():
+    t, Y = curve2d()
+    default = aldmp.fit(t, Y, basis=12)
+    paper = aldmp.fit(t, Y, basis=12, timing="arc-phase")
+    assert (default.timing, paper.timing) == ("time-phase", "arc-phase")
+    # The timing changes the speed profile, never the shape weights.
+    np.testing.assert_array_equal(default.weights, paper.weights)
+    assert not np.array_equal(default.speed_weights, paper.speed_weights)
+    with pytest.raises(aldmp.Error, match="timing: 'fast' is not time-phase or arc-phase"):
+        aldmp.fit(t, Y, timing="fast")
 
 
 def test_option_errors():
