@@ -388,39 +388,57 @@ Eigen::VectorXd estimate_noise(const Demonstration& demo) {
 namespace {
 
 // A single sample far off its neighbours (a glitch of the recording, e.g. 1e6 in one cell) is
-// refused: every fit would reproduce it, and no smoothing removes it. A spike: the second
-// difference |y[k+1] - 2 y[k] + y[k-1]| is above kSpikeOfRange of the DOF's range and above
-// kSpikeOfTypical times its median over the recording. A motion that turns this sharply in one
-// sample (a quarter of its range) is not one a robot can follow either.
+// refused: every fit would reproduce it, and no smoothing removes it. Inside the recording a
+// spike is the pattern of second differences d[k-1] ~ -d[k] / 2 ~ d[k+1] (a corner, a turn
+// within one sample, has d[k] alone); at either end the sample's distance from the straight
+// extrapolation of its two neighbours. Either must exceed kSpikeOfRange of the DOF's range and
+// kSpikeOfTypical times the median |d| (floored at 1e-9 of the range).
 constexpr double kSpikeOfRange = 0.25;
 constexpr double kSpikeOfTypical = 1e3;
 
 void refuse_spikes(const Demonstration& demo) {
   const int k_count = demo.samples();
-  if (k_count < 5) return;
-  std::vector<double> second(static_cast<std::size_t>(k_count - 2));
+  if (k_count < 8) return;  // a few waypoints, not a recording
+  std::vector<double> second(static_cast<std::size_t>(k_count));
+  std::vector<double> sorted(static_cast<std::size_t>(k_count - 2));
   for (int j = 0; j < demo.dofs(); ++j) {
     const Eigen::VectorXd column = demo.positions.col(j);
     const double range = column.maxCoeff() - column.minCoeff();
     if (!(range > 0.0) || !std::isfinite(range)) continue;
-    for (int k = 1; k + 1 < k_count; ++k) {
-      second[static_cast<std::size_t>(k - 1)] = std::abs(column[k + 1] - 2.0 * column[k] + column[k - 1]);
-    }
-    const double typical = median_of(second);
-    // The largest one is the spike itself (its neighbours' differences see half of it).
-    const auto largest = std::max_element(second.begin(), second.end());
-    {
-      const int k = static_cast<int>(largest - second.begin()) + 1;
-      const double value = *largest;
-      if (value > kSpikeOfRange * range && value > kSpikeOfTypical * typical) {
-        const std::string column_name =
-            j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)]
-                                                    : "dof " + std::to_string(j);
-        throw Error(where(demo) + ": sample " + std::to_string(k) + " (t = " + shortest(demo.time[k]) +
-                    "), " + column_name + " = " + shortest(column[k]) +
-                    ": a spike against its neighbours (" + shortest(column[k - 1]) + ", " +
-                    shortest(column[k + 1]) + "), an outlier of the recording; remove or repair it");
+    const auto d = [&](int k) { return column[k + 1] - 2.0 * column[k] + column[k - 1]; };
+    for (int k = 1; k + 1 < k_count; ++k) sorted[static_cast<std::size_t>(k - 1)] = std::abs(d(k));
+    const double typical = std::max(median_of(sorted), 1e-9 * range);
+    const double threshold = std::max(kSpikeOfRange * range, kSpikeOfTypical * typical);
+    // Score per sample: how far it is off its neighbours where the pattern says "spike".
+    int worst = -1;
+    double worst_score = threshold;
+    const auto consider = [&](int k, double score) {
+      if (score > worst_score) {
+        worst_score = score;
+        worst = k;
       }
+    };
+    // An end sample: off the extrapolation of its two neighbours, which agree with the next
+    // one (a spike one further in shows in both of the first two second differences).
+    if (std::abs(d(2)) < 0.25 * std::abs(d(1))) consider(0, std::abs(d(1)));
+    if (std::abs(d(k_count - 3)) < 0.25 * std::abs(d(k_count - 2))) consider(k_count - 1, std::abs(d(k_count - 2)));
+    for (int k = 1; k + 1 < k_count; ++k) {
+      const double centre = d(k);
+      const auto opposite = [&](int m) {  // a neighbouring second difference of the spike's pattern
+        const double value = d(m);
+        return value * centre < 0.0 && std::abs(value) >= 0.25 * std::abs(centre);
+      };
+      const bool pattern = (k == 1 || opposite(k - 1)) && (k + 2 == k_count || opposite(k + 1));
+      if (pattern) consider(k, 0.5 * std::abs(centre));  // = the sample's offset from its neighbours' mean
+    }
+    if (worst >= 0) {
+      const std::string column_name =
+          j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)] : "dof " + std::to_string(j);
+      const int a = worst == 0 ? 1 : (worst == k_count - 1 ? k_count - 3 : worst - 1);
+      const int b = worst == 0 ? 2 : (worst == k_count - 1 ? k_count - 2 : worst + 1);
+      throw Error(where(demo) + ": sample " + std::to_string(worst) + " (t = " + shortest(demo.time[worst]) +
+                  "), " + column_name + " = " + shortest(column[worst]) + ": a spike against its neighbours (" +
+                  shortest(column[a]) + ", " + shortest(column[b]) + "), an outlier of the recording; remove or repair it");
     }
   }
 }

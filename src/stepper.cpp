@@ -644,11 +644,18 @@ struct Stepper::Impl {
     const double position = time_phase ? timing_of_arc(u - kSeekArcTolerance) / profile_step : u / profile_step;
     const int node = static_cast<int>(std::clamp(std::round(position), 0.0, profile_samples - 1.0));
     double worst = 0.0;
+    bool at_rest = true;
+    const PrimitiveData& data = primitive.data();
     for (int j = 0; j < dofs; ++j) {
-      const double target = k * profile_v[static_cast<std::size_t>(node) * dofs + j];
+      // Goal-offset scaling moves the path with c_j = (g - y0) / (g_ref - y0_ref) (reference_at).
+      const double c = offset_scaling ? (goal_to[j] - run_start[j]) / (data.goal[j] - data.start[j]) : 1.0;
+      const double target = k * c * profile_v[static_cast<std::size_t>(node) * dofs + j];
       worst = std::max(worst, std::abs(pub_v[j] - target) / velocity_bound[j]);
+      at_rest = at_rest && std::abs(pub_v[j]) <= 1e-3 * velocity_bound[j];  // (finished: ~1e-6 L / T)
     }
-    return worst;
+    // From rest the offset only brings the motion up to the path's speed (published between 0
+    // and the nominal); nothing is carried that a pause could leave behind.
+    return at_rest ? 0.0 : worst;
   }
 
   bool moving_state() const noexcept {
@@ -659,7 +666,8 @@ struct Stepper::Impl {
 
   double state_speed_target() const noexcept { return moving_state() ? speed_target : 0.0; }
 
-  // Re-plans the speed scale from its current value and slope to min(state target, cap): C1,
+  // Re-plans the speed scale from its current value and slope to min(state target, cap, planned
+  // limit): C1,
   // over max(base, 1.5 |dk| max_j |v_unit_j| / A_j) so that the k' ydot / k term of the
   // acceleration stays within A; shortened (never below two periods) where the cubic would
   // overshoot its target. Never steps k except below a lowered cap (set_speed_cap).
@@ -711,6 +719,7 @@ struct Stepper::Impl {
 
   void enter_hold(const double* position) noexcept {
     seek_pending = false;
+    planned_limit = std::numeric_limits<double>::infinity();
     motion = Motion::kIdle;
     dynamics = Dynamics::kPath;
     offset_active = offset_frozen = false;
@@ -877,7 +886,7 @@ void Stepper::Impl::build_reference_table() {
     build_timing_table();
     profile_samples = timing_samples;
     profile_step = timing_step;
-    profile_rate = 1.0 / duration;  // du_t/dt = k / T
+    profile_rate = speed_reference / length;  // du_t/dt = k v_ref / L (= k / T when fitted)
     profile_v.assign(static_cast<std::size_t>(timing_samples) * dofs, 0.0);
     profile_a.assign(static_cast<std::size_t>(timing_samples) * dofs, 0.0);
     // Along the executed timing: at clock u, s = timing_arc L; y', y'' from the path table.
@@ -1008,6 +1017,9 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   };
   velocity_bound = bound_of(o.velocity_bound, peak_velocity, "velocity_bound");
   acceleration_bound = bound_of(o.acceleration_bound, peak_acceleration, "acceleration_bound");
+  for (int j = 0; j < dofs; ++j) {
+    speed_shaping = std::max(speed_shaping, peak_velocity[j] / acceleration_bound[j]);
+  }
 }
 
 Stepper::Stepper(Primitive primitive, StepperOptions options) {
@@ -1145,16 +1157,19 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
       // scales, or a path that does not start at rest). Both timings' fits account for the
       // default ramp's lag (FitOptions::start_ramp_time); it also lets a speed cap learn from
       // the first ticks before the speed scale reaches it.
-      const double shaping = 1.5 * target * s.unit_speed_ratio();
+      // Within the limit ahead from the start (else the first tick would re-plan the ramp).
+      s.planned_limit = s.lookahead();
+      const double first = std::min(target, s.planned_limit);
+      const double shaping = 1.5 * first * s.unit_speed_ratio();
       s.ramp = Ramp{s.time, round_up(std::max(s.options.start_ramp_time, shaping), s.period()),
-                    0.0, 0.0, target};
+                    0.0, 0.0, first};
       if (s.time_phase) {
         // The clock runs with k, so a ramp R lags it by k1 R / 2 of real time; the fit models
         // the default ramp's lag only. A longer ramp (a path that starts moving) would delay the
         // whole motion by the difference: the clock starts that much ahead instead (the speed
         // still ramps from 0), and from the ramp's end on it is where the fit put it.
         const double extra = 0.5 * (s.ramp.duration - s.options.start_ramp_time);
-        if (extra > 0.0) y[2 * d + 1] = std::min(1.0, target * extra * s.speed_reference / s.length);
+        if (extra > 0.0) y[2 * d + 1] = std::min(1.0, first * extra * s.speed_reference / s.length);
       }
     }
   }
@@ -1253,6 +1268,10 @@ CommandResult Stepper::seek_phase(double phase) noexcept {
   }
   const int d = s.dofs;
   s.published_now(s.pub_p.data(), s.pub_v.data(), s.pub_a.data());
+  if (s.seek_pending) {  // still pausing for an earlier seek: this one replaces it
+    s.pending_phase = phase;
+    return CommandResult::kAccepted;
+  }
   if (s.motion != Motion::kPaused && s.seek_velocity_mismatch(phase) > kSeekThroughRest) {
     // Through rest (see seek_pending): pause now, seek when paused.
     if (!s.seek_pending) s.resume_after_seek = s.motion != Motion::kPausing;
@@ -1354,6 +1373,7 @@ void Stepper::set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::
   if (velocity.size() == 0 && acceleration.size() == 0) {
     s.allowed.clear();
     s.allowed_levels = 0;
+    if (s.motion != Motion::kIdle) s.update_planned_limit();  // lifted (re-planned if it bound)
     return;
   }
   for (const Eigen::VectorXd* limit : {&velocity, &acceleration}) {
@@ -1390,6 +1410,7 @@ void Stepper::set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::
     }
   }
   s.allowed_levels = levels;
+  if (s.motion != Motion::kIdle) s.update_planned_limit();
 }
 
 double Stepper::speed_limit_ahead() const noexcept { return impl_->planned_limit; }
@@ -1443,7 +1464,7 @@ StepResult Stepper::step(Setpoint& out) noexcept {
   StepResult result = StepResult::kOk;
   double* y = s.solver.state();
   if (s.motion != Motion::kIdle) {
-    if (s.allowed_levels > 0) s.update_planned_limit();
+    s.update_planned_limit();  // Inf without planning limits: a limit switched off is lifted
     std::copy(y, y + s.state_size, s.last_good.begin());
     if (s.dirty) {
       s.solver.reset(s.time);

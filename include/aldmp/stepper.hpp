@@ -187,9 +187,9 @@ class Stepper {
   // (v_1, a_1), the largest speed scale within them, min_j(V_j / |v_1j|, sqrt(A_j / |a_1j|)).
   // speed_limit_ahead() is the smallest of those over the stretch of the path that the motion
   // covers at its speed scale within one full speed ramp from now (the time a ramp to rest takes,
-  // plus two ticks): a cap set from it every tick lowers k by C1 ramps before the motion gets
-  // where it must be slower, instead of stepping it there. Inf when off, at rest, paused or
-  // beyond the path. O(1), allocation-free. For the primitive's own start and goal; a moved
+  // plus two ticks) is, every tick, a target of the speed ramp (never a cap): k is lowered by
+  // C1 ramps before the motion gets where it must be slower, instead of stepped there, and
+  // raised again after. Inf when off, at rest, paused or beyond the path. O(1), allocation-free. For the primitive's own start and goal; a moved
   // goal changes the motion's accelerations, which a reactive cap has to cover.
   void set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::VectorXd& acceleration);
   double speed_limit_ahead() const noexcept;
@@ -225,15 +225,16 @@ class Stepper {
 //   pause         | NA        | pausing  | pausing  | = (ok)   | = (ok)    | pausing  | NA       | pausing  | pausing
 //   resume        | NA        | NA       | NA       | resuming | resuming  | NA       | NA       | NA       | NA
 //   stop          | = (ok)    | stopping | stopping | stopping | stopping  | stopping | = (ok)   | stopping | stopping
-//   seek          | NA        | = blend  | = blend  | = blend  | = held    | = blend  | NA       | running  | running
+//   seek (*)      | NA        | = blend  | = blend  | = blend  | = held    | = blend  | NA       | running  | running
 //   reset_state   | NA        | = blend  | = blend  | = blend  | = held    | = blend  | = blend  | = blend  | settling
 //   hold          | idle      | idle     | idle     | idle     | idle      | idle     | idle     | idle     | idle
 //   speed_cap     | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
 // "blend": an offset (published - nominal) decays by a quintic; "held": the offset is kept
-// constant while paused (at rest) and blended from resume on. A seek from a moving state whose
-// velocity would differ from the motion's at the target by more than 2 V_j in some DOF goes
-// through rest: pausing, the seek once paused (held), then resuming, unless paused meanwhile
-// (pause: stays paused; resume meanwhile: kept for after the seek; stop, start, hold: cancel). A seek beyond the path (a
+// constant while paused (at rest) and blended from resume on. (*) A seek from a moving state
+// whose velocity would differ from the motion's at the target by more than 2 V_j in some DOF
+// goes through rest: pausing, the seek once paused (held), then resuming, unless paused
+// meanwhile (pause: stays paused; resume meanwhile: accepted, kept for after the seek, the
+// state stays pausing; another seek: replaces it; stop, start, hold: cancel it). A seek beyond the path (a
 // standard DMP's phase below exp(-alpha_x)) from settling stays settling.
 //
 // Bounds (per DOF j; peak_* the own peaks, A, V the bounds in use, k the largest speed scale

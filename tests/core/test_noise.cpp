@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "aldmp/demonstration.hpp"
+#include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/rollout.hpp"
 #include "test_util.hpp"
@@ -214,6 +215,45 @@ TEST(Assess, SpatialNeverExceedsTemporal) {
     EXPECT_LE(r.spatial_rms, r.temporal_rms * (1.0 + 1e-12)) << "seed " << seed;
     EXPECT_GE(r.spatial_rms, 0.0);
   }
+}
+
+}  // namespace
+}  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+// A one-sample glitch (anywhere: inside, first, second or last sample) is refused naming the
+// sample and its value; a turn within one sample (a corner of waypoint-like data), a few
+// waypoints and white noise are not spikes.
+TEST(Spikes, AGlitchIsRefusedNamingTheSample) {
+  const Demonstration clean = test::arc_demo(0.4, 2.5, 2.0, 200.0);
+  for (const int at : {57, 0, 1, clean.samples() - 1}) {
+    Demonstration glitched = clean;
+    glitched.positions(at, 1) = 1e6;
+    glitched.names = {"x", "y"};
+    glitched.source = "glitch.csv";
+    try {
+      preprocess(glitched);
+      ADD_FAILURE() << "sample " << at << " not refused";
+    } catch (const Error& e) {
+      const std::string text = e.what();
+      EXPECT_NE(text.find("glitch.csv: sample " + std::to_string(at) + " "), std::string::npos) << text;
+      EXPECT_NE(text.find("y = 1e+06: a spike"), std::string::npos) << text;
+    }
+  }
+  EXPECT_NO_THROW(preprocess(test::with_noise(clean, 5e-3, 3)));
+  // A triangle: 20 samples up, 20 down (a reversal within one sample), and five waypoints.
+  Demonstration corner;
+  corner.time = Eigen::VectorXd::LinSpaced(41, 0.0, 4.0);
+  corner.positions.resize(41, 1);
+  for (int k = 0; k <= 40; ++k) corner.positions(k, 0) = k <= 20 ? k : 40 - k;
+  EXPECT_NO_THROW(preprocess(corner));
+  Demonstration waypoints;
+  waypoints.time = Eigen::VectorXd::LinSpaced(5, 0.0, 1.0);
+  waypoints.positions.resize(5, 1);
+  waypoints.positions << 0, 1, 2, 1, 0;
+  EXPECT_NO_THROW(preprocess(waypoints));
 }
 
 }  // namespace

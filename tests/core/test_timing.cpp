@@ -358,3 +358,130 @@ TEST(SeekThroughRest, AReversingSeekAtSpeedPausesFirst) {
 
 }  // namespace
 }  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+Stepper& started(Stepper& s, double speed = 1.0) {
+  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(s.primitive().dofs());
+  s.set_speed_scale(speed);
+  s.start(s.primitive().data().start.data(), rest.data(), nullptr);
+  return s;
+}
+
+// A second seek while pausing for a seek through rest replaces the first; the resume it stands
+// for still happens (and a resume acknowledged meanwhile too): the motion finishes.
+TEST(SeekThroughRest, ASecondSeekWhilePendingKeepsTheResume) {
+  const Primitive p = fit(timing_demos::curved(), with_basis(30));
+  for (bool resume_meanwhile : {false, true}) {
+    Stepper s(p);
+    started(s, 2.0);
+    Setpoint now = s.make_setpoint();
+    for (int t = 0; t < 330; ++t) s.step(now);
+    ASSERT_EQ(s.seek_phase(0.999), CommandResult::kAccepted);
+    if (resume_meanwhile) {
+      s.step(now);
+      EXPECT_EQ(s.resume(), CommandResult::kAccepted);
+    }
+    bool reissued = false;
+    for (int t = 0; t < 4000 && s.state() != MotionState::kFinished; ++t) {
+      s.step(now);
+      if (!reissued && now.speed_scale < 0.3) {
+        reissued = true;
+        ASSERT_EQ(s.seek_phase(0.999), CommandResult::kAccepted);
+      }
+    }
+    EXPECT_TRUE(reissued);
+    EXPECT_EQ(s.state(), MotionState::kFinished) << "resume meanwhile " << resume_meanwhile;
+  }
+}
+
+// Seeks that carry no large velocity difference are blended at speed, not taken through rest:
+// a tiny seek of a goal-offset primitive running towards a mirrored goal (its path, and its
+// velocity, scaled by -1), and a seek from rest after the motion finished.
+TEST(SeekThroughRest, OnlyWhenTheVelocityWouldDifferByMuch) {
+  FitOptions options = with_basis(30);
+  options.scaling = ForcingScaling::kGoalOffset;
+  const Primitive p = fit(timing_demos::curved(), options);
+  const Eigen::VectorXd start = p.data().start;
+  const Eigen::VectorXd mirrored = start - (p.data().goal - start);
+  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
+  Stepper s(p);
+  s.set_speed_scale(2.0);
+  s.start(start.data(), rest.data(), mirrored.data());
+  Setpoint now = s.make_setpoint();
+  for (int t = 0; t < 330; ++t) s.step(now);
+  s.seek_phase(std::min(1.0, now.phase * 1.0001));
+  double lowest = INFINITY;
+  for (int t = 0; t < 300; ++t) {
+    s.step(now);
+    lowest = std::min(lowest, now.speed_scale);
+  }
+  EXPECT_GT(lowest, 1.9) << "a tiny seek paused the motion";
+  Stepper f(fit(timing_demos::curved(), with_basis(30)));
+  started(f, 2.5);
+  for (int t = 0; t < 4000 && f.state() != MotionState::kFinished; ++t) f.step(now);
+  ASSERT_EQ(f.state(), MotionState::kFinished);
+  ASSERT_EQ(f.seek_phase(std::exp(-f.primitive().gains().alpha_x * 0.5)), CommandResult::kAccepted);
+  for (int t = 0; t < 300; ++t) f.step(now);
+  EXPECT_GT(now.speed_scale, 2.4) << "from rest the seek runs at once";
+}
+
+// The planned limit follows the planning limits: switched off mid-motion it is lifted (k rises
+// above it again), it reads Inf at rest, and a start ramps to it directly (not first to the
+// speed scale and then down by a 0.2 s ramp).
+TEST(PlanningLimits, AreLiftedAndStartedWith) {
+  const Primitive p = fit(timing_demos::curved(), with_basis(30));
+  Stepper s(p);
+  s.set_planning_limits(0.5 * s.peak_velocity(), 1e3 * s.peak_acceleration());
+  started(s);
+  Setpoint now = s.make_setpoint();
+  for (int t = 0; t < 20; ++t) s.step(now);
+  const double limit = s.speed_limit_ahead();
+  EXPECT_LT(limit, 0.9);
+  EXPECT_GT(now.speed_scale, 0.9 * limit) << "the start ramp (10 ms) went to the limit";
+  for (int t = 0; t < 280; ++t) s.step(now);
+  const double bound = s.speed_limit_ahead();
+  s.set_planning_limits(Eigen::VectorXd(), Eigen::VectorXd());
+  EXPECT_TRUE(std::isinf(s.speed_limit_ahead()));
+  double highest = 0.0;
+  for (int t = 0; t < 300; ++t) {
+    s.step(now);
+    highest = std::max(highest, now.speed_scale);
+  }
+  EXPECT_GT(highest, bound + 0.1);
+  Stepper h(p);
+  h.set_planning_limits(0.5 * h.peak_velocity(), 0.5 * h.peak_acceleration());
+  started(h);
+  for (int t = 0; t < 300; ++t) h.step(now);
+  EXPECT_TRUE(std::isfinite(h.speed_limit_ahead()));
+  h.hold(now.position.data());
+  h.step(now);
+  EXPECT_TRUE(std::isinf(h.speed_limit_ahead())) << "at rest";
+}
+
+// The look-ahead covers the ramps as the acceleration bound stretches them (short speed ramps,
+// tight bounds: the robot loop's setting): the velocity stays within the planning limit.
+TEST(PlanningLimits, HoldWithRampsStretchedByTheAccelerationBound) {
+  const Primitive p = fit(timing_demos::curved(), with_basis(30));
+  for (double fraction : {1.0, 0.3, 0.1}) {
+    Stepper probe(p);
+    StepperOptions o;
+    o.acceleration_bound = fraction * probe.peak_acceleration();
+    o.speed_ramp_time = 0.05;
+    Stepper s(p, o);
+    const Eigen::VectorXd limit = 0.5 * s.peak_velocity();
+    s.set_planning_limits(limit, 1e3 * s.peak_acceleration());
+    started(s);
+    Setpoint now = s.make_setpoint();
+    double worst = 0.0;
+    for (int t = 0; t < 6000 && s.state() != MotionState::kFinished; ++t) {
+      s.step(now);
+      for (int j = 0; j < 2; ++j) worst = std::max(worst, std::abs(now.velocity[j]) / limit[j]);
+    }
+    EXPECT_LE(worst, 1.01) << "acceleration bound " << fraction << " x the peak";
+  }
+}
+
+}  // namespace
+}  // namespace aldmp
