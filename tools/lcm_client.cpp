@@ -19,10 +19,13 @@
 #include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
+#include "aldmp/lcmt_pose_setpoint.hpp"
+#include "aldmp/lcmt_pose_target.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
+#include "aldmp/pose.hpp"
 #include "cli_args.hpp"
 
 namespace {
@@ -36,6 +39,7 @@ constexpr const char* kSetpointChannel = "ALDMP_SETPOINT";
 constexpr const char* kStatusChannel = "ALDMP_STATUS";
 constexpr const char* kTargetChannel = "ALDMP_TARGET";
 constexpr const char* kPhaseChannel = "ALDMP_PHASE";
+constexpr const char* kPoseTargetChannel = "ALDMP_POSE_TARGET";
 
 std::int64_t epoch_microseconds() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
@@ -135,6 +139,10 @@ class Json {
   Json& numbers(const std::vector<double>& values) {
     return array(values, [](Json& j, double v) { j.number(v); });
   }
+  template <std::size_t N>
+  Json& numbers(const double (&values)[N]) {
+    return numbers(std::vector<double>(values, values + N));
+  }
   std::string finish() { return (first_ ? std::string("{") : text_) + "}"; }
 
  private:
@@ -232,13 +240,42 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("commander_age").number(m.commander_age);
 }
 
+const char* target_action(std::int8_t action) {
+  // lcmt_pose_target shares START = 1, SET_GOAL = 2 with lcmt_target_command.
+  switch (action) {
+    case aldmp::lcmt_target_command::START: return "start";
+    case aldmp::lcmt_target_command::SET_GOAL: return "goal";
+  }
+  return "unknown";
+}
+
 void write(Json& j, const aldmp::lcmt_target_command& m) {
   j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
-  j.key("action").string(m.action == aldmp::lcmt_target_command::START      ? "start"
-                         : m.action == aldmp::lcmt_target_command::SET_GOAL ? "goal"
-                                                                             : "unknown");
-  j.key("primitive").string(m.primitive);
+  j.key("action").string(target_action(m.action)).key("primitive").string(m.primitive);
   j.key("start_position").numbers(m.start_position).key("goal").numbers(m.goal);
+}
+
+void write(Json& j, const aldmp::lcmt_pose_setpoint& m) {
+  j.key("utime").integer(m.utime).key("tick").integer(m.tick);
+  j.key("state").string(state_name(m.state)).key("robot_id").string(m.robot_id);
+  j.key("frame_id").string(m.frame_id).key("child_frame_id").string(m.child_frame_id);
+  j.key("primitive").string(m.primitive);
+  j.key("sequence").integer(m.sequence).key("phase").number(m.phase);
+  j.key("arc_length").number(m.arc_length).key("arc_speed").number(m.arc_speed);
+  j.key("speed_scale").number(m.speed_scale);
+  j.key("position").numbers(m.position).key("orientation").numbers(m.orientation);
+  j.key("linear_velocity").numbers(m.linear_velocity).key("angular_velocity").numbers(m.angular_velocity);
+  j.key("linear_acceleration").numbers(m.linear_acceleration);
+  j.key("angular_acceleration").numbers(m.angular_acceleration);
+}
+
+void write(Json& j, const aldmp::lcmt_pose_target& m) {
+  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
+  j.key("action").string(target_action(m.action)).key("primitive").string(m.primitive);
+  j.key("has_start").boolean(m.has_start != 0);
+  j.key("start_position").numbers(m.start_position).key("start_orientation").numbers(m.start_orientation);
+  j.key("has_goal").boolean(m.has_goal != 0);
+  j.key("goal_position").numbers(m.goal_position).key("goal_orientation").numbers(m.goal_orientation);
 }
 
 const char* phase_action(std::int8_t action) {
@@ -259,7 +296,10 @@ void write(Json& j, const aldmp::lcmt_phase_command& m) {
   j.key("action").string(phase_action(m.action)).key("value").number(m.value);
 }
 
-// Decodes `data` as the aldmp type whose fingerprint it carries.
+// Decodes `data` as the aldmp type whose fingerprint it carries: false if it is not that
+// type; a message of that type that does not decode (truncated, a string or count beyond its
+// bytes) prints as {"type": T, "error": "malformed ...", "size": N}. lcm-gen's decode checks
+// every string against the bytes left; the fixed-size pose types have no counts to trust.
 template <typename T>
 bool try_write(Json& j, const char* type, const void* data, int size) {
   std::int64_t hash = 0;
@@ -268,12 +308,17 @@ bool try_write(Json& j, const char* type, const void* data, int size) {
     return false;
   }
   T message{};
-  try {  // lcm-gen's decode throws on negative counts (std::length_error)
-    if (message.decode(data, 0, size) < 0) return false;
+  bool decoded = false;
+  try {  // lcm-gen's decode throws on negative counts and empty strings (std::length_error)
+    decoded = message.decode(data, 0, size) >= 0;
   } catch (const std::exception&) {
-    return false;
+    decoded = false;
   }
   j.key("type").string(type);
+  if (!decoded) {
+    j.key("error").string("malformed: does not decode as " + std::string(type)).key("size").integer(size);
+    return true;
+  }
   write(j, message);
   return true;
 }
@@ -286,7 +331,9 @@ std::string to_json(const std::string& channel, const lcm::ReceiveBuffer& buffer
       !try_write<aldmp::lcmt_status>(j, "lcmt_status", buffer.data, size) &&
       !try_write<aldmp::lcmt_target_command>(j, "lcmt_target_command", buffer.data, size) &&
       !try_write<aldmp::lcmt_phase_command>(j, "lcmt_phase_command", buffer.data, size) &&
-      !try_write<aldmp::lcmt_robot_state>(j, "lcmt_robot_state", buffer.data, size)) {
+      !try_write<aldmp::lcmt_robot_state>(j, "lcmt_robot_state", buffer.data, size) &&
+      !try_write<aldmp::lcmt_pose_setpoint>(j, "lcmt_pose_setpoint", buffer.data, size) &&
+      !try_write<aldmp::lcmt_pose_target>(j, "lcmt_pose_target", buffer.data, size)) {
     j.key("type").raw("null").key("size").integer(size);
   }
   return j.finish();
@@ -309,6 +356,9 @@ const CommandSpec& send_spec() {
       "  speed K                             speed scale K >= 0 (1 = as demonstrated)\n"
       "  seek PHASE | seek --arc-length S    jump to phase x in (exp(-alpha_x), 1] or to arc\n"
       "                                      length s in [0, L]\n"
+      "With --pose (aldmpd in pose mode), start and goal send lcmt_pose_target on\n"
+      "ALDMP_POSE_TARGET; poses are x,y,z,qw,qx,qy,qz (7 values, finite, |q| within 0.001 of 1,\n"
+      "checked before anything is sent). The phase commands are the same in both modes.\n"
       "Vectors are comma lists, negative values too (goal -0.5,0.2; --goal -0.5,0.2).\n"
       "aldmpd refuses queries outside its library's span; it has no way to allow extrapolation\n"
       "(generalize offline: aldmp generalize --allow-extrapolation).\n"
@@ -327,6 +377,8 @@ const CommandSpec& send_spec() {
           {"--no-wait", "", "", "do not wait for the acknowledgement"},
           {"--target-channel", "", "C", "channel of target commands (ALDMP_TARGET)"},
           {"--phase-channel", "", "C", "channel of phase commands (ALDMP_PHASE)"},
+          {"--pose", "", "", "start, goal: pose mode (start, goal and G are poses)"},
+          {"--pose-channel", "", "C", "channel of pose targets (ALDMP_POSE_TARGET)"},
           {"--status-channel", "", "C", "channel of the status (ALDMP_STATUS)"},
           {"--quiet", "-q", "", "print nothing on success"},
       },
@@ -375,11 +427,65 @@ std::int64_t parse_int64(const std::string& text, const char* what, std::int64_t
 }
 
 struct Outgoing {
-  bool target = false;
+  enum class Kind { kTarget, kPoseTarget, kPhase };
+  Kind kind = Kind::kPhase;
   aldmp::lcmt_target_command target_command;
+  aldmp::lcmt_pose_target pose_command{};
   aldmp::lcmt_phase_command phase_command;
   std::string description;
 };
+
+// A pose x,y,z,qw,qx,qy,qz from `text` (of option or argument `what`), checked as aldmpd's
+// intake checks it (executive/src/pose_intake.cpp), so that a bad pose is refused before
+// anything is sent.
+void read_pose(const std::string& text, const char* what, double (&position)[3], double (&orientation)[4]) {
+  const std::vector<double> values = parse_numbers(text, what);
+  if (values.size() != 7) {
+    throw UsageError(std::string(what) + ": '" + text + "' has " + std::to_string(values.size()) +
+                     " value(s); a pose is 7: x,y,z,qw,qx,qy,qz");
+  }
+  const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] + values[5] * values[5] +
+                                values[6] * values[6]);
+  if (!(std::abs(norm - 1.0) <= aldmp::kQuaternionNormTolerance)) {
+    char buffer[96];
+    std::snprintf(buffer, sizeof buffer, "|q| = %.10g (a unit quaternion within %g is needed)", norm,
+                  aldmp::kQuaternionNormTolerance);
+    throw UsageError(std::string(what) + ": '" + text + "': the quaternion qw,qx,qy,qz has " + buffer);
+  }
+  for (int i = 0; i < 3; ++i) position[i] = values[static_cast<std::size_t>(i)];
+  for (int i = 0; i < 4; ++i) orientation[i] = values[static_cast<std::size_t>(3 + i)];
+}
+
+// start NAME [--start P0] [--goal G] | goal G | goal --goal G, as an lcmt_pose_target.
+void build_pose_target(const Arguments& args, const std::string& action, Outgoing& out) {
+  const std::vector<std::string>& words = args.positional();
+  if (args.has("--query")) throw UsageError("--query does not apply with --pose (pose mode has no library)");
+  aldmp::lcmt_pose_target& m = out.pose_command;
+  m.start_orientation[0] = 1.0;  // unused unless has_start, but a valid quaternion on the wire
+  m.goal_orientation[0] = 1.0;
+  out.kind = Outgoing::Kind::kPoseTarget;
+  out.description += action == "start" ? " " + words[1] + " (pose)" : std::string(" (pose)");
+  if (action == "start") {
+    m.action = aldmp::lcmt_pose_target::START;
+    m.primitive = words[1];
+    if (args.has("--start")) {
+      read_pose(*args.text("--start"), "--start", m.start_position, m.start_orientation);
+      m.has_start = true;
+    }
+    if (args.has("--goal")) {
+      read_pose(*args.text("--goal"), "--goal", m.goal_position, m.goal_orientation);
+      m.has_goal = true;
+    }
+    return;
+  }
+  m.action = aldmp::lcmt_pose_target::SET_GOAL;
+  if (words.size() == 2 && !args.has("--goal")) {
+    read_pose(words[1], "goal", m.goal_position, m.goal_orientation);
+  } else {
+    read_pose(*args.text("--goal"), "--goal", m.goal_position, m.goal_orientation);
+  }
+  m.has_goal = true;
+}
 
 Outgoing build_command(const Arguments& args) {
   const std::vector<std::string>& words = args.positional();
@@ -397,10 +503,21 @@ Outgoing build_command(const Arguments& args) {
   out.description = action;
   if (action == "start" || action == "goal") {
     refuse("--arc-length");
-    out.target = true;
+    if (action == "start") expect(2, "the primitive's name: start NAME");
+    if (action == "goal") {
+      refuse("--start");
+      refuse("--query");
+      if (!(words.size() == 2 && !args.has("--goal")) && !(words.size() == 1 && args.has("--goal"))) {
+        throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
+      }
+    }
+    if (args.has("--pose")) {
+      build_pose_target(args, action, out);
+      return out;
+    }
+    out.kind = Outgoing::Kind::kTarget;
     aldmp::lcmt_target_command& m = out.target_command;
     if (action == "start") {
-      expect(2, "the primitive's name: start NAME");
       m.action = aldmp::lcmt_target_command::START;
       m.primitive = words[1];
       m.start_position = vector_of(args, "--start");
@@ -408,16 +525,8 @@ Outgoing build_command(const Arguments& args) {
       m.query = vector_of(args, "--query");
       out.description += " " + words[1];
     } else {
-      refuse("--start");
-      refuse("--query");
       m.action = aldmp::lcmt_target_command::SET_GOAL;
-      if (words.size() == 2 && !args.has("--goal")) {
-        m.goal = parse_numbers(words[1], "goal");
-      } else if (words.size() == 1 && args.has("--goal")) {
-        m.goal = vector_of(args, "--goal");
-      } else {
-        throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
-      }
+      m.goal = words.size() == 2 ? parse_numbers(words[1], "goal") : vector_of(args, "--goal");
     }
     m.num_start = static_cast<std::int32_t>(m.start_position.size());
     m.num_goal = static_cast<std::int32_t>(m.goal.size());
@@ -535,11 +644,16 @@ int aldmp_send_main(int argc, char** argv) {
   const Clock::time_point deadline = Clock::now() + timeout;
   if (!args.has("--no-wait")) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
   const std::int64_t now = epoch_microseconds();
-  if (out.target) {
+  if (out.kind == Outgoing::Kind::kTarget) {
     out.target_command.utime = now;
     out.target_command.sender = sender;
     out.target_command.sequence = sequence;
     lcm.publish(args.text("--target-channel").value_or(kTargetChannel), &out.target_command);
+  } else if (out.kind == Outgoing::Kind::kPoseTarget) {
+    out.pose_command.utime = now;
+    out.pose_command.sender = sender;
+    out.pose_command.sequence = sequence;
+    lcm.publish(args.text("--pose-channel").value_or(kPoseTargetChannel), &out.pose_command);
   } else {
     out.phase_command.utime = now;
     out.phase_command.sender = sender;
@@ -583,9 +697,12 @@ const CommandSpec& echo_spec() {
       "echo",
       "[--channel C] [--count N] [options]",
       "Print the messages of aldmpd's LCM channels, one JSON object per line.",
-      "Decodes every aldmp type (setpoints, status, commands) by its fingerprint; a message of\n"
-      "another type prints as {\"channel\": ..., \"type\": null, \"size\": N}. Non-finite numbers\n"
-      "print as null. Exit 0 after --count messages, 1 if --timeout passes first.",
+      "Decodes every aldmp type (setpoints, pose setpoints, status, commands, pose targets) by\n"
+      "its fingerprint; a message of another type prints as {\"channel\": ..., \"type\": null,\n"
+      "\"size\": N}, one of an aldmp type that does not decode with \"error\": \"malformed: ...\".\n"
+      "Non-finite numbers print as null. In pose mode: --channel ALDMP_POSE_SETPOINT (position,\n"
+      "orientation w,x,y,z, linear and angular velocity and acceleration).\n"
+      "Exit 0 after --count messages, 1 if --timeout passes first.",
       {
           {"--channel", "-c", "C", "channel or regular expression (default ALDMP_SETPOINT)"},
           {"--count", "-n", "N", "exit after N messages (default: run until interrupted)"},

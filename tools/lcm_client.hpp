@@ -6,10 +6,12 @@
 
 // aldmp send start NAME [--start Y0] [--goal G] | goal G | pause | resume | stop | speed K |
 //            seek PHASE | seek --arc-length S     [--lcm-url URL] [--sequence N] ...
+// With --pose, start and goal send lcmt_pose_target (poses x,y,z,qw,qx,qy,qz, checked first).
 // Learns the next sequence number from the daemon's status, sends, and waits for the
 // acknowledgement: prints "accepted" or "rejected: <reason>".
 int aldmp_send_main(int argc, char** argv);
 
 // aldmp echo [--channel C] [--count N] [--timeout S] [--lcm-url URL]
-// One JSON object per message and line (setpoints, status, commands: any aldmp type).
+// One JSON object per message and line (setpoints, pose setpoints, status, commands: any
+// aldmp type).
 int aldmp_echo_main(int argc, char** argv);
