@@ -611,6 +611,38 @@ TEST_F(Cli, NegativeNumbersAreValuesNotOptions) {
 #endif
 }
 
+#if ALDMP_CLI_HAS_LCM
+// `aldmp send --pose` checks a pose as aldmpd does before it opens LCM (tests/daemon/
+// test_pose_cli.cpp shows that nothing reaches the channel); a good one is sent.
+TEST_F(Cli, SendPoseChecksTheSevenValuesBeforeSending) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad{
+      {{"goal", "0,0,0,1,0.1,0,0"}, "goal: '0,0,0,1,0.1,0,0': the quaternion qw,qx,qy,qz has |q| = 1.004987562"},
+      {{"goal", "--goal=0,0,0,1,0,0"}, "--goal: '0,0,0,1,0,0' has 6 value(s); a pose is 7: x,y,z,qw,qx,qy,qz"},
+      {{"start", "reach", "--start=0,0,0,0,0,0,0"}, "--start: '0,0,0,0,0,0,0': the quaternion qw,qx,qy,qz has |q| = 0"},
+      {{"start", "reach", "--goal=0,0,inf,1,0,0,0"}, "--goal: 'inf' is not a finite number"},
+      {{"goal", "1,2,3,x,0,0,0"}, "goal: 'x' is not a finite number"},
+      {{"start", "reach", "--query=1"}, "--query does not apply with --pose"},
+  };
+  for (const auto& [words, expected] : bad) {
+    std::vector<std::string> args{"send"};
+    args.insert(args.end(), words.begin(), words.end());
+    for (const char* word : {"--pose", "--no-wait", "--lcm-url", "memq://"}) args.emplace_back(word);
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.err.rfind("aldmp send: " + expected, 0), 0u) << r.err;
+    EXPECT_EQ(r.out, "") << "nothing sent";
+  }
+  // Within 1e-3 of unit is sent (aldmpd normalizes it), negative values too.
+  const Result goal = run({"send", "goal", "-0.1,0.2,-0.3,0.9995,0,0,0", "--pose", "--no-wait", "--lcm-url", "memq://"});
+  EXPECT_EQ(goal.code, 0) << goal.err;
+  EXPECT_EQ(goal.out, "sent #1 goal (pose)\n");
+  const Result start = run({"send", "start", "reach", "--pose", "--goal", "-0.1,0.2,-0.3,0,0,0,-1", "--no-wait",
+                            "--lcm-url", "memq://"});
+  EXPECT_EQ(start.code, 0) << start.err;
+  EXPECT_EQ(start.out, "sent #1 start reach (pose)\n");
+}
+#endif
+
 TEST_F(Cli, AFileThatCannotBeOpenedSaysWhy) {
   const Result r = run({"library", file("missing.csv"), "-o", file("library.yaml")});
   EXPECT_EQ(r.code, 1);
