@@ -2,6 +2,7 @@
 #include "aldmp/pose.hpp"
 
 #include <cmath>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -65,6 +66,9 @@ Eigen::Quaterniond checked_unit(const Eigen::Quaterniond& q, const char* field) 
   require(q.coeffs().allFinite(), std::string(field) + " is not finite");
   require(std::abs(norm - 1.0) <= 1e-9,
           std::string(field) + " is not a unit quaternion (norm " + number_text(norm) + ")");
+  // Idempotent, so that a file round-trips bit for bit: a quaternion within a few ulp of unit
+  // norm (what a division by the norm leaves) is kept as it is.
+  if (std::abs(norm - 1.0) <= 8.0 * std::numeric_limits<double>::epsilon()) return q;
   return Eigen::Quaterniond(q.coeffs() / norm);
 }
 
