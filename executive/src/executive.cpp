@@ -335,21 +335,9 @@ struct Executive::Impl {
   }
 
   void report(const Command& command, Rejection rejection, MotionState before) noexcept {
-    CommandOutcome outcome;
-    outcome.sender = command.sender;
-    outcome.sequence = command.sequence;
-    outcome.kind = command.kind;
-    outcome.rejection = rejection;
-    outcome.state = before;
-    outcome.requested = command.primitive;
-    outcome.primitive = active;
-    outcome.value = command.value;
-    outcome.tick = schedule.last_tick;
-    if (!outcomes.try_push(outcome)) bump(lost_outcomes);
+    if (!outcomes.try_push(outcome_of(command, rejection, before, active, schedule.last_tick))) bump(lost_outcomes);
   }
 
-  // Starts `command` at once: from the current setpoint (position and velocity), or at rest
-  // from its start position, which must then be where the setpoint is.
   // Starts `command` at once: from the current setpoint (position and velocity), or at rest
   // from its start position, which must then be where the setpoint is.
   //

@@ -8,6 +8,7 @@
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "lcm_wire.hpp"
+#include "setpoint_message.hpp"
 
 namespace aldmp {
 namespace {
@@ -55,9 +56,6 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
   // names the generalized primitive).
   primitives_.push_back("generalized-1");
   primitives_.push_back("generalized-2");
-  std::size_t longest = 0;
-  for (const std::string& name : primitives_) longest = std::max(longest, name.size());
-  message_.primitive.reserve(longest);
   message_.num_dofs = dofs;
   // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
   message_.robot_id = identity.robot_id;
@@ -65,34 +63,18 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
   message_.position.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.velocity.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.acceleration.assign(static_cast<std::size_t>(dofs), 0.0);
-  message_.primitive.assign(longest, 'x');
-  buffer_.resize(static_cast<std::size_t>(message_.getEncodedSize()));
-  message_.primitive.clear();
-  // The first encode initializes the type's static hash; do it here, not in the tick.
-  message_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  detail::preallocate_setpoint(message_, buffer_, primitives_);
 }
 
 void LcmSetpointPublisher::publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept {
   lcmt_setpoint& m = message_;
-  m.utime = info.utime;
-  m.tick = info.tick;
-  m.state = static_cast<std::int8_t>(setpoint.state);
-  const std::string& name = primitives_[static_cast<std::size_t>(info.primitive)];
-  m.primitive.assign(name.data(), name.size());  // within the reserved capacity
-  m.sequence = info.sequence;
-  m.phase = setpoint.phase;
-  m.arc_length = setpoint.arc_length;
-  m.arc_speed = setpoint.arc_speed;
-  m.speed_scale = setpoint.speed_scale;
+  detail::fill_setpoint_header(m, setpoint, info, primitives_);
   for (int j = 0; j < m.num_dofs; ++j) {
     m.position[static_cast<std::size_t>(j)] = setpoint.position[j];
     m.velocity[static_cast<std::size_t>(j)] = setpoint.velocity[j];
     m.acceleration[static_cast<std::size_t>(j)] = setpoint.acceleration[j];
   }
-  const int size = m.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-  if (size < 0 || lcm_publish(lcm_, channel_.c_str(), buffer_.data(), static_cast<unsigned>(size)) != 0) {
-    failures_.store(failures_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
+  detail::publish_encoded(lcm_, channel_, m, buffer_, failures_);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -122,17 +122,7 @@ struct PoseExecutive::Impl {
   }
 
   void report(const Command& command, Rejection rejection, MotionState before) noexcept {
-    CommandOutcome outcome;
-    outcome.sender = command.sender;
-    outcome.sequence = command.sequence;
-    outcome.kind = command.kind;
-    outcome.rejection = rejection;
-    outcome.state = before;
-    outcome.requested = command.primitive;
-    outcome.primitive = active;
-    outcome.value = command.value;
-    outcome.tick = schedule.last_tick;
-    if (!outcomes.try_push(outcome)) bump(lost_outcomes);
+    if (!outcomes.try_push(outcome_of(command, rejection, before, active, schedule.last_tick))) bump(lost_outcomes);
   }
 
   Rejection start(const Command& command) noexcept {

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "aldmp/error.hpp"
+#include "setpoint_message.hpp"
 
 namespace aldmp {
 
@@ -14,31 +15,16 @@ LcmPoseSetpointPublisher::LcmPoseSetpointPublisher(lcm::LCM& lcm, std::string ch
     : lcm_(lcm.getUnderlyingLCM()), channel_(std::move(channel)), primitives_(std::move(primitives)) {
   if (lcm_ == nullptr) throw Error("pose setpoint publisher: the LCM instance is not initialized");
   if (primitives_.empty()) throw Error("pose setpoint publisher: no primitives");
-  std::size_t longest = 0;
-  for (const std::string& name : primitives_) longest = std::max(longest, name.size());
   // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
   message_.robot_id = robot_id;
   message_.frame_id = frames.frame_id;
   message_.child_frame_id = frames.child_frame_id;
-  message_.primitive.assign(longest, 'x');
-  buffer_.resize(static_cast<std::size_t>(message_.getEncodedSize()));
-  message_.primitive.clear();
-  // The first encode initializes the type's static hash; do it here, not in the tick.
-  message_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  detail::preallocate_setpoint(message_, buffer_, primitives_);
 }
 
 void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept {
   lcmt_pose_setpoint& m = message_;
-  m.utime = info.utime;
-  m.tick = info.tick;
-  m.state = static_cast<std::int8_t>(setpoint.state);
-  const std::string& name = primitives_[static_cast<std::size_t>(info.primitive)];
-  m.primitive.assign(name.data(), name.size());  // within the reserved capacity
-  m.sequence = info.sequence;
-  m.phase = setpoint.phase;
-  m.arc_length = setpoint.arc_length;
-  m.arc_speed = setpoint.arc_speed;
-  m.speed_scale = setpoint.speed_scale;
+  detail::fill_setpoint_header(m, setpoint, info, primitives_);
   for (int i = 0; i < 3; ++i) {
     m.position[i] = setpoint.position[i];
     m.linear_velocity[i] = setpoint.linear_velocity[i];
@@ -50,10 +36,7 @@ void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint, const Setpo
   m.orientation[1] = setpoint.orientation.x();
   m.orientation[2] = setpoint.orientation.y();
   m.orientation[3] = setpoint.orientation.z();
-  const int size = m.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-  if (size < 0 || lcm_publish(lcm_, channel_.c_str(), buffer_.data(), static_cast<unsigned>(size)) != 0) {
-    failures_.store(failures_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
+  detail::publish_encoded(lcm_, channel_, m, buffer_, failures_);
 }
 
 }  // namespace aldmp

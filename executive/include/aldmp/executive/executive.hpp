@@ -90,6 +90,22 @@ struct CommandOutcome {
   std::int64_t tick = 0;                   // applied after this tick's setpoint
 };
 
+// The outcome of `command` (both executives report through this).
+inline CommandOutcome outcome_of(const Command& command, Rejection rejection, MotionState before,
+                                 int active, std::int64_t tick) noexcept {
+  CommandOutcome outcome;
+  outcome.sender = command.sender;
+  outcome.sequence = command.sequence;
+  outcome.kind = command.kind;
+  outcome.rejection = rejection;
+  outcome.state = before;
+  outcome.requested = command.primitive;
+  outcome.primitive = active;
+  outcome.value = command.value;
+  outcome.tick = tick;
+  return outcome;
+}
+
 // A measured robot state, validated on the LCM thread (degrees of freedom, finite, bounded).
 struct RobotState {
   std::int64_t received_ns = 0;  // monotonic clock of the daemon, when it arrived
