@@ -19,8 +19,10 @@
 
 namespace aldmp::test {
 
-// udpm inside the private network namespace made by main() (loopback only).
-inline constexpr const char* kUdpmUrl = "udpm://239.255.76.67:7667?ttl=0";
+// udpm inside the private network namespace made by main() (loopback only). A 2 MiB receive
+// buffer (the kernel caps it at net.core.rmem_max) holds a few seconds of setpoints, so a test
+// process descheduled on a loaded machine does not lose datagrams it is about to count.
+inline constexpr const char* kUdpmUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152";
 
 // Called once by main() before any thread exists: unshare(CLONE_NEWNET) (as root) or a user +
 // network namespace (unprivileged), then loopback up with a multicast route.

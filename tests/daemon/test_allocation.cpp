@@ -151,6 +151,15 @@ void count_tick_allocations(bool robot_loop) {
         }
       }
     }
+    // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
+    const std::int64_t give_up = clock.now() + 2'000'000'000;
+    while (outcome_count < stream.size() && clock.now() < give_up) {
+      CommandOutcome o;
+      while (executive.outcomes().try_pop(o)) {
+        if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
+      }
+      std::this_thread::yield();
+    }
     producer_done = true;
   });
 
@@ -277,6 +286,16 @@ TEST(TickAllocations, NoneInPoseMode) {
         }
         std::this_thread::yield();
       }
+    }
+    // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
+    const std::int64_t give_up = clock.now() + 2'000'000'000;
+    while (outcome_count < stream.size() && clock.now() < give_up) {
+      CommandOutcome o;
+      while (executive.outcomes().try_pop(o)) {
+        ++outcome_count;
+        if (o.rejection != Rejection::kNone) ++refused;
+      }
+      std::this_thread::yield();
     }
     producer_done = true;
   });

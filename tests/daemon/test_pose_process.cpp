@@ -274,7 +274,16 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
               "|omega_dot| %.4f; per tick: step %.3e, turn %.3e, dv %.3e, dw %.3e\n",
               got.size(), consecutive, worst_norm, worst_v, worst_a, worst_w, worst_alpha, worst_step, worst_turn,
               worst_dv, worst_dw);
-  EXPECT_GT(consecutive, 0.9 * static_cast<double>(got.size()));
+  // The continuity checks below need pairs of consecutive ticks; a gap between two received
+  // setpoints may only be a tick the daemon itself skipped (a late wake-up, counted in its
+  // status), never a setpoint lost on the way. An ASan/UBSan daemon is not a real-time program
+  // and skips many ticks on a loaded machine, so there only the coverage is asserted.
+  EXPECT_GT(consecutive, 1000u) << "too few consecutive setpoints to check continuity";
+#if !defined(ALDMP_SANITIZED)
+  std::int64_t missing = 0;
+  for (std::size_t k = 1; k < got.size(); ++k) missing += got[k].message.tick - got[k - 1].message.tick - 1;
+  EXPECT_LE(missing, run.last_status.skipped_ticks) << "setpoints were lost on the way";
+#endif
   EXPECT_LE(worst_norm, 1e-12);
   EXPECT_EQ(sign_flips, 0) << "published quaternions are sign continuous";
   constexpr double kSlack = 1.0 + 1e-6;
