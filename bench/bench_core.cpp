@@ -97,7 +97,10 @@ void fit_with(benchmark::State& state, const aldmp::Demonstration& demo, int bas
   options.kind = state.range(0) == 2 ? aldmp::Kind::kDmp : aldmp::Kind::kAlDmp;
   options.timing = timing_of(state.range(0));
   for (auto _ : state) benchmark::DoNotOptimize(aldmp::fit(demo, options));
-  state.SetLabel(state.range(0) == 2 ? "dmp" : std::string("al-dmp ") + std::string(aldmp::to_string(options.timing)));
+  const aldmp::Primitive fitted = aldmp::fit(demo, options);
+  state.SetLabel(state.range(0) == 2 ? "dmp"
+                                     : std::string("al-dmp ") + std::string(aldmp::to_string(options.timing)) +
+                                           ", N_t = " + std::to_string(fitted.timing_basis_count()));
 }
 void BM_Fit7Dof10sN50(benchmark::State& state) { fit_with(state, seven_dof(10.0), 50); }
 void BM_Fit2Dof501N20(benchmark::State& state) { fit_with(state, two_dof(501), 20); }

@@ -287,12 +287,24 @@ double median_step(const Demonstration& demo) {
   return median_of(std::move(steps));
 }
 
-// In the metric; stableNorm: no overflow for positions near the largest double.
+// |a - b| in the metric (scale = sqrt(metric)): the plain norm, and stableNorm only where
+// that overflows or underflows (positions near the largest double, steps near the smallest).
+template <typename Row>
+double step_norm(const Row& a, const Row& b, const Eigen::RowVectorXd& scale) {
+  const auto step = (a - b).cwiseProduct(scale);
+  const double squared = step.squaredNorm();
+  if (squared < 1e280 && (squared > 1e-280 || (squared == 0.0 && step.cwiseAbs().maxCoeff() == 0.0))) {
+    return std::sqrt(squared);
+  }
+  return step.stableNorm();
+}
+
+// In the metric; no overflow for positions near the largest double.
 double polyline_length_in(const Demonstration& demo, const Eigen::VectorXd& metric) {
   const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
   double length = 0.0;
   for (int k = 1; k < demo.samples(); ++k) {
-    length += (demo.positions.row(k) - demo.positions.row(k - 1)).cwiseProduct(scale).stableNorm();
+    length += step_norm(demo.positions.row(k), demo.positions.row(k - 1), scale);
   }
   return length;
 }
@@ -362,16 +374,20 @@ Eigen::VectorXd estimate_noise(const Demonstration& demo) {
   std::vector<std::array<double, 4>> coefficients(static_cast<std::size_t>(samples - 3));
   for (int k = 3; k < samples; ++k) {
     std::array<double, 4>& c = coefficients[static_cast<std::size_t>(k - 3)];
+    // c_i = 1 / prod_{m != i} (t_i - t_m) / T, T = t_k - t_{k-3} (each factor within [-1, 1]).
+    const double* t = demo.time.data() + (k - 3);
+    const double inverse_span = 1.0 / (t[3] - t[0]);
     double gain = 0.0;
     for (int i = 0; i < 4; ++i) {
       double product = 1.0;
       for (int m = 0; m < 4; ++m) {
-        if (m != i) product *= (demo.time[k - 3 + i] - demo.time[k - 3 + m]) / (demo.time[k] - demo.time[k - 3]);
+        if (m != i) product *= (t[i] - t[m]) * inverse_span;
       }
       c[static_cast<std::size_t>(i)] = 1.0 / product;
-      gain += 1.0 / (product * product);
+      gain += c[static_cast<std::size_t>(i)] * c[static_cast<std::size_t>(i)];
     }
-    for (double& value : c) value /= std::sqrt(gain);
+    const double unit = 1.0 / std::sqrt(gain);
+    for (double& value : c) value *= unit;
   }
   for (int j = 0; j < demo.dofs(); ++j) {
     const auto y = demo.positions.col(j);
@@ -529,8 +545,7 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
     arc[0] = 0.0;
     const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
     for (int k = 1; k < samples; ++k) {
-      arc[k] = arc[k - 1] +
-               (out.demo.positions.row(k) - out.demo.positions.row(k - 1)).cwiseProduct(scale).stableNorm();
+      arc[k] = arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
     }
     const Eigen::MatrixXd first = out.demo.positions;
     const double width = kArcLengthBandwidthFactor * out.residual_noise;

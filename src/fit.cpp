@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "least_squares.hpp"
 
@@ -15,6 +17,10 @@ namespace detail {
 ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& options);
 }
 namespace {
+
+// Basis functions a sample's row spans in the paper's layout (exponents within 46 of the
+// largest, h = 2 / gap^2: about 10), for reserving the least-squares rows.
+constexpr int kTypicalSpan = 12;
 
 std::string where(const Demonstration& demo) {
   return demo.source.empty() ? std::string("demonstration") : demo.source;
@@ -79,6 +85,11 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
   if (options.basis_count < 2) {
     throw Error(where(demo) + ": basis count must be at least 2, got " +
                 std::to_string(options.basis_count));
+  }
+  if (options.timing_basis_count != 0 &&
+      (options.timing_basis_count < 2 || options.timing_basis_count > kMaxBasisCount)) {
+    throw Error(where(demo) + ": timing basis count must be 0 (automatic) or 2.." + std::to_string(kMaxBasisCount) +
+                ", got " + std::to_string(options.timing_basis_count));
   }
   const auto positive = [&](double value, const char* name) {
     if (!(value > 0.0) || !std::isfinite(value)) {
@@ -318,6 +329,10 @@ Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples&
 struct TimePhaseFit {
   Eigen::VectorXd speed;
   Eigen::VectorXd accel;
+  // The fitted s(t) against the demonstration's at the rows, in L: the RMS over the clock
+  // (trapezoid weights) and the largest.
+  double rms_error = 0.0;
+  double max_error = 0.0;
 };
 TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
                             const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
@@ -407,6 +422,7 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     target[r + 1 + end] = speed_root * arc.speed[end == 0 ? 0 : k_count - 1] / speed_reference;
   }
   const int used = r + 3;
+  const int s_rows = r / 2;  // the first rows fit s / L (weighted by sqrt(row_weights))
   TimePhaseFit result;
   // Normal equations (N x N, cost rows x N^2 / 2): the columns are smooth integrals and the
   // problem is well conditioned; a relative ridge of 1e-12 guards the exactly singular case
@@ -417,6 +433,12 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   const Eigen::VectorXd rhs = design.topRows(used).transpose() * target.head(used);
   result.speed = normal.selfadjointView<Eigen::Lower>().ldlt().solve(rhs);
   result.accel = accel.solve().col(0);
+  const Eigen::VectorXd weighted_error = design.topRows(s_rows) * result.speed - target.head(s_rows);
+  result.rms_error = std::sqrt(weighted_error.squaredNorm() / std::max(row_weights.sum(), 1e-300));
+  for (int m = 0; m < s_rows; ++m) {
+    const double root = std::sqrt(row_weights[m]);
+    if (root > 0.0) result.max_error = std::max(result.max_error, std::abs(weighted_error[m]) / root);
+  }
   return result;
 }
 
@@ -447,6 +469,8 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   const bool arc_phase = options.timing == Timing::kArcPhase;
   detail::BandedLeastSquares shape(n, dofs);
   detail::BandedLeastSquares timing(n, arc_phase ? 2 : 1);
+  shape.reserve(k_count, kTypicalSpan);
+  if (arc_phase) timing.reserve(k_count, kTypicalSpan);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd target(dofs);
   for (int k = 0; k < k_count; ++k) {
@@ -474,9 +498,43 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
                                               timing_weights.col(0));
     data.accel_weights = timing_weights.col(1);
   } else {
-    TimePhaseFit timed = fit_time_phase(timing_basis_of(basis), arc, demo.time, speed_rate, gains.alpha_x,
-                                        data.speed_reference, data.accel_reference,
-                                        options.start_ramp_time);
+    const auto timed_with = [&](int count) {
+      return fit_time_phase(timing_basis_of(basis, count, gains.alpha_x), arc, demo.time, speed_rate,
+                            gains.alpha_x, data.speed_reference, data.accel_reference, options.start_ramp_time);
+    };
+    const bool automatic = options.timing_basis_count == 0;
+    // Automatic: from N, but at least the default 30 (a speed profile needs that detail whatever
+    // the path's shape needs), within the cap of the samples.
+    const int cap = std::max(n, std::min(kMaxAutoTimingBasis, (k_count - 1) / 4));
+    int count = automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
+    TimePhaseFit timed = timed_with(count);
+    if (automatic) {
+      // Up the ladder N, 1.5 N, 2.25 N, ... until within the tolerance, the cap, or two steps in
+      // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
+      // this kind resolves better); then the smallest count within 10 % of the best seen.
+      const auto excess = [](const TimePhaseFit& f) {
+        return std::max(f.rms_error / kTimingTolerance, f.max_error / (4.0 * kTimingTolerance));
+      };
+      std::vector<std::pair<int, TimePhaseFit>> tried;
+      tried.emplace_back(count, std::move(timed));
+      double best = excess(tried.back().second);
+      int flat_steps = 0;
+      while (best > 1.0 && count < cap && flat_steps < 2) {
+        const double previous = excess(tried.back().second);
+        count = std::min(cap, (3 * count + 1) / 2);
+        tried.emplace_back(count, timed_with(count));
+        const double now = excess(tried.back().second);
+        flat_steps = now < 0.9 * previous ? 0 : flat_steps + 1;
+        best = std::min(best, now);
+      }
+      for (auto& [tried_count, tried_fit] : tried) {
+        if (excess(tried_fit) <= std::max(1.0, 1.1 * best)) {
+          count = tried_count;
+          timed = std::move(tried_fit);
+          break;
+        }
+      }
+    }
     data.speed_weights = std::move(timed.speed);
     data.accel_weights = std::move(timed.accel);
   }
@@ -497,6 +555,7 @@ Primitive fit_dmp(const Demonstration& demo, const FitOptions& options) {
   const Basis basis(data.centers, data.widths);
   const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
   detail::BandedLeastSquares shape(n, dofs);
+  shape.reserve(k_count, kTypicalSpan);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd target(dofs);
   for (int k = 0; k < k_count; ++k) {
@@ -589,6 +648,8 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
   }
   arc.first.resize(k_count, dofs);
   arc.second.resize(k_count, dofs);
+  std::vector<Stencil> stencils(static_cast<std::size_t>(k_count));
+  std::vector<Quadratic> weights(static_cast<std::size_t>(k_count));
   for (int k = 0; k < k_count; ++k) {
     Stencil stencil{};
     if (backward[k] >= 0 && forward[k] >= 0) {
@@ -603,13 +664,20 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
               << " apart in arc length (min_arc_step too large for L = " << arc.length << ")";
       throw Error(message.str());
     }
-    const Quadratic q =
+    stencils[static_cast<std::size_t>(k)] = stencil;
+    weights[static_cast<std::size_t>(k)] =
         quadratic(s[stencil.index[0]], s[stencil.index[1]], s[stencil.index[2]], s[k]);
-    arc.first.row(k).setZero();
-    arc.second.row(k).setZero();
-    for (int i = 0; i < 3; ++i) {
-      arc.first.row(k) += q.first[i] * demo.positions.row(stencil.index[i]);
-      arc.second.row(k) += q.second[i] * demo.positions.row(stencil.index[i]);
+  }
+  // Column by column: the matrices are column-major.
+  for (int j = 0; j < dofs; ++j) {
+    const double* y = demo.positions.col(j).data();
+    double* first = arc.first.col(j).data();
+    double* second = arc.second.col(j).data();
+    for (int k = 0; k < k_count; ++k) {
+      const int* i = stencils[static_cast<std::size_t>(k)].index;
+      const Quadratic& q = weights[static_cast<std::size_t>(k)];
+      first[k] = q.first[0] * y[i[0]] + q.first[1] * y[i[1]] + q.first[2] * y[i[2]];
+      second[k] = q.second[0] * y[i[0]] + q.second[1] * y[i[1]] + q.second[2] * y[i[2]];
     }
   }
   return arc;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <yaml-cpp/yaml.h>
 
 #include "aldmp/error.hpp"
@@ -20,6 +21,33 @@ namespace {
 std::string folder_of(const std::string& path) {
   const auto slash = path.find_last_of('/');
   return slash == std::string::npos ? std::string() : path.substr(0, slash + 1);
+}
+
+// The time-phase speed and acceleration profiles of `p` on a timing basis of `count` functions
+// (least squares at 20 points per function over the clock): the entries of a library may have
+// been fitted with different timing basis counts (FitOptions::timing_basis_count, automatic),
+// and the regression needs one. Projected onto the largest count, the profile changes by the
+// difference a finer basis can represent, far below the fit's own error.
+Primitive with_timing_basis(const Primitive& p, int count) {
+  const PrimitiveData& d = p.data();
+  const Basis target = timing_basis_of(p.basis(), count, d.gains.alpha_x);
+  const int samples = 20 * count + 1;
+  Eigen::MatrixXd design = Eigen::MatrixXd::Zero(samples, count);
+  Eigen::MatrixXd values(samples, 2);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(count);
+  for (int i = 0; i < samples; ++i) {
+    const double x_t = std::exp(-d.gains.alpha_x * static_cast<double>(i) / (samples - 1));
+    phi.setZero();
+    const BasisSpan span = target.evaluate(x_t, phi.data());
+    for (int c = span.first; c <= span.last; ++c) design(i, c) = phi[c];
+    values(i, 0) = p.speed_at(x_t) / d.speed_reference;
+    values(i, 1) = p.acceleration_at(x_t) / d.accel_reference;
+  }
+  const Eigen::MatrixXd weights = design.colPivHouseholderQr().solve(values);
+  PrimitiveData out = d;
+  out.speed_weights = weights.col(0);
+  out.accel_weights = weights.col(1);
+  return Primitive(std::move(out));
 }
 
 std::string number(double value) {
@@ -34,8 +62,9 @@ Eigen::VectorXd flatten(const Primitive& p) {
   const PrimitiveData& d = p.data();
   const Eigen::Index dofs = p.dofs();
   const Eigen::Index n = p.basis_count();
+  const Eigen::Index n_t = d.speed_weights.size();
   const bool al = p.kind() == Kind::kAlDmp;
-  Eigen::VectorXd v(dofs * n + 2 * dofs + 1 + (al ? 3 + dofs + 2 * n : 0));
+  Eigen::VectorXd v(dofs * n + 2 * dofs + 1 + (al ? 3 + dofs + 2 * n_t : 0));
   Eigen::Index at = 0;
   for (Eigen::Index j = 0; j < dofs; ++j) {
     v.segment(at, n) = d.weights.row(j).transpose();
@@ -50,10 +79,10 @@ Eigen::VectorXd flatten(const Primitive& p) {
     v[at++] = d.length;
     v.segment(at, dofs) = d.start_tangent;
     at += dofs;
-    v.segment(at, n) = d.speed_weights;
-    at += n;
-    v.segment(at, n) = d.accel_weights;
-    at += n;
+    v.segment(at, n_t) = d.speed_weights;
+    at += n_t;
+    v.segment(at, n_t) = d.accel_weights;
+    at += n_t;
     v[at++] = d.speed_reference;
     v[at++] = d.accel_reference;
   }
@@ -78,10 +107,11 @@ PrimitiveData unflatten(const Eigen::VectorXd& v, const PrimitiveData& like) {
     d.length = v[at++];
     d.start_tangent = v.segment(at, dofs);
     at += dofs;
-    d.speed_weights = v.segment(at, n);
-    at += n;
-    d.accel_weights = v.segment(at, n);
-    at += n;
+    const Eigen::Index n_t = like.speed_weights.size();
+    d.speed_weights = v.segment(at, n_t);
+    at += n_t;
+    d.accel_weights = v.segment(at, n_t);
+    at += n_t;
     d.speed_reference = v[at++];
     d.accel_reference = v[at++];
   }
@@ -198,6 +228,23 @@ Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions o
                   "'s has " + std::to_string(dimension));
     }
     if (!e.query.allFinite()) throw Error(who + "query is not finite");
+  }
+  if (a.kind == Kind::kAlDmp) {
+    int timing_count = 0;
+    for (const LibraryEntry& e : entries_) {
+      const PrimitiveData& b = e.primitive.data();
+      if (b.timing != a.timing) {
+        throw Error("generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": timing " +
+                    std::string(to_string(b.timing)) + " differs from " + std::string(to_string(a.timing)) +
+                    " of " + first.source);
+      }
+      timing_count = std::max(timing_count, static_cast<int>(b.speed_weights.size()));
+    }
+    for (LibraryEntry& e : entries_) {
+      if (a.timing == Timing::kTimePhase && e.primitive.data().speed_weights.size() != timing_count) {
+        e.primitive = with_timing_basis(e.primitive, timing_count);
+      }
+    }
   }
   if (options_.speed_from && (*options_.speed_from < 0 || *options_.speed_from >= count)) {
     throw Error("generalizer: speed_from " + std::to_string(*options_.speed_from) + " is not an entry (0.." +

@@ -1,7 +1,9 @@
 #include "least_squares.hpp"
 
+#include <algorithm>
 #include <cmath>
 
+#include <Eigen/Cholesky>
 #include <Eigen/QR>
 
 namespace aldmp::detail {
@@ -9,55 +11,101 @@ namespace aldmp::detail {
 BandedLeastSquares::BandedLeastSquares(int unknowns, int right_hand_sides)
     : n_(unknowns),
       m_(right_hand_sides),
-      r_(RowMajor::Zero(unknowns, unknowns)),
-      qtb_(RowMajor::Zero(unknowns, right_hand_sides)),
-      row_end_(Eigen::VectorXi::Constant(unknowns, -1)),
-      a_(Eigen::VectorXd::Zero(unknowns)),
-      b_(right_hand_sides) {}
+      normal_(Eigen::MatrixXd::Zero(unknowns, unknowns)),
+      rhs_(Eigen::MatrixXd::Zero(unknowns, right_hand_sides)) {}
+
+void BandedLeastSquares::reserve(int rows, int width) {
+  spans_.reserve(static_cast<std::size_t>(std::max(rows, 0)));
+  values_.reserve(static_cast<std::size_t>(std::max(rows, 0)) * static_cast<std::size_t>(std::max(width, 0) + m_));
+}
 
 void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const double* rhs,
                                  double weight) {
   if (!(weight > 0.0) || span.last < span.first) return;
   const double root = std::sqrt(weight);
-  a_.setZero();
-  for (int i = span.first; i <= span.last; ++i) a_[i] = root * row[i];
-  for (int c = 0; c < m_; ++c) b_[c] = root * rhs[c];
-  int last = span.last;
-  for (int j = span.first; j < n_ && j <= last; ++j) {
-    if (a_[j] == 0.0) continue;
-    if (row_end_[j] < 0) {  // empty row of R: the new row becomes it
-      for (int c = j; c <= last; ++c) r_(j, c) = a_[c];
-      for (int c = 0; c < m_; ++c) qtb_(j, c) = b_[c];
-      row_end_[j] = last;
-      return;
-    }
-    const double rjj = r_(j, j);
-    const double aj = a_[j];
-    const double radius = std::sqrt(rjj * rjj + aj * aj);  // no overflow: |entries| << 1e150
-    const double cosine = rjj / radius;
-    const double sine = aj / radius;
-    const int end = std::max(last, row_end_[j]);
-    for (int c = j; c <= end; ++c) {
-      const double rc = r_(j, c);
-      const double ac = a_[c];
-      r_(j, c) = cosine * rc + sine * ac;
-      a_[c] = -sine * rc + cosine * ac;
-    }
-    for (int c = 0; c < m_; ++c) {
-      const double qc = qtb_(j, c);
-      const double bc = b_[c];
-      qtb_(j, c) = cosine * qc + sine * bc;
-      b_[c] = -sine * qc + cosine * bc;
-    }
-    a_[j] = 0.0;
-    row_end_[j] = end;
-    last = end;
+  const std::size_t at = values_.size();
+  values_.resize(at + static_cast<std::size_t>(span.last - span.first + 1 + m_));
+  double* a = values_.data() + at;
+  double* b = a + (span.last - span.first + 1);
+  for (int i = span.first; i <= span.last; ++i) a[i - span.first] = root * row[i];
+  for (int c = 0; c < m_; ++c) b[c] = root * rhs[c];
+  spans_.push_back(span);
+  // The lower triangle of the span's block, and the right-hand sides (column-major: columns
+  // are contiguous).
+  for (int c = span.first; c <= span.last; ++c) {
+    const double ac = a[c - span.first];
+    double* column = normal_.col(c).data();
+    for (int r = c; r <= span.last; ++r) column[r] += a[r - span.first] * ac;
+  }
+  for (int c = 0; c < m_; ++c) {
+    double* column = rhs_.col(c).data();
+    const double bc = b[c];
+    for (int r = span.first; r <= span.last; ++r) column[r] += a[r - span.first] * bc;
   }
 }
 
 Eigen::MatrixXd BandedLeastSquares::solve() const {
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> decomposition(r_);
-  return decomposition.solve(Eigen::MatrixXd(qtb_));
+  by_normal_ = false;
+  if (spans_.empty()) return Eigen::MatrixXd::Zero(n_, m_);
+  const Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower> ldlt(normal_);
+  if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.rcond() > kMinNormalRcond) {
+    Eigen::MatrixXd solution = ldlt.solve(rhs_);
+    if (solution.allFinite()) {
+      by_normal_ = true;
+      return solution;
+    }
+  }
+  return solve_orthogonal();
+}
+
+Eigen::MatrixXd BandedLeastSquares::solve_orthogonal() const {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor r = RowMajor::Zero(n_, n_);  // upper triangular (rotations walk along rows)
+  RowMajor qtb = RowMajor::Zero(n_, m_);
+  Eigen::VectorXi row_end = Eigen::VectorXi::Constant(n_, -1);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(n_);
+  Eigen::VectorXd b(m_);
+  std::size_t at = 0;
+  for (const BasisSpan& span : spans_) {
+    const int width = span.last - span.first + 1;
+    a.setZero();
+    for (int i = 0; i < width; ++i) a[span.first + i] = values_[at + static_cast<std::size_t>(i)];
+    for (int c = 0; c < m_; ++c) b[c] = values_[at + static_cast<std::size_t>(width + c)];
+    at += static_cast<std::size_t>(width + m_);
+    int last = span.last;
+    for (int j = span.first; j < n_ && j <= last; ++j) {
+      if (a[j] == 0.0) continue;
+      if (row_end[j] < 0) {  // empty row of R: the new row becomes it
+        for (int c = j; c <= last; ++c) r(j, c) = a[c];
+        for (int c = 0; c < m_; ++c) qtb(j, c) = b[c];
+        row_end[j] = last;
+        break;
+      }
+      const double rjj = r(j, j);
+      const double aj = a[j];
+      const double radius = std::sqrt(rjj * rjj + aj * aj);  // no overflow: |entries| << 1e150
+      const double cosine = rjj / radius;
+      const double sine = aj / radius;
+      const int end = std::max(last, row_end[j]);
+      for (int c = j; c <= end; ++c) {
+        const double rc = r(j, c);
+        const double ac = a[c];
+        r(j, c) = cosine * rc + sine * ac;
+        a[c] = -sine * rc + cosine * ac;
+      }
+      for (int c = 0; c < m_; ++c) {
+        const double qc = qtb(j, c);
+        const double bc = b[c];
+        qtb(j, c) = cosine * qc + sine * bc;
+        b[c] = -sine * qc + cosine * bc;
+      }
+      a[j] = 0.0;
+      row_end[j] = end;
+      last = end;
+    }
+  }
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> decomposition(r);
+  return decomposition.solve(Eigen::MatrixXd(qtb));
 }
 
 }  // namespace aldmp::detail

@@ -1,8 +1,14 @@
 #pragma once
-// Weighted linear least squares with many right-hand sides for banded design rows: rows are
-// folded into an N x N triangular factor by Givens rotations (never forming A^T A), then the
-// minimum-norm solution of R w = Q^T b comes from a complete orthogonal decomposition of R,
-// which is the Moore-Penrose solution w = A^+ f of Eq. (24).
+// Weighted linear least squares with many right-hand sides for banded design rows (the fits of
+// Eqs. 24, 26 and 27). The rows are folded into banded normal equations A^T W A w = A^T W f and
+// solved by an LDL^T factorization when they are well conditioned, which the Gaussian bases of
+// a demonstration that covers its phase are (cond(A) ~ 16 for N = 20..80 on uniform sampling,
+// so cond(A^T A) ~ 300). Otherwise (a phase range without samples, fewer samples than basis
+// functions) the kept rows are folded into an N x N triangular factor by Givens rotations and the
+// minimum-norm solution of R w = Q^T f comes from a complete orthogonal decomposition of R: the
+// Moore-Penrose solution w = A^+ f of Eq. (24), without squaring the condition number.
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "aldmp/basis.hpp"
@@ -12,20 +18,29 @@ namespace aldmp::detail {
 class BandedLeastSquares {
  public:
   BandedLeastSquares(int unknowns, int right_hand_sides);
+  // Room for `rows` rows of about `width` entries each (optional).
+  void reserve(int rows, int width);
   // Adds the row sqrt(weight) * [row(span) | rhs]; entries of `row` outside span are ignored.
   void add_row(const BasisSpan& span, const double* row, const double* rhs, double weight);
   // N x m solution.
   Eigen::MatrixXd solve() const;
+  // Below this reciprocal condition estimate of A^T W A the orthogonal path is taken: the normal
+  // equations' relative error is at most ~eps / rcond (2e-8 here).
+  static constexpr double kMinNormalRcond = 1e-8;
+  // Which path the last solve() took (for the tests).
+  bool solved_by_normal_equations() const { return by_normal_; }
 
  private:
+  Eigen::MatrixXd solve_orthogonal() const;
+
   int n_;
   int m_;
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  RowMajor r_;    // N x N upper triangular (rotations walk along rows)
-  RowMajor qtb_;  // N x m
-  Eigen::VectorXi row_end_;
-  Eigen::VectorXd a_;
-  Eigen::VectorXd b_;
+  Eigen::MatrixXd normal_;  // lower triangle of A^T W A
+  Eigen::MatrixXd rhs_;     // A^T W f, N x m
+  // The scaled rows for the orthogonal path: per row its span and then span + m values.
+  std::vector<BasisSpan> spans_;
+  std::vector<double> values_;
+  mutable bool by_normal_ = false;
 };
 
 }  // namespace aldmp::detail

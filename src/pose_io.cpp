@@ -128,7 +128,7 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
     d.length = r.real(r.required(root, "length", ""), "length");
     d.angular_scale = r.real(r.required(root, "angular_scale", ""), "angular_scale");
     d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", 6);
-    detail::read_speed_profile(r, root, count, common);
+    detail::read_speed_profile(r, root, count, d.timing, common);
     detail::copy_speed_profile(common, d);
   }
   try {

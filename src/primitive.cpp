@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 
 namespace aldmp {
@@ -151,7 +152,18 @@ PrimitiveData validated(PrimitiveData d) {
     require_size(d.start_tangent.size(), dofs, "start_tangent");
     require_finite(d.start_tangent, "start_tangent");
     require_positive(d.speed_reference, "speed_reference");
-    require_size(d.speed_weights.size(), n, "speed_weights");
+    if (d.timing == Timing::kTimePhase) {
+      // The timing basis has its own count (N_t), within the bounds of a basis.
+      const Eigen::Index count = d.speed_weights.size();
+      if (count < 2 || count > kMaxBasisCount) {
+        std::ostringstream message;
+        message << "primitive: speed_weights has " << count << " values; time-phase timing needs 2.."
+                << kMaxBasisCount << " (the timing basis count)";
+        throw Error(message.str());
+      }
+    } else {
+      require_size(d.speed_weights.size(), n, "speed_weights");
+    }
     require_finite(d.speed_weights, "speed_weights");
     require_positive(d.accel_reference, "accel_reference");
     if (d.timing == Timing::kTimePhase) {
@@ -165,7 +177,7 @@ PrimitiveData validated(PrimitiveData d) {
         throw Error(message.str());
       }
     }
-    require_size(d.accel_weights.size(), n, "accel_weights");
+    require_size(d.accel_weights.size(), d.speed_weights.size(), "accel_weights");
     require_finite(d.accel_weights, "accel_weights");
   }
   return d;
@@ -176,10 +188,14 @@ PrimitiveData validated(PrimitiveData d) {
 Primitive::Primitive(PrimitiveData data)
     : data_(validated(std::move(data))),
       basis_(data_.centers, data_.widths),
-      timing_basis_(timing_basis_of(basis_)) {}
+      timing_basis_(data_.kind == Kind::kAlDmp && data_.timing == Timing::kTimePhase
+                        ? timing_basis_of(basis_, static_cast<int>(data_.speed_weights.size()), data_.gains.alpha_x)
+                        : basis_) {}
 
-Basis timing_basis_of(const Basis& path_basis) {
-  return Basis(path_basis.centers(), kTimingWidthScale * path_basis.widths());
+Basis timing_basis_of(const Basis& path_basis, int count, double alpha_x) {
+  if (count == path_basis.size()) return Basis(path_basis.centers(), kTimingWidthScale * path_basis.widths());
+  const Basis layout = Basis::paper_layout(count, alpha_x);
+  return Basis(layout.centers(), kTimingWidthScale * layout.widths());
 }
 
 double Primitive::end_phase() const { return std::exp(-data_.gains.alpha_x); }

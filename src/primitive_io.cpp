@@ -134,9 +134,18 @@ Timing read_timing(const YamlValues& r, const YAML::Node& root) {
   return *parsed_timing;
 }
 
-void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, PrimitiveData& d) {
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing, PrimitiveData& d) {
   d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
-  d.speed_weights = r.reals(r.required(root, "speed_weights", ""), "speed_weights", count);
+  const YAML::Node speed = r.required(root, "speed_weights", "");
+  if (timing == Timing::kTimePhase) {
+    // The timing basis has its own count: bounded before anything is read.
+    if (!speed.IsSequence() || speed.size() < 2 || speed.size() > static_cast<std::size_t>(kMaxBasisCount)) {
+      r.fail(speed, "speed_weights",
+             "expected a list of 2.." + std::to_string(kMaxBasisCount) + " numbers (the timing basis count)");
+    }
+    count = static_cast<int>(speed.size());
+  }
+  d.speed_weights = r.reals(speed, "speed_weights", count);
   d.accel_reference = r.real(r.required(root, "accel_reference", ""), "accel_reference");
   d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
 }
@@ -201,7 +210,7 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
     d.length = r.real(r.required(root, "length", ""), "length");
     d.metric = r.reals(r.required(root, "metric", ""), "metric", dofs);
     d.start_tangent = r.reals(r.required(root, "start_tangent", ""), "start_tangent", dofs);
-    detail::read_speed_profile(r, root, count, d);
+    detail::read_speed_profile(r, root, count, d.timing, d);
   }
   try {
     return Primitive(std::move(d));

@@ -26,7 +26,9 @@ double read_duration(const YamlValues& r, const YAML::Node& root);
 Eigen::MatrixXd read_weights(const YamlValues& r, const YAML::Node& root, int rows, int count,
                              const std::string& rows_are);
 Timing read_timing(const YamlValues& r, const YAML::Node& root);
-// Fills speed_reference, speed_weights, accel_reference, accel_weights.
-void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, PrimitiveData& d);
+// Fills speed_reference, speed_weights, accel_reference, accel_weights: `count` weights each
+// for arc-phase timing, the timing basis count (2..kMaxBasisCount, the same for both) for
+// time-phase.
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing, PrimitiveData& d);
 
 }  // namespace aldmp::detail

@@ -801,7 +801,7 @@ struct Stepper::Impl {
 };
 
 void Stepper::Impl::build_timing_table() {
-  timing_samples = std::max(1025, 20 * basis_count + 1);
+  timing_samples = std::max(1025, 20 * primitive.timing_basis_count() + 1);
   timing_step = 1.0 / (timing_samples - 1);
   timing_fitted.assign(timing_samples, 0.0);
   timing_fitted_rate.assign(timing_samples, 0.0);
@@ -976,8 +976,9 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   accel_weights = d.accel_weights.data();
   metric.assign(dofs, 1.0);
   if (arc_length_model) metric.assign(d.metric.data(), d.metric.data() + dofs);
-  phi.assign(basis_count, 0.0);
-  dphi.assign(basis_count, 0.0);
+  // Room for either basis (the timing basis may have more functions than the path's).
+  phi.assign(std::max(basis_count, primitive.timing_basis_count()), 0.0);
+  dphi.assign(std::max(basis_count, primitive.timing_basis_count()), 0.0);
   derivative.assign(state_size, 0.0);
   last_good.assign(state_size, 0.0);
   goal_now.assign(dofs, 0.0);

@@ -134,8 +134,11 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
                         std::string(to_string(primitive.kind())) + ", " +
                         std::to_string(demo.samples()) + " samples, " +
                         std::to_string(demo.dofs()) + " dofs, N = " +
-                        std::to_string(primitive.basis_count()) + ", L = " +
-                        short_number(length) + ", T = " + short_number(primitive.duration()) +
+                        std::to_string(primitive.basis_count()) +
+                        (primitive.kind() == Kind::kAlDmp && primitive.timing() == Timing::kTimePhase
+                             ? ", N_t = " + std::to_string(primitive.timing_basis_count())
+                             : std::string()) +
+                        ", L = " + short_number(length) + ", T = " + short_number(primitive.duration()) +
                         " s, " + preprocessing_summary(pre, length);
   if (settings.assess) {
     // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
@@ -285,6 +288,9 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     if (!parsed) throw UsageError("option --timing: '" + *timing + "' is not time-phase or arc-phase");
     fit.timing = *parsed;
   }
+  if (args.text("--timing-basis") && args.text("--timing-basis") != "auto") {
+    if (const auto count = args.integer("--timing-basis", 2, bounds::kMaxBasis)) fit.timing_basis_count = *count;
+  }
   if (args.text("--smooth") != "auto") {
     if (const auto sigma = args.bounded("--smooth", 0.0, bounds::kMaxSmoothing)) fit.smoothing = *sigma;
   }
@@ -386,6 +392,8 @@ const CommandSpec& fit_command() {
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
         {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default time-phase)"},
+        {"--timing-basis", "", "auto|N_T",
+         "time-phase: basis functions of the speed profile (default auto: N, or more for fast stops and dwells)"},
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},

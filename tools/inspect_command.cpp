@@ -60,7 +60,10 @@ int run_inspect(const Arguments& args) {
               << ")\n"
               << "speed:     v_ref = " << short_number(d.speed_reference)
               << ", |v^s| = " << short_number(d.speed_weights.norm())
-              << ", |v^a| = " << short_number(d.accel_weights.norm()) << "\n";
+              << ", |v^a| = " << short_number(d.accel_weights.norm())
+              << (d.timing == Timing::kTimePhase ? ", timing basis N_t = " + std::to_string(d.speed_weights.size())
+                                                 : std::string())
+              << "\n";
   }
   std::cout << "start:     " << join_numbers(d.start) << "\n"
             << "goal:      " << join_numbers(d.goal) << "\n"

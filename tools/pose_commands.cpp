@@ -169,7 +169,9 @@ int inspect_pose(const PosePrimitive& primitive, const std::string& input) {
             << "duration:  T = " << short_number(d.duration) << " s\n";
   if (d.kind == Kind::kAlDmp) {
     std::cout << "length:    L = " << short_number(d.length) << " (angular scale rho = " << short_number(d.angular_scale)
-              << " per rad), timing " << to_string(d.timing) << "\n";
+              << " per rad), timing " << to_string(d.timing)
+              << (d.timing == Timing::kTimePhase ? " (N_t = " + std::to_string(d.speed_weights.size()) + ")" : std::string())
+              << "\n";
   }
   std::cout << "start:     " << pose_text(d.start) << "\n"
             << "goal:      " << pose_text(d.goal) << "\n"

@@ -11,6 +11,12 @@
 
 namespace aldmp {
 
+// Automatic timing basis (FitOptions::timing_basis_count = 0): the RMS arc-length error of the
+// fitted s(t) that ends the search, as a fraction of L, and the largest count it tries.
+inline constexpr double kTimingTolerance = 1.5e-5;
+inline constexpr int kMaxAutoTimingBasis = 240;
+inline constexpr int kDefaultTimingBasis = 30;  // where the automatic search starts (at least N)
+
 struct FitOptions {
   Kind kind = Kind::kAlDmp;
   int basis_count = 30;  // N
@@ -27,6 +33,14 @@ struct FitOptions {
   // Time-phase (the default) reproduces the demonstration's timing, starts, stops and dwells;
   // arc-phase is the paper's Eq. (25) (docs/design.md, "Timing").
   Timing timing = Timing::kTimePhase;
+  // time-phase only: the number N_t of basis functions of the speed profile (2..kMaxBasisCount),
+  // or 0 = automatic: the smallest of M, 1.5 M, 2.25 M, ... with M = max(N, kDefaultTimingBasis),
+  // at most kMaxAutoTimingBasis and a quarter of the samples, whose fitted arc length s(t) is
+  // within kTimingTolerance L of the demonstration's (RMS, and 4x that at worst); the search
+  // ends early where two steps in a row gain < 10 % each (noise). A dwell, a fast stop or a short
+  // segment needs more functions than the path's shape; a smooth rest-to-rest motion keeps
+  // N_t = M. The tick's cost does not depend on N_t.
+  int timing_basis_count = 0;
   // arc-phase only: the Stepper's StepperOptions::start_ramp_time [s] that the timing fit
   // accounts for (the motion's clock lags the ramp's integral of 1 - k, half of it).
   double start_ramp_time = 0.01;

@@ -127,13 +127,14 @@ struct PoseFitOptions {
   std::optional<double> min_arc_step;  // delta of Eq. (18) in the pose metric; unset = automatic
   std::optional<double> smoothing;     // sigma [s]; unset = automatic, 0 = off (as FitOptions)
   Timing timing = Timing::kTimePhase;
+  int timing_basis_count = 0;          // time-phase only, as FitOptions (0 = automatic)
   double start_ramp_time = 0.01;       // arc-phase only, as FitOptions
   double angular_scale = kDefaultAngularScale;  // rho [length / rad], > 0
   std::string name;
 };
 
 // Copies the settings that FitOptions and PoseFitOptions share (kind, basis count, gains, delta,
-// smoothing, timing, start ramp, name), either way.
+// smoothing, timing, timing basis count, start ramp, name), either way.
 template <typename From, typename To>
 void copy_shared_fit_options(const From& from, To& to) {
   to.kind = from.kind;
@@ -142,6 +143,7 @@ void copy_shared_fit_options(const From& from, To& to) {
   to.min_arc_step = from.min_arc_step;
   to.smoothing = from.smoothing;
   to.timing = from.timing;
+  to.timing_basis_count = from.timing_basis_count;
   to.start_ramp_time = from.start_ramp_time;
   to.name = from.name;
 }

@@ -56,7 +56,12 @@ double speed_clamp(double fitted, double knee, double* slope) noexcept;
 // normalized basis represents a smooth speed without the basis-scale ripple (~2 % of the speed,
 // ~20 % of the acceleration with the path's widths) that the speed is executed with directly.
 inline constexpr double kTimingWidthScale = 0.25;
-Basis timing_basis_of(const Basis& path_basis);
+// The time-phase basis of `count` functions: the path's centers with the widths scaled as above
+// when count equals the path's basis count (the same layout), else the paper's layout of
+// `count` functions over alpha_x with the widths scaled. The fit picks count (the timing basis
+// count, FitOptions::timing_basis_count) for the speed profile's detail; a fast stop or a short
+// segment between dwells needs more functions than the path's shape.
+Basis timing_basis_of(const Basis& path_basis, int count, double alpha_x);
 
 // Floor of the executed arc-length speed of an AL-DMP, as a fraction of the mean speed L / T:
 // sdot_executed(x) = smooth_max(sdot(x), kSpeedFloorFraction * L / T). A demonstration that
@@ -124,11 +129,11 @@ struct PrimitiveData {
   //   arc-phase:  sdot(x) = v_ref (1 + sum v^s phi(x)), Eq. (25); beyond the path sdot tends
   //               to the mean demonstrated speed; v_ref = 1 is the paper's Eq. (25) exactly.
   double speed_reference = 0.0;
-  Eigen::VectorXd speed_weights;  // N
+  Eigen::VectorXd speed_weights;  // N (arc-phase); the timing basis count N_t (time-phase)
   // Arc-length acceleration, Eq. (27): sddot = a_ref * sum v^a phi, a_ref = v_ref / T, over
   // the timing phase (time-phase) or the arc-length phase (arc-phase).
   double accel_reference = 0.0;
-  Eigen::VectorXd accel_weights;  // N
+  Eigen::VectorXd accel_weights;  // as many as speed_weights
 
   bool operator==(const PrimitiveData& o) const;
 };
@@ -140,8 +145,10 @@ class Primitive {
 
   const PrimitiveData& data() const { return data_; }
   const Basis& basis() const { return basis_; }
-  // The basis of the time-phase speed profile (timing_basis_of(basis())).
+  // The basis of the time-phase speed profile (timing_basis_of(basis(), N_t, alpha_x), N_t the
+  // number of speed weights); the path's basis for arc-phase timing.
   const Basis& timing_basis() const { return timing_basis_; }
+  int timing_basis_count() const { return timing_basis_.size(); }
   const std::string& name() const { return data_.name; }
   Kind kind() const { return data_.kind; }
   int dofs() const { return static_cast<int>(data_.start.size()); }

@@ -181,6 +181,7 @@ void bind_primitive(nb::module_& m) {
       .def_rw("smoothing", &FitOptions::smoothing, "sigma [s] of Gaussian smoothing before differentiation; 0: off")
       .def_prop_rw("metric", [](const FitOptions& o) { return copy(o.metric, true); }, [](FitOptions& o, nb::handle v) { o.metric = to_optional_vector(v, "metric"); }, "per-DOF weights of the arc-length norm (Eq. 6); None: all ones")
       .def_prop_rw("timing", [](const FitOptions& o) { return std::string(to_string(o.timing)); }, [](FitOptions& o, const std::string& v) { o.timing = timing_from(v); }, "AL-DMP speed profile: 'time-phase' (over time: the demonstration's timing, the default) or 'arc-phase' (the paper's Eq. 25)")
+      .def_rw("timing_basis", &FitOptions::timing_basis_count, "time-phase: number N_t of basis functions of the speed profile; 0: automatic (N, or more for fast stops and dwells)")
       .def_rw("name", &FitOptions::name, "the primitive's name");
 
   nb::class_<Primitive>(m, "Primitive",
@@ -195,6 +196,7 @@ void bind_primitive(nb::module_& m) {
       .def_prop_ro("alpha_x", [](const Primitive& p) { return p.gains().alpha_x; })
       .def_prop_ro("dofs", &Primitive::dofs)
       .def_prop_ro("basis_count", &Primitive::basis_count)
+      .def_prop_ro("timing_basis_count", [](const Primitive& p) { return static_cast<int>(p.data().speed_weights.size()); }, "N_t, the number of speed weights (the timing basis count of time-phase timing; N for arc-phase, 0 for a DMP)")
       .def_prop_ro("duration", &Primitive::duration, "T [s] (tau of a standard DMP)")
       .def_prop_ro("length", &Primitive::length, "path length L (AL-DMP; 0 for a DMP)")
       .def_prop_ro("end_phase", &Primitive::end_phase, "exp(-alpha_x), the phase at s = L")

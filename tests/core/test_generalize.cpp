@@ -62,6 +62,27 @@ TEST(Generalizer, RecoversAHeldOutMemberOfALinearFamily) {
   EXPECT_GT(generalizer.width(), 0.0);
 }
 
+// Entries fitted with different timing basis counts (automatic N_t differs per demonstration)
+// are projected onto the largest: the library builds, and each entry's speed profile is kept.
+TEST(Generalizer, ProjectsDifferentTimingBasesOntoTheLargest) {
+  std::vector<LibraryEntry> entries = grid(Kind::kAlDmp);
+  FitOptions finer;
+  finer.timing_basis_count = 61;
+  entries[4].primitive = fit(member(0.2, 0.1), finer);
+  const Primitive coarse = entries[0].primitive;
+  ASSERT_LT(coarse.timing_basis_count(), 61);
+  const Generalizer generalizer(entries);
+  for (const LibraryEntry& e : generalizer.entries()) EXPECT_EQ(e.primitive.timing_basis_count(), 61);
+  const Primitive& projected = generalizer.entries()[0].primitive;
+  double worst = 0.0;
+  for (int i = 0; i <= 200; ++i) {
+    const double x_t = std::exp(-coarse.gains().alpha_x * i / 200.0);
+    worst = std::max(worst, std::abs(projected.speed_at(x_t) - coarse.speed_at(x_t)));
+  }
+  EXPECT_LE(worst, 1e-3 * coarse.data().speed_reference) << "the projection changed the speed profile";
+  EXPECT_EQ(generalizer.generalize(Eigen::Vector2d(0.15, 0.05)).timing_basis_count(), 61);
+}
+
 TEST(Generalizer, StandardDmpToo) {
   const Generalizer generalizer(grid(Kind::kDmp));
   const Primitive guess = generalizer.generalize(Eigen::Vector2d(0.25, 0.15));

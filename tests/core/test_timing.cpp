@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -481,6 +482,73 @@ TEST(PlanningLimits, HoldWithRampsStretchedByTheAccelerationBound) {
     }
     EXPECT_LE(worst, 1.01) << "acceleration bound " << fraction << " x the peak";
   }
+}
+
+}  // namespace
+}  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+// The automatic timing basis (FitOptions::timing_basis_count = 0) on demonstrations the issue's
+// acceptance names but the repository's four do not cover: dwells of 0.1-0.8 s at 30-80 % of the
+// path and warps over 0.6-3 s (tests/support/timing_demos.hpp, sweep()). At the default N = 30,
+// every dwell that comes to rest and every exponential warp is within 0.05 % of L and 2 ms of
+// the demonstration's arrival; a timing basis of N functions misses both on some of them.
+TEST(AutomaticTimingBasis, ResolvesDwellsAndWarpsAtTheDefaultBasisCount) {
+  int fixed_misses = 0;
+  for (const Demonstration& d : timing_demos::sweep()) {
+    if (d.source.rfind("dwell", 0) != 0 && d.source.rfind("exp warp", 0) != 0) continue;
+    FitOptions options;
+    const Primitive primitive = fit(d, options);
+    const Reproduction r = assess(primitive, d);
+    EXPECT_LE(r.temporal_rms, 5e-4 * r.length) << d.source << ", N_t = " << primitive.timing_basis_count();
+    // Arrival is measured in whole 1 ms ticks: -2.0 ms is within 2 ms.
+    EXPECT_LE(std::abs(r.duration_error), 0.002 + 1e-9) << d.source << ", N_t = " << primitive.timing_basis_count();
+    EXPECT_LE(primitive.timing_basis_count(), kMaxAutoTimingBasis);
+    options.timing_basis_count = options.basis_count;
+    const Reproduction fixed = assess(fit(d, options), d);
+    if (fixed.temporal_rms > 5e-4 * fixed.length || std::abs(fixed.duration_error) > 0.002) ++fixed_misses;
+  }
+  EXPECT_GE(fixed_misses, 3) << "the sweep no longer needs a larger timing basis: make it harder";
+}
+
+// A smooth rest-to-rest motion keeps N_t = N (no extra fitting cost), an explicit count is kept,
+// and a count outside 2..kMaxBasisCount is refused naming it.
+TEST(AutomaticTimingBasis, KeepsNForASmoothMotionAndHonoursAnExplicitCount) {
+  const Demonstration d = timing_demos::curved();
+  EXPECT_EQ(fit(d, with_basis(30)).timing_basis_count(), 30);
+  FitOptions options = with_basis(30);
+  options.timing_basis_count = 77;
+  const Primitive explicit_count = fit(d, options);
+  EXPECT_EQ(explicit_count.timing_basis_count(), 77);
+  EXPECT_EQ(explicit_count.data().accel_weights.size(), 77);
+  EXPECT_LE(assess(explicit_count, d).temporal_rms, 5e-4 * explicit_count.length());
+  options.timing_basis_count = 1;
+  try {
+    fit(d, options);
+    ADD_FAILURE() << "a timing basis of 1 was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("timing basis count must be 0 (automatic) or 2..500, got 1"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// A primitive whose timing basis is larger than its path basis runs in the Stepper like any
+// other: the offline rollout of a dwell reaches the goal at the demonstration's time.
+TEST(AutomaticTimingBasis, ALargerTimingBasisRunsInTheStepper) {
+  const std::vector<Demonstration> sweep = timing_demos::sweep();
+  const auto dwell = std::find_if(sweep.begin(), sweep.end(),
+                                  [](const Demonstration& d) { return d.source == "dwell 0.8 s at 80 %"; });
+  ASSERT_NE(dwell, sweep.end());
+  const Primitive primitive = fit(*dwell, with_basis(20));
+  ASSERT_GT(primitive.timing_basis_count(), 40) << "this dwell needs more than the path's 20";
+  const Trajectory run = rollout(primitive);
+  const double radius = 1e-3 * primitive.length();
+  const Eigen::VectorXd goal = primitive.data().goal;
+  EXPECT_NEAR(arrival_time(run, goal, radius), assess(primitive, *dwell).demo_arrival_time, 0.002);
+  EXPECT_TRUE(run.position.allFinite());
 }
 
 }  // namespace

@@ -13,7 +13,7 @@ def test_fit_keywords_are_the_fit_options():
     parameters = inspect.signature(aldmp.fit).parameters
     assert list(parameters)[:2] == ["t", "Y"]
     for name in ("kind", "basis", "alpha_z", "beta_z", "alpha_x", "scaling", "min_arc_step",
-                 "smoothing", "metric", "timing", "name"):
+                 "smoothing", "metric", "timing", "timing_basis", "name"):
         assert name in parameters, name
         assert name in aldmp.fit.__doc__
     assert parameters["basis"].default == 30 and parameters["kind"].default == "al-dmp"
@@ -25,7 +25,11 @@ def test_fit_al_dmp_fields():
     p = aldmp.fit(t, Y, basis=25, name="curve")
     assert (p.name, p.kind, p.dofs, p.basis_count, p.scaling) == ("curve", "al-dmp", 2, 25, "fixed")
     assert p.weights.shape == (2, 25)
-    assert p.speed_weights.shape == (25,) and p.accel_weights.shape == (25,)
+    # The timing basis has its own count: automatic, at least 30 (FitOptions.timing_basis).
+    n_t = p.timing_basis_count
+    assert n_t >= 30
+    assert p.speed_weights.shape == (n_t,) and p.accel_weights.shape == (n_t,)
+    assert aldmp.fit(t, Y, basis=25, timing_basis=40).speed_weights.shape == (40,)
     np.testing.assert_array_equal(p.start, Y[0])
     np.testing.assert_array_equal(p.goal, Y[-1])
     # The demonstration's duration and its Euclidean path length (metric all ones).

@@ -5,6 +5,7 @@
 // one with a 0.3 s dwell half way. Sampled at `rate` Hz.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -74,6 +75,44 @@ inline Demonstration dwell(double rate = 1000.0) {
 
 inline std::vector<Demonstration> all(double rate = 1000.0) {
   return {curved(rate), warped(rate), line(rate), dwell(rate)};
+}
+
+// A wider family for the automatic timing basis (bench/timing_accuracy sweep): dwells of
+// 0.1-0.8 s at 30-80 % of the curved path, rest to rest on each side; the same with the motion
+// halted at full speed (no deceleration: the hardest profile a recording can have); a slow-start
+// warp u = sqrt(t / T) and an exponential one, over 0.6-3 s.
+inline std::vector<Demonstration> sweep(double rate = 1000.0) {
+  std::vector<Demonstration> demos;
+  for (const double rest : {0.1, 0.3, 0.8}) {
+    for (const double at : {0.3, 0.5, 0.8}) {
+      const auto smooth = [rest, at](double t) {
+        if (t <= at) return at * minimum_jerk(t / at);
+        if (t <= at + rest) return at;
+        return at + (1.0 - at) * minimum_jerk((t - at - rest) / (1.0 - at));
+      };
+      char name[64];
+      std::snprintf(name, sizeof name, "dwell %.1f s at %.0f %%", rest, 100 * at);
+      demos.push_back(sampled(curved_path, smooth, 1.0 + rest, rate, name));
+      const auto halted = [rest, at](double t) {
+        const double moving = t <= at ? t : (t <= at + rest ? at : t - rest);
+        return minimum_jerk(moving);
+      };
+      std::snprintf(name, sizeof name, "halt %.1f s at %.0f %%", rest, 100 * at);
+      demos.push_back(sampled(curved_path, halted, 1.0 + rest, rate, name));
+    }
+  }
+  for (const double duration : {0.6, 1.0, 3.0}) {
+    char name[64];
+    std::snprintf(name, sizeof name, "sqrt warp %.1f s", duration);
+    demos.push_back(sampled(curved_path, [duration](double t) { return minimum_jerk(std::sqrt(t / duration)); },
+                            duration, rate, name));
+    std::snprintf(name, sizeof name, "exp warp %.1f s", duration);
+    demos.push_back(sampled(
+        curved_path,
+        [duration](double t) { return minimum_jerk((std::exp(2.0 * t / duration) - 1.0) / (std::exp(2.0) - 1.0)); },
+        duration, rate, name));
+  }
+  return demos;
 }
 
 }  // namespace aldmp::timing_demos
