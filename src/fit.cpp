@@ -509,7 +509,7 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
     int count = automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
     TimePhaseFit timed = timed_with(count);
     if (automatic) {
-      // Up the ladder N, 1.5 N, 2.25 N, ... until within the tolerance, the cap, or two steps in
+      // Up the ladder M, 1.5 M, 2.25 M, ... until within the tolerance, the cap, or two steps in
       // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
       // this kind resolves better); then the smallest count within 10 % of the best seen.
       const auto excess = [](const TimePhaseFit& f) {
