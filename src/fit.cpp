@@ -333,7 +333,22 @@ struct TimePhaseFit {
   // (trapezoid weights) and the largest.
   double rms_error = 0.0;
   double max_error = 0.0;
+  // |t_model - t_demo| [s] where s first reaches (1 - 1e-3) L (the arrival within 1e-3 L of the
+  // goal), both interpolated linearly between the rows.
+  double arrival_error = 0.0;
 };
+
+// The clock u where `s` (at the rows' clocks `u`) first reaches `level`, linear between rows.
+double first_crossing(const Eigen::VectorXd& u, const Eigen::VectorXd& s, double level) {
+  for (Eigen::Index m = 1; m < s.size(); ++m) {
+    if (s[m] >= level) {
+      const double ds = s[m] - s[m - 1];
+      const double w = ds > 0.0 ? std::clamp((level - s[m - 1]) / ds, 0.0, 1.0) : 1.0;
+      return u[m - 1] + w * (u[m] - u[m - 1]);
+    }
+  }
+  return u[u.size() - 1];
+}
 TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
                             const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
                             double alpha_x, double speed_reference, double accel_reference,
@@ -396,6 +411,9 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     const Eigen::VectorXd row = speed_design.row(m).transpose();
     accel.add_row(spans[static_cast<std::size_t>(m)], row.data(), &accel_target[m], row_weights[m]);
   }
+  // The unweighted s / L rows, for the arrival of the fitted s(t).
+  const Eigen::MatrixXd s_design = design.topRows(r);
+  const Eigen::VectorXd s_target = target.head(r);
   for (int m = 0; m < r; ++m) {
     const double root = std::sqrt(row_weights[m]);
     design.row(m) *= root;
@@ -439,6 +457,10 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     const double root = std::sqrt(row_weights[m]);
     if (root > 0.0) result.max_error = std::max(result.max_error, std::abs(weighted_error[m]) / root);
   }
+  const Eigen::VectorXd model = s_design * result.speed;
+  const Eigen::VectorXd clock = row_phase.head(s_rows);
+  result.arrival_error =
+      std::abs(first_crossing(clock, model, 1.0 - 1e-3) - first_crossing(clock, s_target, 1.0 - 1e-3)) * duration;
   return result;
 }
 
@@ -513,7 +535,8 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
       // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
       // this kind resolves better); then the smallest count within 10 % of the best seen.
       const auto excess = [](const TimePhaseFit& f) {
-        return std::max(f.rms_error / kTimingTolerance, f.max_error / (4.0 * kTimingTolerance));
+        return std::max({f.rms_error / kTimingTolerance, f.max_error / (4.0 * kTimingTolerance),
+                         f.arrival_error / kArrivalTolerance});
       };
       std::vector<std::pair<int, TimePhaseFit>> tried;
       tried.emplace_back(count, std::move(timed));

@@ -104,7 +104,12 @@ Eigen::MatrixXd BandedLeastSquares::solve_orthogonal() const {
       last = end;
     }
   }
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> decomposition(r);
+  // Directions the rows excite less than kMinRelativeSingular of the best (basis functions only
+  // the far tails of the samples reach: a stretch of the phase without samples) are left out, so
+  // their weights are those of the minimum norm, ~0, not 1e13.
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> decomposition;
+  decomposition.setThreshold(kMinRelativeSingular);
+  decomposition.compute(r);
   return decomposition.solve(Eigen::MatrixXd(qtb));
 }
 

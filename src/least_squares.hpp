@@ -27,6 +27,10 @@ class BandedLeastSquares {
   // Below this reciprocal condition estimate of A^T W A the orthogonal path is taken: the normal
   // equations' relative error is at most ~eps / rcond (2e-8 here).
   static constexpr double kMinNormalRcond = 1e-8;
+  // The orthogonal path's rank threshold, relative to the largest pivot of R (~ singular values
+  // of the weighted rows): the square root of kMinNormalRcond, so that both paths agree on what
+  // is well determined.
+  static constexpr double kMinRelativeSingular = 1e-4;
   // Which path the last solve() took (for the tests).
   bool solved_by_normal_equations() const { return by_normal_; }
 

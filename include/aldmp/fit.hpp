@@ -14,6 +14,9 @@ namespace aldmp {
 // Automatic timing basis (FitOptions::timing_basis_count = 0): the RMS arc-length error of the
 // fitted s(t) that ends the search, as a fraction of L, and the largest count it tries.
 inline constexpr double kTimingTolerance = 1.5e-5;
+// ... and the largest difference [s] between the fitted and the demonstrated time at which s
+// reaches (1 - 1e-3) L (the arrival within 1e-3 L of the goal; slow ends of long motions).
+inline constexpr double kArrivalTolerance = 1e-3;
 inline constexpr int kMaxAutoTimingBasis = 240;
 inline constexpr int kDefaultTimingBasis = 30;  // where the automatic search starts (at least N)
 
@@ -36,7 +39,8 @@ struct FitOptions {
   // time-phase only: the number N_t of basis functions of the speed profile (2..kMaxBasisCount),
   // or 0 = automatic: the smallest of M, 1.5 M, 2.25 M, ... with M = max(N, kDefaultTimingBasis),
   // at most kMaxAutoTimingBasis and a quarter of the samples, whose fitted arc length s(t) is
-  // within kTimingTolerance L of the demonstration's (RMS, and 4x that at worst); the search
+  // within kTimingTolerance L of the demonstration's (RMS, and 4x that at worst) and reaches
+  // (1 - 1e-3) L within kArrivalTolerance of the demonstration's time; the search
   // ends early where two steps in a row gain < 10 % each (noise). A dwell, a fast stop or a short
   // segment needs more functions than the path's shape; a smooth rest-to-rest motion keeps
   // N_t = M. The tick's cost does not depend on N_t.

@@ -104,7 +104,9 @@ TEST(Generalizer, SpeedProfileFromOneDemonstration) {
   options.speed_from = 2;
   const Generalizer generalizer(entries, options);
   const Primitive guess = generalizer.generalize(Eigen::Vector2d(0.2, 0.1));
-  const PrimitiveData& source = entries[2].primitive.data();
+  // The library's entry (its profile projected onto the library's timing basis when the
+  // entries' automatic timing bases differ).
+  const PrimitiveData& source = generalizer.entries()[2].primitive.data();
   EXPECT_EQ(guess.data().speed_weights, source.speed_weights);
   EXPECT_DOUBLE_EQ(guess.data().speed_reference, source.speed_reference);
   EXPECT_NEAR(guess.duration(), source.duration * guess.length() / source.length, 1e-12);

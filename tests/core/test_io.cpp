@@ -126,7 +126,7 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
       {"goal: ", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
       {"speed_weights: ", "speed_weights: [1]", "speed_weights: expected a list of 2..500 numbers (the timing basis count)"},
-      {"speed_weights: ", "speed_weights: [1, 2]", "accel_weights: 30 values, expected 2"},
+      {"speed_weights: ", "speed_weights: [1, 2]", " values, expected 2"},
       {"gains: ", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
       {"metric: ", "metric: [1, 0]", "metric must be positive"},
       {"name: ", "name: x\ncolour: red", "colour: unknown key"},

@@ -63,8 +63,12 @@ TEST(BandedLeastSquares, AnUncoveredPhaseRangeFallsBackToTheMinimumNormSolution)
     const Eigen::MatrixXd got = p.banded.solve();
     EXPECT_FALSE(p.banded.solved_by_normal_equations()) << count << " samples";
     ASSERT_TRUE(got.allFinite());
-    // The Moore-Penrose solution: the same residual as a dense minimum-norm solve, and no larger.
-    const Eigen::MatrixXd reference = p.a.completeOrthogonalDecomposition().solve(p.b);
+    // The Moore-Penrose solution with the same rank threshold: the same residual as a dense
+    // minimum-norm solve, and no larger weights.
+    Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> dense;
+    dense.setThreshold(detail::BandedLeastSquares::kMinRelativeSingular);
+    dense.compute(p.a);
+    const Eigen::MatrixXd reference = dense.solve(p.b);
     EXPECT_LE((p.a * got - p.b).norm(), (p.a * reference - p.b).norm() + 1e-9 * p.b.norm()) << count;
     EXPECT_LE(got.norm(), reference.norm() * (1.0 + 1e-6) + 1e-9) << count;
   }

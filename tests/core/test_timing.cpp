@@ -553,3 +553,32 @@ TEST(AutomaticTimingBasis, ALargerTimingBasisRunsInTheStepper) {
 
 }  // namespace
 }  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+// 51 samples of a fast-ending motion (100 Hz, 0.5 s, exponential warp, 3 DOF): the last stretch
+// of the path has basis functions only the tails of the samples reach. Their weights were 1e13
+// and the rollout left for 1e8 (the Moore-Penrose solution without a rank threshold); now they
+// are left out (BandedLeastSquares::kMinRelativeSingular) and the motion stays on the path.
+TEST(SparseSamples, AFastEndDoesNotBlowTheWeightsUp) {
+  Demonstration d;
+  const int samples = 51;
+  d.time = Eigen::VectorXd::LinSpaced(samples, 0.0, 0.5);
+  d.positions.resize(samples, 3);
+  for (int k = 0; k < samples; ++k) {
+    const double w = (std::exp(2.0 * d.time[k] / 0.5) - 1.0) / (std::exp(2.0) - 1.0);
+    const double u = timing_demos::minimum_jerk(w);
+    for (int j = 0; j < 3; ++j) d.positions(k, j) = std::sin((1.3 + 0.4 * j) * 2.0 * u) + 0.2 * j * u * u;
+  }
+  const Primitive primitive = fit(d, FitOptions{});
+  EXPECT_LE(primitive.data().weights.cwiseAbs().maxCoeff(), 1e6);
+  const Reproduction r = assess(primitive, d);
+  EXPECT_LE(r.spatial_rms, 0.01 * r.length);
+  const Trajectory run = rollout(primitive);
+  ASSERT_TRUE(run.position.allFinite());
+  EXPECT_LE(run.position.cwiseAbs().maxCoeff(), 2.0 * d.positions.cwiseAbs().maxCoeff());
+}
+
+}  // namespace
+}  // namespace aldmp
