@@ -9,11 +9,11 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
-#include <Eigen/QR>
 #include <yaml-cpp/yaml.h>
 
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
+#include "least_squares.hpp"
 
 namespace aldmp {
 namespace {
@@ -32,18 +32,15 @@ Primitive with_timing_basis(const Primitive& p, int count) {
   const PrimitiveData& d = p.data();
   const Basis target = timing_basis_of(p.basis(), count, d.gains.alpha_x);
   const int samples = 20 * count + 1;
-  Eigen::MatrixXd design = Eigen::MatrixXd::Zero(samples, count);
-  Eigen::MatrixXd values(samples, 2);
+  detail::BandedLeastSquares fit(count, 2);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(count);
   for (int i = 0; i < samples; ++i) {
     const double x_t = std::exp(-d.gains.alpha_x * static_cast<double>(i) / (samples - 1));
-    phi.setZero();
     const BasisSpan span = target.evaluate(x_t, phi.data());
-    for (int c = span.first; c <= span.last; ++c) design(i, c) = phi[c];
-    values(i, 0) = p.speed_at(x_t) / d.speed_reference;
-    values(i, 1) = p.acceleration_at(x_t) / d.accel_reference;
+    const double values[2] = {p.speed_at(x_t) / d.speed_reference, p.acceleration_at(x_t) / d.accel_reference};
+    fit.add_row(span, phi.data(), values, 1.0);
   }
-  const Eigen::MatrixXd weights = design.colPivHouseholderQr().solve(values);
+  const Eigen::MatrixXd weights = fit.solve();
   PrimitiveData out = d;
   out.speed_weights = weights.col(0);
   out.accel_weights = weights.col(1);

@@ -44,14 +44,14 @@ void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const
   }
 }
 
-Eigen::MatrixXd BandedLeastSquares::solve() const {
-  by_normal_ = false;
+Eigen::MatrixXd BandedLeastSquares::solve(bool* by_normal_equations) const {
+  if (by_normal_equations != nullptr) *by_normal_equations = false;
   if (spans_.empty()) return Eigen::MatrixXd::Zero(n_, m_);
   const Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower> ldlt(normal_);
   if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.rcond() > kMinNormalRcond) {
     Eigen::MatrixXd solution = ldlt.solve(rhs_);
     if (solution.allFinite()) {
-      by_normal_ = true;
+      if (by_normal_equations != nullptr) *by_normal_equations = true;
       return solution;
     }
   }

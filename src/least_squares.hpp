@@ -22,8 +22,8 @@ class BandedLeastSquares {
   void reserve(int rows, int width);
   // Adds the row sqrt(weight) * [row(span) | rhs]; entries of `row` outside span are ignored.
   void add_row(const BasisSpan& span, const double* row, const double* rhs, double weight);
-  // N x m solution.
-  Eigen::MatrixXd solve() const;
+  // N x m solution; *by_normal_equations (if given) tells which path it took.
+  Eigen::MatrixXd solve(bool* by_normal_equations = nullptr) const;
   // Below this reciprocal condition estimate of A^T W A the orthogonal path is taken: the normal
   // equations' relative error is at most ~eps / rcond (2e-8 here).
   static constexpr double kMinNormalRcond = 1e-8;
@@ -31,8 +31,6 @@ class BandedLeastSquares {
   // of the weighted rows): the square root of kMinNormalRcond, so that both paths agree on what
   // is well determined.
   static constexpr double kMinRelativeSingular = 1e-4;
-  // Which path the last solve() took (for the tests).
-  bool solved_by_normal_equations() const { return by_normal_; }
 
  private:
   Eigen::MatrixXd solve_orthogonal() const;
@@ -44,7 +42,6 @@ class BandedLeastSquares {
   // The scaled rows for the orthogonal path: per row its span and then span + m values.
   std::vector<BasisSpan> spans_;
   std::vector<double> values_;
-  mutable bool by_normal_ = false;
 };
 
 }  // namespace aldmp::detail

@@ -977,8 +977,9 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   metric.assign(dofs, 1.0);
   if (arc_length_model) metric.assign(d.metric.data(), d.metric.data() + dofs);
   // Room for either basis (the timing basis may have more functions than the path's).
-  phi.assign(std::max(basis_count, primitive.timing_basis_count()), 0.0);
-  dphi.assign(std::max(basis_count, primitive.timing_basis_count()), 0.0);
+  const int largest_basis = std::max(basis_count, primitive.timing_basis_count());
+  phi.assign(largest_basis, 0.0);
+  dphi.assign(largest_basis, 0.0);
   derivative.assign(state_size, 0.0);
   last_good.assign(state_size, 0.0);
   goal_now.assign(dofs, 0.0);

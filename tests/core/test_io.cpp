@@ -110,7 +110,11 @@ std::string replace_line(const std::string& text, const std::string& prefix, con
 }
 
 TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
-  const std::string good = to_yaml(fitted(Kind::kAlDmp));
+  const Primitive primitive = fitted(Kind::kAlDmp);
+  const std::string good = to_yaml(primitive);
+  // Two speed weights make a valid timing basis; the accel weights then disagree with it.
+  const std::string accel_mismatch =
+      "accel_weights: " + std::to_string(primitive.timing_basis_count()) + " values, expected 2";
   const std::vector<Corruption> cases = {
       {"format: ", "format: aldmp-primitive/3", ":2: format: 'aldmp-primitive/3' is not supported"},
       {"timing: ", "", "timing: missing (required key)"},
@@ -126,7 +130,7 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
       {"goal: ", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
       {"speed_weights: ", "speed_weights: [1]", "speed_weights: expected a list of 2..500 numbers (the timing basis count)"},
-      {"speed_weights: ", "speed_weights: [1, 2]", " values, expected 2"},
+      {"speed_weights: ", "speed_weights: [1, 2]", accel_mismatch},
       {"gains: ", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
       {"metric: ", "metric: [1, 0]", "metric must be positive"},
       {"name: ", "name: x\ncolour: red", "colour: unknown key"},

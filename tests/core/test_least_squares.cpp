@@ -47,8 +47,9 @@ TEST(BandedLeastSquares, WellCoveredPhaseUsesTheNormalEquationsAndMatchesADenseQ
     std::vector<double> arc;
     for (int k = 0; k <= 5000; ++k) arc.push_back(std::pow(k / 5000.0, 1.5));  // uneven, like a real speed
     Problem p = problem_at(arc, n, 7u);
-    const Eigen::MatrixXd got = p.banded.solve();
-    EXPECT_TRUE(p.banded.solved_by_normal_equations()) << "N = " << n;
+    bool by_normal = false;
+    const Eigen::MatrixXd got = p.banded.solve(&by_normal);
+    EXPECT_TRUE(by_normal) << "N = " << n;
     const Eigen::MatrixXd reference = p.a.colPivHouseholderQr().solve(p.b);
     EXPECT_LE((got - reference).norm(), 1e-10 * reference.norm()) << "N = " << n;
   }
@@ -60,8 +61,9 @@ TEST(BandedLeastSquares, AnUncoveredPhaseRangeFallsBackToTheMinimumNormSolution)
     std::vector<double> arc;
     for (int k = 0; k < count; ++k) arc.push_back(0.3 * k / (count - 1));
     Problem p = problem_at(arc, 30, 11u);
-    const Eigen::MatrixXd got = p.banded.solve();
-    EXPECT_FALSE(p.banded.solved_by_normal_equations()) << count << " samples";
+    bool by_normal = true;
+    const Eigen::MatrixXd got = p.banded.solve(&by_normal);
+    EXPECT_FALSE(by_normal) << count << " samples";
     ASSERT_TRUE(got.allFinite());
     // The Moore-Penrose solution with the same rank threshold: the same residual as a dense
     // minimum-norm solve, and no larger weights.

@@ -37,6 +37,17 @@ Encoded encode(const Message& message, bool target) {
 
 // Valid commands of every kind (some of which the tick itself rejects for the state, which is
 // a tick path too), with increasing sequence numbers.
+// Pops the tick's outcomes into `on` until `deadline` (clock ns) or until `done()`.
+template <typename Executive, typename Done, typename On>
+void drain_outcomes(Executive& executive, MonotonicClock& clock, std::int64_t deadline, Done done, On on) {
+  while (clock.now() < deadline && !done()) {
+    CommandOutcome o;
+    while (executive.outcomes().try_pop(o)) on(o);
+    std::this_thread::yield();
+  }
+}
+constexpr auto kNever = [] { return false; };
+
 std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
   std::vector<Encoded> stream;
   std::int64_t sequence = 0;
@@ -128,6 +139,9 @@ void count_tick_allocations(bool robot_loop) {
   std::thread tick_thread([&] { executive.run(clock, stop); });
   std::thread producer([&] {
     while (!armed.load()) std::this_thread::yield();
+    const auto keep = [&](const CommandOutcome& o) {
+      if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
+    };
     std::size_t state = 0;
     for (const Encoded& e : stream) {
       if (e.target) {
@@ -141,25 +155,12 @@ void count_tick_allocations(bool robot_loop) {
           const std::vector<std::uint8_t>& bytes = states[state++ % states.size()];
           intake.on_robot_state(bytes.data(), bytes.size());
         }
-        const std::int64_t until = clock.now() + 800'000;
-        while (clock.now() < until) {
-          CommandOutcome o;
-          while (executive.outcomes().try_pop(o)) {
-            if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
-          }
-          std::this_thread::yield();
-        }
+        drain_outcomes(executive, clock, clock.now() + 800'000, kNever, keep);
       }
     }
     // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
-    const std::int64_t give_up = clock.now() + 2'000'000'000;
-    while (outcome_count < stream.size() && clock.now() < give_up) {
-      CommandOutcome o;
-      while (executive.outcomes().try_pop(o)) {
-        if (outcome_count < outcomes.size()) outcomes[outcome_count++] = o;
-      }
-      std::this_thread::yield();
-    }
+    drain_outcomes(executive, clock, clock.now() + 2'000'000'000, [&] { return outcome_count >= stream.size(); },
+                   keep);
     producer_done = true;
   });
 
@@ -271,32 +272,21 @@ TEST(TickAllocations, NoneInPoseMode) {
   std::thread tick_thread([&] { executive.run(clock, stop); });
   std::thread producer([&] {
     while (!armed.load()) std::this_thread::yield();
+    const auto count_outcome = [&](const CommandOutcome& o) {
+      ++outcome_count;
+      if (o.rejection != Rejection::kNone) ++refused;
+    };
     for (const Encoded& e : stream) {
       if (e.target) {
         intake.on_pose_target(e.bytes.data(), e.bytes.size());
       } else {
         intake.on_phase(e.bytes.data(), e.bytes.size());
       }
-      const std::int64_t until = clock.now() + 4'000'000;  // a command every 20 ticks
-      while (clock.now() < until) {
-        CommandOutcome o;
-        while (executive.outcomes().try_pop(o)) {
-          ++outcome_count;
-          if (o.rejection != Rejection::kNone) ++refused;
-        }
-        std::this_thread::yield();
-      }
+      drain_outcomes(executive, clock, clock.now() + 4'000'000, kNever, count_outcome);  // a command every 20 ticks
     }
     // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
-    const std::int64_t give_up = clock.now() + 2'000'000'000;
-    while (outcome_count < stream.size() && clock.now() < give_up) {
-      CommandOutcome o;
-      while (executive.outcomes().try_pop(o)) {
-        ++outcome_count;
-        if (o.rejection != Rejection::kNone) ++refused;
-      }
-      std::this_thread::yield();
-    }
+    drain_outcomes(executive, clock, clock.now() + 2'000'000'000, [&] { return outcome_count >= stream.size(); },
+                   count_outcome);
     producer_done = true;
   });
   while (executive.counters().ticks < 200) std::this_thread::yield();
