@@ -14,7 +14,8 @@ channels:
   robot_state: ALDMP_ROBOT_STATE  # lcmt_robot_state from the robot's driver (robot loop on)
   pose_setpoint: ALDMP_POSE_SETPOINT  # lcmt_pose_setpoint, every tick (pose mode)
   pose_target: ALDMP_POSE_TARGET      # lcmt_pose_target (pose mode: start, goal pose)
-channel_prefix: ""           # put in front of every channel above (--channel-prefix), e.g. LEFT_
+channel_prefix: ""           # put in front of every channel above (--channel-prefix), e.g. LEFT_;
+                             # each name with it at most 63 bytes (LCM's limit: else exit 2)
 robot_id: ""                 # carried by setpoints and statuses (--robot-id); robot states
                              # naming another robot are refused
 # Pose mode (pose primitives, docs/daemon.md "Pose mode"): the frames of lcmt_pose_setpoint

@@ -3,6 +3,7 @@
 // The tick is aldmp::Executive, the LCM side aldmp::ExecutiveNode.
 #include <pthread.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -33,10 +34,25 @@
 
 namespace {
 
-std::atomic<bool> g_signalled{false};
-static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
+// The signals received (SIGINT, SIGTERM) and the last one: the first brakes to rest, the
+// second exits at once.
+std::atomic<int> g_signals{0};
+std::atomic<int> g_last_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free, "set from a signal handler");
 
-extern "C" void on_signal(int) { g_signalled.store(true); }
+// A stalled transport can block the LCM loop that ends the run: after a second signal the
+// process exits within 2 s whatever it waits for (async-signal-safe: write and _exit).
+extern "C" void on_alarm(int) {
+  static const char message[] = "aldmpd: second signal: the final status did not get out within 2 s; exiting now\n";
+  const ssize_t written = write(2, message, sizeof message - 1);
+  (void)written;
+  _exit(0);
+}
+
+extern "C" void on_signal(int number) {
+  g_last_signal.store(number);
+  if (g_signals.fetch_add(1) == 1) alarm(2);
+}
 
 constexpr const char* kUsage =
     "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--library FILE]\n"
@@ -65,8 +81,11 @@ constexpr const char* kUsage =
     "                         summary and exit\n"
     "  -h, --help             this help\n"
     "\n"
+    "SIGINT/SIGTERM: STOP (braking along the path within the limits), statuses go on until at\n"
+    "rest (at most the braking time + 0.5 s), then a final status; a second signal exits at once.\n"
+    "\n"
     "Exit status: 0 after SIGINT/SIGTERM or --check, 1 on a bad configuration or an LCM\n"
-    "failure, 2 on a usage error.\n";
+    "failure, 2 on a usage error or a configuration beyond LCM's limits (channel names).\n";
 
 struct CommandLine {
   std::string config;
@@ -186,6 +205,7 @@ int run(const CommandLine& line) {
   if (line.has_prefix) config.channel_prefix = line.channel_prefix;
   if (line.has_robot_id) config.identity.robot_id = line.robot_id;
   config.channels = aldmp::with_prefix(config.channels, config.channel_prefix);
+  aldmp::check_channel_names(config);  // before any LCM is opened, and by --check
   if (!line.primitives.empty()) {
     config.primitives = line.primitives;
   } else {
@@ -352,16 +372,16 @@ int run(const CommandLine& line) {
   std::optional<aldmp::LcmSetpointPublisher> publisher;
   std::optional<aldmp::LcmPoseSetpointPublisher> pose_publisher;
   aldmp::ExecutiveBase* made = nullptr;
-  const std::atomic<std::int64_t>* publish_failures = nullptr;
+  const aldmp::SetpointSender* setpoint_sender = nullptr;
   if (pose) {
     pose_publisher.emplace(*tick_lcm, config.channels.pose_setpoint, names, config.identity.robot_id,
                            config.frames);
     made = &make_pose_executive(*pose_publisher);
-    publish_failures = &pose_publisher->failure_counter();
+    setpoint_sender = &pose_publisher->sender();
   } else {
     publisher.emplace(*tick_lcm, config.channels.setpoint, names, primitives.front().dofs(), config.identity);
     made = &make_executive(*publisher);
-    publish_failures = &publisher->failure_counter();
+    setpoint_sender = &publisher->sender();
     log_limits(made->limits());
   }
   aldmp::ExecutiveBase& executive = *made;
@@ -377,10 +397,15 @@ int run(const CommandLine& line) {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  struct sigaction alarm_action {};
+  alarm_action.sa_handler = on_alarm;
+  sigemptyset(&alarm_action.sa_mask);
+  sigaction(SIGALRM, &alarm_action, nullptr);
   sigset_t blocked;
   sigemptyset(&blocked);
   sigaddset(&blocked, SIGINT);
   sigaddset(&blocked, SIGTERM);
+  sigaddset(&blocked, SIGALRM);
 
   std::atomic<bool> stop{false};
   std::promise<aldmp::RealtimeReport> prepared;
@@ -408,7 +433,7 @@ int run(const CommandLine& line) {
   }
 
   aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
-  node.set_publish_failures(publish_failures);
+  node.set_setpoint_sender(setpoint_sender);
   node.set_identity(config.identity);
   if (generalizer) node.set_library(generalizer.get(), library_name);
   char rate[64];
@@ -432,10 +457,69 @@ int run(const CommandLine& line) {
   auto next_watchdog = std::chrono::steady_clock::now();
   std::int64_t watched_ticks = -1;
 
+  // A signal brakes to rest: a STOP (sender 0) as any commander's, along the path within the
+  // limits; the tick and the statuses go on until the executive reports rest, for at most the
+  // braking time it gave right after the STOP plus 0.5 s. A second signal ends at once.
   int status = 0;
-  while (!g_signalled.load()) {
-    // Wakes for commands at once; otherwise every 20 ms (acknowledgements, status, signals).
-    if (node.spin_once(20) < 0 && !g_signalled.load()) {
+  bool braking = false;
+  bool braking_at_limits = false;
+  auto brake_started = std::chrono::steady_clock::now();
+  auto brake_deadline = brake_started;
+  const auto signal_name = [](int number) { return number == SIGINT ? "SIGINT" : "SIGTERM"; };
+  const auto seconds_since = [](std::chrono::steady_clock::time_point from) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - from).count();
+  };
+  char text[256];
+  for (;;) {
+    const int signals = g_signals.load();
+    if (signals >= 2) {
+      std::snprintf(text, sizeof text, "%s again: exiting at once (%.3f s into braking)",
+                    signal_name(g_last_signal.load()), seconds_since(brake_started));
+      log_line(text);
+      break;
+    }
+    if (signals == 1 && !braking) {
+      braking = true;
+      node.set_braking_for_shutdown();  // a STOP through the intake; later commands but halts refused
+      const double stop_time = executive.counters().stop_time;
+      brake_started = std::chrono::steady_clock::now();
+      brake_deadline = brake_started + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                           std::chrono::duration<double>(stop_time + 0.5));
+      std::snprintf(text, sizeof text, "%s: braking to rest along the path (at most %.3f s), then exiting",
+                    signal_name(g_last_signal.load()), stop_time + 0.5);
+      log_line(text);
+    }
+    if (braking) {
+      const aldmp::ExecutiveCounters c = executive.counters();
+      const bool moving = c.state == aldmp::MotionState::kRunning || c.state == aldmp::MotionState::kSettling ||
+                          c.state == aldmp::MotionState::kStopping || c.state == aldmp::MotionState::kApproaching;
+      if (c.at_rest && !moving) {
+        std::snprintf(text, sizeof text, "at rest (%s) after %.3f s of braking", aldmp::to_string(c.state),
+                      seconds_since(brake_started));
+        log_line(text);
+        break;
+      }
+      if (std::chrono::steady_clock::now() >= brake_deadline && !braking_at_limits) {
+        // Along the path took longer than its bound: the supervisor's brake at the limits,
+        // which reaches rest within brake_time.
+        executive.request_brake();
+        braking_at_limits = true;
+        brake_deadline = std::chrono::steady_clock::now() +
+                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                             std::chrono::duration<double>(c.brake_time + 0.5));
+        std::snprintf(text, sizeof text, "not at rest (%s) after %.3f s along the path: braking at the limits (%.3f s)",
+                      aldmp::to_string(c.state), seconds_since(brake_started), c.brake_time);
+        log_line(text);
+      } else if (std::chrono::steady_clock::now() >= brake_deadline) {
+        std::snprintf(text, sizeof text, "not at rest (%s) within the braking bound (%.3f s): exiting anyway",
+                      aldmp::to_string(c.state), seconds_since(brake_started));
+        log_line(text);
+        break;
+      }
+    }
+    // Wakes for commands at once; otherwise every 20 ms (acknowledgements, status, signals),
+    // every 2 ms while braking.
+    if (node.spin_once(braking ? 2 : 20) < 0 && g_signals.load() == 0) {
       log_line("LCM failed while handling messages; stopping");
       status = 1;
       break;
@@ -451,14 +535,18 @@ int run(const CommandLine& line) {
   systemd.notify("STOPPING=1");
   stop.store(true);
   tick_thread.join();
+  // The last setpoints out before the final status (bounded: a stalled transport keeps them).
+  setpoint_sender->flush(std::chrono::milliseconds(500));
   node.spin_once(0);
   node.publish_status(true);
 
   const aldmp::ExecutiveCounters c = executive.counters();
-  log_line("stopped after " + std::to_string(c.ticks) + " ticks: " +
+  log_line("stopped after " + std::to_string(c.ticks) + " ticks in state " + aldmp::to_string(c.state) + ": " +
            std::to_string(c.deadline_misses) + " deadline misses, " +
            std::to_string(c.skipped_ticks) + " skipped ticks, " +
-           std::to_string(publish_failures->load()) + " publish failures");
+           std::to_string(setpoint_sender->failures()) + " publish failures, " +
+           std::to_string(setpoint_sender->dropped()) + " setpoints dropped (sender behind), " +
+           std::to_string(c.lost_outcomes) + " lost outcomes");
   log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
   log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
   return status;
@@ -471,6 +559,9 @@ int main(int argc, char** argv) {
     return run(parse_command_line(argc, argv));
   } catch (const UsageError& e) {
     std::cerr << "aldmpd: " << e.what() << "\n\n" << kUsage;
+    return 2;
+  } catch (const aldmp::LcmLimitError& e) {
+    std::cerr << "aldmpd: " << e.what() << "\n";
     return 2;
   } catch (const aldmp::Error& e) {
     std::cerr << "aldmpd: " << e.what() << "\n";

@@ -91,10 +91,10 @@ Result time_ticks(const aldmp::Primitive& primitive, aldmp::SetpointSink& sink, 
   for (int n = 1; n <= ticks; ++n) {
     // A motion cycle of 4 s: start, goal change at 1 s, pause at 2 s, resume at 2.5 s.
     switch (n % 4000) {
-      case 1: executive.commands().try_push(command(aldmp::CommandKind::kStart, ++sequence)); break;
-      case 1000: goal.sequence = ++sequence; executive.commands().try_push(goal); break;
-      case 2000: executive.commands().try_push(command(aldmp::CommandKind::kPause, ++sequence)); break;
-      case 2500: executive.commands().try_push(command(aldmp::CommandKind::kResume, ++sequence)); break;
+      case 1: executive.submit(command(aldmp::CommandKind::kStart, ++sequence)); break;
+      case 1000: goal.sequence = ++sequence; executive.submit(goal); break;
+      case 2000: executive.submit(command(aldmp::CommandKind::kPause, ++sequence)); break;
+      case 2500: executive.submit(command(aldmp::CommandKind::kResume, ++sequence)); break;
       default: break;
     }
     const std::int64_t deadline = origin + static_cast<std::int64_t>(n) * executive.period_ns();

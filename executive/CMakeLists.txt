@@ -5,11 +5,13 @@
 add_library(aldmp_executive STATIC
   src/daemon_config.cpp
   src/executive.cpp
+  src/supervisor.cpp
   src/executive_node.cpp
   src/lcm_url.cpp
   src/pose_executive.cpp
   src/pose_intake.cpp
   src/pose_node.cpp
+  src/setpoint_sender.cpp
   src/limits.cpp
   src/realtime.cpp
   src/systemd_notify.cpp

@@ -1080,6 +1080,8 @@ Setpoint Stepper::make_setpoint() const {
   setpoint.position = Eigen::Map<const Eigen::VectorXd>(impl_->last_position.data(), impl_->dofs);
   setpoint.velocity = Eigen::VectorXd::Zero(impl_->dofs);
   setpoint.acceleration = Eigen::VectorXd::Zero(impl_->dofs);
+  setpoint.path_velocity = Eigen::VectorXd::Zero(impl_->dofs);
+  setpoint.path_acceleration = Eigen::VectorXd::Zero(impl_->dofs);
   return setpoint;
 }
 
@@ -1494,6 +1496,8 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       out.acceleration[j] = 0.0;
     }
     out.phase = y[2 * d];
+    out.path_velocity.setZero();
+    out.path_acceleration.setZero();
     out.arc_speed = 0.0;
     out.speed_scale = 0.0;
     out.speed_scale_rate = 0.0;
@@ -1516,6 +1520,12 @@ StepResult Stepper::step(Setpoint& out) noexcept {
       out.acceleration[j] = s.nom_a[j] + oa;
       s.last_position[j] = position;
     }
+    if (out.path_velocity.size() == d && out.path_acceleration.size() == d) {
+      for (int j = 0; j < d; ++j) {
+        out.path_velocity[j] = s.nom_v[j];
+        out.path_acceleration[j] = s.nom_a[j];
+      }
+    }
     if (!s.all_finite(out.position.data(), d) || !s.all_finite(out.velocity.data(), d) ||
         !s.all_finite(out.acceleration.data(), d) || !std::isfinite(speed) ||
         !std::isfinite(chord)) {
@@ -1530,6 +1540,8 @@ StepResult Stepper::step(Setpoint& out) noexcept {
         out.acceleration[j] = 0.0;
       }
       out.phase = y[2 * d];
+      out.path_velocity.setZero();
+      out.path_acceleration.setZero();
       out.arc_speed = 0.0;
       out.speed_scale = 0.0;
       out.speed_scale_rate = 0.0;

@@ -211,6 +211,8 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("step_failures").integer(m.step_failures);
   j.key("limit_interventions").integer(m.limit_interventions);
   j.key("publish_failures").integer(m.publish_failures);
+  j.key("dropped_setpoints").integer(m.dropped_setpoints);
+  j.key("lost_outcomes").integer(m.lost_outcomes);
   j.key("window_ticks").integer(m.window_ticks);
   j.key("compute_p50_us").number(m.compute_p50_us).key("compute_p99_us").number(m.compute_p99_us);
   j.key("compute_max_us").number(m.compute_max_us);

@@ -220,6 +220,17 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.non_negative(n, k); });
   pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.non_negative(n, k); });
   pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.non_negative(n, k); });
+  const auto corner = [&](std::array<double, 3>& out) {
+    return [&](const YAML::Node& n, const std::string& k) {
+      const Eigen::VectorXd values = pose_limits.reals(n, k);
+      if (values.size() != 3) {
+        throw Error(k + ": three values (x, y, z) [m], got " + std::to_string(values.size()));
+      }
+      for (int i = 0; i < 3; ++i) out[static_cast<std::size_t>(i)] = values[i];
+    };
+  };
+  pose_limits.with("workspace_min", corner(pl.workspace_min));
+  pose_limits.with("workspace_max", corner(pl.workspace_max));
   pose_limits.finish();
 
   Section robot = top.section("robot");
@@ -391,6 +402,27 @@ LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
     }
   });
   return loaded;
+}
+
+void check_channel_names(const DaemonConfig& config) {
+  const Channels& c = config.channels;
+  const std::pair<const char*, const std::string*> named[] = {
+      {"setpoint", &c.setpoint},   {"status", &c.status},           {"target", &c.target},
+      {"phase", &c.phase},         {"robot_state", &c.robot_state}, {"pose_setpoint", &c.pose_setpoint},
+      {"pose_target", &c.pose_target}};
+  for (const auto& [key, name] : named) {
+    if (name->size() <= kMaxChannelNameBytes) continue;
+    const std::string channel_key = std::string("channels.") + key;
+    const std::string where = config.origins.count(channel_key) != 0 ? config.at(channel_key) + ": "
+                              : config.origins.count("channel_prefix") != 0 ? config.at("channel_prefix") + ": "
+                                                                            : std::string();
+    throw LcmLimitError(where + channel_key + ": the channel name '" + *name + "' is " +
+                        std::to_string(name->size()) + " bytes" +
+                        (config.channel_prefix.empty() ? std::string()
+                                                       : " with channel_prefix '" + config.channel_prefix + "' (" +
+                                                             std::to_string(config.channel_prefix.size()) + " bytes)") +
+                        "; LCM allows at most " + std::to_string(kMaxChannelNameBytes) + " bytes");
+  }
 }
 
 }  // namespace aldmp

@@ -9,6 +9,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/envelope.hpp"
+#include "aldmp/executive/supervisor.hpp"
 
 namespace aldmp {
 
@@ -50,6 +51,10 @@ const char* to_string(Rejection rejection) noexcept {
     case Rejection::kTrackingError: return "the robot is too far from the setpoint";
     case Rejection::kFaultRecovery:
       return "recovering from a tracking fault: only stop and pause until at rest";
+    case Rejection::kSuperseded: return "superseded by a stop or pause that arrived after it";
+    case Rejection::kSupervisorHold:
+      return "the safety supervisor is braking after a fault: only stop and pause until at rest";
+    case Rejection::kShuttingDown: return "aldmpd is shutting down: only stop and pause";
   }
   return "unknown";
 }
@@ -63,6 +68,9 @@ const char* to_string(HoldReason reason) noexcept {
     case HoldReason::kTrackingPause: return "paused: tracking error";
     case HoldReason::kTrackingStop: return "stopped: tracking error";
     case HoldReason::kCommanderSilent: return "paused: commander silent";
+    case HoldReason::kSupervisor: return "stopped by the safety supervisor";
+    case HoldReason::kRobotOutliers: return "stopped: robot state outliers";
+    case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
   }
   return "unknown";
 }
@@ -212,7 +220,7 @@ struct Executive::Impl {
   bool has_dynamic_limits = false;
   bool has_guard = false;  // velocity and acceleration limits for every DOF
 
-  CommandQueue commands;
+  InboxReader reader;
   OutcomeQueue outcomes;
 
   // Tick-thread state.
@@ -229,9 +237,12 @@ struct Executive::Impl {
   // Bounds of the shaped transitions (fractions of the limits) and of the output guard.
   std::array<double, kMaxCommandDofs> shape_velocity{}, shape_acceleration{};
   std::array<double, kMaxCommandDofs> guard_velocity{}, guard_acceleration{};
-  // The output guard: the last published position and velocity, and a brake after a fault.
-  std::array<double, kMaxCommandDofs> published_position{}, published_velocity{};
-  bool braking = false;
+  // The last stage of every tick (supervisor.hpp): what it published is the published state.
+  Supervisor supervisor;
+  std::int64_t faults_seen = 0;  // supervisor.faults() the tick has handled
+  bool hold_pending = false;      // a fault whose brake has not reached rest yet
+  bool braking() const noexcept { return supervisor.braking() || hold_pending; }
+  double published_position(int j) const noexcept { return supervisor.position()[j]; }
 
   // The robot loop (options.robot): the newest measured state, its supervision, and the
   // latched reason the executive itself holds the motion back.
@@ -252,6 +263,11 @@ struct Executive::Impl {
   bool retarget_pending = false;    // after the brake of a hard tracking fault
   std::array<double, kMaxCommandDofs> retarget{};
   std::int64_t robot_states_taken = 0;
+  int outliers_in_row = 0;
+  int confirmed = 0;            // accepted samples in a row (up to kConfirming)
+  bool rebase = false;          // after an outlier fault: the next sample is the reference
+  bool recovery_declined = false;  // no automatic recovery move until a START
+  double recovery_error = 0.0;  // the tracking error when the recovery move began
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0};
@@ -261,6 +277,10 @@ struct Executive::Impl {
   std::atomic<std::int64_t> lost_outcomes{0};
   std::atomic<std::int64_t> step_failures{0};
   std::atomic<std::int64_t> limit_interventions{0};
+  std::atomic<std::int64_t> supervisor_faults{0}, robot_outliers{0}, superseded{0};
+  std::atomic<std::uint8_t> supervisor_fault{0};
+  std::atomic<bool> at_rest{true};
+  std::atomic<double> stop_time{0.0}, brake_time{0.0};
   std::atomic<std::int64_t> last_sequence{0};
   std::atomic<std::uint8_t> state{static_cast<std::uint8_t>(MotionState::kIdle)};
   std::atomic<int> active_primitive{0};
@@ -278,8 +298,8 @@ struct Executive::Impl {
     std::array<std::atomic<double>, kMaxCommandDofs> measured{}, goal{};
   } report_out;
 
-  Impl(const ExecutiveOptions& o, SetpointSink& s)
-      : options(o), sink(s), compute_window(o.timing_window), latency_window(o.timing_window) {}
+  Impl(const ExecutiveOptions& o, SetpointSink& s, CommandInbox& in)
+      : options(o), sink(s), reader(in), compute_window(o.timing_window), latency_window(o.timing_window) {}
 
   // A Stepper whose transitions (seeks, restarts, speed ramps, the settle switch) are shaped
   // within min(its primitive's own peaks, the shaping fractions of the limits): with limits far
@@ -329,6 +349,7 @@ struct Executive::Impl {
 
   MotionState current_state() const noexcept {
     if (approach.active) {
+      if (approach.stopping) return MotionState::kStopping;  // decelerating along the approach
       return approach.paused && approach.k <= 0.0 ? MotionState::kPaused : kApproaching;
     }
     return setpoint.state;
@@ -397,7 +418,7 @@ struct Executive::Impl {
       const int pending = approach.start.primitive;
       if (pending != command.primitive && pending != active) release_slot(pending);
       const Rejection rejection = start_now(command);
-      if (rejection != Rejection::kNone) braking = true;  // moving: brake from the published state
+      if (rejection != Rejection::kNone) supervisor.trip(SupervisorFault::kStepFailure);  // moving: brake
       return rejection;
     }
     if (!command.has_start) return start_now(command);
@@ -498,7 +519,7 @@ struct Executive::Impl {
 
   Rejection apply(const Command& command) noexcept {
     const bool stopping = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
-    const bool recovering = braking || (approach.active && approach.start.primitive < 0);
+    const bool recovering = braking() || (approach.active && approach.start.primitive < 0);
     if (recovering) {
       // After a fault: nothing but stopping until at rest. Stop and pause are done already: the
       // brake ends at rest, and the move after a tracking fault goes towards the robot (a
@@ -549,11 +570,67 @@ struct Executive::Impl {
     return Rejection::kUnknownAction;
   }
 
-  void drain_commands() noexcept {
+  // STOP or PAUSE, in every state: never refused, and nothing queued before it undoes it. A
+  // recovery move is stopped (a pause of it too); a brake ends at rest with no move after it.
+  void halt(CommandKind kind) noexcept {
+    if (!publishing) return;
+    retarget_pending = false;
+    if (kind == CommandKind::kStop) shaper.active = false;
+    if (braking()) return;
+    if (approach.active) {
+      Command command;
+      command.kind = approach.start.primitive < 0 ? CommandKind::kStop : kind;
+      apply_to_approach(command);
+      return;
+    }
+    halt_along_path(stepper(), kind);
+  }
+
+  // How long a STOP along the path takes from the published state: the speed ramp to rest,
+  // at least speed_ramp_time and longer where 1.5 |v_j| / T would exceed the acceleration
+  // bound A_j of the ramps (stepper.hpp), then the supervisor's brake time as a margin.
+  double path_stop_time() const noexcept {
+    if (supervisor.at_rest()) return 0.0;
+    const Stepper& s = stepper();
+    double ramp = s.options().speed_ramp_time;
+    for (int j = 0; j < dofs; ++j) {
+      const double bound = std::min(s.acceleration_bound()[j], has_guard ? shape_acceleration[static_cast<std::size_t>(j)]
+                                                                         : s.acceleration_bound()[j]);
+      if (bound > 0.0) ramp = std::max(ramp, 1.5 * std::abs(supervisor.velocity()[j]) / bound);
+    }
+    return ramp + supervisor.stop_time();
+  }
+
+  // The halts latched since the last tick, before any queued command; then their outcomes.
+  void take_halts() noexcept {
+    if (reader.take_brake() && publishing && !supervisor.at_rest()) {
+      latch(HoldReason::kSupervisor, static_cast<double>(SupervisorFault::kBrakeRequested), 0.0);
+      stop_for_fault(SupervisorFault::kBrakeRequested);
+    }
+    const MotionState before = current_state();
+    CommandKind kind = CommandKind::kStop;
+    if (reader.take_halt(kind)) {
+      if (publishing) recovery_declined = true;  // the operator halted: no recovery move on its own
+      halt(kind);
+    }
     Command command;
-    for (int n = 0; n < options.max_commands_per_tick && commands.try_pop(command); ++n) {
+    while (reader.next_halt(command)) report(command, Rejection::kNone, before);
+  }
+
+  void drain_commands() noexcept {
+    take_halts();
+    Command command;
+    bool late = false;
+    for (int n = 0; n < options.max_commands_per_tick && reader.next(command, late); ++n) {
       const MotionState before = current_state();
-      const Rejection rejection = publishing ? apply(command) : refuse_while_waiting(command);
+      Rejection rejection = Rejection::kNone;
+      if (late) {
+        rejection = Rejection::kSuperseded;
+        bump(superseded);
+        if (command.kind == CommandKind::kStart && command.primitive != active) release_slot(command.primitive);
+      } else {
+        rejection = publishing ? apply(command) : refuse_while_waiting(command);
+      }
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
         last_sequence.store(command.sequence, std::memory_order_relaxed);
@@ -561,6 +638,11 @@ struct Executive::Impl {
         if ((command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) &&
             latched != HoldReason::kWaitingForRobot) {
           latched = HoldReason::kNone;
+        }
+        if (command.kind == CommandKind::kStart) {
+          supervisor.release();
+          cap = std::numeric_limits<double>::infinity();
+          recovery_declined = false;
         }
       }
       report(command, rejection, before);
@@ -592,7 +674,7 @@ struct Executive::Impl {
     double error = 0.0;
     for (int j = 0; j < dofs; ++j) {
       const std::size_t i = static_cast<std::size_t>(j);
-      error = std::max(error, std::abs(robot.position[i] - published_position[i]));
+      error = std::max(error, std::abs(robot.position[i] - published_position(j)));
     }
     return error;
   }
@@ -605,7 +687,7 @@ struct Executive::Impl {
 
   // A motion the robot should be following (not at rest holding a position).
   bool in_motion() const noexcept {
-    if (approach.active || braking) return true;
+    if (approach.active || braking()) return true;
     const MotionState now = stepper().state();
     return now == MotionState::kRunning || now == MotionState::kPaused ||
            now == MotionState::kSettling || now == MotionState::kStopping;
@@ -617,22 +699,69 @@ struct Executive::Impl {
     return now == MotionState::kRunning || now == MotionState::kSettling;
   }
 
-  void command_self(CommandKind kind) noexcept {
-    Command command;
-    command.kind = kind;
-    apply(command);
-  }
-
   // Takes the newest robot state, then supervises the motion with it: once per wake-up, before
   // the periods are integrated.
+  // A measured state is a sensor reading, not the truth: a sample that repeats or goes back in
+  // the robot's time stamps, implies a speed the robot cannot have (twice the velocity limit
+  // since the last accepted sample, beyond robot.tracking.slow_from) or jumps beyond
+  // robot.tracking.stop_beyond from it is an outlier: counted and ignored. kOutliersToFault in
+  // a row are a fault: the motion stops in place, and the newest sample becomes the reference.
+  static constexpr int kOutliersToFault = 3;
+  // Accepted samples in a row, each consistent with the one before, that confirm a position.
+  static constexpr int kConfirming = 3;
+  bool is_outlier(const RobotState& sample) const noexcept {
+    if (!have_robot) return false;
+    if (sample.utime > 0 && robot.utime > 0 && sample.utime <= robot.utime) return true;
+    const double elapsed = std::max(dt, 1e-9 * static_cast<double>(sample.received_ns - robot.received_ns));
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double jump = std::abs(sample.position[i] - robot.position[i]);
+      if (!(jump <= options.robot.stop_beyond)) return true;
+      const double reach = has_guard ? 2.0 * guard_velocity[i] * elapsed : jump;
+      if (jump > std::max(reach, options.robot.slow_from)) return true;
+    }
+    return false;
+  }
+
+  void take_robot_state() noexcept {
+    RobotState newest;
+    if (!robot_mailbox.read(newest)) return;
+    if (!rebase && is_outlier(newest)) {
+      bump(robot_outliers);
+      if (++outliers_in_row < kOutliersToFault) return;
+      // A fault: stop in place and hold. The next sample becomes the reference, trusted for
+      // the tracking checks and a recovery only once further samples confirm it.
+      if (publishing && in_motion()) {
+        latch(HoldReason::kRobotOutliers, static_cast<double>(outliers_in_row), kOutliersToFault);
+        retarget_pending = false;
+        stop_for_fault(SupervisorFault::kRobotOutliers);
+      }
+      outliers_in_row = 0;
+      confirmed = 0;
+      rebase = true;
+      recovery_declined = true;  // never a move towards where a doubtful sensor says
+      return;
+    }
+    outliers_in_row = 0;
+    confirmed = std::min(confirmed + 1, kConfirming);
+    robot = newest;
+    have_robot = true;
+    ++robot_states_taken;
+    if (rebase) tracking_error = raw_tracking_error();
+    rebase = false;
+  }
+
+  // Brake at the limits (the supervisor) and hold: after a fault nothing of the motion goes on.
+  void stop_for_fault(SupervisorFault fault) noexcept {
+    supervisor.trip(fault);
+    if (approach.active && approach.start.primitive != active) release_slot(approach.start.primitive);
+    approach.active = false;
+    shaper.active = false;
+  }
+
   void supervise(std::int64_t steps) noexcept {
     const RobotLoopOptions& o = options.robot;
-    RobotState newest;
-    if (robot_mailbox.read(newest)) {
-      robot = newest;
-      have_robot = true;
-      ++robot_states_taken;
-    }
+    take_robot_state();
     robot_fresh = have_robot && now_ns - robot.received_ns <= state_timeout_ns;
     if (!publishing) {
       if (!robot_fresh) return;
@@ -643,10 +772,9 @@ struct Executive::Impl {
       }
       // The first valid state: hold exactly there, from rest.
       for (auto& each : steppers) each->hold(robot.position.data());
+      supervisor.reset(robot.position.data());
       for (int j = 0; j < dofs; ++j) {
         const std::size_t i = static_cast<std::size_t>(j);
-        published_position[i] = robot.position[i];
-        published_velocity[i] = 0.0;
         goal_in_force[i] = robot.position[i];
         setpoint.position[j] = robot.position[i];
         setpoint.velocity[j] = 0.0;
@@ -655,9 +783,11 @@ struct Executive::Impl {
       publishing = true;
       latched = HoldReason::kNone;
     }
+    // The tracking checks trust only a confirmed robot state (kConfirming consistent samples).
+    const bool trusted = confirmed >= kConfirming;
     const double raw = raw_tracking_error();
     const double span = static_cast<double>(steps) * dt;
-    tracking_error += (raw - tracking_error) * span / (o.error_filter_time + span);
+    if (trusted) tracking_error += (raw - tracking_error) * span / (o.error_filter_time + span);
 
     if (!robot_fresh) {
       if (!stale) {  // stop along the path within the limits, then hold; START again later
@@ -666,34 +796,32 @@ struct Executive::Impl {
         if (latched != HoldReason::kTrackingStop) {
           latch(HoldReason::kRobotStateStale, age, 1e-9 * static_cast<double>(state_timeout_ns));
         }
-        retarget_pending = false;  // no move towards a robot that is not heard
-        if (approach.active && approach.start.primitive < 0) {
-          Command stop;
-          stop.kind = CommandKind::kStop;
-          apply_to_approach(stop);
-        } else {
-          command_self(CommandKind::kStop);
-        }
+        halt(CommandKind::kStop);  // no move towards a robot that is not heard
       }
     } else {
       stale = false;
-      if (!braking && !(approach.active && approach.start.primitive < 0)) {
-        const bool at_rest_away = latched == HoldReason::kTrackingStop && !in_motion() &&
-                                  tracking_error > o.pause_beyond;  // a recovery cut short
+      const bool recovering = approach.active && approach.start.primitive < 0;
+      if (recovering && raw_tracking_error() > recovery_error + o.pause_beyond) {
+        // The robot disagrees with the recovery move (it does not come along): stop it there.
+        latch(HoldReason::kTrackingStop, raw_tracking_error(), recovery_error + o.pause_beyond);
+        stop_for_fault(SupervisorFault::kTrackingStop);
+      } else if (!braking() && !recovering && trusted) {
+        // A recovery cut short (by a stale robot state) is taken up again once the robot is
+        // heard; one the operator halted, or one after outliers, waits for a START.
+        const bool at_rest_away = latched == HoldReason::kTrackingStop && !in_motion() && !recovery_declined &&
+                                  tracking_error > o.pause_beyond;
         const bool inside = position_violation(options.limits, robot.position.data()) < 0;
         if ((tracking_error > o.stop_beyond || at_rest_away) && (inside || !at_rest_away)) {
           // Hard fault (moving or at rest): brake at the limits, then move to where the robot
           // was measured (only inside the position limits), hold there.
+          // The recovery goes only to a position confirmed by several consistent samples.
           if (!at_rest_away) latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
           retarget = robot.position;
-          retarget_pending = inside;
-          braking = true;
-          if (approach.active && approach.start.primitive != active) release_slot(approach.start.primitive);
-          approach.active = false;
-          shaper.active = false;
+          retarget_pending = inside && confirmed >= kConfirming && !recovery_declined;
+          stop_for_fault(SupervisorFault::kTrackingStop);
         } else if (tracking_error > o.pause_beyond && advancing()) {
           latch(HoldReason::kTrackingPause, tracking_error, o.pause_beyond);
-          command_self(CommandKind::kPause);
+          halt(CommandKind::kPause);
         }
       }
     }
@@ -713,13 +841,17 @@ struct Executive::Impl {
       }
     }
 
-    const double commander_timeout = o.commander_timeout;
-    if (commander_timeout > 0.0) {
-      const double silent = 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed));
-      if (silent > commander_timeout && advancing()) {
-        latch(HoldReason::kCommanderSilent, silent, commander_timeout);
-        command_self(CommandKind::kPause);
-      }
+  }
+
+  // A commander silent for longer than robot.commander_timeout pauses a moving motion, with or
+  // without the robot loop.
+  void watch_commander() noexcept {
+    const double commander_timeout = options.robot.commander_timeout;
+    if (!(commander_timeout > 0.0) || !publishing) return;
+    const double silent = 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed));
+    if (silent > commander_timeout && advancing()) {
+      latch(HoldReason::kCommanderSilent, silent, commander_timeout);
+      halt(CommandKind::kPause);
     }
   }
 
@@ -748,6 +880,10 @@ struct Executive::Impl {
       reason = HoldReason::kPhaseStopping;
       value = tracking_error;
       limit = options.robot.slow_from;
+    } else if (reason == HoldReason::kNone && cap < 0.99 * speed_scale && in_motion()) {
+      reason = HoldReason::kSpeedCap;
+      value = cap;
+      limit = speed_scale;
     }
     r.reason.store(static_cast<std::uint8_t>(reason), std::memory_order_relaxed);
     r.value.store(value, std::memory_order_relaxed);
@@ -789,16 +925,22 @@ struct Executive::Impl {
     setpoint.arc_speed = setpoint.velocity.norm();
     setpoint.speed_scale = m.k;
     setpoint.state = current_state();
-    if (m.u >= 1.0) {
+    // A stop is tested first: an approach that was told to stop never starts the primitive,
+    // also when it reaches its end while braking; one paused there starts it paused.
+    if (m.u >= 1.0 && !(m.stopping && m.k <= 0.0)) {
       m.active = false;
       for (int j = 0; j < dofs; ++j) {
         setpoint.position[j] = m.start.start_position[static_cast<std::size_t>(j)];
         setpoint.velocity[j] = 0.0;
         setpoint.acceleration[j] = 0.0;
       }
-      if (m.start.primitive < 0 || start_now(m.start) != Rejection::kNone) {
+      const bool go = m.start.primitive >= 0 && !m.stopping;
+      if (!go || start_now(m.start) != Rejection::kNone) {
+        if (m.start.primitive >= 0 && m.start.primitive != active) release_slot(m.start.primitive);
         stepper().hold(setpoint.position.data());
-        if (m.start.primitive < 0) setpoint.state = MotionState::kIdle;
+        setpoint.state = MotionState::kIdle;
+      } else if (m.paused) {
+        stepper().pause();
       }
     } else if (m.stopping && m.k <= 0.0) {
       m.active = false;
@@ -812,94 +954,69 @@ struct Executive::Impl {
     }
   }
 
-  // The output guard, behind everything: every published value finite, |v| and |a| within
-  // the limits, |v| changing by at most a_max dt and the position by at most v_max dt per
-  // tick. A non-finite setpoint or a failed step brakes from the last published state at the
-  // acceleration limit and then holds. Returns true when it had to bound something.
-  bool guard() noexcept {
-    bool finite = true;
-    for (int j = 0; j < dofs; ++j) {
-      finite = finite && std::isfinite(setpoint.position[j]) && std::isfinite(setpoint.velocity[j]) &&
-               std::isfinite(setpoint.acceleration[j]);
-    }
-    if (!finite || !std::isfinite(setpoint.phase) || !std::isfinite(setpoint.arc_length) ||
-        !std::isfinite(setpoint.arc_speed) || !std::isfinite(setpoint.speed_scale)) {
-      braking = true;
-    }
-    if (braking) {
-      brake();
-      return true;
-    }
-    if (!has_guard) return false;
-    bool bounded = false;
-    constexpr double kSlack = 1.0 + 1e-9;
-    for (int j = 0; j < dofs; ++j) {
-      const std::size_t i = static_cast<std::size_t>(j);
-      const double vmax = guard_velocity[i];
-      const double amax = guard_acceleration[i];
-      double v = setpoint.velocity[j];
-      double a = setpoint.acceleration[j];
-      const double dv = v - published_velocity[i];
-      if (std::abs(dv) > amax * dt * kSlack) v = published_velocity[i] + std::copysign(amax * dt, dv);
-      if (std::abs(v) > vmax * kSlack) v = std::copysign(vmax, v);
-      if (std::abs(a) > amax * kSlack) a = std::copysign(amax, a);
-      const double dp = setpoint.position[j] - published_position[i];
-      double p = setpoint.position[j];
-      if (std::abs(dp) > vmax * dt * kSlack) p = published_position[i] + std::copysign(vmax * dt, dp);
-      if (v != setpoint.velocity[j] || a != setpoint.acceleration[j] || p != setpoint.position[j]) {
-        bounded = true;
+  // The last stage of the tick: the supervisor admits the setpoint or brakes. Whatever it
+  // publishes is the published state; when its brake reaches rest the motion holds there.
+  void supervise_output() noexcept {
+    const bool was_braking = braking();
+    const SupervisorFault fault = supervisor.admit(setpoint.position.data(), setpoint.velocity.data(),
+                                                   setpoint.acceleration.data());
+    if (supervisor.bounded()) bump(limit_interventions);
+    if (fault == SupervisorFault::kNone) return;
+    const bool tripped = supervisor.faults() != faults_seen;
+    if (tripped) {
+      faults_seen = supervisor.faults();
+      hold_pending = true;
+      bump(supervisor_faults);
+      if (latched == HoldReason::kNone || latched == HoldReason::kPhaseStopping ||
+          latched == HoldReason::kSpeedCap) {
+        latch(HoldReason::kSupervisor, static_cast<double>(fault), 0.0);
       }
-      setpoint.position[j] = p;
-      setpoint.velocity[j] = v;
-      setpoint.acceleration[j] = a;
     }
-    return bounded;
-  }
-
-  // Decelerates each DOF from the last published velocity to 0 at its acceleration limit (or
-  // within one tick without limits), then holds there.
-  void brake() noexcept {
-    bool moving = false;
-    for (int j = 0; j < dofs; ++j) {
-      const std::size_t i = static_cast<std::size_t>(j);
-      const double v0 = published_velocity[i];
-      const double step = has_guard ? guard_acceleration[i] * dt : std::abs(v0);
-      const double v1 = std::abs(v0) <= step ? 0.0 : v0 - std::copysign(step, v0);
-      setpoint.position[j] = published_position[i] + 0.5 * (v0 + v1) * dt;
-      setpoint.velocity[j] = v1;
-      setpoint.acceleration[j] = (v1 - v0) / dt;
-      moving = moving || v1 != 0.0;
-    }
+    if (tripped || was_braking) bump(limit_interventions);
     setpoint.phase = std::isfinite(setpoint.phase) ? setpoint.phase : 1.0;
     setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
     setpoint.arc_speed = 0.0;
     setpoint.speed_scale = 0.0;
-    setpoint.state = moving ? MotionState::kStopping : MotionState::kIdle;
-    if (!moving) {
-      braking = false;
-      if (approach.active && approach.start.primitive >= 0 && approach.start.primitive != active) {
-        release_slot(approach.start.primitive);
-      }
-      approach.active = false;
-      shaper.active = false;
-      stepper().hold(setpoint.position.data());
-      if (retarget_pending) {  // a hard tracking fault: on to where the robot was measured
-        retarget_pending = false;
-        const double duration = approach_duration(retarget.data());
-        if (duration > 0.0 && has_guard && robot_fresh) {
-          Command hold_there;
-          hold_there.kind = CommandKind::kStart;
-          hold_there.primitive = -1;
-          hold_there.has_start = true;
-          hold_there.start_position = retarget;
-          begin_approach(hold_there, duration);
-        }
-      }
+    setpoint.speed_scale_rate = 0.0;
+    setpoint.state = supervisor.braking() ? MotionState::kStopping : MotionState::kIdle;
+    if (hold_pending && !supervisor.braking()) {
+      hold_pending = false;
+      on_brake_done();
+    }
+  }
+
+  // The supervisor's brake is at rest: hold there, then (a hard tracking fault) move on to the
+  // confirmed measured position.
+  void on_brake_done() noexcept {
+    if (approach.active && approach.start.primitive >= 0 && approach.start.primitive != active) {
+      release_slot(approach.start.primitive);
+    }
+    approach.active = false;
+    shaper.active = false;
+    cap = std::numeric_limits<double>::infinity();
+    stepper().hold(setpoint.position.data());
+    if (!retarget_pending) return;
+    retarget_pending = false;
+    // Where the robot is now, confirmed by several consistent samples, inside the limits.
+    if (confirmed < kConfirming || position_violation(options.limits, robot.position.data()) >= 0) return;
+    retarget = robot.position;
+    const double duration = approach_duration(retarget.data());
+    if (duration > 0.0 && has_guard && robot_fresh) {
+      supervisor.release();
+      Command hold_there;
+      hold_there.kind = CommandKind::kStart;
+      hold_there.primitive = -1;
+      hold_there.has_start = true;
+      hold_there.start_position = retarget;
+      recovery_error = raw_tracking_error();
+      begin_approach(hold_there, duration);
     }
   }
 
   void advance() noexcept {
-    if (approach.active) {
+    if (braking()) {
+      // The supervisor brakes from the published state; nothing else moves.
+    } else if (approach.active) {
       advance_approach();
     } else {
       if (shaper.active) {
@@ -907,24 +1024,29 @@ struct Executive::Impl {
         goal_in_force = shaper.goal;
         if (stepper().set_goal(shaper.goal.data()) != CommandResult::kAccepted) shaper.active = false;
       }
-      if (has_dynamic_limits) {
-        // With the robot in the loop the cap may lead the executed k by one (short) speed
-        // ramp: the Stepper reaches a raised cap by such a ramp, within its acceleration bound,
-        // so a cap one tick ahead would only creep back to speed after phase stopping.
-        cap = speed_cap(options.limits, setpoint, robot_loop() ? kRobotLoopRampTime : options.stepper.period, cap);
-        stepper().set_speed_cap(cap);
-      }
-      // A failed step holds inside the stepper; the guard brakes from the published state.
+      update_cap();
       if (stepper().step(setpoint) != StepResult::kOk) {
         bump(step_failures);
-        braking = true;
+        supervisor.trip(SupervisorFault::kStepFailure);
       }
     }
-    if (guard()) bump(limit_interventions);
-    for (int j = 0; j < dofs; ++j) {
-      published_position[static_cast<std::size_t>(j)] = setpoint.position[j];
-      published_velocity[static_cast<std::size_t>(j)] = setpoint.velocity[j];
+    supervise_output();
+  }
+
+  // The reactive speed cap (limits.hpp): released at rest, never kept from a motion that
+  // carries no information about it.
+  void update_cap() noexcept {
+    if (!has_dynamic_limits) return;
+    const MotionState now = stepper().state();
+    if (now == MotionState::kIdle || now == MotionState::kFinished || now == MotionState::kPaused) {
+      cap = std::numeric_limits<double>::infinity();
+    } else {
+      // With the robot in the loop the cap may lead the executed k by one (short) speed
+      // ramp: the Stepper reaches a raised cap by such a ramp, within its acceleration bound,
+      // so a cap one tick ahead would only creep back to speed after phase stopping.
+      cap = speed_cap(options.limits, setpoint, robot_loop() ? kRobotLoopRampTime : options.stepper.period, cap);
     }
+    stepper().set_speed_cap(cap);
   }
 };
 
@@ -953,7 +1075,7 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
     }
   }
   validate(options.limits, dofs, "executive");
-  impl_ = std::make_unique<Impl>(options, sink);
+  impl_ = std::make_unique<Impl>(options, sink, inbox_);
   Impl& s = *impl_;
   if (options.derive_limits) {
     std::vector<MotionEnvelope> envelopes;
@@ -1019,8 +1141,15 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   for (auto& stepper : s.steppers) stepper->hold(initial.data());
   s.setpoint = s.steppers.front()->make_setpoint();
   s.rest = Eigen::VectorXd::Zero(dofs);
+  s.supervisor.set_period(s.dt);
   for (int j = 0; j < dofs; ++j) {
-    s.published_position[static_cast<std::size_t>(j)] = initial[j];
+    s.supervisor.add_group(1, s.has_guard ? limits.velocity[j] : 0.0, s.has_guard ? limits.acceleration[j] : 0.0, true);
+    if (limits.position_min.size() == dofs) {
+      s.supervisor.set_position_limits(j, limits.position_min[j], limits.position_max[j]);
+    }
+  }
+  s.supervisor.reset(initial.data());
+  for (int j = 0; j < dofs; ++j) {
     s.goal_in_force[static_cast<std::size_t>(j)] = initial[j];
   }
 }
@@ -1071,7 +1200,6 @@ int Executive::find_primitive(std::string_view name) const noexcept {
 }
 std::int64_t Executive::period_ns() const noexcept { return impl_->period_ns; }
 const ExecutiveOptions& Executive::options() const noexcept { return impl_->options; }
-Executive::CommandQueue& Executive::commands() noexcept { return impl_->commands; }
 Executive::OutcomeQueue& Executive::outcomes() noexcept { return impl_->outcomes; }
 
 void Executive::submit_robot_state(const RobotState& state) noexcept {
@@ -1125,6 +1253,7 @@ std::int64_t Executive::tick(std::int64_t now) noexcept {
   }
   s.now_ns = now;
   if (s.robot_loop()) s.supervise(steps);
+  s.watch_commander();
   if (!s.publishing) {  // no robot state yet: nothing is published, nothing moves
     s.drain_commands();
     s.schedule.last_tick = due;
@@ -1149,6 +1278,10 @@ std::int64_t Executive::tick(std::int64_t now) noexcept {
   s.state.store(static_cast<std::uint8_t>(s.setpoint.state), std::memory_order_relaxed);
   s.active_primitive.store(s.active, std::memory_order_relaxed);
   s.published_cap.store(s.cap, std::memory_order_relaxed);
+  s.at_rest.store(s.supervisor.at_rest(), std::memory_order_relaxed);
+  s.stop_time.store(s.path_stop_time(), std::memory_order_relaxed);
+  s.brake_time.store(s.supervisor.stop_time(), std::memory_order_relaxed);
+  s.supervisor_fault.store(static_cast<std::uint8_t>(s.supervisor.fault()), std::memory_order_relaxed);
   return s.schedule.done(due);
 }
 
@@ -1188,6 +1321,13 @@ ExecutiveCounters Executive::counters() const noexcept {
   c.state = static_cast<MotionState>(s.state.load(std::memory_order_relaxed));
   c.primitive = s.active_primitive.load(std::memory_order_relaxed);
   c.speed_cap = s.published_cap.load(std::memory_order_relaxed);
+  c.at_rest = s.at_rest.load(std::memory_order_relaxed);
+  c.stop_time = s.stop_time.load(std::memory_order_relaxed);
+  c.brake_time = s.brake_time.load(std::memory_order_relaxed);
+  c.supervisor_fault = s.supervisor_fault.load(std::memory_order_relaxed);
+  c.supervisor_faults = s.supervisor_faults.load(std::memory_order_relaxed);
+  c.robot_outliers = s.robot_outliers.load(std::memory_order_relaxed);
+  c.superseded = s.superseded.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -1,9 +1,14 @@
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/supervisor.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
@@ -49,10 +54,10 @@ std::vector<std::string> joint_names(const RobotIdentity& identity, int dofs) {
 LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
                                            std::vector<std::string> primitives, int dofs,
                                            const RobotIdentity& identity)
-    : lcm_(lcm.getUnderlyingLCM()), channel_(std::move(channel)), primitives_(std::move(primitives)) {
-  if (lcm_ == nullptr) throw Error("setpoint publisher: the LCM instance is not initialized");
+    : primitives_(std::move(primitives)) {
+  if (lcm.getUnderlyingLCM() == nullptr) throw Error("setpoint publisher: the LCM instance is not initialized");
   // The executive's two slots for installed (generalized) primitives come after the loaded
-  // ones; their names change on the LCM thread, so setpoints carry a fixed label (the status
+  // ones; their names change while the tick runs, so setpoints carry a fixed label (the status
   // names the generalized primitive).
   primitives_.push_back("generalized-1");
   primitives_.push_back("generalized-2");
@@ -63,7 +68,8 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
   message_.position.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.velocity.assign(static_cast<std::size_t>(dofs), 0.0);
   message_.acceleration.assign(static_cast<std::size_t>(dofs), 0.0);
-  detail::preallocate_setpoint(message_, buffer_, primitives_);
+  sender_ = std::make_unique<SetpointSender>(lcm.getUnderlyingLCM(), std::move(channel),
+                                             detail::preallocate_setpoint(message_, primitives_));
 }
 
 void LcmSetpointPublisher::publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept {
@@ -74,7 +80,7 @@ void LcmSetpointPublisher::publish(const Setpoint& setpoint, const SetpointInfo&
     m.velocity[static_cast<std::size_t>(j)] = setpoint.velocity[j];
     m.acceleration[static_cast<std::size_t>(j)] = setpoint.acceleration[j];
   }
-  detail::publish_encoded(lcm_, channel_, m, buffer_, failures_);
+  sender_->send(m);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -87,6 +93,8 @@ const SenderTable::Entry* SenderTable::find(std::int64_t sender) const noexcept 
 SenderTable::Entry* SenderTable::find(std::int64_t sender) noexcept {
   return const_cast<Entry*>(static_cast<const SenderTable*>(this)->find(sender));
 }
+
+bool SenderTable::known(std::int64_t sender) const noexcept { return find(sender) != nullptr; }
 
 std::int64_t SenderTable::last(std::int64_t sender) const noexcept {
   const Entry* e = find(sender);
@@ -183,19 +191,41 @@ bool CommandIntake::sequence_ok(const Command& command, const char* verb, std::s
   return true;
 }
 
-void CommandIntake::submit(const Command& command, const char* verb, std::string_view name) {
-  if (!executive_.commands().try_push(command)) {
+void CommandIntake::shut_down() {
+  Command stop;
+  stop.kind = CommandKind::kStop;
+  submit(stop, "stop", {});  // sender 0, sequence 0: the daemon's own
+  shutting_down_ = true;
+}
+
+bool CommandIntake::submit(const Command& command, const char* verb, std::string_view name) {
+  const bool halt = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
+  if (shutting_down_ && !halt) {
+    if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
+      executive_.abandon(command.primitive);
+    }
+    reject(command, verb, name, Rejection::kShuttingDown, "braking to rest before exiting");
+    return false;
+  }
+  if (halt) ++halts_submitted_;  // a generalization taken before it is superseded
+  if (!executive_.submit(command)) {
     if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
       executive_.abandon(command.primitive);  // an installed primitive nobody will start
     }
     reject(command, verb, name, Rejection::kQueueFull,
-           std::to_string(ExecutiveBase::CommandQueue::capacity()) + " commands waiting");
-    return;
+           std::to_string(CommandInbox::capacity()) + " commands waiting");
+    return false;
   }
-  senders_.queued(command.sender, command.sequence);
+  // Only accepted commands feed the commander watchdog (robot.commander_timeout).
+  executive_.note_command(MonotonicClock().now());
+  // A halt's sequence is not checked, so it never moves the sender's (a STOP with sequence
+  // INT64_MAX would lock its sender out).
+  if (!halt) senders_.queued(command.sender, command.sequence);
+  return true;
 }
 
 void CommandIntake::on_outcome(const CommandOutcome& outcome) noexcept {
+  if (outcome.kind == CommandKind::kStop || outcome.kind == CommandKind::kPause) return;
   senders_.outcome(outcome.sender, outcome.sequence, outcome.rejection == Rejection::kNone);
 }
 
@@ -231,40 +261,156 @@ bool CommandIntake::take_vector(const Command& command, const char* verb, std::s
 }
 
 void CommandIntake::set_library(const Generalizer* generalizer, std::string name) {
+  worker_.reset();  // after the job in flight, if any
+  generalizing_ = false;
   generalizer_ = generalizer;
   library_name_ = std::move(name);
+  if (generalizer_ != nullptr) worker_ = std::make_unique<Worker>(*generalizer_, executive_);
 }
 
-int CommandIntake::generalized(const Command& command, std::string_view name, const double* query,
-                               int count, const char* verb) {
+const std::string& CommandIntake::primitive_name(int index) const {
+  static const std::string none;
+  const int loaded = executive_.primitive_count();
+  if (index >= 0 && index < loaded) return executive_.primitive_name(index);
+  if (index >= loaded && index < loaded + 2) return installed_[static_cast<std::size_t>(index - loaded)].name;
+  return none;
+}
+
+ExecutiveBase::Summary CommandIntake::summary(int index) const {
+  const int loaded = executive_.primitive_count();
+  if (index >= 0 && index < loaded) return executive_.summary(index);
+  if (index >= loaded && index < loaded + 2) return installed_[static_cast<std::size_t>(index - loaded)].summary;
+  return {};
+}
+
+// The generalization worker: one query at a time, off the LCM thread (issue 21, defect 12:
+// generalizing there took 7.7-9.7 ms, longer than the robot state timeout; building the new
+// Stepper in install() is most of it, 5.1 ms for a 2-DOF reach here). The LCM thread hands it
+// a job and collects the result under the mutex; nothing else is shared. The worker installs
+// (the executive's two slots are made for a thread other than the tick) and reads the name
+// and summary of what it installed; the LCM thread queues the START (the inbox keeps its one
+// producer) and never reads an installed slot itself.
+struct CommandIntake::Worker {
+  struct Job {
+    Command command;
+    Eigen::VectorXd query;
+    std::string label;
+    std::uint64_t halts = 0;  // halts submitted before it was taken
+  };
+  struct Result {
+    Command command;  // its primitive: the slot installed, -1 if none
+    std::uint64_t halts = 0;
+    Installed installed;
+    Rejection rejection = Rejection::kNone;
+    std::string error;
+  };
+
+  Worker(const Generalizer& library, ExecutiveBase& target)
+      : generalizer(library), executive(target), thread([this] { run(); }) {}
+  ~Worker() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    wake.notify_one();
+    thread.join();
+  }
+  void run() {
+    std::unique_lock<std::mutex> lock(mutex);
+    for (;;) {
+      wake.wait(lock, [&] { return stop || job.has_value(); });
+      if (stop) return;
+      Job taken = std::move(*job);
+      job.reset();
+      lock.unlock();
+      Result made{taken.command, taken.halts, {}, Rejection::kNone, {}};
+      try {
+        Primitive primitive = generalizer.generalize(taken.query, taken.label);
+        check_plausible(primitive, "generalization");  // as the loaded ones were at load
+        // The regression, the new Stepper (allocations), then a wait-free slot for the tick.
+        const int index = executive.install(std::move(primitive));
+        made.command.primitive = index;
+        if (index >= 0) {
+          made.installed = {executive.primitive_name(index), executive.summary(index)};
+        } else {
+          made.rejection = Rejection::kQueueFull;
+          made.error = "both generalization slots are busy (one running, one queued)";
+        }
+      } catch (const std::exception& e) {
+        made.rejection = Rejection::kOutOfRange;
+        made.error = e.what();
+      }
+      lock.lock();
+      result = std::move(made);
+    }
+  }
+
+  const Generalizer& generalizer;
+  ExecutiveBase& executive;
+  std::mutex mutex;
+  std::condition_variable wake;
+  bool stop = false;
+  std::optional<Job> job;
+  std::optional<Result> result;
+  std::thread thread;  // last: started once the rest is made
+};
+
+CommandIntake::~CommandIntake() = default;
+
+void CommandIntake::generalize_later(const Command& command, std::string_view name, const double* query,
+                                     int count, const char* verb) {
   if (generalizer_ == nullptr || name != library_name_) {
     reject(command, verb, name, Rejection::kUnknownPrimitive,
            generalizer_ == nullptr ? "a query, but no library is loaded (--library)"
                                    : "a query for '" + std::string(name) + "', the library is '" + library_name_ + "'");
-    return -1;
+    return;
   }
   const Eigen::Map<const Eigen::VectorXd> q(query, count);
   if (!q.allFinite()) {
     reject(command, verb, name, Rejection::kNonFinite, "the query is not finite");
-    return -1;
+    return;
+  }
+  if (generalizing_) {
+    reject(command, verb, name, Rejection::kQueueFull,
+           "a generalization is running (one at a time): START again once it is acknowledged");
+    return;
   }
   std::string label = library_name_ + "(";
   for (Eigen::Index k = 0; k < q.size(); ++k) label += (k ? "," : "") + number(q[k]);
   label += ")";
-  try {
-    // Outside the tick: the regression, the new Stepper (allocations), then a wait-free slot.
-    Primitive primitive = generalizer_->generalize(q, label);
-    check_plausible(primitive, "generalization");  // as the loaded ones were at load
-    const int index = executive_.install(std::move(primitive));
-    if (index < 0) {
-      reject(command, verb, name, Rejection::kQueueFull,
-             "both generalization slots are busy (one running, one queued)");
-    }
-    return index;
-  } catch (const Error& e) {
-    reject(command, verb, name, Rejection::kOutOfRange, e.what());
-    return -1;
+  {
+    const std::lock_guard<std::mutex> lock(worker_->mutex);
+    worker_->job = Worker::Job{command, q, std::move(label), halts_submitted_};
   }
+  worker_->wake.notify_one();
+  generalizing_ = true;
+  // Its sequence is taken now: a later command from its sender must be above it.
+  senders_.queued(command.sender, command.sequence);
+}
+
+void CommandIntake::collect_generalization() {
+  if (!generalizing_) return;
+  std::optional<Worker::Result> done;
+  {
+    const std::lock_guard<std::mutex> lock(worker_->mutex);
+    done.swap(worker_->result);
+  }
+  if (!done) return;
+  generalizing_ = false;
+  const Command& command = done->command;
+  const char* verb = to_string(command.kind);
+  const auto refuse = [&](Rejection rejection, const std::string& why) {
+    reject(command, verb, library_name_, rejection, why);
+    senders_.outcome(command.sender, command.sequence, false);  // as if it had never come
+  };
+  if (done->rejection != Rejection::kNone) return refuse(done->rejection, done->error);
+  // A STOP or PAUSE after it supersedes it, as the inbox supersedes a START queued before one.
+  if (halts_submitted_ != done->halts) {
+    executive_.abandon(command.primitive);
+    return refuse(Rejection::kSuperseded, "a stop or pause arrived while it was generalized");
+  }
+  installed_[static_cast<std::size_t>(command.primitive - executive_.primitive_count())] = done->installed;
+  if (!submit(command, verb, library_name_)) senders_.outcome(command.sender, command.sequence, false);
 }
 
 // Handlers run on the LCM thread: nothing may escape them (LCM would terminate the process).
@@ -303,23 +449,26 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     if (header) reject(command, "target", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
-  executive_.note_command(MonotonicClock().now());
   const std::string_view name = m.name();
   if (m.action == lcmt_target_command::START) {
     const char* verb = to_string(command.kind);
     if (!sequence_ok(command, verb, name)) return;
-    // Validate start and goal before generalizing (which takes a slot).
-    std::array<double, kMaxCommandDofs> scratch{};
-    if (m.num_start != 0 && !take_vector(command, verb, name, "start_position", m.start_position.data(),
-                                         m.num_start, scratch)) {
+    if (m.num_start != 0) {
+      if (!take_vector(command, verb, name, "start_position", m.start_position.data(), m.num_start,
+                       command.start_position)) {
+        return;
+      }
+      command.has_start = true;
+    }
+    if (m.num_goal != 0) {
+      if (!take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, command.goal)) return;
+      command.has_goal = true;
+    }
+    if (m.num_query > 0) {  // queued once the worker has generalized it
+      generalize_later(command, name, m.query.data(), m.num_query, verb);
       return;
     }
-    if (m.num_goal != 0 && !take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, scratch)) {
-      return;
-    }
-    command.primitive = m.num_query > 0 ? generalized(command, name, m.query.data(), m.num_query, verb)
-                                        : executive_.find_primitive(name);
-    if (m.num_query > 0 && command.primitive < 0) return;  // rejected with its reason
+    command.primitive = executive_.find_primitive(name);
     if (command.primitive < 0) {
       std::string loaded;
       for (int i = 0; i < executive_.primitive_count() && i < 20; ++i) {
@@ -329,15 +478,6 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
       reject(command, verb, name, Rejection::kUnknownPrimitive,
              "'" + std::string(name.substr(0, 64)) + "' (loaded: " + loaded + ")");
       return;
-    }
-    if (m.num_start != 0) {
-      take_vector(command, verb, name, "start_position", m.start_position.data(), m.num_start,
-                  command.start_position);
-      command.has_start = true;
-    }
-    if (m.num_goal != 0) {
-      take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, command.goal);
-      command.has_goal = true;
     }
     submit(command, verb, name);
   } else if (m.action == lcmt_target_command::SET_GOAL) {
@@ -376,8 +516,11 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     if (header) reject(command, "phase", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
-  executive_.note_command(MonotonicClock().now());
-  if (m.action == lcmt_phase_command::HEARTBEAT) return;  // alive; nothing else to do
+  if (m.action == lcmt_phase_command::HEARTBEAT) {
+    // Alive, if it is a commander: a sender with a command accepted before.
+    if (senders_.known(m.sender)) executive_.note_command(MonotonicClock().now());
+    return;
+  }
   bool with_value = true;
   switch (m.action) {
     case lcmt_phase_command::PAUSE: command.kind = CommandKind::kPause; with_value = false; break;
@@ -473,15 +616,13 @@ void CommandIntake::refuse_robot_state(const char* why) {
 }
 
 // ---------------------------------------------------------------------------------------------
-std::string describe(const CommandOutcome& outcome, const ExecutiveBase& executive) {
+std::string describe(const CommandOutcome& outcome, const CommandIntake& intake) {
   std::string text = to_string(outcome.kind);
   switch (outcome.kind) {
     case CommandKind::kStart:
-      // Installed (generalized) primitives follow the loaded ones; this runs on the LCM
-      // thread, which installs them, so reading the slot is safe.
-      if (outcome.requested >= 0 && outcome.requested < executive.primitive_count() + 2) {
-        text += " " + executive.primitive_name(outcome.requested);
-      }
+      // Installed (generalized) primitives follow the loaded ones, named as the intake last
+      // saw them installed.
+      if (!intake.primitive_name(outcome.requested).empty()) text += " " + intake.primitive_name(outcome.requested);
       break;
     case CommandKind::kSpeed:
     case CommandKind::kSeekPhase:
@@ -569,6 +710,7 @@ void ExecutiveNode::remember(Ack ack) {
 }
 
 void ExecutiveNode::collect() {
+  intake_.collect_generalization();
   for (Ack& ack : intake_.take_rejections()) remember(std::move(ack));
   CommandOutcome outcome;
   while (executive_.outcomes().try_pop(outcome)) {
@@ -579,7 +721,7 @@ void ExecutiveNode::collect() {
     ack.accepted = outcome.rejection == Rejection::kNone;
     ack.tick = outcome.tick;
     ack.code = outcome.rejection;
-    ack.command = describe(outcome, executive_);
+    ack.command = describe(outcome, intake_);
     if (!ack.accepted) {
       ack.reason = to_string(outcome.rejection);
       if (outcome.rejection == Rejection::kNotApplicable) {
@@ -598,6 +740,7 @@ int ExecutiveNode::spin_once(int timeout_ms) {
   const auto wake = pending_.empty() ? next_status_ : std::min(next_status_, last_status_ + kAckInterval);
   const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(wake - now).count() + 1;
   timeout_ms = static_cast<int>(std::clamp<long long>(ms, 0, timeout_ms));
+  if (intake_.generalizing()) timeout_ms = std::min(timeout_ms, 1);  // its START goes out soon
   const int result = lcm_.handleTimeout(timeout_ms);
   collect();
   now = std::chrono::steady_clock::now();
@@ -625,7 +768,7 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.utime = epoch_microseconds();
   s.tick = c.last_tick;
   s.state = static_cast<std::int8_t>(c.state);
-  s.primitive = executive_.primitive_name(c.primitive);
+  s.primitive = intake_.primitive_name(c.primitive);
   s.num_primitives = executive_.primitive_count();
   for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive_name(i));
   s.num_dofs = executive_.dofs();
@@ -653,7 +796,9 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.decode_errors_phase = intake_.decode_errors_phase();
   s.step_failures = c.step_failures;
   s.limit_interventions = c.limit_interventions;
-  s.publish_failures = publish_failures_ != nullptr ? publish_failures_->load(std::memory_order_relaxed) : 0;
+  s.publish_failures = setpoint_sender_ != nullptr ? setpoint_sender_->failures() : 0;
+  s.dropped_setpoints = setpoint_sender_ != nullptr ? setpoint_sender_->dropped() : 0;
+  s.lost_outcomes = c.lost_outcomes;
   const TimingSummary compute = executive_.compute_window().summarize();
   const TimingSummary latency = executive_.latency_window().summarize();
   s.window_ticks = static_cast<std::int32_t>(compute.samples);
@@ -711,9 +856,27 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
     case HoldReason::kPhaseStopping:
       reason += ": tracking error " + number(r.reason_value) + " > " + number(r.reason_limit);
       break;
+    case HoldReason::kSupervisor:
+      reason += ": " + std::string(to_string(static_cast<SupervisorFault>(c.supervisor_fault != 0
+                                                                             ? c.supervisor_fault
+                                                                             : static_cast<std::uint8_t>(r.reason_value)))) +
+                "; holding, START again";
+      break;
+    case HoldReason::kRobotOutliers:
+      reason += ": " + number(r.reason_value) + " in a row; holding, START again";
+      break;
+    case HoldReason::kSpeedCap:
+      reason += ": speed scale " + number(r.reason_value) + " of " + number(r.reason_limit) + " commanded";
+      break;
+  }
+  // A signal: braking to rest (statuses go on), then the final status.
+  if (shutting_down) {
+    reason = "shutting down: final state " + s.state_text + (reason.empty() ? "" : "; " + reason);
+  } else if (braking_for_shutdown_) {
+    reason = "shutting down: braking to rest" + (reason.empty() ? "" : "; " + reason);
   }
   s.reason = reason;
-  const ExecutiveBase::Summary active = executive_.summary(c.primitive);
+  const ExecutiveBase::Summary active = intake_.summary(c.primitive);
   s.goal.assign(r.goal.begin(), r.goal.begin() + dofs);
   s.path_length = active.path_length;
   s.duration = active.duration;

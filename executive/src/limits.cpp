@@ -157,11 +157,16 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
   double ratio = std::numeric_limits<double>::infinity();
   double rate = std::numeric_limits<double>::infinity();
   bool informed = false;
+  // The nominal path's own derivatives where the Stepper gives them (never the blended
+  // offsets of a seek or a restart, which do not scale with k).
   const Eigen::Index dofs = setpoint.velocity.size();
+  const bool nominal = setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
+  const Eigen::VectorXd& path_velocity = nominal ? setpoint.path_velocity : setpoint.velocity;
+  const Eigen::VectorXd& path_acceleration = nominal ? setpoint.path_acceleration : setpoint.acceleration;
   const bool velocity_limits = limits.velocity.size() == dofs;
   const bool acceleration_limits = limits.acceleration.size() == dofs;
   for (Eigen::Index j = 0; j < dofs; ++j) {
-    const double velocity = std::abs(setpoint.velocity[j]);
+    const double velocity = std::abs(path_velocity[j]);
     if (velocity_limits && velocity > kTiny) {
       ratio = std::min(ratio, limits.margin * limits.velocity[j] / velocity);
       informed = true;
@@ -173,16 +178,18 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
     // first would hold the ramp back far from every limit; the ramps themselves are shaped
     // within the Stepper's acceleration bound. k' as the Stepper executed it.
     const double k_rate = setpoint.speed_scale_rate;
-    const double path_part = std::abs(setpoint.acceleration[j] - (k_rate / k) * setpoint.velocity[j]);
+    const double path_part = std::abs(path_acceleration[j] - (k_rate / k) * path_velocity[j]);
     if (path_part > kTiny) {
       ratio = std::min(ratio, std::sqrt(budget / path_part));
       informed = true;
     }
     // The cap rises no faster than the acceleration left over allows: a rising k adds
     // k' v / k.
-    const double acceleration = std::abs(setpoint.acceleration[j]);
+    const double acceleration = std::abs(path_acceleration[j]);
     if (velocity > kTiny) rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
   }
+  // Nothing moves along the path: nothing to learn (the executive releases the cap at rest,
+  // by STOP and by an accepted START, so that it cannot latch).
   if (!informed) return previous;
   return std::min(k * ratio, k + rate * lead);
 }

@@ -7,7 +7,9 @@
 #include <unordered_set>
 
 #include "aldmp/error.hpp"
+#include "aldmp/envelope.hpp"
 #include "aldmp/executive/limits.hpp"
+#include "aldmp/executive/supervisor.hpp"
 #include "aldmp/quaternion.hpp"
 
 namespace aldmp {
@@ -38,21 +40,6 @@ Pose pose_of(const std::array<double, kMaxCommandDofs>& values) noexcept {
 constexpr double kStartPositionTolerance = 1e-4;  // [m]
 constexpr double kStartAngleTolerance = 1e-4;     // [rad]
 
-// Bounds one vector quantity of the output guard: |x| <= limit, |x - previous| <= change.
-bool bound_norm(Eigen::Vector3d& x, double limit) noexcept {
-  constexpr double kSlack = 1.0 + 1e-9;
-  const double norm = x.norm();
-  if (!(norm > limit * kSlack)) return false;
-  x *= limit / norm;
-  return true;
-}
-bool bound_change(Eigen::Vector3d& x, const Eigen::Vector3d& previous, double change) noexcept {
-  Eigen::Vector3d delta = x - previous;
-  if (!bound_norm(delta, change)) return false;
-  x = previous + delta;
-  return true;
-}
-
 }  // namespace
 
 void validate(const PoseLimits& limits, const std::string& where) {
@@ -67,6 +54,17 @@ void validate(const PoseLimits& limits, const std::string& where) {
   check(limits.linear_acceleration, "linear_acceleration");
   check(limits.angular_velocity, "angular_velocity");
   check(limits.angular_acceleration, "angular_acceleration");
+  if (std::isnan(limits.workspace_min[0]) && std::isnan(limits.workspace_max[0])) return;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!(limits.workspace_min[i] < limits.workspace_max[i]) || !std::isfinite(limits.workspace_min[i]) ||
+        !std::isfinite(limits.workspace_max[i])) {
+      std::ostringstream message;
+      message << where << ": pose_limits.workspace_min[" << i << "] = " << limits.workspace_min[i]
+              << " must be finite and below workspace_max[" << i << "] = " << limits.workspace_max[i]
+              << " (give both, or neither for the derived box)";
+      throw Error(message.str());
+    }
+  }
 }
 
 struct PoseExecutive::Impl {
@@ -77,11 +75,12 @@ struct PoseExecutive::Impl {
   std::string limits_source;
   Limits status_limits;         // what the status and the intake read (max_speed_scale, sources)
   Limits cap_limits;            // 2 "DOFs": the linear and the angular norm
+  std::string workspace_source;
   Setpoint cap_input;           // the norms of the last setpoint, for speed_cap
   TickSchedule schedule;
   double dt = 0.0;
 
-  CommandQueue commands;
+  InboxReader reader;
   OutcomeQueue outcomes;
 
   // Tick-thread state.
@@ -94,11 +93,20 @@ struct PoseExecutive::Impl {
   Pose published;
   Eigen::Vector3d published_linear_velocity = Eigen::Vector3d::Zero();
   Eigen::Vector3d published_angular_velocity = Eigen::Vector3d::Zero();
-  bool braking = false;
+  // The last stage (supervisor.hpp): components 0-2 the position (the workspace box, the linear
+  // norms), 3-5 the rotation (the angular norms; the orientation follows from omega).
+  Supervisor supervisor;
+  std::int64_t faults_seen = 0;
+  bool hold_pending = false;
+  bool braking() const noexcept { return supervisor.braking() || hold_pending; }
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0}, published_tick{0}, deadline_misses{0}, skipped_ticks{0},
-      lost_outcomes{0}, step_failures{0}, limit_interventions{0}, last_sequence{0};
+      lost_outcomes{0}, step_failures{0}, limit_interventions{0}, last_sequence{0}, superseded{0};
+  std::atomic<bool> published_at_rest{true};
+  std::atomic<double> stop_time{0.0}, brake_time{0.0};
+  std::atomic<std::uint8_t> supervisor_fault{0};
+  std::atomic<std::int64_t> supervisor_faults{0};
   std::atomic<std::uint8_t> state{static_cast<std::uint8_t>(MotionState::kIdle)};
   std::atomic<int> active_primitive{0};
   std::atomic<double> published_cap{std::numeric_limits<double>::infinity()};
@@ -109,12 +117,17 @@ struct PoseExecutive::Impl {
   TimingHistogram compute_histogram;
   TimingHistogram latency_histogram;
 
-  Impl(const PoseExecutiveOptions& o, PoseSetpointSink& s)
-      : options(o), sink(s), compute_window(o.executive.timing_window),
+  Impl(const PoseExecutiveOptions& o, PoseSetpointSink& s, CommandInbox& in)
+      : options(o), sink(s), reader(in), compute_window(o.executive.timing_window),
         latency_window(o.executive.timing_window) {}
 
   PoseStepper& stepper() noexcept { return *steppers[static_cast<std::size_t>(active)]; }
   const PoseStepper& stepper() const noexcept { return *steppers[static_cast<std::size_t>(active)]; }
+
+  bool in_workspace(const Pose& pose) const noexcept {
+    const std::array<double, 6> p{pose.position.x(), pose.position.y(), pose.position.z(), 0.0, 0.0, 0.0};
+    return supervisor.inside(p.data());
+  }
 
   void store_goal(const Pose& pose) noexcept {
     goal_in_force = {pose.position.x(), pose.position.y(), pose.position.z(), pose.orientation.w(),
@@ -128,7 +141,7 @@ struct PoseExecutive::Impl {
   Rejection start(const Command& command) noexcept {
     const MotionState now = setpoint.state;
     const bool at_rest = now == MotionState::kIdle || now == MotionState::kFinished;
-    if (braking) return Rejection::kNotApplicable;
+    if (braking()) return Rejection::kSupervisorHold;
     if (command.primitive < 0 || command.primitive >= static_cast<int>(steppers.size())) {
       return Rejection::kUnknownPrimitive;  // the intake names only loaded ones
     }
@@ -154,6 +167,7 @@ struct PoseExecutive::Impl {
     const Eigen::Vector3d& linear_acceleration = command.has_start ? zero : setpoint.linear_acceleration;
     const Eigen::Vector3d& angular_acceleration = command.has_start ? zero : setpoint.angular_acceleration;
     const Pose goal = command.has_goal ? pose_of(command.goal) : next.primitive().data().goal;
+    if (!in_workspace(goal)) return Rejection::kOutsideLimits;
     // From the published state, accelerations included: a switch between primitives is
     // continuous in acceleration too.
     const Rejection rejection = rejection_of(
@@ -167,8 +181,8 @@ struct PoseExecutive::Impl {
   Rejection apply(const Command& command) noexcept {
     PoseStepper& current = stepper();
     const MotionState now = current.state();
-    if (braking && command.kind != CommandKind::kStop && command.kind != CommandKind::kPause) {
-      return Rejection::kNotApplicable;  // after a fault: nothing but stopping until at rest
+    if (braking() && command.kind != CommandKind::kStop && command.kind != CommandKind::kPause) {
+      return Rejection::kSupervisorHold;  // after a fault: nothing but stopping until at rest
     }
     switch (command.kind) {
       case CommandKind::kStart: return start(command);
@@ -176,6 +190,7 @@ struct PoseExecutive::Impl {
         if (command.primitive >= 0 && command.primitive != active) return Rejection::kWrongPrimitive;
         if (now == MotionState::kIdle) return Rejection::kNotApplicable;
         const Pose goal = pose_of(command.goal);
+        if (!in_workspace(goal)) return Rejection::kOutsideLimits;
         const Rejection rejection = rejection_of(current.set_goal(goal));
         if (rejection == Rejection::kNone) store_goal(goal);
         return rejection;
@@ -202,14 +217,40 @@ struct PoseExecutive::Impl {
     return Rejection::kUnknownAction;
   }
 
+  // STOP or PAUSE: never refused, never undone by a command queued before it.
+  void halt(CommandKind kind) noexcept {
+    if (!braking()) halt_along_path(stepper(), kind);
+  }
+
+  // How long a STOP along the path takes from the published state (as Executive's): the speed
+  // ramp within the shaping share of the limits, then the supervisor's brake time.
+  double path_stop_time() const noexcept {
+    if (supervisor.at_rest()) return 0.0;
+    const ExecutiveOptions& eo = options.executive;
+    const double linear = 1.5 * supervisor.group_speed(0) / (eo.shaping_acceleration_fraction * limits.linear_acceleration);
+    const double angular = 1.5 * supervisor.group_speed(1) / (eo.shaping_acceleration_fraction * limits.angular_acceleration);
+    return std::max({eo.stepper.speed_ramp_time, linear, angular}) + supervisor.stop_time();
+  }
+
   void drain_commands() noexcept {
+    if (reader.take_brake() && !supervisor.at_rest()) supervisor.trip(SupervisorFault::kBrakeRequested);
+    const MotionState first = setpoint.state;
+    CommandKind kind = CommandKind::kStop;
+    if (reader.take_halt(kind)) halt(kind);
     Command command;
-    for (int n = 0; n < options.executive.max_commands_per_tick && commands.try_pop(command); ++n) {
+    while (reader.next_halt(command)) report(command, Rejection::kNone, first);
+    bool late = false;
+    for (int n = 0; n < options.executive.max_commands_per_tick && reader.next(command, late); ++n) {
       const MotionState before = setpoint.state;
-      const Rejection rejection = apply(command);
+      const Rejection rejection = late ? Rejection::kSuperseded : apply(command);
+      if (late) bump(superseded);
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
         last_sequence.store(command.sequence, std::memory_order_relaxed);
+        if (command.kind == CommandKind::kStart) {
+          supervisor.release();
+          cap = std::numeric_limits<double>::infinity();
+        }
       }
       report(command, rejection, before);
     }
@@ -231,66 +272,75 @@ struct PoseExecutive::Impl {
         (setpoint.linear_acceleration - ratio * setpoint.linear_velocity).norm() + ratio * linear_speed;
     cap_input.acceleration[1] =
         (setpoint.angular_acceleration - ratio * setpoint.angular_velocity).norm() + ratio * angular_speed;
-    cap = speed_cap(cap_limits, cap_input, dt, cap);
+    const MotionState now = stepper().state();
+    cap = now == MotionState::kIdle || now == MotionState::kFinished || now == MotionState::kPaused
+              ? std::numeric_limits<double>::infinity()
+              : speed_cap(cap_limits, cap_input, dt, cap);
     stepper().set_speed_cap(cap);
   }
 
-  // Behind everything: finite values, norms within the limits, velocity changing by at most
-  // a_max dt and the pose by at most v_max dt per tick. A non-finite setpoint or a failed
-  // step brakes from the last published state at the acceleration limits, then holds.
-  bool guard() noexcept {
-    const bool finite = setpoint.position.allFinite() && setpoint.orientation.coeffs().allFinite() &&
-                        setpoint.linear_velocity.allFinite() && setpoint.angular_velocity.allFinite() &&
-                        setpoint.linear_acceleration.allFinite() && setpoint.angular_acceleration.allFinite() &&
-                        std::isfinite(setpoint.phase) && std::isfinite(setpoint.arc_length) &&
-                        std::isfinite(setpoint.arc_speed) && std::isfinite(setpoint.speed_scale);
-    if (!finite) braking = true;
-    if (braking) {
-      brake();
-      return true;
+  // The supervisor's components: 0-2 position, linear velocity and acceleration; 3-5 the
+  // angular ones (no position).
+  using Components = std::array<double, 6>;
+  void unpack(const Components& p, const Components& v, const Components& a) noexcept {
+    for (int i = 0; i < 3; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      setpoint.position[i] = p[k];
+      setpoint.linear_velocity[i] = v[k];
+      setpoint.angular_velocity[i] = v[k + 3];
+      setpoint.linear_acceleration[i] = a[k];
+      setpoint.angular_acceleration[i] = a[k + 3];
     }
-    bool bounded = false;
-    bounded |= bound_change(setpoint.linear_velocity, published_linear_velocity, limits.linear_acceleration * dt);
-    bounded |= bound_norm(setpoint.linear_velocity, limits.linear_velocity);
-    bounded |= bound_norm(setpoint.linear_acceleration, limits.linear_acceleration);
-    bounded |= bound_change(setpoint.position, published.position, limits.linear_velocity * dt);
-    bounded |= bound_change(setpoint.angular_velocity, published_angular_velocity, limits.angular_acceleration * dt);
-    bounded |= bound_norm(setpoint.angular_velocity, limits.angular_velocity);
-    bounded |= bound_norm(setpoint.angular_acceleration, limits.angular_acceleration);
-    const double angle = angle_between(published.orientation, setpoint.orientation);
-    const double most = limits.angular_velocity * dt;
-    if (angle > most * (1.0 + 1e-9)) {
-      setpoint.orientation = published.orientation.slerp(most / angle, setpoint.orientation).normalized();
-      bounded = true;
-    }
-    if (setpoint.orientation.dot(published.orientation) < 0.0) setpoint.orientation.coeffs() *= -1.0;
-    return bounded;
   }
 
-  // Decelerates the linear and angular velocity to 0 at the acceleration limits, then holds.
-  void brake() noexcept {
-    const auto slow = [&](const Eigen::Vector3d& v0, double a) {
-      const double speed = v0.norm();
-      return speed <= a * dt ? Eigen::Vector3d::Zero().eval() : (v0 * (1.0 - a * dt / speed)).eval();
-    };
-    const Eigen::Vector3d v1 = slow(published_linear_velocity, limits.linear_acceleration);
-    const Eigen::Vector3d w1 = slow(published_angular_velocity, limits.angular_acceleration);
-    setpoint.position = published.position + 0.5 * (published_linear_velocity + v1) * dt;
+  // The last stage of the tick: the supervisor admits the setpoint or brakes from the
+  // published state; the orientation follows the admitted angular velocity.
+  void supervise_output() noexcept {
+    const bool was_braking = braking();
+    const double angle = angle_between(published.orientation, setpoint.orientation);
+    const double most = limits.angular_velocity * dt;
+    if (angle > most * (1.0 + 1e-9)) {  // bounded as the linear part is (counted)
+      setpoint.orientation = published.orientation.slerp(most / angle, setpoint.orientation).normalized();
+      bump(limit_interventions);
+    }
+    Components p{}, v{}, a{};
+    for (int i = 0; i < 3; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      p[k] = setpoint.position[i];
+      v[k] = setpoint.linear_velocity[i];
+      v[k + 3] = setpoint.angular_velocity[i];
+      a[k] = setpoint.linear_acceleration[i];
+      a[k + 3] = setpoint.angular_acceleration[i];
+    }
+    if (!setpoint.orientation.coeffs().allFinite() || !std::isfinite(setpoint.phase) ||
+        !std::isfinite(setpoint.arc_length) || !std::isfinite(setpoint.speed_scale)) {
+      supervisor.trip(SupervisorFault::kNonFinite);
+    }
+    const SupervisorFault fault = supervisor.admit(p.data(), v.data(), a.data());
+    if (supervisor.bounded()) {
+      bump(limit_interventions);
+      unpack(p, v, a);
+    }
+    if (fault == SupervisorFault::kNone) return;
+    const bool tripped = supervisor.faults() != faults_seen;
+    if (tripped) {
+      faults_seen = supervisor.faults();
+      hold_pending = true;
+    }
+    if (tripped || was_braking) bump(limit_interventions);
+    const Eigen::Vector3d w0 = published_angular_velocity;
+    unpack(p, v, a);
     setpoint.orientation =
-        (quaternion_exp(0.25 * (published_angular_velocity + w1) * dt) * published.orientation).normalized();
-    setpoint.linear_acceleration = (v1 - published_linear_velocity) / dt;
-    setpoint.angular_acceleration = (w1 - published_angular_velocity) / dt;
-    setpoint.linear_velocity = v1;
-    setpoint.angular_velocity = w1;
+        (quaternion_exp(0.25 * (w0 + setpoint.angular_velocity) * dt) * published.orientation).normalized();
     setpoint.phase = std::isfinite(setpoint.phase) ? setpoint.phase : 1.0;
     setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
     setpoint.arc_speed = 0.0;
     setpoint.speed_scale = 0.0;
     setpoint.speed_scale_rate = 0.0;
-    const bool moving = !v1.isZero(0.0) || !w1.isZero(0.0);
-    setpoint.state = moving ? MotionState::kStopping : MotionState::kIdle;
-    if (!moving) {
-      braking = false;
+    setpoint.state = supervisor.braking() ? MotionState::kStopping : MotionState::kIdle;
+    if (hold_pending && !supervisor.braking()) {
+      hold_pending = false;
+      cap = std::numeric_limits<double>::infinity();
       Pose here;
       here.position = setpoint.position;
       here.orientation = setpoint.orientation;
@@ -299,14 +349,15 @@ struct PoseExecutive::Impl {
   }
 
   void advance() noexcept {
-    if (!braking) {
+    if (!braking()) {
       update_cap();
       if (stepper().step(setpoint) != StepResult::kOk) {
         bump(step_failures);
-        braking = true;
+        supervisor.trip(SupervisorFault::kStepFailure);
       }
     }
-    if (guard()) bump(limit_interventions);
+    supervise_output();
+    if (setpoint.orientation.dot(published.orientation) < 0.0) setpoint.orientation.coeffs() *= -1.0;
     published.position = setpoint.position;
     published.orientation = setpoint.orientation;
     published_linear_velocity = setpoint.linear_velocity;
@@ -357,7 +408,7 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   for (const PosePrimitive& p : primitives) {
     if (!names.insert(p.name()).second) throw Error("executive: two primitives are named '" + p.name() + "'");
   }
-  impl_ = std::make_unique<Impl>(options, sink);
+  impl_ = std::make_unique<Impl>(options, sink, inbox_);
   Impl& s = *impl_;
   s.schedule.period_ns = std::llround(1e9 / eo.rate);
   s.dt = static_cast<double>(s.schedule.period_ns) * 1e-9;
@@ -463,6 +514,50 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   s.setpoint.position = initial.position;
   s.setpoint.orientation = initial.orientation;
   s.published = initial;
+  if (!l.has_workspace()) {
+    // The primitives' range of positions (their charts' position part), widened on every axis
+    // by (derived_factor - 1) x its largest extent: a Cartesian box, so that a motion flat in
+    // one axis still has room in it; it always holds the initial position.
+    Eigen::Vector3d low = initial.position, high = initial.position;
+    for (const auto& stepper : s.steppers) {
+      MotionEnvelope e;
+      try {
+        e = motion_envelope(stepper->primitive().chart_primitive());
+      } catch (const Error& error) {
+        throw Error("executive: " + std::string(error.what()));
+      }
+      low = low.cwiseMin(e.position_min.head<3>());
+      high = high.cwiseMax(e.position_max.head<3>());
+    }
+    const double widen = (eo.limits.derived_factor - 1.0) * std::max((high - low).maxCoeff(), 1e-3);
+    for (std::size_t i = 0; i < 3; ++i) {
+      l.workspace_min[i] = low[static_cast<Eigen::Index>(i)] - widen;
+      l.workspace_max[i] = high[static_cast<Eigen::Index>(i)] + widen;
+    }
+    std::ostringstream box;
+    box << "derived: the primitives' range widened by " << eo.limits.derived_factor - 1.0
+        << " x its largest extent on every side";
+    s.workspace_source = box.str();
+  } else {
+    s.workspace_source = "configured";
+  }
+  s.supervisor.set_period(s.dt);
+  s.supervisor.add_group(3, l.linear_velocity, l.linear_acceleration, true);
+  s.supervisor.add_group(3, l.angular_velocity, l.angular_acceleration, false);
+  for (int i = 0; i < 3 && l.has_workspace(); ++i) {
+    const double low = l.workspace_min[static_cast<std::size_t>(i)];
+    const double high = l.workspace_max[static_cast<std::size_t>(i)];
+    if (!(initial.position[i] >= low && initial.position[i] <= high)) {
+      std::ostringstream message;
+      message << "executive: the initial position [" << i << "] = " << initial.position[i]
+              << " is outside the workspace [" << low << ", " << high << "] (pose_limits.workspace_min/max, "
+              << s.workspace_source << ")";
+      throw Error(message.str());
+    }
+    s.supervisor.set_position_limits(i, low, high);
+  }
+  const std::array<double, 6> rest_at{initial.position.x(), initial.position.y(), initial.position.z(), 0.0, 0.0, 0.0};
+  s.supervisor.reset(rest_at.data());
   s.store_goal(initial);
 }
 
@@ -493,7 +588,6 @@ int PoseExecutive::install(Primitive primitive) {
   throw Error("executive: generalized primitive '" + primitive.name() +
               "': a library is not supported with pose primitives");
 }
-ExecutiveBase::CommandQueue& PoseExecutive::commands() noexcept { return impl_->commands; }
 ExecutiveBase::OutcomeQueue& PoseExecutive::outcomes() noexcept { return impl_->outcomes; }
 
 void PoseExecutive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
@@ -526,6 +620,11 @@ std::int64_t PoseExecutive::tick(std::int64_t now) noexcept {
   s.state.store(static_cast<std::uint8_t>(s.setpoint.state), std::memory_order_relaxed);
   s.active_primitive.store(s.active, std::memory_order_relaxed);
   s.published_cap.store(s.cap, std::memory_order_relaxed);
+  s.published_at_rest.store(s.supervisor.at_rest(), std::memory_order_relaxed);
+  s.stop_time.store(s.path_stop_time(), std::memory_order_relaxed);
+  s.brake_time.store(s.supervisor.stop_time(), std::memory_order_relaxed);
+  s.supervisor_fault.store(static_cast<std::uint8_t>(s.supervisor.fault()), std::memory_order_relaxed);
+  s.supervisor_faults.store(s.supervisor.faults(), std::memory_order_relaxed);
   return s.schedule.done(when.tick);
 }
 
@@ -553,6 +652,12 @@ ExecutiveCounters PoseExecutive::counters() const noexcept {
   c.state = static_cast<MotionState>(s.state.load(std::memory_order_relaxed));
   c.primitive = s.active_primitive.load(std::memory_order_relaxed);
   c.speed_cap = s.published_cap.load(std::memory_order_relaxed);
+  c.at_rest = s.published_at_rest.load(std::memory_order_relaxed);
+  c.stop_time = s.stop_time.load(std::memory_order_relaxed);
+  c.brake_time = s.brake_time.load(std::memory_order_relaxed);
+  c.supervisor_fault = s.supervisor_fault.load(std::memory_order_relaxed);
+  c.supervisor_faults = s.supervisor_faults.load(std::memory_order_relaxed);
+  c.superseded = s.superseded.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -94,7 +94,6 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
     if (header) reject(command, "pose target", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
-  executive_.note_command(MonotonicClock().now());
   const std::string_view name(m.primitive.data(), m.primitive_length);
   if (m.action == lcmt_pose_target::SET_GOAL) command.kind = CommandKind::kSetGoal;
   const char* verb = to_string(command.kind);

@@ -12,14 +12,15 @@ std::vector<std::string> pose_value_names() { return {"x", "y", "z", "qw", "qx",
 LcmPoseSetpointPublisher::LcmPoseSetpointPublisher(lcm::LCM& lcm, std::string channel,
                                                    std::vector<std::string> primitives,
                                                    const std::string& robot_id, const PoseFrames& frames)
-    : lcm_(lcm.getUnderlyingLCM()), channel_(std::move(channel)), primitives_(std::move(primitives)) {
-  if (lcm_ == nullptr) throw Error("pose setpoint publisher: the LCM instance is not initialized");
+    : primitives_(std::move(primitives)) {
+  if (lcm.getUnderlyingLCM() == nullptr) throw Error("pose setpoint publisher: the LCM instance is not initialized");
   if (primitives_.empty()) throw Error("pose setpoint publisher: no primitives");
   // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
   message_.robot_id = robot_id;
   message_.frame_id = frames.frame_id;
   message_.child_frame_id = frames.child_frame_id;
-  detail::preallocate_setpoint(message_, buffer_, primitives_);
+  sender_ = std::make_unique<SetpointSender>(lcm.getUnderlyingLCM(), std::move(channel),
+                                             detail::preallocate_setpoint(message_, primitives_));
 }
 
 void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept {
@@ -36,7 +37,7 @@ void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint, const Setpo
   m.orientation[1] = setpoint.orientation.x();
   m.orientation[2] = setpoint.orientation.y();
   m.orientation[3] = setpoint.orientation.z();
-  detail::publish_encoded(lcm_, channel_, m, buffer_, failures_);
+  sender_->send(m);
 }
 
 }  // namespace aldmp

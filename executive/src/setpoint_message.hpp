@@ -1,11 +1,8 @@
 #pragma once
 // What the joint and pose setpoint publishers share (executive_node.cpp, pose_node.cpp): the
-// buffer preallocated for the longest primitive name, the header fields filled in the tick,
-// and the encode into that buffer and publish (no typed publish: it allocates).
-#include <lcm/lcm.h>
-
+// encoded size for the longest primitive name (the sender's slot size) and the header fields
+// filled in the tick (the SetpointSender encodes and publishes: no typed publish, it allocates).
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -14,16 +11,17 @@
 
 namespace aldmp::detail {
 
-// Sizes `buffer` for `m` with the longest of `primitives` as its name, keeps that capacity in
+// The encoded size of `m` with the longest of `primitives` as its name; keeps that capacity in
 // m.primitive, and encodes once (the type's static hash is initialized here, not in the tick).
 template <class Message>
-void preallocate_setpoint(Message& m, std::vector<std::uint8_t>& buffer, const std::vector<std::string>& primitives) {
+std::size_t preallocate_setpoint(Message& m, const std::vector<std::string>& primitives) {
   std::size_t longest = 0;
   for (const std::string& name : primitives) longest = std::max(longest, name.size());
   m.primitive.assign(longest, 'x');
-  buffer.resize(static_cast<std::size_t>(m.getEncodedSize()));
+  std::vector<std::uint8_t> buffer(static_cast<std::size_t>(m.getEncodedSize()));
   m.primitive.clear();
   m.encode(buffer.data(), 0, static_cast<int>(buffer.size()));
+  return buffer.size();
 }
 
 // The fields both setpoint types carry, from a Setpoint or a PoseSetpoint (allocation-free:
@@ -41,16 +39,6 @@ void fill_setpoint_header(Message& m, const Point& setpoint, const SetpointInfo&
   m.arc_length = setpoint.arc_length;
   m.arc_speed = setpoint.arc_speed;
   m.speed_scale = setpoint.speed_scale;
-}
-
-// Encodes `m` into `buffer` and publishes it on `channel`; a failure is counted, never thrown.
-template <class Message>
-void publish_encoded(lcm_t* lcm, const std::string& channel, const Message& m, std::vector<std::uint8_t>& buffer,
-                     std::atomic<std::int64_t>& failures) noexcept {
-  const int size = m.encode(buffer.data(), 0, static_cast<int>(buffer.size()));
-  if (size < 0 || lcm_publish(lcm, channel.c_str(), buffer.data(), static_cast<unsigned>(size)) != 0) {
-    failures.store(failures.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
 }
 
 }  // namespace aldmp::detail

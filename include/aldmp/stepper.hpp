@@ -101,6 +101,10 @@ struct Setpoint {
   Eigen::VectorXd position;
   Eigen::VectorXd velocity;
   Eigen::VectorXd acceleration;
+  // The nominal motion along the path, without the blended offsets of seeks and restarts
+  // (zero at rest): what the executive's speed cap reads (empty: not provided).
+  Eigen::VectorXd path_velocity;
+  Eigen::VectorXd path_acceleration;
 };
 
 class Stepper {

@@ -12,8 +12,10 @@ add_executable(aldmp_daemon_tests
   test_generalized_start.cpp
   test_allocation.cpp
   test_daemon_process.cpp
+  test_daemon_safety.cpp
   test_hostile.cpp
   test_robot_loop.cpp
+  test_safety.cpp
   test_robot_process.cpp
   test_pose_process.cpp
   test_pose_cli.cpp

@@ -152,8 +152,9 @@ class DaemonRun {
     return found;
   }
   // SIGTERM (or another signal), then the exit code.
+  // Sends `signal` (0: none) and waits (receiving) for the daemon to exit, at most 5 s.
   std::optional<int> stop(int signal = SIGTERM) {
-    kill(daemon_.pid, signal);
+    if (signal != 0) kill(daemon_.pid, signal);
     const auto until = Clock::now() + std::chrono::seconds(5);
     std::optional<int> code;
     while (Clock::now() < until) {
@@ -234,6 +235,32 @@ class DaemonRun {
   Child daemon_;
   std::int64_t sequence_ = 0;
   std::int64_t sender_ = 77;
+};
+
+// LCM's TCP service (the tcpq hub, LCM's own jar) on 127.0.0.1 at a port of this process,
+// stopped when it goes out of scope.
+class TcpHub {
+ public:
+  explicit TcpHub(const std::string& tag)
+      : port_(7000 + static_cast<int>(getpid() % 2000)),
+        child_(spawn({JAVA, "-cp", LCM_JAR, "lcm.lcm.TCPService", std::to_string(port_)},
+                     temporary_folder(tag) + "/hub.log")),
+        listening_(wait_for_tcp_port(port_)) {}
+  ~TcpHub() {
+    kill(child_.pid, SIGTERM);
+    wait_for(child_, 5);
+  }
+  TcpHub(const TcpHub&) = delete;
+  TcpHub& operator=(const TcpHub&) = delete;
+  bool listening() const { return listening_; }
+  std::string url() const { return "tcpq://127.0.0.1:" + std::to_string(port_); }
+  pid_t pid() const { return child_.pid; }
+  std::string log() const { return read_file(child_.log); }
+
+ private:
+  int port_;
+  Child child_;
+  bool listening_;
 };
 
 #define REQUIRE_NETWORK()                                                              \

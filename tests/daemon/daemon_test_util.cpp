@@ -1,9 +1,12 @@
 #include "daemon_test_util.hpp"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <sched.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -128,7 +131,7 @@ std::vector<Sample> replay(const std::vector<Primitive>& primitives, const Execu
   for (std::int64_t tick = 1; tick <= last_tick; ++tick) {
     // A command applied after tick T's setpoint is drained at the start of tick T + 1.
     for (; next < commands.size() && commands[next].tick == tick - 1; ++next) {
-      if (!executive.commands().try_push(commands[next].command)) std::abort();
+      if (!executive.submit(commands[next].command)) std::abort();
     }
     executive.tick(tick * period);
     CommandOutcome outcome;
@@ -204,6 +207,21 @@ Command make_goal(std::int64_t sequence, const Eigen::VectorXd& goal) {
   c.has_goal = true;
   for (Eigen::Index j = 0; j < goal.size(); ++j) c.goal[static_cast<std::size_t>(j)] = goal[j];
   return c;
+}
+
+bool wait_for_tcp_port(int port) {
+  for (int k = 0; k < 200; ++k) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    const bool listening = connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0;
+    close(fd);
+    if (listening) return true;
+    usleep(50'000);
+  }
+  return false;
 }
 
 Child spawn(const std::vector<std::string>& argv, const std::string& log_file) {

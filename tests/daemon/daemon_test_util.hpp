@@ -118,6 +118,9 @@ Child spawn(const std::vector<std::string>& argv, const std::string& log_file);
 // Exit code, or -(signal), or nullopt after the timeout (then the child is killed).
 std::optional<int> wait_for(Child& child, double timeout_seconds);
 std::string read_file(const std::string& path);
+// Waits until something accepts TCP connections on 127.0.0.1:port (e.g. LCM's TCP service, the
+// tcpq hub), for up to 10 s.
+bool wait_for_tcp_port(int port);
 // Runs a command to completion; returns its exit code and fills `output` (stdout + stderr).
 int run_command(const std::vector<std::string>& argv, std::string& output, double timeout_seconds = 30);
 

@@ -78,10 +78,11 @@ std::vector<Encoded> command_stream(const Primitive& primitive, int rounds) {
     stream.push_back(encode(goal, true));
     phase(lcmt_phase_command::PAUSE, 0.0);
     phase(lcmt_phase_command::RESUME, 0.0);
-    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more: rejected by the tick
+    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more (unless the watchdog paused)
     phase(lcmt_phase_command::SPEED, 1.5);
     phase(lcmt_phase_command::SEEK_PHASE, 0.6);
     phase(lcmt_phase_command::STOP, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);  // stopped: nothing to resume, rejected by the tick
   }
   return stream;
 }
@@ -258,10 +259,11 @@ TEST(TickAllocations, NoneInPoseMode) {
     stream.push_back(encode(goal, true));
     phase(lcmt_phase_command::PAUSE, 0.0);
     phase(lcmt_phase_command::RESUME, 0.0);
-    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more: rejected by the tick
+    phase(lcmt_phase_command::RESUME, 0.0);  // not paused any more (unless the watchdog paused)
     phase(lcmt_phase_command::SPEED, 1.5);
     phase(lcmt_phase_command::SEEK_PHASE, 0.6);
     phase(lcmt_phase_command::STOP, 0.0);
+    phase(lcmt_phase_command::RESUME, 0.0);  // stopped: nothing to resume, rejected by the tick
   }
 
   MonotonicClock clock;

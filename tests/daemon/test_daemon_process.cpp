@@ -82,6 +82,8 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
       10.0))
       << "the motion did not finish";
   run.pump(0.1);
+  // SIGTERM submits a STOP of its own (sender 0): the replay below ends before it.
+  const std::int64_t last_tick_before_signal = run.setpoints.back().sample.tick;
   const std::optional<int> code = run.stop(SIGTERM);
   ASSERT_TRUE(code.has_value()) << "aldmpd did not exit after SIGTERM";
   EXPECT_EQ(*code, 0) << run.log();
@@ -104,10 +106,12 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
     ASSERT_TRUE(a && a->accepted) << sequence << (a ? a->reason : " no ack");
   }
   EXPECT_EQ(run.last_status.commands_rejected, 3);
-  EXPECT_EQ(run.last_status.commands_accepted, 4);
+  EXPECT_EQ(run.last_status.commands_accepted, 5) << "4 and the STOP of the SIGTERM";
 
   std::vector<Sample> samples;
-  for (const auto& r : run.setpoints) samples.push_back(r.sample);
+  for (const auto& r : run.setpoints) {
+    if (r.sample.tick <= last_tick_before_signal) samples.push_back(r.sample);
+  }
 
   // Rate: >= 98 % of the ticks of 2 s arrive, and the ticks advance with the wall clock. The
   // best 2 s window of the ~4 s run counts: this shared VM stalls for tens of ms about once a

@@ -30,7 +30,7 @@ struct Harness {
       executive.tick(last * executive.period_ns());
     }
   }
-  void push(const Command& command) { ASSERT_TRUE(executive.commands().try_push(command)); }
+  void push(const Command& command) { ASSERT_TRUE(executive.submit(command)); }
   std::vector<CommandOutcome> outcomes() {
     std::vector<CommandOutcome> out;
     CommandOutcome outcome;

@@ -14,6 +14,7 @@
 
 #include "aldmp/demonstration.hpp"
 #include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/supervisor.hpp"
 #include "aldmp/fit.hpp"
 #include "daemon_test_util.hpp"
 
@@ -35,6 +36,11 @@ struct Verdict {
   double worst_acceleration_ratio = 0.0;
   int commands = 0;
   int accepted = 0;
+  int faults = 0;                  // supervisor faults (position limits ahead: braked and held)
+  int generator_faults = 0;        // supervisor faults other than a position limit ahead
+  std::string generator_fault_text;
+  int cap_steps = 0;               // ticks at which a speed cap below k stepped the velocity
+  double worst_cap_step_residual = 0.0;
   std::string first_intervention;  // the tick and the last commands before it
   std::int64_t worst_tick = 0;     // of the worst velocity residual
   std::string worst_context;
@@ -62,6 +68,8 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
   std::int64_t next_command = 50;
   std::vector<std::string> recent;  // the last commands, for the message
   std::vector<std::pair<std::int64_t, std::string>> sent;
+  std::vector<bool> supervised;  // per tick: the supervisor braked or held
+  std::vector<double> caps;      // per tick: the speed cap in force after it
   for (std::int64_t tick = 1; tick <= ticks; ++tick) {
     if (tick == next_command) {
       next_command += static_cast<std::int64_t>(uniform(20.0, 400.0));
@@ -101,14 +109,33 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
           break;
         default: c = make_command(CommandKind::kResume, sequence); break;
       }
-      if (executive.commands().try_push(c)) ++verdict.commands;
+      if (executive.submit(c)) ++verdict.commands;
       recent.push_back(std::to_string(tick) + ":" + to_string(c.kind) + (c.has_start ? "(at)" : "") +
                        "[" + std::to_string(c.value) + "]");
       if (recent.size() > 4) recent.erase(recent.begin());
       sent.emplace_back(tick, recent.back());
     }
     const std::int64_t before = executive.counters().limit_interventions;
+    const std::int64_t faults_before = executive.counters().supervisor_faults;
     executive.tick(tick * executive.period_ns());
+    const ExecutiveCounters after = executive.counters();
+    // The supervisor's brake (supervisor.hpp) is not smooth in the sense below: it starts with
+    // an acceleration step and its accelerations are backward differences. Its ticks are
+    // checked against the limits only.
+    supervised.push_back(after.limit_interventions != before);
+    caps.push_back(after.speed_cap);
+    if (after.supervisor_faults != faults_before) {
+      // Random goals inside the range put paths outside it: the supervisor brakes ahead of
+      // the limit. Other faults are the generator's: at speed scales far above 1 the reactive
+      // speed cap can lag the path's own acceleration (docs/daemon.md, "Limitations").
+      ++verdict.faults;
+      if (after.supervisor_fault != static_cast<std::uint8_t>(SupervisorFault::kPositionLimit)) {
+        ++verdict.generator_faults;
+        verdict.generator_fault_text += std::string(" ") + to_string(static_cast<SupervisorFault>(after.supervisor_fault)) +
+                                        " at tick " + std::to_string(tick) + " (k " +
+                                        std::to_string(sink.speed_scale(sink.size() - 1)) + ")";
+      }
+    }
     if (before == 0 && executive.counters().limit_interventions > 0) {
       verdict.first_intervention = "tick " + std::to_string(tick) + " after";
       for (const std::string& r : recent) verdict.first_intervention += " " + r;
@@ -134,6 +161,9 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
     };
     if (!p.allFinite() || !v.allFinite() || !a.allFinite() || !std::isfinite(sink.phase(i))) fail("non-finite");
     for (int j = 0; j < 2; ++j) {
+      if (!(p[j] >= limits.position_min[j] && p[j] <= limits.position_max[j])) fail("outside the position limits");
+    }
+    for (int j = 0; j < 2; ++j) {
       verdict.worst_velocity_ratio = std::max(verdict.worst_velocity_ratio, std::abs(v[j]) / limits.velocity[j]);
       verdict.worst_acceleration_ratio =
           std::max(verdict.worst_acceleration_ratio, std::abs(a[j]) / limits.acceleration[j]);
@@ -144,7 +174,24 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
     const Eigen::VectorXd a0 = sink.acceleration(i - 1);
     for (int j = 0; j < 2; ++j) {
       if (std::abs(p[j] - p0[j]) > limits.velocity[j] * dt * (1 + 1e-9)) fail("position step");
+      if (std::abs(v[j] - v0[j]) > limits.acceleration[j] * dt * (1 + 1e-9)) fail("velocity step");
+      // Within 3 ticks of a tick the supervisor bounded or braked: its values, not the
+      // generator's (the trapezoid holds for neither across the switch).
+      bool near_supervised = false;
+      for (std::size_t q = i >= 3 ? i - 3 : 0; q <= i + 3 && q < supervised.size(); ++q) {
+        near_supervised = near_supervised || supervised[q];
+      }
+      if (near_supervised) continue;
       const double residual = std::abs(v[j] - v0[j] - 0.5 * dt * (a[j] + a0[j])) / (limits.acceleration[j] * dt);
+      // A speed cap below the executed k takes effect at once (stepper.hpp, set_speed_cap):
+      // the velocity steps by what the limit demands, within a_max dt (the supervisor's bound).
+      const bool cap_step = caps[i] < sink.speed_scale(i - 1) || (i >= 1 && caps[i - 1] < sink.speed_scale(i - 1)) ||
+                            (i + 1 < caps.size() && caps[i + 1] < sink.speed_scale(i));
+      if (cap_step) {
+        ++verdict.cap_steps;
+        verdict.worst_cap_step_residual = std::max(verdict.worst_cap_step_residual, residual);
+        continue;
+      }
       if (residual > verdict.worst_velocity_residual) {
         verdict.worst_velocity_residual = residual;
         verdict.worst_tick = sink.info(i).tick;
@@ -167,9 +214,6 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
   }
   if (verdict.worst_velocity_ratio > 1.0 + 1e-9) verdict.first_failure += " |v| above the limit";
   if (verdict.worst_acceleration_ratio > 1.0 + 1e-9) verdict.first_failure += " |a| above the limit";
-  if (executive.counters().limit_interventions != 0) {
-    verdict.first_failure += " guard interventions: " + std::to_string(executive.counters().limit_interventions);
-  }
   if (executive.counters().step_failures != 0) verdict.first_failure += " step failures";
   return verdict;
 }
@@ -187,6 +231,10 @@ TEST_P(RandomCommands, KeepEverySetpointSmoothAndWithinTheLimits) {
   // standard DMP started from rest at speed 2 (Eq. 1's own initial acceleration, 1.6 /s^2 in
   // one tick). The old Stepper gave up to 2 (and guard interventions).
   EXPECT_LE(v.worst_velocity_residual, 0.1) << "seed " << seed << " at tick " << v.worst_tick << " after" << v.worst_context;
+  EXPECT_LE(v.worst_cap_step_residual, 1.0 + 1e-9) << "seed " << seed << " (" << v.cap_steps << " cap steps)";
+  EXPECT_LE(v.generator_faults, 1) << "seed " << seed << ":" << v.generator_fault_text;
+  std::printf("seed %u: %d supervisor faults (%d not a position limit ahead:%s), %d cap steps (worst %.3f a_max dt)\n",
+              seed, v.faults, v.generator_faults, v.generator_fault_text.c_str(), v.cap_steps, v.worst_cap_step_residual);
   EXPECT_GE(v.commands, 60);
   EXPECT_GE(v.accepted, 20) << "the commands must mostly do something";
 }

@@ -3,10 +3,7 @@
 // senders, absurd values, a far goal, an explicit start away from the setpoint, an
 // implausible primitive and a short flood. In every case the daemon stays up and commandable
 // and every setpoint it publishes stays finite and within the limits it reports in force.
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 
 #include <cmath>
@@ -431,29 +428,10 @@ TEST(TickPublishing, EverySetpointArrivesOverUdpmWithStatusesAt500Hz) {
 
 TEST(TickPublishing, EverySetpointArrivesOverTcpqWithStatusesAt500Hz) {
   REQUIRE_NETWORK();
-  const int port = 7000 + static_cast<int>(getpid() % 2000);
-  Child hub = spawn({JAVA, "-cp", LCM_JAR, "lcm.lcm.TCPService", std::to_string(port)},
-                    temporary_folder("tcpq") + "/hub.log");
-  // Wait until the hub accepts connections.
-  bool listening = false;
-  for (int k = 0; k < 200 && !listening; ++k) {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_port = htons(static_cast<std::uint16_t>(port));
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    listening = connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0;
-    close(fd);
-    if (!listening) usleep(50'000);
-  }
-  ASSERT_TRUE(listening) << read_file(hub.log);
-  {
-    const std::string url = "tcpq://127.0.0.1:" + std::to_string(port);
-    DaemonRun run("tcpq500", "status_rate: 500\nmax_catch_up_ticks: 1000\n", {}, {}, url);
-    expect_every_setpoint(run);
-  }
-  kill(hub.pid, SIGTERM);
-  wait_for(hub, 5);
+  const TcpHub hub("tcpq");
+  ASSERT_TRUE(hub.listening()) << hub.log();
+  DaemonRun run("tcpq500", "status_rate: 500\nmax_catch_up_ticks: 1000\n", {}, {}, hub.url());
+  expect_every_setpoint(run);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/executive/pose_executive.hpp"
+#include "aldmp/executive/supervisor.hpp"
 #include "aldmp/pose.hpp"
 #include "aldmp/quaternion.hpp"
 
@@ -46,7 +47,7 @@ struct Harness {
   // Queues a command, runs one tick, returns the tick's verdict.
   Rejection apply(Command command) {
     command.sequence = ++sequence;
-    EXPECT_TRUE(executive.commands().try_push(command));
+    EXPECT_TRUE(executive.submit(command));
     run_ticks(1);
     CommandOutcome outcome;
     EXPECT_TRUE(executive.outcomes().try_pop(outcome));
@@ -123,6 +124,10 @@ TEST(PoseExecutive, DerivedLimitsHoldAndTheMotionReachesItsGoal) {
 TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   PoseExecutiveOptions options;
   options.limits = {0.3, 2.0, 1.0, 5.0};
+  // The switched motion leaves the box derived from the two primitives' own ranges (z 0.555):
+  // a workspace of its own, as a user who switches between primitives configures.
+  options.limits.workspace_min = {-2.0, -2.0, -2.0};
+  options.limits.workspace_max = {2.0, 2.0, 2.0};
   Harness h({fitted_pose("reach"), fitted_pose("turn180")}, options);
   EXPECT_EQ(h.executive.pose_limits_source(), "configured");
   ASSERT_EQ(h.apply(start_of(0)), Rejection::kNone);
@@ -135,7 +140,8 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   // 13 s after the start.
   h.run_ticks(40000);
   const std::vector<PoseSetpoint>& s = h.sink.setpoints;
-  ASSERT_EQ(s.back().state, MotionState::kFinished);
+  ASSERT_EQ(s.back().state, MotionState::kFinished)
+      << "supervisor: " << to_string(static_cast<SupervisorFault>(h.executive.counters().supervisor_fault));
   std::size_t finished = 0;
   while (s[finished].state != MotionState::kFinished) ++finished;
   std::printf("the switched motion finished after %.2f s\n", 1e-3 * static_cast<double>(finished));

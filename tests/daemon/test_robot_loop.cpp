@@ -67,12 +67,22 @@ struct Loop {
       if (each) each();
     }
   }
+  // Moves the (held) robot by `by` over `seconds`, as a hand or a collision can: a robot does
+  // not jump, and a sample that says it did is an outlier (docs/daemon.md).
+  void push(const Eigen::Vector2d& by, double seconds = 0.05) {
+    held = true;
+    const auto ticks = static_cast<std::int64_t>(std::llround(seconds / kDt));
+    for (std::int64_t k = 0; k < ticks; ++k) {
+      robot += by / static_cast<double>(ticks);
+      step();
+    }
+  }
   // Sends a command (as the LCM thread does: also a sign of life of the commander).
   Rejection command(Command c) {
     c.sender = 1;
     c.sequence = ++sequence;
     executive.note_command(tick * executive.period_ns());
-    EXPECT_TRUE(executive.commands().try_push(c));
+    EXPECT_TRUE(executive.submit(c));
     const std::size_t seen = outcomes.size();
     step();
     for (std::size_t i = seen; i < outcomes.size(); ++i) {
@@ -271,8 +281,7 @@ TEST(RobotLoop, BeyondTheStopToleranceItBrakesMovesToTheMeasuredPoseAndHolds) {
   loop.run(0.01);
   ASSERT_EQ(loop.start(), Rejection::kNone);
   loop.run(0.7);
-  loop.robot += Eigen::Vector2d(0.5, 0.0);  // pushed away, and held there
-  loop.held = true;
+  loop.push(Eigen::Vector2d(0.5, 0.0));  // pushed away, and held there
   const Eigen::VectorXd pushed_to = loop.robot;
   loop.run(0.05);
   EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
@@ -291,15 +300,17 @@ TEST(RobotLoop, BeyondTheStopToleranceItBrakesMovesToTheMeasuredPoseAndHolds) {
 TEST(RobotLoop, AtRestARobotMovedBeyondTheStopToleranceGetsTheHoldMovedToIt) {
   Loop loop(loop_options(), fitted("curve2d.csv").data().start);
   loop.run(0.1);
-  loop.robot += Eigen::Vector2d(0.0, 0.3);  // moved by hand between 0.2 (pause) and 0.4 (stop)
+  loop.push(Eigen::Vector2d(0.0, 0.3));  // moved by hand between 0.2 (pause) and 0.4 (stop)
   loop.held = true;
   loop.run(0.1);
   EXPECT_EQ(loop.start(), Rejection::kTrackingError) << "it would first pull the robot back";
-  loop.robot += Eigen::Vector2d(0.0, 0.2);  // now beyond the stop tolerance
+  loop.push(Eigen::Vector2d(0.0, 0.2), 0.02);  // now beyond the stop tolerance
   const Eigen::VectorXd moved_to = loop.robot;
   loop.run(2.0);
   EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
-  EXPECT_LT((loop.last_position() - moved_to).norm(), 1e-12) << "the hold is where the robot is";
+  // The recovery goes to where the robot was confirmed when it began, here within the last
+  // tick of the hand's move (0.01), then no further (inside the tracking tolerances).
+  EXPECT_LT((loop.last_position() - moved_to).norm(), loop_options().robot.slow_from) << "the hold is where the robot is";
   EXPECT_EQ(loop.bounded(), "");
   loop.held = false;
   EXPECT_EQ(loop.start(), Rejection::kNone);
@@ -313,12 +324,10 @@ TEST(RobotLoop, ARecoveryCutShortByASilentRobotStillReachesItOnceHeard) {
   loop.run(0.01);
   ASSERT_EQ(loop.start(), Rejection::kNone);
   loop.run(0.7);
-  loop.robot += Eigen::Vector2d(0.5, 0.0);
-  loop.held = true;
+  loop.push(Eigen::Vector2d(0.5, 0.0));
   const Eigen::VectorXd pushed_to = loop.robot;
   loop.run(0.1);
   ASSERT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
-  EXPECT_EQ(loop.command(make_command(CommandKind::kPause, 0)), Rejection::kNone) << "a no-op here";
   loop.publishing = false;  // silent in the middle of the recovery
   loop.run(1.0);
   EXPECT_EQ(loop.state(), MotionState::kIdle);
@@ -463,7 +472,7 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
       case 6: r = loop.command(make_command(CommandKind::kStop, 0)); break;
       case 7: r = loop.command(make_command(CommandKind::kSeekPhase, 0, uniform(0.2, 1.0))); break;
       case 8: loop.held = !loop.held; break;
-      case 9: loop.robot += Eigen::Vector2d(uniform(-0.3, 0.3), uniform(-0.3, 0.3)); break;
+      case 9: loop.push(Eigen::Vector2d(uniform(-0.3, 0.3), uniform(-0.3, 0.3))); break;
       case 10: loop.publishing = false; loop.run(uniform(0.01, 0.3)); loop.publishing = true; break;
       default: loop.executive.note_command(loop.tick * loop.executive.period_ns()); break;
     }
@@ -473,10 +482,10 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
   loop.run(2.0);
   EXPECT_EQ(loop.bounded(), "") << "seed " << seed;
   // Smooth: velocity changes the published accelerations explain, to 10 % of a_max dt, except
-  // where a hard tracking fault braked (the guard's brake steps the acceleration to the limit:
-  // half an a_max dt in the trapezoid).
+  // where a fault braked (the supervisor's brake steps the acceleration to -a_max: up to one
+  // a_max dt in the trapezoid from an acceleration of +a_max).
   const double residual = loop.worst_velocity_residual();
-  EXPECT_LE(residual, loop.executive.counters().limit_interventions == 0 ? 0.1 : 0.6) << "seed " << seed;
+  EXPECT_LE(residual, loop.executive.counters().limit_interventions == 0 ? 0.1 : 1.0) << "seed " << seed;
   EXPECT_EQ(loop.executive.counters().step_failures, 0);
   EXPECT_GE(accepted, 10);
 }

@@ -67,7 +67,14 @@ inline Executive& executive() {
 // The commands queued for the tick, removed and checked.
 inline void drain_and_check(Executive& executive) {
   Command command;
-  while (executive.commands().try_pop(command)) {
+  std::uint64_t newest_halt = 0;
+  std::uint64_t newest_stop = 0;
+  (void)executive.inbox().take_halts(newest_halt, newest_stop);
+  while (executive.inbox().pop_halt(command)) {
+    require(command.kind == CommandKind::kStop || command.kind == CommandKind::kPause,
+            "a halt that is neither stop nor pause");
+  }
+  while (executive.inbox().pop(command)) {
     require(command.primitive >= -1 && command.primitive < executive.primitive_count() + 2,
             "a command names no loaded primitive");
     const bool uses_value = command.kind == CommandKind::kSpeed || command.kind == CommandKind::kSeekPhase ||

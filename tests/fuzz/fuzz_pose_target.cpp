@@ -63,7 +63,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   intake.on_pose_target(data, size);
   (void)intake.take_rejections();
   aldmp::Command command;
-  while (pose.commands().try_pop(command)) {
+  while (pose.inbox().pop(command)) {
     aldmp::fuzz::require(command.primitive >= -1 && command.primitive < pose.primitive_count(),
                          "a pose command names no loaded primitive");
     aldmp::fuzz::require(command.kind == aldmp::CommandKind::kStart ? command.primitive >= 0 : command.has_goal,

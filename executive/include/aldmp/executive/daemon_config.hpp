@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "aldmp/error.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/pose_executive.hpp"
@@ -48,6 +49,17 @@ struct DaemonConfig {
 DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
                                      const std::string& base_directory);
 DaemonConfig load_daemon_config(const std::string& path);
+
+// A configuration LCM itself cannot run (aldmpd exits with status 2 before opening LCM).
+class LcmLimitError : public Error {
+ public:
+  using Error::Error;
+};
+// LCM's limit on a channel name [bytes] (LCM_MAX_CHANNEL_NAME_LENGTH in lcm.h).
+inline constexpr std::size_t kMaxChannelNameBytes = 63;
+// Throws LcmLimitError naming the key ("channels.setpoint"), the full name and its length for
+// the first of `config.channels` (the prefix already in front) longer than LCM allows.
+void check_channel_names(const DaemonConfig& config);
 
 // Files as given; folders contribute their *.yaml files in name order. Throws aldmp::Error
 // naming the file for a missing path, an empty folder or a bad primitive file, after

@@ -16,6 +16,8 @@
 
 #include <Eigen/Core>
 
+#include "aldmp/executive/command.hpp"
+#include "aldmp/executive/command_inbox.hpp"
 #include "aldmp/executive/latest_value.hpp"
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/primitive.hpp"
@@ -25,86 +27,6 @@
 #include "aldmp/executive/tick_timing.hpp"
 
 namespace aldmp {
-
-// The most degrees of freedom a command carries (commands are fixed-size values).
-inline constexpr int kMaxCommandDofs = 32;
-
-enum class CommandKind : std::uint8_t {
-  kStart,          // begin `primitive` (from the current setpoint, or at rest from a position)
-  kSetGoal,        // move the goal of the motion in progress
-  kPause,
-  kResume,
-  kStop,
-  kSpeed,          // value = speed scale
-  kSeekPhase,      // value = phase
-  kSeekArcLength,  // value = arc length
-};
-const char* to_string(CommandKind kind) noexcept;
-
-// A command validated on the LCM thread, copied through the queue.
-struct Command {
-  std::int64_t sender = 0;    // the sender's id (acknowledgements echo it)
-  std::int64_t sequence = 0;
-  CommandKind kind = CommandKind::kPause;
-  int primitive = -1;      // kStart: index of the primitive; kSetGoal: -1 or the one expected
-  bool has_start = false;  // kStart: start_position holds the start (at rest)
-  bool has_goal = false;   // kStart: goal holds the goal (else the primitive's); kSetGoal: true
-  double value = 0.0;
-  std::array<double, kMaxCommandDofs> start_position{};
-  std::array<double, kMaxCommandDofs> goal{};
-};
-
-enum class Rejection : std::uint8_t {
-  kNone,
-  kUnknownPrimitive,
-  kWrongDofCount,
-  kNonFinite,
-  kOutsideLimits,     // a goal or start outside the position limits
-  kOutOfSequence,     // sequence not above the last one received
-  kOutOfRange,        // speed < 0, phase or arc length outside the path
-  kNotApplicable,     // e.g. resume while not paused, a goal while idle
-  kStartWhileMoving,  // an explicit start position while not at rest (would jump)
-  kWrongPrimitive,    // a goal for a primitive other than the active one
-  kUnknownAction,
-  kQueueFull,
-  kAboveMaxSpeed,     // a speed scale above limits.max_speed_scale
-  kDuringApproach,    // not applicable while approaching a start position
-  kMalformed,         // the message did not decode (bad counts, truncated, ...)
-  kWaitingForRobot,   // the robot loop is on and no valid robot state has arrived yet
-  kRobotStateStale,   // the robot state is older than robot.state_timeout
-  kTrackingError,     // the robot is too far from the setpoint (beyond robot.tracking.pause_beyond)
-  kFaultRecovery,     // after a hard tracking fault: only stop and pause until at rest
-};
-const char* to_string(Rejection rejection) noexcept;
-
-// What the tick did with a command.
-struct CommandOutcome {
-  std::int64_t sender = 0;
-  std::int64_t sequence = 0;
-  CommandKind kind = CommandKind::kPause;
-  Rejection rejection = Rejection::kNone;
-  MotionState state = MotionState::kIdle;  // of the active stepper, before the command
-  int requested = -1;                      // kStart, kSetGoal: the primitive named
-  int primitive = -1;                      // the active primitive after the command
-  double value = 0.0;
-  std::int64_t tick = 0;                   // applied after this tick's setpoint
-};
-
-// The outcome of `command` (both executives report through this).
-inline CommandOutcome outcome_of(const Command& command, Rejection rejection, MotionState before,
-                                 int active, std::int64_t tick) noexcept {
-  CommandOutcome outcome;
-  outcome.sender = command.sender;
-  outcome.sequence = command.sequence;
-  outcome.kind = command.kind;
-  outcome.rejection = rejection;
-  outcome.state = before;
-  outcome.requested = command.primitive;
-  outcome.primitive = active;
-  outcome.value = command.value;
-  outcome.tick = tick;
-  return outcome;
-}
 
 // A measured robot state, validated on the LCM thread (degrees of freedom, finite, bounded).
 struct RobotState {
@@ -149,6 +71,11 @@ enum class HoldReason : std::uint8_t {
   kTrackingPause,     // paused: tracking error beyond pause_beyond
   kTrackingStop,      // stopped and moved to the measured position: beyond stop_beyond
   kCommanderSilent,   // paused: no command message within commander_timeout
+  kSupervisor,        // braked and holding: the safety supervisor found a fault (value: the
+                      // SupervisorFault, counters().supervisor_fault)
+  kRobotOutliers,     // stopped: several measured states in a row were outliers
+  kSpeedCap,          // slowed by the speed cap that keeps the limits (value: the cap, limit:
+                      // the commanded speed scale)
 };
 const char* to_string(HoldReason reason) noexcept;
 
@@ -229,6 +156,17 @@ struct ExecutiveCounters {
   MotionState state = MotionState::kIdle;
   int primitive = 0;
   double speed_cap = 0.0;
+  // The published setpoint is at rest (zero velocity); the time a STOP along the path takes
+  // from it (the Stepper's stop ramp within its acceleration bound, plus the brake's time at
+  // the limits) [s]; the supervisor's brake at the limits takes brake_time at most.
+  bool at_rest = true;
+  double stop_time = 0.0;
+  double brake_time = 0.0;
+  // Why the supervisor holds the robot (a fault it corrected), 0 = none (Supervisor::Fault).
+  std::uint8_t supervisor_fault = 0;
+  std::int64_t supervisor_faults = 0;    // faults since the start
+  std::int64_t robot_outliers = 0;       // measured states refused as outliers
+  std::int64_t superseded = 0;           // queued moving commands superseded by a halt
 };
 
 // What the command intake, the status and the tick thread of aldmpd need of an executive
@@ -237,7 +175,6 @@ struct ExecutiveCounters {
 // the one tick loop of both.
 class ExecutiveBase {
  public:
-  using CommandQueue = SpscQueue<Command, 64>;
   using OutcomeQueue = SpscQueue<CommandOutcome, 128>;
   // The motion a primitive makes, for the status.
   struct Summary {
@@ -259,7 +196,20 @@ class ExecutiveBase {
   virtual bool pose_mode() const noexcept { return false; }
   virtual int install(Primitive primitive) = 0;
   virtual void abandon(int index) noexcept = 0;
-  virtual CommandQueue& commands() noexcept = 0;
+  // The command thread's side of the commands (one producer): STOP and PAUSE out of band,
+  // the rest queued (command_inbox.hpp). submit() routes a command: false only when a queued
+  // kind finds the queue full; a halt is never refused.
+  CommandInbox& inbox() noexcept { return inbox_; }
+  bool submit(const Command& command) noexcept {
+    if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) {
+      inbox_.halt(command);
+      return true;
+    }
+    return inbox_.push(command);
+  }
+  // Any one thread: the supervisor's brake at the limits to rest, then a hold until a START
+  // (when a STOP along the path is not at rest within counters().stop_time).
+  void request_brake() noexcept { inbox_.request_brake(); }
   virtual OutcomeQueue& outcomes() noexcept = 0;
   virtual void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept = 0;
   virtual std::int64_t tick(std::int64_t now) noexcept = 0;
@@ -279,6 +229,7 @@ class ExecutiveBase {
  protected:
   // The next deadline (after begin()).
   virtual std::int64_t first_deadline() const noexcept = 0;
+  CommandInbox inbox_;
 };
 
 class Executive final : public ExecutiveBase {
@@ -315,8 +266,7 @@ class Executive final : public ExecutiveBase {
   // Command thread: frees a slot from install() whose start could not be queued.
   void abandon(int index) noexcept override;
 
-  // The producer side belongs to one command thread, the consumer side of outcomes too.
-  CommandQueue& commands() noexcept override;
+  // The consumer side of outcomes belongs to one command thread.
   OutcomeQueue& outcomes() noexcept override;
 
   // Tick thread. begin() puts tick 0 at origin (monotonic ns, and its utime); the first

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -23,6 +24,7 @@
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 #include "aldmp/executive/realtime.hpp"
+#include "aldmp/executive/setpoint_sender.hpp"
 
 namespace aldmp {
 
@@ -48,23 +50,22 @@ struct RobotIdentity {
 // The joint names for `dofs` degrees of freedom (the configured ones, or dof<i>).
 std::vector<std::string> joint_names(const RobotIdentity& identity, int dofs);
 
-// The tick's sink: fills a preallocated lcmt_setpoint, encodes it into a preallocated buffer
-// and publishes the bytes with lcm_publish (the typed publish allocates).
+// The tick's sink: fills a preallocated lcmt_setpoint and encodes it into a slot of its
+// SetpointSender, whose thread publishes the bytes with lcm_publish on `lcm` (the tick never
+// waits on a socket; the typed publish allocates).
 class LcmSetpointPublisher final : public SetpointSink {
  public:
   LcmSetpointPublisher(lcm::LCM& lcm, std::string channel, std::vector<std::string> primitives,
                        int dofs, const RobotIdentity& identity = {});
   void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
-  std::int64_t failures() const noexcept { return failures_.load(std::memory_order_relaxed); }
-  const std::atomic<std::int64_t>& failure_counter() const noexcept { return failures_; }
+  std::int64_t failures() const noexcept { return sender_->failures(); }
+  // The sender thread behind the tick: publish failures, drops, flush().
+  const SetpointSender& sender() const noexcept { return *sender_; }
 
  private:
-  lcm_t* lcm_;
-  std::string channel_;
   std::vector<std::string> primitives_;
   lcmt_setpoint message_;
-  std::vector<std::uint8_t> buffer_;
-  std::atomic<std::int64_t> failures_{0};
+  std::unique_ptr<SetpointSender> sender_;
 };
 
 // An acknowledgement as the status carries it (lcmt_ack).
@@ -87,6 +88,8 @@ class SenderTable {
   static constexpr std::size_t kCapacity = 256;
   // The last sequence queued from `sender` (0 if unknown).
   std::int64_t last(std::int64_t sender) const noexcept;
+  // A sender with a command queued before (PAUSE and STOP do not count: they are not sequenced).
+  bool known(std::int64_t sender) const noexcept;
   void queued(std::int64_t sender, std::int64_t sequence) noexcept;
   void outcome(std::int64_t sender, std::int64_t sequence, bool accepted) noexcept;
   std::size_t size() const noexcept { return used_; }
@@ -114,16 +117,30 @@ inline constexpr int kMaxQueryDimension = 32;
 // against the bound and the bytes left before anything is read; no allocation, no exception),
 // validates against what is fixed (names, degrees of freedom, finiteness, position limits,
 // the speed-scale bound, the sender's sequence) and hands valid commands over wait-free; the
-// state-dependent checks happen in the tick. PAUSE and STOP skip the sequence check: stopping
-// always works. Messages that do not decode are counted per channel; those whose sender and
+// state-dependent checks happen in the tick. PAUSE and STOP skip the sequence check and never
+// move a sender's sequence: stopping always works. Only commands handed to the executive, and
+// HEARTBEATs from a sender known by an earlier one, feed the commander watchdog. Messages that do not decode are counted per channel; those whose sender and
 // sequence could be read are also acknowledged as rejected.
 class CommandIntake {
  public:
   explicit CommandIntake(ExecutiveBase& executive);
+  ~CommandIntake();
+  CommandIntake(const CommandIntake&) = delete;
+  CommandIntake& operator=(const CommandIntake&) = delete;
 
   // A library to generalize from (START with a query; `name` is what `primitive` must say).
-  // The generalizer must outlive the intake.
+  // The generalizer must outlive the intake. Queries are generalized on a worker thread, one
+  // at a time (another one meanwhile is refused); collect_generalization() installs the
+  // result and queues its START, unless a STOP or PAUSE was submitted in the meantime.
   void set_library(const Generalizer* generalizer, std::string name);
+  void collect_generalization();
+  // Submits the daemon's own STOP (a shutdown) and refuses every later command but STOP and PAUSE.
+  void shut_down();
+  bool generalizing() const noexcept { return generalizing_; }
+  // The name ("" if none) and summary of primitive `index`: loaded, or installed by the worker
+  // (as last collected: this thread never reads an installed slot while the worker may write it).
+  const std::string& primitive_name(int index) const;
+  ExecutiveBase::Summary summary(int index) const;
 
   // Raw message bytes from the command channels. Never throw.
   void on_target(const void* data, std::size_t size) noexcept;
@@ -171,19 +188,30 @@ class CommandIntake {
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
   void reject(const Command& command, const char* verb, std::string_view name,
               Rejection rejection, const std::string& detail);
-  void submit(const Command& command, const char* verb, std::string_view name);
+  // Hands `command` to the executive (false: rejected, the queue is full).
+  bool submit(const Command& command, const char* verb, std::string_view name);
   // Copies `count` values into `out`, or rejects (wrong count, non-finite, outside limits).
   bool take_vector(const Command& command, const char* verb, std::string_view name,
                    const char* field, const double* values, int count,
                    std::array<double, kMaxCommandDofs>& out);
 
-  // START with a query: generalize, install; the index to start or -1 (rejected here).
-  int generalized(const Command& command, std::string_view name, const double* query, int count,
-                  const char* verb);
+  // START with a query: checked here, handed to the worker (or rejected).
+  void generalize_later(const Command& command, std::string_view name, const double* query, int count,
+                        const char* verb);
+  struct Worker;
+  struct Installed {
+    std::string name;
+    ExecutiveBase::Summary summary;
+  };
 
   ExecutiveBase& executive_;
   const Generalizer* generalizer_ = nullptr;
   std::string library_name_;
+  std::unique_ptr<Worker> worker_;
+  std::array<Installed, 2> installed_;  // the executive's two slots
+  bool generalizing_ = false;          // a job with the worker, not yet collected
+  bool shutting_down_ = false;         // shut_down(): only halts from now on
+  std::uint64_t halts_submitted_ = 0;  // STOPs and PAUSEs handed to the executive
   std::int64_t target_hash_ = 0;
   std::int64_t phase_hash_ = 0;
   std::int64_t pose_target_hash_ = 0;
@@ -218,7 +246,15 @@ class ExecutiveNode {
   // Handles LCM traffic for up to timeout_ms, then collects outcomes and publishes the status
   // if one is due. Returns lcm handleTimeout's result (< 0 on an LCM error).
   int spin_once(int timeout_ms);
+  // `shutting_down`: the final status (its reason says so, with the final state).
   void publish_status(bool shutting_down);
+  // After a signal, while the daemon brakes to rest: the statuses' reason says so.
+  // The first SIGINT/SIGTERM: a STOP through the intake, and from now on every command but STOP
+  // and PAUSE is refused (Rejection::kShuttingDown).
+  void set_braking_for_shutdown() {
+    braking_for_shutdown_ = true;
+    intake_.shut_down();
+  }
   lcmt_status make_status(bool shutting_down) const;
   // The most recent acknowledgements (newest first, at most kAcksKept), for tests and logs.
   const std::deque<Ack>& acks() const noexcept { return recent_; }
@@ -230,10 +266,8 @@ class ExecutiveNode {
   }
   // The robot id and joint names the status carries.
   void set_identity(const RobotIdentity& identity);
-  // Setpoints the tick's publisher failed to send (shown in the status).
-  void set_publish_failures(const std::atomic<std::int64_t>* failures) noexcept {
-    publish_failures_ = failures;
-  }
+  // The tick's setpoint sender, whose publish failures and drops the status shows.
+  void set_setpoint_sender(const SetpointSender* sender) noexcept { setpoint_sender_ = sender; }
 
   static constexpr std::size_t kAcksKept = 8;
   static constexpr std::size_t kMaxAcksPerStatus = 256;
@@ -258,12 +292,13 @@ class ExecutiveNode {
   std::int64_t accepted_ = 0;
   std::int64_t rejected_ = 0;
   std::int64_t statuses_ = 0;
-  const std::atomic<std::int64_t>* publish_failures_ = nullptr;
+  const SetpointSender* setpoint_sender_ = nullptr;
+  bool braking_for_shutdown_ = false;
   RobotIdentity identity_;
   std::vector<lcm::Subscription*> subscriptions_;
 };
 
 // "start curve2d", "speed 0.5", ... for an outcome of the tick.
-std::string describe(const CommandOutcome& outcome, const ExecutiveBase& executive);
+std::string describe(const CommandOutcome& outcome, const CommandIntake& intake);
 
 }  // namespace aldmp

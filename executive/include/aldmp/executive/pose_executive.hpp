@@ -18,7 +18,9 @@
 // calls are noexcept, allocation-free, lock-free and use no strings.
 #include <array>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -41,6 +43,13 @@ struct PoseLimits {
   double linear_acceleration = 0.0;   // [m/s^2]
   double angular_velocity = 0.0;      // [rad/s]
   double angular_acceleration = 0.0;  // [rad/s^2]
+  // The workspace box of the position [m], both or neither (NaN: derived from the primitives'
+  // range, widened as joint position limits are). Goals and starts outside are refused; the
+  // supervisor keeps every setpoint inside, braking ahead of a face.
+  static constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
+  std::array<double, 3> workspace_min{kUnset, kUnset, kUnset};
+  std::array<double, 3> workspace_max{kUnset, kUnset, kUnset};
+  bool has_workspace() const noexcept { return !std::isnan(workspace_min[0]); }
 };
 
 // Throws aldmp::Error "<where>: pose_limits.<key>: ..." for a negative or non-finite value.
@@ -87,7 +96,6 @@ class PoseExecutive final : public ExecutiveBase {
   bool pose_mode() const noexcept override { return true; }
   int install(Primitive primitive) override;  // throws: no generalization in pose mode
   void abandon(int) noexcept override {}
-  CommandQueue& commands() noexcept override;
   OutcomeQueue& outcomes() noexcept override;
   void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept override;
   std::int64_t tick(std::int64_t now) noexcept override;

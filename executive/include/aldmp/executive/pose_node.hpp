@@ -1,10 +1,10 @@
 #pragma once
-// The pose-mode setpoint publisher the tick calls: fills a preallocated lcmt_pose_setpoint,
-// encodes it into a preallocated buffer and publishes the bytes with lcm_publish (the typed
-// publish allocates). The rest of the LCM side (intake, acknowledgements, status) is
-// ExecutiveNode's, as in joint mode.
+// The pose-mode setpoint publisher the tick calls: fills a preallocated lcmt_pose_setpoint and
+// encodes it into a slot of its SetpointSender, whose thread publishes it. The rest of the LCM
+// side (intake, acknowledgements, status) is ExecutiveNode's, as in joint mode.
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,16 +31,14 @@ class LcmPoseSetpointPublisher final : public PoseSetpointSink {
   LcmPoseSetpointPublisher(lcm::LCM& lcm, std::string channel, std::vector<std::string> primitives,
                            const std::string& robot_id, const PoseFrames& frames);
   void publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept override;
-  std::int64_t failures() const noexcept { return failures_.load(std::memory_order_relaxed); }
-  const std::atomic<std::int64_t>& failure_counter() const noexcept { return failures_; }
+  std::int64_t failures() const noexcept { return sender_->failures(); }
+  // The sender thread behind the tick: publish failures, drops, flush().
+  const SetpointSender& sender() const noexcept { return *sender_; }
 
  private:
-  lcm_t* lcm_;
-  std::string channel_;
   std::vector<std::string> primitives_;
   lcmt_pose_setpoint message_;
-  std::vector<std::uint8_t> buffer_;
-  std::atomic<std::int64_t> failures_{0};
+  std::unique_ptr<SetpointSender> sender_;
 };
 
 }  // namespace aldmp

@@ -1,0 +1,122 @@
+#pragma once
+// The safety supervisor (issue 21): the last stage of every tick, in joint and pose mode alike.
+// Whatever produced the setpoint (a primitive, an approach, a recovery move), the supervisor
+// admits it only if the published stream stays
+//   - finite,
+//   - inside the position limits, with a braking reserve: from every admitted state the brake
+//     below (the acceleration limit, along the velocity) comes to rest inside them,
+//   - within the velocity and acceleration limits (norms for a group of components, e.g. the
+//     linear velocity of a pose), and continuous: |v - v_prev| <= a_max dt,
+//     |p - p_prev| <= v_max dt per tick, and the position moving as the velocities say
+//     (|p - p_prev - (v_prev + v) dt / 2| <= min(10 a_max dt^2, v_max dt / 4)).
+// An acceleration or a velocity change per tick up to twice its limit (a transition's excess
+// over a tick or a few) is bounded to the limit, the position moving as the bounded velocity
+// says (counted); a generator that then moves further from the published position than the
+// continuity bound above is a fault. Any other setpoint that is not admissible is a fault of whatever made it: the
+// supervisor trips,
+// brakes from the last published state at the acceleration limit along the velocity to rest,
+// and holds there until release() (an accepted START). While it brakes, every published value
+// follows from the previous one (p += (v0 + v1) dt / 2, a = (v1 - v0) / dt).
+//
+// The brake from a published state (p0, v0) of a group with acceleration limit a travels
+// |v0_i| |v0| / (2 a) + a dt^2 / 8 along component i at most (the discrete brake's distance),
+// which is what the braking reserve checks.
+//
+// Real-time: fixed storage, noexcept, no allocation.
+#include <array>
+#include <cstdint>
+
+#include "aldmp/executive/command.hpp"
+
+namespace aldmp {
+
+enum class SupervisorFault : std::uint8_t {
+  kNone = 0,
+  kNonFinite,          // a NaN or Inf in the setpoint
+  kPositionLimit,      // outside the position limits, or too fast to stop inside them
+  kVelocityLimit,      // |v| above the velocity limit
+  kAccelerationLimit,  // |a| above the acceleration limit, or |v - v_prev| > a_max dt
+  kJump,               // |p - p_prev| > v_max dt
+  kStepFailure,        // the integrator failed
+  kTrackingStop,       // the robot is too far from the setpoint (robot.tracking.stop_beyond)
+  kRobotOutliers,      // several measured states in a row were outliers
+  kRobotStale,         // the robot state went stale
+  kBrakeRequested,     // request_brake(): a shutdown whose stop along the path took too long
+};
+const char* to_string(SupervisorFault fault) noexcept;
+
+class Supervisor {
+ public:
+  static constexpr int kMaxComponents = kMaxCommandDofs;
+  static constexpr int kMaxGroups = kMaxCommandDofs;
+
+  // Setup (before the tick runs). A group of `size` consecutive components shares the norm
+  // limits (0 or Inf: not limited); positional groups integrate and check positions. Returns
+  // the group's first component.
+  int add_group(int size, double velocity_limit, double acceleration_limit, bool positional) noexcept;
+  void set_position_limits(int component, double low, double high) noexcept;
+  void set_period(double dt) noexcept { dt_ = dt; }
+  int components() const noexcept { return components_; }
+
+  // At rest at `position` (the non-positional components' entries are ignored), no fault.
+  void reset(const double* position) noexcept;
+
+  // The last stage of a tick: admits the setpoint (p, v, a: one entry per component) or, when
+  // braking, overwrites it with the brake's next state. Returns the fault in force after this
+  // tick (kNone: the setpoint was admitted as it was).
+  SupervisorFault admit(double* position, double* velocity, double* acceleration) noexcept;
+  // A fault found outside the supervisor: brake from the published state, then hold.
+  void trip(SupervisorFault fault) noexcept;
+  // An accepted START: the hold ends, the generator takes over from the published state.
+  void release() noexcept;
+
+  bool braking() const noexcept { return fault_ != SupervisorFault::kNone && !at_rest_; }
+  bool holding() const noexcept { return fault_ != SupervisorFault::kNone && at_rest_; }
+  SupervisorFault fault() const noexcept { return fault_; }
+  // The newest fault that tripped it (kept after release, for the status).
+  SupervisorFault last_fault() const noexcept { return last_fault_; }
+  std::int64_t faults() const noexcept { return faults_; }
+  // The last admit() bounded an acceleration or a velocity change (at most twice its limit)
+  // to the limit: counted by the executives, not a fault.
+  bool bounded() const noexcept { return bounded_; }
+  // The published state.
+  const double* position() const noexcept { return position_.data(); }
+  const double* velocity() const noexcept { return velocity_.data(); }
+  bool at_rest() const noexcept { return at_rest_; }
+  // An upper bound of the brake's time to rest from the published state [s].
+  double stop_time() const noexcept;
+  // The speed of group g's published velocity (its norm).
+  double group_speed(int group) const noexcept;
+
+  // True if (p, v) could be published next to the published state: the checks of admit()
+  // without the continuity to the previous tick (e.g. a goal or a start at rest).
+  bool inside(const double* position) const noexcept;
+
+ private:
+  struct Group {
+    int first = 0;
+    int size = 1;
+    double velocity = 0.0;      // Inf: unlimited
+    double acceleration = 0.0;  // Inf: unlimited
+    bool positional = true;
+  };
+  SupervisorFault check(const double* p, const double* v, const double* a) const noexcept;
+  void brake_step(double* p, double* v, double* a) noexcept;
+  bool bound_excess(double* p, double* v, double* a) noexcept;
+  double continuity(const Group& g) const noexcept;
+  void publish(const double* p, const double* v, const double* a) noexcept;
+
+  double dt_ = 1e-3;
+  int components_ = 0;
+  int groups_ = 0;
+  std::array<Group, kMaxGroups> group_{};
+  std::array<double, kMaxComponents> low_{}, high_{};
+  std::array<double, kMaxComponents> position_{}, velocity_{}, acceleration_{};
+  SupervisorFault fault_ = SupervisorFault::kNone;
+  SupervisorFault last_fault_ = SupervisorFault::kNone;
+  bool at_rest_ = true;
+  bool bounded_ = false;
+  std::int64_t faults_ = 0;
+};
+
+}  // namespace aldmp

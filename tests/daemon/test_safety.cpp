@@ -1,0 +1,519 @@
+// What aldmpd guarantees (docs/daemon.md, "What aldmpd guarantees"), through the real tick
+// (Executive) driven tick by tick: STOP always wins, the supervisor keeps every setpoint inside
+// the limits, a measured state is a sensor reading. The first tests are the defects a robot
+// integrator measured (issue 21), each as it was found; the last one crosses random commands
+// with random faults and checks every invariant on every tick.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/limits.hpp"
+#include "aldmp/executive/supervisor.hpp"
+#include "daemon_test_util.hpp"
+
+namespace aldmp::test {
+namespace {
+
+constexpr double kDt = 1e-3;
+
+// The executive, a recording sink and (robot loop on) a robot that follows the setpoints with
+// a first-order lag unless held; its states are fed as the LCM thread would, one per tick.
+struct Rig {
+  explicit Rig(const ExecutiveOptions& options, std::vector<Primitive> primitives = {fitted("curve2d.csv")},
+               std::size_t capacity = 60000)
+      : sink(primitives.front().dofs(), capacity), executive(std::move(primitives), options, sink) {
+    executive.begin(0, 0);
+    const Limits& l = executive.limits();
+    robot = 0.5 * (l.position_min + l.position_max);
+  }
+  void feed(const Eigen::VectorXd& measured) {
+    RobotState state;
+    state.received_ns = tick * executive.period_ns();
+    for (Eigen::Index j = 0; j < measured.size(); ++j) state.position[static_cast<std::size_t>(j)] = measured[j];
+    executive.submit_robot_state(state);
+  }
+  void step() {
+    ++tick;
+    if (executive.options().robot.enabled && !silent) feed(robot);
+    const std::size_t before = sink.size();
+    executive.tick(tick * executive.period_ns());
+    if (sink.size() > before && !held) {
+      robot += (1.0 - std::exp(-kDt / 0.01)) * (sink.position(sink.size() - 1) - robot);
+    }
+    CommandOutcome outcome;
+    while (executive.outcomes().try_pop(outcome)) outcomes.push_back(outcome);
+  }
+  void run(double seconds) {
+    for (long k = std::lround(seconds / kDt); k > 0; --k) step();
+  }
+  // Submits, runs one tick, returns the outcome of that command.
+  Rejection command(Command c) {
+    c.sender = 1;
+    c.sequence = ++sequence;
+    executive.note_command(tick * executive.period_ns());
+    EXPECT_TRUE(executive.submit(c));
+    const std::size_t before = outcomes.size();
+    step();
+    for (std::size_t i = before; i < outcomes.size(); ++i) {
+      if (outcomes[i].sequence == c.sequence && outcomes[i].kind == c.kind) return outcomes[i].rejection;
+    }
+    ADD_FAILURE() << "no outcome for " << to_string(c.kind);
+    return Rejection::kUnknownAction;
+  }
+  Rejection start(const Eigen::VectorXd* at = nullptr) {
+    Command c = make_start(0, 0);
+    if (at != nullptr) {
+      c.has_start = true;
+      for (Eigen::Index j = 0; j < at->size(); ++j) c.start_position[static_cast<std::size_t>(j)] = (*at)[j];
+    }
+    return command(c);
+  }
+  MotionState state() const { return sink.state(sink.size() - 1); }
+  Eigen::VectorXd last_position() const { return sink.position(sink.size() - 1); }
+  Eigen::VectorXd last_velocity() const { return sink.velocity(sink.size() - 1); }
+  // Every setpoint from `from` on: finite, inside the limits in force, |v| and |a| within them,
+  // and per tick |dp| <= v_max dt, |dv| <= a_max dt. Empty if so, else the first violation.
+  std::string violations(std::size_t from = 0) const {
+    const Limits& l = executive.limits();
+    constexpr double kSlack = 1.0 + 1e-9;
+    for (std::size_t i = from; i < sink.size(); ++i) {
+      const Eigen::VectorXd p = sink.position(i), v = sink.velocity(i), a = sink.acceleration(i);
+      const std::string at = " at setpoint " + std::to_string(i);
+      if (!p.allFinite() || !v.allFinite() || !a.allFinite()) return "non-finite" + at;
+      for (Eigen::Index j = 0; j < p.size(); ++j) {
+        if (p[j] < l.position_min[j] || p[j] > l.position_max[j]) return "outside the position limits" + at;
+        if (std::abs(v[j]) > l.velocity[j] * kSlack) return "|v| above the limit" + at;
+        if (std::abs(a[j]) > l.acceleration[j] * kSlack) return "|a| above the limit" + at;
+        if (i == 0) continue;
+        if (std::abs(p[j] - sink.position(i - 1)[j]) > l.velocity[j] * kDt * kSlack) return "position step" + at;
+        if (std::abs(v[j] - sink.velocity(i - 1)[j]) > l.acceleration[j] * kDt * kSlack) return "velocity step" + at;
+        // The position moves as the velocities say (the trapezoid, to the supervisor's
+        // continuity bound), and the velocity as the accelerations say to one a_max dt (the
+        // supervisor's brake steps the acceleration to -a_max; a motion's own is far smoother).
+        const double moved = p[j] - sink.position(i - 1)[j] - 0.5 * kDt * (v[j] + sink.velocity(i - 1)[j]);
+        const double continuity = std::min(10.0 * l.acceleration[j] * kDt * kDt, 0.25 * l.velocity[j] * kDt);
+        if (std::abs(moved) > continuity * kSlack + 1e-12) return "position and velocity disagree" + at;
+        const double sped = v[j] - sink.velocity(i - 1)[j] - 0.5 * kDt * (a[j] + sink.acceleration(i - 1)[j]);
+        if (std::abs(sped) > l.acceleration[j] * kDt * kSlack + 1e-12) return "velocity and acceleration disagree" + at;
+      }
+    }
+    return "";
+  }
+  // Index of the first setpoint after `from` in `state`, or npos.
+  std::size_t first(MotionState wanted, std::size_t from) const {
+    for (std::size_t i = from; i < sink.size(); ++i) {
+      if (sink.state(i) == wanted) return i;
+    }
+    return std::string::npos;
+  }
+
+  RecordingSink sink;
+  Executive executive;
+  Eigen::VectorXd robot;
+  bool held = false;
+  bool silent = false;
+  std::int64_t tick = 0;
+  std::int64_t sequence = 0;
+  std::vector<CommandOutcome> outcomes;
+};
+
+// A start position a little away from the primitive's start, inside the limits.
+Eigen::VectorXd away_from_start(const Executive& executive) {
+  const Limits& l = executive.limits();
+  const Eigen::VectorXd start = executive.primitive(0).data().start;
+  return start - 0.2 * (l.position_max - l.position_min).cwiseMin(start - l.position_min);
+}
+
+// Defect 1: a STOP (or PAUSE) late in an approach move was acknowledged, then the approach's
+// end started the whole primitive.
+TEST(Safety, AStopOrPauseLateInAnApproachIsNeverUndone) {
+  std::int64_t approach_ticks = 0;
+  {
+    Rig reference{ExecutiveOptions{}};
+    const Eigen::VectorXd at = away_from_start(reference.executive);
+    ASSERT_EQ(reference.start(&at), Rejection::kNone);
+    const std::size_t from = reference.sink.size();
+    reference.run(5.0);
+    const std::size_t running = reference.first(MotionState::kRunning, from);
+    ASSERT_NE(running, std::string::npos);
+    approach_ticks = static_cast<std::int64_t>(running - from);
+    ASSERT_GT(approach_ticks, 100) << "a real approach";
+  }
+  for (const CommandKind halt : {CommandKind::kStop, CommandKind::kPause}) {
+    for (const double fraction : {0.5, 0.75, 0.85, 0.9, 0.97, 0.995}) {
+      Rig rig{ExecutiveOptions{}};
+      const Eigen::VectorXd at = away_from_start(rig.executive);
+      ASSERT_EQ(rig.start(&at), Rejection::kNone);
+      rig.run(fraction * static_cast<double>(approach_ticks) * kDt);
+      const std::size_t halted = rig.sink.size();
+      ASSERT_EQ(rig.command(make_command(halt, 0)), Rejection::kNone);
+      rig.run(6.0);
+      const std::string what = std::string(to_string(halt)) + " at " + std::to_string(fraction) + " of the approach";
+      EXPECT_EQ(rig.first(MotionState::kRunning, halted), std::string::npos) << what;
+      EXPECT_EQ(rig.first(MotionState::kSettling, halted), std::string::npos) << what;
+      EXPECT_EQ(rig.last_velocity().norm(), 0.0) << what;
+      // At rest within the approach's own ramp (0.5 s at most here) and nothing moves after.
+      const Eigen::VectorXd rest = rig.last_position();
+      for (std::size_t i = halted + 600; i < rig.sink.size(); ++i) {
+        ASSERT_LE((rig.sink.position(i) - rest).norm(), 1e-12) << what << ": moves at setpoint " << i;
+      }
+      EXPECT_EQ(rig.violations(), "") << what;
+    }
+  }
+}
+
+// Defect 5: a client streaming SPEED filled the queue and STOP was refused ("queue full").
+TEST(Safety, AStopIsNeverRefusedForCapacity) {
+  Rig rig{ExecutiveOptions{}};
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.3);
+  int queued = 0;
+  for (int i = 0; i < 200; ++i) queued += rig.executive.submit(make_command(CommandKind::kSpeed, ++rig.sequence, 1.0));
+  EXPECT_EQ(queued, static_cast<int>(CommandInbox::capacity())) << "the queue is full";
+  Command stop = make_command(CommandKind::kStop, 1);  // any sequence: never checked
+  EXPECT_TRUE(rig.executive.submit(stop)) << "a halt is never refused";
+  const std::size_t before = rig.sink.size();
+  rig.step();
+  EXPECT_EQ(rig.state(), MotionState::kStopping) << "the stop acts on the next tick, before the queue";
+  rig.run(3.0);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+  EXPECT_EQ(rig.first(MotionState::kRunning, before + 1), std::string::npos);
+  bool acknowledged = false;
+  for (const CommandOutcome& o : rig.outcomes) acknowledged |= o.kind == CommandKind::kStop && o.rejection == Rejection::kNone;
+  EXPECT_TRUE(acknowledged);
+}
+
+// A START (or RESUME, SEEK) queued before a STOP is superseded by it; one sent after the STOP
+// moves the robot again.
+TEST(Safety, OnlyAStartAfterTheStopMovesAgain) {
+  Rig rig{ExecutiveOptions{}};
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.4);
+  ASSERT_TRUE(rig.executive.submit(make_start(++rig.sequence, 0)));
+  const std::int64_t early = rig.sequence;
+  ASSERT_TRUE(rig.executive.submit(make_command(CommandKind::kSeekPhase, ++rig.sequence, 0.5)));
+  ASSERT_TRUE(rig.executive.submit(make_command(CommandKind::kStop, 0)));
+  rig.run(3.0);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+  int superseded = 0;
+  for (const CommandOutcome& o : rig.outcomes) {
+    if (o.sequence >= early && o.kind != CommandKind::kStop) superseded += o.rejection == Rejection::kSuperseded;
+  }
+  EXPECT_EQ(superseded, 2);
+  EXPECT_EQ(rig.executive.counters().superseded, 2);
+  ASSERT_EQ(rig.start(), Rejection::kNone) << "a start after the stop";
+  rig.run(0.5);
+  EXPECT_EQ(rig.state(), MotionState::kRunning);
+  EXPECT_EQ(rig.violations(), "");
+}
+
+// Defect 4: start and goal inside the limits, the path outside them (y reached 2.06 against
+// position_max 1.13). The supervisor brakes ahead of the limit and holds, and says why.
+TEST(Safety, ThePathNeverLeavesThePositionLimits) {
+  Rig rig{ExecutiveOptions{}};
+  const Limits& l = rig.executive.limits();
+  const Primitive& p = rig.executive.primitive(0);
+  // The primitive translated to start just below the top of the range in every DOF.
+  Eigen::VectorXd at = l.position_max - 0.02 * (l.position_max - l.position_min);
+  ASSERT_EQ(rig.start(&at), Rejection::kNone);
+  rig.run(2.0 * p.duration() + 2.0);
+  EXPECT_EQ(rig.violations(), "");
+  const ExecutiveCounters c = rig.executive.counters();
+  EXPECT_GE(c.supervisor_faults, 1);
+  EXPECT_EQ(c.supervisor_fault, static_cast<std::uint8_t>(SupervisorFault::kPositionLimit));
+  EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kSupervisor);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+  EXPECT_TRUE(c.at_rest);
+  // A start releases the hold (the motion may well hit the limit again; it stays inside).
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.2);
+  EXPECT_EQ(rig.violations(), "");
+}
+
+ExecutiveOptions robot_options() {
+  ExecutiveOptions o;
+  o.robot.enabled = true;
+  o.robot.state_timeout = 0.02;
+  return o;
+}
+
+// Defect 2: robot at rest, 2 ms of states with x + 1.2 (a glitching encoder) moved the setpoint
+// 1.2 to the bad sample.
+TEST(Safety, TwoBadRobotSamplesMoveNothing) {
+  Rig rig{robot_options()};
+  rig.run(0.2);
+  const Eigen::VectorXd rest = rig.last_position();
+  const std::size_t from = rig.sink.size();
+  for (int k = 0; k < 2; ++k) {
+    rig.silent = true;
+    rig.feed(rig.robot + Eigen::Vector2d(1.2, 0.0));
+    rig.step();
+  }
+  rig.silent = false;
+  rig.run(2.0);
+  for (std::size_t i = from; i < rig.sink.size(); ++i) {
+    ASSERT_LE((rig.sink.position(i) - rest).norm(), 1e-12) << "setpoint " << i;
+  }
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 2);
+  EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kNone);
+  EXPECT_EQ(rig.start(), Rejection::kNone) << "nothing latched";
+}
+
+// Several outliers in a row while moving are a fault: brake in place, hold, never towards them.
+TEST(Safety, OutliersInARowStopInPlace) {
+  Rig rig{robot_options()};
+  rig.run(0.1);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.5);
+  ASSERT_EQ(rig.state(), MotionState::kRunning);
+  const Eigen::VectorXd bad = rig.robot + Eigen::Vector2d(1.2, 0.0);
+  const Eigen::VectorXd at_fault = rig.last_position();
+  const std::size_t from = rig.sink.size();
+  rig.silent = true;
+  for (int k = 0; k < 5; ++k) {
+    rig.feed(bad);
+    rig.step();
+  }
+  rig.silent = false;
+  rig.held = true;  // the real robot stays where it is
+  rig.run(2.0);
+  EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kRobotOutliers);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+  const Limits& l = rig.executive.limits();
+  double farthest = 0.0;
+  for (std::size_t i = from; i < rig.sink.size(); ++i) farthest = std::max(farthest, (rig.sink.position(i) - at_fault).norm());
+  // The brake's distance from the speed at the fault, never the 1.2 to the bad samples.
+  const double v = rig.sink.velocity(from).norm();
+  EXPECT_LE(farthest, v * v / (2.0 * l.acceleration.minCoeff()) + v * 0.01);
+  EXPECT_LE((rig.last_position() - bad).norm(), (at_fault - bad).norm() + 1e-9) << "not towards the outliers";
+  EXPECT_EQ(rig.violations(), "");
+}
+
+// Robot time stamps that repeat or go back are refused (a driver stamps -1 until synchronized).
+TEST(Safety, RepeatedOrOlderRobotStampsAreRefused) {
+  Rig rig{robot_options()};
+  RobotState state;
+  state.utime = 1000;
+  state.received_ns = 0;
+  for (Eigen::Index j = 0; j < 2; ++j) state.position[static_cast<std::size_t>(j)] = rig.robot[j];
+  rig.silent = true;
+  rig.executive.submit_robot_state(state);
+  rig.step();
+  for (const std::int64_t utime : {1000, 999, 1000}) {
+    state.utime = utime;
+    state.received_ns = rig.tick * rig.executive.period_ns();
+    rig.executive.submit_robot_state(state);
+    rig.step();
+  }
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 3);
+  state.utime = 2000;
+  rig.executive.submit_robot_state(state);
+  rig.step();
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 3);
+  EXPECT_EQ(rig.executive.robot_report().received, 2);
+}
+
+// Defect 3: two restarts 50 ms apart latched the speed cap near zero for good.
+TEST(Safety, RestartsNeverLatchTheSpeedCap) {
+  Rig rig{ExecutiveOptions{}};
+  const Primitive& p = rig.executive.primitive(0);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.6 * p.duration());
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.05);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(3.0 * p.duration() + 2.0);
+  EXPECT_EQ(rig.state(), MotionState::kFinished) << "the restarted motion ran to its end";
+  EXPECT_TRUE(std::isinf(rig.executive.counters().speed_cap)) << "released at rest";
+  ASSERT_EQ(rig.command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.3);
+  EXPECT_GT(rig.sink.speed_scale(rig.sink.size() - 1), 0.5);
+  EXPECT_EQ(rig.violations(), "");
+}
+
+// Defect 7: commander_timeout did nothing without the robot loop.
+TEST(Safety, TheCommanderWatchdogWorksWithoutTheRobotLoop) {
+  ExecutiveOptions options;
+  options.robot.commander_timeout = 0.2;
+  Rig rig{options};
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.5);
+  EXPECT_NE(rig.state(), MotionState::kRunning);
+  EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kCommanderSilent);
+  rig.run(1.0);
+  EXPECT_EQ(rig.state(), MotionState::kPaused);
+}
+
+// A goal change queued before a STOP does not move the goal during the stop.
+TEST(Safety, AGoalQueuedBeforeAStopIsSuperseded) {
+  Rig rig{ExecutiveOptions{}};
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.4);
+  const Limits& l = rig.executive.limits();
+  ASSERT_TRUE(rig.executive.submit(make_goal(++rig.sequence, 0.5 * (l.position_min + l.position_max))));
+  ASSERT_TRUE(rig.executive.submit(make_command(CommandKind::kStop, 0)));
+  rig.run(3.0);
+  int superseded = 0;
+  for (const CommandOutcome& o : rig.outcomes) superseded += o.kind == CommandKind::kSetGoal && o.rejection == Rejection::kSuperseded;
+  EXPECT_EQ(superseded, 1);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+}
+
+// A glitch of many samples at rest (a second publisher, a bad driver filter): at most a fault
+// and a hold; never a recovery move towards where the doubtful samples say the robot is.
+TEST(Safety, AGlitchOfManySamplesAtRestMovesNothing) {
+  for (const int burst : {3, 4, 6, 10, 30}) {
+    Rig rig{robot_options()};
+    rig.run(0.2);
+    const Eigen::VectorXd rest = rig.last_position();
+    const std::size_t from = rig.sink.size();
+    // Far beyond the tracking tolerances, inside the limits: where a recovery could go.
+    const Limits& l = rig.executive.limits();
+    const Eigen::VectorXd glitch = rig.robot + 0.3 * (l.position_max - l.position_min);
+    ASSERT_EQ(position_violation(l, glitch.data()), -1);
+    rig.silent = true;
+    for (int k = 0; k < burst; ++k) {
+      rig.feed(glitch);
+      rig.step();
+    }
+    rig.silent = false;
+    rig.run(2.0);
+    for (std::size_t i = from; i < rig.sink.size(); ++i) {
+      ASSERT_LE((rig.sink.position(i) - rest).norm(), 1e-12) << burst << " samples: setpoint " << i;
+    }
+    EXPECT_EQ(rig.violations(), "");
+  }
+}
+
+// A STOP of a recovery move (after a hard tracking fault) is final: no new recovery move
+// starts on its own; a START is the operator's word again.
+TEST(Safety, AStoppedRecoveryStaysStopped) {
+  ExecutiveOptions options = robot_options();
+  options.robot.pause_beyond = 0.2;
+  options.robot.stop_beyond = 0.4;
+  Rig rig{options};
+  rig.run(0.1);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.6);
+  rig.held = true;
+  for (int k = 0; k < 50; ++k) {  // pushed 0.5 away over 50 ms, held there
+    rig.robot += Eigen::Vector2d(0.01, 0.0);
+    rig.step();
+  }
+  // The brake, then the recovery move towards the robot; a STOP as it begins.
+  for (int k = 0; k < 2000 && rig.state() != MotionState::kApproaching; ++k) rig.step();
+  ASSERT_EQ(rig.state(), MotionState::kApproaching);
+  ASSERT_EQ(rig.executive.robot_report().reason, HoldReason::kTrackingStop);
+  const std::size_t stopped_at = rig.sink.size();
+  ASSERT_EQ(rig.command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
+  rig.run(4.0);
+  std::size_t rest = stopped_at;
+  while (rest < rig.sink.size() && rig.sink.velocity(rest).norm() != 0.0) ++rest;
+  ASSERT_LT(rest, stopped_at + 500) << "at rest within the approach's ramp";
+  for (std::size_t i = rest; i < rig.sink.size(); ++i) {
+    ASSERT_EQ(rig.sink.position(i), rig.sink.position(rest)) << "moves after the STOP, setpoint " << i;
+  }
+  EXPECT_EQ(rig.first(MotionState::kApproaching, stopped_at + 1), std::string::npos);
+  EXPECT_EQ(rig.violations(), "");
+}
+
+// Random commands crossed with random faults (outlier bursts, silences, holds, pushes), every
+// invariant on every tick, and after every STOP: at rest within the brake's time, no RUNNING or
+// SETTLING until a later accepted START.
+// Seeds: ALDMP_SAFETY_SEEDS sequences of 30 events, a few seconds each (default 400, 2.3
+// million ticks in about 9 s here; 100 under AddressSanitizer).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr unsigned kDefaultSeeds = 100;
+#else
+constexpr unsigned kDefaultSeeds = 400;
+#endif
+TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
+  const char* configured = std::getenv("ALDMP_SAFETY_SEEDS");
+  const unsigned seeds = configured != nullptr ? static_cast<unsigned>(std::atoi(configured)) : kDefaultSeeds;
+  int stops_checked = 0;
+  long ticks = 0;
+  for (unsigned seed = 1; seed <= seeds; ++seed) {
+    const bool loop = seed % 2 == 0;
+    Rig rig{loop ? robot_options() : ExecutiveOptions{}, {fitted("curve2d.csv")}, 8000};
+    std::mt19937 random(seed);
+    const auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
+    const Limits& l = rig.executive.limits();
+    std::size_t stopped_at = std::string::npos;  // setpoint index of the last accepted STOP
+    double stop_time = 0.0;
+    for (int event = 0; event < 30 && rig.sink.size() < 6500; ++event) {
+      rig.run(uniform(0.01, 0.3));
+      const int pick = static_cast<int>(uniform(0.0, 13.0));
+      Rejection r = Rejection::kNone;
+      Command c;
+      switch (pick) {
+        case 0: case 1: r = rig.start(); c.kind = CommandKind::kStart; break;
+        case 2: {
+          Eigen::VectorXd goal = l.position_min + (l.position_max - l.position_min).cwiseProduct(
+                                                      Eigen::Vector2d(uniform(0.05, 0.95), uniform(0.05, 0.95)));
+          r = rig.command(make_goal(0, goal));
+          break;
+        }
+        case 3: r = rig.command(make_command(CommandKind::kSpeed, 0, uniform(0.0, l.max_speed_scale))); break;
+        case 4: r = rig.command(make_command(CommandKind::kPause, 0)); break;
+        case 5: r = rig.command(make_command(CommandKind::kResume, 0)); break;
+        case 6: case 7:
+          stop_time = rig.executive.counters().stop_time;
+          r = rig.command(make_command(CommandKind::kStop, 0));
+          if (r == Rejection::kNone) stopped_at = rig.sink.size();
+          break;
+        case 8: r = rig.command(make_command(CommandKind::kSeekPhase, 0, uniform(0.1, 1.0))); break;
+        case 9: rig.held = !rig.held; break;
+        case 10:  // an outlier burst of 1-8 samples (3 in a row are a fault, then a new reference)
+          rig.silent = true;
+          for (int k = static_cast<int>(uniform(1.0, 9.0)); k > 0; --k) {
+            rig.feed(rig.robot + Eigen::Vector2d(uniform(-2.0, 2.0), uniform(-2.0, 2.0)));
+            rig.step();
+          }
+          rig.silent = false;
+          break;
+        case 11: rig.silent = true; rig.run(uniform(0.005, 0.1)); rig.silent = false; break;
+        default: {  // a push at a speed a hand can give
+          const Eigen::Vector2d by(uniform(-0.3, 0.3), uniform(-0.3, 0.3));
+          for (int k = 0; k < 100; ++k) {
+            rig.robot += by / 100.0;
+            rig.step();
+          }
+          break;
+        }
+      }
+      if (c.kind == CommandKind::kStart && r == Rejection::kNone) stopped_at = std::string::npos;
+      if (stopped_at != std::string::npos) {
+        // Since the STOP: nothing runs or approaches; once at rest nothing moves at all.
+        for (const MotionState moving : {MotionState::kRunning, MotionState::kSettling, MotionState::kApproaching}) {
+          ASSERT_EQ(rig.first(moving, stopped_at), std::string::npos) << "seed " << seed << ": " << to_string(moving);
+        }
+        std::size_t rest = stopped_at;
+        while (rest < rig.sink.size() && rig.sink.velocity(rest).norm() != 0.0) ++rest;
+        for (std::size_t i = rest; i < rig.sink.size(); ++i) {
+          ASSERT_EQ(rig.sink.position(i), rig.sink.position(rest)) << "seed " << seed << ": moves after the STOP, setpoint " << i;
+        }
+      }
+    }
+    if (stopped_at != std::string::npos) {
+      rig.run(stop_time + 1.5);
+      EXPECT_EQ(rig.last_velocity().norm(), 0.0) << "seed " << seed << ": at rest after the stop";
+      ++stops_checked;
+    }
+    ASSERT_EQ(rig.violations(), "") << "seed " << seed << (loop ? " (robot loop)" : "");
+    ticks += rig.tick;
+  }
+  std::printf("%u sequences, %ld ticks; %d ended in a stop, each at rest\n", seeds, ticks, stops_checked);
+  EXPECT_GE(stops_checked, static_cast<int>(seeds) / 10);
+}
+
+}  // namespace
+}  // namespace aldmp::test
