@@ -27,6 +27,8 @@ pose_limits:
   linear_acceleration: 0     # |a| [m/s^2]
   angular_velocity: 0        # |omega| [rad/s]
   angular_acceleration: 0    # |omega_dot| [rad/s^2]
+  linear_jerk: 0             # |jerk| [m/s^3]
+  angular_jerk: 0            # |omega_ddot| [rad/s^3]
 # joint_names: [x, y]        # example: one per DOF, carried by setpoints and statuses;
                              # default dof0, dof1, ...
 
@@ -65,11 +67,12 @@ realtime:
 # Limits. Each per-DOF kind not given here is derived from the loaded primitives' own
 # rollouts at speed scale 1 (docs/daemon.md, "Limits"): velocity = derived_factor x
 # max_speed_scale x their peak |v|, acceleration = derived_factor x max_speed_scale^2 x their
-# peak |a|, the position range = their range widened by (derived_factor - 1) x its extent on
-# each side. The status says which limits are in force and where they came from. Goals and
-# starts outside the position range are refused; velocity and acceleration are kept by slowing
-# along the path (a cap on the speed scale), goal changes and approach moves are shaped within
-# them, and an output guard bounds whatever is left.
+# peak |a|, jerk = derived_factor x max_speed_scale^3 x their peak |jerk|, the position range =
+# their range widened by (derived_factor - 1) x its extent on each side. The status says which
+# limits are in force and where they came from. Goals and starts outside the position range
+# are refused; velocity and acceleration are kept by slowing along the path (a cap on the speed
+# scale), goal changes and approach moves are shaped within them, and the safety supervisor
+# bounds whatever is left (the jerk: the published acceleration's change per tick).
 limits:
   max_speed_scale: 2.0        # SPEED commands above this are refused
   derived_factor: 1.5         # margin of the derived limits over the primitives' peaks
@@ -78,6 +81,7 @@ limits:
 #   position_max: [ 1.5,  1.5]
 #   velocity: [2.0, 2.0]         # [/s]
 #   acceleration: [20.0, 20.0]   # [/s^2]
+#   jerk: [800.0, 800.0]         # [/s^3]
 
 max_catch_up_ticks: 50   # a wake-up later than this integrates only this many periods
 timing_window: 1000      # ticks of the p50/p99/max in the status

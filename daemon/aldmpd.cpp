@@ -281,6 +281,7 @@ int run(const CommandLine& line) {
     log_line("limits: velocity " + vector(limits.velocity) + " (" + limits.velocity_source + ")");
     log_line("limits: acceleration " + vector(limits.acceleration) + " (" +
              limits.acceleration_source + ")");
+    log_line("limits: jerk " + vector(limits.jerk) + " (" + limits.jerk_source + ")");
     log_line(std::string("limits: speed scale at most ") + speed);
   };
   const auto log_loaded = [&](int dofs) {

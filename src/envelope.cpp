@@ -162,6 +162,14 @@ MotionEnvelope motion_envelope(const Primitive& primitive) {
   envelope.position_max = run.position.colwise().maxCoeff().transpose();
   envelope.velocity_peak = run.velocity.cwiseAbs().colwise().maxCoeff().transpose();
   envelope.acceleration_peak = run.acceleration.cwiseAbs().colwise().maxCoeff().transpose();
+  // The jerk between samples (a standard DMP's step at t = 0, from rest, is not in the rollout).
+  envelope.jerk_peak = Eigen::VectorXd::Zero(run.acceleration.cols());
+  for (Eigen::Index k = 1; k < run.time.size(); ++k) {
+    const double h = run.time[k] - run.time[k - 1];
+    if (!(h > 0.0)) continue;
+    envelope.jerk_peak = envelope.jerk_peak.cwiseMax(
+        ((run.acceleration.row(k) - run.acceleration.row(k - 1)).cwiseAbs() / h).transpose());
+  }
   envelope.duration = run.path_end_time;
   return envelope;
 }

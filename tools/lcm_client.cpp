@@ -225,9 +225,11 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("position_min").numbers(m.position_min).key("position_max").numbers(m.position_max);
   j.key("velocity_limit").numbers(m.velocity_limit);
   j.key("acceleration_limit").numbers(m.acceleration_limit);
+  j.key("jerk_limit").numbers(m.jerk_limit);
   j.key("position_limits_source").string(m.position_limits_source);
   j.key("velocity_limits_source").string(m.velocity_limits_source);
   j.key("acceleration_limits_source").string(m.acceleration_limits_source);
+  j.key("jerk_limits_source").string(m.jerk_limits_source);
   j.key("robot_state_enabled").boolean(m.robot_state_enabled);
   j.key("robot_state_fresh").boolean(m.robot_state_fresh);
   j.key("robot_states_received").integer(m.robot_states_received);

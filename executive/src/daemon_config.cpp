@@ -220,6 +220,8 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.non_negative(n, k); });
   pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.non_negative(n, k); });
   pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.non_negative(n, k); });
+  pose_limits.with("linear_jerk", [&](const YAML::Node& n, const std::string& k) { pl.linear_jerk = pose_limits.non_negative(n, k); });
+  pose_limits.with("angular_jerk", [&](const YAML::Node& n, const std::string& k) { pl.angular_jerk = pose_limits.non_negative(n, k); });
   const auto corner = [&](std::array<double, 3>& out) {
     return [&](const YAML::Node& n, const std::string& k) {
       const Eigen::VectorXd values = pose_limits.reals(n, k);
@@ -298,6 +300,7 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   limits.with("position_max", [&](const YAML::Node& n, const std::string& k) { lo.position_max = limits.reals(n, k); });
   limits.with("velocity", [&](const YAML::Node& n, const std::string& k) { lo.velocity = limits.reals(n, k); });
   limits.with("acceleration", [&](const YAML::Node& n, const std::string& k) { lo.acceleration = limits.reals(n, k); });
+  limits.with("jerk", [&](const YAML::Node& n, const std::string& k) { lo.jerk = limits.reals(n, k); });
   limits.with("max_speed_scale", [&](const YAML::Node& n, const std::string& k) {
     lo.max_speed_scale = limits.positive(n, k);
     if (lo.max_speed_scale > 100.0) limits.fail(n, k, "at most 100, got " + n.Scalar());
@@ -316,7 +319,7 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   // Sizes against each other here; against the primitives once they are loaded.
   const std::vector<std::pair<const char*, const Eigen::VectorXd*>> vectors = {
       {"position_min", &lo.position_min}, {"position_max", &lo.position_max},
-      {"velocity", &lo.velocity}, {"acceleration", &lo.acceleration}};
+      {"velocity", &lo.velocity}, {"acceleration", &lo.acceleration}, {"jerk", &lo.jerk}};
   Eigen::Index size = 0;
   for (const auto& [name, vector] : vectors) {
     if (vector->size() == 0) continue;

@@ -1143,7 +1143,9 @@ Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& 
   s.rest = Eigen::VectorXd::Zero(dofs);
   s.supervisor.set_period(s.dt);
   for (int j = 0; j < dofs; ++j) {
-    s.supervisor.add_group(1, s.has_guard ? limits.velocity[j] : 0.0, s.has_guard ? limits.acceleration[j] : 0.0, true);
+    const bool jerk = s.has_guard && limits.jerk.size() == dofs;
+    s.supervisor.add_group(1, s.has_guard ? limits.velocity[j] : 0.0, s.has_guard ? limits.acceleration[j] : 0.0,
+                           jerk ? limits.jerk[j] : 0.0, true);
     if (limits.position_min.size() == dofs) {
       s.supervisor.set_position_limits(j, limits.position_min[j], limits.position_max[j]);
     }

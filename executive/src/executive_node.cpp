@@ -821,9 +821,11 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.position_max = values_or_nan(limits.position_max, dofs, inf);
   s.velocity_limit = values_or_nan(limits.velocity, dofs, inf);
   s.acceleration_limit = values_or_nan(limits.acceleration, dofs, inf);
+  s.jerk_limit = values_or_nan(limits.jerk, dofs, inf);
   s.position_limits_source = limits.position_source;
   s.velocity_limits_source = limits.velocity_source;
   s.acceleration_limits_source = limits.acceleration_source;
+  s.jerk_limits_source = limits.jerk_source;
 
   // Readable: who, what state in words, why held back, the motion in progress.
   const RobotLoopReport r = executive_.robot_report();

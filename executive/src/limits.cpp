@@ -45,6 +45,7 @@ void validate(const Limits& limits, int dofs, const std::string& where) {
   check_size(limits.position_max, dofs, where, "position_max");
   check_size(limits.velocity, dofs, where, "velocity");
   check_size(limits.acceleration, dofs, where, "acceleration");
+  check_size(limits.jerk, dofs, where, "jerk");
   if (limits.position_min.size() != limits.position_max.size()) {
     throw Error(where + ": limits.position_min and limits.position_max go together (give both)");
   }
@@ -58,6 +59,7 @@ void validate(const Limits& limits, int dofs, const std::string& where) {
   }
   check_positive(limits.velocity, where, "velocity");
   check_positive(limits.acceleration, where, "acceleration");
+  check_positive(limits.jerk, where, "jerk");
   if (!(limits.max_speed_scale > 0.0) || !std::isfinite(limits.max_speed_scale) ||
       limits.max_speed_scale > 100.0) {
     throw Error(where + ": limits.max_speed_scale must be in (0, 100], got " +
@@ -97,6 +99,7 @@ void derive_missing_limits(Limits& limits, const std::vector<MotionEnvelope>& en
   if (limits.position_min.size() != 0) limits.position_source = "configured";
   if (limits.velocity.size() != 0) limits.velocity_source = "configured";
   if (limits.acceleration.size() != 0) limits.acceleration_source = "configured";
+  if (limits.jerk.size() != 0) limits.jerk_source = "configured";
   if (envelopes.empty()) return;
   const double f = limits.derived_factor;
   const double k = limits.max_speed_scale;
@@ -113,6 +116,13 @@ void derive_missing_limits(Limits& limits, const std::vector<MotionEnvelope>& en
     if (a.maxCoeff() > 0.0 && a.allFinite()) {
       limits.acceleration = a;
       limits.acceleration_source = "derived: " + scale + " |a| at speed scale " + factor_text(k);
+    }
+  }
+  if (limits.jerk.size() == 0) {
+    Eigen::VectorXd j = f * k * k * k * peaks(envelopes, &MotionEnvelope::jerk_peak, 0.1);
+    if (j.maxCoeff() > 0.0 && j.allFinite()) {
+      limits.jerk = j;
+      limits.jerk_source = "derived: " + scale + " |jerk| at speed scale " + factor_text(k);
     }
   }
   if (limits.position_min.size() == 0) {

@@ -54,6 +54,8 @@ void validate(const PoseLimits& limits, const std::string& where) {
   check(limits.linear_acceleration, "linear_acceleration");
   check(limits.angular_velocity, "angular_velocity");
   check(limits.angular_acceleration, "angular_acceleration");
+  check(limits.linear_jerk, "linear_jerk");
+  check(limits.angular_jerk, "angular_jerk");
   if (std::isnan(limits.workspace_min[0]) && std::isnan(limits.workspace_max[0])) return;
   for (std::size_t i = 0; i < 3; ++i) {
     if (!(limits.workspace_min[i] < limits.workspace_max[i]) || !std::isfinite(limits.workspace_min[i]) ||
@@ -418,9 +420,18 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   // bound |v| and |omega| >= the true peaks, since |omega| <= |r_dot|).
   PoseStepperOptions base;
   base.stepper = s.options.executive.stepper;
-  double peak_v = 0.0, peak_a = 0.0, peak_w = 0.0, peak_alpha = 0.0, rho = 0.0;
+  double peak_v = 0.0, peak_a = 0.0, peak_w = 0.0, peak_alpha = 0.0, peak_j = 0.0, peak_omega_jerk = 0.0, rho = 0.0;
   std::vector<std::array<double, 4>> peaks;
+  // The charts' rollouts: the range of positions (the workspace) and the jerk peaks.
+  std::vector<MotionEnvelope> envelopes;
   for (const PosePrimitive& p : primitives) {
+    try {
+      envelopes.push_back(motion_envelope(p.chart_primitive()));
+    } catch (const Error& error) {
+      throw Error("executive: " + std::string(error.what()));
+    }
+    peak_j = std::max(peak_j, envelopes.back().jerk_peak.head<3>().norm());
+    peak_omega_jerk = std::max(peak_omega_jerk, envelopes.back().jerk_peak.tail<3>().norm());
     const PoseStepper probe(p, base);
     const Eigen::VectorXd& v = probe.chart_stepper().peak_velocity();
     const Eigen::VectorXd& a = probe.chart_stepper().peak_acceleration();
@@ -437,6 +448,8 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   peak_a = std::max(peak_a, 0.1 * rho * peak_alpha);
   peak_w = std::max(peak_w, 0.1 * peak_v / rho);
   peak_alpha = std::max(peak_alpha, 0.1 * peak_a / rho);
+  peak_j = std::max(peak_j, 0.1 * rho * peak_omega_jerk);
+  peak_omega_jerk = std::max(peak_omega_jerk, 0.1 * peak_j / rho);
   const double f = eo.limits.derived_factor;
   const double k = eo.limits.max_speed_scale;
   PoseLimits& l = s.limits;
@@ -454,8 +467,10 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   fill(l.linear_acceleration, f * k * k * peak_a, "linear_acceleration");
   fill(l.angular_velocity, f * k * peak_w, "angular_velocity");
   fill(l.angular_acceleration, f * k * k * peak_alpha, "angular_acceleration");
+  fill(l.linear_jerk, f * k * k * k * peak_j, "linear_jerk");
+  fill(l.angular_jerk, f * k * k * k * peak_omega_jerk, "angular_jerk");
   if (!(l.linear_velocity > 0.0 && l.linear_acceleration > 0.0 && l.angular_velocity > 0.0 &&
-        l.angular_acceleration > 0.0)) {
+        l.angular_acceleration > 0.0 && l.linear_jerk > 0.0 && l.angular_jerk > 0.0)) {
     throw Error("executive: the primitives do not move: configure every pose_limits key");
   }
   const auto listed = [](const std::vector<std::string>& keys) {
@@ -481,6 +496,10 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   norms << "pose: |a| <= " << l.linear_acceleration << " m/s^2, |omega_dot| <= " << l.angular_acceleration
         << " rad/s^2; " << s.limits_source;
   s.status_limits.acceleration_source = norms.str();
+  norms.str("");
+  norms << "pose: |jerk| <= " << l.linear_jerk << " m/s^3, |omega_ddot| <= " << l.angular_jerk << " rad/s^3; "
+        << s.limits_source;
+  s.status_limits.jerk_source = norms.str();
   s.cap_limits.velocity = Eigen::Vector2d(l.linear_velocity, l.angular_velocity);
   s.cap_limits.acceleration = Eigen::Vector2d(l.linear_acceleration, l.angular_acceleration);
   s.cap_limits.margin = eo.limits.margin;
@@ -519,13 +538,7 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
     // by (derived_factor - 1) x its largest extent: a Cartesian box, so that a motion flat in
     // one axis still has room in it; it always holds the initial position.
     Eigen::Vector3d low = initial.position, high = initial.position;
-    for (const auto& stepper : s.steppers) {
-      MotionEnvelope e;
-      try {
-        e = motion_envelope(stepper->primitive().chart_primitive());
-      } catch (const Error& error) {
-        throw Error("executive: " + std::string(error.what()));
-      }
+    for (const MotionEnvelope& e : envelopes) {
       low = low.cwiseMin(e.position_min.head<3>());
       high = high.cwiseMax(e.position_max.head<3>());
     }
@@ -542,8 +555,8 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
     s.workspace_source = "configured";
   }
   s.supervisor.set_period(s.dt);
-  s.supervisor.add_group(3, l.linear_velocity, l.linear_acceleration, true);
-  s.supervisor.add_group(3, l.angular_velocity, l.angular_acceleration, false);
+  s.supervisor.add_group(3, l.linear_velocity, l.linear_acceleration, l.linear_jerk, true);
+  s.supervisor.add_group(3, l.angular_velocity, l.angular_acceleration, l.angular_jerk, false);
   for (int i = 0; i < 3 && l.has_workspace(); ++i) {
     const double low = l.workspace_min[static_cast<std::size_t>(i)];
     const double high = l.workspace_max[static_cast<std::size_t>(i)];

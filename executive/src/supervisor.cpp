@@ -46,9 +46,17 @@ double norm(const double* x, int size) noexcept {
   for (int i = 0; i < size; ++i) sum += x[i] * x[i];
   return std::sqrt(sum);
 }
+
+// |x - y|
+double distance(const double* x, const double* y, int size) noexcept {
+  double sum = 0.0;
+  for (int i = 0; i < size; ++i) sum += (x[i] - y[i]) * (x[i] - y[i]);
+  return std::sqrt(sum);
+}
+
 }  // namespace
 
-int Supervisor::add_group(int size, double velocity_limit, double acceleration_limit,
+int Supervisor::add_group(int size, double velocity_limit, double acceleration_limit, double jerk_limit,
                           bool positional) noexcept {
   if (groups_ >= kMaxGroups || components_ + size > kMaxComponents || size < 1) return -1;
   Group& g = group_[static_cast<std::size_t>(groups_++)];
@@ -56,6 +64,7 @@ int Supervisor::add_group(int size, double velocity_limit, double acceleration_l
   g.size = size;
   g.velocity = limit_or_inf(velocity_limit);
   g.acceleration = limit_or_inf(acceleration_limit);
+  g.jerk = limit_or_inf(jerk_limit);
   g.positional = positional;
   for (int i = components_; i < components_ + size; ++i) {
     low_[static_cast<std::size_t>(i)] = -kInf;
@@ -97,6 +106,17 @@ SupervisorFault Supervisor::check(const double* p, const double* v, const double
     if (speed > g.velocity * kSlack + kFloor) return SupervisorFault::kVelocityLimit;
     const double magnitude = norm(a + g.first, g.size);
     if (magnitude > g.acceleration * kAccelerationTolerance) return SupervisorFault::kAccelerationLimit;
+    // The brake's first ramp of an accelerating component adds alpha^2 / (2 j) to its speed.
+    if (std::isfinite(g.jerk)) {
+      double raised = 0.0;
+      for (int i = g.first; i < g.first + g.size; ++i) {
+        // (an excess up to the tolerance is bounded before the second check)
+        const double rising = std::clamp(a[i] * (v[i] < 0.0 ? -1.0 : 1.0), 0.0, g.acceleration);
+        const double r = std::abs(v[i]) + rising * rising / (2.0 * component_jerk(g));
+        raised += r * r;
+      }
+      if (std::sqrt(raised) > g.velocity * kSlack + kFloor) return SupervisorFault::kVelocityLimit;
+    }
     double change = 0.0;
     for (int i = 0; i < g.size; ++i) {
       const double d = vg[i] - velocity_[static_cast<std::size_t>(g.first + i)];
@@ -117,10 +137,8 @@ SupervisorFault Supervisor::check(const double* p, const double* v, const double
       if (!(p[i] >= low_[k] && p[i] <= high_[k])) return SupervisorFault::kPositionLimit;
       // The braking reserve towards the limit the component moves to.
       const double room = v[i] > 0.0 ? high_[k] - p[i] : p[i] - low_[k];
-      // Without an acceleration limit the brake stops within one tick (half a tick's travel).
-      const double brake = std::isfinite(g.acceleration)
-                               ? std::abs(v[i]) * speed / (2.0 * g.acceleration) + g.acceleration * dt_ * dt_ / 8.0
-                               : 0.5 * std::abs(v[i]) * dt_;
+      const double alpha = std::min(a[i] * (v[i] < 0.0 ? -1.0 : 1.0), g.acceleration);
+      const double brake = brake_distance(g, std::abs(v[i]), alpha);
       if (std::isfinite(room) && v[i] != 0.0 && brake > room + kFloor) return SupervisorFault::kPositionLimit;
     }
   }
@@ -139,24 +157,101 @@ void Supervisor::publish(const double* p, const double* v, const double* a) noex
   at_rest_ = rest;
 }
 
+double Supervisor::component_acceleration(const Group& g) const noexcept {
+  return g.acceleration / std::sqrt(static_cast<double>(g.size));
+}
+
+double Supervisor::component_jerk(const Group& g) const noexcept {
+  return g.jerk / std::sqrt(static_cast<double>(g.size));
+}
+
+bool Supervisor::brake_acceleration(const Group& g, double v, double a, double& next) const noexcept {
+  const double limit = component_acceleration(g);
+  const double jerk = component_jerk(g);
+  const double step = jerk * dt_;
+  next = 0.0;
+  if (!std::isfinite(step)) {  // no jerk limit: a step to -a_max against the velocity
+    const double against = v > 0.0 || (v == 0.0 && a > 0.0) ? -1.0 : 1.0;
+    next = against * limit;
+    return (v + 0.5 * (a + next) * dt_) * against >= 0.0;
+  }
+  // A state within one tick's ramp of rest: rest now (an acceleration change of at most j dt).
+  if (std::abs(a) <= step && std::abs(v) <= 0.5 * step * dt_) return true;
+  // Where the velocity ends if the acceleration returns to 0 at the jerk limit from here.
+  const double end = v + a * std::abs(a) / (2.0 * jerk);
+  if (std::abs(end) <= 1e-9 * (std::abs(v) + std::abs(a) * dt_) && v * a < 0.0) {
+    // On that curve: back to 0 at the jerk that ends at rest with the velocity (a linear
+    // acceleration from v = a^2 / (2 j) keeps v = a^2 / (2 j) under the trapezoid exactly).
+    next = a + (v > 0.0 ? 1.0 : -1.0) * (a * a / (2.0 * std::abs(v))) * dt_;
+    if (next * a <= 0.0) {
+      next = 0.0;
+      return true;
+    }
+    return false;
+  }
+  // Towards -a_max (in the direction that brings `end` to 0) while the curve is not reached.
+  const double sign = end > 0.0 ? 1.0 : -1.0;
+  const double velocity = sign * v, acceleration = sign * a;
+  // (a component may decelerate harder than a_max / sqrt(n) when the brake begins)
+  const double harder = acceleration > -limit ? std::max(-limit, acceleration - step) : std::min(-limit, acceleration + step);
+  const double reached = velocity + 0.5 * (acceleration + harder) * dt_;
+  if (reached + harder * std::abs(harder) / (2.0 * jerk) > 0.0) {
+    next = sign * harder;
+    return false;
+  }
+  // This tick reaches the curve: the acceleration that lands on it (v1 = a1^2 / (2 j), a1 < 0),
+  // within one tick's change at the jerk limit of today's.
+  const double rest = std::max(0.0, velocity + 0.5 * acceleration * dt_);
+  const double on = jerk * (0.5 * dt_ - std::sqrt(0.25 * dt_ * dt_ + 2.0 * rest / jerk));
+  next = sign * std::clamp(on, std::min(harder, acceleration - step), acceleration + step);
+  return false;
+}
+
+double Supervisor::brake_time(const Group& g, double speed, double acceleration) const noexcept {
+  const double limit = component_acceleration(g);
+  if (!std::isfinite(limit)) return dt_;
+  const double jerk = component_jerk(g);
+  if (!std::isfinite(jerk)) return speed / limit + dt_;
+  // The acceleration back to 0, the speed that adds, then a stop from zero acceleration; each
+  // of the three phases ends on a tick.
+  const double rising = std::abs(acceleration);
+  const double peak = speed + rising * rising / (2.0 * jerk);
+  return rising / jerk + peak / limit + limit / jerk + 3.0 * dt_;
+}
+
+double Supervisor::brake_distance(const Group& g, double speed, double alpha) const noexcept {
+  const double limit = component_acceleration(g);
+  if (!std::isfinite(limit)) return 0.5 * speed * dt_;  // to rest within one tick
+  const double discrete = limit * dt_ * dt_ / 8.0;
+  const double jerk = component_jerk(g);
+  if (!std::isfinite(jerk)) return speed * speed / (2.0 * limit) + discrete;
+  // Accelerating on (alpha > 0) first ramps alpha to 0, adding alpha^2 / (2 j) to the speed; a
+  // decelerating state stops sooner than one at zero acceleration.
+  const double rising = std::max(alpha, 0.0);
+  const double peak = speed + rising * rising / (2.0 * jerk);
+  // From zero acceleration at speed `peak`: trapezoidal (reaches -a_max) or triangular.
+  const double stop = peak >= limit * limit / jerk ? 0.5 * peak * (peak / limit + limit / jerk)
+                                                   : peak * std::sqrt(peak / jerk);
+  return peak * rising / jerk + stop + discrete;
+}
+
 void Supervisor::brake_step(double* p, double* v, double* a) noexcept {
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];
-    const double* v0 = velocity_.data() + g.first;
-    const double speed = norm(v0, g.size);
-    const double step = g.acceleration * dt_;
-    // Along the velocity at the acceleration limit; without one, to rest in one tick.
-    const double keep = std::isfinite(step) && speed > step ? 1.0 - step / speed : 0.0;
     for (int i = g.first; i < g.first + g.size; ++i) {
       const std::size_t k = static_cast<std::size_t>(i);
-      const double v1 = velocity_[k] * keep;
-      if (g.positional) {
-        p[i] = std::clamp(position_[k] + 0.5 * (velocity_[k] + v1) * dt_, low_[k], high_[k]);
+      const double v0 = velocity_[k], a0 = acceleration_[k];
+      double a1 = 0.0, v1 = 0.0;
+      if (!std::isfinite(g.acceleration)) {
+        a1 = -v0 / dt_;  // without an acceleration limit: to rest in one tick
+      } else if (!brake_acceleration(g, v0, a0, a1)) {
+        v1 = v0 + 0.5 * (a0 + a1) * dt_;
       } else {
-        p[i] = position_[k];
+        a1 = 0.0;
       }
-      a[i] = (v1 - velocity_[k]) / dt_;
+      a[i] = a1;
       v[i] = v1;
+      p[i] = g.positional ? std::clamp(position_[k] + 0.5 * (v0 + v1) * dt_, low_[k], high_[k]) : position_[k];
     }
   }
 }
@@ -215,6 +310,19 @@ bool Supervisor::bound_excess(double* p, double* v, double* a) noexcept {
       for (int i = g.first; i < g.first + g.size; ++i) a[i] *= g.acceleration / magnitude;
       bounded_ = true;
     }
+    // The acceleration changes by at most j_max dt, whatever the generator's step (a standard
+    // DMP started from rest steps it, Eq. 1 at t = 0): it stays within a_max (it moves towards
+    // a value within it from one within it), and the velocity and the position stay the
+    // generator's, which the checks above bound.
+    const double jerk = distance(a + g.first, acceleration_.data() + g.first, g.size);
+    const double allowed = g.jerk * dt_;
+    if (jerk > allowed * kSlack + kFloor) {
+      for (int i = g.first; i < g.first + g.size; ++i) {
+        const std::size_t k = static_cast<std::size_t>(i);
+        a[i] = acceleration_[k] + (a[i] - acceleration_[k]) * allowed / jerk;
+      }
+      bounded_ = true;
+    }
   }
   return bounded_;
 }
@@ -234,8 +342,12 @@ double Supervisor::stop_time() const noexcept {
   double time = 0.0;
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];
-    const double speed = norm(velocity_.data() + g.first, g.size);
-    if (speed > 0.0) time = std::max(time, std::isfinite(g.acceleration) ? speed / g.acceleration + dt_ : dt_);
+    for (int i = g.first; i < g.first + g.size; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      if (velocity_[k] != 0.0 || acceleration_[k] != 0.0) {
+        time = std::max(time, brake_time(g, std::abs(velocity_[k]), acceleration_[k]));
+      }
+    }
   }
   return time;
 }

@@ -17,6 +17,7 @@ struct MotionEnvelope {
   Eigen::VectorXd position_min, position_max;  // [m or rad]
   Eigen::VectorXd velocity_peak;               // max |ydot| [/s]
   Eigen::VectorXd acceleration_peak;           // max |yddot| [/s^2]
+  Eigen::VectorXd jerk_peak;                   // max |dyddot/dt| between samples [/s^3]
   double duration = 0.0;  // [s] until the path was completed (or the rollout's end)
 };
 

@@ -59,7 +59,7 @@ TEST(DaemonConfig, ReadsEveryKey) {
       "          cvode_relative_tolerance: 1e-6, cvode_absolute_tolerance: 1e-9}\n"
       "realtime: {scheduling: other, priority: 10, cpu: 1, lock_memory: false, enforce: true}\n"
       "limits: {position_min: [-1, -2], position_max: [1, 2], velocity: [3, 4],\n"
-      "         acceleration: [5, 6], margin: 0.9, max_speed_scale: 1.5, derived_factor: 2}\n",
+      "         acceleration: [5, 6], jerk: [70, 80], margin: 0.9, max_speed_scale: 1.5, derived_factor: 2}\n",
       "test.yaml", "/configs");
   EXPECT_EQ(c.executive.rate, 500.0);
   EXPECT_EQ(c.status_rate, 4.0);
@@ -88,6 +88,7 @@ TEST(DaemonConfig, ReadsEveryKey) {
   EXPECT_TRUE(c.realtime.enforce);
   EXPECT_EQ(c.executive.limits.position_max, Eigen::Vector2d(1, 2));
   EXPECT_EQ(c.executive.limits.acceleration, Eigen::Vector2d(5, 6));
+  EXPECT_EQ(c.executive.limits.jerk, Eigen::Vector2d(70, 80));
   EXPECT_EQ(c.executive.limits.margin, 0.9);
   EXPECT_EQ(c.executive.limits.max_speed_scale, 1.5);
   EXPECT_EQ(c.executive.limits.derived_factor, 2.0);
@@ -110,6 +111,8 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"limits:\n  position_min: [0, 0]", "limits.position_min and limits.position_max go together"},
       {"limits:\n  velocity: [1, 2]\n  acceleration: [1, 2, 3]", "test.yaml:3: limits.acceleration: has 3 values"},
       {"limits:\n  velocity: [1, 0]", "test.yaml:2: limits.velocity[1] must be > 0, got 0"},
+      {"limits:\n  jerk: [1, -5]", "test.yaml:2: limits.jerk[1] must be > 0, got -5"},
+      {"limits:\n  velocity: [1, 2]\n  jerk: [1]", "test.yaml:3: limits.jerk: has 1 values"},
       {"limits:\n  margin: 1.5", "limits.margin: must be in (0, 1], got 1.5"},
       {"limits: [1, 2]", "test.yaml:1: limits: expected a mapping"},
       {"limits:\n  max_speed_scale: 1e6", "test.yaml:2: limits.max_speed_scale: at most 100, got 1e6"},

@@ -129,7 +129,11 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   options.limits.workspace_min = {-2.0, -2.0, -2.0};
   options.limits.workspace_max = {2.0, 2.0, 2.0};
   Harness h({fitted_pose("reach"), fitted_pose("turn180")}, options);
-  EXPECT_EQ(h.executive.pose_limits_source(), "configured");
+  // (the jerk limits, left out, are derived)
+  EXPECT_EQ(h.executive.pose_limits_source().rfind(
+                "configured: linear_velocity, linear_acceleration, angular_velocity, angular_acceleration; derived", 0),
+            0u)
+      << h.executive.pose_limits_source();
   ASSERT_EQ(h.apply(start_of(0)), Rejection::kNone);
   h.run_ticks(700);
   ASSERT_EQ(h.sink.setpoints.back().state, MotionState::kRunning);

@@ -80,7 +80,7 @@ struct Rig {
   Eigen::VectorXd last_position() const { return sink.position(sink.size() - 1); }
   Eigen::VectorXd last_velocity() const { return sink.velocity(sink.size() - 1); }
   // Every setpoint from `from` on: finite, inside the limits in force, |v| and |a| within them,
-  // and per tick |dp| <= v_max dt, |dv| <= a_max dt. Empty if so, else the first violation.
+  // and per tick |dp| <= v_max dt, |dv| <= a_max dt, |da| <= j_max dt. Empty if so, else the first violation.
   std::string violations(std::size_t from = 0) const {
     const Limits& l = executive.limits();
     constexpr double kSlack = 1.0 + 1e-9;
@@ -95,6 +95,11 @@ struct Rig {
         if (i == 0) continue;
         if (std::abs(p[j] - sink.position(i - 1)[j]) > l.velocity[j] * kDt * kSlack) return "position step" + at;
         if (std::abs(v[j] - sink.velocity(i - 1)[j]) > l.acceleration[j] * kDt * kSlack) return "velocity step" + at;
+        if (l.jerk.size() == p.size() && std::abs(a[j] - sink.acceleration(i - 1)[j]) > l.jerk[j] * kDt * kSlack + 1e-9) {
+          return "|jerk| above the limit" + at + " (" + std::to_string(std::abs(a[j] - sink.acceleration(i - 1)[j]) / kDt) +
+                 " > " + std::to_string(l.jerk[j]) + ", DOF " + std::to_string(j) + ", state " +
+                 std::to_string(static_cast<int>(sink.state(i))) + ")";
+        }
         // The position moves as the velocities say (the trapezoid, to the supervisor's
         // continuity bound), and the velocity as the accelerations say to one a_max dt (the
         // supervisor's brake steps the acceleration to -a_max; a motion's own is far smoother).
@@ -441,6 +446,7 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
   const unsigned seeds = configured != nullptr ? static_cast<unsigned>(std::atoi(configured)) : kDefaultSeeds;
   int stops_checked = 0;
   long ticks = 0;
+  long probe_faults = 0, probe_bounded = 0;
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     const bool loop = seed % 2 == 0;
     Rig rig{loop ? robot_options() : ExecutiveOptions{}, {fitted("curve2d.csv")}, 8000};
@@ -510,8 +516,12 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
     }
     ASSERT_EQ(rig.violations(), "") << "seed " << seed << (loop ? " (robot loop)" : "");
     ticks += rig.tick;
+    probe_faults += rig.executive.counters().supervisor_faults;
+    probe_bounded += rig.executive.counters().limit_interventions;
+    if (seed == 1) std::printf("PROBE jerk %g %g acc %g %g\n", l.jerk[0], l.jerk[1], l.acceleration[0], l.acceleration[1]);
   }
   std::printf("%u sequences, %ld ticks; %d ended in a stop, each at rest\n", seeds, ticks, stops_checked);
+  std::printf("PROBE faults %ld bounded %ld\n", probe_faults, probe_bounded);
   EXPECT_GE(stops_checked, static_cast<int>(seeds) / 10);
 }
 

@@ -18,6 +18,7 @@ struct Limits {
   Eigen::VectorXd position_max;
   Eigen::VectorXd velocity;      // |ydot| <= velocity [/s], > 0
   Eigen::VectorXd acceleration;  // |yddot| <= acceleration [/s^2], > 0
+  Eigen::VectorXd jerk;          // |dyddot/dt| <= jerk [/s^3], > 0 (kept by the supervisor)
   // Fraction of the velocity and acceleration limits the cap aims at: the cap is computed from
   // the last setpoint and applies one tick later, so it needs a little room.
   double margin = 0.98;
@@ -30,6 +31,7 @@ struct Limits {
   std::string position_source = "none";
   std::string velocity_source = "none";
   std::string acceleration_source = "none";
+  std::string jerk_source = "none";
 
   bool has_position() const { return position_min.size() != 0; }
   bool has_dynamics() const { return velocity.size() != 0 || acceleration.size() != 0; }
@@ -43,6 +45,7 @@ void validate(const Limits& limits, int dofs, const std::string& where);
 // (aldmp::motion_envelope):
 //   velocity_j     = f k_max   max_p peak|v_pj|      (at least 0.1 of the largest over j)
 //   acceleration_j = f k_max^2 max_p peak|a_pj|      (at least 0.1 of the largest over j)
+//   jerk_j         = f k_max^3 max_p peak|j_pj|      (at least 0.1 of the largest over j)
 //   position       = the union of the envelopes' ranges widened by (f - 1) x its extent on
 //                    each side (extent at least 0.1 of the largest extent over j), and
 //                    widened further to hold `must_hold` (the initial position) if given,

@@ -36,13 +36,15 @@ namespace aldmp {
 // Values of a pose in a command: x, y, z, qw, qx, qy, qz.
 inline constexpr int kPoseValues = 7;
 
-// Limits on the norms of the linear and angular velocity and acceleration (0 = derived from
-// the primitives: derived_factor x their peak at limits.max_speed_scale, as for joints).
+// Limits on the norms of the linear and angular velocity, acceleration and jerk (0 = derived
+// from the primitives: derived_factor x their peak at limits.max_speed_scale, as for joints).
 struct PoseLimits {
   double linear_velocity = 0.0;       // [m/s]
   double linear_acceleration = 0.0;   // [m/s^2]
   double angular_velocity = 0.0;      // [rad/s]
   double angular_acceleration = 0.0;  // [rad/s^2]
+  double linear_jerk = 0.0;           // [m/s^3] (kept by the supervisor)
+  double angular_jerk = 0.0;          // [rad/s^3]
   // The workspace box of the position [m], both or neither (NaN: derived from the primitives'
   // range, widened as joint position limits are). Goals and starts outside are refused; the
   // supervisor keeps every setpoint inside, braking ahead of a face.

@@ -4,23 +4,34 @@
 // admits it only if the published stream stays
 //   - finite,
 //   - inside the position limits, with a braking reserve: from every admitted state the brake
-//     below (the acceleration limit, along the velocity) comes to rest inside them,
-//   - within the velocity and acceleration limits (norms for a group of components, e.g. the
-//     linear velocity of a pose), and continuous: |v - v_prev| <= a_max dt,
+//     below comes to rest inside them,
+//   - within the velocity, acceleration and jerk limits (norms for a group of components, e.g.
+//     the linear velocity of a pose), with a velocity reserve (the brake's first ramp of the
+//     acceleration must not take |v| above v_max), and continuous: |v - v_prev| <= a_max dt,
 //     |p - p_prev| <= v_max dt per tick, and the position moving as the velocities say
 //     (|p - p_prev - (v_prev + v) dt / 2| <= min(10 a_max dt^2, v_max dt / 4)).
 // An acceleration or a velocity change per tick up to twice its limit (a transition's excess
-// over a tick or a few) is bounded to the limit, the position moving as the bounded velocity
-// says (counted); a generator that then moves further from the published position than the
-// continuity bound above is a fault. Any other setpoint that is not admissible is a fault of whatever made it: the
-// supervisor trips,
-// brakes from the last published state at the acceleration limit along the velocity to rest,
-// and holds there until release() (an accepted START). While it brakes, every published value
-// follows from the previous one (p += (v0 + v1) dt / 2, a = (v1 - v0) / dt).
+// over a tick or a few) is bounded to the limit (counted); a generator that then moves further
+// from the published position than the continuity bound above is a fault. The acceleration's
+// change per tick is bounded to j_max dt, whatever its size (counted, never a fault: the
+// velocity and the position, which the robot follows, stay the generator's and are checked).
+// Any other setpoint that is not admissible is a fault of whatever made it: the supervisor
+// trips, brakes from the last published state to rest, and holds there until release() (an
+// accepted START).
 //
-// The brake from a published state (p0, v0) of a group with acceleration limit a travels
-// |v0_i| |v0| / (2 a) + a dt^2 / 8 along component i at most (the discrete brake's distance),
-// which is what the braking reserve checks.
+// The brake (ruckig's brake profile), per component; a component of a group of n brakes at
+// a_max / sqrt(n) and j_max / sqrt(n), so that the group's norms stay within a_max and j_max:
+// the acceleration ramps at the jerk limit towards -a_max against the velocity, stays there,
+// and ramps back to 0 so that it reaches 0 exactly when the velocity does (on the curve
+// v = a^2 / (2 j); for piecewise linear accelerations the trapezoid p += (v0 + v1) dt / 2,
+// v += (a0 + a1) dt / 2 it publishes is exact). A component that decelerates harder at the
+// fault than it can ramp out before rest overshoots rest, and comes back to it. Without a
+// jerk limit the acceleration steps to -a_max; without an acceleration limit the brake stops
+// in one tick. From |v| = s and acceleration a (alpha along v) a component's brake takes at
+// most |a|/j + (s + a^2/(2 j))/a_max + a_max/j + 3 dt (stop_time()) and travels at most
+//   s' max(alpha, 0)/j + D(s') + a_max dt^2 / 8,   s' = s + max(alpha, 0)^2 / (2 j),
+// D(s') = s' (s'/a_max + a_max/j) / 2 for s' >= a_max^2 / j, else s' sqrt(s'/j)
+// (s^2 / (2 a_max) without a jerk limit) ahead: that is the braking reserve admit() checks.
 //
 // Real-time: fixed storage, noexcept, no allocation.
 #include <array>
@@ -52,8 +63,9 @@ class Supervisor {
 
   // Setup (before the tick runs). A group of `size` consecutive components shares the norm
   // limits (0 or Inf: not limited); positional groups integrate and check positions. Returns
-  // the group's first component.
-  int add_group(int size, double velocity_limit, double acceleration_limit, bool positional) noexcept;
+  // the group's first component, or -1 if there is no room.
+  int add_group(int size, double velocity_limit, double acceleration_limit, double jerk_limit,
+                bool positional) noexcept;
   void set_position_limits(int component, double low, double high) noexcept;
   void set_period(double dt) noexcept { dt_ = dt; }
   int components() const noexcept { return components_; }
@@ -82,6 +94,7 @@ class Supervisor {
   // The published state.
   const double* position() const noexcept { return position_.data(); }
   const double* velocity() const noexcept { return velocity_.data(); }
+  const double* acceleration() const noexcept { return acceleration_.data(); }
   bool at_rest() const noexcept { return at_rest_; }
   // An upper bound of the brake's time to rest from the published state [s].
   double stop_time() const noexcept;
@@ -98,10 +111,21 @@ class Supervisor {
     int size = 1;
     double velocity = 0.0;      // Inf: unlimited
     double acceleration = 0.0;  // Inf: unlimited
+    double jerk = 0.0;          // Inf: unlimited
     bool positional = true;
   };
   SupervisorFault check(const double* p, const double* v, const double* a) const noexcept;
   void brake_step(double* p, double* v, double* a) noexcept;
+  // Each component of a group of n brakes on its own at a_max / sqrt(n) and j_max / sqrt(n)
+  // (so that the group's norms stay within a_max and j_max).
+  double component_acceleration(const Group& g) const noexcept;
+  double component_jerk(const Group& g) const noexcept;
+  // The brake's next acceleration of a component at (v, a); true if it is at rest next tick.
+  bool brake_acceleration(const Group& g, double v, double a, double& next) const noexcept;
+  // Upper bounds of a component's brake from `speed` and its acceleration: the time, and the
+  // distance ahead (alpha: the acceleration along the velocity).
+  double brake_time(const Group& g, double speed, double acceleration) const noexcept;
+  double brake_distance(const Group& g, double speed, double alpha) const noexcept;
   bool bound_excess(double* p, double* v, double* a) noexcept;
   double continuity(const Group& g) const noexcept;
   void publish(const double* p, const double* v, const double* a) noexcept;
