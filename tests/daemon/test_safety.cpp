@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -429,6 +430,62 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
   }
   EXPECT_EQ(rig.first(MotionState::kApproaching, stopped_at + 1), std::string::npos);
   EXPECT_EQ(rig.violations(), "");
+}
+
+// Defect 14 (measured, not yet fixed: docs/daemon.md, "Limitations"): seeks and restarts
+// mid-motion, at speed scales 1 and 2, against the undisturbed motion's own peak |a_j|. Every
+// one keeps every invariant; one that would leave the position limits, or (a restart at speed
+// 2) need more than twice the acceleration limit, is braked and held by the supervisor. The
+// ratios and the counts are printed.
+TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
+  int braked = 0, too_fast = 0, transitions = 0;
+  for (const double speed : {1.0, 2.0}) {
+    const auto peak_after = [&](std::size_t from, const Rig& rig) {
+      Eigen::Vector2d peak = Eigen::Vector2d::Zero();
+      for (std::size_t i = from; i < rig.sink.size(); ++i) peak = peak.cwiseMax(rig.sink.acceleration(i).cwiseAbs());
+      return peak;
+    };
+    const auto started = [&](double seconds) {
+      auto rig = std::make_unique<Rig>(ExecutiveOptions{});
+      EXPECT_EQ(rig->command(make_command(CommandKind::kSpeed, 0, speed)), Rejection::kNone);
+      EXPECT_EQ(rig->start(), Rejection::kNone);
+      rig->run(seconds);
+      return rig;
+    };
+    const double duration = fitted("curve2d.csv").duration() / speed;
+    const Eigen::Vector2d own = peak_after(0, *started(duration + 1.0));
+    double worst_seek = 0.0, worst_restart = 0.0;
+    for (const double at : {0.2, 0.35, 0.5, 0.65, 0.8}) {
+      for (const double phase : {0.25, 0.5, 0.9, -1.0}) {  // -1: a restart
+        auto rig = started(at * duration);
+        const std::size_t from = rig->sink.size();
+        const Rejection r = phase > 0.0 ? rig->command(make_command(CommandKind::kSeekPhase, 0, phase)) : rig->start();
+        ASSERT_EQ(r, Rejection::kNone);
+        rig->run(duration + 1.0);
+        const std::string what = (phase > 0.0 ? "seek to " + std::to_string(phase) : std::string("restart")) +
+                                 " at " + std::to_string(at) + " of the motion, speed " + std::to_string(speed);
+        EXPECT_EQ(rig->violations(), "") << what;
+        const ExecutiveCounters c = rig->executive.counters();
+        ++transitions;
+        if (c.supervisor_faults != 0) {
+          // Caught by the supervisor: a limit ahead, or a restart at speed scale 2 whose entry
+          // needs more than twice the acceleration limit.
+          const auto fault = static_cast<SupervisorFault>(c.supervisor_fault);
+          EXPECT_EQ(c.supervisor_faults, 1) << what;
+          EXPECT_TRUE(fault == SupervisorFault::kPositionLimit || fault == SupervisorFault::kAccelerationLimit)
+              << what << ": " << to_string(fault);
+          ++(fault == SupervisorFault::kPositionLimit ? braked : too_fast);
+          continue;
+        }
+        double& worst = phase > 0.0 ? worst_seek : worst_restart;
+        worst = std::max(worst, peak_after(from, *rig).cwiseQuotient(own).maxCoeff());
+      }
+    }
+    std::printf("speed %.0f: own peak |a| %.2f, %.2f; seeks up to %.2fx, restarts up to %.2fx of it\n", speed, own[0],
+                own[1], worst_seek, worst_restart);
+  }
+  std::printf("of %d transitions %d braked ahead of a position limit, %d for the acceleration limit\n", transitions,
+              braked, too_fast);
 }
 
 // Random commands crossed with random faults (outlier bursts, silences, holds, pushes), every
