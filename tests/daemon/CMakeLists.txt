@@ -16,6 +16,7 @@ add_executable(aldmp_daemon_tests
   test_hostile.cpp
   test_robot_loop.cpp
   test_safety.cpp
+  safety_checks.cpp
   test_robot_process.cpp
   test_pose_process.cpp
   test_pose_cli.cpp
@@ -35,7 +36,8 @@ get_filename_component(_aldmp_lcm_prefix "${lcm_DIR}/../../.." ABSOLUTE)
 # The hostile sender of the flood test and of daemon/scripts/flood.sh.
 add_executable(aldmp_flood flood_sender.cpp daemon_test_util.cpp)
 target_link_libraries(aldmp_flood PRIVATE aldmp_executive)
-target_compile_definitions(aldmp_flood PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_compile_definitions(aldmp_flood PRIVATE ALDMP_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  ALDMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 aldmp_target_warnings(aldmp_flood)
 add_dependencies(aldmp_daemon_tests aldmpd aldmp_cli aldmp_decode_log aldmp_flood aldmp_sim_robot)
 

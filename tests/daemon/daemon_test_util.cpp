@@ -91,6 +91,27 @@ const Primitive& fitted(const std::string& csv, int basis, const std::string& na
   return *slot;
 }
 
+const PosePrimitive& fitted_pose(const std::string& name) {
+  static std::mutex mutex;
+  static std::map<std::string, std::unique_ptr<PosePrimitive>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = cache[name];
+  if (!slot) {
+    PoseFitOptions options;
+    options.name = name;
+    options.basis_count = 20;
+    slot = std::make_unique<PosePrimitive>(
+        fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/" + name + ".csv"), options));
+  }
+  return *slot;
+}
+
+void put_pose(std::array<double, kMaxCommandDofs>& out, const Pose& pose) {
+  const Eigen::Quaterniond& q = pose.orientation;
+  const double values[kPoseValues] = {pose.position.x(), pose.position.y(), pose.position.z(), q.w(), q.x(), q.y(), q.z()};
+  for (int j = 0; j < kPoseValues; ++j) out[static_cast<std::size_t>(j)] = values[j];
+}
+
 std::string temporary_folder(const std::string& tag) {
   std::string pattern = "/tmp/aldmp-" + tag + "-XXXXXX";
   if (mkdtemp(pattern.data()) == nullptr) throw Error("mkdtemp failed for " + pattern);

@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 
 #include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/pose_executive.hpp"
+#include "aldmp/pose.hpp"
 #include "aldmp/primitive.hpp"
 #include "aldmp/stepper.hpp"
 
@@ -33,6 +35,10 @@ const std::string& private_network_note();  // why not, when not
 std::string data_file(const std::string& name);
 // Fits data/<csv> as an AL-DMP with `basis` functions and the given name (cached per key).
 const Primitive& fitted(const std::string& csv, int basis = 30, const std::string& name = "");
+// Fits examples/poses/<name>.csv as a pose primitive of 20 basis functions named `name` (cached).
+const PosePrimitive& fitted_pose(const std::string& name);
+// A pose as a command carries it: x, y, z, qw, qx, qy, qz.
+void put_pose(std::array<double, kMaxCommandDofs>& out, const Pose& pose);
 // A fresh folder under /tmp, removed by the caller if wanted.
 std::string temporary_folder(const std::string& tag);
 
@@ -63,6 +69,21 @@ class RecordingSink final : public SetpointSink {
   std::size_t count_ = 0;
   std::size_t stop_count_ = 0;
   std::atomic<bool>* stop_ = nullptr;
+};
+
+// Keeps every published pose setpoint and its info (reserve ahead for an allocation-free tick).
+class RecordingPoseSink final : public PoseSetpointSink {
+ public:
+  void publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept override {
+    setpoints.push_back(setpoint);
+    infos.push_back(info);
+  }
+  void reserve(std::size_t count) {
+    setpoints.reserve(count);
+    infos.reserve(count);
+  }
+  std::vector<PoseSetpoint> setpoints;
+  std::vector<SetpointInfo> infos;
 };
 
 // A setpoint as received, from any source (sink, LCM).

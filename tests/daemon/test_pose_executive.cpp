@@ -13,32 +13,15 @@
 #include "aldmp/executive/supervisor.hpp"
 #include "aldmp/pose.hpp"
 #include "aldmp/quaternion.hpp"
+#include "daemon_test_util.hpp"
 
 namespace aldmp::test {
 namespace {
 
-const PosePrimitive& fitted_pose(const std::string& name) {
-  static std::vector<PosePrimitive> cache;
-  for (const PosePrimitive& p : cache) {
-    if (p.name() == name) return p;
-  }
-  PoseFitOptions options;
-  options.name = name;
-  options.basis_count = 20;
-  cache.push_back(fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/" + name + ".csv"), options));
-  return cache.back();
-}
-
-class Recording final : public PoseSetpointSink {
- public:
-  void publish(const PoseSetpoint& setpoint, const SetpointInfo&) noexcept override { setpoints.push_back(setpoint); }
-  std::vector<PoseSetpoint> setpoints;
-};
-
 struct Harness {
   explicit Harness(std::vector<PosePrimitive> primitives, PoseExecutiveOptions options = {})
       : executive(std::move(primitives), options, sink) {
-    sink.setpoints.reserve(50000);
+    sink.reserve(50000);
     executive.begin(0, 0);
   }
   void run_ticks(int count) {
@@ -53,7 +36,7 @@ struct Harness {
     EXPECT_TRUE(executive.outcomes().try_pop(outcome));
     return outcome.rejection;
   }
-  Recording sink;
+  RecordingPoseSink sink;
   PoseExecutive executive;
   std::int64_t tick = 0;
   std::int64_t sequence = 0;
@@ -64,12 +47,6 @@ Command start_of(int primitive) {
   command.kind = CommandKind::kStart;
   command.primitive = primitive;
   return command;
-}
-
-void put_pose(std::array<double, kMaxCommandDofs>& out, const Pose& pose) {
-  const Eigen::Quaterniond& q = pose.orientation;
-  const double values[kPoseValues] = {pose.position.x(), pose.position.y(), pose.position.z(), q.w(), q.x(), q.y(), q.z()};
-  for (int j = 0; j < kPoseValues; ++j) out[static_cast<std::size_t>(j)] = values[j];
 }
 
 struct Extremes {
@@ -207,7 +184,7 @@ TEST(PoseExecutive, RefusesCommandsItCannotCarryOut) {
 }
 
 TEST(PoseExecutive, RefusesConfigurationsPoseModeDoesNotSupport) {
-  Recording sink;
+  RecordingPoseSink sink;
   const auto message = [&](const PoseExecutiveOptions& options) {
     try {
       PoseExecutive executive({fitted_pose("reach")}, options, sink);

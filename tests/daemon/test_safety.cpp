@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -18,6 +17,7 @@
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/executive/supervisor.hpp"
 #include "daemon_test_util.hpp"
+#include "safety_checks.hpp"
 
 namespace aldmp::test {
 namespace {
@@ -80,32 +80,38 @@ struct Rig {
   Eigen::VectorXd last_position() const { return sink.position(sink.size() - 1); }
   Eigen::VectorXd last_velocity() const { return sink.velocity(sink.size() - 1); }
   // Every setpoint from `from` on: finite, inside the limits in force, |v| and |a| within them,
-  // and per tick |dp| <= v_max dt, |dv| <= a_max dt. Empty if so, else the first violation.
+  // and per tick |dp| <= v_max dt, |dv| <= a_max dt, p, v and a agreeing (safety_checks.hpp).
+  // Empty if so, else the first violation.
   std::string violations(std::size_t from = 0) const {
     const Limits& l = executive.limits();
-    constexpr double kSlack = 1.0 + 1e-9;
     for (std::size_t i = from; i < sink.size(); ++i) {
       const Eigen::VectorXd p = sink.position(i), v = sink.velocity(i), a = sink.acceleration(i);
       const std::string at = " at setpoint " + std::to_string(i);
-      if (!p.allFinite() || !v.allFinite() || !a.allFinite()) return "non-finite" + at;
+      if (!p.allFinite()) return "non-finite" + at;
+      const Eigen::VectorXd p0 = i > 0 ? sink.position(i - 1) : p;
+      const Eigen::VectorXd v0 = i > 0 ? sink.velocity(i - 1) : v;
+      const Eigen::VectorXd a0 = i > 0 ? sink.acceleration(i - 1) : a;
       for (Eigen::Index j = 0; j < p.size(); ++j) {
         if (p[j] < l.position_min[j] || p[j] > l.position_max[j]) return "outside the position limits" + at;
-        if (std::abs(v[j]) > l.velocity[j] * kSlack) return "|v| above the limit" + at;
-        if (std::abs(a[j]) > l.acceleration[j] * kSlack) return "|a| above the limit" + at;
-        if (i == 0) continue;
-        if (std::abs(p[j] - sink.position(i - 1)[j]) > l.velocity[j] * kDt * kSlack) return "position step" + at;
-        if (std::abs(v[j] - sink.velocity(i - 1)[j]) > l.acceleration[j] * kDt * kSlack) return "velocity step" + at;
-        // The position moves as the velocities say (the trapezoid, to the supervisor's
-        // continuity bound), and the velocity as the accelerations say to one a_max dt (the
-        // supervisor's brake steps the acceleration to -a_max; a motion's own is far smoother).
-        const double moved = p[j] - sink.position(i - 1)[j] - 0.5 * kDt * (v[j] + sink.velocity(i - 1)[j]);
-        const double continuity = std::min(10.0 * l.acceleration[j] * kDt * kDt, 0.25 * l.velocity[j] * kDt);
-        if (std::abs(moved) > continuity * kSlack + 1e-12) return "position and velocity disagree" + at;
-        const double sped = v[j] - sink.velocity(i - 1)[j] - 0.5 * kDt * (a[j] + sink.acceleration(i - 1)[j]);
-        if (std::abs(sped) > l.acceleration[j] * kDt * kSlack + 1e-12) return "velocity and acceleration disagree" + at;
+        const NormLimits dof{l.velocity[j], l.acceleration[j]};
+        const char* found = value_violation(v.segment(j, 1), a.segment(j, 1), dof);
+        if (found == nullptr && i > 0) {
+          const Eigen::Matrix<double, 1, 1> moved(p[j] - p0[j]);
+          found = step_violation(moved, v0.segment(j, 1), a0.segment(j, 1), v.segment(j, 1), a.segment(j, 1), dof, kDt);
+        }
+        if (found != nullptr) return found + at;
       }
     }
     return "";
+  }
+  // The published setpoints for after_stop() (safety_checks.hpp).
+  Trace trace() const {
+    Trace t;
+    t.size = sink.size();
+    t.state = [this](std::size_t i) { return sink.state(i); };
+    t.at_rest = [this](std::size_t i) { return sink.velocity(i).norm() == 0.0; };
+    t.same = [this](std::size_t i, std::size_t j) { return sink.position(i) == sink.position(j); };
+    return t;
   }
   // Index of the first setpoint after `from` in `state`, or npos.
   std::size_t first(MotionState wanted, std::size_t from) const {
@@ -431,17 +437,12 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
 // SETTLING until a later accepted START.
 // Seeds: ALDMP_SAFETY_SEEDS sequences of 30 events, a few seconds each (default 400, 2.3
 // million ticks in about 9 s here; 100 under AddressSanitizer).
-#if defined(__SANITIZE_ADDRESS__)
-constexpr unsigned kDefaultSeeds = 100;
-#else
-constexpr unsigned kDefaultSeeds = 400;
-#endif
 TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
-  const char* configured = std::getenv("ALDMP_SAFETY_SEEDS");
-  const unsigned seeds = configured != nullptr ? static_cast<unsigned>(std::atoi(configured)) : kDefaultSeeds;
+  const SeedRange range = safety_seeds(400, 100);
+  const unsigned seeds = range.count();
   int stops_checked = 0;
   long ticks = 0;
-  for (unsigned seed = 1; seed <= seeds; ++seed) {
+  for (unsigned seed = range.first; seed <= range.last; ++seed) {
     const bool loop = seed % 2 == 0;
     Rig rig{loop ? robot_options() : ExecutiveOptions{}, {fitted("curve2d.csv")}, 8000};
     std::mt19937 random(seed);
@@ -493,14 +494,7 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       if (c.kind == CommandKind::kStart && r == Rejection::kNone) stopped_at = std::string::npos;
       if (stopped_at != std::string::npos) {
         // Since the STOP: nothing runs or approaches; once at rest nothing moves at all.
-        for (const MotionState moving : {MotionState::kRunning, MotionState::kSettling, MotionState::kApproaching}) {
-          ASSERT_EQ(rig.first(moving, stopped_at), std::string::npos) << "seed " << seed << ": " << to_string(moving);
-        }
-        std::size_t rest = stopped_at;
-        while (rest < rig.sink.size() && rig.sink.velocity(rest).norm() != 0.0) ++rest;
-        for (std::size_t i = rest; i < rig.sink.size(); ++i) {
-          ASSERT_EQ(rig.sink.position(i), rig.sink.position(rest)) << "seed " << seed << ": moves after the STOP, setpoint " << i;
-        }
+        ASSERT_EQ(after_stop(rig.trace(), stopped_at), "") << "seed " << seed;
       }
     }
     if (stopped_at != std::string::npos) {
