@@ -293,8 +293,9 @@ int run(const CommandLine& line) {
   const auto log_robot = [&]() {
     const aldmp::RobotLoopOptions& r = config.executive.robot;
     if (!r.enabled) {
-      log_line(pose ? "robot loop off (not supported in pose mode)"
-                    : "robot loop off: setpoints from the start, no measured state (--robot-state)");
+      log_line(std::string(pose ? "robot loop off (not supported in pose mode)"
+                                : "robot loop off: setpoints from the start, no measured state (--robot-state)") +
+               (r.commander_timeout > 0.0 ? "; commander watched" : ""));
       return;
     }
     char text[320];

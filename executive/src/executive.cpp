@@ -9,6 +9,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/envelope.hpp"
+#include "aldmp/executive/commander_watchdog.hpp"
 #include "aldmp/executive/supervisor.hpp"
 
 namespace aldmp {
@@ -247,7 +248,7 @@ struct Executive::Impl {
   // The robot loop (options.robot): the newest measured state, its supervision, and the
   // latched reason the executive itself holds the motion back.
   LatestValue<RobotState> robot_mailbox;        // written by the LCM thread
-  std::atomic<std::int64_t> last_command_ns{0};  // stored by the LCM thread
+  CommanderWatchdog commander{options.robot.commander_timeout};  // fed by the LCM thread
   RobotState robot;
   bool have_robot = false;
   bool robot_fresh = false;
@@ -846,13 +847,9 @@ struct Executive::Impl {
   // A commander silent for longer than robot.commander_timeout pauses a moving motion, with or
   // without the robot loop.
   void watch_commander() noexcept {
-    const double commander_timeout = options.robot.commander_timeout;
-    if (!(commander_timeout > 0.0) || !publishing) return;
-    const double silent = 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed));
-    if (silent > commander_timeout && advancing()) {
-      latch(HoldReason::kCommanderSilent, silent, commander_timeout);
-      halt(CommandKind::kPause);
-    }
+    if (!publishing || !commander.trips(now_ns, advancing())) return;
+    latch(HoldReason::kCommanderSilent, commander.age(now_ns), commander.timeout());
+    halt(CommandKind::kPause);
   }
 
   // The report for the status (relaxed stores; the status reads each value whole).
@@ -865,12 +862,7 @@ struct Executive::Impl {
                 std::memory_order_relaxed);
     r.error.store(tracking_error, std::memory_order_relaxed);
     r.factor.store(phase_factor_sent, std::memory_order_relaxed);
-    const double commander_timeout = options.robot.commander_timeout;
-    r.commander_age.store(
-        commander_timeout > 0.0
-            ? 1e-9 * static_cast<double>(now_ns - last_command_ns.load(std::memory_order_relaxed))
-            : -1.0,
-        std::memory_order_relaxed);
+    r.commander_age.store(commander.age(now_ns), std::memory_order_relaxed);
     HoldReason reason = latched;
     double value = latched_value;
     double limit = latched_limit;
@@ -1206,7 +1198,7 @@ void Executive::submit_robot_state(const RobotState& state) noexcept {
   impl_->robot_mailbox.write(state);
 }
 void Executive::note_command(std::int64_t now_ns) noexcept {
-  impl_->last_command_ns.store(now_ns, std::memory_order_relaxed);
+  impl_->commander.note(now_ns);
 }
 
 RobotLoopReport Executive::robot_report() const noexcept {
@@ -1234,7 +1226,7 @@ RobotLoopReport Executive::robot_report() const noexcept {
 
 void Executive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
   Impl& s = *impl_;
-  s.last_command_ns.store(origin_ns, std::memory_order_relaxed);
+  s.commander.note(origin_ns);
   s.schedule.begin(origin_ns, origin_utime);
 }
 std::int64_t Executive::first_deadline() const noexcept { return impl_->schedule.next_deadline; }

@@ -8,6 +8,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/envelope.hpp"
+#include "aldmp/executive/commander_watchdog.hpp"
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/executive/supervisor.hpp"
 #include "aldmp/quaternion.hpp"
@@ -99,6 +100,12 @@ struct PoseExecutive::Impl {
   std::int64_t faults_seen = 0;
   bool hold_pending = false;
   bool braking() const noexcept { return supervisor.braking() || hold_pending; }
+  // Why the executive itself holds the motion back (the status's reason), as Executive's.
+  CommanderWatchdog commander{options.executive.robot.commander_timeout};  // fed by the LCM thread
+  std::int64_t now_ns = 0;  // this wake-up
+  HoldReason latched = HoldReason::kNone;
+  double latched_value = 0.0;
+  double latched_limit = 0.0;
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0}, published_tick{0}, deadline_misses{0}, skipped_ticks{0},
@@ -111,6 +118,8 @@ struct PoseExecutive::Impl {
   std::atomic<int> active_primitive{0};
   std::atomic<double> published_cap{std::numeric_limits<double>::infinity()};
   std::atomic<double> report_arc_length{0.0}, report_progress{0.0}, report_speed_scale{1.0};
+  std::atomic<double> report_commander_age{-1.0}, report_value{0.0}, report_limit{0.0};
+  std::atomic<std::uint8_t> report_reason{0};
   std::array<std::atomic<double>, kPoseValues> report_goal{};
   TimingWindow compute_window;
   TimingWindow latency_window;
@@ -222,6 +231,26 @@ struct PoseExecutive::Impl {
     if (!braking()) halt_along_path(stepper(), kind);
   }
 
+  void latch(HoldReason reason, double value, double limit) noexcept {
+    latched = reason;
+    latched_value = value;
+    latched_limit = limit;
+  }
+
+  // Moving on along the path (what a pause would stop).
+  bool advancing() const noexcept {
+    const MotionState now = stepper().state();
+    return !braking() && (now == MotionState::kRunning || now == MotionState::kSettling);
+  }
+
+  // A commander silent for longer than robot.commander_timeout pauses a moving motion
+  // (commander_watchdog.hpp), as in joint mode.
+  void watch_commander() noexcept {
+    if (!commander.trips(now_ns, advancing())) return;
+    latch(HoldReason::kCommanderSilent, commander.age(now_ns), commander.timeout());
+    halt(CommandKind::kPause);
+  }
+
   // How long a STOP along the path takes from the published state (as Executive's): the speed
   // ramp within the shaping share of the limits, then the supervisor's brake time.
   double path_stop_time() const noexcept {
@@ -247,6 +276,8 @@ struct PoseExecutive::Impl {
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
         last_sequence.store(command.sequence, std::memory_order_relaxed);
+        // A start or a resume the operator gave clears what the executive had latched.
+        if (command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) latched = HoldReason::kNone;
         if (command.kind == CommandKind::kStart) {
           supervisor.release();
           cap = std::numeric_limits<double>::infinity();
@@ -326,6 +357,7 @@ struct PoseExecutive::Impl {
     if (tripped) {
       faults_seen = supervisor.faults();
       hold_pending = true;
+      if (latched == HoldReason::kNone) latch(HoldReason::kSupervisor, static_cast<double>(fault), 0.0);
     }
     if (tripped || was_braking) bump(limit_interventions);
     const Eigen::Vector3d w0 = published_angular_velocity;
@@ -374,6 +406,10 @@ struct PoseExecutive::Impl {
     report_progress.store(std::clamp((1.0 - setpoint.phase) / (1.0 - end), 0.0, 1.0),
                           std::memory_order_relaxed);
     report_speed_scale.store(speed_scale, std::memory_order_relaxed);
+    report_commander_age.store(commander.age(now_ns), std::memory_order_relaxed);
+    report_reason.store(static_cast<std::uint8_t>(latched), std::memory_order_relaxed);
+    report_value.store(latched_value, std::memory_order_relaxed);
+    report_limit.store(latched_limit, std::memory_order_relaxed);
   }
 };
 
@@ -404,6 +440,7 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   }
   validate(options.limits, "executive");
   validate(eo.limits, 0, "executive");
+  validate(eo.robot, "executive");  // robot.commander_timeout applies in pose mode too
   std::unordered_set<std::string> names;
   for (const PosePrimitive& p : primitives) {
     if (!names.insert(p.name()).second) throw Error("executive: two primitives are named '" + p.name() + "'");
@@ -591,8 +628,11 @@ int PoseExecutive::install(Primitive primitive) {
 ExecutiveBase::OutcomeQueue& PoseExecutive::outcomes() noexcept { return impl_->outcomes; }
 
 void PoseExecutive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
+  impl_->commander.note(origin_ns);
+  impl_->now_ns = origin_ns;
   impl_->schedule.begin(origin_ns, origin_utime);
 }
+void PoseExecutive::note_command(std::int64_t now_ns) noexcept { impl_->commander.note(now_ns); }
 std::int64_t PoseExecutive::first_deadline() const noexcept { return impl_->schedule.next_deadline; }
 
 std::int64_t PoseExecutive::tick(std::int64_t now) noexcept {
@@ -605,6 +645,8 @@ std::int64_t PoseExecutive::tick(std::int64_t now) noexcept {
     bump(s.deadline_misses);
     bump(s.skipped_ticks, when.missed);
   }
+  s.now_ns = now;
+  s.watch_commander();
   s.drain_commands();
   for (std::int64_t k = 0; k < when.steps; ++k) s.advance();
   s.schedule.last_tick = when.tick;
@@ -668,6 +710,10 @@ RobotLoopReport PoseExecutive::robot_report() const noexcept {
   out.arc_length = s.report_arc_length.load(std::memory_order_relaxed);
   out.progress = s.report_progress.load(std::memory_order_relaxed);
   out.speed_scale = s.report_speed_scale.load(std::memory_order_relaxed);
+  out.commander_age = s.report_commander_age.load(std::memory_order_relaxed);
+  out.reason = static_cast<HoldReason>(s.report_reason.load(std::memory_order_relaxed));
+  out.reason_value = s.report_value.load(std::memory_order_relaxed);
+  out.reason_limit = s.report_limit.load(std::memory_order_relaxed);
   return out;
 }
 

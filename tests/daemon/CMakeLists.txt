@@ -16,6 +16,7 @@ add_executable(aldmp_daemon_tests
   test_hostile.cpp
   test_robot_loop.cpp
   test_safety.cpp
+  test_safety_pose.cpp
   safety_checks.cpp
   test_robot_process.cpp
   test_pose_process.cpp

@@ -10,6 +10,10 @@
 // the motion along its path (speed_cap of limits.hpp on the norms), with the PoseStepper's
 // transitions shaped within shaping fractions of them and an output guard behind both.
 //
+// The commander watchdog (robot.commander_timeout) works as in joint mode: a moving motion
+// pauses when no accepted command or known sender's HEARTBEAT (note_command) arrived for that
+// long, reason HoldReason::kCommanderSilent.
+//
 // Not in pose mode (refused by the constructor): the robot loop, installed (generalized)
 // primitives; an explicit start pose is accepted only where the setpoint already is (there is
 // no approach move).
@@ -58,7 +62,8 @@ void validate(const PoseLimits& limits, const std::string& where);
 struct PoseExecutiveOptions {
   // rate, stepper (its bounds must be empty), limits.max_speed_scale / derived_factor / margin,
   // shaping fractions, max_commands_per_tick, max_catch_up_ticks, timing_window. Its per-DOF
-  // limits and initial_position must be empty and the robot loop off.
+  // limits and initial_position must be empty and the robot loop off (robot.commander_timeout
+  // applies: the commander watchdog).
   ExecutiveOptions executive;
   PoseLimits limits;
   std::optional<Pose> initial_pose;  // held until the first start; unset: the first primitive's start
@@ -102,7 +107,7 @@ class PoseExecutive final : public ExecutiveBase {
   void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
                      std::int64_t next_deadline) noexcept override;
   void submit_robot_state(const RobotState&) noexcept override {}
-  void note_command(std::int64_t) noexcept override {}
+  void note_command(std::int64_t now_ns) noexcept override;  // robot.commander_timeout
   ExecutiveCounters counters() const noexcept override;
   RobotLoopReport robot_report() const noexcept override;
   const TimingWindow& compute_window() const noexcept override;
