@@ -106,6 +106,13 @@ struct PoseExecutive::Impl {
   HoldReason latched = HoldReason::kNone;
   double latched_value = 0.0;
   double latched_limit = 0.0;
+  // An accepted STOP is at rest within the stop time reported at it plus one speed ramp: the
+  // PoseStepper's stop ramps the speed scale, but offsets it blends out (a start away from the
+  // primitive's path) and its goal filter run on in time; a stop that would overrun brakes at
+  // the limits (SupervisorFault::kStopOverrun).
+  bool stop_watched = false;
+  double stop_elapsed = 0.0;  // [s] integrated since the STOP
+  double stop_budget = 0.0;   // [s]
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0}, published_tick{0}, deadline_misses{0}, skipped_ticks{0},
@@ -228,7 +235,28 @@ struct PoseExecutive::Impl {
 
   // STOP or PAUSE: never refused, never undone by a command queued before it.
   void halt(CommandKind kind) noexcept {
-    if (!braking()) halt_along_path(stepper(), kind);
+    if (braking()) return;
+    if (kind == CommandKind::kStop && !stop_watched && !supervisor.at_rest()) {
+      stop_watched = true;
+      stop_elapsed = 0.0;
+      stop_budget = path_stop_time() + options.executive.stepper.speed_ramp_time;
+    }
+    halt_along_path(stepper(), kind);
+  }
+
+  // Before each period: brakes a STOP along the path that would not be at rest in time (the
+  // brake from the published state takes supervisor.stop_time() at most).
+  void watch_stop() noexcept {
+    if (!stop_watched || braking()) return;
+    if (supervisor.at_rest() && stepper().state() == MotionState::kIdle) {
+      stop_watched = false;
+      return;
+    }
+    stop_elapsed += dt;
+    if (stop_elapsed + supervisor.stop_time() + dt >= stop_budget) {
+      stop_watched = false;
+      supervisor.trip(SupervisorFault::kStopOverrun);
+    }
   }
 
   void latch(HoldReason reason, double value, double limit) noexcept {
@@ -279,6 +307,7 @@ struct PoseExecutive::Impl {
         // A start or a resume the operator gave clears what the executive had latched.
         if (command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) latched = HoldReason::kNone;
         if (command.kind == CommandKind::kStart) {
+          stop_watched = false;
           supervisor.release();
           cap = std::numeric_limits<double>::infinity();
         }
@@ -362,8 +391,10 @@ struct PoseExecutive::Impl {
     if (tripped || was_braking) bump(limit_interventions);
     const Eigen::Vector3d w0 = published_angular_velocity;
     unpack(p, v, a);
-    setpoint.orientation =
-        (quaternion_exp(0.25 * (w0 + setpoint.angular_velocity) * dt) * published.orientation).normalized();
+    // At rest the held orientation stays bit for bit (normalizing it again moves it by ulps).
+    const Eigen::Vector3d turn = 0.25 * (w0 + setpoint.angular_velocity) * dt;
+    setpoint.orientation = turn.isZero(0.0) ? published.orientation
+                                            : (quaternion_exp(turn) * published.orientation).normalized();
     setpoint.phase = std::isfinite(setpoint.phase) ? setpoint.phase : 1.0;
     setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
     setpoint.arc_speed = 0.0;
@@ -381,6 +412,7 @@ struct PoseExecutive::Impl {
   }
 
   void advance() noexcept {
+    watch_stop();
     if (!braking()) {
       update_cap();
       if (stepper().step(setpoint) != StepResult::kOk) {

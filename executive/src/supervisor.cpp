@@ -19,6 +19,7 @@ const char* to_string(SupervisorFault fault) noexcept {
     case SupervisorFault::kRobotOutliers: return "outliers in the robot state";
     case SupervisorFault::kRobotStale: return "a stale robot state";
     case SupervisorFault::kBrakeRequested: return "a brake request (shutdown)";
+    case SupervisorFault::kStopOverrun: return "a stop along the path running past its stop time";
   }
   return "unknown";
 }

@@ -1,6 +1,7 @@
 // What aldmpd guarantees (docs/daemon.md, "What aldmpd guarantees") in pose mode, through the
-// real tick (PoseExecutive) driven tick by tick: the commander watchdog. The checks are
-// test_safety.cpp's (safety_checks.hpp), on the norms of the linear and the angular parts.
+// real tick (PoseExecutive) driven tick by tick: the commander watchdog, a STOP at rest in time.
+// The checks are test_safety.cpp's (safety_checks.hpp), on the norms of the linear and the
+// angular parts.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -192,6 +193,13 @@ Command start_of(int primitive) {
   return c;
 }
 
+Command goal_of(const Pose& goal) {
+  Command c = make_command(CommandKind::kSetGoal, 0);
+  c.has_goal = true;
+  put_pose(c.goal, goal);
+  return c;
+}
+
 // Defect 7 in pose mode: commander_timeout did nothing (PoseExecutive::note_command was empty).
 TEST(SafetyPose, TheCommanderWatchdogPausesAMovingPose) {
   PoseExecutiveOptions options;
@@ -228,6 +236,48 @@ TEST(SafetyPose, TheCommanderWatchdogPausesAMovingPose) {
   free.run(0.5);
   EXPECT_EQ(free.last().state, MotionState::kRunning);
   EXPECT_EQ(free.executive.robot_report().commander_age, -1.0);
+}
+
+// Defect found by the random test (seed 2): a STOP soon after a far goal change, or
+// after a switch to a primitive far from its own path, ramped the speed scale to 0 while the
+// PoseStepper's goal filter and entry blend, which run in time, carried the setpoint on at
+// 0.21-0.25 m/s for 1.6 s (0.35 m) after the STOP, past the stop time reported at it; a stop
+// that would overrun now brakes at the limits in time (SupervisorFault::kStopOverrun).
+TEST(SafetyPose, AStopIsAtRestWithinItsStopTimeAfterAFarGoalOrASwitch) {
+  for (const bool switched : {false, true}) {
+    PoseExecutiveOptions options;
+    options.limits = {0.3, 2.0, 1.0, 5.0};
+    options.limits.workspace_min = {-2.0, -2.0, -2.0};
+    options.limits.workspace_max = {2.0, 2.0, 2.0};
+    PoseRig rig{options, {fitted_pose("reach"), fitted_pose("turn180")}};
+    ASSERT_EQ(rig.command(start_of(0)), Rejection::kNone);
+    rig.run(0.7);
+    if (switched) {
+      ASSERT_EQ(rig.command(start_of(1)), Rejection::kNone);
+    } else {
+      Pose far = rig.pose();
+      far.position += Eigen::Vector3d(0.8, -0.6, 0.5);
+      far.orientation = (quaternion_exp(Eigen::Vector3d(0.0, 0.0, 1.2)) * far.orientation).normalized();
+      ASSERT_EQ(rig.command(goal_of(far)), Rejection::kNone);
+    }
+    rig.run(0.3);
+    const double stop_time = rig.executive.counters().stop_time;
+    const double allowed = stop_time + options.executive.stepper.speed_ramp_time;
+    const std::size_t stopped_at = rig.sink.setpoints.size();
+    const Eigen::Vector3d at_stop = rig.last().position;
+    ASSERT_EQ(rig.command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
+    rig.run(allowed + 1.0);
+    const std::string what = switched ? "after a switch" : "after a far goal";
+    EXPECT_EQ(after_stop(rig.trace(), stopped_at, rig.after(stopped_at, allowed)), "") << what;
+    double farthest = 0.0;
+    for (std::size_t i = stopped_at; i < rig.sink.setpoints.size(); ++i) {
+      farthest = std::max(farthest, (rig.sink.setpoints[i].position - at_stop).norm());
+    }
+    std::printf("%s: stop time %.3f s, moved %.3f m after the STOP, fault: %s\n", what.c_str(), stop_time, farthest,
+                to_string(static_cast<SupervisorFault>(rig.executive.counters().supervisor_fault)));
+    EXPECT_EQ(rig.violations(0), "") << what;
+    EXPECT_EQ(rig.command(start_of(0)), Rejection::kNone) << what << ": a START moves again";
+  }
 }
 
 }  // namespace

@@ -42,6 +42,8 @@ enum class SupervisorFault : std::uint8_t {
   kRobotOutliers,      // several measured states in a row were outliers
   kRobotStale,         // the robot state went stale
   kBrakeRequested,     // request_brake(): a shutdown whose stop along the path took too long
+  kStopOverrun,        // a STOP along the path would not be at rest within the stop time it
+                       // reported (plus one speed ramp): braked at the limits instead
 };
 const char* to_string(SupervisorFault fault) noexcept;
 
