@@ -279,14 +279,20 @@ struct PoseExecutive::Impl {
     halt(CommandKind::kPause);
   }
 
-  // How long a STOP along the path takes from the published state (as Executive's): the speed
-  // ramp within the shaping share of the limits, then the supervisor's brake time.
+  // How long a STOP along the path takes from the published state: the chart Stepper's speed
+  // ramp to rest, at least speed_ramp_time and 1.5 x 1.25 |v_j| / A_j in every chart axis (its
+  // replan of the speed scale, stepper.hpp; A_j its acceleration bounds, which are the
+  // primitive's own peaks where those are below the shaping share of the limits, and the
+  // angular axes' rates |r_dot| >= |omega|), plus a period, then the supervisor's brake time.
   double path_stop_time() const noexcept {
     if (supervisor.at_rest()) return 0.0;
-    const ExecutiveOptions& eo = options.executive;
-    const double linear = 1.5 * supervisor.group_speed(0) / (eo.shaping_acceleration_fraction * limits.linear_acceleration);
-    const double angular = 1.5 * supervisor.group_speed(1) / (eo.shaping_acceleration_fraction * limits.angular_acceleration);
-    return std::max({eo.stepper.speed_ramp_time, linear, angular}) + supervisor.stop_time();
+    const Eigen::VectorXd& bound = stepper().chart_stepper().acceleration_bound();
+    const Eigen::VectorXd& rate = stepper().chart_setpoint().velocity;
+    double ramp = options.executive.stepper.speed_ramp_time;
+    for (Eigen::Index j = 0; j < bound.size() && j < rate.size(); ++j) {
+      if (bound[j] > 0.0) ramp = std::max(ramp, 1.875 * std::abs(rate[j]) / bound[j]);
+    }
+    return ramp + dt + supervisor.stop_time();
   }
 
   void drain_commands() noexcept {
