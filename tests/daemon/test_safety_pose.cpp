@@ -260,8 +260,10 @@ TEST(SafetyPose, TheCommanderWatchdogPausesAMovingPose) {
 // Defect found by the random test below (seed 2): a STOP soon after a far goal change, or
 // after a switch to a primitive far from its own path, ramped the speed scale to 0 while the
 // PoseStepper's goal filter and entry blend, which run in time, carried the setpoint on at
-// 0.21-0.25 m/s for 1.6 s (0.35 m) after the STOP, past the stop time reported at it; a stop
-// that would overrun now brakes at the limits in time (SupervisorFault::kStopOverrun).
+// 0.21-0.25 m/s for 1.6 s (about 0.35 m) after the STOP, past the stop time reported at it
+// (here, before the fix: at rest 1.73 s after the STOP against 1.57 s allowed, and still
+// moving 1.35 s after it, 0.47 m on); a stop that would overrun now brakes at the limits in time
+// (SupervisorFault::kStopOverrun).
 TEST(SafetyPose, AStopIsAtRestWithinItsStopTimeAfterAFarGoalOrASwitch) {
   for (const bool switched : {false, true}) {
     PoseExecutiveOptions options;
