@@ -8,6 +8,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/envelope.hpp"
+#include "aldmp/executive/commander_watchdog.hpp"
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/executive/supervisor.hpp"
 #include "aldmp/quaternion.hpp"
@@ -101,6 +102,19 @@ struct PoseExecutive::Impl {
   std::int64_t faults_seen = 0;
   bool hold_pending = false;
   bool braking() const noexcept { return supervisor.braking() || hold_pending; }
+  // Why the executive itself holds the motion back (the status's reason), as Executive's.
+  CommanderWatchdog commander{options.executive.robot.commander_timeout};  // fed by the LCM thread
+  std::int64_t now_ns = 0;  // this wake-up
+  HoldReason latched = HoldReason::kNone;
+  double latched_value = 0.0;
+  double latched_limit = 0.0;
+  // An accepted STOP is at rest within the stop time reported at it plus one speed ramp: the
+  // PoseStepper's stop ramps the speed scale, but offsets it blends out (a start away from the
+  // primitive's path) and its goal filter run on in time; a stop that would overrun brakes at
+  // the limits (SupervisorFault::kStopOverrun).
+  bool stop_watched = false;
+  double stop_elapsed = 0.0;  // [s] integrated since the STOP
+  double stop_budget = 0.0;   // [s]
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0}, published_tick{0}, deadline_misses{0}, skipped_ticks{0},
@@ -113,6 +127,8 @@ struct PoseExecutive::Impl {
   std::atomic<int> active_primitive{0};
   std::atomic<double> published_cap{std::numeric_limits<double>::infinity()};
   std::atomic<double> report_arc_length{0.0}, report_progress{0.0}, report_speed_scale{1.0};
+  std::atomic<double> report_commander_age{-1.0}, report_value{0.0}, report_limit{0.0};
+  std::atomic<std::uint8_t> report_reason{0};
   std::array<std::atomic<double>, kPoseValues> report_goal{};
   TimingWindow compute_window;
   TimingWindow latency_window;
@@ -221,17 +237,64 @@ struct PoseExecutive::Impl {
 
   // STOP or PAUSE: never refused, never undone by a command queued before it.
   void halt(CommandKind kind) noexcept {
-    if (!braking()) halt_along_path(stepper(), kind);
+    if (braking()) return;
+    if (kind == CommandKind::kStop && !stop_watched && !supervisor.at_rest()) {
+      stop_watched = true;
+      stop_elapsed = 0.0;
+      stop_budget = path_stop_time() + options.executive.stepper.speed_ramp_time;
+    }
+    halt_along_path(stepper(), kind);
   }
 
-  // How long a STOP along the path takes from the published state (as Executive's): the speed
-  // ramp within the shaping share of the limits, then the supervisor's brake time.
+  // Before each period: brakes a STOP along the path that would not be at rest in time (the
+  // brake from the published state takes supervisor.stop_time() at most).
+  void watch_stop() noexcept {
+    if (!stop_watched || braking()) return;
+    if (supervisor.at_rest() && stepper().state() == MotionState::kIdle) {
+      stop_watched = false;
+      return;
+    }
+    stop_elapsed += dt;
+    if (stop_elapsed + supervisor.stop_time() + dt >= stop_budget) {
+      stop_watched = false;
+      supervisor.trip(SupervisorFault::kStopOverrun);
+    }
+  }
+
+  void latch(HoldReason reason, double value, double limit) noexcept {
+    latched = reason;
+    latched_value = value;
+    latched_limit = limit;
+  }
+
+  // Moving on along the path (what a pause would stop).
+  bool advancing() const noexcept {
+    const MotionState now = stepper().state();
+    return !braking() && (now == MotionState::kRunning || now == MotionState::kSettling);
+  }
+
+  // A commander silent for longer than robot.commander_timeout pauses a moving motion
+  // (commander_watchdog.hpp), as in joint mode.
+  void watch_commander() noexcept {
+    if (!commander.trips(now_ns, advancing())) return;
+    latch(HoldReason::kCommanderSilent, commander.age(now_ns), commander.timeout());
+    halt(CommandKind::kPause);
+  }
+
+  // How long a STOP along the path takes from the published state: the chart Stepper's speed
+  // ramp to rest, at least speed_ramp_time and 1.5 x 1.25 |v_j| / A_j in every chart axis (its
+  // replan of the speed scale, stepper.hpp; A_j its acceleration bounds, which are the
+  // primitive's own peaks where those are below the shaping share of the limits, and the
+  // angular axes' rates |r_dot| >= |omega|), plus a period, then the supervisor's brake time.
   double path_stop_time() const noexcept {
     if (supervisor.at_rest()) return 0.0;
-    const ExecutiveOptions& eo = options.executive;
-    const double linear = 1.5 * supervisor.group_speed(0) / (eo.shaping_acceleration_fraction * limits.linear_acceleration);
-    const double angular = 1.5 * supervisor.group_speed(1) / (eo.shaping_acceleration_fraction * limits.angular_acceleration);
-    return std::max({eo.stepper.speed_ramp_time, linear, angular}) + supervisor.stop_time();
+    const Eigen::VectorXd& bound = stepper().chart_stepper().acceleration_bound();
+    const Eigen::VectorXd& rate = stepper().chart_setpoint().velocity;
+    double ramp = options.executive.stepper.speed_ramp_time;
+    for (Eigen::Index j = 0; j < bound.size() && j < rate.size(); ++j) {
+      if (bound[j] > 0.0) ramp = std::max(ramp, 1.875 * std::abs(rate[j]) / bound[j]);
+    }
+    return ramp + dt + supervisor.stop_time();
   }
 
   void drain_commands() noexcept {
@@ -249,7 +312,10 @@ struct PoseExecutive::Impl {
       if (rejection == Rejection::kNone) {
         accepted_sequence = command.sequence;
         last_sequence.store(command.sequence, std::memory_order_relaxed);
+        // A start or a resume the operator gave clears what the executive had latched.
+        if (command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) latched = HoldReason::kNone;
         if (command.kind == CommandKind::kStart) {
+          stop_watched = false;
           supervisor.release();
           cap = std::numeric_limits<double>::infinity();
         }
@@ -328,12 +394,15 @@ struct PoseExecutive::Impl {
     if (tripped) {
       faults_seen = supervisor.faults();
       hold_pending = true;
+      if (latched == HoldReason::kNone) latch(HoldReason::kSupervisor, static_cast<double>(fault), 0.0);
     }
     if (tripped || was_braking) bump(limit_interventions);
     const Eigen::Vector3d w0 = published_angular_velocity;
     unpack(p, v, a);
-    setpoint.orientation =
-        (quaternion_exp(0.25 * (w0 + setpoint.angular_velocity) * dt) * published.orientation).normalized();
+    // At rest the held orientation stays bit for bit (normalizing it again moves it by ulps).
+    const Eigen::Vector3d turn = 0.25 * (w0 + setpoint.angular_velocity) * dt;
+    setpoint.orientation = turn.isZero(0.0) ? published.orientation
+                                            : (quaternion_exp(turn) * published.orientation).normalized();
     setpoint.phase = std::isfinite(setpoint.phase) ? setpoint.phase : 1.0;
     setpoint.arc_length = std::isfinite(setpoint.arc_length) ? setpoint.arc_length : 0.0;
     setpoint.arc_speed = 0.0;
@@ -351,6 +420,7 @@ struct PoseExecutive::Impl {
   }
 
   void advance() noexcept {
+    watch_stop();
     if (!braking()) {
       update_cap();
       if (stepper().step(setpoint) != StepResult::kOk) {
@@ -376,6 +446,10 @@ struct PoseExecutive::Impl {
     report_progress.store(std::clamp((1.0 - setpoint.phase) / (1.0 - end), 0.0, 1.0),
                           std::memory_order_relaxed);
     report_speed_scale.store(speed_scale, std::memory_order_relaxed);
+    report_commander_age.store(commander.age(now_ns), std::memory_order_relaxed);
+    report_reason.store(static_cast<std::uint8_t>(latched), std::memory_order_relaxed);
+    report_value.store(latched_value, std::memory_order_relaxed);
+    report_limit.store(latched_limit, std::memory_order_relaxed);
   }
 };
 
@@ -406,6 +480,7 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   }
   validate(options.limits, "executive");
   validate(eo.limits, 0, "executive");
+  validate(eo.robot, "executive");  // robot.commander_timeout applies in pose mode too
   std::unordered_set<std::string> names;
   for (const PosePrimitive& p : primitives) {
     if (!names.insert(p.name()).second) throw Error("executive: two primitives are named '" + p.name() + "'");
@@ -604,8 +679,11 @@ int PoseExecutive::install(Primitive primitive) {
 ExecutiveBase::OutcomeQueue& PoseExecutive::outcomes() noexcept { return impl_->outcomes; }
 
 void PoseExecutive::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
+  impl_->commander.note(origin_ns);
+  impl_->now_ns = origin_ns;
   impl_->schedule.begin(origin_ns, origin_utime);
 }
+void PoseExecutive::note_command(std::int64_t now_ns) noexcept { impl_->commander.note(now_ns); }
 std::int64_t PoseExecutive::first_deadline() const noexcept { return impl_->schedule.next_deadline; }
 
 std::int64_t PoseExecutive::tick(std::int64_t now) noexcept {
@@ -618,6 +696,8 @@ std::int64_t PoseExecutive::tick(std::int64_t now) noexcept {
     bump(s.deadline_misses);
     bump(s.skipped_ticks, when.missed);
   }
+  s.now_ns = now;
+  s.watch_commander();
   s.drain_commands();
   for (std::int64_t k = 0; k < when.steps; ++k) s.advance();
   s.schedule.last_tick = when.tick;
@@ -681,6 +761,10 @@ RobotLoopReport PoseExecutive::robot_report() const noexcept {
   out.arc_length = s.report_arc_length.load(std::memory_order_relaxed);
   out.progress = s.report_progress.load(std::memory_order_relaxed);
   out.speed_scale = s.report_speed_scale.load(std::memory_order_relaxed);
+  out.commander_age = s.report_commander_age.load(std::memory_order_relaxed);
+  out.reason = static_cast<HoldReason>(s.report_reason.load(std::memory_order_relaxed));
+  out.reason_value = s.report_value.load(std::memory_order_relaxed);
+  out.reason_limit = s.report_limit.load(std::memory_order_relaxed);
   return out;
 }
 

@@ -19,6 +19,7 @@ const char* to_string(SupervisorFault fault) noexcept {
     case SupervisorFault::kRobotOutliers: return "outliers in the robot state";
     case SupervisorFault::kRobotStale: return "a stale robot state";
     case SupervisorFault::kBrakeRequested: return "a brake request (shutdown)";
+    case SupervisorFault::kStopOverrun: return "a stop along the path running past its stop time";
   }
   return "unknown";
 }
@@ -236,23 +237,47 @@ double Supervisor::brake_distance(const Group& g, double speed, double alpha) co
 }
 
 void Supervisor::brake_step(double* p, double* v, double* a) noexcept {
+  std::array<bool, kMaxComponents> rest{};
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];
     for (int i = g.first; i < g.first + g.size; ++i) {
       const std::size_t k = static_cast<std::size_t>(i);
-      const double v0 = velocity_[k], a0 = acceleration_[k];
-      double a1 = 0.0, v1 = 0.0;
-      if (!std::isfinite(g.acceleration)) {
-        a1 = -v0 / dt_;  // without an acceleration limit: to rest in one tick
-      } else if (!brake_acceleration(g, v0, a0, a1)) {
-        v1 = v0 + 0.5 * (a0 + a1) * dt_;
-      } else {
-        a1 = 0.0;
-      }
-      a[i] = a1;
-      v[i] = v1;
-      p[i] = g.positional ? std::clamp(position_[k] + 0.5 * (v0 + v1) * dt_, low_[k], high_[k]) : position_[k];
+      a[i] = 0.0;
+      rest[k] = !std::isfinite(g.acceleration) || brake_acceleration(g, velocity_[k], acceleration_[k], a[i]);
+      if (!std::isfinite(g.acceleration)) a[i] = -velocity_[k] / dt_;  // no limit: to rest in one tick
     }
+    if (g.size > 1 && std::isfinite(g.acceleration)) limit_growth(g, a);
+    for (int i = g.first; i < g.first + g.size; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      const double v1 = rest[k] ? 0.0 : velocity_[k] + 0.5 * (acceleration_[k] + a[i]) * dt_;
+      v[i] = v1;
+      p[i] = g.positional ? std::clamp(position_[k] + 0.5 * (velocity_[k] + v1) * dt_, low_[k], high_[k]) : position_[k];
+    }
+  }
+}
+
+void Supervisor::limit_growth(const Group& g, double* a) const noexcept {
+  // Components whose braking acceleration grows towards a_max / sqrt(n) while another still
+  // decays from above it could take the norm past a_max: those grow only as far as the norm
+  // allows (they brake a little later; the others keep their profiles).
+  double fixed = 0.0, cross = 0.0, growth = 0.0;
+  for (int i = g.first; i < g.first + g.size; ++i) {
+    const double a0 = acceleration_[static_cast<std::size_t>(i)];
+    const bool growing = std::abs(a[i]) > std::abs(a0);
+    const double base = growing ? a0 : a[i];
+    const double change = growing ? a[i] - a0 : 0.0;
+    fixed += base * base;
+    cross += base * change;
+    growth += change * change;
+  }
+  const double limit = g.acceleration * g.acceleration;
+  if (!(growth > 0.0) || fixed + 2.0 * cross + growth <= limit) return;
+  // |base + t change|^2 = a_max^2 for t in [0, 1] (base alone is within the norm: it holds
+  // last tick's values or smaller ones).
+  const double t = std::clamp((-cross + std::sqrt(std::max(0.0, cross * cross - growth * (fixed - limit)))) / growth, 0.0, 1.0);
+  for (int i = g.first; i < g.first + g.size; ++i) {
+    const double a0 = acceleration_[static_cast<std::size_t>(i)];
+    if (std::abs(a[i]) > std::abs(a0)) a[i] = a0 + t * (a[i] - a0);
   }
 }
 

@@ -53,6 +53,8 @@ enum class SupervisorFault : std::uint8_t {
   kRobotOutliers,      // several measured states in a row were outliers
   kRobotStale,         // the robot state went stale
   kBrakeRequested,     // request_brake(): a shutdown whose stop along the path took too long
+  kStopOverrun,        // a STOP along the path would not be at rest within the stop time it
+                       // reported (plus one speed ramp): braked at the limits instead
 };
 const char* to_string(SupervisorFault fault) noexcept;
 
@@ -120,6 +122,8 @@ class Supervisor {
   // (so that the group's norms stay within a_max and j_max).
   double component_acceleration(const Group& g) const noexcept;
   double component_jerk(const Group& g) const noexcept;
+  // Keeps the norm of a group's next braking accelerations `a` within a_max.
+  void limit_growth(const Group& g, double* a) const noexcept;
   // The brake's next acceleration of a component at (v, a); true if it is at rest next tick.
   bool brake_acceleration(const Group& g, double v, double a, double& next) const noexcept;
   // Upper bounds of a component's brake from `speed` and its acceleration: the time, and the
