@@ -195,6 +195,10 @@ struct Stepper::Impl {
   std::vector<double> timing_fitted, timing_fitted_rate, timing_arc;
   Eigen::VectorXd peak_velocity, peak_acceleration, velocity_bound, acceleration_bound;
   double speed_shaping = 0.0;  // max_j peak_v_j / A_j: time per unit of speed-scale change
+  // Urgent speed ramps (set_urgent_ramps): their per-DOF bound instead of acceleration_bound,
+  // and no floor of speed_ramp_time.
+  bool urgent = false;
+  std::vector<double> urgent_bound;
   // The primitive's own velocity and acceleration at speed scale 1 along its profile: the
   // timing table's clock u_t for time-phase timing, the reference table's u otherwise (nodes x
   // dofs), and the largest du/dt at speed scale 1. With planning limits (set_planning_limits)
@@ -580,7 +584,8 @@ struct Stepper::Impl {
     }
     double ratio = 0.0;
     for (int j = 0; j < dofs; ++j) {
-      ratio = std::max(ratio, std::abs(unit * y[dofs + j]) / acceleration_bound[j]);
+      const double bound = urgent ? urgent_bound[static_cast<std::size_t>(j)] : acceleration_bound[j];
+      ratio = std::max(ratio, std::abs(unit * y[dofs + j]) / bound);
     }
     return ratio;
   }
@@ -672,6 +677,7 @@ struct Stepper::Impl {
   // acceleration stays within A; shortened (never below two periods) where the cubic would
   // overshoot its target. Never steps k except below a lowered cap (set_speed_cap).
   void replan_speed(double base) noexcept {
+    if (urgent) base = 2.0 * period();
     double k = 0.0;
     double slope = 0.0;
     speed_scale_at(time, k, slope);
@@ -719,6 +725,7 @@ struct Stepper::Impl {
 
   void enter_hold(const double* position) noexcept {
     seek_pending = false;
+    urgent = false;
     planned_limit = std::numeric_limits<double>::infinity();
     motion = Motion::kIdle;
     dynamics = Dynamics::kPath;
@@ -1022,6 +1029,7 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   for (int j = 0; j < dofs; ++j) {
     speed_shaping = std::max(speed_shaping, peak_velocity[j] / acceleration_bound[j]);
   }
+  urgent_bound.assign(static_cast<std::size_t>(dofs), 0.0);
 }
 
 Stepper::Stepper(Primitive primitive, StepperOptions options) {
@@ -1113,6 +1121,7 @@ CommandResult Stepper::start(const double* position, const double* velocity, con
   std::fill(s.goal_rate0.begin(), s.goal_rate0.end(), 0.0);
   s.motion = Motion::kStarting;
   s.seek_pending = false;
+  s.urgent = false;
   s.dynamics = Dynamics::kPath;
   s.offset_active = s.offset_frozen = false;
   s.blend = Ramp{s.time, 0.0, 1.0, 0.0, 1.0};
@@ -1418,6 +1427,22 @@ void Stepper::set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::
 }
 
 double Stepper::speed_limit_ahead() const noexcept { return impl_->planned_limit; }
+
+CommandResult Stepper::set_urgent_ramps(const double* acceleration) noexcept {
+  Impl& s = *impl_;
+  if (acceleration == nullptr) {
+    s.urgent = false;
+    return CommandResult::kAccepted;
+  }
+  for (int j = 0; j < s.dofs; ++j) {
+    if (!std::isfinite(acceleration[j])) return CommandResult::kNonFinite;
+    if (!(acceleration[j] > 0.0)) return CommandResult::kOutOfRange;
+  }
+  std::copy(acceleration, acceleration + s.dofs, s.urgent_bound.begin());
+  s.urgent = true;
+  if (s.motion != Motion::kIdle && s.motion != Motion::kPaused) s.replan_speed(s.options.speed_ramp_time);
+  return CommandResult::kAccepted;
+}
 
 CommandResult Stepper::set_speed_cap(double cap) noexcept {
   Impl& s = *impl_;

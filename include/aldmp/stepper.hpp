@@ -184,6 +184,13 @@ class Stepper {
   // min(speed scale, cap), so raising the cap (even to Inf) ramps like a speed change and a
   // ramp never runs into the cap. Changing only the cap never re-initializes the integrator.
   CommandResult set_speed_cap(double cap) noexcept;
+  // Urgent speed ramps (the executive's phase stopping for a held robot): while set, every
+  // speed ramp (speed scale, pause, stop, cap) may add up to acceleration[j] to |a_j| instead of
+  // acceleration_bound_j and lasts as long as that needs (two periods at least) instead of at
+  // least speed_ramp_time; a ramp under way is re-planned at once from its k and k' (C1).
+  // nullptr: back to the bounds (a ramp under way is kept). start and hold clear it. Entries
+  // > 0 and finite (kNonFinite, kOutOfRange otherwise, nothing changed).
+  CommandResult set_urgent_ramps(const double* acceleration) noexcept;
 
   // Look-ahead of limits (docs/design.md, "Timing", limits ahead). set_planning_limits (allocates;
   // call outside the tick; empty vectors switch it off) gives per-DOF |v_j| <= V_j and
@@ -233,6 +240,7 @@ class Stepper {
 //   reset_state   | NA        | = blend  | = blend  | = blend  | = held    | = blend  | = blend  | = blend  | settling
 //   hold          | idle      | idle     | idle     | idle     | idle      | idle     | idle     | idle     | idle
 //   speed_cap     | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
+//   urgent_ramps  | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
 // "blend": an offset (published - nominal) decays by a quintic; "held": the offset is kept
 // constant while paused (at rest) and blended from resume on. (*) A seek from a moving state
 // whose velocity would differ from the motion's at the target by more than 2 V_j in some DOF

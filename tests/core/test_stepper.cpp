@@ -375,6 +375,56 @@ TEST(Commands, StopDeceleratesThenHolds) {
   expect_continuous(r, 1, r.samples());
 }
 
+// Urgent ramps (the executive's phase stopping for a held robot): a pause ramps within the
+// given bound instead of the acceleration bound and is not floored at speed_ramp_time; cleared,
+// the resume ramps as usual. Continuous, on the same path.
+TEST(Commands, UrgentRampsStopWithinTheirBound) {
+  const auto paused_after = [](bool urgent, Recording* out) {
+    Stepper stepper(curve());
+    start(stepper);
+    const Eigen::VectorXd bound = 4.0 * stepper.acceleration_bound();
+    const Recording r = record(stepper, 6000, [&](int tick, Stepper& s) {
+      if (tick == 600) {
+        if (urgent) {
+          EXPECT_EQ(s.set_urgent_ramps(bound.data()), CommandResult::kAccepted);
+        }
+        EXPECT_EQ(s.pause(), CommandResult::kAccepted);
+      }
+      if (tick == 1500) {
+        EXPECT_EQ(s.set_urgent_ramps(nullptr), CommandResult::kAccepted);
+        EXPECT_EQ(s.resume(), CommandResult::kAccepted);
+      }
+    });
+    for (int k = 600; k < 1500; ++k) {
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_LE(std::abs(r.acceleration[k][j]), stepper.peak_acceleration()[j] + bound[j]) << "tick " << k;
+      }
+    }
+    int paused = 600;
+    while (paused < 1500 && r.state[paused] != MotionState::kPaused) ++paused;
+    *out = r;
+    return paused - 600;
+  };
+  Recording usual, urgent;
+  const int usual_ticks = paused_after(false, &usual);
+  const int urgent_ticks = paused_after(true, &urgent);
+  EXPECT_GE(usual_ticks, 200) << "at least speed_ramp_time";
+  EXPECT_LT(urgent_ticks, usual_ticks / 2) << "urgent: as fast as the bound allows";
+  expect_continuous(urgent, 1, urgent.samples());
+  EXPECT_LE((urgent.position.back() - curve().data().goal).norm(), 1e-6 * curve().length()) << "resumed to the goal";
+  const PathSamples path = evaluate_path(curve(), 2001);
+  for (int k = 0; k < urgent.samples(); k += 25) {
+    double nearest = INFINITY;
+    for (int j = 0; j < 2001; ++j) nearest = std::min(nearest, (path.position.row(j).transpose() - urgent.position[k]).norm());
+    ASSERT_LE(nearest, 2e-3 * curve().length()) << "tick " << k;
+  }
+  Stepper stepper(curve());
+  const double bad[2] = {1.0, -1.0};
+  const double nan[2] = {1.0, NAN};
+  EXPECT_EQ(stepper.set_urgent_ramps(bad), CommandResult::kOutOfRange);
+  EXPECT_EQ(stepper.set_urgent_ramps(nan), CommandResult::kNonFinite);
+}
+
 // Seek under way: the nominal state jumps to the path at the new phase at once (the published
 // phase jumps in the same tick), the offset to what was published is blended out: every tick
 // continuous, the peak |a| stays near the undisturbed motion's (with the stiff attractor
