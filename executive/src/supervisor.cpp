@@ -246,6 +246,18 @@ double Supervisor::group_speed(int group) const noexcept {
   return norm(velocity_.data() + g.first, g.size);
 }
 
+double Supervisor::brake_distance(int component) const noexcept {
+  for (int gi = 0; gi < groups_; ++gi) {
+    const Group& g = group_[static_cast<std::size_t>(gi)];
+    if (component < g.first || component >= g.first + g.size) continue;
+    if (!g.positional) return 0.0;
+    const double v = std::abs(velocity_[static_cast<std::size_t>(component)]);
+    if (!std::isfinite(g.acceleration)) return 0.5 * v * dt_;
+    return v * norm(velocity_.data() + g.first, g.size) / (2.0 * g.acceleration) + g.acceleration * dt_ * dt_ / 8.0;
+  }
+  return 0.0;
+}
+
 bool Supervisor::inside(const double* position) const noexcept {
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];

@@ -87,6 +87,10 @@ class Supervisor {
   double stop_time() const noexcept;
   // The speed of group g's published velocity (its norm).
   double group_speed(int group) const noexcept;
+  // How far the brake from the published state travels along `component` at most:
+  // |v0_i| |v0| / (2 a) + a dt^2 / 8 for its group (no acceleration limit: half a tick's
+  // travel; a non-positional component: 0).
+  double brake_distance(int component) const noexcept;
 
   // True if (p, v) could be published next to the published state: the checks of admit()
   // without the continuity to the previous tick (e.g. a goal or a start at rest).
