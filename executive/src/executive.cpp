@@ -122,6 +122,19 @@ void bump(std::atomic<std::int64_t>& counter, std::int64_t by = 1) noexcept {
 // The shortest speed ramp with the robot in the loop [s] (phase stopping reacts within it).
 constexpr double kRobotLoopRampTime = 0.05;
 
+// Braking room for a held robot (docs/daemon.md, "Phase stopping"): the setpoints are kept
+// within (1 - kRoomMargin) stop_beyond of where the robot was last measured, should it stay
+// there; the supervisor brakes beyond (1 - kRoomMargin / 2) stop_beyond.
+constexpr double kRoomMargin = 0.05;
+// Ticks of travel added to the stop's own (room_left()): the check runs once a tick and the need
+// grows by about |v| dt a tick, so it is acted on a tick before it would pass the limit; one
+// for the measured state's age; one for the rounding of the ramp's time to ticks.
+constexpr double kReactionTicks = 3.0;
+// A C1 speed ramp to rest within a bound A (Stepper: 1.5 dk |v_unit_j| / T <= A_j, with 1.25
+// for the unit velocity changing along it) lasts T = 1.875 max_j |v_j| / A_j and travels
+// |v_j| T / 2 along DOF j.
+constexpr double kRampTimePerSpeed = 1.875;
+
 // The setpoint state of an approach move (lcmt_setpoint.APPROACHING).
 constexpr MotionState kApproaching = MotionState::kApproaching;
 
@@ -257,6 +270,8 @@ struct Executive::Impl {
   std::int64_t now_ns = 0;  // this wake-up
   double tracking_error = 0.0;      // low-passed
   double phase_factor_sent = 1.0;   // in the active stepper's speed scale
+  bool phase_braking = false;       // the active stepper's speed ramps are urgent (room_left)
+  std::array<double, kMaxCommandDofs> urgent{};  // their bound
   HoldReason latched = HoldReason::kNone;
   double latched_value = 0.0;
   double latched_limit = 0.0;
@@ -277,7 +292,7 @@ struct Executive::Impl {
   std::atomic<std::int64_t> lost_outcomes{0};
   std::atomic<std::int64_t> step_failures{0};
   std::atomic<std::int64_t> limit_interventions{0};
-  std::atomic<std::int64_t> supervisor_faults{0}, robot_outliers{0}, superseded{0};
+  std::atomic<std::int64_t> supervisor_faults{0}, robot_outliers{0}, superseded{0}, phase_brakes{0};
   std::atomic<std::uint8_t> supervisor_fault{0};
   std::atomic<bool> at_rest{true};
   std::atomic<double> stop_time{0.0}, brake_time{0.0};
@@ -327,12 +342,34 @@ struct Executive::Impl {
     // (Stepper::set_planning_limits): within the margin of the velocity limits, and of the
     // acceleration limits less the share the shaped transitions (speed ramps) may add on top.
     // The reactive cap (speed_cap()) covers what the profile does not know (goal changes).
+    // With the robot in the loop the speed is also planned within held_robot_speed().
     const double reserve = options.limits.margin - options.shaping_acceleration_fraction;
     if (reserve > 0.0) {
-      stepper->set_planning_limits(options.limits.margin * options.limits.velocity,
-                                   reserve * options.limits.acceleration);
+      Eigen::VectorXd velocity = options.limits.margin * options.limits.velocity;
+      if (options.robot.enabled) velocity = velocity.cwiseMin(held_robot_speed());
+      stepper->set_planning_limits(velocity, reserve * options.limits.acceleration);
     }
     return stepper;
+  }
+
+  // The speed per DOF from which a stop of the phase at the acceleration limits (room_left())
+  // still ends within (1 - kRoomMargin) stop_beyond of a robot that lags by halt_at (phase
+  // stopping holds a following robot below it) and is then held:
+  // halt_at + kReactionTicks dt v + (kRampTimePerSpeed / 2) v^2 / (margin a_max) <= room.
+  // The Stepper plans the speed ahead within it (C1 ramps before the motion gets there), so
+  // that a robot that merely lags is not stopped at the limits. Inf where there is no room.
+  Eigen::VectorXd held_robot_speed() const {
+    const RobotLoopOptions& o = options.robot;
+    Eigen::VectorXd speed = Eigen::VectorXd::Constant(options.limits.acceleration.size(),
+                                                      std::numeric_limits<double>::infinity());
+    const double room = (1.0 - kRoomMargin) * o.stop_beyond - o.halt_at;
+    if (!(room > 0.0)) return speed;
+    const double b = kReactionTicks * options.stepper.period;
+    for (Eigen::Index j = 0; j < speed.size(); ++j) {
+      const double c = 0.5 * kRampTimePerSpeed / (options.limits.margin * options.limits.acceleration[j]);
+      speed[j] = (std::sqrt(b * b + 4.0 * c * room) - b) / (2.0 * c);
+    }
+    return speed;
   }
 
   Stepper& at(int index) noexcept {
@@ -397,6 +434,7 @@ struct Executive::Impl {
     }
     if (command.primitive != active) release_slot(active);
     active = command.primitive;
+    phase_braking = false;  // start() ends urgent ramps
     goal_in_force = translated;
     shaper.active = shaped;
     if (shaped) {
@@ -759,6 +797,64 @@ struct Executive::Impl {
     shaper.active = false;
   }
 
+  // The braking room to a robot that might be held (issue 21, defect 13). Phase stopping
+  // reacts to the (filtered) error with ramps within the shaping share of the limits; a robot
+  // held during a fast motion would see the setpoints run on by such a ramp's distance. So every
+  // tick, on the path, the question is asked in advance: if the robot stayed where it was last
+  // measured (the confirmed position r, unfiltered: the filter adds no delay; the sample is
+  // older than the setpoint, which for a robot behind the setpoint only overstates the gap),
+  // would the setpoint p still come to rest within the tolerance? Per DOF, along the published
+  // velocity v (direction d_j = sign v_j), from the published state:
+  //   |p_j - r_j + d_j (|v_j| (kReactionTicks dt + T / 2 + max(k'/k, 0) T^2 / 12)
+  //                     + max(a_j d_j, 0) T^2 / 4)|  <  (1 - kRoomMargin) stop_beyond,
+  // the travel of a C1 stop of the phase whose ramp may use the acceleration limits (urgent,
+  // per DOF: margin a_max_j, less the path's own acceleration where that already brakes, at
+  // least the shaping share), T = kRampTimePerSpeed max_j |v_j| / urgent_j; the k'/k term is a
+  // rising ramp's overshoot, the a_j term the path's own acceleration along the motion. When it
+  // fails the phase stops at once with that ramp (kStopThePhase); the ramp then keeps the
+  // inequality (its travel is what it predicts). When even the supervisor's brake (a_max along
+  // the velocity, off the path: brake_distance) plus a tick could no longer stop within
+  // (1 - kRoomMargin / 2) stop_beyond, it brakes (kBrake, a tracking fault).
+  enum class Room : std::uint8_t { kEnough, kStopThePhase, kBrake };
+  Room room_left() noexcept {
+    const RobotLoopOptions& o = options.robot;
+    const Eigen::VectorXd& v = setpoint.velocity;  // the published state (supervise_output)
+    const Eigen::VectorXd& a = setpoint.acceleration;
+    const bool nominal = setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
+    const Eigen::VectorXd& path_v = nominal ? setpoint.path_velocity : v;
+    const Eigen::VectorXd& path_a = nominal ? setpoint.path_acceleration : a;
+    const double k = setpoint.speed_scale;
+    const double k_rate = k > 0.0 ? setpoint.speed_scale_rate / k : 0.0;
+    double ratio = 0.0;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double full = options.limits.margin * guard_acceleration[i];
+      const double own = path_a[j] - k_rate * path_v[j];  // the path's own (scales with k^2)
+      urgent[i] = own * v[j] > 0.0 ? full : std::max(shape_acceleration[i], full - std::abs(own));
+      // The stop shapes the next setpoint on at the earliest: from about v + a dt.
+      const double next = std::max(std::abs(path_v[j] + path_a[j] * dt), std::abs(v[j] + a[j] * dt));
+      ratio = std::max(ratio, next / urgent[i]);
+    }
+    const double T = std::max(2.0 * dt, kRampTimePerSpeed * ratio) + dt;  // rounded up to a tick
+    const double overshoot = std::max(k_rate, 0.0) * T * T / 12.0;
+    const double limit = (1.0 - kRoomMargin) * o.stop_beyond;
+    const double last = (1.0 - 0.5 * kRoomMargin) * o.stop_beyond;
+    Room room = Room::kEnough;
+    for (int j = 0; j < dofs; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j);
+      const double speed = std::abs(v[j]);
+      const double direction = v[j] < 0.0 ? -1.0 : 1.0;
+      const double gap = published_position(j) - robot.position[i];
+      const double next = std::abs(v[j] + a[j] * dt);
+      const double along = speed * kReactionTicks * dt + next * (0.5 * T + overshoot) +
+                           std::max(a[j] * direction, 0.0) * T * T / 4.0;
+      if (std::abs(gap + direction * along) >= limit) room = Room::kStopThePhase;
+      const double brake = speed * dt + supervisor.brake_distance(j);
+      if (std::abs(gap + direction * brake) >= last) return Room::kBrake;
+    }
+    return room;
+  }
+
   void supervise(std::int64_t steps) noexcept {
     const RobotLoopOptions& o = options.robot;
     take_robot_state();
@@ -788,6 +884,10 @@ struct Executive::Impl {
     const double raw = raw_tracking_error();
     const double span = static_cast<double>(steps) * dt;
     if (trusted) tracking_error += (raw - tracking_error) * span / (o.error_filter_time + span);
+    // The braking room, on the path while moving, with a confirmed robot position.
+    const Room room = robot_fresh && trusted && !approach.active && !braking() && !supervisor.at_rest()
+                          ? room_left()
+                          : Room::kEnough;
 
     if (!robot_fresh) {
       if (!stale) {  // stop along the path within the limits, then hold; START again later
@@ -811,11 +911,12 @@ struct Executive::Impl {
         const bool at_rest_away = latched == HoldReason::kTrackingStop && !in_motion() && !recovery_declined &&
                                   tracking_error > o.pause_beyond;
         const bool inside = position_violation(options.limits, robot.position.data()) < 0;
-        if ((tracking_error > o.stop_beyond || at_rest_away) && (inside || !at_rest_away)) {
+        const bool no_room = room == Room::kBrake;
+        if ((tracking_error > o.stop_beyond || no_room || at_rest_away) && (inside || !at_rest_away)) {
           // Hard fault (moving or at rest): brake at the limits, then move to where the robot
           // was measured (only inside the position limits), hold there.
           // The recovery goes only to a position confirmed by several consistent samples.
-          if (!at_rest_away) latch(HoldReason::kTrackingStop, tracking_error, o.stop_beyond);
+          if (!at_rest_away) latch(HoldReason::kTrackingStop, std::max(tracking_error, raw), o.stop_beyond);
           retarget = robot.position;
           retarget_pending = inside && confirmed >= kConfirming && !recovery_declined;
           stop_for_fault(SupervisorFault::kTrackingStop);
@@ -832,6 +933,19 @@ struct Executive::Impl {
       const double u = (o.halt_at - tracking_error) / (o.halt_at - o.slow_from);
       const double c = std::clamp(u, 0.0, 1.0);
       factor = c * c * (3.0 - 2.0 * c);
+    }
+    // Out of braking room: the phase stops at once, its ramps urgent (within the acceleration
+    // limits) until the robot follows again (the factor rises) or the motion is at rest.
+    if (phase_braking && stepper().state() == MotionState::kIdle) phase_braking = false;  // held
+    if (room == Room::kStopThePhase && !braking()) {
+      factor = 0.0;
+      if (!phase_braking && stepper().set_urgent_ramps(urgent.data()) == CommandResult::kAccepted) {
+        phase_braking = true;
+        bump(phase_brakes);
+      }
+    } else if (phase_braking && (factor > 0.0 || supervisor.at_rest())) {
+      stepper().set_urgent_ramps(nullptr);
+      phase_braking = false;
     }
     const bool reached_end = (factor == 0.0) != (phase_factor_sent == 0.0) ||
                              (factor == 1.0 && phase_factor_sent != 1.0);
@@ -1328,6 +1442,7 @@ ExecutiveCounters Executive::counters() const noexcept {
   c.supervisor_faults = s.supervisor_faults.load(std::memory_order_relaxed);
   c.robot_outliers = s.robot_outliers.load(std::memory_order_relaxed);
   c.superseded = s.superseded.load(std::memory_order_relaxed);
+  c.phase_brakes = s.phase_brakes.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -14,9 +14,11 @@
 
 #include <gtest/gtest.h>
 
+#include "aldmp/demonstration.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/limits.hpp"
 #include "aldmp/executive/supervisor.hpp"
+#include "aldmp/fit.hpp"
 #include "daemon_test_util.hpp"
 
 namespace aldmp::test {
@@ -106,6 +108,20 @@ struct Rig {
       }
     }
     return "";
+  }
+  // The largest |v1 - v0 - dt (a0 + a1) / 2| / (a_max dt) over consecutive setpoints: a
+  // velocity change the published accelerations do not explain.
+  double worst_velocity_residual() const {
+    const Limits& l = executive.limits();
+    double worst = 0.0;
+    for (std::size_t i = 1; i < sink.size(); ++i) {
+      for (Eigen::Index j = 0; j < l.acceleration.size(); ++j) {
+        const double residual = sink.velocity(i)[j] - sink.velocity(i - 1)[j] -
+                                0.5 * kDt * (sink.acceleration(i)[j] + sink.acceleration(i - 1)[j]);
+        worst = std::max(worst, std::abs(residual) / (l.acceleration[j] * kDt));
+      }
+    }
+    return worst;
   }
   // Index of the first setpoint after `from` in `state`, or npos.
   std::size_t first(MotionState wanted, std::size_t from) const {
@@ -424,6 +440,105 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
   }
   EXPECT_EQ(rig.first(MotionState::kApproaching, stopped_at + 1), std::string::npos);
   EXPECT_EQ(rig.violations(), "");
+}
+
+// Defect 13: a fast 2-DOF reach (L 2.91) held still 0.35 s into the motion: the setpoints ran
+// 0.40 ahead of the held robot (14 % of L, 8x halt_at) before the tracking fault stopped them
+// (this test, before the braking room: 0.24-0.28 at speed scale 1, up to 0.43 at 2, each a
+// tracking fault). A minimum-jerk reach of 1 s from (0, 0) to (2.5, 1.49), fitted like any
+// demonstration.
+Primitive fast_reach() {
+  Demonstration demo;
+  constexpr int kSamples = 501;
+  demo.time = Eigen::VectorXd::LinSpaced(kSamples, 0.0, 1.0);
+  demo.positions.resize(kSamples, 2);
+  for (int k = 0; k < kSamples; ++k) {
+    const double u = demo.time[k];
+    const double s = u * u * u * (10 - 15 * u + 6 * u * u);
+    demo.positions(k, 0) = 2.5 * s;
+    demo.positions(k, 1) = 1.49 * s;
+  }
+  FitOptions options;
+  options.name = "fast_reach";
+  return fit(demo, options);
+}
+
+// With the default tolerances (halt_at 0.05, pause_beyond 0.1, stop_beyond 0.2) and the derived
+// limits, a robot held still at any time into the motion, at any speed scale up to the largest,
+// never has the setpoints more than stop_beyond from it (max_j |setpoint_j - robot_j|, the
+// tracking error's norm, on every tick of the hold), nothing leaves the limits, and released
+// (RESUME where the error passed pause_beyond and paused the motion) the motion goes on to its
+// goal along the path.
+TEST(Safety, AHeldRobotIsNeverRunAwayFrom) {
+  const Primitive reach = fast_reach();
+  ASSERT_NEAR(reach.length(), 2.91, 0.01);
+  const double stop_beyond = robot_options().robot.stop_beyond;  // 0.2, the default
+  double worst = 0.0;
+  for (const double scale : {0.5, 1.0, 1.5, 2.0}) {  // up to limits.max_speed_scale
+    // Not held, the robot lagging 10 ms: the motion is only slowed (smoothly), never stopped.
+    {
+      Rig rig{robot_options(), {reach}};
+      rig.robot = reach.data().start;
+      rig.run(0.05);
+      ASSERT_EQ(rig.command(make_command(CommandKind::kSpeed, 0, scale)), Rejection::kNone);
+      ASSERT_EQ(rig.start(), Rejection::kNone);
+      double fastest = 0.0;
+      for (int k = 0; k < 4000; ++k) {
+        rig.step();
+        fastest = std::max(fastest, rig.last_velocity().norm());
+      }
+      const ExecutiveCounters c = rig.executive.counters();
+      const std::string what = "speed scale " + std::to_string(scale) + ", not held";
+      std::printf("%s: at most %.2f /s, velocity residual %.4f a_max dt\n", what.c_str(), fastest,
+                  rig.worst_velocity_residual());
+      EXPECT_EQ(rig.state(), MotionState::kFinished) << what;
+      EXPECT_EQ(c.phase_brakes, 0) << what;
+      EXPECT_EQ(c.supervisor_faults, 0) << what;
+      EXPECT_EQ(c.limit_interventions, 0) << what;
+      EXPECT_LT(rig.worst_velocity_residual(), 0.01) << what << ": smooth";
+      EXPECT_EQ(rig.violations(), "") << what;
+    }
+    for (const double hold_at : {0.2, 0.35, 0.5}) {
+      Rig rig{robot_options(), {reach}};
+      rig.robot = reach.data().start;
+      rig.run(0.05);
+      ASSERT_EQ(rig.command(make_command(CommandKind::kSpeed, 0, scale)), Rejection::kNone);
+      ASSERT_EQ(rig.start(), Rejection::kNone);
+      rig.run(hold_at);
+      const std::string what = "speed scale " + std::to_string(scale) + ", held at " + std::to_string(hold_at) + " s";
+      ASSERT_EQ(rig.state(), MotionState::kRunning) << what;
+      const double speed = rig.last_velocity().norm();
+      rig.held = true;
+      double ahead = 0.0;
+      for (int k = 0; k < 1000; ++k) {
+        rig.step();
+        ahead = std::max(ahead, (rig.last_position() - rig.robot).cwiseAbs().maxCoeff());
+      }
+      worst = std::max(worst, ahead);
+      const ExecutiveCounters c = rig.executive.counters();
+      std::printf("%s at %.2f /s: the setpoints ran %.3f ahead (stop_beyond %.2f), phase brakes %lld, faults %lld\n",
+                  what.c_str(), speed, ahead, stop_beyond, static_cast<long long>(c.phase_brakes),
+                  static_cast<long long>(c.supervisor_faults));
+      EXPECT_LE(ahead, stop_beyond) << what;
+      EXPECT_EQ(c.supervisor_faults, 0) << what << ": no tracking fault";
+      EXPECT_EQ(c.limit_interventions, 0) << what << ": the stop of the phase kept the limits itself";
+      EXPECT_LT(rig.last_velocity().norm(), 1e-9) << what << ": waiting at rest";
+      // The stop along the path is C1 in the speed scale: the accelerations explain the
+      // velocity changes (the supervisor's brake would step them to -a_max).
+      EXPECT_LT(rig.worst_velocity_residual(), 0.01) << what;
+      rig.held = false;
+      rig.run(0.3);
+      if (rig.state() == MotionState::kPaused) {
+        EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kTrackingPause) << what;
+        ASSERT_EQ(rig.command(make_command(CommandKind::kResume, 0)), Rejection::kNone) << what;
+      }
+      rig.run(3.0);
+      EXPECT_EQ(rig.state(), MotionState::kFinished) << what << ": released, the motion goes on";
+      EXPECT_LT((rig.last_position() - reach.data().goal).cwiseAbs().maxCoeff(), 1e-3) << what;
+      EXPECT_EQ(rig.violations(), "") << what;
+    }
+  }
+  RecordProperty("run_ahead", std::to_string(worst));
 }
 
 // Random commands crossed with random faults (outlier bursts, silences, holds, pushes), every

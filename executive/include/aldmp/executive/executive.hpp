@@ -167,6 +167,9 @@ struct ExecutiveCounters {
   std::int64_t supervisor_faults = 0;    // faults since the start
   std::int64_t robot_outliers = 0;       // measured states refused as outliers
   std::int64_t superseded = 0;           // queued moving commands superseded by a halt
+  // Phase stops at the acceleration limits: the braking room to a robot that might be held
+  // ran out (docs/daemon.md, "Phase stopping").
+  std::int64_t phase_brakes = 0;
 };
 
 // What the command intake, the status and the tick thread of aldmpd need of an executive
