@@ -10,6 +10,7 @@
 #include "aldmp/error.hpp"
 #include "aldmp/envelope.hpp"
 #include "aldmp/executive/commander_watchdog.hpp"
+#include "aldmp/executive/stop_watch.hpp"
 #include "aldmp/executive/supervisor.hpp"
 
 namespace aldmp {
@@ -244,6 +245,7 @@ struct Executive::Impl {
   double speed_scale = 1.0;  // the commanded speed scale, kept across primitives
   double cap = std::numeric_limits<double>::infinity();
   TickSchedule schedule;
+  StopWatch stop_watch;  // an accepted STOP at rest in time
   std::int64_t accepted_sequence = 0;
   Approach approach;
   GoalShaper shaper;
@@ -624,12 +626,27 @@ struct Executive::Impl {
       apply_to_approach(command);
       return;
     }
+    if (kind == CommandKind::kStop && !stop_watch.watching() && !supervisor.at_rest()) {
+      stop_watch.start(path_stop_time() + stepper().options().speed_ramp_time);
+    }
     halt_along_path(stepper(), kind);
+  }
+
+  // Before each period: brakes a STOP along the path that would not be at rest in time
+  // (stop_watch.hpp).
+  void watch_stop() noexcept {
+    if (braking() || approach.active) {
+      stop_watch.cancel();
+      return;
+    }
+    const bool rested = supervisor.at_rest() && stepper().state() == MotionState::kIdle;
+    if (stop_watch.overrun(dt, supervisor.stop_time(), rested)) supervisor.trip(SupervisorFault::kStopOverrun);
   }
 
   // How long a STOP along the path takes from the published state: the speed ramp to rest,
   // at least speed_ramp_time and longer where 1.5 |v_j| / T would exceed the acceleration
-  // bound A_j of the ramps (stepper.hpp), then the supervisor's brake time as a margin.
+  // bound A_j of the ramps (stepper.hpp), then the supervisor's brake time as a margin; while
+  // a STOP is under way, at least what is left of its budget.
   double path_stop_time() const noexcept {
     if (supervisor.at_rest()) return 0.0;
     const Stepper& s = stepper();
@@ -639,7 +656,8 @@ struct Executive::Impl {
                                                                          : s.acceleration_bound()[j]);
       if (bound > 0.0) ramp = std::max(ramp, 1.5 * std::abs(supervisor.velocity()[j]) / bound);
     }
-    return ramp + supervisor.stop_time();
+    // A stop in progress keeps the ramp it began with: what is left of its budget.
+    return std::max(ramp + supervisor.stop_time(), stop_watch.remaining());
   }
 
   // The halts latched since the last tick, before any queued command; then their outcomes.
@@ -681,6 +699,7 @@ struct Executive::Impl {
           latched = HoldReason::kNone;
         }
         if (command.kind == CommandKind::kStart) {
+          stop_watch.cancel();
           supervisor.release();
           cap = std::numeric_limits<double>::infinity();
           recovery_declined = false;
@@ -1122,6 +1141,7 @@ struct Executive::Impl {
   }
 
   void advance() noexcept {
+    watch_stop();
     if (braking()) {
       // The supervisor brakes from the published state; nothing else moves.
     } else if (approach.active) {

@@ -10,6 +10,7 @@
 #include "aldmp/envelope.hpp"
 #include "aldmp/executive/commander_watchdog.hpp"
 #include "aldmp/executive/limits.hpp"
+#include "aldmp/executive/stop_watch.hpp"
 #include "aldmp/executive/supervisor.hpp"
 #include "aldmp/quaternion.hpp"
 
@@ -112,9 +113,7 @@ struct PoseExecutive::Impl {
   // PoseStepper's stop ramps the speed scale, but offsets it blends out (a start away from the
   // primitive's path) and its goal filter run on in time; a stop that would overrun brakes at
   // the limits (SupervisorFault::kStopOverrun).
-  bool stop_watched = false;
-  double stop_elapsed = 0.0;  // [s] integrated since the STOP
-  double stop_budget = 0.0;   // [s]
+  StopWatch stop_watch;
 
   // Shared with other threads.
   std::atomic<std::int64_t> ticks{0}, published_tick{0}, deadline_misses{0}, skipped_ticks{0},
@@ -238,10 +237,8 @@ struct PoseExecutive::Impl {
   // STOP or PAUSE: never refused, never undone by a command queued before it.
   void halt(CommandKind kind) noexcept {
     if (braking()) return;
-    if (kind == CommandKind::kStop && !stop_watched && !supervisor.at_rest()) {
-      stop_watched = true;
-      stop_elapsed = 0.0;
-      stop_budget = path_stop_time() + options.executive.stepper.speed_ramp_time;
+    if (kind == CommandKind::kStop && !stop_watch.watching() && !supervisor.at_rest()) {
+      stop_watch.start(path_stop_time() + options.executive.stepper.speed_ramp_time);
     }
     halt_along_path(stepper(), kind);
   }
@@ -249,16 +246,9 @@ struct PoseExecutive::Impl {
   // Before each period: brakes a STOP along the path that would not be at rest in time (the
   // brake from the published state takes supervisor.stop_time() at most).
   void watch_stop() noexcept {
-    if (!stop_watched || braking()) return;
-    if (supervisor.at_rest() && stepper().state() == MotionState::kIdle) {
-      stop_watched = false;
-      return;
-    }
-    stop_elapsed += dt;
-    if (stop_elapsed + supervisor.stop_time() + dt >= stop_budget) {
-      stop_watched = false;
-      supervisor.trip(SupervisorFault::kStopOverrun);
-    }
+    if (braking()) return;
+    const bool at_rest = supervisor.at_rest() && stepper().state() == MotionState::kIdle;
+    if (stop_watch.overrun(dt, supervisor.stop_time(), at_rest)) supervisor.trip(SupervisorFault::kStopOverrun);
   }
 
   void latch(HoldReason reason, double value, double limit) noexcept {
@@ -294,7 +284,8 @@ struct PoseExecutive::Impl {
     for (Eigen::Index j = 0; j < bound.size() && j < rate.size(); ++j) {
       if (bound[j] > 0.0) ramp = std::max(ramp, 1.875 * std::abs(rate[j]) / bound[j]);
     }
-    return ramp + dt + supervisor.stop_time();
+    // A stop in progress keeps the ramp it began with: what is left of its budget.
+    return std::max(ramp + dt + supervisor.stop_time(), stop_watch.remaining());
   }
 
   void drain_commands() noexcept {
@@ -315,7 +306,7 @@ struct PoseExecutive::Impl {
         // A start or a resume the operator gave clears what the executive had latched.
         if (command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) latched = HoldReason::kNone;
         if (command.kind == CommandKind::kStart) {
-          stop_watched = false;
+          stop_watch.cancel();
           supervisor.release();
           cap = std::numeric_limits<double>::infinity();
         }

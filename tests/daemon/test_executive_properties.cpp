@@ -37,7 +37,8 @@ struct Verdict {
   int commands = 0;
   int accepted = 0;
   int faults = 0;                  // supervisor faults (position limits ahead: braked and held)
-  int generator_faults = 0;        // supervisor faults other than a position limit ahead
+  int generator_faults = 0;        // supervisor faults other than a position limit ahead or a stop overrun
+  int stop_overruns = 0;           // STOPs braked for running past their stop time
   std::string generator_fault_text;
   int cap_steps = 0;               // ticks at which a speed cap below k stepped the velocity
   double worst_cap_step_residual = 0.0;
@@ -129,7 +130,12 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
       // the limit. Other faults are the generator's: at speed scales far above 1 the reactive
       // speed cap can lag the path's own acceleration (docs/daemon.md, "Limitations").
       ++verdict.faults;
-      if (after.supervisor_fault != static_cast<std::uint8_t>(SupervisorFault::kPositionLimit)) {
+      // A STOP slower than the time it reported (the Stepper's blends run on in time) is braked
+      // at the limits by the executive's stop watch (stop_watch.hpp): counted, not the
+      // generator's fault in the sense below.
+      const auto fault = static_cast<SupervisorFault>(after.supervisor_fault);
+      if (fault == SupervisorFault::kStopOverrun) ++verdict.stop_overruns;
+      if (fault != SupervisorFault::kPositionLimit && fault != SupervisorFault::kStopOverrun) {
         ++verdict.generator_faults;
         verdict.generator_fault_text += std::string(" ") + to_string(static_cast<SupervisorFault>(after.supervisor_fault)) +
                                         " at tick " + std::to_string(tick) + " (k " +
@@ -233,8 +239,10 @@ TEST_P(RandomCommands, KeepEverySetpointSmoothAndWithinTheLimits) {
   EXPECT_LE(v.worst_velocity_residual, 0.1) << "seed " << seed << " at tick " << v.worst_tick << " after" << v.worst_context;
   EXPECT_LE(v.worst_cap_step_residual, 1.0 + 1e-9) << "seed " << seed << " (" << v.cap_steps << " cap steps)";
   EXPECT_LE(v.generator_faults, 1) << "seed " << seed << ":" << v.generator_fault_text;
-  std::printf("seed %u: %d supervisor faults (%d not a position limit ahead:%s), %d cap steps (worst %.3f a_max dt)\n",
-              seed, v.faults, v.generator_faults, v.generator_fault_text.c_str(), v.cap_steps, v.worst_cap_step_residual);
+  std::printf("seed %u: %d supervisor faults (%d stop overruns braked; %d neither that nor a position limit ahead:%s), %d "
+              "cap steps (worst %.3f a_max dt)\n",
+              seed, v.faults, v.stop_overruns, v.generator_faults, v.generator_fault_text.c_str(), v.cap_steps,
+              v.worst_cap_step_residual);
   EXPECT_GE(v.commands, 60);
   EXPECT_GE(v.accepted, 20) << "the commands must mostly do something";
 }

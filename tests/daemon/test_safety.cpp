@@ -665,8 +665,11 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       }
       if (c.kind == CommandKind::kStart && r == Rejection::kNone) stopped_at = std::string::npos;
       if (stopped_at != std::string::npos) {
-        // Since the STOP: nothing runs or approaches; once at rest nothing moves at all.
-        ASSERT_EQ(after_stop(rig.trace(), stopped_at), "") << "seed " << seed;
+        // Since the STOP: nothing runs or approaches; at rest within the stop time reported
+        // at it plus one speed ramp; once at rest nothing moves at all.
+        const double allowed = stop_time + rig.executive.options().stepper.speed_ramp_time;
+        const std::size_t deadline = stopped_at + static_cast<std::size_t>(std::ceil(allowed / kDt));
+        ASSERT_EQ(after_stop(rig.trace(), stopped_at, deadline), "") << "seed " << seed;
       }
     }
     if (stopped_at != std::string::npos) {
