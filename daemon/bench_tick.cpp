@@ -39,6 +39,7 @@ class EncodeSink final : public aldmp::SetpointSink {
   explicit EncodeSink(int dofs) {
     message_.primitive = "arm7_n50";
     message_.num_dofs = dofs;
+    message_.joint_names = aldmp::joint_names({}, dofs);  // one per DOF, as the daemon's
     message_.position.assign(static_cast<std::size_t>(dofs), 0.0);
     message_.velocity = message_.position;
     message_.acceleration = message_.position;
@@ -76,13 +77,21 @@ struct Result {
 // where each tick starts with the caches cooled by the sleep.
 Result time_ticks(const aldmp::Primitive& primitive, aldmp::SetpointSink& sink, int ticks,
                   bool sleeping) {
-  aldmp::Executive executive({primitive}, aldmp::ExecutiveOptions{}, sink);
+  // Wide position limits: each cycle restarts from where the last one left the motion, and
+  // with the derived ones the motion drifts into a limit within three cycles, where the
+  // supervisor brakes and holds (and the restarts that follow are refused). Velocity,
+  // acceleration and jerk limits are derived as in aldmpd.
+  aldmp::ExecutiveOptions options;
+  options.limits.position_min = Eigen::VectorXd::Constant(primitive.dofs(), -1e3);
+  options.limits.position_max = Eigen::VectorXd::Constant(primitive.dofs(), 1e3);
+  aldmp::Executive executive({primitive}, options, sink);
   aldmp::MonotonicClock clock;
   const std::int64_t origin = sleeping ? clock.now() : 0;
   executive.begin(origin, 0);
   std::vector<std::int64_t> samples;
   samples.reserve(static_cast<std::size_t>(ticks));
   std::int64_t sequence = 0;
+  int refused = 0;
   aldmp::Command goal = command(aldmp::CommandKind::kSetGoal, 0);
   goal.has_goal = true;
   for (int j = 0; j < primitive.dofs(); ++j) {
@@ -104,7 +113,12 @@ Result time_ticks(const aldmp::Primitive& primitive, aldmp::SetpointSink& sink, 
     samples.push_back(clock.now() - begin);
     aldmp::CommandOutcome outcome;
     while (executive.outcomes().try_pop(outcome)) {
+      if (outcome.rejection != aldmp::Rejection::kNone) ++refused;
     }
+  }
+  if (refused != 0 || executive.counters().supervisor_faults != 0) {
+    std::fprintf(stderr, "aldmpd_bench_tick: %d commands refused, %lld supervisor faults: the timed motion is not the one described\n",
+                 refused, static_cast<long long>(executive.counters().supervisor_faults));
   }
   std::sort(samples.begin(), samples.end());
   const auto at = [&](double q) {

@@ -213,6 +213,10 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("publish_failures").integer(m.publish_failures);
   j.key("dropped_setpoints").integer(m.dropped_setpoints);
   j.key("lost_outcomes").integer(m.lost_outcomes);
+  j.key("supervisor_faults").integer(m.supervisor_faults).key("supervisor_fault").string(m.supervisor_fault);
+  j.key("robot_outliers").integer(m.robot_outliers).key("superseded").integer(m.superseded);
+  j.key("phase_brakes").integer(m.phase_brakes).key("lost_halt_acks").integer(m.lost_halt_acks);
+  j.key("stop_time").number(m.stop_time).key("brake_time").number(m.brake_time);
   j.key("window_ticks").integer(m.window_ticks);
   j.key("compute_p50_us").number(m.compute_p50_us).key("compute_p99_us").number(m.compute_p99_us);
   j.key("compute_max_us").number(m.compute_max_us);

@@ -799,6 +799,14 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.publish_failures = setpoint_sender_ != nullptr ? setpoint_sender_->failures() : 0;
   s.dropped_setpoints = setpoint_sender_ != nullptr ? setpoint_sender_->dropped() : 0;
   s.lost_outcomes = c.lost_outcomes;
+  s.supervisor_faults = c.supervisor_faults;
+  s.supervisor_fault = to_string(static_cast<SupervisorFault>(c.supervisor_fault));
+  s.robot_outliers = c.robot_outliers;
+  s.superseded = c.superseded;
+  s.phase_brakes = c.phase_brakes;
+  s.lost_halt_acks = executive_.inbox().lost_halt_acks();
+  s.stop_time = c.stop_time;
+  s.brake_time = c.brake_time;
   const TimingSummary compute = executive_.compute_window().summarize();
   const TimingSummary latency = executive_.latency_window().summarize();
   s.window_ticks = static_cast<std::int32_t>(compute.samples);

@@ -90,6 +90,7 @@ void Supervisor::reset(const double* position) noexcept {
   }
   fault_ = SupervisorFault::kNone;
   at_rest_ = true;
+  stop_time_ = 0.0;
 }
 
 double Supervisor::continuity(const Group& g) const noexcept {
@@ -156,6 +157,7 @@ void Supervisor::publish(const double* p, const double* v, const double* a) noex
     rest = rest && v[i] == 0.0;
   }
   at_rest_ = rest;
+  stop_time_ = brake_time_now();
 }
 
 double Supervisor::component_acceleration(const Group& g) const noexcept {
@@ -300,6 +302,7 @@ SupervisorFault Supervisor::admit(double* p, double* v, double* a) noexcept {
       a[i] = 0.0;
     }
     acceleration_.fill(0.0);
+    stop_time_ = 0.0;
     return fault_;
   }
   brake_step(p, v, a);
@@ -363,7 +366,7 @@ void Supervisor::release() noexcept {
   if (fault_ != SupervisorFault::kNone && at_rest_) fault_ = SupervisorFault::kNone;
 }
 
-double Supervisor::stop_time() const noexcept {
+double Supervisor::brake_time_now() const noexcept {
   double time = 0.0;
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];

@@ -5,7 +5,10 @@ set(_aldmp_docs_command ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_do
     --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR})
 add_test(NAME docs.commands
   COMMAND ${_aldmp_docs_command} --work ${CMAKE_CURRENT_BINARY_DIR}/work)
-set_tests_properties(docs.commands PROPERTIES LABELS docs TIMEOUT 900 SKIP_RETURN_CODE 77)
+# The README's commands rerun scripts/setup.sh, which reinstalls the Python package into the
+# project venv when the sources changed: never beside python.pytest, which imports it.
+set_tests_properties(docs.commands PROPERTIES LABELS docs TIMEOUT 900 SKIP_RETURN_CODE 77
+                     RESOURCE_LOCK aldmp_project_venv)
 # The measurements (minutes: benchmarks, latency next to cyclictest, 10 min of RSS): only with
 # `ctest -C slow -R docs.commands_slow`.
 add_test(NAME docs.commands_slow CONFIGURATIONS slow

@@ -16,5 +16,5 @@ if(NOT ALDMP_SANITIZE)
             ${CMAKE_CURRENT_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 600
-    ENVIRONMENT "${_aldmp_pytest_env}")
+    ENVIRONMENT "${_aldmp_pytest_env}" RESOURCE_LOCK aldmp_project_venv)
 endif()

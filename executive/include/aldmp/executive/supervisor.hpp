@@ -99,7 +99,7 @@ class Supervisor {
   const double* acceleration() const noexcept { return acceleration_.data(); }
   bool at_rest() const noexcept { return at_rest_; }
   // An upper bound of the brake's time to rest from the published state [s].
-  double stop_time() const noexcept;
+  double stop_time() const noexcept { return stop_time_; }
   // The speed of group g's published velocity (its norm).
   double group_speed(int group) const noexcept;
   // How far the brake from the published state travels along `component` at most:
@@ -137,6 +137,8 @@ class Supervisor {
   bool bound_excess(double* p, double* v, double* a) noexcept;
   double continuity(const Group& g) const noexcept;
   void publish(const double* p, const double* v, const double* a) noexcept;
+  // stop_time() computed from the published state (publish() caches it).
+  double brake_time_now() const noexcept;
 
   double dt_ = 1e-3;
   int components_ = 0;
@@ -148,6 +150,7 @@ class Supervisor {
   SupervisorFault last_fault_ = SupervisorFault::kNone;
   bool at_rest_ = true;
   bool bounded_ = false;
+  double stop_time_ = 0.0;  // brake_time_now() of the published state
   std::int64_t faults_ = 0;
 };
 
