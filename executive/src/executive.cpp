@@ -834,8 +834,8 @@ struct Executive::Impl {
   // least the shaping share), T = kRampTimePerSpeed max_j |v_j| / urgent_j; the k'/k term is a
   // rising ramp's overshoot, the a_j term the path's own acceleration along the motion. When it
   // fails the phase stops at once with that ramp (kStopThePhase); the ramp then keeps the
-  // inequality (its travel is what it predicts). When even the supervisor's brake (a_max along
-  // the velocity, off the path: brake_distance) plus a tick could no longer stop within
+  // inequality (its travel is what it predicts). When even the supervisor's brake (per DOF
+  // within a_max and j_max, off the path: brake_distance) plus a tick could no longer stop within
   // (1 - kRoomMargin / 2) stop_beyond, it brakes (kBrake, a tracking fault).
   enum class Room : std::uint8_t { kEnough, kStopThePhase, kBrake };
   Room room_left() noexcept {

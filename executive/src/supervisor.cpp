@@ -391,9 +391,9 @@ double Supervisor::brake_distance(int component) const noexcept {
     const Group& g = group_[static_cast<std::size_t>(gi)];
     if (component < g.first || component >= g.first + g.size) continue;
     if (!g.positional) return 0.0;
-    const double v = std::abs(velocity_[static_cast<std::size_t>(component)]);
-    if (!std::isfinite(g.acceleration)) return 0.5 * v * dt_;
-    return v * norm(velocity_.data() + g.first, g.size) / (2.0 * g.acceleration) + g.acceleration * dt_ * dt_ / 8.0;
+    const std::size_t k = static_cast<std::size_t>(component);
+    const double alpha = acceleration_[k] * (velocity_[k] < 0.0 ? -1.0 : 1.0);
+    return brake_distance(g, std::abs(velocity_[k]), alpha);
   }
   return 0.0;
 }

@@ -102,9 +102,9 @@ class Supervisor {
   double stop_time() const noexcept { return stop_time_; }
   // The speed of group g's published velocity (its norm).
   double group_speed(int group) const noexcept;
-  // How far the brake from the published state travels along `component` at most:
-  // |v0_i| |v0| / (2 a) + a dt^2 / 8 for its group (no acceleration limit: half a tick's
-  // travel; a non-positional component: 0).
+  // How far the brake from the published state travels along `component` at most, ahead in
+  // the direction of its velocity (the reserve's bound above; no acceleration limit: half a
+  // tick's travel; a non-positional component: 0).
   double brake_distance(int component) const noexcept;
 
   // True if (p, v) could be published next to the published state: the checks of admit()
