@@ -438,9 +438,18 @@ struct PoseExecutive::Impl {
                           std::memory_order_relaxed);
     report_speed_scale.store(speed_scale, std::memory_order_relaxed);
     report_commander_age.store(commander.age(now_ns), std::memory_order_relaxed);
-    report_reason.store(static_cast<std::uint8_t>(latched), std::memory_order_relaxed);
-    report_value.store(latched_value, std::memory_order_relaxed);
-    report_limit.store(latched_limit, std::memory_order_relaxed);
+    // When the executive slows the motion itself and nothing else is latched: the speed cap
+    // and its factor (as in joint mode).
+    HoldReason reason = latched;
+    double value = latched_value, limit = latched_limit;
+    if (reason == HoldReason::kNone && cap < 0.99 * speed_scale && advancing()) {
+      reason = HoldReason::kSpeedCap;
+      value = cap;
+      limit = speed_scale;
+    }
+    report_reason.store(static_cast<std::uint8_t>(reason), std::memory_order_relaxed);
+    report_value.store(value, std::memory_order_relaxed);
+    report_limit.store(limit, std::memory_order_relaxed);
   }
 };
 

@@ -220,6 +220,31 @@ Command goal_of(const Pose& goal) {
 }
 
 // Defect 7 in pose mode: commander_timeout did nothing (PoseExecutive::note_command was empty).
+// The status says when the executive slows a pose motion itself (as in joint mode): with the
+// linear velocity limit at a sixth of the derived one (which is f k_max = 3x the motion's own
+// peak), half the motion's own, the cap binds and the reason is the speed cap with its factor.
+TEST(SafetyPose, TheStatusSaysWhenTheSpeedCapSlowsAPose) {
+  const PoseLimits derived = PoseRig{PoseExecutiveOptions{}}.executive.pose_limits();
+  PoseExecutiveOptions options;
+  options.limits = derived;
+  options.limits.linear_velocity = derived.linear_velocity / 6.0;
+  options.limits.workspace_min = options.limits.workspace_max = {PoseLimits::kUnset, PoseLimits::kUnset, PoseLimits::kUnset};
+  PoseRig rig{options};
+  ASSERT_EQ(rig.command(start_of(0)), Rejection::kNone);
+  bool slowed = false;
+  double factor = 1.0;
+  for (int k = 0; k < 3000 && !slowed; ++k) {
+    rig.step();
+    const RobotLoopReport report = rig.executive.robot_report();
+    slowed = report.reason == HoldReason::kSpeedCap;
+    factor = report.reason_value;
+  }
+  ASSERT_TRUE(slowed) << "the cap never bound";
+  EXPECT_LT(factor, 0.99);
+  EXPECT_GT(factor, 0.0);
+  EXPECT_EQ(rig.violations(0), "");
+}
+
 TEST(SafetyPose, TheCommanderWatchdogPausesAMovingPose) {
   PoseExecutiveOptions options;
   options.executive.robot.commander_timeout = 0.2;
