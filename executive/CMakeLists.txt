@@ -4,11 +4,13 @@
 # build (they include generated LCM headers); the library is not installed.
 add_library(aldmp_executive STATIC
   src/daemon_config.cpp
-  src/executive.cpp
+  src/executive_core.cpp
+  src/joint_mode.cpp
+  src/robot_loop.cpp
   src/supervisor.cpp
   src/executive_node.cpp
   src/lcm_url.cpp
-  src/pose_executive.cpp
+  src/pose_mode.cpp
   src/pose_intake.cpp
   src/pose_node.cpp
   src/setpoint_sender.cpp

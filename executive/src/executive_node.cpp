@@ -16,6 +16,14 @@
 #include "setpoint_message.hpp"
 
 namespace aldmp {
+
+namespace {
+// A start of an installed (generalized) primitive that will not be made frees its slot.
+void abandon_slot(ExecutiveBase& executive, int index) noexcept {
+  if (PrimitiveSlots* slots = executive.slots()) slots->abandon(index);
+}
+}  // namespace
+
 namespace {
 
 std::string number(double value) {
@@ -202,7 +210,7 @@ bool CommandIntake::submit(const Command& command, const char* verb, std::string
   const bool halt = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
   if (shutting_down_ && !halt) {
     if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
-      executive_.abandon(command.primitive);
+      abandon_slot(executive_, command.primitive);
     }
     reject(command, verb, name, Rejection::kShuttingDown, "braking to rest before exiting");
     return false;
@@ -210,7 +218,7 @@ bool CommandIntake::submit(const Command& command, const char* verb, std::string
   if (halt) ++halts_submitted_;  // a generalization taken before it is superseded
   if (!executive_.submit(command)) {
     if (command.kind == CommandKind::kStart && command.primitive >= executive_.primitive_count()) {
-      executive_.abandon(command.primitive);  // an installed primitive nobody will start
+      abandon_slot(executive_, command.primitive);  // an installed primitive nobody will start
     }
     reject(command, verb, name, Rejection::kQueueFull,
            std::to_string(CommandInbox::capacity()) + " commands waiting");
@@ -328,7 +336,9 @@ struct CommandIntake::Worker {
         Primitive primitive = generalizer.generalize(taken.query, taken.label);
         check_plausible(primitive, "generalization");  // as the loaded ones were at load
         // The regression, the new Stepper (allocations), then a wait-free slot for the tick.
-        const int index = executive.install(std::move(primitive));
+        PrimitiveSlots* slots = executive.slots();
+        if (slots == nullptr) throw Error("generalization: pose mode has no generalized primitives");
+        const int index = slots->install(std::move(primitive));
         made.command.primitive = index;
         if (index >= 0) {
           made.installed = {executive.primitive_name(index), executive.summary(index)};
@@ -406,7 +416,7 @@ void CommandIntake::collect_generalization() {
   if (done->rejection != Rejection::kNone) return refuse(done->rejection, done->error);
   // A STOP or PAUSE after it supersedes it, as the inbox supersedes a START queued before one.
   if (halts_submitted_ != done->halts) {
-    executive_.abandon(command.primitive);
+    abandon_slot(executive_, command.primitive);
     return refuse(Rejection::kSuperseded, "a stop or pause arrived while it was generalized");
   }
   installed_[static_cast<std::size_t>(command.primitive - executive_.primitive_count())] = done->installed;

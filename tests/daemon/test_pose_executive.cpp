@@ -184,7 +184,7 @@ TEST(PoseExecutive, RefusesCommandsItCannotCarryOut) {
   EXPECT_EQ(h.apply(wrong), Rejection::kWrongPrimitive);
   EXPECT_EQ(h.apply(goal), Rejection::kNone) << "moving: a goal change is fine";
   EXPECT_EQ(h.apply(start_of(3)), Rejection::kUnknownPrimitive);
-  EXPECT_THROW(h.executive.install(fitted_pose("reach").chart_primitive()), Error);
+  EXPECT_EQ(h.executive.slots(), nullptr);  // no generalized primitives in pose mode
 }
 
 TEST(PoseExecutive, RefusesConfigurationsPoseModeDoesNotSupport) {

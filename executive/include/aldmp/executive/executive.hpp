@@ -172,10 +172,28 @@ struct ExecutiveCounters {
   std::int64_t phase_brakes = 0;
 };
 
-// What the command intake, the status and the tick thread of aldmpd need of an executive
-// (executive_node.hpp, daemon/aldmpd.cpp): implemented by the Executive of joint-space
-// primitives below and by the PoseExecutive of pose primitives (pose_executive.hpp). run() is
-// the one tick loop of both.
+// Generalized primitives installed at run time (joint mode, a library in the configuration):
+// made on the command thread, started by the tick.
+class PrimitiveSlots {
+ public:
+  // Command thread: a primitive made outside the tick (by generalization), its Stepper built
+  // here (this allocates, the tick never does) in one of two slots that the tick neither uses
+  // nor has a queued start for. Returns the index to start it with, -1 if both slots are busy
+  // (one running, one queued). The tick frees a slot when a start for it is refused or when it
+  // switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
+  virtual int install(Primitive primitive) = 0;
+  // Command thread (and the tick): frees a slot from install() whose start will not be made.
+  virtual void abandon(int index) noexcept = 0;
+
+ protected:
+  ~PrimitiveSlots() = default;
+};
+
+// The one executive of aldmpd (executive/src/executive_core.hpp): the schedule, the command
+// inbox and outcomes, the counters, the timing windows, the commands joint and pose mode share,
+// the tick and the safety supervisor. What the command intake, the status and the tick thread
+// of aldmpd need (executive_node.hpp, daemon/aldmpd.cpp). A mode makes one: the Executive of
+// joint-space primitives below, the PoseExecutive of pose primitives (pose_executive.hpp).
 class ExecutiveBase {
  public:
   using OutcomeQueue = SpscQueue<CommandOutcome, 128>;
@@ -184,21 +202,28 @@ class ExecutiveBase {
     double path_length = 0.0;  // L (AL-DMP); a standard DMP: the start-goal distance
     double duration = 0.0;     // T [s] at speed scale 1
   };
+  struct Core;  // executive/src/executive_core.hpp
 
-  virtual ~ExecutiveBase() = default;
-  virtual int dofs() const noexcept = 0;
-  virtual const Limits& limits() const noexcept = 0;
-  virtual int primitive_count() const noexcept = 0;
-  virtual int find_primitive(std::string_view name) const noexcept = 0;  // -1 if none
+  ~ExecutiveBase();
+  ExecutiveBase(const ExecutiveBase&) = delete;
+  ExecutiveBase& operator=(const ExecutiveBase&) = delete;
+
+  // Fixed after construction; any thread. Values per command: the DOFs (pose: 7).
+  int dofs() const noexcept;
+  // The limits in force (configured, with the derived ones filled in).
+  const Limits& limits() const noexcept;
+  int primitive_count() const noexcept;  // the loaded primitives, indices 0 .. count - 1
+  int find_primitive(std::string_view name) const noexcept;  // -1 if none
   // Names and summaries of loaded (and installed) primitives.
-  virtual const std::string& primitive_name(int index) const = 0;
-  virtual Summary summary(int index) const = 0;
-  virtual std::int64_t period_ns() const noexcept = 0;
-  virtual const ExecutiveOptions& options() const noexcept = 0;
+  const std::string& primitive_name(int index) const;
+  Summary summary(int index) const;
+  std::int64_t period_ns() const noexcept;
+  const ExecutiveOptions& options() const noexcept;
   // Pose primitives: commands carry 7 values (x, y, z, qw, qx, qy, qz), lcmt_pose_target.
-  virtual bool pose_mode() const noexcept { return false; }
-  virtual int install(Primitive primitive) = 0;
-  virtual void abandon(int index) noexcept = 0;
+  bool pose_mode() const noexcept;
+  // Generalized primitives (joint mode); nullptr when the mode has none (pose mode).
+  PrimitiveSlots* slots() noexcept;
+
   // The command thread's side of the commands (one producer): STOP and PAUSE out of band,
   // the rest queued (command_inbox.hpp). submit() routes a command: false only when a queued
   // kind finds the queue full; a halt is never refused.
@@ -213,94 +238,63 @@ class ExecutiveBase {
   // Any one thread: the supervisor's brake at the limits to rest, then a hold until a START
   // (when a STOP along the path is not at rest within counters().stop_time).
   void request_brake() noexcept { inbox_.request_brake(); }
-  virtual OutcomeQueue& outcomes() noexcept = 0;
-  virtual void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept = 0;
-  virtual std::int64_t tick(std::int64_t now) noexcept = 0;
-  virtual void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
-                             std::int64_t next_deadline) noexcept = 0;
+  // The consumer side of outcomes belongs to one command thread.
+  OutcomeQueue& outcomes() noexcept;
+
+  // Tick thread. begin() puts tick 0 at origin (monotonic ns, and its utime); the first
+  // deadline is origin + period.
+  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept;
+  // One wake-up at `now`: applies the queued commands at the last tick's time, integrates up
+  // to the tick whose time has come (skipping the setpoints of missed ticks, so there is no
+  // burst), publishes that tick's setpoint and returns the next deadline. A wake-up before the
+  // next deadline does nothing.
+  std::int64_t tick(std::int64_t now) noexcept;
+  // Records wake-up latency and compute time, counts an overrun past `next_deadline`.
+  void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
+                     std::int64_t next_deadline) noexcept;
   // Sleeps to each deadline and ticks until `stop` is set (after begin()).
   void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
-  virtual void submit_robot_state(const RobotState& state) noexcept = 0;
-  virtual void note_command(std::int64_t now_ns) noexcept = 0;
-  virtual ExecutiveCounters counters() const noexcept = 0;
-  virtual RobotLoopReport robot_report() const noexcept = 0;
-  virtual const TimingWindow& compute_window() const noexcept = 0;
-  virtual const TimingWindow& latency_window() const noexcept = 0;
-  virtual const TimingHistogram& compute_histogram() const noexcept = 0;
-  virtual const TimingHistogram& latency_histogram() const noexcept = 0;
+
+  // LCM thread (one producer): the newest validated robot state (taken by the robot loop;
+  // without one, nothing reads it), and "a command message arrived" (for commander_timeout),
+  // both at monotonic `now_ns`. Wait-free.
+  void submit_robot_state(const RobotState& state) noexcept;
+  void note_command(std::int64_t now_ns) noexcept;
+
+  // Any thread.
+  ExecutiveCounters counters() const noexcept;
+  RobotLoopReport robot_report() const noexcept;
+  const TimingWindow& compute_window() const noexcept;
+  const TimingWindow& latency_window() const noexcept;
+  const TimingHistogram& compute_histogram() const noexcept;
+  const TimingHistogram& latency_histogram() const noexcept;
 
  protected:
-  // The next deadline (after begin()).
-  virtual std::int64_t first_deadline() const noexcept = 0;
+  ExecutiveBase();
+  void attach(std::unique_ptr<Core> core) noexcept;
+  Core& core() noexcept { return *core_; }
+  const Core& core() const noexcept { return *core_; }
   CommandInbox inbox_;
+
+ private:
+  std::unique_ptr<Core> core_;
 };
 
-class Executive final : public ExecutiveBase {
+// Joint mode: one Stepper per primitive, per-DOF limits, the robot loop, approach moves to an
+// explicit start position, goal shaping and generalized primitives (executive/src/joint_mode.cpp).
+class Executive final : public ExecutiveBase, public PrimitiveSlots {
  public:
-
   // Builds one Stepper per primitive. Throws aldmp::Error for no primitives, primitives with
   // different numbers of degrees of freedom or duplicate names, more than kMaxCommandDofs
   // degrees of freedom, bad options or limits, or an initial position outside the limits.
   Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options,
             SetpointSink& sink);
   ~Executive();
-  Executive(const Executive&) = delete;
-  Executive& operator=(const Executive&) = delete;
 
-  // Fixed after construction; any thread.
-  int dofs() const noexcept override;
-  // The limits in force (configured, with the derived ones filled in).
-  const Limits& limits() const noexcept override;
-  int primitive_count() const noexcept override;  // the loaded primitives, indices 0 .. count - 1
   // Loaded primitives, and (command thread only) installed ones, indices count, count + 1.
   const Primitive& primitive(int index) const;
-  int find_primitive(std::string_view name) const noexcept override;  // -1 if none
-  const std::string& primitive_name(int index) const override;
-  Summary summary(int index) const override;
-  std::int64_t period_ns() const noexcept override;
-  const ExecutiveOptions& options() const noexcept override;
-
-  // Command thread: a primitive made outside the tick (by generalization), its Stepper built
-  // here (this allocates, the tick never does) in one of two slots that the tick neither uses
-  // nor has a queued start for. Returns the index to start it with, -1 if both slots are busy
-  // (one running, one queued). The tick frees a slot when a start for it is refused or when it
-  // switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
   int install(Primitive primitive) override;
-  // Command thread: frees a slot from install() whose start could not be queued.
   void abandon(int index) noexcept override;
-
-  // The consumer side of outcomes belongs to one command thread.
-  OutcomeQueue& outcomes() noexcept override;
-
-  // Tick thread. begin() puts tick 0 at origin (monotonic ns, and its utime); the first
-  // deadline is origin + period.
-  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept override;
-  // One wake-up at `now`: applies the queued commands at the last tick's time, integrates up
-  // to the tick whose time has come (skipping the setpoints of missed ticks, so there is no
-  // burst), publishes that tick's setpoint and returns the next deadline. A wake-up before the
-  // next deadline does nothing.
-  std::int64_t tick(std::int64_t now) noexcept override;
-  // Records wake-up latency and compute time, counts an overrun past `next_deadline`.
-  void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
-                     std::int64_t next_deadline) noexcept override;
-
-  // LCM thread (one producer): the newest validated robot state, and "a command message
-  // arrived" (for commander_timeout), both at monotonic `now_ns`. Wait-free.
-  void submit_robot_state(const RobotState& state) noexcept override;
-  void note_command(std::int64_t now_ns) noexcept override;
-
-  // Any thread.
-  ExecutiveCounters counters() const noexcept override;
-  RobotLoopReport robot_report() const noexcept override;
-  const TimingWindow& compute_window() const noexcept override;
-  const TimingWindow& latency_window() const noexcept override;
-  const TimingHistogram& compute_histogram() const noexcept override;
-  const TimingHistogram& latency_histogram() const noexcept override;
-
- private:
-  std::int64_t first_deadline() const noexcept override;
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace aldmp

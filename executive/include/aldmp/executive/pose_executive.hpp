@@ -1,7 +1,8 @@
 #pragma once
-// The executive of aldmpd in pose mode (issue 15): one PoseStepper per loaded pose primitive,
-// the same commands, queues, tick loop (ExecutiveBase::run, TickSchedule), acknowledgements
-// and status as the joint-space Executive, one PoseSetpoint per tick to a PoseSetpointSink.
+// The executive of aldmpd in pose mode: one PoseStepper per loaded pose primitive, in the one
+// executive core (ExecutiveBase: the same commands, queues, tick, supervisor, acknowledgements
+// and status as joint mode; executive/src/pose_mode.cpp), one PoseSetpoint per tick to a
+// PoseSetpointSink.
 // Commands carry a pose as 7 values (x, y, z, qw, qx, qy, qz) in Command::goal and
 // Command::start_position (the intake normalizes the quaternion).
 //
@@ -83,44 +84,12 @@ class PoseExecutive final : public ExecutiveBase {
   // loop, per-DOF joint limits or an initial_position.
   PoseExecutive(std::vector<PosePrimitive> primitives, const PoseExecutiveOptions& options,
                 PoseSetpointSink& sink);
-  ~PoseExecutive() override;
-  PoseExecutive(const PoseExecutive&) = delete;
-  PoseExecutive& operator=(const PoseExecutive&) = delete;
+  ~PoseExecutive();
 
   // The limits in force (configured, the derived ones filled in) and where they came from.
   const PoseLimits& pose_limits() const noexcept;
   const std::string& pose_limits_source() const noexcept;
   const PosePrimitive& primitive(int index) const;
-
-  int dofs() const noexcept override { return kPoseValues; }
-  const Limits& limits() const noexcept override;
-  int primitive_count() const noexcept override;
-  int find_primitive(std::string_view name) const noexcept override;
-  const std::string& primitive_name(int index) const override;
-  Summary summary(int index) const override;
-  std::int64_t period_ns() const noexcept override;
-  const ExecutiveOptions& options() const noexcept override;
-  bool pose_mode() const noexcept override { return true; }
-  int install(Primitive primitive) override;  // throws: no generalization in pose mode
-  void abandon(int) noexcept override {}
-  OutcomeQueue& outcomes() noexcept override;
-  void begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept override;
-  std::int64_t tick(std::int64_t now) noexcept override;
-  void record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
-                     std::int64_t next_deadline) noexcept override;
-  void submit_robot_state(const RobotState&) noexcept override {}
-  void note_command(std::int64_t now_ns) noexcept override;  // robot.commander_timeout
-  ExecutiveCounters counters() const noexcept override;
-  RobotLoopReport robot_report() const noexcept override;
-  const TimingWindow& compute_window() const noexcept override;
-  const TimingWindow& latency_window() const noexcept override;
-  const TimingHistogram& compute_histogram() const noexcept override;
-  const TimingHistogram& latency_histogram() const noexcept override;
-
- private:
-  std::int64_t first_deadline() const noexcept override;
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace aldmp

@@ -1,0 +1,496 @@
+#include "executive_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "aldmp/error.hpp"
+#include "robot_loop.hpp"
+
+namespace aldmp {
+
+const char* to_string(CommandKind kind) noexcept {
+  switch (kind) {
+    case CommandKind::kStart: return "start";
+    case CommandKind::kSetGoal: return "goal";
+    case CommandKind::kPause: return "pause";
+    case CommandKind::kResume: return "resume";
+    case CommandKind::kStop: return "stop";
+    case CommandKind::kSpeed: return "speed";
+    case CommandKind::kSeekPhase: return "seek phase";
+    case CommandKind::kSeekArcLength: return "seek arc length";
+  }
+  return "unknown";
+}
+
+const char* to_string(Rejection rejection) noexcept {
+  switch (rejection) {
+    case Rejection::kNone: return "";
+    case Rejection::kUnknownPrimitive: return "unknown primitive";
+    case Rejection::kWrongDofCount: return "wrong number of degrees of freedom";
+    case Rejection::kNonFinite: return "NaN or Inf in the command";
+    case Rejection::kOutsideLimits: return "outside the position limits";
+    case Rejection::kOutOfSequence: return "out of sequence";
+    case Rejection::kOutOfRange: return "value out of range";
+    case Rejection::kNotApplicable: return "not applicable in this state";
+    case Rejection::kStartWhileMoving:
+      return "a start position is accepted only at rest (idle or finished); "
+             "omit it to start from the current setpoint";
+    case Rejection::kWrongPrimitive: return "the goal names a primitive that is not active";
+    case Rejection::kUnknownAction: return "unknown action";
+    case Rejection::kQueueFull: return "command queue full";
+    case Rejection::kAboveMaxSpeed: return "speed scale above limits.max_speed_scale";
+    case Rejection::kDuringApproach: return "not applicable while approaching the start position";
+    case Rejection::kMalformed: return "malformed message";
+    case Rejection::kWaitingForRobot: return "waiting for the first robot state";
+    case Rejection::kRobotStateStale: return "the robot state is stale";
+    case Rejection::kTrackingError: return "the robot is too far from the setpoint";
+    case Rejection::kFaultRecovery:
+      return "recovering from a tracking fault: only stop and pause until at rest";
+    case Rejection::kSuperseded: return "superseded by a stop or pause that arrived after it";
+    case Rejection::kSupervisorHold:
+      return "the safety supervisor is braking after a fault: only stop and pause until at rest";
+    case Rejection::kShuttingDown: return "aldmpd is shutting down: only stop and pause";
+  }
+  return "unknown";
+}
+
+const char* to_string(HoldReason reason) noexcept {
+  switch (reason) {
+    case HoldReason::kNone: return "";
+    case HoldReason::kWaitingForRobot: return "waiting for the robot state";
+    case HoldReason::kRobotStateStale: return "robot state stale";
+    case HoldReason::kPhaseStopping: return "slowed by phase stopping";
+    case HoldReason::kTrackingPause: return "paused: tracking error";
+    case HoldReason::kTrackingStop: return "stopped: tracking error";
+    case HoldReason::kCommanderSilent: return "paused: commander silent";
+    case HoldReason::kSupervisor: return "stopped by the safety supervisor";
+    case HoldReason::kRobotOutliers: return "stopped: robot state outliers";
+    case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
+  }
+  return "unknown";
+}
+
+
+Rejection rejection_of(CommandResult result) noexcept {
+  switch (result) {
+    case CommandResult::kAccepted: return Rejection::kNone;
+    case CommandResult::kNonFinite: return Rejection::kNonFinite;
+    case CommandResult::kOutOfRange: return Rejection::kOutOfRange;
+    case CommandResult::kNotApplicable: return Rejection::kNotApplicable;
+  }
+  return Rejection::kNotApplicable;
+}
+
+void validate_common(const ExecutiveOptions& options) {
+  if (!(options.rate > 0.0) || !std::isfinite(options.rate) || options.rate > 1e5) {
+    throw Error("executive: rate must be in (0, 100000] Hz, got " + std::to_string(options.rate));
+  }
+  if (options.max_catch_up_ticks < 1) throw Error("executive: max_catch_up_ticks must be >= 1");
+  if (!(options.shaping_velocity_fraction > 0.0 && options.shaping_velocity_fraction <= 1.0) ||
+      !(options.shaping_acceleration_fraction > 0.0 && options.shaping_acceleration_fraction <= 1.0)) {
+    throw Error("executive: the shaping fractions must be in (0, 1]");
+  }
+  if (options.max_commands_per_tick < 1) throw Error("executive: max_commands_per_tick must be >= 1");
+  validate(options.robot, "executive");
+}
+
+ExecutiveBase::Core::Core(const ExecutiveOptions& o, CommandInbox& inbox)
+    : options(o), reader(inbox), commander(o.robot.commander_timeout), compute_window(o.timing_window),
+      latency_window(o.timing_window) {
+  period_ns = std::llround(1e9 / o.rate);
+  schedule.period_ns = period_ns;
+  dt = static_cast<double>(period_ns) * 1e-9;
+  options.stepper.period = dt;
+  supervisor.set_period(dt);
+}
+
+ExecutiveBase::Core::~Core() = default;
+
+void ExecutiveBase::Core::trip(SupervisorFault fault) noexcept {
+  supervisor.trip(fault);
+  mode->tripped();
+}
+
+void ExecutiveBase::Core::discard(const Command& command) noexcept {
+  if (command.kind == CommandKind::kStart && command.primitive != active && slots != nullptr) {
+    slots->abandon(command.primitive);
+  }
+}
+
+void ExecutiveBase::Core::report(const Command& command, Rejection rejection, MotionState before) noexcept {
+  if (!outcomes.try_push(outcome_of(command, rejection, before, active, schedule.last_tick))) bump(lost_outcomes);
+}
+
+// One wake-up: the robot loop's measured state, the watchdogs, the halts and then the queued
+// commands at the last tick's time, the periods up to the tick whose time has come (the
+// setpoints of missed ticks skipped, so there is no burst), that tick's setpoint published.
+std::int64_t ExecutiveBase::Core::tick(std::int64_t now) noexcept {
+  TickSchedule::Due when;
+  if (!schedule.due(now, options.max_catch_up_ticks, when)) {
+    return schedule.deadline_of(schedule.last_tick + 1);  // early: nothing to do
+  }
+  if (when.missed > 0) {
+    bump(deadline_misses);
+    bump(skipped_ticks, when.missed);
+  }
+  now_ns = now;
+  if (robot != nullptr) robot->supervise(when.steps);
+  watch_commander();
+  drain_commands();
+  // Before the robot loop's first state nothing is published and nothing moves.
+  for (std::int64_t k = 0; k < when.steps && publishing; ++k) advance();
+  schedule.last_tick = when.tick;
+  store_report();
+  if (publishing) {
+    SetpointInfo info;
+    info.tick = when.tick;
+    info.utime = schedule.utime_of(when.tick);
+    info.primitive = active;
+    info.sequence = accepted_sequence;
+    mode->publish(info);
+    bump(ticks);
+    store_published();
+  }
+  published_tick.store(when.tick, std::memory_order_relaxed);
+  return schedule.done(when.tick);
+}
+
+void ExecutiveBase::Core::store_published() noexcept {
+  state.store(static_cast<std::uint8_t>(mode->state()), std::memory_order_relaxed);
+  active_primitive.store(active, std::memory_order_relaxed);
+  published_cap.store(cap, std::memory_order_relaxed);
+  at_rest.store(supervisor.at_rest(), std::memory_order_relaxed);
+  stop_time.store(path_stop_time(), std::memory_order_relaxed);
+  brake_time.store(supervisor.stop_time(), std::memory_order_relaxed);
+  supervisor_fault.store(static_cast<std::uint8_t>(supervisor.fault()), std::memory_order_relaxed);
+}
+
+// The halts latched since the last tick, before any queued command; then their outcomes.
+void ExecutiveBase::Core::take_halts() noexcept {
+  if (reader.take_brake() && publishing && !supervisor.at_rest()) {
+    latch(HoldReason::kSupervisor, static_cast<double>(SupervisorFault::kBrakeRequested), 0.0);
+    trip(SupervisorFault::kBrakeRequested);
+  }
+  const MotionState before = mode->state();
+  CommandKind kind = CommandKind::kStop;
+  if (reader.take_halt(kind)) {
+    // The operator halted: no recovery move on its own.
+    if (publishing && robot != nullptr) robot->decline_recovery();
+    halt(kind);
+  }
+  Command command;
+  while (reader.next_halt(command)) report(command, Rejection::kNone, before);
+}
+
+void ExecutiveBase::Core::drain_commands() noexcept {
+  take_halts();
+  Command command;
+  bool late = false;
+  for (int n = 0; n < options.max_commands_per_tick && reader.next(command, late); ++n) {
+    const MotionState before = mode->state();
+    Rejection rejection = Rejection::kNone;
+    if (late) {
+      rejection = Rejection::kSuperseded;
+      bump(superseded);
+      discard(command);
+    } else {
+      rejection = publishing ? apply(command) : refuse_while_waiting(command);
+    }
+    if (rejection == Rejection::kNone) accepted(command);
+    report(command, rejection, before);
+  }
+}
+
+void ExecutiveBase::Core::accepted(const Command& command) noexcept {
+  accepted_sequence = command.sequence;
+  last_sequence.store(command.sequence, std::memory_order_relaxed);
+  // A start or a resume the operator gave clears what the executive had latched.
+  if ((command.kind == CommandKind::kStart || command.kind == CommandKind::kResume) &&
+      latched != HoldReason::kWaitingForRobot) {
+    latched = HoldReason::kNone;
+  }
+  if (command.kind == CommandKind::kStart) {
+    stop_watch.cancel();
+    supervisor.release();
+    cap = std::numeric_limits<double>::infinity();
+    if (robot != nullptr) robot->allow_recovery();
+  }
+}
+
+// Before the first robot state nothing moves: stop and pause are no-ops, the rest waits.
+Rejection ExecutiveBase::Core::refuse_while_waiting(const Command& command) noexcept {
+  if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) return Rejection::kNone;
+  discard(command);
+  return Rejection::kWaitingForRobot;
+}
+
+Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
+  const bool halting = command.kind == CommandKind::kStop || command.kind == CommandKind::kPause;
+  if (braking() || (robot != nullptr && robot->recovering())) {
+    // After a fault: nothing but stopping until at rest. Stop and pause are done already: the
+    // brake ends at rest, and the move after a tracking fault goes towards the robot (a stale
+    // robot state stops it, RobotLoop::supervise()).
+    if (halting) return Rejection::kNone;
+    discard(command);
+    return latched == HoldReason::kTrackingStop ? Rejection::kFaultRecovery : Rejection::kSupervisorHold;
+  }
+  if (robot != nullptr) {
+    const Rejection gated = robot->gate(command);
+    if (gated != Rejection::kNone) {
+      discard(command);
+      return gated;
+    }
+  }
+  switch (command.kind) {
+    case CommandKind::kStart: return mode->start(command);
+    case CommandKind::kSetGoal: return mode->set_goal(command);
+    case CommandKind::kPause: {
+      // Idle or already stopping: nothing to pause, and nothing moves on: done.
+      const Rejection rejection = mode->path_command(command.kind, command.value);
+      const MotionState now = mode->path_state();
+      const bool still = now == MotionState::kIdle || now == MotionState::kStopping;
+      return rejection == Rejection::kNotApplicable && still ? Rejection::kNone : rejection;
+    }
+    case CommandKind::kStop: {
+      // A stop always works: at rest, or already stopping, it is done.
+      const Rejection rejection = mode->path_command(command.kind, command.value);
+      return rejection == Rejection::kNotApplicable ? Rejection::kNone : rejection;
+    }
+    case CommandKind::kSpeed: {
+      const Rejection rejection = mode->path_command(command.kind, command.value);
+      if (rejection == Rejection::kNone) speed_scale = command.value;
+      return rejection;
+    }
+    case CommandKind::kResume:
+    case CommandKind::kSeekPhase:
+    case CommandKind::kSeekArcLength: return mode->path_command(command.kind, command.value);
+  }
+  return Rejection::kUnknownAction;
+}
+
+// STOP or PAUSE, in every state: never refused, and nothing queued before it undoes it. A
+// recovery move is stopped (a pause of it too); a brake ends at rest with no move after it.
+void ExecutiveBase::Core::halt(CommandKind kind) noexcept {
+  if (!publishing) return;
+  if (robot != nullptr) robot->cancel_recovery();
+  if (braking()) return;
+  if (kind == CommandKind::kStop && mode->on_path() && !stop_watch.watching() && !supervisor.at_rest()) {
+    stop_watch.start(path_stop_time() + mode->speed_ramp_time());
+  }
+  mode->halt(kind);
+}
+
+// Before each period: brakes a STOP along the path that would not be at rest in time
+// (stop_watch.hpp; the brake from the published state takes supervisor.stop_time() at most).
+void ExecutiveBase::Core::watch_stop() noexcept {
+  if (braking() || !mode->on_path()) {
+    stop_watch.cancel();
+    return;
+  }
+  const bool rested = supervisor.at_rest() && mode->path_state() == MotionState::kIdle;
+  if (stop_watch.overrun(dt, supervisor.stop_time(), rested)) trip(SupervisorFault::kStopOverrun);
+}
+
+// How long a STOP along the path takes from the published state: the motion's speed ramp to
+// rest, then the supervisor's brake time as a margin; while a STOP is under way, at least what
+// is left of its budget (a stop in progress keeps the ramp it began with).
+double ExecutiveBase::Core::path_stop_time() const noexcept {
+  if (supervisor.at_rest()) return 0.0;
+  return std::max(mode->stop_ramp_time() + supervisor.stop_time(), stop_watch.remaining());
+}
+
+// A commander silent for longer than robot.commander_timeout pauses a moving motion, with or
+// without the robot loop (commander_watchdog.hpp).
+void ExecutiveBase::Core::watch_commander() noexcept {
+  if (!publishing || !commander.trips(now_ns, advancing())) return;
+  latch(HoldReason::kCommanderSilent, commander.age(now_ns), commander.timeout());
+  halt(CommandKind::kPause);
+}
+
+void ExecutiveBase::Core::advance() noexcept {
+  watch_stop();
+  // While the supervisor brakes from the published state nothing else moves.
+  if (!braking() && !mode->advance()) {
+    bump(step_failures);
+    trip(SupervisorFault::kStepFailure);
+  }
+  supervise_output();
+  mode->after_period();
+}
+
+// The last stage of every period: the supervisor admits the setpoint or brakes. Whatever it
+// publishes is the published state; when its brake reaches rest the motion holds there.
+void ExecutiveBase::Core::supervise_output() noexcept {
+  const bool was_braking = braking();
+  Components p{}, v{}, a{};
+  mode->pack(p, v, a);
+  const SupervisorFault fault = supervisor.admit(p.data(), v.data(), a.data());
+  if (supervisor.bounded()) bump(limit_interventions);
+  mode->unpack(p, v, a);
+  if (fault == SupervisorFault::kNone) return;
+  const bool tripped = supervisor.faults() != faults_seen;
+  if (tripped) {
+    faults_seen = supervisor.faults();
+    hold_pending = true;
+    bump(supervisor_faults);
+    if (latched == HoldReason::kNone || latched == HoldReason::kPhaseStopping ||
+        latched == HoldReason::kSpeedCap) {
+      latch(HoldReason::kSupervisor, static_cast<double>(fault), 0.0);
+    }
+  }
+  if (tripped || was_braking) bump(limit_interventions);
+  mode->braked();
+  if (hold_pending && !supervisor.braking()) {
+    hold_pending = false;
+    cap = std::numeric_limits<double>::infinity();
+    mode->brake_done();
+  }
+}
+
+// The report for the status (relaxed stores; the status reads each value whole).
+void ExecutiveBase::Core::store_report() noexcept {
+  Report& r = report_out;
+  r.waiting.store(!publishing, std::memory_order_relaxed);
+  r.commander_age.store(commander.age(now_ns), std::memory_order_relaxed);
+  HoldReason reason = latched;
+  double value = latched_value;
+  double limit = latched_limit;
+  const double factor = robot != nullptr ? robot->phase_factor() : 1.0;
+  if (!publishing) {
+    reason = HoldReason::kWaitingForRobot;
+  } else if (reason == HoldReason::kNone && factor < 1.0 && in_motion()) {
+    reason = HoldReason::kPhaseStopping;
+    value = robot->tracking_error();
+    limit = options.robot.slow_from;
+  } else if (reason == HoldReason::kNone && cap < 0.99 * speed_scale && in_motion()) {
+    reason = HoldReason::kSpeedCap;
+    value = cap;
+    limit = speed_scale;
+  }
+  r.reason.store(static_cast<std::uint8_t>(reason), std::memory_order_relaxed);
+  r.value.store(value, std::memory_order_relaxed);
+  r.limit.store(limit, std::memory_order_relaxed);
+  if (robot != nullptr) robot->store_report(r);
+  double arc_length = 0.0;
+  double progress = 0.0;
+  mode->report(r.goal, arc_length, progress);
+  r.arc_length.store(arc_length, std::memory_order_relaxed);
+  r.progress.store(progress, std::memory_order_relaxed);
+  r.speed_scale.store(speed_scale, std::memory_order_relaxed);
+}
+
+// ---- ExecutiveBase: the core's face to the command thread, the status and the tick thread.
+
+ExecutiveBase::ExecutiveBase() = default;
+ExecutiveBase::~ExecutiveBase() = default;
+
+void ExecutiveBase::attach(std::unique_ptr<Core> core) noexcept { core_ = std::move(core); }
+
+int ExecutiveBase::dofs() const noexcept { return core_->values; }
+const Limits& ExecutiveBase::limits() const noexcept { return *core_->limits; }
+int ExecutiveBase::primitive_count() const noexcept { return core_->mode->primitive_count(); }
+int ExecutiveBase::find_primitive(std::string_view name) const noexcept {
+  for (int i = 0; i < primitive_count(); ++i) {
+    if (core_->mode->primitive_name(i) == name) return i;
+  }
+  return -1;
+}
+const std::string& ExecutiveBase::primitive_name(int index) const { return core_->mode->primitive_name(index); }
+ExecutiveBase::Summary ExecutiveBase::summary(int index) const { return core_->mode->summary(index); }
+std::int64_t ExecutiveBase::period_ns() const noexcept { return core_->period_ns; }
+const ExecutiveOptions& ExecutiveBase::options() const noexcept { return core_->options; }
+bool ExecutiveBase::pose_mode() const noexcept { return core_->pose; }
+PrimitiveSlots* ExecutiveBase::slots() noexcept { return core_->slots; }
+ExecutiveBase::OutcomeQueue& ExecutiveBase::outcomes() noexcept { return core_->outcomes; }
+
+void ExecutiveBase::begin(std::int64_t origin_ns, std::int64_t origin_utime) noexcept {
+  core_->commander.note(origin_ns);
+  core_->now_ns = origin_ns;
+  core_->schedule.begin(origin_ns, origin_utime);
+}
+std::int64_t ExecutiveBase::tick(std::int64_t now) noexcept { return core_->tick(now); }
+
+void ExecutiveBase::record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
+                                  std::int64_t next_deadline) noexcept {
+  Core& s = *core_;
+  s.latency_window.record(latency_ns);
+  s.compute_window.record(compute_ns);
+  s.latency_histogram.record(latency_ns);
+  s.compute_histogram.record(compute_ns);
+  if (end > next_deadline) bump(s.deadline_misses);
+}
+
+void ExecutiveBase::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
+  std::int64_t deadline = core_->schedule.next_deadline;
+  while (!stop.load(std::memory_order_relaxed)) {
+    clock.sleep_until(deadline);
+    const std::int64_t woke = clock.now();
+    const std::int64_t next = tick(woke);
+    const std::int64_t done = clock.now();
+    if (woke >= deadline) record_timing(woke - deadline, done - woke, done, next);
+    deadline = next;
+  }
+}
+
+void ExecutiveBase::submit_robot_state(const RobotState& state) noexcept {
+  if (core_->robot != nullptr) core_->robot->submit(state);
+}
+void ExecutiveBase::note_command(std::int64_t now_ns) noexcept { core_->commander.note(now_ns); }
+
+ExecutiveCounters ExecutiveBase::counters() const noexcept {
+  const Core& s = *core_;
+  constexpr auto relaxed = std::memory_order_relaxed;
+  ExecutiveCounters c;
+  c.ticks = s.ticks.load(relaxed);
+  c.last_tick = s.published_tick.load(relaxed);
+  c.deadline_misses = s.deadline_misses.load(relaxed);
+  c.skipped_ticks = s.skipped_ticks.load(relaxed);
+  c.lost_outcomes = s.lost_outcomes.load(relaxed);
+  c.step_failures = s.step_failures.load(relaxed);
+  c.limit_interventions = s.limit_interventions.load(relaxed);
+  c.last_sequence = s.last_sequence.load(relaxed);
+  c.state = static_cast<MotionState>(s.state.load(relaxed));
+  c.primitive = s.active_primitive.load(relaxed);
+  c.speed_cap = s.published_cap.load(relaxed);
+  c.at_rest = s.at_rest.load(relaxed);
+  c.stop_time = s.stop_time.load(relaxed);
+  c.brake_time = s.brake_time.load(relaxed);
+  c.supervisor_fault = s.supervisor_fault.load(relaxed);
+  c.supervisor_faults = s.supervisor_faults.load(relaxed);
+  c.robot_outliers = s.robot_outliers.load(relaxed);
+  c.superseded = s.superseded.load(relaxed);
+  c.phase_brakes = s.phase_brakes.load(relaxed);
+  return c;
+}
+
+RobotLoopReport ExecutiveBase::robot_report() const noexcept {
+  const Core::Report& r = core_->report_out;
+  constexpr auto relaxed = std::memory_order_relaxed;
+  RobotLoopReport out;
+  out.waiting = r.waiting.load(relaxed);
+  out.fresh = r.fresh.load(relaxed);
+  out.received = r.received.load(relaxed);
+  out.age = r.age.load(relaxed);
+  out.tracking_error = r.error.load(relaxed);
+  out.phase_stop_factor = r.factor.load(relaxed);
+  out.commander_age = r.commander_age.load(relaxed);
+  out.reason = static_cast<HoldReason>(r.reason.load(relaxed));
+  out.reason_value = r.value.load(relaxed);
+  out.reason_limit = r.limit.load(relaxed);
+  for (std::size_t i = 0; i < out.measured.size(); ++i) {
+    out.measured[i] = r.measured[i].load(relaxed);
+    out.goal[i] = r.goal[i].load(relaxed);
+  }
+  out.arc_length = r.arc_length.load(relaxed);
+  out.progress = r.progress.load(relaxed);
+  out.speed_scale = r.speed_scale.load(relaxed);
+  return out;
+}
+
+const TimingWindow& ExecutiveBase::compute_window() const noexcept { return core_->compute_window; }
+const TimingWindow& ExecutiveBase::latency_window() const noexcept { return core_->latency_window; }
+const TimingHistogram& ExecutiveBase::compute_histogram() const noexcept { return core_->compute_histogram; }
+const TimingHistogram& ExecutiveBase::latency_histogram() const noexcept { return core_->latency_histogram; }
+
+}  // namespace aldmp
