@@ -6,7 +6,7 @@
 // (safety_checks.hpp, stream_violation), and after every acknowledged STOP, after a commander
 // silence and after the final SIGTERM what docs/daemon.md, "What aldmpd guarantees", promises.
 //
-// Seeds: 1 .. ALDMP_DAEMON_SAFETY_SEEDS (default 4 per mode, about 10 s each; 2 under ASan),
+// Seeds: 1 .. ALDMP_DAEMON_SAFETY_SEEDS (default 4 per mode, about 8 s each; 2 under ASan),
 // else ALDMP_SAFETY_SEEDS, or the one ALDMP_SAFETY_SEED a failure names.
 #include <signal.h>
 #include <sys/wait.h>
