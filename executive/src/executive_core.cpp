@@ -275,16 +275,17 @@ void ExecutiveBase::Core::halt(CommandKind kind) noexcept {
   if (!publishing) return;
   if (robot != nullptr) robot->cancel_recovery();
   if (braking()) return;
-  if (kind == CommandKind::kStop && mode->on_path() && !stop_watch.watching() && !supervisor.at_rest()) {
+  if (kind == CommandKind::kStop && !stop_watch.watching() && !supervisor.at_rest()) {
     stop_watch.start(path_stop_time() + mode->speed_ramp_time());
   }
   mode->halt(kind);
 }
 
-// Before each period: brakes a STOP along the path that would not be at rest in time
-// (stop_watch.hpp; the brake from the published state takes supervisor.stop_time() at most).
+// Before each period: brakes a STOP (along the path, or of an approach move) that would not be
+// at rest in time (stop_watch.hpp; the brake from the published state takes
+// supervisor.stop_time() at most).
 void ExecutiveBase::Core::watch_stop() noexcept {
-  if (braking() || !mode->on_path()) {
+  if (braking()) {
     stop_watch.cancel();
     return;
   }

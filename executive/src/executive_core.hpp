@@ -88,9 +88,6 @@ class ExecutiveMode {
   // holding a position); the core adds the supervisor's brake to both.
   virtual bool advancing() const noexcept = 0;
   virtual bool in_motion() const noexcept = 0;
-  // The active stepper makes the setpoint (joint mode: not during an approach move): a STOP
-  // is then the stepper's, watched to be at rest in time (stop_watch.hpp).
-  virtual bool on_path() const noexcept = 0;
 
   // The queued commands the core does not apply itself (after its gates).
   virtual Rejection start(const Command& command) noexcept = 0;
@@ -101,7 +98,8 @@ class ExecutiveMode {
   // STOP or PAUSE along the motion in force (after the core's checks).
   virtual void halt(CommandKind kind) noexcept = 0;
   // The motion's speed ramp to rest from the published state [s] (a STOP's time, before the
-  // supervisor's brake time is added), and the shortest speed ramp.
+  // supervisor's brake time is added; joint mode: an approach move's too), and the shortest
+  // speed ramp.
   virtual double stop_ramp_time() const noexcept = 0;
   virtual double speed_ramp_time() const noexcept = 0;
 

@@ -211,20 +211,25 @@ double JointMode::approach_duration(const double* target) const noexcept {
   return duration;
 }
 
-// Pause, resume, stop and speed of the approach move ramp its time scale; seeks do not apply.
-Rejection JointMode::approach_command(const Command& command) noexcept {
-  double k = 0.0;
-  double slope = 0.0;
-  approach.ramp.at(approach.time, k, slope);
-  // A ramp of the time scale by dk adds up to v_peak 1.5 dk / duration to the acceleration
-  // (v_peak = 1.875 |span| / T, the cubic's steepest slope): at least speed_ramp_time, longer
-  // where that would exceed the shaping acceleration.
+// A ramp of the approach's time scale from k: a ramp by dk adds up to v_peak 1.5 dk / duration
+// to the acceleration (v_peak = 1.875 |span| / T, the cubic's steepest slope): at least
+// speed_ramp_time, longer where that would exceed the shaping acceleration.
+double JointMode::approach_ramp_time(double k) const noexcept {
   double ramp = core_.options.stepper.speed_ramp_time;
   for (int j = 0; j < dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
     const double peak = 1.875 * std::abs(approach.start.start_position[i] - approach.from[i]) / approach.duration;
     ramp = std::max(ramp, 1.5 * std::max(k, 1.0) * peak / shape_acceleration[i]);
   }
+  return ramp;
+}
+
+// Pause, resume, stop and speed of the approach move ramp its time scale; seeks do not apply.
+Rejection JointMode::approach_command(const Command& command) noexcept {
+  double k = 0.0;
+  double slope = 0.0;
+  approach.ramp.at(approach.time, k, slope);
+  const double ramp = approach_ramp_time(k);
   switch (command.kind) {
     case CommandKind::kPause:
       if (approach.stopping || approach.paused) return Rejection::kNone;
@@ -301,9 +306,14 @@ void JointMode::halt(CommandKind kind) noexcept {
   halt_along_path(stepper(), kind);
 }
 
-// The speed ramp of a STOP along the path: at least speed_ramp_time and longer where
-// 1.5 |v_j| / T would exceed the acceleration bound A_j of the ramps (stepper.hpp).
+// The speed ramp of a STOP: along the path at least speed_ramp_time and longer where
+// 1.5 |v_j| / T would exceed the acceleration bound A_j of the ramps (stepper.hpp); during an
+// approach move, the ramp of its time scale.
 double JointMode::stop_ramp_time() const noexcept {
+  if (approach.active) {  // the approach's own ramp of its time scale to 0 (approach_command)
+    if (approach.stopping) return std::max(0.0, approach.ramp.t0 + approach.ramp.duration - approach.time);
+    return approach_ramp_time(approach.k);
+  }
   const Stepper& s = stepper();
   const double* velocity = core_.supervisor.velocity();
   double ramp = s.options().speed_ramp_time;

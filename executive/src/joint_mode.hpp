@@ -29,7 +29,6 @@ class JointMode final : public ExecutiveMode {
   MotionState path_state() const noexcept override { return stepper().state(); }
   bool advancing() const noexcept override;
   bool in_motion() const noexcept override;
-  bool on_path() const noexcept override { return !approach.active; }
   Rejection start(const Command& command) noexcept override;
   Rejection set_goal(const Command& command) noexcept override;
   Rejection path_command(CommandKind kind, double value) noexcept override;
@@ -86,6 +85,7 @@ class JointMode final : public ExecutiveMode {
  private:
   Rejection start_now(const Command& command) noexcept;
   Rejection approach_command(const Command& command) noexcept;
+  double approach_ramp_time(double k) const noexcept;
   void advance_approach() noexcept;
   void end_approach() noexcept;
   void update_cap() noexcept;

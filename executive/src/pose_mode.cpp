@@ -48,7 +48,6 @@ class PoseMode final : public ExecutiveMode {
     const MotionState now = stepper().state();
     return advancing() || now == MotionState::kPaused || now == MotionState::kStopping;
   }
-  bool on_path() const noexcept override { return true; }
   Rejection start(const Command& command) noexcept override;
   Rejection set_goal(const Command& command) noexcept override;
   Rejection path_command(CommandKind kind, double value) noexcept override {

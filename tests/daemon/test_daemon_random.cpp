@@ -96,8 +96,7 @@ struct Summary {
   int stops = 0;
   double velocity = 0.0, acceleration = 0.0;  // largest |v|/v_max, |a|/a_max
   long running_checked = 0;                   // RUNNING/SETTLING setpoints checked by the watchdog rule
-  int approach_stops = 0;                     // STOPs in an approach: deadline not checked (known defect)
-  double approach_late = 0.0;                 // [s] the latest of them past the deadline
+  int approach_stops = 0;                     // of the stops, those in an approach move
 };
 
 // Index of the first point with tick > `tick` (size if none).
@@ -133,20 +132,8 @@ std::string check(const Recording& r, Summary& summary) {
     if (from >= end) continue;
     std::size_t deadline = after_tick(points, stop.deadline);
     deadline = deadline > from ? deadline - 1 : from;
-    // A STOP during an approach to a start position: the known defect of
-    // DaemonRandom.AStopInAnApproachIsAtRestWithinItsStopTime (the approach's own stop ramp is
-    // longer than the stop_time the status reports). Everything but the deadline is checked;
-    // how late it was is counted.
-    const bool in_approach = from > 0 && points[from - 1].state == MotionState::kApproaching;
-    if (in_approach) {
-      std::size_t rest = from;
-      while (rest < end && !points[rest].at_rest()) ++rest;
-      ++summary.approach_stops;
-      if (rest < end && points[rest].tick > stop.deadline) {
-        summary.approach_late = std::max(summary.approach_late, kDt * static_cast<double>(points[rest].tick - stop.deadline));
-      }
-      deadline = std::string::npos;
-    }
+    // A STOP during an approach to a start position: at rest within its own stop time too.
+    if (from > 0 && points[from - 1].state == MotionState::kApproaching) ++summary.approach_stops;
     Trace t;
     t.size = end;
     t.state = [&](std::size_t i) { return points[i].state; };
@@ -551,10 +538,9 @@ void phase_command(Harness& h, std::int64_t sender, int which, double max_speed,
 void print_summary(const char* mode, unsigned seeds, const Tally& t, const Summary& s) {
   std::printf("aldmpd %s, %u seeds, %.1f s: %ld commands sent, %ld accepted, %ld refused; %ld faults injected, %ld hostile "
               "packets; %ld setpoints checked, %d stops checked, %ld running setpoints under the commander watchdog; "
-              "largest |v|/v_max %.4f, |a|/a_max %.4f; %d of the stops in an approach (deadline not checked, the known "
-              "defect: up to %.3f s late)\n",
+              "largest |v|/v_max %.4f, |a|/a_max %.4f; %d of the stops in an approach move\n",
               mode, seeds, t.seconds, t.sent, t.accepted, t.refused, t.faults, t.hostile, s.setpoints, s.stops,
-              s.running_checked, s.velocity, s.acceleration, s.approach_stops, s.approach_late);
+              s.running_checked, s.velocity, s.acceleration, s.approach_stops);
 }
 
 // A burst of 100 commands at once, beyond the queue's capacity (64), a STOP in it or not.
@@ -889,27 +875,16 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
          std::to_string(timeout) + " s): " + found + "\nthe last events:" + h.events() + "\ndaemon log:\n" + h.log();
 }
 
-// KNOWN DEFECT (found by this file, not fixed here: executive/src/executive.cpp is being
-// rewritten): a commander's STOP early in an approach to a start position is at rest later than
-// the stop_time the status reports at it plus one speed ramp (docs/daemon.md, "after a STOP ...
-// at rest in time"). The approach stops on its own ramp of its time scale
-// (Executive::apply_to_approach: at least speed_ramp_time, longer where 1.5 max(k, 1) v_peak /
-// shaping acceleration demands), which path_stop_time() and the StopWatch do not know (the
-// watch is not started for an approach). Reproduction (any seed; the real aldmpd, the robot loop
-// on, the robot at curve2d's start (0.6, 0), status_rate 100):
-//   START curve2d with start_position = position_min + 0.2 (position_max - position_min)
-//   = (-0.5038, -0.4556); STOP 0.05 s later (state APPROACHING).
-// Measured: at rest 0.503 s after the STOP whenever it comes (the approach's ramp), while the
-// status at it reports stop_time 0.086 s (STOP 0.05 s into the approach: at rest due 0.29 s
-// after it), 0.115 s (0.1 s in: due 0.32 s), 0.270 s (0.2 s in: due 0.475 s); from 0.3 s in
-// (stop_time 0.44 s and more) in time. Run it: ALDMP_RUN_KNOWN_DEFECTS=1.
+// A commander's STOP early in an approach to a start position is at rest within the stop_time
+// the status reports at it plus one speed ramp, as along the path. The approach stops on its
+// own ramp of its time scale (JointMode::approach_ramp_time: at least speed_ramp_time, longer
+// where 1.5 max(k, 1) v_peak / shaping acceleration demands), which the stop time counts and the
+// StopWatch watches. Found by the random test above: before, the status at a STOP 0.05 s into
+// this approach (start_position = position_min + 0.2 (position_max - position_min), the robot
+// loop on, the robot at curve2d's start) reported 0.086 s, and the motion was at rest 0.503 s
+// after it.
 TEST(DaemonRandom, AStopInAnApproachIsAtRestWithinItsStopTime) {
   REQUIRE_NETWORK();
-  if (std::getenv("ALDMP_RUN_KNOWN_DEFECTS") == nullptr) {
-    GTEST_SKIP() << "known defect: a STOP early in an approach is at rest 0.503 s after it, past the stop_time "
-                    "the status reports (0.086 s) plus one ramp (0.2 s); the status's stop_time ignores the approach's "
-                    "own stop ramp. ALDMP_RUN_KNOWN_DEFECTS=1 runs it.";
-  }
   const std::string file = std::string(ALDMP_SOURCE_DIR) + "/examples/primitives/curve2d.yaml";
   const Primitive primitive = load_primitive(file);
   for (const double after : {0.05, 0.1, 0.2, 0.3, 0.45}) {
