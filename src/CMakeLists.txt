@@ -16,11 +16,21 @@ add_library(aldmp
   quaternion.cpp
   rollout.cpp
   stepper.cpp
+  stepper/dynamics.cpp
+  stepper/goal_filter.cpp
+  stepper/look_ahead.cpp
+  stepper/model.cpp
+  stepper/offset_blend.cpp
+  stepper/reference_table.cpp
+  stepper/speed_ramp.cpp
+  stepper/timing_table.cpp
 )
 add_library(aldmp::aldmp ALIAS aldmp)
 target_include_directories(aldmp PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The Stepper's parts (src/stepper/*.hpp) are internal headers.
+target_include_directories(aldmp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(aldmp
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::arkode SUNDIALS::cvode SUNDIALS::nvecserial yaml-cpp::yaml-cpp)

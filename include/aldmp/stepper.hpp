@@ -13,6 +13,10 @@
 
 namespace aldmp {
 
+namespace detail {
+struct StepperAccess;  // the tests' view of the internal state (src/stepper/motion.hpp)
+}  // namespace detail
+
 enum class Integrator : std::uint8_t {
   kErk,    // ARKODE ERKStep, fixed step = one period (default: deterministic cost per tick)
   kCvode,  // CVODE Adams with a fixed-point solver, adaptive inside the period
@@ -212,6 +216,7 @@ class Stepper {
   double time() const noexcept;
 
  private:
+  friend struct detail::StepperAccess;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,0 +1,65 @@
+#pragma once
+// The right-hand side of the Stepper's integration: Eqs. (35)-(37) (AL-DMP), (1)-(2), (5)
+// (standard DMP) or (39)-(40) beyond the path, at a given speed scale and goal.
+#include <cstdint>
+#include <vector>
+
+#include "aldmp/stepper.hpp"
+#include "stepper/model.hpp"
+#include "stepper/speed_ramp.hpp"
+#include "stepper/timing_table.hpp"
+
+namespace aldmp::detail {
+
+// Which equations run: the primitive's or, for an AL-DMP beyond its path, Eqs. (39)-(40). Not
+// a command state: it follows the phase.
+enum class Equations : std::uint8_t { kPath, kSettle };
+
+struct Dynamics {
+  Dynamics(const Model& model, const TimingTable& timing, AccelerationSource acceleration);
+
+  const Model& model;
+  const TimingTable& timing;
+  StateSlots slots;
+  AccelerationSource acceleration;
+  Equations equations = Equations::kPath;
+  // Eqs. (39)-(40) run with tau_s = max(settle_tau, sqrt(alpha_z beta_z |g_j - y_j| / A_j)),
+  // chosen at the switch: a motion that reaches the end of its path away from g (a late goal
+  // change) converges within the acceleration bound instead of at the model's stiffness.
+  double settle_tau_run;
+  // A start from a moving state (AL-DMP): executed sdot = k ((1 - b) entry_unit + b sdot(x)),
+  // b ramping 0 -> 1, so |ydot| starts at the entry speed along the start tangent.
+  Ramp entry_blend = Ramp::constant(0.0, 1.0);
+  double entry_unit = 0.0;
+  std::vector<double> start;  // y0 of the running motion (Eq. 3 scaling)
+  std::vector<double> phi, dphi;  // basis values (room for either basis)
+
+  // ydot at (t, y) with the speed scale k, dk/dt and the goal g; also the common time factor
+  // (sdot / L, k / tau) and, with_rate, its time derivative.
+  void rhs(double t, const double* y, double* ydot, double k, double k_rate, const double* g,
+           double* factor_out, double* factor_rate_out, bool with_rate) noexcept;
+  // Eq. (25) with the floor, its phase derivative, and the fitted Eq. (27).
+  double executed_speed_at(const BasisSpan& span, double x, double* derivative_x) noexcept;
+  // du/dt of the nominal motion at speed scale 1 in the state y (u = s / L, t / tau, or the
+  // settle time), for shaping speed ramps.
+  double unit_rate(const double* y) noexcept;
+  bool beyond_path(const double* y) const noexcept {
+    if (model.arc_length_model) return equations == Equations::kSettle;
+    return y[slots.phase] < model.end_phase;
+  }
+  // No entry blend (a start from rest, a hold).
+  void end_entry(double t) noexcept {
+    entry_blend = Ramp::constant(t, 1.0);
+    entry_unit = 0.0;
+  }
+
+ private:
+  // Time-phase timing: sdot = k v_ref clamp(sum v^s phi(x_t)) over the timing phase.
+  double time_phase_factor(double t, const double* y, double* ydot, double k, double k_rate,
+                           double& factor_rate, bool with_rate) noexcept;
+  // Arc-phase timing: the executed speed of Eq. (25) at the phase.
+  double arc_phase_factor(double t, const double* y, double* ydot, double k, double k_rate,
+                          double& factor_rate, bool with_rate, BasisSpan& span) noexcept;
+};
+
+}  // namespace aldmp::detail

@@ -1,0 +1,59 @@
+#pragma once
+// The constants of a primitive that the Stepper's parts read on every tick, and the names of the
+// slots of the integrated state vector. Internal to the library.
+#include <cmath>
+#include <vector>
+
+#include "aldmp/primitive.hpp"
+
+namespace aldmp::detail {
+
+// The integrated state: y (dofs), z (dofs), the arc-length phase x, and the timing clock u_t
+// (time phase x_t = exp(-alpha_x u_t), du_t/dt = k v_ref / L = k / T; constant 0 unless
+// time-phase timing). y[slots.z + j] is z_j, y[slots.phase] is x, y[slots.clock] is u_t.
+struct StateSlots {
+  int dofs;   // y_j at j
+  int z;      // z_j at z + j
+  int phase;  // x
+  int clock;  // u_t
+  int size;
+
+  explicit StateSlots(int dof_count) noexcept
+      : dofs(dof_count), z(dof_count), phase(2 * dof_count), clock(2 * dof_count + 1),
+        size(2 * dof_count + 2) {}
+};
+
+// A duration rounded up to whole periods (so that blend and ramp ends fall on ticks).
+double round_up(double duration, double period) noexcept;
+
+struct Model {
+  const Primitive& primitive;
+  int dofs;
+  int basis_count;
+  bool arc_length_model;
+  bool time_phase;  // an AL-DMP with time-phase timing (Timing::kTimePhase)
+  bool offset_scaling;
+  double length, duration, alpha_z, beta_z, alpha_x, end_phase;
+  double speed_reference, accel_reference, speed_floor, envelope_width;
+  double speed_knee;  // of the clamp of time-phase timing (kSpeedClampFraction v_ref)
+  // Beyond the path: Eqs. (39)-(40) with tau = L / v_ref (= T by default, = L as in the paper
+  // when v_ref = 1); the duration tau for a standard DMP.
+  double settle_tau;
+  std::vector<double> weights;  // dofs x N, row-major
+  const double* speed_weights;
+  const double* accel_weights;
+  std::vector<double> metric;
+
+  explicit Model(const Primitive& p);
+
+  // Arc length of the AL-DMP from the phase (Eq. 12), and u = s / L.
+  double arc_length_of(double x) const noexcept { return -length * std::log(x) / alpha_x; }
+  double u_of(double x) const noexcept { return -std::log(x) / alpha_x; }
+  // c_j of goal-offset scaling, (g - y0) / (g_ref - y0_ref); 1 for fixed scaling.
+  double path_scale(int j, const double* start, const double* goal) const noexcept {
+    const PrimitiveData& d = primitive.data();
+    return offset_scaling ? (goal[j] - start[j]) / (d.goal[j] - d.start[j]) : 1.0;
+  }
+};
+
+}  // namespace aldmp::detail
