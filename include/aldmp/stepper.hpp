@@ -141,7 +141,7 @@ class Stepper {
   // velocity and acceleration continuous, except where noted (reset_state and hold re-sync to
   // a measurement; a speed cap below the executed speed steps the velocity, as a limit
   // demands). Arrays hold dofs() values; nullptr means "keep". The outcome of every command in
-  // every state is the table at the end of this header.
+  // every state: see "Motion state machine" at the end of this header.
   // start: begin at phase 1 from `position` (nullptr: the current setpoint) moving with
   // `velocity` (nullptr: the current setpoint velocity), towards `goal` (nullptr: the
   // primitive's goal), ramping up to the commanded speed scale (1 unless set_speed_scale()).
@@ -222,37 +222,10 @@ class Stepper {
 };
 
 
-// Motion state machine. Internal states (MotionState reported in brackets):
-//   idle [idle], starting [running], running [running], pausing [running, settling beyond the
-//   path], paused [paused], resuming [running / settling], stopping [stopping],
-//   settling [settling], finished [finished].
-// Automatic transitions at the end of a tick:
-//   starting -> running when the start ramp and the entry blend are done;
-//   pausing -> paused when the speed scale is 0 and no offset is blending (at rest);
-//   resuming -> running (settling beyond the path) when the ramp is done;
-//   stopping -> idle (holding the published position) when the speed scale is 0 and no offset
-//     is blending; running -> settling at the end of the path (AL-DMP: x <= exp(-alpha_x),
-//     Eqs. 39-40 from there; DMP: x < exp(-alpha_x)); settling -> finished at the goal.
-// Commands ("=" stays, NA = kNotApplicable; bad arguments are refused first in every state):
-//   command       | idle      | starting | running  | pausing  | paused    | resuming | stopping | settling | finished
-//   start         | starting  | starting | starting | starting | starting  | starting | starting | starting | starting
-//   set_goal      | NA        | =        | =        | =        | =         | =        | =        | =        | settling
-//   speed_scale   | = (kept)  | = ramp   | = ramp   | = (kept) | = (kept)  | = ramp   | = (kept) | = ramp   | = ramp
-//   pause         | NA        | pausing  | pausing  | = (ok)   | = (ok)    | pausing  | NA       | pausing  | pausing
-//   resume        | NA        | NA       | NA       | resuming | resuming  | NA       | NA       | NA       | NA
-//   stop          | = (ok)    | stopping | stopping | stopping | stopping  | stopping | = (ok)   | stopping | stopping
-//   seek (*)      | NA        | = blend  | = blend  | = blend  | = held    | = blend  | NA       | running  | running
-//   reset_state   | NA        | = blend  | = blend  | = blend  | = held    | = blend  | = blend  | = blend  | settling
-//   hold          | idle      | idle     | idle     | idle     | idle      | idle     | idle     | idle     | idle
-//   speed_cap     | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
-//   urgent_ramps  | = (kept)  | = replan | = replan | = replan | = (kept)  | = replan | = replan | = replan | = replan
-// "blend": an offset (published - nominal) decays by a quintic; "held": the offset is kept
-// constant while paused (at rest) and blended from resume on. (*) A seek from a moving state
-// whose velocity would differ from the motion's at the target by more than 2 V_j in some DOF
-// goes through rest: pausing, the seek once paused (held), then resuming, unless paused
-// meanwhile (pause: stays paused; resume meanwhile: accepted, kept for after the seek, the
-// state stays pausing; another seek: replaces it; stop, start, hold: cancel it). A seek beyond the path (a
-// standard DMP's phase below exp(-alpha_x)) from settling stays settling.
+// Motion state machine: the outcome of every command in every state is the table
+// detail::kTransitions in src/stepper/motion.hpp, shown with the internal states, what each
+// reports and the automatic transitions in docs/design.md ("Motion state machine"), which a test
+// checks against the code. Bad arguments are refused first in every state.
 //
 // Bounds (per DOF j; peak_* the own peaks, A, V the bounds in use, k the largest speed scale
 // commanded): every command sequence keeps position, velocity and acceleration continuous,

@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -35,6 +36,7 @@
 #include "aldmp/fit.hpp"
 #include "aldmp/stepper.hpp"
 #include "allocation_counter.hpp"
+#include "stepper/motion.hpp"  // the state machine as data (src/, internal)
 #include "test_util.hpp"
 
 namespace aldmp {
@@ -524,89 +526,204 @@ TEST(Transitions, SeeksAndRestartsStayNearTheMotionsOwnAcceleration) {
   }
 }
 
-// Every command in every state: the result code of the table in stepper.hpp, and continuous,
-// bounded setpoints for 3 s after it.
+// The commands of EveryCommandInEveryState, and the table's command each of them is.
+enum TestCommand { kStart, kGoal, kSpeed, kSpeedZero, kPause, kResume, kStop, kSeek, kReset, kHold, kCapLow, kCapNone, kUrgent, kUrgentOff, kCommands };
+constexpr const char* kCommandNames[] = {"start", "goal", "speed", "speed 0", "pause", "resume", "stop", "seek", "reset", "hold", "cap 0.5", "cap inf", "urgent ramps", "urgent ramps off"};
+constexpr detail::Command kTableCommand[] = {
+    detail::Command::kStart, detail::Command::kSetGoal, detail::Command::kSetSpeedScale,
+    detail::Command::kSetSpeedScale, detail::Command::kPause, detail::Command::kResume,
+    detail::Command::kStop, detail::Command::kSeek, detail::Command::kResetState,
+    detail::Command::kHold, detail::Command::kSetSpeedCap, detail::Command::kSetSpeedCap,
+    detail::Command::kSetUrgentRamps, detail::Command::kSetUrgentRamps};
+static_assert(sizeof(kTableCommand) / sizeof(kTableCommand[0]) == kCommands);
+
+// A stepper and every setpoint it made.
+struct Recorded {
+  explicit Recorded(const Primitive& primitive) : stepper(primitive), last(stepper.make_setpoint()) {}
+  void step(int ticks) {
+    for (int i = 0; i < ticks; ++i) {
+      ASSERT_EQ(stepper.step(last), StepResult::kOk);
+      r.push_back(last);
+    }
+  }
+  void step_until(MotionState wanted) {
+    for (int i = 0; i < 20000 && stepper.state() != wanted; ++i) step(1);
+    ASSERT_EQ(stepper.state(), wanted);
+  }
+  Stepper stepper;
+  Setpoint last;
+  std::vector<Setpoint> r;
+};
+
+// Brings a new stepper into `state` the way a user would.
+void make_state(Recorded& run, detail::Motion state) {
+  using detail::Motion;
+  run.step(5);
+  if (state != Motion::kIdle) start_at_rest(run.stepper);
+  switch (state) {
+    case Motion::kStarting: run.step(3); break;
+    case Motion::kRunning: run.step(600); break;
+    case Motion::kPausing: run.step(600); run.stepper.pause(); run.step(30); break;
+    case Motion::kPaused: run.step(600); run.stepper.pause(); run.step_until(MotionState::kPaused); break;
+    case Motion::kResuming: run.step(600); run.stepper.pause(); run.step_until(MotionState::kPaused); run.stepper.resume(); run.step(30); break;
+    case Motion::kStopping: run.step(600); run.stepper.stop(); run.step(30); break;
+    case Motion::kSettling: run.step_until(MotionState::kSettling); run.step(20); break;
+    case Motion::kFinished: run.step_until(MotionState::kFinished); break;
+    default: break;
+  }
+}
+
+CommandResult give(Recorded& run, const Primitive& primitive, int command) {
+  Stepper& stepper = run.stepper;
+  const Setpoint& last = run.last;
+  const Eigen::VectorXd goal = primitive.data().goal.array() + 0.05;
+  // A start is translated to where the robot is (a standard DMP started from rest away from its
+  // demonstrated start runs Eq. 1 from there: the model's accelerations, not a transition's).
+  const Eigen::VectorXd to = last.position + primitive.data().goal - primitive.data().start;
+  switch (command) {
+    case kStart: return stepper.start(last.position.data(), last.velocity.data(), to.data());
+    case kGoal: return stepper.set_goal(goal.data());
+    case kSpeed: return stepper.set_speed_scale(1.5);
+    case kSpeedZero: return stepper.set_speed_scale(0.0);
+    case kPause: return stepper.pause();
+    case kResume: return stepper.resume();
+    case kStop: return stepper.stop();
+    case kSeek: return stepper.seek_phase(0.5);
+    case kReset: return stepper.reset_state(last.position.data(), last.velocity.data());
+    case kHold: return stepper.hold(last.position.data());
+    case kCapLow: return stepper.set_speed_cap(0.5);
+    case kCapNone: return stepper.set_speed_cap(INFINITY);
+    case kUrgent: return stepper.set_urgent_ramps(stepper.acceleration_bound().data());
+    case kUrgentOff: return stepper.set_urgent_ramps(nullptr);
+    default: return CommandResult::kAccepted;
+  }
+}
+
+// Every command in every state: the result code and the resulting state of the table
+// (detail::kTransitions, src/stepper/motion.hpp), and continuous, bounded setpoints for 3 s
+// after it.
 TEST(Transitions, EveryCommandInEveryState) {
-  enum Command { kStart, kGoal, kSpeed, kSpeedZero, kPause, kResume, kStop, kSeek, kReset, kHold, kCapLow, kCapNone, kCommands };
-  const char* names[] = {"start", "goal", "speed", "speed 0", "pause", "resume", "stop", "seek", "reset", "hold", "cap 0.5", "cap inf"};
-  enum State { kIdleState, kStartingState, kRunningState, kPausingState, kPausedState, kResumingState, kStoppingState, kSettlingState, kFinishedState, kStates };
-  const char* state_names[] = {"idle", "starting", "running", "pausing", "paused", "resuming", "stopping", "settling", "finished"};
-  const auto not_applicable = [](int state, int command) {
-    if (state == kIdleState) return command == kGoal || command == kPause || command == kResume || command == kSeek || command == kReset;
-    if (state == kStoppingState) return command == kPause || command == kResume || command == kSeek;
-    if (state == kPausingState || state == kPausedState) return false;
-    return command == kResume;
-  };
   for (const Primitive* primitive : {&curve_al(), &curve_dmp()}) {
-    for (int state = 0; state < kStates; ++state) {
+    for (int state = 0; state < detail::kMotionCount; ++state) {
       for (int command = 0; command < kCommands; ++command) {
-        SCOPED_TRACE(::testing::Message() << to_string(primitive->kind()) << " " << state_names[state] << " + " << names[command]);
-        Stepper stepper(*primitive);
-        Setpoint last = stepper.make_setpoint();
-        std::vector<Setpoint> r;
-        const auto step = [&](int ticks) {
-          for (int i = 0; i < ticks; ++i) {
-            ASSERT_EQ(stepper.step(last), StepResult::kOk);
-            r.push_back(last);
-          }
-        };
-        const auto step_until = [&](MotionState wanted) {
-          for (int i = 0; i < 20000 && stepper.state() != wanted; ++i) step(1);
-          ASSERT_EQ(stepper.state(), wanted);
-        };
-        step(5);
-        if (state != kIdleState) start_at_rest(stepper);
-        switch (state) {
-          case kStartingState: step(3); break;
-          case kRunningState: step(600); break;
-          case kPausingState: step(600); stepper.pause(); step(30); break;
-          case kPausedState: step(600); stepper.pause(); step_until(MotionState::kPaused); break;
-          case kResumingState: step(600); stepper.pause(); step_until(MotionState::kPaused); stepper.resume(); step(30); break;
-          case kStoppingState: step(600); stepper.stop(); step(30); break;
-          case kSettlingState: step_until(MotionState::kSettling); step(20); break;
-          case kFinishedState: step_until(MotionState::kFinished); break;
-          default: break;
+        const auto wanted = static_cast<detail::Motion>(state);
+        SCOPED_TRACE(::testing::Message() << to_string(primitive->kind()) << " " << detail::name(wanted) << " + " << kCommandNames[command]);
+        Recorded run(*primitive);
+        make_state(run, wanted);
+        ASSERT_FALSE(::testing::Test::HasFatalFailure());
+        // The state made (a standard DMP starts without a ramp: running from its first tick).
+        const detail::Motion motion = detail::StepperAccess::motion(run.stepper);
+        const bool dmp_starts_running = primitive->kind() == Kind::kDmp && wanted == detail::Motion::kStarting;
+        ASSERT_EQ(motion, dmp_starts_running ? detail::Motion::kRunning : wanted);
+        const int at = static_cast<int>(run.r.size());
+        const double cap_before = run.last.speed_scale;
+        const bool dmp_from_rest = command == kStart && primitive->kind() == Kind::kDmp &&
+                                   run.last.velocity.isZero(0.0) && run.last.acceleration.isZero(0.0);
+        const CommandResult result = give(run, *primitive, command);
+        const detail::Transition cell = detail::transition(motion, kTableCommand[command]);
+        EXPECT_EQ(result, cell.applicable() ? CommandResult::kAccepted : CommandResult::kNotApplicable);
+        const detail::Motion now = detail::StepperAccess::motion(run.stepper);
+        if (detail::StepperAccess::seek_pending(run.stepper)) {
+          // (*) of the table: a seek from a moving state through rest pauses first.
+          EXPECT_EQ(command, kSeek);
+          EXPECT_EQ(now, detail::Motion::kPausing);
+        } else {
+          EXPECT_EQ(now, cell.from(motion)) << "now " << detail::name(now);
         }
-        const int at = static_cast<int>(r.size());
-        const Eigen::VectorXd goal = primitive->data().goal.array() + 0.05;
-        const double cap_before = last.speed_scale;
-        CommandResult result = CommandResult::kAccepted;
-        bool dmp_from_rest = false;
-        switch (command) {
-          case kStart: {
-            // Translated to where the robot is (a standard DMP started from rest away from its
-            // demonstrated start runs Eq. 1 from there: the model's accelerations, not a
-            // transition's).
-            const Eigen::VectorXd to = last.position + primitive->data().goal - primitive->data().start;
-            result = stepper.start(last.position.data(), last.velocity.data(), to.data());
-            dmp_from_rest = primitive->kind() == Kind::kDmp && last.velocity.isZero(0.0) && last.acceleration.isZero(0.0);
-            break;
-          }
-          case kGoal: result = stepper.set_goal(goal.data()); break;
-          case kSpeed: result = stepper.set_speed_scale(1.5); break;
-          case kSpeedZero: result = stepper.set_speed_scale(0.0); break;
-          case kPause: result = stepper.pause(); break;
-          case kResume: result = stepper.resume(); break;
-          case kStop: result = stepper.stop(); break;
-          case kSeek: result = stepper.seek_phase(0.5); break;
-          case kReset: result = stepper.reset_state(last.position.data(), last.velocity.data()); break;
-          case kHold: result = stepper.hold(last.position.data()); break;
-          case kCapLow: result = stepper.set_speed_cap(0.5); break;
-          case kCapNone: result = stepper.set_speed_cap(INFINITY); break;
-          default: break;
-        }
-        EXPECT_EQ(result, not_applicable(state, command) ? CommandResult::kNotApplicable : CommandResult::kAccepted);
-        step(3000);
+        run.step(3000);
         // A hold from a moving state and a cap below the executed speed step the velocity by design.
         const bool velocity_may_step = command == kHold || (command == kCapLow && cap_before > 0.5) || dmp_from_rest;
-        const int from = velocity_may_step ? at + 1 : at;
-        EXPECT_LE(velocity_residual(r, from, r.size()), tolerance(*primitive, 1.5));
+        const std::vector<Setpoint>& r = run.r;
+        EXPECT_LE(velocity_residual(r, velocity_may_step ? at + 1 : at, r.size()), tolerance(*primitive, 1.5));
         for (std::size_t k = 0; k < r.size(); ++k) {
           ASSERT_TRUE(r[k].position.allFinite() && r[k].velocity.allFinite() && r[k].acceleration.allFinite() && std::isfinite(r[k].phase)) << k;
           for (int j = 0; j < primitive->dofs(); ++j) {
-            ASSERT_LE(std::abs(r[k].acceleration[j]), 2.0 * stepper.peak_acceleration()[j] * 2.25 + 3.0 * stepper.acceleration_bound()[j]) << "tick " << k;
+            ASSERT_LE(std::abs(r[k].acceleration[j]), 2.0 * run.stepper.peak_acceleration()[j] * 2.25 + 3.0 * run.stepper.acceleration_bound()[j]) << "tick " << k;
           }
         }
+      }
+    }
+  }
+}
+
+// docs/design.md ("Motion state machine") shows the code's tables in prose: its command table
+// is detail::kTransitions cell by cell ("NA": not applicable; a state's name, annotations in
+// brackets aside: that state; anything else, "=", "kept", "re-plan": the state stays), and its
+// table of states says what each reports.
+std::vector<std::vector<std::string>> markdown_table(const std::vector<std::string>& lines, std::size_t& at) {
+  std::vector<std::vector<std::string>> rows;
+  for (; at < lines.size() && !lines[at].empty() && lines[at][0] == '|'; ++at) {
+    std::vector<std::string> cells;
+    std::size_t from = 1;
+    for (std::size_t bar = lines[at].find('|', from); bar != std::string::npos; bar = lines[at].find('|', from)) {
+      std::string cell = lines[at].substr(from, bar - from);
+      cell.erase(0, cell.find_first_not_of(' '));
+      cell.erase(cell.find_last_not_of(' ') + 1);
+      cells.push_back(cell);
+      from = bar + 1;
+    }
+    if (cells.empty() || cells[0].rfind("---", 0) != 0) rows.push_back(cells);
+  }
+  return rows;
+}
+
+TEST(Transitions, DesignDocumentShowsTheCodesTable) {
+  std::ifstream file(ALDMP_DOCS_DIR "/design.md");
+  ASSERT_TRUE(file) << ALDMP_DOCS_DIR "/design.md";
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(file, line);) lines.push_back(line);
+  std::size_t at = 0;
+  while (at < lines.size() && lines[at].rfind("## Motion state machine", 0) != 0) ++at;
+  ASSERT_LT(at, lines.size()) << "no section \"Motion state machine\"";
+  ++at;
+  const auto table_after = [&](const std::string& head) {
+    while (at < lines.size() && lines[at].rfind(head, 0) != 0 && lines[at].rfind("## ", 0) != 0) ++at;
+    return markdown_table(lines, at);
+  };
+  const auto first_word = [](const std::string& cell) { return cell.substr(0, cell.find_first_of(" (")); };
+  const auto motion_named = [](const std::string& word, detail::Motion& out) {
+    for (int m = 0; m < detail::kMotionCount; ++m) {
+      if (word == detail::name(static_cast<detail::Motion>(m))) {
+        out = static_cast<detail::Motion>(m);
+        return true;
+      }
+    }
+    return false;
+  };
+
+  const auto states = table_after("| internal state |");
+  ASSERT_EQ(states.size(), 1u + detail::kMotionCount) << "the table of states";
+  for (int m = 0; m < detail::kMotionCount; ++m) {
+    const auto motion = static_cast<detail::Motion>(m);
+    ASSERT_GE(states[1 + m].size(), 2u);
+    EXPECT_EQ(states[1 + m][0], detail::name(motion));
+    EXPECT_EQ(first_word(states[1 + m][1]), to_string(detail::reported(motion, false))) << detail::name(motion);
+  }
+
+  const auto commands = table_after("| command |");
+  ASSERT_EQ(commands.size(), 1u + detail::kCommandCount) << "the command table";
+  ASSERT_EQ(commands[0].size(), 1u + detail::kMotionCount);
+  for (int m = 0; m < detail::kMotionCount; ++m) {
+    EXPECT_EQ(commands[0][1 + m], detail::name(static_cast<detail::Motion>(m))) << "column " << m;
+  }
+  for (int c = 0; c < detail::kCommandCount; ++c) {
+    const auto command = static_cast<detail::Command>(c);
+    const std::vector<std::string>& row = commands[1 + c];
+    ASSERT_EQ(row.size(), 1u + detail::kMotionCount) << detail::name(command);
+    EXPECT_EQ(row[0], detail::name(command));
+    for (int m = 0; m < detail::kMotionCount; ++m) {
+      const auto motion = static_cast<detail::Motion>(m);
+      const detail::Transition code = detail::transition(motion, command);
+      const std::string& cell = row[1 + m];
+      SCOPED_TRACE(::testing::Message() << detail::name(command) << " in " << detail::name(motion) << ": \"" << cell << "\"");
+      detail::Motion next = detail::Motion::kIdle;
+      if (cell == "NA") {
+        EXPECT_FALSE(code.applicable());
+      } else if (motion_named(first_word(cell), next)) {
+        EXPECT_TRUE(code.moves());
+        EXPECT_EQ(code.next, next);
+      } else {
+        EXPECT_EQ(code.kind, detail::Transition::Kind::kStay);
       }
     }
   }
