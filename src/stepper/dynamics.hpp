@@ -39,7 +39,17 @@ struct Dynamics {
   void rhs(double t, const double* y, double* ydot, double k, double k_rate, const double* g,
            double* factor_out, double* factor_rate_out, bool with_rate) noexcept;
   // Eq. (25) with the floor, its phase derivative, and the fitted Eq. (27).
-  double executed_speed_at(const BasisSpan& span, double x, double* derivative_x) noexcept;
+  double executed_speed_at(const BasisSpan& span, double x, double* derivative_x) noexcept {
+    const Model& m = model;
+    const double fitted = m.speed_reference * (1.0 + Basis::dot(span, phi.data(), m.speed_weights));
+    const double fitted_slope =
+        derivative_x != nullptr ? m.speed_reference * Basis::dot(span, dphi.data(), m.speed_weights)
+                                : 0.0;
+    const ExecutedSpeed e = executed_speed(fitted, fitted_slope, x, m.alpha_x, m.length,
+                                           m.envelope_width, m.speed_floor);
+    if (derivative_x != nullptr) *derivative_x = e.slope_x;
+    return e.speed;
+  }
   // du/dt of the nominal motion at speed scale 1 in the state y (u = s / L, t / tau, or the
   // settle time), for shaping speed ramps.
   double unit_rate(const double* y) noexcept;
@@ -53,13 +63,6 @@ struct Dynamics {
     entry_unit = 0.0;
   }
 
- private:
-  // Time-phase timing: sdot = k v_ref clamp(sum v^s phi(x_t)) over the timing phase.
-  double time_phase_factor(double t, const double* y, double* ydot, double k, double k_rate,
-                           double& factor_rate, bool with_rate) noexcept;
-  // Arc-phase timing: the executed speed of Eq. (25) at the phase.
-  double arc_phase_factor(double t, const double* y, double* ydot, double k, double k_rate,
-                          double& factor_rate, bool with_rate, BasisSpan& span) noexcept;
 };
 
 }  // namespace aldmp::detail

@@ -48,9 +48,8 @@ OffsetBlend::OffsetBlend(int dofs, double period, double min_time, double accele
       v0_(static_cast<std::size_t>(dofs), 0.0),
       a0_(static_cast<std::size_t>(dofs), 0.0) {}
 
-void OffsetBlend::at(double t, int j, double& p, double& v, double& a) const noexcept {
+void OffsetBlend::offset_at(double t, int j, double& p, double& v, double& a) const noexcept {
   p = v = a = 0.0;
-  if (mode_ == Mode::kNone) return;
   if (mode_ == Mode::kHeld) {
     p = p0_[j];
     return;

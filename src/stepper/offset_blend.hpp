@@ -27,7 +27,13 @@ class OffsetBlend {
   }
 
   // The offset of DOF j at t: position, velocity, acceleration.
-  void at(double t, int j, double& p, double& v, double& a) const noexcept;
+  void at(double t, int j, double& p, double& v, double& a) const noexcept {
+    if (mode_ == Mode::kNone) {
+      p = v = a = 0.0;
+      return;
+    }
+    offset_at(t, j, p, v, a);
+  }
 
   // A new offset from t on, so that published = (p, v, a) with the nominal (np, nv, na): its
   // blend time keeps the added acceleration within A_j (5.77 |dp| / T^2 + 3.95 |dv| / T <= A_j)
@@ -38,6 +44,8 @@ class OffsetBlend {
            const Eigen::VectorXd& acceleration_bound, bool held) noexcept;
 
  private:
+  void offset_at(double t, int j, double& p, double& v, double& a) const noexcept;
+
   int dofs_;
   double period_;
   double min_time_;
