@@ -710,7 +710,8 @@ double Stepper::Impl::seek_velocity_mismatch(double phase) const noexcept {
     const double target = k * c * look_ahead.velocity(node, j);
     const double bound = bounds.velocity[j];
     worst = std::max(worst, std::abs(published_velocity[j] - target) / bound);
-    at_rest = at_rest && std::abs(published_velocity[j]) <= 1e-3 * bound;  // (finished: ~1e-6 L / T)
+    // (finished: ~1e-6 L / T)
+    at_rest = at_rest && std::abs(published_velocity[j]) <= 1e-3 * bound;
   }
   // From rest the offset only brings the motion up to the path's speed (published between 0
   // and the nominal); nothing is carried that a pause could leave behind.

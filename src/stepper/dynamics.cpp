@@ -128,7 +128,8 @@ void Dynamics::rhs(double t, const double* y, double* ydot, double k, double k_r
   for (int j = 0; j < dofs; ++j) {
     double f = 0.0;
     if (forcing) {
-      f = Basis::dot(span, basis, weights + j * basis_count) * (offset_scaling ? g[j] - y0[j] : 1.0);
+      const double scale = offset_scaling ? g[j] - y0[j] : 1.0;
+      f = Basis::dot(span, basis, weights + j * basis_count) * scale;
     }
     // Eq. (35) / (1): L zdot = sdot (alpha_z (beta_z (g - y) - z) + F)
     z_rate[j] = factor * (alpha_z * (beta_z * (g[j] - position[j]) - z[j]) + f);

@@ -51,6 +51,7 @@ struct Transition {
   constexpr Motion from(Motion now) const noexcept { return moves() ? next : now; }
 };
 
+// The cells of the table below.
 namespace table {
 inline constexpr Transition NA{Transition::Kind::kNotApplicable, Motion::kIdle};
 inline constexpr Transition stay{Transition::Kind::kStay, Motion::kIdle};
@@ -62,7 +63,6 @@ inline constexpr Transition pausing = to(Motion::kPausing);
 inline constexpr Transition resuming = to(Motion::kResuming);
 inline constexpr Transition stopping = to(Motion::kStopping);
 inline constexpr Transition settling = to(Motion::kSettling);
-}  // namespace table
 
 // kTransitions[command][state]. Two commands have a second outcome that the table cannot show:
 // a seek from a moving state that goes through rest (pausing, see Stepper::seek_phase), with a
@@ -70,20 +70,33 @@ inline constexpr Transition settling = to(Motion::kSettling);
 // standard DMP's phase beyond the path, which settles instead of running.
 // clang-format off
 inline constexpr Transition kTransitions[kCommandCount][kMotionCount] = {
-  //                 idle            starting         running          pausing          paused            resuming         stopping         settling         finished
-  /* start       */ {table::starting, table::starting, table::starting, table::starting, table::starting,  table::starting, table::starting, table::starting, table::starting},
-  /* set_goal    */ {table::NA,       table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::stay,     table::stay,     table::settling},
-  /* speed_scale */ {table::stay,     table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::stay,     table::stay,     table::stay},
-  /* pause       */ {table::NA,       table::pausing,  table::pausing,  table::stay,     table::stay,      table::pausing,  table::NA,       table::pausing,  table::pausing},
-  /* resume      */ {table::NA,       table::NA,       table::NA,       table::resuming, table::resuming,  table::NA,       table::NA,       table::NA,       table::NA},
-  /* stop        */ {table::stay,     table::stopping, table::stopping, table::stopping, table::stopping,  table::stopping, table::stay,     table::stopping, table::stopping},
-  /* seek        */ {table::NA,       table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::NA,       table::running,  table::running},
-  /* reset_state */ {table::NA,       table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::stay,     table::stay,     table::settling},
-  /* hold        */ {table::idle,     table::idle,     table::idle,     table::idle,     table::idle,      table::idle,     table::idle,     table::idle,     table::idle},
-  /* speed_cap   */ {table::stay,     table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::stay,     table::stay,     table::stay},
-  /* urgent      */ {table::stay,     table::stay,     table::stay,     table::stay,     table::stay,      table::stay,     table::stay,     table::stay,     table::stay},
+  // idle      starting  running   pausing   paused    resuming  stopping  settling  finished
+  // start
+  {starting, starting, starting, starting, starting, starting, starting, starting, starting},
+  // set_goal
+  {NA,       stay,     stay,     stay,     stay,     stay,     stay,     stay,     settling},
+  // set_speed_scale
+  {stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay},
+  // pause
+  {NA,       pausing,  pausing,  stay,     stay,     pausing,  NA,       pausing,  pausing},
+  // resume
+  {NA,       NA,       NA,       resuming, resuming, NA,       NA,       NA,       NA},
+  // stop
+  {stay,     stopping, stopping, stopping, stopping, stopping, stay,     stopping, stopping},
+  // seek
+  {NA,       stay,     stay,     stay,     stay,     stay,     NA,       running,  running},
+  // reset_state
+  {NA,       stay,     stay,     stay,     stay,     stay,     stay,     stay,     settling},
+  // hold
+  {idle,     idle,     idle,     idle,     idle,     idle,     idle,     idle,     idle},
+  // set_speed_cap
+  {stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay},
+  // set_urgent_ramps
+  {stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay,     stay},
 };
 // clang-format on
+}  // namespace table
+using table::kTransitions;
 
 constexpr Transition transition(Motion state, Command command) noexcept {
   return kTransitions[static_cast<int>(command)][static_cast<int>(state)];

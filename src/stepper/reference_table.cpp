@@ -44,33 +44,34 @@ void ReferenceTable::integrate(std::vector<double>& phi) {
   const Model& m = model_;
   const PrimitiveData& d = m.primitive.data();
   const int dofs = m.dofs;
-  const int n = 2 * dofs + 1;  // y, z, x in u = s / L: no timing clock
+  const StateSlots slots(dofs);
+  const int n = slots.size - 1;  // y, z, x in u = s / L: no timing clock
   std::vector<double> state(n), k1(n), k2(n), k3(n), k4(n), trial(n);
   // d/du of (y, z, x) for the primitive's own start and goal (Eqs. 9-11 / 1-2, 5 over u).
   const auto rate = [&](const std::vector<double>& s, std::vector<double>& out) {
-    const double x = s[2 * dofs];
+    const double x = s[slots.phase];
     const BasisSpan span = m.primitive.basis().evaluate(x, phi.data());
     for (int j = 0; j < dofs; ++j) {
       double f = Basis::dot(span, phi.data(), m.weights.data() + j * m.basis_count);
       if (m.offset_scaling) f *= d.goal[j] - d.start[j];
-      out[dofs + j] = m.alpha_z * (m.beta_z * (d.goal[j] - s[j]) - s[dofs + j]) + f;
-      out[j] = s[dofs + j];
+      out[slots.z + j] = m.alpha_z * (m.beta_z * (d.goal[j] - s[j]) - s[slots.z + j]) + f;
+      out[j] = s[slots.z + j];
     }
-    out[2 * dofs] = -m.alpha_x * x;
+    out[slots.phase] = -m.alpha_x * x;
   };
   for (int j = 0; j < dofs; ++j) {
     state[j] = d.start[j];
-    state[dofs + j] = m.arc_length_model ? m.length * d.start_tangent[j] : 0.0;  // Eq. (32)
+    state[slots.z + j] = m.arc_length_model ? m.length * d.start_tangent[j] : 0.0;  // Eq. (32)
   }
-  state[2 * dofs] = 1.0;
+  state[slots.phase] = 1.0;
   const int substeps = 4;
   const double h = step_ / substeps;
   for (int i = 0; i < samples_; ++i) {
     rate(state, k1);
     for (int j = 0; j < dofs; ++j) {
       y_[index(i, j)] = state[j];
-      z_[index(i, j)] = state[dofs + j];
-      dz_[index(i, j)] = k1[dofs + j];
+      z_[index(i, j)] = state[slots.z + j];
+      dz_[index(i, j)] = k1[slots.z + j];
     }
     if (i + 1 == samples_) break;
     for (int step = 0; step < substeps; ++step) {  // classical Runge-Kutta

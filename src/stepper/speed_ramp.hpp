@@ -79,7 +79,8 @@ class SpeedRamp {
   // k term of the acceleration stays within A; shortened (never below two periods) where the
   // cubic would overshoot its target. Never steps k.
   template <class UnitRatio>
-  void replan(double time, double period, double base, double target, UnitRatio&& unit_ratio) noexcept {
+  void replan(double time, double period, double base, double target,
+              UnitRatio&& unit_ratio) noexcept {
     if (urgent_) base = 2.0 * period;
     double k = 0.0;
     double slope = 0.0;
