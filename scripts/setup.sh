@@ -17,6 +17,8 @@ packages=(
   # scripts/fuzz.sh: clang with libFuzzer and its sanitizer runtimes; OpenMP for clang, which
   # the SUNDIALS CMake package asks for
   clang-14 libfuzzer-14-dev libclang-rt-14-dev libomp-14-dev
+  # scripts/tidy.sh (run by scripts/test.sh), scripts/format.sh
+  clang-tidy-14 clang-format-14
 )
 missing=()
 for p in "${packages[@]}"; do
