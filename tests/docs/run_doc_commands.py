@@ -6,7 +6,8 @@
 What is run: the lines of every shell code block (```sh, ```bash, ```shell, ```console) and the
 `$ `-prompted lines of unlabeled blocks; blank and comment-only lines are skipped, a trailing
 backslash joins lines. Each file runs in a fresh copy of the repository (no .git, build or out;
-.venv linked, and build/release linked to BUILD, the build under test), from its root, as a
+.venv linked, and build/release linked to BUILD, the build under test; in a temporary folder,
+removed at the end, the logs staying in --work), from its root, as a
 newcomer would after the README's first command: the README's first shell block is that
 precondition (it builds build/release) and is not run. Each docs/*.md file starts with the
 environment the README's lines left (its `export PATH=...`), not with its files. Lines of one
@@ -40,6 +41,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 
 SHELL_LANGUAGES = {"sh", "bash", "shell", "console"}
@@ -321,6 +323,16 @@ def main():
     signal.signal(signal.SIGINT, abort)
     os.makedirs(args.work, exist_ok=True)
 
+    # The copies live outside the build tree (they link back to it: inside it, `find -L build`
+    # would never end) and go when the test ends; the logs stay in --work.
+    copies = tempfile.mkdtemp(prefix="aldmp-docs-")
+    try:
+        return run_files(files, source, args, copies)
+    finally:
+        shutil.rmtree(copies, ignore_errors=True)
+
+
+def run_files(files, source, args, copies):
     failures, ran, skipped = [], 0, []
     readme_state = None
     readme_lines = extract(os.path.join(source, "README.md"), "README.md")
@@ -332,7 +344,7 @@ def main():
         work = os.path.join(os.path.abspath(args.work), re.sub(r"[^A-Za-z0-9]+", "_", name))
         shutil.rmtree(work, ignore_errors=True)
         os.makedirs(work)
-        root = os.path.join(work, "repository")
+        root = os.path.join(copies, os.path.basename(work), "repository")
         make_root(source, args.build, root)
         shell = Shell(root, work, None if name == "README.md" else readme_state)
         block = None
