@@ -195,12 +195,12 @@ void check_pose_config(const aldmp::DaemonConfig& config, const CommandLine& lin
   if (!config.identity.joint_names.empty()) refuse("joint_names", "", "joint names");
 }
 
-int run(const CommandLine& line) {
+// The configuration with the command line's overrides, channels prefixed and checked.
+// `origins`: where each configured primitive file was written ("aldmpd.yaml:12: primitives[0]").
+aldmp::DaemonConfig configure(const CommandLine& line, std::vector<std::string>& origins) {
   aldmp::DaemonConfig config =
       line.config.empty() ? aldmp::DaemonConfig{} : aldmp::load_daemon_config(line.config);
   if (line.has_lcm_url) config.lcm_url = line.lcm_url;
-  // Where each value that only loading can check was written: "aldmpd.yaml:12: primitives[0]".
-  std::vector<std::string> origins;
   if (line.robot_state) config.executive.robot.enabled = true;
   if (line.has_prefix) config.channel_prefix = line.channel_prefix;
   if (line.has_robot_id) config.identity.robot_id = line.robot_id;
@@ -217,183 +217,242 @@ int run(const CommandLine& line) {
   if (config.primitives.empty()) {
     throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
-  aldmp::LoadedPrimitives files = aldmp::load_any_primitives(config.primitives, origins);
-  const bool pose = files.pose_mode();
-  std::vector<aldmp::Primitive> primitives = std::move(files.joint);
-  if (pose) check_pose_config(config, line);
+  return config;
+}
+
+// Joint mode: the limits and the initial position against the primitives' degrees of freedom.
+void check_joint_config(const aldmp::DaemonConfig& config, int dofs) {
   const Eigen::VectorXd& initial = config.executive.initial_position;
-  if (!pose) aldmp::validate(config.executive.limits, primitives.front().dofs(), config.at("limits"));
-  if (!pose && initial.size() != 0 && initial.size() != primitives.front().dofs()) {
+  aldmp::validate(config.executive.limits, dofs, config.at("limits"));
+  if (initial.size() != 0 && initial.size() != dofs) {
     throw aldmp::Error(config.at("initial_position") + ": initial_position: has " +
                        std::to_string(initial.size()) + " values, the primitives have " +
-                       std::to_string(primitives.front().dofs()) + " degrees of freedom");
+                       std::to_string(dofs) + " degrees of freedom");
   }
-  if (pose) config.identity.joint_names = aldmp::pose_value_names();
-  try {
-    aldmp::joint_names(config.identity, pose ? aldmp::kPoseValues : primitives.front().dofs());
-  } catch (const aldmp::Error& e) {
-    throw aldmp::Error(config.at("joint_names") + ": " + e.what());
-  }
+}
+
+// What the daemon runs: the configuration, the primitives and the library.
+struct Loaded {
+  aldmp::DaemonConfig config;
+  bool pose = false;
+  std::vector<aldmp::Primitive> primitives;      // joint mode
+  std::vector<aldmp::PosePrimitive> pose_primitives;  // pose mode
+  std::unique_ptr<aldmp::Generalizer> generalizer;  // null without a library
+  std::string library_name;
+  std::vector<std::string> names;  // of every primitive loaded
+};
+
+// The library is loaded and checked before anything runs; queries are generalized on the
+// LCM thread, never on the tick.
+void load_library(const CommandLine& line, Loaded& loaded) {
+  aldmp::DaemonConfig& config = loaded.config;
   const std::string library_origin =
       line.library.empty() && !config.library.empty() ? config.at("library") + ": library: " : "";
   if (!line.library.empty()) config.library = line.library;
-  // The library is loaded and checked before anything runs; queries are generalized on the
-  // LCM thread, never on the tick.
-  std::unique_ptr<aldmp::Generalizer> generalizer;
-  std::string library_name;
-  if (!config.library.empty()) {
-    aldmp::GeneralizerOptions options;
-    if (config.library_speed_from >= 0) options.speed_from = config.library_speed_from;
-    try {
-      generalizer = std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
-    } catch (const aldmp::Error& e) {
-      throw aldmp::Error(library_origin + e.what());
-    }
-    if (generalizer->entries().front().primitive.dofs() != primitives.front().dofs()) {
-      throw aldmp::Error(library_origin + config.library + ": its primitives have " +
-                         std::to_string(generalizer->entries().front().primitive.dofs()) +
-                         " degrees of freedom, the loaded ones " + std::to_string(primitives.front().dofs()));
-    }
-    library_name = std::filesystem::path(config.library).stem().string();
-    log_line("library " + config.library + " ('" + library_name + "'): " +
-             std::to_string(generalizer->entries().size()) + " primitives, queries of dimension " +
-             std::to_string(generalizer->query_dimension()));
+  if (config.library.empty()) return;
+  aldmp::GeneralizerOptions options;
+  if (config.library_speed_from >= 0) options.speed_from = config.library_speed_from;
+  try {
+    loaded.generalizer =
+        std::make_unique<aldmp::Generalizer>(aldmp::load_library(config.library), options);
+  } catch (const aldmp::Error& e) {
+    throw aldmp::Error(library_origin + e.what());
   }
-  std::vector<std::string> names;
-  for (const aldmp::Primitive& p : primitives) names.push_back(p.name());
-  for (const aldmp::PosePrimitive& p : files.pose) names.push_back(p.name());
-
-  // The limits in force, one line per kind, with where they came from.
-  const auto log_limits = [&](const aldmp::Limits& limits) {
-    const auto vector = [](const Eigen::VectorXd& values) {
-      std::string text = "[";
-      char buffer[32];
-      for (Eigen::Index j = 0; j < values.size(); ++j) {
-        std::snprintf(buffer, sizeof buffer, "%s%.4g", j ? ", " : "", values[j]);
-        text += buffer;
-      }
-      return text + "]";
-    };
-    char speed[64];
-    std::snprintf(speed, sizeof speed, "%g", limits.max_speed_scale);
-    log_line("limits: position " + vector(limits.position_min) + " .. " + vector(limits.position_max) +
-             " (" + limits.position_source + ")");
-    log_line("limits: velocity " + vector(limits.velocity) + " (" + limits.velocity_source + ")");
-    log_line("limits: acceleration " + vector(limits.acceleration) + " (" +
-             limits.acceleration_source + ")");
-    log_line("limits: jerk " + vector(limits.jerk) + " (" + limits.jerk_source + ")");
-    log_line(std::string("limits: speed scale at most ") + speed);
-  };
-  const auto log_loaded = [&](int dofs) {
-    std::string loaded;
-    for (const std::string& name : names) loaded += (loaded.empty() ? "" : ", ") + name;
-    log_line("loaded " + std::to_string(names.size()) +
-             (pose ? " pose primitive(s): " : " primitive(s) with " + std::to_string(dofs) + " degrees of freedom: ") +
-             loaded);
-  };
-  const auto log_robot = [&]() {
-    const aldmp::RobotLoopOptions& r = config.executive.robot;
-    if (!r.enabled) {
-      log_line(std::string(pose ? "robot loop off (not supported in pose mode)"
-                                : "robot loop off: setpoints from the start, no measured state (--robot-state)") +
-               (r.commander_timeout > 0.0 ? "; commander watched" : ""));
-      return;
-    }
-    char text[320];
-    std::snprintf(text, sizeof text,
-                  "robot loop on: states on %s, stale after %g s; phase stopping from %g to %g, "
-                  "pause beyond %g, stop beyond %g%s",
-                  config.channels.robot_state.c_str(),
-                  r.state_timeout > 0.0 ? r.state_timeout : 5.0 / config.executive.rate, r.slow_from,
-                  r.halt_at, r.pause_beyond, r.stop_beyond,
-                  r.commander_timeout > 0.0 ? "; commander watched" : "");
-    log_line(text);
-  };
-  // The one configuration error only the executive finds, a configured initial position
-  // outside the limits (derived from the primitives), names where it was configured.
-  std::optional<aldmp::Executive> executive_storage;
-  const auto make_executive = [&](aldmp::SetpointSink& sink) -> aldmp::Executive& {
-    try {
-      return executive_storage.emplace(std::move(primitives), config.executive, sink);
-    } catch (const aldmp::Error& e) {
-      if (config.origins.count("initial_position") == 0 ||
-          std::string(e.what()).find("initial position") == std::string::npos) {
-        throw;
-      }
-      throw aldmp::Error(config.at("initial_position") + ": initial_position: " + e.what());
-    }
-  };
-  std::optional<aldmp::PoseExecutive> pose_storage;
-  const auto make_pose_executive = [&](aldmp::PoseSetpointSink& sink) -> aldmp::PoseExecutive& {
-    aldmp::PoseExecutiveOptions options;
-    options.executive = config.executive;
-    options.limits = config.pose_limits;
-    aldmp::PoseExecutive& made = pose_storage.emplace(std::move(files.pose), options, sink);
-    const aldmp::PoseLimits& l = made.pose_limits();
-    char text[256];
-    std::snprintf(text, sizeof text, "pose limits: |v| <= %.4g m/s, |a| <= %.4g m/s^2, |omega| <= %.4g rad/s, "
-                  "|omega_dot| <= %.4g rad/s^2", l.linear_velocity, l.linear_acceleration, l.angular_velocity,
-                  l.angular_acceleration);
-    log_line(text + std::string(" (") + made.pose_limits_source() + ")");
-    log_line("pose mode: setpoints (lcmt_pose_setpoint) on " + config.channels.pose_setpoint + ", frame '" +
-             config.frames.child_frame_id + "' in '" + config.frames.frame_id + "'; pose targets on " +
-             config.channels.pose_target);
-    return made;
-  };
-  if (line.check) {  // everything but the network: usable before it is up (ExecStartPre)
-    if (pose) {
-      NullPoseSink sink;
-      log_loaded(make_pose_executive(sink).dofs());
-      pose_storage.reset();  // before its sink
-    } else {
-      NullSink sink;
-      const aldmp::Executive& executive = make_executive(sink);
-      log_loaded(executive.dofs());
-      log_limits(executive.limits());
-      executive_storage.reset();  // before its sink
-    }
-    log_robot();
-    log_line("configuration " + config.source + " is valid");
-    return 0;
+  const aldmp::Generalizer& generalizer = *loaded.generalizer;
+  const int dofs = loaded.primitives.front().dofs();
+  if (generalizer.entries().front().primitive.dofs() != dofs) {
+    throw aldmp::Error(library_origin + config.library + ": its primitives have " +
+                       std::to_string(generalizer.entries().front().primitive.dofs()) +
+                       " degrees of freedom, the loaded ones " + std::to_string(dofs));
   }
+  loaded.library_name = std::filesystem::path(config.library).stem().string();
+  log_line("library " + config.library + " ('" + loaded.library_name + "'): " +
+           std::to_string(generalizer.entries().size()) + " primitives, queries of dimension " +
+           std::to_string(generalizer.query_dimension()));
+}
 
-  // Two LCM instances: the tick publishes its setpoints alone on one (no lock or connection
-  // shared with the LCM thread: LCM's transmit mutex has no priority inheritance, and two
-  // threads publishing on one tcpq connection interleave their frames); the LCM thread
-  // receives commands and publishes statuses on the other.
-  const auto open_lcm = [&](const char* role) {
-    auto instance = std::make_unique<lcm::LCM>(config.lcm_url);
-    if (!instance->good()) {
-      throw aldmp::Error(aldmp::lcm_open_failure(config.lcm_url) + " (" + role + " instance)");
+Loaded load(const CommandLine& line) {
+  Loaded loaded;
+  std::vector<std::string> origins;
+  loaded.config = configure(line, origins);
+  aldmp::DaemonConfig& config = loaded.config;
+  aldmp::LoadedPrimitives files = aldmp::load_any_primitives(config.primitives, origins);
+  loaded.pose = files.pose_mode();
+  loaded.primitives = std::move(files.joint);
+  loaded.pose_primitives = std::move(files.pose);
+  const bool pose = loaded.pose;
+  if (pose) check_pose_config(config, line);
+  if (!pose) check_joint_config(config, loaded.primitives.front().dofs());
+  if (pose) config.identity.joint_names = aldmp::pose_value_names();
+  try {
+    aldmp::joint_names(config.identity,
+                       pose ? aldmp::kPoseValues : loaded.primitives.front().dofs());
+  } catch (const aldmp::Error& e) {
+    throw aldmp::Error(config.at("joint_names") + ": " + e.what());
+  }
+  load_library(line, loaded);
+  for (const aldmp::Primitive& p : loaded.primitives) loaded.names.push_back(p.name());
+  for (const aldmp::PosePrimitive& p : loaded.pose_primitives) loaded.names.push_back(p.name());
+  return loaded;
+}
+
+// The limits in force, one line per kind, with where they came from.
+void log_limits(const aldmp::Limits& limits) {
+  const auto vector = [](const Eigen::VectorXd& values) {
+    std::string text = "[";
+    char buffer[32];
+    for (Eigen::Index j = 0; j < values.size(); ++j) {
+      std::snprintf(buffer, sizeof buffer, "%s%.4g", j ? ", " : "", values[j]);
+      text += buffer;
     }
-    return instance;
+    return text + "]";
   };
-  std::unique_ptr<lcm::LCM> tick_lcm = open_lcm("setpoints");
-  std::unique_ptr<lcm::LCM> command_lcm = open_lcm("commands and status");
-  lcm::LCM& lcm = *command_lcm;
+  char speed[64];
+  std::snprintf(speed, sizeof speed, "%g", limits.max_speed_scale);
+  log_line("limits: position " + vector(limits.position_min) + " .. " +
+           vector(limits.position_max) + " (" + limits.position_source + ")");
+  log_line("limits: velocity " + vector(limits.velocity) + " (" + limits.velocity_source + ")");
+  log_line("limits: acceleration " + vector(limits.acceleration) + " (" +
+           limits.acceleration_source + ")");
+  log_line("limits: jerk " + vector(limits.jerk) + " (" + limits.jerk_source + ")");
+  log_line(std::string("limits: speed scale at most ") + speed);
+}
+
+void log_loaded(const Loaded& loaded, int dofs) {
+  std::string list;
+  for (const std::string& name : loaded.names) list += (list.empty() ? "" : ", ") + name;
+  log_line("loaded " + std::to_string(loaded.names.size()) +
+           (loaded.pose ? " pose primitive(s): "
+                        : " primitive(s) with " + std::to_string(dofs) + " degrees of freedom: ") +
+           list);
+}
+
+void log_robot(const Loaded& loaded) {
+  const aldmp::DaemonConfig& config = loaded.config;
+  const aldmp::RobotLoopOptions& r = config.executive.robot;
+  if (!r.enabled) {
+    log_line(std::string(loaded.pose ? "robot loop off (not supported in pose mode)"
+                                     : "robot loop off: setpoints from the start, no measured "
+                                       "state (--robot-state)") +
+             (r.commander_timeout > 0.0 ? "; commander watched" : ""));
+    return;
+  }
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "robot loop on: states on %s, stale after %g s; phase stopping from %g to %g, "
+                "pause beyond %g, stop beyond %g%s",
+                config.channels.robot_state.c_str(),
+                r.state_timeout > 0.0 ? r.state_timeout : 5.0 / config.executive.rate, r.slow_from,
+                r.halt_at, r.pause_beyond, r.stop_beyond,
+                r.commander_timeout > 0.0 ? "; commander watched" : "");
+  log_line(text);
+}
+
+// The executive of either mode, made once its sink exists.
+struct Executives {
+  std::optional<aldmp::Executive> joint;
+  std::optional<aldmp::PoseExecutive> pose;
+};
+
+// The one configuration error only the executive finds, a configured initial position
+// outside the limits (derived from the primitives), names where it was configured.
+aldmp::Executive& make_executive(Loaded& loaded, Executives& storage, aldmp::SetpointSink& sink) {
+  const aldmp::DaemonConfig& config = loaded.config;
+  try {
+    return storage.joint.emplace(std::move(loaded.primitives), config.executive, sink);
+  } catch (const aldmp::Error& e) {
+    if (config.origins.count("initial_position") == 0 ||
+        std::string(e.what()).find("initial position") == std::string::npos) {
+      throw;
+    }
+    throw aldmp::Error(config.at("initial_position") + ": initial_position: " + e.what());
+  }
+}
+
+aldmp::PoseExecutive& make_pose_executive(Loaded& loaded, Executives& storage,
+                                          aldmp::PoseSetpointSink& sink) {
+  const aldmp::DaemonConfig& config = loaded.config;
+  aldmp::PoseExecutiveOptions options;
+  options.executive = config.executive;
+  options.limits = config.pose_limits;
+  aldmp::PoseExecutive& made = storage.pose.emplace(std::move(loaded.pose_primitives), options, sink);
+  const aldmp::PoseLimits& l = made.pose_limits();
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "pose limits: |v| <= %.4g m/s, |a| <= %.4g m/s^2, |omega| <= %.4g rad/s, "
+                "|omega_dot| <= %.4g rad/s^2",
+                l.linear_velocity, l.linear_acceleration, l.angular_velocity,
+                l.angular_acceleration);
+  log_line(text + std::string(" (") + made.pose_limits_source() + ")");
+  log_line("pose mode: setpoints (lcmt_pose_setpoint) on " + config.channels.pose_setpoint +
+           ", frame '" + config.frames.child_frame_id + "' in '" + config.frames.frame_id +
+           "'; pose targets on " + config.channels.pose_target);
+  return made;
+}
+
+// --check: everything but the network, usable before it is up (ExecStartPre).
+int check(Loaded& loaded) {
+  Executives storage;
+  if (loaded.pose) {
+    NullPoseSink sink;
+    log_loaded(loaded, make_pose_executive(loaded, storage, sink).dofs());
+    storage.pose.reset();  // before its sink
+  } else {
+    NullSink sink;
+    const aldmp::Executive& executive = make_executive(loaded, storage, sink);
+    log_loaded(loaded, executive.dofs());
+    log_limits(executive.limits());
+    storage.joint.reset();  // before its sink
+  }
+  log_robot(loaded);
+  log_line("configuration " + loaded.config.source + " is valid");
+  return 0;
+}
+
+std::unique_ptr<lcm::LCM> open_lcm(const std::string& url, const char* role) {
+  auto instance = std::make_unique<lcm::LCM>(url);
+  if (!instance->good()) {
+    throw aldmp::Error(aldmp::lcm_open_failure(url) + " (" + role + " instance)");
+  }
+  return instance;
+}
+
+// Two LCM instances: the tick publishes its setpoints alone on one (no lock or connection
+// shared with the LCM thread: LCM's transmit mutex has no priority inheritance, and two
+// threads publishing on one tcpq connection interleave their frames); the LCM thread
+// receives commands and publishes statuses on the other.
+struct Transport {
+  std::unique_ptr<lcm::LCM> tick_lcm;
+  std::unique_ptr<lcm::LCM> command_lcm;
   std::optional<aldmp::LcmSetpointPublisher> publisher;
   std::optional<aldmp::LcmPoseSetpointPublisher> pose_publisher;
-  aldmp::ExecutiveBase* made = nullptr;
   const aldmp::SetpointSender* setpoint_sender = nullptr;
-  if (pose) {
-    pose_publisher.emplace(*tick_lcm, config.channels.pose_setpoint, names, config.identity.robot_id,
-                           config.frames);
-    made = &make_pose_executive(*pose_publisher);
-    setpoint_sender = &pose_publisher->sender();
+};
+
+// The executive of the loaded mode, publishing on `transport`'s tick instance.
+aldmp::ExecutiveBase& make_running_executive(Loaded& loaded, Executives& storage,
+                                             Transport& transport) {
+  const aldmp::DaemonConfig& config = loaded.config;
+  aldmp::ExecutiveBase* made = nullptr;
+  if (loaded.pose) {
+    transport.pose_publisher.emplace(*transport.tick_lcm, config.channels.pose_setpoint,
+                                     loaded.names, config.identity.robot_id, config.frames);
+    made = &make_pose_executive(loaded, storage, *transport.pose_publisher);
+    transport.setpoint_sender = &transport.pose_publisher->sender();
   } else {
-    publisher.emplace(*tick_lcm, config.channels.setpoint, names, primitives.front().dofs(), config.identity);
-    made = &make_executive(*publisher);
-    setpoint_sender = &publisher->sender();
+    transport.publisher.emplace(*transport.tick_lcm, config.channels.setpoint, loaded.names,
+                                loaded.primitives.front().dofs(), config.identity);
+    made = &make_executive(loaded, storage, *transport.publisher);
+    transport.setpoint_sender = &transport.publisher->sender();
     log_limits(made->limits());
   }
-  aldmp::ExecutiveBase& executive = *made;
-  log_loaded(executive.dofs());
-  log_robot();
+  log_loaded(loaded, made->dofs());
+  log_robot(loaded);
+  return *made;
+}
 
-  aldmp::RealtimeReport realtime;
-  aldmp::lock_memory(config.realtime, realtime);
-
-  // The tick thread blocks SIGINT/SIGTERM; the handler only sets a flag the LCM loop polls.
+// The handlers only set a flag the LCM loop polls; returns the signals the tick thread blocks.
+sigset_t install_signal_handlers() {
   struct sigaction action {};
   action.sa_handler = on_signal;
   sigemptyset(&action.sa_mask);
@@ -408,11 +467,18 @@ int run(const CommandLine& line) {
   sigaddset(&blocked, SIGINT);
   sigaddset(&blocked, SIGTERM);
   sigaddset(&blocked, SIGALRM);
+  return blocked;
+}
 
-  std::atomic<bool> stop{false};
+// The tick thread, started with SIGINT/SIGTERM blocked; returns once it has prepared its real
+// time (SCHED_FIFO, CPU, memory) and `realtime` says what it got. Refused and enforced: the
+// thread is joined and the error thrown.
+std::thread start_tick_thread(const aldmp::DaemonConfig& config, aldmp::ExecutiveBase& executive,
+                              aldmp::MonotonicClock& clock, std::atomic<bool>& stop,
+                              aldmp::RealtimeReport& realtime) {
+  const sigset_t blocked = install_signal_handlers();
   std::promise<aldmp::RealtimeReport> prepared;
   std::future<aldmp::RealtimeReport> ready = prepared.get_future();
-  aldmp::MonotonicClock clock;
   pthread_sigmask(SIG_BLOCK, &blocked, nullptr);
   std::thread tick_thread([&, report = realtime]() mutable {
     aldmp::prepare_realtime_thread(config.realtime, report);
@@ -433,95 +499,128 @@ int run(const CommandLine& line) {
     tick_thread.join();
     throw;
   }
+  return tick_thread;
+}
 
-  aldmp::ExecutiveNode node(lcm, executive, config.channels, config.status_rate, realtime);
-  node.set_setpoint_sender(setpoint_sender);
-  node.set_identity(config.identity);
-  if (generalizer) node.set_library(generalizer.get(), library_name);
+void log_running(const aldmp::DaemonConfig& config, const aldmp::RealtimeReport& realtime) {
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
-  log_line(std::string("running at ") + rate + " on " +
-           aldmp::effective_lcm_url(config.lcm_url) + (config.lcm_url.empty() ? " (LCM's default)" : "") +
-           "; setpoints on " + config.channels.setpoint + ", status on " + config.channels.status +
-           ", commands on " + config.channels.target + " and " + config.channels.phase +
-           (config.executive.robot.enabled ? ", robot state on " + config.channels.robot_state : std::string()));
+  log_line(std::string("running at ") + rate + " on " + aldmp::effective_lcm_url(config.lcm_url) +
+           (config.lcm_url.empty() ? " (LCM's default)" : "") + "; setpoints on " +
+           config.channels.setpoint + ", status on " + config.channels.status + ", commands on " +
+           config.channels.target + " and " + config.channels.phase +
+           (config.executive.robot.enabled ? ", robot state on " + config.channels.robot_state
+                                           : std::string()));
   log_line(std::string("real time: ") +
            (realtime.fifo ? "SCHED_FIFO priority " + std::to_string(realtime.priority)
                           : std::string("SCHED_OTHER")) +
            (realtime.memory_locked ? ", memory locked" : ", memory not locked") +
            (realtime.pinned ? ", pinned to CPU " + std::to_string(config.realtime.cpu) : "") +
            (realtime.note.empty() ? "" : " (" + realtime.note + ")"));
+}
 
+double seconds_since(std::chrono::steady_clock::time_point from) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - from).count();
+}
+
+std::chrono::steady_clock::time_point after(double seconds) {
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+             std::chrono::duration<double>(seconds));
+}
+
+const char* signal_name(int number) { return number == SIGINT ? "SIGINT" : "SIGTERM"; }
+
+// A signal brakes to rest: a STOP (sender 0) as any commander's, along the path within the
+// limits; the tick and the statuses go on until the executive reports rest, for at most the
+// braking time it gave right after the STOP plus 0.5 s. A second signal ends at once.
+class ShutdownBrake {
+ public:
+  ShutdownBrake(aldmp::ExecutiveNode& node, aldmp::ExecutiveBase& executive)
+      : node_(node), executive_(executive) {}
+  bool braking() const { return braking_; }
+
+  // After the signals so far: true when the loop is to end.
+  bool done(int signals) {
+    if (signals >= 2) {
+      std::snprintf(text_, sizeof text_, "%s again: exiting at once (%.3f s into braking)",
+                    signal_name(g_last_signal.load()), seconds_since(started_));
+      log_line(text_);
+      return true;
+    }
+    if (signals == 1 && !braking_) begin();
+    return braking_ && at_rest_or_late();
+  }
+
+ private:
+  void begin() {
+    braking_ = true;
+    node_.set_braking_for_shutdown();  // a STOP through the intake; later commands but halts refused
+    const double stop_time = executive_.counters().stop_time;
+    started_ = std::chrono::steady_clock::now();
+    deadline_ = after(stop_time + 0.5);
+    std::snprintf(text_, sizeof text_,
+                  "%s: braking to rest along the path (at most %.3f s), then exiting",
+                  signal_name(g_last_signal.load()), stop_time + 0.5);
+    log_line(text_);
+  }
+
+  bool at_rest_or_late() {
+    const aldmp::ExecutiveCounters c = executive_.counters();
+    const bool moving = c.state == aldmp::MotionState::kRunning ||
+                        c.state == aldmp::MotionState::kSettling ||
+                        c.state == aldmp::MotionState::kStopping ||
+                        c.state == aldmp::MotionState::kApproaching;
+    if (c.at_rest && !moving) {
+      std::snprintf(text_, sizeof text_, "at rest (%s) after %.3f s of braking",
+                    aldmp::to_string(c.state), seconds_since(started_));
+      log_line(text_);
+      return true;
+    }
+    if (std::chrono::steady_clock::now() >= deadline_ && !at_limits_) {
+      // Along the path took longer than its bound: the supervisor's brake at the limits,
+      // which reaches rest within brake_time.
+      executive_.request_brake();
+      at_limits_ = true;
+      deadline_ = after(c.brake_time + 0.5);
+      std::snprintf(text_, sizeof text_,
+                    "not at rest (%s) after %.3f s along the path: braking at the limits (%.3f s)",
+                    aldmp::to_string(c.state), seconds_since(started_), c.brake_time);
+      log_line(text_);
+    } else if (std::chrono::steady_clock::now() >= deadline_) {
+      std::snprintf(text_, sizeof text_,
+                    "not at rest (%s) within the braking bound (%.3f s): exiting anyway",
+                    aldmp::to_string(c.state), seconds_since(started_));
+      log_line(text_);
+      return true;
+    }
+    return false;
+  }
+
+  aldmp::ExecutiveNode& node_;
+  aldmp::ExecutiveBase& executive_;
+  bool braking_ = false;
+  bool at_limits_ = false;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point deadline_ = started_;
+  char text_[256] = {};
+};
+
+// The LCM loop until a signal's braking ends or LCM fails: the exit status.
+int serve(aldmp::ExecutiveNode& node, aldmp::ExecutiveBase& executive) {
   // systemd (Type=notify): ready now; the watchdog is fed only while the tick advances.
   aldmp::SystemdNotifier systemd;
   systemd.notify("READY=1");
   const auto watchdog_period = std::chrono::microseconds(systemd.watchdog_usec() / 2);
   auto next_watchdog = std::chrono::steady_clock::now();
   std::int64_t watched_ticks = -1;
-
-  // A signal brakes to rest: a STOP (sender 0) as any commander's, along the path within the
-  // limits; the tick and the statuses go on until the executive reports rest, for at most the
-  // braking time it gave right after the STOP plus 0.5 s. A second signal ends at once.
+  ShutdownBrake brake(node, executive);
   int status = 0;
-  bool braking = false;
-  bool braking_at_limits = false;
-  auto brake_started = std::chrono::steady_clock::now();
-  auto brake_deadline = brake_started;
-  const auto signal_name = [](int number) { return number == SIGINT ? "SIGINT" : "SIGTERM"; };
-  const auto seconds_since = [](std::chrono::steady_clock::time_point from) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - from).count();
-  };
-  char text[256];
   for (;;) {
-    const int signals = g_signals.load();
-    if (signals >= 2) {
-      std::snprintf(text, sizeof text, "%s again: exiting at once (%.3f s into braking)",
-                    signal_name(g_last_signal.load()), seconds_since(brake_started));
-      log_line(text);
-      break;
-    }
-    if (signals == 1 && !braking) {
-      braking = true;
-      node.set_braking_for_shutdown();  // a STOP through the intake; later commands but halts refused
-      const double stop_time = executive.counters().stop_time;
-      brake_started = std::chrono::steady_clock::now();
-      brake_deadline = brake_started + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                           std::chrono::duration<double>(stop_time + 0.5));
-      std::snprintf(text, sizeof text, "%s: braking to rest along the path (at most %.3f s), then exiting",
-                    signal_name(g_last_signal.load()), stop_time + 0.5);
-      log_line(text);
-    }
-    if (braking) {
-      const aldmp::ExecutiveCounters c = executive.counters();
-      const bool moving = c.state == aldmp::MotionState::kRunning || c.state == aldmp::MotionState::kSettling ||
-                          c.state == aldmp::MotionState::kStopping || c.state == aldmp::MotionState::kApproaching;
-      if (c.at_rest && !moving) {
-        std::snprintf(text, sizeof text, "at rest (%s) after %.3f s of braking", aldmp::to_string(c.state),
-                      seconds_since(brake_started));
-        log_line(text);
-        break;
-      }
-      if (std::chrono::steady_clock::now() >= brake_deadline && !braking_at_limits) {
-        // Along the path took longer than its bound: the supervisor's brake at the limits,
-        // which reaches rest within brake_time.
-        executive.request_brake();
-        braking_at_limits = true;
-        brake_deadline = std::chrono::steady_clock::now() +
-                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                             std::chrono::duration<double>(c.brake_time + 0.5));
-        std::snprintf(text, sizeof text, "not at rest (%s) after %.3f s along the path: braking at the limits (%.3f s)",
-                      aldmp::to_string(c.state), seconds_since(brake_started), c.brake_time);
-        log_line(text);
-      } else if (std::chrono::steady_clock::now() >= brake_deadline) {
-        std::snprintf(text, sizeof text, "not at rest (%s) within the braking bound (%.3f s): exiting anyway",
-                      aldmp::to_string(c.state), seconds_since(brake_started));
-        log_line(text);
-        break;
-      }
-    }
+    if (brake.done(g_signals.load())) break;
     // Wakes for commands at once; otherwise every 20 ms (acknowledgements, status, signals),
     // every 2 ms while braking.
-    if (node.spin_once(braking ? 2 : 20) < 0 && g_signals.load() == 0) {
+    if (node.spin_once(brake.braking() ? 2 : 20) < 0 && g_signals.load() == 0) {
       log_line("LCM failed while handling messages; stopping");
       status = 1;
       break;
@@ -535,22 +634,52 @@ int run(const CommandLine& line) {
     }
   }
   systemd.notify("STOPPING=1");
-  stop.store(true);
-  tick_thread.join();
-  // The last setpoints out before the final status (bounded: a stalled transport keeps them).
-  setpoint_sender->flush(std::chrono::milliseconds(500));
-  node.spin_once(0);
-  node.publish_status(true);
+  return status;
+}
 
+void log_stopped(const aldmp::ExecutiveBase& executive, const aldmp::SetpointSender& sender) {
   const aldmp::ExecutiveCounters c = executive.counters();
-  log_line("stopped after " + std::to_string(c.ticks) + " ticks in state " + aldmp::to_string(c.state) + ": " +
-           std::to_string(c.deadline_misses) + " deadline misses, " +
-           std::to_string(c.skipped_ticks) + " skipped ticks, " +
-           std::to_string(setpoint_sender->failures()) + " publish failures, " +
-           std::to_string(setpoint_sender->dropped()) + " setpoints dropped (sender behind), " +
+  log_line("stopped after " + std::to_string(c.ticks) + " ticks in state " +
+           aldmp::to_string(c.state) + ": " + std::to_string(c.deadline_misses) +
+           " deadline misses, " + std::to_string(c.skipped_ticks) + " skipped ticks, " +
+           std::to_string(sender.failures()) + " publish failures, " +
+           std::to_string(sender.dropped()) + " setpoints dropped (sender behind), " +
            std::to_string(c.lost_outcomes) + " lost outcomes");
   log_line(summary("wake-up latency over the run:", executive.latency_histogram().summarize()));
   log_line(summary("tick compute time over the run:", executive.compute_histogram().summarize()));
+}
+
+int run(const CommandLine& line) {
+  Loaded loaded = load(line);
+  if (line.check) return check(loaded);
+  const aldmp::DaemonConfig& config = loaded.config;
+  Executives storage;  // outlives its sinks' publishers, as it did
+  Transport transport;
+  transport.tick_lcm = open_lcm(config.lcm_url, "setpoints");
+  transport.command_lcm = open_lcm(config.lcm_url, "commands and status");
+  aldmp::ExecutiveBase& executive = make_running_executive(loaded, storage, transport);
+
+  aldmp::RealtimeReport realtime;
+  aldmp::lock_memory(config.realtime, realtime);
+  std::atomic<bool> stop{false};
+  aldmp::MonotonicClock clock;
+  std::thread tick_thread = start_tick_thread(config, executive, clock, stop, realtime);
+
+  aldmp::ExecutiveNode node(*transport.command_lcm, executive, config.channels, config.status_rate,
+                            realtime);
+  node.set_setpoint_sender(transport.setpoint_sender);
+  node.set_identity(config.identity);
+  if (loaded.generalizer) node.set_library(loaded.generalizer.get(), loaded.library_name);
+  log_running(config, realtime);
+
+  const int status = serve(node, executive);
+  stop.store(true);
+  tick_thread.join();
+  // The last setpoints out before the final status (bounded: a stalled transport keeps them).
+  transport.setpoint_sender->flush(std::chrono::milliseconds(500));
+  node.spin_once(0);
+  node.publish_status(true);
+  log_stopped(executive, *transport.setpoint_sender);
   return status;
 }
 
