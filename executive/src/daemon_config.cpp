@@ -131,20 +131,8 @@ std::string channel_name(const Section& section, const YAML::Node& node, const s
   return name;
 }
 
-}  // namespace
-
-DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
-                                     const std::string& base_directory) {
-  DaemonConfig config;
-  config.source = source;
-  YAML::Node document;
-  try {
-    document = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
-  if (document.IsNull()) return config;  // an empty file: the defaults
-  Section top(document, "", config.source, &config.origins);
+// The keys of the run: rate, files, timing, integrator.
+void read_run(Section& top, DaemonConfig& config, const std::string& base_directory) {
   top.with("rate", [&](const YAML::Node& n, const std::string& k) {
     config.executive.rate = top.positive(n, k);
     if (config.executive.rate > 1e5) top.fail(n, k, "at most 100000 Hz, got " + n.Scalar());
@@ -186,7 +174,10 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     config.executive.stepper.integrator =
         top.choice(n, k, {"erk", "cvode"}) == "erk" ? Integrator::kErk : Integrator::kCvode;
   });
+}
 
+// Who the setpoints are for: the channel prefix, the robot id and the joint names.
+void read_identity(Section& top, DaemonConfig& config) {
   top.with("channel_prefix", [&](const YAML::Node& n, const std::string& k) {
     config.channel_prefix = top.text(n, k);
     if (config.channel_prefix.find_first_of(" \t\n") != std::string::npos || config.channel_prefix.size() > 64) {
@@ -206,8 +197,10 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
       config.identity.joint_names.push_back(name);
     }
   });
+}
 
-  // Pose mode (docs/daemon.md, "Pose mode").
+// Pose mode (docs/daemon.md, "Pose mode"): the frames and the pose limits.
+void read_pose(Section& top, DaemonConfig& config) {
   const auto frame = [&](std::string& out, const YAML::Node& n, const std::string& k) {
     out = top.text(n, k);
     if (out.empty() || out.size() > 64) top.fail(n, k, "a frame name of 1 to 64 characters");
@@ -234,7 +227,11 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   pose_limits.with("workspace_min", corner(pl.workspace_min));
   pose_limits.with("workspace_max", corner(pl.workspace_max));
   pose_limits.finish();
+}
 
+// The robot loop, checked as a whole; its errors name the line of `robot:`.
+void read_robot(Section& top, const YAML::Node& document, DaemonConfig& config,
+                const std::string& source) {
   Section robot = top.section("robot");
   RobotLoopOptions& rl = config.executive.robot;
   robot.with("state", [&](const YAML::Node& n, const std::string& k) { rl.enabled = robot.boolean(n, k); });
@@ -256,7 +253,9 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     const std::string message = e.what();
     throw Error(line > 0 ? source + ":" + std::to_string(line) + message.substr(source.size()) : message);
   }
+}
 
+void read_channels(Section& top, DaemonConfig& config) {
   Section channels = top.section("channels");
   channels.with("setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.setpoint = channel_name(channels, n, k); });
   channels.with("status", [&](const YAML::Node& n, const std::string& k) { config.channels.status = channel_name(channels, n, k); });
@@ -266,7 +265,9 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   channels.with("pose_setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_setpoint = channel_name(channels, n, k); });
   channels.with("pose_target", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_target = channel_name(channels, n, k); });
   channels.finish();
+}
 
+void read_stepper(Section& top, DaemonConfig& config) {
   Section stepper = top.section("stepper");
   StepperOptions& so = config.executive.stepper;
   stepper.with("erk_order", [&](const YAML::Node& n, const std::string& k) { so.erk_order = stepper.integer(n, k, 2, 8); });
@@ -282,7 +283,9 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   stepper.with("goal_time_constant", [&](const YAML::Node& n, const std::string& k) { so.goal_time_constant = stepper.non_negative(n, k); });
   stepper.with("finish_tolerance", [&](const YAML::Node& n, const std::string& k) { so.finish_tolerance = stepper.positive(n, k); });
   stepper.finish();
+}
 
+void read_realtime(Section& top, DaemonConfig& config) {
   Section realtime = top.section("realtime");
   RealtimeOptions& ro = config.realtime;
   realtime.with("scheduling", [&](const YAML::Node& n, const std::string& k) {
@@ -293,7 +296,9 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   realtime.with("lock_memory", [&](const YAML::Node& n, const std::string& k) { ro.lock_memory = realtime.boolean(n, k); });
   realtime.with("enforce", [&](const YAML::Node& n, const std::string& k) { ro.enforce = realtime.boolean(n, k); });
   realtime.finish();
+}
 
+void read_limits(Section& top, DaemonConfig& config) {
   Section limits = top.section("limits");
   Limits& lo = config.executive.limits;
   limits.with("position_min", [&](const YAML::Node& n, const std::string& k) { lo.position_min = limits.reals(n, k); });
@@ -316,7 +321,11 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     if (lo.margin > 1.0) limits.fail(n, k, "must be in (0, 1], got " + n.Scalar());
   });
   limits.finish();
-  // Sizes against each other here; against the primitives once they are loaded.
+}
+
+// The limits' sizes against each other here; against the primitives once they are loaded.
+void check_limit_sizes(const DaemonConfig& config) {
+  const Limits& lo = config.executive.limits;
   const std::vector<std::pair<const char*, const Eigen::VectorXd*>> vectors = {
       {"position_min", &lo.position_min}, {"position_max", &lo.position_max},
       {"velocity", &lo.velocity}, {"acceleration", &lo.acceleration}, {"jerk", &lo.jerk}};
@@ -330,7 +339,31 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
     size = vector->size();
   }
   validate(lo, static_cast<int>(size), config.at("limits"));
+}
 
+}  // namespace
+
+DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
+                                     const std::string& base_directory) {
+  DaemonConfig config;
+  config.source = source;
+  YAML::Node document;
+  try {
+    document = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (document.IsNull()) return config;  // an empty file: the defaults
+  Section top(document, "", config.source, &config.origins);
+  read_run(top, config, base_directory);
+  read_identity(top, config);
+  read_pose(top, config);
+  read_robot(top, document, config, source);
+  read_channels(top, config);
+  read_stepper(top, config);
+  read_realtime(top, config);
+  read_limits(top, config);
+  check_limit_sizes(config);
   top.finish();
   return config;
 }
