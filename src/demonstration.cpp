@@ -97,14 +97,12 @@ void validate(const Demonstration& demo, int min_samples) {
   }
 }
 
-Demonstration read_csv(const std::string& path, const CsvOptions& options) {
-  if (!(options.time_scale > 0.0) || !std::isfinite(options.time_scale)) {
-    throw Error(path + ": time scale must be positive and finite, got " + shortest(options.time_scale));
-  }
-  std::ifstream file(path);
-  if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
+namespace {
+
+// The header row: the first line that is neither blank nor a comment, column names that are
+// not numbers, each name once. `line_number` ends at its line.
+std::vector<std::string> read_header(std::istream& file, const std::string& path, int& line_number) {
   std::string line;
-  int line_number = 0;
   std::vector<std::string> header;
   while (std::getline(file, line)) {
     ++line_number;
@@ -124,16 +122,22 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
                   name + "'");
     }
   }
-  const int header_line = line_number;
   const int columns = static_cast<int>(header.size());
   for (int a = 0; a < columns; ++a) {
     for (int b = a + 1; b < columns; ++b) {
       if (header[a] == header[b]) {
-        throw Error(path + ":" + std::to_string(header_line) + ": columns " + std::to_string(a + 1) +
+        throw Error(path + ":" + std::to_string(line_number) + ": columns " + std::to_string(a + 1) +
                     " and " + std::to_string(b + 1) + " are both named '" + header[a] + "'");
       }
     }
   }
+  return header;
+}
+
+// The position columns: options.columns by name, else all but the time column.
+std::vector<int> pick_columns(const std::vector<std::string>& header, const CsvOptions& options,
+                              const std::string& path, int header_line) {
+  const int columns = static_cast<int>(header.size());
   if (options.time_column < 0 || options.time_column >= columns) {
     throw Error(path + ":" + std::to_string(header_line) + ": time column " +
                 std::to_string(options.time_column) + " does not exist (" +
@@ -158,65 +162,100 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
     }
   }
   if (picked.empty()) throw Error(path + ": no position column beside the time column");
+  return picked;
+}
 
+// The rows of numbers: the time stamps and the picked columns, row by row.
+struct CsvRows {
   std::vector<double> times;
   std::vector<double> values;
-  std::vector<int> lines;
+  std::vector<int> lines;  // of each row in the file
+};
+
+// A data row without its leading blanks and its trailing blanks or carriage return.
+std::string_view trim_row(std::string_view content) {
+  while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
+  while (!content.empty() && (content.back() == '\r' || content.back() == ' ')) content.remove_suffix(1);
+  return content;
+}
+
+// Cell `c` of a row at `line_number`: a finite number in the range of a double.
+double cell_number(std::string_view cell, int c, const std::vector<std::string>& header,
+                   const std::string& path, int line_number) {
+  double value = 0.0;
+  const char* first = cell.data();
+  if (!cell.empty() && cell.front() == '+') ++first;  // from_chars takes no '+'
+  const auto parsed = std::from_chars(first, cell.data() + cell.size(), value);
+  if (cell.empty() || parsed.ec == std::errc::invalid_argument ||
+      parsed.ptr != cell.data() + cell.size()) {
+    throw Error(path + ":" + std::to_string(line_number) + ": column " +
+                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
+                "' is not a number");
+  }
+  if (parsed.ec == std::errc::result_out_of_range) {
+    throw Error(path + ":" + std::to_string(line_number) + ": column " +
+                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
+                "' is out of the range of a double");
+  }
+  if (!std::isfinite(value)) {
+    throw Error(path + ":" + std::to_string(line_number) + ": column " +
+                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
+                "' is not finite");
+  }
+  return value;
+}
+
+CsvRows read_rows(std::istream& file, const std::vector<std::string>& header,
+                  const std::vector<int>& picked, const CsvOptions& options,
+                  const std::string& path, int line_number) {
+  const int columns = static_cast<int>(header.size());
+  CsvRows rows;
+  std::string line;
   std::vector<std::string_view> cells;
   while (std::getline(file, line)) {
     ++line_number;
-    std::string_view content(line);
-    while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
-    while (!content.empty() && (content.back() == '\r' || content.back() == ' ')) content.remove_suffix(1);
+    const std::string_view content = trim_row(line);
     if (content.empty() || content[0] == '#') continue;
     split_views(content, cells);
     if (static_cast<int>(cells.size()) != columns) {
       throw Error(path + ":" + std::to_string(line_number) + ": " + std::to_string(cells.size()) +
                   " columns, the header has " + std::to_string(columns));
     }
-    const auto number = [&](int c) {
-      const std::string_view cell = cells[c];
-      double value = 0.0;
-      const char* first = cell.data();
-      if (!cell.empty() && cell.front() == '+') ++first;  // from_chars takes no '+'
-      const auto parsed = std::from_chars(first, cell.data() + cell.size(), value);
-      if (cell.empty() || parsed.ec == std::errc::invalid_argument ||
-          parsed.ptr != cell.data() + cell.size()) {
-        throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
-                    "' is not a number");
-      }
-      if (parsed.ec == std::errc::result_out_of_range) {
-        throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
-                    "' is out of the range of a double");
-      }
-      if (!std::isfinite(value)) {
-        throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                    std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
-                    "' is not finite");
-      }
-      return value;
-    };
+    const auto number = [&](int c) { return cell_number(cells[c], c, header, path, line_number); };
     const double t = number(options.time_column) * options.time_scale;
-    if (!times.empty() && !(t > times.back())) {
+    if (!rows.times.empty() && !(t > rows.times.back())) {
       throw Error(path + ":" + std::to_string(line_number) + ": column " +
                   std::to_string(options.time_column + 1) + " (" + header[options.time_column] +
                   "): time " + shortest(t) + " does not increase (line " +
-                  std::to_string(lines.back()) + ": " + shortest(times.back()) + ")");
+                  std::to_string(rows.lines.back()) + ": " + shortest(rows.times.back()) + ")");
     }
-    times.push_back(t);
-    lines.push_back(line_number);
-    for (int c : picked) values.push_back(number(c));
+    rows.times.push_back(t);
+    rows.lines.push_back(line_number);
+    for (int c : picked) rows.values.push_back(number(c));
   }
+  return rows;
+}
+
+}  // namespace
+
+Demonstration read_csv(const std::string& path, const CsvOptions& options) {
+  if (!(options.time_scale > 0.0) || !std::isfinite(options.time_scale)) {
+    throw Error(path + ": time scale must be positive and finite, got " + shortest(options.time_scale));
+  }
+  std::ifstream file(path);
+  if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
+  int line_number = 0;
+  const std::vector<std::string> header = read_header(file, path, line_number);
+  const std::vector<int> picked = pick_columns(header, options, path, line_number);
+  const CsvRows rows = read_rows(file, header, picked, options, path, line_number);
   Demonstration demo;
   demo.source = path;
-  const int samples = static_cast<int>(times.size());
+  const int samples = static_cast<int>(rows.times.size());
   const int dofs = static_cast<int>(picked.size());
-  demo.time = Eigen::Map<const Eigen::VectorXd>(times.data(), samples);
+  demo.time = Eigen::Map<const Eigen::VectorXd>(rows.times.data(), samples);
   demo.positions =
       Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          values.data(), samples, dofs);
+          rows.values.data(), samples, dofs);
   for (int c : picked) demo.names.push_back(header[c]);
   if (samples < 3) {
     throw Error(path + ": " + std::to_string(samples) +
@@ -461,11 +500,9 @@ void refuse_spikes(const Demonstration& demo) {
 
 }  // namespace
 
-Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options) {
-  validate(demo);
-  refuse_spikes(demo);
-  const Eigen::VectorXd metric =
-      options.metric.size() == demo.dofs() ? options.metric : Eigen::VectorXd::Ones(demo.dofs());
+namespace {
+
+void check_preprocess_options(const Demonstration& demo, const PreprocessOptions& options) {
   if (options.smoothing && (!(*options.smoothing >= 0.0) || !std::isfinite(*options.smoothing))) {
     throw Error(where(demo) + ": smoothing sigma must be >= 0 and finite, got " +
                 shortest(*options.smoothing));
@@ -475,48 +512,35 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
     throw Error(where(demo) + ": min_arc_step must be positive and finite, got " +
                 shortest(*options.min_arc_step));
   }
-  Preprocessed out;
-  out.noise = estimate_noise(demo);
-  out.noise_norm = out.noise.cwiseProduct(metric.cwiseSqrt()).stableNorm();
-  out.min_arc_step = options.min_arc_step;
-  const double raw_length = polyline_length_in(demo, metric);
-  if (!std::isfinite(raw_length)) {
-    throw Error(where(demo) + ": the path length overflows (positions near the largest double)");
-  }
-  // Values near the overflow threshold (differences of 1e308) make the estimate infinite: such
-  // a recording is passed through (the fit then names the overflow).
-  const bool noisy = std::isfinite(out.noise_norm) &&
-                     out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
-  const double step = median_step(demo);
-  const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+}
 
-  // The automatic sigma: the minimum of C_p over a geometric grid of widths from half a sample to
-  // 64 samples (at most an eighth of the duration).
+// The automatic sigma: the minimum of C_p over a geometric grid of widths from half a sample to
+// 64 samples (at most an eighth of the duration).
+double automatic_smoothing(const Demonstration& demo, const Eigen::VectorXd& noise,
+                           const Eigen::VectorXd& metric, double step, double duration) {
   double automatic = 0.0;
-  if (noisy) {
-    // C_p falls while the smoothing removes more noise than it adds bias and then rises; the
-    // search stops after two widths in a row above the best (the widest ones cost the most).
-    const int stride = std::max(1, demo.samples() / 1000);
-    double best = std::numeric_limits<double>::infinity();
-    int worse = 0;
-    for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001 && worse < 2; samples_wide *= std::sqrt(2.0)) {
-      const double sigma = samples_wide * step;
-      if (sigma > duration / 8.0) break;
-      const double cp = mallows_cp(demo, sigma, out.noise, metric, stride);
-      if (cp < best) {
-        best = cp;
-        automatic = sigma;
-        worse = 0;
-      } else {
-        ++worse;
-      }
+  // C_p falls while the smoothing removes more noise than it adds bias and then rises; the
+  // search stops after two widths in a row above the best (the widest ones cost the most).
+  const int stride = std::max(1, demo.samples() / 1000);
+  double best = std::numeric_limits<double>::infinity();
+  int worse = 0;
+  for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001 && worse < 2; samples_wide *= std::sqrt(2.0)) {
+    const double sigma = samples_wide * step;
+    if (sigma > duration / 8.0) break;
+    const double cp = mallows_cp(demo, sigma, noise, metric, stride);
+    if (cp < best) {
+      best = cp;
+      automatic = sigma;
+      worse = 0;
+    } else {
+      ++worse;
     }
   }
-  out.automatic = !options.smoothing.has_value();
-  out.smoothing = options.smoothing.value_or(automatic);
+  return automatic;
+}
 
-  // Smooth and measure the noise left (the white-noise variance gain of the local weights).
-  out.demo = demo;
+// Smooth and measure the noise left (the white-noise variance gain of the local weights).
+void smooth_in_time(const Demonstration& demo, Preprocessed& out) {
   if (out.smoothing > 0.0) {
     int lo = 0;
     int hi = 0;
@@ -531,31 +555,35 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   } else {
     out.residual_noise = out.noise_norm;
   }
-  out.length = polyline_length_in(out.demo, metric);
-  if (!noisy) return out;
-  // Second pass, in arc length: the time-domain pass leaves noise where the motion is slow (at
-  // rest every sample adds its noise to the arc length, and a rest-to-rest motion spends its
-  // first and last ~10 % of the time there). A Gaussian weighted mean over the arc length of
-  // the first pass, of width kArcLengthBandwidthFactor times the residual noise, averages many
-  // samples where the motion is slow and few where it is fast. A mean, not a local line: at rest
-  // the samples pile up at one abscissa, where a line is ill-conditioned and extrapolates.
-  if (out.smoothing > 0.0) {
-    const int samples = demo.samples();
-    Eigen::VectorXd arc(samples);
-    arc[0] = 0.0;
-    const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
-    for (int k = 1; k < samples; ++k) {
-      arc[k] = arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
-    }
-    const Eigen::MatrixXd first = out.demo.positions;
-    const double width = kArcLengthBandwidthFactor * out.residual_noise;
-    int lo = 0;
-    int hi = 0;
-    for (int k = 0; k < samples; ++k) {
-      local_linear(arc, first, k, width, lo, hi, out.demo.positions.row(k), false);
-    }
-    out.length = polyline_length_in(out.demo, metric);
+}
+
+// Second pass, in arc length: the time-domain pass leaves noise where the motion is slow (at
+// rest every sample adds its noise to the arc length, and a rest-to-rest motion spends its
+// first and last ~10 % of the time there). A Gaussian weighted mean over the arc length of
+// the first pass, of width kArcLengthBandwidthFactor times the residual noise, averages many
+// samples where the motion is slow and few where it is fast. A mean, not a local line: at rest
+// the samples pile up at one abscissa, where a line is ill-conditioned and extrapolates.
+void smooth_in_arc_length(const Demonstration& demo, const Eigen::VectorXd& metric, Preprocessed& out) {
+  const int samples = demo.samples();
+  Eigen::VectorXd arc(samples);
+  arc[0] = 0.0;
+  const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
+  for (int k = 1; k < samples; ++k) {
+    arc[k] = arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
   }
+  const Eigen::MatrixXd first = out.demo.positions;
+  const double width = kArcLengthBandwidthFactor * out.residual_noise;
+  int lo = 0;
+  int hi = 0;
+  for (int k = 0; k < samples; ++k) {
+    local_linear(arc, first, k, width, lo, hi, out.demo.positions.row(k), false);
+  }
+  out.length = polyline_length_in(out.demo, metric);
+}
+
+// The arc step from the noise left, and a warning when the noise still inflates the path.
+void finish_noisy(const Demonstration& demo, const Eigen::VectorXd& metric, double automatic,
+                  Preprocessed& out) {
   if (!out.min_arc_step && out.smoothing > 0.0) {
     out.min_arc_step = std::max(1e-3 * out.length, kArcStepNoiseFactor * out.residual_noise);
   }
@@ -573,6 +601,39 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
                              : std::string("no smoothing")) +
         ": the fit will follow the noise; use --smooth auto (the default) or a larger --smooth");
   }
+}
+
+}  // namespace
+
+Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options) {
+  validate(demo);
+  refuse_spikes(demo);
+  const Eigen::VectorXd metric =
+      options.metric.size() == demo.dofs() ? options.metric : Eigen::VectorXd::Ones(demo.dofs());
+  check_preprocess_options(demo, options);
+  Preprocessed out;
+  out.noise = estimate_noise(demo);
+  out.noise_norm = out.noise.cwiseProduct(metric.cwiseSqrt()).stableNorm();
+  out.min_arc_step = options.min_arc_step;
+  const double raw_length = polyline_length_in(demo, metric);
+  if (!std::isfinite(raw_length)) {
+    throw Error(where(demo) + ": the path length overflows (positions near the largest double)");
+  }
+  // Values near the overflow threshold (differences of 1e308) make the estimate infinite: such
+  // a recording is passed through (the fit then names the overflow).
+  const bool noisy = std::isfinite(out.noise_norm) &&
+                     out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
+  const double step = median_step(demo);
+  const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+  const double automatic = noisy ? automatic_smoothing(demo, out.noise, metric, step, duration) : 0.0;
+  out.automatic = !options.smoothing.has_value();
+  out.smoothing = options.smoothing.value_or(automatic);
+  out.demo = demo;
+  smooth_in_time(demo, out);
+  out.length = polyline_length_in(out.demo, metric);
+  if (!noisy) return out;
+  if (out.smoothing > 0.0) smooth_in_arc_length(demo, metric, out);
+  finish_noisy(demo, metric, automatic, out);
   return out;
 }
 

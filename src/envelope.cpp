@@ -76,40 +76,37 @@ Eigen::VectorXd reference_lengths(const Primitive& primitive) {
   return lengths;
 }
 
-MotionEnvelope motion_envelope(const Primitive& primitive) {
-  const std::string what = "motion envelope of '" + primitive.name() + "': ";
+namespace {
+
+// The AL-DMP's factor sdot / L (Eq. 35): its largest executed speed over the path and a
+// little past it. The bound on it is the velocity bound of check_plausible in arc length
+// (|v_j| <= sdot / sqrt(m_j)); checked here, before an integration it would make long.
+double arc_rate(const Primitive& primitive, const std::string& what) {
   const double duration = primitive.duration();
-  if (!(duration >= kMinDuration && duration <= kMaxDuration)) {
-    throw Error(what + "duration " + number(duration) + " s is outside [" + number(kMinDuration) +
-                ", " + number(kMaxDuration) + "] s");
+  const double end = primitive.end_phase();
+  double speed = 0.0;
+  for (int k = 0; k <= kEnvelopeSpeedSamples; ++k) {
+    const double x = 1.0 + (0.5 * end - 1.0) * k / kEnvelopeSpeedSamples;
+    const double value = primitive.executed_speed_at(x);
+    if (!std::isfinite(value)) {
+      throw Error(what + "the arc-length speed is " + number(value) + " at phase " + number(x));
+    }
+    speed = std::max(speed, value);
   }
-  // The fastest rate of the transformation system, per unit of its time factor (L zdot =
-  // sdot (alpha_z (beta_z (g - y) - z) + F), Eq. 35; tau zdot = ..., Eq. 1): the eigenvalues
-  // are at most max(alpha_z, sqrt(alpha_z beta_z)) and the phase's rate is alpha_x.
+  const double bound = kVelocityFactor * primitive.length() / duration;
+  if (speed > bound) {
+    throw Error(what + "peak arc-length speed " + number(speed) + " is above " +
+                number(kVelocityFactor) + " L / T = " + number(bound) + " (L = " +
+                number(primitive.length()) + ", T = " + number(duration) + " s)");
+  }
+  return speed / primitive.length();
+}
+
+// The rollout's settings: a period within RK4's stability for `rate`, an AL-DMP stopped once
+// converged.
+RolloutOptions envelope_rollout(const Primitive& primitive, double rate, const std::string& what) {
+  const double duration = primitive.duration();
   const Gains& gains = primitive.gains();
-  double rate = 1.0 / duration;  // the DMP's factor 1 / tau
-  if (primitive.kind() == Kind::kAlDmp) {
-    // The AL-DMP's factor sdot / L (Eq. 35): its largest executed speed over the path and a
-    // little past it. The bound on it is the velocity bound of check_plausible in arc length
-    // (|v_j| <= sdot / sqrt(m_j)); checked here, before an integration it would make long.
-    const double end = primitive.end_phase();
-    double speed = 0.0;
-    for (int k = 0; k <= kEnvelopeSpeedSamples; ++k) {
-      const double x = 1.0 + (0.5 * end - 1.0) * k / kEnvelopeSpeedSamples;
-      const double value = primitive.executed_speed_at(x);
-      if (!std::isfinite(value)) {
-        throw Error(what + "the arc-length speed is " + number(value) + " at phase " + number(x));
-      }
-      speed = std::max(speed, value);
-    }
-    const double bound = kVelocityFactor * primitive.length() / duration;
-    if (speed > bound) {
-      throw Error(what + "peak arc-length speed " + number(speed) + " is above " +
-                  number(kVelocityFactor) + " L / T = " + number(bound) + " (L = " +
-                  number(primitive.length()) + ", T = " + number(duration) + " s)");
-    }
-    rate = speed / primitive.length();
-  }
   const double stiffness =
       rate * std::max({gains.alpha_z, std::sqrt(gains.alpha_z * gains.beta_z), gains.alpha_x});
   RolloutOptions options;
@@ -130,13 +127,11 @@ MotionEnvelope motion_envelope(const Primitive& primitive) {
     // the rollout adds no extreme.
     options.stop_within = 1e-4 * primitive.length();
   }
-  Trajectory run;
-  try {
-    run = rollout(primitive, options);
-  } catch (const Error& e) {
-    throw Error(what + e.what());
-  }
-  // The first non-finite value in time, with the largest finite magnitude before it (what grew).
+  return options;
+}
+
+// The first non-finite value in time, with the largest finite magnitude before it (what grew).
+void require_finite_run(const Trajectory& run, const std::string& what) {
   double largest = 0.0;
   for (Eigen::Index k = 0; k < run.time.size(); ++k) {
     const auto require_finite = [&](double value, const char* field, Eigen::Index dof) {
@@ -157,6 +152,30 @@ MotionEnvelope motion_envelope(const Primitive& primitive) {
     require_finite(run.arc_length[k], "arc length", -1);
     require_finite(run.arc_speed[k], "arc speed", -1);
   }
+}
+
+}  // namespace
+
+MotionEnvelope motion_envelope(const Primitive& primitive) {
+  const std::string what = "motion envelope of '" + primitive.name() + "': ";
+  const double duration = primitive.duration();
+  if (!(duration >= kMinDuration && duration <= kMaxDuration)) {
+    throw Error(what + "duration " + number(duration) + " s is outside [" + number(kMinDuration) +
+                ", " + number(kMaxDuration) + "] s");
+  }
+  // The fastest rate of the transformation system, per unit of its time factor (L zdot =
+  // sdot (alpha_z (beta_z (g - y) - z) + F), Eq. 35; tau zdot = ..., Eq. 1): the eigenvalues
+  // are at most max(alpha_z, sqrt(alpha_z beta_z)) and the phase's rate is alpha_x.
+  double rate = 1.0 / duration;  // the DMP's factor 1 / tau
+  if (primitive.kind() == Kind::kAlDmp) rate = arc_rate(primitive, what);
+  const RolloutOptions options = envelope_rollout(primitive, rate, what);
+  Trajectory run;
+  try {
+    run = rollout(primitive, options);
+  } catch (const Error& e) {
+    throw Error(what + e.what());
+  }
+  require_finite_run(run, what);
   MotionEnvelope envelope;
   envelope.position_min = run.position.colwise().minCoeff().transpose();
   envelope.position_max = run.position.colwise().maxCoeff().transpose();
