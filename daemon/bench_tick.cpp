@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
       if (!url.empty()) {
         lcm::LCM lcm(url);
         if (!lcm.good()) throw aldmp::Error("cannot open LCM at '" + url + "'");
-        aldmp::LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {primitive.name()},
+        aldmp::LcmSetpointPublisher publisher(lcm, std::string(aldmp::wire::kSetpointChannel), {primitive.name()},
                                               primitive.dofs());
         print(("  tick + encode + lcm_publish (" + url.substr(0, url.find(':')) + ")").c_str(),
               time_ticks(primitive, publisher, ticks, sleeping));

@@ -18,6 +18,7 @@
 
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
+#include "aldmp/wire_names.hpp"
 
 namespace {
 
@@ -177,11 +178,11 @@ int run(const Options& o) {
   const std::int64_t start = monotonic_ns();
   const auto seconds = [&](std::int64_t ns) { return 1e-9 * static_cast<double>(ns - start); };
   lcm.subscribe<aldmp::lcmt_setpoint>(
-      o.prefix + "ALDMP_SETPOINT",
+      o.prefix + std::string(aldmp::wire::kSetpointChannel),
       [&](const lcm::ReceiveBuffer*, const std::string&, const aldmp::lcmt_setpoint* m) {
         robot.on_setpoint(*m, seconds(monotonic_ns()));
       });
-  const std::string channel = o.prefix + "ALDMP_ROBOT_STATE";
+  const std::string channel = o.prefix + std::string(aldmp::wire::kRobotStateChannel);
   const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate));
   std::int64_t deadline = start;
   while (!o.duration || seconds(deadline) < *o.duration) {

@@ -15,7 +15,8 @@ nanobind_add_module(aldmp_python NB_STATIC
   src/module.cpp
   src/execution.cpp
   src/library.cpp
-  src/pose.cpp)
+  src/pose.cpp
+  src/wire.cpp)
 set_target_properties(aldmp_python PROPERTIES OUTPUT_NAME _core)
 target_link_libraries(aldmp_python PRIVATE aldmp::aldmp)
 target_compile_definitions(aldmp_python PRIVATE ALDMP_VERSION="${PROJECT_VERSION}")

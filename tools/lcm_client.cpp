@@ -26,6 +26,7 @@
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 #include "aldmp/pose.hpp"
+#include "aldmp/wire_names.hpp"
 #include "cli_args.hpp"
 
 namespace {
@@ -35,11 +36,7 @@ using aldmp::cli::CommandSpec;
 using aldmp::cli::UsageError;
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kSetpointChannel = "ALDMP_SETPOINT";
-constexpr const char* kStatusChannel = "ALDMP_STATUS";
-constexpr const char* kTargetChannel = "ALDMP_TARGET";
-constexpr const char* kPhaseChannel = "ALDMP_PHASE";
-constexpr const char* kPoseTargetChannel = "ALDMP_POSE_TARGET";
+namespace wire = aldmp::wire;
 
 std::int64_t epoch_microseconds() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
@@ -150,19 +147,7 @@ class Json {
   bool first_ = true;
 };
 
-const char* state_name(std::int8_t state) {
-  switch (state) {
-    case aldmp::lcmt_setpoint::IDLE: return "idle";
-    case aldmp::lcmt_setpoint::RUNNING: return "running";
-    case aldmp::lcmt_setpoint::PAUSED: return "paused";
-    case aldmp::lcmt_setpoint::SETTLING: return "settling";
-    case aldmp::lcmt_setpoint::FINISHED: return "finished";
-    case aldmp::lcmt_setpoint::STOPPING: return "stopping";
-    case aldmp::lcmt_setpoint::APPROACHING: return "approaching";
-    case aldmp::lcmt_setpoint::WAITING: return "waiting for the robot";
-  }
-  return "unknown";
-}
+std::string state_name(std::int8_t state) { return std::string(wire::state_name(state)); }
 
 void write(Json& j, const aldmp::lcmt_setpoint& m) {
   j.key("utime").integer(m.utime).key("tick").integer(m.tick);
@@ -248,13 +233,9 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("commander_age").number(m.commander_age);
 }
 
-const char* target_action(std::int8_t action) {
-  // lcmt_pose_target shares START = 1, SET_GOAL = 2 with lcmt_target_command.
-  switch (action) {
-    case aldmp::lcmt_target_command::START: return "start";
-    case aldmp::lcmt_target_command::SET_GOAL: return "goal";
-  }
-  return "unknown";
+// lcmt_pose_target shares START = 1, SET_GOAL = 2 with lcmt_target_command.
+std::string target_action(std::int8_t action) {
+  return std::string(wire::name_of(wire::kTargetActions, action));
 }
 
 void write(Json& j, const aldmp::lcmt_target_command& m) {
@@ -286,17 +267,8 @@ void write(Json& j, const aldmp::lcmt_pose_target& m) {
   j.key("goal_position").numbers(m.goal_position).key("goal_orientation").numbers(m.goal_orientation);
 }
 
-const char* phase_action(std::int8_t action) {
-  switch (action) {
-    case aldmp::lcmt_phase_command::PAUSE: return "pause";
-    case aldmp::lcmt_phase_command::RESUME: return "resume";
-    case aldmp::lcmt_phase_command::STOP: return "stop";
-    case aldmp::lcmt_phase_command::SPEED: return "speed";
-    case aldmp::lcmt_phase_command::SEEK_PHASE: return "seek";
-    case aldmp::lcmt_phase_command::SEEK_ARC_LENGTH: return "seek_arc_length";
-    case aldmp::lcmt_phase_command::HEARTBEAT: return "heartbeat";
-  }
-  return "unknown";
+std::string phase_action(std::int8_t action) {
+  return std::string(wire::name_of(wire::kPhaseActions, action));
 }
 
 void write(Json& j, const aldmp::lcmt_phase_command& m) {
@@ -465,15 +437,15 @@ void read_pose(const std::string& text, const char* what, double (&position)[3],
 }
 
 // start NAME [--start P0] [--goal G] | goal G | goal --goal G, as an lcmt_pose_target.
-void build_pose_target(const Arguments& args, const std::string& action, Outgoing& out) {
+void build_pose_target(const Arguments& args, bool start, Outgoing& out) {
   const std::vector<std::string>& words = args.positional();
   if (args.has("--query")) throw UsageError("--query does not apply with --pose (pose mode has no library)");
   aldmp::lcmt_pose_target& m = out.pose_command;
   m.start_orientation[0] = 1.0;  // unused unless has_start, but a valid quaternion on the wire
   m.goal_orientation[0] = 1.0;
   out.kind = Outgoing::Kind::kPoseTarget;
-  out.description += action == "start" ? " " + words[1] + " (pose)" : std::string(" (pose)");
-  if (action == "start") {
+  out.description += start ? " " + words[1] + " (pose)" : std::string(" (pose)");
+  if (start) {
     m.action = aldmp::lcmt_pose_target::START;
     m.primitive = words[1];
     if (args.has("--start")) {
@@ -507,12 +479,15 @@ Outgoing build_command(const Arguments& args) {
   const auto refuse = [&](const char* option) {
     if (args.has(option)) throw UsageError(std::string(option) + " does not apply to '" + action + "'");
   };
+  const int target = wire::index_of(wire::kTargetActions, action);
+  const int phase = wire::index_of(wire::kPhaseActions, action);
+  const bool start = target == aldmp::lcmt_target_command::START;
   Outgoing out;
   out.description = action;
-  if (action == "start" || action == "goal") {
+  if (target > 0) {
     refuse("--arc-length");
-    if (action == "start") expect(2, "the primitive's name: start NAME");
-    if (action == "goal") {
+    if (start) expect(2, "the primitive's name: start NAME");
+    if (target == aldmp::lcmt_target_command::SET_GOAL) {
       refuse("--start");
       refuse("--query");
       if (!(words.size() == 2 && !args.has("--goal")) && !(words.size() == 1 && args.has("--goal"))) {
@@ -520,12 +495,12 @@ Outgoing build_command(const Arguments& args) {
       }
     }
     if (args.has("--pose")) {
-      build_pose_target(args, action, out);
+      build_pose_target(args, start, out);
       return out;
     }
     out.kind = Outgoing::Kind::kTarget;
     aldmp::lcmt_target_command& m = out.target_command;
-    if (action == "start") {
+    if (start) {
       m.action = aldmp::lcmt_target_command::START;
       m.primitive = words[1];
       m.start_position = vector_of(args, "--start");
@@ -546,19 +521,18 @@ Outgoing build_command(const Arguments& args) {
   refuse("--query");
   aldmp::lcmt_phase_command& m = out.phase_command;
   m.value = 0.0;
-  if (action == "pause" || action == "resume" || action == "stop") {
+  if (phase == aldmp::lcmt_phase_command::PAUSE || phase == aldmp::lcmt_phase_command::RESUME ||
+      phase == aldmp::lcmt_phase_command::STOP) {
     refuse("--arc-length");
     expect(1, "no arguments");
-    m.action = action == "pause"    ? aldmp::lcmt_phase_command::PAUSE
-               : action == "resume" ? aldmp::lcmt_phase_command::RESUME
-                                    : aldmp::lcmt_phase_command::STOP;
-  } else if (action == "speed") {
+    m.action = static_cast<std::int8_t>(phase);
+  } else if (phase == aldmp::lcmt_phase_command::SPEED) {
     refuse("--arc-length");
     expect(2, "the speed scale: speed K");
     m.action = aldmp::lcmt_phase_command::SPEED;
     m.value = parse_number(words[1], "speed");
     out.description += " " + words[1];
-  } else if (action == "seek") {
+  } else if (phase == aldmp::lcmt_phase_command::SEEK_PHASE) {  // "seek", and --arc-length
     if (args.has("--arc-length")) {
       expect(1, "either a phase or --arc-length S");
       m.action = aldmp::lcmt_phase_command::SEEK_ARC_LENGTH;
@@ -626,7 +600,7 @@ int aldmp_send_main(int argc, char** argv) {
   Outgoing out = build_command(args);
   const auto timeout = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(positive_seconds(args, "--timeout", 2.0)));
-  const std::string status_channel = args.text("--status-channel").value_or(kStatusChannel);
+  const std::string status_channel = args.text("--status-channel").value_or(std::string(wire::kStatusChannel));
   const bool quiet = args.has("--quiet");
 
   const std::int64_t sender =
@@ -656,17 +630,17 @@ int aldmp_send_main(int argc, char** argv) {
     out.target_command.utime = now;
     out.target_command.sender = sender;
     out.target_command.sequence = sequence;
-    lcm.publish(args.text("--target-channel").value_or(kTargetChannel), &out.target_command);
+    lcm.publish(args.text("--target-channel").value_or(std::string(wire::kTargetChannel)), &out.target_command);
   } else if (out.kind == Outgoing::Kind::kPoseTarget) {
     out.pose_command.utime = now;
     out.pose_command.sender = sender;
     out.pose_command.sequence = sequence;
-    lcm.publish(args.text("--pose-channel").value_or(kPoseTargetChannel), &out.pose_command);
+    lcm.publish(args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)), &out.pose_command);
   } else {
     out.phase_command.utime = now;
     out.phase_command.sender = sender;
     out.phase_command.sequence = sequence;
-    lcm.publish(args.text("--phase-channel").value_or(kPhaseChannel), &out.phase_command);
+    lcm.publish(args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)), &out.phase_command);
   }
   if (args.has("--no-wait")) {
     if (!quiet) std::cout << "sent #" << sequence << " " << out.description << "\n";
@@ -740,7 +714,7 @@ int aldmp_echo_main(int argc, char** argv) {
     return 0;
   }
   const auto count = args.integer("--count", 1);
-  const std::string channel = args.text("--channel").value_or(kSetpointChannel);
+  const std::string channel = args.text("--channel").value_or(std::string(wire::kSetpointChannel));
   lcm::LCM lcm(lcm_url(args));
   check_lcm(lcm, lcm_url(args));
   Printer printer;

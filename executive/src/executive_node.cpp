@@ -760,55 +760,45 @@ std::vector<double> values_or_nan(const Eigen::VectorXd& values, int dofs, doubl
   if (values.size() != dofs) return std::vector<double>(static_cast<std::size_t>(dofs), none);
   return std::vector<double>(values.data(), values.data() + dofs);
 }
-}  // namespace
 
-lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
-  const ExecutiveCounters c = executive_.counters();
-  lcmt_status s;
-  s.utime = epoch_microseconds();
-  s.tick = c.last_tick;
-  s.state = static_cast<std::int8_t>(c.state);
-  s.primitive = intake_.primitive_name(c.primitive);
-  s.num_primitives = executive_.primitive_count();
-  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive_name(i));
-  s.num_dofs = executive_.dofs();
-  s.rate = executive_.options().rate;
-  s.shutting_down = shutting_down;
-  s.num_acks = static_cast<std::int32_t>(pending_.size());
-  for (const Ack& ack : pending_) {
+// lcm-gen's boolean is an int8_t.
+std::int8_t flag(bool value) { return static_cast<std::int8_t>(value); }
+
+void add_acks(lcmt_status& s, const std::vector<Ack>& pending) {
+  s.num_acks = static_cast<std::int32_t>(pending.size());
+  for (const Ack& ack : pending) {
     lcmt_ack a;
     a.sender = ack.sender;
     a.sequence = ack.sequence;
-    a.accepted = ack.accepted;
+    a.accepted = flag(ack.accepted);
     a.tick = ack.tick;
     a.code = static_cast<std::int8_t>(ack.code);
     a.command = ack.command;
     a.reason = ack.reason;
     s.acks.push_back(std::move(a));
   }
-  s.acks_dropped = acks_dropped_ + intake_.rejections_dropped();
+}
+
+// The tick's counters (ExecutiveCounters) as the status carries them.
+void add_counters(lcmt_status& s, const ExecutiveCounters& c) {
   s.ticks = c.ticks;
   s.deadline_misses = c.deadline_misses;
   s.skipped_ticks = c.skipped_ticks;
-  s.commands_accepted = accepted_;
-  s.commands_rejected = rejected_;
-  s.decode_errors_target = intake_.decode_errors_target();
-  s.decode_errors_phase = intake_.decode_errors_phase();
   s.step_failures = c.step_failures;
   s.limit_interventions = c.limit_interventions;
-  s.publish_failures = setpoint_sender_ != nullptr ? setpoint_sender_->failures() : 0;
-  s.dropped_setpoints = setpoint_sender_ != nullptr ? setpoint_sender_->dropped() : 0;
   s.lost_outcomes = c.lost_outcomes;
   s.supervisor_faults = c.supervisor_faults;
   s.supervisor_fault = to_string(static_cast<SupervisorFault>(c.supervisor_fault));
   s.robot_outliers = c.robot_outliers;
   s.superseded = c.superseded;
   s.phase_brakes = c.phase_brakes;
-  s.lost_halt_acks = executive_.inbox().lost_halt_acks();
   s.stop_time = c.stop_time;
   s.brake_time = c.brake_time;
-  const TimingSummary compute = executive_.compute_window().summarize();
-  const TimingSummary latency = executive_.latency_window().summarize();
+  s.speed_cap = c.speed_cap;
+}
+
+void add_timing(lcmt_status& s, const TimingSummary& compute, const TimingSummary& latency,
+                const RealtimeReport& realtime) {
   s.window_ticks = static_cast<std::int32_t>(compute.samples);
   s.compute_p50_us = compute.p50_us;
   s.compute_p99_us = compute.p99_us;
@@ -816,13 +806,13 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.latency_p50_us = latency.p50_us;
   s.latency_p99_us = latency.p99_us;
   s.latency_max_us = latency.max_us;
-  s.realtime_scheduling = realtime_.fifo;
-  s.realtime_priority = realtime_.priority;
-  s.memory_locked = realtime_.memory_locked;
-  s.realtime_note = realtime_.note;
-  s.speed_cap = c.speed_cap;
-  const Limits& limits = executive_.limits();
-  const int dofs = executive_.dofs();
+  s.realtime_scheduling = flag(realtime.fifo);
+  s.realtime_priority = realtime.priority;
+  s.memory_locked = flag(realtime.memory_locked);
+  s.realtime_note = realtime.note;
+}
+
+void add_limits(lcmt_status& s, const Limits& limits, int dofs) {
   const double inf = std::numeric_limits<double>::infinity();
   s.max_speed_scale = limits.max_speed_scale;
   s.position_min = values_or_nan(limits.position_min, dofs, -inf);
@@ -834,14 +824,10 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.velocity_limits_source = limits.velocity_source;
   s.acceleration_limits_source = limits.acceleration_source;
   s.jerk_limits_source = limits.jerk_source;
+}
 
-  // Readable: who, what state in words, why held back, the motion in progress.
-  const RobotLoopReport r = executive_.robot_report();
-  const RobotLoopOptions& robot = executive_.options().robot;
-  s.robot_id = identity_.robot_id;
-  s.joint_names = identity_.joint_names;
-  if (r.waiting) s.state = 7;  // lcmt_setpoint.WAITING
-  s.state_text = r.waiting ? "waiting for the robot" : to_string(c.state);
+// Why the motion is held back, in words, with the numbers and what to do.
+std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
   std::string reason = to_string(r.reason);
   switch (r.reason) {
     case HoldReason::kNone: break;
@@ -879,25 +865,20 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
       reason += ": speed scale " + number(r.reason_value) + " of " + number(r.reason_limit) + " commanded";
       break;
   }
-  // A signal: braking to rest (statuses go on), then the final status.
-  if (shutting_down) {
-    reason = "shutting down: final state " + s.state_text + (reason.empty() ? "" : "; " + reason);
-  } else if (braking_for_shutdown_) {
-    reason = "shutting down: braking to rest" + (reason.empty() ? "" : "; " + reason);
-  }
-  s.reason = reason;
-  const ExecutiveBase::Summary active = intake_.summary(c.primitive);
+  return reason;
+}
+
+// The motion in progress, and the robot loop as configured and as measured.
+void add_motion(lcmt_status& s, const RobotLoopReport& r, const ExecutiveBase::Summary& active,
+                const RobotLoopOptions& robot, int dofs) {
   s.goal.assign(r.goal.begin(), r.goal.begin() + dofs);
   s.path_length = active.path_length;
   s.duration = active.duration;
   s.arc_length = r.arc_length;
   s.progress = r.progress;
   s.speed_scale = r.speed_scale;
-  s.robot_state_enabled = robot.enabled;
-  s.robot_state_fresh = r.fresh;
-  s.robot_states_received = intake_.robot_states_received();
-  s.robot_states_rejected = intake_.robot_states_rejected();
-  s.robot_state_error = intake_.robot_state_error();
+  s.robot_state_enabled = flag(robot.enabled);
+  s.robot_state_fresh = flag(r.fresh);
   s.robot_state_age = r.age;
   s.measured_position.assign(r.measured.begin(), r.measured.begin() + dofs);
   s.tracking_error = r.tracking_error;
@@ -907,6 +888,58 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.tracking_pause_beyond = robot.pause_beyond;
   s.tracking_stop_beyond = robot.stop_beyond;
   s.commander_age = r.commander_age;
+}
+}  // namespace
+
+lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
+  const ExecutiveCounters c = executive_.counters();
+  lcmt_status s;
+  s.utime = epoch_microseconds();
+  s.tick = c.last_tick;
+  s.state = static_cast<std::int8_t>(c.state);
+  s.primitive = intake_.primitive_name(c.primitive);
+  s.num_primitives = executive_.primitive_count();
+  for (int i = 0; i < s.num_primitives; ++i) s.primitives.push_back(executive_.primitive_name(i));
+  s.num_dofs = executive_.dofs();
+  s.rate = executive_.options().rate;
+  s.shutting_down = flag(shutting_down);
+  add_acks(s, pending_);
+  s.acks_dropped = acks_dropped_ + intake_.rejections_dropped();
+  add_counters(s, c);
+  s.commands_accepted = accepted_;
+  s.commands_rejected = rejected_;
+  s.decode_errors_target = intake_.decode_errors_target();
+  s.decode_errors_phase = intake_.decode_errors_phase();
+  s.publish_failures = setpoint_sender_ != nullptr ? setpoint_sender_->failures() : 0;
+  s.dropped_setpoints = setpoint_sender_ != nullptr ? setpoint_sender_->dropped() : 0;
+  s.lost_halt_acks = executive_.inbox().lost_halt_acks();
+  const TimingSummary compute = executive_.compute_window().summarize();
+  const TimingSummary latency = executive_.latency_window().summarize();
+  add_timing(s, compute, latency, realtime_);
+  const Limits& limits = executive_.limits();
+  const int dofs = executive_.dofs();
+  add_limits(s, limits, dofs);
+
+  // Readable: who, what state in words, why held back, the motion in progress.
+  const RobotLoopReport r = executive_.robot_report();
+  const RobotLoopOptions& robot = executive_.options().robot;
+  s.robot_id = identity_.robot_id;
+  s.joint_names = identity_.joint_names;
+  if (r.waiting) s.state = wire::kWaitingState;  // lcmt_setpoint.WAITING
+  s.state_text = r.waiting ? std::string(wire::state_name(wire::kWaitingState)) : to_string(c.state);
+  std::string reason = hold_reason(r, c);
+  // A signal: braking to rest (statuses go on), then the final status.
+  if (shutting_down) {
+    reason = "shutting down: final state " + s.state_text + (reason.empty() ? "" : "; " + reason);
+  } else if (braking_for_shutdown_) {
+    reason = "shutting down: braking to rest" + (reason.empty() ? "" : "; " + reason);
+  }
+  s.reason = reason;
+  const ExecutiveBase::Summary active = intake_.summary(c.primitive);
+  add_motion(s, r, active, robot, dofs);
+  s.robot_states_received = intake_.robot_states_received();
+  s.robot_states_rejected = intake_.robot_states_rejected();
+  s.robot_state_error = intake_.robot_state_error();
   return s;
 }
 

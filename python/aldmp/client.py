@@ -17,6 +17,7 @@ import time
 
 import lcm
 
+from ._core import wire as _wire
 from .lcmt_phase_command import lcmt_phase_command
 from .lcmt_pose_setpoint import lcmt_pose_setpoint
 from .lcmt_pose_target import lcmt_pose_target
@@ -66,7 +67,7 @@ class Client:
         self.timeout = timeout
         self.sender = sender if sender is not None else _random_sender()
         self.sequence = 0  # the last one sent
-        self.channels = {name: channel_prefix + "ALDMP_" + name.upper()
+        self.channels = {name: channel_prefix + _wire.CHANNELS[name]
                          for name in ("target", "phase", "status", "setpoint", "pose_target",
                                       "pose_setpoint")}
         self._statuses = collections.deque(maxlen=QUEUE_LENGTH)

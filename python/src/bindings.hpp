@@ -40,5 +40,6 @@ void bind_primitive(nb::module_& m);
 void bind_execution(nb::module_& m);
 void bind_library(nb::module_& m);
 void bind_pose(nb::module_& m);
+void bind_wire(nb::module_& m);
 
 }  // namespace aldmp::python

@@ -1,4 +1,5 @@
-// NB_MODULE of aldmp._core; the pieces are bound in module.cpp, execution.cpp and library.cpp.
+// NB_MODULE of aldmp._core; the pieces are bound in module.cpp, execution.cpp, library.cpp,
+// pose.cpp and wire.cpp.
 #include "aldmp/error.hpp"
 #include "bindings.hpp"
 
@@ -12,4 +13,5 @@ NB_MODULE(_core, m) {
   aldmp::python::bind_execution(m);
   aldmp::python::bind_library(m);
   aldmp::python::bind_pose(m);
+  aldmp::python::bind_wire(m);
 }

@@ -24,6 +24,7 @@ add_executable(aldmp_daemon_tests
   test_pose_cli.cpp
   test_pose_executive.cpp
   test_lcm_url.cpp
+  test_wire_names.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)

@@ -25,19 +25,20 @@
 #include "aldmp/lcmt_target_command.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/executive/setpoint_sender.hpp"
+#include "aldmp/wire_names.hpp"
 
 namespace aldmp {
 
 struct Channels {
-  std::string setpoint = "ALDMP_SETPOINT";
-  std::string status = "ALDMP_STATUS";
-  std::string target = "ALDMP_TARGET";
-  std::string phase = "ALDMP_PHASE";
-  std::string robot_state = "ALDMP_ROBOT_STATE";  // read only with the robot loop on
+  std::string setpoint{wire::kSetpointChannel};
+  std::string status{wire::kStatusChannel};
+  std::string target{wire::kTargetChannel};
+  std::string phase{wire::kPhaseChannel};
+  std::string robot_state{wire::kRobotStateChannel};  // read only with the robot loop on
   // Pose mode (pose primitives loaded): lcmt_pose_setpoint out, lcmt_pose_target in (instead
   // of setpoint and target).
-  std::string pose_setpoint = "ALDMP_POSE_SETPOINT";
-  std::string pose_target = "ALDMP_POSE_TARGET";
+  std::string pose_setpoint{wire::kPoseSetpointChannel};
+  std::string pose_target{wire::kPoseTargetChannel};
 };
 // Every channel with `prefix` in front (aldmpd --channel-prefix: several robots on one network).
 Channels with_prefix(const Channels& channels, const std::string& prefix);
