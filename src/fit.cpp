@@ -190,120 +190,180 @@ double ramp_clock(double t, double ramp) {
   return ramp * u * u * u * (1.0 - 0.5 * u);
 }
 
+// The least-squares problem of the arc-phase speed weights (Eq. 25 with the floor and the
+// terminal envelope): residuals in time (the model's t(s), by quadrature) and in speed at
+// samples of the demonstration, with their Jacobian in the weights.
+class SpeedWeightFit {
+ public:
+  SpeedWeightFit(const Basis& basis, const ArcLengthSamples& arc, const Eigen::VectorXd& time,
+                 double alpha_x, double speed_reference, double start_ramp_time)
+      : basis_(basis),
+        arc_(arc),
+        n_(basis.size()),
+        speed_reference_(speed_reference),
+        floor_(kSpeedFloorFraction * speed_reference),
+        width_(terminal_envelope_width(basis.size()) * arc.length) {
+    const int k_count = static_cast<int>(time.size());
+    tabulate_cells(alpha_x);
+    pick_samples(time, start_ramp_time);
+    cumulative_.resize(cells_ + 1);
+    cumulative_jacobian_.resize(cells_ + 1, n_);
+    residual_.resize(2 * r_count_);
+    jacobian_.resize(2 * r_count_, n_);
+    speed_scale_ = (time[k_count - 1] - time[0]) / speed_reference;
+  }
+
+  // The weighted cost of weights `v`; the residuals (and with_jacobian, the Jacobian) are kept.
+  double evaluate(const Eigen::VectorXd& v, bool with_jacobian) {
+    integrate_time(v, with_jacobian);
+    const Eigen::VectorXd sample_fit =
+        speed_reference_ * (1.0 + (sample_phi_ * v).array()).matrix();
+    double cost = 0.0;
+    for (int r = 0; r < r_count_; ++r) {
+      const double u = std::clamp(arc_.arc_length[picked_[r]] / h_, 0.0, double(cells_));
+      const int i = std::min(static_cast<int>(u), cells_ - 1);
+      const double w = u - i;
+      residual_[r] = (1 - w) * cumulative_[i] + w * cumulative_[i + 1] - sample_time_[r];
+      double slope = 0.0;
+      const double speed = speed_floor_max(sample_fit[r] * sample_envelope_[r], floor_, &slope);
+      residual_[r_count_ + r] = (speed - arc_.speed[picked_[r]]) * speed_scale_;
+      if (with_jacobian) {
+        jacobian_.row(r) =
+            (1 - w) * cumulative_jacobian_.row(i) + w * cumulative_jacobian_.row(i + 1);
+        jacobian_.row(r_count_ + r) =
+            (speed_scale_ * slope * sample_envelope_[r] * speed_reference_) * sample_phi_.row(r);
+      }
+      cost += sample_weight_[r] * (residual_[r] * residual_[r] +
+                                   residual_[r_count_ + r] * residual_[r_count_ + r]);
+    }
+    return cost;
+  }
+
+  const Eigen::VectorXd& residual() const { return residual_; }
+  const Eigen::MatrixXd& jacobian() const { return jacobian_; }
+  const Eigen::VectorXd& row_weight() const { return row_weight_; }
+
+ private:
+  double envelope_at(double s) const {
+    return terminal_envelope((arc_.length - s) / width_, nullptr);
+  }
+
+  Eigen::MatrixXd basis_rows(const Eigen::VectorXd& phases) const {
+    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(phases.size(), n_);
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(n_);
+    for (Eigen::Index m = 0; m < phases.size(); ++m) {
+      const BasisSpan span = basis_.evaluate(phases[m], row.data());
+      for (int i = span.first; i <= span.last; ++i) rows(m, i) = row[i];
+    }
+    return rows;
+  }
+
+  // Quadrature of t_model: midpoint rule on cells of s. At s = L the envelope takes the speed
+  // to the floor, so a node there would count 1 / floor.
+  void tabulate_cells(double alpha_x) {
+    cells_ = std::max(1000, 20 * n_);
+    h_ = arc_.length / cells_;
+    Eigen::VectorXd cell_phase(cells_);
+    cell_envelope_.resize(cells_);
+    for (int m = 0; m < cells_; ++m) {
+      const double s_mid = (m + 0.5) * h_;
+      cell_phase[m] = std::exp(-alpha_x * s_mid / arc_.length);  // Eq. (12)
+      cell_envelope_[m] = envelope_at(s_mid);
+    }
+    cell_phi_ = basis_rows(cell_phase);
+  }
+
+  // ~10 residual samples per basis function (at least 300) are plenty for N unknowns and keep
+  // the normal equations (samples x N^2) cheap.
+  void pick_samples(const Eigen::VectorXd& time, double start_ramp_time) {
+    const int k_count = static_cast<int>(time.size());
+    const int stride = std::max(1, k_count / std::max(300, 10 * n_));
+    for (int k = 0; k < k_count; k += stride) picked_.push_back(k);
+    if (picked_.back() != k_count - 1) picked_.push_back(k_count - 1);
+    r_count_ = static_cast<int>(picked_.size());
+    sample_time_.resize(r_count_);
+    Eigen::VectorXd sample_phase(r_count_);
+    sample_envelope_.resize(r_count_);
+    for (int r = 0; r < r_count_; ++r) {
+      // The model's time is the motion's clock (the start ramp makes it lag real time).
+      sample_time_[r] = ramp_clock(time[picked_[r]] - time[0], start_ramp_time);
+      sample_phase[r] = arc_.phase[picked_[r]];
+      sample_envelope_[r] = envelope_at(arc_.arc_length[picked_[r]]);
+    }
+    sample_phi_ = basis_rows(sample_phase);
+    sample_weight_ = trapezoid_weights(sample_time_);
+    row_weight_.resize(2 * r_count_);
+    row_weight_ << sample_weight_, sample_weight_;
+  }
+
+  // The model's time at the cell boundaries (and its Jacobian), the integral of ds / sdot.
+  void integrate_time(const Eigen::VectorXd& v, bool with_jacobian) {
+    const Eigen::VectorXd cell_fit = speed_reference_ * (1.0 + (cell_phi_ * v).array()).matrix();
+    cumulative_[0] = 0.0;
+    if (with_jacobian) cumulative_jacobian_.row(0).setZero();
+    for (int m = 0; m < cells_; ++m) {
+      double slope = 0.0;
+      const double speed = speed_floor_max(cell_fit[m] * cell_envelope_[m], floor_, &slope);
+      cumulative_[m + 1] = cumulative_[m] + h_ / speed;
+      if (with_jacobian) {
+        const double d_inverse = -slope * cell_envelope_[m] * speed_reference_ / (speed * speed);
+        cumulative_jacobian_.row(m + 1) =
+            cumulative_jacobian_.row(m) + (h_ * d_inverse) * cell_phi_.row(m);
+      }
+    }
+  }
+
+  const Basis& basis_;
+  const ArcLengthSamples& arc_;
+  const int n_;
+  const double speed_reference_;
+  const double floor_;
+  const double width_;
+  int cells_ = 0;
+  double h_ = 0.0;
+  Eigen::VectorXd cell_envelope_;
+  Eigen::MatrixXd cell_phi_;
+  std::vector<int> picked_;
+  int r_count_ = 0;
+  Eigen::VectorXd sample_time_;
+  Eigen::VectorXd sample_envelope_;
+  Eigen::MatrixXd sample_phi_;
+  Eigen::VectorXd sample_weight_;
+  Eigen::VectorXd row_weight_;
+  Eigen::VectorXd cumulative_;
+  Eigen::MatrixXd cumulative_jacobian_;
+  Eigen::VectorXd residual_;
+  Eigen::MatrixXd jacobian_;
+  double speed_scale_ = 0.0;
+};
+
 Eigen::VectorXd refine_speed_weights(const Basis& basis, const ArcLengthSamples& arc,
                                      const Eigen::VectorXd& time, double alpha_x,
                                      double speed_reference, double start_ramp_time,
                                      Eigen::VectorXd weights) {
   const int n = basis.size();
-  const int k_count = static_cast<int>(time.size());
-  const double floor = kSpeedFloorFraction * speed_reference;
-  const double duration = time[k_count - 1] - time[0];
-  const double width = terminal_envelope_width(n) * arc.length;
-  const auto envelope_at = [&](double s) {
-    return terminal_envelope((arc.length - s) / width, nullptr);
-  };
-  const auto basis_rows = [&](const Eigen::VectorXd& phases) {
-    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(phases.size(), n);
-    Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
-    for (Eigen::Index m = 0; m < phases.size(); ++m) {
-      const BasisSpan span = basis.evaluate(phases[m], row.data());
-      for (int i = span.first; i <= span.last; ++i) rows(m, i) = row[i];
-    }
-    return rows;
-  };
-
-  // Quadrature of t_model: midpoint rule on cells of s. At s = L the envelope takes the speed
-  // to the floor, so a node there would count 1 / floor.
-  const int cells = std::max(1000, 20 * n);
-  const double h = arc.length / cells;
-  Eigen::VectorXd cell_phase(cells);
-  Eigen::VectorXd cell_envelope(cells);
-  for (int m = 0; m < cells; ++m) {
-    const double s_mid = (m + 0.5) * h;
-    cell_phase[m] = std::exp(-alpha_x * s_mid / arc.length);  // Eq. (12)
-    cell_envelope[m] = envelope_at(s_mid);
-  }
-  const Eigen::MatrixXd cell_phi = basis_rows(cell_phase);
-
-  // ~10 residual samples per basis function (at least 300) are plenty for N unknowns and keep
-  // the normal equations (samples x N^2) cheap.
-  std::vector<int> picked;
-  const int stride = std::max(1, k_count / std::max(300, 10 * n));
-  for (int k = 0; k < k_count; k += stride) picked.push_back(k);
-  if (picked.back() != k_count - 1) picked.push_back(k_count - 1);
-  const int r_count = static_cast<int>(picked.size());
-  Eigen::VectorXd sample_time(r_count);
-  Eigen::VectorXd sample_phase(r_count);
-  Eigen::VectorXd sample_envelope(r_count);
-  for (int r = 0; r < r_count; ++r) {
-    // The model's time is the motion's clock (the start ramp makes it lag real time).
-    sample_time[r] = ramp_clock(time[picked[r]] - time[0], start_ramp_time);
-    sample_phase[r] = arc.phase[picked[r]];
-    sample_envelope[r] = envelope_at(arc.arc_length[picked[r]]);
-  }
-  const Eigen::MatrixXd sample_phi = basis_rows(sample_phase);
-  const Eigen::VectorXd sample_weight = trapezoid_weights(sample_time);
-  Eigen::VectorXd row_weight(2 * r_count);
-  row_weight << sample_weight, sample_weight;
-
-  Eigen::VectorXd cumulative(cells + 1);
-  Eigen::MatrixXd cumulative_jacobian(cells + 1, n);
-  Eigen::VectorXd residual(2 * r_count);
-  Eigen::MatrixXd jacobian(2 * r_count, n);
-  const double speed_scale = duration / speed_reference;
-  const auto evaluate = [&](const Eigen::VectorXd& v, bool with_jacobian) {
-    const Eigen::VectorXd cell_fit = speed_reference * (1.0 + (cell_phi * v).array()).matrix();
-    cumulative[0] = 0.0;
-    if (with_jacobian) cumulative_jacobian.row(0).setZero();
-    for (int m = 0; m < cells; ++m) {
-      double slope = 0.0;
-      const double speed = speed_floor_max(cell_fit[m] * cell_envelope[m], floor, &slope);
-      cumulative[m + 1] = cumulative[m] + h / speed;
-      if (with_jacobian) {
-        const double d_inverse = -slope * cell_envelope[m] * speed_reference / (speed * speed);
-        cumulative_jacobian.row(m + 1) = cumulative_jacobian.row(m) + (h * d_inverse) * cell_phi.row(m);
-      }
-    }
-    const Eigen::VectorXd sample_fit = speed_reference * (1.0 + (sample_phi * v).array()).matrix();
-    double cost = 0.0;
-    for (int r = 0; r < r_count; ++r) {
-      const double u = std::clamp(arc.arc_length[picked[r]] / h, 0.0, double(cells));
-      const int i = std::min(static_cast<int>(u), cells - 1);
-      const double w = u - i;
-      residual[r] = (1 - w) * cumulative[i] + w * cumulative[i + 1] - sample_time[r];
-      double slope = 0.0;
-      const double speed = speed_floor_max(sample_fit[r] * sample_envelope[r], floor, &slope);
-      residual[r_count + r] = (speed - arc.speed[picked[r]]) * speed_scale;
-      if (with_jacobian) {
-        jacobian.row(r) = (1 - w) * cumulative_jacobian.row(i) + w * cumulative_jacobian.row(i + 1);
-        jacobian.row(r_count + r) =
-            (speed_scale * slope * sample_envelope[r] * speed_reference) * sample_phi.row(r);
-      }
-      cost += sample_weight[r] * (residual[r] * residual[r] +
-                                  residual[r_count + r] * residual[r_count + r]);
-    }
-    return cost;
-  };
-
-  double cost = evaluate(weights, true);
+  SpeedWeightFit fit(basis, arc, time, alpha_x, speed_reference, start_ramp_time);
+  const Eigen::VectorXd& row_weight = fit.row_weight();
+  double cost = fit.evaluate(weights, true);
   double damping = 1e-3;
   for (int iteration = 0; iteration < 50; ++iteration) {
-    const Eigen::MatrixXd weighted = row_weight.cwiseSqrt().asDiagonal() * jacobian;
+    const Eigen::MatrixXd weighted = row_weight.cwiseSqrt().asDiagonal() * fit.jacobian();
     Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
     normal.selfadjointView<Eigen::Lower>().rankUpdate(weighted.transpose());
     normal = normal.selfadjointView<Eigen::Lower>();
-    const Eigen::VectorXd gradient = jacobian.transpose() * row_weight.cwiseProduct(residual);
+    const Eigen::VectorXd gradient =
+        fit.jacobian().transpose() * row_weight.cwiseProduct(fit.residual());
     bool improved = false;
     while (damping < 1e12) {
       Eigen::MatrixXd system = normal;
       system.diagonal() += damping * normal.diagonal() +
                            Eigen::VectorXd::Constant(n, 1e-12 * normal.diagonal().maxCoeff());
       const Eigen::VectorXd trial = weights - system.ldlt().solve(gradient);
-      const double trial_cost = evaluate(trial, false);
+      const double trial_cost = fit.evaluate(trial, false);
       if (std::isfinite(trial_cost) && trial_cost < cost) {
         const double decrease = (cost - trial_cost) / cost;
         weights = trial;
-        cost = evaluate(weights, true);
+        cost = fit.evaluate(weights, true);
         damping = std::max(damping / 3.0, 1e-9);
         improved = decrease > 1e-10;
         break;
@@ -349,26 +409,46 @@ double first_crossing(const Eigen::VectorXd& u, const Eigen::VectorXd& s, double
   }
   return u[u.size() - 1];
 }
-TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
-                            const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
-                            double alpha_x, double speed_reference, double accel_reference,
-                            double start_ramp_time) {
-  constexpr double kEndRowWeight = 1e4;    // against row weights summing to 1
-  constexpr double kSpeedRowWeight = 1e2;  // speeds in v_ref
-  constexpr double kSpeedResidualWeight = 5.0;
+// The rows of the time-phase fit (s / L at the rows, speeds, the ends) before weighting.
+struct TimePhaseRows {
+  Eigen::MatrixXd design;
+  Eigen::VectorXd target;
+  Eigen::MatrixXd speed_design;
+  Eigen::VectorXd speed_target;
+  Eigen::VectorXd accel_target;
+  std::vector<BasisSpan> spans;
+  Eigen::VectorXd row_phase;
+  Eigen::VectorXd cumulative;  // C_i at the last row
+  int count = 0;               // rows of samples
+  double end_u = 0.0;          // the clock at the last sample
+};
+
+TimePhaseRows time_phase_rows(const Basis& basis, const ArcLengthSamples& arc,
+                              const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
+                              double alpha_x, double speed_reference, double accel_reference,
+                              double start_ramp_time) {
+  TimePhaseRows result;
   const int n = basis.size();
   const int k_count = static_cast<int>(time.size());
   const double duration = time[k_count - 1] - time[0];
   const int stride = std::max(1, (k_count - 1) / std::max(100, 5 * n));
   const int rows = (k_count - 1 + stride - 1) / stride + 1;
-  Eigen::MatrixXd design(2 * rows + 3, n);
-  Eigen::VectorXd target(2 * rows + 3);
-  Eigen::MatrixXd speed_design = Eigen::MatrixXd::Zero(rows, n);
-  Eigen::VectorXd speed_target(rows);
-  Eigen::VectorXd accel_target(rows);
-  std::vector<BasisSpan> spans(static_cast<std::size_t>(rows));
-  Eigen::VectorXd row_phase(rows);
-  Eigen::VectorXd cumulative = Eigen::VectorXd::Zero(n);
+  Eigen::MatrixXd& design = result.design;
+  Eigen::VectorXd& target = result.target;
+  Eigen::MatrixXd& speed_design = result.speed_design;
+  Eigen::VectorXd& speed_target = result.speed_target;
+  Eigen::VectorXd& accel_target = result.accel_target;
+  std::vector<BasisSpan>& spans = result.spans;
+  Eigen::VectorXd& row_phase = result.row_phase;
+  Eigen::VectorXd& cumulative = result.cumulative;
+  design.resize(2 * rows + 3, n);
+  target.resize(2 * rows + 3);
+  speed_design = Eigen::MatrixXd::Zero(rows, n);
+  speed_target.resize(rows);
+  accel_target.resize(rows);
+  spans.resize(static_cast<std::size_t>(rows));
+  row_phase.resize(rows);
+  cumulative = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd middle = Eigen::VectorXd::Zero(n);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(n);
@@ -403,17 +483,27 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     previous_u = u;
     if (k == k_count - 1) break;
   }
-  const double end_u = previous_u;
-  const Eigen::VectorXd row_weights = trapezoid_weights(row_phase.head(r));
-  // The fitted Eq. (27) over the same phase, at the same rows.
-  detail::BandedLeastSquares accel(n, 1);
-  for (int m = 0; m < r; ++m) {
-    const Eigen::VectorXd row = speed_design.row(m).transpose();
-    accel.add_row(spans[static_cast<std::size_t>(m)], row.data(), &accel_target[m], row_weights[m]);
-  }
-  // The unweighted s / L rows, for the arrival of the fitted s(t).
-  const Eigen::MatrixXd s_design = design.topRows(r);
-  const Eigen::VectorXd s_target = target.head(r);
+  result.count = r;
+  result.end_u = previous_u;
+  return result;
+}
+
+// s / L rows weighted by the clock's trapezoid weights, the speed rows after them and the three
+// heavy rows of the ends (s(T) = L, sdot(0), sdot(T)); returns the rows used.
+int weight_time_phase_rows(const Basis& basis, const ArcLengthSamples& arc, int k_count,
+                           double alpha_x, double speed_reference,
+                           const Eigen::VectorXd& row_weights, TimePhaseRows& rows) {
+  constexpr double kEndRowWeight = 1e4;    // against row weights summing to 1
+  constexpr double kSpeedRowWeight = 1e2;  // speeds in v_ref
+  constexpr double kSpeedResidualWeight = 5.0;
+  const int n = basis.size();
+  Eigen::MatrixXd& design = rows.design;
+  Eigen::VectorXd& target = rows.target;
+  const Eigen::MatrixXd& speed_design = rows.speed_design;
+  const Eigen::VectorXd& speed_target = rows.speed_target;
+  const Eigen::VectorXd& cumulative = rows.cumulative;
+  const double end_u = rows.end_u;
+  int r = rows.count;
   for (int m = 0; m < r; ++m) {
     const double root = std::sqrt(row_weights[m]);
     design.row(m) *= root;
@@ -432,6 +522,7 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   const double end_root = std::sqrt(kEndRowWeight);
   design.row(r) = end_root * cumulative.transpose();
   target[r] = end_root;
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
   const double speed_root = std::sqrt(kSpeedRowWeight);
   for (int end = 0; end < 2; ++end) {
     phi.setZero();
@@ -439,8 +530,38 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
     design.row(r + 1 + end) = speed_root * phi.transpose();
     target[r + 1 + end] = speed_root * arc.speed[end == 0 ? 0 : k_count - 1] / speed_reference;
   }
-  const int used = r + 3;
-  const int s_rows = r / 2;  // the first rows fit s / L (weighted by sqrt(row_weights))
+  return r + 3;
+}
+
+TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
+                            const Eigen::VectorXd& time, const Eigen::MatrixXd& speed_rate,
+                            double alpha_x, double speed_reference, double accel_reference,
+                            double start_ramp_time) {
+  const int n = basis.size();
+  const int k_count = static_cast<int>(time.size());
+  const double duration = time[k_count - 1] - time[0];
+  TimePhaseRows rows = time_phase_rows(basis, arc, time, speed_rate, alpha_x, speed_reference,
+                                       accel_reference, start_ramp_time);
+  const int r = rows.count;
+  const Eigen::MatrixXd& design = rows.design;
+  const Eigen::VectorXd& target = rows.target;
+  const Eigen::VectorXd& row_phase = rows.row_phase;
+  const Eigen::MatrixXd& speed_design = rows.speed_design;
+  const Eigen::VectorXd& accel_target = rows.accel_target;
+  const std::vector<BasisSpan>& spans = rows.spans;
+  const Eigen::VectorXd row_weights = trapezoid_weights(row_phase.head(r));
+  // The fitted Eq. (27) over the same phase, at the same rows.
+  detail::BandedLeastSquares accel(n, 1);
+  for (int m = 0; m < r; ++m) {
+    const Eigen::VectorXd row = speed_design.row(m).transpose();
+    accel.add_row(spans[static_cast<std::size_t>(m)], row.data(), &accel_target[m], row_weights[m]);
+  }
+  // The unweighted s / L rows, for the arrival of the fitted s(t).
+  const Eigen::MatrixXd s_design = design.topRows(r);
+  const Eigen::VectorXd s_target = target.head(r);
+  const int used =
+      weight_time_phase_rows(basis, arc, k_count, alpha_x, speed_reference, row_weights, rows);
+  const int s_rows = r;  // the first rows fit s / L (weighted by sqrt(row_weights))
   TimePhaseFit result;
   // Normal equations (N x N, cost rows x N^2 / 2): the columns are smooth integrals and the
   // problem is well conditioned; a relative ridge of 1e-12 guards the exactly singular case
@@ -464,31 +585,20 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   return result;
 }
 
-Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
-  const ArcLengthSamples arc = detail::arc_length_of(demo, options);
+// Eq. (22) for the shape weights at every sample, and for arc-phase Eqs. (26)-(27) at the same
+// rows: data.weights, and the linear arc-phase timing weights (speed, acceleration) if asked.
+void fit_shape(const Demonstration& demo, const ArcLengthSamples& arc, const Basis& basis,
+               const FitOptions& options, const Eigen::VectorXd& scale,
+               const Eigen::MatrixXd& speed_rate, PrimitiveData& data,
+               Eigen::MatrixXd* timing_weights) {
   const int k_count = demo.samples();
   const int dofs = demo.dofs();
   const int n = options.basis_count;
   const Gains& gains = options.gains;
-  PrimitiveData data = common_fields(demo, options);
   const double length = arc.length;
-  const double duration = data.duration;
-  data.length = length;
-  data.metric = metric_of(demo, options);
-  data.start_tangent = arc.first.row(0).transpose();
-  data.timing = options.timing;
-  data.speed_reference = length / duration;
-  data.accel_reference = data.speed_reference / duration;
-  const Eigen::VectorXd scale = forcing_scale(demo, options);
-
-  // d(speed)/dt, the data of Eq. (27).
-  Eigen::MatrixXd speed_rate;
-  time_derivatives(demo.time, arc.speed, speed_rate, nullptr);
-
-  const Basis basis(data.centers, data.widths);
+  const bool arc_phase = timing_weights != nullptr;
   const Eigen::VectorXd arc_weights = trapezoid_weights(arc.arc_length);
   const Eigen::VectorXd time_weights = trapezoid_weights(demo.time);
-  const bool arc_phase = options.timing == Timing::kArcPhase;
   detail::BandedLeastSquares shape(n, dofs);
   detail::BandedLeastSquares timing(n, arc_phase ? 2 : 1);
   shape.reserve(k_count, kTypicalSpan);
@@ -513,51 +623,82 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
     }
   }
   data.weights = shape.solve().transpose();
+  if (arc_phase) *timing_weights = timing.solve();
+}
+
+// Time-phase: Eq. (26) over the clock (fit_time_phase) with N_t timing basis functions,
+// options.timing_basis_count or automatic.
+TimePhaseFit fit_timing(const Demonstration& demo, const ArcLengthSamples& arc,
+                        const Basis& basis, const FitOptions& options,
+                        const Eigen::MatrixXd& speed_rate, const PrimitiveData& data) {
+  const int k_count = demo.samples();
+  const int n = options.basis_count;
+  const Gains& gains = options.gains;
+  const auto timed_with = [&](int count) {
+    return fit_time_phase(timing_basis_of(basis, count, gains.alpha_x), arc, demo.time, speed_rate,
+                          gains.alpha_x, data.speed_reference, data.accel_reference, options.start_ramp_time);
+  };
+  const bool automatic = options.timing_basis_count == 0;
+  // Automatic: from N, but at least the default 30 (a speed profile needs that detail whatever
+  // the path's shape needs), within the cap of the samples.
+  const int cap = std::max(n, std::min(kMaxAutoTimingBasis, (k_count - 1) / 4));
+  int count = automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
+  if (!automatic) return timed_with(count);
+  // Up the ladder M, 1.5 M, 2.25 M, ... until within the tolerance, the cap, or two steps in
+  // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
+  // this kind resolves better); then the smallest count within 10 % of the best seen.
+  const auto excess = [](const TimePhaseFit& f) {
+    return std::max({f.rms_error / kTimingTolerance, f.max_error / (4.0 * kTimingTolerance),
+                     f.arrival_error / kArrivalTolerance});
+  };
+  std::vector<std::pair<int, TimePhaseFit>> tried;
+  tried.emplace_back(count, timed_with(count));
+  double best = excess(tried.back().second);
+  int flat_steps = 0;
+  while (best > 1.0 && count < cap && flat_steps < 2) {
+    const double previous = excess(tried.back().second);
+    count = std::min(cap, (3 * count + 1) / 2);
+    tried.emplace_back(count, timed_with(count));
+    const double now = excess(tried.back().second);
+    flat_steps = now < 0.9 * previous ? 0 : flat_steps + 1;
+    best = std::min(best, now);
+  }
+  for (auto& tried_pair : tried) {
+    if (excess(tried_pair.second) <= std::max(1.0, 1.1 * best)) return std::move(tried_pair.second);
+  }
+  return std::move(tried.back().second);  // not reached: the best one qualifies
+}
+
+Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
+  const ArcLengthSamples arc = detail::arc_length_of(demo, options);
+  const Gains& gains = options.gains;
+  PrimitiveData data = common_fields(demo, options);
+  const double length = arc.length;
+  const double duration = data.duration;
+  data.length = length;
+  data.metric = metric_of(demo, options);
+  data.start_tangent = arc.first.row(0).transpose();
+  data.timing = options.timing;
+  data.speed_reference = length / duration;
+  data.accel_reference = data.speed_reference / duration;
+  const Eigen::VectorXd scale = forcing_scale(demo, options);
+
+  // d(speed)/dt, the data of Eq. (27).
+  Eigen::MatrixXd speed_rate;
+  time_derivatives(demo.time, arc.speed, speed_rate, nullptr);
+
+  const Basis basis(data.centers, data.widths);
+  const bool arc_phase = options.timing == Timing::kArcPhase;
+  Eigen::MatrixXd timing_weights;
+  fit_shape(demo, arc, basis, options, scale, speed_rate, data,
+            arc_phase ? &timing_weights : nullptr);
   if (arc_phase) {
-    const Eigen::MatrixXd timing_weights = timing.solve();
     data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x,
                                               data.speed_reference, options.start_ramp_time,
                                               timing_weights.col(0));
     data.accel_weights = timing_weights.col(1);
   } else {
-    const auto timed_with = [&](int count) {
-      return fit_time_phase(timing_basis_of(basis, count, gains.alpha_x), arc, demo.time, speed_rate,
-                            gains.alpha_x, data.speed_reference, data.accel_reference, options.start_ramp_time);
-    };
-    const bool automatic = options.timing_basis_count == 0;
-    // Automatic: from N, but at least the default 30 (a speed profile needs that detail whatever
-    // the path's shape needs), within the cap of the samples.
-    const int cap = std::max(n, std::min(kMaxAutoTimingBasis, (k_count - 1) / 4));
-    int count = automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
-    TimePhaseFit timed = timed_with(count);
-    if (automatic) {
-      // Up the ladder M, 1.5 M, 2.25 M, ... until within the tolerance, the cap, or two steps in
-      // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
-      // this kind resolves better); then the smallest count within 10 % of the best seen.
-      const auto excess = [](const TimePhaseFit& f) {
-        return std::max({f.rms_error / kTimingTolerance, f.max_error / (4.0 * kTimingTolerance),
-                         f.arrival_error / kArrivalTolerance});
-      };
-      std::vector<std::pair<int, TimePhaseFit>> tried;
-      tried.emplace_back(count, std::move(timed));
-      double best = excess(tried.back().second);
-      int flat_steps = 0;
-      while (best > 1.0 && count < cap && flat_steps < 2) {
-        const double previous = excess(tried.back().second);
-        count = std::min(cap, (3 * count + 1) / 2);
-        tried.emplace_back(count, timed_with(count));
-        const double now = excess(tried.back().second);
-        flat_steps = now < 0.9 * previous ? 0 : flat_steps + 1;
-        best = std::min(best, now);
-      }
-      for (auto& [tried_count, tried_fit] : tried) {
-        if (excess(tried_fit) <= std::max(1.0, 1.1 * best)) {
-          count = tried_count;
-          timed = std::move(tried_fit);
-          break;
-        }
-      }
-    }
+    TimePhaseFit timed = fit_timing(demo, arc, basis, options, speed_rate, data);
     data.speed_weights = std::move(timed.speed);
     data.accel_weights = std::move(timed.accel);
   }
@@ -606,12 +747,13 @@ ArcLengthSamples arc_length_samples(const Demonstration& input, const FitOptions
 }
 
 namespace detail {
-ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& options) {
+namespace {
+
+// Eqs. (14)-(17), (23): the speed, arc length and phase at every sample, checked.
+void measure_arc_length(const Demonstration& demo, const Eigen::VectorXd& metric,
+                        const FitOptions& options, ArcLengthSamples& arc) {
   const int k_count = demo.samples();
   const int dofs = demo.dofs();
-  const Eigen::VectorXd metric = metric_of(demo, options);
-  ArcLengthSamples arc;
-
   // Eq. (17) with second-order central differences on the real time stamps.
   Eigen::MatrixXd velocity;
   time_derivatives(demo.time, demo.positions, velocity, nullptr);
@@ -651,10 +793,14 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
     throw Error(message.str());
   }
   arc.phase = (-options.gains.alpha_x / arc.length * arc.arc_length).array().exp();  // Eq. (23)
+}
 
-  // Eq. (18): derivatives in s over steps of at least delta, so that slow and paused parts of
-  // the demonstration do not divide by ~0. Central (second order) where both neighbours exist,
-  // one-sided at the ends.
+// Eq. (18): derivatives in s over steps of at least delta, so that slow and paused parts of
+// the demonstration do not divide by ~0. Central (second order) where both neighbours exist,
+// one-sided at the ends.
+void arc_derivatives(const Demonstration& demo, ArcLengthSamples& arc) {
+  const int k_count = demo.samples();
+  const int dofs = demo.dofs();
   const Eigen::VectorXd& s = arc.arc_length;
   const double delta = arc.min_arc_step;
   std::vector<int> forward(k_count, -1);
@@ -703,6 +849,15 @@ ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& opti
       second[k] = q.second[0] * y[i[0]] + q.second[1] * y[i[1]] + q.second[2] * y[i[2]];
     }
   }
+}
+
+}  // namespace
+
+ArcLengthSamples arc_length_of(const Demonstration& demo, const FitOptions& options) {
+  const Eigen::VectorXd metric = metric_of(demo, options);
+  ArcLengthSamples arc;
+  measure_arc_length(demo, metric, options, arc);
+  arc_derivatives(demo, arc);
   return arc;
 }
 }  // namespace detail

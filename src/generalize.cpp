@@ -191,15 +191,15 @@ void save_library(const std::string& path, const std::vector<std::string>& primi
   write_file_atomically(path, text);
 }
 
-Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions options)
-    : entries_(std::move(entries)), options_(options) {
-  const int count = static_cast<int>(entries_.size());
-  if (count < 2) throw Error("generalizer: at least 2 primitives are needed, got " + std::to_string(count));
-  const LibraryEntry& first = entries_.front();
+namespace {
+
+// Every entry like the first: kind, degrees of freedom, basis, gains, metric, query size.
+void check_entries(const std::vector<LibraryEntry>& entries) {
+  const LibraryEntry& first = entries.front();
   const PrimitiveData& a = first.primitive.data();
   const Eigen::Index dimension = first.query.size();
   if (dimension < 1) throw Error("generalizer: " + first.source + ": empty query");
-  for (const LibraryEntry& e : entries_) {
+  for (const LibraryEntry& e : entries) {
     const PrimitiveData& b = e.primitive.data();
     const std::string who = "generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": ";
     if (b.kind != a.kind) {
@@ -226,23 +226,40 @@ Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions o
     }
     if (!e.query.allFinite()) throw Error(who + "query is not finite");
   }
-  if (a.kind == Kind::kAlDmp) {
-    int timing_count = 0;
-    for (const LibraryEntry& e : entries_) {
-      const PrimitiveData& b = e.primitive.data();
-      if (b.timing != a.timing) {
-        throw Error("generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": timing " +
-                    std::string(to_string(b.timing)) + " differs from " + std::string(to_string(a.timing)) +
-                    " of " + first.source);
-      }
-      timing_count = std::max(timing_count, static_cast<int>(b.speed_weights.size()));
+}
+
+// AL-DMPs: one timing for all, time-phase ones with as many timing basis functions each.
+void align_timing(std::vector<LibraryEntry>& entries) {
+  const LibraryEntry& first = entries.front();
+  const PrimitiveData& a = first.primitive.data();
+  if (a.kind != Kind::kAlDmp) return;
+  int timing_count = 0;
+  for (const LibraryEntry& e : entries) {
+    const PrimitiveData& b = e.primitive.data();
+    if (b.timing != a.timing) {
+      throw Error("generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": timing " +
+                  std::string(to_string(b.timing)) + " differs from " + std::string(to_string(a.timing)) +
+                  " of " + first.source);
     }
-    for (LibraryEntry& e : entries_) {
-      if (a.timing == Timing::kTimePhase && e.primitive.data().speed_weights.size() != timing_count) {
-        e.primitive = with_timing_basis(e.primitive, timing_count);
-      }
+    timing_count = std::max(timing_count, static_cast<int>(b.speed_weights.size()));
+  }
+  for (LibraryEntry& e : entries) {
+    if (a.timing == Timing::kTimePhase && e.primitive.data().speed_weights.size() != timing_count) {
+      e.primitive = with_timing_basis(e.primitive, timing_count);
     }
   }
+}
+
+}  // namespace
+
+Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions options)
+    : entries_(std::move(entries)), options_(options) {
+  const int count = static_cast<int>(entries_.size());
+  if (count < 2) throw Error("generalizer: at least 2 primitives are needed, got " + std::to_string(count));
+  check_entries(entries_);
+  align_timing(entries_);
+  const LibraryEntry& first = entries_.front();
+  const Eigen::Index dimension = first.query.size();
   if (options_.speed_from && (*options_.speed_from < 0 || *options_.speed_from >= count)) {
     throw Error("generalizer: speed_from " + std::to_string(*options_.speed_from) + " is not an entry (0.." +
                 std::to_string(count - 1) + ")");
@@ -258,7 +275,11 @@ Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions o
   normalized_ = (queries.rowwise() - center_.transpose()).array().rowwise() / scale_.transpose().array();
   parameters_.resize(count, flatten(first.primitive).size());
   for (int i = 0; i < count; ++i) parameters_.row(i) = flatten(entries_[i].primitive).transpose();
+  choose_width();
+}
 
+void Generalizer::choose_width() {
+  const int count = static_cast<int>(entries_.size());
   // Widths are in units of the mean nearest-neighbour distance of the normalized queries.
   double nearest_sum = 0.0;
   for (int i = 0; i < count; ++i) {

@@ -8,7 +8,10 @@
 
 namespace aldmp {
 
-Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
+namespace {
+
+// The options against the primitive; returns the time the rollout may take.
+double checked_max_time(const Primitive& primitive, const RolloutOptions& options) {
   const int dofs = primitive.dofs();
   const auto check = [&](const Eigen::VectorXd& v, const char* what) {
     if (v.size() != 0 && v.size() != dofs) {
@@ -24,7 +27,24 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
   }
   const double max_time = options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
   if (!(max_time > 0.0)) throw Error("rollout: max_time must be positive");
+  return max_time;
+}
 
+// The trajectory's columns, sized together: `rows` samples (kept), `dofs` wide.
+void resize(Trajectory& out, Eigen::Index rows, int dofs) {
+  for (Eigen::VectorXd* v : {&out.time, &out.phase, &out.arc_length, &out.arc_speed}) {
+    v->conservativeResize(rows);
+  }
+  for (Eigen::MatrixXd* m : {&out.position, &out.velocity, &out.acceleration}) {
+    m->conservativeResize(rows, dofs);
+  }
+}
+
+}  // namespace
+
+Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
+  const int dofs = primitive.dofs();
+  const double max_time = checked_max_time(primitive, options);
   Stepper stepper(primitive, options.stepper);
   const Eigen::VectorXd start = options.start.size() ? options.start : primitive.data().start;
   const Eigen::VectorXd goal = options.goal.size() ? options.goal : primitive.data().goal;
@@ -39,13 +59,7 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
     throw Error("rollout: " + std::to_string(capacity) + " samples is too long a rollout (max_time / period)");
   }
   Trajectory out;
-  out.time.resize(capacity);
-  out.phase.resize(capacity);
-  out.arc_length.resize(capacity);
-  out.arc_speed.resize(capacity);
-  out.position.resize(capacity, dofs);
-  out.velocity.resize(capacity, dofs);
-  out.acceleration.resize(capacity, dofs);
+  resize(out, capacity, dofs);
   Eigen::Index samples = 0;
   const auto record = [&](const Setpoint& p) {
     out.time[samples] = p.time;
@@ -80,13 +94,7 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
     }
     if (path_done && options.stop_within && (setpoint.position - goal).norm() <= *options.stop_within) break;
   }
-  out.time.conservativeResize(samples);
-  out.phase.conservativeResize(samples);
-  out.arc_length.conservativeResize(samples);
-  out.arc_speed.conservativeResize(samples);
-  out.position.conservativeResize(samples, dofs);
-  out.velocity.conservativeResize(samples, dofs);
-  out.acceleration.conservativeResize(samples, dofs);
+  resize(out, samples, dofs);
   if (!path_done) {
     out.path_end_time = out.time[samples - 1];
     out.path_end_position = out.position.row(samples - 1).transpose();

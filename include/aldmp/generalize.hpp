@@ -61,6 +61,8 @@ class Generalizer {
  private:
   Eigen::VectorXd predict(const Eigen::MatrixXd& parameters, const Eigen::VectorXd& query,
                           double width, int leave_out) const;
+  // The kernel width: options.width, else by leave-one-out over the library.
+  void choose_width();
 
   std::vector<LibraryEntry> entries_;
   GeneralizerOptions options_;
