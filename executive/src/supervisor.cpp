@@ -40,6 +40,7 @@ constexpr double kAccelerationTolerance = 2.0;
 // (at most 0.25 v_max dt: a step in position is never taken for motion).
 constexpr double kContinuityTicks = 10.0;
 
+// NOLINTNEXTLINE(bugprone-narrowing-conversions): clang-tidy 14 takes kInf for a narrowing
 double limit_or_inf(double value) noexcept { return value > 0.0 && std::isfinite(value) ? value : kInf; }
 
 double norm(const double* x, int size) noexcept {

@@ -1,6 +1,7 @@
 #include "aldmp/executive/tick_timing.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "aldmp/error.hpp"
@@ -25,7 +26,7 @@ TimingSummary TimingWindow::summarize() const {
   std::vector<std::uint32_t> values(n);
   for (std::size_t i = 0; i < n; ++i) values[i] = samples_[i].load(std::memory_order_relaxed);
   const auto at = [&](double fraction) {
-    const auto k = static_cast<std::size_t>(fraction * static_cast<double>(n - 1) + 0.5);
+    const auto k = static_cast<std::size_t>(std::llround(fraction * static_cast<double>(n - 1)));
     std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
     return 1e-3 * values[k];
   };
@@ -53,7 +54,7 @@ TimingSummary TimingHistogram::summarize() const {
   const double max_us = 1e-3 * static_cast<double>(max_.load(std::memory_order_relaxed));
   const auto at = [&](double fraction) {
     // The smallest bin edge below which at least `fraction` of the samples lie.
-    const auto rank = static_cast<std::uint64_t>(fraction * static_cast<double>(total) + 0.5);
+    const auto rank = static_cast<std::uint64_t>(std::llround(fraction * static_cast<double>(total)));
     std::uint64_t seen = 0;
     for (int i = 0; i <= kBins; ++i) {
       seen += counts[i];

@@ -75,9 +75,12 @@ void check_step(StepResult result) {
 
 }  // namespace
 
+// NOLINTNEXTLINE(readability-function-size): a nanobind definition list, one line per binding
 void bind_execution(nb::module_& m) {
   const nb::handle error = m.attr("Error");
+  // NOLINTNEXTLINE(bugprone-unused-raii,bugprone-throw-keyword-missing): registers the type
   nb::exception<CommandRejected>(m, "CommandRejected", error);
+  // NOLINTNEXTLINE(bugprone-unused-raii,bugprone-throw-keyword-missing): registers the type
   nb::exception<StepFailed>(m, "StepFailed", error);
 
   // One line per StepperOptions field: these properties are the keywords of aldmp.Stepper()

@@ -8,6 +8,7 @@ NB_MODULE(_core, m) {
   m.doc() = "The C++ core of the aldmp package (use the package: import aldmp).";
   m.attr("__version__") = ALDMP_VERSION;
   // aldmp::Error (bad input, files) becomes aldmp.Error, a ValueError, with the library's message.
+  // NOLINTNEXTLINE(bugprone-unused-raii,bugprone-throw-keyword-missing): registers the type
   nb::exception<aldmp::Error>(m, "Error", PyExc_ValueError);
   aldmp::python::bind_primitive(m);
   aldmp::python::bind_execution(m);

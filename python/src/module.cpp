@@ -166,6 +166,7 @@ std::string repr(const Primitive& p) {
 
 }  // namespace
 
+// NOLINTNEXTLINE(readability-function-size): a nanobind definition list, one line per binding
 void bind_primitive(nb::module_& m) {
   // One line per FitOptions field: these properties are the keywords of aldmp.fit().
   nb::class_<FitOptions>(m, "FitOptions",

@@ -129,6 +129,7 @@ auto trajectory_view() {
 
 }  // namespace
 
+// NOLINTNEXTLINE(readability-function-size): a nanobind definition list, one line per binding
 void bind_pose(nb::module_& m) {
   nb::class_<PoseFitOptions>(m, "PoseFitOptions", "Options of aldmp.fit_pose(); every property is one of its keywords.")
       .def(nb::init<>())
