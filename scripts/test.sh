@@ -19,11 +19,6 @@ fi
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 600
 if [ "$build" = build/release ]; then
-  # clang-tidy over the tree, except the files being rewritten in parallel (issue 22: the
-  # merged executive core and the Stepper in parts); their findings are counted, not failed.
-  bash scripts/tidy.sh --build "$build" \
-    --exclude '^src/stepper' --exclude '^include/aldmp/stepper' \
-    --exclude '^executive/src/(pose_)?executive\.cpp$' \
-    --exclude '^executive/include/aldmp/executive/(pose_)?executive\.hpp$' \
-    --exclude '^executive/(src|include/aldmp/executive)/[^/]*core'
+  # clang-tidy over the whole tree (.clang-tidy: bugprone-*, functions within 80 lines).
+  bash scripts/tidy.sh --build "$build"
 fi

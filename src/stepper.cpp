@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "aldmp/error.hpp"
+#include "aldmp/wire_names.hpp"
 #include "ode_solver.hpp"
 #include "stepper/dynamics.hpp"
 #include "stepper/goal_filter.hpp"
@@ -21,16 +22,7 @@
 namespace aldmp {
 
 const char* to_string(MotionState state) noexcept {
-  switch (state) {
-    case MotionState::kIdle: return "idle";
-    case MotionState::kRunning: return "running";
-    case MotionState::kPaused: return "paused";
-    case MotionState::kSettling: return "settling";
-    case MotionState::kFinished: return "finished";
-    case MotionState::kStopping: return "stopping";
-    case MotionState::kApproaching: return "approaching";
-  }
-  return "unknown";
+  return wire::state_name(static_cast<int>(state)).data();
 }
 
 const char* to_string(CommandResult result) noexcept {

@@ -5,22 +5,13 @@
 #include <string>
 
 #include "aldmp/error.hpp"
+#include "aldmp/wire_names.hpp"
 #include "robot_loop.hpp"
 
 namespace aldmp {
 
 const char* to_string(CommandKind kind) noexcept {
-  switch (kind) {
-    case CommandKind::kStart: return "start";
-    case CommandKind::kSetGoal: return "goal";
-    case CommandKind::kPause: return "pause";
-    case CommandKind::kResume: return "resume";
-    case CommandKind::kStop: return "stop";
-    case CommandKind::kSpeed: return "speed";
-    case CommandKind::kSeekPhase: return "seek phase";
-    case CommandKind::kSeekArcLength: return "seek arc length";
-  }
-  return "unknown";
+  return wire::name_of(wire::kCommandNames, static_cast<int>(kind)).data();
 }
 
 const char* to_string(Rejection rejection) noexcept {

@@ -14,3 +14,7 @@ set_tests_properties(docs.commands PROPERTIES LABELS docs TIMEOUT 900 SKIP_RETUR
 add_test(NAME docs.commands_slow CONFIGURATIONS slow
   COMMAND ${_aldmp_docs_command} --work ${CMAKE_CURRENT_BINARY_DIR}/work-slow --slow)
 set_tests_properties(docs.commands_slow PROPERTIES LABELS "docs;slow" TIMEOUT 3600 SKIP_RETURN_CODE 77)
+# docs/design.md "The parts" names every source file of the folders it lists, and nothing else.
+add_test(NAME docs.parts
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_parts.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.parts PROPERTIES LABELS docs)
