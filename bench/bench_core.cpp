@@ -28,7 +28,8 @@ aldmp::Demonstration seven_dof(double duration) {
     const double u0 = demo.time[k] / duration;
     const double u = u0 * u0 * u0 * (10 - 15 * u0 + 6 * u0 * u0);
     for (int j = 0; j < 7; ++j) {
-      demo.positions(k, j) = 0.3 * j + (0.5 + 0.1 * j) * u + 0.2 * std::sin(3.0 * u + j) - 0.2 * std::sin(j);
+      demo.positions(k, j) =
+          0.3 * j + (0.5 + 0.1 * j) * u + 0.2 * std::sin(3.0 * u + j) - 0.2 * std::sin(j);
     }
   }
   return demo;
@@ -75,9 +76,7 @@ void tick(benchmark::State& state, aldmp::Integrator integrator) {
   aldmp::Stepper stepper(primitive, options);
   aldmp::Setpoint setpoint = stepper.make_setpoint();
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(7);
-  const auto restart = [&] {
-    stepper.start(primitive.data().start.data(), rest.data(), nullptr);
-  };
+  const auto restart = [&] { stepper.start(primitive.data().start.data(), rest.data(), nullptr); };
   restart();
   aldmp::bench::time_ticks(
       state, [&] { return stepper.step(setpoint); },
@@ -98,9 +97,10 @@ void fit_with(benchmark::State& state, const aldmp::Demonstration& demo, int bas
   options.timing = timing_of(state.range(0));
   for (auto _ : state) benchmark::DoNotOptimize(aldmp::fit(demo, options));
   const aldmp::Primitive fitted = aldmp::fit(demo, options);
-  state.SetLabel(state.range(0) == 2 ? "dmp"
-                                     : std::string("al-dmp ") + std::string(aldmp::to_string(options.timing)) +
-                                           ", N_t = " + std::to_string(fitted.timing_basis_count()));
+  state.SetLabel(state.range(0) == 2
+                     ? "dmp"
+                     : std::string("al-dmp ") + std::string(aldmp::to_string(options.timing)) +
+                           ", N_t = " + std::to_string(fitted.timing_basis_count()));
 }
 void BM_Fit7Dof10sN50(benchmark::State& state) { fit_with(state, seven_dof(10.0), 50); }
 void BM_Fit2Dof501N20(benchmark::State& state) { fit_with(state, two_dof(501), 20); }

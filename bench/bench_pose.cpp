@@ -12,7 +12,8 @@
 namespace {
 
 const aldmp::PoseDemonstration& recording() {
-  static const aldmp::PoseDemonstration demo = aldmp::read_pose_csv(std::string(ALDMP_DATA_DIR) + "/pose_curve.csv");
+  static const aldmp::PoseDemonstration demo =
+      aldmp::read_pose_csv(std::string(ALDMP_DATA_DIR) + "/pose_curve.csv");
   return demo;
 }
 
@@ -29,7 +30,8 @@ void BM_PoseStepperTick(benchmark::State& state) {
   aldmp::bench::time_ticks(
       state, [&] { return stepper.step(setpoint); },
       [&] {
-        if (setpoint.phase < 0.2) stepper.start(&primitive().data().start, nullptr, nullptr, nullptr);
+        if (setpoint.phase < 0.2)
+          stepper.start(&primitive().data().start, nullptr, nullptr, nullptr);
       });
 }
 

@@ -28,7 +28,9 @@ void time_ticks(benchmark::State& state, Tick tick, After after) {
     after();
   }
   std::sort(durations.begin(), durations.end());
-  const auto at = [&](double q) { return durations[static_cast<std::size_t>(q * static_cast<double>(durations.size() - 1))]; };
+  const auto at = [&](double q) {
+    return durations[static_cast<std::size_t>(q * static_cast<double>(durations.size() - 1))];
+  };
   state.counters["p50_us"] = at(0.50) / 1e3;
   state.counters["p99_us"] = at(0.99) / 1e3;
   state.counters["max_us"] = durations.back() / 1e3;

@@ -30,7 +30,9 @@ int main(int argc, char** argv) {
   try {
     if (argc == 2 && std::string(argv[1]) == "--sweep") {
       // The automatic timing basis on the wider family, N = 30 (and N_t = N for comparison).
-      std::printf("| demonstration | N_t | temporal RMS / L | spatial RMS / L | arrival - demo arrival | fixed N_t = 30: temporal, arrival |\n");
+      std::printf(
+          "| demonstration | N_t | temporal RMS / L | spatial RMS / L | arrival - demo arrival | "
+          "fixed N_t = 30: temporal, arrival |\n");
       std::printf("|---|---|---|---|---|---|\n");
       for (const aldmp::Demonstration& demo : aldmp::timing_demos::sweep()) {
         aldmp::FitOptions options;
@@ -39,17 +41,23 @@ int main(int argc, char** argv) {
         options.timing_basis_count = options.basis_count;
         const aldmp::Primitive fixed = aldmp::fit(demo, options);
         const aldmp::Reproduction f = aldmp::assess(fixed, demo);
-        std::printf("| %s | %d | %.4f %% | %.5f %% | %+.1f ms | %.4f %%, %+.1f ms |\n", demo.source.c_str(),
-                    primitive.timing_basis_count(), 100 * r.temporal_rms / r.length, 100 * r.spatial_rms / r.length,
-                    1e3 * r.duration_error, 100 * f.temporal_rms / f.length, 1e3 * f.duration_error);
+        std::printf("| %s | %d | %.4f %% | %.5f %% | %+.1f ms | %.4f %%, %+.1f ms |\n",
+                    demo.source.c_str(), primitive.timing_basis_count(),
+                    100 * r.temporal_rms / r.length, 100 * r.spatial_rms / r.length,
+                    1e3 * r.duration_error, 100 * f.temporal_rms / f.length,
+                    1e3 * f.duration_error);
       }
       return 0;
     }
     if (argc == 2) {
-      std::printf("| demonstration | fit | N | temporal RMS / L | spatial RMS / L | path-end error / L | arrival - demo arrival |\n");
+      std::printf(
+          "| demonstration | fit | N | temporal RMS / L | spatial RMS / L | path-end error / L | "
+          "arrival - demo arrival |\n");
       std::printf("|---|---|---|---|---|---|---|\n");
-      for (const char* name : {"curve2d", "arm7", "fig1_slow", "fig1_fast", "viapoint3d", "pause2d"}) {
-        const aldmp::Demonstration demo = aldmp::read_csv(std::string(argv[1]) + "/" + name + ".csv");
+      for (const char* name :
+           {"curve2d", "arm7", "fig1_slow", "fig1_fast", "viapoint3d", "pause2d"}) {
+        const aldmp::Demonstration demo =
+            aldmp::read_csv(std::string(argv[1]) + "/" + name + ".csv");
         for (aldmp::Timing timing : {aldmp::Timing::kTimePhase, aldmp::Timing::kArcPhase}) {
           aldmp::FitOptions options;
           options.timing = timing;
@@ -61,7 +69,9 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    std::printf("| demonstration | timing | N | temporal RMS / L | spatial RMS / L | arrival - demo arrival |\n");
+    std::printf(
+        "| demonstration | timing | N | temporal RMS / L | spatial RMS / L | arrival - demo "
+        "arrival |\n");
     std::printf("|---|---|---|---|---|---|\n");
     for (const aldmp::Demonstration& demo : aldmp::timing_demos::all()) {
       for (aldmp::Timing timing : {aldmp::Timing::kTimePhase, aldmp::Timing::kArcPhase}) {
@@ -72,8 +82,9 @@ int main(int argc, char** argv) {
           const aldmp::Primitive primitive = aldmp::fit(demo, options);
           const aldmp::Reproduction r = aldmp::assess(primitive, demo);
           std::printf("| %s | %s | %d | %.4f %% | %.5f %% | %+.1f ms |\n", demo.source.c_str(),
-                      std::string(aldmp::to_string(timing)).c_str(), n, 100 * r.temporal_rms / r.length,
-                      100 * r.spatial_rms / r.length, 1e3 * r.duration_error);
+                      std::string(aldmp::to_string(timing)).c_str(), n,
+                      100 * r.temporal_rms / r.length, 100 * r.spatial_rms / r.length,
+                      1e3 * r.duration_error);
         }
       }
     }

@@ -7,30 +7,30 @@
 
 #include <atomic>
 #include <chrono>
-#include <filesystem>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <future>
+#include <iostream>
 #include <memory>
 #include <optional>
-#include <iostream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/executive/executive.hpp"
-#include "aldmp/generalize.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/executive/pose_executive.hpp"
 #include "aldmp/executive/pose_node.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/executive/systemd_notify.hpp"
+#include "aldmp/generalize.hpp"
 
 namespace {
 
@@ -43,7 +43,8 @@ static_assert(std::atomic<int>::is_always_lock_free, "set from a signal handler"
 // A stalled transport can block the LCM loop that ends the run: after a second signal the
 // process exits within 2 s whatever it waits for (async-signal-safe: write and _exit).
 extern "C" void on_alarm(int) {
-  static const char message[] = "aldmpd: second signal: the final status did not get out within 2 s; exiting now\n";
+  static const char message[] =
+      "aldmpd: second signal: the final status did not get out within 2 s; exiting now\n";
   const ssize_t written = write(2, message, sizeof message - 1);
   (void)written;
   _exit(0);
@@ -122,7 +123,8 @@ CommandLine parse_command_line(int argc, char** argv) {
     std::string word = argv[i];
     std::string value;
     bool inline_value = false;
-    if (const auto equals = word.find('='); word.rfind("--", 0) == 0 && equals != std::string::npos) {
+    if (const auto equals = word.find('=');
+        word.rfind("--", 0) == 0 && equals != std::string::npos) {
       value = word.substr(equals + 1);
       word = word.substr(0, equals);
       inline_value = true;
@@ -151,8 +153,10 @@ CommandLine parse_command_line(int argc, char** argv) {
     } else if (word == "--channel-prefix") {
       line.channel_prefix = take();
       line.has_prefix = true;
-      if (line.channel_prefix.size() > 64 || line.channel_prefix.find_first_of(" \t\n") != std::string::npos) {
-        throw UsageError("--channel-prefix: at most 64 characters, without spaces: '" + line.channel_prefix + "'");
+      if (line.channel_prefix.size() > 64 ||
+          line.channel_prefix.find_first_of(" \t\n") != std::string::npos) {
+        throw UsageError("--channel-prefix: at most 64 characters, without spaces: '" +
+                         line.channel_prefix + "'");
       }
     } else if (word == "--robot-id") {
       line.robot_id = take();
@@ -177,21 +181,26 @@ std::string summary(const char* what, const aldmp::TimingSummary& t) {
 // Pose primitives loaded (docs/daemon.md, "Pose mode"): refuses what pose mode does not support,
 // naming the key (or the option) and where it was set.
 void check_pose_config(const aldmp::DaemonConfig& config, const CommandLine& line) {
-  const auto refuse = [&](const std::string& key, const std::string& option, const std::string& why) {
-    const std::string where = config.origins.count(key) != 0 ? config.at(key) + ": " : std::string();
+  const auto refuse = [&](const std::string& key, const std::string& option,
+                          const std::string& why) {
+    const std::string where =
+        config.origins.count(key) != 0 ? config.at(key) + ": " : std::string();
     throw aldmp::Error(where + key + (option.empty() ? "" : " (" + option + ")") + ": " + why +
                        " is not supported with pose primitives (docs/daemon.md, \"Pose mode\")");
   };
   if (config.executive.robot.enabled) {
     refuse("robot.state", line.robot_state ? "--robot-state" : "", "the robot in the loop");
   }
-  if (!config.library.empty() || !line.library.empty()) refuse("library", line.library.empty() ? "" : "--library", "a library");
+  if (!config.library.empty() || !line.library.empty())
+    refuse("library", line.library.empty() ? "" : "--library", "a library");
   const aldmp::Limits& limits = config.executive.limits;
-  if (limits.position_min.size() != 0 || limits.position_max.size() != 0 || limits.velocity.size() != 0 ||
-      limits.acceleration.size() != 0) {
-    refuse("limits", "", "per-DOF joint limits (position_min/max, velocity, acceleration; use pose_limits)");
+  if (limits.position_min.size() != 0 || limits.position_max.size() != 0 ||
+      limits.velocity.size() != 0 || limits.acceleration.size() != 0) {
+    refuse("limits", "",
+           "per-DOF joint limits (position_min/max, velocity, acceleration; use pose_limits)");
   }
-  if (config.executive.initial_position.size() != 0) refuse("initial_position", "", "an initial joint position");
+  if (config.executive.initial_position.size() != 0)
+    refuse("initial_position", "", "an initial joint position");
   if (!config.identity.joint_names.empty()) refuse("joint_names", "", "joint names");
 }
 
@@ -215,7 +224,8 @@ aldmp::DaemonConfig configure(const CommandLine& line, std::vector<std::string>&
     }
   }
   if (config.primitives.empty()) {
-    throw aldmp::Error("no primitives: give --primitive FILE or 'primitives:' in the configuration");
+    throw aldmp::Error(
+        "no primitives: give --primitive FILE or 'primitives:' in the configuration");
   }
   return config;
 }
@@ -235,9 +245,9 @@ void check_joint_config(const aldmp::DaemonConfig& config, int dofs) {
 struct Loaded {
   aldmp::DaemonConfig config;
   bool pose = false;
-  std::vector<aldmp::Primitive> primitives;      // joint mode
+  std::vector<aldmp::Primitive> primitives;           // joint mode
   std::vector<aldmp::PosePrimitive> pose_primitives;  // pose mode
-  std::unique_ptr<aldmp::Generalizer> generalizer;  // null without a library
+  std::unique_ptr<aldmp::Generalizer> generalizer;    // null without a library
   std::string library_name;
   std::vector<std::string> names;  // of every primitive loaded
 };
@@ -266,9 +276,9 @@ void load_library(const CommandLine& line, Loaded& loaded) {
                        " degrees of freedom, the loaded ones " + std::to_string(dofs));
   }
   loaded.library_name = std::filesystem::path(config.library).stem().string();
-  log_line("library " + config.library + " ('" + loaded.library_name + "'): " +
-           std::to_string(generalizer.entries().size()) + " primitives, queries of dimension " +
-           std::to_string(generalizer.query_dimension()));
+  log_line("library " + config.library + " ('" + loaded.library_name +
+           "'): " + std::to_string(generalizer.entries().size()) +
+           " primitives, queries of dimension " + std::to_string(generalizer.query_dimension()));
 }
 
 Loaded load(const CommandLine& line) {
@@ -375,7 +385,8 @@ aldmp::PoseExecutive& make_pose_executive(Loaded& loaded, Executives& storage,
   aldmp::PoseExecutiveOptions options;
   options.executive = config.executive;
   options.limits = config.pose_limits;
-  aldmp::PoseExecutive& made = storage.pose.emplace(std::move(loaded.pose_primitives), options, sink);
+  aldmp::PoseExecutive& made =
+      storage.pose.emplace(std::move(loaded.pose_primitives), options, sink);
   const aldmp::PoseLimits& l = made.pose_limits();
   char text[256];
   std::snprintf(text, sizeof text,
@@ -555,7 +566,8 @@ class ShutdownBrake {
  private:
   void begin() {
     braking_ = true;
-    node_.set_braking_for_shutdown();  // a STOP through the intake; later commands but halts refused
+    node_
+        .set_braking_for_shutdown();  // a STOP through the intake; later commands but halts refused
     const double stop_time = executive_.counters().stop_time;
     started_ = std::chrono::steady_clock::now();
     deadline_ = after(stop_time + 0.5);
@@ -567,10 +579,9 @@ class ShutdownBrake {
 
   bool at_rest_or_late() {
     const aldmp::ExecutiveCounters c = executive_.counters();
-    const bool moving = c.state == aldmp::MotionState::kRunning ||
-                        c.state == aldmp::MotionState::kSettling ||
-                        c.state == aldmp::MotionState::kStopping ||
-                        c.state == aldmp::MotionState::kApproaching;
+    const bool moving =
+        c.state == aldmp::MotionState::kRunning || c.state == aldmp::MotionState::kSettling ||
+        c.state == aldmp::MotionState::kStopping || c.state == aldmp::MotionState::kApproaching;
     if (c.at_rest && !moving) {
       std::snprintf(text_, sizeof text_, "at rest (%s) after %.3f s of braking",
                     aldmp::to_string(c.state), seconds_since(started_));

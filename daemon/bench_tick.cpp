@@ -2,8 +2,9 @@
 //   aldmpd_bench_tick [--ticks N] [--lcm-url URL]
 // Fits data/arm7.csv with 50 basis functions, then times Executive::tick() while the motion
 // runs (a goal change, a pause/resume and a restart every 4 s of motion), back to back and at
-// 1 kHz with absolute-deadline sleeps in between (N ticks each: N ms of wall time). Three sinks: none (the tick alone), encoding the
-// lcmt_setpoint into a buffer, and the daemon's publisher (encode + lcm_publish) when
+// 1 kHz with absolute-deadline sleeps in between (N ticks each: N ms of wall time). Three sinks:
+// none (the tick alone), encoding the lcmt_setpoint into a buffer, and the daemon's publisher
+// (encode + lcm_publish) when
 // --lcm-url is given (udpm: run it in a network namespace, see docs/daemon.md).
 #include <algorithm>
 #include <chrono>
@@ -20,8 +21,8 @@
 #include "aldmp/error.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
-#include "aldmp/fit.hpp"
 #include "aldmp/executive/realtime.hpp"
+#include "aldmp/fit.hpp"
 
 namespace {
 
@@ -101,7 +102,10 @@ Result time_ticks(const aldmp::Primitive& primitive, aldmp::SetpointSink& sink, 
     // A motion cycle of 4 s: start, goal change at 1 s, pause at 2 s, resume at 2.5 s.
     switch (n % 4000) {
       case 1: executive.submit(command(aldmp::CommandKind::kStart, ++sequence)); break;
-      case 1000: goal.sequence = ++sequence; executive.submit(goal); break;
+      case 1000:
+        goal.sequence = ++sequence;
+        executive.submit(goal);
+        break;
       case 2000: executive.submit(command(aldmp::CommandKind::kPause, ++sequence)); break;
       case 2500: executive.submit(command(aldmp::CommandKind::kResume, ++sequence)); break;
       default: break;
@@ -117,12 +121,16 @@ Result time_ticks(const aldmp::Primitive& primitive, aldmp::SetpointSink& sink, 
     }
   }
   if (refused != 0 || executive.counters().supervisor_faults != 0) {
-    std::fprintf(stderr, "aldmpd_bench_tick: %d commands refused, %lld supervisor faults: the timed motion is not the one described\n",
+    std::fprintf(stderr,
+                 "aldmpd_bench_tick: %d commands refused, %lld supervisor faults: the timed motion "
+                 "is not the one described\n",
                  refused, static_cast<long long>(executive.counters().supervisor_faults));
   }
   std::sort(samples.begin(), samples.end());
   const auto at = [&](double q) {
-    return 1e-3 * static_cast<double>(samples[static_cast<std::size_t>(q * static_cast<double>(samples.size() - 1))]);
+    return 1e-3 *
+           static_cast<double>(
+               samples[static_cast<std::size_t>(q * static_cast<double>(samples.size() - 1))]);
   };
   return {at(0.5), at(0.99), 1e-3 * static_cast<double>(samples.back())};
 }
@@ -156,7 +164,7 @@ int main(int argc, char** argv) {
                 primitive.name().c_str(), primitive.dofs(), primitive.basis_count(), ticks);
     for (const bool sleeping : {false, true}) {
       std::printf("%s\n", sleeping ? "at 1 kHz, sleeping to each deadline (as in aldmpd):"
-                                    : "back to back (warm caches):");
+                                   : "back to back (warm caches):");
       NullSink null_sink;
       print("  tick (no publishing)", time_ticks(primitive, null_sink, ticks, sleeping));
       EncodeSink encode_sink(primitive.dofs());
@@ -164,8 +172,8 @@ int main(int argc, char** argv) {
       if (!url.empty()) {
         lcm::LCM lcm(url);
         if (!lcm.good()) throw aldmp::Error("cannot open LCM at '" + url + "'");
-        aldmp::LcmSetpointPublisher publisher(lcm, std::string(aldmp::wire::kSetpointChannel), {primitive.name()},
-                                              primitive.dofs());
+        aldmp::LcmSetpointPublisher publisher(lcm, std::string(aldmp::wire::kSetpointChannel),
+                                              {primitive.name()}, primitive.dofs());
         print(("  tick + encode + lcm_publish (" + url.substr(0, url.find(':')) + ")").c_str(),
               time_ticks(primitive, publisher, ticks, sleeping));
       }

@@ -132,7 +132,8 @@ std::int64_t epoch_us() {
 
 class Robot {
  public:
-  explicit Robot(const Options& o) : o_(o), position_(o.initial), velocity_(o.initial.size(), 0.0) {}
+  explicit Robot(const Options& o)
+      : o_(o), position_(o.initial), velocity_(o.initial.size(), 0.0) {}
 
   void on_setpoint(const aldmp::lcmt_setpoint& m, double now) {
     if (static_cast<std::size_t>(m.num_dofs) != position_.size()) return;  // not for this robot
@@ -187,7 +188,8 @@ int run(const Options& o) {
   std::int64_t deadline = start;
   while (!o.duration || seconds(deadline) < *o.duration) {
     deadline += period;
-    timespec wake{static_cast<time_t>(deadline / 1000000000), static_cast<long>(deadline % 1000000000)};
+    timespec wake{static_cast<time_t>(deadline / 1000000000),
+                  static_cast<long>(deadline % 1000000000)};
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &wake, nullptr);
     while (lcm.handleTimeout(0) > 0) {
     }

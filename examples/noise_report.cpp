@@ -2,8 +2,8 @@
 // for each stroke of data/noisy (data/generate.py), AL-DMPs (N = 30, 1 kHz rollouts) fitted to
 // the clean stroke and to the stroke with white noise, with the default (automatic) smoothing and
 // with smoothing off, measured against the clean demonstration.
-// Usage: noise_report DIR [NOISE_TAG ...]: every DIR/<shape>_clean.csv with DIR/<shape>_noise<TAG>.csv
-// (default tags 01 and 05: 0.1 % and 0.5 % of L).
+// Usage: noise_report DIR [NOISE_TAG ...]: every DIR/<shape>_clean.csv with
+// DIR/<shape>_noise<TAG>.csv (default tags 01 and 05: 0.1 % and 0.5 % of L).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -54,13 +54,16 @@ int main(int argc, char** argv) {
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
     const std::string suffix = "_clean.csv";
-    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    if (name.size() > suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
       shapes.push_back(name.substr(0, name.size() - suffix.size()));
     }
   }
   std::sort(shapes.begin(), shapes.end());
   try {
-    std::printf("| stroke | input | smoothing | sigma [ms] | delta / L | spatial / L | temporal / L | weights | last 2 weights | other weights | path (50 points) / L |\n");
+    std::printf(
+        "| stroke | input | smoothing | sigma [ms] | delta / L | spatial / L | temporal / L | "
+        "weights | last 2 weights | other weights | path (50 points) / L |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     std::vector<std::string> labels;
     std::vector<std::vector<Row>> columns;
@@ -75,11 +78,13 @@ int main(int argc, char** argv) {
       for (const auto& tag : tags) inputs.push_back("noise" + tag);
       int column = 0;
       for (const std::string& input : inputs) {
-        const aldmp::Demonstration demo = input == "clean" ? clean : aldmp::read_csv(dir + "/" + shape + "_" + input + ".csv");
+        const aldmp::Demonstration demo =
+            input == "clean" ? clean : aldmp::read_csv(dir + "/" + shape + "_" + input + ".csv");
         for (const bool automatic : {true, false}) {
           aldmp::FitOptions options;
           if (!automatic) options.smoothing = 0.0;
-          const aldmp::Preprocessed pre = aldmp::preprocess(demo, {options.smoothing, options.min_arc_step, {}});
+          const aldmp::Preprocessed pre =
+              aldmp::preprocess(demo, {options.smoothing, options.min_arc_step, {}});
           const aldmp::Primitive primitive = aldmp::fit(demo, options);
           const aldmp::Reproduction r = aldmp::assess(primitive, clean);
           const Eigen::MatrixXd& w = primitive.data().weights;
@@ -96,16 +101,21 @@ int main(int argc, char** argv) {
             labels.push_back(label);
           }
           columns[column++].push_back(row);
-          std::printf("| %s | %s | %s | %.1f | %.2g | %.3f %% | %.3f %% | %.2f %% | %.2f %% | %.2f %% | %.3f %% |\n",
-                      shape.c_str(), input.c_str(), automatic ? "auto (default)" : "0 (off)", 1e3 * pre.smoothing,
-                      pre.min_arc_step.value_or(1e-3 * pre.length) / pre.length, 100 * row.spatial,
-                      100 * row.temporal, 100 * row.weights, 100 * row.end_weights, 100 * row.inner_weights,
-                      100 * row.path);
-          for (const auto& warning : pre.warnings) std::fprintf(stderr, "warning: %s\n", warning.c_str());
+          std::printf(
+              "| %s | %s | %s | %.1f | %.2g | %.3f %% | %.3f %% | %.2f %% | %.2f %% | %.2f %% | "
+              "%.3f %% |\n",
+              shape.c_str(), input.c_str(), automatic ? "auto (default)" : "0 (off)",
+              1e3 * pre.smoothing, pre.min_arc_step.value_or(1e-3 * pre.length) / pre.length,
+              100 * row.spatial, 100 * row.temporal, 100 * row.weights, 100 * row.end_weights,
+              100 * row.inner_weights, 100 * row.path);
+          for (const auto& warning : pre.warnings)
+            std::fprintf(stderr, "warning: %s\n", warning.c_str());
         }
       }
     }
-    std::printf("\n| input | median spatial / L | worst spatial / L | median temporal / L | worst temporal / L | median weights | median last 2 | median others | median path / L |\n");
+    std::printf(
+        "\n| input | median spatial / L | worst spatial / L | median temporal / L | worst temporal "
+        "/ L | median weights | median last 2 | median others | median path / L |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (std::size_t c = 0; c < columns.size(); ++c) {
       std::vector<double> s, t, w, e, o, p;
@@ -117,10 +127,12 @@ int main(int argc, char** argv) {
         o.push_back(row.inner_weights);
         p.push_back(row.path);
       }
-      std::printf("| %s | %.3f %% | %.3f %% | %.3f %% | %.3f %% | %.2f %% | %.2f %% | %.2f %% | %.3f %% |\n",
-                  labels[c].c_str(), 100 * median(s), 100 * *std::max_element(s.begin(), s.end()), 100 * median(t),
-                  100 * *std::max_element(t.begin(), t.end()), 100 * median(w), 100 * median(e), 100 * median(o),
-                  100 * median(p));
+      std::printf(
+          "| %s | %.3f %% | %.3f %% | %.3f %% | %.3f %% | %.2f %% | %.2f %% | %.2f %% | %.3f %% "
+          "|\n",
+          labels[c].c_str(), 100 * median(s), 100 * *std::max_element(s.begin(), s.end()),
+          100 * median(t), 100 * *std::max_element(t.begin(), t.end()), 100 * median(w),
+          100 * median(e), 100 * median(o), 100 * median(p));
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "noise_report: %s\n", e.what());

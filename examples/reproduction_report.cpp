@@ -14,18 +14,22 @@ int main(int argc, char** argv) {
   }
   const std::string dir = argv[1];
   try {
-    std::printf("| demonstration | kind | L | temporal RMS / L | spatial RMS / L | path-end error / L | arrival - demo arrival |\n");
+    std::printf(
+        "| demonstration | kind | L | temporal RMS / L | spatial RMS / L | path-end error / L | "
+        "arrival - demo arrival |\n");
     std::printf("|---|---|---|---|---|---|---|\n");
-    for (const char* name : {"curve2d", "arm7", "fig1_slow", "fig1_fast", "viapoint3d", "pause2d"}) {
+    for (const char* name :
+         {"curve2d", "arm7", "fig1_slow", "fig1_fast", "viapoint3d", "pause2d"}) {
       const aldmp::Demonstration demo = aldmp::read_csv(dir + "/" + name + ".csv");
       for (aldmp::Kind kind : {aldmp::Kind::kAlDmp, aldmp::Kind::kDmp}) {
         aldmp::FitOptions options;
         options.kind = kind;
         const aldmp::Primitive primitive = aldmp::fit(demo, options);
         const aldmp::Reproduction r = aldmp::assess(primitive, demo);
-        std::printf("| %s | %s | %.4f | %.3f %% | %.4f %% | %.4f %% | %+.1f ms (%+.2f %% of T) |\n", name,
-                    std::string(aldmp::to_string(kind)).c_str(), r.length, 100 * r.temporal_rms / r.length,
-                    100 * r.spatial_rms / r.length, 100 * r.goal_error / r.length, 1e3 * r.duration_error,
+        std::printf("| %s | %s | %.4f | %.3f %% | %.4f %% | %.4f %% | %+.1f ms (%+.2f %% of T) |\n",
+                    name, std::string(aldmp::to_string(kind)).c_str(), r.length,
+                    100 * r.temporal_rms / r.length, 100 * r.spatial_rms / r.length,
+                    100 * r.goal_error / r.length, 1e3 * r.duration_error,
                     100 * r.duration_error / primitive.duration());
       }
     }
@@ -36,8 +40,8 @@ int main(int argc, char** argv) {
       options.kind = kind;
       const Eigen::MatrixXd a = aldmp::fit(slow, options).data().weights;
       const Eigen::MatrixXd b = aldmp::fit(fast, options).data().weights;
-      std::printf("Fig. 1 %s: |w_slow - w_fast| / |w_slow| = %.3f %%\n", std::string(aldmp::to_string(kind)).c_str(),
-                  100 * (a - b).norm() / a.norm());
+      std::printf("Fig. 1 %s: |w_slow - w_fast| / |w_slow| = %.3f %%\n",
+                  std::string(aldmp::to_string(kind)).c_str(), 100 * (a - b).norm() / a.norm());
     }
     return 0;
   } catch (const std::exception& e) {

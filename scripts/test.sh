@@ -19,6 +19,8 @@ fi
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 600
 if [ "$build" = build/release ]; then
-  # clang-tidy over the whole tree (.clang-tidy: bugprone-*, functions within 80 lines).
+  # clang-format (.clang-format, 100 columns) and clang-tidy (.clang-tidy: bugprone-*,
+  # functions within 80 lines) over the whole tree.
+  bash scripts/format.sh --check
   bash scripts/tidy.sh --build "$build"
 fi

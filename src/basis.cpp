@@ -52,7 +52,8 @@ Basis::Basis(Eigen::VectorXd centers, Eigen::VectorXd widths)
     }
   }
   decreasing_ = true;
-  for (Eigen::Index i = 1; i < centers_.size(); ++i) decreasing_ = decreasing_ && centers_[i] < centers_[i - 1];
+  for (Eigen::Index i = 1; i < centers_.size(); ++i)
+    decreasing_ = decreasing_ && centers_[i] < centers_[i - 1];
 }
 
 BasisSpan Basis::evaluate(double x, double* phi, double* dphi) const noexcept {
@@ -85,8 +86,10 @@ BasisSpan Basis::evaluate(double x, double* phi, double* dphi) const noexcept {
     min_exponent = exponent(best);
     span.first = best;
     span.last = best;
-    while (span.first > 0 && exponent(span.first - 1) - min_exponent <= kNegligibleExponent) --span.first;
-    while (span.last + 1 < n && exponent(span.last + 1) - min_exponent <= kNegligibleExponent) ++span.last;
+    while (span.first > 0 && exponent(span.first - 1) - min_exponent <= kNegligibleExponent)
+      --span.first;
+    while (span.last + 1 < n && exponent(span.last + 1) - min_exponent <= kNegligibleExponent)
+      ++span.last;
   } else {
     for (int i = 0; i < n; ++i) min_exponent = std::min(min_exponent, exponent(i));
     for (int i = 0; i < n; ++i) {

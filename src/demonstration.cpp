@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <array>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -41,7 +41,8 @@ std::vector<std::string> split(const std::string& line) {
   std::size_t begin = 0;
   while (true) {
     const std::size_t comma = line.find(',', begin);
-    cells.push_back(trim(line.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin)));
+    cells.push_back(
+        trim(line.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin)));
     if (comma == std::string::npos) break;
     begin = comma + 1;
   }
@@ -54,9 +55,11 @@ void split_views(std::string_view line, std::vector<std::string_view>& cells) {
   std::size_t begin = 0;
   while (true) {
     const std::size_t comma = line.find(',', begin);
-    std::string_view cell = line.substr(begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin);
+    std::string_view cell = line.substr(
+        begin, comma == std::string_view::npos ? std::string_view::npos : comma - begin);
     while (!cell.empty() && (cell.front() == ' ' || cell.front() == '\t')) cell.remove_prefix(1);
-    while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t' || cell.back() == '\r')) cell.remove_suffix(1);
+    while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t' || cell.back() == '\r'))
+      cell.remove_suffix(1);
     cells.push_back(cell);
     if (comma == std::string_view::npos) break;
     begin = comma + 1;
@@ -101,7 +104,8 @@ namespace {
 
 // The header row: the first line that is neither blank nor a comment, column names that are
 // not numbers, each name once. `line_number` ends at its line.
-std::vector<std::string> read_header(std::istream& file, const std::string& path, int& line_number) {
+std::vector<std::string> read_header(std::istream& file, const std::string& path,
+                                     int& line_number) {
   std::string line;
   std::vector<std::string> header;
   while (std::getline(file, line)) {
@@ -118,16 +122,17 @@ std::vector<std::string> read_header(std::istream& file, const std::string& path
     std::strtod(text.c_str(), &end);
     if (!text.empty() && end == text.c_str() + text.size()) {
       throw Error(path + ":" + std::to_string(line_number) +
-                  ": the first row must be a header of column names, found the number '" +
-                  name + "'");
+                  ": the first row must be a header of column names, found the number '" + name +
+                  "'");
     }
   }
   const int columns = static_cast<int>(header.size());
   for (int a = 0; a < columns; ++a) {
     for (int b = a + 1; b < columns; ++b) {
       if (header[a] == header[b]) {
-        throw Error(path + ":" + std::to_string(line_number) + ": columns " + std::to_string(a + 1) +
-                    " and " + std::to_string(b + 1) + " are both named '" + header[a] + "'");
+        throw Error(path + ":" + std::to_string(line_number) + ": columns " +
+                    std::to_string(a + 1) + " and " + std::to_string(b + 1) + " are both named '" +
+                    header[a] + "'");
       }
     }
   }
@@ -174,8 +179,10 @@ struct CsvRows {
 
 // A data row without its leading blanks and its trailing blanks or carriage return.
 std::string_view trim_row(std::string_view content) {
-  while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
-  while (!content.empty() && (content.back() == '\r' || content.back() == ' ')) content.remove_suffix(1);
+  while (!content.empty() && (content.front() == ' ' || content.front() == '\t'))
+    content.remove_prefix(1);
+  while (!content.empty() && (content.back() == '\r' || content.back() == ' '))
+    content.remove_suffix(1);
   return content;
 }
 
@@ -188,19 +195,17 @@ double cell_number(std::string_view cell, int c, const std::vector<std::string>&
   const auto parsed = std::from_chars(first, cell.data() + cell.size(), value);
   if (cell.empty() || parsed.ec == std::errc::invalid_argument ||
       parsed.ptr != cell.data() + cell.size()) {
-    throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
-                "' is not a number");
+    throw Error(path + ":" + std::to_string(line_number) + ": column " + std::to_string(c + 1) +
+                " (" + header[c] + "): '" + std::string(cell) + "' is not a number");
   }
   if (parsed.ec == std::errc::result_out_of_range) {
-    throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
+    throw Error(path + ":" + std::to_string(line_number) + ": column " + std::to_string(c + 1) +
+                " (" + header[c] + "): '" + std::string(cell) +
                 "' is out of the range of a double");
   }
   if (!std::isfinite(value)) {
-    throw Error(path + ":" + std::to_string(line_number) + ": column " +
-                std::to_string(c + 1) + " (" + header[c] + "): '" + std::string(cell) +
-                "' is not finite");
+    throw Error(path + ":" + std::to_string(line_number) + ": column " + std::to_string(c + 1) +
+                " (" + header[c] + "): '" + std::string(cell) + "' is not finite");
   }
   return value;
 }
@@ -240,7 +245,8 @@ CsvRows read_rows(std::istream& file, const std::vector<std::string>& header,
 
 Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   if (!(options.time_scale > 0.0) || !std::isfinite(options.time_scale)) {
-    throw Error(path + ": time scale must be positive and finite, got " + shortest(options.time_scale));
+    throw Error(path + ": time scale must be positive and finite, got " +
+                shortest(options.time_scale));
   }
   std::ifstream file(path);
   if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
@@ -268,9 +274,9 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
 namespace {
 
 // The local-linear Gaussian estimate at sample k (weighted linear least squares in
-// u = t_i - t_k, its value at u = 0; the weighted mean if !linear) written to `out`. `lo`/`hi` is the window of samples within
-// 3 sigma, advanced for increasing k. Returns the weight of sample k itself and the sum of the
-// squared weights (the variance gain for white noise).
+// u = t_i - t_k, its value at u = 0; the weighted mean if !linear) written to `out`. `lo`/`hi` is
+// the window of samples within 3 sigma, advanced for increasing k. Returns the weight of sample k
+// itself and the sum of the squared weights (the variance gain for white noise).
 struct LocalWeights {
   double self = 0.0;
   double squared = 0.0;
@@ -332,7 +338,8 @@ template <typename Row>
 double step_norm(const Row& a, const Row& b, const Eigen::RowVectorXd& scale) {
   const auto step = (a - b).cwiseProduct(scale);
   const double squared = step.squaredNorm();
-  if (squared < 1e280 && (squared > 1e-280 || (squared == 0.0 && step.cwiseAbs().maxCoeff() == 0.0))) {
+  if (squared < 1e280 &&
+      (squared > 1e-280 || (squared == 0.0 && step.cwiseAbs().maxCoeff() == 0.0))) {
     return std::sqrt(squared);
   }
   return step.stableNorm();
@@ -397,7 +404,8 @@ Demonstration smooth(const Demonstration& demo, double sigma) {
   Demonstration out = demo;
   int lo = 0;
   int hi = 0;
-  for (int k = 0; k < demo.samples(); ++k) local_linear(demo.time, demo.positions, k, sigma, lo, hi, out.positions.row(k));
+  for (int k = 0; k < demo.samples(); ++k)
+    local_linear(demo.time, demo.positions, k, sigma, lo, hi, out.positions.row(k));
   return out;
 }
 
@@ -476,7 +484,8 @@ void refuse_spikes(const Demonstration& demo) {
     // An end sample: off the extrapolation of its two neighbours, which agree with the next
     // one (a spike one further in shows in both of the first two second differences).
     if (std::abs(d(2)) < 0.25 * std::abs(d(1))) consider(0, std::abs(d(1)));
-    if (std::abs(d(k_count - 3)) < 0.25 * std::abs(d(k_count - 2))) consider(k_count - 1, std::abs(d(k_count - 2)));
+    if (std::abs(d(k_count - 3)) < 0.25 * std::abs(d(k_count - 2)))
+      consider(k_count - 1, std::abs(d(k_count - 2)));
     for (int k = 1; k + 1 < k_count; ++k) {
       const double centre = d(k);
       const auto opposite = [&](int m) {  // a neighbouring second difference of the spike's pattern
@@ -484,16 +493,20 @@ void refuse_spikes(const Demonstration& demo) {
         return value * centre < 0.0 && std::abs(value) >= 0.25 * std::abs(centre);
       };
       const bool pattern = (k == 1 || opposite(k - 1)) && (k + 2 == k_count || opposite(k + 1));
-      if (pattern) consider(k, 0.5 * std::abs(centre));  // = the sample's offset from its neighbours' mean
+      if (pattern)
+        consider(k, 0.5 * std::abs(centre));  // = the sample's offset from its neighbours' mean
     }
     if (worst >= 0) {
-      const std::string column_name =
-          j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)] : "dof " + std::to_string(j);
+      const std::string column_name = j < static_cast<int>(demo.names.size())
+                                          ? demo.names[static_cast<std::size_t>(j)]
+                                          : "dof " + std::to_string(j);
       const int a = worst == 0 ? 1 : (worst == k_count - 1 ? k_count - 3 : worst - 1);
       const int b = worst == 0 ? 2 : (worst == k_count - 1 ? k_count - 2 : worst + 1);
-      throw Error(where(demo) + ": sample " + std::to_string(worst) + " (t = " + shortest(demo.time[worst]) +
-                  "), " + column_name + " = " + shortest(column[worst]) + ": a spike against its neighbours (" +
-                  shortest(column[a]) + ", " + shortest(column[b]) + "), an outlier of the recording; remove or repair it");
+      throw Error(where(demo) + ": sample " + std::to_string(worst) +
+                  " (t = " + shortest(demo.time[worst]) + "), " + column_name + " = " +
+                  shortest(column[worst]) + ": a spike against its neighbours (" +
+                  shortest(column[a]) + ", " + shortest(column[b]) +
+                  "), an outlier of the recording; remove or repair it");
     }
   }
 }
@@ -524,7 +537,8 @@ double automatic_smoothing(const Demonstration& demo, const Eigen::VectorXd& noi
   const int stride = std::max(1, demo.samples() / 1000);
   double best = std::numeric_limits<double>::infinity();
   int worse = 0;
-  for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001 && worse < 2; samples_wide *= std::sqrt(2.0)) {
+  for (double samples_wide = 0.5; samples_wide <= 64.0 * 1.0001 && worse < 2;
+       samples_wide *= std::sqrt(2.0)) {
     const double sigma = samples_wide * step;
     if (sigma > duration / 8.0) break;
     const double cp = mallows_cp(demo, sigma, noise, metric, stride);
@@ -546,7 +560,9 @@ void smooth_in_time(const Demonstration& demo, Preprocessed& out) {
     int hi = 0;
     double gain = 0.0;
     for (int k = 0; k < demo.samples(); ++k) {
-      gain += local_linear(demo.time, demo.positions, k, out.smoothing, lo, hi, out.demo.positions.row(k)).squared;
+      gain += local_linear(demo.time, demo.positions, k, out.smoothing, lo, hi,
+                           out.demo.positions.row(k))
+                  .squared;
     }
     out.residual_noise = out.noise_norm * std::sqrt(gain / demo.samples());
     if (!out.demo.positions.allFinite()) {
@@ -563,13 +579,15 @@ void smooth_in_time(const Demonstration& demo, Preprocessed& out) {
 // the first pass, of width kArcLengthBandwidthFactor times the residual noise, averages many
 // samples where the motion is slow and few where it is fast. A mean, not a local line: at rest
 // the samples pile up at one abscissa, where a line is ill-conditioned and extrapolates.
-void smooth_in_arc_length(const Demonstration& demo, const Eigen::VectorXd& metric, Preprocessed& out) {
+void smooth_in_arc_length(const Demonstration& demo, const Eigen::VectorXd& metric,
+                          Preprocessed& out) {
   const int samples = demo.samples();
   Eigen::VectorXd arc(samples);
   arc[0] = 0.0;
   const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
   for (int k = 1; k < samples; ++k) {
-    arc[k] = arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
+    arc[k] =
+        arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
   }
   const Eigen::MatrixXd first = out.demo.positions;
   const double width = kArcLengthBandwidthFactor * out.residual_noise;
@@ -589,14 +607,16 @@ void finish_noisy(const Demonstration& demo, const Eigen::VectorXd& metric, doub
   }
   const double reference_sigma = 2.0 * std::max(out.smoothing, automatic);
   if (reference_sigma > 0.0) {
-    out.path_inflation = out.length / polyline_length_in(smooth(demo, reference_sigma), metric) - 1.0;
+    out.path_inflation =
+        out.length / polyline_length_in(smooth(demo, reference_sigma), metric) - 1.0;
   }
   if (out.path_inflation > kInflationWarning) {
     const double reference_length = out.length / (1.0 + out.path_inflation);
     out.warnings.push_back(
         where(demo) + ": noise of " + short_text(out.noise_norm) + " (" +
-        percent(out.noise_norm / reference_length) + " of the path length) still inflates the path by about " +
-        percent(out.path_inflation) + " with " +
+        percent(out.noise_norm / reference_length) +
+        " of the path length) still inflates the path by about " + percent(out.path_inflation) +
+        " with " +
         (out.smoothing > 0.0 ? "smoothing sigma " + short_text(out.smoothing) + " s"
                              : std::string("no smoothing")) +
         ": the fit will follow the noise; use --smooth auto (the default) or a larger --smooth");
@@ -621,11 +641,12 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   }
   // Values near the overflow threshold (differences of 1e308) make the estimate infinite: such
   // a recording is passed through (the fit then names the overflow).
-  const bool noisy = std::isfinite(out.noise_norm) &&
-                     out.noise_norm > kNoiseFloor * raw_length && demo.samples() >= 8;
+  const bool noisy = std::isfinite(out.noise_norm) && out.noise_norm > kNoiseFloor * raw_length &&
+                     demo.samples() >= 8;
   const double step = median_step(demo);
   const double duration = demo.time[demo.samples() - 1] - demo.time[0];
-  const double automatic = noisy ? automatic_smoothing(demo, out.noise, metric, step, duration) : 0.0;
+  const double automatic =
+      noisy ? automatic_smoothing(demo, out.noise, metric, step, duration) : 0.0;
   out.automatic = !options.smoothing.has_value();
   out.smoothing = options.smoothing.value_or(automatic);
   out.demo = demo;
@@ -643,13 +664,13 @@ std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_g
   const double step = median_step(demo);
   const double duration = demo.time[demo.samples() - 1] - demo.time[0];
   if (duration > 1e5) {
-    warnings.push_back(where(demo) + ": time stamps look like microseconds (T = " + shortest(duration) +
-                       " s, median step " + shortest(step) +
-                       " s): give --time-scale 1e-6 if they are");
+    warnings.push_back(
+        where(demo) + ": time stamps look like microseconds (T = " + shortest(duration) +
+        " s, median step " + shortest(step) + " s): give --time-scale 1e-6 if they are");
   } else if (duration > 100.0 && step >= 0.5) {
-    warnings.push_back(where(demo) + ": time stamps look like milliseconds (T = " + shortest(duration) +
-                       " s, median step " + shortest(step) +
-                       " s): give --time-scale 1e-3 if they are");
+    warnings.push_back(
+        where(demo) + ": time stamps look like milliseconds (T = " + shortest(duration) +
+        " s, median step " + shortest(step) + " s): give --time-scale 1e-3 if they are");
   }
   if (!metric_given && demo.dofs() > 1) {
     Eigen::VectorXd range(demo.dofs());
@@ -662,20 +683,20 @@ std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_g
     range.minCoeff(&narrowest);
     if (range[narrowest] > 0.0 && range[widest] >= 100.0 * range[narrowest]) {
       const auto name = [&](Eigen::Index j) {
-        return static_cast<Eigen::Index>(demo.names.size()) > j ? demo.names[static_cast<std::size_t>(j)]
-                                                                : "dof " + std::to_string(j);
+        return static_cast<Eigen::Index>(demo.names.size()) > j
+                   ? demo.names[static_cast<std::size_t>(j)]
+                   : "dof " + std::to_string(j);
       };
       std::string suggestion;
       for (int j = 0; j < demo.dofs(); ++j) {
         const double decades = std::round(std::log10(range[narrowest] / range[j]));
         suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
       }
-      warnings.push_back(where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
-                         shortest(std::round(range[widest] / range[narrowest])) + " (" +
-                         name(widest) + " " + shortest(range[widest]) + ", " + name(narrowest) +
-                         " " + shortest(range[narrowest]) +
-                         "): if their units differ, weigh them with --metric (e.g. --metric " +
-                         suggestion + ")");
+      warnings.push_back(
+          where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
+          shortest(std::round(range[widest] / range[narrowest])) + " (" + name(widest) + " " +
+          shortest(range[widest]) + ", " + name(narrowest) + " " + shortest(range[narrowest]) +
+          "): if their units differ, weigh them with --metric (e.g. --metric " + suggestion + ")");
     }
   }
   return warnings;

@@ -96,8 +96,8 @@ double arc_rate(const Primitive& primitive, const std::string& what) {
   const double bound = kVelocityFactor * primitive.length() / duration;
   if (speed > bound) {
     throw Error(what + "peak arc-length speed " + number(speed) + " is above " +
-                number(kVelocityFactor) + " L / T = " + number(bound) + " (L = " +
-                number(primitive.length()) + ", T = " + number(duration) + " s)");
+                number(kVelocityFactor) + " L / T = " + number(bound) +
+                " (L = " + number(primitive.length()) + ", T = " + number(duration) + " s)");
   }
   return speed / primitive.length();
 }
@@ -230,8 +230,8 @@ void check_plausible(const Primitive& primitive, const MotionEnvelope& envelope,
     if (low < box_min || high > box_max) {
       throw Error(what + "position" + dof + " reaches " + number(low < box_min ? low : high) +
                   ", outside [" + number(box_min) + ", " + number(box_max) +
-                  "] (start and goal widened by " + number(kBoxFactor) + " L_j, L_j = " +
-                  number(lengths[j]) + ")");
+                  "] (start and goal widened by " + number(kBoxFactor) +
+                  " L_j, L_j = " + number(lengths[j]) + ")");
     }
     const double velocity_bound = kVelocityFactor * lengths[j] / duration;
     if (!(envelope.velocity_peak[j] <= velocity_bound)) {
@@ -242,9 +242,9 @@ void check_plausible(const Primitive& primitive, const MotionEnvelope& envelope,
     const double acceleration_bound = kAccelerationFactor * lengths[j] / (duration * duration);
     if (!(envelope.acceleration_peak[j] <= acceleration_bound)) {
       throw Error(what + "peak |acceleration|" + dof + " is " +
-                  number(envelope.acceleration_peak[j]) + ", above " +
-                  number(kAccelerationFactor) + " L_j / T^2 = " + number(acceleration_bound) +
-                  " (L_j = " + number(lengths[j]) + ", T = " + number(duration) + " s)");
+                  number(envelope.acceleration_peak[j]) + ", above " + number(kAccelerationFactor) +
+                  " L_j / T^2 = " + number(acceleration_bound) + " (L_j = " + number(lengths[j]) +
+                  ", T = " + number(duration) + " s)");
     }
   }
 }

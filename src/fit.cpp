@@ -35,9 +35,9 @@ Quadratic quadratic(double s0, double s1, double s2, double at) {
   const double d0 = (s0 - s1) * (s0 - s2);
   const double d1 = (s1 - s0) * (s1 - s2);
   const double d2 = (s2 - s0) * (s2 - s1);
-  return {{((at - s1) + (at - s2)) / d0, ((at - s0) + (at - s2)) / d1,
-           ((at - s0) + (at - s1)) / d2},
-          {2.0 / d0, 2.0 / d1, 2.0 / d2}};
+  return {
+      {((at - s1) + (at - s2)) / d0, ((at - s0) + (at - s2)) / d1, ((at - s0) + (at - s1)) / d2},
+      {2.0 / d0, 2.0 / d1, 2.0 / d2}};
 }
 
 // Three sample indices around k whose abscissae differ by at least `step` (central where
@@ -88,8 +88,9 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
   }
   if (options.timing_basis_count != 0 &&
       (options.timing_basis_count < 2 || options.timing_basis_count > kMaxBasisCount)) {
-    throw Error(where(demo) + ": timing basis count must be 0 (automatic) or 2.." + std::to_string(kMaxBasisCount) +
-                ", got " + std::to_string(options.timing_basis_count));
+    throw Error(where(demo) + ": timing basis count must be 0 (automatic) or 2.." +
+                std::to_string(kMaxBasisCount) + ", got " +
+                std::to_string(options.timing_basis_count));
   }
   const auto positive = [&](double value, const char* name) {
     if (!(value > 0.0) || !std::isfinite(value)) {
@@ -129,8 +130,7 @@ Eigen::VectorXd forcing_scale(const Demonstration& demo, const FitOptions& optio
   if (options.scaling == ForcingScaling::kFixed) return scale;
   for (int j = 0; j < dofs; ++j) {
     const double offset = demo.positions(demo.samples() - 1, j) - demo.positions(0, j);
-    const double range =
-        demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
+    const double range = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
     if (!(std::abs(offset) > 1e-6 * range) || offset == 0.0) {
       std::ostringstream message;
       message << where(demo) << ": degree of freedom " << j
@@ -233,8 +233,8 @@ class SpeedWeightFit {
         jacobian_.row(r_count_ + r) =
             (speed_scale_ * slope * sample_envelope_[r] * speed_reference_) * sample_phi_.row(r);
       }
-      cost += sample_weight_[r] * (residual_[r] * residual_[r] +
-                                   residual_[r_count_ + r] * residual_[r_count_ + r]);
+      cost += sample_weight_[r] *
+              (residual_[r] * residual_[r] + residual_[r_count_ + r] * residual_[r_count_ + r]);
     }
     return cost;
   }
@@ -462,9 +462,11 @@ TimePhaseRows time_phase_rows(const Basis& basis, const ArcLengthSamples& arc,
     const double u = ramp_clock(time[k] - time[0], start_ramp_time) / duration;
     const BasisSpan span = basis.evaluate(std::exp(-alpha_x * u), phi.data());
     if (r > 0) {
-      const BasisSpan mid = basis.evaluate(std::exp(-alpha_x * 0.5 * (u + previous_u)), middle.data());
+      const BasisSpan mid =
+          basis.evaluate(std::exp(-alpha_x * 0.5 * (u + previous_u)), middle.data());
       const double sixth = (u - previous_u) / 6.0;
-      for (int i = previous_span.first; i <= previous_span.last; ++i) cumulative[i] += sixth * previous[i];
+      for (int i = previous_span.first; i <= previous_span.last; ++i)
+        cumulative[i] += sixth * previous[i];
       for (int i = mid.first; i <= mid.last; ++i) cumulative[i] += 4.0 * sixth * middle[i];
       for (int i = span.first; i <= span.last; ++i) cumulative[i] += sixth * phi[i];
       for (int i = mid.first; i <= mid.last; ++i) middle[i] = 0.0;
@@ -572,16 +574,19 @@ TimePhaseFit fit_time_phase(const Basis& basis, const ArcLengthSamples& arc,
   const Eigen::VectorXd rhs = design.topRows(used).transpose() * target.head(used);
   result.speed = normal.selfadjointView<Eigen::Lower>().ldlt().solve(rhs);
   result.accel = accel.solve().col(0);
-  const Eigen::VectorXd weighted_error = design.topRows(s_rows) * result.speed - target.head(s_rows);
+  const Eigen::VectorXd weighted_error =
+      design.topRows(s_rows) * result.speed - target.head(s_rows);
   result.rms_error = std::sqrt(weighted_error.squaredNorm() / std::max(row_weights.sum(), 1e-300));
   for (int m = 0; m < s_rows; ++m) {
     const double root = std::sqrt(row_weights[m]);
-    if (root > 0.0) result.max_error = std::max(result.max_error, std::abs(weighted_error[m]) / root);
+    if (root > 0.0)
+      result.max_error = std::max(result.max_error, std::abs(weighted_error[m]) / root);
   }
   const Eigen::VectorXd model = s_design * result.speed;
   const Eigen::VectorXd clock = row_phase.head(s_rows);
-  result.arrival_error =
-      std::abs(first_crossing(clock, model, 1.0 - 1e-3) - first_crossing(clock, s_target, 1.0 - 1e-3)) * duration;
+  result.arrival_error = std::abs(first_crossing(clock, model, 1.0 - 1e-3) -
+                                  first_crossing(clock, s_target, 1.0 - 1e-3)) *
+                         duration;
   return result;
 }
 
@@ -628,21 +633,23 @@ void fit_shape(const Demonstration& demo, const ArcLengthSamples& arc, const Bas
 
 // Time-phase: Eq. (26) over the clock (fit_time_phase) with N_t timing basis functions,
 // options.timing_basis_count or automatic.
-TimePhaseFit fit_timing(const Demonstration& demo, const ArcLengthSamples& arc,
-                        const Basis& basis, const FitOptions& options,
-                        const Eigen::MatrixXd& speed_rate, const PrimitiveData& data) {
+TimePhaseFit fit_timing(const Demonstration& demo, const ArcLengthSamples& arc, const Basis& basis,
+                        const FitOptions& options, const Eigen::MatrixXd& speed_rate,
+                        const PrimitiveData& data) {
   const int k_count = demo.samples();
   const int n = options.basis_count;
   const Gains& gains = options.gains;
   const auto timed_with = [&](int count) {
     return fit_time_phase(timing_basis_of(basis, count, gains.alpha_x), arc, demo.time, speed_rate,
-                          gains.alpha_x, data.speed_reference, data.accel_reference, options.start_ramp_time);
+                          gains.alpha_x, data.speed_reference, data.accel_reference,
+                          options.start_ramp_time);
   };
   const bool automatic = options.timing_basis_count == 0;
   // Automatic: from N, but at least the default 30 (a speed profile needs that detail whatever
   // the path's shape needs), within the cap of the samples.
   const int cap = std::max(n, std::min(kMaxAutoTimingBasis, (k_count - 1) / 4));
-  int count = automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
+  int count =
+      automatic ? std::max(n, std::min(kDefaultTimingBasis, cap)) : options.timing_basis_count;
   if (!automatic) return timed_with(count);
   // Up the ladder M, 1.5 M, 2.25 M, ... until within the tolerance, the cap, or two steps in
   // a row that gain less than 10 % each (the noise of the recording, or a profile no basis of
@@ -693,9 +700,9 @@ Primitive fit_al_dmp(const Demonstration& demo, const FitOptions& options) {
   fit_shape(demo, arc, basis, options, scale, speed_rate, data,
             arc_phase ? &timing_weights : nullptr);
   if (arc_phase) {
-    data.speed_weights = refine_speed_weights(basis, arc, demo.time, gains.alpha_x,
-                                              data.speed_reference, options.start_ramp_time,
-                                              timing_weights.col(0));
+    data.speed_weights =
+        refine_speed_weights(basis, arc, demo.time, gains.alpha_x, data.speed_reference,
+                             options.start_ramp_time, timing_weights.col(0));
     data.accel_weights = timing_weights.col(1);
   } else {
     TimePhaseFit timed = fit_timing(demo, arc, basis, options, speed_rate, data);
@@ -757,10 +764,8 @@ void measure_arc_length(const Demonstration& demo, const Eigen::VectorXd& metric
   // Eq. (17) with second-order central differences on the real time stamps.
   Eigen::MatrixXd velocity;
   time_derivatives(demo.time, demo.positions, velocity, nullptr);
-  arc.speed = (velocity.array().square().rowwise() * metric.transpose().array())
-                  .rowwise()
-                  .sum()
-                  .sqrt();
+  arc.speed =
+      (velocity.array().square().rowwise() * metric.transpose().array()).rowwise().sum().sqrt();
   // Eqs. (14)-(16): the trapezoidal rule on the real (possibly non-uniform) stamps.
   arc.arc_length.resize(k_count);
   arc.arc_length[0] = 0.0;

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include <Eigen/Cholesky>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Cholesky>
 
 #include "aldmp/error.hpp"
 #include "aldmp/primitive_io.hpp"
@@ -37,7 +37,8 @@ Primitive with_timing_basis(const Primitive& p, int count) {
   for (int i = 0; i < samples; ++i) {
     const double x_t = std::exp(-d.gains.alpha_x * static_cast<double>(i) / (samples - 1));
     const BasisSpan span = target.evaluate(x_t, phi.data());
-    const double values[2] = {p.speed_at(x_t) / d.speed_reference, p.acceleration_at(x_t) / d.accel_reference};
+    const double values[2] = {p.speed_at(x_t) / d.speed_reference,
+                              p.acceleration_at(x_t) / d.accel_reference};
     fit.add_row(span, phi.data(), values, 1.0);
   }
   const Eigen::MatrixXd weights = fit.solve();
@@ -155,9 +156,11 @@ std::vector<LibraryEntry> load_library(const std::string& path) {
       try {
         value = query[k].as<double>();
       } catch (const YAML::Exception&) {
-        fail(query[k], key + ".query[" + std::to_string(k) + "]: '" + query[k].Scalar() + "' is not a number");
+        fail(query[k], key + ".query[" + std::to_string(k) + "]: '" + query[k].Scalar() +
+                           "' is not a number");
       }
-      if (!std::isfinite(value)) fail(query[k], key + ".query[" + std::to_string(k) + "]: not finite");
+      if (!std::isfinite(value))
+        fail(query[k], key + ".query[" + std::to_string(k) + "]: not finite");
       q[static_cast<Eigen::Index>(k)] = value;
     }
     std::string file_name = entry["primitive"].Scalar();
@@ -174,7 +177,8 @@ void save_library(const std::string& path, const std::vector<std::string>& primi
                 std::to_string(primitive_paths.size()) + " primitives, " +
                 std::to_string(queries.size()) + " queries)");
   }
-  std::string text = "# aldmp library of primitives and their task parameters; docs/generalization.md\n";
+  std::string text =
+      "# aldmp library of primitives and their task parameters; docs/generalization.md\n";
   text += "format: aldmp-library/1\nentries:\n";
   for (std::size_t i = 0; i < queries.size(); ++i) {
     YAML::Emitter name;
@@ -182,7 +186,8 @@ void save_library(const std::string& path, const std::vector<std::string>& primi
     text += "  - {primitive: " + std::string(name.c_str()) + ", query: [";
     for (Eigen::Index k = 0; k < queries[i].size(); ++k) {
       if (!std::isfinite(queries[i][k])) {
-        throw Error(path + ": query " + std::to_string(k) + " of " + primitive_paths[i] + " is not finite");
+        throw Error(path + ": query " + std::to_string(k) + " of " + primitive_paths[i] +
+                    " is not finite");
       }
       text += (k ? ", " : "") + number(queries[i][k]);
     }
@@ -201,14 +206,15 @@ void check_entries(const std::vector<LibraryEntry>& entries) {
   if (dimension < 1) throw Error("generalizer: " + first.source + ": empty query");
   for (const LibraryEntry& e : entries) {
     const PrimitiveData& b = e.primitive.data();
-    const std::string who = "generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": ";
+    const std::string who =
+        "generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": ";
     if (b.kind != a.kind) {
       throw Error(who + "kind " + std::string(to_string(b.kind)) + " differs from " +
                   std::string(to_string(a.kind)) + " of " + first.source);
     }
     if (e.primitive.dofs() != first.primitive.dofs()) {
-      throw Error(who + std::to_string(e.primitive.dofs()) + " degrees of freedom, " + first.source +
-                  " has " + std::to_string(first.primitive.dofs()));
+      throw Error(who + std::to_string(e.primitive.dofs()) + " degrees of freedom, " +
+                  first.source + " has " + std::to_string(first.primitive.dofs()));
     }
     if (e.primitive.basis_count() != first.primitive.basis_count() || b.centers != a.centers ||
         b.widths != a.widths) {
@@ -219,7 +225,8 @@ void check_entries(const std::vector<LibraryEntry>& entries) {
     if (!(b.gains == a.gains) || b.scaling != a.scaling) {
       throw Error(who + "gains or forcing scaling differ from " + first.source);
     }
-    if (b.kind == Kind::kAlDmp && b.metric != a.metric) throw Error(who + "metric differs from " + first.source);
+    if (b.kind == Kind::kAlDmp && b.metric != a.metric)
+      throw Error(who + "metric differs from " + first.source);
     if (e.query.size() != dimension) {
       throw Error(who + "query has " + std::to_string(e.query.size()) + " values, " + first.source +
                   "'s has " + std::to_string(dimension));
@@ -237,9 +244,9 @@ void align_timing(std::vector<LibraryEntry>& entries) {
   for (const LibraryEntry& e : entries) {
     const PrimitiveData& b = e.primitive.data();
     if (b.timing != a.timing) {
-      throw Error("generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) + ": timing " +
-                  std::string(to_string(b.timing)) + " differs from " + std::string(to_string(a.timing)) +
-                  " of " + first.source);
+      throw Error("generalizer: " + (e.source.empty() ? e.primitive.name() : e.source) +
+                  ": timing " + std::string(to_string(b.timing)) + " differs from " +
+                  std::string(to_string(a.timing)) + " of " + first.source);
     }
     timing_count = std::max(timing_count, static_cast<int>(b.speed_weights.size()));
   }
@@ -255,16 +262,18 @@ void align_timing(std::vector<LibraryEntry>& entries) {
 Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions options)
     : entries_(std::move(entries)), options_(options) {
   const int count = static_cast<int>(entries_.size());
-  if (count < 2) throw Error("generalizer: at least 2 primitives are needed, got " + std::to_string(count));
+  if (count < 2)
+    throw Error("generalizer: at least 2 primitives are needed, got " + std::to_string(count));
   check_entries(entries_);
   align_timing(entries_);
   const LibraryEntry& first = entries_.front();
   const Eigen::Index dimension = first.query.size();
   if (options_.speed_from && (*options_.speed_from < 0 || *options_.speed_from >= count)) {
-    throw Error("generalizer: speed_from " + std::to_string(*options_.speed_from) + " is not an entry (0.." +
-                std::to_string(count - 1) + ")");
+    throw Error("generalizer: speed_from " + std::to_string(*options_.speed_from) +
+                " is not an entry (0.." + std::to_string(count - 1) + ")");
   }
-  if (options_.width && !(*options_.width > 0.0)) throw Error("generalizer: kernel width must be positive");
+  if (options_.width && !(*options_.width > 0.0))
+    throw Error("generalizer: kernel width must be positive");
 
   Eigen::MatrixXd queries(count, dimension);
   for (int i = 0; i < count; ++i) queries.row(i) = entries_[i].query.transpose();
@@ -272,7 +281,8 @@ Generalizer::Generalizer(std::vector<LibraryEntry> entries, GeneralizerOptions o
   upper_ = queries.colwise().maxCoeff().transpose();
   center_ = queries.colwise().mean().transpose();
   scale_ = (upper_ - lower_).cwiseMax(1e-12);
-  normalized_ = (queries.rowwise() - center_.transpose()).array().rowwise() / scale_.transpose().array();
+  normalized_ =
+      (queries.rowwise() - center_.transpose()).array().rowwise() / scale_.transpose().array();
   parameters_.resize(count, flatten(first.primitive).size());
   for (int i = 0; i < count; ++i) parameters_.row(i) = flatten(entries_[i].primitive).transpose();
   choose_width();
@@ -297,14 +307,17 @@ void Generalizer::choose_width() {
   } else {
     // Leave-one-out: the width whose predictions of each left-out entry are best, with every
     // parameter measured in units of its spread over the library.
-    Eigen::VectorXd spread = (parameters_.rowwise() - parameters_.colwise().mean()).cwiseAbs().colwise().maxCoeff();
+    Eigen::VectorXd spread =
+        (parameters_.rowwise() - parameters_.colwise().mean()).cwiseAbs().colwise().maxCoeff();
     spread = spread.cwiseMax(1e-12 * (1.0 + spread.maxCoeff()));
     double best = INFINITY;
     for (double candidate : {0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0}) {
       double error = 0.0;
       for (int i = 0; i < count; ++i) {
-        const Eigen::VectorXd predicted = predict(parameters_, normalized_.row(i).transpose(), candidate * spacing, i);
-        error += ((predicted - parameters_.row(i).transpose()).array() / spread.array()).square().sum();
+        const Eigen::VectorXd predicted =
+            predict(parameters_, normalized_.row(i).transpose(), candidate * spacing, i);
+        error +=
+            ((predicted - parameters_.row(i).transpose()).array() / spread.array()).square().sum();
       }
       if (error < best) {
         best = error;
@@ -318,8 +331,9 @@ void Generalizer::choose_width() {
 // [1, q_i - q] with Gaussian weights exp(-|q_i - q|^2 / (2 width^2)); the intercept is the
 // prediction. A small ridge on the slopes keeps it defined with few or collinear neighbours
 // (it then tends to the kernel-weighted mean).
-Eigen::VectorXd Generalizer::predict(const Eigen::MatrixXd& parameters, const Eigen::VectorXd& query,
-                                     double width, int leave_out) const {
+Eigen::VectorXd Generalizer::predict(const Eigen::MatrixXd& parameters,
+                                     const Eigen::VectorXd& query, double width,
+                                     int leave_out) const {
   const int count = static_cast<int>(normalized_.rows());
   const Eigen::Index dimension = normalized_.cols();
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(dimension + 1, dimension + 1);
@@ -355,7 +369,8 @@ Eigen::VectorXd Generalizer::predict(const Eigen::MatrixXd& parameters, const Ei
 bool Generalizer::in_span(const Eigen::VectorXd& query) const {
   if (query.size() != lower_.size()) return false;
   for (Eigen::Index k = 0; k < query.size(); ++k) {
-    const double margin = options_.span_margin * (upper_[k] - lower_[k]) + 1e-12 * (1.0 + std::abs(upper_[k]));
+    const double margin =
+        options_.span_margin * (upper_[k] - lower_[k]) + 1e-12 * (1.0 + std::abs(upper_[k]));
     if (query[k] < lower_[k] - margin || query[k] > upper_[k] + margin) return false;
   }
   return true;
@@ -363,8 +378,8 @@ bool Generalizer::in_span(const Eigen::VectorXd& query) const {
 
 Primitive Generalizer::generalize(const Eigen::VectorXd& query, const std::string& name) const {
   if (query.size() != lower_.size()) {
-    throw Error("generalize: the query has " + std::to_string(query.size()) + " values, the library's " +
-                std::to_string(lower_.size()));
+    throw Error("generalize: the query has " + std::to_string(query.size()) +
+                " values, the library's " + std::to_string(lower_.size()));
   }
   if (!query.allFinite()) throw Error("generalize: the query is not finite");
   if (!options_.allow_extrapolation && !in_span(query)) {
@@ -377,8 +392,9 @@ Primitive Generalizer::generalize(const Eigen::VectorXd& query, const std::strin
       }
       return text + "]";
     };
-    throw Error("generalize: query " + list(query) + " is outside the library's span " + list(lower_) + " .. " +
-                list(upper_) + " (+" + std::to_string(static_cast<int>(100 * options_.span_margin)) +
+    throw Error("generalize: query " + list(query) + " is outside the library's span " +
+                list(lower_) + " .. " + list(upper_) + " (+" +
+                std::to_string(static_cast<int>(100 * options_.span_margin)) +
                 " %); extrapolation is refused (allow it explicitly)");
   }
   const Eigen::VectorXd normalized = (query - center_).array() / scale_.array();
@@ -387,7 +403,8 @@ Primitive Generalizer::generalize(const Eigen::VectorXd& query, const std::strin
   data.name = name;
   if (data.kind == Kind::kAlDmp) {
     // A unit tangent in the metric (averaging shortens it).
-    const double norm = std::sqrt((data.start_tangent.array().square() * data.metric.array()).sum());
+    const double norm =
+        std::sqrt((data.start_tangent.array().square() * data.metric.array()).sum());
     if (norm > 0.0) data.start_tangent /= norm;
     if (options_.speed_from) {
       // The paper's choice: the speed profile of one demonstration, as a function of the phase;

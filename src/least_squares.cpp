@@ -16,7 +16,8 @@ BandedLeastSquares::BandedLeastSquares(int unknowns, int right_hand_sides)
 
 void BandedLeastSquares::reserve(int rows, int width) {
   spans_.reserve(static_cast<std::size_t>(std::max(rows, 0)));
-  values_.reserve(static_cast<std::size_t>(std::max(rows, 0)) * static_cast<std::size_t>(std::max(width, 0) + m_));
+  values_.reserve(static_cast<std::size_t>(std::max(rows, 0)) *
+                  static_cast<std::size_t>(std::max(width, 0) + m_));
 }
 
 void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const double* rhs,

@@ -13,8 +13,8 @@ class OdeSolver {
   using Rhs = void (*)(double t, const double* y, double* ydot, void* user) noexcept;
 
   // Throws aldmp::Error if SUNDIALS cannot be set up.
-  OdeSolver(int size, Rhs rhs, void* user, Integrator integrator, double fixed_step,
-            int erk_order, double relative_tolerance, double absolute_tolerance);
+  OdeSolver(int size, Rhs rhs, void* user, Integrator integrator, double fixed_step, int erk_order,
+            double relative_tolerance, double absolute_tolerance);
   ~OdeSolver();
   OdeSolver(const OdeSolver&) = delete;
   OdeSolver& operator=(const OdeSolver&) = delete;

@@ -27,9 +27,11 @@ struct PathSystem {
     const BasisSpan span = p.primitive->basis().evaluate(x, p.phi.data());
     const double inv_length = 1.0 / d.length;
     for (int j = 0; j < p.dofs; ++j) {
-      const double f = Basis::dot(span, p.phi.data(), p.weights.data() + j * n) * p.forcing_scale[j];
+      const double f =
+          Basis::dot(span, p.phi.data(), p.weights.data() + j * n) * p.forcing_scale[j];
       const double z = y[p.dofs + j];
-      ydot[p.dofs + j] = (d.gains.alpha_z * (d.gains.beta_z * (p.goal[j] - y[j]) - z) + f) * inv_length;
+      ydot[p.dofs + j] =
+          (d.gains.alpha_z * (d.gains.beta_z * (p.goal[j] - y[j]) - z) + f) * inv_length;
       ydot[j] = z * inv_length;
     }
     ydot[2 * p.dofs] = -d.gains.alpha_x * x * inv_length;
@@ -53,8 +55,12 @@ PathSamples evaluate_path(const Primitive& primitive, int samples, const Eigen::
     throw Error("evaluate_path: start and goal need " + std::to_string(dofs) + " values");
   }
   if (!y0.allFinite() || !g.allFinite()) throw Error("evaluate_path: start or goal not finite");
-  PathSystem system{&primitive, dofs, std::vector<double>(g.data(), g.data() + dofs),
-                    std::vector<double>(dofs, 1.0), {}, std::vector<double>(primitive.basis_count())};
+  PathSystem system{&primitive,
+                    dofs,
+                    std::vector<double>(g.data(), g.data() + dofs),
+                    std::vector<double>(dofs, 1.0),
+                    {},
+                    std::vector<double>(primitive.basis_count())};
   Eigen::VectorXd tangent0 = d.start_tangent;
   if (d.scaling == ForcingScaling::kGoalOffset) {
     for (int j = 0; j < dofs; ++j) {

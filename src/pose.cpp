@@ -2,8 +2,8 @@
 #include "aldmp/pose.hpp"
 
 #include <cmath>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "aldmp/error.hpp"
@@ -82,13 +82,14 @@ PosePrimitiveData validated(PosePrimitiveData d) {
   if (d.kind == Kind::kAlDmp) {
     require(d.angular_scale > 0.0 && std::isfinite(d.angular_scale),
             "angular_scale must be positive and finite, got " + number_text(d.angular_scale));
-    require(d.start_tangent.size() == 6, "start_tangent has " + std::to_string(d.start_tangent.size()) +
-                                             " values, expected 6");
+    require(d.start_tangent.size() == 6,
+            "start_tangent has " + std::to_string(d.start_tangent.size()) + " values, expected 6");
   }
   // The chart of the goal covers all but -goal: the start must be inside it.
   const Vector6d start = pose_to_chart(d.start, d.goal.orientation);
-  require(start.tail<3>().norm() < 2.0 * M_PI - 1e-3,
-          "start orientation is (nearly) a full turn from the goal on the double cover; flip its sign");
+  require(
+      start.tail<3>().norm() < 2.0 * M_PI - 1e-3,
+      "start orientation is (nearly) a full turn from the goal on the double cover; flip its sign");
   return d;
 }
 
@@ -116,14 +117,16 @@ PrimitiveData chart_data(const PosePrimitiveData& d) {
 
 }  // namespace
 
-Eigen::Matrix<double, 6, 1> pose_to_chart(const Pose& pose, const Eigen::Quaterniond& reference) noexcept {
+Eigen::Matrix<double, 6, 1> pose_to_chart(const Pose& pose,
+                                          const Eigen::Quaterniond& reference) noexcept {
   Vector6d chart;
   chart.head<3>() = pose.position;
   chart.tail<3>() = 2.0 * quaternion_log(pose.orientation * reference.conjugate());
   return chart;
 }
 
-Pose pose_from_chart(const Eigen::Matrix<double, 6, 1>& chart, const Eigen::Quaterniond& reference) noexcept {
+Pose pose_from_chart(const Eigen::Matrix<double, 6, 1>& chart,
+                     const Eigen::Quaterniond& reference) noexcept {
   Pose pose;
   pose.position = chart.head<3>();
   pose.orientation = quaternion_exp(0.5 * chart.tail<3>()) * reference;
@@ -143,7 +146,8 @@ PoseDemonstration read_pose_csv(const std::string& path, const std::vector<std::
   for (std::size_t c = 0; c < layout.header.size(); ++c) {
     if (layout.header[c] == names[0]) time_column = static_cast<int>(c);
   }
-  if (time_column < 0) throw Error(path + ": no time column named '" + names[0] + "' in the header");
+  if (time_column < 0)
+    throw Error(path + ": no time column named '" + names[0] + "' in the header");
   CsvOptions csv;
   csv.time_column = time_column;
   csv.time_scale = time_scale;
@@ -203,12 +207,14 @@ void validate(const PoseDemonstration& demo, int min_samples) {
       throw Error(sample + ": pose is not finite");
     }
     if (std::abs(pose.orientation.norm() - 1.0) > 1e-9) {
-      throw Error(sample + ": quaternion norm " + number_text(pose.orientation.norm()) + " is not 1");
+      throw Error(sample + ": quaternion norm " + number_text(pose.orientation.norm()) +
+                  " is not 1");
     }
   }
 }
 
-Demonstration chart_demonstration(const PoseDemonstration& demo, const Eigen::Quaterniond& reference) {
+Demonstration chart_demonstration(const PoseDemonstration& demo,
+                                  const Eigen::Quaterniond& reference) {
   Demonstration chart;
   chart.source = demo.source;
   chart.time = demo.time;
@@ -231,12 +237,13 @@ bool PosePrimitiveData::operator==(const PosePrimitiveData& o) const {
   };
   return name == o.name && kind == o.kind && gains == o.gains && same(centers, o.centers) &&
          same(widths, o.widths) && start.position == o.start.position &&
-         start.orientation.coeffs() == o.start.orientation.coeffs() && goal.position == o.goal.position &&
+         start.orientation.coeffs() == o.start.orientation.coeffs() &&
+         goal.position == o.goal.position &&
          goal.orientation.coeffs() == o.goal.orientation.coeffs() && duration == o.duration &&
          same(weights, o.weights) && length == o.length && angular_scale == o.angular_scale &&
-         same(start_tangent, o.start_tangent) && timing == o.timing && speed_reference == o.speed_reference &&
-         same(speed_weights, o.speed_weights) && accel_reference == o.accel_reference &&
-         same(accel_weights, o.accel_weights);
+         same(start_tangent, o.start_tangent) && timing == o.timing &&
+         speed_reference == o.speed_reference && same(speed_weights, o.speed_weights) &&
+         accel_reference == o.accel_reference && same(accel_weights, o.accel_weights);
 }
 
 PosePrimitive::PosePrimitive(PosePrimitiveData data)
@@ -246,7 +253,8 @@ PosePrimitive fit_pose(const PoseDemonstration& input, const PoseFitOptions& opt
   validate(input, 3);
   const std::string where = input.source.empty() ? std::string("pose demonstration") : input.source;
   if (!(options.angular_scale > 0.0) || !std::isfinite(options.angular_scale)) {
-    throw Error(where + ": angular scale must be positive and finite, got " + number_text(options.angular_scale));
+    throw Error(where + ": angular scale must be positive and finite, got " +
+                number_text(options.angular_scale));
   }
   PoseDemonstration demo = input;
   std::vector<Eigen::Quaterniond> orientations(demo.poses.size());
@@ -266,7 +274,8 @@ PosePrimitive fit_pose(const PoseDemonstration& input, const PoseFitOptions& opt
   Eigen::Quaterniond reference = demo.poses.back().orientation;
   if (options.smoothing != 0.0) {
     const Preprocessed pre =
-        preprocess(chart_demonstration(demo, reference), {options.smoothing, options.min_arc_step, fit_options.metric});
+        preprocess(chart_demonstration(demo, reference),
+                   {options.smoothing, options.min_arc_step, fit_options.metric});
     for (int k = 0; k < demo.samples(); ++k) {
       demo.poses[static_cast<std::size_t>(k)] =
           pose_from_chart(pre.demo.positions.row(k).transpose(), reference);

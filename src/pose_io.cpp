@@ -24,8 +24,8 @@ using detail::quoted;
 
 std::string pose_yaml(const Pose& pose) {
   const Eigen::Quaterniond& q = pose.orientation;
-  return "{position: " + flow_list(pose.position) + ", orientation: " +
-         flow_list(Eigen::Vector4d(q.w(), q.x(), q.y(), q.z())) + "}";
+  return "{position: " + flow_list(pose.position) +
+         ", orientation: " + flow_list(Eigen::Vector4d(q.w(), q.x(), q.y(), q.z())) + "}";
 }
 
 Pose read_pose(const detail::YamlValues& r, const YAML::Node& node, const std::string& key) {
@@ -35,7 +35,8 @@ Pose read_pose(const detail::YamlValues& r, const YAML::Node& node, const std::s
   pose.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
   const double norm = pose.orientation.norm();
   if (!(std::abs(norm - 1.0) <= 1e-9)) {
-    r.fail(node["orientation"], key + ".orientation", "norm " + number(norm) + " is not 1 (w, x, y, z)");
+    r.fail(node["orientation"], key + ".orientation",
+           "norm " + number(norm) + " is not 1 (w, x, y, z)");
   }
   return pose;
 }
@@ -98,18 +99,35 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
   const YAML::Node root = parse(text, source);
   const std::string format = r.text(r.required(root, "format", ""), "format");
   if (format != kPrimitiveFormat) {
-    r.fail(root["format"], "format", "'" + format + "' is not supported for poses (expected '" +
-                                         kPrimitiveFormat + "')");
+    r.fail(root["format"], "format",
+           "'" + format + "' is not supported for poses (expected '" + kPrimitiveFormat + "')");
   }
   if (space_of(root, r) != PrimitiveSpace::kPose) {
-    r.fail(root, "space", "missing or joint: a joint-space primitive (load it with load_primitive())");
+    r.fail(root, "space",
+           "missing or joint: a joint-space primitive (load it with load_primitive())");
   }
-  static const std::set<std::string> known = {
-      "format", "space", "name", "kind", "basis", "gains", "start", "goal", "duration", "weights",
-      "length", "angular_scale", "timing", "start_tangent", "speed_reference", "speed_weights",
-      "accel_reference", "accel_weights", "fit"};
+  static const std::set<std::string> known = {"format",
+                                              "space",
+                                              "name",
+                                              "kind",
+                                              "basis",
+                                              "gains",
+                                              "start",
+                                              "goal",
+                                              "duration",
+                                              "weights",
+                                              "length",
+                                              "angular_scale",
+                                              "timing",
+                                              "start_tangent",
+                                              "speed_reference",
+                                              "speed_weights",
+                                              "accel_reference",
+                                              "accel_weights",
+                                              "fit"};
   for (const auto& entry : root) {
-    if (known.count(entry.first.Scalar()) == 0) r.fail(entry.first, entry.first.Scalar(), "unknown key");
+    if (known.count(entry.first.Scalar()) == 0)
+      r.fail(entry.first, entry.first.Scalar(), "unknown key");
   }
   PrimitiveData common;  // the fields both formats share
   const int count = detail::read_basis_and_gains(r, root, common);
@@ -152,7 +170,8 @@ PrimitiveSpace primitive_space_of(const std::string& text, const std::string& so
 
 AnyPrimitive load_any_primitive(const std::string& path) {
   const std::string text = read_text(path);
-  if (primitive_space_of(text, path) == PrimitiveSpace::kPose) return pose_primitive_from_yaml(text, path);
+  if (primitive_space_of(text, path) == PrimitiveSpace::kPose)
+    return pose_primitive_from_yaml(text, path);
   return primitive_from_yaml(text, path);
 }
 

@@ -22,7 +22,8 @@ Eigen::MatrixXd demo_chart(PoseDemonstration demo, const Eigen::Quaterniond& ref
   for (std::size_t k = 0; k < signs.size(); ++k) signs[k] = demo.poses[k].orientation;
   make_sign_continuous(signs);
   const double side = signs.back().dot(reference) < 0.0 ? -1.0 : 1.0;
-  for (std::size_t k = 0; k < signs.size(); ++k) demo.poses[k].orientation.coeffs() = side * signs[k].coeffs();
+  for (std::size_t k = 0; k < signs.size(); ++k)
+    demo.poses[k].orientation.coeffs() = side * signs[k].coeffs();
   return chart_demonstration(demo, reference).positions;
 }
 
@@ -30,17 +31,21 @@ Eigen::MatrixXd demo_chart(PoseDemonstration demo, const Eigen::Quaterniond& ref
 
 PoseRollout rollout_pose(const PosePrimitive& primitive, const PoseRolloutOptions& options) {
   if (!(options.speed_scale > 0.0) || !std::isfinite(options.speed_scale)) {
-    throw Error("pose rollout: speed scale must be positive, got " + std::to_string(options.speed_scale));
+    throw Error("pose rollout: speed scale must be positive, got " +
+                std::to_string(options.speed_scale));
   }
-  const double max_time = options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
-  if (!(max_time > 0.0) || !std::isfinite(max_time)) throw Error("pose rollout: max_time must be positive");
+  const double max_time =
+      options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
+  if (!(max_time > 0.0) || !std::isfinite(max_time))
+    throw Error("pose rollout: max_time must be positive");
   const double period = options.stepper.stepper.period;
   if (!(period > 0.0) || !std::isfinite(period)) {
     throw Error("pose rollout: period must be positive, got " + std::to_string(period));
   }
   const Eigen::Index capacity = static_cast<Eigen::Index>(std::ceil(max_time / period)) + 2;
   if (capacity > (Eigen::Index{1} << 26)) {
-    throw Error("pose rollout: " + std::to_string(capacity) + " samples is too long a rollout (max_time / period)");
+    throw Error("pose rollout: " + std::to_string(capacity) +
+                " samples is too long a rollout (max_time / period)");
   }
 
   PoseStepper stepper(primitive, options.stepper);
@@ -49,8 +54,8 @@ PoseRollout rollout_pose(const PosePrimitive& primitive, const PoseRolloutOption
   const Eigen::Vector3d rest = Eigen::Vector3d::Zero();
   const auto command = [&](CommandResult result, const char* what) {
     if (result != CommandResult::kAccepted) {
-      throw Error(std::string("pose rollout of '") + primitive.name() + "': " + what + " refused (" +
-                  to_string(result) + ")");
+      throw Error(std::string("pose rollout of '") + primitive.name() + "': " + what +
+                  " refused (" + to_string(result) + ")");
     }
   };
   command(stepper.hold(start), "start pose");
@@ -81,13 +86,15 @@ PoseRollout rollout_pose(const PosePrimitive& primitive, const PoseRolloutOption
   PoseSetpoint setpoint;
   setpoint.position = start.position;  // t = 0: the start, at rest (its sign as the chart's)
   setpoint.orientation = pose_from_chart(pose_to_chart(start, primitive.chart_reference()),
-                                         primitive.chart_reference()).orientation;
+                                         primitive.chart_reference())
+                             .orientation;
   record(setpoint);
   bool path_done = false;
   const double end_phase = primitive.chart_primitive().end_phase();
   while (setpoint.time < max_time && samples < capacity) {
     if (stepper.step(setpoint) != StepResult::kOk) {
-      throw Error("pose rollout of '" + primitive.name() + "': step failed at t = " + std::to_string(setpoint.time));
+      throw Error("pose rollout of '" + primitive.name() +
+                  "': step failed at t = " + std::to_string(setpoint.time));
     }
     if (samples == 1 && setpoint.orientation.dot(out.orientation[0]) < 0.0) {
       out.orientation[0].coeffs() *= -1.0;  // the start's sign as the stepper maps it
@@ -113,12 +120,14 @@ PoseReproduction assess_pose(const PosePrimitive& primitive, const PoseDemonstra
   validate(demo, 2);
   const PoseRollout run = rollout_pose(primitive, options);
   const Eigen::Quaterniond& reference = primitive.chart_reference();
-  const double rho = primitive.kind() == Kind::kAlDmp ? primitive.angular_scale() : kDefaultAngularScale;
+  const double rho =
+      primitive.kind() == Kind::kAlDmp ? primitive.angular_scale() : kDefaultAngularScale;
   const int run_samples = run.samples();
-  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> path(run_samples, 6);  // the rollout in the chart, angle part scaled by rho
+  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> path(
+      run_samples, 6);  // the rollout in the chart, angle part scaled by rho
   for (int i = 0; i < run_samples; ++i) {
-    Vector6d c = pose_to_chart({run.position.row(i).transpose(), run.orientation[static_cast<std::size_t>(i)]},
-                               reference);
+    Vector6d c = pose_to_chart(
+        {run.position.row(i).transpose(), run.orientation[static_cast<std::size_t>(i)]}, reference);
     c.tail<3>() *= rho;
     path.row(i) = c.transpose();
   }
@@ -140,7 +149,8 @@ PoseReproduction assess_pose(const PosePrimitive& primitive, const PoseDemonstra
     const double u = std::clamp(t / options.stepper.stepper.period, 0.0, run_samples - 1.0);
     const int i = std::max(0, std::min(static_cast<int>(u), run_samples - 2));
     const double w = run_samples > 1 ? u - i : 0.0;
-    const Pose at_time = pose_at(run_samples > 1 ? Row6((1 - w) * path.row(i) + w * path.row(i + 1)) : Row6(path.row(0)));
+    const Pose at_time = pose_at(run_samples > 1 ? Row6((1 - w) * path.row(i) + w * path.row(i + 1))
+                                                 : Row6(path.row(0)));
     const double p_error = (at_time.position - target.position).norm();
     const double a_error = angle_between(at_time.orientation, target.orientation);
     p_temporal += p_error * p_error;

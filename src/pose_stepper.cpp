@@ -26,7 +26,8 @@ void check_bound(double value, const char* name) {
 // The chart's per-DOF bounds: the options' scalars per axis, the chart primitive's own peaks
 // where they are 0 (read from a Stepper made without bounds).
 StepperOptions chart_options(const PosePrimitive& primitive, const PoseStepperOptions& options) {
-  if (options.stepper.velocity_bound.size() != 0 || options.stepper.acceleration_bound.size() != 0) {
+  if (options.stepper.velocity_bound.size() != 0 ||
+      options.stepper.acceleration_bound.size() != 0) {
     throw Error(
         "pose stepper options: stepper.velocity_bound and stepper.acceleration_bound must be empty "
         "(set linear_/angular_velocity_bound and linear_/angular_acceleration_bound)");
@@ -76,8 +77,10 @@ struct PoseStepper::Impl {
   // that a pose equal to the published one maps to the published chart point however far the
   // motion has turned. Refused within kSingularMargin of a sphere |r| = 2 pi m, m >= 1, where
   // the chart is singular.
-  CommandResult to_chart(const Pose& pose, const Eigen::Vector3d& near, Vector6d& out) const noexcept {
-    if (!pose.position.allFinite() || !pose.orientation.coeffs().allFinite()) return CommandResult::kNonFinite;
+  CommandResult to_chart(const Pose& pose, const Eigen::Vector3d& near,
+                         Vector6d& out) const noexcept {
+    if (!pose.position.allFinite() || !pose.orientation.coeffs().allFinite())
+      return CommandResult::kNonFinite;
     const double norm = pose.orientation.norm();
     if (!(std::abs(norm - 1.0) <= kUnitTolerance)) return CommandResult::kOutOfRange;
     const Eigen::Quaterniond q(pose.orientation.coeffs() / norm);
@@ -90,7 +93,8 @@ struct PoseStepper::Impl {
     }
     const double radius = r.norm();
     const double nearest_sphere = 2.0 * M_PI * std::round(radius / (2.0 * M_PI));
-    if (nearest_sphere > 0.0 && std::abs(radius - nearest_sphere) < kSingularMargin) return CommandResult::kOutOfRange;
+    if (nearest_sphere > 0.0 && std::abs(radius - nearest_sphere) < kSingularMargin)
+      return CommandResult::kOutOfRange;
     out.head<3>() = pose.position;
     out.tail<3>() = r;
     return CommandResult::kAccepted;
@@ -105,8 +109,8 @@ struct PoseStepper::Impl {
   }
 
   // The chart velocity at chart position `at` for the given (or the current) world velocities.
-  CommandResult chart_velocity(const Vector6d& at, const Eigen::Vector3d* linear, const Eigen::Vector3d* angular,
-                               Vector6d& out) const noexcept {
+  CommandResult chart_velocity(const Vector6d& at, const Eigen::Vector3d* linear,
+                               const Eigen::Vector3d* angular, Vector6d& out) const noexcept {
     const Vector6d current_velocity = chart.velocity;
     const Eigen::Vector3d r = chart.position.tail<3>();
     const Eigen::Vector3d v = linear ? *linear : Eigen::Vector3d(current_velocity.head<3>());
@@ -121,18 +125,21 @@ struct PoseStepper::Impl {
 
   // The chart acceleration at chart point `at` moving with chart velocity `rate` for the given
   // (or the current) world accelerations: r_ddot = J^-1 (omega_dot - J_dot r_dot) (P4).
-  CommandResult chart_acceleration(const Vector6d& at, const Vector6d& rate, const Eigen::Vector3d* linear,
-                                   const Eigen::Vector3d* angular, Vector6d& out) const noexcept {
+  CommandResult chart_acceleration(const Vector6d& at, const Vector6d& rate,
+                                   const Eigen::Vector3d* linear, const Eigen::Vector3d* angular,
+                                   Vector6d& out) const noexcept {
     const Eigen::Vector3d r = chart.position.tail<3>();
     const Eigen::Vector3d r_dot = chart.velocity.tail<3>();
     const Eigen::Vector3d a = linear ? *linear : Eigen::Vector3d(chart.acceleration.head<3>());
     const Eigen::Vector3d alpha =
         angular ? *angular
-                : Eigen::Vector3d(so3_left_jacobian(r) * chart.acceleration.tail<3>() + so3_left_jacobian_rate(r, r_dot) * r_dot);
+                : Eigen::Vector3d(so3_left_jacobian(r) * chart.acceleration.tail<3>() +
+                                  so3_left_jacobian_rate(r, r_dot) * r_dot);
     if (!a.allFinite() || !alpha.allFinite()) return CommandResult::kNonFinite;
     const Eigen::Vector3d new_r = at.tail<3>(), new_rate = rate.tail<3>();
     out.head<3>() = a;
-    out.tail<3>() = so3_left_jacobian_inverse(new_r) * (alpha - so3_left_jacobian_rate(new_r, new_rate) * new_rate);
+    out.tail<3>() = so3_left_jacobian_inverse(new_r) *
+                    (alpha - so3_left_jacobian_rate(new_r, new_rate) * new_rate);
     if (!out.allFinite()) return CommandResult::kOutOfRange;
     return CommandResult::kAccepted;
   }
@@ -162,10 +169,12 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
                                  const Eigen::Vector3d* angular_acceleration) noexcept {
   Impl& m = *impl_;
   Vector6d chart_goal;
-  if (!from && !linear_velocity && !angular_velocity && !linear_acceleration && !angular_acceleration) {
+  if (!from && !linear_velocity && !angular_velocity && !linear_acceleration &&
+      !angular_acceleration) {
     // the Stepper's own "keep"
     if (!goal) return m.stepper.start(nullptr, nullptr, nullptr);
-    return m.with_chart_point(*goal, [&](const double* point) { return m.stepper.start(nullptr, nullptr, point); });
+    return m.with_chart_point(
+        *goal, [&](const double* point) { return m.stepper.start(nullptr, nullptr, point); });
   }
   Vector6d position = m.published_position();
   if (from) {
@@ -182,7 +191,8 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
   Vector6d acceleration;
   const bool accelerations = linear_acceleration || angular_acceleration;
   if (accelerations) {
-    result = m.chart_acceleration(position, velocity, linear_acceleration, angular_acceleration, acceleration);
+    result = m.chart_acceleration(position, velocity, linear_acceleration, angular_acceleration,
+                                  acceleration);
     if (result != CommandResult::kAccepted) return result;
   }
   return m.stepper.start(position.data(), velocity.data(), goal ? chart_goal.data() : nullptr,
@@ -191,18 +201,25 @@ CommandResult PoseStepper::start(const Pose* from, const Eigen::Vector3d* linear
 
 CommandResult PoseStepper::set_goal(const Pose& goal) noexcept {
   Stepper& stepper = impl_->stepper;
-  return impl_->with_chart_point(goal, [&](const double* point) { return stepper.set_goal(point); });
+  return impl_->with_chart_point(goal,
+                                 [&](const double* point) { return stepper.set_goal(point); });
 }
 
-CommandResult PoseStepper::set_speed_scale(double scale) noexcept { return impl_->stepper.set_speed_scale(scale); }
+CommandResult PoseStepper::set_speed_scale(double scale) noexcept {
+  return impl_->stepper.set_speed_scale(scale);
+}
 CommandResult PoseStepper::pause() noexcept { return impl_->stepper.pause(); }
 CommandResult PoseStepper::resume() noexcept { return impl_->stepper.resume(); }
 CommandResult PoseStepper::stop() noexcept { return impl_->stepper.stop(); }
-CommandResult PoseStepper::seek_phase(double phase) noexcept { return impl_->stepper.seek_phase(phase); }
+CommandResult PoseStepper::seek_phase(double phase) noexcept {
+  return impl_->stepper.seek_phase(phase);
+}
 CommandResult PoseStepper::seek_arc_length(double arc_length) noexcept {
   return impl_->stepper.seek_arc_length(arc_length);
 }
-CommandResult PoseStepper::set_speed_cap(double cap) noexcept { return impl_->stepper.set_speed_cap(cap); }
+CommandResult PoseStepper::set_speed_cap(double cap) noexcept {
+  return impl_->stepper.set_speed_cap(cap);
+}
 
 CommandResult PoseStepper::reset_state(const Pose& measured, const Eigen::Vector3d* linear_velocity,
                                        const Eigen::Vector3d* angular_velocity) noexcept {

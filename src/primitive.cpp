@@ -39,9 +39,10 @@ bool PrimitiveData::operator==(const PrimitiveData& o) const {
   return name == o.name && kind == o.kind && gains == o.gains && scaling == o.scaling &&
          same(centers, o.centers) && same(widths, o.widths) && same(start, o.start) &&
          same(goal, o.goal) && duration == o.duration && same(weights, o.weights) &&
-         length == o.length && timing == o.timing && same(metric, o.metric) && same(start_tangent, o.start_tangent) &&
-         speed_reference == o.speed_reference && same(speed_weights, o.speed_weights) &&
-         accel_reference == o.accel_reference && same(accel_weights, o.accel_weights);
+         length == o.length && timing == o.timing && same(metric, o.metric) &&
+         same(start_tangent, o.start_tangent) && speed_reference == o.speed_reference &&
+         same(speed_weights, o.speed_weights) && accel_reference == o.accel_reference &&
+         same(accel_weights, o.accel_weights);
 }
 
 namespace {
@@ -101,7 +102,8 @@ void require_name(const std::string& name) {
                   std::to_string(i) + ")");
     }
     if (i + extra >= name.size()) {
-      throw Error("primitive: name is not valid UTF-8 (truncated sequence at " + std::to_string(i) + ")");
+      throw Error("primitive: name is not valid UTF-8 (truncated sequence at " + std::to_string(i) +
+                  ")");
     }
     for (std::size_t k = 1; k <= extra; ++k) {
       if ((static_cast<unsigned char>(name[i + k]) & 0xc0) != 0x80) {
@@ -128,8 +130,8 @@ PrimitiveData validated(PrimitiveData d) {
   const Eigen::Index n = d.centers.size();
   if (d.weights.rows() != dofs || d.weights.cols() != n) {
     throw Error("primitive: weights is " + std::to_string(d.weights.rows()) + " x " +
-                std::to_string(d.weights.cols()) + ", expected " + std::to_string(dofs) +
-                " x " + std::to_string(n) + " (dofs x basis count)");
+                std::to_string(d.weights.cols()) + ", expected " + std::to_string(dofs) + " x " +
+                std::to_string(n) + " (dofs x basis count)");
   }
   require_finite(d.weights, "weights");
   if (d.scaling == ForcingScaling::kGoalOffset) {
@@ -137,10 +139,12 @@ PrimitiveData validated(PrimitiveData d) {
     // a zero offset in the demonstration is ill-posed (the fitter refuses it too).
     for (Eigen::Index j = 0; j < dofs; ++j) {
       const double offset = d.goal[j] - d.start[j];
-      if (!(std::abs(offset) > 1e-12 * std::max({std::abs(d.goal[j]), std::abs(d.start[j]), 1e-300}))) {
+      if (!(std::abs(offset) >
+            1e-12 * std::max({std::abs(d.goal[j]), std::abs(d.start[j]), 1e-300}))) {
         std::ostringstream message;
-        message << "primitive: scaling goal-offset needs goal != start, but goal[" << j << "] = " << d.goal[j]
-                << " and start[" << j << "] = " << d.start[j] << " (use scaling fixed)";
+        message << "primitive: scaling goal-offset needs goal != start, but goal[" << j
+                << "] = " << d.goal[j] << " and start[" << j << "] = " << d.start[j]
+                << " (use scaling fixed)";
         throw Error(message.str());
       }
     }
@@ -157,8 +161,9 @@ PrimitiveData validated(PrimitiveData d) {
       const Eigen::Index count = d.speed_weights.size();
       if (count < 2 || count > kMaxBasisCount) {
         std::ostringstream message;
-        message << "primitive: speed_weights has " << count << " values; time-phase timing needs 2.."
-                << kMaxBasisCount << " (the timing basis count)";
+        message << "primitive: speed_weights has " << count
+                << " values; time-phase timing needs 2.." << kMaxBasisCount
+                << " (the timing basis count)";
         throw Error(message.str());
       }
     } else {
@@ -189,11 +194,13 @@ Primitive::Primitive(PrimitiveData data)
     : data_(validated(std::move(data))),
       basis_(data_.centers, data_.widths),
       timing_basis_(data_.kind == Kind::kAlDmp && data_.timing == Timing::kTimePhase
-                        ? timing_basis_of(basis_, static_cast<int>(data_.speed_weights.size()), data_.gains.alpha_x)
+                        ? timing_basis_of(basis_, static_cast<int>(data_.speed_weights.size()),
+                                          data_.gains.alpha_x)
                         : basis_) {}
 
 Basis timing_basis_of(const Basis& path_basis, int count, double alpha_x) {
-  if (count == path_basis.size()) return Basis(path_basis.centers(), kTimingWidthScale * path_basis.widths());
+  if (count == path_basis.size())
+    return Basis(path_basis.centers(), kTimingWidthScale * path_basis.widths());
   const Basis layout = Basis::paper_layout(count, alpha_x);
   return Basis(layout.centers(), kTimingWidthScale * layout.widths());
 }
@@ -272,8 +279,7 @@ ExecutedSpeed executed_speed(double fitted, double fitted_slope_x, double x, dou
   const double speed = speed_floor_max(fitted * envelope, floor, &floor_slope);
   // du/dx = (-1/w) ds/dx = L / (w alpha_x x)
   const double du_dx = length / (width * alpha_x * x);
-  const double slope =
-      floor_slope * (fitted_slope_x * envelope + fitted * envelope_slope * du_dx);
+  const double slope = floor_slope * (fitted_slope_x * envelope + fitted * envelope_slope * du_dx);
   return {speed, slope};
 }
 

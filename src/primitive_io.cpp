@@ -108,7 +108,8 @@ double read_duration(const YamlValues& r, const YAML::Node& root) {
   const double duration = r.real(r.required(root, "duration", ""), "duration");
   static_assert(kMinDuration == 1e-3 && kMaxDuration == 1e5, "the message below spells them");
   if (!(duration >= kMinDuration && duration <= kMaxDuration)) {
-    r.fail(root["duration"], "duration", r.text(root["duration"], "duration") + " s is outside [0.001, 100000] s");
+    r.fail(root["duration"], "duration",
+           r.text(root["duration"], "duration") + " s is outside [0.001, 100000] s");
   }
   return duration;
 }
@@ -117,8 +118,9 @@ Eigen::MatrixXd read_weights(const YamlValues& r, const YAML::Node& root, int ro
                              const std::string& rows_are) {
   const YAML::Node weights = r.required(root, "weights", "");
   if (!weights.IsSequence() || static_cast<int>(weights.size()) != rows) {
-    r.fail(weights, "weights", "expected " + std::to_string(rows) + " lists (" + rows_are + ") of " +
-                                   std::to_string(count) + " numbers");
+    r.fail(weights, "weights",
+           "expected " + std::to_string(rows) + " lists (" + rows_are + ") of " +
+               std::to_string(count) + " numbers");
   }
   Eigen::MatrixXd result(rows, count);
   for (int j = 0; j < rows; ++j) {
@@ -130,18 +132,22 @@ Eigen::MatrixXd read_weights(const YamlValues& r, const YAML::Node& root, int ro
 Timing read_timing(const YamlValues& r, const YAML::Node& root) {
   const std::string timing = r.text(r.required(root, "timing", ""), "timing");
   const auto parsed_timing = parse_timing(timing);
-  if (!parsed_timing) r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
+  if (!parsed_timing)
+    r.fail(root["timing"], "timing", "'" + timing + "' is not time-phase or arc-phase");
   return *parsed_timing;
 }
 
-void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing, PrimitiveData& d) {
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing,
+                        PrimitiveData& d) {
   d.speed_reference = r.real(r.required(root, "speed_reference", ""), "speed_reference");
   const YAML::Node speed = r.required(root, "speed_weights", "");
   if (timing == Timing::kTimePhase) {
     // The timing basis has its own count: bounded before anything is read.
-    if (!speed.IsSequence() || speed.size() < 2 || speed.size() > static_cast<std::size_t>(kMaxBasisCount)) {
+    if (!speed.IsSequence() || speed.size() < 2 ||
+        speed.size() > static_cast<std::size_t>(kMaxBasisCount)) {
       r.fail(speed, "speed_weights",
-             "expected a list of 2.." + std::to_string(kMaxBasisCount) + " numbers (the timing basis count)");
+             "expected a list of 2.." + std::to_string(kMaxBasisCount) +
+                 " numbers (the timing basis count)");
     }
     count = static_cast<int>(speed.size());
   }
@@ -170,21 +176,39 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   }
   if (root["space"].IsDefined() && r.text(root["space"], "space") != "joint") {
     r.fail(root["space"], "space",
-           "'" + root["space"].Scalar() + "': not a joint-space primitive (pose files load with "
-           "load_pose_primitive() or load_any_primitive())");
+           "'" + root["space"].Scalar() +
+               "': not a joint-space primitive (pose files load with "
+               "load_pose_primitive() or load_any_primitive())");
   }
-  static const std::set<std::string> known = {
-      "format", "name", "kind", "dofs", "basis", "gains", "scaling", "start", "goal",
-      "duration", "weights", "length", "metric", "start_tangent", "speed_reference",
-      "speed_weights", "accel_reference", "accel_weights", "fit", "timing", "space"};
+  static const std::set<std::string> known = {"format",
+                                              "name",
+                                              "kind",
+                                              "dofs",
+                                              "basis",
+                                              "gains",
+                                              "scaling",
+                                              "start",
+                                              "goal",
+                                              "duration",
+                                              "weights",
+                                              "length",
+                                              "metric",
+                                              "start_tangent",
+                                              "speed_reference",
+                                              "speed_weights",
+                                              "accel_reference",
+                                              "accel_weights",
+                                              "fit",
+                                              "timing",
+                                              "space"};
   for (const auto& entry : root) {
     const std::string key = entry.first.Scalar();
     if (known.count(key) == 0 || (version1 && key == "timing")) {
-      r.fail(entry.first, key, version1 && key == "timing"
-                                   ? "not a key of " + std::string(kPrimitiveFormatV1) +
-                                         " (its timing is arc-phase; write format " +
-                                         kPrimitiveFormat + " to choose one)"
-                                   : "unknown key");
+      r.fail(entry.first, key,
+             version1 && key == "timing" ? "not a key of " + std::string(kPrimitiveFormatV1) +
+                                               " (its timing is arc-phase; write format " +
+                                               kPrimitiveFormat + " to choose one)"
+                                         : "unknown key");
     }
   }
   PrimitiveData d;
@@ -256,8 +280,8 @@ void sweep_stale_temporaries(const std::string& folder) {
 std::string write_temporary(const std::string& path, const std::string& contents, bool flush) {
   const auto slash = path.find_last_of('/');
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  std::string temporary = (slash == std::string::npos ? "" : path.substr(0, slash + 1)) + "." + base +
-                          kTemporaryTag + std::to_string(::getpid()) + "-XXXXXX";
+  std::string temporary = (slash == std::string::npos ? "" : path.substr(0, slash + 1)) + "." +
+                          base + kTemporaryTag + std::to_string(::getpid()) + "-XXXXXX";
   const int fd = ::mkstemp(temporary.data());
   if (fd < 0) {
     throw Error(path + ": cannot create a temporary file in " + folder_of(path) + " (" +

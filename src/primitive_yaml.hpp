@@ -4,8 +4,8 @@
 #include <ostream>
 #include <string>
 
-#include <Eigen/Core>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Core>
 
 #include "aldmp/primitive.hpp"
 #include "yaml_values.hpp"
@@ -15,7 +15,8 @@ namespace aldmp::detail {
 // "basis:" (count, centers, widths) and "gains:" lines.
 void write_basis_and_gains(std::ostream& out, const PrimitiveData& d);
 // "weights:" and one flow list per row.
-void write_weights(std::ostream& out, const Eigen::MatrixXd& weights, const std::string& comment = "");
+void write_weights(std::ostream& out, const Eigen::MatrixXd& weights,
+                   const std::string& comment = "");
 // speed_reference, speed_weights, accel_reference, accel_weights.
 void write_speed_profile(std::ostream& out, const PrimitiveData& d);
 
@@ -29,6 +30,7 @@ Timing read_timing(const YamlValues& r, const YAML::Node& root);
 // Fills speed_reference, speed_weights, accel_reference, accel_weights: `count` weights each
 // for arc-phase timing, the timing basis count (2..kMaxBasisCount, the same for both) for
 // time-phase.
-void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing, PrimitiveData& d);
+void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, Timing timing,
+                        PrimitiveData& d);
 
 }  // namespace aldmp::detail

@@ -23,7 +23,8 @@ JacobianCoefficients jacobian_coefficients(double theta) {
   const double t2 = theta * theta;
   if (theta < 1e-2) {
     return {0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
-            -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0, -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0};
+            -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0,
+            -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0};
   }
   const double s = std::sin(theta), c = std::cos(theta);
   const double a = (1.0 - c) / t2, b = (theta - s) / (t2 * theta);
@@ -61,7 +62,8 @@ double angle_between(const Eigen::Quaterniond& q1, const Eigen::Quaterniond& q2)
   return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w()));
 }
 
-Eigen::Vector3d orientation_error(const Eigen::Quaterniond& goal, const Eigen::Quaterniond& q) noexcept {
+Eigen::Vector3d orientation_error(const Eigen::Quaterniond& goal,
+                                  const Eigen::Quaterniond& q) noexcept {
   const Eigen::Quaterniond near = goal.dot(q) < 0.0 ? Eigen::Quaterniond(-q.coeffs()) : q;
   return 2.0 * quaternion_log(goal * near.conjugate());
 }
@@ -92,7 +94,8 @@ Eigen::Matrix3d so3_left_jacobian_inverse(const Eigen::Vector3d& r) noexcept {
   return Eigen::Matrix3d::Identity() - 0.5 * s + c * s * s;
 }
 
-Eigen::Matrix3d so3_left_jacobian_rate(const Eigen::Vector3d& r, const Eigen::Vector3d& r_dot) noexcept {
+Eigen::Matrix3d so3_left_jacobian_rate(const Eigen::Vector3d& r,
+                                       const Eigen::Vector3d& r_dot) noexcept {
   const JacobianCoefficients k = jacobian_coefficients(r.norm());
   const Eigen::Matrix3d s = skew(r), sd = skew(r_dot);
   const double radial = r.dot(r_dot);  // theta theta_dot

@@ -23,9 +23,11 @@ double checked_max_time(const Primitive& primitive, const RolloutOptions& option
   check(options.start, "start");
   check(options.goal, "goal");
   if (!(options.speed_scale > 0.0) || !std::isfinite(options.speed_scale)) {
-    throw Error("rollout: speed scale must be positive, got " + std::to_string(options.speed_scale));
+    throw Error("rollout: speed scale must be positive, got " +
+                std::to_string(options.speed_scale));
   }
-  const double max_time = options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
+  const double max_time =
+      options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
   if (!(max_time > 0.0)) throw Error("rollout: max_time must be positive");
   return max_time;
 }
@@ -56,7 +58,8 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
   const double period = options.stepper.period;
   const Eigen::Index capacity = static_cast<Eigen::Index>(std::ceil(max_time / period)) + 2;
   if (capacity > (Eigen::Index{1} << 26)) {
-    throw Error("rollout: " + std::to_string(capacity) + " samples is too long a rollout (max_time / period)");
+    throw Error("rollout: " + std::to_string(capacity) +
+                " samples is too long a rollout (max_time / period)");
   }
   Trajectory out;
   resize(out, capacity, dofs);
@@ -79,8 +82,8 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
   while (setpoint.time < max_time && samples < capacity) {
     const StepResult result = stepper.step(setpoint);
     if (result != StepResult::kOk) {
-      throw Error("rollout of '" + primitive.name() + "': step failed at t = " +
-                  std::to_string(setpoint.time));
+      throw Error("rollout of '" + primitive.name() +
+                  "': step failed at t = " + std::to_string(setpoint.time));
     }
     record(setpoint);
     if (!path_done && setpoint.phase <= end_phase) {
@@ -92,7 +95,9 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
       out.finished = true;
       break;
     }
-    if (path_done && options.stop_within && (setpoint.position - goal).norm() <= *options.stop_within) break;
+    if (path_done && options.stop_within &&
+        (setpoint.position - goal).norm() <= *options.stop_within)
+      break;
   }
   resize(out, samples, dofs);
   if (!path_done) {
@@ -159,7 +164,8 @@ class PolylineDistance {
       group_centers_.row(g) = block_centers_.middleRows(first, count).colwise().mean();
       double radius = 0.0;
       for (int b = first; b < first + count; ++b) {
-        radius = std::max(radius, (block_centers_.row(b) - group_centers_.row(g)).norm() + block_radii_[b]);
+        radius = std::max(radius,
+                          (block_centers_.row(b) - group_centers_.row(g)).norm() + block_radii_[b]);
       }
       group_radii_[g] = radius;
     }
@@ -224,7 +230,8 @@ Reproduction assess(const Primitive& primitive, const Demonstration& demo,
   // once within a tenth of the arrival radius it stays inside, so the rollout can stop there.
   // A standard DMP's forcing term is still active after T (x = exp(-alpha_x)): no shortcut.
   double length = 0.0;
-  for (int k = 1; k < demo.samples(); ++k) length += (demo.positions.row(k) - demo.positions.row(k - 1)).norm();
+  for (int k = 1; k < demo.samples(); ++k)
+    length += (demo.positions.row(k) - demo.positions.row(k - 1)).norm();
   RolloutOptions until_arrival = options;
   if (!until_arrival.stop_within && primitive.kind() == Kind::kAlDmp) {
     until_arrival.stop_within = 0.1 * arrival_tolerance * length;

@@ -42,8 +42,8 @@ using detail::Equations;
 using detail::Motion;
 using detail::PendingSeek;
 using detail::Ramp;
-using detail::Transition;
 using detail::round_up;
+using detail::Transition;
 using detail::transition;
 
 // A seek re-synchronizes the timing clock at the earliest time the fitted arc length is within
@@ -109,8 +109,15 @@ struct Published {
 // Scratch of the commands and the tick (published and nominal state at the current time).
 struct Scratch {
   explicit Scratch(int dofs, int state_size)
-      : pub_p(dofs), pub_v(dofs), pub_a(dofs), nom_p(dofs), nom_v(dofs), nom_a(dofs),
-        off_v(dofs), goal(dofs), derivative(state_size) {}
+      : pub_p(dofs),
+        pub_v(dofs),
+        pub_a(dofs),
+        nom_p(dofs),
+        nom_v(dofs),
+        nom_a(dofs),
+        off_v(dofs),
+        goal(dofs),
+        derivative(state_size) {}
   std::vector<double> pub_p, pub_v, pub_a, nom_p, nom_v, nom_a, off_v, goal, derivative;
 };
 
@@ -230,8 +237,8 @@ Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
   bounds.acceleration =
       bound_of(o.acceleration_bound, look_ahead.peak_acceleration(), "acceleration_bound");
   for (int j = 0; j < model.dofs; ++j) {
-    bounds.speed_shaping = std::max(bounds.speed_shaping,
-                                    look_ahead.peak_velocity()[j] / bounds.acceleration[j]);
+    bounds.speed_shaping =
+        std::max(bounds.speed_shaping, look_ahead.peak_velocity()[j] / bounds.acceleration[j]);
   }
   published.last_position = dynamics.start;
   published.hold_position = dynamics.start;
@@ -316,8 +323,8 @@ double Stepper::Impl::unit_speed_ratio() noexcept {
   const double unit = dynamics.unit_rate(y);
   double ratio = 0.0;
   for (int j = 0; j < model.dofs; ++j) {
-    ratio = std::max(ratio, std::abs(unit * y[slots.z + j]) /
-                                speed.ramp_bound(j, bounds.acceleration));
+    ratio =
+        std::max(ratio, std::abs(unit * y[slots.z + j]) / speed.ramp_bound(j, bounds.acceleration));
   }
   return ratio;
 }
@@ -373,9 +380,8 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
   if (!(options.period > 0.0) || !std::isfinite(options.period)) {
     throw Error("stepper: period must be positive, got " + std::to_string(options.period));
   }
-  for (double value : {options.start_ramp_time, options.speed_ramp_time,
-                       options.goal_time_constant, options.blend_min_time,
-                       options.acceleration_blend_time}) {
+  for (double value : {options.start_ramp_time, options.speed_ramp_time, options.goal_time_constant,
+                       options.blend_min_time, options.acceleration_blend_time}) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
       throw Error("stepper: ramp, blend and goal times must be >= 0 and finite");
     }
@@ -520,8 +526,8 @@ double Stepper::Impl::entry_speed(double along_tangent) const noexcept {
   double entry = along_tangent;
   for (int j = 0; j < model.dofs; ++j) {
     const double c = model.path_scale(j, dynamics.start.data(), goal.target());
-    const double D = std::abs((dynamics.start[j] - goal.target(j)) -
-                              c * (data.start[j] - data.goal[j]));
+    const double D =
+        std::abs((dynamics.start[j] - goal.target(j)) - c * (data.start[j] - data.goal[j]));
     if (D > 0.0) {
       entry = std::min(entry, model.length * std::sqrt(bounds.acceleration[j] /
                                                        (model.alpha_z * model.beta_z * D)));
@@ -535,12 +541,11 @@ void Stepper::Impl::begin_entry_blend(double entry, double target) noexcept {
   dynamics.entry_unit = entry / target;
   double shaping = 0.0;
   for (int j = 0; j < model.dofs; ++j) {
-    shaping = std::max(shaping,
-                       entry * std::abs(y[slots.z + j] / model.length) / bounds.acceleration[j]);
+    shaping =
+        std::max(shaping, entry * std::abs(y[slots.z + j] / model.length) / bounds.acceleration[j]);
   }
-  dynamics.entry_blend =
-      Ramp{time, round_up(std::max(options.speed_ramp_time, 1.5 * shaping), period()), 0.0, 0.0,
-           1.0};
+  dynamics.entry_blend = Ramp{
+      time, round_up(std::max(options.speed_ramp_time, 1.5 * shaping), period()), 0.0, 0.0, 1.0};
 }
 
 // From rest over start_ramp_time, longer where k' ydot / k would exceed A (fast speed scales,
@@ -712,9 +717,9 @@ double Stepper::Impl::seek_velocity_mismatch(double phase) const noexcept {
 
 // Pause now (the table's pause), seek once paused, then resume unless it was pausing already.
 void Stepper::Impl::seek_through_rest(double phase) noexcept {
-  pending_seek = PendingSeek{motion != Motion::kPausing ? PendingSeek::Then::kResume
-                                                        : PendingSeek::Then::kStayPaused,
-                             phase};
+  pending_seek = PendingSeek{
+      motion != Motion::kPausing ? PendingSeek::Then::kResume : PendingSeek::Then::kStayPaused,
+      phase};
   const Transition pausing = transition(motion, Command::kPause);
   if (pausing.moves()) {
     motion = pausing.next;
@@ -986,10 +991,10 @@ bool Stepper::Impl::write_motion(Setpoint& out) noexcept {
   out.speed_scale = k;
   out.speed_scale_rate = slope;
   out.phase = solver.state()[slots.phase];
-  out.arc_speed = (model.arc_length_model && dynamics.equations == Equations::kPath &&
-                   !offset.active())
-                      ? factor * model.length
-                      : std::sqrt(speed_squared);
+  out.arc_speed =
+      (model.arc_length_model && dynamics.equations == Equations::kPath && !offset.active())
+          ? factor * model.length
+          : std::sqrt(speed_squared);
   return true;
 }
 

@@ -7,8 +7,8 @@
 #include <sstream>
 #include <string>
 
-#include <Eigen/Core>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Core>
 
 #include "aldmp/error.hpp"
 
@@ -20,7 +20,8 @@ class YamlValues {
 
   const std::string& source() const { return source_; }
 
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& key, const std::string& problem) const {
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& key,
+                         const std::string& problem) const {
     std::ostringstream message;
     message << source_;
     if (node.IsDefined() && node.Mark().line >= 0) message << ":" << node.Mark().line + 1;
@@ -40,7 +41,8 @@ class YamlValues {
     return value;
   }
 
-  int integer(const YAML::Node& node, const std::string& key, int minimum = std::numeric_limits<int>::min(),
+  int integer(const YAML::Node& node, const std::string& key,
+              int minimum = std::numeric_limits<int>::min(),
               int maximum = std::numeric_limits<int>::max()) const {
     if (!node.IsScalar()) fail(node, key, "expected an integer");
     long long value = 0;
@@ -50,17 +52,20 @@ class YamlValues {
       fail(node, key, "'" + node.Scalar() + "' is not an integer");
     }
     if (value < minimum || value > maximum) {
-      fail(node, key, "must be in " + std::to_string(minimum) + ".." + std::to_string(maximum) + ", got " +
-                          node.Scalar());
+      fail(node, key,
+           "must be in " + std::to_string(minimum) + ".." + std::to_string(maximum) + ", got " +
+               node.Scalar());
     }
     return static_cast<int>(value);
   }
 
   // parent[key], or an error naming `path`.key when it is missing (or parent is no mapping).
-  YAML::Node required(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+  YAML::Node required(const YAML::Node& parent, const std::string& key,
+                      const std::string& path) const {
     if (!parent.IsMap()) fail(parent, path.empty() ? "document" : path, "expected a mapping");
     YAML::Node child = parent[key];
-    if (!child.IsDefined() || child.IsNull()) fail(parent, path.empty() ? key : path + "." + key, "missing (required key)");
+    if (!child.IsDefined() || child.IsNull())
+      fail(parent, path.empty() ? key : path + "." + key, "missing (required key)");
     return child;
   }
 
@@ -70,8 +75,10 @@ class YamlValues {
   }
 
   // A list of finite numbers; of exactly `size` values unless size < 0 (then at least one).
-  Eigen::VectorXd reals(const YAML::Node& node, const std::string& key, Eigen::Index size = -1) const {
-    if (!node.IsSequence() || (size < 0 && node.size() == 0)) fail(node, key, "expected a list of numbers");
+  Eigen::VectorXd reals(const YAML::Node& node, const std::string& key,
+                        Eigen::Index size = -1) const {
+    if (!node.IsSequence() || (size < 0 && node.size() == 0))
+      fail(node, key, "expected a list of numbers");
     if (size >= 0 && static_cast<Eigen::Index>(node.size()) != size) {
       fail(node, key, std::to_string(node.size()) + " values, expected " + std::to_string(size));
     }

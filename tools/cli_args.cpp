@@ -43,8 +43,9 @@ std::optional<double> parse_real(const std::string& text) {
 // "-0.3", "-0.3,-0.2": a value (a negative number or a list of numbers), not an option.
 bool is_number_list(const std::string& word) {
   const std::vector<std::string> items = split_list(word);
-  return !items.empty() && std::all_of(items.begin(), items.end(),
-                                       [](const std::string& item) { return parse_real(item).has_value(); });
+  return !items.empty() && std::all_of(items.begin(), items.end(), [](const std::string& item) {
+    return parse_real(item).has_value();
+  });
 }
 
 }  // namespace
@@ -129,8 +130,8 @@ Arguments Arguments::parse(const CommandSpec& command, int argc, char** argv) {
                                " input file(s), got " + std::to_string(count));
   }
   if (command.max_positional >= 0 && count > command.max_positional) {
-    throw UsageError("expected " + std::to_string(command.max_positional) +
-                     " input file(s), got " + std::to_string(count) + " (extra: '" +
+    throw UsageError("expected " + std::to_string(command.max_positional) + " input file(s), got " +
+                     std::to_string(count) + " (extra: '" +
                      args.positional_[command.max_positional] + "')");
   }
   return args;
@@ -172,14 +173,14 @@ std::optional<int> Arguments::integer(std::string_view name, int minimum, int ma
   const long number = std::strtol(value->c_str(), &end, 10);
   if (value->empty() || end != value->c_str() + value->size() || errno == ERANGE ||
       number < minimum || number > maximum) {
-    throw UsageError("option " + std::string(name) + ": '" + *value +
-                     "' is not an integer in [" + std::to_string(minimum) + ", " +
-                     std::to_string(maximum) + "]");
+    throw UsageError("option " + std::string(name) + ": '" + *value + "' is not an integer in [" +
+                     std::to_string(minimum) + ", " + std::to_string(maximum) + "]");
   }
   return static_cast<int>(number);
 }
 
-std::optional<double> Arguments::bounded(std::string_view name, double minimum, double maximum) const {
+std::optional<double> Arguments::bounded(std::string_view name, double minimum,
+                                         double maximum) const {
   const auto number = real(name);
   if (number && !(*number >= minimum && *number <= maximum)) {
     char range[64];
@@ -213,8 +214,8 @@ std::optional<Eigen::VectorXd> Arguments::reals(std::string_view name) const {
   for (std::size_t i = 0; i < items.size(); ++i) {
     const auto number = parse_real(items[i]);
     if (!number) {
-      throw UsageError("option " + std::string(name) + ": item " + std::to_string(i + 1) +
-                       " '" + items[i] + "' of '" + *value + "' is not a finite number");
+      throw UsageError("option " + std::string(name) + ": item " + std::to_string(i + 1) + " '" +
+                       items[i] + "' of '" + *value + "' is not a finite number");
     }
     numbers[static_cast<Eigen::Index>(i)] = *number;
   }
@@ -228,8 +229,8 @@ std::optional<std::vector<std::string>> Arguments::names(std::string_view name) 
   std::vector<std::string> items = split_list(*value);
   for (std::size_t i = 0; i < items.size(); ++i) {
     if (items[i].empty()) {
-      throw UsageError("option " + std::string(name) + ": item " + std::to_string(i + 1) +
-                       " of '" + *value + "' is empty");
+      throw UsageError("option " + std::string(name) + ": item " + std::to_string(i + 1) + " of '" +
+                       *value + "' is empty");
     }
   }
   if (items.empty()) throw UsageError("option " + std::string(name) + ": empty list");

@@ -56,7 +56,7 @@ class Arguments {
   std::optional<double> bounded(std::string_view name, double minimum, double maximum) const;
   // A list whose every item has |x| <= magnitude.
   std::optional<Eigen::VectorXd> reals(std::string_view name, double magnitude) const;
-  std::optional<Eigen::VectorXd> reals(std::string_view name) const;   // "a,b,c"
+  std::optional<Eigen::VectorXd> reals(std::string_view name) const;           // "a,b,c"
   std::optional<std::vector<std::string>> names(std::string_view name) const;  // "a,b,c"
 
  private:

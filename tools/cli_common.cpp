@@ -22,7 +22,8 @@ CsvOptions csv_options(const Arguments& args) {
   if (const auto column = args.integer("--time-column", 0, bounds::kMaxTimeColumn)) {
     options.time_column = *column;
   }
-  if (const auto scale = args.bounded("--time-scale", bounds::kMinTimeScale, bounds::kMaxTimeScale)) {
+  if (const auto scale =
+          args.bounded("--time-scale", bounds::kMinTimeScale, bounds::kMaxTimeScale)) {
     options.time_scale = *scale;
   }
   if (auto columns = args.names("--columns")) options.columns = std::move(*columns);
@@ -47,7 +48,8 @@ RolloutOptions rollout_options(const Arguments& args) {
   }
   if (const auto start = args.reals("--start", bounds::kMaxPosition)) options.start = *start;
   if (const auto goal = args.reals("--goal", bounds::kMaxPosition)) options.goal = *goal;
-  if (const auto scale = args.bounded("--speed-scale", bounds::kMinSpeedScale, bounds::kMaxSpeedScale)) {
+  if (const auto scale =
+          args.bounded("--speed-scale", bounds::kMinSpeedScale, bounds::kMaxSpeedScale)) {
     options.speed_scale = *scale;
   }
   if (const auto integrator = args.text("--integrator")) {
@@ -113,7 +115,8 @@ Trajectory checked_rollout(const Primitive& primitive, const RolloutOptions& opt
 }
 
 void check_rollout_dofs(const RolloutOptions& options, const Primitive& primitive) {
-  for (const auto& [name, values] : {std::pair{"--start", &options.start}, {"--goal", &options.goal}}) {
+  for (const auto& [name, values] :
+       {std::pair{"--start", &options.start}, {"--goal", &options.goal}}) {
     if (values->size() != 0 && values->size() != primitive.dofs()) {
       throw UsageError(std::string("option ") + name + ": " + std::to_string(values->size()) +
                        " values, the primitive has " + std::to_string(primitive.dofs()) +
@@ -165,8 +168,8 @@ std::string trajectory_csv(const Trajectory& trajectory) {
                                static_cast<std::size_t>(4 + 3 * dofs) * 24);
   for (int k = 0; k < trajectory.samples(); ++k) {
     append_number(out, trajectory.time[k]);
-    for (const double value : {trajectory.phase[k], trajectory.arc_length[k],
-                               trajectory.arc_speed[k]}) {
+    for (const double value :
+         {trajectory.phase[k], trajectory.arc_length[k], trajectory.arc_speed[k]}) {
       out += ',';
       append_number(out, value);
     }

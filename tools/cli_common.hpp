@@ -15,21 +15,21 @@ namespace aldmp::cli {
 // Bounds of option values (docs/cli.md, "Bounds"): beyond them a run would take minutes, ask for
 // gigabytes or overflow, so they are refused at once (exit 2).
 namespace bounds {
-inline constexpr int kMaxBasis = kMaxBasisCount;    // --basis (envelope.hpp)
-inline constexpr double kMaxGain = 1e4;              // --alpha-z, --beta-z
-inline constexpr double kMaxPhaseGain = 100.0;       // --alpha-x
-inline constexpr double kMaxSmoothing = 60.0;        // --smooth [s]
-inline constexpr double kMinTimeScale = 1e-9;        // --time-scale
+inline constexpr int kMaxBasis = kMaxBasisCount;  // --basis (envelope.hpp)
+inline constexpr double kMaxGain = 1e4;           // --alpha-z, --beta-z
+inline constexpr double kMaxPhaseGain = 100.0;    // --alpha-x
+inline constexpr double kMaxSmoothing = 60.0;     // --smooth [s]
+inline constexpr double kMinTimeScale = 1e-9;     // --time-scale
 inline constexpr double kMaxTimeScale = 1e3;
-inline constexpr int kMaxTimeColumn = 100000;        // --time-column
-inline constexpr int kMaxJobs = 256;                 // --jobs
-inline constexpr double kMinRate = 1.0;              // --rate [Hz]
+inline constexpr int kMaxTimeColumn = 100000;  // --time-column
+inline constexpr int kMaxJobs = 256;           // --jobs
+inline constexpr double kMinRate = 1.0;        // --rate [Hz]
 inline constexpr double kMaxRate = 1e4;
-inline constexpr double kMinSpeedScale = 1e-3;       // --speed-scale
+inline constexpr double kMinSpeedScale = 1e-3;  // --speed-scale
 inline constexpr double kMaxSpeedScale = 1e3;
-inline constexpr double kMaxTime = 1e5;              // --max-time [s]
-inline constexpr double kMaxPosition = 1e6;          // --start, --goal, --query items
-inline constexpr double kMaxRolloutSamples = 2e6;    // max time x rate of a rollout
+inline constexpr double kMaxTime = 1e5;            // --max-time [s]
+inline constexpr double kMaxPosition = 1e6;        // --start, --goal, --query items
+inline constexpr double kMaxRolloutSamples = 2e6;  // max time x rate of a rollout
 }  // namespace bounds
 
 // --time-column, --time-scale, --columns

@@ -36,7 +36,7 @@ struct FitJob {
 
 struct FitOutcome {
   bool ok = false;
-  std::string summary;  // the one-line summary, or the error message
+  std::string summary;                // the one-line summary, or the error message
   std::vector<std::string> warnings;  // units and noise warnings (printed to stderr)
   std::optional<Reproduction> reproduction;
 };
@@ -64,8 +64,9 @@ std::string percent_of(double value, double length) {
 
 // "smoothing auto: sigma 31 ms, delta 0.0047 L, noise 0.7% of L" for the summary line.
 std::string preprocessing_summary(const Preprocessed& pre, double length) {
-  std::string text = std::string("smoothing ") + (pre.automatic ? "auto: " : "") + "sigma " +
-                     (pre.smoothing > 0.0 ? short_number(1e3 * pre.smoothing, 3) + " ms" : std::string("0 (off)"));
+  std::string text =
+      std::string("smoothing ") + (pre.automatic ? "auto: " : "") + "sigma " +
+      (pre.smoothing > 0.0 ? short_number(1e3 * pre.smoothing, 3) + " ms" : std::string("0 (off)"));
   if (pre.min_arc_step) text += ", delta " + short_number(*pre.min_arc_step / length, 2) + " L";
   text += ", noise " + percent_of(pre.noise_norm, length);
   return text;
@@ -78,13 +79,14 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
   const PosePrimitive primitive = fit_pose(demo, options);
   FitOutcome outcome;
   outcome.warnings = demo.warnings;
-  std::string summary = job.input + " -> " + job.output + ": pose " + std::string(to_string(primitive.kind())) + ", " +
-                        std::to_string(demo.samples()) + " samples, N = " + std::to_string(primitive.basis_count()) +
-                        (primitive.kind() == Kind::kAlDmp
-                             ? ", L = " + short_number(primitive.length()) + " (rho " +
-                                   short_number(primitive.angular_scale()) + " per rad)"
-                             : std::string()) +
-                        ", T = " + short_number(primitive.duration()) + " s";
+  std::string summary =
+      job.input + " -> " + job.output + ": pose " + std::string(to_string(primitive.kind())) +
+      ", " + std::to_string(demo.samples()) +
+      " samples, N = " + std::to_string(primitive.basis_count()) +
+      (primitive.kind() == Kind::kAlDmp ? ", L = " + short_number(primitive.length()) + " (rho " +
+                                              short_number(primitive.angular_scale()) + " per rad)"
+                                        : std::string()) +
+      ", T = " + short_number(primitive.duration()) + " s";
   if (settings.assess) {
     PoseRolloutOptions rollout;
     rollout.stepper.stepper.period =
@@ -92,14 +94,16 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
     const PoseReproduction r = assess_pose(primitive, demo, rollout);
     constexpr double kDegrees = 180.0 / M_PI;
     const auto of_path = [&](double error) {
-      return r.position_path_length > 0.0 ? short_number(100.0 * error / r.position_path_length, 3) + "%"
-                                          : short_number(error, 3);
+      return r.position_path_length > 0.0
+                 ? short_number(100.0 * error / r.position_path_length, 3) + "%"
+                 : short_number(error, 3);
     };
     summary += ", path " + short_number(r.position_path_length, 4) + " long, turning " +
                short_number(r.rotation_angle * kDegrees, 4) + " deg; RMS error spatial " +
                of_path(r.position_spatial_rms) + " of the path length and " +
                short_number(r.angle_spatial_rms * kDegrees, 3) + " deg, temporal " +
-               of_path(r.position_temporal_rms) + " and " + short_number(r.angle_temporal_rms * kDegrees, 3) + " deg";
+               of_path(r.position_temporal_rms) + " and " +
+               short_number(r.angle_temporal_rms * kDegrees, 3) + " deg";
     if (!std::isfinite(r.position_spatial_rms) || !std::isfinite(r.angle_spatial_rms)) {
       check_plausible(primitive.chart_primitive(), job.input);
     }
@@ -115,7 +119,8 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
 }
 
 FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
-  if (settings.pose && (!settings.pose_detect || has_pose_columns(job.input))) return fit_pose_one(job, settings);
+  if (settings.pose && (!settings.pose_detect || has_pose_columns(job.input)))
+    return fit_pose_one(job, settings);
   const Demonstration demo = read_csv(job.input, settings.csv);
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
@@ -129,22 +134,23 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   options.min_arc_step = pre.min_arc_step;
   const Primitive primitive = fit(pre.demo, options);
   // L as the primitive defines it (in the metric) for an AL-DMP; the polyline length for a DMP.
-  const double length = primitive.kind() == Kind::kAlDmp ? primitive.length() : polyline_length(demo);
-  std::string summary = job.input + " -> " + job.output + ": " +
-                        std::string(to_string(primitive.kind())) + ", " +
-                        std::to_string(demo.samples()) + " samples, " +
-                        std::to_string(demo.dofs()) + " dofs, N = " +
-                        std::to_string(primitive.basis_count()) +
-                        (primitive.kind() == Kind::kAlDmp && primitive.timing() == Timing::kTimePhase
-                             ? ", N_t = " + std::to_string(primitive.timing_basis_count())
-                             : std::string()) +
-                        ", L = " + short_number(length) + ", T = " + short_number(primitive.duration()) +
-                        " s, " + preprocessing_summary(pre, length);
+  const double length =
+      primitive.kind() == Kind::kAlDmp ? primitive.length() : polyline_length(demo);
+  std::string summary =
+      job.input + " -> " + job.output + ": " + std::string(to_string(primitive.kind())) + ", " +
+      std::to_string(demo.samples()) + " samples, " + std::to_string(demo.dofs()) +
+      " dofs, N = " + std::to_string(primitive.basis_count()) +
+      (primitive.kind() == Kind::kAlDmp && primitive.timing() == Timing::kTimePhase
+           ? ", N_t = " + std::to_string(primitive.timing_basis_count())
+           : std::string()) +
+      ", L = " + short_number(length) + ", T = " + short_number(primitive.duration()) + " s, " +
+      preprocessing_summary(pre, length);
   if (settings.assess) {
     // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
     // per T): a recording in ms read as seconds (T = 2000 s) would otherwise take 13 s here.
     RolloutOptions rollout;
-    rollout.stepper.period = std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
+    rollout.stepper.period =
+        std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
     // A rollout that fails or strays: the plausibility check aldmpd runs at load says why (an
     // outlier in a recording can fit a primitive whose motion explodes), naming the input.
     // Run only then: it costs a rollout of its own.
@@ -155,7 +161,8 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
       check_plausible(primitive, job.input);
       throw;
     }
-    if (!std::isfinite(r.spatial_rms) || !std::isfinite(r.temporal_rms) || !(r.spatial_rms <= 0.05 * length)) {
+    if (!std::isfinite(r.spatial_rms) || !std::isfinite(r.temporal_rms) ||
+        !(r.spatial_rms <= 0.05 * length)) {
       check_plausible(primitive, job.input);
     }
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
@@ -199,8 +206,8 @@ class ProgressBar {
   void draw(int done, int failed) const {
     constexpr int kWidth = 40;
     const int filled = total_ > 0 ? done * kWidth / total_ : kWidth;
-    std::string line = "\r[" + std::string(filled, '#') + std::string(kWidth - filled, '.') +
-                       "] " + std::to_string(done) + "/" + std::to_string(total_);
+    std::string line = "\r[" + std::string(filled, '#') + std::string(kWidth - filled, '.') + "] " +
+                       std::to_string(done) + "/" + std::to_string(total_);
     if (failed > 0) line += ", " + std::to_string(failed) + " failed";
     std::fputs(line.c_str(), stderr);
     std::fflush(stderr);
@@ -285,14 +292,17 @@ FitSettings settings_from(const Arguments& args, bool batch) {
   }
   if (const auto timing = args.text("--timing")) {
     const auto parsed = parse_timing(*timing);
-    if (!parsed) throw UsageError("option --timing: '" + *timing + "' is not time-phase or arc-phase");
+    if (!parsed)
+      throw UsageError("option --timing: '" + *timing + "' is not time-phase or arc-phase");
     fit.timing = *parsed;
   }
   if (args.text("--timing-basis") && args.text("--timing-basis") != "auto") {
-    if (const auto count = args.integer("--timing-basis", 2, bounds::kMaxBasis)) fit.timing_basis_count = *count;
+    if (const auto count = args.integer("--timing-basis", 2, bounds::kMaxBasis))
+      fit.timing_basis_count = *count;
   }
   if (args.text("--smooth") != "auto") {
-    if (const auto sigma = args.bounded("--smooth", 0.0, bounds::kMaxSmoothing)) fit.smoothing = *sigma;
+    if (const auto sigma = args.bounded("--smooth", 0.0, bounds::kMaxSmoothing))
+      fit.smoothing = *sigma;
   }
   if (const auto metric = args.reals("--metric")) fit.metric = *metric;
   if (const auto name = args.text("--name")) {
@@ -308,18 +318,21 @@ FitSettings settings_from(const Arguments& args, bool batch) {
   const bool pose_forced = args.has("--pose");
   const bool pose_detect = !pose_forced && !args.has("--columns") && !args.has("--metric") &&
                            !args.has("--scaling") && !args.has("--time-column");
-  const bool all_poses = std::all_of(args.positional().begin(), args.positional().end(), has_pose_columns);
+  const bool all_poses =
+      std::all_of(args.positional().begin(), args.positional().end(), has_pose_columns);
   if (!pose_forced && !args.has("--columns") && all_poses) {
     for (const char* joint_only : {"--scaling", "--metric", "--time-column"}) {
       if (args.has(joint_only)) {
         throw UsageError(std::string("option ") + joint_only +
-                         ": not for pose recordings (t,x,y,z,qw,qx,qy,qz); give --columns to fit columns as joint values");
+                         ": not for pose recordings (t,x,y,z,qw,qx,qy,qz); give --columns to fit "
+                         "columns as joint values");
       }
     }
   }
   if (pose_forced || pose_detect) {
     for (const char* joint_only : {"--scaling", "--metric"}) {
-      if (args.has(joint_only)) throw UsageError(std::string("option ") + joint_only + ": not for poses (--pose)");
+      if (args.has(joint_only))
+        throw UsageError(std::string("option ") + joint_only + ": not for poses (--pose)");
     }
     PoseFitOptions pose;
     const Timing pose_default = pose.timing;
@@ -331,7 +344,8 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     settings.args = &args;
   }
   if (args.has("--angular-scale") && !pose_forced && !(pose_detect && all_poses)) {
-    throw UsageError("option --angular-scale: only for poses (--pose, or CSV columns t,x,y,z,qw,qx,qy,qz)");
+    throw UsageError(
+        "option --angular-scale: only for poses (--pose, or CSV columns t,x,y,z,qw,qx,qy,qz)");
   }
   return settings;
 }
@@ -371,7 +385,8 @@ const CommandSpec& fit_command() {
     const Gains gains;
     CommandSpec c;
     c.name = "fit";
-    c.synopsis = "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]";
+    c.synopsis =
+        "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]";
     c.summary = "Fit a primitive to each demonstration (CSV) and write it as YAML.";
     c.details =
         "One input: prints a summary (samples, dofs, path length L, duration T, the smoothing\n"
@@ -391,18 +406,24 @@ const CommandSpec& fit_command() {
         {"--min-arc-step", "", "DELTA",
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
         {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
-        {"--timing", "", "time-phase|arc-phase", "AL-DMP speed profile over time or arc length (default time-phase)"},
+        {"--timing", "", "time-phase|arc-phase",
+         "AL-DMP speed profile over time or arc length (default time-phase)"},
         {"--timing-basis", "", "auto|N_T",
-         "time-phase: basis functions of the speed profile (default auto: N, or more for fast stops and dwells)"},
+         "time-phase: basis functions of the speed profile (default auto: N, or more for fast "
+         "stops and dwells)"},
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
-        {"--pose", "", "", "the inputs are poses t,x,y,z,qw,qx,qy,qz (detected from the header; --columns: 8 names, time first)"},
-        {"--angular-scale", "", "RHO", "poses: length per radian of the arc-length metric (default " +
-                                           short_number(kDefaultAngularScale) + ")"},
+        {"--pose", "", "",
+         "the inputs are poses t,x,y,z,qw,qx,qy,qz (detected from the header; --columns: 8 names, "
+         "time first)"},
+        {"--angular-scale", "", "RHO",
+         "poses: length per radian of the arc-length metric (default " +
+             short_number(kDefaultAngularScale) + ")"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
-        {"--assess", "", "", "check the primitive's motion, roll out, report the RMS errors (default for one input)"},
+        {"--assess", "", "",
+         "check the primitive's motion, roll out, report the RMS errors (default for one input)"},
         {"--no-assess", "", "", "skip the rollout (default for several inputs)"},
         {"--verbose", "-v", "", "several inputs: a summary line per file"},
         {"--quiet", "-q", "", "print nothing on stdout (errors still go to stderr)"},
@@ -432,7 +453,8 @@ int run_fit(const Arguments& args) {
       if (message.find(jobs.front().output) != std::string::npos) throw;  // about the output
       throw Error(with_input(jobs.front().input, message));
     }
-    for (const auto& warning : outcome.warnings) std::cerr << "aldmp fit: warning: " << warning << "\n";
+    for (const auto& warning : outcome.warnings)
+      std::cerr << "aldmp fit: warning: " << warning << "\n";
     if (!quiet) std::cout << outcome.summary << "\n";
     return 0;
   }
@@ -467,7 +489,8 @@ int run_fit(const Arguments& args) {
       failed.push_back(jobs[i].input);
       continue;
     }
-    for (const auto& warning : outcome.warnings) std::cerr << "aldmp fit: warning: " << warning << "\n";
+    for (const auto& warning : outcome.warnings)
+      std::cerr << "aldmp fit: warning: " << warning << "\n";
     if (verbose && !quiet) std::cout << outcome.summary << "\n";
     if (outcome.reproduction &&
         (!worst || relative(*outcome.reproduction) > relative(*worst->reproduction))) {
@@ -476,8 +499,8 @@ int run_fit(const Arguments& args) {
     }
   }
   if (!quiet) {
-    std::cout << "fitted " << jobs.size() - failed.size() << " of " << jobs.size()
-              << " files into " << folder;
+    std::cout << "fitted " << jobs.size() - failed.size() << " of " << jobs.size() << " files into "
+              << folder;
     if (worst) {
       const Reproduction& r = *worst->reproduction;
       std::cout << "; largest spatial RMS error " << percent_of(r.spatial_rms, r.length) << " ("

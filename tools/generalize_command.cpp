@@ -75,7 +75,8 @@ int run_library(const Arguments& args) {
     std::size_t begin = 0;
     while (true) {
       const std::size_t comma = line.find(',', begin);
-      cells.push_back(line.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin));
+      cells.push_back(
+          line.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin));
       if (comma == std::string::npos) break;
       begin = comma + 1;
     }
@@ -96,8 +97,9 @@ int run_library(const Arguments& args) {
       char* end = nullptr;
       const double value = std::strtod(cells[c].c_str(), &end);
       if (cells[c].empty() || end != cells[c].c_str() + cells[c].size() || !std::isfinite(value)) {
-        throw Error(table + ":" + std::to_string(line_number) + ": column " + std::to_string(c + 1) + " (" +
-                    header[c] + "): '" + cells[c] + "' is not a finite number");
+        throw Error(table + ":" + std::to_string(line_number) + ": column " +
+                    std::to_string(c + 1) + " (" + header[c] + "): '" + cells[c] +
+                    "' is not a finite number");
       }
       query[static_cast<Eigen::Index>(c - 1)] = value;
     }
@@ -160,12 +162,15 @@ int run_generalize(const Arguments& args) {
   if (options.speed_from && generalizer.entries().front().primitive.kind() != Kind::kAlDmp) {
     throw UsageError("--speed-from applies to an AL-DMP library only");
   }
-  const Primitive primitive = generalizer.generalize(*query, args.text("--name").value_or(file_stem(*output)));
+  const Primitive primitive =
+      generalizer.generalize(*query, args.text("--name").value_or(file_stem(*output)));
   save_primitive(primitive, *output);
-  std::cout << *output << ": " << to_string(primitive.kind()) << " for query " << join_numbers(*query)
-            << " from " << generalizer.entries().size() << " primitives (kernel width "
-            << short_number(generalizer.width()) << "), T = " << short_number(primitive.duration()) << " s"
-            << (primitive.kind() == Kind::kAlDmp ? ", L = " + short_number(primitive.length()) : std::string())
+  std::cout << *output << ": " << to_string(primitive.kind()) << " for query "
+            << join_numbers(*query) << " from " << generalizer.entries().size()
+            << " primitives (kernel width " << short_number(generalizer.width())
+            << "), T = " << short_number(primitive.duration()) << " s"
+            << (primitive.kind() == Kind::kAlDmp ? ", L = " + short_number(primitive.length())
+                                                 : std::string())
             << "\n";
   return 0;
 }

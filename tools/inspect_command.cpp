@@ -56,13 +56,14 @@ int run_inspect(const Arguments& args) {
             << "scaling:   " << to_string(d.scaling) << "\n"
             << "duration:  T = " << short_number(d.duration) << " s\n";
   if (d.kind == Kind::kAlDmp) {
-    std::cout << "length:    L = " << short_number(d.length) << " (metric " << join_numbers(d.metric)
-              << ")\n"
+    std::cout << "length:    L = " << short_number(d.length) << " (metric "
+              << join_numbers(d.metric) << ")\n"
               << "speed:     v_ref = " << short_number(d.speed_reference)
               << ", |v^s| = " << short_number(d.speed_weights.norm())
               << ", |v^a| = " << short_number(d.accel_weights.norm())
-              << (d.timing == Timing::kTimePhase ? ", timing basis N_t = " + std::to_string(d.speed_weights.size())
-                                                 : std::string())
+              << (d.timing == Timing::kTimePhase
+                      ? ", timing basis N_t = " + std::to_string(d.speed_weights.size())
+                      : std::string())
               << "\n";
   }
   std::cout << "start:     " << join_numbers(d.start) << "\n"

@@ -1,10 +1,10 @@
 #include "lcm_client.hpp"
 
 #include <cerrno>
-#include <climits>
-#include <cstdint>
 #include <chrono>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,8 +21,8 @@
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_pose_setpoint.hpp"
 #include "aldmp/lcmt_pose_target.hpp"
-#include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
+#include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
 #include "aldmp/pose.hpp"
@@ -61,7 +61,8 @@ double positive_seconds(const Arguments& args, const char* name, double fallback
 template <typename Done>
 bool handle_until(lcm::LCM& lcm, Clock::time_point deadline, Done done) {
   while (!done()) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) return false;
     if (lcm.handleTimeout(static_cast<int>(std::min<long long>(left.count(), 100))) < 0) {
       throw aldmp::Error("LCM failed while waiting for messages");
@@ -198,7 +199,10 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("publish_failures").integer(m.publish_failures);
   j.key("dropped_setpoints").integer(m.dropped_setpoints);
   j.key("lost_outcomes").integer(m.lost_outcomes);
-  j.key("supervisor_faults").integer(m.supervisor_faults).key("supervisor_fault").string(m.supervisor_fault);
+  j.key("supervisor_faults")
+      .integer(m.supervisor_faults)
+      .key("supervisor_fault")
+      .string(m.supervisor_fault);
   j.key("robot_outliers").integer(m.robot_outliers).key("superseded").integer(m.superseded);
   j.key("phase_brakes").integer(m.phase_brakes).key("lost_halt_acks").integer(m.lost_halt_acks);
   j.key("stop_time").number(m.stop_time).key("brake_time").number(m.brake_time);
@@ -226,8 +230,14 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("robot_state_error").string(m.robot_state_error);
   j.key("robot_state_age").number(m.robot_state_age);
   j.key("measured_position").numbers(m.measured_position);
-  j.key("tracking_error").number(m.tracking_error).key("phase_stop_factor").number(m.phase_stop_factor);
-  j.key("tracking_slow_from").number(m.tracking_slow_from).key("tracking_halt_at").number(m.tracking_halt_at);
+  j.key("tracking_error")
+      .number(m.tracking_error)
+      .key("phase_stop_factor")
+      .number(m.phase_stop_factor);
+  j.key("tracking_slow_from")
+      .number(m.tracking_slow_from)
+      .key("tracking_halt_at")
+      .number(m.tracking_halt_at);
   j.key("tracking_pause_beyond").number(m.tracking_pause_beyond);
   j.key("tracking_stop_beyond").number(m.tracking_stop_beyond);
   j.key("commander_age").number(m.commander_age);
@@ -239,7 +249,12 @@ std::string target_action(std::int8_t action) {
 }
 
 void write(Json& j, const aldmp::lcmt_target_command& m) {
-  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
+  j.key("utime")
+      .integer(m.utime)
+      .key("sender")
+      .integer(m.sender)
+      .key("sequence")
+      .integer(m.sequence);
   j.key("action").string(target_action(m.action)).key("primitive").string(m.primitive);
   j.key("start_position").numbers(m.start_position).key("goal").numbers(m.goal);
 }
@@ -253,18 +268,32 @@ void write(Json& j, const aldmp::lcmt_pose_setpoint& m) {
   j.key("arc_length").number(m.arc_length).key("arc_speed").number(m.arc_speed);
   j.key("speed_scale").number(m.speed_scale);
   j.key("position").numbers(m.position).key("orientation").numbers(m.orientation);
-  j.key("linear_velocity").numbers(m.linear_velocity).key("angular_velocity").numbers(m.angular_velocity);
+  j.key("linear_velocity")
+      .numbers(m.linear_velocity)
+      .key("angular_velocity")
+      .numbers(m.angular_velocity);
   j.key("linear_acceleration").numbers(m.linear_acceleration);
   j.key("angular_acceleration").numbers(m.angular_acceleration);
 }
 
 void write(Json& j, const aldmp::lcmt_pose_target& m) {
-  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
+  j.key("utime")
+      .integer(m.utime)
+      .key("sender")
+      .integer(m.sender)
+      .key("sequence")
+      .integer(m.sequence);
   j.key("action").string(target_action(m.action)).key("primitive").string(m.primitive);
   j.key("has_start").boolean(m.has_start != 0);
-  j.key("start_position").numbers(m.start_position).key("start_orientation").numbers(m.start_orientation);
+  j.key("start_position")
+      .numbers(m.start_position)
+      .key("start_orientation")
+      .numbers(m.start_orientation);
   j.key("has_goal").boolean(m.has_goal != 0);
-  j.key("goal_position").numbers(m.goal_position).key("goal_orientation").numbers(m.goal_orientation);
+  j.key("goal_position")
+      .numbers(m.goal_position)
+      .key("goal_orientation")
+      .numbers(m.goal_orientation);
 }
 
 std::string phase_action(std::int8_t action) {
@@ -272,7 +301,12 @@ std::string phase_action(std::int8_t action) {
 }
 
 void write(Json& j, const aldmp::lcmt_phase_command& m) {
-  j.key("utime").integer(m.utime).key("sender").integer(m.sender).key("sequence").integer(m.sequence);
+  j.key("utime")
+      .integer(m.utime)
+      .key("sender")
+      .integer(m.sender)
+      .key("sequence")
+      .integer(m.sequence);
   j.key("action").string(phase_action(m.action)).key("value").number(m.value);
 }
 
@@ -283,8 +317,7 @@ void write(Json& j, const aldmp::lcmt_phase_command& m) {
 template <typename T>
 bool try_write(Json& j, const char* type, const void* data, int size) {
   std::int64_t hash = 0;
-  if (size < 8 || __int64_t_decode_array(data, 0, size, &hash, 1) != 8 ||
-      hash != T::getHash()) {
+  if (size < 8 || __int64_t_decode_array(data, 0, size, &hash, 1) != 8 || hash != T::getHash()) {
     return false;
   }
   T message{};
@@ -296,7 +329,10 @@ bool try_write(Json& j, const char* type, const void* data, int size) {
   }
   j.key("type").string(type);
   if (!decoded) {
-    j.key("error").string("malformed: does not decode as " + std::string(type)).key("size").integer(size);
+    j.key("error")
+        .string("malformed: does not decode as " + std::string(type))
+        .key("size")
+        .integer(size);
     return true;
   }
   write(j, message);
@@ -377,7 +413,8 @@ double parse_number(const std::string& text, const char* what) {
   char* end = nullptr;
   errno = 0;
   const double value = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(value)) {
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE ||
+      !std::isfinite(value)) {
     throw UsageError(std::string(what) + ": '" + text + "' is not a finite number");
   }
   return value;
@@ -418,19 +455,21 @@ struct Outgoing {
 // A pose x,y,z,qw,qx,qy,qz from `text` (of option or argument `what`), checked as aldmpd's
 // intake checks it (executive/src/pose_intake.cpp), so that a bad pose is refused before
 // anything is sent.
-void read_pose(const std::string& text, const char* what, double (&position)[3], double (&orientation)[4]) {
+void read_pose(const std::string& text, const char* what, double (&position)[3],
+               double (&orientation)[4]) {
   const std::vector<double> values = parse_numbers(text, what);
   if (values.size() != 7) {
     throw UsageError(std::string(what) + ": '" + text + "' has " + std::to_string(values.size()) +
                      " value(s); a pose is 7: x,y,z,qw,qx,qy,qz");
   }
-  const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] + values[5] * values[5] +
-                                values[6] * values[6]);
+  const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] +
+                                values[5] * values[5] + values[6] * values[6]);
   if (!(std::abs(norm - 1.0) <= aldmp::kQuaternionNormTolerance)) {
     char buffer[96];
-    std::snprintf(buffer, sizeof buffer, "|q| = %.10g (a unit quaternion within %g is needed)", norm,
-                  aldmp::kQuaternionNormTolerance);
-    throw UsageError(std::string(what) + ": '" + text + "': the quaternion qw,qx,qy,qz has " + buffer);
+    std::snprintf(buffer, sizeof buffer, "|q| = %.10g (a unit quaternion within %g is needed)",
+                  norm, aldmp::kQuaternionNormTolerance);
+    throw UsageError(std::string(what) + ": '" + text + "': the quaternion qw,qx,qy,qz has " +
+                     buffer);
   }
   for (int i = 0; i < 3; ++i) position[i] = values[static_cast<std::size_t>(i)];
   for (int i = 0; i < 4; ++i) orientation[i] = values[static_cast<std::size_t>(3 + i)];
@@ -439,7 +478,8 @@ void read_pose(const std::string& text, const char* what, double (&position)[3],
 // start NAME [--start P0] [--goal G] | goal G | goal --goal G, as an lcmt_pose_target.
 void build_pose_target(const Arguments& args, bool start, Outgoing& out) {
   const std::vector<std::string>& words = args.positional();
-  if (args.has("--query")) throw UsageError("--query does not apply with --pose (pose mode has no library)");
+  if (args.has("--query"))
+    throw UsageError("--query does not apply with --pose (pose mode has no library)");
   aldmp::lcmt_pose_target& m = out.pose_command;
   m.start_orientation[0] = 1.0;  // unused unless has_start, but a valid quaternion on the wire
   m.goal_orientation[0] = 1.0;
@@ -477,7 +517,8 @@ Outgoing build_command(const Arguments& args) {
     }
   };
   const auto refuse = [&](const char* option) {
-    if (args.has(option)) throw UsageError(std::string(option) + " does not apply to '" + action + "'");
+    if (args.has(option))
+      throw UsageError(std::string(option) + " does not apply to '" + action + "'");
   };
   const int target = wire::index_of(wire::kTargetActions, action);
   const int phase = wire::index_of(wire::kPhaseActions, action);
@@ -490,7 +531,8 @@ Outgoing build_command(const Arguments& args) {
     if (target == aldmp::lcmt_target_command::SET_GOAL) {
       refuse("--start");
       refuse("--query");
-      if (!(words.size() == 2 && !args.has("--goal")) && !(words.size() == 1 && args.has("--goal"))) {
+      if (!(words.size() == 2 && !args.has("--goal")) &&
+          !(words.size() == 1 && args.has("--goal"))) {
         throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
       }
     }
@@ -600,11 +642,13 @@ int aldmp_send_main(int argc, char** argv) {
   Outgoing out = build_command(args);
   const auto timeout = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(positive_seconds(args, "--timeout", 2.0)));
-  const std::string status_channel = args.text("--status-channel").value_or(std::string(wire::kStatusChannel));
+  const std::string status_channel =
+      args.text("--status-channel").value_or(std::string(wire::kStatusChannel));
   const bool quiet = args.has("--quiet");
 
-  const std::int64_t sender =
-      args.has("--sender") ? parse_int64(*args.text("--sender"), "--sender", INT64_MIN) : random_sender();
+  const std::int64_t sender = args.has("--sender")
+                                  ? parse_int64(*args.text("--sender"), "--sender", INT64_MIN)
+                                  : random_sender();
   const std::int64_t sequence =
       args.has("--sequence") ? parse_int64(*args.text("--sequence"), "--sequence", 1) : 1;
 
@@ -630,25 +674,27 @@ int aldmp_send_main(int argc, char** argv) {
     out.target_command.utime = now;
     out.target_command.sender = sender;
     out.target_command.sequence = sequence;
-    lcm.publish(args.text("--target-channel").value_or(std::string(wire::kTargetChannel)), &out.target_command);
+    lcm.publish(args.text("--target-channel").value_or(std::string(wire::kTargetChannel)),
+                &out.target_command);
   } else if (out.kind == Outgoing::Kind::kPoseTarget) {
     out.pose_command.utime = now;
     out.pose_command.sender = sender;
     out.pose_command.sequence = sequence;
-    lcm.publish(args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)), &out.pose_command);
+    lcm.publish(args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)),
+                &out.pose_command);
   } else {
     out.phase_command.utime = now;
     out.phase_command.sender = sender;
     out.phase_command.sequence = sequence;
-    lcm.publish(args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)), &out.phase_command);
+    lcm.publish(args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)),
+                &out.phase_command);
   }
   if (args.has("--no-wait")) {
     if (!quiet) std::cout << "sent #" << sequence << " " << out.description << "\n";
     return 0;
   }
 
-  const bool acknowledged =
-      handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
+  const bool acknowledged = handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
   if (!acknowledged) {
     std::cerr << "aldmp send: sent #" << sequence << " " << out.description << " but "
               << (watch.statuses == 0
@@ -681,7 +727,8 @@ const CommandSpec& echo_spec() {
       "Print the messages of aldmpd's LCM channels, one JSON object per line.",
       "Decodes every aldmp type (setpoints, pose setpoints, status, commands, pose targets) by\n"
       "its fingerprint; a message of another type prints as {\"channel\": ..., \"type\": null,\n"
-      "\"size\": N}, one of an aldmp type that does not decode with \"error\": \"malformed: ...\".\n"
+      "\"size\": N}, one of an aldmp type that does not decode with \"error\": \"malformed: "
+      "...\".\n"
       "Non-finite numbers print as null. In pose mode: --channel ALDMP_POSE_SETPOINT (position,\n"
       "orientation w,x,y,z, linear and angular velocity and acceleration).\n"
       "Exit 0 after --count messages, 1 if --timeout passes first.",
@@ -724,12 +771,14 @@ int aldmp_echo_main(int argc, char** argv) {
         p->on_message(buffer, name);
       },
       &printer);
-  const auto deadline = args.has("--timeout")
-                            ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                 std::chrono::duration<double>(
-                                                     positive_seconds(args, "--timeout", 1.0)))
-                            : Clock::time_point::max();
-  const bool complete = handle_until(lcm, deadline, [&] { return count && printer.printed >= *count; });
+  const auto deadline =
+      args.has("--timeout")
+          ? Clock::now() +
+                std::chrono::duration_cast<Clock::duration>(
+                    std::chrono::duration<double>(positive_seconds(args, "--timeout", 1.0)))
+          : Clock::time_point::max();
+  const bool complete =
+      handle_until(lcm, deadline, [&] { return count && printer.printed >= *count; });
   std::cout.flush();
   if (!complete) {
     std::cerr << "aldmp echo: " << printer.printed << " message(s) on " << channel

@@ -63,8 +63,8 @@ void print_usage(std::ostream& out) {
     out << "  " << spec.name << std::string(12 - spec.name.size(), ' ') << spec.summary << "\n";
   }
   for (const Online& online : online_commands()) {
-    out << "  " << online.name << std::string(12 - std::strlen(online.name), ' ')
-        << online.summary << "\n";
+    out << "  " << online.name << std::string(12 - std::strlen(online.name), ' ') << online.summary
+        << "\n";
   }
   out << "\n'aldmp <command> --help' describes a command. Exit status: 0 ok, 1 bad input,\n"
          "2 usage error.\n";

@@ -149,7 +149,8 @@ void draw(const std::vector<std::string>& arguments, const std::string& output, 
   if (!quiet) std::cout << output << ": " << size << " bytes\n";
 }
 
-std::string default_title(const std::string& name, const std::string& path, Kind kind, int basis_count) {
+std::string default_title(const std::string& name, const std::string& path, Kind kind,
+                          int basis_count) {
   return (name.empty() ? file_stem(path) : name) + " (" + std::string(to_string(kind)) +
          ", N = " + std::to_string(basis_count) + ")";
 }
@@ -158,15 +159,18 @@ int plot_pose(const Arguments& args, const PosePrimitive& primitive, const std::
   const std::string& demo_path = args.positional()[0];
   const std::string& primitive_path = args.positional()[1];
   const PoseDemonstration demo = read_pose_input(demo_path, args);
-  const PoseRollout run = checked_pose_rollout(primitive, pose_rollout_options(args), primitive_path);
+  const PoseRollout run =
+      checked_pose_rollout(primitive, pose_rollout_options(args), primitive_path);
   const TemporaryFolder folder;
   const std::string demo_curves = folder.path() + "/demonstration.csv";
   const std::string run_curves = folder.path() + "/rollout.csv";
   write_file_atomically(demo_curves, pose_demonstration_csv(demo));
   write_file_atomically(run_curves, pose_trajectory_csv(run));
   const std::string title = args.text("--title").value_or(
-      default_title(primitive.name(), primitive_path, primitive.kind(), primitive.basis_count()) + ", pose");
-  draw({"--pose", "--demonstration", demo_curves, "--rollout", run_curves, "--output", output, "--title=" + title},
+      default_title(primitive.name(), primitive_path, primitive.kind(), primitive.basis_count()) +
+      ", pose");
+  draw({"--pose", "--demonstration", demo_curves, "--rollout", run_curves, "--output", output,
+        "--title=" + title},
        output, args.has("--quiet"));
   return 0;
 }
@@ -180,7 +184,8 @@ int run_plot(const Arguments& args) {
   const std::string& demo_path = args.positional()[0];
   const std::string& primitive_path = args.positional()[1];
   AnyPrimitive loaded = load_any_primitive(primitive_path);
-  if (const auto* pose = std::get_if<PosePrimitive>(&loaded)) return plot_pose(args, *pose, *output);
+  if (const auto* pose = std::get_if<PosePrimitive>(&loaded))
+    return plot_pose(args, *pose, *output);
   const Demonstration demo = read_csv(demo_path, csv_options(args));
   const Primitive primitive = std::get<Primitive>(std::move(loaded));
   check_rollout_dofs(options, primitive);
@@ -206,24 +211,24 @@ int run_plot(const Arguments& args) {
           .matrix();
   Eigen::VectorXd run_arc = Eigen::VectorXd::Zero(run.samples());
   for (int k = 1; k < run.samples(); ++k) {
-    run_arc[k] = run_arc[k - 1] +
-                 0.5 * (run_speed[k] + run_speed[k - 1]) * (run.time[k] - run.time[k - 1]);
+    run_arc[k] =
+        run_arc[k - 1] + 0.5 * (run_speed[k] + run_speed[k - 1]) * (run.time[k] - run.time[k - 1]);
   }
   const Eigen::VectorXd demo_time = demo.time.array() - demo.time[0];
 
   const TemporaryFolder folder;
   const std::string demo_curves = folder.path() + "/demonstration.csv";
   const std::string run_curves = folder.path() + "/rollout.csv";
-  write_file_atomically(demo_curves,
-                        curves_csv(demo_time, arc.arc_length / arc.length, arc.speed, demo.positions));
+  write_file_atomically(
+      demo_curves, curves_csv(demo_time, arc.arc_length / arc.length, arc.speed, demo.positions));
   write_file_atomically(run_curves,
                         curves_csv(run.time, run_arc / arc.length, run_speed, run.position));
   std::string names;
   for (const auto& name : demo.names) names += (names.empty() ? "" : ",") + name;
   const std::string title = args.text("--title").value_or(
       default_title(primitive.name(), primitive_path, primitive.kind(), primitive.basis_count()));
-  draw({"--demonstration", demo_curves, "--rollout", run_curves, "--output", *output, "--names=" + names,
-        "--title=" + title},
+  draw({"--demonstration", demo_curves, "--rollout", run_curves, "--output", *output,
+        "--names=" + names, "--title=" + title},
        *output, args.has("--quiet"));
   return 0;
 }

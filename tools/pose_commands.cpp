@@ -36,7 +36,8 @@ std::vector<std::string> header_of(const std::string& path) {
 Pose pose_option(const Arguments& args, const char* name) {
   const auto values = args.reals(name, bounds::kMaxPosition);
   if (values->size() != 7) {
-    throw UsageError(std::string("option ") + name + ": a pose is 7 values x,y,z,qw,qx,qy,qz, got " +
+    throw UsageError(std::string("option ") + name +
+                     ": a pose is 7 values x,y,z,qw,qx,qy,qz, got " +
                      std::to_string(values->size()));
   }
   Pose pose;
@@ -75,14 +76,17 @@ PoseDemonstration read_pose_input(const std::string& path, const Arguments& args
   std::vector<std::string> columns;
   if (auto names = args.names("--columns")) {
     if (names->size() != 8) {
-      throw UsageError("option --columns: a pose CSV takes 8 names (time, x, y, z, qw, qx, qy, qz), got " +
-                       std::to_string(names->size()));
+      throw UsageError(
+          "option --columns: a pose CSV takes 8 names (time, x, y, z, qw, qx, qy, qz), got " +
+          std::to_string(names->size()));
     }
     columns = std::move(*names);
   }
-  if (args.has("--time-column")) throw UsageError("option --time-column: with poses the time column is the first of --columns");
+  if (args.has("--time-column"))
+    throw UsageError("option --time-column: with poses the time column is the first of --columns");
   double time_scale = 1.0;
-  if (const auto scale = args.bounded("--time-scale", bounds::kMinTimeScale, bounds::kMaxTimeScale)) time_scale = *scale;
+  if (const auto scale = args.bounded("--time-scale", bounds::kMinTimeScale, bounds::kMaxTimeScale))
+    time_scale = *scale;
   return read_pose_csv(path, columns, time_scale);
 }
 
@@ -102,10 +106,12 @@ PoseRolloutOptions pose_rollout_options(const Arguments& args) {
 PoseRollout checked_pose_rollout(const PosePrimitive& primitive, const PoseRolloutOptions& options,
                                  const std::string& input) {
   check_plausible(primitive.chart_primitive(), input);
-  const double max_time = options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
+  const double max_time =
+      options.max_time.value_or(3.0 * primitive.duration() / options.speed_scale + 1.0);
   if (max_time / options.stepper.stepper.period > bounds::kMaxRolloutSamples) {
-    throw Error(input + ": the rollout would take " + short_number(max_time / options.stepper.stepper.period) +
-                " samples (more than " + short_number(bounds::kMaxRolloutSamples) + "); lower --max-time or --rate");
+    throw Error(input + ": the rollout would take " +
+                short_number(max_time / options.stepper.stepper.period) + " samples (more than " +
+                short_number(bounds::kMaxRolloutSamples) + "); lower --max-time or --rate");
   }
   PoseRollout run;
   try {
@@ -126,10 +132,32 @@ std::string pose_trajectory_csv(const PoseRollout& run) {
   std::string out = "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,awx,awy,awz,phase,s,sdot\n";
   for (int k = 0; k < run.samples(); ++k) {
     const Eigen::Quaterniond& q = run.orientation[static_cast<std::size_t>(k)];
-    const auto p = run.position.row(k), v = run.linear_velocity.row(k), w = run.angular_velocity.row(k);
+    const auto p = run.position.row(k), v = run.linear_velocity.row(k),
+               w = run.angular_velocity.row(k);
     const auto a = run.linear_acceleration.row(k), aw = run.angular_acceleration.row(k);
-    append_row(out, {run.time[k], p[0], p[1], p[2], q.w(), q.x(), q.y(), q.z(), v[0], v[1], v[2], w[0], w[1], w[2],
-                     a[0], a[1], a[2], aw[0], aw[1], aw[2], run.phase[k], run.arc_length[k], run.arc_speed[k]});
+    append_row(out, {run.time[k],
+                     p[0],
+                     p[1],
+                     p[2],
+                     q.w(),
+                     q.x(),
+                     q.y(),
+                     q.z(),
+                     v[0],
+                     v[1],
+                     v[2],
+                     w[0],
+                     w[1],
+                     w[2],
+                     a[0],
+                     a[1],
+                     a[2],
+                     aw[0],
+                     aw[1],
+                     aw[2],
+                     run.phase[k],
+                     run.arc_length[k],
+                     run.arc_speed[k]});
   }
   return out;
 }
@@ -139,8 +167,8 @@ std::string pose_demonstration_csv(const PoseDemonstration& demo) {
   for (int k = 0; k < demo.samples(); ++k) {
     const Pose& pose = demo.poses[static_cast<std::size_t>(k)];
     const Eigen::Quaterniond& q = pose.orientation;
-    append_row(out, {demo.time[k] - demo.time[0], pose.position.x(), pose.position.y(), pose.position.z(), q.w(), q.x(),
-                     q.y(), q.z()});
+    append_row(out, {demo.time[k] - demo.time[0], pose.position.x(), pose.position.y(),
+                     pose.position.z(), q.w(), q.x(), q.y(), q.z()});
   }
   return out;
 }
@@ -164,27 +192,36 @@ int inspect_pose(const PosePrimitive& primitive, const std::string& input) {
             << "name:      " << d.name << "\n"
             << "kind:      " << to_string(d.kind) << "\n"
             << "basis:     N = " << primitive.basis_count() << "\n"
-            << "gains:     alpha_z = " << short_number(d.gains.alpha_z) << ", beta_z = " << short_number(d.gains.beta_z)
+            << "gains:     alpha_z = " << short_number(d.gains.alpha_z)
+            << ", beta_z = " << short_number(d.gains.beta_z)
             << ", alpha_x = " << short_number(d.gains.alpha_x) << "\n"
             << "duration:  T = " << short_number(d.duration) << " s\n";
   if (d.kind == Kind::kAlDmp) {
-    std::cout << "length:    L = " << short_number(d.length) << " (angular scale rho = " << short_number(d.angular_scale)
-              << " per rad), timing " << to_string(d.timing)
-              << (d.timing == Timing::kTimePhase ? " (N_t = " + std::to_string(d.speed_weights.size()) + ")" : std::string())
+    std::cout << "length:    L = " << short_number(d.length)
+              << " (angular scale rho = " << short_number(d.angular_scale) << " per rad), timing "
+              << to_string(d.timing)
+              << (d.timing == Timing::kTimePhase
+                      ? " (N_t = " + std::to_string(d.speed_weights.size()) + ")"
+                      : std::string())
               << "\n";
   }
   std::cout << "start:     " << pose_text(d.start) << "\n"
             << "goal:      " << pose_text(d.goal) << "\n"
-            << "rotation:  " << short_number(angle_between(d.start.orientation, d.goal.orientation) * 180.0 / M_PI, 4)
+            << "rotation:  "
+            << short_number(angle_between(d.start.orientation, d.goal.orientation) * 180.0 / M_PI,
+                            4)
             << " deg from start to goal\n"
-            << "|w|:       position " << short_number(d.weights.topRows(3).norm()) << ", orientation "
-            << short_number(d.weights.bottomRows(3).norm()) << "\n";
-  std::cout << "envelope:  rollout at speed 1, path completed at t = " << short_number(envelope.duration) << " s\n";
+            << "|w|:       position " << short_number(d.weights.topRows(3).norm())
+            << ", orientation " << short_number(d.weights.bottomRows(3).norm()) << "\n";
+  std::cout << "envelope:  rollout at speed 1, path completed at t = "
+            << short_number(envelope.duration) << " s\n";
   const char* names[6] = {"x", "y", "z", "rx", "ry", "rz"};
   for (int j = 0; j < 6; ++j) {
-    std::cout << "  " << names[j] << (j < 3 ? ":  " : ": ") << "[" << short_number(envelope.position_min[j]) << ", "
-              << short_number(envelope.position_max[j]) << "], peak |v| " << short_number(envelope.velocity_peak[j])
-              << " /s, peak |a| " << short_number(envelope.acceleration_peak[j]) << " /s^2"
+    std::cout << "  " << names[j] << (j < 3 ? ":  " : ": ") << "["
+              << short_number(envelope.position_min[j]) << ", "
+              << short_number(envelope.position_max[j]) << "], peak |v| "
+              << short_number(envelope.velocity_peak[j]) << " /s, peak |a| "
+              << short_number(envelope.acceleration_peak[j]) << " /s^2"
               << (j >= 3 ? " (chart rotation vector, rad)" : "") << "\n";
   }
   return 0;

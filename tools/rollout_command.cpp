@@ -49,10 +49,14 @@ int run_rollout(const Arguments& args) {
       const Pose goal = pose_options.goal.value_or(pose->data().goal);
       std::cout << input << " -> " << *output << ": " << run.samples() << " samples at "
                 << short_number(1.0 / pose_options.stepper.stepper.period) << " Hz, "
-                << (run.finished ? "finished" : "not finished") << " at t = " << short_number(run.time[run.samples() - 1])
-                << " s, path end at t = " << short_number(run.path_end_time) << " s, final |p - g| = "
-                << short_number((run.position.row(run.samples() - 1).transpose() - goal.position).norm())
-                << ", angle to the goal " << short_number(angle_between(run.orientation.back(), goal.orientation))
+                << (run.finished ? "finished" : "not finished")
+                << " at t = " << short_number(run.time[run.samples() - 1])
+                << " s, path end at t = " << short_number(run.path_end_time)
+                << " s, final |p - g| = "
+                << short_number(
+                       (run.position.row(run.samples() - 1).transpose() - goal.position).norm())
+                << ", angle to the goal "
+                << short_number(angle_between(run.orientation.back(), goal.orientation))
                 << " rad\n";
     }
     return 0;
@@ -66,8 +70,8 @@ int run_rollout(const Arguments& args) {
     const Eigen::VectorXd last = trajectory.position.row(trajectory.samples() - 1).transpose();
     std::cout << input << " -> " << *output << ": " << trajectory.samples() << " samples at "
               << short_number(1.0 / options.stepper.period) << " Hz, "
-              << (trajectory.finished ? "finished" : "not finished") << " at t = "
-              << short_number(trajectory.time[trajectory.samples() - 1])
+              << (trajectory.finished ? "finished" : "not finished")
+              << " at t = " << short_number(trajectory.time[trajectory.samples() - 1])
               << " s, path end at t = " << short_number(trajectory.path_end_time)
               << " s, final |y - g| = " << short_number((last - goal).norm()) << "\n";
   }

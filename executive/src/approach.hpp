@@ -33,14 +33,14 @@ struct ScaleRamp {
 // whose progress runs at a time scale k that pause, resume and stop ramp like a path's speed.
 struct Approach {
   bool active = false;
-  bool stopping = false;   // ends where it is once k reaches 0
+  bool stopping = false;  // ends where it is once k reaches 0
   bool paused = false;
-  double duration = 0.0;   // at k = 1 [s]
-  double u = 0.0;          // progress 0 .. 1
-  double time = 0.0;       // [s] since the approach began
-  double k = 1.0;          // time scale at `time`
+  double duration = 0.0;  // at k = 1 [s]
+  double u = 0.0;         // progress 0 .. 1
+  double time = 0.0;      // [s] since the approach began
+  double k = 1.0;         // time scale at `time`
   ScaleRamp ramp;
-  Command start;           // the start to make at the end (has_start: its position)
+  Command start;  // the start to make at the end (has_start: its position)
   std::array<double, kMaxCommandDofs> from{};
 
   static double sigma(double u, double& d1, double& d2) noexcept {

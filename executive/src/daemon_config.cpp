@@ -36,7 +36,8 @@ class Section : public detail::YamlValues {
   }
 
   // Calls `read(value node, key path)` for `key` if present (and not null).
-  void with(const std::string& key, const std::function<void(const YAML::Node&, const std::string&)>& read) {
+  void with(const std::string& key,
+            const std::function<void(const YAML::Node&, const std::string&)>& read) {
     known_.push_back(key);
     const YAML::Node child = node_[key];
     if (child.IsDefined() && !child.IsNull()) {
@@ -64,7 +65,8 @@ class Section : public detail::YamlValues {
   // After all keys were declared: any other key is a typo or unsupported.
   void finish() const {
     for (const auto& item : node_) {
-      if (!item.first.IsScalar()) fail(item.first, path_.empty() ? "document" : path_, "a key must be a plain name");
+      if (!item.first.IsScalar())
+        fail(item.first, path_.empty() ? "document" : path_, "a key must be a plain name");
       const std::string key = item.first.Scalar();
       if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
         std::string known;
@@ -137,7 +139,8 @@ void read_run(Section& top, DaemonConfig& config, const std::string& base_direct
     config.executive.rate = top.positive(n, k);
     if (config.executive.rate > 1e5) top.fail(n, k, "at most 100000 Hz, got " + n.Scalar());
   });
-  top.with("lcm_url", [&](const YAML::Node& n, const std::string& k) { config.lcm_url = top.text(n, k); });
+  top.with("lcm_url",
+           [&](const YAML::Node& n, const std::string& k) { config.lcm_url = top.text(n, k); });
   top.with("status_rate", [&](const YAML::Node& n, const std::string& k) {
     config.status_rate = top.positive(n, k);
     if (config.status_rate > 1000.0) top.fail(n, k, "at most 1000 Hz, got " + n.Scalar());
@@ -180,7 +183,8 @@ void read_run(Section& top, DaemonConfig& config, const std::string& base_direct
 void read_identity(Section& top, DaemonConfig& config) {
   top.with("channel_prefix", [&](const YAML::Node& n, const std::string& k) {
     config.channel_prefix = top.text(n, k);
-    if (config.channel_prefix.find_first_of(" \t\n") != std::string::npos || config.channel_prefix.size() > 64) {
+    if (config.channel_prefix.find_first_of(" \t\n") != std::string::npos ||
+        config.channel_prefix.size() > 64) {
       top.fail(n, k, "a prefix must be at most 64 characters, without spaces");
     }
   });
@@ -205,16 +209,31 @@ void read_pose(Section& top, DaemonConfig& config) {
     out = top.text(n, k);
     if (out.empty() || out.size() > 64) top.fail(n, k, "a frame name of 1 to 64 characters");
   };
-  top.with("frame_id", [&](const YAML::Node& n, const std::string& k) { frame(config.frames.frame_id, n, k); });
-  top.with("child_frame_id", [&](const YAML::Node& n, const std::string& k) { frame(config.frames.child_frame_id, n, k); });
+  top.with("frame_id",
+           [&](const YAML::Node& n, const std::string& k) { frame(config.frames.frame_id, n, k); });
+  top.with("child_frame_id", [&](const YAML::Node& n, const std::string& k) {
+    frame(config.frames.child_frame_id, n, k);
+  });
   Section pose_limits = top.section("pose_limits");
   PoseLimits& pl = config.pose_limits;
-  pose_limits.with("linear_velocity", [&](const YAML::Node& n, const std::string& k) { pl.linear_velocity = pose_limits.non_negative(n, k); });
-  pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.linear_acceleration = pose_limits.non_negative(n, k); });
-  pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) { pl.angular_velocity = pose_limits.non_negative(n, k); });
-  pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) { pl.angular_acceleration = pose_limits.non_negative(n, k); });
-  pose_limits.with("linear_jerk", [&](const YAML::Node& n, const std::string& k) { pl.linear_jerk = pose_limits.non_negative(n, k); });
-  pose_limits.with("angular_jerk", [&](const YAML::Node& n, const std::string& k) { pl.angular_jerk = pose_limits.non_negative(n, k); });
+  pose_limits.with("linear_velocity", [&](const YAML::Node& n, const std::string& k) {
+    pl.linear_velocity = pose_limits.non_negative(n, k);
+  });
+  pose_limits.with("linear_acceleration", [&](const YAML::Node& n, const std::string& k) {
+    pl.linear_acceleration = pose_limits.non_negative(n, k);
+  });
+  pose_limits.with("angular_velocity", [&](const YAML::Node& n, const std::string& k) {
+    pl.angular_velocity = pose_limits.non_negative(n, k);
+  });
+  pose_limits.with("angular_acceleration", [&](const YAML::Node& n, const std::string& k) {
+    pl.angular_acceleration = pose_limits.non_negative(n, k);
+  });
+  pose_limits.with("linear_jerk", [&](const YAML::Node& n, const std::string& k) {
+    pl.linear_jerk = pose_limits.non_negative(n, k);
+  });
+  pose_limits.with("angular_jerk", [&](const YAML::Node& n, const std::string& k) {
+    pl.angular_jerk = pose_limits.non_negative(n, k);
+  });
   const auto corner = [&](std::array<double, 3>& out) {
     return [&](const YAML::Node& n, const std::string& k) {
       const Eigen::VectorXd values = pose_limits.reals(n, k);
@@ -234,15 +253,30 @@ void read_robot(Section& top, const YAML::Node& document, DaemonConfig& config,
                 const std::string& source) {
   Section robot = top.section("robot");
   RobotLoopOptions& rl = config.executive.robot;
-  robot.with("state", [&](const YAML::Node& n, const std::string& k) { rl.enabled = robot.boolean(n, k); });
-  robot.with("state_timeout", [&](const YAML::Node& n, const std::string& k) { rl.state_timeout = robot.non_negative(n, k); });
-  robot.with("error_filter_time", [&](const YAML::Node& n, const std::string& k) { rl.error_filter_time = robot.non_negative(n, k); });
-  robot.with("commander_timeout", [&](const YAML::Node& n, const std::string& k) { rl.commander_timeout = robot.non_negative(n, k); });
+  robot.with("state",
+             [&](const YAML::Node& n, const std::string& k) { rl.enabled = robot.boolean(n, k); });
+  robot.with("state_timeout", [&](const YAML::Node& n, const std::string& k) {
+    rl.state_timeout = robot.non_negative(n, k);
+  });
+  robot.with("error_filter_time", [&](const YAML::Node& n, const std::string& k) {
+    rl.error_filter_time = robot.non_negative(n, k);
+  });
+  robot.with("commander_timeout", [&](const YAML::Node& n, const std::string& k) {
+    rl.commander_timeout = robot.non_negative(n, k);
+  });
   Section tracking = robot.section("tracking");
-  tracking.with("slow_from", [&](const YAML::Node& n, const std::string& k) { rl.slow_from = tracking.non_negative(n, k); });
-  tracking.with("halt_at", [&](const YAML::Node& n, const std::string& k) { rl.halt_at = tracking.positive(n, k); });
-  tracking.with("pause_beyond", [&](const YAML::Node& n, const std::string& k) { rl.pause_beyond = tracking.positive(n, k); });
-  tracking.with("stop_beyond", [&](const YAML::Node& n, const std::string& k) { rl.stop_beyond = tracking.positive(n, k); });
+  tracking.with("slow_from", [&](const YAML::Node& n, const std::string& k) {
+    rl.slow_from = tracking.non_negative(n, k);
+  });
+  tracking.with("halt_at", [&](const YAML::Node& n, const std::string& k) {
+    rl.halt_at = tracking.positive(n, k);
+  });
+  tracking.with("pause_beyond", [&](const YAML::Node& n, const std::string& k) {
+    rl.pause_beyond = tracking.positive(n, k);
+  });
+  tracking.with("stop_beyond", [&](const YAML::Node& n, const std::string& k) {
+    rl.stop_beyond = tracking.positive(n, k);
+  });
   tracking.finish();
   robot.finish();
   const YAML::Node robot_node = document["robot"];
@@ -251,37 +285,66 @@ void read_robot(Section& top, const YAML::Node& document, DaemonConfig& config,
   } catch (const Error& e) {
     const int line = robot_node.IsDefined() ? robot_node.Mark().line + 1 : 0;
     const std::string message = e.what();
-    throw Error(line > 0 ? source + ":" + std::to_string(line) + message.substr(source.size()) : message);
+    throw Error(line > 0 ? source + ":" + std::to_string(line) + message.substr(source.size())
+                         : message);
   }
 }
 
 void read_channels(Section& top, DaemonConfig& config) {
   Section channels = top.section("channels");
-  channels.with("setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.setpoint = channel_name(channels, n, k); });
-  channels.with("status", [&](const YAML::Node& n, const std::string& k) { config.channels.status = channel_name(channels, n, k); });
-  channels.with("target", [&](const YAML::Node& n, const std::string& k) { config.channels.target = channel_name(channels, n, k); });
-  channels.with("phase", [&](const YAML::Node& n, const std::string& k) { config.channels.phase = channel_name(channels, n, k); });
-  channels.with("robot_state", [&](const YAML::Node& n, const std::string& k) { config.channels.robot_state = channel_name(channels, n, k); });
-  channels.with("pose_setpoint", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_setpoint = channel_name(channels, n, k); });
-  channels.with("pose_target", [&](const YAML::Node& n, const std::string& k) { config.channels.pose_target = channel_name(channels, n, k); });
+  channels.with("setpoint", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.setpoint = channel_name(channels, n, k);
+  });
+  channels.with("status", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.status = channel_name(channels, n, k);
+  });
+  channels.with("target", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.target = channel_name(channels, n, k);
+  });
+  channels.with("phase", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.phase = channel_name(channels, n, k);
+  });
+  channels.with("robot_state", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.robot_state = channel_name(channels, n, k);
+  });
+  channels.with("pose_setpoint", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.pose_setpoint = channel_name(channels, n, k);
+  });
+  channels.with("pose_target", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.pose_target = channel_name(channels, n, k);
+  });
   channels.finish();
 }
 
 void read_stepper(Section& top, DaemonConfig& config) {
   Section stepper = top.section("stepper");
   StepperOptions& so = config.executive.stepper;
-  stepper.with("erk_order", [&](const YAML::Node& n, const std::string& k) { so.erk_order = stepper.integer(n, k, 2, 8); });
-  stepper.with("cvode_relative_tolerance", [&](const YAML::Node& n, const std::string& k) { so.cvode_relative_tolerance = stepper.positive(n, k); });
-  stepper.with("cvode_absolute_tolerance", [&](const YAML::Node& n, const std::string& k) { so.cvode_absolute_tolerance = stepper.positive(n, k); });
+  stepper.with("erk_order", [&](const YAML::Node& n, const std::string& k) {
+    so.erk_order = stepper.integer(n, k, 2, 8);
+  });
+  stepper.with("cvode_relative_tolerance", [&](const YAML::Node& n, const std::string& k) {
+    so.cvode_relative_tolerance = stepper.positive(n, k);
+  });
+  stepper.with("cvode_absolute_tolerance", [&](const YAML::Node& n, const std::string& k) {
+    so.cvode_absolute_tolerance = stepper.positive(n, k);
+  });
   stepper.with("acceleration", [&](const YAML::Node& n, const std::string& k) {
     so.acceleration = stepper.choice(n, k, {"chain_rule", "fitted_profile"}) == "chain_rule"
                           ? AccelerationSource::kChainRule
                           : AccelerationSource::kFittedProfile;
   });
-  stepper.with("start_ramp_time", [&](const YAML::Node& n, const std::string& k) { so.start_ramp_time = stepper.non_negative(n, k); });
-  stepper.with("speed_ramp_time", [&](const YAML::Node& n, const std::string& k) { so.speed_ramp_time = stepper.non_negative(n, k); });
-  stepper.with("goal_time_constant", [&](const YAML::Node& n, const std::string& k) { so.goal_time_constant = stepper.non_negative(n, k); });
-  stepper.with("finish_tolerance", [&](const YAML::Node& n, const std::string& k) { so.finish_tolerance = stepper.positive(n, k); });
+  stepper.with("start_ramp_time", [&](const YAML::Node& n, const std::string& k) {
+    so.start_ramp_time = stepper.non_negative(n, k);
+  });
+  stepper.with("speed_ramp_time", [&](const YAML::Node& n, const std::string& k) {
+    so.speed_ramp_time = stepper.non_negative(n, k);
+  });
+  stepper.with("goal_time_constant", [&](const YAML::Node& n, const std::string& k) {
+    so.goal_time_constant = stepper.non_negative(n, k);
+  });
+  stepper.with("finish_tolerance", [&](const YAML::Node& n, const std::string& k) {
+    so.finish_tolerance = stepper.positive(n, k);
+  });
   stepper.finish();
 }
 
@@ -291,21 +354,37 @@ void read_realtime(Section& top, DaemonConfig& config) {
   realtime.with("scheduling", [&](const YAML::Node& n, const std::string& k) {
     ro.fifo = realtime.choice(n, k, {"fifo", "other"}) == "fifo";
   });
-  realtime.with("priority", [&](const YAML::Node& n, const std::string& k) { ro.priority = realtime.integer(n, k, 1, 99); });
-  realtime.with("cpu", [&](const YAML::Node& n, const std::string& k) { ro.cpu = realtime.integer(n, k, -1, 4095); });
-  realtime.with("lock_memory", [&](const YAML::Node& n, const std::string& k) { ro.lock_memory = realtime.boolean(n, k); });
-  realtime.with("enforce", [&](const YAML::Node& n, const std::string& k) { ro.enforce = realtime.boolean(n, k); });
+  realtime.with("priority", [&](const YAML::Node& n, const std::string& k) {
+    ro.priority = realtime.integer(n, k, 1, 99);
+  });
+  realtime.with("cpu", [&](const YAML::Node& n, const std::string& k) {
+    ro.cpu = realtime.integer(n, k, -1, 4095);
+  });
+  realtime.with("lock_memory", [&](const YAML::Node& n, const std::string& k) {
+    ro.lock_memory = realtime.boolean(n, k);
+  });
+  realtime.with("enforce", [&](const YAML::Node& n, const std::string& k) {
+    ro.enforce = realtime.boolean(n, k);
+  });
   realtime.finish();
 }
 
 void read_limits(Section& top, DaemonConfig& config) {
   Section limits = top.section("limits");
   Limits& lo = config.executive.limits;
-  limits.with("position_min", [&](const YAML::Node& n, const std::string& k) { lo.position_min = limits.reals(n, k); });
-  limits.with("position_max", [&](const YAML::Node& n, const std::string& k) { lo.position_max = limits.reals(n, k); });
-  limits.with("velocity", [&](const YAML::Node& n, const std::string& k) { lo.velocity = limits.reals(n, k); });
-  limits.with("acceleration", [&](const YAML::Node& n, const std::string& k) { lo.acceleration = limits.reals(n, k); });
-  limits.with("jerk", [&](const YAML::Node& n, const std::string& k) { lo.jerk = limits.reals(n, k); });
+  limits.with("position_min", [&](const YAML::Node& n, const std::string& k) {
+    lo.position_min = limits.reals(n, k);
+  });
+  limits.with("position_max", [&](const YAML::Node& n, const std::string& k) {
+    lo.position_max = limits.reals(n, k);
+  });
+  limits.with("velocity",
+              [&](const YAML::Node& n, const std::string& k) { lo.velocity = limits.reals(n, k); });
+  limits.with("acceleration", [&](const YAML::Node& n, const std::string& k) {
+    lo.acceleration = limits.reals(n, k);
+  });
+  limits.with("jerk",
+              [&](const YAML::Node& n, const std::string& k) { lo.jerk = limits.reals(n, k); });
   limits.with("max_speed_scale", [&](const YAML::Node& n, const std::string& k) {
     lo.max_speed_scale = limits.positive(n, k);
     if (lo.max_speed_scale > 100.0) limits.fail(n, k, "at most 100, got " + n.Scalar());
@@ -327,14 +406,18 @@ void read_limits(Section& top, DaemonConfig& config) {
 void check_limit_sizes(const DaemonConfig& config) {
   const Limits& lo = config.executive.limits;
   const std::vector<std::pair<const char*, const Eigen::VectorXd*>> vectors = {
-      {"position_min", &lo.position_min}, {"position_max", &lo.position_max},
-      {"velocity", &lo.velocity}, {"acceleration", &lo.acceleration}, {"jerk", &lo.jerk}};
+      {"position_min", &lo.position_min},
+      {"position_max", &lo.position_max},
+      {"velocity", &lo.velocity},
+      {"acceleration", &lo.acceleration},
+      {"jerk", &lo.jerk}};
   Eigen::Index size = 0;
   for (const auto& [name, vector] : vectors) {
     if (vector->size() == 0) continue;
     if (size != 0 && vector->size() != size) {
       throw Error(config.at(std::string("limits.") + name) + ": limits." + name + ": has " +
-                  std::to_string(vector->size()) + " values, the other limits " + std::to_string(size));
+                  std::to_string(vector->size()) + " values, the other limits " +
+                  std::to_string(size));
     }
     size = vector->size();
   }
@@ -379,31 +462,32 @@ DaemonConfig load_daemon_config(const std::string& path) {
 
 namespace {
 // Calls load(file) for each file of `paths` (folders: their *.yaml files in name order).
-void for_each_primitive_file(const std::vector<std::string>& paths, const std::vector<std::string>& origins,
+void for_each_primitive_file(const std::vector<std::string>& paths,
+                             const std::vector<std::string>& origins,
                              const std::function<void(const std::string&)>& load) {
   for (std::size_t i = 0; i < paths.size(); ++i) try {
-    const std::string& path = paths[i];
-    std::error_code error;
-    if (fs::is_directory(path, error)) {
-      std::vector<std::string> files;
-      for (const auto& entry : fs::directory_iterator(path)) {
-        const std::string extension = entry.path().extension().string();
-        if (entry.is_regular_file() && (extension == ".yaml" || extension == ".yml")) {
-          files.push_back(entry.path().string());
+      const std::string& path = paths[i];
+      std::error_code error;
+      if (fs::is_directory(path, error)) {
+        std::vector<std::string> files;
+        for (const auto& entry : fs::directory_iterator(path)) {
+          const std::string extension = entry.path().extension().string();
+          if (entry.is_regular_file() && (extension == ".yaml" || extension == ".yml")) {
+            files.push_back(entry.path().string());
+          }
         }
+        if (files.empty()) throw Error(path + ": no primitive files (*.yaml) in this folder");
+        std::sort(files.begin(), files.end());
+        for (const std::string& file : files) load(file);
+      } else if (fs::exists(path, error)) {
+        load(path);
+      } else {
+        throw Error(path + ": no such primitive file or folder");
       }
-      if (files.empty()) throw Error(path + ": no primitive files (*.yaml) in this folder");
-      std::sort(files.begin(), files.end());
-      for (const std::string& file : files) load(file);
-    } else if (fs::exists(path, error)) {
-      load(path);
-    } else {
-      throw Error(path + ": no such primitive file or folder");
+    } catch (const Error& e) {  // a path from the configuration: where it was written, first
+      if (i >= origins.size() || origins[i].empty()) throw;
+      throw Error(origins[i] + ": " + e.what());
     }
-  } catch (const Error& e) {  // a path from the configuration: where it was written, first
-    if (i >= origins.size() || origins[i].empty()) throw;
-    throw Error(origins[i] + ": " + e.what());
-  }
 }
 }  // namespace
 
@@ -426,8 +510,9 @@ LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
     const bool pose = std::holds_alternative<PosePrimitive>(any);
     if (first.empty()) first = file;
     if ((pose && !loaded.joint.empty()) || (!pose && !loaded.pose.empty())) {
-      throw Error(file + ": a " + std::string(pose ? "pose" : "joint-space") + " primitive, but " + first +
-                  " is a " + (pose ? "joint-space" : "pose") + " one (one daemon runs one kind)");
+      throw Error(file + ": a " + std::string(pose ? "pose" : "joint-space") + " primitive, but " +
+                  first + " is a " + (pose ? "joint-space" : "pose") +
+                  " one (one daemon runs one kind)");
     }
     if (pose) {
       loaded.pose.push_back(std::get<PosePrimitive>(std::move(any)));
@@ -443,20 +528,23 @@ LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
 void check_channel_names(const DaemonConfig& config) {
   const Channels& c = config.channels;
   const std::pair<const char*, const std::string*> named[] = {
-      {"setpoint", &c.setpoint},   {"status", &c.status},           {"target", &c.target},
-      {"phase", &c.phase},         {"robot_state", &c.robot_state}, {"pose_setpoint", &c.pose_setpoint},
+      {"setpoint", &c.setpoint},       {"status", &c.status},
+      {"target", &c.target},           {"phase", &c.phase},
+      {"robot_state", &c.robot_state}, {"pose_setpoint", &c.pose_setpoint},
       {"pose_target", &c.pose_target}};
   for (const auto& [key, name] : named) {
     if (name->size() <= kMaxChannelNameBytes) continue;
     const std::string channel_key = std::string("channels.") + key;
     const std::string where = config.origins.count(channel_key) != 0 ? config.at(channel_key) + ": "
-                              : config.origins.count("channel_prefix") != 0 ? config.at("channel_prefix") + ": "
-                                                                            : std::string();
+                              : config.origins.count("channel_prefix") != 0
+                                  ? config.at("channel_prefix") + ": "
+                                  : std::string();
     throw LcmLimitError(where + channel_key + ": the channel name '" + *name + "' is " +
                         std::to_string(name->size()) + " bytes" +
-                        (config.channel_prefix.empty() ? std::string()
-                                                       : " with channel_prefix '" + config.channel_prefix + "' (" +
-                                                             std::to_string(config.channel_prefix.size()) + " bytes)") +
+                        (config.channel_prefix.empty()
+                             ? std::string()
+                             : " with channel_prefix '" + config.channel_prefix + "' (" +
+                                   std::to_string(config.channel_prefix.size()) + " bytes)") +
                         "; LCM allows at most " + std::to_string(kMaxChannelNameBytes) + " bytes");
   }
 }

@@ -62,7 +62,6 @@ const char* to_string(HoldReason reason) noexcept {
   return "unknown";
 }
 
-
 Rejection rejection_of(CommandResult result) noexcept {
   switch (result) {
     case CommandResult::kAccepted: return Rejection::kNone;
@@ -79,15 +78,20 @@ void validate_common(const ExecutiveOptions& options) {
   }
   if (options.max_catch_up_ticks < 1) throw Error("executive: max_catch_up_ticks must be >= 1");
   if (!(options.shaping_velocity_fraction > 0.0 && options.shaping_velocity_fraction <= 1.0) ||
-      !(options.shaping_acceleration_fraction > 0.0 && options.shaping_acceleration_fraction <= 1.0)) {
+      !(options.shaping_acceleration_fraction > 0.0 &&
+        options.shaping_acceleration_fraction <= 1.0)) {
     throw Error("executive: the shaping fractions must be in (0, 1]");
   }
-  if (options.max_commands_per_tick < 1) throw Error("executive: max_commands_per_tick must be >= 1");
+  if (options.max_commands_per_tick < 1)
+    throw Error("executive: max_commands_per_tick must be >= 1");
   validate(options.robot, "executive");
 }
 
 ExecutiveBase::Core::Core(const ExecutiveOptions& o, CommandInbox& inbox)
-    : options(o), reader(inbox), commander(o.robot.commander_timeout), compute_window(o.timing_window),
+    : options(o),
+      reader(inbox),
+      commander(o.robot.commander_timeout),
+      compute_window(o.timing_window),
       latency_window(o.timing_window) {
   period_ns = std::llround(1e9 / o.rate);
   schedule.period_ns = period_ns;
@@ -109,8 +113,10 @@ void ExecutiveBase::Core::discard(const Command& command) noexcept {
   }
 }
 
-void ExecutiveBase::Core::report(const Command& command, Rejection rejection, MotionState before) noexcept {
-  if (!outcomes.try_push(outcome_of(command, rejection, before, active, schedule.last_tick))) bump(lost_outcomes);
+void ExecutiveBase::Core::report(const Command& command, Rejection rejection,
+                                 MotionState before) noexcept {
+  if (!outcomes.try_push(outcome_of(command, rejection, before, active, schedule.last_tick)))
+    bump(lost_outcomes);
 }
 
 // One wake-up: the robot loop's measured state, the watchdogs, the halts and then the queued
@@ -211,7 +217,8 @@ void ExecutiveBase::Core::accepted(const Command& command) noexcept {
 
 // Before the first robot state nothing moves: stop and pause are no-ops, the rest waits.
 Rejection ExecutiveBase::Core::refuse_while_waiting(const Command& command) noexcept {
-  if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause) return Rejection::kNone;
+  if (command.kind == CommandKind::kStop || command.kind == CommandKind::kPause)
+    return Rejection::kNone;
   discard(command);
   return Rejection::kWaitingForRobot;
 }
@@ -224,7 +231,8 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
     // robot state stops it, RobotLoop::supervise()).
     if (halting) return Rejection::kNone;
     discard(command);
-    return latched == HoldReason::kTrackingStop ? Rejection::kFaultRecovery : Rejection::kSupervisorHold;
+    return latched == HoldReason::kTrackingStop ? Rejection::kFaultRecovery
+                                                : Rejection::kSupervisorHold;
   }
   if (robot != nullptr) {
     const Rejection gated = robot->gate(command);
@@ -388,8 +396,12 @@ int ExecutiveBase::find_primitive(std::string_view name) const noexcept {
   }
   return -1;
 }
-const std::string& ExecutiveBase::primitive_name(int index) const { return core_->mode->primitive_name(index); }
-ExecutiveBase::Summary ExecutiveBase::summary(int index) const { return core_->mode->summary(index); }
+const std::string& ExecutiveBase::primitive_name(int index) const {
+  return core_->mode->primitive_name(index);
+}
+ExecutiveBase::Summary ExecutiveBase::summary(int index) const {
+  return core_->mode->summary(index);
+}
 std::int64_t ExecutiveBase::period_ns() const noexcept { return core_->period_ns; }
 const ExecutiveOptions& ExecutiveBase::options() const noexcept { return core_->options; }
 bool ExecutiveBase::pose_mode() const noexcept { return core_->pose; }
@@ -403,8 +415,8 @@ void ExecutiveBase::begin(std::int64_t origin_ns, std::int64_t origin_utime) noe
 }
 std::int64_t ExecutiveBase::tick(std::int64_t now) noexcept { return core_->tick(now); }
 
-void ExecutiveBase::record_timing(std::int64_t latency_ns, std::int64_t compute_ns, std::int64_t end,
-                                  std::int64_t next_deadline) noexcept {
+void ExecutiveBase::record_timing(std::int64_t latency_ns, std::int64_t compute_ns,
+                                  std::int64_t end, std::int64_t next_deadline) noexcept {
   Core& s = *core_;
   s.latency_window.record(latency_ns);
   s.compute_window.record(compute_ns);
@@ -482,7 +494,11 @@ RobotLoopReport ExecutiveBase::robot_report() const noexcept {
 
 const TimingWindow& ExecutiveBase::compute_window() const noexcept { return core_->compute_window; }
 const TimingWindow& ExecutiveBase::latency_window() const noexcept { return core_->latency_window; }
-const TimingHistogram& ExecutiveBase::compute_histogram() const noexcept { return core_->compute_histogram; }
-const TimingHistogram& ExecutiveBase::latency_histogram() const noexcept { return core_->latency_histogram; }
+const TimingHistogram& ExecutiveBase::compute_histogram() const noexcept {
+  return core_->compute_histogram;
+}
+const TimingHistogram& ExecutiveBase::latency_histogram() const noexcept {
+  return core_->latency_histogram;
+}
 
 }  // namespace aldmp

@@ -10,8 +10,8 @@
 // and uses no strings.
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -132,30 +132,30 @@ struct ExecutiveBase::Core {
   ExecutiveOptions options;  // options.stepper.period: the period
   std::int64_t period_ns = 0;
   double dt = 0.0;
-  int values = 0;            // per command (joint: the DOFs; pose: kPoseValues)
+  int values = 0;  // per command (joint: the DOFs; pose: kPoseValues)
   bool pose = false;
   std::unique_ptr<ExecutiveMode> mode;
-  const Limits* limits = nullptr;   // in force (the mode's)
-  PrimitiveSlots* slots = nullptr;  // generalized primitives (joint mode)
+  const Limits* limits = nullptr;    // in force (the mode's)
+  PrimitiveSlots* slots = nullptr;   // generalized primitives (joint mode)
   std::unique_ptr<RobotLoop> robot;  // the robot in the loop (joint mode, robot.enabled)
 
   InboxReader reader;
   OutcomeQueue outcomes;
 
   // Tick-thread state.
-  int active = 0;                 // the primitive in force
-  double speed_scale = 1.0;       // commanded, kept across primitives
+  int active = 0;                                        // the primitive in force
+  double speed_scale = 1.0;                              // commanded, kept across primitives
   double cap = std::numeric_limits<double>::infinity();  // the speed cap (limits.hpp)
   TickSchedule schedule;
-  StopWatch stop_watch;           // an accepted STOP at rest in time
+  StopWatch stop_watch;  // an accepted STOP at rest in time
   std::int64_t accepted_sequence = 0;
-  std::int64_t now_ns = 0;        // this wake-up
-  bool publishing = true;         // false until the robot loop's first state
+  std::int64_t now_ns = 0;  // this wake-up
+  bool publishing = true;   // false until the robot loop's first state
   // The last stage of every period (supervisor.hpp): what it admits is the published state.
   Supervisor supervisor;
-  std::int64_t faults_seen = 0;   // supervisor.faults() handled
-  bool hold_pending = false;      // a fault whose brake has not reached rest yet
-  CommanderWatchdog commander;    // fed by the LCM thread
+  std::int64_t faults_seen = 0;            // supervisor.faults() handled
+  bool hold_pending = false;               // a fault whose brake has not reached rest yet
+  CommanderWatchdog commander;             // fed by the LCM thread
   HoldReason latched = HoldReason::kNone;  // why the executive holds the motion back
   double latched_value = 0.0;
   double latched_limit = 0.0;

@@ -33,7 +33,6 @@ std::string number(double value) {
   return out.str();
 }
 
-
 }  // namespace
 
 Channels with_prefix(const Channels& channels, const std::string& prefix) {
@@ -48,8 +47,8 @@ Channels with_prefix(const Channels& channels, const std::string& prefix) {
 std::vector<std::string> joint_names(const RobotIdentity& identity, int dofs) {
   if (!identity.joint_names.empty()) {
     if (static_cast<int>(identity.joint_names.size()) != dofs) {
-      throw Error("joint_names: " + std::to_string(identity.joint_names.size()) +
-                  " names for " + std::to_string(dofs) + " degrees of freedom");
+      throw Error("joint_names: " + std::to_string(identity.joint_names.size()) + " names for " +
+                  std::to_string(dofs) + " degrees of freedom");
     }
     return identity.joint_names;
   }
@@ -63,7 +62,8 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
                                            std::vector<std::string> primitives, int dofs,
                                            const RobotIdentity& identity)
     : primitives_(std::move(primitives)) {
-  if (lcm.getUnderlyingLCM() == nullptr) throw Error("setpoint publisher: the LCM instance is not initialized");
+  if (lcm.getUnderlyingLCM() == nullptr)
+    throw Error("setpoint publisher: the LCM instance is not initialized");
   // The executive's two slots for installed (generalized) primitives come after the loaded
   // ones; their names change while the tick runs, so setpoints carry a fixed label (the status
   // names the generalized primitive).
@@ -192,8 +192,9 @@ bool CommandIntake::sequence_ok(const Command& command, const char* verb, std::s
   const std::int64_t last = senders_.last(command.sender);
   if (command.sequence <= last) {
     reject(command, verb, name, Rejection::kOutOfSequence,
-           "sequence " + std::to_string(command.sequence) + " is not above the last one from sender " +
-               std::to_string(command.sender) + " (" + std::to_string(last) + ")");
+           "sequence " + std::to_string(command.sequence) +
+               " is not above the last one from sender " + std::to_string(command.sender) + " (" +
+               std::to_string(last) + ")");
     return false;
   }
   return true;
@@ -260,9 +261,10 @@ bool CommandIntake::take_vector(const Command& command, const char* verb, std::s
   const int outside = position_violation(limits, out.data());
   if (outside >= 0) {
     reject(command, verb, name, Rejection::kOutsideLimits,
-           std::string(field) + "[" + std::to_string(outside) + "] = " + number(out[static_cast<std::size_t>(outside)]) +
-               " is outside [" + number(limits.position_min[outside]) + ", " +
-               number(limits.position_max[outside]) + "] (" + limits.position_source + ")");
+           std::string(field) + "[" + std::to_string(outside) +
+               "] = " + number(out[static_cast<std::size_t>(outside)]) + " is outside [" +
+               number(limits.position_min[outside]) + ", " + number(limits.position_max[outside]) +
+               "] (" + limits.position_source + ")");
     return false;
   }
   return true;
@@ -280,14 +282,16 @@ const std::string& CommandIntake::primitive_name(int index) const {
   static const std::string none;
   const int loaded = executive_.primitive_count();
   if (index >= 0 && index < loaded) return executive_.primitive_name(index);
-  if (index >= loaded && index < loaded + 2) return installed_[static_cast<std::size_t>(index - loaded)].name;
+  if (index >= loaded && index < loaded + 2)
+    return installed_[static_cast<std::size_t>(index - loaded)].name;
   return none;
 }
 
 ExecutiveBase::Summary CommandIntake::summary(int index) const {
   const int loaded = executive_.primitive_count();
   if (index >= 0 && index < loaded) return executive_.summary(index);
-  if (index >= loaded && index < loaded + 2) return installed_[static_cast<std::size_t>(index - loaded)].summary;
+  if (index >= loaded && index < loaded + 2)
+    return installed_[static_cast<std::size_t>(index - loaded)].summary;
   return {};
 }
 
@@ -337,7 +341,8 @@ struct CommandIntake::Worker {
         check_plausible(primitive, "generalization");  // as the loaded ones were at load
         // The regression, the new Stepper (allocations), then a wait-free slot for the tick.
         PrimitiveSlots* slots = executive.slots();
-        if (slots == nullptr) throw Error("generalization: pose mode has no generalized primitives");
+        if (slots == nullptr)
+          throw Error("generalization: pose mode has no generalized primitives");
         const int index = slots->install(std::move(primitive));
         made.command.primitive = index;
         if (index >= 0) {
@@ -367,12 +372,13 @@ struct CommandIntake::Worker {
 
 CommandIntake::~CommandIntake() = default;
 
-void CommandIntake::generalize_later(const Command& command, std::string_view name, const double* query,
-                                     int count, const char* verb) {
+void CommandIntake::generalize_later(const Command& command, std::string_view name,
+                                     const double* query, int count, const char* verb) {
   if (generalizer_ == nullptr || name != library_name_) {
     reject(command, verb, name, Rejection::kUnknownPrimitive,
-           generalizer_ == nullptr ? "a query, but no library is loaded (--library)"
-                                   : "a query for '" + std::string(name) + "', the library is '" + library_name_ + "'");
+           generalizer_ == nullptr
+               ? "a query, but no library is loaded (--library)"
+               : "a query for '" + std::string(name) + "', the library is '" + library_name_ + "'");
     return;
   }
   const Eigen::Map<const Eigen::VectorXd> q(query, count);
@@ -419,8 +425,10 @@ void CommandIntake::collect_generalization() {
     abandon_slot(executive_, command.primitive);
     return refuse(Rejection::kSuperseded, "a stop or pause arrived while it was generalized");
   }
-  installed_[static_cast<std::size_t>(command.primitive - executive_.primitive_count())] = done->installed;
-  if (!submit(command, verb, library_name_)) senders_.outcome(command.sender, command.sequence, false);
+  installed_[static_cast<std::size_t>(command.primitive - executive_.primitive_count())] =
+      done->installed;
+  if (!submit(command, verb, library_name_))
+    senders_.outcome(command.sender, command.sequence, false);
 }
 
 // Handlers run on the LCM thread: nothing may escape them (LCM would terminate the process).
@@ -444,7 +452,8 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
   Target m;
   detail::WireReader in(data, size);
   std::int64_t hash = 0;
-  const bool header = in.i64(hash) && (hash == target_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+  const bool header = in.i64(hash) &&
+                      (hash == target_hash_ || in.fail(detail::WireError::kFingerprint)) &&
                       in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
   const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
                         in.doubles(m.num_start, m.start_position, kMaxCommandDofs) &&
@@ -471,7 +480,8 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
       command.has_start = true;
     }
     if (m.num_goal != 0) {
-      if (!take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, command.goal)) return;
+      if (!take_vector(command, verb, name, "goal", m.goal.data(), m.num_goal, command.goal))
+        return;
       command.has_goal = true;
     }
     if (m.num_query > 0) {  // queued once the worker has generalized it
@@ -497,7 +507,8 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     if (!name.empty()) {
       command.primitive = executive_.find_primitive(name);
       if (command.primitive < 0) {
-        reject(command, verb, {}, Rejection::kUnknownPrimitive, "'" + std::string(name.substr(0, 64)) + "'");
+        reject(command, verb, {}, Rejection::kUnknownPrimitive,
+               "'" + std::string(name.substr(0, 64)) + "'");
         return;
       }
     }
@@ -514,7 +525,8 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
   Phase m;
   detail::WireReader in(data, size);
   std::int64_t hash = 0;
-  const bool header = in.i64(hash) && (hash == phase_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+  const bool header = in.i64(hash) &&
+                      (hash == phase_hash_ || in.fail(detail::WireError::kFingerprint)) &&
                       in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
   const bool complete = header && in.i8(m.action) && in.f64(m.value) && in.finish();
   Command command;
@@ -533,9 +545,18 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
   }
   bool with_value = true;
   switch (m.action) {
-    case lcmt_phase_command::PAUSE: command.kind = CommandKind::kPause; with_value = false; break;
-    case lcmt_phase_command::RESUME: command.kind = CommandKind::kResume; with_value = false; break;
-    case lcmt_phase_command::STOP: command.kind = CommandKind::kStop; with_value = false; break;
+    case lcmt_phase_command::PAUSE:
+      command.kind = CommandKind::kPause;
+      with_value = false;
+      break;
+    case lcmt_phase_command::RESUME:
+      command.kind = CommandKind::kResume;
+      with_value = false;
+      break;
+    case lcmt_phase_command::STOP:
+      command.kind = CommandKind::kStop;
+      with_value = false;
+      break;
     case lcmt_phase_command::SPEED: command.kind = CommandKind::kSpeed; break;
     case lcmt_phase_command::SEEK_PHASE: command.kind = CommandKind::kSeekPhase; break;
     case lcmt_phase_command::SEEK_ARC_LENGTH: command.kind = CommandKind::kSeekArcLength; break;
@@ -553,8 +574,9 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     }
     const bool phase = command.kind == CommandKind::kSeekPhase;
     if (phase ? !(m.value > 0.0 && m.value <= 1.0) : !(m.value >= 0.0)) {
-      reject(command, verb, {}, Rejection::kOutOfRange,
-             "value = " + number(m.value) + (phase ? " (a phase is in (0, 1])" : " (must be >= 0)"));
+      reject(
+          command, verb, {}, Rejection::kOutOfRange,
+          "value = " + number(m.value) + (phase ? " (a phase is in (0, 1])" : " (must be >= 0)"));
       return;
     }
     const double top = executive_.limits().max_speed_scale;
@@ -579,14 +601,16 @@ void CommandIntake::on_robot_state(const void* data, std::size_t size) noexcept 
   std::int32_t count = 0;
   std::int32_t names = 0;
   const int dofs = executive_.dofs();
-  bool ok = in.i64(hash) && (hash == robot_state_hash_ || in.fail(detail::WireError::kFingerprint)) &&
+  bool ok = in.i64(hash) &&
+            (hash == robot_state_hash_ || in.fail(detail::WireError::kFingerprint)) &&
             in.i64(state.utime) && in.string(text, length) && in.i32(count);
   if (ok && count != dofs) {
     refuse_robot_state(count < 0 || count > kMaxCommandDofs ? "bad array count"
                                                             : "wrong number of degrees of freedom");
     return;
   }
-  if (ok && !robot_id_.empty() && length != 0 && std::string_view(text.data(), length) != robot_id_) {
+  if (ok && !robot_id_.empty() && length != 0 &&
+      std::string_view(text.data(), length) != robot_id_) {
     refuse_robot_state("another robot_id");
     return;
   }
@@ -632,7 +656,8 @@ std::string describe(const CommandOutcome& outcome, const CommandIntake& intake)
     case CommandKind::kStart:
       // Installed (generalized) primitives follow the loaded ones, named as the intake last
       // saw them installed.
-      if (!intake.primitive_name(outcome.requested).empty()) text += " " + intake.primitive_name(outcome.requested);
+      if (!intake.primitive_name(outcome.requested).empty())
+        text += " " + intake.primitive_name(outcome.requested);
       break;
     case CommandKind::kSpeed:
     case CommandKind::kSeekPhase:
@@ -747,7 +772,8 @@ int ExecutiveNode::spin_once(int timeout_ms) {
   // Wake for the next periodic status, and with acknowledgements waiting, when the next
   // status may go out.
   auto now = std::chrono::steady_clock::now();
-  const auto wake = pending_.empty() ? next_status_ : std::min(next_status_, last_status_ + kAckInterval);
+  const auto wake =
+      pending_.empty() ? next_status_ : std::min(next_status_, last_status_ + kAckInterval);
   const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(wake - now).count() + 1;
   timeout_ms = static_cast<int>(std::clamp<long long>(ms, 0, timeout_ms));
   if (intake_.generalizing()) timeout_ms = std::min(timeout_ms, 1);  // its START goes out soon
@@ -842,18 +868,22 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
   switch (r.reason) {
     case HoldReason::kNone: break;
     case HoldReason::kWaitingForRobot:
-      if (r.reason_value > 0.0) reason = "waiting: the measured robot is outside the position limits";
+      if (r.reason_value > 0.0)
+        reason = "waiting: the measured robot is outside the position limits";
       break;
     case HoldReason::kRobotStateStale:
-      reason += r.reason_value < 0.0 ? std::string(": none arrived")
-                                     : ": " + number(r.reason_value) + " s old > " + number(r.reason_limit) + " s";
+      reason += r.reason_value < 0.0
+                    ? std::string(": none arrived")
+                    : ": " + number(r.reason_value) + " s old > " + number(r.reason_limit) + " s";
       reason += "; START again once it is fresh";
       break;
     case HoldReason::kCommanderSilent:
-      reason += ": " + number(r.reason_value) + " s > " + number(r.reason_limit) + " s; RESUME continues";
+      reason +=
+          ": " + number(r.reason_value) + " s > " + number(r.reason_limit) + " s; RESUME continues";
       break;
     case HoldReason::kTrackingPause:
-      reason += " " + number(r.reason_value) + " > " + number(r.reason_limit) + "; RESUME continues";
+      reason +=
+          " " + number(r.reason_value) + " > " + number(r.reason_limit) + "; RESUME continues";
       break;
     case HoldReason::kTrackingStop:
       reason += " " + number(r.reason_value) + " > " + number(r.reason_limit) +
@@ -863,16 +893,18 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
       reason += ": tracking error " + number(r.reason_value) + " > " + number(r.reason_limit);
       break;
     case HoldReason::kSupervisor:
-      reason += ": " + std::string(to_string(static_cast<SupervisorFault>(c.supervisor_fault != 0
-                                                                             ? c.supervisor_fault
-                                                                             : static_cast<std::uint8_t>(r.reason_value)))) +
+      reason += ": " +
+                std::string(to_string(static_cast<SupervisorFault>(
+                    c.supervisor_fault != 0 ? c.supervisor_fault
+                                            : static_cast<std::uint8_t>(r.reason_value)))) +
                 "; holding, START again";
       break;
     case HoldReason::kRobotOutliers:
       reason += ": " + number(r.reason_value) + " in a row; holding, START again";
       break;
     case HoldReason::kSpeedCap:
-      reason += ": speed scale " + number(r.reason_value) + " of " + number(r.reason_limit) + " commanded";
+      reason += ": speed scale " + number(r.reason_value) + " of " + number(r.reason_limit) +
+                " commanded";
       break;
   }
   return reason;
@@ -936,7 +968,8 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.robot_id = identity_.robot_id;
   s.joint_names = identity_.joint_names;
   if (r.waiting) s.state = wire::kWaitingState;  // lcmt_setpoint.WAITING
-  s.state_text = r.waiting ? std::string(wire::state_name(wire::kWaitingState)) : to_string(c.state);
+  s.state_text =
+      r.waiting ? std::string(wire::state_name(wire::kWaitingState)) : to_string(c.state);
   std::string reason = hold_reason(r, c);
   // A signal: braking to rest (statuses go on), then the final status.
   if (shutting_down) {

@@ -28,9 +28,10 @@ std::unique_ptr<Stepper> JointMode::make_stepper(Primitive primitive) const {
   auto stepper = std::make_unique<Stepper>(primitive, options.stepper);
   if (!has_guard) return stepper;
   StepperOptions o = options.stepper;
-  o.velocity_bound = stepper->peak_velocity().cwiseMin(options.shaping_velocity_fraction * options.limits.velocity);
-  o.acceleration_bound =
-      stepper->peak_acceleration().cwiseMin(options.shaping_acceleration_fraction * options.limits.acceleration);
+  o.velocity_bound = stepper->peak_velocity().cwiseMin(options.shaping_velocity_fraction *
+                                                       options.limits.velocity);
+  o.acceleration_bound = stepper->peak_acceleration().cwiseMin(
+      options.shaping_acceleration_fraction * options.limits.acceleration);
   if (options.robot.enabled) {
     // Phase stopping has to slow the path as fast as the limits allow (a held robot sees the
     // setpoints run ahead while the speed ramps down): speed ramps use the shaping share of
@@ -38,7 +39,8 @@ std::unique_ptr<Stepper> JointMode::make_stepper(Primitive primitive) const {
     o.acceleration_bound = options.shaping_acceleration_fraction * options.limits.acceleration;
     o.speed_ramp_time = std::min(o.speed_ramp_time, kRobotLoopRampTime);
   }
-  if (o.velocity_bound != stepper->velocity_bound() || o.acceleration_bound != stepper->acceleration_bound() ||
+  if (o.velocity_bound != stepper->velocity_bound() ||
+      o.acceleration_bound != stepper->acceleration_bound() ||
       o.speed_ramp_time != options.stepper.speed_ramp_time) {
     stepper = std::make_unique<Stepper>(std::move(primitive), o);
   }
@@ -66,13 +68,15 @@ const Primitive& JointMode::primitive(int index) const {
 
 ExecutiveBase::Summary JointMode::summary(int index) const {
   const Primitive& p = primitive(index);
-  return {p.kind() == Kind::kAlDmp ? p.length() : (p.data().goal - p.data().start).norm(), p.duration()};
+  return {p.kind() == Kind::kAlDmp ? p.length() : (p.data().goal - p.data().start).norm(),
+          p.duration()};
 }
 
 int JointMode::install(Primitive primitive) {
   if (primitive.dofs() != dofs) {
-    throw Error("executive: primitive '" + primitive.name() + "' has " + std::to_string(primitive.dofs()) +
-                " degrees of freedom, the loaded ones " + std::to_string(dofs));
+    throw Error("executive: primitive '" + primitive.name() + "' has " +
+                std::to_string(primitive.dofs()) + " degrees of freedom, the loaded ones " +
+                std::to_string(dofs));
   }
   const int loaded = static_cast<int>(steppers.size());
   for (int slot = 0; slot < 2; ++slot) {
@@ -88,7 +92,8 @@ int JointMode::install(Primitive primitive) {
 
 void JointMode::release_slot(int index) noexcept {
   const int slot = index - static_cast<int>(steppers.size());
-  if (slot >= 0 && slot < 2) slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
+  if (slot >= 0 && slot < 2)
+    slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
 }
 
 Stepper& JointMode::at(int index) noexcept {
@@ -118,8 +123,8 @@ bool JointMode::advancing() const noexcept {
 bool JointMode::in_motion() const noexcept {
   if (approach.active) return true;
   const MotionState now = stepper().state();
-  return now == MotionState::kRunning || now == MotionState::kPaused || now == MotionState::kSettling ||
-         now == MotionState::kStopping;
+  return now == MotionState::kRunning || now == MotionState::kPaused ||
+         now == MotionState::kSettling || now == MotionState::kStopping;
 }
 
 // Starts `command` at once: from the current setpoint (position and velocity), or at rest
@@ -138,7 +143,8 @@ Rejection JointMode::start_now(const Command& command) noexcept {
     next.set_speed_scale(core_.speed_scale * phase_factor());
     next.set_speed_cap(core_.cap);
   }
-  const double* position = command.has_start ? command.start_position.data() : setpoint.position.data();
+  const double* position =
+      command.has_start ? command.start_position.data() : setpoint.position.data();
   const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
   const double* acceleration = command.has_start ? rest.data() : setpoint.acceleration.data();
   const PrimitiveData& data = next.primitive().data();
@@ -151,7 +157,8 @@ Rejection JointMode::start_now(const Command& command) noexcept {
     translated[i] = has_guard ? data.goal[j] + (position[j] - data.start[j]) : wanted[i];
     shaped = shaped || translated[i] != wanted[i];
   }
-  const Rejection rejection = rejection_of(next.start(position, velocity, translated.data(), acceleration));
+  const Rejection rejection =
+      rejection_of(next.start(position, velocity, translated.data(), acceleration));
   if (rejection != Rejection::kNone) {
     if (command.primitive != core_.active) release_slot(command.primitive);
     return rejection;
@@ -206,7 +213,8 @@ double JointMode::approach_duration(const double* target) const noexcept {
     const std::size_t i = static_cast<std::size_t>(j);
     const double distance = std::abs(target[j] - setpoint.position[j]);
     if (distance <= 1e-12 * (1.0 + std::abs(setpoint.position[j]))) continue;
-    duration = std::max(duration, Approach::duration_for(distance, shape_velocity[i], shape_acceleration[i]));
+    duration = std::max(duration,
+                        Approach::duration_for(distance, shape_velocity[i], shape_acceleration[i]));
   }
   return duration;
 }
@@ -218,7 +226,8 @@ double JointMode::approach_ramp_time(double k) const noexcept {
   double ramp = core_.options.stepper.speed_ramp_time;
   for (int j = 0; j < dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
-    const double peak = 1.875 * std::abs(approach.start.start_position[i] - approach.from[i]) / approach.duration;
+    const double peak =
+        1.875 * std::abs(approach.start.start_position[i] - approach.from[i]) / approach.duration;
     ramp = std::max(ramp, 1.5 * std::max(k, 1.0) * peak / shape_acceleration[i]);
   }
   return ramp;
@@ -275,12 +284,14 @@ Rejection JointMode::path_command(CommandKind kind, double value) noexcept {
 
 Rejection JointMode::set_goal(const Command& command) noexcept {
   if (approach.active) {  // the goal of the start that follows
-    if (command.primitive >= 0 && command.primitive != approach.start.primitive) return Rejection::kWrongPrimitive;
+    if (command.primitive >= 0 && command.primitive != approach.start.primitive)
+      return Rejection::kWrongPrimitive;
     approach.start.goal = command.goal;
     approach.start.has_goal = true;
     return Rejection::kNone;
   }
-  if (command.primitive >= 0 && command.primitive != core_.active) return Rejection::kWrongPrimitive;
+  if (command.primitive >= 0 && command.primitive != core_.active)
+    return Rejection::kWrongPrimitive;
   const MotionState now = stepper().state();
   // After a STOP nothing moves until a START: a goal while stopping would move the stopped
   // motion's attractor (the Stepper takes it, in time, at any speed scale).
@@ -311,7 +322,8 @@ void JointMode::halt(CommandKind kind) noexcept {
 // approach move, the ramp of its time scale.
 double JointMode::stop_ramp_time() const noexcept {
   if (approach.active) {  // the approach's own ramp of its time scale to 0 (approach_command)
-    if (approach.stopping) return std::max(0.0, approach.ramp.t0 + approach.ramp.duration - approach.time);
+    if (approach.stopping)
+      return std::max(0.0, approach.ramp.t0 + approach.ramp.duration - approach.time);
     return approach_ramp_time(approach.k);
   }
   const Stepper& s = stepper();
@@ -319,7 +331,8 @@ double JointMode::stop_ramp_time() const noexcept {
   double ramp = s.options().speed_ramp_time;
   for (int j = 0; j < dofs; ++j) {
     const double own = s.acceleration_bound()[j];
-    const double bound = has_guard ? std::min(own, shape_acceleration[static_cast<std::size_t>(j)]) : own;
+    const double bound =
+        has_guard ? std::min(own, shape_acceleration[static_cast<std::size_t>(j)]) : own;
     if (bound > 0.0) ramp = std::max(ramp, 1.5 * std::abs(velocity[j]) / bound);
   }
   return ramp;
@@ -331,7 +344,8 @@ bool JointMode::advance() noexcept {
     return true;
   }
   if (shaper.active) {
-    shaper.active = shaper.advance(dofs, shape_velocity.data(), shape_acceleration.data(), core_.dt);
+    shaper.active =
+        shaper.advance(dofs, shape_velocity.data(), shape_acceleration.data(), core_.dt);
     goal_in_force = shaper.goal;
     if (stepper().set_goal(shaper.goal.data()) != CommandResult::kAccepted) shaper.active = false;
   }
@@ -380,12 +394,14 @@ void JointMode::advance_approach() noexcept {
 void JointMode::end_approach() noexcept {
   Approach& m = approach;
   m.active = false;
-  for (int j = 0; j < dofs; ++j) setpoint.position[j] = m.start.start_position[static_cast<std::size_t>(j)];
+  for (int j = 0; j < dofs; ++j)
+    setpoint.position[j] = m.start.start_position[static_cast<std::size_t>(j)];
   setpoint.velocity.setZero();
   setpoint.acceleration.setZero();
   const bool go = m.start.primitive >= 0 && !m.stopping;
   if (!go || start_now(m.start) != Rejection::kNone) {
-    if (m.start.primitive >= 0 && m.start.primitive != core_.active) release_slot(m.start.primitive);
+    if (m.start.primitive >= 0 && m.start.primitive != core_.active)
+      release_slot(m.start.primitive);
     hold(setpoint.position.data());
   } else if (m.paused) {
     stepper().pause();
@@ -429,7 +445,8 @@ void JointMode::after_period() noexcept {
 }
 
 void JointMode::tripped() noexcept {
-  if (approach.active && approach.start.primitive != core_.active) release_slot(approach.start.primitive);
+  if (approach.active && approach.start.primitive != core_.active)
+    release_slot(approach.start.primitive);
   approach.active = false;
   shaper.active = false;
 }
@@ -437,7 +454,8 @@ void JointMode::tripped() noexcept {
 // The supervisor's brake is at rest: hold there, then (a hard tracking fault) the robot loop's
 // move on to the confirmed measured position.
 void JointMode::brake_done() noexcept {
-  if (approach.active && approach.start.primitive >= 0 && approach.start.primitive != core_.active) {
+  if (approach.active && approach.start.primitive >= 0 &&
+      approach.start.primitive != core_.active) {
     release_slot(approach.start.primitive);
   }
   approach.active = false;
@@ -481,24 +499,27 @@ int check_primitives(const std::vector<Primitive>& primitives) {
   if (primitives.empty()) throw Error("executive: no primitives loaded");
   const int dofs = primitives.front().dofs();
   if (dofs > kMaxCommandDofs) {
-    throw Error("executive: primitive '" + primitives.front().name() + "' has " + std::to_string(dofs) +
-                " degrees of freedom, at most " + std::to_string(kMaxCommandDofs) + " are supported");
+    throw Error("executive: primitive '" + primitives.front().name() + "' has " +
+                std::to_string(dofs) + " degrees of freedom, at most " +
+                std::to_string(kMaxCommandDofs) + " are supported");
   }
   std::unordered_set<std::string> names;
   for (const Primitive& p : primitives) {
     if (p.dofs() != dofs) {
       throw Error("executive: primitive '" + p.name() + "' has " + std::to_string(p.dofs()) +
-                  " degrees of freedom, '" + primitives.front().name() + "' has " + std::to_string(dofs) +
-                  " (one robot: all primitives alike)");
+                  " degrees of freedom, '" + primitives.front().name() + "' has " +
+                  std::to_string(dofs) + " (one robot: all primitives alike)");
     }
-    if (!names.insert(p.name()).second) throw Error("executive: two primitives are named '" + p.name() + "'");
+    if (!names.insert(p.name()).second)
+      throw Error("executive: two primitives are named '" + p.name() + "'");
   }
   return dofs;
 }
 
 // The limits in force: the configured ones, the missing kinds derived from the primitives'
 // own rollouts (derive_missing_limits in limits.hpp).
-void fill_limits(Limits& limits, const std::vector<Primitive>& primitives, const ExecutiveOptions& options) {
+void fill_limits(Limits& limits, const std::vector<Primitive>& primitives,
+                 const ExecutiveOptions& options) {
   if (!options.derive_limits) {
     derive_missing_limits(limits, {});
     return;
@@ -515,10 +536,11 @@ void fill_limits(Limits& limits, const std::vector<Primitive>& primitives, const
 }
 
 // The position held until the first start (the robot loop: until the first robot state).
-Eigen::VectorXd initial_position(const ExecutiveOptions& options, const Stepper& first, const Limits& limits) {
+Eigen::VectorXd initial_position(const ExecutiveOptions& options, const Stepper& first,
+                                 const Limits& limits) {
   const int dofs = first.primitive().dofs();
-  Eigen::VectorXd initial =
-      options.initial_position.size() != 0 ? options.initial_position : first.primitive().data().start;
+  Eigen::VectorXd initial = options.initial_position.size() != 0 ? options.initial_position
+                                                                 : first.primitive().data().start;
   if (initial.size() != dofs || !initial.allFinite()) {
     throw Error("executive: initial_position needs " + std::to_string(dofs) + " finite values");
   }
@@ -537,8 +559,9 @@ Eigen::VectorXd initial_position(const ExecutiveOptions& options, const Stepper&
 void configure_supervisor(Supervisor& supervisor, const Limits& limits, int dofs, bool has_guard) {
   const bool jerk = has_guard && limits.jerk.size() == dofs;
   for (int j = 0; j < dofs; ++j) {
-    supervisor.add_group(1, has_guard ? limits.velocity[j] : 0.0, has_guard ? limits.acceleration[j] : 0.0,
-                         jerk ? limits.jerk[j] : 0.0, true);
+    supervisor.add_group(1, has_guard ? limits.velocity[j] : 0.0,
+                         has_guard ? limits.acceleration[j] : 0.0, jerk ? limits.jerk[j] : 0.0,
+                         true);
     if (limits.position_min.size() == dofs) {
       supervisor.set_position_limits(j, limits.position_min[j], limits.position_max[j]);
     }
@@ -547,13 +570,15 @@ void configure_supervisor(Supervisor& supervisor, const Limits& limits, int dofs
 
 }  // namespace
 
-Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options, SetpointSink& sink) {
+Executive::Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options,
+                     SetpointSink& sink) {
   const int dofs = check_primitives(primitives);
   validate(options.limits, dofs, "executive");
   validate_common(options);
   if (options.robot.enabled && !options.derive_limits &&
       (options.limits.velocity.size() == 0 || options.limits.acceleration.size() == 0)) {
-    throw Error("executive: the robot loop needs velocity and acceleration limits (configured or derived)");
+    throw Error(
+        "executive: the robot loop needs velocity and acceleration limits (configured or derived)");
   }
   auto core = std::make_unique<Core>(options, inbox_);
   Core& s = *core;
@@ -600,6 +625,8 @@ const Primitive& Executive::primitive(int index) const {
 int Executive::install(Primitive primitive) {
   return static_cast<JointMode&>(*core().mode).install(std::move(primitive));
 }
-void Executive::abandon(int index) noexcept { static_cast<JointMode&>(*core().mode).release_slot(index); }
+void Executive::abandon(int index) noexcept {
+  static_cast<JointMode&>(*core().mode).release_slot(index);
+}
 
 }  // namespace aldmp

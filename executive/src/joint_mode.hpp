@@ -73,8 +73,8 @@ class JointMode final : public ExecutiveMode {
   std::vector<std::unique_ptr<Stepper>> steppers;
   std::array<std::unique_ptr<Stepper>, 2> slots;
   std::array<std::atomic<bool>, 2> slot_busy{};
-  Setpoint setpoint;      // what the active stepper (or the approach) made this period
-  Eigen::VectorXd rest;   // zeros: the velocity of an explicit start
+  Setpoint setpoint;     // what the active stepper (or the approach) made this period
+  Eigen::VectorXd rest;  // zeros: the velocity of an explicit start
   Approach approach;
   GoalShaper shaper;
   std::array<double, kMaxCommandDofs> goal_in_force{};  // of the active motion (shaped)

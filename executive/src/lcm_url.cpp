@@ -67,11 +67,14 @@ std::string lcm_open_failure(const std::string& configured) {
     const std::string error = connect_error(host.empty() ? "127.0.0.1" : host, port);
     message += error.empty() ? ": the TCP service accepts connections, but LCM refused it"
                              : ": connecting to " + host + ":" + port + ": " + error;
-    message += " (tcpq needs LCM's TCP service listening there: java -cp <lcm.jar> "
-               "lcm.lcm.TCPService " + port + "; docs/daemon.md, \"Transports\")";
+    message +=
+        " (tcpq needs LCM's TCP service listening there: java -cp <lcm.jar> "
+        "lcm.lcm.TCPService " +
+        port + "; docs/daemon.md, \"Transports\")";
   } else if (provider == "udpm") {
-    message += ": udpm needs a multicast route (e.g. ip route add 224.0.0.0/4 dev lo; "
-               "docs/daemon.md, \"Transports\")";
+    message +=
+        ": udpm needs a multicast route (e.g. ip route add 224.0.0.0/4 dev lo; "
+        "docs/daemon.md, \"Transports\")";
   }
   return message;
 }

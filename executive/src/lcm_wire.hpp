@@ -13,11 +13,11 @@ namespace aldmp::detail {
 
 enum class WireError : std::uint8_t {
   kNone,
-  kTruncated,        // fewer bytes than the fields need
-  kFingerprint,      // not this type (or another version of it)
-  kBadString,        // string length < 1, beyond the bound, or without its terminating NUL
-  kBadCount,         // array count < 0 or above the bound
-  kTrailingBytes,    // bytes after the last field
+  kTruncated,      // fewer bytes than the fields need
+  kFingerprint,    // not this type (or another version of it)
+  kBadString,      // string length < 1, beyond the bound, or without its terminating NUL
+  kBadCount,       // array count < 0 or above the bound
+  kTrailingBytes,  // bytes after the last field
 };
 
 inline const char* to_string(WireError e) noexcept {

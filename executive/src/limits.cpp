@@ -144,8 +144,8 @@ void derive_missing_limits(Limits& limits, const std::vector<MotionEnvelope>& en
     }
     limits.position_min = low;
     limits.position_max = high;
-    limits.position_source = "derived: the primitives' range widened by " +
-                             factor_text(f - 1.0) + " x its extent on each side";
+    limits.position_source = "derived: the primitives' range widened by " + factor_text(f - 1.0) +
+                             " x its extent on each side";
   }
 }
 
@@ -170,9 +170,11 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
   // The nominal path's own derivatives where the Stepper gives them (never the blended
   // offsets of a seek or a restart, which do not scale with k).
   const Eigen::Index dofs = setpoint.velocity.size();
-  const bool nominal = setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
+  const bool nominal =
+      setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
   const Eigen::VectorXd& path_velocity = nominal ? setpoint.path_velocity : setpoint.velocity;
-  const Eigen::VectorXd& path_acceleration = nominal ? setpoint.path_acceleration : setpoint.acceleration;
+  const Eigen::VectorXd& path_acceleration =
+      nominal ? setpoint.path_acceleration : setpoint.acceleration;
   const bool velocity_limits = limits.velocity.size() == dofs;
   const bool acceleration_limits = limits.acceleration.size() == dofs;
   for (Eigen::Index j = 0; j < dofs; ++j) {
@@ -196,7 +198,8 @@ double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
     // The cap rises no faster than the acceleration left over allows: a rising k adds
     // k' v / k.
     const double acceleration = std::abs(path_acceleration[j]);
-    if (velocity > kTiny) rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
+    if (velocity > kTiny)
+      rate = std::min(rate, std::max(0.0, budget - acceleration) * k / velocity);
   }
   // Nothing moves along the path: nothing to learn (the executive releases the cap at rest,
   // by STOP and by an accepted START, so that it cannot latch).

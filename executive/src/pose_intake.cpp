@@ -52,17 +52,19 @@ bool CommandIntake::take_pose(const Command& command, const char* verb, std::str
                               const std::array<double, 4>& orientation,
                               std::array<double, kMaxCommandDofs>& out) {
   static constexpr const char* kNames[kPoseValues] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
-  std::array<double, kPoseValues> values{position[0], position[1], position[2], orientation[0],
-                                         orientation[1], orientation[2], orientation[3]};
+  std::array<double, kPoseValues> values{position[0],    position[1],    position[2],
+                                         orientation[0], orientation[1], orientation[2],
+                                         orientation[3]};
   for (int j = 0; j < kPoseValues; ++j) {
     if (!std::isfinite(values[static_cast<std::size_t>(j)])) {
-      reject(command, verb, name, Rejection::kNonFinite,
-             std::string(field) + "." + kNames[j] + " = " + text(values[static_cast<std::size_t>(j)]));
+      reject(
+          command, verb, name, Rejection::kNonFinite,
+          std::string(field) + "." + kNames[j] + " = " + text(values[static_cast<std::size_t>(j)]));
       return false;
     }
   }
-  const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] + values[5] * values[5] +
-                                values[6] * values[6]);
+  const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] +
+                                values[5] * values[5] + values[6] * values[6]);
   if (!(std::abs(norm - 1.0) <= kQuaternionNormTolerance)) {
     reject(command, verb, name, Rejection::kOutOfRange,
            std::string(field) + " orientation |q| = " + text(norm) + " (a unit quaternion within " +
@@ -70,7 +72,8 @@ bool CommandIntake::take_pose(const Command& command, const char* verb, std::str
     return false;
   }
   for (int j = 3; j < kPoseValues; ++j) values[static_cast<std::size_t>(j)] /= norm;
-  for (int j = 0; j < kPoseValues; ++j) out[static_cast<std::size_t>(j)] = values[static_cast<std::size_t>(j)];
+  for (int j = 0; j < kPoseValues; ++j)
+    out[static_cast<std::size_t>(j)] = values[static_cast<std::size_t>(j)];
   return true;
 }
 
@@ -84,14 +87,16 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
   const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
                         in.i8(m.has_start) && read_fixed(in, m.start_position) &&
                         read_fixed(in, m.start_orientation) && in.i8(m.has_goal) &&
-                        read_fixed(in, m.goal_position) && read_fixed(in, m.goal_orientation) && in.finish();
+                        read_fixed(in, m.goal_position) && read_fixed(in, m.goal_orientation) &&
+                        in.finish();
   Command command;
   command.sender = m.sender;
   command.sequence = m.sequence;
   command.kind = CommandKind::kStart;
   if (!complete) {
     ++decode_errors_target_;
-    if (header) reject(command, "pose target", {}, Rejection::kMalformed, detail::to_string(in.error()));
+    if (header)
+      reject(command, "pose target", {}, Rejection::kMalformed, detail::to_string(in.error()));
     return;
   }
   const std::string_view name(m.primitive.data(), m.primitive_length);
@@ -117,16 +122,19 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
     }
   }
   if (start && m.has_start != 0) {
-    if (!take_pose(command, verb, name, "start", m.start_position, m.start_orientation, command.start_position)) {
+    if (!take_pose(command, verb, name, "start", m.start_position, m.start_orientation,
+                   command.start_position)) {
       return;
     }
     command.has_start = true;
   }
   if (m.has_goal != 0) {
-    if (!take_pose(command, verb, name, "goal", m.goal_position, m.goal_orientation, command.goal)) return;
+    if (!take_pose(command, verb, name, "goal", m.goal_position, m.goal_orientation, command.goal))
+      return;
     command.has_goal = true;
   } else if (!start) {
-    reject(command, verb, name, Rejection::kNotApplicable, "SET_GOAL without a goal (has_goal false)");
+    reject(command, verb, name, Rejection::kNotApplicable,
+           "SET_GOAL without a goal (has_goal false)");
     return;
   }
   submit(command, verb, name);

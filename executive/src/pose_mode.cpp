@@ -36,7 +36,8 @@ class PoseMode final : public ExecutiveMode {
   ExecutiveBase::Summary summary(int index) const override {
     const PosePrimitive& p = primitive(index);
     const PosePrimitiveData& d = p.data();
-    return {p.kind() == Kind::kAlDmp ? p.length() : (d.goal.position - d.start.position).norm(), p.duration()};
+    return {p.kind() == Kind::kAlDmp ? p.length() : (d.goal.position - d.start.position).norm(),
+            p.duration()};
   }
   MotionState state() const noexcept override { return setpoint.state; }
   MotionState path_state() const noexcept override { return stepper().state(); }
@@ -72,29 +73,36 @@ class PoseMode final : public ExecutiveMode {
   }
   void report(std::array<std::atomic<double>, kMaxCommandDofs>& goal, double& arc_length,
               double& progress) const noexcept override {
-    for (std::size_t j = 0; j < kPoseValues; ++j) goal[j].store(goal_in_force[j], std::memory_order_relaxed);
+    for (std::size_t j = 0; j < kPoseValues; ++j)
+      goal[j].store(goal_in_force[j], std::memory_order_relaxed);
     arc_length = setpoint.arc_length;
     progress = progress_of(setpoint.phase, stepper().primitive().chart_primitive().end_phase());
   }
   void publish(const SetpointInfo& info) noexcept override { sink_.publish(setpoint, info); }
 
-  const PosePrimitive& primitive(int index) const { return steppers.at(static_cast<std::size_t>(index))->primitive(); }
+  const PosePrimitive& primitive(int index) const {
+    return steppers.at(static_cast<std::size_t>(index))->primitive();
+  }
   PoseStepper& stepper() noexcept { return *steppers[static_cast<std::size_t>(core_.active)]; }
-  const PoseStepper& stepper() const noexcept { return *steppers[static_cast<std::size_t>(core_.active)]; }
+  const PoseStepper& stepper() const noexcept {
+    return *steppers[static_cast<std::size_t>(core_.active)];
+  }
   void store_goal(const Pose& pose) noexcept {
-    goal_in_force = {pose.position.x(),    pose.position.y(),    pose.position.z(), pose.orientation.w(),
-                     pose.orientation.x(), pose.orientation.y(), pose.orientation.z()};
+    goal_in_force = {pose.position.x(),    pose.position.y(),    pose.position.z(),
+                     pose.orientation.w(), pose.orientation.x(), pose.orientation.y(),
+                     pose.orientation.z()};
   }
   bool in_workspace(const Pose& pose) const noexcept {
-    const std::array<double, 6> p{pose.position.x(), pose.position.y(), pose.position.z(), 0.0, 0.0, 0.0};
+    const std::array<double, 6> p{
+        pose.position.x(), pose.position.y(), pose.position.z(), 0.0, 0.0, 0.0};
     return core_.supervisor.inside(p.data());
   }
 
   std::vector<std::unique_ptr<PoseStepper>> steppers;
-  PoseLimits limits;            // in force
+  PoseLimits limits;  // in force
   std::string limits_source;
-  Limits status_limits;         // what the status and the intake read (max_speed_scale, sources)
-  Limits cap_limits;            // 2 "DOFs": the linear and the angular norm
+  Limits status_limits;  // what the status and the intake read (max_speed_scale, sources)
+  Limits cap_limits;     // 2 "DOFs": the linear and the angular norm
   std::string workspace_source;
   PoseSetpoint setpoint;
   std::array<double, kPoseValues> goal_in_force{};
@@ -104,7 +112,7 @@ class PoseMode final : public ExecutiveMode {
 
   ExecutiveBase::Core& core_;
   PoseSetpointSink& sink_;
-  Setpoint cap_input_;          // the norms of the last setpoint, for speed_cap
+  Setpoint cap_input_;  // the norms of the last setpoint, for speed_cap
   Pose published_;
   Eigen::Vector3d published_angular_velocity_ = Eigen::Vector3d::Zero();
 
@@ -142,14 +150,16 @@ Rejection PoseMode::start(const Command& command) noexcept {
   const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
   const Eigen::Vector3d& linear = command.has_start ? zero : setpoint.linear_velocity;
   const Eigen::Vector3d& angular = command.has_start ? zero : setpoint.angular_velocity;
-  const Eigen::Vector3d& linear_acceleration = command.has_start ? zero : setpoint.linear_acceleration;
-  const Eigen::Vector3d& angular_acceleration = command.has_start ? zero : setpoint.angular_acceleration;
+  const Eigen::Vector3d& linear_acceleration =
+      command.has_start ? zero : setpoint.linear_acceleration;
+  const Eigen::Vector3d& angular_acceleration =
+      command.has_start ? zero : setpoint.angular_acceleration;
   const Pose goal = command.has_goal ? pose_of(command.goal) : next.primitive().data().goal;
   if (!in_workspace(goal)) return Rejection::kOutsideLimits;
   // From the published state, accelerations included: a switch between primitives is
   // continuous in acceleration too.
-  const Rejection rejection =
-      rejection_of(next.start(&from, &linear, &angular, &goal, &linear_acceleration, &angular_acceleration));
+  const Rejection rejection = rejection_of(
+      next.start(&from, &linear, &angular, &goal, &linear_acceleration, &angular_acceleration));
   if (rejection != Rejection::kNone) return rejection;
   core_.active = command.primitive;
   store_goal(goal);
@@ -157,7 +167,8 @@ Rejection PoseMode::start(const Command& command) noexcept {
 }
 
 Rejection PoseMode::set_goal(const Command& command) noexcept {
-  if (command.primitive >= 0 && command.primitive != core_.active) return Rejection::kWrongPrimitive;
+  if (command.primitive >= 0 && command.primitive != core_.active)
+    return Rejection::kWrongPrimitive;
   if (stepper().state() == MotionState::kIdle) return Rejection::kNotApplicable;
   const Pose goal = pose_of(command.goal);
   if (!in_workspace(goal)) return Rejection::kOutsideLimits;
@@ -193,9 +204,11 @@ void PoseMode::update_cap() noexcept {
   cap_input_.velocity[0] = linear_speed;
   cap_input_.velocity[1] = angular_speed;
   cap_input_.acceleration[0] =
-      (setpoint.linear_acceleration - ratio * setpoint.linear_velocity).norm() + ratio * linear_speed;
+      (setpoint.linear_acceleration - ratio * setpoint.linear_velocity).norm() +
+      ratio * linear_speed;
   cap_input_.acceleration[1] =
-      (setpoint.angular_acceleration - ratio * setpoint.angular_velocity).norm() + ratio * angular_speed;
+      (setpoint.angular_acceleration - ratio * setpoint.angular_velocity).norm() +
+      ratio * angular_speed;
   const MotionState now = stepper().state();
   double& cap = core_.cap;
   cap = now == MotionState::kIdle || now == MotionState::kFinished || now == MotionState::kPaused
@@ -211,7 +224,8 @@ void PoseMode::pack(Components& p, Components& v, Components& a) noexcept {
   const double angle = angle_between(published_.orientation, setpoint.orientation);
   const double most = limits.angular_velocity * core_.dt;
   if (angle > most * (1.0 + 1e-9)) {
-    setpoint.orientation = published_.orientation.slerp(most / angle, setpoint.orientation).normalized();
+    setpoint.orientation =
+        published_.orientation.slerp(most / angle, setpoint.orientation).normalized();
     bump(core_.limit_interventions);
   }
   for (int i = 0; i < 3; ++i) {
@@ -242,9 +256,11 @@ void PoseMode::unpack(const Components& p, const Components& v, const Components
 // The brake's orientation: integrated from the published one with the braked angular
 // velocity. At rest the held orientation stays bit for bit (normalizing it again moves it by ulps).
 void PoseMode::braked() noexcept {
-  const Eigen::Vector3d turn = 0.25 * (published_angular_velocity_ + setpoint.angular_velocity) * core_.dt;
-  setpoint.orientation =
-      turn.isZero(0.0) ? published_.orientation : (quaternion_exp(turn) * published_.orientation).normalized();
+  const Eigen::Vector3d turn =
+      0.25 * (published_angular_velocity_ + setpoint.angular_velocity) * core_.dt;
+  setpoint.orientation = turn.isZero(0.0)
+                             ? published_.orientation
+                             : (quaternion_exp(turn) * published_.orientation).normalized();
   mark_off_path(setpoint, core_.supervisor.braking());
 }
 
@@ -261,15 +277,19 @@ void PoseMode::after_period() noexcept {
 void check_pose_options(const PoseExecutiveOptions& options) {
   const ExecutiveOptions& eo = options.executive;
   if (eo.robot.enabled) {
-    throw Error("executive: robot.state: the robot loop is not supported with pose primitives "
-                "(docs/daemon.md, \"Pose mode\")");
+    throw Error(
+        "executive: robot.state: the robot loop is not supported with pose primitives "
+        "(docs/daemon.md, \"Pose mode\")");
   }
-  if (eo.limits.position_min.size() != 0 || eo.limits.position_max.size() != 0 || eo.limits.velocity.size() != 0 ||
-      eo.limits.acceleration.size() != 0) {
-    throw Error("executive: limits: per-DOF joint limits do not apply to pose primitives; "
-                "use pose_limits (linear_velocity, linear_acceleration, angular_velocity, angular_acceleration)");
+  if (eo.limits.position_min.size() != 0 || eo.limits.position_max.size() != 0 ||
+      eo.limits.velocity.size() != 0 || eo.limits.acceleration.size() != 0) {
+    throw Error(
+        "executive: limits: per-DOF joint limits do not apply to pose primitives; "
+        "use pose_limits (linear_velocity, linear_acceleration, angular_velocity, "
+        "angular_acceleration)");
   }
-  if (eo.initial_position.size() != 0) throw Error("executive: initial_position does not apply to pose primitives");
+  if (eo.initial_position.size() != 0)
+    throw Error("executive: initial_position does not apply to pose primitives");
   validate_common(eo);
   validate(options.limits, "executive");
   validate(eo.limits, 0, "executive");
@@ -294,8 +314,10 @@ PosePeaks pose_peaks(const std::vector<PosePrimitive>& primitives, const PoseSte
     } catch (const Error& error) {
       throw Error("executive: " + std::string(error.what()));
     }
-    peaks.linear_jerk = std::max(peaks.linear_jerk, peaks.envelopes.back().jerk_peak.head<3>().norm());
-    peaks.angular_jerk = std::max(peaks.angular_jerk, peaks.envelopes.back().jerk_peak.tail<3>().norm());
+    peaks.linear_jerk =
+        std::max(peaks.linear_jerk, peaks.envelopes.back().jerk_peak.head<3>().norm());
+    peaks.angular_jerk =
+        std::max(peaks.angular_jerk, peaks.envelopes.back().jerk_peak.tail<3>().norm());
     const PoseStepper probe(p, base);
     const Eigen::VectorXd& v = probe.chart_stepper().peak_velocity();
     const Eigen::VectorXd& a = probe.chart_stepper().peak_acceleration();
@@ -309,9 +331,11 @@ PosePeaks pose_peaks(const std::vector<PosePrimitive>& primitives, const PoseSte
   // A pure rotation has no linear peak (and a pure translation no angular one): those derive
   // from the other through the metric's length per radian, at a tenth.
   peaks.linear_velocity = std::max(peaks.linear_velocity, 0.1 * rho * peaks.angular_velocity);
-  peaks.linear_acceleration = std::max(peaks.linear_acceleration, 0.1 * rho * peaks.angular_acceleration);
+  peaks.linear_acceleration =
+      std::max(peaks.linear_acceleration, 0.1 * rho * peaks.angular_acceleration);
   peaks.angular_velocity = std::max(peaks.angular_velocity, 0.1 * peaks.linear_velocity / rho);
-  peaks.angular_acceleration = std::max(peaks.angular_acceleration, 0.1 * peaks.linear_acceleration / rho);
+  peaks.angular_acceleration =
+      std::max(peaks.angular_acceleration, 0.1 * peaks.linear_acceleration / rho);
   peaks.linear_jerk = std::max(peaks.linear_jerk, 0.1 * rho * peaks.angular_jerk);
   peaks.angular_jerk = std::max(peaks.angular_jerk, 0.1 * peaks.linear_jerk / rho);
   return peaks;
@@ -349,9 +373,10 @@ std::string derive_pose_limits(PoseLimits& l, const PosePeaks& peaks, const Limi
   std::ostringstream rule_text;
   rule_text << "derived: " << f << " x the primitives' peak at speed scale " << k;
   const std::string rule = rule_text.str();
-  return derived.empty()      ? "configured"
-         : configured.empty() ? rule
-                              : "configured: " + listed(configured) + "; " + rule + ": " + listed(derived);
+  return derived.empty() ? "configured"
+         : configured.empty()
+             ? rule
+             : "configured: " + listed(configured) + "; " + rule + ": " + listed(derived);
 }
 
 // What the status and the intake read of the limits in pose mode (the per-DOF kinds do not
@@ -363,15 +388,16 @@ Limits status_limits_of(const PoseLimits& l, const Limits& joint, const std::str
   status.derived_factor = joint.derived_factor;
   status.position_source = "none (pose mode)";
   std::ostringstream norms;
-  norms << "pose: |v| <= " << l.linear_velocity << " m/s, |omega| <= " << l.angular_velocity << " rad/s; " << source;
+  norms << "pose: |v| <= " << l.linear_velocity << " m/s, |omega| <= " << l.angular_velocity
+        << " rad/s; " << source;
   status.velocity_source = norms.str();
   norms.str("");
-  norms << "pose: |a| <= " << l.linear_acceleration << " m/s^2, |omega_dot| <= " << l.angular_acceleration
-        << " rad/s^2; " << source;
+  norms << "pose: |a| <= " << l.linear_acceleration
+        << " m/s^2, |omega_dot| <= " << l.angular_acceleration << " rad/s^2; " << source;
   status.acceleration_source = norms.str();
   norms.str("");
-  norms << "pose: |jerk| <= " << l.linear_jerk << " m/s^3, |omega_ddot| <= " << l.angular_jerk << " rad/s^3; "
-        << source;
+  norms << "pose: |jerk| <= " << l.linear_jerk << " m/s^3, |omega_ddot| <= " << l.angular_jerk
+        << " rad/s^3; " << source;
   status.jerk_source = norms.str();
   return status;
 }
@@ -393,14 +419,15 @@ std::string derive_workspace(PoseLimits& l, const PosePeaks& peaks, const Eigen:
     l.workspace_max[i] = high[static_cast<Eigen::Index>(i)] + widen;
   }
   std::ostringstream box;
-  box << "derived: the primitives' range widened by " << derived_factor - 1.0 << " x its largest extent on every side";
+  box << "derived: the primitives' range widened by " << derived_factor - 1.0
+      << " x its largest extent on every side";
   return box.str();
 }
 
 // The supervisor's groups: the position (the workspace box, the linear norms) and the rotation
 // (the angular norms); throws if the initial position is outside the box.
-void configure_supervisor(Supervisor& supervisor, const PoseLimits& l, const Eigen::Vector3d& initial,
-                          const std::string& workspace_source) {
+void configure_supervisor(Supervisor& supervisor, const PoseLimits& l,
+                          const Eigen::Vector3d& initial, const std::string& workspace_source) {
   supervisor.add_group(3, l.linear_velocity, l.linear_acceleration, l.linear_jerk, true);
   supervisor.add_group(3, l.angular_velocity, l.angular_acceleration, l.angular_jerk, false);
   for (int i = 0; i < 3 && l.has_workspace(); ++i) {
@@ -408,8 +435,9 @@ void configure_supervisor(Supervisor& supervisor, const PoseLimits& l, const Eig
     const double high = l.workspace_max[static_cast<std::size_t>(i)];
     if (!(initial[i] >= low && initial[i] <= high)) {
       std::ostringstream message;
-      message << "executive: the initial position [" << i << "] = " << initial[i] << " is outside the workspace ["
-              << low << ", " << high << "] (pose_limits.workspace_min/max, " << workspace_source << ")";
+      message << "executive: the initial position [" << i << "] = " << initial[i]
+              << " is outside the workspace [" << low << ", " << high
+              << "] (pose_limits.workspace_min/max, " << workspace_source << ")";
       throw Error(message.str());
     }
     supervisor.set_position_limits(i, low, high);
@@ -423,15 +451,21 @@ void configure_supervisor(Supervisor& supervisor, const PoseLimits& l, const Eig
 PoseStepperOptions shaped_options(const PoseStepperOptions& base, const std::array<double, 4>& own,
                                   const PoseLimits& l, const ExecutiveOptions& eo) {
   PoseStepperOptions o = base;
-  const auto bound = [](double peak, double share) { return peak > 0.0 ? std::min(peak, share) : share; };
+  const auto bound = [](double peak, double share) {
+    return peak > 0.0 ? std::min(peak, share) : share;
+  };
   o.linear_velocity_bound = bound(own[0], eo.shaping_velocity_fraction * l.linear_velocity);
-  o.linear_acceleration_bound = bound(own[1], eo.shaping_acceleration_fraction * l.linear_acceleration);
+  o.linear_acceleration_bound =
+      bound(own[1], eo.shaping_acceleration_fraction * l.linear_acceleration);
   o.angular_velocity_bound = bound(own[2], eo.shaping_velocity_fraction * l.angular_velocity);
-  o.angular_acceleration_bound = bound(own[3], eo.shaping_acceleration_fraction * l.angular_acceleration);
+  o.angular_acceleration_bound =
+      bound(own[3], eo.shaping_acceleration_fraction * l.angular_acceleration);
   return o;
 }
 
-const PoseMode& mode_of(const ExecutiveBase::Core& core) { return static_cast<const PoseMode&>(*core.mode); }
+const PoseMode& mode_of(const ExecutiveBase::Core& core) {
+  return static_cast<const PoseMode&>(*core.mode);
+}
 
 }  // namespace
 
@@ -439,7 +473,8 @@ void validate(const PoseLimits& limits, const std::string& where) {
   const auto check = [&](double value, const char* key) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
       std::ostringstream message;
-      message << where << ": pose_limits." << key << ": must be finite and > 0 (0 = derived), got " << value;
+      message << where << ": pose_limits." << key << ": must be finite and > 0 (0 = derived), got "
+              << value;
       throw Error(message.str());
     }
   };
@@ -451,25 +486,27 @@ void validate(const PoseLimits& limits, const std::string& where) {
   check(limits.angular_jerk, "angular_jerk");
   if (std::isnan(limits.workspace_min[0]) && std::isnan(limits.workspace_max[0])) return;
   for (std::size_t i = 0; i < 3; ++i) {
-    if (!(limits.workspace_min[i] < limits.workspace_max[i]) || !std::isfinite(limits.workspace_min[i]) ||
-        !std::isfinite(limits.workspace_max[i])) {
+    if (!(limits.workspace_min[i] < limits.workspace_max[i]) ||
+        !std::isfinite(limits.workspace_min[i]) || !std::isfinite(limits.workspace_max[i])) {
       std::ostringstream message;
       message << where << ": pose_limits.workspace_min[" << i << "] = " << limits.workspace_min[i]
-              << " must be finite and below workspace_max[" << i << "] = " << limits.workspace_max[i]
+              << " must be finite and below workspace_max[" << i
+              << "] = " << limits.workspace_max[i]
               << " (give both, or neither for the derived box)";
       throw Error(message.str());
     }
   }
 }
 
-PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseExecutiveOptions& options,
-                             PoseSetpointSink& sink) {
+PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives,
+                             const PoseExecutiveOptions& options, PoseSetpointSink& sink) {
   const ExecutiveOptions& eo = options.executive;
   if (primitives.empty()) throw Error("executive: no pose primitives loaded");
   check_pose_options(options);
   std::unordered_set<std::string> names;
   for (const PosePrimitive& p : primitives) {
-    if (!names.insert(p.name()).second) throw Error("executive: two primitives are named '" + p.name() + "'");
+    if (!names.insert(p.name()).second)
+      throw Error("executive: two primitives are named '" + p.name() + "'");
   }
   auto core = std::make_unique<Core>(eo, inbox_);
   Core& s = *core;
@@ -486,15 +523,17 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   m.status_limits = status_limits_of(m.limits, eo.limits, m.limits_source);
   s.limits = &m.status_limits;
   m.cap_limits.velocity = Eigen::Vector2d(m.limits.linear_velocity, m.limits.angular_velocity);
-  m.cap_limits.acceleration = Eigen::Vector2d(m.limits.linear_acceleration, m.limits.angular_acceleration);
+  m.cap_limits.acceleration =
+      Eigen::Vector2d(m.limits.linear_acceleration, m.limits.angular_acceleration);
   m.cap_limits.margin = eo.limits.margin;
   m.size_cap_input();
   m.steppers.reserve(primitives.size());
   for (std::size_t i = 0; i < primitives.size(); ++i) {
-    m.steppers.push_back(
-        std::make_unique<PoseStepper>(std::move(primitives[i]), shaped_options(base, peaks.each[i], m.limits, eo)));
+    m.steppers.push_back(std::make_unique<PoseStepper>(
+        std::move(primitives[i]), shaped_options(base, peaks.each[i], m.limits, eo)));
   }
-  const Pose initial = options.initial_pose ? *options.initial_pose : m.steppers.front()->primitive().data().start;
+  const Pose initial =
+      options.initial_pose ? *options.initial_pose : m.steppers.front()->primitive().data().start;
   if (!initial.position.allFinite() || !initial.orientation.coeffs().allFinite() ||
       std::abs(initial.orientation.norm() - 1.0) > 1e-6) {
     throw Error("executive: the initial pose must be finite with a unit quaternion");
@@ -508,7 +547,8 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
   m.setpoint.position = initial.position;
   m.setpoint.orientation = initial.orientation;
   m.set_published(initial);
-  m.workspace_source = derive_workspace(m.limits, peaks, initial.position, eo.limits.derived_factor);
+  m.workspace_source =
+      derive_workspace(m.limits, peaks, initial.position, eo.limits.derived_factor);
   configure_supervisor(s.supervisor, m.limits, initial.position, m.workspace_source);
   m.store_goal(initial);
   attach(std::move(core));
@@ -517,7 +557,11 @@ PoseExecutive::PoseExecutive(std::vector<PosePrimitive> primitives, const PoseEx
 PoseExecutive::~PoseExecutive() = default;
 
 const PoseLimits& PoseExecutive::pose_limits() const noexcept { return mode_of(core()).limits; }
-const std::string& PoseExecutive::pose_limits_source() const noexcept { return mode_of(core()).limits_source; }
-const PosePrimitive& PoseExecutive::primitive(int index) const { return mode_of(core()).primitive(index); }
+const std::string& PoseExecutive::pose_limits_source() const noexcept {
+  return mode_of(core()).limits_source;
+}
+const PosePrimitive& PoseExecutive::primitive(int index) const {
+  return mode_of(core()).primitive(index);
+}
 
 }  // namespace aldmp

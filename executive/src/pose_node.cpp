@@ -11,9 +11,11 @@ std::vector<std::string> pose_value_names() { return {"x", "y", "z", "qw", "qx",
 
 LcmPoseSetpointPublisher::LcmPoseSetpointPublisher(lcm::LCM& lcm, std::string channel,
                                                    std::vector<std::string> primitives,
-                                                   const std::string& robot_id, const PoseFrames& frames)
+                                                   const std::string& robot_id,
+                                                   const PoseFrames& frames)
     : primitives_(std::move(primitives)) {
-  if (lcm.getUnderlyingLCM() == nullptr) throw Error("pose setpoint publisher: the LCM instance is not initialized");
+  if (lcm.getUnderlyingLCM() == nullptr)
+    throw Error("pose setpoint publisher: the LCM instance is not initialized");
   if (primitives_.empty()) throw Error("pose setpoint publisher: no primitives");
   // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
   message_.robot_id = robot_id;
@@ -23,7 +25,8 @@ LcmPoseSetpointPublisher::LcmPoseSetpointPublisher(lcm::LCM& lcm, std::string ch
                                              detail::preallocate_setpoint(message_, primitives_));
 }
 
-void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint, const SetpointInfo& info) noexcept {
+void LcmPoseSetpointPublisher::publish(const PoseSetpoint& setpoint,
+                                       const SetpointInfo& info) noexcept {
   lcmt_pose_setpoint& m = message_;
   detail::fill_setpoint_header(m, setpoint, info, primitives_);
   for (int i = 0; i < 3; ++i) {

@@ -53,7 +53,8 @@ void prepare_realtime_thread(const RealtimeOptions& options, RealtimeReport& rep
     if (error == 0) {
       report.pinned = true;
     } else {
-      add_note(report, "pinning to CPU " + std::to_string(options.cpu) + " failed: " + reason(error));
+      add_note(report,
+               "pinning to CPU " + std::to_string(options.cpu) + " failed: " + reason(error));
     }
   }
   if (options.fifo) {
@@ -77,7 +78,8 @@ bool complete(const RealtimeOptions& options, const RealtimeReport& report) noex
 }
 
 void enforce(const RealtimeOptions& options, const RealtimeReport& report) {
-  if (options.enforce && !complete(options, report)) throw Error("real time enforced (realtime.enforce: true) but " + report.note);
+  if (options.enforce && !complete(options, report))
+    throw Error("real time enforced (realtime.enforce: true) but " + report.note);
 }
 
 std::int64_t MonotonicClock::now() noexcept {

@@ -29,7 +29,8 @@ void validate(const RobotLoopOptions& o, const std::string& where) {
   finite("commander_timeout", o.commander_timeout, 0.0, 3600.0);
   finite("tracking.slow_from", o.slow_from, 0.0, 1e6);
   finite("tracking.stop_beyond", o.stop_beyond, 0.0, 1e6);
-  if (!(o.halt_at > o.slow_from)) fail("tracking.halt_at", o.halt_at, "must be above tracking.slow_from");
+  if (!(o.halt_at > o.slow_from))
+    fail("tracking.halt_at", o.halt_at, "must be above tracking.slow_from");
   if (!(o.pause_beyond >= o.halt_at)) {
     fail("tracking.pause_beyond", o.pause_beyond, "must be at least tracking.halt_at");
   }
@@ -78,21 +79,25 @@ Eigen::VectorXd held_robot_speed(const ExecutiveOptions& options) {
   if (!(room > 0.0)) return speed;
   const double b = kReactionTicks * options.stepper.period;
   for (Eigen::Index j = 0; j < speed.size(); ++j) {
-    const double c = 0.5 * kRampTimePerSpeed / (options.limits.margin * options.limits.acceleration[j]);
+    const double c =
+        0.5 * kRampTimePerSpeed / (options.limits.margin * options.limits.acceleration[j]);
     speed[j] = (std::sqrt(b * b + 4.0 * c * room) - b) / (2.0 * c);
   }
   return speed;
 }
 
-RobotLoop::RobotLoop(ExecutiveBase::Core& core, JointMode& joint) noexcept : core_(core), joint_(joint) {
+RobotLoop::RobotLoop(ExecutiveBase::Core& core, JointMode& joint) noexcept
+    : core_(core), joint_(joint) {
   const RobotLoopOptions& o = core.options.robot;
-  state_timeout_ns_ = o.state_timeout > 0.0 ? std::llround(o.state_timeout * 1e9) : 5 * core.period_ns;
+  state_timeout_ns_ =
+      o.state_timeout > 0.0 ? std::llround(o.state_timeout * 1e9) : 5 * core.period_ns;
 }
 
 bool RobotLoop::recovering() const noexcept { return joint_.approach.recovery(); }
 
 Rejection RobotLoop::gate(const Command& command) const noexcept {
-  if (command.kind != CommandKind::kStart && command.kind != CommandKind::kResume) return Rejection::kNone;
+  if (command.kind != CommandKind::kStart && command.kind != CommandKind::kResume)
+    return Rejection::kNone;
   if (stale_ || !fresh_) return Rejection::kRobotStateStale;
   if (raw_tracking_error() > core_.options.robot.pause_beyond) return Rejection::kTrackingError;
   return Rejection::kNone;
@@ -102,7 +107,8 @@ double RobotLoop::raw_tracking_error() const noexcept {
   if (!have_robot_) return 0.0;
   double error = 0.0;
   for (int j = 0; j < joint_.dofs; ++j) {
-    error = std::max(error, std::abs(robot_.position[static_cast<std::size_t>(j)] - joint_.published_position(j)));
+    error = std::max(error, std::abs(robot_.position[static_cast<std::size_t>(j)] -
+                                     joint_.published_position(j)));
   }
   return error;
 }
@@ -111,7 +117,8 @@ bool RobotLoop::is_outlier(const RobotState& sample) const noexcept {
   if (!have_robot_) return false;
   if (sample.utime > 0 && robot_.utime > 0 && sample.utime <= robot_.utime) return true;
   const double dt = core_.dt;
-  const double elapsed = std::max(dt, 1e-9 * static_cast<double>(sample.received_ns - robot_.received_ns));
+  const double elapsed =
+      std::max(dt, 1e-9 * static_cast<double>(sample.received_ns - robot_.received_ns));
   const RobotLoopOptions& o = core_.options.robot;
   for (int j = 0; j < joint_.dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
@@ -132,7 +139,8 @@ void RobotLoop::take_robot_state() noexcept {
     // A fault: stop in place and hold. The next sample becomes the reference, trusted for
     // the tracking checks and a recovery only once further samples confirm it.
     if (core_.publishing && core_.in_motion()) {
-      core_.latch(HoldReason::kRobotOutliers, static_cast<double>(outliers_in_row_), kOutliersToFault);
+      core_.latch(HoldReason::kRobotOutliers, static_cast<double>(outliers_in_row_),
+                  kOutliersToFault);
       retarget_pending_ = false;
       core_.trip(SupervisorFault::kRobotOutliers);
     }
@@ -176,7 +184,8 @@ RobotLoop::Room RobotLoop::room_left() noexcept {
   const Setpoint& setpoint = joint_.setpoint;
   const Eigen::VectorXd& v = setpoint.velocity;  // the published state (supervise_output)
   const Eigen::VectorXd& a = setpoint.acceleration;
-  const bool nominal = setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
+  const bool nominal =
+      setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;
   const Eigen::VectorXd& path_v = nominal ? setpoint.path_velocity : v;
   const Eigen::VectorXd& path_a = nominal ? setpoint.path_acceleration : a;
   const double k = setpoint.speed_scale;
@@ -186,7 +195,8 @@ RobotLoop::Room RobotLoop::room_left() noexcept {
     const std::size_t i = static_cast<std::size_t>(j);
     const double full = core_.options.limits.margin * joint_.guard_acceleration[i];
     const double own = path_a[j] - k_rate * path_v[j];  // the path's own (scales with k^2)
-    urgent_[i] = own * v[j] > 0.0 ? full : std::max(joint_.shape_acceleration[i], full - std::abs(own));
+    urgent_[i] =
+        own * v[j] > 0.0 ? full : std::max(joint_.shape_acceleration[i], full - std::abs(own));
     // The stop shapes the next setpoint on at the earliest: from about v + a dt.
     const double next = std::max(std::abs(path_v[j] + path_a[j] * dt), std::abs(v[j] + a[j] * dt));
     ratio = std::max(ratio, next / urgent_[i]);
@@ -245,15 +255,18 @@ void RobotLoop::supervise(std::int64_t steps) noexcept {
   const double span = static_cast<double>(steps) * core_.dt;
   if (trusted) tracking_error_ += (raw - tracking_error_) * span / (o.error_filter_time + span);
   // The braking room, on the path while moving, with a confirmed robot position.
-  const Room room = fresh_ && trusted && !joint_.approach.active && !core_.braking() && !core_.supervisor.at_rest()
+  const Room room = fresh_ && trusted && !joint_.approach.active && !core_.braking() &&
+                            !core_.supervisor.at_rest()
                         ? room_left()
                         : Room::kEnough;
   if (!fresh_) {
     if (!stale_) {  // stop along the path within the limits, then hold; START again later
       stale_ = true;
-      const double age = have_robot_ ? 1e-9 * static_cast<double>(core_.now_ns - robot_.received_ns) : -1.0;
+      const double age =
+          have_robot_ ? 1e-9 * static_cast<double>(core_.now_ns - robot_.received_ns) : -1.0;
       if (core_.latched != HoldReason::kTrackingStop) {
-        core_.latch(HoldReason::kRobotStateStale, age, 1e-9 * static_cast<double>(state_timeout_ns_));
+        core_.latch(HoldReason::kRobotStateStale, age,
+                    1e-9 * static_cast<double>(state_timeout_ns_));
       }
       core_.halt(CommandKind::kStop);  // no move towards a robot that is not heard
     }
@@ -287,7 +300,8 @@ void RobotLoop::check_tracking(Room room, bool trusted) noexcept {
     // measured (only inside the position limits), hold there. The recovery goes only to a
     // position confirmed by several consistent samples.
     if (!at_rest_away) {
-      core_.latch(HoldReason::kTrackingStop, std::max(tracking_error_, raw_tracking_error()), o.stop_beyond);
+      core_.latch(HoldReason::kTrackingStop, std::max(tracking_error_, raw_tracking_error()),
+                  o.stop_beyond);
     }
     retarget_pending_ = inside && confirmed_ >= kConfirming && !recovery_declined_;
     core_.trip(SupervisorFault::kTrackingStop);
@@ -334,7 +348,9 @@ void RobotLoop::brake_done() noexcept {
   if (!retarget_pending_) return;
   retarget_pending_ = false;
   // Where the robot is now, confirmed by several consistent samples, inside the limits.
-  if (confirmed_ < kConfirming || position_violation(core_.options.limits, robot_.position.data()) >= 0) return;
+  if (confirmed_ < kConfirming ||
+      position_violation(core_.options.limits, robot_.position.data()) >= 0)
+    return;
   const double duration = joint_.approach_duration(robot_.position.data());
   if (duration > 0.0 && joint_.has_guard && fresh_) {
     core_.supervisor.release();
@@ -352,7 +368,8 @@ void RobotLoop::store_report(ExecutiveBase::Core::Report& r) const noexcept {
   constexpr auto relaxed = std::memory_order_relaxed;
   r.fresh.store(fresh_, relaxed);
   r.received.store(states_taken_, relaxed);
-  r.age.store(have_robot_ ? 1e-9 * static_cast<double>(core_.now_ns - robot_.received_ns) : -1.0, relaxed);
+  r.age.store(have_robot_ ? 1e-9 * static_cast<double>(core_.now_ns - robot_.received_ns) : -1.0,
+              relaxed);
   r.error.store(tracking_error_, relaxed);
   r.factor.store(phase_factor_sent_, relaxed);
   for (int j = 0; j < joint_.dofs; ++j) {

@@ -71,7 +71,7 @@ class RobotLoop {
   double phase_factor_sent_ = 1.0;  // in the active stepper's speed scale
   bool phase_braking_ = false;      // the active stepper's speed ramps are urgent (room_left)
   std::array<double, kMaxCommandDofs> urgent_{};  // their bound
-  bool retarget_pending_ = false;   // after the brake of a hard tracking fault
+  bool retarget_pending_ = false;                 // after the brake of a hard tracking fault
   std::int64_t states_taken_ = 0;
   int outliers_in_row_ = 0;
   int confirmed_ = 0;               // accepted samples in a row (up to kConfirming)

@@ -9,7 +9,10 @@
 namespace aldmp {
 
 SetpointSender::SetpointSender(lcm_t* lcm, std::string channel, std::size_t message_bytes)
-    : lcm_(lcm), channel_(std::move(channel)), slot_bytes_(message_bytes), storage_(kSlots * message_bytes) {
+    : lcm_(lcm),
+      channel_(std::move(channel)),
+      slot_bytes_(message_bytes),
+      storage_(kSlots * message_bytes) {
   if (lcm_ == nullptr) throw Error("setpoint sender: the LCM instance is not initialized");
   if (message_bytes == 0) throw Error("setpoint sender: a message size of 0 bytes");
   thread_ = std::thread([this] { run(); });
@@ -42,7 +45,8 @@ void SetpointSender::run() {
       nanosleep(&nap, nullptr);
     } else {
       const std::size_t slot = tail % kSlots;
-      if (lcm_publish(lcm_, channel_.c_str(), storage_.data() + slot * slot_bytes_, sizes_[slot]) != 0) {
+      if (lcm_publish(lcm_, channel_.c_str(), storage_.data() + slot * slot_bytes_, sizes_[slot]) !=
+          0) {
         bump(failures_);
       }
       tail_.store(tail + 1, std::memory_order_release);
@@ -50,9 +54,13 @@ void SetpointSender::run() {
     // Failures and drops, at most once per second, with the counts so far.
     const std::int64_t failed = failures();
     const std::int64_t dropped = this->dropped();
-    if ((failed != failures_logged || dropped != drops_logged) && std::chrono::steady_clock::now() >= next_log) {
-      std::fprintf(stderr, "aldmpd: setpoints on %s: %lld publish failures, %lld dropped (the transport is behind)\n",
-                   channel_.c_str(), static_cast<long long>(failed), static_cast<long long>(dropped));
+    if ((failed != failures_logged || dropped != drops_logged) &&
+        std::chrono::steady_clock::now() >= next_log) {
+      std::fprintf(stderr,
+                   "aldmpd: setpoints on %s: %lld publish failures, %lld dropped (the transport is "
+                   "behind)\n",
+                   channel_.c_str(), static_cast<long long>(failed),
+                   static_cast<long long>(dropped));
       failures_logged = failed;
       drops_logged = dropped;
       next_log = std::chrono::steady_clock::now() + std::chrono::seconds(1);

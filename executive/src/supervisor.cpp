@@ -40,8 +40,10 @@ constexpr double kAccelerationTolerance = 2.0;
 // (at most 0.25 v_max dt: a step in position is never taken for motion).
 constexpr double kContinuityTicks = 10.0;
 
-// NOLINTNEXTLINE(bugprone-narrowing-conversions): clang-tidy 14 takes kInf for a narrowing
-double limit_or_inf(double value) noexcept { return value > 0.0 && std::isfinite(value) ? value : kInf; }
+double limit_or_inf(double value) noexcept {
+  // NOLINTNEXTLINE(bugprone-narrowing-conversions): clang-tidy 14 takes kInf for a narrowing
+  return value > 0.0 && std::isfinite(value) ? value : kInf;
+}
 
 double norm(const double* x, int size) noexcept {
   double sum = 0.0;
@@ -58,8 +60,8 @@ double distance(const double* x, const double* y, int size) noexcept {
 
 }  // namespace
 
-int Supervisor::add_group(int size, double velocity_limit, double acceleration_limit, double jerk_limit,
-                          bool positional) noexcept {
+int Supervisor::add_group(int size, double velocity_limit, double acceleration_limit,
+                          double jerk_limit, bool positional) noexcept {
   if (groups_ >= kMaxGroups || components_ + size > kMaxComponents || size < 1) return -1;
   Group& g = group_[static_cast<std::size_t>(groups_++)];
   g.first = components_;
@@ -98,9 +100,11 @@ double Supervisor::continuity(const Group& g) const noexcept {
   return std::min(kContinuityTicks * g.acceleration * dt_ * dt_, 0.25 * g.velocity * dt_);
 }
 
-SupervisorFault Supervisor::check(const double* p, const double* v, const double* a) const noexcept {
+SupervisorFault Supervisor::check(const double* p, const double* v,
+                                  const double* a) const noexcept {
   for (int i = 0; i < components_; ++i) {
-    if (!std::isfinite(p[i]) || !std::isfinite(v[i]) || !std::isfinite(a[i])) return SupervisorFault::kNonFinite;
+    if (!std::isfinite(p[i]) || !std::isfinite(v[i]) || !std::isfinite(a[i]))
+      return SupervisorFault::kNonFinite;
   }
   for (int gi = 0; gi < groups_; ++gi) {
     const Group& g = group_[static_cast<std::size_t>(gi)];
@@ -108,7 +112,8 @@ SupervisorFault Supervisor::check(const double* p, const double* v, const double
     const double speed = norm(vg, g.size);
     if (speed > g.velocity * kSlack + kFloor) return SupervisorFault::kVelocityLimit;
     const double magnitude = norm(a + g.first, g.size);
-    if (magnitude > g.acceleration * kAccelerationTolerance) return SupervisorFault::kAccelerationLimit;
+    if (magnitude > g.acceleration * kAccelerationTolerance)
+      return SupervisorFault::kAccelerationLimit;
     // The brake's first ramp of an accelerating component adds alpha^2 / (2 j) to its speed.
     if (std::isfinite(g.jerk)) {
       double raised = 0.0;
@@ -125,11 +130,13 @@ SupervisorFault Supervisor::check(const double* p, const double* v, const double
       const double d = vg[i] - velocity_[static_cast<std::size_t>(g.first + i)];
       change += d * d;
     }
-    if (std::sqrt(change) > g.acceleration * dt_ * kAccelerationTolerance) return SupervisorFault::kAccelerationLimit;
+    if (std::sqrt(change) > g.acceleration * dt_ * kAccelerationTolerance)
+      return SupervisorFault::kAccelerationLimit;
     if (!g.positional) continue;
     for (int i = g.first; i < g.first + g.size; ++i) {
       const std::size_t k = static_cast<std::size_t>(i);
-      if (std::abs(p[i] - position_[k]) > g.velocity * dt_ * kSlack + kFloor) return SupervisorFault::kJump;
+      if (std::abs(p[i] - position_[k]) > g.velocity * dt_ * kSlack + kFloor)
+        return SupervisorFault::kJump;
       // The position moves as the velocities say (the trapezoid; a generator's own error is
       // O(jerk dt^3)): a position step with no velocity is a jump too.
       // Without an acceleration limit there is no scale for it: not checked.
@@ -142,7 +149,8 @@ SupervisorFault Supervisor::check(const double* p, const double* v, const double
       const double room = v[i] > 0.0 ? high_[k] - p[i] : p[i] - low_[k];
       const double alpha = std::min(a[i] * (v[i] < 0.0 ? -1.0 : 1.0), g.acceleration);
       const double brake = brake_distance(g, std::abs(v[i]), alpha);
-      if (std::isfinite(room) && v[i] != 0.0 && brake > room + kFloor) return SupervisorFault::kPositionLimit;
+      if (std::isfinite(room) && v[i] != 0.0 && brake > room + kFloor)
+        return SupervisorFault::kPositionLimit;
     }
   }
   return SupervisorFault::kNone;
@@ -169,7 +177,8 @@ double Supervisor::component_jerk(const Group& g) const noexcept {
   return g.jerk / std::sqrt(static_cast<double>(g.size));
 }
 
-bool Supervisor::brake_acceleration(const Group& g, double v, double a, double& next) const noexcept {
+bool Supervisor::brake_acceleration(const Group& g, double v, double a,
+                                    double& next) const noexcept {
   const double limit = component_acceleration(g);
   const double jerk = component_jerk(g);
   const double step = jerk * dt_;
@@ -197,7 +206,8 @@ bool Supervisor::brake_acceleration(const Group& g, double v, double a, double& 
   const double sign = end > 0.0 ? 1.0 : -1.0;
   const double velocity = sign * v, acceleration = sign * a;
   // (a component may decelerate harder than a_max / sqrt(n) when the brake begins)
-  const double harder = acceleration > -limit ? std::max(-limit, acceleration - step) : std::min(-limit, acceleration + step);
+  const double harder = acceleration > -limit ? std::max(-limit, acceleration - step)
+                                              : std::min(-limit, acceleration + step);
   const double reached = velocity + 0.5 * (acceleration + harder) * dt_;
   if (reached + harder * std::abs(harder) / (2.0 * jerk) > 0.0) {
     next = sign * harder;
@@ -246,15 +256,19 @@ void Supervisor::brake_step(double* p, double* v, double* a) noexcept {
     for (int i = g.first; i < g.first + g.size; ++i) {
       const std::size_t k = static_cast<std::size_t>(i);
       a[i] = 0.0;
-      rest[k] = !std::isfinite(g.acceleration) || brake_acceleration(g, velocity_[k], acceleration_[k], a[i]);
-      if (!std::isfinite(g.acceleration)) a[i] = -velocity_[k] / dt_;  // no limit: to rest in one tick
+      rest[k] = !std::isfinite(g.acceleration) ||
+                brake_acceleration(g, velocity_[k], acceleration_[k], a[i]);
+      if (!std::isfinite(g.acceleration))
+        a[i] = -velocity_[k] / dt_;  // no limit: to rest in one tick
     }
     if (g.size > 1 && std::isfinite(g.acceleration)) limit_growth(g, a);
     for (int i = g.first; i < g.first + g.size; ++i) {
       const std::size_t k = static_cast<std::size_t>(i);
       const double v1 = rest[k] ? 0.0 : velocity_[k] + 0.5 * (acceleration_[k] + a[i]) * dt_;
       v[i] = v1;
-      p[i] = g.positional ? std::clamp(position_[k] + 0.5 * (velocity_[k] + v1) * dt_, low_[k], high_[k]) : position_[k];
+      p[i] = g.positional
+                 ? std::clamp(position_[k] + 0.5 * (velocity_[k] + v1) * dt_, low_[k], high_[k])
+                 : position_[k];
     }
   }
 }
@@ -277,7 +291,9 @@ void Supervisor::limit_growth(const Group& g, double* a) const noexcept {
   if (!(growth > 0.0) || fixed + 2.0 * cross + growth <= limit) return;
   // |base + t change|^2 = a_max^2 for t in [0, 1] (base alone is within the norm: it holds
   // last tick's values or smaller ones).
-  const double t = std::clamp((-cross + std::sqrt(std::max(0.0, cross * cross - growth * (fixed - limit)))) / growth, 0.0, 1.0);
+  const double t = std::clamp(
+      (-cross + std::sqrt(std::max(0.0, cross * cross - growth * (fixed - limit)))) / growth, 0.0,
+      1.0);
   for (int i = g.first; i < g.first + g.size; ++i) {
     const double a0 = acceleration_[static_cast<std::size_t>(i)];
     if (std::abs(a[i]) > std::abs(a0)) a[i] = a0 + t * (a[i] - a0);

@@ -19,7 +19,8 @@ SystemdNotifier::SystemdNotifier() {
   }
   const char* usec = std::getenv("WATCHDOG_USEC");
   const char* pid = std::getenv("WATCHDOG_PID");
-  const bool ours = pid == nullptr || std::strtoll(pid, nullptr, 10) == static_cast<long long>(::getpid());
+  const bool ours =
+      pid == nullptr || std::strtoll(pid, nullptr, 10) == static_cast<long long>(::getpid());
   if (usec != nullptr && ours) {
     const long long value = std::strtoll(usec, nullptr, 10);
     if (value > 0) watchdog_usec_ = value;
@@ -38,8 +39,8 @@ bool SystemdNotifier::notify(const std::string& state) noexcept {
   if (address.sun_path[0] == '@') address.sun_path[0] = '\0';  // an abstract socket
   const auto length = static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + address_.size());
   return ::sendto(socket_, state.data(), state.size(), MSG_NOSIGNAL,
-                  reinterpret_cast<const sockaddr*>(&address), length) ==
-         static_cast<ssize_t>(state.size());
+                  reinterpret_cast<const sockaddr*>(&address),
+                  length) == static_cast<ssize_t>(state.size());
 }
 
 }  // namespace aldmp

@@ -18,8 +18,8 @@ TimingWindow::TimingWindow(int capacity) : capacity_(capacity) {
 
 TimingSummary TimingWindow::summarize() const {
   const std::uint64_t count = count_.load(std::memory_order_acquire);
-  const std::size_t n =
-      static_cast<std::size_t>(std::min<std::uint64_t>(count, static_cast<std::uint64_t>(capacity_)));
+  const std::size_t n = static_cast<std::size_t>(
+      std::min<std::uint64_t>(count, static_cast<std::uint64_t>(capacity_)));
   TimingSummary summary;
   summary.samples = n;
   if (n == 0) return summary;
@@ -54,7 +54,8 @@ TimingSummary TimingHistogram::summarize() const {
   const double max_us = 1e-3 * static_cast<double>(max_.load(std::memory_order_relaxed));
   const auto at = [&](double fraction) {
     // The smallest bin edge below which at least `fraction` of the samples lie.
-    const auto rank = static_cast<std::uint64_t>(std::llround(fraction * static_cast<double>(total)));
+    const auto rank =
+        static_cast<std::uint64_t>(std::llround(fraction * static_cast<double>(total)));
     std::uint64_t seen = 0;
     for (int i = 0; i <= kBins; ++i) {
       seen += counts[i];

@@ -9,10 +9,10 @@
 namespace aldmp {
 
 struct Demonstration {
-  Eigen::VectorXd time;        // K time stamps [s], strictly increasing (any spacing)
-  Eigen::MatrixXd positions;   // K x d
+  Eigen::VectorXd time;            // K time stamps [s], strictly increasing (any spacing)
+  Eigen::MatrixXd positions;       // K x d
   std::vector<std::string> names;  // d column names (may be empty)
-  std::string source;          // where it came from, for messages (file name or "")
+  std::string source;              // where it came from, for messages (file name or "")
 
   int samples() const { return static_cast<int>(time.size()); }
   int dofs() const { return static_cast<int>(positions.cols()); }
@@ -24,9 +24,9 @@ struct Demonstration {
 void validate(const Demonstration& demo, int min_samples = 3);
 
 struct CsvOptions {
-  int time_column = 0;              // 0-based column of the time stamps
-  double time_scale = 1.0;          // multiplies the time column (e.g. 1e-3 for milliseconds)
-  std::vector<std::string> columns; // degrees of freedom to take, by header name; empty = all
+  int time_column = 0;               // 0-based column of the time stamps
+  double time_scale = 1.0;           // multiplies the time column (e.g. 1e-3 for milliseconds)
+  std::vector<std::string> columns;  // degrees of freedom to take, by header name; empty = all
 };
 
 // Reads a CSV file with a header row. Lines starting with '#' and blank lines are skipped.
@@ -59,19 +59,19 @@ struct PreprocessOptions {
 };
 
 struct Preprocessed {
-  Demonstration demo;                   // the demonstration as the fit differentiates it
-  double smoothing = 0.0;               // sigma used [s] (0: none)
-  bool automatic = false;               // sigma was chosen by preprocess()
-  std::optional<double> min_arc_step;   // delta to use (unset: the fit's default, 1e-3 L)
-  Eigen::VectorXd noise;                // estimate_noise() of the input, per DOF
-  double noise_norm = 0.0;              // the same in the metric norm (sqrt(sum m_j sigma_j^2))
-  double residual_noise = 0.0;          // noise left after the smoothing, metric norm
-  double length = 0.0;                  // polyline length of `demo` in the metric
+  Demonstration demo;                  // the demonstration as the fit differentiates it
+  double smoothing = 0.0;              // sigma used [s] (0: none)
+  bool automatic = false;              // sigma was chosen by preprocess()
+  std::optional<double> min_arc_step;  // delta to use (unset: the fit's default, 1e-3 L)
+  Eigen::VectorXd noise;               // estimate_noise() of the input, per DOF
+  double noise_norm = 0.0;             // the same in the metric norm (sqrt(sum m_j sigma_j^2))
+  double residual_noise = 0.0;         // noise left after the smoothing, metric norm
+  double length = 0.0;                 // polyline length of `demo` in the metric
   // Estimated relative excess of `length` due to noise (0.02: the path is 2 % too long): the
   // length over that of the input smoothed in time at twice the larger of the chosen and the
   // automatic sigma, minus 1; 0 when no noise was found.
   double path_inflation = 0.0;
-  std::vector<std::string> warnings;    // noise that still inflates the path
+  std::vector<std::string> warnings;  // noise that still inflates the path
 };
 
 // Estimates the noise and smooths in two passes (docs/design.md, "Noise"): in time, the

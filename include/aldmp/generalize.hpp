@@ -66,9 +66,9 @@ class Generalizer {
 
   std::vector<LibraryEntry> entries_;
   GeneralizerOptions options_;
-  Eigen::MatrixXd normalized_;   // entries x D, queries scaled to unit spread per axis
+  Eigen::MatrixXd normalized_;  // entries x D, queries scaled to unit spread per axis
   Eigen::VectorXd center_, scale_, lower_, upper_;
-  Eigen::MatrixXd parameters_;   // entries x P, the regressed parameter vectors
+  Eigen::MatrixXd parameters_;  // entries x P, the regressed parameter vectors
   double width_ = 1.0;
 };
 

@@ -29,9 +29,11 @@ struct Pose {
 
 // The 6 chart coordinates of a pose: (position, 2 log(q * conj(reference))). The sign of q is
 // taken as given (the double cover): |r| may exceed pi for a recording made sign-continuous.
-Eigen::Matrix<double, 6, 1> pose_to_chart(const Pose& pose, const Eigen::Quaterniond& reference) noexcept;
+Eigen::Matrix<double, 6, 1> pose_to_chart(const Pose& pose,
+                                          const Eigen::Quaterniond& reference) noexcept;
 // The inverse: (position, exp(r / 2) * reference).
-Pose pose_from_chart(const Eigen::Matrix<double, 6, 1>& chart, const Eigen::Quaterniond& reference) noexcept;
+Pose pose_from_chart(const Eigen::Matrix<double, 6, 1>& chart,
+                     const Eigen::Quaterniond& reference) noexcept;
 
 // A recorded pose demonstration: K time stamps and K poses (orientation signs continuous, unit).
 struct PoseDemonstration {
@@ -53,7 +55,8 @@ inline const std::vector<std::string>& default_pose_columns() {
 // of default_pose_columns() (empty = those names). Quaternion signs are made continuous; a
 // quaternion with | |q| - 1 | > kQuaternionNormTolerance is refused, above 1e-9 it is normalized
 // and one warning says how many were. Throws aldmp::Error naming file, line, column and value.
-PoseDemonstration read_pose_csv(const std::string& path, const std::vector<std::string>& columns = {},
+PoseDemonstration read_pose_csv(const std::string& path,
+                                const std::vector<std::string>& columns = {},
                                 double time_scale = 1.0);
 inline constexpr double kQuaternionNormTolerance = 1e-3;
 
@@ -63,7 +66,8 @@ void validate(const PoseDemonstration& demo, int min_samples = 3);
 
 // The demonstration in the chart of `reference` (6 DOFs named x, y, z, rx, ry, rz), orientation
 // signs made continuous first.
-Demonstration chart_demonstration(const PoseDemonstration& demo, const Eigen::Quaterniond& reference);
+Demonstration chart_demonstration(const PoseDemonstration& demo,
+                                  const Eigen::Quaterniond& reference);
 
 // Length per radian of the AL-DMP's pose metric, ds^2 = |dp|^2 + rho^2 |dr|^2 (r in the goal
 // chart, so |dr| is the rotation angle along rotations through the goal and to first order near
@@ -82,8 +86,8 @@ struct PosePrimitiveData {
   double duration = 0.0;    // T [s]
   Eigen::MatrixXd weights;  // 6 x N: rows 0-2 position, rows 3-5 the orientation's chart r
   // AL-DMP only (zero / empty for a standard DMP):
-  double length = 0.0;          // L in the pose metric
-  double angular_scale = 0.0;   // rho [length / rad] of the metric
+  double length = 0.0;            // L in the pose metric
+  double angular_scale = 0.0;     // rho [length / rad] of the metric
   Eigen::VectorXd start_tangent;  // 6, chart coordinates' d/ds at s = 0
   Timing timing = Timing::kTimePhase;
   double speed_reference = 0.0;   // as PrimitiveData
@@ -127,8 +131,8 @@ struct PoseFitOptions {
   std::optional<double> min_arc_step;  // delta of Eq. (18) in the pose metric; unset = automatic
   std::optional<double> smoothing;     // sigma [s]; unset = automatic, 0 = off (as FitOptions)
   Timing timing = Timing::kTimePhase;
-  int timing_basis_count = 0;          // time-phase only, as FitOptions (0 = automatic)
-  double start_ramp_time = 0.01;       // arc-phase only, as FitOptions
+  int timing_basis_count = 0;                   // time-phase only, as FitOptions (0 = automatic)
+  double start_ramp_time = 0.01;                // arc-phase only, as FitOptions
   double angular_scale = kDefaultAngularScale;  // rho [length / rad], > 0
   std::string name;
 };

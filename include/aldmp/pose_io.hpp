@@ -13,7 +13,8 @@ namespace aldmp {
 // Doubles with 17 significant digits: pose_primitive_from_yaml(to_yaml(p)) == p exactly.
 std::string to_yaml(const PosePrimitive& primitive);
 // Throws aldmp::Error naming `source`, the line and the key (also for a joint-space file).
-PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::string& source = "<string>");
+PosePrimitive pose_primitive_from_yaml(const std::string& text,
+                                       const std::string& source = "<string>");
 
 // Atomic like save_primitive(): nothing half written, an existing file untouched on error.
 void save_pose_primitive(const PosePrimitive& primitive, const std::string& path);

@@ -1,6 +1,7 @@
 #pragma once
 // Time-domain execution of a pose primitive, one control period per call: the Stepper's
-// commands, states and guarantees (stepper.hpp; the table in docs/design.md) for position and orientation.
+// commands, states and guarantees (stepper.hpp; the table in docs/design.md) for position and
+// orientation.
 //
 // It runs the 6-DOF chart primitive (PosePrimitive::chart_primitive()) with a Stepper, so
 // the timing, the state machine, the blends, the goal filter and the bounds are the Stepper's,

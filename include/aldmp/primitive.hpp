@@ -112,12 +112,12 @@ struct PrimitiveData {
   Kind kind = Kind::kAlDmp;
   Gains gains;
   ForcingScaling scaling = ForcingScaling::kFixed;
-  Eigen::VectorXd centers;        // N, basis centers c_i
-  Eigen::VectorXd widths;         // N, basis widths h_i
-  Eigen::VectorXd start;          // d, y0 of the demonstration
-  Eigen::VectorXd goal;           // d, g of the demonstration
-  double duration = 0.0;          // T [s]; tau of the standard DMP
-  Eigen::MatrixXd weights;        // d x N, shape weights w (Eqs. 3, 24)
+  Eigen::VectorXd centers;  // N, basis centers c_i
+  Eigen::VectorXd widths;   // N, basis widths h_i
+  Eigen::VectorXd start;    // d, y0 of the demonstration
+  Eigen::VectorXd goal;     // d, g of the demonstration
+  double duration = 0.0;    // T [s]; tau of the standard DMP
+  Eigen::MatrixXd weights;  // d x N, shape weights w (Eqs. 3, 24)
   // AL-DMP only (empty / zero for a standard DMP):
   double length = 0.0;            // L, Eq. (8), in the metric below
   Eigen::VectorXd metric;         // d, positive weights m of ||dy||^2 = sum m_j dy_j^2 (Eq. 6)
@@ -165,9 +165,9 @@ class Primitive {
   // The speeds take the phase the profile is a function of: the timing phase x_t for
   // time-phase timing, the arc-length phase x for arc-phase timing (at speed scale 1).
   Eigen::VectorXd forcing_weights_at(double x) const;  // sum w phi(x) per DOF, unscaled
-  double speed_at(double x) const;                      // fitted, without clamp or floor
-  double executed_speed_at(double x) const;             // as executed (clamp; floor, envelope)
-  double acceleration_at(double x) const;               // Eq. (27)
+  double speed_at(double x) const;                     // fitted, without clamp or floor
+  double executed_speed_at(double x) const;            // as executed (clamp; floor, envelope)
+  double acceleration_at(double x) const;              // Eq. (27)
 
   bool operator==(const Primitive& other) const { return data_ == other.data_; }
   bool operator!=(const Primitive& other) const { return !(*this == other); }

@@ -24,7 +24,8 @@ double angle_between(const Eigen::Quaterniond& q1, const Eigen::Quaterniond& q2)
 
 // Orientation error to a goal, e = 2 log(goal * conj(q)) taken the shortest way (q's sign is
 // flipped first where dot(goal, q) < 0), so |e| <= pi: Ude et al. 2014's error.
-Eigen::Vector3d orientation_error(const Eigen::Quaterniond& goal, const Eigen::Quaterniond& q) noexcept;
+Eigen::Vector3d orientation_error(const Eigen::Quaterniond& goal,
+                                  const Eigen::Quaterniond& q) noexcept;
 
 // Flips q_k -> -q_k wherever dot(q_k, q_{k-1}) < 0 (after the flips before it), so a recording
 // is continuous on the double cover; the first sample is kept.
@@ -37,6 +38,7 @@ Eigen::Matrix3d so3_left_jacobian(const Eigen::Vector3d& r) noexcept;
 // J(r)^-1 (singular at |r| = 2 pi k, k >= 1).
 Eigen::Matrix3d so3_left_jacobian_inverse(const Eigen::Vector3d& r) noexcept;
 // d/dt J(r(t)) for a given r_dot; the angular acceleration is J r_ddot + (dJ/dt) r_dot.
-Eigen::Matrix3d so3_left_jacobian_rate(const Eigen::Vector3d& r, const Eigen::Vector3d& r_dot) noexcept;
+Eigen::Matrix3d so3_left_jacobian_rate(const Eigen::Vector3d& r,
+                                       const Eigen::Vector3d& r_dot) noexcept;
 
 }  // namespace aldmp

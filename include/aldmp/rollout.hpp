@@ -11,9 +11,9 @@
 namespace aldmp {
 
 struct RolloutOptions {
-  StepperOptions stepper;      // stepper.period is 1 / rate
-  Eigen::VectorXd start;       // empty: the primitive's start
-  Eigen::VectorXd goal;        // empty: the primitive's goal
+  StepperOptions stepper;  // stepper.period is 1 / rate
+  Eigen::VectorXd start;   // empty: the primitive's start
+  Eigen::VectorXd goal;    // empty: the primitive's goal
   double speed_scale = 1.0;
   // Stop after the motion finished (state kFinished), or at this time [s]; unset = 3 T + 1 s.
   std::optional<double> max_time;
@@ -39,17 +39,17 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options = {
 // How well a primitive reproduces a demonstration, in the demonstration's units.
 struct Reproduction {
   // Both over the demonstration's samples (evenly spaced ones, at most ~2000, for longer ones):
-  double temporal_rms = 0.0;   // RMS |y_rollout(t_k) - y_k|
-  double spatial_rms = 0.0;    // RMS exact distance of y_k to the executed path (the polyline
-                               // of the rollout, timing ignored); never above temporal_rms
-  double goal_error = 0.0;     // |y(path end) - g|: where the demonstrated path ends
+  double temporal_rms = 0.0;  // RMS |y_rollout(t_k) - y_k|
+  double spatial_rms = 0.0;   // RMS exact distance of y_k to the executed path (the polyline
+                              // of the rollout, timing ignored); never above temporal_rms
+  double goal_error = 0.0;    // |y(path end) - g|: where the demonstrated path ends
   // Arrival time: the first time after which |y - g| stays <= arrival_tolerance * L. The
   // duration error compares it for the rollout and for the demonstration (a rest-to-rest
   // demonstration creeps into its goal; the time to cover the last 1e-5 of L is noise).
   double demo_arrival_time = 0.0;
   double arrival_time = 0.0;
-  double duration_error = 0.0; // arrival_time - demo_arrival_time [s]
-  double length = 0.0;         // L of the demonstration (Euclidean polyline length)
+  double duration_error = 0.0;  // arrival_time - demo_arrival_time [s]
+  double length = 0.0;          // L of the demonstration (Euclidean polyline length)
 };
 Reproduction assess(const Primitive& primitive, const Demonstration& demo,
                     const RolloutOptions& options = {}, double arrival_tolerance = 1e-3);

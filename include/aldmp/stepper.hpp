@@ -31,7 +31,7 @@ enum class AccelerationSource : std::uint8_t {
 struct StepperOptions {
   double period = 1e-3;  // control period [s]
   Integrator integrator = Integrator::kErk;
-  int erk_order = 4;                 // 2..8 (ARKODE's default table of that order)
+  int erk_order = 4;  // 2..8 (ARKODE's default table of that order)
   double cvode_relative_tolerance = 1e-8;
   double cvode_absolute_tolerance = 1e-10;
   AccelerationSource acceleration = AccelerationSource::kChainRule;
@@ -73,14 +73,15 @@ enum class MotionState : std::uint8_t {
   kSettling = 3,  // past the end of the path, converging to g (Section IV-B)
   kFinished = 4,  // at the goal within finish_tolerance (still integrating, goal changes work)
   kStopping = 5,  // decelerating along the path; idle once at rest
-  kApproaching = 6,  // reserved for the executive (moving to a primitive's start); never a Stepper's
+  kApproaching =
+      6,  // reserved for the executive (moving to a primitive's start); never a Stepper's
 };
 
 enum class CommandResult : std::uint8_t {
   kAccepted,
-  kNonFinite,       // NaN or Inf in the arguments
-  kOutOfRange,      // a phase outside (0, 1], arc length outside [0, L], speed scale < 0
-  kNotApplicable,   // e.g. resume when not paused, goal when idle
+  kNonFinite,      // NaN or Inf in the arguments
+  kOutOfRange,     // a phase outside (0, 1], arc length outside [0, L], speed scale < 0
+  kNotApplicable,  // e.g. resume when not paused, goal when idle
 };
 
 enum class StepResult : std::uint8_t {
@@ -94,13 +95,13 @@ const char* to_string(MotionState state) noexcept;
 const char* to_string(CommandResult result) noexcept;
 
 struct Setpoint {
-  double time = 0.0;        // [s] since the stepper was made (tick * period)
+  double time = 0.0;  // [s] since the stepper was made (tick * period)
   std::uint64_t tick = 0;
   MotionState state = MotionState::kIdle;
-  double phase = 1.0;       // x
-  double arc_length = 0.0;  // s
-  double arc_speed = 0.0;   // sdot as executed (speed scale included)
-  double speed_scale = 0.0; // k as executed (ramps included)
+  double phase = 1.0;             // x
+  double arc_length = 0.0;        // s
+  double arc_speed = 0.0;         // sdot as executed (speed scale included)
+  double speed_scale = 0.0;       // k as executed (ramps included)
   double speed_scale_rate = 0.0;  // dk/dt as executed [1/s] (the executive's cap needs it)
   Eigen::VectorXd position;
   Eigen::VectorXd velocity;
@@ -204,8 +205,9 @@ class Stepper {
   // covers at its speed scale within one full speed ramp from now (the time a ramp to rest takes,
   // plus two ticks) is, every tick, a target of the speed ramp (never a cap): k is lowered by
   // C1 ramps before the motion gets where it must be slower, instead of stepped there, and
-  // raised again after. Inf when off, at rest, paused or beyond the path. O(1), allocation-free. For the primitive's own start and goal; a moved
-  // goal changes the motion's accelerations, which a reactive cap has to cover.
+  // raised again after. Inf when off, at rest, paused or beyond the path. O(1), allocation-free.
+  // For the primitive's own start and goal; a moved goal changes the motion's accelerations, which
+  // a reactive cap has to cover.
   void set_planning_limits(const Eigen::VectorXd& velocity, const Eigen::VectorXd& acceleration);
   double speed_limit_ahead() const noexcept;
 
@@ -220,7 +222,6 @@ class Stepper {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
 
 // Motion state machine: the outcome of every command in every state is the table
 // detail::kTransitions in src/stepper/motion.hpp, shown with the internal states, what each

@@ -5,9 +5,9 @@
 // the C++ object that holds them (no copy; the view keeps that object alive).
 #include <string>
 
-#include <Eigen/Core>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <Eigen/Core>
 
 #include "aldmp/demonstration.hpp"
 

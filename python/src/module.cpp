@@ -33,7 +33,8 @@ std::string shape_text(const nb::ndarray<>& array) {
 
 // numpy.asarray(x, dtype=float64) as an ndarray (any layout); TypeError-like input (strings,
 // ragged lists) becomes aldmp::Error naming `what`.
-nb::ndarray<const double, nb::device::cpu> as_float_array(nb::handle value, const std::string& what) {
+nb::ndarray<const double, nb::device::cpu> as_float_array(nb::handle value,
+                                                          const std::string& what) {
   static nb::object asarray = nb::module_::import_("numpy").attr("asarray");
   nb::object converted;
   try {
@@ -53,7 +54,8 @@ Eigen::VectorXd to_vector(nb::handle value, const std::string& what, long size) 
   }
   const long count = static_cast<long>(array.shape(0));
   if (size >= 0 && count != size) {
-    throw Error(what + ": expected " + std::to_string(size) + " values, got " + std::to_string(count));
+    throw Error(what + ": expected " + std::to_string(size) + " values, got " +
+                std::to_string(count));
   }
   Eigen::VectorXd vector(count);
   const int64_t stride = array.stride(0);
@@ -151,9 +153,8 @@ Timing timing_from(const std::string& text) {
 // A read-only array property of Primitive (a view into the primitive's own data).
 template <auto Member>
 auto field_view() {
-  return [](nb::pointer_and_handle<Primitive> self) {
-    return view(self.p->data().*Member, self.h);
-  };
+  return
+      [](nb::pointer_and_handle<Primitive> self) { return view(self.p->data().*Member, self.h); };
 }
 
 std::string repr(const Primitive& p) {
@@ -172,86 +173,147 @@ void bind_primitive(nb::module_& m) {
   nb::class_<FitOptions>(m, "FitOptions",
                          "Options of aldmp.fit(); every property is one of its keywords.")
       .def(nb::init<>())
-      .def_prop_rw("kind", [](const FitOptions& o) { return std::string(to_string(o.kind)); }, [](FitOptions& o, const std::string& v) { o.kind = kind_from(v); }, "'al-dmp' (arc-length DMP) or 'dmp' (standard DMP)")
+      .def_prop_rw(
+          "kind", [](const FitOptions& o) { return std::string(to_string(o.kind)); },
+          [](FitOptions& o, const std::string& v) { o.kind = kind_from(v); },
+          "'al-dmp' (arc-length DMP) or 'dmp' (standard DMP)")
       .def_rw("basis", &FitOptions::basis_count, "number N of basis functions (>= 2)")
-      .def_prop_rw("alpha_z", [](const FitOptions& o) { return o.gains.alpha_z; }, [](FitOptions& o, double v) { o.gains.alpha_z = v; }, "gain alpha_z of Eqs. (1), (9)")
-      .def_prop_rw("beta_z", [](const FitOptions& o) { return o.gains.beta_z; }, [](FitOptions& o, double v) { o.gains.beta_z = v; }, "gain beta_z of Eqs. (1), (9)")
-      .def_prop_rw("alpha_x", [](const FitOptions& o) { return o.gains.alpha_x; }, [](FitOptions& o, double v) { o.gains.alpha_x = v; }, "phase gain alpha_x (Eqs. 4, 12)")
-      .def_prop_rw("scaling", [](const FitOptions& o) { return std::string(to_string(o.scaling)); }, [](FitOptions& o, const std::string& v) { o.scaling = scaling_from(v); }, "forcing-term scaling: 'fixed' or 'goal-offset' (Eq. 3)")
-      .def_rw("min_arc_step", &FitOptions::min_arc_step, "delta of Eq. (18) in path units; None: 1e-3 L")
-      .def_rw("smoothing", &FitOptions::smoothing, "sigma [s] of Gaussian smoothing before differentiation; 0: off")
-      .def_prop_rw("metric", [](const FitOptions& o) { return copy(o.metric, true); }, [](FitOptions& o, nb::handle v) { o.metric = to_optional_vector(v, "metric"); }, "per-DOF weights of the arc-length norm (Eq. 6); None: all ones")
-      .def_prop_rw("timing", [](const FitOptions& o) { return std::string(to_string(o.timing)); }, [](FitOptions& o, const std::string& v) { o.timing = timing_from(v); }, "AL-DMP speed profile: 'time-phase' (over time: the demonstration's timing, the default) or 'arc-phase' (the paper's Eq. 25)")
-      .def_rw("timing_basis", &FitOptions::timing_basis_count, "time-phase: number N_t of basis functions of the speed profile; 0: automatic (N, or more for fast stops and dwells)")
+      .def_prop_rw(
+          "alpha_z", [](const FitOptions& o) { return o.gains.alpha_z; },
+          [](FitOptions& o, double v) { o.gains.alpha_z = v; }, "gain alpha_z of Eqs. (1), (9)")
+      .def_prop_rw(
+          "beta_z", [](const FitOptions& o) { return o.gains.beta_z; },
+          [](FitOptions& o, double v) { o.gains.beta_z = v; }, "gain beta_z of Eqs. (1), (9)")
+      .def_prop_rw(
+          "alpha_x", [](const FitOptions& o) { return o.gains.alpha_x; },
+          [](FitOptions& o, double v) { o.gains.alpha_x = v; }, "phase gain alpha_x (Eqs. 4, 12)")
+      .def_prop_rw(
+          "scaling", [](const FitOptions& o) { return std::string(to_string(o.scaling)); },
+          [](FitOptions& o, const std::string& v) { o.scaling = scaling_from(v); },
+          "forcing-term scaling: 'fixed' or 'goal-offset' (Eq. 3)")
+      .def_rw("min_arc_step", &FitOptions::min_arc_step,
+              "delta of Eq. (18) in path units; None: 1e-3 L")
+      .def_rw("smoothing", &FitOptions::smoothing,
+              "sigma [s] of Gaussian smoothing before differentiation; 0: off")
+      .def_prop_rw(
+          "metric", [](const FitOptions& o) { return copy(o.metric, true); },
+          [](FitOptions& o, nb::handle v) { o.metric = to_optional_vector(v, "metric"); },
+          "per-DOF weights of the arc-length norm (Eq. 6); None: all ones")
+      .def_prop_rw(
+          "timing", [](const FitOptions& o) { return std::string(to_string(o.timing)); },
+          [](FitOptions& o, const std::string& v) { o.timing = timing_from(v); },
+          "AL-DMP speed profile: 'time-phase' (over time: the demonstration's timing, the default) "
+          "or 'arc-phase' (the paper's Eq. 25)")
+      .def_rw("timing_basis", &FitOptions::timing_basis_count,
+              "time-phase: number N_t of basis functions of the speed profile; 0: automatic (N, or "
+              "more for fast stops and dwells)")
       .def_rw("name", &FitOptions::name, "the primitive's name");
 
   nb::class_<Primitive>(m, "Primitive",
                         "A fitted movement primitive (immutable). Array properties are "
                         "read-only views of its data.")
       .def_prop_ro("name", &Primitive::name)
-      .def_prop_ro("kind", [](const Primitive& p) { return std::string(to_string(p.kind())); }, "'al-dmp' or 'dmp'")
-      .def_prop_ro("scaling", [](const Primitive& p) { return std::string(to_string(p.data().scaling)); })
-      .def_prop_ro("timing", [](const Primitive& p) { return std::string(to_string(p.timing())); }, "'time-phase' or 'arc-phase' (AL-DMP speed profile)")
+      .def_prop_ro(
+          "kind", [](const Primitive& p) { return std::string(to_string(p.kind())); },
+          "'al-dmp' or 'dmp'")
+      .def_prop_ro("scaling",
+                   [](const Primitive& p) { return std::string(to_string(p.data().scaling)); })
+      .def_prop_ro(
+          "timing", [](const Primitive& p) { return std::string(to_string(p.timing())); },
+          "'time-phase' or 'arc-phase' (AL-DMP speed profile)")
       .def_prop_ro("alpha_z", [](const Primitive& p) { return p.gains().alpha_z; })
       .def_prop_ro("beta_z", [](const Primitive& p) { return p.gains().beta_z; })
       .def_prop_ro("alpha_x", [](const Primitive& p) { return p.gains().alpha_x; })
       .def_prop_ro("dofs", &Primitive::dofs)
       .def_prop_ro("basis_count", &Primitive::basis_count)
-      .def_prop_ro("timing_basis_count", [](const Primitive& p) { return static_cast<int>(p.data().speed_weights.size()); }, "N_t, the number of speed weights (the timing basis count of time-phase timing; N for arc-phase, 0 for a DMP)")
+      .def_prop_ro(
+          "timing_basis_count",
+          [](const Primitive& p) { return static_cast<int>(p.data().speed_weights.size()); },
+          "N_t, the number of speed weights (the timing basis count of time-phase timing; N for "
+          "arc-phase, 0 for a DMP)")
       .def_prop_ro("duration", &Primitive::duration, "T [s] (tau of a standard DMP)")
       .def_prop_ro("length", &Primitive::length, "path length L (AL-DMP; 0 for a DMP)")
       .def_prop_ro("end_phase", &Primitive::end_phase, "exp(-alpha_x), the phase at s = L")
       .def_prop_ro("speed_reference", [](const Primitive& p) { return p.data().speed_reference; })
       .def_prop_ro("accel_reference", [](const Primitive& p) { return p.data().accel_reference; })
-      .def_prop_ro("weights", field_view<&PrimitiveData::weights>(), "shape weights, dofs x N (Eqs. 3, 24)")
+      .def_prop_ro("weights", field_view<&PrimitiveData::weights>(),
+                   "shape weights, dofs x N (Eqs. 3, 24)")
       .def_prop_ro("centers", field_view<&PrimitiveData::centers>(), "basis centers c_i, N")
       .def_prop_ro("widths", field_view<&PrimitiveData::widths>(), "basis widths h_i, N")
       .def_prop_ro("start", field_view<&PrimitiveData::start>(), "y0, dofs")
       .def_prop_ro("goal", field_view<&PrimitiveData::goal>(), "g, dofs")
       .def_prop_ro("metric", field_view<&PrimitiveData::metric>(), "metric m (AL-DMP), dofs")
-      .def_prop_ro("start_tangent", field_view<&PrimitiveData::start_tangent>(), "y'(0) (AL-DMP), dofs")
-      .def_prop_ro("speed_weights", field_view<&PrimitiveData::speed_weights>(), "speed-profile weights v^s (Eq. 25), N")
-      .def_prop_ro("accel_weights", field_view<&PrimitiveData::accel_weights>(), "arc-length acceleration weights v^a (Eq. 27), N")
-      .def("forcing_weights_at", &Primitive::forcing_weights_at, "x"_a, "sum_i w_i phi_i(x) per DOF (unscaled)")
+      .def_prop_ro("start_tangent", field_view<&PrimitiveData::start_tangent>(),
+                   "y'(0) (AL-DMP), dofs")
+      .def_prop_ro("speed_weights", field_view<&PrimitiveData::speed_weights>(),
+                   "speed-profile weights v^s (Eq. 25), N")
+      .def_prop_ro("accel_weights", field_view<&PrimitiveData::accel_weights>(),
+                   "arc-length acceleration weights v^a (Eq. 27), N")
+      .def("forcing_weights_at", &Primitive::forcing_weights_at, "x"_a,
+           "sum_i w_i phi_i(x) per DOF (unscaled)")
       .def("speed_at", &Primitive::speed_at, "x"_a, "sdot(x) of Eq. (25), without the floor")
-      .def("executed_speed_at", &Primitive::executed_speed_at, "x"_a, "sdot(x) through the floor and terminal envelope")
+      .def("executed_speed_at", &Primitive::executed_speed_at, "x"_a,
+           "sdot(x) through the floor and terminal envelope")
       .def("acceleration_at", &Primitive::acceleration_at, "x"_a, "sddot(x) of Eq. (27)")
-      .def("to_yaml", [](const Primitive& p) { return to_yaml(p); }, "The YAML text of the file (aldmp-primitive/1).")
-      .def("save", [](const Primitive& p, const std::string& path) { save_primitive(p, path); }, "path"_a,
-           "Writes the primitive file atomically, byte for byte what `aldmp fit` writes.")
-      .def("check_plausible", [](const Primitive& p) { check_plausible(p, p.name()); },
-           "Raises aldmp.Error unless the motion stays within the bounds aldmpd enforces at load.")
+      .def(
+          "to_yaml", [](const Primitive& p) { return to_yaml(p); },
+          "The YAML text of the file (aldmp-primitive/1).")
+      .def(
+          "save", [](const Primitive& p, const std::string& path) { save_primitive(p, path); },
+          "path"_a, "Writes the primitive file atomically, byte for byte what `aldmp fit` writes.")
+      .def(
+          "check_plausible", [](const Primitive& p) { check_plausible(p, p.name()); },
+          "Raises aldmp.Error unless the motion stays within the bounds aldmpd enforces at load.")
       .def("__eq__", [](const Primitive& a, const Primitive& b) { return a == b; })
       .def("__repr__", &repr)
       .def("__getstate__", [](const Primitive& p) { return to_yaml(p); })
-      .def("__setstate__", [](Primitive& p, const std::string& text) { new (&p) Primitive(primitive_from_yaml(text, "<pickle>")); });
+      .def("__setstate__", [](Primitive& p, const std::string& text) {
+        new (&p) Primitive(primitive_from_yaml(text, "<pickle>"));
+      });
 
   m.def("load", &load_primitive, "path"_a, "Reads a primitive file (YAML, aldmp-primitive/1).");
   m.def("from_yaml", &primitive_from_yaml, "text"_a, "source"_a = "<string>",
         "Parses the YAML text of a primitive file.");
-  m.def("_fit", [](nb::handle t, nb::handle y, const FitOptions& options) {
-          const Demonstration demo = demonstration_from(t, y);
-          nb::gil_scoped_release unlocked;
-          return fit(demo, options);
-        }, "t"_a, "Y"_a, "options"_a);
+  m.def(
+      "_fit",
+      [](nb::handle t, nb::handle y, const FitOptions& options) {
+        const Demonstration demo = demonstration_from(t, y);
+        nb::gil_scoped_release unlocked;
+        return fit(demo, options);
+      },
+      "t"_a, "Y"_a, "options"_a);
 
-  nb::class_<Demonstration>(m, "Demonstration", "A recorded demonstration: time stamps and positions.")
-      .def_prop_ro("time", [](nb::pointer_and_handle<Demonstration> d) { return view(d.p->time, d.h); }, "K time stamps [s]")
-      .def_prop_ro("positions", [](nb::pointer_and_handle<Demonstration> d) { return view(d.p->positions, d.h); }, "K x dofs")
+  nb::class_<Demonstration>(m, "Demonstration",
+                            "A recorded demonstration: time stamps and positions.")
+      .def_prop_ro(
+          "time", [](nb::pointer_and_handle<Demonstration> d) { return view(d.p->time, d.h); },
+          "K time stamps [s]")
+      .def_prop_ro(
+          "positions",
+          [](nb::pointer_and_handle<Demonstration> d) { return view(d.p->positions, d.h); },
+          "K x dofs")
       .def_ro("names", &Demonstration::names)
       .def_ro("source", &Demonstration::source);
-  m.def("read_csv", [](const std::string& path, int time_column, double time_scale, std::vector<std::string> columns) {
-          CsvOptions options;
-          options.time_column = time_column;
-          options.time_scale = time_scale;
-          options.columns = std::move(columns);
-          return read_csv(path, options);
-        }, "path"_a, "time_column"_a = 0, "time_scale"_a = 1.0, "columns"_a = std::vector<std::string>(),
-        "Reads a demonstration CSV as `aldmp fit` does (header row, '#' comments).");
-  m.def("smooth", [](nb::handle t, nb::handle y, double sigma) {
-          Demonstration smoothed = smooth(demonstration_from(t, y), sigma);
-          return copy(smoothed.positions);
-        }, "t"_a, "Y"_a, "sigma"_a, "Local-linear Gaussian smoothing of Y in time (sigma [s]); returns K x dofs.");
+  m.def(
+      "read_csv",
+      [](const std::string& path, int time_column, double time_scale,
+         std::vector<std::string> columns) {
+        CsvOptions options;
+        options.time_column = time_column;
+        options.time_scale = time_scale;
+        options.columns = std::move(columns);
+        return read_csv(path, options);
+      },
+      "path"_a, "time_column"_a = 0, "time_scale"_a = 1.0, "columns"_a = std::vector<std::string>(),
+      "Reads a demonstration CSV as `aldmp fit` does (header row, '#' comments).");
+  m.def(
+      "smooth",
+      [](nb::handle t, nb::handle y, double sigma) {
+        Demonstration smoothed = smooth(demonstration_from(t, y), sigma);
+        return copy(smoothed.positions);
+      },
+      "t"_a, "Y"_a, "sigma"_a,
+      "Local-linear Gaussian smoothing of Y in time (sigma [s]); returns K x dofs.");
 }
 
 }  // namespace aldmp::python

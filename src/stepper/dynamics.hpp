@@ -31,7 +31,7 @@ struct Dynamics {
   // b ramping 0 -> 1, so |ydot| starts at the entry speed along the start tangent.
   Ramp entry_blend = Ramp::constant(0.0, 1.0);
   double entry_unit = 0.0;
-  std::vector<double> start;  // y0 of the running motion (Eq. 3 scaling)
+  std::vector<double> start;      // y0 of the running motion (Eq. 3 scaling)
   std::vector<double> phi, dphi;  // basis values (room for either basis)
 
   // ydot at (t, y) with the speed scale k, dk/dt and the goal g; also the common time factor
@@ -62,7 +62,6 @@ struct Dynamics {
     entry_blend = Ramp::constant(t, 1.0);
     entry_unit = 0.0;
   }
-
 };
 
 }  // namespace aldmp::detail

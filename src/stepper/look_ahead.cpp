@@ -10,8 +10,7 @@ namespace aldmp::detail {
 
 // Own peaks at speed scale 1: AL-DMP ydot = y' sdot, yddot = y'' sdot^2 + y' sddot (Eqs. 28-29)
 // with the executed speed and sddot = dsdot/dx xdot; DMP ydot = z / tau, yddot = (dz/du) / tau^2.
-LookAhead::LookAhead(const ReferenceTable& reference, const TimingTable& timing,
-                     Dynamics& dynamics)
+LookAhead::LookAhead(const ReferenceTable& reference, const TimingTable& timing, Dynamics& dynamics)
     : dofs_(dynamics.model.dofs),
       peak_velocity_(Eigen::VectorXd::Zero(dofs_)),
       peak_acceleration_(Eigen::VectorXd::Zero(dofs_)) {
@@ -68,8 +67,8 @@ void LookAhead::build_path(const ReferenceTable& reference, Dynamics& dynamics) 
     double acceleration_factor = 1.0 / (m.duration * m.duration);
     double tangent_rate = 0.0;
     if (m.arc_length_model) {
-      const BasisSpan span = m.primitive.basis().evaluate(x, dynamics.phi.data(),
-                                                          dynamics.dphi.data());
+      const BasisSpan span =
+          m.primitive.basis().evaluate(x, dynamics.phi.data(), dynamics.dphi.data());
       double slope_x = 0.0;
       const double sdot = dynamics.executed_speed_at(span, x, &slope_x);
       const double sddot = slope_x * (-sdot * m.alpha_x * x / m.length);
@@ -79,9 +78,9 @@ void LookAhead::build_path(const ReferenceTable& reference, Dynamics& dynamics) 
       rate_ = std::max(rate_, sdot / m.length);
     }
     for (int j = 0; j < dofs_; ++j) {
-      note_node(i, j, velocity_factor * reference.z(i, j),
-                std::abs(acceleration_factor * reference.dz(i, j) +
-                         tangent_rate * reference.z(i, j)));
+      note_node(
+          i, j, velocity_factor * reference.z(i, j),
+          std::abs(acceleration_factor * reference.dz(i, j) + tangent_rate * reference.z(i, j)));
     }
   }
 }

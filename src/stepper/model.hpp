@@ -19,7 +19,10 @@ struct StateSlots {
   int size;
 
   explicit StateSlots(int dof_count) noexcept
-      : dofs(dof_count), z(dof_count), phase(2 * dof_count), clock(2 * dof_count + 1),
+      : dofs(dof_count),
+        z(dof_count),
+        phase(2 * dof_count),
+        clock(2 * dof_count + 1),
         size(2 * dof_count + 2) {}
 };
 

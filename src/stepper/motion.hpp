@@ -111,8 +111,8 @@ constexpr const char* name(Motion state) noexcept {
 }
 constexpr const char* name(Command command) noexcept {
   constexpr const char* kNames[kCommandCount] = {
-      "start", "set_goal",    "set_speed_scale", "pause",         "resume",          "stop",
-      "seek",  "reset_state", "hold",            "set_speed_cap", "set_urgent_ramps"};
+      "start",       "set_goal", "set_speed_scale", "pause",           "resume", "stop", "seek",
+      "reset_state", "hold",     "set_speed_cap",   "set_urgent_ramps"};
   return kNames[static_cast<int>(command)];
 }
 

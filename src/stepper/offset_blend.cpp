@@ -76,9 +76,8 @@ void OffsetBlend::offset_at(double t, int j, double& p, double& v, double& a) co
   }
 }
 
-void OffsetBlend::set(double t, const double* p, const double* v, const double* a,
-                      const double* np, const double* nv, const double* na,
-                      const Eigen::VectorXd& velocity_bound,
+void OffsetBlend::set(double t, const double* p, const double* v, const double* a, const double* np,
+                      const double* nv, const double* na, const Eigen::VectorXd& velocity_bound,
                       const Eigen::VectorXd& acceleration_bound, bool held) noexcept {
   double blend_time = min_time_;
   bool any = false;
@@ -90,9 +89,8 @@ void OffsetBlend::set(double t, const double* p, const double* v, const double* 
     const double dv = std::abs(v0_[j]);
     const double bound = acceleration_bound[j];
     const double by_acceleration =
-        (kPeakH1Acceleration * dv +
-         std::sqrt(kPeakH1Acceleration * kPeakH1Acceleration * dv * dv +
-                   4.0 * bound * kPeakH0Acceleration * dp)) /
+        (kPeakH1Acceleration * dv + std::sqrt(kPeakH1Acceleration * kPeakH1Acceleration * dv * dv +
+                                              4.0 * bound * kPeakH0Acceleration * dp)) /
         (2.0 * bound);
     const double by_velocity = kPeakH0Velocity * dp / velocity_bound[j];
     blend_time = std::max({blend_time, by_acceleration, by_velocity});

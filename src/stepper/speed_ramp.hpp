@@ -33,8 +33,8 @@ struct Ramp {
     const double u2 = u * u;
     const double u3 = u2 * u;
     k = (2 * u3 - 3 * u2 + 1) * k0 + (u3 - 2 * u2 + u) * duration * slope0 + (3 * u2 - 2 * u3) * k1;
-    slope = ((6 * u2 - 6 * u) * k0 + (6 * u2 - 6 * u) * -k1) / duration +
-            (3 * u2 - 4 * u + 1) * slope0;
+    slope =
+        ((6 * u2 - 6 * u) * k0 + (6 * u2 - 6 * u) * -k1) / duration + (3 * u2 - 4 * u + 1) * slope0;
     if (k < 0.0) {  // only after a retarget while already decelerating fast
       k = 0.0;
       slope = 0.0;
@@ -97,8 +97,8 @@ class SpeedRamp {
       T = std::max(2.0 * period, std::floor(3.0 * change / std::abs(slope) / period) * period);
     }
     if (T <= 0.0) T = period;
-    ramp_ = Ramp{time, shorter_below_cap(time, period, T, k, slope, target, shaping), k, slope,
-                 target};
+    ramp_ =
+        Ramp{time, shorter_below_cap(time, period, T, k, slope, target, shaping), k, slope, target};
   }
 
  private:

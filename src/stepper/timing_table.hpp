@@ -35,10 +35,11 @@ class TimingTable {
     const double w3 = w2 * w;
     fitted = (2 * w3 - 3 * w2 + 1) * f0 + (w3 - 2 * w2 + w) * d0 + (3 * w2 - 2 * w3) * f1 +
              (w3 - w2) * d1;
-    rate_u = (u < 0.0 || u > 1.0) ? 0.0
-                                  : ((6 * w2 - 6 * w) * (f0 - f1) + (3 * w2 - 4 * w + 1) * d0 +
-                                     (3 * w2 - 2 * w) * d1) /
-                                        h;
+    rate_u =
+        (u < 0.0 || u > 1.0)
+            ? 0.0
+            : ((6 * w2 - 6 * w) * (f0 - f1) + (3 * w2 - 4 * w + 1) * d0 + (3 * w2 - 2 * w) * d1) /
+                  h;
   }
 
   // The demonstrated time is over. A demonstration that ends at rest has s within the fit's

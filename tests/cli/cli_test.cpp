@@ -1,8 +1,8 @@
 // End-to-end tests of the `aldmp` program: the real binary, spawned in a fresh folder per
 // test, its exit code, stdout, stderr and files checked.
 #include <fcntl.h>
-#include <spawn.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -97,7 +97,8 @@ class Cli : public ::testing::Test {
     return names;
   }
 
-  // Runs the aldmp binary in the work folder; `environment` entries ("NAME=value") are added to ours.
+  // Runs the aldmp binary in the work folder; `environment` entries ("NAME=value") are added to
+  // ours.
   Result run(const std::vector<std::string>& arguments,
              const std::vector<std::string>& environment = {}) const {
     std::vector<std::string> words = {ALDMP_CLI};
@@ -170,9 +171,9 @@ TEST_F(Cli, FitWritesALoadablePrimitiveAndSummarizesTheReproduction) {
 }
 
 TEST_F(Cli, FitOptionsReachThePrimitive) {
-  const Result r = run({"fit", kData + "/viapoint3d.csv", "-o", file("v.yaml"), "--kind", "dmp",
-                        "--basis=12", "--alpha-z", "40", "--beta-z", "10", "--alpha-x", "3",
-                        "--name", "via", "--no-assess"});
+  const Result r =
+      run({"fit", kData + "/viapoint3d.csv", "-o", file("v.yaml"), "--kind", "dmp", "--basis=12",
+           "--alpha-z", "40", "--beta-z", "10", "--alpha-x", "3", "--name", "via", "--no-assess"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.find("RMS"), std::string::npos) << "--no-assess still assessed: " << r.out;
   const aldmp::Primitive primitive = aldmp::load_primitive(file("v.yaml"));
@@ -181,8 +182,8 @@ TEST_F(Cli, FitOptionsReachThePrimitive) {
   EXPECT_EQ(primitive.name(), "via");
   EXPECT_EQ(primitive.gains(), (aldmp::Gains{40.0, 10.0, 3.0}));
 
-  const Result picked = run({"fit", kData + "/viapoint3d.csv", "-o", file("xz.yaml"),
-                             "--columns", "x,z", "--metric", "1,4", "--smooth", "0.02", "-q"});
+  const Result picked = run({"fit", kData + "/viapoint3d.csv", "-o", file("xz.yaml"), "--columns",
+                             "x,z", "--metric", "1,4", "--smooth", "0.02", "-q"});
   ASSERT_EQ(picked.code, 0) << picked.err;
   EXPECT_EQ(picked.out, "");
   const aldmp::Primitive xz = aldmp::load_primitive(file("xz.yaml"));
@@ -238,8 +239,8 @@ TEST_F(Cli, RolloutWritesTheStepperSetpointsAndReachesTheGoal) {
 
 TEST_F(Cli, RolloutTakesANewGoalRateAndSpeed) {
   ASSERT_EQ(run({"fit", kData + "/fig1_slow.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
-  const Result r = run({"rollout", file("p.yaml"), "-o", file("run.csv"), "--rate", "500",
-                        "--goal", "-2.5,1.5", "--speed-scale", "2", "--integrator", "cvode"});
+  const Result r = run({"rollout", file("p.yaml"), "-o", file("run.csv"), "--rate", "500", "--goal",
+                        "-2.5,1.5", "--speed-scale", "2", "--integrator", "cvode"});
   ASSERT_EQ(r.code, 0) << r.err;
   std::string header;
   const auto rows = read_table(at("run.csv"), &header);
@@ -290,8 +291,10 @@ TEST_F(Cli, FeaturesAreTheYamlWeightsOneRowPerPrimitive) {
 
 TEST_F(Cli, FeaturesRejectPrimitivesOfAnotherShape) {
   ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("a.yaml"), "--no-assess"}).code, 0);
-  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess",
-                 "--basis", "25"}).code, 0);
+  ASSERT_EQ(
+      run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess", "--basis", "25"})
+          .code,
+      0);
   const Result r = run({"features", file("a.yaml"), file("b.yaml"), "-o", file("f.csv")});
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(r.err.rfind("aldmp features: " + file("b.yaml") + ": 2 dofs and 25 basis", 0), 0u)
@@ -303,8 +306,8 @@ TEST_F(Cli, InspectSummarizesAValidFileAndRejectsAnInvalidOne) {
   ASSERT_EQ(run({"fit", kData + "/arm7.csv", "-o", file("arm.yaml"), "--no-assess"}).code, 0);
   const Result r = run({"inspect", file("arm.yaml")});
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* expected : {"name:      arm7", "kind:      al-dmp", "dofs:      7",
-                               "N = 30", "alpha_z = 48", "scaling:   fixed", "T = 3 s"}) {
+  for (const char* expected : {"name:      arm7", "kind:      al-dmp", "dofs:      7", "N = 30",
+                               "alpha_z = 48", "scaling:   fixed", "T = 3 s"}) {
     EXPECT_NE(r.out.find(expected), std::string::npos) << expected << " not in\n" << r.out;
   }
   std::string text = slurp(at("arm.yaml"));
@@ -346,7 +349,8 @@ TEST_F(Cli, InspectPrintsTheEnvelopeAndRefusesAnImplausiblePrimitive) {
       EXPECT_NE(bad.err.find("position of DOF 0 reaches"), std::string::npos) << bad.err;
     } else {  // the state overflows: a non-finite value, or a step the Stepper reports failed
       EXPECT_TRUE(bad.err.find(" is inf at t = ") != std::string::npos ||
-                  bad.err.find("step failed at t = ") != std::string::npos) << bad.err;
+                  bad.err.find("step failed at t = ") != std::string::npos)
+          << bad.err;
     }
   }
   std::string slow = text;
@@ -356,7 +360,9 @@ TEST_F(Cli, InspectPrintsTheEnvelopeAndRefusesAnImplausiblePrimitive) {
   write("slow.yaml", slow);
   const Result bad = run({"inspect", file("slow.yaml")});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_NE(bad.err.find("slow.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("slow.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"),
+            std::string::npos)
+      << bad.err;
 }
 
 TEST_F(Cli, PlotWritesAPng) {
@@ -416,21 +422,20 @@ TEST_P(CliBadInput, FitFailsWithFileLineAndColumnAndWritesNothing) {
 
 INSTANTIATE_TEST_SUITE_P(
     Csv, CliBadInput,
-    ::testing::Values(
-        BadInput{"missing", nullptr, ": cannot open", "No such file or directory"},
-        BadInput{"empty", "# only a comment\n\n", ":", "no header row"},
-        BadInput{"no_header", "0,1,2\n0.1,1,2\n0.2,1,2\n0.3,1,3\n", ":1:", "header"},
-        BadInput{"non_numeric", "t,a,b\n0,0,0\n0.1,x,1\n0.2,1,2\n", ":3: column 2 (a)",
-                 "'x' is not a number"},
-        BadInput{"nan", "t,a,b\n# c\n0,0,0\n0.1,0.5,1\n0.2,nan,2\n0.3,1,3\n",
-                 ":5: column 2 (a)", "'nan' is not finite"},
-        BadInput{"time_not_increasing", "t,a,b\n0,0,0\n0.1,1,1\n0.1,2,2\n0.3,3,3\n",
-                 ":4: column 1 (t)", "does not increase"},
-        BadInput{"too_few_rows", "t,a,b\n0,0,0\n0.1,1,1\n", ":", "at least 3"},
-        BadInput{"ragged", "t,a,b\n0,0,0\n0.1,1,1\n0.2,2\n0.3,3,3\n", ":4:",
-                 "2 columns, the header has 3"},
-        BadInput{"not_moving", "t,a,b\n0,1,1\n0.1,1,1\n0.2,1,1\n", ":",
-                 "the demonstration does not move"}),
+    ::testing::Values(BadInput{"missing", nullptr, ": cannot open", "No such file or directory"},
+                      BadInput{"empty", "# only a comment\n\n", ":", "no header row"},
+                      BadInput{"no_header", "0,1,2\n0.1,1,2\n0.2,1,2\n0.3,1,3\n", ":1:", "header"},
+                      BadInput{"non_numeric", "t,a,b\n0,0,0\n0.1,x,1\n0.2,1,2\n",
+                               ":3: column 2 (a)", "'x' is not a number"},
+                      BadInput{"nan", "t,a,b\n# c\n0,0,0\n0.1,0.5,1\n0.2,nan,2\n0.3,1,3\n",
+                               ":5: column 2 (a)", "'nan' is not finite"},
+                      BadInput{"time_not_increasing", "t,a,b\n0,0,0\n0.1,1,1\n0.1,2,2\n0.3,3,3\n",
+                               ":4: column 1 (t)", "does not increase"},
+                      BadInput{"too_few_rows", "t,a,b\n0,0,0\n0.1,1,1\n", ":", "at least 3"},
+                      BadInput{"ragged", "t,a,b\n0,0,0\n0.1,1,1\n0.2,2\n0.3,3,3\n",
+                               ":4:", "2 columns, the header has 3"},
+                      BadInput{"not_moving", "t,a,b\n0,1,1\n0.1,1,1\n0.2,1,1\n", ":",
+                               "the demonstration does not move"}),
     [](const ::testing::TestParamInfo<BadInput>& case_info) {
       return std::string(case_info.param.label);
     });
@@ -469,8 +474,8 @@ TEST_F(Cli, BatchWritesTheGoodFilesAndNamesTheBrokenOne) {
 }
 
 TEST_F(Cli, QuietBatchOnAPipePrintsNothingAndVerbosePrintsEveryFile) {
-  const Result quiet = run({"fit", kData + "/fig1_fast.csv", kData + "/fig1_slow.csv",
-                            "--out-dir", file("out"), "-q"});
+  const Result quiet = run(
+      {"fit", kData + "/fig1_fast.csv", kData + "/fig1_slow.csv", "--out-dir", file("out"), "-q"});
   EXPECT_EQ(quiet.code, 0) << quiet.err;
   EXPECT_EQ(quiet.out, "");
   EXPECT_EQ(quiet.err, "");  // no progress bar: stderr is not a terminal
@@ -510,69 +515,97 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         Usage{"no_command", {}, "usage: aldmp <command>"},
         Usage{"unknown_command", {"frobnicate"}, "aldmp: unknown command 'frobnicate'"},
-        Usage{"unknown_option", {"fit", "@curve2d.csv", "-o", "x.yaml", "--bases", "3"},
+        Usage{"unknown_option",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--bases", "3"},
               "aldmp fit: unknown option '--bases'"},
         Usage{"no_output", {"fit", "@curve2d.csv"}, "no output: give -o PRIM.yaml"},
         Usage{"no_input", {"fit", "-o", "x.yaml"}, "expected at least 1 input"},
         Usage{"missing_value", {"fit", "@curve2d.csv", "-o"}, "option --output needs a value"},
-        Usage{"two_inputs_one_output", {"fit", "@curve2d.csv", "@arm7.csv", "-o", "x.yaml"},
+        Usage{"two_inputs_one_output",
+              {"fit", "@curve2d.csv", "@arm7.csv", "-o", "x.yaml"},
               "-o takes one input, got 2"},
-        Usage{"both_outputs", {"fit", "@curve2d.csv", "-o", "x.yaml", "--out-dir", "d"},
+        Usage{"both_outputs",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--out-dir", "d"},
               "either -o FILE or --out-dir DIR"},
-        Usage{"same_stem", {"fit", "@curve2d.csv", "@../data/curve2d.csv", "--out-dir", "d"},
+        Usage{"same_stem",
+              {"fit", "@curve2d.csv", "@../data/curve2d.csv", "--out-dir", "d"},
               "would both write d/curve2d.yaml"},
-        Usage{"bad_integer", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "ten"},
+        Usage{"bad_integer",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "ten"},
               "option --basis: 'ten' is not an integer"},
-        Usage{"small_basis", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "1"},
+        Usage{"small_basis",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "1"},
               "option --basis: '1' is not an integer in [2, 500]"},
-        Usage{"bad_kind", {"fit", "@curve2d.csv", "-o", "x.yaml", "--kind", "promp"},
+        Usage{"bad_kind",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--kind", "promp"},
               "option --kind: 'promp' is not al-dmp or dmp"},
-        Usage{"bad_scaling", {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
+        Usage{"bad_scaling",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
               "option --scaling: 'auto' is not fixed or goal-offset"},
-        Usage{"negative_gain", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "-1"},
+        Usage{"negative_gain",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "-1"},
               "option --alpha-z: must be positive, got '-1'"},
-        Usage{"bad_list", {"fit", "@curve2d.csv", "-o", "x.yaml", "--metric", "1,x"},
+        Usage{"bad_list",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--metric", "1,x"},
               "option --metric: item 2 'x' of '1,x' is not a finite number"},
-        Usage{"flag_with_value", {"fit", "@curve2d.csv", "-o", "x.yaml", "--quiet=yes"},
+        Usage{"flag_with_value",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--quiet=yes"},
               "option --quiet takes no value"},
-        Usage{"jobs_zero", {"fit", "@curve2d.csv", "--out-dir", "d", "--jobs", "0"},
+        Usage{"jobs_zero",
+              {"fit", "@curve2d.csv", "--out-dir", "d", "--jobs", "0"},
               "option --jobs: '0' is not an integer in [1, 256]"},
-        Usage{"name_in_batch", {"fit", "@curve2d.csv", "@arm7.csv", "--out-dir", "d", "--name", "n"},
+        Usage{"name_in_batch",
+              {"fit", "@curve2d.csv", "@arm7.csv", "--out-dir", "d", "--name", "n"},
               "option --name needs a single input"},
-        Usage{"rollout_rate", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "0"},
+        Usage{"rollout_rate",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "0"},
               "option --rate: must be in [1, 10000], got '0'"},
         // The bounds of docs/cli.md ("Bounds"), refused before any file is read.
-        Usage{"basis_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "20000"},
+        Usage{"basis_huge",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--basis", "20000"},
               "option --basis: '20000' is not an integer in [2, 500]"},
-        Usage{"rate_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "1e6"},
+        Usage{"rate_huge",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--rate", "1e6"},
               "option --rate: must be in [1, 10000], got '1e6'"},
-        Usage{"speed_scale_tiny", {"rollout", "@x.yaml", "-o", "r.csv", "--speed-scale", "1e-300"},
+        Usage{"speed_scale_tiny",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--speed-scale", "1e-300"},
               "option --speed-scale: must be in [0.001, 1000], got '1e-300'"},
-        Usage{"max_time_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--max-time", "1e300"},
+        Usage{"max_time_huge",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--max-time", "1e300"},
               "option --max-time: must be in (0, 100000], got '1e300'"},
-        Usage{"goal_huge", {"rollout", "@x.yaml", "-o", "r.csv", "--goal", "1e300,0"},
+        Usage{"goal_huge",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--goal", "1e300,0"},
               "option --goal: item 1 of '1e300,0' exceeds 1e+06 in magnitude"},
-        Usage{"smooth_word", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "strong"},
+        Usage{"smooth_word",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "strong"},
               "option --smooth: 'strong' is not a finite number"},
-        Usage{"smooth_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "1e9"},
+        Usage{"smooth_huge",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--smooth", "1e9"},
               "option --smooth: must be in [0, 60], got '1e9'"},
-        Usage{"gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "1e300"},
+        Usage{"gain_huge",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "1e300"},
               "option --alpha-z: must be in (0, 10000], got '1e300'"},
-        Usage{"phase_gain_huge", {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-x", "1e3"},
+        Usage{"phase_gain_huge",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-x", "1e3"},
               "option --alpha-x: must be in (0, 100], got '1e3'"},
-        Usage{"time_scale_tiny", {"fit", "@curve2d.csv", "-o", "x.yaml", "--time-scale", "1e-300"},
+        Usage{"time_scale_tiny",
+              {"fit", "@curve2d.csv", "-o", "x.yaml", "--time-scale", "1e-300"},
               "option --time-scale: must be in [1e-09, 1000], got '1e-300'"},
-        Usage{"rollout_integrator", {"rollout", "@x.yaml", "-o", "r.csv", "--integrator", "rk4"},
+        Usage{"rollout_integrator",
+              {"rollout", "@x.yaml", "-o", "r.csv", "--integrator", "rk4"},
               "option --integrator: 'rk4' is not erk or cvode"},
         Usage{"inspect_two", {"inspect", "a.yaml", "b.yaml"}, "expected 1 input file(s), got 2"},
         Usage{"plot_one", {"plot", "@curve2d.csv", "-o", "f.png"}, "expected at least 2 input"},
         Usage{"features_no_output", {"features", "a.yaml"}, "no output: give -o FEATURES.csv"}),
-    [](const ::testing::TestParamInfo<Usage>& case_info) { return std::string(case_info.param.label); });
+    [](const ::testing::TestParamInfo<Usage>& case_info) {
+      return std::string(case_info.param.label);
+    });
 
 TEST_F(Cli, EveryCommandHasHelp) {
   const Result top = run({"--help"});
   EXPECT_EQ(top.code, 0);
-  for (const char* command : {"fit", "features", "rollout", "inspect", "plot", "library", "generalize"}) {
+  for (const char* command :
+       {"fit", "features", "rollout", "inspect", "plot", "library", "generalize"}) {
     EXPECT_NE(top.out.find(std::string("  ") + command + " "), std::string::npos) << command;
     const Result r = run({command, "--help"});
     EXPECT_EQ(r.code, 0) << command;
@@ -585,7 +618,10 @@ TEST_F(Cli, RolloutRejectsAGoalOfTheWrongSize) {
   ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
   const Result r = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--goal", "1,2,3"});
   EXPECT_EQ(r.code, 2) << "a usage error";
-  EXPECT_EQ(r.err.rfind("aldmp rollout: option --goal: 3 values, the primitive has 2 degrees of freedom\n", 0), 0u)
+  EXPECT_EQ(
+      r.err.rfind(
+          "aldmp rollout: option --goal: 3 values, the primitive has 2 degrees of freedom\n", 0),
+      0u)
       << r.err;
   EXPECT_EQ(listing(), std::set<std::string>{"p.yaml"});
 }
@@ -601,7 +637,8 @@ TEST_F(Cli, NegativeNumbersAreValuesNotOptions) {
   EXPECT_NEAR(rows.back()[5], -0.2, 1e-4);
   const Result basis = run({"fit", kData + "/curve2d.csv", "-o", file("q.yaml"), "--basis", "-3"});
   EXPECT_EQ(basis.code, 2);
-  EXPECT_NE(basis.err.find("option --basis: '-3' is not an integer"), std::string::npos) << basis.err;
+  EXPECT_NE(basis.err.find("option --basis: '-3' is not an integer"), std::string::npos)
+      << basis.err;
 #if ALDMP_CLI_HAS_LCM
   const Result sent = run({"send", "goal", "-0.3,-0.2", "--no-wait", "--lcm-url", "memq://"});
   EXPECT_EQ(sent.code, 0) << sent.err;
@@ -616,9 +653,12 @@ TEST_F(Cli, NegativeNumbersAreValuesNotOptions) {
 // test_pose_cli.cpp shows that nothing reaches the channel); a good one is sent.
 TEST_F(Cli, SendPoseChecksTheSevenValuesBeforeSending) {
   const std::vector<std::pair<std::vector<std::string>, std::string>> bad{
-      {{"goal", "0,0,0,1,0.1,0,0"}, "goal: '0,0,0,1,0.1,0,0': the quaternion qw,qx,qy,qz has |q| = 1.004987562"},
-      {{"goal", "--goal=0,0,0,1,0,0"}, "--goal: '0,0,0,1,0,0' has 6 value(s); a pose is 7: x,y,z,qw,qx,qy,qz"},
-      {{"start", "reach", "--start=0,0,0,0,0,0,0"}, "--start: '0,0,0,0,0,0,0': the quaternion qw,qx,qy,qz has |q| = 0"},
+      {{"goal", "0,0,0,1,0.1,0,0"},
+       "goal: '0,0,0,1,0.1,0,0': the quaternion qw,qx,qy,qz has |q| = 1.004987562"},
+      {{"goal", "--goal=0,0,0,1,0,0"},
+       "--goal: '0,0,0,1,0,0' has 6 value(s); a pose is 7: x,y,z,qw,qx,qy,qz"},
+      {{"start", "reach", "--start=0,0,0,0,0,0,0"},
+       "--start: '0,0,0,0,0,0,0': the quaternion qw,qx,qy,qz has |q| = 0"},
       {{"start", "reach", "--goal=0,0,inf,1,0,0,0"}, "--goal: 'inf' is not a finite number"},
       {{"goal", "1,2,3,x,0,0,0"}, "goal: 'x' is not a finite number"},
       {{"start", "reach", "--query=1"}, "--query does not apply with --pose"},
@@ -626,18 +666,20 @@ TEST_F(Cli, SendPoseChecksTheSevenValuesBeforeSending) {
   for (const auto& [words, expected] : bad) {
     std::vector<std::string> args{"send"};
     args.insert(args.end(), words.begin(), words.end());
-    for (const char* word : {"--pose", "--no-wait", "--lcm-url", "memq://"}) args.emplace_back(word);
+    for (const char* word : {"--pose", "--no-wait", "--lcm-url", "memq://"})
+      args.emplace_back(word);
     const Result r = run(args);
     EXPECT_EQ(r.code, 2) << r.err;
     EXPECT_EQ(r.err.rfind("aldmp send: " + expected, 0), 0u) << r.err;
     EXPECT_EQ(r.out, "") << "nothing sent";
   }
   // Within 1e-3 of unit is sent (aldmpd normalizes it), negative values too.
-  const Result goal = run({"send", "goal", "-0.1,0.2,-0.3,0.9995,0,0,0", "--pose", "--no-wait", "--lcm-url", "memq://"});
+  const Result goal = run({"send", "goal", "-0.1,0.2,-0.3,0.9995,0,0,0", "--pose", "--no-wait",
+                           "--lcm-url", "memq://"});
   EXPECT_EQ(goal.code, 0) << goal.err;
   EXPECT_EQ(goal.out, "sent #1 goal (pose)\n");
-  const Result start = run({"send", "start", "reach", "--pose", "--goal", "-0.1,0.2,-0.3,0,0,0,-1", "--no-wait",
-                            "--lcm-url", "memq://"});
+  const Result start = run({"send", "start", "reach", "--pose", "--goal", "-0.1,0.2,-0.3,0,0,0,-1",
+                            "--no-wait", "--lcm-url", "memq://"});
   EXPECT_EQ(start.code, 0) << start.err;
   EXPECT_EQ(start.out, "sent #1 start reach (pose)\n");
 }
@@ -646,7 +688,8 @@ TEST_F(Cli, SendPoseChecksTheSevenValuesBeforeSending) {
 TEST_F(Cli, AFileThatCannotBeOpenedSaysWhy) {
   const Result r = run({"library", file("missing.csv"), "-o", file("library.yaml")});
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("missing.csv: cannot open (No such file or directory)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("missing.csv: cannot open (No such file or directory)"), std::string::npos)
+      << r.err;
 }
 
 // A family of 2-DOF reaches whose shape depends on a query (a, b), as CSV text.
@@ -677,54 +720,70 @@ class CliGeneralize : public Cli {
         queries += "prims/" + name + ".yaml," + std::to_string(a) + "," + std::to_string(b) + "\n";
       }
     }
-    for (const char* extra : {"--out-dir", "prims", "--kind", kind.c_str(), "-q"}) fit_args.push_back(extra);
+    for (const char* extra : {"--out-dir", "prims", "--kind", kind.c_str(), "-q"})
+      fit_args.push_back(extra);
     ASSERT_EQ(run(fit_args).code, 0);
     write("queries.csv", queries);
     const Result library = run({"library", "queries.csv", "-o", "prims/library.yaml"});
     ASSERT_EQ(library.code, 0) << library.err;
-    EXPECT_NE(library.out.find("4 primitives, queries of dimension 2"), std::string::npos) << library.out;
+    EXPECT_NE(library.out.find("4 primitives, queries of dimension 2"), std::string::npos)
+        << library.out;
   }
 };
 
 TEST_F(CliGeneralize, GeneralizesLikeTheLibraryAndRefusesExtrapolation) {
   make_library("al-dmp");
-  const Result r = run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o", "new.yaml",
-                        "--speed-from", "1"});
+  const Result r = run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o",
+                        "new.yaml", "--speed-from", "1"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("al-dmp for query 0.2, 0.1 from 4 primitives"), std::string::npos) << r.out;
   // The same as the library's Generalizer in-process, bit for bit.
   aldmp::GeneralizerOptions options;
   options.speed_from = 1;
   const aldmp::Generalizer generalizer(aldmp::load_library(file("prims/library.yaml")), options);
-  EXPECT_TRUE(aldmp::load_primitive(file("new.yaml")) == generalizer.generalize(Eigen::Vector2d(0.2, 0.1), "new"));
+  EXPECT_TRUE(aldmp::load_primitive(file("new.yaml")) ==
+              generalizer.generalize(Eigen::Vector2d(0.2, 0.1), "new"));
 
-  const Result outside = run({"generalize", "--library", "prims/library.yaml", "--query", "0.6,0.1", "-o", "far.yaml"});
+  const Result outside = run(
+      {"generalize", "--library", "prims/library.yaml", "--query", "0.6,0.1", "-o", "far.yaml"});
   EXPECT_EQ(outside.code, 1);
   EXPECT_NE(outside.err.find("outside the library's span"), std::string::npos) << outside.err;
   EXPECT_FALSE(fs::exists(at("far.yaml")));
-  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.35,0.1", "-o", "far.yaml",
-                 "--allow-extrapolation"}).code, 0);
-  const Result wrong = run({"generalize", "--library", "prims/library.yaml", "--query", "0.2", "-o", "w.yaml"});
+  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.35,0.1", "-o",
+                 "far.yaml", "--allow-extrapolation"})
+                .code,
+            0);
+  const Result wrong =
+      run({"generalize", "--library", "prims/library.yaml", "--query", "0.2", "-o", "w.yaml"});
   EXPECT_EQ(wrong.code, 1);
-  EXPECT_NE(wrong.err.find("the query has 1 values, the library's 2"), std::string::npos) << wrong.err;
+  EXPECT_NE(wrong.err.find("the query has 1 values, the library's 2"), std::string::npos)
+      << wrong.err;
   EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "-o", "w.yaml"}).code, 2);
   EXPECT_FALSE(fs::exists(at("w.yaml")));
 }
 
 TEST_F(CliGeneralize, RefusesMixedLibrariesAndBadTables) {
   make_library("dmp");
-  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o", "n.yaml",
-                 "--speed-from", "0"}).code, 2);  // a DMP has no speed profile
-  ASSERT_EQ(run({"fit", kData + "/viapoint3d.csv", "-o", "prims/three.yaml", "--kind", "dmp", "--no-assess"}).code, 0);
+  EXPECT_EQ(run({"generalize", "--library", "prims/library.yaml", "--query", "0.2,0.1", "-o",
+                 "n.yaml", "--speed-from", "0"})
+                .code,
+            2);  // a DMP has no speed profile
+  ASSERT_EQ(run({"fit", kData + "/viapoint3d.csv", "-o", "prims/three.yaml", "--kind", "dmp",
+                 "--no-assess"})
+                .code,
+            0);
   write("mixed.csv", "primitive,a,b\nprims/d0.yaml,0.1,0\nprims/three.yaml,0.3,0.2\n");
   const Result mixed = run({"library", "mixed.csv", "-o", "mixed.yaml"});
   EXPECT_EQ(mixed.code, 1);
-  EXPECT_NE(mixed.err.find("prims/three.yaml: 3 degrees of freedom"), std::string::npos) << mixed.err;
+  EXPECT_NE(mixed.err.find("prims/three.yaml: 3 degrees of freedom"), std::string::npos)
+      << mixed.err;
   EXPECT_FALSE(fs::exists(at("mixed.yaml")));
   write("bad.csv", "primitive,a,b\nprims/d0.yaml,0.1,zero\n");
   const Result bad = run({"library", "bad.csv", "-o", "bad.yaml"});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_NE(bad.err.find("bad.csv:2: column 3 (b): 'zero' is not a finite number"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("bad.csv:2: column 3 (b): 'zero' is not a finite number"),
+            std::string::npos)
+      << bad.err;
   EXPECT_FALSE(fs::exists(at("bad.yaml")));
 }
 
@@ -734,7 +793,10 @@ namespace {
 
 TEST_F(Cli, FeaturesRejectPrimitivesOfAnotherKind) {
   ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("a.yaml"), "--no-assess"}).code, 0);
-  ASSERT_EQ(run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess", "--kind", "dmp"}).code, 0);
+  ASSERT_EQ(
+      run({"fit", kData + "/fig1_fast.csv", "-o", file("b.yaml"), "--no-assess", "--kind", "dmp"})
+          .code,
+      0);
   const Result r = run({"features", file("a.yaml"), file("b.yaml"), "-o", file("f.csv")});
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("kind, basis, gains or scaling differ"), std::string::npos) << r.err;
@@ -760,11 +822,13 @@ TEST_F(Cli, CsvMessagesNameTheColumnAndTheProblem) {
   write("dup.csv", "t,x,x\n0,1,2\n1,2,3\n2,3,4\n");
   const Result dup = run({"fit", "dup.csv", "-o", "p.yaml"});
   EXPECT_EQ(dup.code, 1);
-  EXPECT_NE(dup.err.find("dup.csv:1: columns 2 and 3 are both named 'x'"), std::string::npos) << dup.err;
+  EXPECT_NE(dup.err.find("dup.csv:1: columns 2 and 3 are both named 'x'"), std::string::npos)
+      << dup.err;
   write("tiny.csv", "t,x\n0,1\n1,1e-400\n2,3\n");
   const Result tiny = run({"fit", "tiny.csv", "-o", "p.yaml"});
   EXPECT_EQ(tiny.code, 1);
-  EXPECT_NE(tiny.err.find("tiny.csv:3: column 2 (x): '1e-400' is out of the range of a double"), std::string::npos)
+  EXPECT_NE(tiny.err.find("tiny.csv:3: column 2 (x): '1e-400' is out of the range of a double"),
+            std::string::npos)
       << tiny.err;
   EXPECT_FALSE(fs::exists(at("p.yaml")));
 }
@@ -772,12 +836,14 @@ TEST_F(Cli, CsvMessagesNameTheColumnAndTheProblem) {
 // Issue 12: the default fit of a noisy recording smooths by itself and says what it chose;
 // with smoothing off it warns and names the option.
 TEST_F(Cli, NoisyRecordingIsSmoothedByDefaultAndOffWarns) {
-  const Result automatic = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("a.yaml"), "--no-assess"});
+  const Result automatic =
+      run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("a.yaml"), "--no-assess"});
   ASSERT_EQ(automatic.code, 0) << automatic.err;
-  EXPECT_NE(automatic.out.find("smoothing auto: sigma 28.8 ms"), std::string::npos) << automatic.out;
+  EXPECT_NE(automatic.out.find("smoothing auto: sigma 28.8 ms"), std::string::npos)
+      << automatic.out;
   EXPECT_EQ(automatic.err, "");
-  const Result off = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("b.yaml"), "--no-assess",
-                          "--smooth", "0"});
+  const Result off = run({"fit", kData + "/noisy/loops_noise05.csv", "-o", file("b.yaml"),
+                          "--no-assess", "--smooth", "0"});
   ASSERT_EQ(off.code, 0) << off.err;
   EXPECT_NE(off.out.find("smoothing sigma 0 (off)"), std::string::npos) << off.out;
   EXPECT_NE(off.err.find("aldmp fit: warning: "), std::string::npos) << off.err;
@@ -808,11 +874,13 @@ TEST_F(Cli, UnitsWarningsNameTheOption) {
   const Result r = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess"});
   EXPECT_NE(r.err.find("time stamps look like milliseconds"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("--time-scale 1e-3"), std::string::npos) << r.err;
-  const Result scaled = run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess", "--time-scale", "1e-3"});
+  const Result scaled =
+      run({"fit", "ms.csv", "-o", "ms.yaml", "--no-assess", "--time-scale", "1e-3"});
   EXPECT_EQ(scaled.err.find("milliseconds"), std::string::npos) << scaled.err;
   const Result m = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess"});
   EXPECT_NE(m.err.find("weigh them with --metric"), std::string::npos) << m.err;
-  const Result weighed = run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess", "--metric", "1,1e-6"});
+  const Result weighed =
+      run({"fit", "mixed.csv", "-o", "mixed.yaml", "--no-assess", "--metric", "1,1e-6"});
   EXPECT_EQ(weighed.err.find("--metric"), std::string::npos) << weighed.err;
 }
 
@@ -821,16 +889,20 @@ TEST_F(Cli, UnitsWarningsNameTheOption) {
 TEST_F(Cli, ExtremeRolloutsAreRefusedQuickly) {
   ASSERT_EQ(run({"fit", kData + "/curve2d.csv", "-o", file("p.yaml"), "--no-assess"}).code, 0);
   const auto start = std::chrono::steady_clock::now();
-  const Result cap = run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--rate", "10000", "--max-time", "1e5"});
+  const Result cap =
+      run({"rollout", file("p.yaml"), "-o", file("r.csv"), "--rate", "10000", "--max-time", "1e5"});
   EXPECT_EQ(cap.code, 1);
-  EXPECT_NE(cap.err.find("p.yaml: a rollout of up to 100000 s at 10000 Hz is 1e+09 samples"), std::string::npos) << cap.err;
+  EXPECT_NE(cap.err.find("p.yaml: a rollout of up to 100000 s at 10000 Hz is 1e+09 samples"),
+            std::string::npos)
+      << cap.err;
   EXPECT_NE(cap.err.find("lower --rate or --max-time"), std::string::npos) << cap.err;
   std::string text = slurp(file("p.yaml"));
   text.replace(text.find("duration: "), std::string("duration: ").size(), "duration: 1e300 #");
   write("long.yaml", text);
   const Result duration = run({"rollout", file("long.yaml"), "-o", file("r.csv")});
   EXPECT_EQ(duration.code, 1);
-  EXPECT_NE(duration.err.find("long.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"), std::string::npos)
+  EXPECT_NE(duration.err.find("long.yaml:14: duration: 1e300 s is outside [0.001, 100000] s"),
+            std::string::npos)
       << duration.err;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
   EXPECT_FALSE(fs::exists(at("r.csv")));
@@ -847,10 +919,12 @@ TEST_F(Cli, BatchSweepsTemporariesOfKilledRuns) {
   const std::string live = ".arm7.yaml.aldmp-tmp-" + std::to_string(::getpid()) + "-AbCdEf";
   write("out/" + stale, "partial");
   write("out/" + live, "partial");
-  const Result r = run({"fit", kData + "/curve2d.csv", kData + "/arm7.csv", "--out-dir", file("out"), "-q"});
+  const Result r =
+      run({"fit", kData + "/curve2d.csv", kData + "/arm7.csv", "--out-dir", file("out"), "-q"});
   ASSERT_EQ(r.code, 0) << r.err;
   std::set<std::string> names;
-  for (const auto& entry : fs::directory_iterator(at("out"))) names.insert(entry.path().filename().string());
+  for (const auto& entry : fs::directory_iterator(at("out")))
+    names.insert(entry.path().filename().string());
   EXPECT_EQ(names, (std::set<std::string>{"curve2d.yaml", "arm7.yaml", live}));
 }
 
@@ -890,7 +964,8 @@ TEST_F(Cli, KilledBatchLeavesNothingAfterTheNextRun) {
   int outputs = 0;
   for (const auto& entry : fs::directory_iterator(at("out"))) {
     outputs += entry.path().extension() == ".yaml";
-    EXPECT_EQ(slurp(entry.path().string()).rfind("# aldmp movement primitive", 0), 0u) << entry.path();
+    EXPECT_EQ(slurp(entry.path().string()).rfind("# aldmp movement primitive", 0), 0u)
+        << entry.path();
   }
   EXPECT_EQ(outputs, 300);
 }
@@ -929,14 +1004,15 @@ std::string pose_csv(const std::string& header = "t,x,y,z,qw,qx,qy,qz") {
   std::string out = header + "\n";
   for (int k = 0; k <= 400; ++k) {
     const double t = 0.005 * k, u = t / 2.0, s = u * u * u * (10 - 15 * u + 6 * u * u);
-    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(1.2 * s, Eigen::Vector3d::UnitZ())) *
-                                 Eigen::AngleAxisd(0.6 * std::sin(M_PI * s), Eigen::Vector3d::UnitX()) *
-                                 Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized());
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(Eigen::AngleAxisd(1.2 * s, Eigen::Vector3d::UnitZ())) *
+        Eigen::AngleAxisd(0.6 * std::sin(M_PI * s), Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized());
     const double sign = k % 7 == 3 ? -1.0 : 1.0;
     char line[300];
-    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t, 0.4 * s,
-                  0.15 * std::sin(M_PI * s), 0.1 * (1 - std::cos(M_PI * s)), sign * q.w(), sign * q.x(), sign * q.y(),
-                  sign * q.z());
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t,
+                  0.4 * s, 0.15 * std::sin(M_PI * s), 0.1 * (1 - std::cos(M_PI * s)), sign * q.w(),
+                  sign * q.x(), sign * q.y(), sign * q.z());
     out += line;
   }
   return out;
@@ -974,15 +1050,18 @@ TEST_F(Cli, PoseFitIsDetectedReproducesAndRollsOut) {
   ASSERT_GT(rows.size(), 2000u);
   for (const auto& row : rows) {
     ASSERT_EQ(row.size(), 23u);
-    ASSERT_NEAR(std::sqrt(row[4] * row[4] + row[5] * row[5] + row[6] * row[6] + row[7] * row[7]), 1.0, 1e-12);
+    ASSERT_NEAR(std::sqrt(row[4] * row[4] + row[5] * row[5] + row[6] * row[6] + row[7] * row[7]),
+                1.0, 1e-12);
   }
   const auto& last = rows.back();
   const aldmp::Pose& goal = primitive.data().goal;
   EXPECT_LT((Eigen::Vector3d(last[1], last[2], last[3]) - goal.position).norm(), 1e-6);
-  EXPECT_LT(std::abs(std::abs(Eigen::Vector4d(last[4], last[5], last[6], last[7])
-                                  .dot(Eigen::Vector4d(goal.orientation.w(), goal.orientation.x(),
-                                                       goal.orientation.y(), goal.orientation.z()))) - 1.0),
-            1e-10);
+  EXPECT_LT(
+      std::abs(std::abs(Eigen::Vector4d(last[4], last[5], last[6], last[7])
+                            .dot(Eigen::Vector4d(goal.orientation.w(), goal.orientation.x(),
+                                                 goal.orientation.y(), goal.orientation.z()))) -
+               1.0),
+      1e-10);
   // The rollout's own columns read back as a pose recording.
   r = run({"fit", "run.csv", "-o", "again.yaml", "--no-assess"});
   EXPECT_EQ(r.code, 0) << r.err;
@@ -991,12 +1070,13 @@ TEST_F(Cli, PoseFitIsDetectedReproducesAndRollsOut) {
 
 TEST_F(Cli, PoseOptionsColumnsAndRefusals) {
   write("renamed.csv", pose_csv("time,px,py,pz,w,i,j,k"));
-  Result r = run({"fit", "renamed.csv", "-o", "p.yaml", "--pose", "--columns", "time,px,py,pz,w,i,j,k",
-                  "--angular-scale", "0.25", "--kind", "dmp"});
+  Result r = run({"fit", "renamed.csv", "-o", "p.yaml", "--pose", "--columns",
+                  "time,px,py,pz,w,i,j,k", "--angular-scale", "0.25", "--kind", "dmp"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("pose dmp"), std::string::npos) << r.out;
   EXPECT_EQ(aldmp::load_pose_primitive(file("p.yaml")).kind(), aldmp::Kind::kDmp);
-  r = run({"fit", "renamed.csv", "-o", "q.yaml", "--pose", "--columns", "time,px,py,pz,w,i,j", "--no-assess"});
+  r = run({"fit", "renamed.csv", "-o", "q.yaml", "--pose", "--columns", "time,px,py,pz,w,i,j",
+           "--no-assess"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("8 names"), std::string::npos) << r.err;
   write("pose.csv", pose_csv());
@@ -1010,7 +1090,8 @@ TEST_F(Cli, PoseOptionsColumnsAndRefusals) {
   std::string text = pose_csv();
   const auto row = text.find("\n0.10000000000000001,");
   ASSERT_NE(row, std::string::npos);
-  const auto qw = text.find(',', text.find(',', text.find(',', text.find(',', row + 1) + 1) + 1) + 1);
+  const auto qw =
+      text.find(',', text.find(',', text.find(',', text.find(',', row + 1) + 1) + 1) + 1);
   text.insert(qw + 1, "3");
   write("bad.csv", text);
   r = run({"fit", "bad.csv", "-o", "bad.yaml"});

@@ -31,7 +31,8 @@ inline PoseDemonstration sample_poses(const std::function<Pose(double)>& path,
 // A curved 3-D path (about 0.5 m) with a rotation of about 80 degrees about a moving axis.
 inline Pose curved_pose(double u) {
   Pose pose;
-  pose.position = Eigen::Vector3d(0.4 * u, 0.15 * std::sin(M_PI * u), 0.1 * (1.0 - std::cos(M_PI * u)));
+  pose.position =
+      Eigen::Vector3d(0.4 * u, 0.15 * std::sin(M_PI * u), 0.1 * (1.0 - std::cos(M_PI * u)));
   pose.orientation = axis_angle(1.2 * u, Eigen::Vector3d::UnitZ()) *
                      axis_angle(0.6 * std::sin(M_PI * u), Eigen::Vector3d::UnitX()) *
                      axis_angle(0.3, Eigen::Vector3d(1.0, 1.0, 0.0));
@@ -44,13 +45,15 @@ inline double min_jerk(double u) {
 }
 
 inline PoseDemonstration curved_demo(double duration = 2.0, double rate = 200.0) {
-  return sample_poses(curved_pose, [=](double t) { return min_jerk(t / duration); }, duration, rate);
+  return sample_poses(
+      curved_pose, [=](double t) { return min_jerk(t / duration); }, duration, rate);
 }
 
 // Largest per-tick change of a samples x 3 matrix (rows).
 inline double max_step(const Eigen::MatrixXd& m) {
   double worst = 0.0;
-  for (Eigen::Index k = 1; k < m.rows(); ++k) worst = std::max(worst, (m.row(k) - m.row(k - 1)).norm());
+  for (Eigen::Index k = 1; k < m.rows(); ++k)
+    worst = std::max(worst, (m.row(k) - m.row(k - 1)).norm());
   return worst;
 }
 

@@ -63,16 +63,21 @@ TEST(Csv, CommentsColumnsAndTimeScale) {
 TEST(Csv, BadInputs) {
   const std::string header = "t,x,y\n";
   EXPECT_NE(error_of("").find("no header row"), std::string::npos);
-  EXPECT_NE(error_of("0,1,2\n1,2,3\n").find(":1: the first row must be a header"), std::string::npos);
-  EXPECT_NE(error_of(header + "0,1,2\n0.1,abc,3\n0.2,1,1\n").find(":3: column 2 (x): 'abc' is not a number"),
+  EXPECT_NE(error_of("0,1,2\n1,2,3\n").find(":1: the first row must be a header"),
             std::string::npos);
-  EXPECT_NE(error_of(header + "0,1,2\n0.1,nan,3\n0.2,1,1\n").find(":3: column 2 (x): 'nan' is not finite"),
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,abc,3\n0.2,1,1\n")
+                .find(":3: column 2 (x): 'abc' is not a number"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,nan,3\n0.2,1,1\n")
+                .find(":3: column 2 (x): 'nan' is not finite"),
             std::string::npos);
   EXPECT_NE(error_of(header + "0,1,2\n0.1,1\n0.2,1,1\n").find(":3: 2 columns, the header has 3"),
             std::string::npos);
-  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.1,1,1\n").find(":4: column 1 (t): time 0.1 does not increase"),
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.1,1,1\n")
+                .find(":4: column 1 (t): time 0.1 does not increase"),
             std::string::npos);
-  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n").find("2 data rows, at least 3"), std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n").find("2 data rows, at least 3"),
+            std::string::npos);
   CsvOptions unknown;
   unknown.columns = {"z"};
   EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.2,1,2\n", unknown).find(":1: no column named 'z'"),
@@ -94,7 +99,8 @@ TEST(Smoothing, KeepsLinesAndEndPoints) {
   EXPECT_LE((smoothed.positions - line.positions).cwiseAbs().maxCoeff(), 1e-12);
   const Demonstration noisy = test::with_noise(line, 0.01, 7);
   const Demonstration denoised = smooth(noisy, 0.05);
-  EXPECT_LT((denoised.positions - line.positions).norm(), 0.4 * (noisy.positions - line.positions).norm());
+  EXPECT_LT((denoised.positions - line.positions).norm(),
+            0.4 * (noisy.positions - line.positions).norm());
 }
 
 }  // namespace

@@ -19,10 +19,10 @@ namespace {
 // A straight rest-to-rest minimum-jerk motion from y0 to g in T: along DOF j,
 // peak |v_j| = 15/8 |g_j - y0_j| / T (at T/2) and peak |a_j| = 10 sqrt(3)/3 |g_j - y0_j| / T^2
 // (at t = T (1/2 -+ sqrt(3)/6)).
-Demonstration line_demo(const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double duration) {
-  return test::sample(
-      [&](double u) -> Eigen::VectorXd { return start + u * (goal - start); },
-      [&](double t) { return test::minimum_jerk(t / duration); }, duration, 500.0);
+Demonstration line_demo(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                        double duration) {
+  return test::sample([&](double u) -> Eigen::VectorXd { return start + u * (goal - start); },
+                      [&](double t) { return test::minimum_jerk(t / duration); }, duration, 500.0);
 }
 
 std::string refusal(const Primitive& primitive) {
@@ -129,7 +129,8 @@ TEST(Envelope, BundledDataHasWideMargins) {
         const double above = envelope.position_max[j] - std::max(d.start[j], d.goal[j]);
         file_box = std::max(file_box, std::max({below, above, 0.0}) / lengths[j]);
         file_velocity = std::max(file_velocity, envelope.velocity_peak[j] * t / lengths[j]);
-        file_acceleration = std::max(file_acceleration, envelope.acceleration_peak[j] * t * t / lengths[j]);
+        file_acceleration =
+            std::max(file_acceleration, envelope.acceleration_peak[j] * t * t / lengths[j]);
       }
       std::printf("%-16s %-6s box/L %.3g  v T/L %.3g  a T^2/L %.3g\n", name,
                   std::string(to_string(kind)).c_str(), file_box, file_velocity, file_acceleration);
@@ -172,9 +173,9 @@ void expect_refused(const Primitive& primitive, const std::vector<std::string>& 
   ASSERT_FALSE(message.empty()) << "accepted: " << primitive.name();
   EXPECT_EQ(message.rfind("test.yaml: ", 0), 0u) << message;
   EXPECT_NE(message.find("'" + primitive.name() + "'"), std::string::npos) << message;
-  EXPECT_TRUE(std::any_of(reasons.begin(), reasons.end(),
-                          [&](const std::string& r) { return message.find(r) != std::string::npos; }))
-      << message;
+  EXPECT_TRUE(std::any_of(reasons.begin(), reasons.end(), [&](const std::string& r) {
+    return message.find(r) != std::string::npos;
+  })) << message;
 }
 void expect_refused(const Primitive& primitive, const std::string& reason) {
   expect_refused(primitive, std::vector<std::string>{reason});
@@ -185,7 +186,8 @@ TEST_F(Refusal, WeightsOf1e308) {
   // overflows: a non-finite value in the rollout, or a step the Stepper reports as failed.
   const std::vector<std::string> overflow = {"is inf at t = ", "step failed at t = "};
   expect_refused(with(*curve_, [](PrimitiveData& d) { d.weights(0, 10) = 1e308; }), overflow);
-  expect_refused(with(*curve_dmp_, [](PrimitiveData& d) { d.weights.setConstant(1e308); }), overflow);
+  expect_refused(with(*curve_dmp_, [](PrimitiveData& d) { d.weights.setConstant(1e308); }),
+                 overflow);
 }
 
 TEST_F(Refusal, WeightsOf1e6) {
@@ -223,7 +225,8 @@ TEST_F(Refusal, FiniteButAbsurdFields) {
   expect_refused(with(*curve_, [](PrimitiveData& d) { d.goal[1] = -3e7; }),
                  "goal[1] = -3e+07 is beyond +-1e+06");
   // A spring far too stiff for any control loop.
-  expect_refused(with(*curve_, [](PrimitiveData& d) { d.gains.alpha_z = 1e12; }), "too stiff to integrate");
+  expect_refused(with(*curve_, [](PrimitiveData& d) { d.gains.alpha_z = 1e12; }),
+                 "too stiff to integrate");
 }
 
 TEST_F(Refusal, DurationOf1e300IsRefusedWithoutRollingOut) {
@@ -242,7 +245,8 @@ TEST(Envelope, CheckIsFast) {
   const int repeats = 20;
   const auto begin = std::chrono::steady_clock::now();
   for (int k = 0; k < repeats; ++k) check_plausible(arm, "arm7");
-  const double each = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count() / repeats;
+  const double each =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count() / repeats;
   std::printf("check_plausible(arm7): %.2f ms\n", each * 1e3);
   // 5 ms is the aim on an idle machine; the bound leaves room for sanitizers and shared cores.
   EXPECT_LT(each, 0.1);

@@ -76,7 +76,8 @@ void expect_reproduces(const std::string& file) {
   EXPECT_LE(p.temporal_rms, 5e-3 * length) << file;
   EXPECT_LE(p.spatial_rms, 1e-3 * length) << file;
   EXPECT_LE(std::abs(p.duration_error), 0.02 * primitive.duration()) << file;
-  ::testing::Test::RecordProperty("temporal_rms_percent_of_L", std::to_string(100 * r.temporal_rms / length));
+  ::testing::Test::RecordProperty("temporal_rms_percent_of_L",
+                                  std::to_string(100 * r.temporal_rms / length));
 }
 TEST(Reproduction, Curved2DofDemonstration) { expect_reproduces("curve2d.csv"); }
 TEST(Reproduction, SevenDofDemonstration) { expect_reproduces("arm7.csv"); }
@@ -98,8 +99,9 @@ TEST(SpeedInvariance, PaperFigure1) {
   const Primitive al_slow = fit(slow, options_with(30));
   const Primitive al_fast = fit(fast, options_with(30));
   const double al = test::relative_difference(al_slow.data().weights, al_fast.data().weights);
-  const double dmp = test::relative_difference(fit(slow, options_with(30, Kind::kDmp)).data().weights,
-                                               fit(fast, options_with(30, Kind::kDmp)).data().weights);
+  const double dmp =
+      test::relative_difference(fit(slow, options_with(30, Kind::kDmp)).data().weights,
+                                fit(fast, options_with(30, Kind::kDmp)).data().weights);
   EXPECT_LE(al, 0.01);
   EXPECT_GT(dmp, 0.30);
   RecordProperty("al_dmp_relative_difference", std::to_string(al));
@@ -109,9 +111,9 @@ TEST(SpeedInvariance, PaperFigure1) {
   double profile_difference = 0.0;  // relative speeds over the timing phase
   for (int k = 0; k <= 100; ++k) {
     const double x = std::exp(-al_slow.gains().alpha_x * k / 100.0);
-    profile_difference = std::max(
-        profile_difference, std::abs(al_fast.speed_at(x) / al_fast.data().speed_reference -
-                                     al_slow.speed_at(x) / al_slow.data().speed_reference));
+    profile_difference = std::max(profile_difference,
+                                  std::abs(al_fast.speed_at(x) / al_fast.data().speed_reference -
+                                           al_slow.speed_at(x) / al_slow.data().speed_reference));
   }
   EXPECT_GT(profile_difference, 0.5);
 }
@@ -191,8 +193,8 @@ TEST(SilentCases, NoisyDemonstration) {
   const Demonstration noisy = test::with_noise(clean, 5e-4, 42);
   const Primitive reference = fit(clean, options_with(30));
   FitOptions robust = options_with(30);
-  robust.smoothing = 0.02;      // sigma of 20 ms
-  robust.min_arc_step = 0.01;   // 10 mm, ~20x the noise
+  robust.smoothing = 0.02;     // sigma of 20 ms
+  robust.min_arc_step = 0.01;  // 10 mm, ~20x the noise
   const Primitive denoised = fit(noisy, robust);
   const PathSamples a = evaluate_path(reference, 501);
   const PathSamples b = evaluate_path(denoised, 501);

@@ -38,7 +38,8 @@ std::vector<LibraryEntry> grid(Kind kind) {
   options.kind = kind;
   for (double a : {0.1, 0.2, 0.3}) {
     for (double b : {0.0, 0.1, 0.2}) {
-      entries.push_back({fit(member(a, b), options), Eigen::Vector2d(a, b), "a" + std::to_string(a)});
+      entries.push_back(
+          {fit(member(a, b), options), Eigen::Vector2d(a, b), "a" + std::to_string(a)});
     }
   }
   return entries;
@@ -50,11 +51,13 @@ TEST(Generalizer, RecoversAHeldOutMemberOfALinearFamily) {
   const Primitive guess = generalizer.generalize(Eigen::Vector2d(0.15, 0.05), "guess");
   const PathSamples reference = evaluate_path(truth, 501);
   const auto path_error = [&](const Primitive& p) {
-    return std::sqrt((evaluate_path(p, 501).position - reference.position).rowwise().squaredNorm().mean());
+    return std::sqrt(
+        (evaluate_path(p, 501).position - reference.position).rowwise().squaredNorm().mean());
   };
   const double error = path_error(guess);
   double nearest = INFINITY;  // the best single demonstration of the library
-  for (const LibraryEntry& e : generalizer.entries()) nearest = std::min(nearest, path_error(e.primitive));
+  for (const LibraryEntry& e : generalizer.entries())
+    nearest = std::min(nearest, path_error(e.primitive));
   EXPECT_LE(error, 0.01 * truth.length());
   EXPECT_LE(error, 0.5 * nearest);
   EXPECT_NEAR(guess.length(), truth.length(), 0.03 * truth.length());
@@ -72,14 +75,16 @@ TEST(Generalizer, ProjectsDifferentTimingBasesOntoTheLargest) {
   const Primitive coarse = entries[0].primitive;
   ASSERT_LT(coarse.timing_basis_count(), 61);
   const Generalizer generalizer(entries);
-  for (const LibraryEntry& e : generalizer.entries()) EXPECT_EQ(e.primitive.timing_basis_count(), 61);
+  for (const LibraryEntry& e : generalizer.entries())
+    EXPECT_EQ(e.primitive.timing_basis_count(), 61);
   const Primitive& projected = generalizer.entries()[0].primitive;
   double worst = 0.0;
   for (int i = 0; i <= 200; ++i) {
     const double x_t = std::exp(-coarse.gains().alpha_x * i / 200.0);
     worst = std::max(worst, std::abs(projected.speed_at(x_t) - coarse.speed_at(x_t)));
   }
-  EXPECT_LE(worst, 1e-3 * coarse.data().speed_reference) << "the projection changed the speed profile";
+  EXPECT_LE(worst, 1e-3 * coarse.data().speed_reference)
+      << "the projection changed the speed profile";
   EXPECT_EQ(generalizer.generalize(Eigen::Vector2d(0.15, 0.05)).timing_basis_count(), 61);
 }
 
@@ -87,7 +92,11 @@ TEST(Generalizer, StandardDmpToo) {
   const Generalizer generalizer(grid(Kind::kDmp));
   const Primitive guess = generalizer.generalize(Eigen::Vector2d(0.25, 0.15));
   EXPECT_EQ(guess.kind(), Kind::kDmp);
-  const Primitive truth = fit(member(0.25, 0.15), [] { FitOptions o; o.kind = Kind::kDmp; return o; }());
+  const Primitive truth = fit(member(0.25, 0.15), [] {
+    FitOptions o;
+    o.kind = Kind::kDmp;
+    return o;
+  }());
   EXPECT_LE((guess.data().goal - truth.data().goal).norm(), 1e-3);
 }
 
@@ -126,7 +135,8 @@ TEST(Generalizer, RefusesExtrapolationUnlessAllowed) {
     strict.generalize(Eigen::Vector2d(0.5, 0.1));
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("outside the library's span"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside the library's span"), std::string::npos)
+        << e.what();
   }
   GeneralizerOptions loose;
   loose.allow_extrapolation = true;
@@ -184,15 +194,18 @@ TEST(Library, FileRoundTrip) {
     EXPECT_TRUE(loaded[i].primitive == entries[i].primitive);
     EXPECT_EQ(loaded[i].query, entries[i].query);
   }
-  std::ofstream(dir + "/bad.yaml") << "format: aldmp-library/1\nentries:\n  - {primitive: p0.yaml, query: [0.1, x]}\n";
+  std::ofstream(dir + "/bad.yaml")
+      << "format: aldmp-library/1\nentries:\n  - {primitive: p0.yaml, query: [0.1, x]}\n";
   try {
     load_library(dir + "/bad.yaml");
     ADD_FAILURE();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.yaml:3: entries[0].query[1]: 'x' is not a number"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("bad.yaml:3: entries[0].query[1]: 'x' is not a number"),
+              std::string::npos)
         << e.what();
   }
-  std::ofstream(dir + "/missing.yaml") << "format: aldmp-library/1\nentries:\n  - {primitive: nope.yaml, query: [1]}\n";
+  std::ofstream(dir + "/missing.yaml")
+      << "format: aldmp-library/1\nentries:\n  - {primitive: nope.yaml, query: [1]}\n";
   EXPECT_THROW(load_library(dir + "/missing.yaml"), Error);
   std::filesystem::remove_all(dir);
 }

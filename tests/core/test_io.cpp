@@ -56,10 +56,10 @@ TEST_F(PrimitiveFiles, RoundTripIsBitExact) {
 // The schema's required keys are there for tools outside the project.
 TEST_F(PrimitiveFiles, RequiredKeysArePresent) {
   const std::string text = to_yaml(fitted(Kind::kAlDmp));
-  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: time-phase", "\ndofs: 2", "\nbasis:",
-                          "  count: 30", "  centers: [", "  widths: [", "\ngains: {alpha_z: ",
-                          "\nscaling: fixed", "\nstart: [", "\ngoal: [", "\nduration: ",
-                          "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
+  for (const char* key : {"format: aldmp-primitive/2", "\nkind: al-dmp", "\ntiming: time-phase",
+                          "\ndofs: 2", "\nbasis:", "  count: 30", "  centers: [", "  widths: [",
+                          "\ngains: {alpha_z: ", "\nscaling: fixed", "\nstart: [", "\ngoal: [",
+                          "\nduration: ", "\nweights:\n  - [", "\nlength: ", "\nspeed_weights: [",
                           "\naccel_weights: ["}) {
     EXPECT_NE(text.find(key), std::string::npos) << key;
   }
@@ -95,7 +95,8 @@ struct Corruption {
   std::string message;      // expected fragment of the error
 };
 
-std::string replace_line(const std::string& text, const std::string& prefix, const std::string& line) {
+std::string replace_line(const std::string& text, const std::string& prefix,
+                         const std::string& line) {
   std::istringstream in(text);
   std::string out;
   std::string current;
@@ -129,7 +130,8 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"length: ", "", "length: missing (required key)"},
       {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
       {"goal: ", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
-      {"speed_weights: ", "speed_weights: [1]", "speed_weights: expected a list of 2..500 numbers (the timing basis count)"},
+      {"speed_weights: ", "speed_weights: [1]",
+       "speed_weights: expected a list of 2..500 numbers (the timing basis count)"},
       {"speed_weights: ", "speed_weights: [1, 2]", accel_mismatch},
       {"gains: ", "gains: {alpha_z: 48, beta_z: 12}", "gains.alpha_x: missing"},
       {"metric: ", "metric: [1, 0]", "metric must be positive"},
@@ -149,7 +151,8 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
     } catch (const Error& e) {
       const std::string message = e.what();
       EXPECT_EQ(message.rfind(path("bad.yaml"), 0), 0u) << message;  // starts with the file
-      EXPECT_NE(message.find(c.message), std::string::npos) << "expected '" << c.message << "' in: " << message;
+      EXPECT_NE(message.find(c.message), std::string::npos)
+          << "expected '" << c.message << "' in: " << message;
     }
   }
   EXPECT_THROW(load_primitive(path("does-not-exist.yaml")), Error);

@@ -5,8 +5,8 @@
 #include <random>
 #include <vector>
 
-#include <Eigen/QR>
 #include <gtest/gtest.h>
+#include <Eigen/QR>
 
 #include "aldmp/basis.hpp"
 #include "least_squares.hpp"
@@ -24,7 +24,8 @@ struct Problem {
 Problem problem_at(const std::vector<double>& arc, int n, unsigned seed) {
   const Basis basis = Basis::paper_layout(n, 2.0);
   Problem p{Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(arc.size()), n),
-            Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(arc.size()), 3), detail::BandedLeastSquares(n, 3)};
+            Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(arc.size()), 3),
+            detail::BandedLeastSquares(n, 3)};
   std::mt19937 random(seed);
   std::uniform_real_distribution<double> weight(0.5, 2.0);
   std::normal_distribution<double> value(0.0, 10.0);
@@ -45,7 +46,8 @@ Problem problem_at(const std::vector<double>& arc, int n, unsigned seed) {
 TEST(BandedLeastSquares, WellCoveredPhaseUsesTheNormalEquationsAndMatchesADenseQr) {
   for (const int n : {10, 50, 80}) {
     std::vector<double> arc;
-    for (int k = 0; k <= 5000; ++k) arc.push_back(std::pow(k / 5000.0, 1.5));  // uneven, like a real speed
+    for (int k = 0; k <= 5000; ++k)
+      arc.push_back(std::pow(k / 5000.0, 1.5));  // uneven, like a real speed
     Problem p = problem_at(arc, n, 7u);
     bool by_normal = false;
     const Eigen::MatrixXd got = p.banded.solve(&by_normal);
@@ -71,7 +73,8 @@ TEST(BandedLeastSquares, AnUncoveredPhaseRangeFallsBackToTheMinimumNormSolution)
     dense.setThreshold(detail::BandedLeastSquares::kMinRelativeSingular);
     dense.compute(p.a);
     const Eigen::MatrixXd reference = dense.solve(p.b);
-    EXPECT_LE((p.a * got - p.b).norm(), (p.a * reference - p.b).norm() + 1e-9 * p.b.norm()) << count;
+    EXPECT_LE((p.a * got - p.b).norm(), (p.a * reference - p.b).norm() + 1e-9 * p.b.norm())
+        << count;
     EXPECT_LE(got.norm(), reference.norm() * (1.0 + 1e-6) + 1e-9) << count;
   }
 }

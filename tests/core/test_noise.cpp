@@ -63,13 +63,15 @@ TEST(Noise, NonUniformCleanRecordingIsClean) {
 // Clean data: the default (automatic) fit does not move the weights by more than 0.5 %
 // against smoothing off, on every bundled demonstration (it leaves them exactly unchanged).
 TEST(Noise, CleanDataAreNotSmoothed) {
-  for (const char* name : {"curve2d.csv", "arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv",
-                           "pause2d.csv", "noisy/scurve_clean.csv", "noisy/loops_clean.csv",
-                           "noisy/hook_clean.csv", "noisy/angle_clean.csv", "noisy/spiral_clean.csv"}) {
+  for (const char* name :
+       {"curve2d.csv", "arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv",
+        "pause2d.csv", "noisy/scurve_clean.csv", "noisy/loops_clean.csv", "noisy/hook_clean.csv",
+        "noisy/angle_clean.csv", "noisy/spiral_clean.csv"}) {
     const Demonstration demo = read_csv(data_file(name));
     const Primitive automatic = fit(demo);
     const Primitive off = fit(demo, smoothing_off());
-    EXPECT_LE(test::relative_difference(off.data().weights, automatic.data().weights), 5e-3) << name;
+    EXPECT_LE(test::relative_difference(off.data().weights, automatic.data().weights), 5e-3)
+        << name;
     EXPECT_TRUE(preprocess(demo).warnings.empty()) << name;
   }
 }
@@ -88,7 +90,8 @@ TEST(Noise, DefaultFitOfNoisyStrokesFollowsTheCleanOne) {
     const Reproduction r = assess(automatic, clean);
     spatial.push_back(r.spatial_rms / r.length);
     temporal.push_back(r.temporal_rms / r.length);
-    weights.push_back(test::relative_difference(reference.data().weights, automatic.data().weights));
+    weights.push_back(
+        test::relative_difference(reference.data().weights, automatic.data().weights));
     const Reproduction off = assess(fit(noisy, smoothing_off()), clean);
     spatial_off.push_back(off.spatial_rms / off.length);
     EXPECT_TRUE(preprocess(noisy).warnings.empty()) << shape;
@@ -135,7 +138,8 @@ TEST(Units, MillisecondsAndMixedRangesAreFlagged) {
   ASSERT_EQ(mixed_warnings.size(), 1u);
   EXPECT_NE(mixed_warnings[0].find("--metric 1,1e-06"), std::string::npos) << mixed_warnings[0];
   EXPECT_TRUE(units_warnings(mixed, true).empty());
-  for (const char* name : {"arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv", "pause2d.csv"}) {
+  for (const char* name :
+       {"arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv", "pause2d.csv"}) {
     EXPECT_TRUE(units_warnings(read_csv(data_file(name)), false).empty()) << name;
   }
 }
@@ -170,7 +174,8 @@ TEST(Assess, HookBackNearTheStart) {
       const Eigen::RowVectorXd a = run.position.row(i);
       const Eigen::RowVectorXd ab = run.position.row(i + 1) - a;
       const double squared = ab.squaredNorm();
-      const double u = squared > 0 ? std::clamp((demo.positions.row(k) - a).dot(ab) / squared, 0.0, 1.0) : 0.0;
+      const double u =
+          squared > 0 ? std::clamp((demo.positions.row(k) - a).dot(ab) / squared, 0.0, 1.0) : 0.0;
       best = std::min(best, (a + u * ab - demo.positions.row(k)).norm());
     }
     sum += best * best;
@@ -238,7 +243,8 @@ TEST(Spikes, AGlitchIsRefusedNamingTheSample) {
       ADD_FAILURE() << "sample " << at << " not refused";
     } catch (const Error& e) {
       const std::string text = e.what();
-      EXPECT_NE(text.find("glitch.csv: sample " + std::to_string(at) + " "), std::string::npos) << text;
+      EXPECT_NE(text.find("glitch.csv: sample " + std::to_string(at) + " "), std::string::npos)
+          << text;
       EXPECT_NE(text.find("y = 1e+06: a spike"), std::string::npos) << text;
     }
   }

@@ -36,7 +36,8 @@ TEST(Quaternion, LogExpRoundTripAndBranch) {
   std::mt19937 generator(7);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   for (int i = 0; i < 1000; ++i) {
-    Eigen::Quaterniond q(uniform(generator), uniform(generator), uniform(generator), uniform(generator));
+    Eigen::Quaterniond q(uniform(generator), uniform(generator), uniform(generator),
+                         uniform(generator));
     q.normalize();
     const Eigen::Vector3d v = quaternion_log(q);
     EXPECT_LE(v.norm(), M_PI + 1e-15);
@@ -50,17 +51,23 @@ TEST(Quaternion, LogExpRoundTripAndBranch) {
   const Eigen::Quaterniond q = axis_angle(0.5, Eigen::Vector3d::UnitY());
   EXPECT_NEAR(quaternion_log(Eigen::Quaterniond(-q.coeffs())).norm(), M_PI - 0.25, 1e-14);
   EXPECT_NEAR(angle_between(q, Eigen::Quaterniond(-q.coeffs())), 0.0, 1e-7);
-  EXPECT_NEAR(orientation_error(q, Eigen::Quaterniond(-Eigen::Quaterniond::Identity().coeffs())).norm(), 0.5,
-              1e-14);
+  EXPECT_NEAR(
+      orientation_error(q, Eigen::Quaterniond(-Eigen::Quaterniond::Identity().coeffs())).norm(),
+      0.5, 1e-14);
 }
 
 TEST(Quaternion, JacobiansMatchFiniteDifferences) {
   const Eigen::Quaterniond reference = axis_angle(0.7, Eigen::Vector3d(1, 2, 3));
-  for (const Eigen::Vector3d& r0 : {Eigen::Vector3d(1e-4, 2e-4, -1e-4), Eigen::Vector3d(0.3, -0.2, 0.5),
-                                    Eigen::Vector3d(2.0, 1.5, -1.0), Eigen::Vector3d(0.0, 0.0, 4.5)}) {
+  for (const Eigen::Vector3d& r0 :
+       {Eigen::Vector3d(1e-4, 2e-4, -1e-4), Eigen::Vector3d(0.3, -0.2, 0.5),
+        Eigen::Vector3d(2.0, 1.5, -1.0), Eigen::Vector3d(0.0, 0.0, 4.5)}) {
     const Eigen::Vector3d r_dot(0.3, -0.7, 0.4), r_ddot(-1.0, 0.5, 2.0);
-    const auto r_at = [&](double t) { return Eigen::Vector3d(r0 + t * r_dot + 0.5 * t * t * r_ddot); };
-    const auto q_at = [&](double t) { return Eigen::Quaterniond(quaternion_exp(0.5 * r_at(t)) * reference); };
+    const auto r_at = [&](double t) {
+      return Eigen::Vector3d(r0 + t * r_dot + 0.5 * t * t * r_ddot);
+    };
+    const auto q_at = [&](double t) {
+      return Eigen::Quaterniond(quaternion_exp(0.5 * r_at(t)) * reference);
+    };
     // omega from q_dot = 1/2 omega q: omega = 2 q_dot conj(q).
     const auto omega_at = [&](double t, double h) {
       Eigen::Quaterniond dq((q_at(t + h).coeffs() - q_at(t - h).coeffs()) / (2 * h));
@@ -69,10 +76,13 @@ TEST(Quaternion, JacobiansMatchFiniteDifferences) {
     const double h = 1e-5;
     const Eigen::Vector3d omega = so3_left_jacobian(r0) * r_dot;
     EXPECT_LT((omega - omega_at(0.0, h)).norm(), 1e-8) << r0.transpose();
-    const Eigen::Vector3d alpha = so3_left_jacobian(r0) * r_ddot + so3_left_jacobian_rate(r0, r_dot) * r_dot;
+    const Eigen::Vector3d alpha =
+        so3_left_jacobian(r0) * r_ddot + so3_left_jacobian_rate(r0, r_dot) * r_dot;
     const Eigen::Vector3d alpha_fd = (omega_at(1e-3, h) - omega_at(-1e-3, h)) / 2e-3;
     EXPECT_LT((alpha - alpha_fd).norm(), 1e-5) << r0.transpose();
-    EXPECT_LT((so3_left_jacobian_inverse(r0) * so3_left_jacobian(r0) - Eigen::Matrix3d::Identity()).norm(), 1e-13);
+    EXPECT_LT((so3_left_jacobian_inverse(r0) * so3_left_jacobian(r0) - Eigen::Matrix3d::Identity())
+                  .norm(),
+              1e-13);
   }
 }
 
@@ -82,12 +92,13 @@ TEST(PoseFit, ReproducesAGeneratedDemonstration) {
     const PosePrimitive primitive = fitted(demo, kind);
     const PoseReproduction r = assess_pose(primitive, demo);
     const double position_percent = 100.0 * r.position_spatial_rms / r.position_path_length;
-    std::printf("%s: path %.4f m, rotation %.2f deg; position rms spatial %.4f %% (temporal %.4f %%), "
-                "angle rms spatial %.4f deg (temporal %.4f deg), goal %.2e m %.2e deg\n",
-                std::string(to_string(kind)).c_str(), r.position_path_length, r.rotation_angle / kDeg,
-                position_percent, 100.0 * r.position_temporal_rms / r.position_path_length,
-                r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg, r.position_goal_error,
-                r.angle_goal_error / kDeg);
+    std::printf(
+        "%s: path %.4f m, rotation %.2f deg; position rms spatial %.4f %% (temporal %.4f %%), "
+        "angle rms spatial %.4f deg (temporal %.4f deg), goal %.2e m %.2e deg\n",
+        std::string(to_string(kind)).c_str(), r.position_path_length, r.rotation_angle / kDeg,
+        position_percent, 100.0 * r.position_temporal_rms / r.position_path_length,
+        r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg, r.position_goal_error,
+        r.angle_goal_error / kDeg);
     // Measured (both kinds): spatial 0.0008-0.0010 % and 0.0009-0.0011 deg, temporal
     // 0.0016-0.0022 % and 0.0017-0.0025 deg, goal 3e-8 to 2e-6 m and 5e-6 to 5e-4 deg.
     EXPECT_LT(position_percent, 0.01);
@@ -125,7 +136,8 @@ TEST(PoseFit, SignFlipsInTheRecordingChangeNothing) {
   const double goal_side = a.chart_reference().dot(b.chart_reference()) < 0 ? -1.0 : 1.0;
   // The fits differ only by the sign of the whole recording: the same chart, the same weights.
   EXPECT_LT((a.data().weights - b.data().weights).norm(), 1e-9 * a.data().weights.norm());
-  EXPECT_LT((a.chart_reference().coeffs() - goal_side * b.chart_reference().coeffs()).norm(), 1e-15);
+  EXPECT_LT((a.chart_reference().coeffs() - goal_side * b.chart_reference().coeffs()).norm(),
+            1e-15);
   const PoseRollout run = rollout_pose(b);
   expect_continuous(run, 1e-3);
 }
@@ -140,7 +152,8 @@ TEST(PoseFit, ContinuousThroughHalfAndThreeQuarterTurns) {
       pose.orientation = axis_angle(turn * u, Eigen::Vector3d(0.0, 0.2, 1.0));
       return pose;
     };
-    PoseDemonstration demo = test::sample_poses(path, [](double t) { return test::min_jerk(t / 1.5); }, 1.5, 200.0);
+    PoseDemonstration demo = test::sample_poses(
+        path, [](double t) { return test::min_jerk(t / 1.5); }, 1.5, 200.0);
     // Recorded the way a sensor gives them: the hemisphere w >= 0.
     for (auto& pose : demo.poses) {
       if (pose.orientation.w() < 0) pose.orientation.coeffs() *= -1.0;
@@ -149,10 +162,11 @@ TEST(PoseFit, ContinuousThroughHalfAndThreeQuarterTurns) {
     const PoseRollout run = rollout_pose(primitive);
     expect_continuous(run, 1e-3);
     const PoseReproduction r = assess_pose(primitive, demo);
-    std::printf("turn %.0f deg: angle rms spatial %.4f deg, temporal %.4f deg, goal %.2e deg\n", turn / kDeg,
-                r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg, r.angle_goal_error / kDeg);
+    std::printf("turn %.0f deg: angle rms spatial %.4f deg, temporal %.4f deg, goal %.2e deg\n",
+                turn / kDeg, r.angle_spatial_rms / kDeg, r.angle_temporal_rms / kDeg,
+                r.angle_goal_error / kDeg);
     EXPECT_NEAR(r.rotation_angle, turn, 1e-9);
-    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);  // measured < 1e-4 deg
+    EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);   // measured < 1e-4 deg
     EXPECT_LT(r.angle_temporal_rms / kDeg, 0.05);  // 0.0056 and 0.0084 deg
     EXPECT_LT(r.angle_goal_error / kDeg, 0.001);   // 1e-5 deg
   }
@@ -162,23 +176,29 @@ TEST(PoseFit, PureRotationInPlace) {
   const auto path = [](double u) {
     Pose pose;
     pose.position = Eigen::Vector3d(0.3, -0.2, 0.5);
-    pose.orientation = axis_angle(2.0 * u, Eigen::Vector3d(1, 0, 1)) * axis_angle(0.4 * std::sin(M_PI * u), Eigen::Vector3d::UnitY());
+    pose.orientation = axis_angle(2.0 * u, Eigen::Vector3d(1, 0, 1)) *
+                       axis_angle(0.4 * std::sin(M_PI * u), Eigen::Vector3d::UnitY());
     return pose;
   };
-  const PoseDemonstration demo = test::sample_poses(path, [](double t) { return test::min_jerk(t / 1.0); }, 1.0, 200.0);
+  const PoseDemonstration demo = test::sample_poses(
+      path, [](double t) { return test::min_jerk(t / 1.0); }, 1.0, 200.0);
   const PosePrimitive primitive = fitted(demo);
   EXPECT_GT(primitive.length(), 0.0);
   const PoseReproduction r = assess_pose(primitive, demo);
-  std::printf("rotation in place: L = %.4f (rho theta = %.4f), angle rms spatial %.4f deg, temporal %.4f deg\n",
-              primitive.length(), kDefaultAngularScale * r.rotation_angle, r.angle_spatial_rms / kDeg,
-              r.angle_temporal_rms / kDeg);
-  EXPECT_NEAR(primitive.length(), kDefaultAngularScale * r.rotation_angle, 0.03 * primitive.length());  // |dr| in the chart vs the angle
-  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);  // measured 0.0011 deg
+  std::printf(
+      "rotation in place: L = %.4f (rho theta = %.4f), angle rms spatial %.4f deg, temporal %.4f "
+      "deg\n",
+      primitive.length(), kDefaultAngularScale * r.rotation_angle, r.angle_spatial_rms / kDeg,
+      r.angle_temporal_rms / kDeg);
+  EXPECT_NEAR(primitive.length(), kDefaultAngularScale * r.rotation_angle,
+              0.03 * primitive.length());        // |dr| in the chart vs the angle
+  EXPECT_LT(r.angle_spatial_rms / kDeg, 0.01);   // measured 0.0011 deg
   EXPECT_LT(r.angle_temporal_rms / kDeg, 0.05);  // 0.0077 deg
   EXPECT_LT(r.angle_goal_error / kDeg, 0.001);
   const PoseRollout run = rollout_pose(primitive);
   double drift = 0.0;
-  for (int k = 0; k < run.samples(); ++k) drift = std::max(drift, (run.position.row(k).transpose() - demo.poses[0].position).norm());
+  for (int k = 0; k < run.samples(); ++k)
+    drift = std::max(drift, (run.position.row(k).transpose() - demo.poses[0].position).norm());
   EXPECT_LT(drift, 1e-12);
   expect_continuous(run, 1e-3);
 }
@@ -203,7 +223,9 @@ TEST(PoseFit, EquivariantUnderRigidTransforms) {
       position = std::max(position, (expected - b.position.row(k).transpose()).norm());
       angle = std::max(angle, angle_between(rotation * a.orientation[static_cast<std::size_t>(k)],
                                             b.orientation[static_cast<std::size_t>(k)]));
-      omega = std::max(omega, (rotation * a.angular_velocity.row(k).transpose() - b.angular_velocity.row(k).transpose()).norm());
+      omega = std::max(omega, (rotation * a.angular_velocity.row(k).transpose() -
+                               b.angular_velocity.row(k).transpose())
+                                  .norm());
     }
     std::printf("%s equivariance: position %.2e m, angle %.2e rad, angular velocity %.2e rad/s\n",
                 std::string(to_string(kind)).c_str(), position, angle, omega);
@@ -226,12 +248,14 @@ TEST(PoseFit, SpeedInvariantShapeWeights) {
     return duration * (integral(t) - integral(0.0)) / (integral(t_fast) - integral(0.0));
   };
   const PoseDemonstration fast = test::sample_poses(
-      test::curved_pose, [&](double t) { return test::min_jerk(warp(t) / duration); }, t_fast, 2000.0);
+      test::curved_pose, [&](double t) { return test::min_jerk(warp(t) / duration); }, t_fast,
+      2000.0);
   for (Kind kind : {Kind::kAlDmp, Kind::kDmp}) {
     const PosePrimitive a = fitted(slow, kind), b = fitted(fast, kind);
-    const double difference = (a.data().weights - b.data().weights).norm() / a.data().weights.norm();
-    std::printf("%s: relative difference of the shape weights %.3e\n", std::string(to_string(kind)).c_str(),
-                difference);
+    const double difference =
+        (a.data().weights - b.data().weights).norm() / a.data().weights.norm();
+    std::printf("%s: relative difference of the shape weights %.3e\n",
+                std::string(to_string(kind)).c_str(), difference);
     if (kind == Kind::kAlDmp) {
       EXPECT_LT(difference, 2e-3);  // measured 2.8e-4 (numerical differentiation)
     } else {
@@ -247,17 +271,21 @@ TEST(PoseFit, NoisyRecordingIsSmoothed) {
   std::normal_distribution<double> noise(0.0, 1.0);
   for (auto& pose : noisy.poses) {
     pose.position += 2e-4 * Eigen::Vector3d(noise(generator), noise(generator), noise(generator));
-    pose.orientation = quaternion_exp(0.5 * 2e-3 * Eigen::Vector3d(noise(generator), noise(generator), noise(generator))) *
-                       pose.orientation;
+    pose.orientation =
+        quaternion_exp(0.5 * 2e-3 *
+                       Eigen::Vector3d(noise(generator), noise(generator), noise(generator))) *
+        pose.orientation;
   }
   PoseFitOptions off;
   off.smoothing = 0.0;
   const PoseReproduction automatic = assess_pose(fit_pose(noisy, {}), clean);
   const PoseReproduction raw = assess_pose(fit_pose(noisy, off), clean);
-  std::printf("noise 0.2 mm / 0.11 deg: automatic smoothing %.4f mm %.4f deg, none %.4f mm %.4f deg (temporal rms "
-              "against the clean path)\n",
-              1e3 * automatic.position_temporal_rms, automatic.angle_temporal_rms / kDeg, 1e3 * raw.position_temporal_rms,
-              raw.angle_temporal_rms / kDeg);
+  std::printf(
+      "noise 0.2 mm / 0.11 deg: automatic smoothing %.4f mm %.4f deg, none %.4f mm %.4f deg "
+      "(temporal rms "
+      "against the clean path)\n",
+      1e3 * automatic.position_temporal_rms, automatic.angle_temporal_rms / kDeg,
+      1e3 * raw.position_temporal_rms, raw.angle_temporal_rms / kDeg);
   // Measured: automatic 0.32 mm (0.057 % of the path) and 0.28 deg; none 6.9 mm and 4.4 deg.
   EXPECT_LT(automatic.angle_temporal_rms, 0.2 * raw.angle_temporal_rms);
   EXPECT_LT(automatic.position_temporal_rms, 0.2 * raw.position_temporal_rms);
@@ -300,13 +328,15 @@ TEST(PoseCsv, ReadsColumnsFlipsAndNormalizes) {
     const double sign = k % 3 == 0 ? -1.0 : 1.0;
     const double scale = k == 4 ? 1.0 + 5e-4 : 1.0;
     char line[400];
-    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,0\n", demo.time[k],
-                  sign * scale * p.orientation.x(), sign * scale * p.orientation.y(), sign * scale * p.orientation.z(),
-                  sign * scale * p.orientation.w(), p.position.x(), p.position.y(), p.position.z());
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,0\n",
+                  demo.time[k], sign * scale * p.orientation.x(), sign * scale * p.orientation.y(),
+                  sign * scale * p.orientation.z(), sign * scale * p.orientation.w(),
+                  p.position.x(), p.position.y(), p.position.z());
     text += line;
   }
   const std::string path = write_temp("poses.csv", text);
-  const PoseDemonstration read = read_pose_csv(path, {"time", "px", "py", "pz", "qw", "qx", "qy", "qz"});
+  const PoseDemonstration read =
+      read_pose_csv(path, {"time", "px", "py", "pz", "qw", "qx", "qy", "qz"});
   ASSERT_EQ(read.samples(), demo.samples());
   ASSERT_EQ(read.warnings.size(), 1u);
   EXPECT_NE(read.warnings[0].find("1 quaternion"), std::string::npos) << read.warnings[0];
@@ -328,7 +358,9 @@ TEST(PoseCsv, ReadsColumnsFlipsAndNormalizes) {
 }
 
 TEST(PoseCsv, RefusesNonUnitQuaternionsNamingTheLine) {
-  const std::string path = write_temp("bad.csv", "t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1,0,0,0\n\n# note\n0.1,0,0,0,0.9,0,0,0\n0.2,0,0,0,1,0,0,0\n");
+  const std::string path = write_temp(
+      "bad.csv",
+      "t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1,0,0,0\n\n# note\n0.1,0,0,0,0.9,0,0,0\n0.2,0,0,0,1,0,0,0\n");
   try {
     read_pose_csv(path);
     FAIL();
@@ -370,7 +402,8 @@ TEST(PoseIo, RoundTripsExactlyAndTellsTheSpacesApart) {
 
 TEST(PoseIo, RefusesBadFilesNamingTheKey) {
   const std::string text = to_yaml(fitted(curved_demo()));
-  const auto refused = [&](const std::string& from, const std::string& to, const std::string& expected) {
+  const auto refused = [&](const std::string& from, const std::string& to,
+                           const std::string& expected) {
     std::string bad = text;
     const auto at = bad.find(from);
     ASSERT_NE(at, std::string::npos) << from;

@@ -51,13 +51,20 @@ struct ContinuityCheck {
 
   void check(const PoseSetpoint& now, bool exempt) {
     if (have && !exempt) {
-      const Eigen::Vector3d rotation = 2.0 * quaternion_log(now.orientation * last.orientation.conjugate());
-      const Eigen::Vector3d omega_mean = 0.5 * kPeriod * (now.angular_velocity + last.angular_velocity);
-      const Eigen::Vector3d alpha_mean = 0.5 * kPeriod * (now.angular_acceleration + last.angular_acceleration);
-      const Eigen::Vector3d a_mean = 0.5 * kPeriod * (now.linear_acceleration + last.linear_acceleration);
+      const Eigen::Vector3d rotation =
+          2.0 * quaternion_log(now.orientation * last.orientation.conjugate());
+      const Eigen::Vector3d omega_mean =
+          0.5 * kPeriod * (now.angular_velocity + last.angular_velocity);
+      const Eigen::Vector3d alpha_mean =
+          0.5 * kPeriod * (now.angular_acceleration + last.angular_acceleration);
+      const Eigen::Vector3d a_mean =
+          0.5 * kPeriod * (now.linear_acceleration + last.linear_acceleration);
       worst_rotation = std::max(worst_rotation, (rotation - omega_mean).norm() / kPeriod);
-      worst_velocity = std::max(worst_velocity, (now.angular_velocity - last.angular_velocity - alpha_mean).norm() / kPeriod);
-      worst_linear = std::max(worst_linear, (now.linear_velocity - last.linear_velocity - a_mean).norm() / kPeriod);
+      worst_velocity =
+          std::max(worst_velocity,
+                   (now.angular_velocity - last.angular_velocity - alpha_mean).norm() / kPeriod);
+      worst_linear = std::max(
+          worst_linear, (now.linear_velocity - last.linear_velocity - a_mean).norm() / kPeriod);
       EXPECT_GT(now.orientation.dot(last.orientation), 0.0) << "sign flip at t = " << now.time;
     }
     last = now;
@@ -71,9 +78,10 @@ struct ContinuityCheck {
 };
 
 void expect_sane(const PoseSetpoint& p) {
-  ASSERT_TRUE(p.position.allFinite() && p.orientation.coeffs().allFinite() && p.linear_velocity.allFinite() &&
-              p.angular_velocity.allFinite() && p.linear_acceleration.allFinite() &&
-              p.angular_acceleration.allFinite() && std::isfinite(p.phase) && std::isfinite(p.arc_length))
+  ASSERT_TRUE(p.position.allFinite() && p.orientation.coeffs().allFinite() &&
+              p.linear_velocity.allFinite() && p.angular_velocity.allFinite() &&
+              p.linear_acceleration.allFinite() && p.angular_acceleration.allFinite() &&
+              std::isfinite(p.phase) && std::isfinite(p.arc_length))
       << "t = " << p.time;
   ASSERT_NEAR(p.orientation.norm(), 1.0, 1e-12) << "t = " << p.time;
 }
@@ -99,8 +107,8 @@ TEST(PoseStepper, UnitNormAndContinuityOver60Seconds) {
       ASSERT_EQ(stepper.start(nullptr, nullptr, nullptr, &goal), CommandResult::kAccepted);
     }
   }
-  std::printf("60 s: %d motions, max | |q| - 1 | = %.2e, continuity residuals %.2e %.2e\n", motions, worst_norm,
-              continuity.worst_rotation, continuity.worst_velocity);
+  std::printf("60 s: %d motions, max | |q| - 1 | = %.2e, continuity residuals %.2e %.2e\n", motions,
+              worst_norm, continuity.worst_rotation, continuity.worst_velocity);
   EXPECT_GE(motions, 10);
   continuity.expect_within();
 }
@@ -118,7 +126,8 @@ TEST(PoseStepper, GoalChangeOfOrientationIsContinuous) {
     ContinuityCheck continuity;
     EXPECT_EQ(stepper.start(), CommandResult::kAccepted);
     Pose goal = primitive.data().goal;
-    goal.orientation = axis_angle(40.0 * M_PI / 180.0, Eigen::Vector3d(0.2, 1.0, -0.3)) * goal.orientation;
+    goal.orientation =
+        axis_angle(40.0 * M_PI / 180.0, Eigen::Vector3d(0.2, 1.0, -0.3)) * goal.orientation;
     goal.orientation.coeffs() *= -1.0;  // either sign means the same goal
     goal.position += Eigen::Vector3d(0.03, -0.02, 0.01);
     *alpha_jump = 0.0;
@@ -129,7 +138,9 @@ TEST(PoseStepper, GoalChangeOfOrientationIsContinuous) {
       PoseSetpoint before = p;
       EXPECT_EQ(stepper.step(p), StepResult::kOk);
       expect_sane(p);
-      if (k > 0) *alpha_jump = std::max(*alpha_jump, (p.angular_acceleration - before.angular_acceleration).norm());
+      if (k > 0)
+        *alpha_jump =
+            std::max(*alpha_jump, (p.angular_acceleration - before.angular_acceleration).norm());
       continuity.check(p, false);
     }
     EXPECT_LT(angle_between(p.orientation, goal.orientation), 1e-4) << to_string(p.state);
@@ -138,10 +149,13 @@ TEST(PoseStepper, GoalChangeOfOrientationIsContinuous) {
   double filtered_jump = 0.0, stepped_jump = 0.0;
   const ContinuityCheck filtered = run(0.05, &filtered_jump);
   const ContinuityCheck stepped = run(0.0, &stepped_jump);
-  std::printf("goal change: max per-tick |d alpha| filtered %.4f rad/s^2, stepped %.4f; residual %.2e vs %.2e\n",
-              filtered_jump, stepped_jump, filtered.worst_velocity, stepped.worst_velocity);
+  std::printf(
+      "goal change: max per-tick |d alpha| filtered %.4f rad/s^2, stepped %.4f; residual %.2e vs "
+      "%.2e\n",
+      filtered_jump, stepped_jump, filtered.worst_velocity, stepped.worst_velocity);
   filtered.expect_within();
-  EXPECT_GT(stepped.worst_velocity, kPeriod * kPeriod / 12.0 * kSnapScale) << "the check must catch a goal step";
+  EXPECT_GT(stepped.worst_velocity, kPeriod * kPeriod / 12.0 * kSnapScale)
+      << "the check must catch a goal step";
   EXPECT_LT(filtered_jump, 0.1 * stepped_jump);
 }
 
@@ -169,7 +183,8 @@ PosePeaks own_peaks(const PosePrimitive& primitive) {
     peaks.acceleration = peaks.acceleration.cwiseMax(c.acceleration.cwiseAbs());
     if (k > 50) {  // after the start ramp
       peaks.jerk = std::max(peaks.jerk, (a - a1).cwiseAbs().maxCoeff() / kPeriod);
-      peaks.snap = std::max(peaks.snap, (a - 2 * a1 + a0).cwiseAbs().maxCoeff() / (kPeriod * kPeriod));
+      peaks.snap =
+          std::max(peaks.snap, (a - 2 * a1 + a0).cwiseAbs().maxCoeff() / (kPeriod * kPeriod));
     }
     a0 = a1;
     a1 = a;
@@ -212,7 +227,8 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
       for (int tick = 0; tick < 12000; ++tick) {
         bool exempt = false;
         const bool at_rest = p.linear_velocity.isZero(0.0) && p.angular_velocity.isZero(0.0) &&
-                             p.linear_acceleration.isZero(0.0) && p.angular_acceleration.isZero(0.0);
+                             p.linear_acceleration.isZero(0.0) &&
+                             p.angular_acceleration.isZero(0.0);
         if (tick == next_command) {
           next_command += 20 + static_cast<int>(400.0 * unit(random) * unit(random));
           ++commands;
@@ -234,7 +250,8 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
             }
             case 2: {
               const double r = unit(random);
-              const double cap = r < 0.4 ? 0.2 + 0.8 * unit(random) : (r < 0.7 ? 1.0 + unit(random) : INFINITY);
+              const double cap =
+                  r < 0.4 ? 0.2 + 0.8 * unit(random) : (r < 0.7 ? 1.0 + unit(random) : INFINITY);
               exempt = cap < p.speed_scale;
               stepper.set_speed_cap(cap);
               break;
@@ -246,7 +263,9 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
               break;
             case 6:
             case 7: {
-              const double lowest = primitive->kind() == Kind::kAlDmp ? primitive->chart_primitive().end_phase() : 0.05;
+              const double lowest = primitive->kind() == Kind::kAlDmp
+                                        ? primitive->chart_primitive().end_phase()
+                                        : 0.05;
               stepper.seek_phase(lowest + (1.0 - lowest) * (0.02 + 0.97 * unit(random)));
               break;
             }
@@ -261,8 +280,12 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
             case 10: {
               Eigen::VectorXd noisy = now;
               for (int j = 0; j < 6; ++j) noisy[j] += 1e-4 * spans[j / 3] * normal(random);
-              const Eigen::Vector3d v = p.linear_velocity + 0.01 * Eigen::Vector3d(normal(random), normal(random), normal(random));
-              const Eigen::Vector3d w = p.angular_velocity + 0.01 * Eigen::Vector3d(normal(random), normal(random), normal(random));
+              const Eigen::Vector3d v =
+                  p.linear_velocity +
+                  0.01 * Eigen::Vector3d(normal(random), normal(random), normal(random));
+              const Eigen::Vector3d w =
+                  p.angular_velocity +
+                  0.01 * Eigen::Vector3d(normal(random), normal(random), normal(random));
               stepper.reset_state(pose_of(noisy), &v, &w);
               exempt = true;
               break;
@@ -283,28 +306,41 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
         const Setpoint& c = stepper.chart_setpoint();
         const double k2 = k_max * k_max;
         for (int j = 0; j < 6; ++j) {
-          worst_v = std::max(worst_v, std::abs(c.velocity[j]) / (2 * peaks.velocity[j] * k_max + 2 * chart.velocity_bound()[j]));
-          const double ratio_a = std::abs(c.acceleration[j]) / (2 * peaks.acceleration[j] * k2 + 3 * chart.acceleration_bound()[j]);
+          worst_v = std::max(worst_v, std::abs(c.velocity[j]) / (2 * peaks.velocity[j] * k_max +
+                                                                 2 * chart.velocity_bound()[j]));
+          const double ratio_a = std::abs(c.acceleration[j]) / (2 * peaks.acceleration[j] * k2 +
+                                                                3 * chart.acceleration_bound()[j]);
           worst_a = std::max(worst_a, ratio_a);
         }
         if (tick > 0 && !exempt) {
           EXPECT_GT(p.orientation.dot(before.orientation), 0.0) << "sign flip at tick " << tick;
-          const double velocity_tolerance = kPeriod * kPeriod / 12.0 * (2.0 * peaks.snap * k2 * k2 + kSnapScale) + 1e-9;
-          const double rotation_tolerance = kPeriod * kPeriod / 12.0 * (2.0 * peaks.jerk * k2 * k_max + kJerkScale) + 1e-9;
-          const Eigen::Vector3d rotation = 2.0 * quaternion_log(p.orientation * before.orientation.conjugate());
-          worst_rotation = std::max(worst_rotation, (rotation / kPeriod - 0.5 * (p.angular_velocity + before.angular_velocity)).norm() / rotation_tolerance);
-          const auto residual = [&](const Eigen::Vector3d& v1, const Eigen::Vector3d& v0, const Eigen::Vector3d& a1, const Eigen::Vector3d& a0) {
+          const double velocity_tolerance =
+              kPeriod * kPeriod / 12.0 * (2.0 * peaks.snap * k2 * k2 + kSnapScale) + 1e-9;
+          const double rotation_tolerance =
+              kPeriod * kPeriod / 12.0 * (2.0 * peaks.jerk * k2 * k_max + kJerkScale) + 1e-9;
+          const Eigen::Vector3d rotation =
+              2.0 * quaternion_log(p.orientation * before.orientation.conjugate());
+          worst_rotation = std::max(
+              worst_rotation,
+              (rotation / kPeriod - 0.5 * (p.angular_velocity + before.angular_velocity)).norm() /
+                  rotation_tolerance);
+          const auto residual = [&](const Eigen::Vector3d& v1, const Eigen::Vector3d& v0,
+                                    const Eigen::Vector3d& a1, const Eigen::Vector3d& a0) {
             return ((v1 - v0) / kPeriod - 0.5 * (a1 + a0)).norm() / velocity_tolerance;
           };
           worst_velocity = std::max({worst_velocity,
-                                     residual(p.angular_velocity, before.angular_velocity, p.angular_acceleration, before.angular_acceleration),
-                                     residual(p.linear_velocity, before.linear_velocity, p.linear_acceleration, before.linear_acceleration)});
+                                     residual(p.angular_velocity, before.angular_velocity,
+                                              p.angular_acceleration, before.angular_acceleration),
+                                     residual(p.linear_velocity, before.linear_velocity,
+                                              p.linear_acceleration, before.linear_acceleration)});
         }
       }
-      std::printf("%s seed %u: %d commands; chart |v| / bound %.3f, |a| / bound %.3f; residual / tolerance: "
-                  "rotation %.3f, velocity %.3f\n",
-                  std::string(to_string(primitive->kind())).c_str(), seed, commands, worst_v, worst_a, worst_rotation,
-                  worst_velocity);
+      std::printf(
+          "%s seed %u: %d commands; chart |v| / bound %.3f, |a| / bound %.3f; residual / "
+          "tolerance: "
+          "rotation %.3f, velocity %.3f\n",
+          std::string(to_string(primitive->kind())).c_str(), seed, commands, worst_v, worst_a,
+          worst_rotation, worst_velocity);
       EXPECT_LE(worst_v, 1.0);
       // Measured 1.565 for the AL-DMP, seed 2: the x DOF at speed scale 3 after the end of the
       // path (ticks 10454-10480), which the motion reaches at speed after a restart from the
@@ -337,16 +373,16 @@ TEST(PoseStepper, SwitchBetweenSteppersIsContinuous) {
   goal.orientation = axis_angle(0.4, Eigen::Vector3d::UnitX()) * goal.orientation;
   const Pose from{p.position, p.orientation};
   ASSERT_EQ(second.hold(from), CommandResult::kAccepted);
-  ASSERT_EQ(second.start(&from, &p.linear_velocity, &p.angular_velocity, &goal, &p.linear_acceleration,
-                         &p.angular_acceleration),
+  ASSERT_EQ(second.start(&from, &p.linear_velocity, &p.angular_velocity, &goal,
+                         &p.linear_acceleration, &p.angular_acceleration),
             CommandResult::kAccepted);
   for (int k = 0; k < 6000; ++k) {
     ASSERT_EQ(second.step(p), StepResult::kOk);
     expect_sane(p);
     continuity.check(p, false);
   }
-  std::printf("switch: residuals rotation %.2e, angular velocity %.2e, linear velocity %.2e\n", continuity.worst_rotation,
-              continuity.worst_velocity, continuity.worst_linear);
+  std::printf("switch: residuals rotation %.2e, angular velocity %.2e, linear velocity %.2e\n",
+              continuity.worst_rotation, continuity.worst_velocity, continuity.worst_linear);
   continuity.expect_within();
   EXPECT_LT(angle_between(p.orientation, goal.orientation), 1e-4);
 }
@@ -380,12 +416,14 @@ TEST(PoseStepper, BoundsReachTheChart) {
   for (int j = 0; j < 3; ++j) {
     EXPECT_EQ(chart.velocity_bound()[j], 0.7);
     EXPECT_EQ(chart.acceleration_bound()[3 + j], 9.0);
-    EXPECT_EQ(chart.velocity_bound()[3 + j], std::max(chart.peak_velocity()[3 + j], 1e-3 * chart.velocity_bound().maxCoeff()));
+    EXPECT_EQ(chart.velocity_bound()[3 + j],
+              std::max(chart.peak_velocity()[3 + j], 1e-3 * chart.velocity_bound().maxCoeff()));
   }
 }
 
 TEST(PoseStepper, TickAndCommandsAreAllocationFree) {
-  if (!test::allocation_counter_available()) GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
+  if (!test::allocation_counter_available())
+    GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
   for (const PosePrimitive* primitive : {&curved_primitive(), &curved_dmp()}) {
     PoseStepper stepper(*primitive);
     PoseSetpoint p;
@@ -405,7 +443,10 @@ TEST(PoseStepper, TickAndCommandsAreAllocationFree) {
           case 1300: stepper.resume(); break;
           case 1600: stepper.seek_phase(0.5); break;
           case 1900: stepper.seek_arc_length(0.1 * primitive->length()); break;
-          case 2200: stepper.reset_state({p.position, p.orientation}, &p.linear_velocity, &p.angular_velocity); break;
+          case 2200:
+            stepper.reset_state({p.position, p.orientation}, &p.linear_velocity,
+                                &p.angular_velocity);
+            break;
           case 2500: stepper.set_speed_cap(0.5); break;
           case 2800: stepper.stop(); break;
           case 3300: stepper.hold({p.position, p.orientation}); break;

@@ -68,7 +68,8 @@ void start(Stepper& stepper) {
 
 double max_step(const std::vector<Eigen::VectorXd>& series, int from, int to) {
   double largest = 0.0;
-  for (int k = std::max(from, 1); k < to; ++k) largest = std::max(largest, (series[k] - series[k - 1]).norm());
+  for (int k = std::max(from, 1); k < to; ++k)
+    largest = std::max(largest, (series[k] - series[k - 1]).norm());
   return largest;
 }
 
@@ -81,10 +82,12 @@ void expect_continuous(const Recording& r, int from, int to, double slack = 0.05
     const Eigen::VectorXd predicted_dv = 0.5 * h * (r.acceleration[k] + r.acceleration[k - 1]);
     // 1e-5 absolute: the switch to Eqs. (39)-(40) at the end of the path steps the
     // acceleration by < 1 % of its peak (bounded in PathEndSwitchIsGentle): 0.5 h of that.
-    ASSERT_LE((dv - predicted_dv).norm(), slack * predicted_dv.norm() + 5e-5) << "velocity jump at tick " << k;
+    ASSERT_LE((dv - predicted_dv).norm(), slack * predicted_dv.norm() + 5e-5)
+        << "velocity jump at tick " << k;
     const Eigen::VectorXd dy = r.position[k] - r.position[k - 1];
     const Eigen::VectorXd predicted_dy = 0.5 * h * (r.velocity[k] + r.velocity[k - 1]);
-    ASSERT_LE((dy - predicted_dy).norm(), slack * predicted_dy.norm() + 1e-7) << "position jump at tick " << k;
+    ASSERT_LE((dy - predicted_dy).norm(), slack * predicted_dy.norm() + 1e-7)
+        << "position jump at tick " << k;
   }
 }
 
@@ -119,7 +122,8 @@ TEST(Integrator, ErkMatchesTightCvodeReference) {
 // The tick allocates nothing: thousands of ticks with every command in between, for both
 // timings (time-phase: the clock's re-synchronization on the seeks included).
 TEST(RealTime, TickAndCommandsAllocateNothing) {
-  if (!test::allocation_counter_available()) GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
+  if (!test::allocation_counter_available())
+    GTEST_SKIP() << "allocation counter unavailable (sanitizer build)";
   FitOptions time_phase;
   time_phase.basis_count = 50;
   time_phase.timing = Timing::kTimePhase;
@@ -226,7 +230,8 @@ TEST(PathEvaluation, MatchesTheTimeDomainPath) {
     if (s >= curve().length()) break;
     const double u = s / curve().length() * 2000.0;
     const int j = std::min(static_cast<int>(u), 1999);
-    const Eigen::RowVectorXd on_path = (1 - (u - j)) * path.position.row(j) + (u - j) * path.position.row(j + 1);
+    const Eigen::RowVectorXd on_path =
+        (1 - (u - j)) * path.position.row(j) + (u - j) * path.position.row(j + 1);
     ASSERT_LE((on_path - run_.position.row(i)).norm(), 1e-5 * curve().length()) << "s = " << s;
   }
 }
@@ -245,7 +250,7 @@ TEST(Convergence, AfterAPerturbation) {
     const Recording r = record(stepper, ticks, [&](int tick, Stepper& s) {
       if (tick != push_tick) return;
       Setpoint now = s.make_setpoint();
-      const Eigen::Vector2d pushed = Eigen::Vector2d(0.15, -0.1);  // ~7 % of L, at rest
+      const Eigen::Vector2d pushed = Eigen::Vector2d(0.15, -0.1);        // ~7 % of L, at rest
       const Eigen::Vector2d position = primitive.data().start + pushed;  // far off the path
       const Eigen::Vector2d velocity = Eigen::Vector2d::Zero();
       EXPECT_EQ(s.reset_state(position.data(), velocity.data()), CommandResult::kAccepted);
@@ -293,7 +298,8 @@ TEST(Commands, SpeedScaleKeepsThePath) {
   const Primitive timed = fit(read_csv(data_file("curve2d.csv")), time_phase);
   for (const Primitive* primitive : {&curve(), &timed}) {
     const PathSamples reference = evaluate_path(*primitive, 4001);
-    const double tolerance = (primitive->timing() == Timing::kTimePhase ? 0.01 : 0.015) * primitive->duration();
+    const double tolerance =
+        (primitive->timing() == Timing::kTimePhase ? 0.01 : 0.015) * primitive->duration();
     for (double k : {0.5, 2.0}) {
       RolloutOptions options;
       options.speed_scale = k;
@@ -302,10 +308,12 @@ TEST(Commands, SpeedScaleKeepsThePath) {
       for (int i = 0; i < r.samples(); ++i) {
         const double u = std::min(r.arc_length[i] / primitive->length(), 1.0) * 4000.0;
         const int j = std::min(static_cast<int>(u), 3999);
-        const Eigen::RowVectorXd p = (1 - (u - j)) * reference.position.row(j) + (u - j) * reference.position.row(j + 1);
+        const Eigen::RowVectorXd p =
+            (1 - (u - j)) * reference.position.row(j) + (u - j) * reference.position.row(j + 1);
         if (r.time[i] < r.path_end_time) worst = std::max(worst, (p - r.position.row(i)).norm());
       }
-      const std::string what = std::string(to_string(primitive->timing())) + ", k = " + std::to_string(k);
+      const std::string what =
+          std::string(to_string(primitive->timing())) + ", k = " + std::to_string(k);
       EXPECT_LE(worst, 1e-5 * primitive->length()) << what;
       EXPECT_NEAR(r.path_end_time * k, rollout(*primitive).path_end_time, tolerance) << what;
     }
@@ -355,7 +363,8 @@ TEST(Commands, PauseAndResume) {
   const PathSamples path = evaluate_path(curve(), 2001);
   for (int k = 0; k < r.samples(); k += 25) {
     double nearest = INFINITY;
-    for (int j = 0; j < 2001; ++j) nearest = std::min(nearest, (path.position.row(j).transpose() - r.position[k]).norm());
+    for (int j = 0; j < 2001; ++j)
+      nearest = std::min(nearest, (path.position.row(j).transpose() - r.position[k]).norm());
     ASSERT_LE(nearest, 2e-3 * curve().length()) << "tick " << k;
   }
 }
@@ -397,7 +406,8 @@ TEST(Commands, UrgentRampsStopWithinTheirBound) {
     });
     for (int k = 600; k < 1500; ++k) {
       for (int j = 0; j < 2; ++j) {
-        EXPECT_LE(std::abs(r.acceleration[k][j]), stepper.peak_acceleration()[j] + bound[j]) << "tick " << k;
+        EXPECT_LE(std::abs(r.acceleration[k][j]), stepper.peak_acceleration()[j] + bound[j])
+            << "tick " << k;
       }
     }
     int paused = 600;
@@ -411,11 +421,13 @@ TEST(Commands, UrgentRampsStopWithinTheirBound) {
   EXPECT_GE(usual_ticks, 200) << "at least speed_ramp_time";
   EXPECT_LT(urgent_ticks, usual_ticks / 2) << "urgent: as fast as the bound allows";
   expect_continuous(urgent, 1, urgent.samples());
-  EXPECT_LE((urgent.position.back() - curve().data().goal).norm(), 1e-6 * curve().length()) << "resumed to the goal";
+  EXPECT_LE((urgent.position.back() - curve().data().goal).norm(), 1e-6 * curve().length())
+      << "resumed to the goal";
   const PathSamples path = evaluate_path(curve(), 2001);
   for (int k = 0; k < urgent.samples(); k += 25) {
     double nearest = INFINITY;
-    for (int j = 0; j < 2001; ++j) nearest = std::min(nearest, (path.position.row(j).transpose() - urgent.position[k]).norm());
+    for (int j = 0; j < 2001; ++j)
+      nearest = std::min(nearest, (path.position.row(j).transpose() - urgent.position[k]).norm());
     ASSERT_LE(nearest, 2e-3 * curve().length()) << "tick " << k;
   }
   Stepper stepper(curve());
@@ -443,7 +455,7 @@ TEST(Commands, SeekIsContinuousAndFinishes) {
     }
   });
   expect_continuous(r, 1, r.samples());
-  EXPECT_GT(r.phase[seek_at - 1], 0.5);  // it was well before the target
+  EXPECT_GT(r.phase[seek_at - 1], 0.5);         // it was well before the target
   EXPECT_NEAR(r.phase[seek_at], target, 0.01);  // and jumped in the tick of the command
   EXPECT_EQ(r.state[seek_at], MotionState::kRunning);
   double peak = 0.0;
@@ -551,7 +563,8 @@ namespace {
 
 double peak(const std::vector<Eigen::VectorXd>& series, int from) {
   double m = 0.0;
-  for (std::size_t k = static_cast<std::size_t>(from); k < series.size(); ++k) m = std::max(m, series[k].norm());
+  for (std::size_t k = static_cast<std::size_t>(from); k < series.size(); ++k)
+    m = std::max(m, series[k].norm());
   return m;
 }
 
@@ -574,9 +587,11 @@ TEST(Commands, RestartWhileMovingStaysBounded) {
       }
     });
     // Continuous velocity: the first step is explained by the acceleration.
-    EXPECT_LE((r.velocity[at] - normal.velocity[at - 1]).norm(), 1.5e-3 * r.acceleration[at].norm() + 1e-9);
+    EXPECT_LE((r.velocity[at] - normal.velocity[at - 1]).norm(),
+              1.5e-3 * r.acceleration[at].norm() + 1e-9);
     EXPECT_LE(peak(r.velocity, at), 1.2 * peak(normal.velocity, 0)) << "restart at tick " << at;
-    EXPECT_LE(peak(r.acceleration, at), 3.0 * peak(normal.acceleration, 0)) << "restart at tick " << at;
+    EXPECT_LE(peak(r.acceleration, at), 3.0 * peak(normal.acceleration, 0))
+        << "restart at tick " << at;
     EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
   }
 }
@@ -664,7 +679,9 @@ TEST(Primitive, GoalOffsetNeedsGoalApartFromStart) {
     Primitive broken(data);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("goal-offset needs goal != start, but goal[1]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("goal-offset needs goal != start, but goal[1]"),
+              std::string::npos)
+        << e.what();
   }
 }
 

@@ -90,9 +90,11 @@ Peaks own_peaks(const Primitive& primitive) {
     peaks.velocity = peaks.velocity.cwiseMax(setpoint.velocity.cwiseAbs());
     peaks.acceleration = peaks.acceleration.cwiseMax(setpoint.acceleration.cwiseAbs());
     if (tick >= 30) {
-      peaks.jerk = std::max(peaks.jerk, (setpoint.acceleration - a1).cwiseAbs().maxCoeff() / kPeriod);
-      peaks.snap = std::max(peaks.snap, (setpoint.acceleration - 2.0 * a1 + a2).cwiseAbs().maxCoeff() /
-                                            (kPeriod * kPeriod));
+      peaks.jerk =
+          std::max(peaks.jerk, (setpoint.acceleration - a1).cwiseAbs().maxCoeff() / kPeriod);
+      peaks.snap =
+          std::max(peaks.snap, (setpoint.acceleration - 2.0 * a1 + a2).cwiseAbs().maxCoeff() /
+                                   (kPeriod * kPeriod));
     }
     a2 = a1;
     a1 = setpoint.acceleration;
@@ -174,7 +176,8 @@ Worst drive(const Primitive& primitive, unsigned seed, int ticks, Integrator int
         }
         case 2: {  // cap: lower, raise or none
           const double r = unit(random);
-          const double cap = r < 0.4 ? 0.2 + 0.8 * unit(random) : (r < 0.7 ? 1.0 + unit(random) : INFINITY);
+          const double cap =
+              r < 0.4 ? 0.2 + 0.8 * unit(random) : (r < 0.7 ? 1.0 + unit(random) : INFINITY);
           velocity_step_allowed = cap < now.speed_scale;
           stepper.set_speed_cap(cap);
           break;
@@ -278,24 +281,27 @@ TEST_P(RandomCommands, KeepSetpointsContinuousAndBounded) {
   const Primitive& primitive = primitives()[static_cast<std::size_t>(GetParam())];
   const char* trace = std::getenv("ALDMP_PROPERTY_TRACE");  // "primitive,seed,from,span"
   int trace_primitive = -1, trace_seed = -1, trace_from = -1, trace_span = 0;
-  if (trace) std::sscanf(trace, "%d,%d,%d,%d", &trace_primitive, &trace_seed, &trace_from, &trace_span);
+  if (trace)
+    std::sscanf(trace, "%d,%d,%d,%d", &trace_primitive, &trace_seed, &trace_from, &trace_span);
   for (unsigned seed : {1u, 2u, 3u, 4u, 5u}) {
     const bool traced = trace_primitive == GetParam() && trace_seed == static_cast<int>(seed);
     // Seed 5 runs CVODE (not re-initialized by cap changes, adaptive inside the period).
     const Integrator integrator = seed == 5u ? Integrator::kCvode : Integrator::kErk;
     const Worst w = drive(primitive, seed, 8000, integrator, traced ? trace_from : -1, trace_span);
-    SCOPED_TRACE(::testing::Message() << to_string(primitive.kind()) << " #" << GetParam()
-                                      << " seed " << seed);
+    SCOPED_TRACE(::testing::Message()
+                 << to_string(primitive.kind()) << " #" << GetParam() << " seed " << seed);
     EXPECT_EQ(w.failures, 0);
     EXPECT_LE(w.velocity_residual, 1.0);
     EXPECT_LE(w.position_residual, 1.0);
     EXPECT_LE(w.acceleration_ratio, 1.0);
     EXPECT_LE(w.velocity_ratio, 1.0);
-    std::printf("[ property ] %s #%d seed %u: dv %.3g (tick %d, after %d) dp %.3g (tick %d, after %d) |a|/bound %.3g (tick %d, after %d) |v|/bound %.3g\n",
-                std::string(to_string(primitive.kind())).c_str(), GetParam(), seed, w.velocity_residual,
-                w.residual_tick, w.residual_command, w.position_residual, w.position_tick,
-                w.position_command, w.acceleration_ratio, w.acceleration_tick,
-                w.acceleration_command, w.velocity_ratio);
+    std::printf(
+        "[ property ] %s #%d seed %u: dv %.3g (tick %d, after %d) dp %.3g (tick %d, after %d) "
+        "|a|/bound %.3g (tick %d, after %d) |v|/bound %.3g\n",
+        std::string(to_string(primitive.kind())).c_str(), GetParam(), seed, w.velocity_residual,
+        w.residual_tick, w.residual_command, w.position_residual, w.position_tick,
+        w.position_command, w.acceleration_ratio, w.acceleration_tick, w.acceleration_command,
+        w.velocity_ratio);
   }
 }
 
@@ -339,12 +345,14 @@ double velocity_step(const std::vector<Setpoint>& r, int at) {
 }
 double peak_acceleration(const std::vector<Setpoint>& r, int from) {
   double m = 0.0;
-  for (std::size_t k = static_cast<std::size_t>(from); k < r.size(); ++k) m = std::max(m, r[k].acceleration.norm());
+  for (std::size_t k = static_cast<std::size_t>(from); k < r.size(); ++k)
+    m = std::max(m, r[k].acceleration.norm());
   return m;
 }
 double peak_speed(const std::vector<Setpoint>& r, int from, int to) {
   double m = 0.0;
-  for (int k = from; k < std::min<int>(to, static_cast<int>(r.size())); ++k) m = std::max(m, r[k].velocity.norm());
+  for (int k = from; k < std::min<int>(to, static_cast<int>(r.size())); ++k)
+    m = std::max(m, r[k].velocity.norm());
   return m;
 }
 
@@ -404,11 +412,13 @@ TEST(Transitions, StandardDmpRestartWhileMovingKeepsTheVelocity) {
       if (tick != at) return;
       s.set_speed_cap(c.cap);
       s.set_speed_scale(c.speed);
-      EXPECT_EQ(s.start(last.position.data(), last.velocity.data(), nullptr), CommandResult::kAccepted);
+      EXPECT_EQ(s.start(last.position.data(), last.velocity.data(), nullptr),
+                CommandResult::kAccepted);
     });
     const double jump = velocity_step(r, at);
-    std::printf("[ measured ] DMP restart at speed %.1f cap %.1f: velocity step %.3g, residual %.3g\n",
-                c.speed, c.cap, jump, velocity_residual(r, at, at + 50));
+    std::printf(
+        "[ measured ] DMP restart at speed %.1f cap %.1f: velocity step %.3g, residual %.3g\n",
+        c.speed, c.cap, jump, velocity_residual(r, at, at + 50));
     EXPECT_LE(velocity_residual(r, at - 1, r.size()), tolerance(curve_dmp(), 1.0));
     EXPECT_LE(jump, 2.0 * kPeriod * r[at].acceleration.cwiseAbs().maxCoeff() + 1e-9);
   }
@@ -434,11 +444,13 @@ TEST(Transitions, RaisingTheSpeedCapRampsTheVelocity) {
         EXPECT_EQ(s.set_speed_cap(1.2), CommandResult::kAccepted);  // the ramp meets it
       }
     });
-    std::printf("[ measured ] %s cap 0.5 -> Inf: velocity step %.3g; residual over the raise %.3g\n",
-                std::string(to_string(primitive->kind())).c_str(), velocity_step(r, 700),
-                velocity_residual(r, 700, 1500));
+    std::printf(
+        "[ measured ] %s cap 0.5 -> Inf: velocity step %.3g; residual over the raise %.3g\n",
+        std::string(to_string(primitive->kind())).c_str(), velocity_step(r, 700),
+        velocity_residual(r, 700, 1500));
     EXPECT_LE(velocity_residual(r, 301, r.size()), tolerance(*primitive, 2.0));
-    EXPECT_LE(velocity_step(r, 700), 2.0 * kPeriod * r[700].acceleration.cwiseAbs().maxCoeff() + 1e-9);
+    EXPECT_LE(velocity_step(r, 700),
+              2.0 * kPeriod * r[700].acceleration.cwiseAbs().maxCoeff() + 1e-9);
     for (std::size_t k = 951; k < r.size(); ++k) ASSERT_LE(r[k].speed_scale, 1.2 + 1e-12) << k;
   }
 }
@@ -452,7 +464,8 @@ TEST(Transitions, ResetStateAfterSpeedZeroDropsTheNoise) {
     const auto r = run(stepper, 3000, [&](int tick, Stepper& s, const Setpoint& last) {
       if (tick == 500) s.set_speed_scale(0.0);
       if (tick == 1000) {
-        const Eigen::VectorXd noisy = last.velocity + Eigen::VectorXd::Constant(last.velocity.size(), 0.01);
+        const Eigen::VectorXd noisy =
+            last.velocity + Eigen::VectorXd::Constant(last.velocity.size(), 0.01);
         EXPECT_EQ(s.reset_state(last.position.data(), noisy.data()), CommandResult::kAccepted);
       }
       if (tick == 2000) s.set_speed_scale(1.0);
@@ -475,11 +488,11 @@ TEST(Transitions, SeekWhilePausedAppliesAtOnceAndStaysPaused) {
     if (tick == 500) s.pause();
     if (paused_at < 0 && s.state() == MotionState::kPaused) paused_at = tick;
     if (paused_at >= 0 && tick == paused_at + 50) {
-        EXPECT_EQ(s.seek_phase(0.4), CommandResult::kAccepted);
-      }
+      EXPECT_EQ(s.seek_phase(0.4), CommandResult::kAccepted);
+    }
     if (paused_at >= 0 && tick == paused_at + 300) {
-        EXPECT_EQ(s.resume(), CommandResult::kAccepted);
-      }
+      EXPECT_EQ(s.resume(), CommandResult::kAccepted);
+    }
   });
   ASSERT_GT(paused_at, 0);
   const int seek = paused_at + 50;
@@ -498,20 +511,23 @@ TEST(Transitions, SeekWhilePausedAppliesAtOnceAndStaysPaused) {
 TEST(Transitions, SeeksAndRestartsStayNearTheMotionsOwnAcceleration) {
   Stepper reference(curve_al());
   start_at_rest(reference);
-  const double own = peak_acceleration(run(reference, 6000, [](int, Stepper&, const Setpoint&) {}), 0);
+  const double own =
+      peak_acceleration(run(reference, 6000, [](int, Stepper&, const Setpoint&) {}), 0);
   struct Case {
     const char* name;
     int at;
     bool restart;
   };
-  for (const Case c : {Case{"seek mid-motion", 800, false}, Case{"seek during the start ramp", 3, false},
-                       Case{"seek while settling", 2300, false}, Case{"restart mid-motion", 800, true}}) {
+  for (const Case c :
+       {Case{"seek mid-motion", 800, false}, Case{"seek during the start ramp", 3, false},
+        Case{"seek while settling", 2300, false}, Case{"restart mid-motion", 800, true}}) {
     Stepper stepper(curve_al());
     start_at_rest(stepper);
     const auto r = run(stepper, 8000, [&](int tick, Stepper& s, const Setpoint& last) {
       if (tick != c.at) return;
       if (c.restart) {
-        EXPECT_EQ(s.start(last.position.data(), last.velocity.data(), nullptr), CommandResult::kAccepted);
+        EXPECT_EQ(s.start(last.position.data(), last.velocity.data(), nullptr),
+                  CommandResult::kAccepted);
       } else {
         EXPECT_EQ(s.seek_phase(0.5), CommandResult::kAccepted);
       }
@@ -527,19 +543,40 @@ TEST(Transitions, SeeksAndRestartsStayNearTheMotionsOwnAcceleration) {
 }
 
 // The commands of EveryCommandInEveryState, and the table's command each of them is.
-enum TestCommand { kStart, kGoal, kSpeed, kSpeedZero, kPause, kResume, kStop, kSeek, kReset, kHold, kCapLow, kCapNone, kUrgent, kUrgentOff, kCommands };
-constexpr const char* kCommandNames[] = {"start", "goal", "speed", "speed 0", "pause", "resume", "stop", "seek", "reset", "hold", "cap 0.5", "cap inf", "urgent ramps", "urgent ramps off"};
+enum TestCommand {
+  kStart,
+  kGoal,
+  kSpeed,
+  kSpeedZero,
+  kPause,
+  kResume,
+  kStop,
+  kSeek,
+  kReset,
+  kHold,
+  kCapLow,
+  kCapNone,
+  kUrgent,
+  kUrgentOff,
+  kCommands
+};
+constexpr const char* kCommandNames[] = {
+    "start", "goal",  "speed", "speed 0", "pause",   "resume",       "stop",
+    "seek",  "reset", "hold",  "cap 0.5", "cap inf", "urgent ramps", "urgent ramps off"};
 constexpr detail::Command kTableCommand[] = {
-    detail::Command::kStart, detail::Command::kSetGoal, detail::Command::kSetSpeedScale,
-    detail::Command::kSetSpeedScale, detail::Command::kPause, detail::Command::kResume,
-    detail::Command::kStop, detail::Command::kSeek, detail::Command::kResetState,
-    detail::Command::kHold, detail::Command::kSetSpeedCap, detail::Command::kSetSpeedCap,
+    detail::Command::kStart,          detail::Command::kSetGoal,
+    detail::Command::kSetSpeedScale,  detail::Command::kSetSpeedScale,
+    detail::Command::kPause,          detail::Command::kResume,
+    detail::Command::kStop,           detail::Command::kSeek,
+    detail::Command::kResetState,     detail::Command::kHold,
+    detail::Command::kSetSpeedCap,    detail::Command::kSetSpeedCap,
     detail::Command::kSetUrgentRamps, detail::Command::kSetUrgentRamps};
 static_assert(sizeof(kTableCommand) / sizeof(kTableCommand[0]) == kCommands);
 
 // A stepper and every setpoint it made.
 struct Recorded {
-  explicit Recorded(const Primitive& primitive) : stepper(primitive), last(stepper.make_setpoint()) {}
+  explicit Recorded(const Primitive& primitive)
+      : stepper(primitive), last(stepper.make_setpoint()) {}
   void step(int ticks) {
     for (int i = 0; i < ticks; ++i) {
       ASSERT_EQ(stepper.step(last), StepResult::kOk);
@@ -563,11 +600,32 @@ void make_state(Recorded& run, detail::Motion state) {
   switch (state) {
     case Motion::kStarting: run.step(3); break;
     case Motion::kRunning: run.step(600); break;
-    case Motion::kPausing: run.step(600); run.stepper.pause(); run.step(30); break;
-    case Motion::kPaused: run.step(600); run.stepper.pause(); run.step_until(MotionState::kPaused); break;
-    case Motion::kResuming: run.step(600); run.stepper.pause(); run.step_until(MotionState::kPaused); run.stepper.resume(); run.step(30); break;
-    case Motion::kStopping: run.step(600); run.stepper.stop(); run.step(30); break;
-    case Motion::kSettling: run.step_until(MotionState::kSettling); run.step(20); break;
+    case Motion::kPausing:
+      run.step(600);
+      run.stepper.pause();
+      run.step(30);
+      break;
+    case Motion::kPaused:
+      run.step(600);
+      run.stepper.pause();
+      run.step_until(MotionState::kPaused);
+      break;
+    case Motion::kResuming:
+      run.step(600);
+      run.stepper.pause();
+      run.step_until(MotionState::kPaused);
+      run.stepper.resume();
+      run.step(30);
+      break;
+    case Motion::kStopping:
+      run.step(600);
+      run.stepper.stop();
+      run.step(30);
+      break;
+    case Motion::kSettling:
+      run.step_until(MotionState::kSettling);
+      run.step(20);
+      break;
     case Motion::kFinished: run.step_until(MotionState::kFinished); break;
     default: break;
   }
@@ -607,21 +665,26 @@ TEST(Transitions, EveryCommandInEveryState) {
     for (int state = 0; state < detail::kMotionCount; ++state) {
       for (int command = 0; command < kCommands; ++command) {
         const auto wanted = static_cast<detail::Motion>(state);
-        SCOPED_TRACE(::testing::Message() << to_string(primitive->kind()) << " " << detail::name(wanted) << " + " << kCommandNames[command]);
+        SCOPED_TRACE(::testing::Message()
+                     << to_string(primitive->kind()) << " " << detail::name(wanted) << " + "
+                     << kCommandNames[command]);
         Recorded run(*primitive);
         make_state(run, wanted);
         ASSERT_FALSE(::testing::Test::HasFatalFailure());
         // The state made (a standard DMP starts without a ramp: running from its first tick).
         const detail::Motion motion = detail::StepperAccess::motion(run.stepper);
-        const bool dmp_starts_running = primitive->kind() == Kind::kDmp && wanted == detail::Motion::kStarting;
+        const bool dmp_starts_running =
+            primitive->kind() == Kind::kDmp && wanted == detail::Motion::kStarting;
         ASSERT_EQ(motion, dmp_starts_running ? detail::Motion::kRunning : wanted);
         const int at = static_cast<int>(run.r.size());
         const double cap_before = run.last.speed_scale;
         const bool dmp_from_rest = command == kStart && primitive->kind() == Kind::kDmp &&
-                                   run.last.velocity.isZero(0.0) && run.last.acceleration.isZero(0.0);
+                                   run.last.velocity.isZero(0.0) &&
+                                   run.last.acceleration.isZero(0.0);
         const CommandResult result = give(run, *primitive, command);
         const detail::Transition cell = detail::transition(motion, kTableCommand[command]);
-        EXPECT_EQ(result, cell.applicable() ? CommandResult::kAccepted : CommandResult::kNotApplicable);
+        EXPECT_EQ(result,
+                  cell.applicable() ? CommandResult::kAccepted : CommandResult::kNotApplicable);
         const detail::Motion now = detail::StepperAccess::motion(run.stepper);
         if (detail::StepperAccess::seek_pending(run.stepper)) {
           // (*) of the table: a seek from a moving state through rest pauses first.
@@ -631,14 +694,22 @@ TEST(Transitions, EveryCommandInEveryState) {
           EXPECT_EQ(now, cell.from(motion)) << "now " << detail::name(now);
         }
         run.step(3000);
-        // A hold from a moving state and a cap below the executed speed step the velocity by design.
-        const bool velocity_may_step = command == kHold || (command == kCapLow && cap_before > 0.5) || dmp_from_rest;
+        // A hold from a moving state and a cap below the executed speed step the velocity by
+        // design.
+        const bool velocity_may_step =
+            command == kHold || (command == kCapLow && cap_before > 0.5) || dmp_from_rest;
         const std::vector<Setpoint>& r = run.r;
-        EXPECT_LE(velocity_residual(r, velocity_may_step ? at + 1 : at, r.size()), tolerance(*primitive, 1.5));
+        EXPECT_LE(velocity_residual(r, velocity_may_step ? at + 1 : at, r.size()),
+                  tolerance(*primitive, 1.5));
         for (std::size_t k = 0; k < r.size(); ++k) {
-          ASSERT_TRUE(r[k].position.allFinite() && r[k].velocity.allFinite() && r[k].acceleration.allFinite() && std::isfinite(r[k].phase)) << k;
+          ASSERT_TRUE(r[k].position.allFinite() && r[k].velocity.allFinite() &&
+                      r[k].acceleration.allFinite() && std::isfinite(r[k].phase))
+              << k;
           for (int j = 0; j < primitive->dofs(); ++j) {
-            ASSERT_LE(std::abs(r[k].acceleration[j]), 2.0 * run.stepper.peak_acceleration()[j] * 2.25 + 3.0 * run.stepper.acceleration_bound()[j]) << "tick " << k;
+            ASSERT_LE(std::abs(r[k].acceleration[j]),
+                      2.0 * run.stepper.peak_acceleration()[j] * 2.25 +
+                          3.0 * run.stepper.acceleration_bound()[j])
+                << "tick " << k;
           }
         }
       }
@@ -650,12 +721,14 @@ TEST(Transitions, EveryCommandInEveryState) {
 // is detail::kTransitions cell by cell ("NA": not applicable; a state's name, annotations in
 // brackets aside: that state; anything else, "=", "kept", "re-plan": the state stays), and its
 // table of states says what each reports.
-std::vector<std::vector<std::string>> markdown_table(const std::vector<std::string>& lines, std::size_t& at) {
+std::vector<std::vector<std::string>> markdown_table(const std::vector<std::string>& lines,
+                                                     std::size_t& at) {
   std::vector<std::vector<std::string>> rows;
   for (; at < lines.size() && !lines[at].empty() && lines[at][0] == '|'; ++at) {
     std::vector<std::string> cells;
     std::size_t from = 1;
-    for (std::size_t bar = lines[at].find('|', from); bar != std::string::npos; bar = lines[at].find('|', from)) {
+    for (std::size_t bar = lines[at].find('|', from); bar != std::string::npos;
+         bar = lines[at].find('|', from)) {
       std::string cell = lines[at].substr(from, bar - from);
       cell.erase(0, cell.find_first_not_of(' '));
       cell.erase(cell.find_last_not_of(' ') + 1);
@@ -677,10 +750,13 @@ TEST(Transitions, DesignDocumentShowsTheCodesTable) {
   ASSERT_LT(at, lines.size()) << "no section \"Motion state machine\"";
   ++at;
   const auto table_after = [&](const std::string& head) {
-    while (at < lines.size() && lines[at].rfind(head, 0) != 0 && lines[at].rfind("## ", 0) != 0) ++at;
+    while (at < lines.size() && lines[at].rfind(head, 0) != 0 && lines[at].rfind("## ", 0) != 0)
+      ++at;
     return markdown_table(lines, at);
   };
-  const auto first_word = [](const std::string& cell) { return cell.substr(0, cell.find_first_of(" (")); };
+  const auto first_word = [](const std::string& cell) {
+    return cell.substr(0, cell.find_first_of(" ("));
+  };
   const auto motion_named = [](const std::string& word, detail::Motion& out) {
     for (int m = 0; m < detail::kMotionCount; ++m) {
       if (word == detail::name(static_cast<detail::Motion>(m))) {
@@ -697,7 +773,8 @@ TEST(Transitions, DesignDocumentShowsTheCodesTable) {
     const auto motion = static_cast<detail::Motion>(m);
     ASSERT_GE(states[1 + m].size(), 2u);
     EXPECT_EQ(states[1 + m][0], detail::name(motion));
-    EXPECT_EQ(first_word(states[1 + m][1]), to_string(detail::reported(motion, false))) << detail::name(motion);
+    EXPECT_EQ(first_word(states[1 + m][1]), to_string(detail::reported(motion, false)))
+        << detail::name(motion);
   }
 
   const auto commands = table_after("| command |");
@@ -715,7 +792,8 @@ TEST(Transitions, DesignDocumentShowsTheCodesTable) {
       const auto motion = static_cast<detail::Motion>(m);
       const detail::Transition code = detail::transition(motion, command);
       const std::string& cell = row[1 + m];
-      SCOPED_TRACE(::testing::Message() << detail::name(command) << " in " << detail::name(motion) << ": \"" << cell << "\"");
+      SCOPED_TRACE(::testing::Message() << detail::name(command) << " in " << detail::name(motion)
+                                        << ": \"" << cell << "\"");
       detail::Motion next = detail::Motion::kIdle;
       if (cell == "NA") {
         EXPECT_FALSE(code.applicable());
@@ -729,7 +807,8 @@ TEST(Transitions, DesignDocumentShowsTheCodesTable) {
   }
 }
 
-// A solver failure or a non-finite setpoint holds the last good state: everything published stays finite, nothing is printed, and the stepper is idle.
+// A solver failure or a non-finite setpoint holds the last good state: everything published stays
+// finite, nothing is printed, and the stepper is idle.
 TEST(Transitions, SolverFailureHoldsTheLastGoodState) {
   for (Integrator integrator : {Integrator::kErk, Integrator::kCvode}) {
     StepperOptions options;
@@ -781,8 +860,10 @@ TEST(Transitions, DerivedPeaksMatchAnUndisturbedRun) {
     Stepper stepper(primitive);
     const Peaks measured = own_peaks(primitive);
     for (int j = 0; j < primitive.dofs(); ++j) {
-      EXPECT_NEAR(stepper.peak_velocity()[j], measured.velocity[j], 0.02 * measured.velocity[j] + 1e-9);
-      EXPECT_NEAR(stepper.peak_acceleration()[j], measured.acceleration[j], 0.1 * measured.acceleration[j] + 1e-9);
+      EXPECT_NEAR(stepper.peak_velocity()[j], measured.velocity[j],
+                  0.02 * measured.velocity[j] + 1e-9);
+      EXPECT_NEAR(stepper.peak_acceleration()[j], measured.acceleration[j],
+                  0.1 * measured.acceleration[j] + 1e-9);
     }
   }
 }
@@ -811,13 +892,19 @@ TEST(Transitions, EveryStateAllocatesNothing) {
             case 300: stepper.pause(); break;
             case 301: stepper.pause(); break;
             case 1200: stepper.seek_phase(0.6); break;
-            case 1210: stepper.reset_state(setpoint.position.data(), setpoint.velocity.data()); break;
+            case 1210:
+              stepper.reset_state(setpoint.position.data(), setpoint.velocity.data());
+              break;
             case 1300: stepper.resume(); break;
-            case 1600: stepper.start(setpoint.position.data(), setpoint.velocity.data(), nullptr); break;
+            case 1600:
+              stepper.start(setpoint.position.data(), setpoint.velocity.data(), nullptr);
+              break;
             case 1900: stepper.set_speed_cap(0.3); break;
             case 2100: stepper.set_speed_cap(INFINITY); break;
             case 2300: stepper.set_speed_scale(0.0); break;
-            case 2500: stepper.reset_state(setpoint.position.data(), setpoint.velocity.data()); break;
+            case 2500:
+              stepper.reset_state(setpoint.position.data(), setpoint.velocity.data());
+              break;
             case 2600: stepper.set_speed_scale(2.0); break;
             case 2700: stepper.set_goal(far.data()); break;
             case 7000: stepper.stop(); break;

@@ -44,16 +44,17 @@ class Demonstrations : public ::testing::TestWithParam<int> {
   }
 };
 
-// The acceptance of issue 11 at N = 30 with time-phase timing: temporal RMS <= 0.05 % of L, arrival within
-// 1e-3 L of the goal within 2 ms of the demonstration's, the path end within 1e-4 L of g.
+// The acceptance of issue 11 at N = 30 with time-phase timing: temporal RMS <= 0.05 % of L, arrival
+// within 1e-3 L of the goal within 2 ms of the demonstration's, the path end within 1e-4 L of g.
 TEST_P(Demonstrations, TimePhaseFitReproducesTheTiming) {
   const Demonstration d = demo();
   const Primitive primitive = fit(d, with_basis(30));
   ASSERT_EQ(primitive.timing(), Timing::kTimePhase);
   const Reproduction r = assess(primitive, d);
   EXPECT_LE(r.temporal_rms, 5e-4 * r.length) << d.source;
-  EXPECT_LE(std::abs(r.duration_error), 0.002) << d.source << ": arrival " << r.arrival_time
-                                               << " s, demonstration " << r.demo_arrival_time << " s";
+  EXPECT_LE(std::abs(r.duration_error), 0.002)
+      << d.source << ": arrival " << r.arrival_time << " s, demonstration " << r.demo_arrival_time
+      << " s";
   EXPECT_LE(r.goal_error, 1e-4 * r.length) << d.source;
   RecordProperty("temporal_rms_percent_of_L", std::to_string(100 * r.temporal_rms / r.length));
 }
@@ -108,7 +109,8 @@ TEST(TimePhase, StartsAtRestThroughTheStartRamp) {
   Stepper stepper(primitive);
   Setpoint setpoint = stepper.make_setpoint();
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
-  ASSERT_EQ(stepper.start(primitive.data().start.data(), rest.data(), nullptr), CommandResult::kAccepted);
+  ASSERT_EQ(stepper.start(primitive.data().start.data(), rest.data(), nullptr),
+            CommandResult::kAccepted);
   const double mean_speed = primitive.length() / primitive.duration();
   ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
   EXPECT_LT(setpoint.speed_scale, 0.05);
@@ -156,7 +158,8 @@ TEST(TimePhase, SeekByArcLengthResynchronizesTheTiming) {
     // dwell's beginning): from there on the seeked motion is the undisturbed one.
     const Trajectory undisturbed = rollout(primitive);
     int earliest = 0;
-    while (undisturbed.arc_length[earliest] < arc.arc_length[target] - 1e-4 * arc.length) ++earliest;
+    while (undisturbed.arc_length[earliest] < arc.arc_length[target] - 1e-4 * arc.length)
+      ++earliest;
     for (int tick = 1; tick <= 400; ++tick) {
       ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
       const int k = std::min(earliest + tick, undisturbed.samples() - 1);
@@ -192,7 +195,8 @@ TEST(TimePhase, SpeedScaleScalesTheTiming) {
   const Trajectory full = rollout(primitive);
   for (int k = 10; k < d.samples(); k += 10) {
     const Eigen::VectorXd at = slow.position.row(2 * k - 5).transpose();
-    ASSERT_LE((at - full.position.row(k).transpose()).norm(), 1e-4 * normal.length) << "sample " << k;
+    ASSERT_LE((at - full.position.row(k).transpose()).norm(), 1e-4 * normal.length)
+        << "sample " << k;
   }
 }
 
@@ -219,7 +223,8 @@ TEST(TimePhase, ClockFollowsTheSpeedReference) {
     Primitive refused(absurd);
     ADD_FAILURE() << "a length of 1e300 was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("length / speed_reference = "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("length / speed_reference = "), std::string::npos)
+        << e.what();
   }
 }
 
@@ -245,8 +250,8 @@ TEST(TimePhase, AStartAtSpeedDoesNotDelayTheWholeMotion) {
     const double u = std::clamp(t, 0.0, 1.0);
     return u * (entry + u * u * (a3 + u * (a4 + u * a5)));
   };
-  const Demonstration d = timing_demos::sampled(timing_demos::curved_path, parameter, 1.0, 1000.0,
-                                                "entered at speed");
+  const Demonstration d =
+      timing_demos::sampled(timing_demos::curved_path, parameter, 1.0, 1000.0, "entered at speed");
   const Primitive primitive = fit(d, with_basis(30));
   const Trajectory run = rollout(primitive);
   const ArcLengthSamples arc = arc_length_samples(d, {});
@@ -299,7 +304,8 @@ TEST(PlanningLimits, SlowTheMotionAheadWithoutSteps) {
         const Eigen::VectorXd a = path.position.row(k).transpose();
         const Eigen::VectorXd b = path.position.row(k + 1).transpose();
         const double length2 = (b - a).squaredNorm();
-        const double w = length2 > 0.0 ? std::clamp((now.position - a).dot(b - a) / length2, 0.0, 1.0) : 0.0;
+        const double w =
+            length2 > 0.0 ? std::clamp((now.position - a).dot(b - a) / length2, 0.0, 1.0) : 0.0;
         nearest = std::min(nearest, (a + w * (b - a) - now.position).norm());
       }
       off_path = std::max(off_path, nearest);
@@ -502,13 +508,16 @@ TEST(AutomaticTimingBasis, ResolvesDwellsAndWarpsAtTheDefaultBasisCount) {
     FitOptions options;
     const Primitive primitive = fit(d, options);
     const Reproduction r = assess(primitive, d);
-    EXPECT_LE(r.temporal_rms, 5e-4 * r.length) << d.source << ", N_t = " << primitive.timing_basis_count();
+    EXPECT_LE(r.temporal_rms, 5e-4 * r.length)
+        << d.source << ", N_t = " << primitive.timing_basis_count();
     // Arrival is measured in whole 1 ms ticks: -2.0 ms is within 2 ms.
-    EXPECT_LE(std::abs(r.duration_error), 0.002 + 1e-9) << d.source << ", N_t = " << primitive.timing_basis_count();
+    EXPECT_LE(std::abs(r.duration_error), 0.002 + 1e-9)
+        << d.source << ", N_t = " << primitive.timing_basis_count();
     EXPECT_LE(primitive.timing_basis_count(), kMaxAutoTimingBasis);
     options.timing_basis_count = options.basis_count;
     const Reproduction fixed = assess(fit(d, options), d);
-    if (fixed.temporal_rms > 5e-4 * fixed.length || std::abs(fixed.duration_error) > 0.002) ++fixed_misses;
+    if (fixed.temporal_rms > 5e-4 * fixed.length || std::abs(fixed.duration_error) > 0.002)
+      ++fixed_misses;
   }
   EXPECT_GE(fixed_misses, 3) << "the sweep no longer needs a larger timing basis: make it harder";
 }
@@ -529,8 +538,9 @@ TEST(AutomaticTimingBasis, KeepsNForASmoothMotionAndHonoursAnExplicitCount) {
     fit(d, options);
     ADD_FAILURE() << "a timing basis of 1 was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("timing basis count must be 0 (automatic) or 2..500, got 1"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("timing basis count must be 0 (automatic) or 2..500, got 1"),
+        std::string::npos)
         << e.what();
   }
 }
@@ -539,8 +549,9 @@ TEST(AutomaticTimingBasis, KeepsNForASmoothMotionAndHonoursAnExplicitCount) {
 // other: the offline rollout of a dwell reaches the goal at the demonstration's time.
 TEST(AutomaticTimingBasis, ALargerTimingBasisRunsInTheStepper) {
   const std::vector<Demonstration> sweep = timing_demos::sweep();
-  const auto dwell = std::find_if(sweep.begin(), sweep.end(),
-                                  [](const Demonstration& d) { return d.source == "dwell 0.8 s at 80 %"; });
+  const auto dwell = std::find_if(sweep.begin(), sweep.end(), [](const Demonstration& d) {
+    return d.source == "dwell 0.8 s at 80 %";
+  });
   ASSERT_NE(dwell, sweep.end());
   const Primitive primitive = fit(*dwell, with_basis(20));
   ASSERT_GT(primitive.timing_basis_count(), 40) << "this dwell needs more than the path's 20";
@@ -569,7 +580,8 @@ TEST(SparseSamples, AFastEndDoesNotBlowTheWeightsUp) {
   for (int k = 0; k < samples; ++k) {
     const double w = (std::exp(2.0 * d.time[k] / 0.5) - 1.0) / (std::exp(2.0) - 1.0);
     const double u = timing_demos::minimum_jerk(w);
-    for (int j = 0; j < 3; ++j) d.positions(k, j) = std::sin((1.3 + 0.4 * j) * 2.0 * u) + 0.2 * j * u * u;
+    for (int j = 0; j < 3; ++j)
+      d.positions(k, j) = std::sin((1.3 + 0.4 * j) * 2.0 * u) + 0.2 * j * u * u;
   }
   const Primitive primitive = fit(d, FitOptions{});
   EXPECT_LE(primitive.data().weights.cwiseAbs().maxCoeff(), 1e6);

@@ -13,7 +13,9 @@
 
 namespace aldmp::test {
 
-inline std::string data_file(const std::string& name) { return std::string(ALDMP_DATA_DIR) + "/" + name; }
+inline std::string data_file(const std::string& name) {
+  return std::string(ALDMP_DATA_DIR) + "/" + name;
+}
 
 inline double minimum_jerk(double u) {
   u = std::clamp(u, 0.0, 1.0);
@@ -49,7 +51,8 @@ inline Demonstration with_noise(Demonstration demo, double sigma, unsigned seed)
   std::mt19937 generator(seed);
   std::normal_distribution<double> noise(0.0, sigma);
   for (Eigen::Index k = 0; k < demo.positions.rows(); ++k) {
-    for (Eigen::Index j = 0; j < demo.positions.cols(); ++j) demo.positions(k, j) += noise(generator);
+    for (Eigen::Index j = 0; j < demo.positions.cols(); ++j)
+      demo.positions(k, j) += noise(generator);
   }
   return demo;
 }

@@ -47,19 +47,16 @@ class DaemonRun {
     save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
     std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
     // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
-    lcm_.subscribe<lcmt_setpoint>(prefix_ + "ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer* b,
-                                                           const std::string& c,
-                                                           const lcmt_setpoint* m) {
-      on_setpoint(b, c, m);
-    });
-    lcm_.subscribe<lcmt_status>(prefix_ + "ALDMP_STATUS", [this](const lcm::ReceiveBuffer* b,
-                                                       const std::string& c, const lcmt_status* m) {
-      on_status(b, c, m);
-    });
+    lcm_.subscribe<lcmt_setpoint>(prefix_ + "ALDMP_SETPOINT",
+                                  [this](const lcm::ReceiveBuffer* b, const std::string& c,
+                                         const lcmt_setpoint* m) { on_setpoint(b, c, m); });
+    lcm_.subscribe<lcmt_status>(prefix_ + "ALDMP_STATUS",
+                                [this](const lcm::ReceiveBuffer* b, const std::string& c,
+                                       const lcmt_status* m) { on_status(b, c, m); });
     std::vector<std::string> argv = prefix;
-    for (const std::string& a : {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
-                                 std::string("--primitive"), folder_ + "/curve2d.yaml",
-                                 std::string("--lcm-url"), url}) {
+    for (const std::string& a :
+         {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
+          std::string("--primitive"), folder_ + "/curve2d.yaml", std::string("--lcm-url"), url}) {
       argv.push_back(a);
     }
     for (const std::string& a : extra_arguments) argv.push_back(a);
@@ -144,11 +141,13 @@ class DaemonRun {
   // Waits for the acknowledgement of `sequence`.
   std::optional<Ack> ack(std::int64_t sequence, double timeout = 3.0) {
     std::optional<Ack> found;
-    pump_until([&] {
-      const auto it = acks_.find(sequence);
-      if (it != acks_.end()) found = it->second;
-      return found.has_value();
-    }, timeout);
+    pump_until(
+        [&] {
+          const auto it = acks_.find(sequence);
+          if (it != acks_.end()) found = it->second;
+          return found.has_value();
+        },
+        timeout);
     return found;
   }
   // SIGTERM (or another signal), then the exit code.
@@ -263,10 +262,9 @@ class TcpHub {
   bool listening_;
 };
 
-#define REQUIRE_NETWORK()                                                              \
-  if (!private_network_ready()) GTEST_SKIP() << "no private network namespace: "      \
-                                             << private_network_note()
-
+#define REQUIRE_NETWORK()       \
+  if (!private_network_ready()) \
+  GTEST_SKIP() << "no private network namespace: " << private_network_note()
 
 // Every setpoint finite and within the limits the daemon reports in force: |v| and |a| within
 // the velocity and acceleration limits, and no position step larger than v_max dt (+1e-12).
@@ -298,7 +296,8 @@ inline std::string check_bounded(const std::vector<Sample>& samples, const lcmt_
       if (i > 0 && samples[i - 1].tick + 1 == s.tick) {
         const double step = std::abs(s.position[k] - samples[i - 1].position[k]);
         if (step > vmax * period + 1e-12) {
-          return "position step " + std::to_string(step) + " > v_max dt at tick " + std::to_string(s.tick);
+          return "position step " + std::to_string(step) + " > v_max dt at tick " +
+                 std::to_string(s.tick);
         }
       }
     }

@@ -12,11 +12,11 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <limits>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -101,14 +101,16 @@ const PosePrimitive& fitted_pose(const std::string& name) {
     options.name = name;
     options.basis_count = 20;
     slot = std::make_unique<PosePrimitive>(
-        fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/" + name + ".csv"), options));
+        fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/" + name + ".csv"),
+                 options));
   }
   return *slot;
 }
 
 void put_pose(std::array<double, kMaxCommandDofs>& out, const Pose& pose) {
   const Eigen::Quaterniond& q = pose.orientation;
-  const double values[kPoseValues] = {pose.position.x(), pose.position.y(), pose.position.z(), q.w(), q.x(), q.y(), q.z()};
+  const double values[kPoseValues] = {
+      pose.position.x(), pose.position.y(), pose.position.z(), q.w(), q.x(), q.y(), q.z()};
   for (int j = 0; j < kPoseValues; ++j) out[static_cast<std::size_t>(j)] = values[j];
 }
 
@@ -142,8 +144,9 @@ void RecordingSink::publish(const Setpoint& setpoint, const SetpointInfo& info) 
   if (stop_ != nullptr && stop_count_ != 0 && count_ >= stop_count_) stop_->store(true);
 }
 
-std::vector<Sample> replay(const std::vector<Primitive>& primitives, const ExecutiveOptions& options,
-                           const std::vector<Applied>& commands, std::int64_t last_tick) {
+std::vector<Sample> replay(const std::vector<Primitive>& primitives,
+                           const ExecutiveOptions& options, const std::vector<Applied>& commands,
+                           std::int64_t last_tick) {
   RecordingSink sink(primitives.front().dofs(), static_cast<std::size_t>(last_tick) + 1);
   Executive executive(primitives, options, sink);
   const std::int64_t period = executive.period_ns();
@@ -194,13 +197,13 @@ Continuity continuity(const std::vector<Sample>& samples, double period) {
     const Sample& a = samples[i - 1];
     const Sample& b = samples[i];
     if (b.tick != a.tick + 1) continue;
-    c.position = std::max(c.position, (b.position - a.position - 0.5 * period * (a.velocity + b.velocity))
-                                          .cwiseAbs()
-                                          .maxCoeff());
-    c.velocity = std::max(c.velocity, (b.velocity - a.velocity -
-                                       0.5 * period * (a.acceleration + b.acceleration))
-                                          .cwiseAbs()
-                                          .maxCoeff());
+    c.position = std::max(
+        c.position,
+        (b.position - a.position - 0.5 * period * (a.velocity + b.velocity)).cwiseAbs().maxCoeff());
+    c.velocity = std::max(
+        c.velocity, (b.velocity - a.velocity - 0.5 * period * (a.acceleration + b.acceleration))
+                        .cwiseAbs()
+                        .maxCoeff());
   }
   return c;
 }
@@ -248,7 +251,8 @@ bool wait_for_tcp_port(int port) {
 Child spawn(const std::vector<std::string>& argv, const std::string& log_file) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 1, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -338,8 +342,9 @@ std::vector<std::uint8_t> encode(const RawTarget& m) {
   return out;
 }
 
-std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence, std::int8_t action,
-                                       double value, bool wrong_fingerprint, std::size_t drop_last) {
+std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence,
+                                       std::int8_t action, double value, bool wrong_fingerprint,
+                                       std::size_t drop_last) {
   std::vector<std::uint8_t> out;
   const std::int64_t hash = lcmt_phase_command::getHash();
   put(out, static_cast<std::uint64_t>(wrong_fingerprint ? hash ^ 0x5a5a : hash), 8);

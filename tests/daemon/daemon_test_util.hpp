@@ -50,8 +50,12 @@ class RecordingSink final : public SetpointSink {
   void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
   std::size_t size() const noexcept { return count_; }
   const SetpointInfo& info(std::size_t i) const { return infos_[i]; }
-  Eigen::VectorXd position(std::size_t i) const { return positions_.col(static_cast<Eigen::Index>(i)); }
-  Eigen::VectorXd velocity(std::size_t i) const { return velocities_.col(static_cast<Eigen::Index>(i)); }
+  Eigen::VectorXd position(std::size_t i) const {
+    return positions_.col(static_cast<Eigen::Index>(i));
+  }
+  Eigen::VectorXd velocity(std::size_t i) const {
+    return velocities_.col(static_cast<Eigen::Index>(i));
+  }
   Eigen::VectorXd acceleration(std::size_t i) const {
     return accelerations_.col(static_cast<Eigen::Index>(i));
   }
@@ -59,7 +63,10 @@ class RecordingSink final : public SetpointSink {
   double speed_scale(std::size_t i) const { return speed_scales_[i]; }
   double phase(std::size_t i) const { return phases_[i]; }
   // Raises `stop` once this many setpoints arrived (0: never).
-  void stop_after(std::size_t count, std::atomic<bool>* stop) { stop_count_ = count; stop_ = stop; }
+  void stop_after(std::size_t count, std::atomic<bool>* stop) {
+    stop_count_ = count;
+    stop_ = stop;
+  }
 
  private:
   std::vector<SetpointInfo> infos_;
@@ -104,8 +111,9 @@ struct Applied {
 // Replays commands through an Executive made with the same options, ticked by a synthetic clock
 // (no LCM, no threads): each command is applied after its tick, as the daemon applied it.
 // Returns the setpoints of ticks 1..last_tick (index = tick - 1).
-std::vector<Sample> replay(const std::vector<Primitive>& primitives, const ExecutiveOptions& options,
-                           const std::vector<Applied>& commands, std::int64_t last_tick);
+std::vector<Sample> replay(const std::vector<Primitive>& primitives,
+                           const ExecutiveOptions& options, const std::vector<Applied>& commands,
+                           std::int64_t last_tick);
 
 // Largest |difference| of position, velocity or acceleration between each sample of `run` and
 // the sample of `reference` for the same tick (reference index = tick - 1, as replay() gives).
@@ -127,7 +135,8 @@ double distance_to_polyline(const Eigen::VectorXd& point, const Eigen::MatrixXd&
 
 // A command helper for tests that build them by hand.
 Command make_command(CommandKind kind, std::int64_t sequence, double value = 0.0);
-Command make_start(std::int64_t sequence, int primitive, const double* goal = nullptr, int dofs = 0);
+Command make_start(std::int64_t sequence, int primitive, const double* goal = nullptr,
+                   int dofs = 0);
 Command make_goal(std::int64_t sequence, const Eigen::VectorXd& goal);
 
 // A child process with stdout and stderr to a file.
@@ -143,7 +152,8 @@ std::string read_file(const std::string& path);
 // tcpq hub), for up to 10 s.
 bool wait_for_tcp_port(int port);
 // Runs a command to completion; returns its exit code and fills `output` (stdout + stderr).
-int run_command(const std::vector<std::string>& argv, std::string& output, double timeout_seconds = 30);
+int run_command(const std::vector<std::string>& argv, std::string& output,
+                double timeout_seconds = 30);
 
 }  // namespace aldmp::test
 
@@ -168,9 +178,9 @@ struct RawTarget {
 };
 std::vector<std::uint8_t> encode(const RawTarget& m);
 // A phase command (lcmt_phase_command), with the same options of corruption.
-std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence, std::int8_t action,
-                                       double value, bool wrong_fingerprint = false,
-                                       std::size_t drop_last = 0);
+std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequence,
+                                       std::int8_t action, double value,
+                                       bool wrong_fingerprint = false, std::size_t drop_last = 0);
 
 // Peak resident set size of a process now [kB] (VmRSS of /proc/PID/status), -1 if unknown.
 long resident_kb(pid_t pid);

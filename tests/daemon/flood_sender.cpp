@@ -3,7 +3,8 @@
 // 2^31 - 1), wrong fingerprints, truncated messages, NaN and absurd values, unknown actions and
 // primitives, and sequences that are not fresh, from changing senders. None of them may change
 // the motion in progress. Prints the number of messages sent.
-//   aldmp_flood --lcm-url URL --rate PER_SECOND --seconds S [--target-channel C] [--phase-channel C]
+//   aldmp_flood --lcm-url URL --rate PER_SECOND --seconds S [--target-channel C] [--phase-channel
+//   C]
 #include <time.h>
 
 #include <cmath>
@@ -82,12 +83,12 @@ std::vector<Message> hostile_messages() {
   RawTarget stale;  // sequence 0 is never fresh
   stale.sequence = 0;
   out.push_back({true, aldmp::test::encode(stale)});
-  out.push_back({false, aldmp::test::encode_phase(3, 1, 4, 1e308)});      // speed 1e308
-  out.push_back({false, aldmp::test::encode_phase(3, 1, 4, 1e6)});        // above the max
+  out.push_back({false, aldmp::test::encode_phase(3, 1, 4, 1e308)});  // speed 1e308
+  out.push_back({false, aldmp::test::encode_phase(3, 1, 4, 1e6)});    // above the max
   out.push_back({false, aldmp::test::encode_phase(3, 1, 4, nan)});
-  out.push_back({false, aldmp::test::encode_phase(3, 1, 5, 1e308)});      // seek far
-  out.push_back({false, aldmp::test::encode_phase(3, 1, 99, 0.0)});       // unknown action
-  out.push_back({false, aldmp::test::encode_phase(3, 1, 2, 0.0, true)});  // fingerprint
+  out.push_back({false, aldmp::test::encode_phase(3, 1, 5, 1e308)});          // seek far
+  out.push_back({false, aldmp::test::encode_phase(3, 1, 99, 0.0)});           // unknown action
+  out.push_back({false, aldmp::test::encode_phase(3, 1, 2, 0.0, true)});      // fingerprint
   out.push_back({false, aldmp::test::encode_phase(3, 1, 2, 0.0, false, 3)});  // truncated
   return out;
 }
@@ -138,7 +139,8 @@ int main(int argc, char** argv) {
     // Change the sender of each message (bytes 16..23 of both types): many senders at once.
     const std::uint64_t sender = 1000 + static_cast<std::uint64_t>(sent % 997);
     for (int b = 0; b < 8 && m.bytes.size() >= 24; ++b) {
-      m.bytes[static_cast<std::size_t>(16 + b)] = static_cast<std::uint8_t>(sender >> (8 * (7 - b)));
+      m.bytes[static_cast<std::size_t>(16 + b)] =
+          static_cast<std::uint8_t>(sender >> (8 * (7 - b)));
     }
     lcm_publish(lcm, m.target ? target.c_str() : phase.c_str(), m.bytes.data(),
                 static_cast<unsigned>(m.bytes.size()));
@@ -146,7 +148,8 @@ int main(int argc, char** argv) {
     next += period;
     const std::int64_t wait = next - now_ns();
     if (wait > 0) {
-      timespec t{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
+      timespec t{static_cast<time_t>(next / 1'000'000'000),
+                 static_cast<long>(next % 1'000'000'000)};
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, nullptr);
     }
   }

@@ -9,7 +9,8 @@
 
 int main(int argc, char** argv) {
   bool listing = false;
-  for (int i = 1; i < argc; ++i) listing = listing || std::strcmp(argv[i], "--gtest_list_tests") == 0;
+  for (int i = 1; i < argc; ++i)
+    listing = listing || std::strcmp(argv[i], "--gtest_list_tests") == 0;
   if (!listing) aldmp::test::enter_private_network();
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();

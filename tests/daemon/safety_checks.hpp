@@ -46,8 +46,9 @@ const char* value_violation(const Values& v, const Values& a, const NormLimits& 
 // min(10 a_max dt^2, v_max dt / 4), and the velocity as the accelerations say to a_max dt (the
 // supervisor's brake steps the acceleration to -a_max; a motion's own is far smoother).
 // nullptr if so, else what failed.
-const char* step_violation(const Values& moved, const Values& v0, const Values& a0, const Values& v1,
-                           const Values& a1, const NormLimits& limits, double dt, double agreement = 1.0);
+const char* step_violation(const Values& moved, const Values& v0, const Values& a0,
+                           const Values& v1, const Values& a1, const NormLimits& limits, double dt,
+                           double agreement = 1.0);
 
 // The published setpoints as the check after a STOP reads them.
 struct Trace {
@@ -60,7 +61,8 @@ struct Trace {
 // The setpoints from `stopped_at` (the first after an accepted STOP) on: none running, settling
 // or approaching; at rest by setpoint `deadline` (npos: not checked) and not moving from then
 // on. Empty if so, else what and where.
-std::string after_stop(const Trace& trace, std::size_t stopped_at, std::size_t deadline = std::string::npos);
+std::string after_stop(const Trace& trace, std::size_t stopped_at,
+                       std::size_t deadline = std::string::npos);
 
 // A setpoint as a client receives it over LCM (test_daemon_random.cpp): joint mode, the DOFs in
 // position, velocity and acceleration; pose mode, the linear parts there (3) and the
@@ -74,9 +76,7 @@ struct StreamPoint {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();
   Eigen::Vector3d angular_acceleration = Eigen::Vector3d::Zero();
-  bool at_rest() const {
-    return velocity.isZero(0.0) && angular_velocity.isZero(0.0);
-  }
+  bool at_rest() const { return velocity.isZero(0.0) && angular_velocity.isZero(0.0); }
   bool same_place(const StreamPoint& other) const {
     return position == other.position && orientation.coeffs() == other.orientation.coeffs();
   }
@@ -88,7 +88,8 @@ struct StreamLimits {
   Eigen::VectorXd position_min, position_max;  // per DOF; pose: the workspace box
   std::vector<NormLimits> groups;              // joint: one per DOF; pose: linear, angular
   double dt = 1e-3;
-  double agreement = 1.0;  // v as a says within agreement a_max dt (pose mode: 2, see test_safety_pose.cpp)
+  double agreement =
+      1.0;  // v as a says within agreement a_max dt (pose mode: 2, see test_safety_pose.cpp)
 };
 
 // Every invariant of one received setpoint, and of the step from `previous` (nullptr: none)
@@ -97,10 +98,12 @@ struct StreamLimits {
 // step_violation() (the position as v says, the rotation vector 2 log(q1 q0^-1) as omega
 // says); k > 1 ticks apart (skipped or lost), |dp| <= k v_max dt, |dv| <= k a_max dt,
 // |da| <= k j_max dt per group. Empty, or the invariant broken with the values at both.
-std::string stream_violation(const StreamLimits& limits, const StreamPoint* previous, const StreamPoint& point);
+std::string stream_violation(const StreamLimits& limits, const StreamPoint* previous,
+                             const StreamPoint& point);
 
 // The largest |v| / v_max and |a| / a_max over the groups of one setpoint.
-void stream_ratios(const StreamLimits& limits, const StreamPoint& point, double& velocity, double& acceleration);
+void stream_ratios(const StreamLimits& limits, const StreamPoint& point, double& velocity,
+                   double& acceleration);
 
 // A StreamPoint in words (tick, state, p, v, a; pose: q, omega, alpha), for failure messages.
 std::string describe(const StreamPoint& point);

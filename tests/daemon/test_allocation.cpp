@@ -39,7 +39,8 @@ Encoded encode(const Message& message, bool target) {
 // a tick path too), with increasing sequence numbers.
 // Pops the tick's outcomes into `on` until `deadline` (clock ns) or until `done()`.
 template <typename Executive, typename Done, typename On>
-void drain_outcomes(Executive& executive, MonotonicClock& clock, std::int64_t deadline, Done done, On on) {
+void drain_outcomes(Executive& executive, MonotonicClock& clock, std::int64_t deadline, Done done,
+                    On on) {
   while (clock.now() < deadline && !done()) {
     CommandOutcome o;
     while (executive.outcomes().try_pop(o)) on(o);
@@ -117,7 +118,7 @@ void count_tick_allocations(bool robot_loop) {
   identity.joint_names = {"x", "y"};
   LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {curve.name()}, 2, identity);
   ExecutiveOptions options;
-  options.rate = 5000.0;  // thousands of ticks in about a second
+  options.rate = 5000.0;                                // thousands of ticks in about a second
   options.limits.velocity = Eigen::Vector2d(1.0, 1.0);  // the limit cap on the path too
   options.limits.acceleration = Eigen::Vector2d(20.0, 20.0);
   options.robot.enabled = robot_loop;
@@ -160,8 +161,9 @@ void count_tick_allocations(bool robot_loop) {
       }
     }
     // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
-    drain_outcomes(executive, clock, clock.now() + 2'000'000'000, [&] { return outcome_count >= stream.size(); },
-                   keep);
+    drain_outcomes(
+        executive, clock, clock.now() + 2'000'000'000,
+        [&] { return outcome_count >= stream.size(); }, keep);
     producer_done = true;
   });
 
@@ -198,7 +200,9 @@ void count_tick_allocations(bool robot_loop) {
   }
 }
 
-TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) { count_tick_allocations(false); }
+TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
+  count_tick_allocations(false);
+}
 
 // With the robot in the loop: robot states through the intake's decoder and the wait-free
 // mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
@@ -213,11 +217,12 @@ TEST(TickAllocations, NoneInPoseMode) {
   PoseFitOptions fit_options;
   fit_options.name = "reach";
   fit_options.basis_count = 20;
-  const PosePrimitive reach =
-      fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/reach.csv"), fit_options);
+  const PosePrimitive reach = fit_pose(
+      read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/reach.csv"), fit_options);
   lcm::LCM lcm(kUdpmUrl);
   ASSERT_TRUE(lcm.good());
-  LcmPoseSetpointPublisher publisher(lcm, "ALDMP_POSE_SETPOINT", {reach.name()}, "arm", PoseFrames{});
+  LcmPoseSetpointPublisher publisher(lcm, "ALDMP_POSE_SETPOINT", {reach.name()}, "arm",
+                                     PoseFrames{});
   PoseExecutiveOptions options;
   options.executive.rate = 5000.0;
   options.limits.linear_velocity = 0.3;  // the cap and the guard bind
@@ -284,11 +289,13 @@ TEST(TickAllocations, NoneInPoseMode) {
       } else {
         intake.on_phase(e.bytes.data(), e.bytes.size());
       }
-      drain_outcomes(executive, clock, clock.now() + 4'000'000, kNever, count_outcome);  // a command every 20 ticks
+      drain_outcomes(executive, clock, clock.now() + 4'000'000, kNever,
+                     count_outcome);  // a command every 20 ticks
     }
     // The last command's outcome, however late a loaded machine runs the tick (at most 2 s).
-    drain_outcomes(executive, clock, clock.now() + 2'000'000'000, [&] { return outcome_count >= stream.size(); },
-                   count_outcome);
+    drain_outcomes(
+        executive, clock, clock.now() + 2'000'000'000,
+        [&] { return outcome_count >= stream.size(); }, count_outcome);
     producer_done = true;
   });
   while (executive.counters().ticks < 200) std::this_thread::yield();

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "daemon_test_util.hpp"
 
@@ -59,7 +59,8 @@ TEST(DaemonConfig, ReadsEveryKey) {
       "          cvode_relative_tolerance: 1e-6, cvode_absolute_tolerance: 1e-9}\n"
       "realtime: {scheduling: other, priority: 10, cpu: 1, lock_memory: false, enforce: true}\n"
       "limits: {position_min: [-1, -2], position_max: [1, 2], velocity: [3, 4],\n"
-      "         acceleration: [5, 6], jerk: [70, 80], margin: 0.9, max_speed_scale: 1.5, derived_factor: 2}\n",
+      "         acceleration: [5, 6], jerk: [70, 80], margin: 0.9, max_speed_scale: 1.5, "
+      "derived_factor: 2}\n",
       "test.yaml", "/configs");
   EXPECT_EQ(c.executive.rate, 500.0);
   EXPECT_EQ(c.status_rate, 4.0);
@@ -108,14 +109,17 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"limits:\n  velocity: [1, .nan]", "test.yaml:2: limits.velocity[1]: '.nan' is not finite"},
       {"limits:\n  position_min: [0, 0]\n  position_max: [1, -1]",
        "test.yaml:2: limits.position_min[1] = 0 is not below limits.position_max[1] = -1"},
-      {"limits:\n  position_min: [0, 0]", "limits.position_min and limits.position_max go together"},
-      {"limits:\n  velocity: [1, 2]\n  acceleration: [1, 2, 3]", "test.yaml:3: limits.acceleration: has 3 values"},
+      {"limits:\n  position_min: [0, 0]",
+       "limits.position_min and limits.position_max go together"},
+      {"limits:\n  velocity: [1, 2]\n  acceleration: [1, 2, 3]",
+       "test.yaml:3: limits.acceleration: has 3 values"},
       {"limits:\n  velocity: [1, 0]", "test.yaml:2: limits.velocity[1] must be > 0, got 0"},
       {"limits:\n  jerk: [1, -5]", "test.yaml:2: limits.jerk[1] must be > 0, got -5"},
       {"limits:\n  velocity: [1, 2]\n  jerk: [1]", "test.yaml:3: limits.jerk: has 1 values"},
       {"limits:\n  margin: 1.5", "limits.margin: must be in (0, 1], got 1.5"},
       {"limits: [1, 2]", "test.yaml:1: limits: expected a mapping"},
-      {"limits:\n  max_speed_scale: 1e6", "test.yaml:2: limits.max_speed_scale: at most 100, got 1e6"},
+      {"limits:\n  max_speed_scale: 1e6",
+       "test.yaml:2: limits.max_speed_scale: at most 100, got 1e6"},
       {"limits:\n  max_speed_scale: -1", "limits.max_speed_scale: must be > 0, got -1"},
       {"limits:\n  derived_factor: 0.5", "limits.derived_factor: must be in [1, 100], got 0.5"},
       {"status_rate: 1e9", "test.yaml:1: status_rate: at most 1000 Hz, got 1e9"},
@@ -126,22 +130,27 @@ TEST(DaemonConfig, ErrorsNameTheFileLineAndKey) {
       {"initial_position: 3", "initial_position: expected a list of numbers"},
       {"max_catch_up_ticks: 0", "max_catch_up_ticks: must be in 1..1000000, got 0"},
       {"rate: [1", "test.yaml:1: not valid YAML"},
-      {"robot:\n  state: yes please", "test.yaml:2: robot.state: 'yes please' is not true or false"},
+      {"robot:\n  state: yes please",
+       "test.yaml:2: robot.state: 'yes please' is not true or false"},
       {"robot:\n  state_timeout: -1", "test.yaml:2: robot.state_timeout: must be >= 0, got -1"},
-      {"robot:\n  state_timeout: 60", "test.yaml:2: robot.state_timeout: must be in [0, 10], got 60"},
-      {"robot:\n  tracking:\n    halt_at: 0.01", "robot.tracking.halt_at: must be above tracking.slow_from"},
+      {"robot:\n  state_timeout: 60",
+       "test.yaml:2: robot.state_timeout: must be in [0, 10], got 60"},
+      {"robot:\n  tracking:\n    halt_at: 0.01",
+       "robot.tracking.halt_at: must be above tracking.slow_from"},
       {"robot:\n  tracking:\n    stop_beyond: 0.06",
        "robot.tracking.stop_beyond: must be at least tracking.pause_beyond"},
       {"robot:\n  tracking:\n    brake: 1", "test.yaml:3: robot.tracking.brake: unknown key"},
       {"robot:\n  commander_timeout: .inf", "robot.commander_timeout: '.inf' is not finite"},
-      {"channel_prefix: 'A B'", "test.yaml:1: channel_prefix: a prefix must be at most 64 characters"},
+      {"channel_prefix: 'A B'",
+       "test.yaml:1: channel_prefix: a prefix must be at most 64 characters"},
       {"joint_names: x", "test.yaml:1: joint_names: expected a list of names"},
       {"joint_names: ['']", "test.yaml:1: joint_names[0]: a name of 1 to 64 characters"},
       {"channels:\n  robot_state: ''", "channels.robot_state: a channel name must be non-empty"},
   };
   for (const auto& [yaml, expected] : cases) {
     EXPECT_NE(error_of(yaml).find(expected), std::string::npos)
-        << "config:\n" << yaml << "\nerror: " << error_of(yaml) << "\nexpected: " << expected;
+        << "config:\n"
+        << yaml << "\nerror: " << error_of(yaml) << "\nexpected: " << expected;
   }
 }
 
@@ -172,16 +181,15 @@ TEST(DaemonConfig, ReadsTheRobotLoopKeys) {
   EXPECT_EQ(prefixed.status, "LEFT_ALDMP_STATUS");
   EXPECT_EQ(prefixed.target, "LEFT_ALDMP_TARGET");
   EXPECT_EQ(prefixed.phase, "LEFT_ALDMP_PHASE");
-  EXPECT_FALSE(daemon_config_from_yaml("rate: 500", "t", "").executive.robot.enabled) << "off by default";
+  EXPECT_FALSE(daemon_config_from_yaml("rate: 500", "t", "").executive.robot.enabled)
+      << "off by default";
 }
 
 TEST(DaemonConfig, LoadsPrimitiveFilesAndFolders) {
   const std::string folder = temporary_folder("config");
   save_primitive(fitted("curve2d.csv"), folder + "/b_curve.yaml");
   save_primitive(fitted("pause2d.csv"), folder + "/a_pause.yaml");
-  {
-    std::ofstream(folder + "/notes.txt") << "not a primitive";
-  }
+  { std::ofstream(folder + "/notes.txt") << "not a primitive"; }
   const std::vector<Primitive> all = load_primitives({folder});
   ASSERT_EQ(all.size(), 2u);
   EXPECT_EQ(all[0].name(), "pause2d") << "name order of the files";
@@ -200,9 +208,7 @@ TEST(DaemonConfig, LoadsPrimitiveFilesAndFolders) {
             std::string::npos);
   const std::string empty = temporary_folder("config-empty");
   EXPECT_NE(error({empty}).find("no primitive files (*.yaml) in this folder"), std::string::npos);
-  {
-    std::ofstream(folder + "/c_bad.yaml") << "format: aldmp-primitive/1\nname: [\n";
-  }
+  { std::ofstream(folder + "/c_bad.yaml") << "format: aldmp-primitive/1\nname: [\n"; }
   EXPECT_NE(error({folder}).find("c_bad.yaml"), std::string::npos);
   std::filesystem::remove_all(folder);
   std::filesystem::remove_all(empty);

@@ -167,9 +167,8 @@ TEST(DaemonProcess, FollowsCommandsExactlyLikeTheOfflineStepper) {
   for (const Sample& s : samples) {
     const std::int64_t k = s.tick - tick_of(start);
     if (k < 1 || s.tick > tick_of(goal)) continue;
-    rollout_worst = std::max(rollout_worst, (s.position - offline.position.row(k).transpose())
-                                                .cwiseAbs()
-                                                .maxCoeff());
+    rollout_worst = std::max(
+        rollout_worst, (s.position - offline.position.row(k).transpose()).cwiseAbs().maxCoeff());
     ++compared;
   }
   EXPECT_GT(compared, 300);
@@ -192,14 +191,19 @@ TEST(DaemonProcess, CommandLineClientSendsAndEchoes) {
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "start", "curve2d", url}, out), 0) << out;
   EXPECT_NE(out.find("accepted #1 start curve2d"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "goal", "0.1", url}, out), 1) << out;
-  EXPECT_NE(out.find("rejected #1 goal: wrong number of degrees of freedom"), std::string::npos) << out;
+  EXPECT_NE(out.find("rejected #1 goal: wrong number of degrees of freedom"), std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "goal", "--goal=0.2,0.9", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "speed", "0.5", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 0) << out;
-  EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 0) << "paused again: a no-op, accepted: " << out;
+  EXPECT_EQ(run_command({ALDMP_CLI, "send", "pause", url}, out), 0)
+      << "paused again: a no-op, accepted: " << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "speed", "1e6", url}, out), 1) << out;
-  EXPECT_NE(out.find("speed scale above limits.max_speed_scale: value = 1000000, limits.max_speed_scale = 2"),
-            std::string::npos) << out;
+  EXPECT_NE(
+      out.find(
+          "speed scale above limits.max_speed_scale: value = 1000000, limits.max_speed_scale = 2"),
+      std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "resume", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "seek", "0.5", url}, out), 0) << out;
   EXPECT_EQ(run_command({ALDMP_CLI, "send", "jump", url}, out), 2) << out;
@@ -218,16 +222,18 @@ TEST(DaemonProcess, CommandLineClientSendsAndEchoes) {
     EXPECT_EQ(line.back(), '}');
   }
   EXPECT_EQ(setpoints, 3);
-  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "ALDMP_STATUS", "--count", "1", url}, out), 0);
+  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "ALDMP_STATUS", "--count", "1", url}, out),
+            0);
   for (const char* key : {"\"ticks\":", "\"deadline_misses\":", "\"decode_errors_target\":0",
                           "\"commands_rejected\":2", "\"realtime_scheduling\":", "\"acks\":[",
-                          "\"velocity_limits_source\":\"derived: 1.5 x the primitives' peak |v| at speed scale 2\""}) {
+                          "\"velocity_limits_source\":\"derived: 1.5 x the primitives' peak |v| at "
+                          "speed scale 2\""}) {
     EXPECT_NE(out.find(key), std::string::npos) << key << " in " << out;
   }
-  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "NOBODY", "--count", "1", "--timeout",
-                         "0.3", url},
-                        out),
-            1);
+  EXPECT_EQ(
+      run_command(
+          {ALDMP_CLI, "echo", "--channel", "NOBODY", "--count", "1", "--timeout", "0.3", url}, out),
+      1);
   const std::optional<int> code = run.stop(SIGINT);
   ASSERT_TRUE(code);
   EXPECT_EQ(*code, 0) << "SIGINT ends it cleanly too";
@@ -239,10 +245,9 @@ TEST(DaemonProcess, WithoutRealTimePermissionItRunsAndSaysSo) {
   // unprivileged test binary is in that situation already.
   std::string out;
   std::vector<std::string> prefix;
-  if (geteuid() == 0 &&
-      run_command({"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups",
-                   "/bin/true"},
-                  out) == 0) {
+  if (geteuid() == 0 && run_command({"/usr/bin/setpriv", "--reuid=65534", "--regid=65534",
+                                     "--clear-groups", "/bin/true"},
+                                    out) == 0) {
     prefix = {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"};
   }
   DaemonRun run("nort", "status_rate: 20\n", prefix);
@@ -252,7 +257,8 @@ TEST(DaemonProcess, WithoutRealTimePermissionItRunsAndSaysSo) {
     EXPECT_FALSE(fifo) << "SCHED_FIFO without permission?";
   }
   if (!fifo) {
-    EXPECT_NE(run.last_status.realtime_note.find("SCHED_FIFO priority 80 refused"), std::string::npos)
+    EXPECT_NE(run.last_status.realtime_note.find("SCHED_FIFO priority 80 refused"),
+              std::string::npos)
         << run.last_status.realtime_note;
     EXPECT_NE(run.log().find("real time: SCHED_OTHER"), std::string::npos) << run.log();
   }
@@ -272,49 +278,67 @@ TEST(DaemonProcess, RefusesBadStartsWithAMessage) {
   std::ofstream(folder + "/bad.yaml") << "rate: 1000\nrealtime:\n  priority: 150\n";
   std::ofstream(folder + "/limits.yaml") << "limits:\n  velocity: [1, 2, 3]\n";
   std::string out;
-  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/bad.yaml", "--primitive",
-                         folder + "/curve2d.yaml"},
-                        out),
-            1);
-  EXPECT_NE(out.find("bad.yaml:3: realtime.priority: must be in 1..99, got 150"), std::string::npos) << out;
+  EXPECT_EQ(
+      run_command(
+          {ALDMPD, "--config", folder + "/bad.yaml", "--primitive", folder + "/curve2d.yaml"}, out),
+      1);
+  EXPECT_NE(out.find("bad.yaml:3: realtime.priority: must be in 1..99, got 150"), std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/limits.yaml", "--primitive",
                          folder + "/curve2d.yaml", "--check"},
                         out),
             1);
-  EXPECT_NE(out.find("limits.yaml:2: limits.velocity has 3 values, the primitives have 2"), std::string::npos) << out;
+  EXPECT_NE(out.find("limits.yaml:2: limits.velocity has 3 values, the primitives have 2"),
+            std::string::npos)
+      << out;
   // Values that only loading can check still name the file, the line and the key.
   std::ofstream(folder + "/paths.yaml") << "rate: 1000\nprimitives:\n  - curve2d.yaml\n  - gone\n";
   EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/paths.yaml", "--check"}, out), 1);
-  EXPECT_NE(out.find("paths.yaml:4: primitives[1]: " + folder + "/gone: no such primitive file or folder"),
-            std::string::npos) << out;
-  std::ofstream(folder + "/initial.yaml") << "primitives: curve2d.yaml\ninitial_position: [0, 0, 0]\n";
+  EXPECT_NE(out.find("paths.yaml:4: primitives[1]: " + folder +
+                     "/gone: no such primitive file or folder"),
+            std::string::npos)
+      << out;
+  std::ofstream(folder + "/initial.yaml")
+      << "primitives: curve2d.yaml\ninitial_position: [0, 0, 0]\n";
   EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/initial.yaml", "--check"}, out), 1);
   EXPECT_NE(out.find("initial.yaml:2: initial_position: has 3 values, the primitives have 2"),
-            std::string::npos) << out;
+            std::string::npos)
+      << out;
   std::ofstream(folder + "/outside.yaml")
       << "primitives: curve2d.yaml\nlimits: {position_min: [-1, -1], position_max: [1, 1]}\n"
          "initial_position: [50, 0]\n";
   EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/outside.yaml", "--check"}, out), 1);
-  EXPECT_NE(out.find("outside.yaml:3: initial_position: executive: the initial position [0] = 50 is outside"),
-            std::string::npos) << out;
+  EXPECT_NE(
+      out.find(
+          "outside.yaml:3: initial_position: executive: the initial position [0] = 50 is outside"),
+      std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMPD}, out), 1);
   EXPECT_NE(out.find("no primitives"), std::string::npos) << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/none.yaml"}, out), 1);
   EXPECT_NE(out.find("none.yaml: no such primitive file or folder"), std::string::npos) << out;
-  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "bogus://x"}, out), 1);
+  EXPECT_EQ(
+      run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "bogus://x"}, out),
+      1);
   EXPECT_NE(out.find("cannot open LCM at 'bogus://x'"), std::string::npos) << out;
   // tcpq: the cause is named (nothing listens at the address), not udpm's multicast route.
-  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url", "tcpq://127.0.0.1:1"}, out), 1);
+  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--lcm-url",
+                         "tcpq://127.0.0.1:1"},
+                        out),
+            1);
   EXPECT_NE(out.find("connecting to 127.0.0.1:1: Connection refused (tcpq needs LCM's TCP service"),
-            std::string::npos) << out;
+            std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMPD, "--frobnicate"}, out), 2);
   EXPECT_NE(out.find("unknown argument '--frobnicate'"), std::string::npos) << out;
-  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--check"}, out), 0) << out;
+  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--check"}, out), 0)
+      << out;
   std::filesystem::remove_all(folder);
 }
 
 // Reads an LCM log with the C API and decodes its setpoints with the C++ types.
-std::vector<std::pair<std::int64_t, std::vector<double>>> setpoints_in_log(const std::string& path) {
+std::vector<std::pair<std::int64_t, std::vector<double>>> setpoints_in_log(
+    const std::string& path) {
   std::vector<std::pair<std::int64_t, std::vector<double>>> out;
   lcm_eventlog_t* log = lcm_eventlog_create(path.c_str(), "r");
   if (log == nullptr) return out;
@@ -347,14 +371,15 @@ TEST(DaemonProcess, TheTypesJarDecodesItsLoggedTrafficLikeLcmSpy) {
   ASSERT_EQ(run.stop(SIGTERM), 0);
 
   std::string out;
-  const int code = run_command({JAVA, "-cp", std::string(LCM_JAR) + ":" + LCMTYPES_JAR + ":" + DECODE_JAR,
-                                "DecodeLog", log},
-                               out, 60.0);
+  const int code = run_command(
+      {JAVA, "-cp", std::string(LCM_JAR) + ":" + LCMTYPES_JAR + ":" + DECODE_JAR, "DecodeLog", log},
+      out, 60.0);
   EXPECT_EQ(code, 0) << out;
   EXPECT_NE(out.find("undecodable 0"), std::string::npos) << out;
-  for (const char* expected : {"channel ALDMP_SETPOINT aldmp.lcmt_setpoint", "channel ALDMP_STATUS aldmp.lcmt_status",
-                               "channel ALDMP_TARGET aldmp.lcmt_target_command",
-                               "channel ALDMP_PHASE aldmp.lcmt_phase_command"}) {
+  for (const char* expected :
+       {"channel ALDMP_SETPOINT aldmp.lcmt_setpoint", "channel ALDMP_STATUS aldmp.lcmt_status",
+        "channel ALDMP_TARGET aldmp.lcmt_target_command",
+        "channel ALDMP_PHASE aldmp.lcmt_phase_command"}) {
     EXPECT_NE(out.find(expected), std::string::npos) << expected << "\n" << out.substr(0, 2000);
   }
   // The same values as the C++ decoding of the same log, event by event.
@@ -372,7 +397,8 @@ TEST(DaemonProcess, TheTypesJarDecodesItsLoggedTrafficLikeLcmSpy) {
     std::vector<double> position;
     std::string number;
     while (fields >> number) position.push_back(std::strtod(number.c_str(), nullptr));
-    if (i >= expected.size() || expected[i].first != tick || expected[i].second != position) ++mismatches;
+    if (i >= expected.size() || expected[i].first != tick || expected[i].second != position)
+      ++mismatches;
     ++i;
   }
   EXPECT_EQ(i, expected.size());

@@ -47,9 +47,10 @@
 namespace aldmp::test {
 namespace {
 
-constexpr double kDt = 1e-3;            // rate 1000 (the default; the configurations below keep it)
-constexpr double kSpeedRamp = 0.2;      // stepper.speed_ramp_time (the default)
-constexpr std::int64_t kStopSlack = 3;  // ticks beyond a STOP's deadline: rounding of the seconds to ticks
+constexpr double kDt = 1e-3;        // rate 1000 (the default; the configurations below keep it)
+constexpr double kSpeedRamp = 0.2;  // stepper.speed_ramp_time (the default)
+constexpr std::int64_t kStopSlack =
+    3;  // ticks beyond a STOP's deadline: rounding of the seconds to ticks
 // The test's own lag, in time stamps: between a command's send and the daemon's reading of it
 // (loopback udpm; the daemon's LCM thread), between the kill() and the daemon's signal handler.
 constexpr double kTransportSlack = 0.05;  // [s]
@@ -57,7 +58,8 @@ constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 constexpr std::int64_t kMain = 2101, kSecond = 2102;  // the test's two senders
 
 std::int64_t epoch_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -87,7 +89,7 @@ struct Recording {
   std::int64_t shutdown_deadline = 0;
   std::optional<int> exit_code;
   bool final_status = false;
-  std::vector<std::string> refused_halts;  // STOP or PAUSE refused: never allowed
+  std::vector<std::string> refused_halts;        // STOP or PAUSE refused: never allowed
   std::vector<std::string> duplicates_accepted;  // a sequence used again and accepted
 };
 
@@ -95,14 +97,15 @@ struct Summary {
   long setpoints = 0;
   int stops = 0;
   double velocity = 0.0, acceleration = 0.0;  // largest |v|/v_max, |a|/a_max
-  long running_checked = 0;                   // RUNNING/SETTLING setpoints checked by the watchdog rule
-  int approach_stops = 0;                     // of the stops, those in an approach move
+  long running_checked = 0;  // RUNNING/SETTLING setpoints checked by the watchdog rule
+  int approach_stops = 0;    // of the stops, those in an approach move
 };
 
 // Index of the first point with tick > `tick` (size if none).
 std::size_t after_tick(const std::vector<StreamPoint>& points, std::int64_t tick) {
   return static_cast<std::size_t>(
-      std::upper_bound(points.begin(), points.end(), tick, [](std::int64_t t, const StreamPoint& p) { return t < p.tick; }) -
+      std::upper_bound(points.begin(), points.end(), tick,
+                       [](std::int64_t t, const StreamPoint& p) { return t < p.tick; }) -
       points.begin());
 }
 
@@ -111,7 +114,8 @@ std::string check(const Recording& r, Summary& summary) {
   const std::vector<StreamPoint>& points = r.points;
   summary.setpoints += static_cast<long>(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const std::string found = stream_violation(r.limits, i > 0 ? &points[i - 1] : nullptr, points[i]);
+    const std::string found =
+        stream_violation(r.limits, i > 0 ? &points[i - 1] : nullptr, points[i]);
     if (!found.empty()) return "setpoint " + std::to_string(i) + ": " + found;
     double v = 0.0, a = 0.0;
     stream_ratios(r.limits, points[i], v, a);
@@ -119,16 +123,20 @@ std::string check(const Recording& r, Summary& summary) {
     summary.acceleration = std::max(summary.acceleration, a);
   }
   if (!r.refused_halts.empty()) return "a halt refused: " + r.refused_halts.front();
-  if (!r.duplicates_accepted.empty()) return "a used sequence accepted: " + r.duplicates_accepted.front();
+  if (!r.duplicates_accepted.empty())
+    return "a used sequence accepted: " + r.duplicates_accepted.front();
   // After every accepted STOP until a later accepted START: nothing running, settling or
   // approaching; at rest by the deadline; once at rest not moving (safety_checks.hpp).
   for (const Recording::Stop& stop : r.stops) {
     std::int64_t until = std::numeric_limits<std::int64_t>::max();
     for (const std::int64_t start : r.starts) {
-      if (start >= stop.tick) until = std::min(until, start);  // a START in the same tick came after the STOP
+      if (start >= stop.tick)
+        until = std::min(until, start);  // a START in the same tick came after the STOP
     }
     const std::size_t from = after_tick(points, stop.tick);
-    const std::size_t end = until == std::numeric_limits<std::int64_t>::max() ? points.size() : after_tick(points, until);
+    const std::size_t end = until == std::numeric_limits<std::int64_t>::max()
+                                ? points.size()
+                                : after_tick(points, until);
     if (from >= end) continue;
     std::size_t deadline = after_tick(points, stop.deadline);
     deadline = deadline > from ? deadline - 1 : from;
@@ -141,14 +149,16 @@ std::string check(const Recording& r, Summary& summary) {
     t.same = [&](std::size_t i, std::size_t j) { return points[i].same_place(points[j]); };
     const std::string found = after_stop(t, from, deadline);
     if (!found.empty()) {
-      return "STOP applied after tick " + std::to_string(stop.tick) + " (stop_time " + std::to_string(stop.stop_time) +
-             " s reported, at rest due by tick " + std::to_string(stop.deadline) + "): " + found + " [setpoint " +
-             std::to_string(from) + ": " + describe(points[from]) + "]";
+      return "STOP applied after tick " + std::to_string(stop.tick) + " (stop_time " +
+             std::to_string(stop.stop_time) + " s reported, at rest due by tick " +
+             std::to_string(stop.deadline) + "): " + found + " [setpoint " + std::to_string(from) +
+             ": " + describe(points[from]) + "]";
     }
     ++summary.stops;
   }
   if (r.commander_timeout > 0.0 && !r.heard.empty()) {
-    const auto limit = static_cast<std::int64_t>(1e6 * (r.commander_timeout + r.watchdog_allowance));
+    const auto limit =
+        static_cast<std::int64_t>(1e6 * (r.commander_timeout + r.watchdog_allowance));
     for (const StreamPoint& p : points) {
       if (p.state != MotionState::kRunning && p.state != MotionState::kSettling) continue;
       const auto it = std::upper_bound(r.heard.begin(), r.heard.end(), p.utime);
@@ -156,8 +166,9 @@ std::string check(const Recording& r, Summary& summary) {
       ++summary.running_checked;
       const std::int64_t silent = p.utime - *(it - 1);
       if (silent > limit) {
-        return std::string(to_string(p.state)) + " with the commander silent for " + std::to_string(1e-6 * static_cast<double>(silent)) +
-               " s (commander_timeout " + std::to_string(r.commander_timeout) + " s, pause allowed " +
+        return std::string(to_string(p.state)) + " with the commander silent for " +
+               std::to_string(1e-6 * static_cast<double>(silent)) + " s (commander_timeout " +
+               std::to_string(r.commander_timeout) + " s, pause allowed " +
                std::to_string(r.watchdog_allowance) + " s) at " + describe(p);
       }
     }
@@ -168,15 +179,19 @@ std::string check(const Recording& r, Summary& summary) {
     if (!r.final_status) return "no final status (shutting_down) after SIGTERM";
     if (points.empty()) return "no setpoints";
     const StreamPoint& last = points.back();
-    if (!last.at_rest() || last.state == MotionState::kRunning || last.state == MotionState::kSettling ||
-        last.state == MotionState::kApproaching) {
+    if (!last.at_rest() || last.state == MotionState::kRunning ||
+        last.state == MotionState::kSettling || last.state == MotionState::kApproaching) {
       return "the stream ended moving after SIGTERM: " + describe(last);
     }
     std::size_t rest = points.size();
     while (rest > 0 && points[rest - 1].at_rest() && points[rest - 1].same_place(last)) --rest;
-    if (rest < points.size() && points[rest].utime > r.shutdown_deadline && points[rest].utime > r.signal_utime) {
-      return "at rest " + std::to_string(1e-6 * static_cast<double>(points[rest].utime - r.signal_utime)) + " s after SIGTERM, allowed " +
-             std::to_string(1e-6 * static_cast<double>(r.shutdown_deadline - r.signal_utime)) + " s: " + describe(points[rest]);
+    if (rest < points.size() && points[rest].utime > r.shutdown_deadline &&
+        points[rest].utime > r.signal_utime) {
+      return "at rest " +
+             std::to_string(1e-6 * static_cast<double>(points[rest].utime - r.signal_utime)) +
+             " s after SIGTERM, allowed " +
+             std::to_string(1e-6 * static_cast<double>(r.shutdown_deadline - r.signal_utime)) +
+             " s: " + describe(points[rest]);
     }
   }
   return "";
@@ -193,21 +208,29 @@ struct Tally {
 
 class Harness {
  public:
-  Harness(bool pose, unsigned seed, const std::string& config, const std::vector<std::string>& primitives)
-      : pose_(pose), seed_(seed), folder_(temporary_folder(pose ? "random-pose" : "random-joint")), lcm_(kUdpmUrl),
+  Harness(bool pose, unsigned seed, const std::string& config,
+          const std::vector<std::string>& primitives)
+      : pose_(pose),
+        seed_(seed),
+        folder_(temporary_folder(pose ? "random-pose" : "random-joint")),
+        lcm_(kUdpmUrl),
         random_(seed) {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);
     std::ofstream(folder_ + "/aldmpd.yaml") << config;
     if (pose) {
-      lcm_.subscribe<lcmt_pose_setpoint>("ALDMP_POSE_SETPOINT", [this](const lcm::ReceiveBuffer*, const std::string&,
-                                                                      const lcmt_pose_setpoint* m) { on_pose(*m); });
+      lcm_.subscribe<lcmt_pose_setpoint>("ALDMP_POSE_SETPOINT",
+                                         [this](const lcm::ReceiveBuffer*, const std::string&,
+                                                const lcmt_pose_setpoint* m) { on_pose(*m); });
     } else {
-      lcm_.subscribe<lcmt_setpoint>("ALDMP_SETPOINT", [this](const lcm::ReceiveBuffer*, const std::string&,
-                                                           const lcmt_setpoint* m) { on_setpoint(*m); });
+      lcm_.subscribe<lcmt_setpoint>("ALDMP_SETPOINT",
+                                    [this](const lcm::ReceiveBuffer*, const std::string&,
+                                           const lcmt_setpoint* m) { on_setpoint(*m); });
     }
-    lcm_.subscribe<lcmt_status>("ALDMP_STATUS", [this](const lcm::ReceiveBuffer*, const std::string&,
-                                                       const lcmt_status* m) { on_status(*m); });
-    std::vector<std::string> argv = {ALDMPD, "--config", folder_ + "/aldmpd.yaml", "--lcm-url", kUdpmUrl};
+    lcm_.subscribe<lcmt_status>("ALDMP_STATUS",
+                                [this](const lcm::ReceiveBuffer*, const std::string&,
+                                       const lcmt_status* m) { on_status(*m); });
+    std::vector<std::string> argv = {ALDMPD, "--config", folder_ + "/aldmpd.yaml", "--lcm-url",
+                                     kUdpmUrl};
     for (const std::string& p : primitives) {
       argv.push_back("--primitive");
       argv.push_back(p);
@@ -222,13 +245,16 @@ class Harness {
     std::filesystem::remove_all(folder_);
   }
   std::string log() const { return read_file(folder_ + "/aldmpd.log"); }
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(random_); }
+  double uniform(double a, double b) {
+    return std::uniform_real_distribution<double>(a, b)(random_);
+  }
   bool chance(double p) { return uniform(0.0, 1.0) < p; }
   int pick(int n) { return std::min(n - 1, static_cast<int>(uniform(0.0, n))); }
 
   // Receives, runs the robot (joint mode) and the commander's heartbeats for `seconds`.
   void pump(double seconds) {
-    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(seconds));
     do {
       lcm_.handleTimeout(1);
       service();
@@ -236,7 +262,8 @@ class Harness {
   }
   template <typename Done>
   bool pump_until(Done done, double timeout) {
-    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout));
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(timeout));
     while (!done()) {
       if (Clock::now() >= until) return false;
       lcm_.handleTimeout(1);
@@ -268,7 +295,8 @@ class Harness {
 
   // Commands. Every message of the test's senders counts as heard by the commander watchdog.
   std::int64_t next_sequence(std::int64_t sender) { return ++sequences_[sender]; }
-  void phase(std::int64_t sender, std::int8_t action, double value, std::optional<std::int64_t> sequence = {}) {
+  void phase(std::int64_t sender, std::int8_t action, double value,
+             std::optional<std::int64_t> sequence = {}) {
     lcmt_phase_command m{};
     m.utime = epoch_us();
     m.sender = sender;
@@ -284,14 +312,14 @@ class Harness {
     m.num_goal = static_cast<std::int32_t>(m.goal.size());
     m.num_query = 0;
     lcm_.publish("ALDMP_TARGET", &m);
-    sent(std::string(m.action == lcmt_target_command::START ? "start" : "goal") + (m.num_start ? " +start" : "") +
-         (m.num_goal ? " +goal" : ""));
+    sent(std::string(m.action == lcmt_target_command::START ? "start" : "goal") +
+         (m.num_start ? " +start" : "") + (m.num_goal ? " +goal" : ""));
   }
   void pose_target(lcmt_pose_target m) {
     m.utime = epoch_us();
     lcm_.publish("ALDMP_POSE_TARGET", &m);
-    sent(std::string(m.action == lcmt_pose_target::START ? "start " + m.primitive : "goal") + (m.has_start ? " +start" : "") +
-         (m.has_goal ? " +goal" : ""));
+    sent(std::string(m.action == lcmt_pose_target::START ? "start " + m.primitive : "goal") +
+         (m.has_start ? " +start" : "") + (m.has_goal ? " +goal" : ""));
   }
   void raw(const std::string& channel, const std::vector<std::uint8_t>& bytes) {
     lcm_.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
@@ -302,10 +330,13 @@ class Harness {
   }
   std::string events() const {
     std::string out;
-    for (std::size_t i = events_.size() > 25 ? events_.size() - 25 : 0; i < events_.size(); ++i) out += "\n  " + events_[i];
+    for (std::size_t i = events_.size() > 25 ? events_.size() - 25 : 0; i < events_.size(); ++i)
+      out += "\n  " + events_[i];
     return out;
   }
-  std::int64_t last_tick() const { return recording.points.empty() ? 0 : recording.points.back().tick; }
+  std::int64_t last_tick() const {
+    return recording.points.empty() ? 0 : recording.points.back().tick;
+  }
   const StreamPoint& last() const { return recording.points.back(); }
 
   // SIGTERM, then the exit: the stream must brake to rest within stop_time + 0.5 s + the
@@ -318,13 +349,15 @@ class Harness {
     note("SIGTERM (stop_time " + std::to_string(last_status_.stop_time) + " s, brake_time " +
          std::to_string(last_status_.brake_time) + " s)");
     kill(daemon_.pid, SIGTERM);
-    pump_until([&] {
-      int status = 0;
-      if (waitpid(daemon_.pid, &status, WNOHANG) != daemon_.pid) return false;
-      daemon_.pid = -1;
-      recording.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-      return true;
-    }, 5.0);
+    pump_until(
+        [&] {
+          int status = 0;
+          if (waitpid(daemon_.pid, &status, WNOHANG) != daemon_.pid) return false;
+          daemon_.pid = -1;
+          recording.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+          return true;
+        },
+        5.0);
     pump(0.1);
   }
 
@@ -334,10 +367,11 @@ class Harness {
 
   Recording recording;
   Tally tally;
-  std::map<std::int64_t, std::int64_t> accepted_sequence;  // the highest accepted (halts aside), per sender
-  bool alive = true;    // the commander sends a HEARTBEAT every 50 ms
-  bool held = false;    // the robot does not follow
-  bool silent = false;  // the robot publishes nothing
+  std::map<std::int64_t, std::int64_t>
+      accepted_sequence;  // the highest accepted (halts aside), per sender
+  bool alive = true;      // the commander sends a HEARTBEAT every 50 ms
+  bool held = false;      // the robot does not follow
+  bool silent = false;    // the robot publishes nothing
   Eigen::VectorXd robot_;
 
  private:
@@ -385,7 +419,8 @@ class Harness {
     p.position = Eigen::Map<const Eigen::Vector3d>(m.position);
     p.velocity = Eigen::Map<const Eigen::Vector3d>(m.linear_velocity);
     p.acceleration = Eigen::Map<const Eigen::Vector3d>(m.linear_acceleration);
-    p.orientation = Eigen::Quaterniond(m.orientation[0], m.orientation[1], m.orientation[2], m.orientation[3]);
+    p.orientation =
+        Eigen::Quaterniond(m.orientation[0], m.orientation[1], m.orientation[2], m.orientation[3]);
     p.angular_velocity = Eigen::Map<const Eigen::Vector3d>(m.angular_velocity);
     p.angular_acceleration = Eigen::Map<const Eigen::Vector3d>(m.angular_acceleration);
     add(std::move(p));
@@ -403,12 +438,12 @@ class Harness {
       if (!ours && a.accepted) recording.heard.push_back(epoch_us());
       const bool halt = a.command == "stop" || a.command == "pause";
       if (halt && !a.accepted) {
-        recording.refused_halts.push_back(a.command + " from sender " + std::to_string(a.sender) + " seq " +
-                                          std::to_string(a.sequence) + ": " + a.reason);
+        recording.refused_halts.push_back(a.command + " from sender " + std::to_string(a.sender) +
+                                          " seq " + std::to_string(a.sequence) + ": " + a.reason);
       }
       if (a.accepted && a.command.find("0.777") != std::string::npos) {
-        recording.duplicates_accepted.push_back(a.command + " seq " + std::to_string(a.sequence) + " tick " +
-                                                std::to_string(a.tick));
+        recording.duplicates_accepted.push_back(a.command + " seq " + std::to_string(a.sequence) +
+                                                " tick " + std::to_string(a.tick));
       }
       if (!a.accepted) continue;
       if (!halt && a.command != "heartbeat") {
@@ -422,7 +457,8 @@ class Harness {
       if (a.command == "stop" && a.sender == 0 && a.sequence == 0) {
         // The daemon's own STOP of a shutdown (CommandIntake::shut_down): bounded by the
         // shutdown's promise (Recording::shutdown_deadline), not a commander's STOP's.
-        note("the shutdown's own stop after tick " + std::to_string(a.tick) + ", stop_time " + std::to_string(m.stop_time));
+        note("the shutdown's own stop after tick " + std::to_string(a.tick) + ", stop_time " +
+             std::to_string(m.stop_time));
       } else if (a.command == "stop") {
         const std::int64_t at = std::max(m.tick, a.tick + 1);
         const double allowed = m.stop_time + kSpeedRamp;
@@ -431,8 +467,8 @@ class Harness {
         stop.stop_time = m.stop_time;
         stop.deadline = at + static_cast<std::int64_t>(std::ceil(allowed / kDt)) + kStopSlack;
         recording.stops.push_back(stop);
-        note("accepted stop after tick " + std::to_string(a.tick) + ", status tick " + std::to_string(m.tick) +
-             " stop_time " + std::to_string(m.stop_time));
+        note("accepted stop after tick " + std::to_string(a.tick) + ", status tick " +
+             std::to_string(m.tick) + " stop_time " + std::to_string(m.stop_time));
       }
     }
     std::sort(recording.heard.begin(), recording.heard.end());
@@ -469,7 +505,8 @@ SeedRange daemon_seeds() {
 // Hostile bytes on a command channel: random bytes, a truncated or mis-fingerprinted command,
 // counts that lie.
 void hostile_bytes(Harness& h, const std::vector<std::string>& channels) {
-  const std::string& channel = channels[static_cast<std::size_t>(h.pick(static_cast<int>(channels.size())))];
+  const std::string& channel =
+      channels[static_cast<std::size_t>(h.pick(static_cast<int>(channels.size())))];
   std::vector<std::uint8_t> bytes;
   switch (h.pick(4)) {
     case 0: {
@@ -477,8 +514,12 @@ void hostile_bytes(Harness& h, const std::vector<std::string>& channels) {
       for (std::uint8_t& b : bytes) b = static_cast<std::uint8_t>(h.uniform(0.0, 256.0));
       break;
     }
-    case 1: bytes = encode_phase(kMain, 1, lcmt_phase_command::STOP, 0.0, true); break;  // a wrong fingerprint
-    case 2: bytes = encode_phase(kMain, 1, lcmt_phase_command::STOP, 0.0, false, 3); break;  // truncated
+    case 1:
+      bytes = encode_phase(kMain, 1, lcmt_phase_command::STOP, 0.0, true);
+      break;  // a wrong fingerprint
+    case 2:
+      bytes = encode_phase(kMain, 1, lcmt_phase_command::STOP, 0.0, false, 3);
+      break;  // truncated
     default: {
       RawTarget m;
       m.sender = kSecond;
@@ -507,11 +548,29 @@ void duplicate(Harness& h, std::int64_t sender) {
 // The phase commands both modes share, in range and out of it.
 void phase_command(Harness& h, std::int64_t sender, int which, double max_speed, double length) {
   switch (which) {
-    case 0: h.phase(sender, lcmt_phase_command::PAUSE, 0.0); h.note("pause"); break;
-    case 1: h.phase(sender, lcmt_phase_command::RESUME, 0.0); h.note("resume"); break;
-    case 2: case 3: h.phase(sender, lcmt_phase_command::STOP, 0.0); h.note("stop"); ++h.tally.halts; break;
+    case 0:
+      h.phase(sender, lcmt_phase_command::PAUSE, 0.0);
+      h.note("pause");
+      break;
+    case 1:
+      h.phase(sender, lcmt_phase_command::RESUME, 0.0);
+      h.note("resume");
+      break;
+    case 2:
+    case 3:
+      h.phase(sender, lcmt_phase_command::STOP, 0.0);
+      h.note("stop");
+      ++h.tally.halts;
+      break;
     case 4: {
-      const double speeds[] = {h.uniform(0.0, max_speed), h.uniform(0.2, max_speed), 0.0, 1e9, -1.0, 1.5 * max_speed, kNan, 1e308};
+      const double speeds[] = {h.uniform(0.0, max_speed),
+                               h.uniform(0.2, max_speed),
+                               0.0,
+                               1e9,
+                               -1.0,
+                               1.5 * max_speed,
+                               kNan,
+                               1e308};
       const double v = speeds[h.pick(8)];
       h.phase(sender, lcmt_phase_command::SPEED, v);
       h.note("speed " + std::to_string(v));
@@ -531,20 +590,27 @@ void phase_command(Harness& h, std::int64_t sender, int which, double max_speed,
       }
       break;
     }
-    default: h.phase(sender, lcmt_phase_command::HEARTBEAT, 0.0); h.note("heartbeat"); break;
+    default:
+      h.phase(sender, lcmt_phase_command::HEARTBEAT, 0.0);
+      h.note("heartbeat");
+      break;
   }
 }
 
 void print_summary(const char* mode, unsigned seeds, const Tally& t, const Summary& s) {
-  std::printf("aldmpd %s, %u seeds, %.1f s: %ld commands sent, %ld accepted, %ld refused; %ld faults injected, %ld hostile "
-              "packets; %ld setpoints checked, %d stops checked, %ld running setpoints under the commander watchdog; "
-              "largest |v|/v_max %.4f, |a|/a_max %.4f; %d of the stops in an approach move\n",
-              mode, seeds, t.seconds, t.sent, t.accepted, t.refused, t.faults, t.hostile, s.setpoints, s.stops,
-              s.running_checked, s.velocity, s.acceleration, s.approach_stops);
+  std::printf(
+      "aldmpd %s, %u seeds, %.1f s: %ld commands sent, %ld accepted, %ld refused; %ld faults "
+      "injected, %ld hostile "
+      "packets; %ld setpoints checked, %d stops checked, %ld running setpoints under the commander "
+      "watchdog; "
+      "largest |v|/v_max %.4f, |a|/a_max %.4f; %d of the stops in an approach move\n",
+      mode, seeds, t.seconds, t.sent, t.accepted, t.refused, t.faults, t.hostile, s.setpoints,
+      s.stops, s.running_checked, s.velocity, s.acceleration, s.approach_stops);
 }
 
 // A burst of 100 commands at once, beyond the queue's capacity (64), a STOP in it or not.
-void burst(Harness& h, double max_speed, const std::function<void()>& goal, const std::function<void()>& start) {
+void burst(Harness& h, double max_speed, const std::function<void()>& goal,
+           const std::function<void()>& start) {
   const bool with_stop = h.chance(0.5);
   for (int k = 0; k < 100; ++k) {
     switch (h.pick(5)) {
@@ -563,7 +629,8 @@ void burst(Harness& h, double max_speed, const std::function<void()>& goal, cons
 }
 
 // A fault for a while (lo..hi seconds): `flag` raised (or lowered, `raise` false), then undone.
-void for_a_while(Harness& h, bool& flag, bool raise, double lo, double hi, const std::string& what) {
+void for_a_while(Harness& h, bool& flag, bool raise, double lo, double hi,
+                 const std::string& what) {
   const double t = h.uniform(lo, hi);
   h.note(what + " for " + std::to_string(t) + " s");
   flag = raise;
@@ -572,7 +639,9 @@ void for_a_while(Harness& h, bool& flag, bool raise, double lo, double hi, const
   ++h.tally.faults;
 }
 // The commander falls silent: no message at all for 0.1-1.2 s.
-void commander_silence(Harness& h) { for_a_while(h, h.alive, false, 0.1, 1.2, "the commander silent"); }
+void commander_silence(Harness& h) {
+  for_a_while(h, h.alive, false, 0.1, 1.2, "the commander silent");
+}
 
 // The end of a run: moving (a START if at rest: faster than `moving`), SIGTERM, the checks.
 std::string finish(Harness& h, double timeout, double moving, const std::function<void()>& start,
@@ -600,17 +669,23 @@ std::string finish(Harness& h, double timeout, double moving, const std::functio
 // One joint-mode run: curve2d with the robot loop on, this test the robot.
 std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
   std::mt19937 setup(seed * 7919u);
-  const double timeout = seed % 2 == 1 ? std::uniform_real_distribution<double>(0.2, 0.5)(setup) : 0.0;
+  const double timeout =
+      seed % 2 == 1 ? std::uniform_real_distribution<double>(0.2, 0.5)(setup) : 0.0;
   std::ostringstream config;
-  config << "status_rate: 100\nmax_catch_up_ticks: 1000\nrobot:\n  state: true\n  state_timeout: 0.2\n"
-         << "  commander_timeout: " << timeout << "\n"
-         << "  tracking: {slow_from: 0.02, halt_at: 0.05, pause_beyond: 0.3, stop_beyond: 0.6}\n";
+  config
+      << "status_rate: 100\nmax_catch_up_ticks: 1000\nrobot:\n  state: true\n  state_timeout: 0.2\n"
+      << "  commander_timeout: " << timeout << "\n"
+      << "  tracking: {slow_from: 0.02, halt_at: 0.05, pause_beyond: 0.3, stop_beyond: 0.6}\n";
   const std::string file = std::string(ALDMP_SOURCE_DIR) + "/examples/primitives/curve2d.yaml";
   const Primitive primitive = load_primitive(file);
   Harness h(false, seed, config.str(), {file});
   h.robot_begin(primitive.data().start);
   const auto started = Clock::now();
-  if (!h.pump_until([&] { return h.up() && h.recording.points.size() > 50 && h.status().position_min.size() == 2; }, 10.0)) {
+  if (!h.pump_until(
+          [&] {
+            return h.up() && h.recording.points.size() > 50 && h.status().position_min.size() == 2;
+          },
+          10.0)) {
     return "the daemon did not come up\n" + h.log();
   }
   const lcmt_status limits = h.status();
@@ -621,7 +696,8 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
   l.position_max = Eigen::Map<const Eigen::VectorXd>(limits.position_max.data(), dofs);
   for (int j = 0; j < dofs; ++j) {
     const auto k = static_cast<std::size_t>(j);
-    l.groups.push_back({limits.velocity_limit[k], limits.acceleration_limit[k], limits.jerk_limit[k]});
+    l.groups.push_back(
+        {limits.velocity_limit[k], limits.acceleration_limit[k], limits.jerk_limit[k]});
   }
   const Eigen::VectorXd range = l.position_max - l.position_min;
   const auto inside = [&]() {
@@ -632,11 +708,14 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
   const auto outside = [&]() {  // absurd but well formed
     Eigen::VectorXd p = inside();
     const int j = h.pick(dofs);
-    const double far[] = {l.position_max[j] + h.uniform(0.1, 5.0) * range[j], l.position_min[j] - 1.0, 1e6, -1e300};
+    const double far[] = {l.position_max[j] + h.uniform(0.1, 5.0) * range[j],
+                          l.position_min[j] - 1.0, 1e6, -1e300};
     p[j] = far[h.pick(4)];
     return p;
   };
-  const auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+  const auto vec = [](const Eigen::VectorXd& v) {
+    return std::vector<double>(v.data(), v.data() + v.size());
+  };
   const auto start = [&](std::int64_t sender) {
     lcmt_target_command m{};
     m.sender = sender;
@@ -646,7 +725,8 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
     std::string what = "start";
     if (h.chance(0.3)) {
       m.start_position = vec(h.chance(0.8) ? inside() : outside());
-      what += " from (" + std::to_string(m.start_position[0]) + ", " + std::to_string(m.start_position[1]) + ")";
+      what += " from (" + std::to_string(m.start_position[0]) + ", " +
+              std::to_string(m.start_position[1]) + ")";
     }
     if (h.chance(0.3)) {
       m.goal = vec(h.chance(0.7) ? inside() : outside());
@@ -669,10 +749,18 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
   for (int event = 0; event < 25; ++event) {
     h.pump(h.uniform(0.02, 0.3));
     switch (h.pick(20)) {
-      case 0: case 1: case 2: start(kMain); break;
+      case 0:
+      case 1:
+      case 2: start(kMain); break;
       case 3: goal(kMain, h.chance(0.7)); break;
-      case 4: case 5: case 6: case 7: phase_command(h, kMain, h.pick(7), max_speed, length); break;
-      case 8: burst(h, max_speed, [&] { goal(kMain, true); }, [&] { start(kMain); }); break;
+      case 4:
+      case 5:
+      case 6:
+      case 7: phase_command(h, kMain, h.pick(7), max_speed, length); break;
+      case 8:
+        burst(
+            h, max_speed, [&] { goal(kMain, true); }, [&] { start(kMain); });
+        break;
       case 9: duplicate(h, kMain); break;
       case 10: {  // the second sender
         h.chance(0.4) ? start(kSecond) : phase_command(h, kSecond, h.pick(7), max_speed, length);
@@ -688,8 +776,8 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
           h.pump(0.001);
         }
         h.silent = false;
-        h.note("a robot-state glitch of " + std::to_string(n) + " samples, offset (" + std::to_string(off[0]) + ", " +
-               std::to_string(off[1]) + ")");
+        h.note("a robot-state glitch of " + std::to_string(n) + " samples, offset (" +
+               std::to_string(off[0]) + ", " + std::to_string(off[1]) + ")");
         ++h.tally.faults;
         break;
       }
@@ -698,31 +786,41 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
         const int n = 1 + h.pick(3);
         const std::int64_t last = h.last_robot_utime();
         for (int k = 0; k < n; ++k) {
-          const Eigen::VectorXd at = h.chance(0.5) ? h.robot_ : Eigen::VectorXd(h.robot_ + Eigen::VectorXd::Constant(dofs, 0.5));
-          h.publish_robot(at, back ? last - static_cast<std::int64_t>(h.uniform(1000.0, 100000.0)) : last);
+          const Eigen::VectorXd at =
+              h.chance(0.5) ? h.robot_
+                            : Eigen::VectorXd(h.robot_ + Eigen::VectorXd::Constant(dofs, 0.5));
+          h.publish_robot(
+              at, back ? last - static_cast<std::int64_t>(h.uniform(1000.0, 100000.0)) : last);
           h.pump(0.001);
         }
         h.restamp(last);
-        h.note(std::to_string(n) + (back ? " robot states stamped back in time" : " robot states with a repeated stamp"));
+        h.note(std::to_string(n) + (back ? " robot states stamped back in time"
+                                         : " robot states with a repeated stamp"));
         ++h.tally.faults;
         break;
       }
-      case 13: for_a_while(h, h.silent, true, 0.05, 0.6, "the robot state stale (none published)"); break;
-      case 14: case 15: for_a_while(h, h.held, true, 0.1, 0.8, "the robot held (not following)"); break;
+      case 13:
+        for_a_while(h, h.silent, true, 0.05, 0.6, "the robot state stale (none published)");
+        break;
+      case 14:
+      case 15: for_a_while(h, h.held, true, 0.1, 0.8, "the robot held (not following)"); break;
       case 16: commander_silence(h); break;
       default: {
         const int n = 1 + h.pick(5);
-        for (int k = 0; k < n; ++k) hostile_bytes(h, {"ALDMP_TARGET", "ALDMP_PHASE", "ALDMP_ROBOT_STATE"});
+        for (int k = 0; k < n; ++k)
+          hostile_bytes(h, {"ALDMP_TARGET", "ALDMP_PHASE", "ALDMP_ROBOT_STATE"});
         h.note(std::to_string(n) + " hostile packets");
         ++h.tally.faults;
         break;
       }
     }
   }
-  const std::string found = finish(h, timeout, 0.05, [&] { start(kMain); }, started, total, summary);
+  const std::string found = finish(
+      h, timeout, 0.05, [&] { start(kMain); }, started, total, summary);
   if (found.empty()) return "";
-  return "seed " + std::to_string(seed) + " (joint mode, commander_timeout " + std::to_string(timeout) + " s): " + found +
-         "\nthe last events:" + h.events() + "\ndaemon log:\n" + h.log();
+  return "seed " + std::to_string(seed) + " (joint mode, commander_timeout " +
+         std::to_string(timeout) + " s): " + found + "\nthe last events:" + h.events() +
+         "\ndaemon log:\n" + h.log();
 }
 
 // A uniformly random rotation.
@@ -739,18 +837,23 @@ bool two_numbers(const std::string& text, const char* format, double& a, double&
 // One pose-mode run: reach and turn180, configured limits and workspace box, no robot loop.
 std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
   std::mt19937 setup(seed * 7919u);
-  const double timeout = seed % 2 == 1 ? std::uniform_real_distribution<double>(0.2, 0.5)(setup) : 0.0;
+  const double timeout =
+      seed % 2 == 1 ? std::uniform_real_distribution<double>(0.2, 0.5)(setup) : 0.0;
   const bool tight = seed % 2 == 0;
-  const Eigen::Vector3d box_min = tight ? Eigen::Vector3d(-0.1, -0.3, 0.0) : Eigen::Vector3d(-2, -2, -2);
+  const Eigen::Vector3d box_min =
+      tight ? Eigen::Vector3d(-0.1, -0.3, 0.0) : Eigen::Vector3d(-2, -2, -2);
   const Eigen::Vector3d box_max = tight ? Eigen::Vector3d(0.7, 0.5, 0.8) : Eigen::Vector3d(2, 2, 2);
   std::ostringstream config;
   config << "status_rate: 100\nmax_catch_up_ticks: 1000\n"
-         << "pose_limits: {linear_velocity: 0.3, linear_acceleration: 2.0, angular_velocity: 1.0, angular_acceleration: 5.0, "
-         << "workspace_min: [" << box_min.x() << ", " << box_min.y() << ", " << box_min.z() << "], workspace_max: ["
-         << box_max.x() << ", " << box_max.y() << ", " << box_max.z() << "]}\n"
+         << "pose_limits: {linear_velocity: 0.3, linear_acceleration: 2.0, angular_velocity: 1.0, "
+            "angular_acceleration: 5.0, "
+         << "workspace_min: [" << box_min.x() << ", " << box_min.y() << ", " << box_min.z()
+         << "], workspace_max: [" << box_max.x() << ", " << box_max.y() << ", " << box_max.z()
+         << "]}\n"
          << "robot:\n  commander_timeout: " << timeout << "\n";
   const std::string folder = temporary_folder("random-pose-primitives");
-  for (const char* name : {"reach", "turn180"}) save_pose_primitive(fitted_pose(name), folder + "/" + name + ".yaml");
+  for (const char* name : {"reach", "turn180"})
+    save_pose_primitive(fitted_pose(name), folder + "/" + name + ".yaml");
   struct Cleanup {
     std::string folder;
     ~Cleanup() { std::filesystem::remove_all(folder); }
@@ -768,15 +871,19 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
   l.position_min = box_min;
   l.position_max = box_max;
   NormLimits linear, angular;
-  if (!two_numbers(status.velocity_limits_source, "pose: |v| <= %lf m/s, |omega| <= %lf", linear.velocity, angular.velocity) ||
-      !two_numbers(status.acceleration_limits_source, "pose: |a| <= %lf m/s^2, |omega_dot| <= %lf", linear.acceleration,
-                   angular.acceleration) ||
-      !two_numbers(status.jerk_limits_source, "pose: |jerk| <= %lf m/s^3, |omega_ddot| <= %lf", linear.jerk, angular.jerk)) {
-    return "the status carries no pose limits: " + status.velocity_limits_source + "; " + status.jerk_limits_source;
+  if (!two_numbers(status.velocity_limits_source, "pose: |v| <= %lf m/s, |omega| <= %lf",
+                   linear.velocity, angular.velocity) ||
+      !two_numbers(status.acceleration_limits_source, "pose: |a| <= %lf m/s^2, |omega_dot| <= %lf",
+                   linear.acceleration, angular.acceleration) ||
+      !two_numbers(status.jerk_limits_source, "pose: |jerk| <= %lf m/s^3, |omega_ddot| <= %lf",
+                   linear.jerk, angular.jerk)) {
+    return "the status carries no pose limits: " + status.velocity_limits_source + "; " +
+           status.jerk_limits_source;
   }
-  if (linear.velocity != 0.3 || linear.acceleration != 2.0 || angular.velocity != 1.0 || angular.acceleration != 5.0) {
-    return "the status reports other limits than configured: " + status.velocity_limits_source + "; " +
-           status.acceleration_limits_source;
+  if (linear.velocity != 0.3 || linear.acceleration != 2.0 || angular.velocity != 1.0 ||
+      angular.acceleration != 5.0) {
+    return "the status reports other limits than configured: " + status.velocity_limits_source +
+           "; " + status.acceleration_limits_source;
   }
   // The derived jerk limits come as text of 6 significant digits: 1e-5 relative slack for it.
   linear.jerk *= 1.0 + 1e-5;
@@ -784,10 +891,12 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
   l.groups = {linear, angular};
   const auto inside = [&]() {
     Eigen::Vector3d p;
-    for (int k = 0; k < 3; ++k) p[k] = box_min[k] + h.uniform(0.05, 0.95) * (box_max[k] - box_min[k]);
+    for (int k = 0; k < 3; ++k)
+      p[k] = box_min[k] + h.uniform(0.05, 0.95) * (box_max[k] - box_min[k]);
     return p;
   };
-  const auto put = [](double* position, double* orientation, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  const auto put = [](double* position, double* orientation, const Eigen::Vector3d& p,
+                      const Eigen::Quaterniond& q) {
     for (int k = 0; k < 3; ++k) position[k] = p[k];
     orientation[0] = q.w();
     orientation[1] = q.x();
@@ -798,9 +907,12 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
   const auto goal_pose = [&](lcmt_pose_target& m) {
     m.has_goal = true;
     Eigen::Vector3d p = inside();
-    Eigen::Quaterniond q = h.chance(0.5) ? random_rotation(h)
-                                         : (quaternion_exp(Eigen::Vector3d(h.uniform(-0.3, 0.3), h.uniform(-0.3, 0.3), h.uniform(-0.3, 0.3))) *
-                                            h.last().orientation).normalized();
+    Eigen::Quaterniond q =
+        h.chance(0.5) ? random_rotation(h)
+                      : (quaternion_exp(Eigen::Vector3d(h.uniform(-0.3, 0.3), h.uniform(-0.3, 0.3),
+                                                        h.uniform(-0.3, 0.3))) *
+                         h.last().orientation)
+                            .normalized();
     if (h.chance(0.25)) {
       const double far[] = {box_max.x() + 10.0, 1e300, box_min.z() - 0.5};
       p[h.pick(3)] = far[h.pick(3)];
@@ -828,8 +940,8 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
     }
     if (h.chance(0.3)) {
       goal_pose(m);
-      what += " to (" + std::to_string(m.goal_position[0]) + ", " + std::to_string(m.goal_position[1]) + ", " +
-              std::to_string(m.goal_position[2]) + ")";
+      what += " to (" + std::to_string(m.goal_position[0]) + ", " +
+              std::to_string(m.goal_position[1]) + ", " + std::to_string(m.goal_position[2]) + ")";
     }
     h.pose_target(m);
     h.note(what + " from sender " + std::to_string(sender));
@@ -842,24 +954,34 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
     m.start_orientation[0] = 1.0;
     goal_pose(m);
     h.pose_target(m);
-    h.note("goal (" + std::to_string(m.goal_position[0]) + ", " + std::to_string(m.goal_position[1]) + ", " +
-           std::to_string(m.goal_position[2]) + ")");
+    h.note("goal (" + std::to_string(m.goal_position[0]) + ", " +
+           std::to_string(m.goal_position[1]) + ", " + std::to_string(m.goal_position[2]) + ")");
   };
   const double max_speed = status.max_speed_scale;
   const double length = fitted_pose("reach").length();
   for (int event = 0; event < 25; ++event) {
     h.pump(h.uniform(0.02, 0.3));
     switch (h.pick(16)) {
-      case 0: case 1: case 2: start(kMain); break;
-      case 3: case 4: goal(kMain); break;
-      case 5: case 6: case 7: case 8: phase_command(h, kMain, h.pick(7), max_speed, length); break;
-      case 9: burst(h, max_speed, [&] { goal(kMain); }, [&] { start(kMain); }); break;
+      case 0:
+      case 1:
+      case 2: start(kMain); break;
+      case 3:
+      case 4: goal(kMain); break;
+      case 5:
+      case 6:
+      case 7:
+      case 8: phase_command(h, kMain, h.pick(7), max_speed, length); break;
+      case 9:
+        burst(
+            h, max_speed, [&] { goal(kMain); }, [&] { start(kMain); });
+        break;
       case 10: duplicate(h, kMain); break;
       case 11: {
         h.chance(0.4) ? start(kSecond) : phase_command(h, kSecond, h.pick(7), max_speed, length);
         break;
       }
-      case 12: case 13: commander_silence(h); break;
+      case 12:
+      case 13: commander_silence(h); break;
       default: {
         const int n = 1 + h.pick(5);
         for (int k = 0; k < n; ++k) hostile_bytes(h, {"ALDMP_POSE_TARGET", "ALDMP_PHASE"});
@@ -869,10 +991,12 @@ std::string pose_run(unsigned seed, Tally& total, Summary& summary) {
       }
     }
   }
-  const std::string found = finish(h, timeout, 0.02, [&] { start(kMain); }, started, total, summary);
+  const std::string found = finish(
+      h, timeout, 0.02, [&] { start(kMain); }, started, total, summary);
   if (found.empty()) return "";
-  return "seed " + std::to_string(seed) + " (pose mode, " + (tight ? "tight" : "wide") + " box, commander_timeout " +
-         std::to_string(timeout) + " s): " + found + "\nthe last events:" + h.events() + "\ndaemon log:\n" + h.log();
+  return "seed " + std::to_string(seed) + " (pose mode, " + (tight ? "tight" : "wide") +
+         " box, commander_timeout " + std::to_string(timeout) + " s): " + found +
+         "\nthe last events:" + h.events() + "\ndaemon log:\n" + h.log();
 }
 
 // A commander's STOP early in an approach to a start position is at rest within the stop_time
@@ -888,10 +1012,17 @@ TEST(DaemonRandom, AStopInAnApproachIsAtRestWithinItsStopTime) {
   const std::string file = std::string(ALDMP_SOURCE_DIR) + "/examples/primitives/curve2d.yaml";
   const Primitive primitive = load_primitive(file);
   for (const double after : {0.05, 0.1, 0.2, 0.3, 0.45}) {
-    Harness h(false, 1, "status_rate: 100\nmax_catch_up_ticks: 1000\nrobot:\n  state: true\n  state_timeout: 0.2\n", {file});
+    Harness h(
+        false, 1,
+        "status_rate: 100\nmax_catch_up_ticks: 1000\nrobot:\n  state: true\n  state_timeout: 0.2\n",
+        {file});
     h.alive = false;
     h.robot_begin(primitive.data().start);
-    ASSERT_TRUE(h.pump_until([&] { return h.up() && h.recording.points.size() > 50 && h.status().position_min.size() == 2; }, 10.0));
+    ASSERT_TRUE(h.pump_until(
+        [&] {
+          return h.up() && h.recording.points.size() > 50 && h.status().position_min.size() == 2;
+        },
+        10.0));
     const lcmt_status s = h.status();
     lcmt_target_command m{};
     m.sender = kMain;
@@ -911,11 +1042,14 @@ TEST(DaemonRandom, AStopInAnApproachIsAtRestWithinItsStopTime) {
     std::size_t rest = after_tick(points, stop.tick);
     while (rest < points.size() && !points[rest].at_rest()) ++rest;
     ASSERT_LT(rest, points.size());
-    std::printf("STOP %.2f s into the approach (%s) after tick %lld: stop_time %.4f s, at rest at tick %lld (%.3f s "
-                "after), due by tick %lld\n",
-                after, to_string(state), static_cast<long long>(stop.tick), stop.stop_time,
-                static_cast<long long>(points[rest].tick), kDt * static_cast<double>(points[rest].tick - stop.tick),
-                static_cast<long long>(stop.deadline));
+    std::printf(
+        "STOP %.2f s into the approach (%s) after tick %lld: stop_time %.4f s, at rest at tick "
+        "%lld (%.3f s "
+        "after), due by tick %lld\n",
+        after, to_string(state), static_cast<long long>(stop.tick), stop.stop_time,
+        static_cast<long long>(points[rest].tick),
+        kDt * static_cast<double>(points[rest].tick - stop.tick),
+        static_cast<long long>(stop.deadline));
     EXPECT_LE(points[rest].tick, stop.deadline) << "STOP " << after << " s into the approach";
   }
 }
@@ -935,7 +1069,8 @@ TEST(DaemonRandom, TheCheckerCatchesBadTraces) {
       p.tick = k + 1;
       p.utime = 1'000'000 + 1000 * p.tick;
       p.state = MotionState::kRunning;
-      const double x = 0.1 * std::sin(w * t), v = 0.1 * w * std::cos(w * t), a = -0.1 * w * w * std::sin(w * t);
+      const double x = 0.1 * std::sin(w * t), v = 0.1 * w * std::cos(w * t),
+                   a = -0.1 * w * w * std::sin(w * t);
       p.position = Eigen::Vector2d(x, -x);
       p.velocity = Eigen::Vector2d(v, -v);
       p.acceleration = Eigen::Vector2d(a, -a);
@@ -965,21 +1100,78 @@ TEST(DaemonRandom, TheCheckerCatchesBadTraces) {
   const auto fails = [&](Recording r, const std::string& invariant) {
     Summary s;
     const std::string found = check(r, s);
-    EXPECT_NE(found.find(invariant), std::string::npos) << "expected '" << invariant << "', got '" << found << "'";
+    EXPECT_NE(found.find(invariant), std::string::npos)
+        << "expected '" << invariant << "', got '" << found << "'";
   };
-  { Recording r = good(); r.points[500].position[0] += 1e-3; fails(r, "position and velocity disagree"); }
-  { Recording r = good(); r.points[500].position[1] = kNan; fails(r, "non-finite"); }
-  { Recording r = good(); r.points[500].acceleration[0] = 10.5; fails(r, "|a| above the limit"); }
-  { Recording r = good(); r.points[500].velocity[1] = 1.0 + 1e-6; fails(r, "|v| above the limit"); }
-  { Recording r = good(); r.limits.position_max[0] = 0.05; fails(r, "outside the position limits"); }
-  { Recording r = good(); r.limits.groups[0].jerk = 10.0; fails(r, "|jerk| above the limit"); }
-  { Recording r = good(); r.points.erase(r.points.begin() + 300, r.points.begin() + 310); r.points[300].position[0] += 0.02; fails(r, "position step across 11 ticks"); }
-  { Recording r = good(); r.stops[0].deadline = 1010; fails(r, "not at rest by"); }
-  { Recording r = good(); r.points.back().position[0] += 1e-9; r.points.back().velocity[0] = 1e-6; fails(r, "STOP applied after tick 1000"); }
-  { Recording r = good(); r.points[1300].state = MotionState::kRunning; fails(r, "running at setpoint"); }
-  { Recording r = good(); r.starts.push_back(1200); r.points[1300].state = MotionState::kRunning; Summary s; EXPECT_EQ(check(r, s), "") << "a START ends the STOP's watch"; }
-  { Recording r = good(); r.refused_halts.push_back("stop: queue full"); fails(r, "a halt refused"); }
-  { Recording r = good(); r.duplicates_accepted.push_back("speed 0.777"); fails(r, "a used sequence accepted"); }
+  {
+    Recording r = good();
+    r.points[500].position[0] += 1e-3;
+    fails(r, "position and velocity disagree");
+  }
+  {
+    Recording r = good();
+    r.points[500].position[1] = kNan;
+    fails(r, "non-finite");
+  }
+  {
+    Recording r = good();
+    r.points[500].acceleration[0] = 10.5;
+    fails(r, "|a| above the limit");
+  }
+  {
+    Recording r = good();
+    r.points[500].velocity[1] = 1.0 + 1e-6;
+    fails(r, "|v| above the limit");
+  }
+  {
+    Recording r = good();
+    r.limits.position_max[0] = 0.05;
+    fails(r, "outside the position limits");
+  }
+  {
+    Recording r = good();
+    r.limits.groups[0].jerk = 10.0;
+    fails(r, "|jerk| above the limit");
+  }
+  {
+    Recording r = good();
+    r.points.erase(r.points.begin() + 300, r.points.begin() + 310);
+    r.points[300].position[0] += 0.02;
+    fails(r, "position step across 11 ticks");
+  }
+  {
+    Recording r = good();
+    r.stops[0].deadline = 1010;
+    fails(r, "not at rest by");
+  }
+  {
+    Recording r = good();
+    r.points.back().position[0] += 1e-9;
+    r.points.back().velocity[0] = 1e-6;
+    fails(r, "STOP applied after tick 1000");
+  }
+  {
+    Recording r = good();
+    r.points[1300].state = MotionState::kRunning;
+    fails(r, "running at setpoint");
+  }
+  {
+    Recording r = good();
+    r.starts.push_back(1200);
+    r.points[1300].state = MotionState::kRunning;
+    Summary s;
+    EXPECT_EQ(check(r, s), "") << "a START ends the STOP's watch";
+  }
+  {
+    Recording r = good();
+    r.refused_halts.push_back("stop: queue full");
+    fails(r, "a halt refused");
+  }
+  {
+    Recording r = good();
+    r.duplicates_accepted.push_back("speed 0.777");
+    fails(r, "a used sequence accepted");
+  }
   {  // the commander silent 0.5 s with a timeout of 0.2 s: RUNNING after 0.2 + 0.25 s
     Recording r = good();
     r.commander_timeout = 0.2;
@@ -1031,10 +1223,12 @@ TEST(DaemonRandom, TheCheckerCatchesBadTraces) {
     Summary s;
     ASSERT_EQ(check(r, s), "");
     Recording flip = r;
-    for (std::size_t i = 50; i < flip.points.size(); ++i) flip.points[i].orientation.coeffs() *= -1.0;
+    for (std::size_t i = 50; i < flip.points.size(); ++i)
+      flip.points[i].orientation.coeffs() *= -1.0;
     fails(flip, "a quaternion sign flip");
     Recording turn = r;
-    for (std::size_t i = 50; i < turn.points.size(); ++i) turn.points[i].orientation = quaternion_exp(Eigen::Vector3d(0.0, 0.0, 5e-4));
+    for (std::size_t i = 50; i < turn.points.size(); ++i)
+      turn.points[i].orientation = quaternion_exp(Eigen::Vector3d(0.0, 0.0, 5e-4));
     fails(turn, "angular");
     Recording unit = r;
     unit.points[10].orientation.coeffs() *= 1.001;
@@ -1044,7 +1238,8 @@ TEST(DaemonRandom, TheCheckerCatchesBadTraces) {
 
 // Random commands crossed with random faults against the real aldmpd (module comment), every
 // seed of daemon_seeds(); rerun a failure with ALDMP_SAFETY_SEED=N.
-void run_seeds(const char* mode, const std::function<std::string(unsigned, Tally&, Summary&)>& run) {
+void run_seeds(const char* mode,
+               const std::function<std::string(unsigned, Tally&, Summary&)>& run) {
   const SeedRange range = daemon_seeds();
   Tally tally;
   Summary summary;

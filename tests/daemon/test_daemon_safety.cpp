@@ -36,7 +36,8 @@ class MemqRig {
     tick_thread_.join();
   }
   void spin_for(double seconds) {
-    const auto until = Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(1e6 * seconds));
+    const auto until =
+        Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(1e6 * seconds));
     while (Clock::now() < until) node_.spin_once(2);
   }
   void target(const RawTarget& m) {
@@ -120,13 +121,14 @@ TEST(DaemonSafety, OnlyAcceptedCommandsAndKnownHeartbeatsFeedTheCommanderWatchdo
   unknown.sender = 8;
   unknown.primitive = "no-such-primitive";
   rig.target(unknown);
-  rig.phase(7, 1, lcmt_phase_command::HEARTBEAT);     // nobody knows sender 7
+  rig.phase(7, 1, lcmt_phase_command::HEARTBEAT);    // nobody knows sender 7
   rig.phase(7, 2, lcmt_phase_command::SPEED, -1.0);  // out of range
   const auto refused = rig.ack(8, 1);
   ASSERT_TRUE(refused && !refused->accepted);
   const auto out_of_range = rig.ack(7, 2);
   ASSERT_TRUE(out_of_range && !out_of_range->accepted);
-  EXPECT_GE(rig.commander_age(), 0.25) << "a rejected command or a stranger's heartbeat fed the watchdog";
+  EXPECT_GE(rig.commander_age(), 0.25)
+      << "a rejected command or a stranger's heartbeat fed the watchdog";
   rig.start(9, 1);
   const auto accepted = rig.ack(9, 1);
   ASSERT_TRUE(accepted && accepted->accepted);
@@ -138,9 +140,10 @@ TEST(DaemonSafety, OnlyAcceptedCommandsAndKnownHeartbeatsFeedTheCommanderWatchdo
   const auto late = rig.ack(9, 0);
   ASSERT_TRUE(late && !late->accepted);
   EXPECT_EQ(late->code, Rejection::kOutOfSequence);
-  rig.phase(7, 3, lcmt_phase_command::HEARTBEAT);   // still a stranger
+  rig.phase(7, 3, lcmt_phase_command::HEARTBEAT);  // still a stranger
   rig.spin_for(0.05);
-  EXPECT_GE(rig.commander_age(), before) << "a rejected command or a stranger's heartbeat fed the watchdog";
+  EXPECT_GE(rig.commander_age(), before)
+      << "a rejected command or a stranger's heartbeat fed the watchdog";
   rig.phase(9, 7, lcmt_phase_command::HEARTBEAT);  // the commander is alive
   rig.spin_for(0.05);
   EXPECT_LT(rig.commander_age(), 0.1) << "a known sender's heartbeat feeds it";
@@ -152,7 +155,8 @@ TEST(DaemonSafety, LostOutcomesArePublished) {
   // 300 commands the tick answers, with nobody draining the answers (128 fit).
   for (int k = 0; k < 300; ++k) {
     Command command = make_command(CommandKind::kSpeed, k + 1, 0.5);
-    while (!rig.executive().submit(command)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    while (!rig.executive().submit(command))
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   const auto until = Clock::now() + std::chrono::seconds(3);
   while (rig.executive().counters().lost_outcomes < 300 - 128 && Clock::now() < until) {
@@ -170,7 +174,8 @@ TEST(DaemonSafety, SetpointSenderDropsTheNewestWhenFullAndCountsFailures) {
   ASSERT_TRUE(lcm.good());
   lcmt_phase_command message{};
   // A channel name LCM refuses: every publish fails, on the sender thread.
-  SetpointSender sender(lcm.getUnderlyingLCM(), std::string(70, 'C'), static_cast<std::size_t>(message.getEncodedSize()));
+  SetpointSender sender(lcm.getUnderlyingLCM(), std::string(70, 'C'),
+                        static_cast<std::size_t>(message.getEncodedSize()));
   for (int k = 0; k < 100; ++k) sender.send(message);
   EXPECT_TRUE(sender.flush(std::chrono::seconds(2)));
   EXPECT_EQ(sender.failures(), 100);
@@ -180,7 +185,8 @@ TEST(DaemonSafety, SetpointSenderDropsTheNewestWhenFullAndCountsFailures) {
   for (std::size_t k = 0; k < 20 * SetpointSender::kSlots; ++k) sender.send(message);
   EXPECT_LT(seconds_since(start), 0.05);
   EXPECT_TRUE(sender.flush(std::chrono::seconds(2)));
-  EXPECT_EQ(sender.failures() + sender.dropped(), 100 + 20 * static_cast<std::int64_t>(SetpointSender::kSlots));
+  EXPECT_EQ(sender.failures() + sender.dropped(),
+            100 + 20 * static_cast<std::int64_t>(SetpointSender::kSlots));
 }
 
 // Defect 9: a prefix that made a channel name longer than LCM's 63 bytes was accepted (the
@@ -191,11 +197,14 @@ TEST(DaemonSafety, ChannelNamesBeyondLcmsLimitAreRefusedBeforeLcmIsOpened) {
   const std::string prefix(47, 'P');  // + ALDMP_ROBOT_STATE = 64 bytes
   std::string out;
   // Nothing listens at tcpq://127.0.0.1:1: opening LCM would fail with status 1.
-  const std::vector<std::string> argv = {ALDMPD, "--primitive", folder + "/curve2d.yaml", "--channel-prefix", prefix,
-                                         "--lcm-url", "tcpq://127.0.0.1:1"};
+  const std::vector<std::string> argv = {
+      ALDMPD, "--primitive", folder + "/curve2d.yaml", "--channel-prefix",
+      prefix, "--lcm-url",   "tcpq://127.0.0.1:1"};
   EXPECT_EQ(run_command(argv, out), 2) << out;
-  EXPECT_NE(out.find("channels.robot_state: the channel name '" + prefix + "ALDMP_ROBOT_STATE' is 64 bytes with "
-                     "channel_prefix '" + prefix + "' (47 bytes); LCM allows at most 63 bytes"),
+  EXPECT_NE(out.find("channels.robot_state: the channel name '" + prefix +
+                     "ALDMP_ROBOT_STATE' is 64 bytes with "
+                     "channel_prefix '" +
+                     prefix + "' (47 bytes); LCM allows at most 63 bytes"),
             std::string::npos)
       << out;
   EXPECT_EQ(out.find("cannot open LCM"), std::string::npos) << out;
@@ -205,7 +214,8 @@ TEST(DaemonSafety, ChannelNamesBeyondLcmsLimitAreRefusedBeforeLcmIsOpened) {
   EXPECT_NE(out.find("channels.robot_state"), std::string::npos) << out;
   // A channel named in the configuration: its line. 63 bytes are within the limit.
   const auto check_status_channel = [&](std::size_t length) {
-    std::ofstream(folder + "/aldmpd.yaml") << "channels:\n  status: " << std::string(length, 'S') << "\n";
+    std::ofstream(folder + "/aldmpd.yaml")
+        << "channels:\n  status: " << std::string(length, 'S') << "\n";
     const int code = run_command({ALDMPD, "--config", folder + "/aldmpd.yaml", "--primitive",
                                   folder + "/curve2d.yaml", "--channel-prefix", "R1_", "--check"},
                                  out);
@@ -213,9 +223,10 @@ TEST(DaemonSafety, ChannelNamesBeyondLcmsLimitAreRefusedBeforeLcmIsOpened) {
   };
   EXPECT_EQ(check_status_channel(60), 0) << out;
   EXPECT_EQ(check_status_channel(61), 2) << out;
-  EXPECT_NE(out.find("aldmpd.yaml:2: channels.status: the channel name 'R1_" + std::string(61, 'S') +
-                     "' is 64 bytes with channel_prefix 'R1_' (3 bytes); LCM allows at most 63 bytes"),
-            std::string::npos)
+  EXPECT_NE(
+      out.find("aldmpd.yaml:2: channels.status: the channel name 'R1_" + std::string(61, 'S') +
+               "' is 64 bytes with channel_prefix 'R1_' (3 bytes); LCM allows at most 63 bytes"),
+      std::string::npos)
       << out;
   std::filesystem::remove_all(folder);
 }
@@ -242,16 +253,19 @@ TEST(DaemonSafety, AStalledTcpqHubCostsSetpointsNeverTicks) {
     // The statuses stalled too: wait for those made after the stall.
     ASSERT_TRUE(run.pump_until([&] { return run.last_status.ticks > 2300; }, 10.0)) << run.log();
     const lcmt_status& s = run.last_status;
-    std::printf("after a 1.5 s hub stall: compute max %.0f us, %lld deadline misses, %lld skipped ticks, "
-                "%lld setpoints dropped, %lld publish failures\n",
-                s.compute_max_us, static_cast<long long>(s.deadline_misses), static_cast<long long>(s.skipped_ticks),
-                static_cast<long long>(s.dropped_setpoints), static_cast<long long>(s.publish_failures));
+    std::printf(
+        "after a 1.5 s hub stall: compute max %.0f us, %lld deadline misses, %lld skipped ticks, "
+        "%lld setpoints dropped, %lld publish failures\n",
+        s.compute_max_us, static_cast<long long>(s.deadline_misses),
+        static_cast<long long>(s.skipped_ticks), static_cast<long long>(s.dropped_setpoints),
+        static_cast<long long>(s.publish_failures));
     EXPECT_LT(s.compute_max_us, 20'000.0) << "the tick waited on the socket";
     EXPECT_LT(s.skipped_ticks, 200);
     EXPECT_GT(s.dropped_setpoints, 500) << "the stall cost setpoints, counted";
     const auto code = run.stop(SIGTERM);
     EXPECT_TRUE(code && *code == 0) << run.log();
-    EXPECT_NE(run.log().find(" dropped (the transport is behind)"), std::string::npos) << "logged" << run.log();
+    EXPECT_NE(run.log().find(" dropped (the transport is behind)"), std::string::npos)
+        << "logged" << run.log();
   }
 }
 
@@ -262,8 +276,8 @@ TEST(DaemonSafety, SigtermMidMotionBrakesToRestWithinTheLimits) {
   DaemonRun run("sigterm", "status_rate: 50\nmax_catch_up_ticks: 1000\n");
   ASSERT_TRUE(run.wait_until_up()) << run.log();
   std::string echo;
-  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "ALDMP_STATUS", "--count", "1", "--timeout", "5",
-                         std::string("--lcm-url=") + kUdpmUrl},
+  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--channel", "ALDMP_STATUS", "--count", "1",
+                         "--timeout", "5", std::string("--lcm-url=") + kUdpmUrl},
                         echo),
             0)
       << echo;
@@ -271,9 +285,10 @@ TEST(DaemonSafety, SigtermMidMotionBrakesToRestWithinTheLimits) {
   EXPECT_NE(echo.find("\"dropped_setpoints\":0"), std::string::npos) << echo;
   const auto started = run.ack(run.send_start("curve2d"));
   ASSERT_TRUE(started && started->accepted);
-  ASSERT_TRUE(run.pump_until([&] {
-    return !run.setpoints.empty() && run.setpoints.back().sample.velocity.norm() > 1.0;
-  }, 5.0)) << "at speed";
+  ASSERT_TRUE(run.pump_until(
+      [&] { return !run.setpoints.empty() && run.setpoints.back().sample.velocity.norm() > 1.0; },
+      5.0))
+      << "at speed";
   const std::size_t at_signal = run.setpoints.size();
   const double speed = run.setpoints.back().sample.velocity.norm();
   const auto code = run.stop(SIGTERM);
@@ -281,12 +296,13 @@ TEST(DaemonSafety, SigtermMidMotionBrakesToRestWithinTheLimits) {
   EXPECT_EQ(*code, 0) << run.log();
   ASSERT_GT(run.setpoints.size(), at_signal);
   const Sample& last = run.setpoints.back().sample;
-  std::printf("SIGTERM at |v| %.3f: %zu setpoints after it, the last at |v| %.2e, state %d\n", speed,
-              run.setpoints.size() - at_signal, last.velocity.norm(), last.state);
+  std::printf("SIGTERM at |v| %.3f: %zu setpoints after it, the last at |v| %.2e, state %d\n",
+              speed, run.setpoints.size() - at_signal, last.velocity.norm(), last.state);
   EXPECT_LT(last.velocity.norm(), 1e-3) << "the stream ended at speed";
   EXPECT_NE(last.state, static_cast<int>(MotionState::kRunning));
   EXPECT_TRUE(run.final_status);
-  EXPECT_NE(run.last_status.reason.find("shutting down"), std::string::npos) << run.last_status.reason;
+  EXPECT_NE(run.last_status.reason.find("shutting down"), std::string::npos)
+      << run.last_status.reason;
   EXPECT_NE(run.last_status.state_text, "running");
   EXPECT_EQ(check_bounded(run.samples(), run.last_status), "");
   const std::string log = run.log();
@@ -302,13 +318,15 @@ TEST(DaemonSafety, CommandsDuringTheShutdownBrakeAreRefused) {
   ASSERT_TRUE(run.wait_until_up()) << run.log();
   const auto started = run.ack(run.send_start("curve2d"));
   ASSERT_TRUE(started && started->accepted);
-  ASSERT_TRUE(run.pump_until([&] {
-    return !run.setpoints.empty() && run.setpoints.back().sample.velocity.norm() > 1.0;
-  }, 5.0)) << "at speed";
+  ASSERT_TRUE(run.pump_until(
+      [&] { return !run.setpoints.empty() && run.setpoints.back().sample.velocity.norm() > 1.0; },
+      5.0))
+      << "at speed";
   kill(run.pid(), SIGTERM);
   run.pump(0.02);
   const auto restart = run.ack(run.send_start("curve2d"));
-  ASSERT_TRUE(restart.has_value()) << "every command is answered, also while shutting down\n" << run.log();
+  ASSERT_TRUE(restart.has_value()) << "every command is answered, also while shutting down\n"
+                                   << run.log();
   EXPECT_FALSE(restart->accepted);
   EXPECT_NE(restart->reason.find("shutting down"), std::string::npos) << restart->reason;
   const auto code = run.stop(0);
@@ -333,7 +351,8 @@ TEST(DaemonSafety, ASecondSignalExitsAtOnceWithAFinalStatus) {
   ASSERT_TRUE(code.has_value()) << run.log();
   EXPECT_EQ(*code, 0) << run.log();
   EXPECT_TRUE(run.final_status);
-  EXPECT_NE(run.last_status.reason.find("shutting down"), std::string::npos) << run.last_status.reason;
+  EXPECT_NE(run.last_status.reason.find("shutting down"), std::string::npos)
+      << run.last_status.reason;
   EXPECT_NE(run.log().find("SIGINT again: exiting at once"), std::string::npos) << run.log();
 }
 

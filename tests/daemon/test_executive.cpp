@@ -20,8 +20,7 @@ constexpr std::int64_t kOriginUtime = 1'700'000'000'000'000;
 struct Harness {
   explicit Harness(std::vector<Primitive> primitives, const ExecutiveOptions& options = {},
                    std::size_t capacity = 12000)
-      : sink(primitives.front().dofs(), capacity),
-        executive(std::move(primitives), options, sink) {
+      : sink(primitives.front().dofs(), capacity), executive(std::move(primitives), options, sink) {
     executive.begin(0, kOriginUtime);
   }
   void run_to(std::int64_t tick) {
@@ -130,8 +129,9 @@ TEST(Executive, EqualsTheOfflineStepperAndRolloutAcrossCommands) {
   double worst = 0.0;
   for (int k = 1; k <= 650; ++k) {
     const Sample& s = run[static_cast<std::size_t>(50 + k - 1)];
-    worst = std::max({worst, (s.position - offline.position.row(k).transpose()).cwiseAbs().maxCoeff(),
-                      (s.velocity - offline.velocity.row(k).transpose()).cwiseAbs().maxCoeff()});
+    worst =
+        std::max({worst, (s.position - offline.position.row(k).transpose()).cwiseAbs().maxCoeff(),
+                  (s.velocity - offline.velocity.row(k).transpose()).cwiseAbs().maxCoeff()});
   }
   EXPECT_LE(worst, 1e-9);
 
@@ -162,8 +162,7 @@ TEST(Executive, ALateWakeUpPublishesOnlyTheCurrentTick) {
   EXPECT_EQ(c.deadline_misses, 1);
   EXPECT_EQ(c.skipped_ticks, 2);
 
-  const std::vector<Sample> reference =
-      replay({curve}, options, {{0, make_start(1, 0)}}, 200);
+  const std::vector<Sample> reference = replay({curve}, options, {{0, make_start(1, 0)}}, 200);
   EXPECT_EQ(h.sink.position(10), reference[12].position) << "the setpoint is for tick 13";
   EXPECT_EQ(h.sink.velocity(10), reference[12].velocity);
 
@@ -272,7 +271,8 @@ TEST(Executive, CommandsAndPrimitiveSwitchesKeepTheMotionContinuous) {
   const std::vector<Sample> across(run.begin() + 1898, run.begin() + 1901);
   const Continuity at_switch = continuity(across, period);
   EXPECT_LE(at_switch.position, 0.02 * at_switch.position_step);
-  const double acceleration_step = (run[1900].acceleration - run[1899].acceleration).cwiseAbs().maxCoeff();
+  const double acceleration_step =
+      (run[1900].acceleration - run[1899].acceleration).cwiseAbs().maxCoeff();
   // (0.6, not 0.5: the new motion blends its speed in, so the acceleration also bends within
   // the first tick.)
   EXPECT_LE(at_switch.velocity, 0.6 * period * acceleration_step + 1e-6);
@@ -285,8 +285,7 @@ TEST(Executive, CommandsAndPrimitiveSwitchesKeepTheMotionContinuous) {
   EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kIdle)) << "stopped";
   EXPECT_EQ(h.executive.counters().limit_interventions, 0) << "the output guard never had to act";
   EXPECT_LE(run.back().velocity.norm(), 0.0);
-  EXPECT_LE(deviation(run, replay({curve, other}, {}, accepted(outcomes, sent), 3200)),
-            1e-9);
+  EXPECT_LE(deviation(run, replay({curve, other}, {}, accepted(outcomes, sent), 3200)), 1e-9);
 }
 
 TEST(Executive, StateDependentRejectionsLeaveTheMotionAlone) {
@@ -300,12 +299,12 @@ TEST(Executive, StateDependentRejectionsLeaveTheMotionAlone) {
   h.run_to(200);
   h.push(make_command(CommandKind::kResume, 3));  // not paused
   Command explicit_start = make_start(4, 1);
-  explicit_start.has_start = true;                // a jump while moving
+  explicit_start.has_start = true;  // a jump while moving
   explicit_start.start_position[0] = 0.0;
   explicit_start.start_position[1] = 0.0;
   h.push(explicit_start);
   Command other_goal = make_goal(5, curve.data().goal);
-  other_goal.primitive = 1;                        // not the active one
+  other_goal.primitive = 1;  // not the active one
   h.push(other_goal);
   h.push(make_command(CommandKind::kSeekPhase, 6, 1e-9));  // below the end of the path
   h.run_to(800);
@@ -320,8 +319,7 @@ TEST(Executive, StateDependentRejectionsLeaveTheMotionAlone) {
   EXPECT_EQ(outcomes[4].rejection, Rejection::kWrongPrimitive);
   EXPECT_EQ(outcomes[5].rejection, Rejection::kOutOfRange);
   EXPECT_EQ(h.executive.counters().primitive, 0);
-  const std::vector<Sample> reference =
-      replay({curve, other}, {}, {{5, make_start(2, 0)}}, 800);
+  const std::vector<Sample> reference = replay({curve, other}, {}, {{5, make_start(2, 0)}}, 800);
   EXPECT_EQ(deviation(h.samples(), reference), 0.0) << "the rejected commands changed nothing";
 }
 
@@ -334,7 +332,8 @@ TEST(Executive, LimitsSlowTheMotionAlongItsPathInsteadOfClipping) {
   Harness h({curve}, options);
   h.push(make_start(1, 0));
   h.run_to(10000);
-  EXPECT_EQ(h.executive.counters().limit_interventions, 0) << "bounded by the cap, not by the guard";
+  EXPECT_EQ(h.executive.counters().limit_interventions, 0)
+      << "bounded by the cap, not by the guard";
   const std::vector<Sample> run = h.samples();
   double velocity_ratio = 0.0;
   double acceleration_ratio = 0.0;
@@ -352,7 +351,8 @@ TEST(Executive, LimitsSlowTheMotionAlongItsPathInsteadOfClipping) {
       nearest = std::min(nearest, (free.position.row(k).transpose() - s.position).norm());
     }
     off_path = std::max(off_path, nearest);
-    if (finished_at == 0 && s.state == static_cast<int>(MotionState::kFinished)) finished_at = s.tick;
+    if (finished_at == 0 && s.state == static_cast<int>(MotionState::kFinished))
+      finished_at = s.tick;
   }
   EXPECT_LE(velocity_ratio, 1.0);
   // The cap acts through the Stepper's C1 re-plans of k (no velocity or acceleration steps when
@@ -365,7 +365,8 @@ TEST(Executive, LimitsSlowTheMotionAlongItsPathInsteadOfClipping) {
   EXPECT_GT(static_cast<double>(finished_at), 1.2 * free.samples()) << "slower than unconstrained";
   EXPECT_LE((run.back().position - curve.data().goal).norm(), 1e-5);
   double slowest = 1.0;
-  for (std::size_t i = 0; i < h.sink.size(); ++i) slowest = std::min(slowest, h.sink.speed_scale(i));
+  for (std::size_t i = 0; i < h.sink.size(); ++i)
+    slowest = std::min(slowest, h.sink.speed_scale(i));
   EXPECT_LT(slowest, 0.6);
   EXPECT_GT(slowest, 0.0) << "never stopped";
   // The velocity the setpoints trace (finite differences) has no jumps where the cap takes
@@ -393,8 +394,10 @@ TEST(Executive, RefusesInconsistentPrimitivesAndLimits) {
     }
     return std::string("(accepted)");
   };
-  EXPECT_NE(message({curve, fitted("viapoint3d.csv")}, {}).find("degrees of freedom"), std::string::npos);
-  EXPECT_NE(message({curve, curve}, {}).find("two primitives are named 'curve2d'"), std::string::npos);
+  EXPECT_NE(message({curve, fitted("viapoint3d.csv")}, {}).find("degrees of freedom"),
+            std::string::npos);
+  EXPECT_NE(message({curve, curve}, {}).find("two primitives are named 'curve2d'"),
+            std::string::npos);
   EXPECT_NE(message({}, {}).find("no primitives"), std::string::npos);
   ExecutiveOptions outside;
   outside.limits.position_min = Eigen::Vector2d(-1.0, -1.0);
@@ -428,22 +431,27 @@ TEST(Executive, AnApproachIsBoundedAndCanBePausedAndStopped) {
     Harness h({curve}, options, 40001);
     Command start = make_start(1, 0);
     start.has_start = true;
-    for (int j = 0; j < 2; ++j) start.start_position[static_cast<std::size_t>(j)] = curve.data().start[j];
+    for (int j = 0; j < 2; ++j)
+      start.start_position[static_cast<std::size_t>(j)] = curve.data().start[j];
     h.push(start);
     h.run_to(300);
     h.push(make_command(stop ? CommandKind::kStop : CommandKind::kPause, 2));
     h.run_to(3500);  // the ramp down takes 1.5 s at these limits
     if (!stop) h.push(make_command(CommandKind::kResume, 3));
     h.run_to(40000);
-    for (const CommandOutcome& o : h.outcomes()) EXPECT_EQ(o.rejection, Rejection::kNone) << o.sequence;
+    for (const CommandOutcome& o : h.outcomes())
+      EXPECT_EQ(o.rejection, Rejection::kNone) << o.sequence;
     const std::vector<Sample> run = h.samples();
     bool approached = false;
     bool paused = false;
     for (std::size_t i = 0; i < run.size(); ++i) {
       approached = approached || run[i].state == static_cast<int>(MotionState::kApproaching);
       paused = paused || run[i].state == static_cast<int>(MotionState::kPaused);
-      EXPECT_LE(run[i].velocity.cwiseAbs().cwiseQuotient(options.limits.velocity).maxCoeff(), 1.0) << i;
-      EXPECT_LE(run[i].acceleration.cwiseAbs().cwiseQuotient(options.limits.acceleration).maxCoeff(), 1.0) << i;
+      EXPECT_LE(run[i].velocity.cwiseAbs().cwiseQuotient(options.limits.velocity).maxCoeff(), 1.0)
+          << i;
+      EXPECT_LE(
+          run[i].acceleration.cwiseAbs().cwiseQuotient(options.limits.acceleration).maxCoeff(), 1.0)
+          << i;
     }
     EXPECT_TRUE(approached);
     EXPECT_EQ(paused, !stop);
@@ -455,7 +463,8 @@ TEST(Executive, AnApproachIsBoundedAndCanBePausedAndStopped) {
       EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kIdle));
       EXPECT_GT((run.back().position - curve.data().start).norm(), 0.05) << "stopped on the way";
     } else {
-      EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kFinished)) << "approached, then ran";
+      EXPECT_EQ(run.back().state, static_cast<int>(MotionState::kFinished))
+          << "approached, then ran";
       EXPECT_LE((run.back().position - curve.data().goal).norm(), 1e-5);
     }
   }

@@ -36,11 +36,12 @@ struct Verdict {
   double worst_acceleration_ratio = 0.0;
   int commands = 0;
   int accepted = 0;
-  int faults = 0;                  // supervisor faults (position limits ahead: braked and held)
-  int generator_faults = 0;        // supervisor faults other than a position limit ahead or a stop overrun
-  int stop_overruns = 0;           // STOPs braked for running past their stop time
+  int faults = 0;  // supervisor faults (position limits ahead: braked and held)
+  int generator_faults =
+      0;                  // supervisor faults other than a position limit ahead or a stop overrun
+  int stop_overruns = 0;  // STOPs braked for running past their stop time
   std::string generator_fault_text;
-  int cap_steps = 0;               // ticks at which a speed cap below k stepped the velocity
+  int cap_steps = 0;  // ticks at which a speed cap below k stepped the velocity
   double worst_cap_step_residual = 0.0;
   std::string first_intervention;  // the tick and the last commands before it
   std::int64_t worst_tick = 0;     // of the worst velocity residual
@@ -83,21 +84,24 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
         case 1: {  // explicit start somewhere in the workspace (accepted at rest only)
           c = make_start(sequence, static_cast<int>(uniform(0.0, 2.0)));
           c.has_start = true;
-          for (int j = 0; j < 2; ++j) c.start_position[static_cast<std::size_t>(j)] = inside(j, 0.9);
+          for (int j = 0; j < 2; ++j)
+            c.start_position[static_cast<std::size_t>(j)] = inside(j, 0.9);
           break;
         }
         case 2:
         case 3: {  // a goal near the demonstrated one or anywhere in the range
           Eigen::Vector2d goal;
           for (int j = 0; j < 2; ++j) {
-            goal[j] = pick == 2 ? primitives[0].data().goal[j] + uniform(-0.1, 0.1) : inside(j, 0.95);
+            goal[j] =
+                pick == 2 ? primitives[0].data().goal[j] + uniform(-0.1, 0.1) : inside(j, 0.95);
           }
           c = make_goal(sequence, goal);
           break;
         }
         case 4: {
           const double speeds[] = {0.0, 0.3, 1.0, 1.5, limits.max_speed_scale};
-          c = make_command(CommandKind::kSpeed, sequence, speeds[static_cast<int>(uniform(0.0, 5.0))]);
+          c = make_command(CommandKind::kSpeed, sequence,
+                           speeds[static_cast<int>(uniform(0.0, 5.0))]);
           break;
         }
         case 5: c = make_command(CommandKind::kPause, sequence); break;
@@ -105,14 +109,15 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
         case 7: c = make_command(CommandKind::kStop, sequence); break;
         case 8: c = make_command(CommandKind::kSeekPhase, sequence, uniform(0.05, 1.0)); break;
         case 9:
-          c = make_command(CommandKind::kSeekArcLength, sequence,
-                           uniform(0.0, 1.0) * (kind == Kind::kAlDmp ? primitives[0].data().length : 1.0));
+          c = make_command(
+              CommandKind::kSeekArcLength, sequence,
+              uniform(0.0, 1.0) * (kind == Kind::kAlDmp ? primitives[0].data().length : 1.0));
           break;
         default: c = make_command(CommandKind::kResume, sequence); break;
       }
       if (executive.submit(c)) ++verdict.commands;
-      recent.push_back(std::to_string(tick) + ":" + to_string(c.kind) + (c.has_start ? "(at)" : "") +
-                       "[" + std::to_string(c.value) + "]");
+      recent.push_back(std::to_string(tick) + ":" + to_string(c.kind) +
+                       (c.has_start ? "(at)" : "") + "[" + std::to_string(c.value) + "]");
       if (recent.size() > 4) recent.erase(recent.begin());
       sent.emplace_back(tick, recent.back());
     }
@@ -137,9 +142,10 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
       if (fault == SupervisorFault::kStopOverrun) ++verdict.stop_overruns;
       if (fault != SupervisorFault::kPositionLimit && fault != SupervisorFault::kStopOverrun) {
         ++verdict.generator_faults;
-        verdict.generator_fault_text += std::string(" ") + to_string(static_cast<SupervisorFault>(after.supervisor_fault)) +
-                                        " at tick " + std::to_string(tick) + " (k " +
-                                        std::to_string(sink.speed_scale(sink.size() - 1)) + ")";
+        verdict.generator_fault_text +=
+            std::string(" ") + to_string(static_cast<SupervisorFault>(after.supervisor_fault)) +
+            " at tick " + std::to_string(tick) + " (k " +
+            std::to_string(sink.speed_scale(sink.size() - 1)) + ")";
       }
     }
     if (before == 0 && executive.counters().limit_interventions > 0) {
@@ -148,13 +154,15 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
       const std::size_t last = sink.size() - 1;
       for (int j = 0; j < 2; ++j) {
         verdict.first_intervention +=
-            "; v" + std::to_string(j) + "/vmax " + std::to_string(sink.velocity(last)[j] / limits.velocity[j]) +
-            " a" + std::to_string(j) + "/amax " + std::to_string(sink.acceleration(last)[j] / limits.acceleration[j]) +
+            "; v" + std::to_string(j) + "/vmax " +
+            std::to_string(sink.velocity(last)[j] / limits.velocity[j]) + " a" + std::to_string(j) +
+            "/amax " + std::to_string(sink.acceleration(last)[j] / limits.acceleration[j]) +
             " state " + to_string(sink.state(last));
       }
     }
     CommandOutcome outcome;
-    while (executive.outcomes().try_pop(outcome)) verdict.accepted += outcome.rejection == Rejection::kNone;
+    while (executive.outcomes().try_pop(outcome))
+      verdict.accepted += outcome.rejection == Rejection::kNone;
   }
   for (std::size_t i = 0; i < sink.size(); ++i) {
     const Eigen::VectorXd p = sink.position(i);
@@ -165,12 +173,15 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
         verdict.first_failure = what + " at tick " + std::to_string(sink.info(i).tick);
       }
     };
-    if (!p.allFinite() || !v.allFinite() || !a.allFinite() || !std::isfinite(sink.phase(i))) fail("non-finite");
+    if (!p.allFinite() || !v.allFinite() || !a.allFinite() || !std::isfinite(sink.phase(i)))
+      fail("non-finite");
     for (int j = 0; j < 2; ++j) {
-      if (!(p[j] >= limits.position_min[j] && p[j] <= limits.position_max[j])) fail("outside the position limits");
+      if (!(p[j] >= limits.position_min[j] && p[j] <= limits.position_max[j]))
+        fail("outside the position limits");
     }
     for (int j = 0; j < 2; ++j) {
-      verdict.worst_velocity_ratio = std::max(verdict.worst_velocity_ratio, std::abs(v[j]) / limits.velocity[j]);
+      verdict.worst_velocity_ratio =
+          std::max(verdict.worst_velocity_ratio, std::abs(v[j]) / limits.velocity[j]);
       verdict.worst_acceleration_ratio =
           std::max(verdict.worst_acceleration_ratio, std::abs(a[j]) / limits.acceleration[j]);
     }
@@ -188,10 +199,12 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
         near_supervised = near_supervised || supervised[q];
       }
       if (near_supervised) continue;
-      const double residual = std::abs(v[j] - v0[j] - 0.5 * dt * (a[j] + a0[j])) / (limits.acceleration[j] * dt);
+      const double residual =
+          std::abs(v[j] - v0[j] - 0.5 * dt * (a[j] + a0[j])) / (limits.acceleration[j] * dt);
       // A speed cap below the executed k takes effect at once (stepper.hpp, set_speed_cap):
       // the velocity steps by what the limit demands, within a_max dt (the supervisor's bound).
-      const bool cap_step = caps[i] < sink.speed_scale(i - 1) || (i >= 1 && caps[i - 1] < sink.speed_scale(i - 1)) ||
+      const bool cap_step = caps[i] < sink.speed_scale(i - 1) ||
+                            (i >= 1 && caps[i - 1] < sink.speed_scale(i - 1)) ||
                             (i + 1 < caps.size() && caps[i + 1] < sink.speed_scale(i));
       if (cap_step) {
         ++verdict.cap_steps;
@@ -205,21 +218,25 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
     }
   }
   for (const auto& [t, text] : sent) {
-    if (t <= verdict.worst_tick && t > verdict.worst_tick - 400) verdict.worst_context += " " + text;
+    if (t <= verdict.worst_tick && t > verdict.worst_tick - 400)
+      verdict.worst_context += " " + text;
   }
   if (verdict.worst_tick > 0) {
     const std::size_t w = static_cast<std::size_t>(verdict.worst_tick - 1);
     for (std::size_t q = w - 2; q <= w + 1; ++q) {
-      verdict.worst_context += "\n  tick " + std::to_string(sink.info(q).tick) + " v " +
-                               std::to_string(sink.velocity(q)[0]) + "," + std::to_string(sink.velocity(q)[1]) +
-                               " a " + std::to_string(sink.acceleration(q)[0]) + "," +
-                               std::to_string(sink.acceleration(q)[1]) + " " + to_string(sink.state(q));
+      verdict.worst_context +=
+          "\n  tick " + std::to_string(sink.info(q).tick) + " v " +
+          std::to_string(sink.velocity(q)[0]) + "," + std::to_string(sink.velocity(q)[1]) + " a " +
+          std::to_string(sink.acceleration(q)[0]) + "," + std::to_string(sink.acceleration(q)[1]) +
+          " " + to_string(sink.state(q));
     }
     verdict.worst_context += std::string(" state ") + to_string(sink.state(w)) + " k " +
-                             std::to_string(sink.speed_scale(w)) + " k-1 " + std::to_string(sink.speed_scale(w - 1));
+                             std::to_string(sink.speed_scale(w)) + " k-1 " +
+                             std::to_string(sink.speed_scale(w - 1));
   }
   if (verdict.worst_velocity_ratio > 1.0 + 1e-9) verdict.first_failure += " |v| above the limit";
-  if (verdict.worst_acceleration_ratio > 1.0 + 1e-9) verdict.first_failure += " |a| above the limit";
+  if (verdict.worst_acceleration_ratio > 1.0 + 1e-9)
+    verdict.first_failure += " |a| above the limit";
   if (executive.counters().step_failures != 0) verdict.first_failure += " step failures";
   return verdict;
 }
@@ -229,20 +246,25 @@ class RandomCommands : public ::testing::TestWithParam<std::tuple<Kind, unsigned
 TEST_P(RandomCommands, KeepEverySetpointSmoothAndWithinTheLimits) {
   const auto [kind, seed] = GetParam();
   const Verdict v = drive(kind, seed, 20000);
-  EXPECT_EQ(v.first_failure, "") << "seed " << seed << "; first guard intervention: " << v.first_intervention;
+  EXPECT_EQ(v.first_failure, "") << "seed " << seed
+                                 << "; first guard intervention: " << v.first_intervention;
   // Smooth: the velocity changes as the published accelerations say, to 10 % of the largest
   // change the limits allow per tick. The trapezoid rule's own error (O(dt^3 jerk)) is far
   // below that; what comes near it over these 16 runs (worst 0.084) is a restart while a
   // pause ramps down (a velocity step of 4e-3 /s, an eighth of a tick's allowed change) and a
   // standard DMP started from rest at speed 2 (Eq. 1's own initial acceleration, 1.6 /s^2 in
   // one tick). The old Stepper gave up to 2 (and guard interventions).
-  EXPECT_LE(v.worst_velocity_residual, 0.1) << "seed " << seed << " at tick " << v.worst_tick << " after" << v.worst_context;
-  EXPECT_LE(v.worst_cap_step_residual, 1.0 + 1e-9) << "seed " << seed << " (" << v.cap_steps << " cap steps)";
+  EXPECT_LE(v.worst_velocity_residual, 0.1)
+      << "seed " << seed << " at tick " << v.worst_tick << " after" << v.worst_context;
+  EXPECT_LE(v.worst_cap_step_residual, 1.0 + 1e-9)
+      << "seed " << seed << " (" << v.cap_steps << " cap steps)";
   EXPECT_LE(v.generator_faults, 1) << "seed " << seed << ":" << v.generator_fault_text;
-  std::printf("seed %u: %d supervisor faults (%d stop overruns braked; %d neither that nor a position limit ahead:%s), %d "
-              "cap steps (worst %.3f a_max dt)\n",
-              seed, v.faults, v.stop_overruns, v.generator_faults, v.generator_fault_text.c_str(), v.cap_steps,
-              v.worst_cap_step_residual);
+  std::printf(
+      "seed %u: %d supervisor faults (%d stop overruns braked; %d neither that nor a position "
+      "limit ahead:%s), %d "
+      "cap steps (worst %.3f a_max dt)\n",
+      seed, v.faults, v.stop_overruns, v.generator_faults, v.generator_fault_text.c_str(),
+      v.cap_steps, v.worst_cap_step_residual);
   EXPECT_GE(v.commands, 60);
   EXPECT_GE(v.accepted, 20) << "the commands must mostly do something";
 }

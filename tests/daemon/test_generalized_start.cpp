@@ -30,7 +30,8 @@ Demonstration reach(double a, double b) {
   return demo;
 }
 
-lcmt_target_command start_query(std::int64_t sequence, const std::string& library, std::vector<double> query) {
+lcmt_target_command start_query(std::int64_t sequence, const std::string& library,
+                                std::vector<double> query) {
   lcmt_target_command m;
   m.utime = 0;
   m.sequence = sequence;
@@ -47,7 +48,8 @@ lcmt_target_command start_query(std::int64_t sequence, const std::string& librar
 std::vector<LibraryEntry> reaches_library() {
   std::vector<LibraryEntry> entries;
   for (double a : {0.1, 0.3}) {
-    for (double b : {0.0, 0.2}) entries.push_back({fit(reach(a, b), {}), Eigen::Vector2d(a, b), ""});
+    for (double b : {0.0, 0.2})
+      entries.push_back({fit(reach(a, b), {}), Eigen::Vector2d(a, b), ""});
   }
   return entries;
 }
@@ -77,7 +79,8 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOutsideTheTickAndRun) {
   executive.begin(clock.now(), epoch_microseconds());
   std::thread tick_thread([&] { executive.run(clock, stop); });
   const auto spin_for = [&](double seconds) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(1e3 * seconds));
+    const auto until = std::chrono::steady_clock::now() +
+                       std::chrono::milliseconds(static_cast<int>(1e3 * seconds));
     while (std::chrono::steady_clock::now() < until) node.spin_once(2);
   };
   const auto ack_of = [&](std::int64_t sequence) {
@@ -102,7 +105,8 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOutsideTheTickAndRun) {
   spin_for(2.5);
   // A restart mid-motion starts the new primitive translated to where the robot is and then
   // shapes its goal: allow for that before it has settled.
-  for (int k = 0; k < 60 && executive.counters().state != MotionState::kFinished; ++k) spin_for(0.1);
+  for (int k = 0; k < 60 && executive.counters().state != MotionState::kFinished; ++k)
+    spin_for(0.1);
   stop = true;
   tick_thread.join();
 
@@ -112,9 +116,11 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOutsideTheTickAndRun) {
     EXPECT_NE(a.command.find("start reaches"), std::string::npos) << a.command;
   }
   EXPECT_FALSE(ack_of(4).accepted);
-  EXPECT_NE(ack_of(4).reason.find("outside the library's span"), std::string::npos) << ack_of(4).reason;
+  EXPECT_NE(ack_of(4).reason.find("outside the library's span"), std::string::npos)
+      << ack_of(4).reason;
   EXPECT_FALSE(ack_of(5).accepted);
-  EXPECT_NE(ack_of(5).reason.find("the library is 'reaches'"), std::string::npos) << ack_of(5).reason;
+  EXPECT_NE(ack_of(5).reason.find("the library is 'reaches'"), std::string::npos)
+      << ack_of(5).reason;
   // The last accepted motion ran to the goal of the primitive generalized at its query.
   const Primitive expected = generalizer.generalize(Eigen::Vector2d(0.25, 0.15));
   const ExecutiveCounters counters = executive.counters();
@@ -139,7 +145,9 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOnAWorkerNotOnTheLcmThread) {
   CommandIntake intake(executive);
   intake.set_library(&generalizer, "reaches");
   using Clock = std::chrono::steady_clock;
-  const auto seconds = [](Clock::time_point from) { return std::chrono::duration<double>(Clock::now() - from).count(); };
+  const auto seconds = [](Clock::time_point from) {
+    return std::chrono::duration<double>(Clock::now() - from).count();
+  };
   // What the LCM thread did for a query: the regression and the new Stepper (install()).
   auto from = Clock::now();
   const int slot = executive.install(generalizer.generalize(Eigen::Vector2d(0.2, 0.1)));
@@ -181,7 +189,8 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOnAWorkerNotOnTheLcmThread) {
   ASSERT_EQ(rejections.size(), 1u);
   EXPECT_EQ(rejections[0].sequence, 2);
   EXPECT_EQ(rejections[0].reason,
-            "command queue full: a generalization is running (one at a time): START again once it is acknowledged");
+            "command queue full: a generalization is running (one at a time): START again once it "
+            "is acknowledged");
   Command queued;
   ASSERT_TRUE(executive.inbox().pop(queued)) << "the first one was queued for the tick";
   EXPECT_EQ(queued.sequence, 1);
@@ -198,7 +207,8 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOnAWorkerNotOnTheLcmThread) {
   ASSERT_EQ(rejections.size(), 1u);
   EXPECT_EQ(rejections[0].sequence, 3);
   EXPECT_EQ(rejections[0].code, Rejection::kSuperseded);
-  EXPECT_NE(rejections[0].reason.find("a stop or pause arrived while it was generalized"), std::string::npos)
+  EXPECT_NE(rejections[0].reason.find("a stop or pause arrived while it was generalized"),
+            std::string::npos)
       << rejections[0].reason;
   EXPECT_FALSE(executive.inbox().pop(queued));
   // Out of the span: refused with the library's reason, after the worker tried.
@@ -207,9 +217,10 @@ TEST(GeneralizedStart, QueriesAreGeneralizedOnAWorkerNotOnTheLcmThread) {
   ASSERT_TRUE(collected());
   rejections = intake.take_rejections();
   ASSERT_EQ(rejections.size(), 1u);
-  EXPECT_NE(rejections[0].reason.find("outside the library's span"), std::string::npos) << rejections[0].reason;
-  std::printf("generalizing and installing take %.3f ms, the handler of a query START %.3f ms\n", 1e3 * generalizing,
-              1e3 * handled);
+  EXPECT_NE(rejections[0].reason.find("outside the library's span"), std::string::npos)
+      << rejections[0].reason;
+  std::printf("generalizing and installing take %.3f ms, the handler of a query START %.3f ms\n",
+              1e3 * generalizing, 1e3 * handled);
   EXPECT_LT(handled, 0.25 * generalizing) << "the LCM thread generalized";
 }
 

@@ -7,9 +7,9 @@
 #include <sys/wait.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <iostream>
-#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -52,8 +52,10 @@ StreamAfter stream_after(const DaemonRun& run, std::int64_t tick) {
 }
 
 // The deviation of the run from the executive replayed offline with `applied`.
-double deviation_from_replay(const std::vector<Sample>& samples, const std::vector<Applied>& applied) {
-  return deviation(samples, replay({fitted("curve2d.csv")}, ExecutiveOptions{}, applied, samples.back().tick));
+double deviation_from_replay(const std::vector<Sample>& samples,
+                             const std::vector<Applied>& applied) {
+  return deviation(
+      samples, replay({fitted("curve2d.csv")}, ExecutiveOptions{}, applied, samples.back().tick));
 }
 
 TEST(HostileTraffic, MalformedCountsNeitherKillNorGrowIt) {
@@ -111,9 +113,10 @@ TEST(HostileTraffic, MalformedCountsNeitherKillNorGrowIt) {
   const std::vector<Sample> samples = run.samples();
   EXPECT_EQ(check_bounded(samples, run.last_status), "");
   // The malformed messages changed nothing.
-  EXPECT_LE(deviation_from_replay(samples, {{started->tick, make_start(start, 0)},
-                                            {paused->tick, make_command(CommandKind::kPause, pause)}}),
-            1e-9);
+  EXPECT_LE(
+      deviation_from_replay(samples, {{started->tick, make_start(start, 0)},
+                                      {paused->tick, make_command(CommandKind::kPause, pause)}}),
+      1e-9);
   const std::optional<int> code = run.stop(SIGTERM);
   ASSERT_TRUE(code);
   EXPECT_EQ(*code, 0) << "SIGTERM after the attack exits cleanly: " << run.log();
@@ -151,7 +154,8 @@ TEST(HostileTraffic, AHugeSequenceLocksNobodyOut) {
   run.pump(0.3);
   // The command-line client (a new sender each run) stops it.
   std::string out;
-  EXPECT_EQ(run_command({ALDMP_CLI, "send", "stop", std::string("--lcm-url=") + kUdpmUrl}, out), 0) << out;
+  EXPECT_EQ(run_command({ALDMP_CLI, "send", "stop", std::string("--lcm-url=") + kUdpmUrl}, out), 0)
+      << out;
   EXPECT_NE(out.find("accepted #1 stop"), std::string::npos) << out;
   ASSERT_TRUE(run.pump_until([&] { return run.last_status.state == lcmt_setpoint::IDLE; }, 3.0));
   EXPECT_EQ(check_bounded(run.samples(), run.last_status), "");
@@ -197,20 +201,27 @@ TEST(HostileTraffic, AbsurdValuesAreRefusedAndTheSetpointsStayBounded) {
     const auto a = run.ack(sequence);
     return !a ? std::string("no ack") : a->accepted ? std::string("accepted") : a->reason;
   };
-  EXPECT_NE(reason(run.send_phase(lcmt_phase_command::SPEED, 1e6)).find("above limits.max_speed_scale"),
+  EXPECT_NE(
+      reason(run.send_phase(lcmt_phase_command::SPEED, 1e6)).find("above limits.max_speed_scale"),
+      std::string::npos);
+  EXPECT_NE(
+      reason(run.send_phase(lcmt_phase_command::SPEED, 1e308)).find("above limits.max_speed_scale"),
+      std::string::npos);
+  EXPECT_NE(reason(run.send_goal({1e308, 0.0})).find("outside the position limits"),
             std::string::npos);
-  EXPECT_NE(reason(run.send_phase(lcmt_phase_command::SPEED, 1e308)).find("above limits.max_speed_scale"),
-            std::string::npos);
-  EXPECT_NE(reason(run.send_goal({1e308, 0.0})).find("outside the position limits"), std::string::npos);
-  EXPECT_NE(reason(run.send_goal({100.0, -100.0})).find("outside the position limits: goal[0] = 100"),
-            std::string::npos);
+  EXPECT_NE(
+      reason(run.send_goal({100.0, -100.0})).find("outside the position limits: goal[0] = 100"),
+      std::string::npos);
   EXPECT_NE(reason(run.send_phase(lcmt_phase_command::SEEK_PHASE, 1e308)).find("out of range"),
             std::string::npos);
   EXPECT_NE(reason(run.send_phase(lcmt_phase_command::SEEK_ARC_LENGTH, -5.0)).find("out of range"),
             std::string::npos);
   EXPECT_EQ(reason(run.send_phase(lcmt_phase_command::SPEED, 2.0)), "accepted") << "the top speed";
   ASSERT_TRUE(run.pump_until(
-      [&] { return !run.setpoints.empty() && run.setpoints.back().sample.state == lcmt_setpoint::FINISHED; },
+      [&] {
+        return !run.setpoints.empty() &&
+               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED;
+      },
       10.0));
   run.pump(0.1);
   EXPECT_EQ(check_bounded(run.samples(), run.last_status), "");
@@ -229,18 +240,24 @@ TEST(HostileTraffic, AFarGoalKeepsTheAccelerationLimit) {
   const lcmt_status limits = run.last_status;
   std::vector<double> far;
   for (std::size_t j = 0; j < 2; ++j) {
-    far.push_back(limits.position_max[j] - 0.01 * (limits.position_max[j] - limits.position_min[j]));
+    far.push_back(limits.position_max[j] -
+                  0.01 * (limits.position_max[j] - limits.position_min[j]));
   }
   const auto moved = run.ack(run.send_goal(far));
   ASSERT_TRUE(moved && moved->accepted) << (moved ? moved->reason : "no ack");
   ASSERT_TRUE(run.pump_until(
-      [&] { return !run.setpoints.empty() && run.setpoints.back().sample.state == lcmt_setpoint::FINISHED; },
-      20.0)) << "did not arrive";
+      [&] {
+        return !run.setpoints.empty() &&
+               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED;
+      },
+      20.0))
+      << "did not arrive";
   run.pump(0.1);
   const std::vector<Sample> samples = run.samples();
   EXPECT_EQ(check_bounded(samples, run.last_status), "");
   EXPECT_EQ(run.last_status.limit_interventions, 0);
-  EXPECT_LE((samples.back().position - Eigen::Map<const Eigen::VectorXd>(far.data(), 2)).norm(), 1e-4);
+  EXPECT_LE((samples.back().position - Eigen::Map<const Eigen::VectorXd>(far.data(), 2)).norm(),
+            1e-4);
 }
 
 TEST(HostileTraffic, AStartAwayFromTheSetpointApproachesFirst) {
@@ -251,7 +268,10 @@ TEST(HostileTraffic, AStartAwayFromTheSetpointApproachesFirst) {
   const auto started = run.ack(run.send_start("curve2d"));
   ASSERT_TRUE(started && started->accepted);
   ASSERT_TRUE(run.pump_until(
-      [&] { return !run.setpoints.empty() && run.setpoints.back().sample.state == lcmt_setpoint::FINISHED; },
+      [&] {
+        return !run.setpoints.empty() &&
+               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED;
+      },
       10.0));
   // From the goal, start again at the primitive's own start: an approach move, then the motion.
   lcmt_target_command m{};
@@ -265,8 +285,10 @@ TEST(HostileTraffic, AStartAwayFromTheSetpointApproachesFirst) {
   const auto again = run.ack(100, 3.0);
   ASSERT_TRUE(again && again->accepted) << (again ? again->reason : "no ack");
   ASSERT_TRUE(run.pump_until(
-      [&] { return run.setpoints.back().sample.tick > again->tick + 50 &&
-                   run.setpoints.back().sample.state == lcmt_setpoint::FINISHED; },
+      [&] {
+        return run.setpoints.back().sample.tick > again->tick + 50 &&
+               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED;
+      },
       20.0));
   const std::vector<Sample> samples = run.samples();
   EXPECT_EQ(check_bounded(samples, run.last_status), "");
@@ -316,8 +338,9 @@ TEST(HostileTraffic, AFloodChangesNothing) {
     const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                           std::chrono::duration<double>(for_seconds));
     while (Clock::now() < until) {
-      const bool resting = applied.empty() || (!run.setpoints.empty() &&
-                                               run.setpoints.back().sample.state == lcmt_setpoint::FINISHED);
+      const bool resting =
+          applied.empty() ||
+          (!run.setpoints.empty() && run.setpoints.back().sample.state == lcmt_setpoint::FINISHED);
       if (resting) {
         const std::int64_t sequence = run.send_start("curve2d");
         ++legitimate;
@@ -339,9 +362,9 @@ TEST(HostileTraffic, AFloodChangesNothing) {
 #else
   const std::string rate = "10000";
 #endif
-  Child flood = spawn({ALDMP_FLOOD, "--lcm-url", kUdpmUrl, "--rate", rate, "--seconds",
-                       std::to_string(seconds)},
-                      run.folder() + "/flood.log");
+  Child flood = spawn(
+      {ALDMP_FLOOD, "--lcm-url", kUdpmUrl, "--rate", rate, "--seconds", std::to_string(seconds)},
+      run.folder() + "/flood.log");
   keep_moving(seconds);
   std::optional<int> code;
   for (int k = 0; k < 2000 && !code; ++k) {
@@ -375,7 +398,8 @@ TEST(HostileTraffic, AFloodChangesNothing) {
   EXPECT_GE(legitimate, static_cast<int>(seconds / 3.0));  // a motion takes ~2.2 s
   EXPECT_LE(static_cast<double>(statuses) / flood_seconds, 230.0)
       << "bounded by the 5 ms acknowledgement interval + the status rate";
-  EXPECT_GT(after.decode_errors_target + after.decode_errors_phase, static_cast<std::int64_t>(sent / 3));
+  EXPECT_GT(after.decode_errors_target + after.decode_errors_phase,
+            static_cast<std::int64_t>(sent / 3));
 #if !defined(ALDMP_SANITIZED)
   // (Under ASan freed memory sits in its quarantine, so RSS grows with every rejection string
   // the LCM thread makes and frees; the release build asserts it.)
@@ -385,7 +409,8 @@ TEST(HostileTraffic, AFloodChangesNothing) {
   // VM's own stalls add (tens of ms, a few per minute, docs/daemon.md) is allowed for by the
   // quiet period's count and 2 % of the flood's ticks.
   const double flood_ticks = 1000.0 * flood_seconds;
-  EXPECT_LE(static_cast<double>(flood_misses), 10.0 + 5.0 * static_cast<double>(quiet_misses) + 0.02 * flood_ticks)
+  EXPECT_LE(static_cast<double>(flood_misses),
+            10.0 + 5.0 * static_cast<double>(quiet_misses) + 0.02 * flood_ticks)
       << "deadline misses: the factor docs/daemon.md gives";
   EXPECT_EQ(check_bounded(samples, after), "");
   EXPECT_EQ(after.limit_interventions, 0);

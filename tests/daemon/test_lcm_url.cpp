@@ -34,10 +34,12 @@ TEST(LcmUrl, AFailureNamesTheCause) {
             0u)
       << tcpq;
   EXPECT_NE(tcpq.find("lcm.lcm.TCPService 1;"), std::string::npos) << tcpq;
-  EXPECT_NE(lcm_open_failure("tcpq://no-such-host.invalid:7700").find("cannot resolve 'no-such-host.invalid'"),
+  EXPECT_NE(lcm_open_failure("tcpq://no-such-host.invalid:7700")
+                .find("cannot resolve 'no-such-host.invalid'"),
             std::string::npos);
-  EXPECT_NE(lcm_open_failure("udpm://239.255.76.67:7667?ttl=0").find("udpm needs a multicast route"),
-            std::string::npos);
+  EXPECT_NE(
+      lcm_open_failure("udpm://239.255.76.67:7667?ttl=0").find("udpm needs a multicast route"),
+      std::string::npos);
   EXPECT_EQ(lcm_open_failure("bogus://x"), "cannot open LCM at 'bogus://x'");
 }
 

@@ -102,15 +102,12 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
   ExecutiveNode node(lcm, executive, channels, 50.0, realtime);
   Client client;
   // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
-  lcm.subscribe<lcmt_setpoint>(channels.setpoint, [&client](const lcm::ReceiveBuffer* b,
-                                                            const std::string& c,
-                                                            const lcmt_setpoint* m) {
-    client.on_setpoint(b, c, m);
-  });
-  lcm.subscribe<lcmt_status>(channels.status, [&client](const lcm::ReceiveBuffer* b,
-                                                        const std::string& c, const lcmt_status* m) {
-    client.on_status(b, c, m);
-  });
+  lcm.subscribe<lcmt_setpoint>(channels.setpoint,
+                               [&client](const lcm::ReceiveBuffer* b, const std::string& c,
+                                         const lcmt_setpoint* m) { client.on_setpoint(b, c, m); });
+  lcm.subscribe<lcmt_status>(channels.status,
+                             [&client](const lcm::ReceiveBuffer* b, const std::string& c,
+                                       const lcmt_status* m) { client.on_status(b, c, m); });
 
   MonotonicClock clock;
   std::atomic<bool> stop{false};
@@ -143,12 +140,15 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
   const std::uint8_t garbage[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
   lcm.publish(channels.target, garbage, sizeof garbage);
   lcm.publish(channels.phase, &static_cast<const lcmt_phase_command&>(phase(6, 99)));
-  lcm.publish(channels.phase, &static_cast<const lcmt_phase_command&>(phase(7, lcmt_phase_command::SPEED, -1.0)));
-  lcm.publish(channels.phase, &static_cast<const lcmt_phase_command&>(phase(8, lcmt_phase_command::PAUSE)));
+  lcm.publish(channels.phase,
+              &static_cast<const lcmt_phase_command&>(phase(7, lcmt_phase_command::SPEED, -1.0)));
+  lcm.publish(channels.phase,
+              &static_cast<const lcmt_phase_command&>(phase(8, lcmt_phase_command::PAUSE)));
   spin_for(0.3);
-  lcm.publish(channels.phase, &static_cast<const lcmt_phase_command&>(phase(9, lcmt_phase_command::RESUME)));
-  lcm.publish(channels.target, &static_cast<const lcmt_target_command&>(
-                                   target(10, lcmt_target_command::SET_GOAL, "curve2d", {0.5, 0.9})));
+  lcm.publish(channels.phase,
+              &static_cast<const lcmt_phase_command&>(phase(9, lcmt_phase_command::RESUME)));
+  lcm.publish(channels.target, &static_cast<const lcmt_target_command&>(target(
+                                   10, lcmt_target_command::SET_GOAL, "curve2d", {0.5, 0.9})));
   spin_for(0.3);
   stop = true;
   tick_thread.join();
@@ -175,14 +175,23 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
     EXPECT_TRUE(accepted_ack(accepted).accepted) << accepted << ": " << reason(accepted);
   }
   EXPECT_EQ(first(1).command, "start curve2d");
-  EXPECT_NE(reason(2).find("wrong number of degrees of freedom: goal has 3 values"), std::string::npos) << reason(2);
-  EXPECT_NE(reason(3).find("NaN or Inf in the command: goal[1] = nan"), std::string::npos) << reason(3);
-  EXPECT_NE(reason(4).find("unknown primitive: 'nothere' (loaded: curve2d)"), std::string::npos) << reason(4);
-  EXPECT_NE(reason(5).find("outside the position limits: goal[1] = 2.5 is outside [-2, 2] (configured)"), std::string::npos) << reason(5);
+  EXPECT_NE(reason(2).find("wrong number of degrees of freedom: goal has 3 values"),
+            std::string::npos)
+      << reason(2);
+  EXPECT_NE(reason(3).find("NaN or Inf in the command: goal[1] = nan"), std::string::npos)
+      << reason(3);
+  EXPECT_NE(reason(4).find("unknown primitive: 'nothere' (loaded: curve2d)"), std::string::npos)
+      << reason(4);
+  EXPECT_NE(
+      reason(5).find("outside the position limits: goal[1] = 2.5 is outside [-2, 2] (configured)"),
+      std::string::npos)
+      << reason(5);
   EXPECT_NE(reason(6).find("unknown action: action 99"), std::string::npos) << reason(6);
   EXPECT_NE(reason(7).find("value out of range: value = -1"), std::string::npos) << reason(7);
-  EXPECT_NE(reason(1).find("out of sequence: sequence 1 is not above the last one from sender 4242 (1)"),
-            std::string::npos) << reason(1);
+  EXPECT_NE(
+      reason(1).find("out of sequence: sequence 1 is not above the last one from sender 4242 (1)"),
+      std::string::npos)
+      << reason(1);
   EXPECT_EQ(first(4).tick, -1) << "rejected on receipt, never reached the tick";
 
   ASSERT_TRUE(client.final_seen);
@@ -195,7 +204,8 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
   EXPECT_EQ(s.acks_dropped, 0);
   EXPECT_EQ(s.limit_interventions, 0);
   EXPECT_EQ(s.position_limits_source, "configured");
-  EXPECT_NE(s.velocity_limits_source.find("derived"), std::string::npos) << s.velocity_limits_source;
+  EXPECT_NE(s.velocity_limits_source.find("derived"), std::string::npos)
+      << s.velocity_limits_source;
   EXPECT_EQ(s.num_primitives, 1);
   EXPECT_EQ(s.realtime_note, "not asked for in this test");
   EXPECT_GT(s.window_ticks, 0);
@@ -223,7 +233,8 @@ TEST(ExecutiveNodeMemq, ValidatesCommandsAcknowledgesThemAndKeepsTheMotion) {
     worst = std::max({worst, (got.position - want.position).cwiseAbs().maxCoeff(),
                       (got.velocity - want.velocity).cwiseAbs().maxCoeff(),
                       (got.acceleration - want.acceleration).cwiseAbs().maxCoeff()});
-    ASSERT_TRUE(got.position.allFinite() && got.velocity.allFinite() && got.acceleration.allFinite());
+    ASSERT_TRUE(got.position.allFinite() && got.velocity.allFinite() &&
+                got.acceleration.allFinite());
   }
   EXPECT_LE(worst, 1e-9);
 }

@@ -73,7 +73,8 @@ Extremes extremes(const std::vector<PoseSetpoint>& s) {
 TEST(PoseExecutive, DerivedLimitsHoldAndTheMotionReachesItsGoal) {
   Harness h({fitted_pose("reach")});
   const PoseLimits& l = h.executive.pose_limits();
-  EXPECT_EQ(h.executive.pose_limits_source(), "derived: 1.5 x the primitives' peak at speed scale 2")
+  EXPECT_EQ(h.executive.pose_limits_source(),
+            "derived: 1.5 x the primitives' peak at speed scale 2")
       << h.executive.pose_limits_source();
   EXPECT_GT(l.linear_velocity, 0.0);
   EXPECT_GT(l.angular_acceleration, 0.0);
@@ -107,9 +108,11 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   options.limits.workspace_max = {2.0, 2.0, 2.0};
   Harness h({fitted_pose("reach"), fitted_pose("turn180")}, options);
   // (the jerk limits, left out, are derived)
-  EXPECT_EQ(h.executive.pose_limits_source().rfind(
-                "configured: linear_velocity, linear_acceleration, angular_velocity, angular_acceleration; derived", 0),
-            0u)
+  EXPECT_EQ(
+      h.executive.pose_limits_source().rfind("configured: linear_velocity, linear_acceleration, "
+                                             "angular_velocity, angular_acceleration; derived",
+                                             0),
+      0u)
       << h.executive.pose_limits_source();
   ASSERT_EQ(h.apply(start_of(0)), Rejection::kNone);
   h.run_ticks(700);
@@ -122,7 +125,8 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   h.run_ticks(40000);
   const std::vector<PoseSetpoint>& s = h.sink.setpoints;
   ASSERT_EQ(s.back().state, MotionState::kFinished)
-      << "supervisor: " << to_string(static_cast<SupervisorFault>(h.executive.counters().supervisor_fault));
+      << "supervisor: "
+      << to_string(static_cast<SupervisorFault>(h.executive.counters().supervisor_fault));
   std::size_t finished = 0;
   while (s[finished].state != MotionState::kFinished) ++finished;
   std::printf("the switched motion finished after %.2f s\n", 1e-3 * static_cast<double>(finished));
@@ -144,8 +148,9 @@ TEST(PoseExecutive, ASwitchOfPrimitiveMidMotionIsContinuousWithinTheLimits) {
   };
   double usual = 0.0;
   for (std::size_t k = before - 50; k < before; ++k) usual = std::max(usual, jerk(k));
-  std::printf("acceleration change per tick: %.3g at the switch, %.3g at most in the 50 ticks before\n",
-              jerk(before), usual);
+  std::printf(
+      "acceleration change per tick: %.3g at the switch, %.3g at most in the 50 ticks before\n",
+      jerk(before), usual);
   EXPECT_LE(jerk(before), 0.02 * 2.0);
   EXPECT_GT(usual, 0.0);
   const PosePrimitiveData& d = fitted_pose("turn180").data();
@@ -199,17 +204,21 @@ TEST(PoseExecutive, RefusesConfigurationsPoseModeDoesNotSupport) {
   };
   PoseExecutiveOptions robot;
   robot.executive.robot.enabled = true;
-  EXPECT_NE(message(robot).find("robot.state: the robot loop is not supported with pose primitives"), std::string::npos);
+  EXPECT_NE(
+      message(robot).find("robot.state: the robot loop is not supported with pose primitives"),
+      std::string::npos);
   PoseExecutiveOptions joint_limits;
   joint_limits.executive.limits.velocity = Eigen::VectorXd::Ones(7);
   EXPECT_NE(message(joint_limits).find("per-DOF joint limits do not apply"), std::string::npos);
   PoseExecutiveOptions negative;
   negative.limits.angular_velocity = -1.0;
-  EXPECT_NE(message(negative).find("pose_limits.angular_velocity: must be finite and > 0"), std::string::npos);
+  EXPECT_NE(message(negative).find("pose_limits.angular_velocity: must be finite and > 0"),
+            std::string::npos);
   PoseExecutiveOptions not_unit;
   not_unit.initial_pose = Pose{};
   not_unit.initial_pose->orientation.coeffs() *= 2.0;
-  EXPECT_NE(message(not_unit).find("initial pose must be finite with a unit quaternion"), std::string::npos);
+  EXPECT_NE(message(not_unit).find("initial pose must be finite with a unit quaternion"),
+            std::string::npos);
   PoseExecutiveOptions fine;
   EXPECT_EQ(message(fine), "accepted");
   EXPECT_THROW(PoseExecutive({}, fine, sink), Error);

@@ -25,8 +25,8 @@
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/pose.hpp"
 #include "aldmp/pose_io.hpp"
-#include "aldmp/quaternion.hpp"
 #include "aldmp/primitive_io.hpp"
+#include "aldmp/quaternion.hpp"
 #include "daemon_run.hpp"
 #include "daemon_test_util.hpp"
 
@@ -43,8 +43,10 @@ std::string pose_config() {
   std::ostringstream text;
   text << "status_rate: 20\nmax_catch_up_ticks: 1000\nchannel_prefix: " << kPrefix
        << "\nrobot_id: arm1\nframe_id: base\nchild_frame_id: flange\n"
-       << "pose_limits: {linear_velocity: " << kLinearVelocity << ", linear_acceleration: " << kLinearAcceleration
-       << ", angular_velocity: " << kAngularVelocity << ", angular_acceleration: " << kAngularAcceleration << "}\n";
+       << "pose_limits: {linear_velocity: " << kLinearVelocity
+       << ", linear_acceleration: " << kLinearAcceleration
+       << ", angular_velocity: " << kAngularVelocity
+       << ", angular_acceleration: " << kAngularAcceleration << "}\n";
   return text.str();
 }
 
@@ -52,7 +54,8 @@ const PosePrimitive& reach() {
   static const PosePrimitive primitive = [] {
     PoseFitOptions options;
     options.name = "reach";
-    return fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/reach.csv"), options);
+    return fit_pose(read_pose_csv(std::string(ALDMP_SOURCE_DIR) + "/examples/poses/reach.csv"),
+                    options);
   }();
   return primitive;
 }
@@ -69,19 +72,22 @@ class PoseRun {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);
     save_pose_primitive(reach(), folder_ + "/reach.yaml");
     std::ofstream(folder_ + "/aldmpd.yaml") << config;
-    lcm_.subscribe<lcmt_pose_setpoint>(std::string(kPrefix) + "ALDMP_POSE_SETPOINT",
-                                       [this](const lcm::ReceiveBuffer*, const std::string&,
-                                              const lcmt_pose_setpoint* m) { setpoints.push_back({*m, Clock::now()}); });
-    lcm_.subscribe<lcmt_status>(std::string(kPrefix) + "ALDMP_STATUS",
-                                [this](const lcm::ReceiveBuffer*, const std::string&, const lcmt_status* m) {
-                                  last_status = *m;
-                                  ++statuses;
-                                  for (const lcmt_ack& a : m->acks) {
-                                    if (a.sender == kSender) acks[a.sequence] = a;
-                                  }
-                                });
-    daemon_ = spawn({ALDMPD, "--config", folder_ + "/aldmpd.yaml", "--primitive", folder_ + "/reach.yaml",
-                     "--lcm-url", kUdpmUrl},
+    lcm_.subscribe<lcmt_pose_setpoint>(
+        std::string(kPrefix) + "ALDMP_POSE_SETPOINT",
+        [this](const lcm::ReceiveBuffer*, const std::string&, const lcmt_pose_setpoint* m) {
+          setpoints.push_back({*m, Clock::now()});
+        });
+    lcm_.subscribe<lcmt_status>(
+        std::string(kPrefix) + "ALDMP_STATUS",
+        [this](const lcm::ReceiveBuffer*, const std::string&, const lcmt_status* m) {
+          last_status = *m;
+          ++statuses;
+          for (const lcmt_ack& a : m->acks) {
+            if (a.sender == kSender) acks[a.sequence] = a;
+          }
+        });
+    daemon_ = spawn({ALDMPD, "--config", folder_ + "/aldmpd.yaml", "--primitive",
+                     folder_ + "/reach.yaml", "--lcm-url", kUdpmUrl},
                     folder_ + "/aldmpd.log");
   }
   ~PoseRun() {
@@ -96,7 +102,8 @@ class PoseRun {
 
   template <typename Predicate>
   bool pump_until(Predicate done, double timeout) {
-    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout));
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(timeout));
     while (!done()) {
       if (Clock::now() >= until) return false;
       lcm_.handleTimeout(2);
@@ -122,7 +129,8 @@ class PoseRun {
       for (int i = 0; i < 3; ++i) m.goal_position[i] = goal->position[i];
       const Eigen::Quaterniond& q = goal->orientation;
       const std::array<double, 4> wxyz{q.w(), q.x(), q.y(), q.z()};
-      for (int i = 0; i < 4; ++i) m.goal_orientation[i] = raw_orientation ? (*raw_orientation)[i] : wxyz[i];
+      for (int i = 0; i < 4; ++i)
+        m.goal_orientation[i] = raw_orientation ? (*raw_orientation)[i] : wxyz[i];
     }
     lcm_.publish(std::string(kPrefix) + "ALDMP_POSE_TARGET", &m);
     return m.sequence;
@@ -144,13 +152,15 @@ class PoseRun {
   std::optional<int> stop() {
     kill(daemon_.pid, SIGTERM);
     std::optional<int> code;
-    pump_until([&] {
-      int status = 0;
-      if (waitpid(daemon_.pid, &status, WNOHANG) != daemon_.pid) return false;
-      daemon_.pid = -1;
-      code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-      return true;
-    }, 5.0);
+    pump_until(
+        [&] {
+          int status = 0;
+          if (waitpid(daemon_.pid, &status, WNOHANG) != daemon_.pid) return false;
+          daemon_.pid = -1;
+          code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+          return true;
+        },
+        5.0);
     pump(0.1);
     return code;
   }
@@ -184,7 +194,9 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   const PosePrimitiveData& d = reach().data();
   Pose moved;
   moved.position = d.goal.position + Eigen::Vector3d(0.05, -0.05, 0.03);
-  moved.orientation = (quaternion_exp(Eigen::Vector3d(0.5 * 0.5235987755982988, 0.0, 0.0)) * d.goal.orientation).normalized();
+  moved.orientation =
+      (quaternion_exp(Eigen::Vector3d(0.5 * 0.5235987755982988, 0.0, 0.0)) * d.goal.orientation)
+          .normalized();
 
   const std::int64_t start = run.send_target(lcmt_pose_target::START, std::nullopt);
   const auto started = run.ack(start);
@@ -202,14 +214,16 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   run.pump(0.3);
   const std::int64_t speed = run.send_phase(lcmt_phase_command::SPEED, 0.7);
   run.pump(0.3);
-  const std::int64_t seek = run.send_phase(lcmt_phase_command::SEEK_PHASE, 0.9);  // back along the path
+  const std::int64_t seek =
+      run.send_phase(lcmt_phase_command::SEEK_PHASE, 0.9);  // back along the path
   ASSERT_TRUE(run.pump_until(
       [&] {
         return !run.setpoints.empty() &&
                run.setpoints.back().message.state == static_cast<int>(MotionState::kFinished);
       },
       20.0))
-      << "the motion did not finish\n" << run.log();
+      << "the motion did not finish\n"
+      << run.log();
   const std::int64_t stop = run.send_phase(lcmt_phase_command::STOP);
   run.pump(0.2);
   kill(logger.pid, SIGINT);
@@ -225,7 +239,8 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   const auto norm_ack = run.ack(refused_norm, 0.0);
   ASSERT_TRUE(norm_ack);
   EXPECT_FALSE(norm_ack->accepted);
-  EXPECT_NE(norm_ack->reason.find("goal orientation |q| = 2"), std::string::npos) << norm_ack->reason;
+  EXPECT_NE(norm_ack->reason.find("goal orientation |q| = 2"), std::string::npos)
+      << norm_ack->reason;
   const auto nan_ack = run.ack(refused_nan, 0.0);
   ASSERT_TRUE(nan_ack);
   EXPECT_FALSE(nan_ack->accepted);
@@ -251,8 +266,8 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
     EXPECT_EQ(m.frame_id, "base");
     EXPECT_EQ(m.child_frame_id, "flange");
     EXPECT_EQ(m.robot_id, "arm1");
-    for (const double* values : {m.position, m.linear_velocity, m.angular_velocity, m.linear_acceleration,
-                                 m.angular_acceleration}) {
+    for (const double* values : {m.position, m.linear_velocity, m.angular_velocity,
+                                 m.linear_acceleration, m.angular_acceleration}) {
       ASSERT_TRUE(vec(values).allFinite()) << "tick " << m.tick;
     }
     ASSERT_TRUE(quat(m.orientation).coeffs().allFinite()) << "tick " << m.tick;
@@ -270,10 +285,12 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
     worst_dw = std::max(worst_dw, (vec(m.angular_velocity) - vec(p.angular_velocity)).norm());
     if (quat(m.orientation).dot(quat(p.orientation)) < 0.0) ++sign_flips;
   }
-  std::printf("pose setpoints: %zu (%zu consecutive pairs); max |q|-1 %.2e, |v| %.4f, |a| %.4f, |omega| %.4f, "
-              "|omega_dot| %.4f; per tick: step %.3e, turn %.3e, dv %.3e, dw %.3e\n",
-              got.size(), consecutive, worst_norm, worst_v, worst_a, worst_w, worst_alpha, worst_step, worst_turn,
-              worst_dv, worst_dw);
+  std::printf(
+      "pose setpoints: %zu (%zu consecutive pairs); max |q|-1 %.2e, |v| %.4f, |a| %.4f, |omega| "
+      "%.4f, "
+      "|omega_dot| %.4f; per tick: step %.3e, turn %.3e, dv %.3e, dw %.3e\n",
+      got.size(), consecutive, worst_norm, worst_v, worst_a, worst_w, worst_alpha, worst_step,
+      worst_turn, worst_dv, worst_dw);
   // The continuity checks below need pairs of consecutive ticks; a gap between two received
   // setpoints may only be a tick the daemon itself skipped (a late wake-up, counted in its
   // status), never a setpoint lost on the way. An ASan/UBSan daemon is not a real-time program
@@ -281,7 +298,8 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   EXPECT_GT(consecutive, 1000u) << "too few consecutive setpoints to check continuity";
 #if !defined(ALDMP_SANITIZED)
   std::int64_t missing = 0;
-  for (std::size_t k = 1; k < got.size(); ++k) missing += got[k].message.tick - got[k - 1].message.tick - 1;
+  for (std::size_t k = 1; k < got.size(); ++k)
+    missing += got[k].message.tick - got[k - 1].message.tick - 1;
   EXPECT_LE(missing, run.last_status.skipped_ticks) << "setpoints were lost on the way";
 #endif
   EXPECT_LE(worst_norm, 1e-12);
@@ -305,13 +323,14 @@ TEST(PoseDaemonProcess, RunsAPosePrimitiveWithinTheLimitsToAMovedGoal) {
   EXPECT_LE(angle_between(quat(last.orientation), moved.orientation), 2e-3);
   EXPECT_LE(vec(last.linear_velocity).norm(), 1e-3);
   std::printf("at the end: position error %.2e m, angle error %.2e rad, limit interventions %lld\n",
-              (vec(last.position) - moved.position).norm(), angle_between(quat(last.orientation), moved.orientation),
+              (vec(last.position) - moved.position).norm(),
+              angle_between(quat(last.orientation), moved.orientation),
               static_cast<long long>(run.last_status.limit_interventions));
 
   // lcm-spy's decoding (lcm.spy.LCMTypeDatabase over the types jar) of the logged traffic.
   std::string out;
-  EXPECT_EQ(run_command({JAVA, "-cp", std::string(LCM_JAR) + ":" + LCMTYPES_JAR + ":" + DECODE_JAR, "DecodeLog",
-                         log_file},
+  EXPECT_EQ(run_command({JAVA, "-cp", std::string(LCM_JAR) + ":" + LCMTYPES_JAR + ":" + DECODE_JAR,
+                         "DecodeLog", log_file},
                         out, 60.0),
             0)
       << out;
@@ -330,21 +349,42 @@ TEST(PoseDaemonProcess, RefusesWhatPoseModeDoesNotSupport) {
   std::ofstream(folder + "/limits.yaml") << "limits:\n  velocity: [1, 1, 1]\n";
   std::ofstream(folder + "/bad_limits.yaml") << "pose_limits:\n  angular_velocity: -1\n";
   std::string out;
-  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/robot.yaml", "--primitive", folder + "/reach.yaml", "--check"}, out), 1);
-  EXPECT_NE(out.find("robot.yaml:3: robot.state: the robot in the loop is not supported with pose primitives"),
-            std::string::npos) << out;
-  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/reach.yaml", "--robot-state", "--check"}, out), 1);
-  EXPECT_NE(out.find("robot.state (--robot-state): the robot in the loop is not supported"), std::string::npos) << out;
-  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/limits.yaml", "--primitive", folder + "/reach.yaml", "--check"}, out), 1);
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/robot.yaml", "--primitive",
+                         folder + "/reach.yaml", "--check"},
+                        out),
+            1);
+  EXPECT_NE(
+      out.find(
+          "robot.yaml:3: robot.state: the robot in the loop is not supported with pose primitives"),
+      std::string::npos)
+      << out;
+  EXPECT_EQ(
+      run_command({ALDMPD, "--primitive", folder + "/reach.yaml", "--robot-state", "--check"}, out),
+      1);
+  EXPECT_NE(out.find("robot.state (--robot-state): the robot in the loop is not supported"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/limits.yaml", "--primitive",
+                         folder + "/reach.yaml", "--check"},
+                        out),
+            1);
   EXPECT_NE(out.find("limits.yaml:"), std::string::npos) << out;
   EXPECT_NE(out.find("limits: per-DOF joint limits"), std::string::npos) << out;
-  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/bad_limits.yaml", "--primitive", folder + "/reach.yaml", "--check"}, out), 1);
+  EXPECT_EQ(run_command({ALDMPD, "--config", folder + "/bad_limits.yaml", "--primitive",
+                         folder + "/reach.yaml", "--check"},
+                        out),
+            1);
   EXPECT_NE(out.find("bad_limits.yaml:2: pose_limits.angular_velocity"), std::string::npos) << out;
   // One kind per daemon.
   save_primitive(fitted("curve2d.csv"), folder + "/curve2d.yaml");
-  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--primitive", folder + "/reach.yaml", "--check"}, out), 1);
-  EXPECT_NE(out.find("reach.yaml: a pose primitive, but " + folder + "/curve2d.yaml is a joint-space one"),
-            std::string::npos) << out;
+  EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/curve2d.yaml", "--primitive",
+                         folder + "/reach.yaml", "--check"},
+                        out),
+            1);
+  EXPECT_NE(out.find("reach.yaml: a pose primitive, but " + folder +
+                     "/curve2d.yaml is a joint-space one"),
+            std::string::npos)
+      << out;
   EXPECT_EQ(run_command({ALDMPD, "--primitive", folder + "/reach.yaml", "--check"}, out), 0) << out;
   EXPECT_NE(out.find("pose limits: |v| <= "), std::string::npos) << out;
   std::filesystem::remove_all(folder);

@@ -37,7 +37,9 @@ ExecutiveOptions loop_options() {
 struct Loop {
   explicit Loop(const ExecutiveOptions& options, Eigen::Vector2d robot_at,
                 std::vector<Primitive> primitives = {fitted("curve2d.csv")})
-      : sink(2, 40000), executive(std::move(primitives), options, sink), robot(std::move(robot_at)) {
+      : sink(2, 40000),
+        executive(std::move(primitives), options, sink),
+        robot(std::move(robot_at)) {
     executive.begin(0, 0);
   }
 
@@ -92,7 +94,9 @@ struct Loop {
     return Rejection::kUnknownAction;
   }
   Rejection start() { return command(make_start(0, 0)); }
-  MotionState state() const { return sink.size() ? sink.state(sink.size() - 1) : MotionState::kIdle; }
+  MotionState state() const {
+    return sink.size() ? sink.state(sink.size() - 1) : MotionState::kIdle;
+  }
   Eigen::VectorXd last_position() const { return sink.position(sink.size() - 1); }
 
   // The largest |v1 - v0 - dt (a0 + a1) / 2| / (a_max dt) over consecutive setpoints: a
@@ -119,7 +123,8 @@ struct Loop {
       const std::string at = " at setpoint " + std::to_string(i);
       if (!p.allFinite() || !v.allFinite() || !a.allFinite()) return "non-finite" + at;
       for (int j = 0; j < 2; ++j) {
-        const double vmax = limits.velocity[j] * (1 + 1e-9), amax = limits.acceleration[j] * (1 + 1e-9);
+        const double vmax = limits.velocity[j] * (1 + 1e-9),
+                     amax = limits.acceleration[j] * (1 + 1e-9);
         if (std::abs(v[j]) > vmax) return "|v| " + std::to_string(v[j]) + at;
         if (std::abs(a[j]) > amax) return "|a| " + std::to_string(a[j]) + at;
         if (i == 0) continue;
@@ -149,7 +154,8 @@ TEST(RobotLoop, PublishesNothingUntilAValidStateThenHoldsExactlyThere) {
   EXPECT_TRUE(loop.executive.robot_report().waiting);
   EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kWaitingForRobot);
   EXPECT_EQ(loop.start(), Rejection::kWaitingForRobot);
-  EXPECT_EQ(loop.command(make_command(CommandKind::kStop, 0)), Rejection::kNone) << "a stop always works";
+  EXPECT_EQ(loop.command(make_command(CommandKind::kStop, 0)), Rejection::kNone)
+      << "a stop always works";
   EXPECT_EQ(loop.sink.size(), 0u);
 
   loop.publishing = true;
@@ -211,7 +217,8 @@ TEST(RobotLoop, PhaseStoppingWaitsForAHeldRobotAndGoesOnAlongTheSamePath) {
   EXPECT_EQ(held.executive.robot_report().phase_stop_factor, 1.0);
   EXPECT_EQ(held.executive.robot_report().reason, HoldReason::kNone);
   EXPECT_LT(slowest, 1e-6) << "the setpoints stop and wait";
-  EXPECT_LT(worst_error, loop_options().robot.pause_beyond) << "phase stopping alone absorbed the hold";
+  EXPECT_LT(worst_error, loop_options().robot.pause_beyond)
+      << "phase stopping alone absorbed the hold";
   // How far the setpoints ran ahead of the blocked robot: the speed ramps down within the
   // shaping share of the acceleration limits (docs/daemon.md, "Robot in the loop").
   const double run_ahead = (waiting_at - held.sink.position(hold_from)).norm();
@@ -310,7 +317,8 @@ TEST(RobotLoop, AtRestARobotMovedBeyondTheStopToleranceGetsTheHoldMovedToIt) {
   EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kTrackingStop);
   // The recovery goes to where the robot was confirmed when it began, here within the last
   // tick of the hand's move (0.01), then no further (inside the tracking tolerances).
-  EXPECT_LT((loop.last_position() - moved_to).norm(), loop_options().robot.slow_from) << "the hold is where the robot is";
+  EXPECT_LT((loop.last_position() - moved_to).norm(), loop_options().robot.slow_from)
+      << "the hold is where the robot is";
   EXPECT_EQ(loop.bounded(), "");
   loop.held = false;
   EXPECT_EQ(loop.start(), Rejection::kNone);
@@ -387,7 +395,8 @@ TEST(RobotLoop, TheCommandedSpeedScaleCarriesIntoTheNextMotion) {
   EXPECT_EQ(loop.executive.robot_report().speed_scale, 0.5);
   ASSERT_EQ(loop.start(), Rejection::kNone);
   loop.run(1.0);
-  EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 0.5, 1e-12) << "the next motion at 0.5 too";
+  EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 0.5, 1e-12)
+      << "the next motion at 0.5 too";
   ASSERT_EQ(loop.command(make_command(CommandKind::kSpeed, 0, 1.0)), Rejection::kNone);
   loop.run(1.0);
   EXPECT_NEAR(loop.sink.speed_scale(loop.sink.size() - 1), 1.0, 1e-12);
@@ -424,7 +433,8 @@ TEST(RobotLoop, RejectsBadOptionsNamingTheKey) {
     validate(o, "test");
     ADD_FAILURE() << "accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("robot.tracking.stop_beyond"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("robot.tracking.stop_beyond"), std::string::npos)
+        << e.what();
   }
   o = RobotLoopOptions{};
   o.state_timeout = std::nan("");
@@ -449,14 +459,17 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
   Loop loop(options, primitives[0].data().start, primitives);
   const Limits& limits = loop.executive.limits();
   std::mt19937 random(seed);
-  const auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(random); };
+  const auto uniform = [&](double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(random);
+  };
   int accepted = 0;
   for (int event = 0; event < 60; ++event) {
     loop.run(uniform(0.02, 0.4));
     const int pick = static_cast<int>(uniform(0.0, 12.0));
     Rejection r = Rejection::kNone;
     switch (pick) {
-      case 0: case 1: r = loop.start(); break;
+      case 0:
+      case 1: r = loop.start(); break;
       case 2: {
         Eigen::Vector2d goal;
         for (int j = 0; j < 2; ++j) {
@@ -466,14 +479,21 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
         r = loop.command(make_goal(0, goal));
         break;
       }
-      case 3: r = loop.command(make_command(CommandKind::kSpeed, 0, uniform(0.0, limits.max_speed_scale))); break;
+      case 3:
+        r = loop.command(
+            make_command(CommandKind::kSpeed, 0, uniform(0.0, limits.max_speed_scale)));
+        break;
       case 4: r = loop.command(make_command(CommandKind::kPause, 0)); break;
       case 5: r = loop.command(make_command(CommandKind::kResume, 0)); break;
       case 6: r = loop.command(make_command(CommandKind::kStop, 0)); break;
       case 7: r = loop.command(make_command(CommandKind::kSeekPhase, 0, uniform(0.2, 1.0))); break;
       case 8: loop.held = !loop.held; break;
       case 9: loop.push(Eigen::Vector2d(uniform(-0.3, 0.3), uniform(-0.3, 0.3))); break;
-      case 10: loop.publishing = false; loop.run(uniform(0.01, 0.3)); loop.publishing = true; break;
+      case 10:
+        loop.publishing = false;
+        loop.run(uniform(0.01, 0.3));
+        loop.publishing = true;
+        break;
       default: loop.executive.note_command(loop.tick * loop.executive.period_ns()); break;
     }
     accepted += r == Rejection::kNone && pick <= 7;
@@ -485,7 +505,8 @@ TEST_P(RandomRobotLoop, EverySetpointStaysBoundedWhateverTheRobotAndTheCommandsD
   // where a fault braked (the supervisor's brake steps the acceleration to -a_max: up to one
   // a_max dt in the trapezoid from an acceleration of +a_max).
   const double residual = loop.worst_velocity_residual();
-  EXPECT_LE(residual, loop.executive.counters().limit_interventions == 0 ? 0.1 : 1.0) << "seed " << seed;
+  EXPECT_LE(residual, loop.executive.counters().limit_interventions == 0 ? 0.1 : 1.0)
+      << "seed " << seed;
   EXPECT_EQ(loop.executive.counters().step_failures, 0);
   EXPECT_GE(accepted, 10);
 }

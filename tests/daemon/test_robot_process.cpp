@@ -6,9 +6,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cmath>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -31,11 +31,13 @@ const std::string kLoopConfig =
 // One aldmp_sim_robot process.
 class SimRobot {
  public:
-  SimRobot(const std::string& folder, const Eigen::VectorXd& initial, std::vector<std::string> extra = {}) {
+  SimRobot(const std::string& folder, const Eigen::VectorXd& initial,
+           std::vector<std::string> extra = {}) {
     std::ostringstream pose;
     pose.precision(17);
     for (Eigen::Index j = 0; j < initial.size(); ++j) pose << (j ? "," : "") << initial[j];
-    std::vector<std::string> argv = {ALDMP_SIM_ROBOT, "--lcm-url", kUdpmUrl, "--initial", pose.str()};
+    std::vector<std::string> argv = {ALDMP_SIM_ROBOT, "--lcm-url", kUdpmUrl, "--initial",
+                                     pose.str()};
     argv.insert(argv.end(), extra.begin(), extra.end());
     child_ = spawn(argv, folder + "/sim_robot.log");
   }
@@ -63,7 +65,8 @@ TEST(RobotProcess, NoSetpointBeforeTheRobotStateThenAHoldExactlyAtTheMeasuredPos
   const auto ack = run.ack(refused);
   ASSERT_TRUE(ack);
   EXPECT_FALSE(ack->accepted);
-  EXPECT_NE(ack->reason.find("waiting for the first robot state"), std::string::npos) << ack->reason;
+  EXPECT_NE(ack->reason.find("waiting for the first robot state"), std::string::npos)
+      << ack->reason;
 
   const Eigen::Vector2d pose(0.4375, -0.3125);  // exactly representable, far from the start
   SimRobot robot(run.folder(), pose);
@@ -86,11 +89,13 @@ TEST(RobotProcess, StartsFromAFarPoseWithoutAJumpAndReachesTheGoal) {
   const Primitive& primitive = fitted("curve2d.csv");
   const Eigen::Vector2d far = primitive.data().start + Eigen::Vector2d(0.5, -0.4);
   SimRobot robot(run.folder(), far);
-  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0)) << run.log();
+  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0))
+      << run.log();
   const std::int64_t start = run.send_start("curve2d");
   const auto ack = run.ack(start);
   ASSERT_TRUE(ack && ack->accepted) << (ack ? ack->reason : "no ack");
-  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.back().sample.state == 4; }, 10.0)) << "not finished";
+  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.back().sample.state == 4; }, 10.0))
+      << "not finished";
   run.pump(0.1);
   EXPECT_EQ(check_bounded(run.samples(), run.last_status), "");
   EXPECT_EQ(run.setpoints.front().sample.position, far);
@@ -103,8 +108,10 @@ TEST(RobotProcess, AHeldRobotStopsThePhaseAndTheMotionGoesOnAlongThePath) {
   REQUIRE_NETWORK();
   DaemonRun run("robot-hold", kLoopConfig);
   const Primitive& primitive = fitted("curve2d.csv");
-  SimRobot robot(run.folder(), primitive.data().start, {"--lag", "0.01", "--hold-at", "0.6", "--hold-for", "0.8"});
-  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0)) << run.log();
+  SimRobot robot(run.folder(), primitive.data().start,
+                 {"--lag", "0.01", "--hold-at", "0.6", "--hold-for", "0.8"});
+  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0))
+      << run.log();
   const auto ack = run.ack(run.send_start("curve2d"));
   ASSERT_TRUE(ack && ack->accepted) << (ack ? ack->reason : "no ack");
   bool slowed = false;
@@ -133,7 +140,8 @@ TEST(RobotProcess, AHeldRobotStopsThePhaseAndTheMotionGoesOnAlongThePath) {
   const Trajectory reference = rollout(primitive, options);
   double off_path = 0.0;
   for (std::size_t i = 0; i < run.setpoints.size(); i += 10) {
-    off_path = std::max(off_path, distance_to_polyline(run.setpoints[i].sample.position, reference.position));
+    off_path = std::max(off_path,
+                        distance_to_polyline(run.setpoints[i].sample.position, reference.position));
   }
   EXPECT_LT(off_path, 2e-3) << "of a path 2.11 long";
 }
@@ -143,13 +151,16 @@ TEST(RobotProcess, AStaleRobotStateStopsTheMotionWithinTheLimits) {
   DaemonRun run("robot-stale", kLoopConfig);
   const Primitive& primitive = fitted("curve2d.csv");
   SimRobot robot(run.folder(), primitive.data().start, {"--silent-after", "1.5"});
-  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0)) << run.log();
+  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.size() > 100 && run.statuses_ > 0; }, 10.0))
+      << run.log();
   const auto ack = run.ack(run.send_start("curve2d"));
   ASSERT_TRUE(ack && ack->accepted) << (ack ? ack->reason : "no ack");
-  ASSERT_TRUE(run.pump_until([&] { return run.last_status.reason.find("stale") != std::string::npos; }, 5.0))
+  ASSERT_TRUE(run.pump_until(
+      [&] { return run.last_status.reason.find("stale") != std::string::npos; }, 5.0))
       << run.last_status.reason;
   EXPECT_NE(run.setpoints.back().sample.state, 4) << "stopped mid-motion, not finished";
-  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.back().sample.state == 0; }, 3.0)) << "not idle";
+  ASSERT_TRUE(run.pump_until([&] { return run.setpoints.back().sample.state == 0; }, 3.0))
+      << "not idle";
   run.pump(0.2);
   EXPECT_EQ(run.setpoints.back().sample.velocity, Eigen::Vector2d::Zero());
   EXPECT_EQ(check_bounded(run.samples(), run.last_status), "");
@@ -165,14 +176,16 @@ TEST(RobotProcess, TwoDaemonsWithChannelPrefixesShareOneNetwork) {
   const Primitive& primitive = fitted("curve2d.csv");
   DaemonRun a("robot-a", kLoopConfig + "robot_id: left\njoint_names: [x, y]\n", {},
               {"--channel-prefix", "LEFT_"}, kUdpmUrl, "LEFT_");
-  DaemonRun b("robot-b", kLoopConfig, {}, {"--channel-prefix", "RIGHT_", "--robot-id", "right"}, kUdpmUrl,
-              "RIGHT_");
+  DaemonRun b("robot-b", kLoopConfig, {}, {"--channel-prefix", "RIGHT_", "--robot-id", "right"},
+              kUdpmUrl, "RIGHT_");
   int unprefixed = 0;
   lcm::LCM listener(kUdpmUrl);
   listener.subscribeFunction(
-      "ALDMP_.*", +[](const lcm::ReceiveBuffer*, const std::string&, int* count) { ++*count; }, &unprefixed);
+      "ALDMP_.*", +[](const lcm::ReceiveBuffer*, const std::string&, int* count) { ++*count; },
+      &unprefixed);
   const Eigen::Vector2d right_pose = primitive.data().start + Eigen::Vector2d(0.1, 0.1);
-  SimRobot left(a.folder(), primitive.data().start, {"--channel-prefix", "LEFT_", "--robot-id", "left"});
+  SimRobot left(a.folder(), primitive.data().start,
+                {"--channel-prefix", "LEFT_", "--robot-id", "left"});
   SimRobot right(b.folder(), right_pose, {"--channel-prefix", "RIGHT_"});
   const auto both = [&](double seconds) {
     for (int k = 0; k < static_cast<int>(seconds / 0.01); ++k) {
@@ -181,11 +194,13 @@ TEST(RobotProcess, TwoDaemonsWithChannelPrefixesShareOneNetwork) {
       listener.handleTimeout(0);
     }
   };
-  for (int k = 0; k < 500 && (a.setpoints.size() < 100 || b.setpoints.size() < 100); ++k) both(0.02);
+  for (int k = 0; k < 500 && (a.setpoints.size() < 100 || b.setpoints.size() < 100); ++k)
+    both(0.02);
   ASSERT_GE(a.setpoints.size(), 100u) << a.log();
   ASSERT_GE(b.setpoints.size(), 100u) << b.log();
   a.send_start("curve2d");
-  for (int k = 0; k < 400 && (a.setpoints.empty() || a.setpoints.back().sample.state != 4); ++k) both(0.02);
+  for (int k = 0; k < 400 && (a.setpoints.empty() || a.setpoints.back().sample.state != 4); ++k)
+    both(0.02);
   EXPECT_EQ(a.setpoints.back().sample.state, 4) << "the left robot's motion finished";
   EXPECT_EQ(a.setpoints.back().robot_id, "left");
   EXPECT_EQ(a.setpoints.back().joint_names, (std::vector<std::string>{"x", "y"}));

@@ -30,7 +30,8 @@ constexpr double kDt = 1e-3;
 // The executive, a recording sink and (robot loop on) a robot that follows the setpoints with
 // a first-order lag unless held; its states are fed as the LCM thread would, one per tick.
 struct Rig {
-  explicit Rig(const ExecutiveOptions& options, std::vector<Primitive> primitives = {fitted("curve2d.csv")},
+  explicit Rig(const ExecutiveOptions& options,
+               std::vector<Primitive> primitives = {fitted("curve2d.csv")},
                std::size_t capacity = 60000)
       : sink(primitives.front().dofs(), capacity), executive(std::move(primitives), options, sink) {
     executive.begin(0, 0);
@@ -40,7 +41,8 @@ struct Rig {
   void feed(const Eigen::VectorXd& measured) {
     RobotState state;
     state.received_ns = tick * executive.period_ns();
-    for (Eigen::Index j = 0; j < measured.size(); ++j) state.position[static_cast<std::size_t>(j)] = measured[j];
+    for (Eigen::Index j = 0; j < measured.size(); ++j)
+      state.position[static_cast<std::size_t>(j)] = measured[j];
     executive.submit_robot_state(state);
   }
   void step() {
@@ -66,7 +68,8 @@ struct Rig {
     const std::size_t before = outcomes.size();
     step();
     for (std::size_t i = before; i < outcomes.size(); ++i) {
-      if (outcomes[i].sequence == c.sequence && outcomes[i].kind == c.kind) return outcomes[i].rejection;
+      if (outcomes[i].sequence == c.sequence && outcomes[i].kind == c.kind)
+        return outcomes[i].rejection;
     }
     ADD_FAILURE() << "no outcome for " << to_string(c.kind);
     return Rejection::kUnknownAction;
@@ -75,7 +78,8 @@ struct Rig {
     Command c = make_start(0, 0);
     if (at != nullptr) {
       c.has_start = true;
-      for (Eigen::Index j = 0; j < at->size(); ++j) c.start_position[static_cast<std::size_t>(j)] = (*at)[j];
+      for (Eigen::Index j = 0; j < at->size(); ++j)
+        c.start_position[static_cast<std::size_t>(j)] = (*at)[j];
     }
     return command(c);
   }
@@ -95,12 +99,16 @@ struct Rig {
       const Eigen::VectorXd v0 = i > 0 ? sink.velocity(i - 1) : v;
       const Eigen::VectorXd a0 = i > 0 ? sink.acceleration(i - 1) : a;
       for (Eigen::Index j = 0; j < p.size(); ++j) {
-        if (p[j] < l.position_min[j] || p[j] > l.position_max[j]) return "outside the position limits" + at;
-        const NormLimits dof{l.velocity[j], l.acceleration[j], l.jerk.size() == p.size() ? l.jerk[j] : std::numeric_limits<double>::infinity()};
+        if (p[j] < l.position_min[j] || p[j] > l.position_max[j])
+          return "outside the position limits" + at;
+        const NormLimits dof{
+            l.velocity[j], l.acceleration[j],
+            l.jerk.size() == p.size() ? l.jerk[j] : std::numeric_limits<double>::infinity()};
         const char* found = value_violation(v.segment(j, 1), a.segment(j, 1), dof);
         if (found == nullptr && i > 0) {
           const Eigen::Matrix<double, 1, 1> moved(p[j] - p0[j]);
-          found = step_violation(moved, v0.segment(j, 1), a0.segment(j, 1), v.segment(j, 1), a.segment(j, 1), dof, kDt);
+          found = step_violation(moved, v0.segment(j, 1), a0.segment(j, 1), v.segment(j, 1),
+                                 a.segment(j, 1), dof, kDt);
         }
         if (found != nullptr) return found + at;
       }
@@ -179,14 +187,16 @@ TEST(Safety, AStopOrPauseLateInAnApproachIsNeverUndone) {
       const std::size_t halted = rig.sink.size();
       ASSERT_EQ(rig.command(make_command(halt, 0)), Rejection::kNone);
       rig.run(6.0);
-      const std::string what = std::string(to_string(halt)) + " at " + std::to_string(fraction) + " of the approach";
+      const std::string what =
+          std::string(to_string(halt)) + " at " + std::to_string(fraction) + " of the approach";
       EXPECT_EQ(rig.first(MotionState::kRunning, halted), std::string::npos) << what;
       EXPECT_EQ(rig.first(MotionState::kSettling, halted), std::string::npos) << what;
       EXPECT_EQ(rig.last_velocity().norm(), 0.0) << what;
       // At rest within the approach's own ramp (0.5 s at most here) and nothing moves after.
       const Eigen::VectorXd rest = rig.last_position();
       for (std::size_t i = halted + 600; i < rig.sink.size(); ++i) {
-        ASSERT_LE((rig.sink.position(i) - rest).norm(), 1e-12) << what << ": moves at setpoint " << i;
+        ASSERT_LE((rig.sink.position(i) - rest).norm(), 1e-12)
+            << what << ": moves at setpoint " << i;
       }
       EXPECT_EQ(rig.violations(), "") << what;
     }
@@ -199,18 +209,21 @@ TEST(Safety, AStopIsNeverRefusedForCapacity) {
   ASSERT_EQ(rig.start(), Rejection::kNone);
   rig.run(0.3);
   int queued = 0;
-  for (int i = 0; i < 200; ++i) queued += rig.executive.submit(make_command(CommandKind::kSpeed, ++rig.sequence, 1.0));
+  for (int i = 0; i < 200; ++i)
+    queued += rig.executive.submit(make_command(CommandKind::kSpeed, ++rig.sequence, 1.0));
   EXPECT_EQ(queued, static_cast<int>(CommandInbox::capacity())) << "the queue is full";
   Command stop = make_command(CommandKind::kStop, 1);  // any sequence: never checked
   EXPECT_TRUE(rig.executive.submit(stop)) << "a halt is never refused";
   const std::size_t before = rig.sink.size();
   rig.step();
-  EXPECT_EQ(rig.state(), MotionState::kStopping) << "the stop acts on the next tick, before the queue";
+  EXPECT_EQ(rig.state(), MotionState::kStopping)
+      << "the stop acts on the next tick, before the queue";
   rig.run(3.0);
   EXPECT_EQ(rig.state(), MotionState::kIdle);
   EXPECT_EQ(rig.first(MotionState::kRunning, before + 1), std::string::npos);
   bool acknowledged = false;
-  for (const CommandOutcome& o : rig.outcomes) acknowledged |= o.kind == CommandKind::kStop && o.rejection == Rejection::kNone;
+  for (const CommandOutcome& o : rig.outcomes)
+    acknowledged |= o.kind == CommandKind::kStop && o.rejection == Rejection::kNone;
   EXPECT_TRUE(acknowledged);
 }
 
@@ -228,7 +241,8 @@ TEST(Safety, OnlyAStartAfterTheStopMovesAgain) {
   EXPECT_EQ(rig.state(), MotionState::kIdle);
   int superseded = 0;
   for (const CommandOutcome& o : rig.outcomes) {
-    if (o.sequence >= early && o.kind != CommandKind::kStop) superseded += o.rejection == Rejection::kSuperseded;
+    if (o.sequence >= early && o.kind != CommandKind::kStop)
+      superseded += o.rejection == Rejection::kSuperseded;
   }
   EXPECT_EQ(superseded, 2);
   EXPECT_EQ(rig.executive.counters().superseded, 2);
@@ -312,11 +326,13 @@ TEST(Safety, OutliersInARowStopInPlace) {
   EXPECT_EQ(rig.state(), MotionState::kIdle);
   const Limits& l = rig.executive.limits();
   double farthest = 0.0;
-  for (std::size_t i = from; i < rig.sink.size(); ++i) farthest = std::max(farthest, (rig.sink.position(i) - at_fault).norm());
+  for (std::size_t i = from; i < rig.sink.size(); ++i)
+    farthest = std::max(farthest, (rig.sink.position(i) - at_fault).norm());
   // The brake's distance from the speed at the fault, never the 1.2 to the bad samples.
   const double v = rig.sink.velocity(from).norm();
   EXPECT_LE(farthest, v * v / (2.0 * l.acceleration.minCoeff()) + v * 0.01);
-  EXPECT_LE((rig.last_position() - bad).norm(), (at_fault - bad).norm() + 1e-9) << "not towards the outliers";
+  EXPECT_LE((rig.last_position() - bad).norm(), (at_fault - bad).norm() + 1e-9)
+      << "not towards the outliers";
   EXPECT_EQ(rig.violations(), "");
 }
 
@@ -382,11 +398,13 @@ TEST(Safety, AGoalQueuedBeforeAStopIsSuperseded) {
   ASSERT_EQ(rig.start(), Rejection::kNone);
   rig.run(0.4);
   const Limits& l = rig.executive.limits();
-  ASSERT_TRUE(rig.executive.submit(make_goal(++rig.sequence, 0.5 * (l.position_min + l.position_max))));
+  ASSERT_TRUE(
+      rig.executive.submit(make_goal(++rig.sequence, 0.5 * (l.position_min + l.position_max))));
   ASSERT_TRUE(rig.executive.submit(make_command(CommandKind::kStop, 0)));
   rig.run(3.0);
   int superseded = 0;
-  for (const CommandOutcome& o : rig.outcomes) superseded += o.kind == CommandKind::kSetGoal && o.rejection == Rejection::kSuperseded;
+  for (const CommandOutcome& o : rig.outcomes)
+    superseded += o.kind == CommandKind::kSetGoal && o.rejection == Rejection::kSuperseded;
   EXPECT_EQ(superseded, 1);
   EXPECT_EQ(rig.state(), MotionState::kIdle);
 }
@@ -443,7 +461,8 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
   while (rest < rig.sink.size() && rig.sink.velocity(rest).norm() != 0.0) ++rest;
   ASSERT_LT(rest, stopped_at + 500) << "at rest within the approach's ramp";
   for (std::size_t i = rest; i < rig.sink.size(); ++i) {
-    ASSERT_EQ(rig.sink.position(i), rig.sink.position(rest)) << "moves after the STOP, setpoint " << i;
+    ASSERT_EQ(rig.sink.position(i), rig.sink.position(rest))
+        << "moves after the STOP, setpoint " << i;
   }
   EXPECT_EQ(rig.first(MotionState::kApproaching, stopped_at + 1), std::string::npos);
   EXPECT_EQ(rig.violations(), "");
@@ -459,7 +478,8 @@ TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
   for (const double speed : {1.0, 2.0}) {
     const auto peak_after = [&](std::size_t from, const Rig& rig) {
       Eigen::Vector2d peak = Eigen::Vector2d::Zero();
-      for (std::size_t i = from; i < rig.sink.size(); ++i) peak = peak.cwiseMax(rig.sink.acceleration(i).cwiseAbs());
+      for (std::size_t i = from; i < rig.sink.size(); ++i)
+        peak = peak.cwiseMax(rig.sink.acceleration(i).cwiseAbs());
       return peak;
     };
     const auto started = [&](double seconds) {
@@ -476,11 +496,14 @@ TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
       for (const double phase : {0.25, 0.5, 0.9, -1.0}) {  // -1: a restart
         auto rig = started(at * duration);
         const std::size_t from = rig->sink.size();
-        const Rejection r = phase > 0.0 ? rig->command(make_command(CommandKind::kSeekPhase, 0, phase)) : rig->start();
+        const Rejection r = phase > 0.0
+                                ? rig->command(make_command(CommandKind::kSeekPhase, 0, phase))
+                                : rig->start();
         ASSERT_EQ(r, Rejection::kNone);
         rig->run(duration + 1.0);
-        const std::string what = (phase > 0.0 ? "seek to " + std::to_string(phase) : std::string("restart")) +
-                                 " at " + std::to_string(at) + " of the motion, speed " + std::to_string(speed);
+        const std::string what =
+            (phase > 0.0 ? "seek to " + std::to_string(phase) : std::string("restart")) + " at " +
+            std::to_string(at) + " of the motion, speed " + std::to_string(speed);
         EXPECT_EQ(rig->violations(), "") << what;
         const ExecutiveCounters c = rig->executive.counters();
         ++transitions;
@@ -489,7 +512,8 @@ TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
           // needs more than twice the acceleration limit.
           const auto fault = static_cast<SupervisorFault>(c.supervisor_fault);
           EXPECT_EQ(c.supervisor_faults, 1) << what;
-          EXPECT_TRUE(fault == SupervisorFault::kPositionLimit || fault == SupervisorFault::kAccelerationLimit)
+          EXPECT_TRUE(fault == SupervisorFault::kPositionLimit ||
+                      fault == SupervisorFault::kAccelerationLimit)
               << what << ": " << to_string(fault);
           ++(fault == SupervisorFault::kPositionLimit ? braked : too_fast);
           continue;
@@ -498,11 +522,13 @@ TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
         worst = std::max(worst, peak_after(from, *rig).cwiseQuotient(own).maxCoeff());
       }
     }
-    std::printf("speed %.0f: own peak |a| %.2f, %.2f; seeks up to %.2fx, restarts up to %.2fx of it\n", speed, own[0],
-                own[1], worst_seek, worst_restart);
+    std::printf(
+        "speed %.0f: own peak |a| %.2f, %.2f; seeks up to %.2fx, restarts up to %.2fx of it\n",
+        speed, own[0], own[1], worst_seek, worst_restart);
   }
-  std::printf("of %d transitions %d braked ahead of a position limit, %d for the acceleration limit\n", transitions,
-              braked, too_fast);
+  std::printf(
+      "of %d transitions %d braked ahead of a position limit, %d for the acceleration limit\n",
+      transitions, braked, too_fast);
 }
 
 // Defect 13: a fast 2-DOF reach (L 2.91) held still 0.35 s into the motion: the setpoints ran
@@ -568,7 +594,8 @@ TEST(Safety, AHeldRobotIsNeverRunAwayFrom) {
       ASSERT_EQ(rig.command(make_command(CommandKind::kSpeed, 0, scale)), Rejection::kNone);
       ASSERT_EQ(rig.start(), Rejection::kNone);
       rig.run(hold_at);
-      const std::string what = "speed scale " + std::to_string(scale) + ", held at " + std::to_string(hold_at) + " s";
+      const std::string what =
+          "speed scale " + std::to_string(scale) + ", held at " + std::to_string(hold_at) + " s";
       ASSERT_EQ(rig.state(), MotionState::kRunning) << what;
       const double speed = rig.last_velocity().norm();
       rig.held = true;
@@ -579,12 +606,15 @@ TEST(Safety, AHeldRobotIsNeverRunAwayFrom) {
       }
       worst = std::max(worst, ahead);
       const ExecutiveCounters c = rig.executive.counters();
-      std::printf("%s at %.2f /s: the setpoints ran %.3f ahead (stop_beyond %.2f), phase brakes %lld, faults %lld\n",
-                  what.c_str(), speed, ahead, stop_beyond, static_cast<long long>(c.phase_brakes),
-                  static_cast<long long>(c.supervisor_faults));
+      std::printf(
+          "%s at %.2f /s: the setpoints ran %.3f ahead (stop_beyond %.2f), phase brakes %lld, "
+          "faults %lld\n",
+          what.c_str(), speed, ahead, stop_beyond, static_cast<long long>(c.phase_brakes),
+          static_cast<long long>(c.supervisor_faults));
       EXPECT_LE(ahead, stop_beyond) << what;
       EXPECT_EQ(c.supervisor_faults, 0) << what << ": no tracking fault";
-      EXPECT_EQ(c.limit_interventions, 0) << what << ": the stop of the phase kept the limits itself";
+      EXPECT_EQ(c.limit_interventions, 0)
+          << what << ": the stop of the phase kept the limits itself";
       EXPECT_LT(rig.last_velocity().norm(), 1e-9) << what << ": waiting at rest";
       // The stop along the path is C1 in the speed scale: the accelerations explain the
       // velocity changes (the supervisor's brake would step them to -a_max).
@@ -618,7 +648,9 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
     const bool loop = seed % 2 == 0;
     Rig rig{loop ? robot_options() : ExecutiveOptions{}, {fitted("curve2d.csv")}, 8000};
     std::mt19937 random(seed);
-    const auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
+    const auto uniform = [&](double a, double b) {
+      return std::uniform_real_distribution<double>(a, b)(random);
+    };
     const Limits& l = rig.executive.limits();
     std::size_t stopped_at = std::string::npos;  // setpoint index of the last accepted STOP
     double stop_time = 0.0;
@@ -628,17 +660,26 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       Rejection r = Rejection::kNone;
       Command c;
       switch (pick) {
-        case 0: case 1: r = rig.start(); c.kind = CommandKind::kStart; break;
+        case 0:
+        case 1:
+          r = rig.start();
+          c.kind = CommandKind::kStart;
+          break;
         case 2: {
-          Eigen::VectorXd goal = l.position_min + (l.position_max - l.position_min).cwiseProduct(
-                                                      Eigen::Vector2d(uniform(0.05, 0.95), uniform(0.05, 0.95)));
+          Eigen::VectorXd goal =
+              l.position_min +
+              (l.position_max - l.position_min)
+                  .cwiseProduct(Eigen::Vector2d(uniform(0.05, 0.95), uniform(0.05, 0.95)));
           r = rig.command(make_goal(0, goal));
           break;
         }
-        case 3: r = rig.command(make_command(CommandKind::kSpeed, 0, uniform(0.0, l.max_speed_scale))); break;
+        case 3:
+          r = rig.command(make_command(CommandKind::kSpeed, 0, uniform(0.0, l.max_speed_scale)));
+          break;
         case 4: r = rig.command(make_command(CommandKind::kPause, 0)); break;
         case 5: r = rig.command(make_command(CommandKind::kResume, 0)); break;
-        case 6: case 7:
+        case 6:
+        case 7:
           stop_time = rig.executive.counters().stop_time;
           r = rig.command(make_command(CommandKind::kStop, 0));
           if (r == Rejection::kNone) stopped_at = rig.sink.size();
@@ -653,7 +694,11 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
           }
           rig.silent = false;
           break;
-        case 11: rig.silent = true; rig.run(uniform(0.005, 0.1)); rig.silent = false; break;
+        case 11:
+          rig.silent = true;
+          rig.run(uniform(0.005, 0.1));
+          rig.silent = false;
+          break;
         default: {  // a push at a speed a hand can give
           const Eigen::Vector2d by(uniform(-0.3, 0.3), uniform(-0.3, 0.3));
           for (int k = 0; k < 100; ++k) {
@@ -668,7 +713,8 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
         // Since the STOP: nothing runs or approaches; at rest within the stop time reported
         // at it plus one speed ramp; once at rest nothing moves at all.
         const double allowed = stop_time + rig.executive.options().stepper.speed_ramp_time;
-        const std::size_t deadline = stopped_at + static_cast<std::size_t>(std::ceil(allowed / kDt));
+        const std::size_t deadline =
+            stopped_at + static_cast<std::size_t>(std::ceil(allowed / kDt));
         ASSERT_EQ(after_stop(rig.trace(), stopped_at, deadline), "") << "seed " << seed;
       }
     }
@@ -680,7 +726,8 @@ TEST(Safety, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
     ASSERT_EQ(rig.violations(), "") << "seed " << seed << (loop ? " (robot loop)" : "");
     ticks += rig.tick;
   }
-  std::printf("%u sequences, %ld ticks; %d ended in a stop, each at rest\n", seeds, ticks, stops_checked);
+  std::printf("%u sequences, %ld ticks; %d ended in a stop, each at rest\n", seeds, ticks,
+              stops_checked);
   EXPECT_GE(stops_checked, static_cast<int>(seeds) / 10);
 }
 

@@ -32,7 +32,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // The executive and a recording sink, ticked by a test clock; the commander (note_command) is
 // heard as the intake hears it: on every command handed over, and on HEARTBEATs.
 struct PoseRig {
-  explicit PoseRig(const PoseExecutiveOptions& options, std::vector<PosePrimitive> primitives = {fitted_pose("reach")})
+  explicit PoseRig(const PoseExecutiveOptions& options,
+                   std::vector<PosePrimitive> primitives = {fitted_pose("reach")})
       : executive(std::move(primitives), options, sink) {
     sink.reserve(20000);
     executive.begin(0, 0);
@@ -44,7 +45,9 @@ struct PoseRig {
     const std::size_t before = sink.setpoints.size();
     executive.tick(now());
     if (sink.setpoints.size() > before) {
-      const std::int64_t gap = sink.infos.size() > 1 ? sink.infos.back().tick - sink.infos[sink.infos.size() - 2].tick : 1;
+      const std::int64_t gap = sink.infos.size() > 1
+                                   ? sink.infos.back().tick - sink.infos[sink.infos.size() - 2].tick
+                                   : 1;
       periods.push_back((periods.empty() ? 0 : periods.back()) +
                         std::min<std::int64_t>(gap, executive.options().max_catch_up_ticks));
     }
@@ -72,7 +75,8 @@ struct PoseRig {
     EXPECT_TRUE(submit(c));
     step();
     for (std::size_t i = before; i < outcomes.size(); ++i) {
-      if (outcomes[i].sequence == sequence && outcomes[i].kind == c.kind) return outcomes[i].rejection;
+      if (outcomes[i].sequence == sequence && outcomes[i].kind == c.kind)
+        return outcomes[i].rejection;
     }
     ADD_FAILURE() << "no outcome for " << to_string(c.kind);
     return Rejection::kUnknownAction;
@@ -99,7 +103,8 @@ struct PoseRig {
     // has no planned speed cap, the reactive one binds tick after tick, and each cap below the
     // executed speed steps k down at once (Stepper::set_speed_cap: the velocity steps by that
     // ratio, the published acceleration does not show it; the supervisor bounds the step to
-    // a_max dt). Measured: 13 of the 200 default seeds above 1 a_max dt, 5 above 1.2, none above 1.5.
+    // a_max dt). Measured: 13 of the 200 default seeds above 1 a_max dt, 5 above 1.2, none
+    // above 1.5.
     constexpr double agreement = 2.0;
     const std::vector<PoseSetpoint>& s = sink.setpoints;
     for (std::size_t i = from; i < s.size(); ++i) {
@@ -109,10 +114,12 @@ struct PoseRig {
       if (std::abs(p.orientation.norm() - 1.0) > 1e-9) return "not a unit quaternion" + at;
       for (int k = 0; k < 3; ++k) {
         const std::size_t j = static_cast<std::size_t>(k);
-        if (!(p.position[k] >= l.workspace_min[j] && p.position[k] <= l.workspace_max[j])) return "outside the workspace" + at;
+        if (!(p.position[k] >= l.workspace_min[j] && p.position[k] <= l.workspace_max[j]))
+          return "outside the workspace" + at;
       }
       const char* found = value_violation(p.linear_velocity, p.linear_acceleration, linear);
-      if (found == nullptr) found = value_violation(p.angular_velocity, p.angular_acceleration, angular);
+      if (found == nullptr)
+        found = value_violation(p.angular_velocity, p.angular_acceleration, angular);
       if (found != nullptr) return found + std::string(" (linear or angular)") + at;
       if (i == 0) continue;
       const PoseSetpoint& q = s[i - 1];
@@ -124,12 +131,13 @@ struct PoseRig {
         found = step_violation(moved, q.linear_velocity, q.linear_acceleration, p.linear_velocity,
                                p.linear_acceleration, linear, kDt, agreement);
         if (found != nullptr) return found + std::string(" (linear)") + at;
-        found = step_violation(turned, q.angular_velocity, q.angular_acceleration, p.angular_velocity,
-                               p.angular_acceleration, angular, kDt, agreement);
+        found = step_violation(turned, q.angular_velocity, q.angular_acceleration,
+                               p.angular_velocity, p.angular_acceleration, angular, kDt, agreement);
         if (found != nullptr) return found + std::string(" (angular)") + at;
       } else {
         const double span = static_cast<double>(k) * kDt * kSlack;
-        if (moved.norm() > l.linear_velocity * span) return "position step across a late wake-up" + at;
+        if (moved.norm() > l.linear_velocity * span)
+          return "position step across a late wake-up" + at;
         if (turned.norm() > l.angular_velocity * span) return "turn across a late wake-up" + at;
         if ((p.linear_velocity - q.linear_velocity).norm() > l.linear_acceleration * span ||
             (p.angular_velocity - q.angular_velocity).norm() > l.angular_acceleration * span) {
@@ -145,15 +153,19 @@ struct PoseRig {
     char line[400];
     for (std::size_t i = from; i < std::min(to, sink.setpoints.size()); ++i) {
       const PoseSetpoint& p = sink.setpoints[i];
-      std::snprintf(line, sizeof line, "\n  %zu tick %lld %s k %.4g |v| %.4g |a| %.4g |w| %.4g |alpha| %.4g w (%.5g %.5g %.5g) alpha (%.5g %.5g %.5g)",
-                    i, static_cast<long long>(sink.infos[i].tick), to_string(p.state), p.speed_scale,
-                    p.linear_velocity.norm(), p.linear_acceleration.norm(), p.angular_velocity.norm(),
-                    p.angular_acceleration.norm(), p.angular_velocity.x(), p.angular_velocity.y(),
-                    p.angular_velocity.z(), p.angular_acceleration.x(), p.angular_acceleration.y(),
+      std::snprintf(line, sizeof line,
+                    "\n  %zu tick %lld %s k %.4g |v| %.4g |a| %.4g |w| %.4g |alpha| %.4g w (%.5g "
+                    "%.5g %.5g) alpha (%.5g %.5g %.5g)",
+                    i, static_cast<long long>(sink.infos[i].tick), to_string(p.state),
+                    p.speed_scale, p.linear_velocity.norm(), p.linear_acceleration.norm(),
+                    p.angular_velocity.norm(), p.angular_acceleration.norm(),
+                    p.angular_velocity.x(), p.angular_velocity.y(), p.angular_velocity.z(),
+                    p.angular_acceleration.x(), p.angular_acceleration.y(),
                     p.angular_acceleration.z());
       out += line;
-      std::snprintf(line, sizeof line, "\n     p (%.17g %.17g %.17g) q (%.17g %.17g %.17g %.17g)", p.position.x(), p.position.y(),
-                    p.position.z(), p.orientation.w(), p.orientation.x(), p.orientation.y(), p.orientation.z());
+      std::snprintf(line, sizeof line, "\n     p (%.17g %.17g %.17g) q (%.17g %.17g %.17g %.17g)",
+                    p.position.x(), p.position.y(), p.position.z(), p.orientation.w(),
+                    p.orientation.x(), p.orientation.y(), p.orientation.z());
       out += line;
     }
     return out;
@@ -164,7 +176,8 @@ struct PoseRig {
     t.size = sink.setpoints.size();
     t.state = [this](std::size_t i) { return sink.setpoints[i].state; };
     t.at_rest = [this](std::size_t i) {
-      return sink.setpoints[i].linear_velocity.isZero(0.0) && sink.setpoints[i].angular_velocity.isZero(0.0);
+      return sink.setpoints[i].linear_velocity.isZero(0.0) &&
+             sink.setpoints[i].angular_velocity.isZero(0.0);
     };
     t.same = [this](std::size_t i, std::size_t j) {
       return sink.setpoints[i].position == sink.setpoints[j].position &&
@@ -200,8 +213,8 @@ std::size_t first_bad(const std::string& found) {
 std::string recent_outcomes(const std::vector<CommandOutcome>& outcomes) {
   std::string out;
   for (std::size_t i = outcomes.size() > 12 ? outcomes.size() - 12 : 0; i < outcomes.size(); ++i) {
-    out += std::string(" ") + to_string(outcomes[i].kind) + "@" + std::to_string(outcomes[i].tick) + ":" +
-           to_string(outcomes[i].rejection);
+    out += std::string(" ") + to_string(outcomes[i].kind) + "@" + std::to_string(outcomes[i].tick) +
+           ":" + to_string(outcomes[i].rejection);
   }
   return out;
 }
@@ -228,7 +241,8 @@ TEST(SafetyPose, TheStatusSaysWhenTheSpeedCapSlowsAPose) {
   PoseExecutiveOptions options;
   options.limits = derived;
   options.limits.linear_velocity = derived.linear_velocity / 6.0;
-  options.limits.workspace_min = options.limits.workspace_max = {PoseLimits::kUnset, PoseLimits::kUnset, PoseLimits::kUnset};
+  options.limits.workspace_min =
+      options.limits.workspace_max = {PoseLimits::kUnset, PoseLimits::kUnset, PoseLimits::kUnset};
   PoseRig rig{options};
   ASSERT_EQ(rig.command(start_of(0)), Rejection::kNone);
   bool slowed = false;
@@ -303,7 +317,8 @@ TEST(SafetyPose, AStopIsAtRestWithinItsStopTimeAfterAFarGoalOrASwitch) {
     } else {
       Pose far = rig.pose();
       far.position += Eigen::Vector3d(0.8, -0.6, 0.5);
-      far.orientation = (quaternion_exp(Eigen::Vector3d(0.0, 0.0, 1.2)) * far.orientation).normalized();
+      far.orientation =
+          (quaternion_exp(Eigen::Vector3d(0.0, 0.0, 1.2)) * far.orientation).normalized();
       ASSERT_EQ(rig.command(goal_of(far)), Rejection::kNone);
     }
     rig.run(0.3);
@@ -319,7 +334,8 @@ TEST(SafetyPose, AStopIsAtRestWithinItsStopTimeAfterAFarGoalOrASwitch) {
     for (std::size_t i = stopped_at; i < rig.sink.setpoints.size(); ++i) {
       farthest = std::max(farthest, (rig.sink.setpoints[i].position - at_stop).norm());
     }
-    std::printf("%s: stop time %.3f s, moved %.3f m after the STOP, fault: %s\n", what.c_str(), stop_time, farthest,
+    std::printf("%s: stop time %.3f s, moved %.3f m after the STOP, fault: %s\n", what.c_str(),
+                stop_time, farthest,
                 to_string(static_cast<SupervisorFault>(rig.executive.counters().supervisor_fault)));
     EXPECT_EQ(rig.violations(0), "") << what;
     EXPECT_EQ(rig.command(start_of(0)), Rejection::kNone) << what << ": a START moves again";
@@ -355,15 +371,19 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
   const unsigned seeds = range.count();
   struct Tally {
     long ticks = 0;
-    int stops = 0, moving_stops = 0, overruns = 0, brakes = 0, watchdog = 0, floods_refused = 0, late = 0, faults = 0, accepted = 0, refused = 0;
+    int stops = 0, moving_stops = 0, overruns = 0, brakes = 0, watchdog = 0, floods_refused = 0,
+        late = 0, faults = 0, accepted = 0, refused = 0;
   } tally;
   for (unsigned seed = range.first; seed <= range.last; ++seed) {
     std::mt19937 random(seed);
-    const auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
+    const auto uniform = [&](double a, double b) {
+      return std::uniform_real_distribution<double>(a, b)(random);
+    };
     const auto chance = [&](double p) { return uniform(0.0, 1.0) < p; };
     PoseExecutiveOptions options;
-    if (seed % 3 != 0) options.limits = {0.3, 2.0, 1.0, 5.0};  // configured, below the primitives' own peaks
-    if (seed % 3 == 2) {  // a box close around the reach
+    if (seed % 3 != 0)
+      options.limits = {0.3, 2.0, 1.0, 5.0};  // configured, below the primitives' own peaks
+    if (seed % 3 == 2) {                      // a box close around the reach
       options.limits.workspace_min = {-0.1, -0.3, 0.0};
       options.limits.workspace_max = {0.7, 0.5, 0.8};
     }
@@ -384,9 +404,12 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
     const auto random_pose = [&]() {
       Pose pose;
       pose.position = inside();
-      pose.orientation = chance(0.5) ? random_rotation(random)
-                                     : (quaternion_exp(Eigen::Vector3d(uniform(-0.3, 0.3), uniform(-0.3, 0.3), uniform(-0.3, 0.3))) *
-                                        rig.pose().orientation).normalized();
+      pose.orientation = chance(0.5)
+                             ? random_rotation(random)
+                             : (quaternion_exp(Eigen::Vector3d(
+                                    uniform(-0.3, 0.3), uniform(-0.3, 0.3), uniform(-0.3, 0.3))) *
+                                rig.pose().orientation)
+                                   .normalized();
       return pose;
     };
     // A hostile pose: far outside, huge, non-finite, or a quaternion that is not a rotation.
@@ -397,16 +420,18 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
         case 1: out[1] = 1e300; break;
         case 2: out[2] = kNan; break;
         case 3: out[3] = 2.0; break;  // |q| = sqrt(4 + ...)
-        case 4: for (int j = 3; j < 7; ++j) out[static_cast<std::size_t>(j)] = 0.0; break;
+        case 4:
+          for (int j = 3; j < 7; ++j) out[static_cast<std::size_t>(j)] = 0.0;
+          break;
         default: out[4] = kInf; break;
       }
     };
     std::size_t stopped_at = kNone;  // the setpoint of the first accepted STOP since the last START
     double stop_allowance = 0.0;     // its braking time plus one speed ramp [s]
-    std::size_t silent_at = kNone;   // the setpoint at which the commander was first silent too long
+    std::size_t silent_at = kNone;  // the setpoint at which the commander was first silent too long
     double silent_allowance = 0.0;
     std::size_t checked = 0;
-    bool alive = true;               // the commander sends heartbeats
+    bool alive = true;  // the commander sends heartbeats
     std::size_t outcomes_seen = 0;
     // Everything since the last look: outcomes (accepted STOPs and STARTs), the watchdog.
     const auto look = [&]() {
@@ -419,7 +444,8 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
         if (o.rejection != Rejection::kNone) continue;
         // Outcomes of one tick are its halts first, then its queued commands in order: the
         // setpoint of the tick that applied them is the last one.
-        if (o.kind == CommandKind::kStop && stopped_at == kNone) stopped_at = rig.sink.setpoints.size() - 1;
+        if (o.kind == CommandKind::kStop && stopped_at == kNone)
+          stopped_at = rig.sink.setpoints.size() - 1;
         if (o.kind == CommandKind::kStart) stopped_at = kNone;
       }
     };
@@ -431,7 +457,8 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       rig.step(late);
       look();
       const std::uint8_t fault = rig.executive.counters().supervisor_fault;
-      tally.overruns += fault != before.supervisor_fault && fault == static_cast<std::uint8_t>(SupervisorFault::kStopOverrun);
+      tally.overruns += fault != before.supervisor_fault &&
+                        fault == static_cast<std::uint8_t>(SupervisorFault::kStopOverrun);
       if (stopped_at != kNone && stops_before == kNone) {
         stop_allowance = stop_time + ramp;
         tally.moving_stops += before.at_rest ? 0 : 1;
@@ -460,7 +487,8 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       run(uniform(0.01, 0.3));
       const int pick = static_cast<int>(uniform(0.0, 17.0));
       switch (pick) {
-        case 0: case 1: {  // START from the setpoint, with or without a goal
+        case 0:
+        case 1: {  // START from the setpoint, with or without a goal
           Command c = start_of(chance(0.7) ? 0 : 1);
           if (chance(0.3)) {
             c.has_goal = true;
@@ -469,7 +497,8 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
           command(c);
           break;
         }
-        case 2: {  // START with an explicit start pose: here (either sign), a little off, or hostile
+        case 2: {  // START with an explicit start pose: here (either sign), a little off, or
+                   // hostile
           Command c = start_of(chance(0.7) ? 0 : 1);
           c.has_start = true;
           Pose from = rig.pose();
@@ -490,24 +519,31 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
         case 5: command(make_command(CommandKind::kSpeed, 0, uniform(0.0, top))); break;
         case 6: {  // a speed out of range
           const double values[] = {-1.0, kNan, kInf, 1.5 * top, 1e9, 0.0};
-          command(make_command(CommandKind::kSpeed, 0, values[static_cast<int>(uniform(0.0, 6.0))]));
+          command(
+              make_command(CommandKind::kSpeed, 0, values[static_cast<int>(uniform(0.0, 6.0))]));
           break;
         }
         case 7: command(make_command(CommandKind::kPause, 0)); break;
         case 8: command(make_command(CommandKind::kResume, 0)); break;
-        case 9: case 10: command(make_command(CommandKind::kStop, 0)); break;
+        case 9:
+        case 10: command(make_command(CommandKind::kStop, 0)); break;
         case 11: {  // seeks, in range or not
           const double phases[] = {uniform(0.05, 1.0), uniform(0.05, 1.0), 0.0, -0.5, 1.5, kNan};
           const double length = rig.executive.primitive(0).length();
           const double lengths[] = {uniform(0.0, length), -1.0, 2.0 * length + 1.0, kInf};
           if (chance(0.6)) {
-            command(make_command(CommandKind::kSeekPhase, 0, phases[static_cast<int>(uniform(0.0, 6.0))]));
+            command(make_command(CommandKind::kSeekPhase, 0,
+                                 phases[static_cast<int>(uniform(0.0, 6.0))]));
           } else {
-            command(make_command(CommandKind::kSeekArcLength, 0, lengths[static_cast<int>(uniform(0.0, 4.0))]));
+            command(make_command(CommandKind::kSeekArcLength, 0,
+                                 lengths[static_cast<int>(uniform(0.0, 4.0))]));
           }
           break;
         }
-        case 12: alive = !alive; rig.hear(); break;  // a heartbeat; the commander falls silent or wakes
+        case 12:
+          alive = !alive;
+          rig.hear();
+          break;    // a heartbeat; the commander falls silent or wakes
         case 13: {  // a flood beyond the queue's capacity within one tick, a STOP inside it or not
           const bool with_stop = chance(0.4);
           int refused = 0;
@@ -540,7 +576,8 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
           rig.executive.request_brake();
           tick();
           if (!before.at_rest) {
-            EXPECT_NE(rig.executive.counters().supervisor_fault, 0) << "seed " << seed << ": the brake request was ignored";
+            EXPECT_NE(rig.executive.counters().supervisor_fault, 0)
+                << "seed " << seed << ": the brake request was ignored";
             if (stopped_at == kNone) {
               stopped_at = rig.sink.setpoints.size() - 1;
               stop_allowance = before.brake_time + before.stop_time + ramp;
@@ -562,20 +599,24 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
         }
       }
       const std::string found = rig.violations(checked);
-      ASSERT_EQ(found, "") << "seed " << seed << " event " << event << rig.describe(first_bad(found) - 4, first_bad(found) + 3)
+      ASSERT_EQ(found, "") << "seed " << seed << " event " << event
+                           << rig.describe(first_bad(found) - 4, first_bad(found) + 3)
                            << "\nlast outcomes:" << recent_outcomes(rig.outcomes);
       checked = rig.sink.setpoints.size();
       if (stopped_at != kNone) {
         ASSERT_EQ(after_stop(rig.trace(), stopped_at, rig.after(stopped_at, stop_allowance)), "")
-            << "seed " << seed << " event " << event << ", braking time allowed " << stop_allowance << " s"
-            << rig.describe(stopped_at > 0 ? stopped_at - 1 : 0, stopped_at + 3) << "\nlast outcomes:" << recent_outcomes(rig.outcomes);
+            << "seed " << seed << " event " << event << ", braking time allowed " << stop_allowance
+            << " s" << rig.describe(stopped_at > 0 ? stopped_at - 1 : 0, stopped_at + 3)
+            << "\nlast outcomes:" << recent_outcomes(rig.outcomes);
       }
       if (silent_at != kNone) {
-        for (std::size_t i = rig.after(silent_at, silent_allowance); i < rig.sink.setpoints.size(); ++i) {
+        for (std::size_t i = rig.after(silent_at, silent_allowance); i < rig.sink.setpoints.size();
+             ++i) {
           const MotionState s = rig.sink.setpoints[i].state;
           ASSERT_TRUE(s != MotionState::kRunning && s != MotionState::kSettling)
-              << "seed " << seed << ": " << to_string(s) << " at setpoint " << i << ", the commander silent since setpoint "
-              << silent_at << " (timeout " << timeout << " s, pause allowed " << silent_allowance << " s)";
+              << "seed " << seed << ": " << to_string(s) << " at setpoint " << i
+              << ", the commander silent since setpoint " << silent_at << " (timeout " << timeout
+              << " s, pause allowed " << silent_allowance << " s)";
         }
       }
     }
@@ -583,19 +624,24 @@ TEST(SafetyPose, RandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
       for (long k = std::lround((stop_allowance + 0.1) / kDt); k > 0; --k) tick();
     }
     if (stopped_at != kNone) {  // (a START still queued from a flood may have come after it)
-      ASSERT_EQ(after_stop(rig.trace(), stopped_at, rig.after(stopped_at, stop_allowance)), "") << "seed " << seed;
-      ASSERT_LT(rig.after(stopped_at, stop_allowance), rig.sink.setpoints.size()) << "seed " << seed;
+      ASSERT_EQ(after_stop(rig.trace(), stopped_at, rig.after(stopped_at, stop_allowance)), "")
+          << "seed " << seed;
+      ASSERT_LT(rig.after(stopped_at, stop_allowance), rig.sink.setpoints.size())
+          << "seed " << seed;
       ++tally.stops;
     }
     ASSERT_EQ(rig.violations(checked), "") << "seed " << seed;
     tally.faults += static_cast<int>(rig.executive.counters().supervisor_faults);
     tally.ticks += rig.tick;
   }
-  std::printf("%u sequences, %ld ticks; %d STOPs while moving, %d of them braked for an overrun; %d ended in a stop, each at rest in time; %d brake requests while "
-              "moving, %d commander silences, %d late wake-ups, %d flood commands refused for capacity, "
-              "%d supervisor faults; %d commands accepted, %d refused\n",
-              seeds, tally.ticks, tally.moving_stops, tally.overruns, tally.stops, tally.brakes, tally.watchdog, tally.late, tally.floods_refused,
-              tally.faults, tally.accepted, tally.refused);
+  std::printf(
+      "%u sequences, %ld ticks; %d STOPs while moving, %d of them braked for an overrun; %d ended "
+      "in a stop, each at rest in time; %d brake requests while "
+      "moving, %d commander silences, %d late wake-ups, %d flood commands refused for capacity, "
+      "%d supervisor faults; %d commands accepted, %d refused\n",
+      seeds, tally.ticks, tally.moving_stops, tally.overruns, tally.stops, tally.brakes,
+      tally.watchdog, tally.late, tally.floods_refused, tally.faults, tally.accepted,
+      tally.refused);
   EXPECT_GE(tally.stops, static_cast<int>(seeds) / 10);
 }
 

@@ -40,7 +40,8 @@ TEST(SpscQueue, TwoThreadsSeeEveryItemWholeAndInOrder) {
   std::thread producer([&] {
     for (std::uint64_t i = 0; i < kItems;) {
       Item item{i, ~i, {}};
-      for (int k = 0; k < 6; ++k) item.payload[k] = static_cast<double>(i + static_cast<std::uint64_t>(k));
+      for (int k = 0; k < 6; ++k)
+        item.payload[k] = static_cast<double>(i + static_cast<std::uint64_t>(k));
       if (queue.try_push(item)) {
         ++i;
       } else {

@@ -40,7 +40,8 @@ struct Case {
     return s;
   }
   // The waves at tick `tick` into p, v, a.
-  void sample(int tick, std::array<double, 3>& p, std::array<double, 3>& v, std::array<double, 3>& a) const {
+  void sample(int tick, std::array<double, 3>& p, std::array<double, 3>& v,
+              std::array<double, 3>& a) const {
     for (std::size_t k = 0; k < static_cast<std::size_t>(size); ++k) {
       p[k] = waves[k].p(tick * kDt);
       v[k] = waves[k].v(tick * kDt);
@@ -51,7 +52,9 @@ struct Case {
 
 // Random waves and limits between 1.05 and 3 times what the waves need (norms over the group).
 Case random_case(std::mt19937& random, int size) {
-  const auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
+  const auto uniform = [&](double a, double b) {
+    return std::uniform_real_distribution<double>(a, b)(random);
+  };
   Case c;
   c.size = size;
   double v = 0.0, a = 0.0, j = 0.0;
@@ -89,7 +92,8 @@ TEST(Supervisor, TheBrakeEndsAtRestWithinItsTimeAndEveryLimit) {
     const int trip_at = std::uniform_int_distribution<int>(50, 1500)(random);
     for (int tick = 1; tick <= trip_at; ++tick) {
       c.sample(tick, p, v, a);
-      ASSERT_EQ(s.admit(p.data(), v.data(), a.data()), SupervisorFault::kNone) << "trial " << trial << " tick " << tick;
+      ASSERT_EQ(s.admit(p.data(), v.data(), a.data()), SupervisorFault::kNone)
+          << "trial " << trial << " tick " << tick;
     }
     if (s.at_rest()) continue;
     std::array<double, 3> p0{}, v0{}, a0{};
@@ -110,7 +114,8 @@ TEST(Supervisor, TheBrakeEndsAtRestWithinItsTimeAndEveryLimit) {
       std::array<double, 3> jerk{};
       for (int i = 0; i < size; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
-        const std::string at = "trial " + std::to_string(trial) + " brake tick " + std::to_string(ticks);
+        const std::string at =
+            "trial " + std::to_string(trial) + " brake tick " + std::to_string(ticks);
         // The trapezoid: positions as the velocities say, velocities as the accelerations say
         // (the last tick ends at rest from within one tick's ramp).
         ASSERT_NEAR(q[k], p0[k] + 0.5 * (v0[k] + w[k]) * kDt, 1e-12) << at;
@@ -123,13 +128,15 @@ TEST(Supervisor, TheBrakeEndsAtRestWithinItsTimeAndEveryLimit) {
         v0[k] = w[k];
         a0[k] = b[k];
       }
-      const std::string at = "trial " + std::to_string(trial) + " brake tick " + std::to_string(ticks);
+      const std::string at =
+          "trial " + std::to_string(trial) + " brake tick " + std::to_string(ticks);
       ASSERT_LE(norm(v0.data(), size), c.velocity * kSlack) << at;
       ASSERT_LE(norm(a0.data(), size), c.acceleration * kSlack) << at;
       ASSERT_LE(norm(jerk.data(), size), c.jerk * kSlack + 1e-6) << at;
     }
     longest = std::max(longest, ticks * kDt / bound);
-    ASSERT_LE(ticks * kDt, bound * kSlack) << "trial " << trial << ": the brake took longer than stop_time()";
+    ASSERT_LE(ticks * kDt, bound * kSlack)
+        << "trial " << trial << ": the brake took longer than stop_time()";
     ++braked;
   }
   std::printf("%d brakes, the longest %.2f of its stop_time()\n", braked, longest);
@@ -145,8 +152,14 @@ TEST(Supervisor, ABrakeFromAnAdmittedStateStaysInsideThePositionLimits) {
     Supervisor s = c.supervisor();
     // An upper limit cutting into the wave's range: it runs into it, and the reserve trips the
     // brake before.
-    const auto low = [&](int i) { return c.waves[static_cast<std::size_t>(i)].centre - 1.5 * c.waves[static_cast<std::size_t>(i)].amplitude; };
-    const auto high = [&](int i) { return c.waves[static_cast<std::size_t>(i)].centre + 0.6 * c.waves[static_cast<std::size_t>(i)].amplitude; };
+    const auto low = [&](int i) {
+      return c.waves[static_cast<std::size_t>(i)].centre -
+             1.5 * c.waves[static_cast<std::size_t>(i)].amplitude;
+    };
+    const auto high = [&](int i) {
+      return c.waves[static_cast<std::size_t>(i)].centre +
+             0.6 * c.waves[static_cast<std::size_t>(i)].amplitude;
+    };
     for (int i = 0; i < size; ++i) s.set_position_limits(i, low(i), high(i));
     std::array<double, 3> p{}, v{}, a{};
     c.sample(0, p, v, a);
@@ -187,7 +200,7 @@ TEST(Supervisor, AnAccelerationStepIsBoundedToTheJerkLimit) {
   double p = 0.5 * 50.0 * kDt * kDt * 0.5, v = 50.0 * kDt * 0.5, a = 50.0;
   EXPECT_EQ(s.admit(&p, &v, &a), SupervisorFault::kNone);
   EXPECT_TRUE(s.bounded());
-  EXPECT_DOUBLE_EQ(a, 1000.0 * kDt);  // one tick's change at the jerk limit
+  EXPECT_DOUBLE_EQ(a, 1000.0 * kDt);      // one tick's change at the jerk limit
   EXPECT_DOUBLE_EQ(v, 50.0 * kDt * 0.5);  // the velocity and the position are the generator's
 }
 

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <string>
 
-#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "fuzz_target.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

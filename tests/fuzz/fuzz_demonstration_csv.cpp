@@ -21,9 +21,11 @@ void require_valid(const aldmp::Demonstration& demo) {
   require(demo.samples() >= 3, "fewer than 3 samples accepted");
   require(demo.positions.rows() == demo.time.size(), "rows != time stamps");
   require(demo.dofs() >= 1, "no degree of freedom accepted");
-  require(demo.names.empty() || static_cast<int>(demo.names.size()) == demo.dofs(), "names != dofs");
+  require(demo.names.empty() || static_cast<int>(demo.names.size()) == demo.dofs(),
+          "names != dofs");
   require(demo.time.allFinite() && demo.positions.allFinite(), "a non-finite value accepted");
-  for (int k = 1; k < demo.samples(); ++k) require(demo.time[k] > demo.time[k - 1], "time not increasing");
+  for (int k = 1; k < demo.samples(); ++k)
+    require(demo.time[k] > demo.time[k - 1], "time not increasing");
 }
 
 // The file the input goes to, removed at exit.

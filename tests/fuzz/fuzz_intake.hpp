@@ -41,11 +41,14 @@ inline std::vector<Primitive> primitives() {
   options.basis_count = 10;
   options.name = "line";
   std::vector<Primitive> out;
-  out.push_back(fit(demo(1.0, [](double s) { return Eigen::Vector2d(0.5 * s, -0.3 * s); }), options));
+  out.push_back(
+      fit(demo(1.0, [](double s) { return Eigen::Vector2d(0.5 * s, -0.3 * s); }), options));
   options.name = "arc";
-  out.push_back(fit(demo(1.5, [&](double s) {
-                      return Eigen::Vector2d(0.4 * std::cos(kQuarter * s), 0.4 * std::sin(kQuarter * s));
-                    }),
+  out.push_back(fit(demo(1.5,
+                         [&](double s) {
+                           return Eigen::Vector2d(0.4 * std::cos(kQuarter * s),
+                                                  0.4 * std::sin(kQuarter * s));
+                         }),
                     options));
   return out;
 }
@@ -77,9 +80,11 @@ inline void drain_and_check(Executive& executive) {
   while (executive.inbox().pop(command)) {
     require(command.primitive >= -1 && command.primitive < executive.primitive_count() + 2,
             "a command names no loaded primitive");
-    const bool uses_value = command.kind == CommandKind::kSpeed || command.kind == CommandKind::kSeekPhase ||
+    const bool uses_value = command.kind == CommandKind::kSpeed ||
+                            command.kind == CommandKind::kSeekPhase ||
                             command.kind == CommandKind::kSeekArcLength;
-    require(!uses_value || std::isfinite(command.value), "a command with a non-finite value was queued");
+    require(!uses_value || std::isfinite(command.value),
+            "a command with a non-finite value was queued");
     for (int j = 0; j < executive.dofs(); ++j) {
       require(!command.has_start || std::isfinite(command.start_position[j]),
               "a command with a non-finite start was queued");

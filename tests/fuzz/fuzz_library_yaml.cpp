@@ -56,12 +56,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::vector<aldmp::LibraryEntry> entries = aldmp::load_library(path);
     aldmp::fuzz::require(!entries.empty(), "an empty library was accepted");
     for (const auto& entry : entries) {
-      aldmp::fuzz::require(entry.query.size() > 0 && entry.query.allFinite(), "a non-finite query was accepted");
+      aldmp::fuzz::require(entry.query.size() > 0 && entry.query.allFinite(),
+                           "a non-finite query was accepted");
     }
     const Eigen::VectorXd query = entries.front().query;
     const aldmp::Generalizer generalizer(std::move(entries));
     const aldmp::Primitive primitive = generalizer.generalize(query);
-    aldmp::fuzz::require(primitive.data().weights.allFinite(), "a generalized primitive is not finite");
+    aldmp::fuzz::require(primitive.data().weights.allFinite(),
+                         "a generalized primitive is not finite");
   } catch (const aldmp::Error&) {
     // the expected outcome for bad input
   }

@@ -30,7 +30,8 @@ aldmp::PosePrimitive reach() {
     const double s = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
     aldmp::Pose pose;
     pose.position = Eigen::Vector3d(0.4, 0.0, 0.3) + s * Eigen::Vector3d(0.2, 0.1, 0.1);
-    pose.orientation = aldmp::quaternion_exp(Eigen::Vector3d(0.0, 0.0, 0.25 * 3.141592653589793 * s));
+    pose.orientation =
+        aldmp::quaternion_exp(Eigen::Vector3d(0.0, 0.0, 0.25 * 3.141592653589793 * s));
     demo.poses.push_back(pose);
   }
   aldmp::PoseFitOptions options;
@@ -41,8 +42,8 @@ aldmp::PosePrimitive reach() {
 
 aldmp::PoseExecutive& executive() {
   static NullPoseSink sink;
-  static aldmp::PoseExecutive instance(std::vector<aldmp::PosePrimitive>{reach()}, aldmp::PoseExecutiveOptions{},
-                                       sink);
+  static aldmp::PoseExecutive instance(std::vector<aldmp::PosePrimitive>{reach()},
+                                       aldmp::PoseExecutiveOptions{}, sink);
   return instance;
 }
 
@@ -66,10 +67,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   while (pose.inbox().pop(command)) {
     aldmp::fuzz::require(command.primitive >= -1 && command.primitive < pose.primitive_count(),
                          "a pose command names no loaded primitive");
-    aldmp::fuzz::require(command.kind == aldmp::CommandKind::kStart ? command.primitive >= 0 : command.has_goal,
-                         "a start without a primitive or a goal change without a goal was queued");
+    aldmp::fuzz::require(
+        command.kind == aldmp::CommandKind::kStart ? command.primitive >= 0 : command.has_goal,
+        "a start without a primitive or a goal change without a goal was queued");
     if (command.has_goal) check_pose(command.goal, "a queued goal pose is not finite and unit");
-    if (command.has_start) check_pose(command.start_position, "a queued start pose is not finite and unit");
+    if (command.has_start)
+      check_pose(command.start_position, "a queued start pose is not finite and unit");
   }
   return 0;
 }

@@ -27,10 +27,11 @@ bool finite(const aldmp::PosePrimitiveData& d) {
     return p.position.allFinite() && p.orientation.coeffs().allFinite() &&
            std::abs(p.orientation.norm() - 1.0) <= 1e-12;
   };
-  return d.centers.allFinite() && d.widths.allFinite() && finite_pose(d.start) && finite_pose(d.goal) &&
-         d.weights.allFinite() && d.start_tangent.allFinite() && d.speed_weights.allFinite() &&
-         d.accel_weights.allFinite() && std::isfinite(d.duration) && std::isfinite(d.length) &&
-         std::isfinite(d.angular_scale) && std::isfinite(d.speed_reference) && std::isfinite(d.accel_reference);
+  return d.centers.allFinite() && d.widths.allFinite() && finite_pose(d.start) &&
+         finite_pose(d.goal) && d.weights.allFinite() && d.start_tangent.allFinite() &&
+         d.speed_weights.allFinite() && d.accel_weights.allFinite() && std::isfinite(d.duration) &&
+         std::isfinite(d.length) && std::isfinite(d.angular_scale) &&
+         std::isfinite(d.speed_reference) && std::isfinite(d.accel_reference);
 }
 
 }  // namespace
@@ -39,8 +40,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     const aldmp::Primitive primitive = aldmp::primitive_from_yaml(text, "fuzz.yaml");
-    aldmp::fuzz::require(finite(primitive.data()), "a primitive with a non-finite field was accepted");
-    const aldmp::Primitive again = aldmp::primitive_from_yaml(aldmp::to_yaml(primitive), "again.yaml");
+    aldmp::fuzz::require(finite(primitive.data()),
+                         "a primitive with a non-finite field was accepted");
+    const aldmp::Primitive again =
+        aldmp::primitive_from_yaml(aldmp::to_yaml(primitive), "again.yaml");
     aldmp::fuzz::require(again == primitive, "parse(to_yaml(p)) != p");
     aldmp::check_plausible(primitive, "fuzz.yaml");
   } catch (const aldmp::Error&) {
@@ -48,8 +51,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     const aldmp::PosePrimitive pose = aldmp::pose_primitive_from_yaml(text, "fuzz.yaml");
-    aldmp::fuzz::require(finite(pose.data()), "a pose primitive with a non-finite field or a non-unit quaternion was accepted");
-    const aldmp::PosePrimitive again = aldmp::pose_primitive_from_yaml(aldmp::to_yaml(pose), "again.yaml");
+    aldmp::fuzz::require(
+        finite(pose.data()),
+        "a pose primitive with a non-finite field or a non-unit quaternion was accepted");
+    const aldmp::PosePrimitive again =
+        aldmp::pose_primitive_from_yaml(aldmp::to_yaml(pose), "again.yaml");
     aldmp::fuzz::require(again == pose, "parse(to_yaml(pose)) != pose");
     aldmp::check_plausible(pose.chart_primitive(), "fuzz.yaml");
   } catch (const aldmp::Error&) {

@@ -33,7 +33,8 @@ constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
 template <typename Message>
 Bytes encode(const Message& message) {
   Bytes bytes(static_cast<std::size_t>(message.getEncodedSize()));
-  if (message.encode(bytes.data(), 0, static_cast<int>(bytes.size())) != static_cast<int>(bytes.size())) {
+  if (message.encode(bytes.data(), 0, static_cast<int>(bytes.size())) !=
+      static_cast<int>(bytes.size())) {
     std::fprintf(stderr, "make_lcm_seeds: encode failed\n");
     std::exit(1);
   }
@@ -42,7 +43,8 @@ Bytes encode(const Message& message) {
 
 void write(const fs::path& folder, const std::string& name, const Bytes& bytes) {
   std::ofstream file(folder / (name + ".bin"), std::ios::binary | std::ios::trunc);
-  file.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  file.write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
   if (!file) {
     std::fprintf(stderr, "make_lcm_seeds: cannot write %s\n", (folder / name).string().c_str());
     std::exit(1);
@@ -59,7 +61,8 @@ Bytes with_count(Bytes bytes, std::int32_t count) {
   for (std::size_t at = 12; at + 8 <= bytes.size(); ++at) {
     if (std::memcmp(bytes.data() + at, marker, 8) == 0) {
       const auto value = static_cast<std::uint32_t>(count);
-      for (int i = 0; i < 4; ++i) bytes[at - 4 + i] = static_cast<std::uint8_t>(value >> (24 - 8 * i));
+      for (int i = 0; i < 4; ++i)
+        bytes[at - 4 + i] = static_cast<std::uint8_t>(value >> (24 - 8 * i));
       return bytes;
     }
   }
@@ -132,13 +135,16 @@ void target_seeds(const fs::path& folder) {
   write(folder, "start_unknown", encode(command(10, start, "no such primitive")));
   write(folder, "action_unknown", encode(command(11, 99, "line")));
   write(folder, "sequence_zero", encode(command(0, start, "line")));
-  write(folder, "sequence_negative", encode(command(std::numeric_limits<std::int64_t>::min(), start, "line")));
+  write(folder, "sequence_negative",
+        encode(command(std::numeric_limits<std::int64_t>::min(), start, "line")));
   write(folder, "sequence_max", encode(command(kMax, start, "line")));
   // Malformed counts, one array at a time (the marker says which).
   const struct {
     const char* name;
     std::int32_t count;
-  } counts[] = {{"minus_one", -1}, {"2p30", 1 << 30}, {"2p31_minus_1", std::numeric_limits<std::int32_t>::max()},
+  } counts[] = {{"minus_one", -1},
+                {"2p30", 1 << 30},
+                {"2p31_minus_1", std::numeric_limits<std::int32_t>::max()},
                 {"3", 3}};
   for (const auto& c : counts) {
     m = command(12, start, "line");
@@ -177,8 +183,9 @@ void phase_seeds(const fs::path& folder) {
   write(folder, "speed_1e308", encode(command(8, lcmt_phase_command::SPEED, 1e308)));
   write(folder, "speed_nan", encode(command(9, lcmt_phase_command::SPEED, std::nan(""))));
   write(folder, "speed_negative", encode(command(10, lcmt_phase_command::SPEED, -1.0)));
-  write(folder, "seek_phase_inf", encode(command(11, lcmt_phase_command::SEEK_PHASE,
-                                                 std::numeric_limits<double>::infinity())));
+  write(
+      folder, "seek_phase_inf",
+      encode(command(11, lcmt_phase_command::SEEK_PHASE, std::numeric_limits<double>::infinity())));
   write(folder, "action_unknown", encode(command(12, 99, 0.0)));
   write(folder, "stop_sequence_max", encode(command(kMax, lcmt_phase_command::STOP, 0.0)));
   write(folder, "pause_sequence_negative",
@@ -207,7 +214,8 @@ void robot_state_seeds(const fs::path& folder) {
   write(folder, "three_dofs", encode(state({0.1, 0.2, 0.3}, {0.0, 0.0, 0.0})));
   write(folder, "nan", encode(state({std::nan(""), 0.0}, {0.0, 0.0})));
   write(folder, "huge", encode(state({1e300, 0.0}, {0.0, -1e300})));
-  write(folder, "inf_velocity", encode(state({0.0, 0.0}, {std::numeric_limits<double>::infinity(), 0.0})));
+  write(folder, "inf_velocity",
+        encode(state({0.0, 0.0}, {std::numeric_limits<double>::infinity(), 0.0})));
   const Bytes marked = encode(state({kMarker, 0.0}, {0.0, 0.0}));
   write(folder, "count_negative", with_count(marked, -1));
   write(folder, "count_huge", with_count(marked, 1 << 30));
@@ -232,7 +240,8 @@ void pose_target_seeds(const fs::path& folder) {
     for (int i = 0; i < 4; ++i) m.start_orientation[i] = m.goal_orientation[i] = identity[i];
     return m;
   };
-  const auto goal = [](lcmt_pose_target& m, double x, double y, double z, double qw, double qx, double qy, double qz) {
+  const auto goal = [](lcmt_pose_target& m, double x, double y, double z, double qw, double qx,
+                       double qy, double qz) {
     m.has_goal = true;
     m.goal_position[0] = x;
     m.goal_position[1] = y;
@@ -283,7 +292,8 @@ void pose_target_seeds(const fs::path& folder) {
   write(folder, "start_unknown", encode(command(12, start, "no such primitive")));
   write(folder, "action_unknown", encode(command(13, 99, "reach")));
   write(folder, "sequence_zero", encode(command(0, start, "reach")));
-  write(folder, "sequence_negative", encode(command(std::numeric_limits<std::int64_t>::min(), start, "reach")));
+  write(folder, "sequence_negative",
+        encode(command(std::numeric_limits<std::int64_t>::min(), start, "reach")));
   m = command(14, start, "reach");
   m.has_start = true;
   m.start_position[0] = 0.1;

@@ -40,14 +40,16 @@ inline Demonstration sampled(const std::function<Eigen::VectorXd(double)>& path,
   Demonstration demo;
   demo.time = Eigen::VectorXd::LinSpaced(samples, 0.0, duration);
   demo.positions.resize(samples, 2);
-  for (int k = 0; k < samples; ++k) demo.positions.row(k) = path(parameter(demo.time[k])).transpose();
+  for (int k = 0; k < samples; ++k)
+    demo.positions.row(k) = path(parameter(demo.time[k])).transpose();
   demo.source = name;
   return demo;
 }
 
 // 1 s, minimum jerk along the curved path.
 inline Demonstration curved(double rate = 1000.0) {
-  return sampled(curved_path, [](double t) { return minimum_jerk(t); }, 1.0, rate, "curved");
+  return sampled(
+      curved_path, [](double t) { return minimum_jerk(t); }, 1.0, rate, "curved");
 }
 // The same path with time warped as in the paper's Fig. 1: tau(t) = exp((t+1)^2 - 2) - exp(-1),
 // dtau/dt = 2 (t+1) exp((t+1)^2 - 2); T = 0.5209 s where tau(T) = 1.
@@ -59,7 +61,8 @@ inline Demonstration warped(double rate = 1000.0) {
       duration, rate, "warped");
 }
 inline Demonstration line(double rate = 1000.0) {
-  return sampled(straight_path, [](double t) { return minimum_jerk(t); }, 1.0, rate, "line");
+  return sampled(
+      straight_path, [](double t) { return minimum_jerk(t); }, 1.0, rate, "line");
 }
 // Half the curved path in 0.5 s, 0.3 s at rest, the other half in 0.5 s (rest to rest each).
 inline Demonstration dwell(double rate = 1000.0) {
@@ -104,12 +107,15 @@ inline std::vector<Demonstration> sweep(double rate = 1000.0) {
   for (const double duration : {0.6, 1.0, 3.0}) {
     char name[64];
     std::snprintf(name, sizeof name, "sqrt warp %.1f s", duration);
-    demos.push_back(sampled(curved_path, [duration](double t) { return minimum_jerk(std::sqrt(t / duration)); },
-                            duration, rate, name));
+    demos.push_back(sampled(
+        curved_path, [duration](double t) { return minimum_jerk(std::sqrt(t / duration)); },
+        duration, rate, name));
     std::snprintf(name, sizeof name, "exp warp %.1f s", duration);
     demos.push_back(sampled(
         curved_path,
-        [duration](double t) { return minimum_jerk((std::exp(2.0 * t / duration) - 1.0) / (std::exp(2.0) - 1.0)); },
+        [duration](double t) {
+          return minimum_jerk((std::exp(2.0 * t / duration) - 1.0) / (std::exp(2.0) - 1.0));
+        },
         duration, rate, name));
   }
   return demos;

@@ -12,8 +12,8 @@ namespace aldmp {
 inline constexpr int kMaxCommandDofs = 32;
 
 enum class CommandKind : std::uint8_t {
-  kStart,          // begin `primitive` (from the current setpoint, or at rest from a position)
-  kSetGoal,        // move the goal of the motion in progress
+  kStart,    // begin `primitive` (from the current setpoint, or at rest from a position)
+  kSetGoal,  // move the goal of the motion in progress
   kPause,
   kResume,
   kStop,
@@ -25,7 +25,7 @@ const char* to_string(CommandKind kind) noexcept;
 
 // A command validated on the LCM thread, copied through the queue.
 struct Command {
-  std::int64_t sender = 0;    // the sender's id (acknowledgements echo it)
+  std::int64_t sender = 0;  // the sender's id (acknowledgements echo it)
   std::int64_t sequence = 0;
   CommandKind kind = CommandKind::kPause;
   int primitive = -1;      // kStart: index of the primitive; kSetGoal: -1 or the one expected
@@ -50,16 +50,16 @@ enum class Rejection : std::uint8_t {
   kWrongPrimitive,    // a goal for a primitive other than the active one
   kUnknownAction,
   kQueueFull,
-  kAboveMaxSpeed,     // a speed scale above limits.max_speed_scale
-  kDuringApproach,    // not applicable while approaching a start position
-  kMalformed,         // the message did not decode (bad counts, truncated, ...)
-  kWaitingForRobot,   // the robot loop is on and no valid robot state has arrived yet
-  kRobotStateStale,   // the robot state is older than robot.state_timeout
-  kTrackingError,     // the robot is too far from the setpoint (beyond robot.tracking.pause_beyond)
-  kFaultRecovery,     // after a hard tracking fault: only stop and pause until at rest
-  kSuperseded,        // a start, resume or seek that arrived before a stop or pause
-  kSupervisorHold,    // the safety supervisor brakes after a fault: only stop, pause
-  kShuttingDown,      // the daemon brakes to rest before exiting: only stop, pause
+  kAboveMaxSpeed,    // a speed scale above limits.max_speed_scale
+  kDuringApproach,   // not applicable while approaching a start position
+  kMalformed,        // the message did not decode (bad counts, truncated, ...)
+  kWaitingForRobot,  // the robot loop is on and no valid robot state has arrived yet
+  kRobotStateStale,  // the robot state is older than robot.state_timeout
+  kTrackingError,    // the robot is too far from the setpoint (beyond robot.tracking.pause_beyond)
+  kFaultRecovery,    // after a hard tracking fault: only stop and pause until at rest
+  kSuperseded,       // a start, resume or seek that arrived before a stop or pause
+  kSupervisorHold,   // the safety supervisor brakes after a fault: only stop, pause
+  kShuttingDown,     // the daemon brakes to rest before exiting: only stop, pause
 };
 const char* to_string(Rejection rejection) noexcept;
 
@@ -73,7 +73,7 @@ struct CommandOutcome {
   int requested = -1;                      // kStart, kSetGoal: the primitive named
   int primitive = -1;                      // the active primitive after the command
   double value = 0.0;
-  std::int64_t tick = 0;                   // applied after this tick's setpoint
+  std::int64_t tick = 0;  // applied after this tick's setpoint
 };
 
 // The outcome of `command` (both executives report through this).

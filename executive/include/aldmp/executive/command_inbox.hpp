@@ -52,7 +52,8 @@ class CommandInbox {
     if (!halts_.try_push(command)) lost_halt_acks_.fetch_add(1, std::memory_order_relaxed);
     // The strongest halt since the tick last looked, and the arrival it covers.
     // The arrival first: a tick that takes the bit sees at least this arrival.
-    if (command.kind == CommandKind::kStop) latest_stop_.store(command.arrival, std::memory_order_release);
+    if (command.kind == CommandKind::kStop)
+      latest_stop_.store(command.arrival, std::memory_order_release);
     latest_halt_.store(command.arrival, std::memory_order_release);
     const std::uint8_t bit = command.kind == CommandKind::kStop ? kStopBit : kPauseBit;
     pending_.fetch_or(bit, std::memory_order_acq_rel);
@@ -93,7 +94,6 @@ class CommandInbox {
   std::atomic<std::int64_t> lost_halt_acks_{0};
   std::atomic<bool> brake_{false};
 };
-
 
 // The tick's side of a CommandInbox, the same for every executive: first the halt latched since
 // the last tick, then the halts' acknowledgements, then the queued commands, each marked when a

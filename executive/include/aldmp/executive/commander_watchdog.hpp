@@ -24,7 +24,8 @@ class CommanderWatchdog {
 
   // The commander's silence at now_ns [s]; -1 when not watched (the status's commander_age).
   double age(std::int64_t now_ns) const noexcept {
-    return watched() ? 1e-9 * static_cast<double>(now_ns - last_ns_.load(std::memory_order_relaxed)) : -1.0;
+    return watched() ? 1e-9 * static_cast<double>(now_ns - last_ns_.load(std::memory_order_relaxed))
+                     : -1.0;
   }
 
   // Tick thread: true when a motion `advancing` along its path (running or settling, an

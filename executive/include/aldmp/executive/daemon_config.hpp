@@ -12,8 +12,8 @@
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/pose_executive.hpp"
 #include "aldmp/executive/pose_node.hpp"
-#include "aldmp/primitive.hpp"
 #include "aldmp/executive/realtime.hpp"
+#include "aldmp/primitive.hpp"
 #include "aldmp/stepper.hpp"
 
 namespace aldmp {
@@ -21,7 +21,7 @@ namespace aldmp {
 struct DaemonConfig {
   std::string source = "<defaults>";  // where it came from, for messages
   std::string lcm_url;                // empty: LCM's default (env LCM_DEFAULT_URL, else udpm)
-  Channels channels;           // as named (aldmpd puts channel_prefix in front)
+  Channels channels;                  // as named (aldmpd puts channel_prefix in front)
   std::string channel_prefix;  // in front of every channel name (several robots, one network)
   RobotIdentity identity;      // robot_id, joint_names: carried by setpoints and statuses
   PoseFrames frames;           // pose mode: frame_id, child_frame_id of the pose setpoints
@@ -31,9 +31,9 @@ struct DaemonConfig {
   // name in commands is the file's stem. Empty: none.
   std::string library;
   int library_speed_from = -1;  // AL-DMP: take the speed profile of this entry (-1: generalize)
-  double status_rate = 10.0;            // [Hz]
+  double status_rate = 10.0;    // [Hz]
   RealtimeOptions realtime;
-  ExecutiveOptions executive;           // rate, stepper, limits, initial position, ...
+  ExecutiveOptions executive;  // rate, stepper, limits, initial position, ...
   // "<source>:<line>" of each key read ("limits", "limits.velocity", "primitives[0]", ...), for
   // the errors found once the primitives are loaded; at(key) falls back to the source.
   std::map<std::string, std::string> origins;

@@ -20,11 +20,11 @@
 #include "aldmp/executive/command_inbox.hpp"
 #include "aldmp/executive/latest_value.hpp"
 #include "aldmp/executive/limits.hpp"
-#include "aldmp/primitive.hpp"
 #include "aldmp/executive/spsc_queue.hpp"
-#include "aldmp/stepper.hpp"
 #include "aldmp/executive/tick_schedule.hpp"
 #include "aldmp/executive/tick_timing.hpp"
+#include "aldmp/primitive.hpp"
+#include "aldmp/stepper.hpp"
 
 namespace aldmp {
 
@@ -49,8 +49,8 @@ struct RobotLoopOptions {
   // when it follows again.
   double slow_from = 0.02;
   double halt_at = 0.05;
-  double pause_beyond = 0.1;  // the motion pauses (RESUME continues once the error is below)
-  double stop_beyond = 0.2;   // brake, move to the measured position, hold (START again)
+  double pause_beyond = 0.1;        // the motion pauses (RESUME continues once the error is below)
+  double stop_beyond = 0.2;         // brake, move to the measured position, hold (START again)
   double error_filter_time = 0.01;  // [s] first-order low-pass of the tracking error
   // A commander silent for longer than this (no command message, HEARTBEAT included) pauses a
   // moving motion; 0 = not watched.
@@ -65,24 +65,24 @@ void validate(const RobotLoopOptions& options, const std::string& where);
 // Why the executive itself holds the motion back (lcmt_status.reason).
 enum class HoldReason : std::uint8_t {
   kNone,
-  kWaitingForRobot,   // no valid robot state yet: nothing is published
-  kRobotStateStale,   // stopped: robot state older than state_timeout
-  kPhaseStopping,     // slowed by phase stopping (not latched)
-  kTrackingPause,     // paused: tracking error beyond pause_beyond
-  kTrackingStop,      // stopped and moved to the measured position: beyond stop_beyond
-  kCommanderSilent,   // paused: no command message within commander_timeout
-  kSupervisor,        // braked and holding: the safety supervisor found a fault (value: the
-                      // SupervisorFault, counters().supervisor_fault)
-  kRobotOutliers,     // stopped: several measured states in a row were outliers
-  kSpeedCap,          // slowed by the speed cap that keeps the limits (value: the cap, limit:
-                      // the commanded speed scale)
+  kWaitingForRobot,  // no valid robot state yet: nothing is published
+  kRobotStateStale,  // stopped: robot state older than state_timeout
+  kPhaseStopping,    // slowed by phase stopping (not latched)
+  kTrackingPause,    // paused: tracking error beyond pause_beyond
+  kTrackingStop,     // stopped and moved to the measured position: beyond stop_beyond
+  kCommanderSilent,  // paused: no command message within commander_timeout
+  kSupervisor,       // braked and holding: the safety supervisor found a fault (value: the
+                     // SupervisorFault, counters().supervisor_fault)
+  kRobotOutliers,    // stopped: several measured states in a row were outliers
+  kSpeedCap,         // slowed by the speed cap that keeps the limits (value: the cap, limit:
+                     // the commanded speed scale)
 };
 const char* to_string(HoldReason reason) noexcept;
 
 // The robot loop and the motion as the tick saw them last, for the status (any thread; each
 // value whole, the arrays element by element).
 struct RobotLoopReport {
-  bool waiting = false;         // no setpoint published yet: waiting for a robot state
+  bool waiting = false;  // no setpoint published yet: waiting for a robot state
   bool fresh = false;
   std::int64_t received = 0;    // states the tick took (the newest of each burst)
   double age = -1.0;            // [s]
@@ -90,21 +90,21 @@ struct RobotLoopReport {
   double phase_stop_factor = 1.0;
   double commander_age = -1.0;  // [s]
   HoldReason reason = HoldReason::kNone;
-  double reason_value = 0.0;    // the error or the age that tripped it
-  double reason_limit = 0.0;    // the tolerance or timeout it exceeded
+  double reason_value = 0.0;  // the error or the age that tripped it
+  double reason_limit = 0.0;  // the tolerance or timeout it exceeded
   std::array<double, kMaxCommandDofs> measured{};
   std::array<double, kMaxCommandDofs> goal{};  // the goal in force
   double arc_length = 0.0;
   double progress = 0.0;
-  double speed_scale = 1.0;     // commanded
+  double speed_scale = 1.0;  // commanded
 };
 
 // Called once per tick with the setpoint for the current time.
 struct SetpointInfo {
-  std::int64_t tick = 0;       // executive tick: time = origin + tick * period
-  std::int64_t utime = 0;      // [us since the epoch] of that time
-  int primitive = 0;           // active primitive
-  std::int64_t sequence = 0;   // last command accepted before this setpoint
+  std::int64_t tick = 0;      // executive tick: time = origin + tick * period
+  std::int64_t utime = 0;     // [us since the epoch] of that time
+  int primitive = 0;          // active primitive
+  std::int64_t sequence = 0;  // last command accepted before this setpoint
 };
 class SetpointSink {
  public:
@@ -122,8 +122,8 @@ class Clock {
 };
 
 struct ExecutiveOptions {
-  double rate = 1000.0;     // ticks per second
-  StepperOptions stepper;   // stepper.period is set to 1 / rate
+  double rate = 1000.0;    // ticks per second
+  StepperOptions stepper;  // stepper.period is set to 1 / rate
   // Limits in force. The kinds not configured are derived from the loaded primitives' own
   // rollouts when derive_limits is set (derive_missing_limits in limits.hpp).
   Limits limits;
@@ -135,7 +135,8 @@ struct ExecutiveOptions {
   double shaping_acceleration_fraction = 0.25;
   // At most this many queued commands are applied per tick (bounded tick time).
   int max_commands_per_tick = 8;
-  Eigen::VectorXd initial_position;  // held until the first start; empty: the first primitive's start
+  Eigen::VectorXd
+      initial_position;  // held until the first start; empty: the first primitive's start
   // A wake-up more than this many ticks late integrates only this many periods (the motion
   // loses the rest, as if paused) instead of catching up at the cost of more lateness.
   int max_catch_up_ticks = 50;
@@ -145,14 +146,14 @@ struct ExecutiveOptions {
 
 // Counters since the start, readable from any thread.
 struct ExecutiveCounters {
-  std::int64_t ticks = 0;            // setpoints published
+  std::int64_t ticks = 0;  // setpoints published
   std::int64_t last_tick = 0;
   std::int64_t deadline_misses = 0;  // late wake-ups (>= 1 period) and overruns
   std::int64_t skipped_ticks = 0;
-  std::int64_t lost_outcomes = 0;    // outcomes dropped because nobody drained them
-  std::int64_t step_failures = 0;    // integrator failures (the motion then brakes and holds)
+  std::int64_t lost_outcomes = 0;        // outcomes dropped because nobody drained them
+  std::int64_t step_failures = 0;        // integrator failures (the motion then brakes and holds)
   std::int64_t limit_interventions = 0;  // ticks on which the output guard bounded a setpoint
-  std::int64_t last_sequence = 0;    // last command accepted by the tick
+  std::int64_t last_sequence = 0;        // last command accepted by the tick
   MotionState state = MotionState::kIdle;
   int primitive = 0;
   double speed_cap = 0.0;
@@ -164,9 +165,9 @@ struct ExecutiveCounters {
   double brake_time = 0.0;
   // Why the supervisor holds the robot (a fault it corrected), 0 = none (Supervisor::Fault).
   std::uint8_t supervisor_fault = 0;
-  std::int64_t supervisor_faults = 0;    // faults since the start
-  std::int64_t robot_outliers = 0;       // measured states refused as outliers
-  std::int64_t superseded = 0;           // queued moving commands superseded by a halt
+  std::int64_t supervisor_faults = 0;  // faults since the start
+  std::int64_t robot_outliers = 0;     // measured states refused as outliers
+  std::int64_t superseded = 0;         // queued moving commands superseded by a halt
   // Phase stops at the acceleration limits: the braking room to a robot that might be held
   // ran out (docs/daemon.md, "Phase stopping").
   std::int64_t phase_brakes = 0;
@@ -287,8 +288,7 @@ class Executive final : public ExecutiveBase, public PrimitiveSlots {
   // Builds one Stepper per primitive. Throws aldmp::Error for no primitives, primitives with
   // different numbers of degrees of freedom or duplicate names, more than kMaxCommandDofs
   // degrees of freedom, bad options or limits, or an initial position outside the limits.
-  Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options,
-            SetpointSink& sink);
+  Executive(std::vector<Primitive> primitives, const ExecutiveOptions& options, SetpointSink& sink);
   ~Executive();
 
   // Loaded primitives, and (command thread only) installed ones, indices count, count + 1.

@@ -15,6 +15,8 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/executive/executive.hpp"
+#include "aldmp/executive/realtime.hpp"
+#include "aldmp/executive/setpoint_sender.hpp"
 #include "aldmp/generalize.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
@@ -23,8 +25,6 @@
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/lcmt_status.hpp"
 #include "aldmp/lcmt_target_command.hpp"
-#include "aldmp/executive/realtime.hpp"
-#include "aldmp/executive/setpoint_sender.hpp"
 #include "aldmp/wire_names.hpp"
 
 namespace aldmp {
@@ -76,8 +76,8 @@ struct Ack {
   bool accepted = false;
   std::int64_t tick = -1;  // -1: rejected on receipt, never reached the tick
   Rejection code = Rejection::kNone;
-  std::string command;     // "start curve2d", "pause", "speed 0.5", ...
-  std::string reason;      // empty when accepted
+  std::string command;  // "start curve2d", "pause", "speed 0.5", ...
+  std::string reason;   // empty when accepted
 };
 
 // Sequence numbers per sender, in fixed storage (the least recently heard sender makes room
@@ -120,8 +120,9 @@ inline constexpr int kMaxQueryDimension = 32;
 // the speed-scale bound, the sender's sequence) and hands valid commands over wait-free; the
 // state-dependent checks happen in the tick. PAUSE and STOP skip the sequence check and never
 // move a sender's sequence: stopping always works. Only commands handed to the executive, and
-// HEARTBEATs from a sender known by an earlier one, feed the commander watchdog. Messages that do not decode are counted per channel; those whose sender and
-// sequence could be read are also acknowledged as rejected.
+// HEARTBEATs from a sender known by an earlier one, feed the commander watchdog. Messages that do
+// not decode are counted per channel; those whose sender and sequence could be read are also
+// acknowledged as rejected.
 class CommandIntake {
  public:
   explicit CommandIntake(ExecutiveBase& executive);
@@ -166,7 +167,9 @@ class CommandIntake {
   std::vector<Ack> take_rejections();
   std::int64_t decode_errors_target() const noexcept { return decode_errors_target_; }
   std::int64_t decode_errors_phase() const noexcept { return decode_errors_phase_; }
-  std::int64_t decode_errors() const noexcept { return decode_errors_target_ + decode_errors_phase_; }
+  std::int64_t decode_errors() const noexcept {
+    return decode_errors_target_ + decode_errors_phase_;
+  }
   // Rejections that could not be recorded (the list was full: more than kMaxPending between
   // two take_rejections()).
   std::int64_t rejections_dropped() const noexcept { return rejections_dropped_; }
@@ -187,8 +190,8 @@ class CommandIntake {
   void refuse_robot_state(const char* why);
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
-  void reject(const Command& command, const char* verb, std::string_view name,
-              Rejection rejection, const std::string& detail);
+  void reject(const Command& command, const char* verb, std::string_view name, Rejection rejection,
+              const std::string& detail);
   // Hands `command` to the executive (false: rejected, the queue is full).
   bool submit(const Command& command, const char* verb, std::string_view name);
   // Copies `count` values into `out`, or rejects (wrong count, non-finite, outside limits).
@@ -197,8 +200,8 @@ class CommandIntake {
                    std::array<double, kMaxCommandDofs>& out);
 
   // START with a query: checked here, handed to the worker (or rejected).
-  void generalize_later(const Command& command, std::string_view name, const double* query, int count,
-                        const char* verb);
+  void generalize_later(const Command& command, std::string_view name, const double* query,
+                        int count, const char* verb);
   struct Worker;
   struct Installed {
     std::string name;
@@ -210,9 +213,9 @@ class CommandIntake {
   std::string library_name_;
   std::unique_ptr<Worker> worker_;
   std::array<Installed, 2> installed_;  // the executive's two slots
-  bool generalizing_ = false;          // a job with the worker, not yet collected
-  bool shutting_down_ = false;         // shut_down(): only halts from now on
-  std::uint64_t halts_submitted_ = 0;  // STOPs and PAUSEs handed to the executive
+  bool generalizing_ = false;           // a job with the worker, not yet collected
+  bool shutting_down_ = false;          // shut_down(): only halts from now on
+  std::uint64_t halts_submitted_ = 0;   // STOPs and PAUSEs handed to the executive
   std::int64_t target_hash_ = 0;
   std::int64_t phase_hash_ = 0;
   std::int64_t pose_target_hash_ = 0;
@@ -287,7 +290,7 @@ class ExecutiveNode {
   std::chrono::steady_clock::duration status_period_;
   std::chrono::steady_clock::time_point next_status_;
   std::chrono::steady_clock::time_point last_status_;
-  std::vector<Ack> pending_;   // since the last status
+  std::vector<Ack> pending_;  // since the last status
   std::deque<Ack> recent_;
   std::int64_t acks_dropped_ = 0;
   std::int64_t accepted_ = 0;

@@ -34,9 +34,9 @@ class LatestValue {
   static constexpr std::uint8_t kFresh = 0x4;
   static_assert(std::atomic<std::uint8_t>::is_always_lock_free, "wait-free handoff");
   std::array<T, 3> slots_{};
-  std::uint8_t back_ = 0;                  // producer's
-  std::atomic<std::uint8_t> middle_{1};    // shared: index | fresh
-  std::uint8_t front_ = 2;                 // consumer's
+  std::uint8_t back_ = 0;                // producer's
+  std::atomic<std::uint8_t> middle_{1};  // shared: index | fresh
+  std::uint8_t front_ = 2;               // consumer's
 };
 
 }  // namespace aldmp

@@ -69,12 +69,11 @@ int position_violation(const Limits& limits, const double* values) noexcept;
 // limit. The cap also rises no faster than the acceleration left over allows (a rising k adds
 // k' v / k): k_next <= k + lead (margin a_max_j - |a_j|) k / |v_j|, lead = one period (with the
 // robot in the loop: one shortest speed ramp, which the Stepper takes to reach a raised cap;
-// a lead of one period then makes the motion creep back to speed after phase stopping). (This holds a start ramp back
-// a little: with the limits derived from curve2d the motion lags its unlimited rollout by up
-// to 0.02 in position during the first 0.4 s, docs/daemon.md.)
-// The Stepper follows a rising cap with a C1 re-plan of k and applies a lower one at once
-// (docs/design.md). Returns `previous` when the setpoint carries no information (k = 0 or
-// at rest), Inf when nothing binds.
+// a lead of one period then makes the motion creep back to speed after phase stopping). (This holds
+// a start ramp back a little: with the limits derived from curve2d the motion lags its unlimited
+// rollout by up to 0.02 in position during the first 0.4 s, docs/daemon.md.) The Stepper follows a
+// rising cap with a C1 re-plan of k and applies a lower one at once (docs/design.md). Returns
+// `previous` when the setpoint carries no information (k = 0 or at rest), Inf when nothing binds.
 double speed_cap(const Limits& limits, const Setpoint& setpoint, double lead,
                  double previous) noexcept;
 

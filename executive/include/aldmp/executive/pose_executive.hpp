@@ -69,7 +69,8 @@ struct PoseExecutiveOptions {
   // applies: the commander watchdog).
   ExecutiveOptions executive;
   PoseLimits limits;
-  std::optional<Pose> initial_pose;  // held until the first start; unset: the first primitive's start
+  std::optional<Pose>
+      initial_pose;  // held until the first start; unset: the first primitive's start
 };
 
 class PoseSetpointSink {

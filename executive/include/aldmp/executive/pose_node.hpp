@@ -19,7 +19,7 @@ namespace aldmp {
 // Who the pose setpoints are for, and in which frames (config robot_id, frame_id,
 // child_frame_id).
 struct PoseFrames {
-  std::string frame_id = "world";      // the parent frame
+  std::string frame_id = "world";       // the parent frame
   std::string child_frame_id = "tool";  // the commanded frame
 };
 

@@ -9,11 +9,11 @@
 namespace aldmp {
 
 struct RealtimeOptions {
-  bool fifo = true;          // SCHED_FIFO for the tick thread (else SCHED_OTHER)
-  int priority = 80;         // 1..99
-  int cpu = -1;              // pin the tick thread to this CPU; -1: anywhere
-  bool lock_memory = true;   // mlockall(MCL_CURRENT | MCL_FUTURE)
-  bool enforce = false;      // refuse to run when any of the above is refused
+  bool fifo = true;         // SCHED_FIFO for the tick thread (else SCHED_OTHER)
+  int priority = 80;        // 1..99
+  int cpu = -1;             // pin the tick thread to this CPU; -1: anywhere
+  bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool enforce = false;     // refuse to run when any of the above is refused
 };
 
 // What is in force, and why not where it is not.

@@ -40,7 +40,8 @@ class SetpointSender {
       return;
     }
     const std::size_t slot = head % kSlots;
-    const int size = message.encode(storage_.data() + slot * slot_bytes_, 0, static_cast<int>(slot_bytes_));
+    const int size =
+        message.encode(storage_.data() + slot * slot_bytes_, 0, static_cast<int>(slot_bytes_));
     if (size < 0) {  // cannot happen with slots sized for the longest message
       bump(dropped_);
       return;
@@ -69,8 +70,8 @@ class SetpointSender {
   std::size_t slot_bytes_;
   std::vector<std::uint8_t> storage_;  // kSlots * slot_bytes_
   std::array<std::uint32_t, kSlots> sizes_{};
-  alignas(64) std::atomic<std::size_t> head_{0};  // written by the tick
-  alignas(64) std::atomic<std::size_t> tail_{0};  // written by the sender thread
+  alignas(64) std::atomic<std::size_t> head_{0};      // written by the tick
+  alignas(64) std::atomic<std::size_t> tail_{0};      // written by the sender thread
   alignas(64) std::atomic<std::int64_t> dropped_{0};  // written by the tick
   std::atomic<std::int64_t> failures_{0};             // written by the sender thread
   std::atomic<bool> stop_{false};

@@ -19,7 +19,9 @@ class StopWatch {
   void cancel() noexcept { watching_ = false; }
   bool watching() const noexcept { return watching_; }
   // What is left of the budget [s] (0 when not watching).
-  double remaining() const noexcept { return watching_ && budget_ > elapsed_ ? budget_ - elapsed_ : 0.0; }
+  double remaining() const noexcept {
+    return watching_ && budget_ > elapsed_ ? budget_ - elapsed_ : 0.0;
+  }
   // Before each period of dt: true once the supervisor's brake (at most `brake_time` from the
   // published state) has to begin for the stop to be at rest within its budget. Ends the watch
   // when at rest.

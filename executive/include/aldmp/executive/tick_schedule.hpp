@@ -22,8 +22,12 @@ struct TickSchedule {
     std::int64_t steps = 0;   // periods to integrate: tick - last_tick, at most max_catch_up
   };
 
-  std::int64_t deadline_of(std::int64_t tick) const noexcept { return origin_ns + tick * period_ns; }
-  std::int64_t utime_of(std::int64_t tick) const noexcept { return origin_utime + tick * period_ns / 1000; }
+  std::int64_t deadline_of(std::int64_t tick) const noexcept {
+    return origin_ns + tick * period_ns;
+  }
+  std::int64_t utime_of(std::int64_t tick) const noexcept {
+    return origin_utime + tick * period_ns / 1000;
+  }
 
   void begin(std::int64_t origin, std::int64_t utime) noexcept {
     origin_ns = origin;
