@@ -182,7 +182,7 @@ RobotLoop::Room RobotLoop::room_left() noexcept {
   const double dt = core_.dt;
   const int dofs = joint_.dofs;
   const Setpoint& setpoint = joint_.setpoint;
-  const Eigen::VectorXd& v = setpoint.velocity;  // the published state (supervise_output)
+  const Eigen::VectorXd& v = setpoint.velocity;  // the published state (Core::supervise_output)
   const Eigen::VectorXd& a = setpoint.acceleration;
   const bool nominal =
       setpoint.path_velocity.size() == dofs && setpoint.path_acceleration.size() == dofs;

@@ -76,7 +76,7 @@ struct CommandOutcome {
   std::int64_t tick = 0;  // applied after this tick's setpoint
 };
 
-// The outcome of `command` (both executives report through this).
+// The outcome of `command` (the executive core reports through this).
 inline CommandOutcome outcome_of(const Command& command, Rejection rejection, MotionState before,
                                  int active, std::int64_t tick) noexcept {
   CommandOutcome outcome;

@@ -1,6 +1,6 @@
 #pragma once
-// The commander watchdog (robot.commander_timeout), one code for both executives (Executive and
-// PoseExecutive): a moving motion pauses when no command message from a commander arrived for
+// The commander watchdog (robot.commander_timeout), in the executive core for joint and pose
+// mode alike: a moving motion pauses when no command message from a commander arrived for
 // longer than the timeout, with or without the robot loop. What feeds it is decided by the
 // command intake (executive_node.hpp): only commands handed to the tick, and HEARTBEATs from a
 // sender that had a command accepted before, reach note().

@@ -3,8 +3,8 @@
 // 21, docs/daemon.md "What aldmpd guarantees"). The Stepper's stop ramps the speed scale to 0,
 // but what it blends in time (the offsets of a restart or a seek, a goal filter) runs on; a
 // stop that would run past its budget is handed to the supervisor's brake instead
-// (SupervisorFault::kStopOverrun). One watch for the joint and the pose executive; plain
-// values, real-time safe.
+// (SupervisorFault::kStopOverrun). One watch in the executive core, for joint and pose mode
+// and for a joint-mode approach move's stop; plain values, real-time safe.
 namespace aldmp {
 
 class StopWatch {
