@@ -323,7 +323,9 @@ void ExecutiveBase::Core::advance() noexcept {
 // publishes is the published state; when its brake reaches rest the motion holds there.
 void ExecutiveBase::Core::supervise_output() noexcept {
   const bool was_braking = braking();
-  Components p{}, v{}, a{};
+  Components& p = components_p;
+  Components& v = components_v;
+  Components& a = components_a;
   mode->pack(p, v, a);
   const SupervisorFault fault = supervisor.admit(p.data(), v.data(), a.data());
   if (supervisor.bounded()) bump(limit_interventions);

@@ -153,7 +153,8 @@ struct ExecutiveBase::Core {
   bool publishing = true;   // false until the robot loop's first state
   // The last stage of every period (supervisor.hpp): what it admits is the published state.
   Supervisor supervisor;
-  std::int64_t faults_seen = 0;            // supervisor.faults() handled
+  Components components_p{}, components_v{}, components_a{};  // the setpoint as admitted
+  std::int64_t faults_seen = 0;                               // supervisor.faults() handled
   bool hold_pending = false;               // a fault whose brake has not reached rest yet
   CommanderWatchdog commander;             // fed by the LCM thread
   HoldReason latched = HoldReason::kNone;  // why the executive holds the motion back
