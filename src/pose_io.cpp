@@ -41,17 +41,6 @@ Pose read_pose(const detail::YamlValues& r, const YAML::Node& node, const std::s
   return pose;
 }
 
-YAML::Node parse(const std::string& text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
-  if (!root.IsMap()) throw Error(source + ": not a primitive file (expected a YAML mapping)");
-  return root;
-}
-
 std::string read_text(const std::string& path) {
   std::ifstream file(path);
   if (!file) throw Error(path + ": cannot open (" + std::string(std::strerror(errno)) + ")");
@@ -96,7 +85,7 @@ std::string to_yaml(const PosePrimitive& primitive) {
 
 PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::string& source) {
   const detail::YamlValues r(source);
-  const YAML::Node root = parse(text, source);
+  const YAML::Node root = detail::parse_mapping(text, source);
   const std::string format = r.text(r.required(root, "format", ""), "format");
   if (format != kPrimitiveFormat) {
     r.fail(root["format"], "format",
@@ -165,7 +154,7 @@ PosePrimitive load_pose_primitive(const std::string& path) {
 }
 
 PrimitiveSpace primitive_space_of(const std::string& text, const std::string& source) {
-  return space_of(parse(text, source), detail::YamlValues(source));
+  return space_of(detail::parse_mapping(text, source), detail::YamlValues(source));
 }
 
 AnyPrimitive load_any_primitive(const std::string& path) {

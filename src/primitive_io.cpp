@@ -156,10 +156,7 @@ void read_speed_profile(const YamlValues& r, const YAML::Node& root, int count, 
   d.accel_weights = r.reals(r.required(root, "accel_weights", ""), "accel_weights", count);
 }
 
-}  // namespace detail
-
-Primitive primitive_from_yaml(const std::string& text, const std::string& source) {
-  const Reader r(source);
+YAML::Node parse_mapping(const std::string& text, const std::string& source) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -167,6 +164,15 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
     throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
   }
   if (!root.IsMap()) throw Error(source + ": not a primitive file (expected a YAML mapping)");
+  return root;
+}
+
+}  // namespace detail
+
+namespace {
+
+// The format key, one this reader knows; true for a version 1 file (whose timing is implied).
+bool read_format_is_version1(const Reader& r, const YAML::Node& root) {
   const std::string format = r.text(r.required(root, "format", ""), "format");
   const bool version1 = format == kPrimitiveFormatV1;
   if (format != kPrimitiveFormat && !version1) {
@@ -174,12 +180,21 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
            "'" + format + "' is not supported (expected '" + kPrimitiveFormat + "' or '" +
                kPrimitiveFormatV1 + "')");
   }
+  return version1;
+}
+
+// A pose file is refused by name here, before its keys read as unknown ones.
+void check_joint_space(const Reader& r, const YAML::Node& root) {
   if (root["space"].IsDefined() && r.text(root["space"], "space") != "joint") {
     r.fail(root["space"], "space",
            "'" + root["space"].Scalar() +
                "': not a joint-space primitive (pose files load with "
                "load_pose_primitive() or load_any_primitive())");
   }
+}
+
+// Every top-level key is one of the format's: a misspelt key fails rather than being ignored.
+void check_keys(const Reader& r, const YAML::Node& root, bool version1) {
   static const std::set<std::string> known = {"format",
                                               "name",
                                               "kind",
@@ -211,6 +226,16 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
                                          : "unknown key");
     }
   }
+}
+
+}  // namespace
+
+Primitive primitive_from_yaml(const std::string& text, const std::string& source) {
+  const Reader r(source);
+  const YAML::Node root = detail::parse_mapping(text, source);
+  const bool version1 = read_format_is_version1(r, root);
+  check_joint_space(r, root);
+  check_keys(r, root, version1);
   PrimitiveData d;
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
   d.kind = detail::read_kind(r, root);

@@ -1,6 +1,7 @@
 #pragma once
 // The parts of a primitive file shared by the joint-space and the pose format (written and read
-// by primitive_io.cpp and pose_io.cpp): basis and gains, duration, weights, timing, speed profile.
+// by primitive_io.cpp and pose_io.cpp): the root mapping, basis and gains, duration, weights,
+// timing, speed profile.
 #include <ostream>
 #include <string>
 
@@ -20,6 +21,9 @@ void write_weights(std::ostream& out, const Eigen::MatrixXd& weights,
 // speed_reference, speed_weights, accel_reference, accel_weights.
 void write_speed_profile(std::ostream& out, const PrimitiveData& d);
 
+// The file's root mapping: text that is not YAML, or not a mapping, throws an Error naming
+// `source` (and the line of a YAML error).
+YAML::Node parse_mapping(const std::string& text, const std::string& source);
 Kind read_kind(const YamlValues& r, const YAML::Node& root);
 // Fills centers, widths and gains; returns the basis count.
 int read_basis_and_gains(const YamlValues& r, const YAML::Node& root, PrimitiveData& d);

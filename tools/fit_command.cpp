@@ -261,9 +261,10 @@ std::vector<FitOutcome> run_jobs(const std::vector<FitJob>& jobs, const FitSetti
   return outcomes;
 }
 
-FitSettings settings_from(const Arguments& args, bool batch) {
-  FitSettings settings;
-  FitOptions& fit = settings.fit;
+// The fit options from the command line (the pose fit starts from them too); a bad value is a
+// UsageError naming its option.
+FitOptions fit_options_from(const Arguments& args, bool batch) {
+  FitOptions fit;
   if (const auto kind = args.text("--kind")) {
     const auto parsed = parse_kind(*kind);
     if (!parsed) throw UsageError("option --kind: '" + *kind + "' is not al-dmp or dmp");
@@ -309,12 +310,13 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     if (batch) throw UsageError("option --name needs a single input (names default to the stems)");
     fit.name = *name;
   }
-  settings.csv = csv_options(args);
-  if (args.has("--assess") && args.has("--no-assess")) {
-    throw UsageError("options --assess and --no-assess exclude each other");
-  }
-  settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
-  // Poses: --pose, or detected per input unless an option says joint space.
+  return fit;
+}
+
+// The pose fit, forced (--pose) or detected per input, and the options that exclude it.
+void add_pose_settings(const Arguments& args, FitSettings& settings) {
+  using Range = Arguments::Range;
+  // --pose, or detected per input unless an option says joint space.
   const bool pose_forced = args.has("--pose");
   const bool pose_detect = !pose_forced && !args.has("--columns") && !args.has("--metric") &&
                            !args.has("--scaling") && !args.has("--time-column");
@@ -336,7 +338,7 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     }
     PoseFitOptions pose;
     const Timing pose_default = pose.timing;
-    copy_shared_fit_options(fit, pose);
+    copy_shared_fit_options(settings.fit, pose);
     if (!args.has("--timing")) pose.timing = pose_default;
     if (const auto rho = args.real("--angular-scale", Range::kPositive)) pose.angular_scale = *rho;
     settings.pose = pose;
@@ -347,6 +349,17 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     throw UsageError(
         "option --angular-scale: only for poses (--pose, or CSV columns t,x,y,z,qw,qx,qy,qz)");
   }
+}
+
+FitSettings settings_from(const Arguments& args, bool batch) {
+  FitSettings settings;
+  settings.fit = fit_options_from(args, batch);
+  settings.csv = csv_options(args);
+  if (args.has("--assess") && args.has("--no-assess")) {
+    throw UsageError("options --assess and --no-assess exclude each other");
+  }
+  settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
+  add_pose_settings(args, settings);
   return settings;
 }
 

@@ -507,86 +507,103 @@ void build_pose_target(const Arguments& args, bool start, Outgoing& out) {
   m.has_goal = true;
 }
 
-Outgoing build_command(const Arguments& args) {
+// Fails unless the action has `count` words (itself included); `synopsis` says what it takes.
+void expect_words(const Arguments& args, std::size_t count, const char* synopsis) {
   const std::vector<std::string>& words = args.positional();
-  const std::string& action = words.front();
-  const auto expect = [&](std::size_t count, const char* synopsis) {
-    if (words.size() != count) {
-      throw UsageError("'" + action + "' takes " + synopsis + " (got " +
-                       std::to_string(words.size() - 1) + " argument(s))");
-    }
-  };
-  const auto refuse = [&](const char* option) {
-    if (args.has(option))
-      throw UsageError(std::string(option) + " does not apply to '" + action + "'");
-  };
-  const int target = wire::index_of(wire::kTargetActions, action);
-  const int phase = wire::index_of(wire::kPhaseActions, action);
-  const bool start = target == aldmp::lcmt_target_command::START;
-  Outgoing out;
-  out.description = action;
-  if (target > 0) {
-    refuse("--arc-length");
-    if (start) expect(2, "the primitive's name: start NAME");
-    if (target == aldmp::lcmt_target_command::SET_GOAL) {
-      refuse("--start");
-      refuse("--query");
-      if (!(words.size() == 2 && !args.has("--goal")) &&
-          !(words.size() == 1 && args.has("--goal"))) {
-        throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
-      }
-    }
-    if (args.has("--pose")) {
-      build_pose_target(args, start, out);
-      return out;
-    }
-    out.kind = Outgoing::Kind::kTarget;
-    aldmp::lcmt_target_command& m = out.target_command;
-    if (start) {
-      m.action = aldmp::lcmt_target_command::START;
-      m.primitive = words[1];
-      m.start_position = vector_of(args, "--start");
-      m.goal = vector_of(args, "--goal");
-      m.query = vector_of(args, "--query");
-      out.description += " " + words[1];
-    } else {
-      m.action = aldmp::lcmt_target_command::SET_GOAL;
-      m.goal = words.size() == 2 ? parse_numbers(words[1], "goal") : vector_of(args, "--goal");
-    }
-    m.num_start = static_cast<std::int32_t>(m.start_position.size());
-    m.num_goal = static_cast<std::int32_t>(m.goal.size());
-    m.num_query = static_cast<std::int32_t>(m.query.size());
-    return out;
+  if (words.size() != count) {
+    throw UsageError("'" + words.front() + "' takes " + synopsis + " (got " +
+                     std::to_string(words.size() - 1) + " argument(s))");
   }
-  refuse("--start");
-  refuse("--goal");
-  refuse("--query");
+}
+
+// An option of another action fails rather than being ignored (and the command sent without).
+void refuse_option(const Arguments& args, const char* option) {
+  if (args.has(option))
+    throw UsageError(std::string(option) + " does not apply to '" + args.positional().front() +
+                     "'");
+}
+
+// start NAME [--start Y0] [--goal G] [--query Q] | goal G | goal --goal G (`target`: START or
+// SET_GOAL), as an lcmt_target_command or, with --pose, an lcmt_pose_target.
+void build_target_command(const Arguments& args, int target, Outgoing& out) {
+  const std::vector<std::string>& words = args.positional();
+  const bool start = target == aldmp::lcmt_target_command::START;
+  refuse_option(args, "--arc-length");
+  if (start) expect_words(args, 2, "the primitive's name: start NAME");
+  if (target == aldmp::lcmt_target_command::SET_GOAL) {
+    refuse_option(args, "--start");
+    refuse_option(args, "--query");
+    if (!(words.size() == 2 && !args.has("--goal")) && !(words.size() == 1 && args.has("--goal"))) {
+      throw UsageError("'goal' takes the goal: goal G (a comma list) or goal --goal G");
+    }
+  }
+  if (args.has("--pose")) {
+    build_pose_target(args, start, out);
+    return;
+  }
+  out.kind = Outgoing::Kind::kTarget;
+  aldmp::lcmt_target_command& m = out.target_command;
+  if (start) {
+    m.action = aldmp::lcmt_target_command::START;
+    m.primitive = words[1];
+    m.start_position = vector_of(args, "--start");
+    m.goal = vector_of(args, "--goal");
+    m.query = vector_of(args, "--query");
+    out.description += " " + words[1];
+  } else {
+    m.action = aldmp::lcmt_target_command::SET_GOAL;
+    m.goal = words.size() == 2 ? parse_numbers(words[1], "goal") : vector_of(args, "--goal");
+  }
+  m.num_start = static_cast<std::int32_t>(m.start_position.size());
+  m.num_goal = static_cast<std::int32_t>(m.goal.size());
+  m.num_query = static_cast<std::int32_t>(m.query.size());
+}
+
+// pause | resume | stop | speed K | seek PHASE | seek --arc-length S (`phase`: the action's
+// index in wire::kPhaseActions, -1 if none), as an lcmt_phase_command; any other is unknown.
+void build_phase_command(const Arguments& args, int phase, Outgoing& out) {
+  const std::vector<std::string>& words = args.positional();
+  refuse_option(args, "--start");
+  refuse_option(args, "--goal");
+  refuse_option(args, "--query");
   aldmp::lcmt_phase_command& m = out.phase_command;
   m.value = 0.0;
   if (phase == aldmp::lcmt_phase_command::PAUSE || phase == aldmp::lcmt_phase_command::RESUME ||
       phase == aldmp::lcmt_phase_command::STOP) {
-    refuse("--arc-length");
-    expect(1, "no arguments");
+    refuse_option(args, "--arc-length");
+    expect_words(args, 1, "no arguments");
     m.action = static_cast<std::int8_t>(phase);
   } else if (phase == aldmp::lcmt_phase_command::SPEED) {
-    refuse("--arc-length");
-    expect(2, "the speed scale: speed K");
+    refuse_option(args, "--arc-length");
+    expect_words(args, 2, "the speed scale: speed K");
     m.action = aldmp::lcmt_phase_command::SPEED;
     m.value = parse_number(words[1], "speed");
     out.description += " " + words[1];
   } else if (phase == aldmp::lcmt_phase_command::SEEK_PHASE) {  // "seek", and --arc-length
     if (args.has("--arc-length")) {
-      expect(1, "either a phase or --arc-length S");
+      expect_words(args, 1, "either a phase or --arc-length S");
       m.action = aldmp::lcmt_phase_command::SEEK_ARC_LENGTH;
       m.value = *args.real("--arc-length");
     } else {
-      expect(2, "the phase: seek PHASE (or seek --arc-length S)");
+      expect_words(args, 2, "the phase: seek PHASE (or seek --arc-length S)");
       m.action = aldmp::lcmt_phase_command::SEEK_PHASE;
       m.value = parse_number(words[1], "seek");
     }
   } else {
-    throw UsageError("unknown action '" + action +
+    throw UsageError("unknown action '" + words.front() +
                      "' (start, goal, pause, resume, stop, speed, seek)");
+  }
+}
+
+Outgoing build_command(const Arguments& args) {
+  const std::string& action = args.positional().front();
+  const int target = wire::index_of(wire::kTargetActions, action);
+  Outgoing out;
+  out.description = action;
+  if (target > 0) {
+    build_target_command(args, target, out);
+  } else {
+    build_phase_command(args, wire::index_of(wire::kPhaseActions, action), out);
   }
   return out;
 }
@@ -626,6 +643,48 @@ std::int64_t random_sender() {
   bits ^= static_cast<std::uint64_t>(Clock::now().time_since_epoch().count());
   const std::int64_t id = static_cast<std::int64_t>(bits >> 1);
   return id == 0 ? 1 : id;
+}
+
+// Stamps `message` as command `sequence` of `sender`, sent at `utime`, and publishes it.
+template <typename Message>
+void publish_stamped(lcm::LCM& lcm, const std::string& channel, std::int64_t utime,
+                     std::int64_t sender, std::int64_t sequence, Message& message) {
+  message.utime = utime;
+  message.sender = sender;
+  message.sequence = sequence;
+  lcm.publish(channel, &message);
+}
+
+// The command on its kind's channel (the option's, or aldmpd's default).
+void publish(lcm::LCM& lcm, const Arguments& args, std::int64_t sender, std::int64_t sequence,
+             Outgoing& out) {
+  const std::int64_t now = epoch_microseconds();
+  if (out.kind == Outgoing::Kind::kTarget) {
+    publish_stamped(lcm, args.text("--target-channel").value_or(std::string(wire::kTargetChannel)),
+                    now, sender, sequence, out.target_command);
+  } else if (out.kind == Outgoing::Kind::kPoseTarget) {
+    publish_stamped(lcm,
+                    args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)),
+                    now, sender, sequence, out.pose_command);
+  } else {
+    publish_stamped(lcm, args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)),
+                    now, sender, sequence, out.phase_command);
+  }
+}
+
+// Prints what aldmpd answered to command `sequence`; returns the exit code (0 accepted, 1
+// rejected).
+int report_ack(const aldmp::lcmt_ack& ack, std::int64_t sequence, bool quiet) {
+  if (ack.accepted) {
+    if (!quiet) {
+      std::cout << "accepted #" << sequence << " " << ack.command << " (after tick " << ack.tick
+                << ")\n";
+    }
+    return 0;
+  }
+  std::cerr << "aldmp send: rejected #" << sequence << " " << ack.command << ": " << ack.reason
+            << "\n";
+  return 1;
 }
 
 }  // namespace
@@ -669,26 +728,7 @@ int aldmp_send_main(int argc, char** argv) {
   // could be relayed before a freshly started aldmpd listens, and be lost.
   const Clock::time_point deadline = Clock::now() + timeout;
   if (!args.has("--no-wait")) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
-  const std::int64_t now = epoch_microseconds();
-  if (out.kind == Outgoing::Kind::kTarget) {
-    out.target_command.utime = now;
-    out.target_command.sender = sender;
-    out.target_command.sequence = sequence;
-    lcm.publish(args.text("--target-channel").value_or(std::string(wire::kTargetChannel)),
-                &out.target_command);
-  } else if (out.kind == Outgoing::Kind::kPoseTarget) {
-    out.pose_command.utime = now;
-    out.pose_command.sender = sender;
-    out.pose_command.sequence = sequence;
-    lcm.publish(args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)),
-                &out.pose_command);
-  } else {
-    out.phase_command.utime = now;
-    out.phase_command.sender = sender;
-    out.phase_command.sequence = sequence;
-    lcm.publish(args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)),
-                &out.phase_command);
-  }
+  publish(lcm, args, sender, sequence, out);
   if (args.has("--no-wait")) {
     if (!quiet) std::cout << "sent #" << sequence << " " << out.description << "\n";
     return 0;
@@ -704,17 +744,7 @@ int aldmp_send_main(int argc, char** argv) {
               << "\n";
     return 1;
   }
-  const aldmp::lcmt_ack& ack = *watch.found;
-  if (ack.accepted) {
-    if (!quiet) {
-      std::cout << "accepted #" << sequence << " " << ack.command << " (after tick " << ack.tick
-                << ")\n";
-    }
-    return 0;
-  }
-  std::cerr << "aldmp send: rejected #" << sequence << " " << ack.command << ": " << ack.reason
-            << "\n";
-  return 1;
+  return report_ack(*watch.found, sequence, quiet);
 }
 
 // ------------------------------------------------------------------------------------- echo
