@@ -19,6 +19,7 @@ FOLDERS = {
     "tools/": ["tools"],
     "python/": ["python/src", "python/aldmp"],
     "lcmtypes/": ["lcmtypes"],
+    "lcmtypes/drake/": ["lcmtypes/drake"],
 }
 SOURCES = ("*.hpp", "*.cpp", "*.lcm", "*.py")
 

@@ -4,6 +4,9 @@
 //   java -cp lcm.jar:aldmp_lcmtypes.jar:aldmp_decode_log.jar DecodeLog LOG
 // Prints "channel <name> <class> <count>" per channel, "setpoint <tick> <position...>" per
 // setpoint (shortest round-trip doubles) and "undecodable <n>"; exits 1 if any event failed.
+//   java -cp ... DecodeLog --fingerprints CLASS...
+// Prints "<class> 0x<LCM_FINGERPRINT, 16 hex digits> found|missing" per class: whether the
+// type database finds that class by its fingerprint; exits 1 if one is missing.
 import java.io.ByteArrayInputStream;
 import java.io.DataInputStream;
 import java.io.EOFException;
@@ -15,6 +18,9 @@ import lcm.spy.LCMTypeDatabase;
 public class DecodeLog {
   public static void main(String[] args) throws Exception {
     LCMTypeDatabase types = new LCMTypeDatabase();
+    if (args.length > 0 && args[0].equals("--fingerprints")) {
+      System.exit(printFingerprints(types, args));
+    }
     Log log = new Log(args[0], "r");
     TreeMap<String, String> classes = new TreeMap<>();
     TreeMap<String, Integer> counts = new TreeMap<>();
@@ -49,5 +55,18 @@ public class DecodeLog {
     System.out.print(setpoints);
     System.out.println("undecodable " + undecodable);
     System.exit(undecodable == 0 ? 0 : 1);
+  }
+
+  private static int printFingerprints(LCMTypeDatabase types, String[] args) throws Exception {
+    int missing = 0;
+    for (int i = 1; i < args.length; ++i) {
+      long fingerprint = Class.forName(args[i]).getField("LCM_FINGERPRINT").getLong(null);
+      Class<?> found = types.getClassByFingerprint(fingerprint);
+      boolean same = found != null && found.getName().equals(args[i]);
+      if (!same) ++missing;
+      System.out.println(args[i] + " " + String.format("0x%016x", fingerprint)
+          + (same ? " found" : " missing"));
+    }
+    return missing == 0 ? 0 : 1;
   }
 }
