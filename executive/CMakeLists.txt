@@ -10,6 +10,7 @@ add_library(aldmp_executive STATIC
   src/supervisor.cpp
   src/executive_node.cpp
   src/lcm_url.cpp
+  src/drake_driver.cpp
   src/pose_mode.cpp
   src/pose_intake.cpp
   src/pose_node.cpp
