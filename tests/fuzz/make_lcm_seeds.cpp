@@ -1,7 +1,8 @@
 // Writes the seed corpora of the LCM intake fuzz targets, encoded with the generated types of
 // lcmtypes/*.lcm (so they follow the wire contract as it changes):
 //   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin,
-//                           OUT/robot_state/*.bin, OUT/pose_target/*.bin
+//                           OUT/robot_state/*.bin, OUT/pose_target/*.bin,
+//                           OUT/iiwa_status/*.bin, OUT/panda_status/*.bin (Drake's driver types)
 // Valid commands of every action, commands the intake must refuse (NaN, far goals, unknown
 // names and actions, INT64_MAX sequences) and malformed messages: array counts of -1, 2^30 and
 // 2^31-1 (patched into a valid encoding, found by a marker value in the array), truncations,
@@ -21,6 +22,8 @@
 #include "aldmp/lcmt_pose_target.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_target_command.hpp"
+#include "drake/lcmt_iiwa_status.hpp"
+#include "drake/lcmt_panda_status.hpp"
 
 namespace fs = std::filesystem;
 using Bytes = std::vector<std::uint8_t>;
@@ -303,6 +306,94 @@ void pose_target_seeds(const fs::path& folder) {
   malformed(folder, "start_reach_goal", encode(m));
 }
 
+// Joint arrays of `joints` values, the first one `first` (kMarker: found by with_count).
+std::vector<double> joint_values(int joints, double first, double step) {
+  std::vector<double> out(static_cast<std::size_t>(joints));
+  for (int j = 0; j < joints; ++j) out[static_cast<std::size_t>(j)] = step * (j + 1);
+  if (joints > 0) out[0] = first;
+  return out;
+}
+
+// A status of 7 joints (the first array starting with kMarker) that claims other counts.
+void lying_joint_counts(const fs::path& folder, const Bytes& marked) {
+  write(folder, "count_negative", with_count(marked, -1));
+  write(folder, "count_eight", with_count(marked, 8));
+  write(folder, "count_1000", with_count(marked, 1000));
+  write(folder, "count_huge", with_count(marked, 1 << 30));
+  write(folder, "count_max", with_count(marked, std::numeric_limits<std::int32_t>::max()));
+}
+
+drake::lcmt_iiwa_status iiwa_status(int joints, std::int64_t utime, double first) {
+  drake::lcmt_iiwa_status m{};
+  m.utime = utime;
+  m.num_joints = joints;
+  m.joint_position_measured = joint_values(joints, first, 0.1);
+  m.joint_velocity_estimated = joint_values(joints, 0.0, 0.01);
+  m.joint_position_commanded = joint_values(joints, first, 0.1);
+  m.joint_position_ipo = joint_values(joints, std::nan(""), std::nan(""));  // FRI monitoring
+  m.joint_torque_measured = joint_values(joints, 1.0, 2.0);
+  m.joint_torque_commanded = joint_values(joints, 1.0, 2.0);
+  m.joint_torque_external = joint_values(joints, 0.0, 0.5);
+  return m;
+}
+
+void iiwa_status_seeds(const fs::path& folder) {
+  write(folder, "seven", encode(iiwa_status(7, 1700000000000000, 0.1)));
+  write(folder, "seven_unsynchronized", encode(iiwa_status(7, -1, 0.1)));
+  write(folder, "fourteen", encode(iiwa_status(14, 1700000000000000, 0.1)));
+  write(folder, "one", encode(iiwa_status(1, 1, 0.1)));
+  write(folder, "thirty_two", encode(iiwa_status(32, 1700000000000000, 0.1)));
+  write(folder, "thirty_three", encode(iiwa_status(33, 1700000000000000, 0.1)));
+  write(folder, "zero", encode(iiwa_status(0, 1700000000000000, 0.1)));
+  write(folder, "nan_measured", encode(iiwa_status(7, 1700000000000000, std::nan(""))));
+  write(folder, "inf_measured",
+        encode(iiwa_status(7, 1700000000000000, std::numeric_limits<double>::infinity())));
+  drake::lcmt_iiwa_status m = iiwa_status(7, 1700000000000000, 0.1);
+  m.joint_torque_external[3] = 1e300;
+  write(folder, "huge_external_torque", encode(m));
+  lying_joint_counts(folder, encode(iiwa_status(7, 1700000000000000, kMarker)));
+  malformed(folder, "seven", encode(iiwa_status(7, 1700000000000000, 0.1)));
+}
+
+drake::lcmt_panda_status panda_status(int joints, std::int64_t utime, double first) {
+  drake::lcmt_panda_status m{};
+  m.utime = utime;
+  m.num_joints = joints;
+  m.joint_position = joint_values(joints, first, 0.1);
+  m.joint_position_desired = joint_values(joints, first, 0.1);
+  m.joint_velocity = joint_values(joints, 0.0, 0.01);
+  m.joint_velocity_desired = joint_values(joints, 0.0, 0.01);
+  m.joint_acceleration_desired = joint_values(joints, 0.0, 0.0);
+  m.joint_torque = joint_values(joints, 1.0, 2.0);
+  m.joint_torque_desired = joint_values(joints, 1.0, 2.0);
+  m.joint_torque_external = joint_values(joints, 0.0, -0.5);
+  m.control_command_success_rate = 1.0;
+  m.robot_mode = drake::lcmt_panda_status::kMove;
+  m.robot_utime = 12345000;
+  m.control_mode = 0;  // drake-franka-driver leaves it unset
+  return m;
+}
+
+void panda_status_seeds(const fs::path& folder) {
+  write(folder, "seven", encode(panda_status(7, 1700000000000000, 0.1)));
+  write(folder, "seven_unstamped", encode(panda_status(7, 0, 0.1)));
+  write(folder, "one", encode(panda_status(1, 1, 0.1)));
+  write(folder, "thirty_two", encode(panda_status(32, 1700000000000000, 0.1)));
+  write(folder, "thirty_three", encode(panda_status(33, 1700000000000000, 0.1)));
+  write(folder, "zero", encode(panda_status(0, 1700000000000000, 0.1)));
+  write(folder, "nan_position", encode(panda_status(7, 1700000000000000, std::nan(""))));
+  drake::lcmt_panda_status m = panda_status(7, 1700000000000000, 0.1);
+  m.joint_velocity[6] = -std::numeric_limits<double>::infinity();
+  write(folder, "inf_velocity", encode(m));
+  m = panda_status(7, 1700000000000000, 0.1);
+  m.control_command_success_rate = std::nan("");
+  m.robot_mode = -1;
+  m.control_mode = 7;
+  write(folder, "odd_modes", encode(m));
+  lying_joint_counts(folder, encode(panda_status(7, 1700000000000000, kMarker)));
+  malformed(folder, "seven", encode(panda_status(7, 1700000000000000, 0.1)));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -311,14 +402,19 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out(argv[1]);
-  for (const char* kind : {"target_command", "phase_command", "robot_state", "pose_target"}) {
+  for (const char* kind : {"target_command", "phase_command", "robot_state", "pose_target",
+                           "iiwa_status", "panda_status"}) {
     fs::create_directories(out / kind);
   }
   target_seeds(out / "target_command");
   phase_seeds(out / "phase_command");
   robot_state_seeds(out / "robot_state");
   pose_target_seeds(out / "pose_target");
-  std::printf("make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state,pose_target}\n",
-              out.string().c_str());
+  iiwa_status_seeds(out / "iiwa_status");
+  panda_status_seeds(out / "panda_status");
+  std::printf(
+      "make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state,pose_target,iiwa_status,"
+      "panda_status}\n",
+      out.string().c_str());
   return 0;
 }
