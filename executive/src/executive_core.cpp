@@ -231,8 +231,8 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
     // robot state stops it, RobotLoop::supervise()).
     if (halting) return Rejection::kNone;
     discard(command);
-    return latched == HoldReason::kTrackingStop ? Rejection::kFaultRecovery
-                                                : Rejection::kSupervisorHold;
+    if (latched == HoldReason::kTrackingStop) return Rejection::kFaultRecovery;
+    return braking() ? Rejection::kSupervisorHold : Rejection::kNotApplicable;
   }
   if (robot != nullptr) {
     const Rejection gated = robot->gate(command);
@@ -274,7 +274,9 @@ void ExecutiveBase::Core::halt(CommandKind kind) noexcept {
   if (!publishing) return;
   if (robot != nullptr) robot->cancel_recovery();
   if (braking()) return;
-  if (kind == CommandKind::kStop && !stop_watch.watching() && !supervisor.at_rest()) {
+  // A recovery move is stopped by a PAUSE too (JointMode::halt): watched as a STOP.
+  const bool stops = kind == CommandKind::kStop || (robot != nullptr && robot->recovering());
+  if (stops && !stop_watch.watching() && !supervisor.at_rest()) {
     stop_watch.start(path_stop_time() + mode->speed_ramp_time());
   }
   mode->halt(kind);
@@ -336,6 +338,7 @@ void ExecutiveBase::Core::supervise_output() noexcept {
     faults_seen = supervisor.faults();
     hold_pending = true;
     bump(supervisor_faults);
+    mode->tripped();  // a fault admit() found ends the mode's own transitions as trip() does
     if (latched == HoldReason::kNone || latched == HoldReason::kPhaseStopping ||
         latched == HoldReason::kSpeedCap) {
       latch(HoldReason::kSupervisor, static_cast<double>(fault), 0.0);

@@ -205,7 +205,6 @@ class ExecutiveBase {
   };
   struct Core;  // executive/src/executive_core.hpp
 
-  ~ExecutiveBase();
   ExecutiveBase(const ExecutiveBase&) = delete;
   ExecutiveBase& operator=(const ExecutiveBase&) = delete;
 
@@ -271,7 +270,9 @@ class ExecutiveBase {
   const TimingHistogram& latency_histogram() const noexcept;
 
  protected:
+  // Made and destroyed as an Executive or a PoseExecutive (never deleted through this type).
   ExecutiveBase();
+  ~ExecutiveBase();
   void attach(std::unique_ptr<Core> core) noexcept;
   Core& core() noexcept { return *core_; }
   const Core& core() const noexcept { return *core_; }
