@@ -116,9 +116,16 @@ double RobotLoop::raw_tracking_error() const noexcept {
 bool RobotLoop::is_outlier(const RobotState& sample) const noexcept {
   if (!have_robot_) return false;
   if (sample.utime > 0 && robot_.utime > 0 && sample.utime <= robot_.utime) return true;
-  const double dt = core_.dt;
-  const double elapsed =
-      std::max(dt, 1e-9 * static_cast<double>(sample.received_ns - robot_.received_ns));
+  const double arrived = 1e-9 * static_cast<double>(sample.received_ns - robot_.received_ns);
+  double elapsed = std::max(core_.dt, arrived);
+  // Where the robot stamps its states, its own clock says how long it moved between them: a
+  // burst that the transport delivered late comes in microseconds apart. The transport can
+  // have held the earlier one back by at most the stale timeout.
+  if (sample.utime > 0 && robot_.utime > 0) {
+    const double stamped = 1e-6 * static_cast<double>(sample.utime - robot_.utime);
+    elapsed = std::max(elapsed,
+                       std::min(stamped, arrived + 1e-9 * static_cast<double>(state_timeout_ns_)));
+  }
   const RobotLoopOptions& o = core_.options.robot;
   for (int j = 0; j < joint_.dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);

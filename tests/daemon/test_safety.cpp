@@ -360,6 +360,38 @@ TEST(Safety, RepeatedOrOlderRobotStampsAreRefused) {
   EXPECT_EQ(rig.executive.robot_report().received, 2);
 }
 
+// A burst the transport delivered late: states the robot stamped 10 ms apart arrive 50 us apart
+// (an LCM thread that was not scheduled). Judged by their arrival they would imply a speed the
+// robot cannot have; the robot's own stamps say how long it moved, so they are no outliers. The
+// same step stamped 1 ms apart still is one.
+TEST(Safety, ABurstTheTransportDeliveredLateIsNoOutlier) {
+  Rig rig{robot_options()};  // state_timeout 0.02 s: a sample may be held back that long
+  rig.run(0.1);
+  rig.silent = true;
+  const double v_max = rig.executive.limits().velocity.minCoeff();
+  const double slow_from = rig.executive.options().robot.slow_from;
+  const double step = std::min(0.15, 1.5 * v_max * 0.01);  // 75 % of 2 v_max over 10 ms
+  ASSERT_GT(step, std::max(2.0 * v_max * kDt, slow_from)) << "an outlier by arrival alone";
+  RobotState state;
+  for (Eigen::Index j = 0; j < 2; ++j) state.position[static_cast<std::size_t>(j)] = rig.robot[j];
+  const auto send = [&](std::int64_t utime, std::int64_t received_ns) {
+    state.utime = utime;
+    state.received_ns = received_ns;
+    rig.executive.submit_robot_state(state);
+    rig.step();
+  };
+  const std::int64_t now = rig.tick * rig.executive.period_ns();
+  send(1'000'000, now);
+  for (int k = 1; k <= 3; ++k) {
+    state.position[0] += step;
+    send(1'000'000 + k * 10'000, now + k * 50'000);
+  }
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 0);
+  state.position[0] += step;
+  send(1'000'000 + 3 * 10'000 + 1'000, now + 4 * 50'000);
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 1) << "the same step within 1 ms";
+}
+
 // Defect 3: two restarts 50 ms apart latched the speed cap near zero for good.
 TEST(Safety, RestartsNeverLatchTheSpeedCap) {
   Rig rig{ExecutiveOptions{}};
