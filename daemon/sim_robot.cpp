@@ -154,9 +154,9 @@ class Robot {
     if (o_.push_at && since >= *o_.push_at) pushed_ = true;
   }
 
-  aldmp::lcmt_robot_state state() const {
+  aldmp::lcmt_robot_state state(std::int64_t utime) const {
     aldmp::lcmt_robot_state m;
-    m.utime = epoch_us();
+    m.utime = utime;
     m.robot_id = o_.robot_id;
     m.num_dofs = static_cast<std::int32_t>(position_.size());
     m.position = position_;
@@ -185,17 +185,26 @@ int run(const Options& o) {
       });
   const std::string channel = o.prefix + std::string(aldmp::wire::kRobotStateChannel);
   const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate));
+  const std::int64_t epoch_at_start = epoch_us();
   std::int64_t deadline = start;
+  std::int64_t last = start;
   while (!o.duration || seconds(deadline) < *o.duration) {
     deadline += period;
     timespec wake{static_cast<time_t>(deadline / 1000000000),
                   static_cast<long>(deadline % 1000000000)};
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &wake, nullptr);
+    // Woken late (the machine was busy): the robot moved all along, so one step over the whole
+    // time, stamped when it ends; never a burst of states computed after the fact for times
+    // that have passed, each a period apart in motion but microseconds apart in their stamps.
+    const std::int64_t now = monotonic_ns();
+    if (now - deadline >= period) deadline = now;
     while (lcm.handleTimeout(0) > 0) {
     }
-    robot.advance(seconds(deadline), 1e-9 * static_cast<double>(period));
+    robot.advance(seconds(deadline), 1e-9 * static_cast<double>(deadline - last));
+    last = deadline;
     if (o.silent_after && seconds(deadline) >= *o.silent_after) continue;
-    const aldmp::lcmt_robot_state m = robot.state();
+    // Stamped with the time the state is of, as a driver stamps its measurements.
+    const aldmp::lcmt_robot_state m = robot.state(epoch_at_start + (deadline - start) / 1000);
     lcm.publish(channel, &m);
   }
   return 0;

@@ -900,7 +900,8 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
                 "; holding, START again";
       break;
     case HoldReason::kRobotOutliers:
-      reason += ": " + number(r.reason_value) + " in a row; holding, START again";
+      reason += ": " + number(r.reason_value) + " of the last " + number(r.reason_limit) +
+                " samples; holding, START again";
       break;
     case HoldReason::kSpeedCap:
       reason += ": speed scale " + number(r.reason_value) + " of " + number(r.reason_limit) +

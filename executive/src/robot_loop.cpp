@@ -57,9 +57,14 @@ constexpr double kRampTimePerSpeed = 1.875;
 // A measured state is a sensor reading, not the truth: a sample that repeats or goes back in
 // the robot's time stamps, implies a speed the robot cannot have (twice the velocity limit
 // since the last accepted sample, beyond robot.tracking.slow_from) or jumps beyond
-// robot.tracking.stop_beyond from it is an outlier: counted and ignored. kOutliersToFault in
-// a row are a fault: the motion stops in place, and the newest sample becomes the reference.
+// robot.tracking.stop_beyond from it is an outlier: counted and ignored. A robot that catches
+// up with its setpoint (released after it was held, or after a setpoint that skipped missed
+// ticks) may move faster than the limits of the motion: a sample between the last accepted one
+// and the setpoint (with slow_from to spare) is no outlier. kOutliersToFault among the last
+// kOutlierWindow samples are a fault, in a row or interleaved with plausible ones (a second
+// publisher): the motion stops in place, and the newest sample becomes the reference.
 constexpr int kOutliersToFault = 3;
+constexpr int kOutlierWindow = 8;
 // Accepted samples in a row, each consistent with the one before, that confirm a position.
 constexpr int kConfirming = 3;
 
@@ -132,32 +137,46 @@ bool RobotLoop::is_outlier(const RobotState& sample) const noexcept {
     const double jump = std::abs(sample.position[i] - robot_.position[i]);
     if (!(jump <= o.stop_beyond)) return true;
     const double reach = joint_.has_guard ? 2.0 * joint_.guard_velocity[i] * elapsed : jump;
-    if (jump > std::max(reach, o.slow_from)) return true;
+    if (jump > std::max(reach, o.slow_from) && !(core_.publishing && towards_setpoint(sample, j)))
+      return true;
   }
   return false;
+}
+
+// Between the last accepted sample and the setpoint published last, along DOF j.
+bool RobotLoop::towards_setpoint(const RobotState& sample, int j) const noexcept {
+  const std::size_t i = static_cast<std::size_t>(j);
+  const double from = robot_.position[i];
+  const double to = joint_.published_position(j);
+  const double margin = core_.options.robot.slow_from;
+  return sample.position[i] >= std::min(from, to) - margin &&
+         sample.position[i] <= std::max(from, to) + margin;
 }
 
 void RobotLoop::take_robot_state() noexcept {
   RobotState newest;
   if (!mailbox_.read(newest)) return;
-  if (!rebase_ && is_outlier(newest)) {
+  const bool outlier = !rebase_ && is_outlier(newest);
+  recent_outliers_ = static_cast<std::uint32_t>(((recent_outliers_ << 1U) | (outlier ? 1U : 0U)) &
+                                                ((1U << kOutlierWindow) - 1U));
+  if (outlier) {
     bump(core_.robot_outliers);
-    if (++outliers_in_row_ < kOutliersToFault) return;
+    int count = 0;
+    for (std::uint32_t bits = recent_outliers_; bits != 0U; bits &= bits - 1U) ++count;
+    if (count < kOutliersToFault) return;
     // A fault: stop in place and hold. The next sample becomes the reference, trusted for
     // the tracking checks and a recovery only once further samples confirm it.
     if (core_.publishing && core_.in_motion()) {
-      core_.latch(HoldReason::kRobotOutliers, static_cast<double>(outliers_in_row_),
-                  kOutliersToFault);
+      core_.latch(HoldReason::kRobotOutliers, static_cast<double>(count), kOutlierWindow);
       retarget_pending_ = false;
       core_.trip(SupervisorFault::kRobotOutliers);
     }
-    outliers_in_row_ = 0;
+    recent_outliers_ = 0;
     confirmed_ = 0;
     rebase_ = true;
     recovery_declined_ = true;  // never a move towards where a doubtful sensor says
     return;
   }
-  outliers_in_row_ = 0;
   confirmed_ = std::min(confirmed_ + 1, kConfirming);
   robot_ = newest;
   have_robot_ = true;

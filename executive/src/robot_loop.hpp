@@ -58,6 +58,7 @@ class RobotLoop {
   void check_tracking(Room room, bool trusted) noexcept;
   void phase_stop(Room room) noexcept;
   double raw_tracking_error() const noexcept;
+  bool towards_setpoint(const RobotState& sample, int j) const noexcept;
 
   ExecutiveBase::Core& core_;
   JointMode& joint_;
@@ -73,11 +74,11 @@ class RobotLoop {
   std::array<double, kMaxCommandDofs> urgent_{};  // their bound
   bool retarget_pending_ = false;                 // after the brake of a hard tracking fault
   std::int64_t states_taken_ = 0;
-  int outliers_in_row_ = 0;
-  int confirmed_ = 0;               // accepted samples in a row (up to kConfirming)
-  bool rebase_ = false;             // after an outlier fault: the next sample is the reference
-  bool recovery_declined_ = false;  // no automatic recovery move until a START
-  double recovery_error_ = 0.0;     // the tracking error when the recovery move began
+  std::uint32_t recent_outliers_ = 0;  // one bit per sample taken, newest lowest
+  int confirmed_ = 0;                  // accepted samples in a row (up to kConfirming)
+  bool rebase_ = false;                // after an outlier fault: the next sample is the reference
+  bool recovery_declined_ = false;     // no automatic recovery move until a START
+  double recovery_error_ = 0.0;        // the tracking error when the recovery move began
 };
 
 }  // namespace aldmp

@@ -392,6 +392,64 @@ TEST(Safety, ABurstTheTransportDeliveredLateIsNoOutlier) {
   EXPECT_EQ(rig.executive.counters().robot_outliers, 1) << "the same step within 1 ms";
 }
 
+// The robot loop on, a motion started and running, then the robot held where it is.
+void hold_the_robot_while_running(Rig& rig) {
+  rig.run(0.1);
+  ASSERT_EQ(rig.start(), Rejection::kNone);
+  rig.run(0.4);
+  ASSERT_EQ(rig.state(), MotionState::kRunning);
+  rig.held = true;
+}
+
+// A robot released after it was held springs back to its setpoint faster than the limits of
+// the motion (an impedance controller; the lag of a stiff servo after a setpoint that skipped
+// missed ticks). Found by CI under load: aldmp_sim_robot, held with the setpoints 0.17 ahead,
+// caught up at 16 /s and the motion stopped on "3 outliers". Samples between the last accepted
+// one and the setpoint are no outliers, however fast.
+TEST(Safety, ARobotCatchingUpWithItsSetpointIsNoOutlier) {
+  Rig rig{robot_options()};
+  ASSERT_NO_FATAL_FAILURE(hold_the_robot_while_running(rig));
+  rig.run(0.4);
+  const Eigen::VectorXd gap = rig.last_position() - rig.robot;
+  const double v_max = rig.executive.limits().velocity.maxCoeff();
+  const double slow_from = rig.executive.options().robot.slow_from;
+  ASSERT_GT(0.5 * gap.cwiseAbs().maxCoeff(), std::max(2.0 * v_max * kDt, slow_from))
+      << "an outlier by its speed alone";
+  rig.held = false;
+  rig.silent = true;
+  for (int k = 0; k < 20; ++k) {  // half of the gap left each tick
+    rig.robot += 0.5 * (rig.last_position() - rig.robot);
+    rig.feed(rig.robot);
+    rig.step();
+  }
+  rig.silent = false;
+  EXPECT_EQ(rig.executive.counters().robot_outliers, 0);
+  EXPECT_NE(rig.executive.robot_report().reason, HoldReason::kRobotOutliers);
+  rig.run(rig.executive.primitive(0).duration() + 3.0);
+  EXPECT_EQ(rig.state(), MotionState::kFinished);
+  EXPECT_EQ(rig.violations(), "");
+}
+
+// A second publisher beside a held robot, echoing the setpoints: its samples follow the
+// setpoint, the robot's own do not, and each kind alone would be taken. Interleaved, the robot's
+// are the outliers among them, and three of the last eight are a fault: stopped in place, never
+// a motion that runs on as if a blocked robot followed it.
+TEST(Safety, ASecondPublisherInterleavedWithTheRobotIsAFault) {
+  Rig rig{robot_options()};
+  ASSERT_NO_FATAL_FAILURE(hold_the_robot_while_running(rig));
+  rig.silent = true;
+  for (int k = 0; k < 3000; ++k) {
+    rig.feed(k % 2 == 0 ? rig.robot : rig.last_position());
+    rig.step();
+  }
+  EXPECT_EQ(rig.executive.robot_report().reason, HoldReason::kRobotOutliers);
+  EXPECT_EQ(rig.state(), MotionState::kIdle);
+  EXPECT_LT((rig.last_position() - rig.robot).cwiseAbs().maxCoeff(),
+            rig.executive.options().robot.stop_beyond)
+      << "the setpoints stayed with the blocked robot";
+  EXPECT_EQ(rig.violations(), "");
+}
+
 // Defect 3: two restarts 50 ms apart latched the speed cap near zero for good.
 TEST(Safety, RestartsNeverLatchTheSpeedCap) {
   Rig rig{ExecutiveOptions{}};

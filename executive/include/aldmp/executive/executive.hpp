@@ -73,7 +73,7 @@ enum class HoldReason : std::uint8_t {
   kCommanderSilent,  // paused: no command message within commander_timeout
   kSupervisor,       // braked and holding: the safety supervisor found a fault (value: the
                      // SupervisorFault, counters().supervisor_fault)
-  kRobotOutliers,    // stopped: several measured states in a row were outliers
+  kRobotOutliers,    // stopped: several of the last measured states were outliers
   kSpeedCap,         // slowed by the speed cap that keeps the limits (value: the cap, limit:
                      // the commanded speed scale)
 };

@@ -50,7 +50,7 @@ enum class SupervisorFault : std::uint8_t {
   kJump,               // |p - p_prev| > v_max dt
   kStepFailure,        // the integrator failed
   kTrackingStop,       // the robot is too far from the setpoint (robot.tracking.stop_beyond)
-  kRobotOutliers,      // several measured states in a row were outliers
+  kRobotOutliers,      // several of the last measured states were outliers
   kRobotStale,         // the robot state went stale
   kBrakeRequested,     // request_brake(): a shutdown whose stop along the path took too long
   kStopOverrun,        // a STOP along the path would not be at rest within the stop time it
