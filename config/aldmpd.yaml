@@ -1,10 +1,19 @@
 # aldmpd configuration (docs/daemon.md). Every key is optional; shown are the defaults unless
 # marked "example". Unknown keys are errors. Command-line --lcm-url and --primitive win.
 
-rate: 1000            # ticks per second [Hz]; one setpoint per tick
+rate: 1000            # ticks per second [Hz]; one setpoint per tick (a Drake driver: its
+                      # rate unless given, iiwa 200, panda 1000)
 status_rate: 10       # lcmt_status per second, at most 1000 (also soon after acknowledgements,
                       # at most every 5 ms, each status carrying the acks made since the last)
 lcm_url: ""           # "" = LCM's default: env LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0
+
+# The robot driver beside aldmpd (--driver; docs/daemon.md "With a KUKA iiwa / Franka Panda
+# driver"): aldmp (lcmt_robot_state in, lcmt_setpoint out), iiwa (drake-iiwa-driver:
+# lcmt_iiwa_status in, lcmt_iiwa_command out) or panda (drake-franka-driver: lcmt_panda_status
+# in, lcmt_panda_command in position mode out, 7 joints). A Drake driver turns the robot loop on;
+# lcmt_setpoint still goes out on channels.setpoint (for lcm-spy and plots).
+driver: aldmp
+driver_clock: driver  # a Drake driver: one tick per status (driver) | aldmpd's own rate (own)
 
 channels:
   setpoint: ALDMP_SETPOINT   # lcmt_setpoint, every tick
@@ -14,6 +23,8 @@ channels:
   robot_state: ALDMP_ROBOT_STATE  # lcmt_robot_state from the robot's driver (robot loop on)
   pose_setpoint: ALDMP_POSE_SETPOINT  # lcmt_pose_setpoint, every tick (pose mode)
   pose_target: ALDMP_POSE_TARGET      # lcmt_pose_target (pose mode: start, goal pose)
+  # driver_status: IIWA_STATUS        # a Drake driver's status and command; defaults IIWA_STATUS,
+  # driver_command: IIWA_COMMAND      # IIWA_COMMAND (iiwa), PANDA_STATUS, PANDA_COMMAND (panda)
 channel_prefix: ""           # put in front of every channel above (--channel-prefix), e.g. LEFT_;
                              # each name with it at most 63 bytes (LCM's limit: else exit 2)
 robot_id: ""                 # carried by setpoints and statuses (--robot-id); robot states
@@ -99,6 +110,8 @@ robot:
   error_filter_time: 0.01 # [s] low-pass of the tracking error
   commander_timeout: 0    # [s] no command message (HEARTBEAT included) for this long while
                           # moving: pause; 0 = not watched
+  start_guard: 0          # [s] no setpoint until the first state is this old (driver iiwa: 0.3,
+                          # drake-iiwa-driver aborts on a command within 0.25 s of its first status)
   tracking:
     slow_from: 0.02
     halt_at: 0.05

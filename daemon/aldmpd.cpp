@@ -23,6 +23,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/executive/daemon_config.hpp"
+#include "aldmp/executive/driver_clock.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/lcm_url.hpp"
@@ -57,7 +58,8 @@ extern "C" void on_signal(int number) {
 
 constexpr const char* kUsage =
     "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--library FILE]\n"
-    "              [--robot-state] [--channel-prefix PREFIX] [--robot-id ID] [--check]\n"
+    "              [--robot-state] [--driver aldmp|iiwa|panda] [--channel-prefix PREFIX]\n"
+    "              [--robot-id ID] [--check]\n"
     "\n"
     "The fixed-rate real-time executive of aldmp: loads fitted primitives, takes commands\n"
     "over LCM and publishes a position/velocity/acceleration setpoint every tick.\n"
@@ -75,6 +77,12 @@ constexpr const char* kUsage =
     "                         valid lcmt_robot_state arrives on ALDMP_ROBOT_STATE, then hold\n"
     "                         there; phase stopping, tracking tolerances, a stale-state stop\n"
     "                         (docs/daemon.md, \"Robot in the loop\")\n"
+    "  --driver NAME          the robot driver beside aldmpd (driver): aldmp (lcmt_robot_state\n"
+    "                         in, lcmt_setpoint out), or Drake's iiwa (drake-iiwa-driver:\n"
+    "                         lcmt_iiwa_status on IIWA_STATUS, lcmt_iiwa_command on\n"
+    "                         IIWA_COMMAND) or panda (drake-franka-driver: PANDA_STATUS,\n"
+    "                         PANDA_COMMAND); the robot in the loop, one tick per status\n"
+    "                         (docs/daemon.md, \"With a KUKA iiwa / Franka Panda driver\")\n"
     "  --channel-prefix P     P in front of every channel name (channel_prefix), e.g. ROBOT1_\n"
     "  --robot-id ID          carried by setpoints and statuses (robot_id); robot states\n"
     "                         that name another robot are refused\n"
@@ -100,6 +108,7 @@ struct CommandLine {
   std::string channel_prefix;
   bool has_robot_id = false;
   std::string robot_id;
+  std::optional<aldmp::Driver> driver;
 };
 
 class NullSink final : public aldmp::SetpointSink {
@@ -158,6 +167,13 @@ CommandLine parse_command_line(int argc, char** argv) {
         throw UsageError("--channel-prefix: at most 64 characters, without spaces: '" +
                          line.channel_prefix + "'");
       }
+    } else if (word == "--driver") {
+      const std::string name = take();
+      try {
+        line.driver = aldmp::driver_from_string(name, "--driver");
+      } catch (const aldmp::Error& e) {
+        throw UsageError(e.what());
+      }
     } else if (word == "--robot-id") {
       line.robot_id = take();
       line.has_robot_id = true;
@@ -213,6 +229,8 @@ aldmp::DaemonConfig configure(const CommandLine& line, std::vector<std::string>&
   if (line.robot_state) config.executive.robot.enabled = true;
   if (line.has_prefix) config.channel_prefix = line.channel_prefix;
   if (line.has_robot_id) config.identity.robot_id = line.robot_id;
+  if (line.driver) config.driver.kind = *line.driver;
+  aldmp::apply_driver(config);
   config.channels = aldmp::with_prefix(config.channels, config.channel_prefix);
   aldmp::check_channel_names(config);  // before any LCM is opened, and by --check
   if (!line.primitives.empty()) {
@@ -291,6 +309,8 @@ Loaded load(const CommandLine& line) {
   loaded.primitives = std::move(files.joint);
   loaded.pose_primitives = std::move(files.pose);
   const bool pose = loaded.pose;
+  aldmp::check_driver_dofs(config, pose,
+                           pose ? aldmp::kPoseValues : loaded.primitives.front().dofs());
   if (pose) check_pose_config(config, line);
   if (!pose) check_joint_config(config, loaded.primitives.front().dofs());
   if (pose) config.identity.joint_names = aldmp::pose_value_names();
@@ -351,7 +371,8 @@ void log_robot(const Loaded& loaded) {
   std::snprintf(text, sizeof text,
                 "robot loop on: states on %s, stale after %g s; phase stopping from %g to %g, "
                 "pause beyond %g, stop beyond %g%s",
-                config.channels.robot_state.c_str(),
+                config.driver.kind == aldmp::Driver::kAldmp ? config.channels.robot_state.c_str()
+                                                            : config.channels.driver_status.c_str(),
                 r.state_timeout > 0.0 ? r.state_timeout : 5.0 / config.executive.rate, r.slow_from,
                 r.halt_at, r.pause_beyond, r.stop_beyond,
                 r.commander_timeout > 0.0 ? "; commander watched" : "");
@@ -436,6 +457,7 @@ struct Transport {
   std::unique_ptr<lcm::LCM> tick_lcm;
   std::unique_ptr<lcm::LCM> command_lcm;
   std::optional<aldmp::LcmSetpointPublisher> publisher;
+  std::optional<aldmp::DriverCommandPublisher> driver_publisher;  // a Drake driver's commands
   std::optional<aldmp::LcmPoseSetpointPublisher> pose_publisher;
   const aldmp::SetpointSender* setpoint_sender = nullptr;
 };
@@ -451,10 +473,19 @@ aldmp::ExecutiveBase& make_running_executive(Loaded& loaded, Executives& storage
     made = &make_pose_executive(loaded, storage, *transport.pose_publisher);
     transport.setpoint_sender = &transport.pose_publisher->sender();
   } else {
-    transport.publisher.emplace(*transport.tick_lcm, config.channels.setpoint, loaded.names,
-                                loaded.primitives.front().dofs(), config.identity);
-    made = &make_executive(loaded, storage, *transport.publisher);
+    const int dofs = loaded.primitives.front().dofs();
+    transport.publisher.emplace(*transport.tick_lcm, config.channels.setpoint, loaded.names, dofs,
+                                config.identity);
+    aldmp::SetpointSink* sink = &*transport.publisher;
     transport.setpoint_sender = &transport.publisher->sender();
+    if (config.driver.kind != aldmp::Driver::kAldmp) {
+      transport.driver_publisher.emplace(*transport.tick_lcm, config.driver.kind,
+                                         config.channels.driver_command, dofs,
+                                         *transport.publisher);
+      sink = &*transport.driver_publisher;
+      transport.setpoint_sender = &transport.driver_publisher->sender();
+    }
+    made = &make_executive(loaded, storage, *sink);
     log_limits(made->limits());
   }
   log_loaded(loaded, made->dofs());
@@ -485,8 +516,8 @@ sigset_t install_signal_handlers() {
 // time (SCHED_FIFO, CPU, memory) and `realtime` says what it got. Refused and enforced: the
 // thread is joined and the error thrown.
 std::thread start_tick_thread(const aldmp::DaemonConfig& config, aldmp::ExecutiveBase& executive,
-                              aldmp::MonotonicClock& clock, std::atomic<bool>& stop,
-                              aldmp::RealtimeReport& realtime) {
+                              aldmp::MonotonicClock& clock, aldmp::DriverClock* driver,
+                              std::atomic<bool>& stop, aldmp::RealtimeReport& realtime) {
   const sigset_t blocked = install_signal_handlers();
   std::promise<aldmp::RealtimeReport> prepared;
   std::future<aldmp::RealtimeReport> ready = prepared.get_future();
@@ -499,7 +530,11 @@ std::thread start_tick_thread(const aldmp::DaemonConfig& config, aldmp::Executiv
     }
     const std::int64_t origin = clock.now();
     executive.begin(origin, aldmp::epoch_microseconds());
-    executive.run(clock, stop);
+    if (driver != nullptr) {
+      executive.run_on_driver(clock, *driver, stop);
+    } else {
+      executive.run(clock, stop);
+    }
   });
   pthread_sigmask(SIG_UNBLOCK, &blocked, nullptr);
   realtime = ready.get();
@@ -516,12 +551,26 @@ std::thread start_tick_thread(const aldmp::DaemonConfig& config, aldmp::Executiv
 void log_running(const aldmp::DaemonConfig& config, const aldmp::RealtimeReport& realtime) {
   char rate[64];
   std::snprintf(rate, sizeof rate, "%g Hz", config.executive.rate);
+  if (config.driver.kind != aldmp::Driver::kAldmp) {
+    log_line(std::string("driver ") + aldmp::to_string(config.driver.kind) + ": status on " +
+             config.channels.driver_status + ", commands on " + config.channels.driver_command +
+             (config.driver.own_clock ? ", on aldmpd's own clock"
+                                      : ", one tick per status (the driver's clock)") +
+             "; no command before its first status" +
+             (config.executive.robot.start_guard > 0.0
+                  ? " and " + std::to_string(config.executive.robot.start_guard).substr(0, 5) +
+                        " s after it"
+                  : std::string()));
+  }
   log_line(std::string("running at ") + rate + " on " + aldmp::effective_lcm_url(config.lcm_url) +
            (config.lcm_url.empty() ? " (LCM's default)" : "") + "; setpoints on " +
            config.channels.setpoint + ", status on " + config.channels.status + ", commands on " +
            config.channels.target + " and " + config.channels.phase +
-           (config.executive.robot.enabled ? ", robot state on " + config.channels.robot_state
-                                           : std::string()));
+           (config.executive.robot.enabled
+                ? ", robot state on " + (config.driver.kind == aldmp::Driver::kAldmp
+                                             ? config.channels.robot_state
+                                             : config.channels.driver_status)
+                : std::string()));
   log_line(std::string("real time: ") +
            (realtime.fifo ? "SCHED_FIFO priority " + std::to_string(realtime.priority)
                           : std::string("SCHED_OTHER")) +
@@ -674,10 +723,15 @@ int run(const CommandLine& line) {
   aldmp::lock_memory(config.realtime, realtime);
   std::atomic<bool> stop{false};
   aldmp::MonotonicClock clock;
-  std::thread tick_thread = start_tick_thread(config, executive, clock, stop, realtime);
+  // A Drake driver's clock: one tick per status (unless driver_clock: own).
+  aldmp::DriverClock driver_clock;
+  const bool on_driver = config.driver.kind != aldmp::Driver::kAldmp && !config.driver.own_clock;
+  std::thread tick_thread = start_tick_thread(config, executive, clock,
+                                              on_driver ? &driver_clock : nullptr, stop, realtime);
 
   aldmp::ExecutiveNode node(*transport.command_lcm, executive, config.channels, config.status_rate,
                             realtime);
+  node.use_driver(config.driver.kind, on_driver ? &driver_clock : nullptr);
   node.set_setpoint_sender(transport.setpoint_sender);
   node.set_identity(config.identity);
   if (loaded.generalizer) node.set_library(loaded.generalizer.get(), loaded.library_name);

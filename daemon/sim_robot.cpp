@@ -3,12 +3,18 @@
 // from its own clock: before aldmpd publishes anything it already reports where it stands.
 // Scripted disturbances: a hold (the robot stops where it is, as if blocked), a push (its
 // position jumps by an offset and then follows again), silence (it stops publishing).
+// With --driver iiwa or panda it speaks Drake's driver protocol instead (lcmtypes/drake/) and
+// keeps the rules of drake-iiwa-driver and drake-franka-driver that a commander must respect:
+// a stand-in for the real drivers in tests, with the lag's exact numbers.
 #include <time.h>
 
+#include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -19,6 +25,10 @@
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/wire_names.hpp"
+#include "drake/lcmt_iiwa_command.hpp"
+#include "drake/lcmt_iiwa_status.hpp"
+#include "drake/lcmt_panda_command.hpp"
+#include "drake/lcmt_panda_status.hpp"
 
 namespace {
 
@@ -27,13 +37,28 @@ constexpr const char* kUsage =
     "                       [--robot-id ID] [--rate HZ] [--lag SECONDS]\n"
     "                       [--hold-at T --hold-for D] [--push-at T --push D0,D1,...]\n"
     "                       [--silent-after T] [--duration T]\n"
+    "                       [--driver aldmp|iiwa|panda] [--sync-samples N] [--expire S]\n"
+    "                       [--measured-offset D0,D1,...]\n"
     "\n"
     "A simulated robot: follows lcmt_setpoint on <P>ALDMP_SETPOINT with a first-order lag\n"
     "(time constant --lag, default 0.01 s; 0 = exactly) and publishes lcmt_robot_state on\n"
     "<P>ALDMP_ROBOT_STATE at --rate (default 1000 Hz) from --initial on. Times T are seconds\n"
     "since the first setpoint that was not idle (the first motion): --hold-at holds the robot\n"
     "where it is for --hold-for seconds; --push-at moves it by --push at once; --silent-after\n"
-    "stops publishing (seconds since start). --duration ends the program (default: SIGTERM).\n";
+    "stops publishing (seconds since start). --duration ends the program (or SIGTERM, SIGINT).\n"
+    "\n"
+    "--driver iiwa: drake.lcmt_iiwa_status on <P>IIWA_STATUS at --rate (default 200 Hz, FRI's\n"
+    "5 ms), drake.lcmt_iiwa_command from <P>IIWA_COMMAND, as drake-iiwa-driver: a command\n"
+    "within 0.25 s of the first status aborts (exit 3), utime -1 means no command, the status'\n"
+    "utime is -1 for the first --sync-samples statuses (default 200: its clock synchronization),\n"
+    "joint_position_commanded is the last command (before one: the initial position);\n"
+    "--measured-offset is added to joint_position_measured (an encoder's offset, FRI's filter).\n"
+    "--driver panda: drake.lcmt_panda_status on <P>PANDA_STATUS at --rate (default 1000 Hz),\n"
+    "drake.lcmt_panda_command from <P>PANDA_COMMAND, as drake-franka-driver in position mode:\n"
+    "control_mode_expected must be position and only joint_position filled with every joint\n"
+    "(else exit 3), a command whose utime is more than --expire (default 0.1 s) from the wall\n"
+    "clock is dropped and the last one kept. Times T count from the first command that moves.\n"
+    "At exit: one line with the statuses published and the commands taken and dropped.\n";
 
 struct Options {
   std::string lcm_url;
@@ -45,6 +70,11 @@ struct Options {
   std::optional<double> hold_at, push_at, silent_after, duration;
   double hold_for = 0.0;
   std::vector<double> push;
+  std::string driver = "aldmp";
+  bool rate_given = false;
+  int sync_samples = 200;
+  double expire = 0.1;
+  std::vector<double> measured_offset;
 };
 
 std::vector<double> numbers(const std::string& option, const std::string& text) {
@@ -94,6 +124,7 @@ Options parse(int argc, char** argv) {
       o.initial = numbers(word, value());
     } else if (word == "--rate") {
       o.rate = number(word, value(), 1.0, 10000.0);
+      o.rate_given = true;
     } else if (word == "--lag") {
       o.lag = number(word, value(), 0.0, 10.0);
     } else if (word == "--hold-at") {
@@ -108,6 +139,16 @@ Options parse(int argc, char** argv) {
       o.silent_after = number(word, value(), 0.0, 1e6);
     } else if (word == "--duration") {
       o.duration = number(word, value(), 0.0, 1e6);
+    } else if (word == "--driver") {
+      o.driver = value();
+      if (o.driver != "aldmp" && o.driver != "iiwa" && o.driver != "panda")
+        throw std::runtime_error("--driver: '" + o.driver + "' is not aldmp, iiwa or panda");
+    } else if (word == "--sync-samples") {
+      o.sync_samples = static_cast<int>(number(word, value(), 0.0, 1e6));
+    } else if (word == "--measured-offset") {
+      o.measured_offset = numbers(word, value());
+    } else if (word == "--expire") {
+      o.expire = number(word, value(), 0.0, 10.0);
     } else {
       throw std::runtime_error("unknown argument '" + word + "'");
     }
@@ -116,6 +157,9 @@ Options parse(int argc, char** argv) {
   if (o.push_at && o.push.size() != o.initial.size()) {
     throw std::runtime_error("--push needs as many values as --initial");
   }
+  if (!o.measured_offset.empty() && o.measured_offset.size() != o.initial.size())
+    throw std::runtime_error("--measured-offset needs as many values as --initial");
+  if (o.driver == "iiwa" && !o.rate_given) o.rate = 200.0;
   return o;
 }
 
@@ -135,10 +179,19 @@ class Robot {
   explicit Robot(const Options& o)
       : o_(o), position_(o.initial), velocity_(o.initial.size(), 0.0) {}
 
+  // aldmp's setpoints: the motion starts with the first that is not idle.
   void on_setpoint(const aldmp::lcmt_setpoint& m, double now) {
     if (static_cast<std::size_t>(m.num_dofs) != position_.size()) return;  // not for this robot
     commanded_ = m.position;
     if (!motion_start_ && m.state != aldmp::lcmt_setpoint::IDLE) motion_start_ = now;
+  }
+  // A driver's position command: the motion starts with the first that moves.
+  void command(const double* position, double now) {
+    if (!motion_start_ && !commanded_.empty() &&
+        !std::equal(commanded_.begin(), commanded_.end(), position)) {
+      motion_start_ = now;
+    }
+    commanded_.assign(position, position + position_.size());
   }
 
   void advance(double now, double dt) {
@@ -154,16 +207,13 @@ class Robot {
     if (o_.push_at && since >= *o_.push_at) pushed_ = true;
   }
 
-  aldmp::lcmt_robot_state state(std::int64_t utime) const {
-    aldmp::lcmt_robot_state m;
-    m.utime = utime;
-    m.robot_id = o_.robot_id;
-    m.num_dofs = static_cast<std::int32_t>(position_.size());
-    m.position = position_;
-    m.velocity = velocity_;
-    m.num_joint_names = 0;
-    return m;
+  const std::vector<double>& position() const { return position_; }
+  const std::vector<double>& velocity() const { return velocity_; }
+  // The last command, or the position before any.
+  const std::vector<double>& commanded() const {
+    return commanded_.empty() ? o_.initial : commanded_;
   }
+  std::int32_t joints() const { return static_cast<std::int32_t>(position_.size()); }
 
  private:
   const Options& o_;
@@ -172,23 +222,189 @@ class Robot {
   bool pushed_ = false;
 };
 
+// What the robot says and hears: aldmp's protocol or a Drake driver's. A rule broken by the
+// commander sets `abort` (the real drivers throw and exit); the loop ends with exit status 3.
+class Protocol {
+ public:
+  Protocol(lcm::LCM& lcm, Robot& robot, const Options& o, double* now)
+      : lcm_(lcm), robot_(robot), o_(o), now_(now) {}
+  virtual ~Protocol() = default;
+  Protocol(const Protocol&) = delete;
+  Protocol& operator=(const Protocol&) = delete;
+  // The state of time `utime` [us since the epoch].
+  virtual void publish(std::int64_t utime) = 0;
+
+  std::string abort;
+  long statuses = 0, commands = 0, dropped = 0;
+
+ protected:
+  lcm::LCM& lcm_;
+  Robot& robot_;
+  const Options& o_;
+  const double* now_;  // seconds since the start, of the last step
+};
+
+class AldmpProtocol final : public Protocol {
+ public:
+  AldmpProtocol(lcm::LCM& lcm, Robot& robot, const Options& o, double* now)
+      : Protocol(lcm, robot, o, now),
+        channel_(o.prefix + std::string(aldmp::wire::kRobotStateChannel)) {
+    lcm.subscribe<aldmp::lcmt_setpoint>(
+        o.prefix + std::string(aldmp::wire::kSetpointChannel),
+        [this](const lcm::ReceiveBuffer*, const std::string&, const aldmp::lcmt_setpoint* m) {
+          ++commands;
+          robot_.on_setpoint(*m, *now_);
+        });
+  }
+  void publish(std::int64_t utime) override {
+    aldmp::lcmt_robot_state m;
+    m.utime = utime;
+    m.robot_id = o_.robot_id;
+    m.num_dofs = robot_.joints();
+    m.position = robot_.position();
+    m.velocity = robot_.velocity();
+    m.num_joint_names = 0;
+    lcm_.publish(channel_, &m);
+    ++statuses;
+  }
+
+ private:
+  std::string channel_;
+};
+
+// drake-iiwa-driver's rules: no command within 0.25 s of the first status (the driver throws
+// "First command received within guard time"), utime -1 is no command, a command must carry
+// every joint; the status is stamped -1 until the clock synchronization has its samples.
+class IiwaProtocol final : public Protocol {
+ public:
+  static constexpr double kStartGuard = 0.25;
+  IiwaProtocol(lcm::LCM& lcm, Robot& robot, const Options& o, double* now)
+      : Protocol(lcm, robot, o, now), channel_(o.prefix + "IIWA_STATUS") {
+    lcm.subscribe<drake::lcmt_iiwa_command>(
+        o.prefix + "IIWA_COMMAND", [this](const lcm::ReceiveBuffer*, const std::string&,
+                                          const drake::lcmt_iiwa_command* m) { on_command(*m); });
+  }
+  void publish(std::int64_t utime) override {
+    if (!first_status_) first_status_ = monotonic_ns();
+    drake::lcmt_iiwa_status m;
+    m.utime = statuses < o_.sync_samples ? -1 : utime;
+    m.num_joints = robot_.joints();
+    m.joint_position_measured = robot_.position();
+    for (std::size_t j = 0; j < o_.measured_offset.size(); ++j)
+      m.joint_position_measured[j] += o_.measured_offset[j];
+    m.joint_velocity_estimated = robot_.velocity();
+    m.joint_position_commanded = robot_.commanded();
+    m.joint_position_ipo.assign(robot_.position().size(), std::nan(""));  // FRI: not commanding
+    m.joint_torque_measured.assign(robot_.position().size(), 0.0);
+    m.joint_torque_commanded.assign(robot_.position().size(), 0.0);
+    m.joint_torque_external.assign(robot_.position().size(), 0.0);
+    lcm_.publish(channel_, &m);
+    ++statuses;
+  }
+
+ private:
+  void on_command(const drake::lcmt_iiwa_command& m) {
+    if (!first_status_ ||
+        1e-9 * static_cast<double>(monotonic_ns() - *first_status_) < kStartGuard) {
+      abort = "First command received within guard time.  Aborting.";
+      return;
+    }
+    if (m.utime == -1) return;  // no command
+    if (m.num_joints < robot_.joints()) {
+      abort = "a command of " + std::to_string(m.num_joints) + " joints, the robot has " +
+              std::to_string(robot_.joints());
+      return;
+    }
+    ++commands;
+    robot_.command(m.joint_position.data(), *now_);
+  }
+
+  std::string channel_;
+  std::optional<std::int64_t> first_status_;
+};
+
+// drake-franka-driver's rules in position mode: control_mode_expected position, only
+// joint_position filled, with every joint (the driver throws otherwise); a command whose utime
+// is more than --expire from the wall clock is dropped and the last one kept.
+class PandaProtocol final : public Protocol {
+ public:
+  PandaProtocol(lcm::LCM& lcm, Robot& robot, const Options& o, double* now)
+      : Protocol(lcm, robot, o, now), channel_(o.prefix + "PANDA_STATUS") {
+    lcm.subscribe<drake::lcmt_panda_command>(
+        o.prefix + "PANDA_COMMAND", [this](const lcm::ReceiveBuffer*, const std::string&,
+                                           const drake::lcmt_panda_command* m) { on_command(*m); });
+  }
+  void publish(std::int64_t utime) override {
+    drake::lcmt_panda_status m;
+    const std::size_t n = robot_.position().size();
+    m.utime = epoch_us();
+    m.num_joints = robot_.joints();
+    m.joint_position = robot_.position();
+    m.joint_position_desired = robot_.commanded();
+    m.joint_velocity = robot_.velocity();
+    m.joint_velocity_desired.assign(n, 0.0);
+    m.joint_acceleration_desired.assign(n, 0.0);
+    m.joint_torque.assign(n, 0.0);
+    m.joint_torque_desired.assign(n, 0.0);
+    m.joint_torque_external.assign(n, 0.0);
+    m.control_command_success_rate = 1.0;
+    m.robot_mode = commands > 0 ? 2 : 1;  // kMove, kIdle
+    m.robot_utime = utime;
+    m.control_mode = 0;
+    lcm_.publish(channel_, &m);
+    ++statuses;
+  }
+
+ private:
+  void on_command(const drake::lcmt_panda_command& m) {
+    if (m.control_mode_expected != drake::lcmt_panda_status::CONTROL_MODE_POSITION ||
+        m.num_joint_velocity != 0 || m.num_joint_torque != 0) {
+      abort = "control_mode_expected " + std::to_string(m.control_mode_expected) + " with " +
+              std::to_string(m.num_joint_velocity) + " velocities and " +
+              std::to_string(m.num_joint_torque) + " torques: not a position command";
+      return;
+    }
+    if (std::abs(static_cast<double>(epoch_us() - m.utime)) > 1e6 * o_.expire) {
+      ++dropped;  // "Leaving state position command at last known command"
+      return;
+    }
+    if (m.num_joint_position != robot_.joints()) {
+      abort = "Received command with unexpected num_joint_position (" +
+              std::to_string(m.num_joint_position) + ")";
+      return;
+    }
+    ++commands;
+    robot_.command(m.joint_position.data(), *now_);
+  }
+
+  std::string channel_;
+};
+
+std::unique_ptr<Protocol> make_protocol(lcm::LCM& lcm, Robot& robot, const Options& o,
+                                        double* now) {
+  if (o.driver == "iiwa") return std::make_unique<IiwaProtocol>(lcm, robot, o, now);
+  if (o.driver == "panda") return std::make_unique<PandaProtocol>(lcm, robot, o, now);
+  return std::make_unique<AldmpProtocol>(lcm, robot, o, now);
+}
+
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void on_signal(int) { g_stop = 1; }
+
 int run(const Options& o) {
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_signal);
   lcm::LCM lcm(o.lcm_url);
   if (!lcm.good()) throw std::runtime_error("cannot open LCM at '" + o.lcm_url + "'");
   Robot robot(o);
   const std::int64_t start = monotonic_ns();
   const auto seconds = [&](std::int64_t ns) { return 1e-9 * static_cast<double>(ns - start); };
-  lcm.subscribe<aldmp::lcmt_setpoint>(
-      o.prefix + std::string(aldmp::wire::kSetpointChannel),
-      [&](const lcm::ReceiveBuffer*, const std::string&, const aldmp::lcmt_setpoint* m) {
-        robot.on_setpoint(*m, seconds(monotonic_ns()));
-      });
-  const std::string channel = o.prefix + std::string(aldmp::wire::kRobotStateChannel);
+  double now = 0.0;
+  const std::unique_ptr<Protocol> protocol = make_protocol(lcm, robot, o, &now);
   const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate));
   const std::int64_t epoch_at_start = epoch_us();
   std::int64_t deadline = start;
   std::int64_t last = start;
-  while (!o.duration || seconds(deadline) < *o.duration) {
+  while ((!o.duration || seconds(deadline) < *o.duration) && g_stop == 0) {
     deadline += period;
     timespec wake{static_cast<time_t>(deadline / 1000000000),
                   static_cast<long>(deadline % 1000000000)};
@@ -196,17 +412,24 @@ int run(const Options& o) {
     // Woken late (the machine was busy): the robot moved all along, so one step over the whole
     // time, stamped when it ends; never a burst of states computed after the fact for times
     // that have passed, each a period apart in motion but microseconds apart in their stamps.
-    const std::int64_t now = monotonic_ns();
-    if (now - deadline >= period) deadline = now;
+    const std::int64_t woke = monotonic_ns();
+    if (woke - deadline >= period) deadline = woke;
+    now = seconds(deadline);
     while (lcm.handleTimeout(0) > 0) {
     }
-    robot.advance(seconds(deadline), 1e-9 * static_cast<double>(deadline - last));
+    if (!protocol->abort.empty()) {
+      std::cerr << "aldmp_sim_robot (" << o.driver << "): " << protocol->abort << "\n";
+      return 3;
+    }
+    robot.advance(now, 1e-9 * static_cast<double>(deadline - last));
     last = deadline;
-    if (o.silent_after && seconds(deadline) >= *o.silent_after) continue;
+    if (o.silent_after && now >= *o.silent_after) continue;
     // Stamped with the time the state is of, as a driver stamps its measurements.
-    const aldmp::lcmt_robot_state m = robot.state(epoch_at_start + (deadline - start) / 1000);
-    lcm.publish(channel, &m);
+    protocol->publish(epoch_at_start + (deadline - start) / 1000);
   }
+  std::cerr << "aldmp_sim_robot (" << o.driver << "): " << protocol->statuses
+            << " statuses published, " << protocol->commands << " commands taken, "
+            << protocol->dropped << " dropped\n";
   return 0;
 }
 

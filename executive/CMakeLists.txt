@@ -11,6 +11,7 @@ add_library(aldmp_executive STATIC
   src/executive_node.cpp
   src/lcm_url.cpp
   src/drake_driver.cpp
+  src/driver_clock.cpp
   src/pose_mode.cpp
   src/pose_intake.cpp
   src/pose_node.cpp

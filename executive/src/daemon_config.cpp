@@ -173,6 +173,13 @@ void read_run(Section& top, DaemonConfig& config, const std::string& base_direct
   top.with("timing_window", [&](const YAML::Node& n, const std::string& k) {
     config.executive.timing_window = top.integer(n, k, 1, 10000000);
   });
+  top.with("driver", [&](const YAML::Node& n, const std::string& k) {
+    const std::string name = top.choice(n, k, {"aldmp", "iiwa", "panda"});
+    config.driver.kind = driver_from_string(name, k);
+  });
+  top.with("driver_clock", [&](const YAML::Node& n, const std::string& k) {
+    config.driver.own_clock = top.choice(n, k, {"driver", "own"}) == "own";
+  });
   top.with("integrator", [&](const YAML::Node& n, const std::string& k) {
     config.executive.stepper.integrator =
         top.choice(n, k, {"erk", "cvode"}) == "erk" ? Integrator::kErk : Integrator::kCvode;
@@ -264,6 +271,9 @@ void read_robot(Section& top, const YAML::Node& document, DaemonConfig& config,
   robot.with("commander_timeout", [&](const YAML::Node& n, const std::string& k) {
     rl.commander_timeout = robot.non_negative(n, k);
   });
+  robot.with("start_guard", [&](const YAML::Node& n, const std::string& k) {
+    rl.start_guard = robot.non_negative(n, k);
+  });
   Section tracking = robot.section("tracking");
   tracking.with("slow_from", [&](const YAML::Node& n, const std::string& k) {
     rl.slow_from = tracking.non_negative(n, k);
@@ -312,6 +322,12 @@ void read_channels(Section& top, DaemonConfig& config) {
   });
   channels.with("pose_target", [&](const YAML::Node& n, const std::string& k) {
     config.channels.pose_target = channel_name(channels, n, k);
+  });
+  channels.with("driver_status", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.driver_status = channel_name(channels, n, k);
+  });
+  channels.with("driver_command", [&](const YAML::Node& n, const std::string& k) {
+    config.channels.driver_command = channel_name(channels, n, k);
   });
   channels.finish();
 }
@@ -528,10 +544,15 @@ LoadedPrimitives load_any_primitives(const std::vector<std::string>& paths,
 void check_channel_names(const DaemonConfig& config) {
   const Channels& c = config.channels;
   const std::pair<const char*, const std::string*> named[] = {
-      {"setpoint", &c.setpoint},       {"status", &c.status},
-      {"target", &c.target},           {"phase", &c.phase},
-      {"robot_state", &c.robot_state}, {"pose_setpoint", &c.pose_setpoint},
-      {"pose_target", &c.pose_target}};
+      {"setpoint", &c.setpoint},
+      {"status", &c.status},
+      {"target", &c.target},
+      {"phase", &c.phase},
+      {"robot_state", &c.robot_state},
+      {"pose_setpoint", &c.pose_setpoint},
+      {"pose_target", &c.pose_target},
+      {"driver_status", &c.driver_status},
+      {"driver_command", &c.driver_command}};
   for (const auto& [key, name] : named) {
     if (name->size() <= kMaxChannelNameBytes) continue;
     const std::string channel_key = std::string("channels.") + key;
@@ -546,6 +567,52 @@ void check_channel_names(const DaemonConfig& config) {
                              : " with channel_prefix '" + config.channel_prefix + "' (" +
                                    std::to_string(config.channel_prefix.size()) + " bytes)") +
                         "; LCM allows at most " + std::to_string(kMaxChannelNameBytes) + " bytes");
+  }
+}
+
+Driver driver_from_string(const std::string& text, const std::string& where) {
+  for (const Driver d : {Driver::kAldmp, Driver::kIiwa, Driver::kPanda}) {
+    if (text == to_string(d)) return d;
+  }
+  throw Error(where + ": '" + text + "' is not a driver (aldmp, iiwa or panda)");
+}
+
+void apply_driver(DaemonConfig& config) {
+  Channels& c = config.channels;
+  const Driver kind = config.driver.kind;
+  if (kind == Driver::kAldmp) {
+    c.driver_status.clear();
+    c.driver_command.clear();
+    return;
+  }
+  RobotLoopOptions& robot = config.executive.robot;
+  if (config.origins.count("robot.state") != 0 && !robot.enabled) {
+    throw Error(config.at("robot.state") + ": robot.state: false, but driver " + to_string(kind) +
+                " runs with the robot in the loop (its status is the measured state)");
+  }
+  robot.enabled = true;
+  const bool iiwa = kind == Driver::kIiwa;
+  if (config.origins.count("rate") == 0) config.executive.rate = iiwa ? kIiwaRate : kPandaRate;
+  if (config.origins.count("robot.start_guard") == 0)
+    robot.start_guard = iiwa ? kIiwaStartGuard : 0.0;
+  if (config.origins.count("channels.driver_status") == 0)
+    c.driver_status = iiwa ? "IIWA_STATUS" : "PANDA_STATUS";
+  if (config.origins.count("channels.driver_command") == 0)
+    c.driver_command = iiwa ? "IIWA_COMMAND" : "PANDA_COMMAND";
+}
+
+void check_driver_dofs(const DaemonConfig& config, bool pose, int dofs) {
+  const Driver kind = config.driver.kind;
+  if (kind == Driver::kAldmp) return;
+  const std::string where =
+      config.origins.count("driver") != 0 ? config.at("driver") + ": driver " : "driver ";
+  if (pose) {
+    throw Error(where + to_string(kind) +
+                ": pose primitives are not supported with a joint-position driver");
+  }
+  if (kind == Driver::kPanda && dofs != 7) {
+    throw Error(where + "panda: the Panda has 7 joints, the primitives have " +
+                std::to_string(dofs) + " degrees of freedom");
   }
 }
 

@@ -12,6 +12,19 @@
 #include "drake/lcmt_panda_status.hpp"
 #include "lcm_wire.hpp"
 
+namespace aldmp {
+
+const char* to_string(Driver driver) noexcept {
+  switch (driver) {
+    case Driver::kAldmp: return "aldmp";
+    case Driver::kIiwa: return "iiwa";
+    case Driver::kPanda: return "panda";
+  }
+  return "?";
+}
+
+}  // namespace aldmp
+
 namespace aldmp::drake_driver {
 
 const char* to_string(DecodeError error) noexcept {
@@ -261,8 +274,11 @@ RobotState robot_state(std::int64_t utime, std::int32_t num_joints, const JointA
 }  // namespace
 
 RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) noexcept {
-  return robot_state(status.utime, status.num_joints, status.joint_position_measured,
-                     status.joint_velocity_estimated, received_ns);
+  RobotState state = robot_state(status.utime, status.num_joints, status.joint_position_measured,
+                                 status.joint_velocity_estimated, received_ns);
+  state.has_commanded = true;
+  state.commanded = status.joint_position_commanded;
+  return state;
 }
 
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept {

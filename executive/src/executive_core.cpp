@@ -5,6 +5,7 @@
 #include <string>
 
 #include "aldmp/error.hpp"
+#include "aldmp/executive/driver_clock.hpp"
 #include "aldmp/wire_names.hpp"
 #include "robot_loop.hpp"
 
@@ -127,6 +128,11 @@ std::int64_t ExecutiveBase::Core::tick(std::int64_t now) noexcept {
   if (!schedule.due(now, options.max_catch_up_ticks, when)) {
     return schedule.deadline_of(schedule.last_tick + 1);  // early: nothing to do
   }
+  return tick_due(now, when);
+}
+
+std::int64_t ExecutiveBase::Core::tick_due(std::int64_t now,
+                                           const TickSchedule::Due& when) noexcept {
   if (when.missed > 0) {
     bump(deadline_misses);
     bump(skipped_ticks, when.missed);
@@ -439,6 +445,44 @@ void ExecutiveBase::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
     const std::int64_t done = clock.now();
     if (woke >= deadline) record_timing(woke - deadline, done - woke, done, next);
     deadline = next;
+  }
+}
+
+void ExecutiveBase::tick_cycles(std::int64_t now, std::int64_t cycles) noexcept {
+  Core& s = *core_;
+  TickSchedule::Due when;
+  when.tick = s.schedule.last_tick + std::max<std::int64_t>(cycles, 1);
+  when.missed = when.tick - s.schedule.last_tick - 1;
+  when.steps =
+      std::min<std::int64_t>(when.tick - s.schedule.last_tick, s.options.max_catch_up_ticks);
+  s.tick_due(now, when);
+}
+
+// Latency on the driver's clock: from the status' arrival to the wake-up; an overrun is a
+// setpoint made later than one period after the status it answers (the driver's next cycle).
+// A driver that pauses pauses the motion; one silent for longer than the robot loop's stale
+// timeout (and a period) gets ticks on aldmpd's own clock, whose first finds the state stale.
+void ExecutiveBase::run_on_driver(Clock& clock, DriverClock& driver,
+                                  const std::atomic<bool>& stop) noexcept {
+  const std::int64_t period = core_->period_ns;
+  const double timeout = core_->options.robot.state_timeout;
+  const std::int64_t grace =
+      period +
+      (timeout > 0.0 ? static_cast<std::int64_t>(std::llround(timeout * 1e9)) : 5 * period);
+  std::int64_t deadline = clock.now() + grace;
+  while (!stop.load(std::memory_order_relaxed)) {
+    const std::int64_t cycles = driver.wait_until(deadline);
+    const std::int64_t woke = clock.now();
+    tick_cycles(woke, std::max<std::int64_t>(cycles, 1));
+    const std::int64_t done = clock.now();
+    if (cycles > 0) {
+      const std::int64_t arrived = std::min(driver.last_arrival(), woke);
+      record_timing(woke - arrived, done - woke, done, arrived + period);
+      deadline = woke + grace;
+    } else {  // silent: on its own clock until the statuses come back
+      record_timing(woke - deadline, done - woke, done, deadline + period);
+      deadline += period;
+    }
   }
 }
 

@@ -198,6 +198,8 @@ struct ExecutiveBase::Core {
   void discard(const Command& command) noexcept;
 
   std::int64_t tick(std::int64_t now) noexcept;
+  // The wake-up `when` says, at `now` (tick(), and tick_cycles() on the driver's clock).
+  std::int64_t tick_due(std::int64_t now, const TickSchedule::Due& when) noexcept;
   void drain_commands() noexcept;
   void take_halts() noexcept;
   Rejection apply(const Command& command) noexcept;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <limits>
 #include <mutex>
 #include <optional>
@@ -12,6 +13,7 @@
 
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/executive/driver_clock.hpp"
 #include "lcm_wire.hpp"
 #include "setpoint_message.hpp"
 
@@ -37,9 +39,10 @@ std::string number(double value) {
 
 Channels with_prefix(const Channels& channels, const std::string& prefix) {
   Channels out = channels;
-  for (std::string* name : {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state,
-                            &out.pose_setpoint, &out.pose_target}) {
-    *name = prefix + *name;
+  for (std::string* name :
+       {&out.setpoint, &out.status, &out.target, &out.phase, &out.robot_state, &out.pose_setpoint,
+        &out.pose_target, &out.driver_status, &out.driver_command}) {
+    if (!name->empty()) *name = prefix + *name;
   }
   return out;
 }
@@ -89,6 +92,40 @@ void LcmSetpointPublisher::publish(const Setpoint& setpoint, const SetpointInfo&
     m.acceleration[static_cast<std::size_t>(j)] = setpoint.acceleration[j];
   }
   sender_->send(m);
+}
+
+// ---------------------------------------------------------------------------------------------
+DriverCommandPublisher::DriverCommandPublisher(lcm::LCM& lcm, Driver driver, std::string channel,
+                                               int dofs, SetpointSink& monitor)
+    : driver_(driver), monitor_(monitor) {
+  if (lcm.getUnderlyingLCM() == nullptr)
+    throw Error("driver command publisher: the LCM instance is not initialized");
+  if (driver == Driver::kAldmp) throw Error("driver command publisher: no Drake driver");
+  if (dofs < 1 || dofs > kMaxCommandDofs) {
+    throw Error("driver command publisher: " + std::to_string(dofs) + " joints, at most " +
+                std::to_string(kMaxCommandDofs));
+  }
+  iiwa_.num_joints = dofs;
+  panda_.num_joints = dofs;
+  const int bytes = driver == Driver::kIiwa ? iiwa_.getEncodedSize() : panda_.getEncodedSize();
+  sender_ = std::make_unique<SetpointSender>(lcm.getUnderlyingLCM(), std::move(channel),
+                                             static_cast<std::size_t>(bytes));
+}
+
+void DriverCommandPublisher::publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept {
+  monitor_.publish(setpoint, info);
+  const std::int64_t now = epoch_microseconds();
+  if (driver_ == Driver::kIiwa) {
+    iiwa_.utime = now;
+    for (int j = 0; j < iiwa_.num_joints; ++j)
+      iiwa_.joint_position[static_cast<std::size_t>(j)] = setpoint.position[j];
+    sender_->send(iiwa_);
+  } else {
+    panda_.utime = now;
+    for (int j = 0; j < panda_.num_joints; ++j)
+      panda_.joint_position[static_cast<std::size_t>(j)] = setpoint.position[j];
+    sender_->send(panda_);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -641,6 +678,36 @@ void CommandIntake::on_robot_state(const void* data, std::size_t size) noexcept 
   executive_.submit_robot_state(state);
 }
 
+template <class Status>
+void CommandIntake::take_driver_status(const void* data, std::size_t size) noexcept {
+  const std::int64_t arrived = MonotonicClock().now();
+  Status status;
+  drake_driver::Refusal why;
+  if (!drake_driver::decode(data, size, status, why)) {
+    char text[160];
+    drake_driver::describe(why, text, sizeof text);
+    refuse_robot_state(text);
+    return;
+  }
+  if (status.num_joints != executive_.dofs()) {
+    char text[160];
+    std::snprintf(text, sizeof text, "num_joints = %d: the primitives have %d degrees of freedom",
+                  static_cast<int>(status.num_joints), executive_.dofs());
+    refuse_robot_state(text);
+    return;
+  }
+  ++robot_states_received_;
+  executive_.submit_robot_state(drake_driver::to_robot_state(status, arrived));
+  if (driver_clock_ != nullptr) driver_clock_->post(arrived);
+}
+
+void CommandIntake::on_iiwa_status(const void* data, std::size_t size) noexcept {
+  take_driver_status<drake_driver::IiwaStatus>(data, size);
+}
+void CommandIntake::on_panda_status(const void* data, std::size_t size) noexcept {
+  take_driver_status<drake_driver::PandaStatus>(data, size);
+}
+
 void CommandIntake::refuse_robot_state(const char* why) {
   ++robot_states_rejected_;
   try {
@@ -707,7 +774,7 @@ ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels c
         intake->on_phase(buffer->data, buffer->data_size);
       },
       &intake_));
-  if (executive_.options().robot.enabled) {
+  if (executive_.options().robot.enabled && channels_.driver_status.empty()) {
     subscriptions_.push_back(lcm_.subscribeFunction(
         channels_.robot_state,
         +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
@@ -716,6 +783,22 @@ ExecutiveNode::ExecutiveNode(lcm::LCM& lcm, ExecutiveBase& executive, Channels c
         &intake_));
   }
   identity_.joint_names = joint_names({}, executive_.dofs());
+}
+
+void ExecutiveNode::use_driver(Driver driver, DriverClock* clock) {
+  if (driver == Driver::kAldmp) return;
+  if (channels_.driver_status.empty())
+    throw Error("driver " + std::string(to_string(driver)) + ": no status channel");
+  intake_.set_driver_clock(clock);
+  using Handler = void (*)(const lcm::ReceiveBuffer*, const std::string&, CommandIntake*);
+  const Handler handler =
+      driver == Driver::kIiwa
+          ? +[](const lcm::ReceiveBuffer* buffer, const std::string&,
+                CommandIntake* intake) { intake->on_iiwa_status(buffer->data, buffer->data_size); }
+          : +[](const lcm::ReceiveBuffer* buffer, const std::string&, CommandIntake* intake) {
+              intake->on_panda_status(buffer->data, buffer->data_size);
+            };
+  subscriptions_.push_back(lcm_.subscribeFunction(channels_.driver_status, handler, &intake_));
 }
 
 void ExecutiveNode::set_identity(const RobotIdentity& identity) {
@@ -868,8 +951,11 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
   switch (r.reason) {
     case HoldReason::kNone: break;
     case HoldReason::kWaitingForRobot:
-      if (r.reason_value > 0.0)
+      if (r.reason_value == 1.0)
         reason = "waiting: the measured robot is outside the position limits";
+      else if (r.reason_value == 2.0)
+        reason = "waiting: the driver's start-up guard (" + number(r.reason_limit) +
+                 " s after its first status, no command)";
       break;
     case HoldReason::kRobotStateStale:
       reason += r.reason_value < 0.0

@@ -27,6 +27,7 @@ void validate(const RobotLoopOptions& o, const std::string& where) {
   finite("state_timeout", o.state_timeout, 0.0, 10.0);
   finite("error_filter_time", o.error_filter_time, 0.0, 1.0);
   finite("commander_timeout", o.commander_timeout, 0.0, 3600.0);
+  finite("start_guard", o.start_guard, 0.0, 10.0);
   finite("tracking.slow_from", o.slow_from, 0.0, 1e6);
   finite("tracking.stop_beyond", o.stop_beyond, 0.0, 1e6);
   if (!(o.halt_at > o.slow_from))
@@ -249,19 +250,30 @@ RobotLoop::Room RobotLoop::room_left() noexcept {
 
 // Before the first robot state nothing is published; the first valid one is held, from rest.
 // False while still waiting.
+// A driver's start-up guard (robot.start_guard) counts from the first state taken; the hold is
+// where the robot's own controller commands it, where the driver says so, else the measured
+// position.
 bool RobotLoop::first_state() noexcept {
   if (!fresh_) return false;
+  if (first_taken_ns_ < 0) first_taken_ns_ = robot_.received_ns;
+  const double guard = core_.options.robot.start_guard;
+  if (1e-9 * static_cast<double>(core_.now_ns - first_taken_ns_) < guard) {
+    core_.latch(HoldReason::kWaitingForRobot, 2.0, guard);
+    return false;
+  }
+  const double* hold = robot_.has_commanded ? robot_.commanded.data() : robot_.position.data();
   // A robot outside the position limits is not commanded: keep waiting (the status says so).
-  if (position_violation(core_.options.limits, robot_.position.data()) >= 0) {
+  if (position_violation(core_.options.limits, robot_.position.data()) >= 0 ||
+      position_violation(core_.options.limits, hold) >= 0) {
     core_.latch(HoldReason::kWaitingForRobot, 1.0, 0.0);
     return false;
   }
-  for (auto& each : joint_.steppers) each->hold(robot_.position.data());
-  core_.supervisor.reset(robot_.position.data());
+  for (auto& each : joint_.steppers) each->hold(hold);
+  core_.supervisor.reset(hold);
   for (int j = 0; j < joint_.dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
-    joint_.goal_in_force[i] = robot_.position[i];
-    joint_.setpoint.position[j] = robot_.position[i];
+    joint_.goal_in_force[i] = hold[i];
+    joint_.setpoint.position[j] = hold[i];
     joint_.setpoint.velocity[j] = 0.0;
     joint_.setpoint.acceleration[j] = 0.0;
   }

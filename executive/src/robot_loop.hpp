@@ -74,6 +74,7 @@ class RobotLoop {
   std::array<double, kMaxCommandDofs> urgent_{};  // their bound
   bool retarget_pending_ = false;                 // after the brake of a hard tracking fault
   std::int64_t states_taken_ = 0;
+  std::int64_t first_taken_ns_ = -1;   // when the first state taken arrived (start_guard)
   std::uint32_t recent_outliers_ = 0;  // one bit per sample taken, newest lowest
   int confirmed_ = 0;                  // accepted samples in a row (up to kConfirming)
   bool rebase_ = false;                // after an outlier fault: the next sample is the reference

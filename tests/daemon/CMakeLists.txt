@@ -27,6 +27,7 @@ add_executable(aldmp_daemon_tests
   test_daemon_random.cpp
   test_wire_names.cpp
   test_drake_wire.cpp
+  test_driver_mode.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)

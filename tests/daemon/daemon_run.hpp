@@ -41,10 +41,13 @@ class DaemonRun {
                      const std::string& config_text = "status_rate: 20\nmax_catch_up_ticks: 1000\n",
                      const std::vector<std::string>& prefix = {},
                      const std::vector<std::string>& extra_arguments = {},
-                     const std::string& url = kUdpmUrl, const std::string& channel_prefix = "")
+                     const std::string& url = kUdpmUrl, const std::string& channel_prefix = "",
+                     const std::string& csv = "curve2d.csv")
       : folder_(temporary_folder(tag)), lcm_(url), prefix_(channel_prefix) {
     std::filesystem::permissions(folder_, std::filesystem::perms::all);  // readable by nobody
-    save_primitive(fitted("curve2d.csv"), folder_ + "/curve2d.yaml");
+    const std::string primitive =
+        folder_ + "/" + std::filesystem::path(csv).stem().string() + ".yaml";
+    save_primitive(fitted(csv), primitive);
     std::ofstream(folder_ + "/aldmpd.yaml") << config_text;
     // Lambda subscriptions: LCM's member-function ones crash under GCC's -fsanitize=vptr.
     lcm_.subscribe<lcmt_setpoint>(prefix_ + "ALDMP_SETPOINT",
@@ -56,7 +59,7 @@ class DaemonRun {
     std::vector<std::string> argv = prefix;
     for (const std::string& a :
          {std::string(ALDMPD), std::string("--config"), folder_ + "/aldmpd.yaml",
-          std::string("--primitive"), folder_ + "/curve2d.yaml", std::string("--lcm-url"), url}) {
+          std::string("--primitive"), primitive, std::string("--lcm-url"), url}) {
       argv.push_back(a);
     }
     for (const std::string& a : extra_arguments) argv.push_back(a);

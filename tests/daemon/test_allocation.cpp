@@ -3,6 +3,7 @@
 // private network namespace), while another thread decodes and validates commands exactly as
 // the LCM thread does and drains the outcomes. The counter sees every thread of the process.
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <thread>
 #include <vector>
@@ -10,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include "aldmp/executive/driver_clock.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/pose_node.hpp"
 #include "aldmp/executive/realtime.hpp"
@@ -17,6 +19,7 @@
 #include "aldmp/quaternion.hpp"
 #include "allocation_counter.hpp"
 #include "daemon_test_util.hpp"
+#include "drake/lcmt_iiwa_status.hpp"
 
 namespace aldmp::test {
 namespace {
@@ -107,7 +110,30 @@ std::vector<std::vector<std::uint8_t>> robot_states(const Primitive& primitive, 
   return states;
 }
 
-void count_tick_allocations(bool robot_loop) {
+// The same states as drake-iiwa-driver's statuses.
+std::vector<std::vector<std::uint8_t>> iiwa_statuses(const Primitive& primitive,
+                                                     std::size_t count) {
+  std::vector<std::vector<std::uint8_t>> statuses;
+  for (std::size_t i = 0; i < count; ++i) {
+    drake::lcmt_iiwa_status m{};
+    m.utime = i < 100 ? -1 : static_cast<std::int64_t>(1000 + i);  // synchronized after 100
+    m.num_joints = 2;
+    const double offset = 0.3 * std::sin(0.05 * static_cast<double>(i));
+    m.joint_position_measured = {primitive.data().start[0] + offset, primitive.data().start[1]};
+    m.joint_position_commanded = m.joint_position_measured;
+    m.joint_velocity_estimated = {0.0, 0.0};
+    m.joint_position_ipo = {std::nan(""), std::nan("")};
+    m.joint_torque_measured = m.joint_torque_commanded = m.joint_torque_external = {0.0, 0.0};
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(m.getEncodedSize()));
+    m.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    statuses.push_back(std::move(bytes));
+  }
+  return statuses;
+}
+
+// `iiwa`: aldmpd --driver iiwa: the statuses through the intake's bounded decoder, the tick on
+// the driver's clock (one per status), lcmt_iiwa_command encoded beside lcmt_setpoint.
+void count_tick_allocations(bool robot_loop, bool iiwa = false) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
   const Primitive& curve = fitted("curve2d.csv");
@@ -117,6 +143,8 @@ void count_tick_allocations(bool robot_loop) {
   identity.robot_id = "arm";
   identity.joint_names = {"x", "y"};
   LcmSetpointPublisher publisher(lcm, "ALDMP_SETPOINT", {curve.name()}, 2, identity);
+  DriverCommandPublisher driver(lcm, Driver::kIiwa, "IIWA_COMMAND", 2, publisher);
+  DriverClock driver_clock;
   ExecutiveOptions options;
   options.rate = 5000.0;                                // thousands of ticks in about a second
   options.limits.velocity = Eigen::Vector2d(1.0, 1.0);  // the limit cap on the path too
@@ -124,12 +152,23 @@ void count_tick_allocations(bool robot_loop) {
   options.robot.enabled = robot_loop;
   options.robot.state_timeout = 0.05;
   options.robot.commander_timeout = 0.003;  // silences between commands pause the motion
-  Executive executive({curve}, options, publisher);
+  Executive executive(
+      {curve}, options,
+      iiwa ? static_cast<SetpointSink&>(driver) : static_cast<SetpointSink&>(publisher));
   CommandIntake intake(executive);
   intake.set_robot_id("arm");
+  if (iiwa) intake.set_driver_clock(&driver_clock);
   const std::vector<Encoded> stream = command_stream(curve, 40);
-  const std::vector<std::vector<std::uint8_t>> states = robot_states(curve, 5 * stream.size());
-  if (robot_loop) intake.on_robot_state(states[0].data(), states[0].size());
+  const std::vector<std::vector<std::uint8_t>> states =
+      iiwa ? iiwa_statuses(curve, 5 * stream.size()) : robot_states(curve, 5 * stream.size());
+  const auto feed = [&](const std::vector<std::uint8_t>& bytes) {
+    if (iiwa) {
+      intake.on_iiwa_status(bytes.data(), bytes.size());
+    } else {
+      intake.on_robot_state(bytes.data(), bytes.size());
+    }
+  };
+  if (robot_loop) feed(states[0]);
   std::vector<CommandOutcome> outcomes(stream.size() + 8);
 
   MonotonicClock clock;
@@ -138,7 +177,13 @@ void count_tick_allocations(bool robot_loop) {
   std::atomic<bool> producer_done{false};
   std::size_t outcome_count = 0;
   executive.begin(clock.now(), epoch_microseconds());
-  std::thread tick_thread([&] { executive.run(clock, stop); });
+  std::thread tick_thread([&] {
+    if (iiwa) {
+      executive.run_on_driver(clock, driver_clock, stop);
+    } else {
+      executive.run(clock, stop);
+    }
+  });
   std::thread producer([&] {
     while (!armed.load()) std::this_thread::yield();
     const auto keep = [&](const CommandOutcome& o) {
@@ -153,10 +198,7 @@ void count_tick_allocations(bool robot_loop) {
       }
       // About one command every 20 ticks, a robot state every 4; drain outcomes meanwhile.
       for (int part = 0; part < 5; ++part) {
-        if (robot_loop) {
-          const std::vector<std::uint8_t>& bytes = states[state++ % states.size()];
-          intake.on_robot_state(bytes.data(), bytes.size());
-        }
+        if (robot_loop) feed(states[state++ % states.size()]);
         drain_outcomes(executive, clock, clock.now() + 800'000, kNever, keep);
       }
     }
@@ -168,7 +210,10 @@ void count_tick_allocations(bool robot_loop) {
   });
 
   // Warm up (first ticks, first publishes), then count over the rest of the run.
-  while (executive.counters().ticks < 200) std::this_thread::yield();
+  while (executive.counters().ticks < (iiwa ? 1 : 200)) {
+    if (iiwa) feed(states[0]);  // the driver's clock: a tick per status
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
   const std::int64_t ticks_before = executive.counters().ticks;
   std::uint64_t allocations = 0;
   {
@@ -183,7 +228,7 @@ void count_tick_allocations(bool robot_loop) {
   const std::int64_t ticks = executive.counters().ticks - ticks_before;
 
   EXPECT_EQ(allocations, 0u) << "over " << ticks << " ticks";
-  EXPECT_GT(ticks, 3000);
+  EXPECT_GT(ticks, iiwa ? 1500 : 3000);  // the driver's clock: one tick per status
   EXPECT_TRUE(intake.take_rejections().empty()) << "every command was valid on receipt";
   ASSERT_EQ(outcome_count, stream.size()) << "every command reached the tick";
   int accepted = 0;
@@ -194,6 +239,10 @@ void count_tick_allocations(bool robot_loop) {
   EXPECT_GT(accepted, robot_loop ? 40 : 200);  // robot loop: tracking faults refuse some
   EXPECT_GE(refused, 40) << "the tick's own rejections ran too";
   EXPECT_EQ(publisher.failures(), 0);
+  if (iiwa) {
+    EXPECT_EQ(driver.sender().failures(), 0);
+    EXPECT_EQ(driver.sender().dropped(), 0);
+  }
   if (robot_loop) {
     EXPECT_EQ(intake.robot_states_rejected(), 0) << intake.robot_state_error();
     EXPECT_GT(executive.robot_report().received, 100);
@@ -207,6 +256,9 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
 // With the robot in the loop: robot states through the intake's decoder and the wait-free
 // mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
 TEST(TickAllocations, NoneWithTheRobotInTheLoop) { count_tick_allocations(true); }
+
+// Beside drake-iiwa-driver: its statuses decoded, the tick on its clock, its commands encoded.
+TEST(TickAllocations, NoneOnAnIiwaDriversClock) { count_tick_allocations(true, true); }
 
 // Pose mode: PoseExecutive (PoseStepper, the speed cap on the norms, the output guard) and the
 // lcmt_pose_setpoint publisher over udpm, with pose targets and phase commands decoded and

@@ -42,6 +42,7 @@
 #include "aldmp/quaternion.hpp"
 #include "daemon_run.hpp"
 #include "daemon_test_util.hpp"
+#include "drake/lcmt_iiwa_status.hpp"
 #include "safety_checks.hpp"
 
 namespace aldmp::test {
@@ -278,7 +279,14 @@ class Harness {
     robot_ = at;
     robot_on_ = true;
   }
+  // The robot's states as drake-iiwa-driver's statuses (joint mode; aldmpd --driver iiwa).
+  void use_iiwa_driver() { iiwa_ = true; }
+  const char* state_channel() const { return iiwa_ ? "IIWA_STATUS" : "ALDMP_ROBOT_STATE"; }
   void publish_robot(const Eigen::VectorXd& position, std::int64_t utime) {
+    if (iiwa_) {
+      publish_iiwa(position, utime);
+      return;
+    }
     lcmt_robot_state m;
     m.utime = utime;
     m.num_dofs = static_cast<std::int32_t>(position.size());
@@ -286,6 +294,21 @@ class Harness {
     m.velocity.assign(static_cast<std::size_t>(position.size()), 0.0);
     m.num_joint_names = 0;
     lcm_.publish("ALDMP_ROBOT_STATE", &m);
+    last_robot_utime_ = utime;
+  }
+  void publish_iiwa(const Eigen::VectorXd& position, std::int64_t utime) {
+    drake::lcmt_iiwa_status m;
+    const auto n = static_cast<std::size_t>(position.size());
+    m.utime = utime;
+    m.num_joints = static_cast<std::int32_t>(n);
+    m.joint_position_measured.assign(position.data(), position.data() + n);
+    m.joint_position_commanded = m.joint_position_measured;
+    m.joint_velocity_estimated.assign(n, 0.0);
+    m.joint_position_ipo.assign(n, std::nan(""));
+    m.joint_torque_measured.assign(n, 0.0);
+    m.joint_torque_commanded.assign(n, 0.0);
+    m.joint_torque_external.assign(n, 0.0);
+    lcm_.publish("IIWA_STATUS", &m);
     last_robot_utime_ = utime;
   }
   std::int64_t next_robot_utime() { return std::max(epoch_us(), last_robot_utime_ + 1); }
@@ -486,6 +509,7 @@ class Harness {
   std::map<std::int64_t, std::int64_t> sequences_;
   std::vector<std::string> events_;
   bool robot_on_ = false;
+  bool iiwa_ = false;
   std::int64_t last_robot_utime_ = 0;
   Clock::time_point last_heartbeat_{}, last_robot_{};
 };
@@ -666,8 +690,10 @@ std::string finish(Harness& h, double timeout, double moving, const std::functio
   return found;
 }
 
-// One joint-mode run: curve2d with the robot loop on, this test the robot.
-std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
+// One joint-mode run: curve2d with the robot loop on, this test the robot; with `iiwa` the
+// robot speaks drake-iiwa-driver's protocol and aldmpd runs on its clock (--driver iiwa, at
+// 1 kHz here: one tick per status).
+std::string joint_run(unsigned seed, Tally& total, Summary& summary, bool iiwa) {
   std::mt19937 setup(seed * 7919u);
   const double timeout =
       seed % 2 == 1 ? std::uniform_real_distribution<double>(0.2, 0.5)(setup) : 0.0;
@@ -676,9 +702,11 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
       << "status_rate: 100\nmax_catch_up_ticks: 1000\nrobot:\n  state: true\n  state_timeout: 0.2\n"
       << "  commander_timeout: " << timeout << "\n"
       << "  tracking: {slow_from: 0.02, halt_at: 0.05, pause_beyond: 0.3, stop_beyond: 0.6}\n";
+  if (iiwa) config << "driver: iiwa\nrate: 1000\n";
   const std::string file = std::string(ALDMP_SOURCE_DIR) + "/examples/primitives/curve2d.yaml";
   const Primitive primitive = load_primitive(file);
   Harness h(false, seed, config.str(), {file});
+  if (iiwa) h.use_iiwa_driver();
   h.robot_begin(primitive.data().start);
   const auto started = Clock::now();
   if (!h.pump_until(
@@ -808,7 +836,7 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
       default: {
         const int n = 1 + h.pick(5);
         for (int k = 0; k < n; ++k)
-          hostile_bytes(h, {"ALDMP_TARGET", "ALDMP_PHASE", "ALDMP_ROBOT_STATE"});
+          hostile_bytes(h, {"ALDMP_TARGET", "ALDMP_PHASE", h.state_channel()});
         h.note(std::to_string(n) + " hostile packets");
         ++h.tally.faults;
         break;
@@ -818,9 +846,9 @@ std::string joint_run(unsigned seed, Tally& total, Summary& summary) {
   const std::string found = finish(
       h, timeout, 0.05, [&] { start(kMain); }, started, total, summary);
   if (found.empty()) return "";
-  return "seed " + std::to_string(seed) + " (joint mode, commander_timeout " +
-         std::to_string(timeout) + " s): " + found + "\nthe last events:" + h.events() +
-         "\ndaemon log:\n" + h.log();
+  return "seed " + std::to_string(seed) + (iiwa ? " (joint mode, driver iiwa" : " (joint mode") +
+         ", commander_timeout " + std::to_string(timeout) + " s): " + found +
+         "\nthe last events:" + h.events() + "\ndaemon log:\n" + h.log();
 }
 
 // A uniformly random rotation.
@@ -1253,7 +1281,15 @@ void run_seeds(const char* mode,
 
 TEST(DaemonRandom, JointRandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
   REQUIRE_NETWORK();
-  run_seeds("joint mode (curve2d, robot loop)", joint_run);
+  run_seeds("joint mode (curve2d, robot loop)",
+            [](unsigned seed, Tally& t, Summary& s) { return joint_run(seed, t, s, false); });
+}
+
+// The same on Drake's iiwa driver protocol and its clock: the one supervisor, the same faults.
+TEST(DaemonRandom, IiwaDriverRandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {
+  REQUIRE_NETWORK();
+  run_seeds("joint mode, driver iiwa (curve2d)",
+            [](unsigned seed, Tally& t, Summary& s) { return joint_run(seed, t, s, true); });
 }
 
 TEST(DaemonRandom, PoseRandomCommandsCrossedWithRandomFaultsKeepEveryInvariant) {

@@ -189,10 +189,12 @@ TEST(DrakeWire, IiwaStatusRoundTripsFromLcmGen) {
     const RobotState state = dd::to_robot_state(s, 42);
     EXPECT_EQ(state.received_ns, 42);
     EXPECT_EQ(state.utime, m.utime);
+    EXPECT_TRUE(state.has_commanded) << "the first setpoint holds at the iiwa's commanded position";
     for (int j = 0; j < kMaxCommandDofs; ++j) {
       const auto i = static_cast<std::size_t>(j);
       EXPECT_EQ(state.position[i], j < joints ? m.joint_position_measured[i] : 0.0);
       EXPECT_EQ(state.velocity[i], j < joints ? m.joint_velocity_estimated[i] : 0.0);
+      EXPECT_EQ(state.commanded[i], j < joints ? m.joint_position_commanded[i] : 0.0);
     }
   }
 }
@@ -222,6 +224,7 @@ TEST(DrakeWire, PandaStatusRoundTripsFromLcmGen) {
 
     const RobotState state = dd::to_robot_state(s, 7);
     EXPECT_EQ(state.utime, m.utime);
+    EXPECT_FALSE(state.has_commanded) << "the Panda's first setpoint holds at the measured one";
     for (int j = 0; j < joints; ++j) {
       const auto i = static_cast<std::size_t>(j);
       EXPECT_EQ(state.position[i], m.joint_position[i]);

@@ -1,6 +1,7 @@
 #pragma once
 // The configuration of aldmpd (config/aldmpd.yaml documents every key), and loading the
 // primitives it names. Errors name the file, the line and the key.
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -8,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "aldmp/error.hpp"
+#include "aldmp/executive/drake_driver.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/pose_executive.hpp"
@@ -17,6 +19,25 @@
 #include "aldmp/stepper.hpp"
 
 namespace aldmp {
+
+// The robot driver aldmpd runs beside (docs/daemon.md, "With a KUKA iiwa / Franka Panda
+// driver"): aldmp's own protocol (lcmt_robot_state in, lcmt_setpoint out), or Drake's LCM
+// driver protocol of drake-iiwa-driver or drake-franka-driver (lcmtypes/drake/).
+// (Driver: drake_driver.hpp.) Throws aldmp::Error "<where>: 'x' is not a driver (aldmp, iiwa or
+// panda)".
+Driver driver_from_string(const std::string& text, const std::string& where);
+struct DriverOptions {
+  Driver kind = Driver::kAldmp;
+  // A Drake driver: one tick per status, for the driver's next cycle (false), or aldmpd's own
+  // fixed-rate clock (true: driver_clock: own) for a driver that takes a stream.
+  bool own_clock = false;
+};
+// The driver's defaults of the iiwa's FRI (5 ms) and the Panda's libfranka (1 ms) period.
+inline constexpr double kIiwaRate = 200.0;
+inline constexpr double kPandaRate = 1000.0;
+// drake-iiwa-driver aborts on a command within 0.25 s of its first status; aldmpd counts from
+// the first status it receives, later than the driver's first publish, and adds 0.05 s.
+inline constexpr double kIiwaStartGuard = 0.3;
 
 struct DaemonConfig {
   std::string source = "<defaults>";  // where it came from, for messages
@@ -34,6 +55,7 @@ struct DaemonConfig {
   double status_rate = 10.0;    // [Hz]
   RealtimeOptions realtime;
   ExecutiveOptions executive;  // rate, stepper, limits, initial position, ...
+  DriverOptions driver;
   // "<source>:<line>" of each key read ("limits", "limits.velocity", "primitives[0]", ...), for
   // the errors found once the primitives are loaded; at(key) falls back to the source.
   std::map<std::string, std::string> origins;
@@ -49,6 +71,16 @@ struct DaemonConfig {
 DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string& source,
                                      const std::string& base_directory);
 DaemonConfig load_daemon_config(const std::string& path);
+
+// A Drake driver (config.driver.kind iiwa or panda), after every override and before
+// with_prefix: the robot loop on (an error naming robot.state if it was configured false), the
+// driver's rate and start-up guard unless configured, the default names of its status and
+// command channels (IIWA_STATUS, IIWA_COMMAND; PANDA_STATUS, PANDA_COMMAND) unless
+// configured. aldmp's own driver: the driver channels are cleared.
+void apply_driver(DaemonConfig& config);
+// The driver needs of the loaded primitives: joint space (pose primitives are refused) and,
+// for the Panda, exactly its 7 joints. Throws aldmp::Error naming the driver and the count.
+void check_driver_dofs(const DaemonConfig& config, bool pose, int dofs);
 
 // A configuration LCM itself cannot run (aldmpd exits with status 2 before opening LCM).
 class LcmLimitError : public Error {

@@ -14,6 +14,16 @@
 #include "aldmp/executive/command.hpp"
 #include "aldmp/executive/executive.hpp"
 
+namespace aldmp {
+
+// The robot driver aldmpd runs beside (docs/daemon.md, "With a KUKA iiwa / Franka Panda
+// driver"): aldmp's own protocol (lcmt_robot_state in, lcmt_setpoint out), or Drake's LCM
+// driver protocol of drake-iiwa-driver or drake-franka-driver (lcmtypes/drake/).
+enum class Driver : std::uint8_t { kAldmp, kIiwa, kPanda };
+const char* to_string(Driver driver) noexcept;  // "aldmp", "iiwa", "panda"
+
+}  // namespace aldmp
+
 namespace aldmp::drake_driver {
 
 // lcmt_panda_status' constants (the command's control_mode_expected takes the same bits).
@@ -98,7 +108,8 @@ bool decode(const void* data, std::size_t size, IiwaStatus& out, Refusal& why) n
 bool decode(const void* data, std::size_t size, PandaStatus& out, Refusal& why) noexcept;
 
 // aldmp's measured state: position and velocity (iiwa: measured, estimated), and the utime,
-// 0 ("not stamped", which the robot loop does not order) while the driver's is <= 0.
+// 0 ("not stamped", which the robot loop does not order) while the driver's is <= 0. The iiwa's
+// joint_position_commanded is the commanded position (the first setpoint holds there).
 RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) noexcept;
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept;
 

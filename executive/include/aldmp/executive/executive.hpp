@@ -31,9 +31,14 @@ namespace aldmp {
 // A measured robot state, validated on the LCM thread (degrees of freedom, finite, bounded).
 struct RobotState {
   std::int64_t received_ns = 0;  // monotonic clock of the daemon, when it arrived
-  std::int64_t utime = 0;        // the robot's time stamp [us since the epoch]
+  std::int64_t utime = 0;        // the robot's time stamp [us since the epoch]; <= 0: none
   std::array<double, kMaxCommandDofs> position{};
   std::array<double, kMaxCommandDofs> velocity{};
+  // The position the robot's own controller commands now, where the driver reports it (the
+  // iiwa's joint_position_commanded): the first setpoint holds there, so that the arm does not
+  // jump to the measured position through the driver's filter.
+  bool has_commanded = false;
+  std::array<double, kMaxCommandDofs> commanded{};
 };
 
 // The robot in the loop (docs/daemon.md "Robot in the loop"). Distances are tracking errors
@@ -55,11 +60,14 @@ struct RobotLoopOptions {
   // A commander silent for longer than this (no command message, HEARTBEAT included) pauses a
   // moving motion; 0 = not watched.
   double commander_timeout = 0.0;  // [s]
+  // Nothing is published until the first robot state is this old (a driver's start-up guard:
+  // drake-iiwa-driver aborts on a command within 0.25 s of its first status).
+  double start_guard = 0.0;  // [s]
 };
 
 // Throws aldmp::Error "<where>: robot.<key>: ..." unless 0 <= slow_from < halt_at <=
 // pause_beyond <= stop_beyond (finite), state_timeout in [0, 10] s, error_filter_time in
-// [0, 1] s and commander_timeout in [0, 3600] s.
+// [0, 1] s, commander_timeout in [0, 3600] s and start_guard in [0, 10] s.
 void validate(const RobotLoopOptions& options, const std::string& where);
 
 // Why the executive itself holds the motion back (lcmt_status.reason).
@@ -111,6 +119,8 @@ class SetpointSink {
   virtual ~SetpointSink() = default;
   virtual void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept = 0;
 };
+
+class DriverClock;  // driver_clock.hpp
 
 // Time for the tick loop: a monotonic clock [ns] and absolute-deadline sleeps. Tests inject
 // one that never sleeps.
@@ -254,6 +264,15 @@ class ExecutiveBase {
                      std::int64_t next_deadline) noexcept;
   // Sleeps to each deadline and ticks until `stop` is set (after begin()).
   void run(Clock& clock, const std::atomic<bool>& stop) noexcept;
+  // On the driver's clock (docs/daemon.md, "With a KUKA iiwa / Franka Panda driver"): one wake-up
+  // for `cycles` of the driver's periods (its statuses since the last one, >= 1), each one period
+  // of the motion, that tick's setpoint published; the tick number counts periods, not wall time.
+  void tick_cycles(std::int64_t now, std::int64_t cycles) noexcept;
+  // Waits for the driver's statuses and ticks once per wake-up until `stop` is set (after
+  // begin()). A driver that pauses pauses the motion; while no status comes within the robot
+  // loop's state_timeout and a period, it ticks on its own clock every period, so that the stale
+  // state stops the motion as it does on the daemon's own clock.
+  void run_on_driver(Clock& clock, DriverClock& driver, const std::atomic<bool>& stop) noexcept;
 
   // LCM thread (one producer): the newest validated robot state (taken by the robot loop;
   // without one, nothing reads it), and "a command message arrived" (for commander_timeout),

@@ -14,6 +14,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "aldmp/executive/drake_driver.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/realtime.hpp"
 #include "aldmp/executive/setpoint_sender.hpp"
@@ -39,6 +40,10 @@ struct Channels {
   // of setpoint and target).
   std::string pose_setpoint{wire::kPoseSetpointChannel};
   std::string pose_target{wire::kPoseTargetChannel};
+  // A Drake driver (driver: iiwa | panda): its status in (instead of robot_state) and its
+  // command out (beside setpoint). Empty with aldmp's own driver.
+  std::string driver_status;
+  std::string driver_command;
 };
 // Every channel with `prefix` in front (aldmpd --channel-prefix: several robots on one network).
 Channels with_prefix(const Channels& channels, const std::string& prefix);
@@ -66,6 +71,26 @@ class LcmSetpointPublisher final : public SetpointSink {
  private:
   std::vector<std::string> primitives_;
   lcmt_setpoint message_;
+  std::unique_ptr<SetpointSender> sender_;
+};
+
+// A Drake driver's position command (drake_driver.hpp: lcmt_iiwa_command, lcmt_panda_command)
+// from each setpoint, after the lcmt_setpoint that `monitor` publishes (lcm-spy, plots, the
+// status' view of the motion). Encoded in the tick into a SetpointSender of its own; utime is
+// the wall clock at the tick (drake-franka-driver drops a command whose utime is more than its
+// expiry from its wall clock; drake-iiwa-driver takes utime -1 for none, which this never sends).
+class DriverCommandPublisher final : public SetpointSink {
+ public:
+  DriverCommandPublisher(lcm::LCM& lcm, Driver driver, std::string channel, int dofs,
+                         SetpointSink& monitor);
+  void publish(const Setpoint& setpoint, const SetpointInfo& info) noexcept override;
+  const SetpointSender& sender() const noexcept { return *sender_; }
+
+ private:
+  Driver driver_;
+  SetpointSink& monitor_;
+  drake_driver::IiwaCommand iiwa_;
+  drake_driver::PandaCommand panda_;
   std::unique_ptr<SetpointSender> sender_;
 };
 
@@ -156,6 +181,12 @@ class CommandIntake {
   // tick with the time it arrived; refused ones are counted and the last reason kept.
   void on_robot_state(const void* data, std::size_t size) noexcept;
   void set_robot_id(std::string robot_id) { robot_id_ = std::move(robot_id); }
+  // Raw bytes of a Drake driver's status (drake_driver.hpp: bounded decoding, finite values),
+  // its num_joints the primitives' degrees of freedom; then as on_robot_state, and the tick
+  // thread's DriverClock (if set) is told that a status arrived.
+  void on_iiwa_status(const void* data, std::size_t size) noexcept;
+  void on_panda_status(const void* data, std::size_t size) noexcept;
+  void set_driver_clock(DriverClock* clock) noexcept { driver_clock_ = clock; }
   std::int64_t robot_states_received() const noexcept { return robot_states_received_; }
   std::int64_t robot_states_rejected() const noexcept { return robot_states_rejected_; }
   const std::string& robot_state_error() const noexcept { return robot_state_error_; }
@@ -188,6 +219,8 @@ class CommandIntake {
                  const std::array<double, 3>& position, const std::array<double, 4>& orientation,
                  std::array<double, kMaxCommandDofs>& out);
   void refuse_robot_state(const char* why);
+  template <class Status>
+  void take_driver_status(const void* data, std::size_t size) noexcept;
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
   void reject(const Command& command, const char* verb, std::string_view name, Rejection rejection,
@@ -229,6 +262,7 @@ class CommandIntake {
   std::int64_t robot_states_received_ = 0;
   std::int64_t robot_states_rejected_ = 0;
   std::string robot_state_error_;
+  DriverClock* driver_clock_ = nullptr;
 };
 
 // Subscribes the intake to the command channels, turns the tick's outcomes into
@@ -272,6 +306,10 @@ class ExecutiveNode {
   void set_identity(const RobotIdentity& identity);
   // The tick's setpoint sender, whose publish failures and drops the status shows.
   void set_setpoint_sender(const SetpointSender* sender) noexcept { setpoint_sender_ = sender; }
+  // A Drake driver (driver: iiwa | panda): its statuses on channels.driver_status are the
+  // measured state (instead of lcmt_robot_state on robot_state), each posted to `clock` (the
+  // driver's clock; null: aldmpd's own).
+  void use_driver(Driver driver, DriverClock* clock);
 
   static constexpr std::size_t kAcksKept = 8;
   static constexpr std::size_t kMaxAcksPerStatus = 256;

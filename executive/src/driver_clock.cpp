@@ -1,0 +1,29 @@
+#include "aldmp/executive/driver_clock.hpp"
+
+#include <cerrno>
+#include <ctime>
+
+namespace aldmp {
+
+DriverClock::DriverClock() noexcept { sem_init(&semaphore_, 0, 0); }
+DriverClock::~DriverClock() { sem_destroy(&semaphore_); }
+
+void DriverClock::post(std::int64_t arrived_ns) noexcept {
+  last_arrival_.store(arrived_ns, std::memory_order_release);
+  sem_post(&semaphore_);  // EOVERFLOW after 2^31 unread statuses: the count is already huge
+}
+
+std::int64_t DriverClock::wait_until(std::int64_t deadline_ns) noexcept {
+  const timespec deadline{static_cast<time_t>(deadline_ns / 1000000000),
+                          static_cast<long>(deadline_ns % 1000000000)};
+  int result = 0;
+  do {
+    result = sem_clockwait(&semaphore_, CLOCK_MONOTONIC, &deadline);
+  } while (result != 0 && errno == EINTR);
+  if (result != 0) return 0;  // the deadline
+  std::int64_t statuses = 1;
+  while (sem_trywait(&semaphore_) == 0) ++statuses;
+  return statuses;
+}
+
+}  // namespace aldmp
