@@ -112,6 +112,8 @@ robot:
                           # moving: pause; 0 = not watched
   start_guard: 0          # [s] no setpoint until the first state is this old (driver iiwa: 0.3,
                           # drake-iiwa-driver aborts on a command within 0.25 s of its first status)
+  # torque: {slow_from: 5, halt_at: 15}  # example [N m], a Drake driver: phase stopping on its
+  #                         # joint_torque_external too (max over the joints, low-passed); off
   tracking:
     slow_from: 0.02
     halt_at: 0.05

@@ -274,6 +274,14 @@ void read_robot(Section& top, const YAML::Node& document, DaemonConfig& config,
   robot.with("start_guard", [&](const YAML::Node& n, const std::string& k) {
     rl.start_guard = robot.non_negative(n, k);
   });
+  Section torque = robot.section("torque");
+  torque.with("slow_from", [&](const YAML::Node& n, const std::string& k) {
+    rl.torque_slow_from = torque.non_negative(n, k);
+  });
+  torque.with("halt_at", [&](const YAML::Node& n, const std::string& k) {
+    rl.torque_halt_at = torque.positive(n, k);
+  });
+  torque.finish();
   Section tracking = robot.section("tracking");
   tracking.with("slow_from", [&](const YAML::Node& n, const std::string& k) {
     rl.slow_from = tracking.non_negative(n, k);

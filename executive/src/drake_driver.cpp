@@ -278,12 +278,17 @@ RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) no
                                  status.joint_velocity_estimated, received_ns);
   state.has_commanded = true;
   state.commanded = status.joint_position_commanded;
+  state.has_torque = true;
+  state.external_torque = status.joint_torque_external;
   return state;
 }
 
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept {
-  return robot_state(status.utime, status.num_joints, status.joint_position, status.joint_velocity,
-                     received_ns);
+  RobotState state = robot_state(status.utime, status.num_joints, status.joint_position,
+                                 status.joint_velocity, received_ns);
+  state.has_torque = true;
+  state.external_torque = status.joint_torque_external;
+  return state;
 }
 
 // fingerprint, utime, num_joints, joint_position, num_torques (joint_torque empty).

@@ -59,6 +59,7 @@ const char* to_string(HoldReason reason) noexcept {
     case HoldReason::kSupervisor: return "stopped by the safety supervisor";
     case HoldReason::kRobotOutliers: return "stopped: robot state outliers";
     case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
+    case HoldReason::kExternalTorque: return "slowed by phase stopping on the external torque";
   }
   return "unknown";
 }
@@ -370,6 +371,11 @@ void ExecutiveBase::Core::store_report() noexcept {
   const double factor = robot != nullptr ? robot->phase_factor() : 1.0;
   if (!publishing) {
     reason = HoldReason::kWaitingForRobot;
+  } else if (reason == HoldReason::kNone && factor < 1.0 && in_motion() &&
+             robot->slowed_by_torque()) {
+    reason = HoldReason::kExternalTorque;
+    value = robot->external_torque();
+    limit = options.robot.torque_slow_from;
   } else if (reason == HoldReason::kNone && factor < 1.0 && in_motion()) {
     reason = HoldReason::kPhaseStopping;
     value = robot->tracking_error();

@@ -978,6 +978,9 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
     case HoldReason::kPhaseStopping:
       reason += ": tracking error " + number(r.reason_value) + " > " + number(r.reason_limit);
       break;
+    case HoldReason::kExternalTorque:
+      reason += ": " + number(r.reason_value) + " N m > " + number(r.reason_limit) + " N m";
+      break;
     case HoldReason::kSupervisor:
       reason += ": " +
                 std::string(to_string(static_cast<SupervisorFault>(

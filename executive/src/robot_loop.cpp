@@ -28,6 +28,12 @@ void validate(const RobotLoopOptions& o, const std::string& where) {
   finite("error_filter_time", o.error_filter_time, 0.0, 1.0);
   finite("commander_timeout", o.commander_timeout, 0.0, 3600.0);
   finite("start_guard", o.start_guard, 0.0, 10.0);
+  if (o.torque_halt_at != 0.0) {
+    finite("torque.halt_at", o.torque_halt_at, 0.0, 1e4);
+    finite("torque.slow_from", o.torque_slow_from, 0.0, 1e4);
+    if (!(o.torque_halt_at > o.torque_slow_from))
+      fail("torque.halt_at", o.torque_halt_at, "must be above torque.slow_from");
+  }
   finite("tracking.slow_from", o.slow_from, 0.0, 1e6);
   finite("tracking.stop_beyond", o.stop_beyond, 0.0, 1e6);
   if (!(o.halt_at > o.slow_from))
@@ -117,6 +123,14 @@ double RobotLoop::raw_tracking_error() const noexcept {
                                      joint_.published_position(j)));
   }
   return error;
+}
+
+double RobotLoop::raw_external_torque() const noexcept {
+  if (!robot_.has_torque) return 0.0;
+  double torque = 0.0;
+  for (int j = 0; j < joint_.dofs; ++j)
+    torque = std::max(torque, std::abs(robot_.external_torque[static_cast<std::size_t>(j)]));
+  return torque;
 }
 
 bool RobotLoop::is_outlier(const RobotState& sample) const noexcept {
@@ -291,7 +305,9 @@ void RobotLoop::supervise(std::int64_t steps) noexcept {
   const bool trusted = confirmed_ >= kConfirming;
   const double raw = raw_tracking_error();
   const double span = static_cast<double>(steps) * core_.dt;
-  if (trusted) tracking_error_ += (raw - tracking_error_) * span / (o.error_filter_time + span);
+  const double gain = span / (o.error_filter_time + span);
+  if (trusted) tracking_error_ += (raw - tracking_error_) * gain;
+  if (fresh_) torque_ += (raw_external_torque() - torque_) * gain;
   // The braking room, on the path while moving, with a confirmed robot position.
   const Room room = fresh_ && trusted && !joint_.approach.active && !core_.braking() &&
                             !core_.supervisor.at_rest()
@@ -353,14 +369,26 @@ void RobotLoop::check_tracking(Room room, bool trusted) noexcept {
 // smoothstep of the tracking error; out of braking room, the phase stops at once, its ramps
 // urgent (within the acceleration limits) until the robot follows again (the factor rises) or
 // the motion is at rest.
+namespace {
+// 1 up to `from`, 0 from `to` on, a smoothstep in between.
+double smooth_factor(double value, double from, double to) noexcept {
+  const double c = std::clamp((to - value) / (to - from), 0.0, 1.0);
+  return c * c * (3.0 - 2.0 * c);
+}
+}  // namespace
+
 void RobotLoop::phase_stop(Room room) noexcept {
   const RobotLoopOptions& o = core_.options.robot;
   Stepper& stepper = joint_.stepper();
   double factor = 1.0;
+  torque_binding_ = false;
   if (fresh_ && !joint_.approach.active) {
-    const double u = (o.halt_at - tracking_error_) / (o.halt_at - o.slow_from);
-    const double c = std::clamp(u, 0.0, 1.0);
-    factor = c * c * (3.0 - 2.0 * c);
+    factor = smooth_factor(tracking_error_, o.slow_from, o.halt_at);
+    if (o.torque_halt_at > 0.0) {
+      const double by_torque = smooth_factor(torque_, o.torque_slow_from, o.torque_halt_at);
+      torque_binding_ = by_torque < factor;
+      factor = std::min(factor, by_torque);
+    }
   }
   if (phase_braking_ && stepper.state() == MotionState::kIdle) phase_braking_ = false;  // held
   if (room == Room::kStopThePhase && !core_.braking()) {

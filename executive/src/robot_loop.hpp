@@ -46,6 +46,10 @@ class RobotLoop {
   void brake_done() noexcept;
   double phase_factor() const noexcept { return phase_factor_sent_; }
   double tracking_error() const noexcept { return tracking_error_; }
+  // The low-passed max_j |tau_ext_j| [N m] (0 without a driver's estimate), and whether it, not
+  // the tracking error, sets the phase-stopping factor now.
+  double external_torque() const noexcept { return torque_; }
+  bool slowed_by_torque() const noexcept { return torque_binding_; }
   void store_report(ExecutiveBase::Core::Report& report) const noexcept;
 
  private:
@@ -58,6 +62,7 @@ class RobotLoop {
   void check_tracking(Room room, bool trusted) noexcept;
   void phase_stop(Room room) noexcept;
   double raw_tracking_error() const noexcept;
+  double raw_external_torque() const noexcept;
   bool towards_setpoint(const RobotState& sample, int j) const noexcept;
 
   ExecutiveBase::Core& core_;
@@ -69,6 +74,8 @@ class RobotLoop {
   bool stale_ = false;
   std::int64_t state_timeout_ns_ = 0;
   double tracking_error_ = 0.0;     // low-passed
+  double torque_ = 0.0;             // low-passed max_j |tau_ext_j|
+  bool torque_binding_ = false;     // the torque sets the phase-stopping factor
   double phase_factor_sent_ = 1.0;  // in the active stepper's speed scale
   bool phase_braking_ = false;      // the active stepper's speed ramps are urgent (room_left)
   std::array<double, kMaxCommandDofs> urgent_{};  // their bound

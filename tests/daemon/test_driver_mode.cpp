@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -113,6 +114,72 @@ TEST(DriverStartGuard, NothingBeforeTheGuardThenAHoldAtTheCommandedPosition) {
   EXPECT_EQ(sink.velocity(0), Eigen::Vector2d::Zero());
 }
 
+// A robot that follows exactly and reports `torque(t)` on every joint as the driver's external
+// torque estimate; returns the seconds from the start to the motion's end (or -1) and the
+// longest stretch [s] at rest while running.
+struct PushRun {
+  double finished = -1.0;
+  double longest_rest = 0.0;
+  bool said_torque = false;
+};
+PushRun run_with_push(double torque_halt_at, const std::function<double(double)>& torque) {
+  RecordingSink sink(2, 20000);
+  ExecutiveOptions options;
+  options.robot.enabled = true;
+  options.robot.state_timeout = 0.05;
+  options.robot.torque_slow_from = 5.0;
+  options.robot.torque_halt_at = torque_halt_at;
+  Executive executive({fitted("curve2d.csv")}, options, sink);
+  executive.begin(0, 0);
+  Eigen::Vector2d at = fitted("curve2d.csv").data().start;
+  PushRun out;
+  std::int64_t started = -1;
+  std::int64_t rest = 0;
+  for (std::int64_t ms = 1; ms <= 12000 && out.finished < 0.0; ++ms) {
+    const double t = started < 0 ? 0.0 : 1e-3 * static_cast<double>(ms - started);
+    RobotState state = driver_state(at, at, ms);
+    state.has_torque = true;
+    state.external_torque.fill(torque(t));
+    executive.submit_robot_state(state);
+    executive.tick(ms * 1'000'000);
+    if (sink.size() == 0) continue;
+    at = sink.position(sink.size() - 1);
+    if (started < 0 && ms > 50) {
+      Command start = make_start(1, 0);
+      start.sender = 1;
+      executive.note_command(ms * 1'000'000);
+      EXPECT_TRUE(executive.submit(start));
+      started = ms;
+    }
+    const MotionState state_now = sink.state(sink.size() - 1);
+    rest = state_now == MotionState::kRunning && sink.velocity(sink.size() - 1).norm() == 0.0
+               ? rest + 1
+               : 0;
+    out.longest_rest = std::max(out.longest_rest, 1e-3 * static_cast<double>(rest));
+    out.said_torque =
+        out.said_torque || executive.robot_report().reason == HoldReason::kExternalTorque;
+    if (state_now == MotionState::kFinished) out.finished = t;
+  }
+  return out;
+}
+
+// robot.torque: a push on the arm (the driver's joint_torque_external) slows the motion, a firm
+// one holds it on its path until it is let go; off (the default), the torque changes nothing.
+TEST(DriverTorque, APushSlowsTheMotionAndAFirmOneHoldsItUntilLetGo) {
+  const auto push = [](double t) { return t >= 0.3 && t < 1.3 ? 20.0 : 0.2; };
+  const PushRun off = run_with_push(0.0, push);
+  const PushRun on = run_with_push(15.0, push);
+  const PushRun none = run_with_push(15.0, [](double) { return 0.2; });  // sensor noise only
+  ASSERT_GT(off.finished, 0.0);
+  ASSERT_GT(on.finished, 0.0) << "let go, the motion goes on to its end";
+  EXPECT_NEAR(off.finished, none.finished, 1e-9) << "off: the torque changes nothing";
+  EXPECT_LT(off.longest_rest, 0.01) << "(the first ticks of a start from rest)";
+  EXPECT_GT(on.longest_rest, 0.5) << "held while pushed (1 s, less the ramps)";
+  EXPECT_GT(on.finished, off.finished + 0.7);
+  EXPECT_TRUE(on.said_torque) << "the status says why";
+  EXPECT_FALSE(none.said_torque);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The configuration of a driver.
 
@@ -167,6 +234,14 @@ TEST(DriverConfig, ErrorsNameTheKeyAndTheValue) {
   EXPECT_NE(error_of([] { applied("driver_clock: fast\n"); }).find("fast"), std::string::npos);
   EXPECT_NE(error_of([] { applied("robot: {start_guard: 11}\n"); }).find("start_guard"),
             std::string::npos);
+  const std::string torque =
+      error_of([] { applied("robot: {torque: {slow_from: 20, halt_at: 10}}\n"); });
+  EXPECT_NE(torque.find("robot.torque.halt_at: must be above torque.slow_from, got 10"),
+            std::string::npos)
+      << torque;
+  EXPECT_EQ(
+      applied("robot: {torque: {slow_from: 5, halt_at: 15}}\n").executive.robot.torque_halt_at,
+      15.0);
   const DaemonConfig panda = applied("driver: panda\n");
   const std::string two = error_of([&] { check_driver_dofs(panda, false, 2); });
   EXPECT_NE(two.find("driver.yaml:1: driver panda: the Panda has 7 joints, the primitives have 2"),

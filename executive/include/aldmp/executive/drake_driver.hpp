@@ -109,7 +109,8 @@ bool decode(const void* data, std::size_t size, PandaStatus& out, Refusal& why) 
 
 // aldmp's measured state: position and velocity (iiwa: measured, estimated), and the utime,
 // 0 ("not stamped", which the robot loop does not order) while the driver's is <= 0. The iiwa's
-// joint_position_commanded is the commanded position (the first setpoint holds there).
+// joint_position_commanded is the commanded position (the first setpoint holds there); both
+// carry joint_torque_external (phase stopping on a push, robot.torque).
 RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) noexcept;
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept;
 

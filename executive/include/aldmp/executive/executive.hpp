@@ -39,6 +39,10 @@ struct RobotState {
   // jump to the measured position through the driver's filter.
   bool has_commanded = false;
   std::array<double, kMaxCommandDofs> commanded{};
+  // The driver's estimate of the external torque per joint [N m] (joint_torque_external), for
+  // phase stopping on a push (RobotLoopOptions::torque_halt_at).
+  bool has_torque = false;
+  std::array<double, kMaxCommandDofs> external_torque{};
 };
 
 // The robot in the loop (docs/daemon.md "Robot in the loop"). Distances are tracking errors
@@ -63,11 +67,18 @@ struct RobotLoopOptions {
   // Nothing is published until the first robot state is this old (a driver's start-up guard:
   // drake-iiwa-driver aborts on a command within 0.25 s of its first status).
   double start_guard = 0.0;  // [s]
+  // Phase stopping on the driver's external torque (robot.torque; off unless torque_halt_at >
+  // 0): the same smoothstep of the low-passed max_j |tau_ext_j| [N m], from 1 at
+  // torque_slow_from to 0 at torque_halt_at, the lower of the two factors in force: a push on
+  // the arm slows the motion, a firm one holds it until it is let go.
+  double torque_slow_from = 0.0;
+  double torque_halt_at = 0.0;
 };
 
 // Throws aldmp::Error "<where>: robot.<key>: ..." unless 0 <= slow_from < halt_at <=
 // pause_beyond <= stop_beyond (finite), state_timeout in [0, 10] s, error_filter_time in
-// [0, 1] s, commander_timeout in [0, 3600] s and start_guard in [0, 10] s.
+// [0, 1] s, commander_timeout in [0, 3600] s, start_guard in [0, 10] s and, with torque_halt_at
+// > 0, 0 <= torque_slow_from < torque_halt_at <= 1e4.
 void validate(const RobotLoopOptions& options, const std::string& where);
 
 // Why the executive itself holds the motion back (lcmt_status.reason).
@@ -84,6 +95,8 @@ enum class HoldReason : std::uint8_t {
   kRobotOutliers,    // stopped: several of the last measured states were outliers
   kSpeedCap,         // slowed by the speed cap that keeps the limits (value: the cap, limit:
                      // the commanded speed scale)
+  kExternalTorque,   // slowed by phase stopping on the external torque (value: the low-passed
+                     // torque [N m], limit: torque_slow_from)
 };
 const char* to_string(HoldReason reason) noexcept;
 
