@@ -33,3 +33,13 @@ set_property(TARGET aldmp_cli PROPERTY
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}" ${ALDMP_PROGRAM_INSTALL_RPATH})
 install(TARGETS aldmp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES aldmp_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/aldmp)
+
+# aldmp_sim_arm (docs/sim_arm.md): a Python program with its modules and the generated Drake LCM
+# types beside it, run with a Python that has pybullet, lcm and numpy (the project venv's).
+if(ALDMP_BUILD_LCM)
+  set(_aldmp_sim_arm_dir ${CMAKE_INSTALL_DATADIR}/aldmp/sim_arm)
+  install(PROGRAMS sim_arm/aldmp_sim_arm.py DESTINATION ${_aldmp_sim_arm_dir})
+  install(FILES sim_arm/arm.py sim_arm/drivers.py DESTINATION ${_aldmp_sim_arm_dir})
+  install(DIRECTORY ${ALDMP_LCM_PYTHON_PATH}/drake DESTINATION ${_aldmp_sim_arm_dir}
+          FILES_MATCHING PATTERN "*.py")
+endif()
