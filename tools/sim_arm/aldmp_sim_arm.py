@@ -20,9 +20,9 @@ real driver throws), 2 for a wrong option.
 import argparse
 import math
 import os
-import select
 import signal
 import sys
+import threading
 import time
 
 # The modules beside this file (installed together, see tools/CMakeLists.txt), and the generated
@@ -180,8 +180,17 @@ def run(options):
 
 def loop(options, arm, driver, push_link):
     period_ns = int(round(options.period * 1e9))
-    connection = lcm.LCM(options.lcm_url) if options.lcm_url else lcm.LCM()
+
+    def connect():
+        return lcm.LCM(options.lcm_url) if options.lcm_url else lcm.LCM()
+
+    # Commands are read in a thread of their own, from a connection of their own: over tcpq a
+    # hub that writes a message in parts stalls the read until the rest comes, and that must
+    # not hold up the statuses. The thread hands the driver each command as it arrives (the
+    # guard sees each at its arrival); the loop reads the latest at its period.
+    receiver, publisher = connect(), connect()
     errors = []
+    stopping = []
 
     def on_command(_channel, data):
         if not errors:  # the first violation ends the program; nothing after it counts
@@ -190,20 +199,22 @@ def loop(options, arm, driver, push_link):
             except ProtocolError as error:
                 errors.append(error)
 
-    connection.subscribe(options.channel_prefix + driver.command_channel, on_command)
+    def receive():
+        while not stopping and not errors:
+            receiver.handle_timeout(50)
+
+    receiver.subscribe(options.channel_prefix + driver.command_channel, on_command)
     status_channel = options.channel_prefix + driver.status_channel
-    stopping = []
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, lambda *_: stopping.append(True))
-        # Restart the system calls a signal interrupts (LCM's tcpq reads inside handle());
-        # select() still returns at once and the loop sees `stopping`.
-        signal.siginterrupt(signum, False)
     if options.realtime:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(options.realtime))
         except OSError as error:
             print(f"aldmp_sim_arm: --realtime {options.realtime}: SCHED_FIFO refused "
                   f"({error.strerror}); running under SCHED_OTHER", file=sys.stderr)
+    reader = threading.Thread(target=receive, name="commands", daemon=True)
+    reader.start()
 
     timing = Timing()
     start = time.monotonic_ns()
@@ -211,14 +222,9 @@ def loop(options, arm, driver, push_link):
     deadline = start
     try:
         while not stopping:
-            # Until the deadline, commands are taken as they come (the guard sees each).
-            while not stopping and not errors:
-                remaining = deadline - time.monotonic_ns()
-                if remaining <= 0:
-                    break
-                ready, _, _ = select.select([connection.fileno()], [], [], remaining / 1e9)
-                if ready:
-                    connection.handle()
+            remaining = deadline - time.monotonic_ns()
+            if remaining > 0:
+                time.sleep(remaining / 1e9)  # resumed after a signal's handler (PEP 475)
             if errors:
                 raise errors[0]
             if stopping:
@@ -246,7 +252,7 @@ def loop(options, arm, driver, push_link):
                 host_utime = epoch_at_start_us + (deadline - start) // 1000  # measured then
             message = driver.status(now, host_utime)
             if options.silent_after is None or elapsed < options.silent_after:
-                connection.publish(status_channel, message.encode())
+                publisher.publish(status_channel, message.encode())
                 timing.published.append(time.monotonic_ns())
 
             begin = time.monotonic_ns()
@@ -258,6 +264,8 @@ def loop(options, arm, driver, push_link):
             timing.physics.append(time.monotonic_ns() - begin)
             deadline += period_ns
     finally:
+        stopping.append(True)
+        reader.join(1.0)
         print(timing.report(options.driver, options.period), file=sys.stderr)
     return 0
 
