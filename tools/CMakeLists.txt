@@ -39,6 +39,7 @@ install(FILES aldmp_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/aldmp)
 if(ALDMP_BUILD_LCM)
   set(_aldmp_sim_arm_dir ${CMAKE_INSTALL_DATADIR}/aldmp/sim_arm)
   install(PROGRAMS sim_arm/aldmp_sim_arm.py DESTINATION ${_aldmp_sim_arm_dir})
+  install(PROGRAMS sim_arm/move_arm.py DESTINATION ${_aldmp_sim_arm_dir})
   install(FILES sim_arm/arm.py sim_arm/drivers.py DESTINATION ${_aldmp_sim_arm_dir})
   install(DIRECTORY ${ALDMP_LCM_PYTHON_PATH}/drake DESTINATION ${_aldmp_sim_arm_dir}
           FILES_MATCHING PATTERN "*.py")
