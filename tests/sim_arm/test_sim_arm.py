@@ -29,6 +29,9 @@ SIM_ARM = os.environ.get("ALDMP_SIM_ARM") or os.path.join(REPO, "tools", "sim_ar
 LCM_JAR = os.path.join(os.path.dirname(os.path.dirname(lcm.__file__)), "share", "java", "lcm.jar")
 IIWA_START = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])  # the documented default poses
 PANDA_START = np.array([0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8])
+# SCHED_FIFO for the arm where the machine grants it (else it says so and runs on): the timing
+# checks keep margins for a busy machine either way (docs/sim_arm.md, "Timing").
+REALTIME = ["--realtime", "10"]
 IIWA_EFFORT_LIMIT = 300.0  # kuka_iiwa/model.urdf, every joint
 IIWA_VELOCITY_LIMIT = 10.0  # the same file's velocity limit
 
@@ -120,7 +123,7 @@ class SimArm:
         time.sleep(0.3)  # and the hub has the subscription before the first status
         self.process = subprocess.Popen(
             [sys.executable, SIM_ARM, "--driver", driver, "--lcm-url", url,
-             "--channel-prefix", self.prefix, "--duration", "30", *arguments],
+             "--channel-prefix", self.prefix, "--duration", "30", *REALTIME, *arguments],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
     def send(self, position, utime=None, **fields):
@@ -247,9 +250,10 @@ def test_iiwa_follows_a_smooth_move(url):
     during = np.array([t < 1.0 for t, _ in samples])
     settled = np.array([t > 1.4 for t, _ in samples])
     # Measured: 0.026 rad at most during the move (the damping's lag D/K qdot, 0.04 s times the
-    # peak speed 0.56 rad/s at joints 1 and 2, plus a period of the command's steps), 3e-5 rad
-    # 0.4 s after it. Bounds: 2x (late commands on a busy machine are steps too) and 30x.
-    assert error[during].max() < 0.05, error[during].max(axis=0)
+    # peak speed 0.56 rad/s at joints 1 and 2, plus a period of the command's steps; 0.046 rad
+    # with this test's commands late on a busy machine, each late one a step), 3e-5 rad 0.4 s
+    # after it. Bounds: 0.06 rad and 1e-3 rad.
+    assert error[during].max() < 0.06, error[during].max(axis=0)
     assert error[settled].max() < 1e-3, error[settled].max(axis=0)
     np.testing.assert_allclose(column(samples, "joint_position_measured")[-1], goal, atol=1e-3)
     assert error[during].max() > 1e-4  # physics: the arm lags, it is not placed on the command
