@@ -350,7 +350,7 @@ def test_iiwa_push_shows_as_external_torque_and_moves_the_arm(url):
     np.testing.assert_allclose(status.joint_torque_external, expected, atol=0.1)
     assert np.abs(expected).max() > 10.0
     assert np.all(np.abs(external[during]).max(axis=1) > 10.0)
-    # Measured deflection: 0.02 rad (48 Nm on joint 1 over K = 2000 Nm/rad); it returns after.
+    # Measured deflection: 0.02 rad (39 Nm on joint 1 over K = 2000 Nm/rad); it returns after.
     assert deviation[during].min() > 5e-3, deviation[during].min()
     assert deviation[after].max() < 1e-3, deviation[after].max()
 
