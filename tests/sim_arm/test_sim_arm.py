@@ -355,6 +355,18 @@ def test_iiwa_push_shows_as_external_torque_and_moves_the_arm(url):
     assert deviation[after].max() < 1e-3, deviation[after].max()
 
 
+def test_iiwa_external_torque_limit_stops_it_as_unsafe(url):
+    # The push of the test above puts 39 Nm on joint 1: beyond a limit of 20 Nm (scale 1).
+    with SimArm(url, "--sync-samples", "0", "--push-at", "0.2", "--push-force", "0,60,0",
+                "--ext-torque-limit", "20") as arm:
+        arm.listener.wait(1)
+        time.sleep(0.35)
+        arm.send_for(0.5, lambda t: IIWA_START, rate=100.0)
+        code, stderr = arm.exit()
+    assert code == 1 and "unsafe state: external torque" in stderr, (code, stderr)
+    assert "on joint 1, beyond its limit 20 Nm" in stderr, stderr
+
+
 def test_silence_stops_the_statuses_and_render_writes_a_picture(url, tmp_path):
     from PIL import Image
 

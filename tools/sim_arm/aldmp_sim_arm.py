@@ -91,6 +91,10 @@ def parse_options(argv):
     parser.add_argument("--sync-samples", type=count(0, 1000000), metavar="N",
                         help="iiwa: statuses with utime -1 until the N-th (default 200; "
                              "0 = stamped from the start)")
+    parser.add_argument("--ext-torque-limit", type=number(0.0, 1e4), metavar="NM",
+                        help="iiwa: stop (exit 1) when an external torque exceeds NM times "
+                             "the real driver's per-joint scale 1,1,1,.5,.2,.2,.1 (its "
+                             "default is 60; here off unless given)")
     parser.add_argument("--expire", type=number(0.0, 10.0), metavar="S",
                         help="panda: a command whose utime is more than S s from the host "
                              "clock is dropped (default 0.1)")
@@ -118,7 +122,8 @@ def parse_options(argv):
     options = parser.parse_args(argv)
 
     iiwa = options.driver == "iiwa"
-    for name, only_iiwa in (("start_guard", True), ("sync_samples", True), ("expire", False)):
+    for name, only_iiwa in (("start_guard", True), ("sync_samples", True),
+                            ("ext_torque_limit", True), ("expire", False)):
         if getattr(options, name) is not None and only_iiwa != iiwa:
             parser.error(f"--{name.replace('_', '-')} applies to --driver "
                          f"{'iiwa' if only_iiwa else 'panda'} only")
@@ -168,7 +173,8 @@ def run(options):
     try:
         push_link = arm.link_index(options.push_link or model.push_link)
         if options.driver == "iiwa":
-            driver = IiwaDriver(arm, options.start_guard, options.sync_samples)
+            driver = IiwaDriver(arm, options.start_guard, options.sync_samples,
+                                options.ext_torque_limit)
         else:
             driver = PandaDriver(arm, options.expire, period)
         return loop(options, arm, driver, push_link)
@@ -245,21 +251,18 @@ def loop(options, arm, driver, push_link):
             arm.set_push(options.push_force if within(since, options.push_at, options.push_for)
                          else None, push_link)
 
-            if isinstance(driver, PandaDriver):
-                host_utime = time.time_ns() // 1000  # the real driver stamps at publication
-                driver.count_tick(True, missed)
+            if driver.stamps_at_publication:
+                host_utime = time.time_ns() // 1000
             else:
-                host_utime = epoch_at_start_us + (deadline - start) // 1000  # measured then
+                host_utime = epoch_at_start_us + (deadline - start) // 1000
+            driver.count_tick(missed)
             message = driver.status(now, host_utime)
             if options.silent_after is None or elapsed < options.silent_after:
                 publisher.publish(status_channel, message.encode())
                 timing.published.append(time.monotonic_ns())
 
             begin = time.monotonic_ns()
-            if isinstance(driver, PandaDriver):
-                driver.apply_command(now, host_utime)
-            else:
-                driver.apply_command(now)
+            driver.apply_command(now, host_utime)
             arm.step(options.period)
             timing.physics.append(time.monotonic_ns() - begin)
             deadline += period_ns

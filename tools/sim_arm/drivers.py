@@ -36,6 +36,9 @@ class IiwaDriver:
       driver (the real one asserts on it).
     - The status utime is -1 until the host/robot clock synchronization has had `sync_samples`
       statuses (the first sync_samples - 1 are -1), then host microseconds.
+    - With an external torque limit (the real driver's --ext_trq_limit, 60 Nm there by
+      default; here off unless asked for), an external torque beyond it on a joint, scaled per
+      joint as the real driver scales it, ends the driver: "unsafe state".
     """
 
     status_channel = "IIWA_STATUS"
@@ -43,11 +46,14 @@ class IiwaDriver:
     command_type = lcmt_iiwa_command
     default_period = 0.005
     margin = math.radians(1.0)  # the real driver's joint limit safety margin
+    external_torque_scale = np.array([1, 1, 1, 0.5, 0.2, 0.2, 0.1])  # the real driver's
 
-    def __init__(self, arm, start_guard, sync_samples):
+    def __init__(self, arm, start_guard, sync_samples, external_torque_limit=None):
         self.arm = arm
         self.start_guard = start_guard
         self.sync_samples = sync_samples
+        self.external_torque_limit = (None if external_torque_limit is None
+                                      else external_torque_limit * self.external_torque_scale)
         self.position_at_start = arm.position()  # "joint position when command entered"
         self.commanded = self.position_at_start.copy()
         self.statuses = 0
@@ -71,7 +77,7 @@ class IiwaDriver:
                                 f"{command.num_joints}, fewer than the arm's {NUM_JOINTS}")
         self.latest = command
 
-    def apply_command(self, now):
+    def apply_command(self, now, host_utime):
         """The command for the next period: the arm's controller target."""
         if self.latest is None or self.latest.utime == -1:
             self.commanded = self.position_at_start.copy()
@@ -83,10 +89,23 @@ class IiwaDriver:
                 self.first_command_time = now
         self.arm.target = self.commanded
 
+    stamps_at_publication = False  # utime: the instant the state is of, on the period's grid
+
+    def count_tick(self, missed):
+        pass  # the iiwa's status has no success rate
+
     def status(self, now, host_utime):
         """The status of the arm as it is, measured at monotonic `now`, host time `host_utime`."""
         if self.first_status_time is None:
             self.first_status_time = now
+        if self.external_torque_limit is not None:
+            beyond = np.flatnonzero(np.abs(self.arm.external) > self.external_torque_limit)
+            if beyond.size:
+                j = beyond[0]
+                raise ProtocolError(
+                    f"unsafe state: external torque {self.arm.external[j]:.1f} Nm on joint "
+                    f"{j + 1}, beyond its limit {self.external_torque_limit[j]:g} Nm "
+                    "(--ext-torque-limit): stopping, as drake-iiwa-driver does")
         self.statuses += 1
         message = lcmt_iiwa_status()
         message.utime = host_utime if self.statuses >= self.sync_samples else -1
@@ -173,11 +192,14 @@ class PandaDriver:
         self.desired_acceleration = (self.desired_velocity - previous_velocity) / self.period
         self.arm.target = self.desired
 
-    def count_tick(self, on_time, missed=0):
-        """The success rate: the share of the last 100 periods the robot ran in time."""
+    stamps_at_publication = True  # utime: the host clock when the status is sent
+
+    def count_tick(self, missed):
+        """The success rate: the share of the last 100 periods the robot ran in time (this one
+        did, the `missed` ones before it did not)."""
         for _ in range(min(missed, self.ticks.maxlen)):
             self.ticks.append(0)
-        self.ticks.append(1 if on_time else 0)
+        self.ticks.append(1)
 
     def status(self, now, host_utime):
         message = lcmt_panda_status()
