@@ -7,7 +7,7 @@ if(NOT ALDMP_SANITIZE)
     COMMAND ${ALDMP_PYTHON} -m pytest -q -p no:cacheprovider
             --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest ${CMAKE_CURRENT_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  # Timing checks inside: not beside the other Python tests that run processes at 1 kHz.
+  # The venv's lock: docs.commands reruns scripts/setup.sh, which reinstalls into it.
   set_tests_properties(sim_arm.pytest PROPERTIES LABELS sim_arm TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${ALDMP_LCM_PYTHON_PATH};ALDMP_SIM_ARM=${PROJECT_SOURCE_DIR}/tools/sim_arm/aldmp_sim_arm.py"
     RESOURCE_LOCK aldmp_project_venv)
