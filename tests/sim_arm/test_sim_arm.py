@@ -236,6 +236,26 @@ def test_iiwa_command_within_the_start_guard_aborts(url):
     assert "start-up guard" in stderr and "--start-guard 0.25 s" in stderr, stderr
 
 
+def test_iiwa_clamps_to_the_limits_and_takes_utime_minus_1_as_no_command(url):
+    beyond = IIWA_START.copy()
+    beyond[6] = 3.2  # joint 7's limit is 175 degrees = 3.0543 rad
+    with SimArm(url, "--sync-samples", "0") as arm:
+        arm.listener.wait(1)
+        time.sleep(0.35)
+        start = arm.send_for(0.3, lambda t: beyond, rate=100.0)
+        arm.send_for(0.3, lambda t: beyond + 0.1, rate=100.0, utime=-1)
+        arm.stop()
+        samples = arm.listener.since(start)
+    times = np.array([t for t, _ in samples])
+    commanded = column(samples, "joint_position_commanded")
+    clamped = commanded[(times > 0.1) & (times < 0.3)]
+    np.testing.assert_allclose(clamped[:, 6], np.radians(175.0 - 1.0), atol=1e-4)
+    np.testing.assert_allclose(clamped[:, :6], np.tile(IIWA_START[:6], (len(clamped), 1)))
+    # utime -1: no command, so the pose commanding began with (the start pose), not the last.
+    none = commanded[times > 0.45]
+    np.testing.assert_allclose(none, np.tile(IIWA_START, (len(none), 1)))
+
+
 def test_iiwa_follows_a_smooth_move(url):
     goal = IIWA_START + np.array([0.3, -0.3, 0.3, 0.3, -0.3, 0.3, 0.3])
     with SimArm(url, "--sync-samples", "0") as arm:
