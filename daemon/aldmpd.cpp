@@ -453,9 +453,12 @@ std::unique_ptr<lcm::LCM> open_lcm(const std::string& url, const char* role) {
 // shared with the LCM thread: LCM's transmit mutex has no priority inheritance, and two
 // threads publishing on one tcpq connection interleave their frames); the LCM thread
 // receives commands and publishes statuses on the other.
+// A Drake driver's commands go out on a third instance: each instance has one publishing
+// thread (a SetpointSender's), so that no tcpq connection carries the frames of two.
 struct Transport {
   std::unique_ptr<lcm::LCM> tick_lcm;
   std::unique_ptr<lcm::LCM> command_lcm;
+  std::unique_ptr<lcm::LCM> driver_lcm;
   std::optional<aldmp::LcmSetpointPublisher> publisher;
   std::optional<aldmp::DriverCommandPublisher> driver_publisher;  // a Drake driver's commands
   std::optional<aldmp::LcmPoseSetpointPublisher> pose_publisher;
@@ -479,7 +482,8 @@ aldmp::ExecutiveBase& make_running_executive(Loaded& loaded, Executives& storage
     aldmp::SetpointSink* sink = &*transport.publisher;
     transport.setpoint_sender = &transport.publisher->sender();
     if (config.driver.kind != aldmp::Driver::kAldmp) {
-      transport.driver_publisher.emplace(*transport.tick_lcm, config.driver.kind,
+      transport.driver_lcm = open_lcm(config.lcm_url, "driver commands");
+      transport.driver_publisher.emplace(*transport.driver_lcm, config.driver.kind,
                                          config.channels.driver_command, dofs,
                                          *transport.publisher);
       sink = &*transport.driver_publisher;

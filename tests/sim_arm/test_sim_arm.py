@@ -106,9 +106,9 @@ class SimArm:
 
     counter = 0
 
-    def __init__(self, url, *arguments, driver="iiwa"):
+    def __init__(self, url, *arguments, driver="iiwa", prefix=None):
         SimArm.counter += 1
-        self.prefix = f"T{os.getpid()}_{SimArm.counter}_"
+        self.prefix = prefix or f"T{os.getpid()}_{SimArm.counter}_"
         self.url = url
         self.driver = driver
         status = (lcmt_iiwa_status, "IIWA_STATUS") if driver == "iiwa" else \

@@ -79,6 +79,8 @@ class LcmSetpointPublisher final : public SetpointSink {
 // status' view of the motion). Encoded in the tick into a SetpointSender of its own; utime is
 // the wall clock at the tick (drake-franka-driver drops a command whose utime is more than its
 // expiry from its wall clock; drake-iiwa-driver takes utime -1 for none, which this never sends).
+// `lcm` must be an instance no other thread publishes on: two publishing threads interleave
+// their frames on one tcpq connection (aldmpd opens one for the driver's commands).
 class DriverCommandPublisher final : public SetpointSink {
  public:
   DriverCommandPublisher(lcm::LCM& lcm, Driver driver, std::string channel, int dofs,
