@@ -5,7 +5,12 @@
 #   network namespace over udpm, command a motion with `aldmp send` (start from where the robot
 #   stands, a goal change mid-motion, a pause and a resume; the robot is held for 0.5 s, which
 #   phase stopping absorbs), record everything with lcm-logger, and draw the demonstration
-#   against the executed setpoints and the measured robot (PNG).
+#   against the executed setpoints and the measured robot (PNG);
+#   then the same beside a robot driver with physics: aldmpd --driver iiwa on drake-iiwa-driver's
+#   protocol and clock against aldmp_sim_arm (PyBullet's KUKA iiwa), the 7-joint data/arm7.csv
+#   with a goal change, a pause and a push on the arm that phase stopping absorbs by its external
+#   torque; a picture of commanded and measured joints, tracking error, external torque, the
+#   phase-stopping factor, and a rendered frame of the arm.
 #
 #   scripts/demo.sh [OUT_DIR]          (default: out/demo/)
 #   env ALDMP_BUILD=build/release      the build folder (configured and built if incomplete)
@@ -28,6 +33,7 @@ if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
   fi
   mkdir -p "$out"
   "$build/tools/aldmp" fit data/curve2d.csv -o "$out/curve2d.yaml"
+  "$build/tools/aldmp" fit data/arm7.csv -o "$out/arm7.yaml"
   # A private network namespace: as root directly, otherwise inside a user namespace.
   if [ "$(id -u)" -eq 0 ]; then ns=(unshare --net); else ns=(unshare --user --map-root-user --net); fi
   ALDMP_DEMO_IN_NETNS=1 exec "${ns[@]}" "$0" "$out"
@@ -89,3 +95,57 @@ tail -3 "$out/aldmpd.log" | sed 's/^/  /'
 PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/daemon/scripts/plot_run.py" \
   "$out/demo.lcm" "$here/data/curve2d.csv" "$out/demo.png"
 echo "demo: log $out/demo.lcm, plot $out/demo.png"
+
+# Beside a robot driver with physics: aldmp_sim_arm speaks drake-iiwa-driver's protocol
+# (IIWA_STATUS at 5 ms, IIWA_COMMAND), aldmpd --driver iiwa ticks once per status.
+echo "demo: aldmpd --driver iiwa beside aldmp_sim_arm (PyBullet's iiwa)"
+rm -f "$out/arm.lcm"
+"$lcm_bin/lcm-logger" --quiet --lcm-url="$url" "$out/arm.lcm" &
+logger=$!
+"$build/daemon/aldmpd" --config "$here/config/sim_arm.yaml" --primitive "$out/arm7.yaml" \
+  --lcm-url "$url" 2>"$out/aldmpd_arm.log" &
+daemon=$!
+trap 'kill -TERM $daemon $logger $robot 2>/dev/null || true' EXIT
+"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 10 >/dev/null
+start=$(sed -n 3p "$here/data/arm7.csv" | cut -d, -f2-)
+# At arm7's first pose; 2.2 s after the first command (about 1.3 s into the motion) 60 N press
+# down on the end effector for 0.6 s.
+echo "  aldmp_sim_arm --initial $start --push-at 2.2 --push-for 0.6 --push-force 0,0,-60"
+PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/tools/sim_arm/aldmp_sim_arm.py" \
+  --lcm-url "$url" --initial "$start" --push-at 2.2 --push-for 0.6 --push-force 0,0,-60 \
+  --render "$out/arm_frame.png" 2>"$out/sim_arm.log" &
+robot=$!
+for _ in $(seq 100); do
+  "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+    grep -q '"state":"idle"' && break
+  sleep 0.1
+done
+sleep 0.5
+send start arm7
+sleep 0.5
+send goal --goal=1.0,-0.2,-0.2,-1.0,-0.5,1.1,1.8  # demonstrated goal: 0.9,-0.1,-0.2,-1,-0.5,1.1,1.8
+sleep 0.3
+send pause
+sleep 0.4
+send resume
+for _ in $(seq 150); do
+  if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+     grep -q '"state":"finished"'; then
+    break
+  fi
+  sleep 0.1
+done
+sleep 0.3
+"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/status_arm.json"
+kill -TERM $daemon
+wait $daemon
+kill -TERM $robot
+wait $robot || true
+kill -INT $logger
+wait $logger || true
+trap - EXIT
+tail -3 "$out/aldmpd_arm.log" | sed 's/^/  /'
+tail -1 "$out/sim_arm.log" | sed 's/^/  /'
+PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/daemon/scripts/plot_arm_run.py" \
+  "$out/arm.lcm" "$out/arm_frame.png" "$out/arm.png"
+echo "demo: log $out/arm.lcm, plot $out/arm.png"
