@@ -66,6 +66,27 @@ for _ in $(seq 50); do
 done
 
 send() { echo "  aldmp send $*"; "$aldmp" send --lcm-url "$url" "$@" | sed 's/^/    /'; }
+# finish STATUS_FILE DAEMON_LOG: until the motion has finished (state "finished" in the status;
+# at most 15 s), the last status kept, then everything stopped (SIGTERM, the logger SIGINT).
+finish() {
+  for _ in $(seq 150); do
+    if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+       grep -q '"state":"finished"'; then
+      break
+    fi
+    sleep 0.1
+  done
+  sleep 0.3
+  "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/$1"
+  kill -TERM $daemon
+  wait $daemon
+  kill -TERM $robot
+  wait $robot || true
+  kill -INT $logger
+  wait $logger || true
+  trap - EXIT
+  tail -3 "$out/$2" | sed 's/^/  /'
+}
 send start curve2d
 sleep 0.4
 send goal --goal=-0.3,-0.45  # the goal moves mid-motion (demonstrated goal: -0.4,-0.3)
@@ -73,24 +94,7 @@ sleep 0.3
 send pause
 sleep 0.6
 send resume
-# Until the motion has finished (state "finished" in the status), at most 10 s.
-for _ in $(seq 100); do
-  if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
-     grep -q '"state":"finished"'; then
-    break
-  fi
-  sleep 0.1
-done
-sleep 0.2
-"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/status.json"
-kill -TERM $daemon
-wait $daemon
-kill -TERM $robot
-wait $robot || true
-kill -INT $logger
-wait $logger || true
-trap - EXIT
-tail -3 "$out/aldmpd.log" | sed 's/^/  /'
+finish status.json aldmpd.log
 
 PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/daemon/scripts/plot_run.py" \
   "$out/demo.lcm" "$here/data/curve2d.csv" "$out/demo.png"
@@ -128,23 +132,7 @@ sleep 0.3
 send pause
 sleep 0.4
 send resume
-for _ in $(seq 150); do
-  if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
-     grep -q '"state":"finished"'; then
-    break
-  fi
-  sleep 0.1
-done
-sleep 0.3
-"$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 >"$out/status_arm.json"
-kill -TERM $daemon
-wait $daemon
-kill -TERM $robot
-wait $robot || true
-kill -INT $logger
-wait $logger || true
-trap - EXIT
-tail -3 "$out/aldmpd_arm.log" | sed 's/^/  /'
+finish status_arm.json aldmpd_arm.log
 tail -1 "$out/sim_arm.log" | sed 's/^/  /'
 PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/daemon/scripts/plot_arm_run.py" \
   "$out/arm.lcm" "$out/arm_frame.png" "$out/arm.png"
