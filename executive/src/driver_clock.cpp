@@ -9,6 +9,12 @@ DriverClock::DriverClock() noexcept { sem_init(&semaphore_, 0, 0); }
 DriverClock::~DriverClock() { sem_destroy(&semaphore_); }
 
 void DriverClock::post(std::int64_t arrived_ns) noexcept {
+  const std::size_t slot = static_cast<std::size_t>(posted_ % kWindow);
+  const std::int64_t oldest = arrivals_[slot];  // kWindow arrivals ago, once there are
+  arrivals_[slot] = arrived_ns;
+  if (++posted_ > kWindow) {
+    measured_period_.store((arrived_ns - oldest) / kWindow, std::memory_order_relaxed);
+  }
   last_arrival_.store(arrived_ns, std::memory_order_release);
   sem_post(&semaphore_);  // EOVERFLOW after 2^31 unread statuses: the count is already huge
 }

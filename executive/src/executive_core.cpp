@@ -43,6 +43,8 @@ const char* to_string(Rejection rejection) noexcept {
     case Rejection::kSupervisorHold:
       return "the safety supervisor is braking after a fault: only stop and pause until at rest";
     case Rejection::kShuttingDown: return "aldmpd is shutting down: only stop and pause";
+    case Rejection::kDriverPeriod:
+      return "the driver's status period is shorter than the configured rate allows";
   }
   return "unknown";
 }
@@ -60,6 +62,7 @@ const char* to_string(HoldReason reason) noexcept {
     case HoldReason::kRobotOutliers: return "stopped: robot state outliers";
     case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
     case HoldReason::kExternalTorque: return "slowed by phase stopping on the external torque";
+    case HoldReason::kDriverPeriod: return "stopped: the driver's status period";
   }
   return "unknown";
 }
@@ -454,8 +457,19 @@ void ExecutiveBase::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
   }
 }
 
-void ExecutiveBase::tick_cycles(std::int64_t now, std::int64_t cycles) noexcept {
+void ExecutiveBase::tick_cycles(std::int64_t now, std::int64_t cycles,
+                                std::int64_t driver_period_ns) noexcept {
   Core& s = *core_;
+  s.driver_period_ns = driver_period_ns;
+  const bool too_fast =
+      driver_period_ns > 0 && static_cast<double>(driver_period_ns) <
+                                  kDriverPeriodTolerance * static_cast<double>(s.period_ns);
+  if (too_fast && !s.driver_too_fast && s.publishing) {
+    s.latch(HoldReason::kDriverPeriod, 1e-9 * static_cast<double>(driver_period_ns),
+            1e-9 * static_cast<double>(s.period_ns));
+    s.halt(CommandKind::kStop);  // along the path: the motion runs at most at the wall clock
+  }
+  s.driver_too_fast = too_fast;
   TickSchedule::Due when;
   when.tick = s.schedule.last_tick + std::max<std::int64_t>(cycles, 1);
   when.missed = when.tick - s.schedule.last_tick - 1;
@@ -475,13 +489,26 @@ void ExecutiveBase::run_on_driver(Clock& clock, DriverClock& driver,
   const std::int64_t grace =
       period +
       (timeout > 0.0 ? static_cast<std::int64_t>(std::llround(timeout * 1e9)) : 5 * period);
-  std::int64_t deadline = clock.now() + grace;
+  const std::int64_t early = period - period / 10;
+  // The motion's time on the wall clock: the last tick's, at most 0.1 period ahead of it and
+  // at most a period behind.
+  std::int64_t motion = clock.now();
+  std::int64_t deadline = motion + grace;
+  std::int64_t pending = 0;  // statuses not answered yet
   while (!stop.load(std::memory_order_relaxed)) {
-    const std::int64_t cycles = driver.wait_until(deadline);
+    pending += driver.wait_until(deadline);
     const std::int64_t woke = clock.now();
-    tick_cycles(woke, std::max<std::int64_t>(cycles, 1));
+    if (pending > 0 && woke - motion < early) {  // early: wait for the motion's next period
+      deadline = motion + early;
+      continue;
+    }
+    const bool silent = pending == 0;
+    const std::int64_t steps =
+        silent ? 1 : std::clamp<std::int64_t>((woke - motion + period / 2) / period, 1, pending);
+    tick_cycles(woke, steps, driver.measured_period());
     const std::int64_t done = clock.now();
-    if (cycles > 0) {
+    motion = std::max(motion + steps * period, woke - period);
+    if (!silent) {
       const std::int64_t arrived = std::min(driver.last_arrival(), woke);
       record_timing(woke - arrived, done - woke, done, arrived + period);
       deadline = woke + grace;
@@ -489,6 +516,7 @@ void ExecutiveBase::run_on_driver(Clock& clock, DriverClock& driver,
       record_timing(woke - deadline, done - woke, done, deadline + period);
       deadline += period;
     }
+    pending = 0;
   }
 }
 

@@ -151,6 +151,10 @@ struct ExecutiveBase::Core {
   std::int64_t accepted_sequence = 0;
   std::int64_t now_ns = 0;  // this wake-up
   bool publishing = true;   // false until the robot loop's first state
+  // On the driver's clock: its status period as measured (0: unknown), and whether it is
+  // shorter than kDriverPeriodTolerance periods (then nothing starts, and a motion stops).
+  std::int64_t driver_period_ns = 0;
+  bool driver_too_fast = false;
   // The last stage of every period (supervisor.hpp): what it admits is the published state.
   Supervisor supervisor;
   Components components_p{}, components_v{}, components_a{};  // the setpoint as admitted

@@ -111,6 +111,7 @@ Rejection RobotLoop::gate(const Command& command) const noexcept {
   if (command.kind != CommandKind::kStart && command.kind != CommandKind::kResume)
     return Rejection::kNone;
   if (stale_ || !fresh_) return Rejection::kRobotStateStale;
+  if (core_.driver_too_fast) return Rejection::kDriverPeriod;
   if (raw_tracking_error() > core_.options.robot.pause_beyond) return Rejection::kTrackingError;
   return Rejection::kNone;
 }

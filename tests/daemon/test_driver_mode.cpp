@@ -36,6 +36,19 @@ namespace {
 // ---------------------------------------------------------------------------------------------
 // The driver's clock in process.
 
+// A robot state as a driver's status gives it, arriving at `ms`.
+RobotState driver_state(const Eigen::Vector2d& measured, const Eigen::Vector2d& commanded,
+                        std::int64_t ms) {
+  RobotState state;
+  state.received_ns = ms * 1'000'000;
+  state.has_commanded = true;
+  for (int j = 0; j < 2; ++j) {
+    state.position[static_cast<std::size_t>(j)] = measured[j];
+    state.commanded[static_cast<std::size_t>(j)] = commanded[j];
+  }
+  return state;
+}
+
 // Each wake-up on the driver's clock is one period of the motion per status, whatever the
 // daemon's own clock says; statuses that came together are one wake-up, its setpoint published.
 TEST(DriverClock, OneTickPerStatusWhateverTheWallClock) {
@@ -76,17 +89,82 @@ TEST(DriverClock, AWaitEndsAtTheFirstStatusAndCountsThoseThatCameTogether) {
   poster.join();
 }
 
-// A robot state as a driver's status gives it, arriving at `ms`.
-RobotState driver_state(const Eigen::Vector2d& measured, const Eigen::Vector2d& commanded,
-                        std::int64_t ms) {
-  RobotState state;
-  state.received_ns = ms * 1'000'000;
-  state.has_commanded = true;
-  for (int j = 0; j < 2; ++j) {
-    state.position[static_cast<std::size_t>(j)] = measured[j];
-    state.commanded[static_cast<std::size_t>(j)] = commanded[j];
-  }
-  return state;
+TEST(DriverClock, MeasuresTheStatusPeriodOverItsWindow) {
+  DriverClock clock;
+  std::int64_t t = 1'000'000'000;
+  for (int k = 0; k < DriverClock::kWindow; ++k) clock.post(t += 1'000'000);
+  EXPECT_EQ(clock.measured_period(), 0) << "not before a whole window";
+  clock.post(t += 1'000'000);
+  EXPECT_EQ(clock.measured_period(), 1'000'000);
+  // A burst the transport delivered late (10 statuses 1 us apart after a 10 ms gap) is still
+  // about the period over the window.
+  t += 10'000'000;
+  for (int k = 0; k < 10; ++k) clock.post(t += 1'000);
+  EXPECT_NEAR(static_cast<double>(clock.measured_period()), 1'000'000.0, 20'000.0);
+}
+
+// A driver faster than the configured rate (a 1 kHz FRI with rate: 200): each status one tick
+// would run the motion 5 times faster than its limits. The motion never runs ahead of the wall
+// clock, a running one stops along the path, a start is refused and the status says why.
+TEST(DriverClock, ADriverFasterThanTheRateNeverRunsTheMotionAheadOfTheWallClock) {
+  RecordingSink sink(2, 20000);
+  ExecutiveOptions options;
+  options.rate = 200.0;
+  options.robot.enabled = true;
+  options.robot.state_timeout = 0.1;
+  Executive executive({fitted("curve2d.csv")}, options, sink);
+  DriverClock driver;
+  MonotonicClock clock;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> fast{false};
+  executive.begin(clock.now(), 0);
+  std::thread tick([&] { executive.run_on_driver(clock, driver, stop); });
+  std::thread poster([&] {  // the driver: at 200 Hz, then at 1 kHz
+    const Eigen::Vector2d at = fitted("curve2d.csv").data().start;
+    for (std::int64_t next = clock.now(); !stop.load();) {
+      next += fast.load() ? 1'000'000 : 5'000'000;
+      clock.sleep_until(next);
+      const std::int64_t now = clock.now();
+      RobotState state = driver_state(at, at, 0);
+      state.received_ns = now;
+      executive.submit_robot_state(state);
+      driver.post(now);
+    }
+  });
+  const auto outcome_of = [&](std::int64_t sequence) {
+    for (int k = 0; k < 400; ++k) {
+      CommandOutcome o;
+      while (executive.outcomes().try_pop(o)) {
+        if (o.sequence == sequence) return o.rejection;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return Rejection::kUnknownAction;
+  };
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));  // past the window of 64
+  Command start = make_start(1, 0);
+  start.sender = 1;
+  ASSERT_TRUE(executive.submit(start));
+  EXPECT_EQ(outcome_of(1), Rejection::kNone) << "at the configured rate";
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::int64_t ticks_before = executive.counters().last_tick;
+  const std::int64_t from = clock.now();
+  fast = true;
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  const double seconds = 1e-9 * static_cast<double>(clock.now() - from);
+  const std::int64_t ticks = executive.counters().last_tick - ticks_before;
+  EXPECT_LE(static_cast<double>(ticks), seconds * 200.0 * 1.11 + 2.0)
+      << "periods of motion in " << seconds << " s of a 1 kHz driver";
+  EXPECT_GE(static_cast<double>(ticks), seconds * 200.0 * 0.8);
+  EXPECT_EQ(executive.robot_report().reason, HoldReason::kDriverPeriod);
+  EXPECT_NE(executive.counters().state, MotionState::kRunning) << "stopped along the path";
+  Command again = make_start(2, 0);
+  again.sender = 1;
+  ASSERT_TRUE(executive.submit(again));
+  EXPECT_EQ(outcome_of(2), Rejection::kDriverPeriod);
+  stop = true;
+  poster.join();
+  tick.join();
 }
 
 // drake-iiwa-driver aborts on a command within 0.25 s of its first status; the first command
@@ -474,6 +552,26 @@ TEST(DriverProcess, PandaCommandsInPositionModeOnTheWallClockToTheGoal) {
   const std::string counts = driver.finish();
   EXPECT_NE(counts.find(" 0 dropped"), std::string::npos) << counts;
   EXPECT_EQ(counts.find("unexpected"), std::string::npos) << counts;
+}
+
+// FRI runs at 1 ms too: an iiwa driver at 1 kHz beside aldmpd at the iiwa's default 200 Hz
+// would run each 5 ms period of the motion in 1 ms. A start is refused and says why.
+TEST(DriverProcess, AnIiwaFasterThanTheRateIsRefused) {
+  REQUIRE_NETWORK();
+  DaemonRun run("driver-fast", kDriverConfig, {}, {"--driver", "iiwa"}, kUdpmUrl, "", "arm7.csv");
+  DriverTraffic traffic;
+  listen_iiwa(run.lcm(), traffic);
+  DriverStandIn driver(run.folder(), "iiwa", fitted("arm7.csv").data().start, {"--rate", "1000"});
+  ASSERT_TRUE(run.pump_until([&] { return traffic.commands.size() > 50; }, 10.0)) << run.log();
+  run.pump(0.3);  // a whole window of statuses measured
+  const auto ack = run.ack(run.send_start("arm7"));
+  ASSERT_TRUE(ack);
+  EXPECT_FALSE(ack->accepted);
+  EXPECT_NE(ack->reason.find("the driver's status period"), std::string::npos) << ack->reason;
+  // Commands at aldmpd's rate at most, whatever the driver's.
+  const double seconds =
+      std::chrono::duration<double>(traffic.commands.back() - traffic.commands.front()).count();
+  EXPECT_LE(static_cast<double>(traffic.commands.size() - 1), seconds * kIiwaRate * 1.12 + 2.0);
 }
 
 // A daemon with the wrong driver for its primitives refuses to start and says why.

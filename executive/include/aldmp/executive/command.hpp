@@ -60,6 +60,7 @@ enum class Rejection : std::uint8_t {
   kSuperseded,       // a start, resume or seek that arrived before a stop or pause
   kSupervisorHold,   // the safety supervisor brakes after a fault: only stop, pause
   kShuttingDown,     // the daemon brakes to rest before exiting: only stop, pause
+  kDriverPeriod,     // the driver's status period is shorter than the configured period allows
 };
 const char* to_string(Rejection rejection) noexcept;
 

@@ -9,6 +9,7 @@
 // never inside one.
 #include <semaphore.h>
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 
@@ -30,10 +31,20 @@ class DriverClock {
   std::int64_t last_arrival() const noexcept {
     return last_arrival_.load(std::memory_order_acquire);
   }
+  // The driver's status period as measured over the last kWindow intervals between arrivals
+  // (their span over kWindow: a burst the transport delivered late averages out) [ns]; 0 until
+  // there are that many.
+  static constexpr int kWindow = 64;
+  std::int64_t measured_period() const noexcept {
+    return measured_period_.load(std::memory_order_relaxed);
+  }
 
  private:
   sem_t semaphore_{};
   std::atomic<std::int64_t> last_arrival_{0};
+  std::atomic<std::int64_t> measured_period_{0};
+  std::array<std::int64_t, kWindow> arrivals_{};  // LCM thread only
+  std::int64_t posted_ = 0;
 };
 
 }  // namespace aldmp

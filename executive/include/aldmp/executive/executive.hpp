@@ -97,6 +97,8 @@ enum class HoldReason : std::uint8_t {
                      // the commanded speed scale)
   kExternalTorque,   // slowed by phase stopping on the external torque (value: the low-passed
                      // torque [N m], limit: torque_slow_from)
+  kDriverPeriod,     // stopped: the driver's status period (value [s]) is shorter than the
+                     // configured period (limit [s]) allows
 };
 const char* to_string(HoldReason reason) noexcept;
 
@@ -280,11 +282,20 @@ class ExecutiveBase {
   // On the driver's clock (docs/daemon.md, "With a KUKA iiwa / Franka Panda driver"): one wake-up
   // for `cycles` of the driver's periods (its statuses since the last one, >= 1), each one period
   // of the motion, that tick's setpoint published; the tick number counts periods, not wall time.
-  void tick_cycles(std::int64_t now, std::int64_t cycles) noexcept;
+  // `driver_period_ns` (DriverClock::measured_period, 0: unknown) shorter than
+  // kDriverPeriodTolerance periods: the motion would run faster than the driver's time allows
+  // for the period it was configured for (a 1 kHz FRI with rate 200): nothing starts, a motion
+  // stops along the path, and the status says "the driver's status period".
+  void tick_cycles(std::int64_t now, std::int64_t cycles,
+                   std::int64_t driver_period_ns = 0) noexcept;
+  static constexpr double kDriverPeriodTolerance = 0.8;
   // Waits for the driver's statuses and ticks once per wake-up until `stop` is set (after
-  // begin()). A driver that pauses pauses the motion; while no status comes within the robot
-  // loop's state_timeout and a period, it ticks on its own clock every period, so that the stale
-  // state stops the motion as it does on the daemon's own clock.
+  // begin()). The motion never runs ahead of the wall clock: a status that comes earlier than
+  // 0.9 periods after the last tick's time waits for it (a driver faster than configured, a
+  // burst), and a wake-up integrates at most the periods that have passed. A driver that pauses
+  // pauses the motion; while no status comes within the robot loop's state_timeout and a
+  // period, it ticks on its own clock every period, so that the stale state stops the motion
+  // as it does on the daemon's own clock.
   void run_on_driver(Clock& clock, DriverClock& driver, const std::atomic<bool>& stop) noexcept;
 
   // LCM thread (one producer): the newest validated robot state (taken by the robot loop;
