@@ -490,24 +490,33 @@ void ExecutiveBase::run_on_driver(Clock& clock, DriverClock& driver,
       period +
       (timeout > 0.0 ? static_cast<std::int64_t>(std::llround(timeout * 1e9)) : 5 * period);
   const std::int64_t early = period - period / 10;
-  // The motion's time on the wall clock: the last tick's, at most 0.1 period ahead of it and
-  // at most a period behind.
+  // The motion's time on the wall clock: the last tick's, at most half a period ahead of it
+  // and at most kDriverLagPeriods behind (statuses the transport delivered late, in a burst
+  // whose first one woke the tick, are each a period of the motion when they come).
+  constexpr std::int64_t kDriverLagPeriods = 5;
   std::int64_t motion = clock.now();
   std::int64_t deadline = motion + grace;
   std::int64_t pending = 0;  // statuses not answered yet
   while (!stop.load(std::memory_order_relaxed)) {
     pending += driver.wait_until(deadline);
     const std::int64_t woke = clock.now();
-    if (pending > 0 && woke - motion < early) {  // early: wait for the motion's next period
+    // A driver whose period is measured and not shorter than the configured one: a tick per
+    // status. Otherwise (not measured yet, or too fast) the wall clock bounds the motion.
+    const std::int64_t measured = driver.measured_period();
+    const bool bounded =
+        static_cast<double>(measured) < kDriverPeriodTolerance * static_cast<double>(period);
+    if (bounded && pending > 0 && woke - motion < early) {  // wait for the motion's next period
       deadline = motion + early;
       continue;
     }
     const bool silent = pending == 0;
     const std::int64_t steps =
-        silent ? 1 : std::clamp<std::int64_t>((woke - motion + period / 2) / period, 1, pending);
-    tick_cycles(woke, steps, driver.measured_period());
+        silent || !bounded
+            ? std::max<std::int64_t>(pending, 1)
+            : std::clamp<std::int64_t>((woke - motion + period / 2) / period, 1, pending);
+    tick_cycles(woke, steps, measured);
     const std::int64_t done = clock.now();
-    motion = std::max(motion + steps * period, woke - period);
+    motion = std::max(motion + steps * period, woke - kDriverLagPeriods * period);
     if (!silent) {
       const std::int64_t arrived = std::min(driver.last_arrival(), woke);
       record_timing(woke - arrived, done - woke, done, arrived + period);

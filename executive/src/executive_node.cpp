@@ -698,7 +698,7 @@ void CommandIntake::take_driver_status(const void* data, std::size_t size) noexc
   }
   ++robot_states_received_;
   executive_.submit_robot_state(drake_driver::to_robot_state(status, arrived));
-  if (driver_clock_ != nullptr) driver_clock_->post(arrived);
+  if (driver_clock_ != nullptr) driver_clock_->post(arrived, status.utime);
 }
 
 void CommandIntake::on_iiwa_status(const void* data, std::size_t size) noexcept {

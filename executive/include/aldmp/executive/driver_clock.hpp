@@ -22,8 +22,9 @@ class DriverClock {
   DriverClock(const DriverClock&) = delete;
   DriverClock& operator=(const DriverClock&) = delete;
 
-  // LCM thread: a valid status arrived at monotonic `arrived_ns`.
-  void post(std::int64_t arrived_ns) noexcept;
+  // LCM thread: a valid status arrived at monotonic `arrived_ns`, stamped by the driver at
+  // `stamp_us` [us] (<= 0: not stamped; the iiwa before its clock synchronization).
+  void post(std::int64_t arrived_ns, std::int64_t stamp_us = 0) noexcept;
   // Tick thread: waits until a status has come or monotonic `deadline_ns` has passed; returns
   // the statuses since the last call (0 on the deadline).
   std::int64_t wait_until(std::int64_t deadline_ns) noexcept;
@@ -31,9 +32,10 @@ class DriverClock {
   std::int64_t last_arrival() const noexcept {
     return last_arrival_.load(std::memory_order_acquire);
   }
-  // The driver's status period as measured over the last kWindow intervals between arrivals
-  // (their span over kWindow: a burst the transport delivered late averages out) [ns]; 0 until
-  // there are that many.
+  // The driver's status period as measured over the last kWindow intervals [ns]: of its own
+  // stamps where it stamps its statuses (exact, whatever the transport did), else of their
+  // arrivals (a burst the transport delivered late averages out); 0 until there are that many
+  // (counted again when the stamps begin).
   static constexpr int kWindow = 64;
   std::int64_t measured_period() const noexcept {
     return measured_period_.load(std::memory_order_relaxed);
@@ -43,8 +45,9 @@ class DriverClock {
   sem_t semaphore_{};
   std::atomic<std::int64_t> last_arrival_{0};
   std::atomic<std::int64_t> measured_period_{0};
-  std::array<std::int64_t, kWindow> arrivals_{};  // LCM thread only
+  std::array<std::int64_t, kWindow> times_{};  // LCM thread only: stamps or arrivals [ns]
   std::int64_t posted_ = 0;
+  bool stamped_ = false;
 };
 
 }  // namespace aldmp

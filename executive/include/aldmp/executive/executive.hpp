@@ -290,9 +290,11 @@ class ExecutiveBase {
                    std::int64_t driver_period_ns = 0) noexcept;
   static constexpr double kDriverPeriodTolerance = 0.8;
   // Waits for the driver's statuses and ticks once per wake-up until `stop` is set (after
-  // begin()). The motion never runs ahead of the wall clock: a status that comes earlier than
-  // 0.9 periods after the last tick's time waits for it (a driver faster than configured, a
-  // burst), and a wake-up integrates at most the periods that have passed. A driver that pauses
+  // begin()). One tick per status while the driver's measured period (DriverClock) is not
+  // shorter than kDriverPeriodTolerance periods; until it is measured, and when it is shorter,
+  // the motion never runs ahead of the wall clock: a status that comes earlier than 0.9 periods
+  // after the last tick's time waits for it, and a wake-up integrates at most the periods that
+  // have passed. A driver that pauses
   // pauses the motion; while no status comes within the robot loop's state_timeout and a
   // period, it ticks on its own clock every period, so that the stale state stops the motion
   // as it does on the daemon's own clock.
