@@ -119,11 +119,23 @@ PYTHONPATH="$build/lcmtypes" "$here/.venv/bin/python" "$here/tools/sim_arm/aldmp
   --lcm-url "$url" --initial "$start" --push-at 2.2 --push-for 0.6 --push-force 0,0,-60 \
   --render "$out/arm_frame.png" 2>"$out/sim_arm.log" &
 robot=$!
-for _ in $(seq 100); do
-  "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
-    grep -q '"state":"idle"' && break
+# Until aldmpd holds the arm (its first status, then the iiwa's start-up guard): PyBullet takes
+# a few seconds to start on a busy machine.
+ready=0
+for _ in $(seq 300); do
+  if "$aldmp" echo --lcm-url "$url" --channel ALDMP_STATUS --count 1 --timeout 2 |
+     grep -q '"state":"idle"'; then
+    ready=1
+    break
+  fi
+  if ! kill -0 $robot 2>/dev/null; then break; fi
   sleep 0.1
 done
+if [ $ready -eq 0 ]; then
+  echo "demo: aldmpd did not get the simulated arm's statuses; aldmp_sim_arm said:" >&2
+  sed 's/^/  /' "$out/sim_arm.log" >&2
+  exit 1
+fi
 sleep 0.5
 send start arm7
 sleep 0.5

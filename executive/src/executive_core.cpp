@@ -432,6 +432,9 @@ void ExecutiveBase::begin(std::int64_t origin_ns, std::int64_t origin_utime) noe
   core_->commander.note(origin_ns);
   core_->now_ns = origin_ns;
   core_->schedule.begin(origin_ns, origin_utime);
+  // The status is right before the first tick too (on a driver's clock that is its first
+  // status, or state_timeout later): waiting for the robot, not idle.
+  core_->store_report();
 }
 std::int64_t ExecutiveBase::tick(std::int64_t now) noexcept { return core_->tick(now); }
 

@@ -177,6 +177,9 @@ TEST(DriverStartGuard, NothingBeforeTheGuardThenAHoldAtTheCommandedPosition) {
   options.robot.start_guard = 0.3;
   Executive executive({fitted("curve2d.csv")}, options, sink);
   executive.begin(0, 0);
+  // Found by the demo: before the first tick (on a driver's clock, its first status) the status
+  // said idle, and a START sent on it was refused as waiting.
+  EXPECT_TRUE(executive.robot_report().waiting) << "waiting from begin() on, not idle";
   const Eigen::Vector2d commanded = fitted("curve2d.csv").data().start;
   const Eigen::Vector2d measured = commanded + Eigen::Vector2d(0.004, -0.003);
   std::int64_t first_setpoint_ms = -1;
