@@ -4,6 +4,7 @@ add_library(aldmp
   envelope.cpp
   fit.cpp
   generalize.cpp
+  lcm_log.cpp
   least_squares.cpp
   ode_solver.cpp
   path.cpp
