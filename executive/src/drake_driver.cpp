@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "aldmp/lcmt_robot_state.hpp"
 #include "drake/lcmt_iiwa_command.hpp"
 #include "drake/lcmt_iiwa_status.hpp"
 #include "drake/lcmt_panda_command.hpp"
@@ -36,6 +37,7 @@ const char* to_string(DecodeError error) noexcept {
     case DecodeError::kNotFinite: return "not finite";
     case DecodeError::kTooLarge: return "beyond 1e6";
     case DecodeError::kTrailingBytes: return "trailing bytes";
+    case DecodeError::kBadString: return "bad string";
   }
   return "unknown";
 }
@@ -56,8 +58,15 @@ std::size_t describe(const Refusal& r, char* out, std::size_t capacity) noexcept
                         static_cast<std::uint64_t>(r.integer));
       break;
     case DecodeError::kBadCount:
-      n = std::snprintf(out, capacity, "%s = %lld: outside [1, %d]", r.field, whole,
-                        kMaxCommandDofs);
+      n = std::strcmp(r.field, "num_joint_names") == 0
+              ? std::snprintf(out, capacity, "%s = %lld: neither 0 nor num_dofs", r.field, whole)
+              : std::snprintf(out, capacity, "%s = %lld: outside [1, %d]", r.field, whole,
+                              kMaxCommandDofs);
+      break;
+    case DecodeError::kBadString:
+      n = std::snprintf(out, capacity,
+                        "%s: bad string (empty, over %zu bytes with its NUL, or without the NUL)",
+                        r.field, kMaxRobotStateText);
       break;
     case DecodeError::kNotFinite:
       n = std::snprintf(out, capacity, "%s[%d] = %g: not finite", r.field, r.index, r.value);
@@ -108,10 +117,27 @@ class FieldReader {
   }
   bool i8(const char* field, std::int8_t& out) noexcept { return in_.i8(out) || truncated(field); }
   bool f64(const char* field, double& out) noexcept { return in_.f64(out) || truncated(field); }
+  // An LCM string of at most kMaxRobotStateText bytes with its NUL.
+  bool string(const char* field, RobotStateText& out, std::size_t& length) noexcept {
+    if (in_.string(out, length)) return true;
+    if (in_.error() == detail::WireError::kTruncated) return truncated(field);
+    why_.error = DecodeError::kBadString;
+    why_.field = field;
+    return false;
+  }
   // num_joints: in [1, kMaxCommandDofs].
   bool count(const char* field, std::int32_t& out) noexcept {
     if (!in_.i32(out)) return truncated(field);
     if (out >= 1 && out <= kMaxCommandDofs) return true;
+    why_.error = DecodeError::kBadCount;
+    why_.field = field;
+    why_.integer = out;
+    return false;
+  }
+  // An array count that is 0 or `count`.
+  bool names_count(const char* field, std::int32_t& out, std::int32_t count) noexcept {
+    if (!in_.i32(out)) return truncated(field);
+    if (out == 0 || out == count) return true;
     why_.error = DecodeError::kBadCount;
     why_.field = field;
     why_.integer = out;
@@ -255,6 +281,24 @@ bool decode(const void* data, std::size_t size, PandaStatus& out, Refusal& why) 
          in.i8("control_mode", out.control_mode) && in.finish("control_mode");
 }
 
+bool decode(const void* data, std::size_t size, RobotStateMessage& out, Refusal& why) noexcept {
+  FieldReader in(data, size, why);
+  if (!in.fingerprint(::aldmp::lcmt_robot_state::getHash()) || !in.i64("utime", out.utime) ||
+      !in.string("robot_id", out.robot_id, out.robot_id_length) ||
+      !in.count("num_dofs", out.num_dofs) ||
+      !in.joints("position", out.position, out.num_dofs, true) ||
+      !in.joints("velocity", out.velocity, out.num_dofs, true) ||
+      !in.names_count("num_joint_names", out.num_joint_names, out.num_dofs)) {
+    return false;
+  }
+  std::size_t length = 0;
+  for (std::int32_t k = 0; k < out.num_joint_names; ++k) {
+    if (!in.string("joint_names", out.joint_names[static_cast<std::size_t>(k)], length))
+      return false;
+  }
+  return in.finish(out.num_joint_names > 0 ? "joint_names" : "num_joint_names");
+}
+
 namespace {
 
 RobotState robot_state(std::int64_t utime, std::int32_t num_joints, const JointArray& position,
@@ -284,6 +328,13 @@ RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) no
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept {
   return robot_state(status.utime, status.num_joints, status.joint_position, status.joint_velocity,
                      received_ns);
+}
+
+RobotState to_robot_state(const RobotStateMessage& message, std::int64_t received_ns) noexcept {
+  RobotState state =
+      robot_state(message.utime, message.num_dofs, message.position, message.velocity, received_ns);
+  state.utime = message.utime;  // aldmp's own: as sent (the robot loop takes <= 0 as none)
+  return state;
 }
 
 // fingerprint, utime, num_joints, joint_position, num_torques (joint_torque empty).

@@ -193,8 +193,7 @@ CommandIntake::CommandIntake(ExecutiveBase& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
       phase_hash_(lcmt_phase_command::getHash()),
-      pose_target_hash_(lcmt_pose_target::getHash()),
-      robot_state_hash_(lcmt_robot_state::getHash()) {
+      pose_target_hash_(lcmt_pose_target::getHash()) {
   rejections_.reserve(64);
 }
 
@@ -629,53 +628,26 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
 // ---------------------------------------------------------------------------------------------
 void CommandIntake::on_robot_state(const void* data, std::size_t size) noexcept {
   const std::int64_t arrived = MonotonicClock().now();
-  detail::WireReader in(data, size);
-  std::int64_t hash = 0;
-  RobotState state;
-  state.received_ns = arrived;
-  std::array<char, kMaxNameBytes> text{};
-  std::size_t length = 0;
-  std::int32_t count = 0;
-  std::int32_t names = 0;
-  const int dofs = executive_.dofs();
-  bool ok = in.i64(hash) &&
-            (hash == robot_state_hash_ || in.fail(detail::WireError::kFingerprint)) &&
-            in.i64(state.utime) && in.string(text, length) && in.i32(count);
-  if (ok && count != dofs) {
-    refuse_robot_state(count < 0 || count > kMaxCommandDofs ? "bad array count"
-                                                            : "wrong number of degrees of freedom");
+  // The LCM thread's stack (the message is about 9 KB), not the tick's.
+  drake_driver::RobotStateMessage message;
+  drake_driver::Refusal why;
+  if (!drake_driver::decode(data, size, message, why)) {
+    char text[160];
+    drake_driver::describe(why, text, sizeof text);
+    refuse_robot_state(text);
     return;
   }
-  if (ok && !robot_id_.empty() && length != 0 &&
-      std::string_view(text.data(), length) != robot_id_) {
+  if (message.num_dofs != executive_.dofs()) {
+    refuse_robot_state("wrong number of degrees of freedom");
+    return;
+  }
+  if (!robot_id_.empty() && message.robot_id_length != 0 &&
+      std::string_view(message.robot_id.data(), message.robot_id_length) != robot_id_) {
     refuse_robot_state("another robot_id");
     return;
   }
-  for (int j = 0; ok && j < dofs; ++j) ok = in.f64(state.position[static_cast<std::size_t>(j)]);
-  for (int j = 0; ok && j < dofs; ++j) ok = in.f64(state.velocity[static_cast<std::size_t>(j)]);
-  ok = ok && in.i32(names);
-  if (ok && names != 0 && names != dofs) {
-    refuse_robot_state("bad array count");
-    return;
-  }
-  for (std::int32_t k = 0; ok && k < names; ++k) ok = in.string(text, length);
-  ok = ok && in.finish();
-  if (!ok) {
-    refuse_robot_state(detail::to_string(in.error()));
-    return;
-  }
-  for (int j = 0; j < dofs; ++j) {
-    const std::size_t i = static_cast<std::size_t>(j);
-    if (!(std::abs(state.position[i]) <= kMaxRobotValue) ||
-        !(std::abs(state.velocity[i]) <= kMaxRobotValue)) {
-      refuse_robot_state(std::isfinite(state.position[i]) && std::isfinite(state.velocity[i])
-                             ? "a value beyond 1e6"
-                             : "NaN or Inf in the state");
-      return;
-    }
-  }
   ++robot_states_received_;
-  executive_.submit_robot_state(state);
+  executive_.submit_robot_state(drake_driver::to_robot_state(message, arrived));
 }
 
 template <class Status>

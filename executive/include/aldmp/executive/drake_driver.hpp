@@ -39,6 +39,7 @@ enum class DecodeError : std::uint8_t {
   kNotFinite,      // NaN or Inf in a field aldmp uses
   kTooLarge,       // |value| beyond kMaxDriverValue in a field aldmp uses
   kTrailingBytes,  // bytes after the last field
+  kBadString,      // a string's length < 1, beyond its bound, or without its NUL
 };
 const char* to_string(DecodeError error) noexcept;
 
@@ -107,11 +108,31 @@ struct PandaStatus {
 bool decode(const void* data, std::size_t size, IiwaStatus& out, Refusal& why) noexcept;
 bool decode(const void* data, std::size_t size, PandaStatus& out, Refusal& why) noexcept;
 
+// aldmp's own lcmt_robot_state (lcmtypes/lcmt_robot_state.lcm), decoded and checked as the
+// statuses above: num_dofs in [1, kMaxCommandDofs], num_joint_names 0 or num_dofs, every string
+// at most kMaxRobotStateText bytes with its NUL, position and velocity finite and within
+// kMaxDriverValue. The one decoder of the type: aldmpd's intake (CommandIntake::on_robot_state)
+// and `aldmp fit`/`aldmp record` use it. About 9 KB: not for a real-time thread's stack.
+inline constexpr std::size_t kMaxRobotStateText = 256;  // bytes, the NUL included
+using RobotStateText = std::array<char, kMaxRobotStateText>;
+struct RobotStateMessage {
+  std::int64_t utime = 0;
+  RobotStateText robot_id{};  // NUL-terminated
+  std::size_t robot_id_length = 0;
+  std::int32_t num_dofs = 0;
+  JointArray position{};
+  JointArray velocity{};
+  std::int32_t num_joint_names = 0;
+  std::array<RobotStateText, kMaxCommandDofs> joint_names{};  // NUL-terminated
+};
+bool decode(const void* data, std::size_t size, RobotStateMessage& out, Refusal& why) noexcept;
+
 // aldmp's measured state: position and velocity (iiwa: measured, estimated), and the utime,
 // 0 ("not stamped", which the robot loop does not order) while the driver's is <= 0. The iiwa's
 // joint_position_commanded is the commanded position (the first setpoint holds there).
 RobotState to_robot_state(const IiwaStatus& status, std::int64_t received_ns) noexcept;
 RobotState to_robot_state(const PandaStatus& status, std::int64_t received_ns) noexcept;
+RobotState to_robot_state(const RobotStateMessage& message, std::int64_t received_ns) noexcept;
 
 // drake.lcmt_iiwa_command in position mode: utime, num_joints, joint_position, num_torques 0.
 // (The driver takes a command with utime -1 for none.) Has lcm-gen's encode() signature, so

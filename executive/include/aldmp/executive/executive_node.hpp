@@ -176,9 +176,10 @@ class CommandIntake {
   // values, quaternions unit within kQuaternionNormTolerance (then normalized), counted with
   // the target channel's decode errors.
   void on_pose_target(const void* data, std::size_t size) noexcept;
-  // Raw bytes of an lcmt_robot_state: decoded with bounds, validated (degrees of freedom,
-  // finite, |value| <= kMaxRobotValue, the robot id if one is configured) and handed to the
-  // tick with the time it arrived; refused ones are counted and the last reason kept.
+  // Raw bytes of an lcmt_robot_state: decoded with bounds (drake_driver::decode, the one
+  // decoder of the type: finite, |value| <= kMaxRobotValue), validated (degrees of freedom, the
+  // robot id if one is configured) and handed to the tick with the time it arrived; refused
+  // ones are counted and the last reason kept.
   void on_robot_state(const void* data, std::size_t size) noexcept;
   void set_robot_id(std::string robot_id) { robot_id_ = std::move(robot_id); }
   // Raw bytes of a Drake driver's status (drake_driver.hpp: bounded decoding, finite values),
@@ -257,7 +258,6 @@ class CommandIntake {
   std::int64_t decode_errors_phase_ = 0;
   std::int64_t rejections_dropped_ = 0;
   std::vector<Ack> rejections_;
-  std::int64_t robot_state_hash_ = 0;
   std::string robot_id_;
   std::int64_t robot_states_received_ = 0;
   std::int64_t robot_states_rejected_ = 0;
