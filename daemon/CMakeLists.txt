@@ -17,9 +17,8 @@ aldmp_target_warnings(aldmpd_bench_tick)
 # A simulated robot (tests and the demo): follows the setpoints with a lag, publishes
 # lcmt_robot_state, scripted holds, pushes and silence.
 add_executable(aldmp_sim_robot sim_robot.cpp)
-target_link_libraries(aldmp_sim_robot PRIVATE aldmp_lcmtypes lcm)
-# aldmp/wire_names.hpp (header only: the channel names), not the library.
-target_include_directories(aldmp_sim_robot PRIVATE ${PROJECT_SOURCE_DIR}/include)
+# aldmp/wire_names.hpp (the channel names) and read_csv for --guide.
+target_link_libraries(aldmp_sim_robot PRIVATE aldmp::aldmp aldmp_lcmtypes lcm)
 aldmp_target_warnings(aldmp_sim_robot)
 set_target_properties(aldmp_sim_robot PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")

@@ -22,6 +22,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "aldmp/demonstration.hpp"
 #include "aldmp/lcmt_robot_state.hpp"
 #include "aldmp/lcmt_setpoint.hpp"
 #include "aldmp/wire_names.hpp"
@@ -38,7 +39,7 @@ constexpr const char* kUsage =
     "                       [--hold-at T --hold-for D] [--push-at T --push D0,D1,...]\n"
     "                       [--silent-after T] [--duration T]\n"
     "                       [--driver aldmp|iiwa|panda] [--sync-samples N] [--expire S]\n"
-    "                       [--measured-offset D0,D1,...]\n"
+    "                       [--measured-offset D0,D1,...] [--guide FILE.csv [--guide-at T]]\n"
     "\n"
     "A simulated robot: follows lcmt_setpoint on <P>ALDMP_SETPOINT with a first-order lag\n"
     "(time constant --lag, default 0.01 s; 0 = exactly) and publishes lcmt_robot_state on\n"
@@ -58,6 +59,10 @@ constexpr const char* kUsage =
     "control_mode_expected must be position and only joint_position filled with every joint\n"
     "(else exit 3), a command whose utime is more than --expire (default 0.1 s) from the wall\n"
     "clock is dropped and the last one kept. Times T count from the first command that moves.\n"
+    "--guide FILE.csv (any driver): an arm moved by hand. The robot ignores commands and\n"
+    "follows the CSV's positions (t,q1..qN as data/*.csv, linear interpolation): at the first\n"
+    "row until --guide-at T seconds after start (default 0.5), then the rows over their time,\n"
+    "then at the last row. --initial defaults to the first row.\n"
     "At exit: one line with the statuses published and the commands taken and dropped.\n";
 
 struct Options {
@@ -75,6 +80,9 @@ struct Options {
   int sync_samples = 200;
   double expire = 0.1;
   std::vector<double> measured_offset;
+  std::string guide_file;
+  double guide_at = 0.5;
+  aldmp::Demonstration guide;  // read from guide_file
 };
 
 std::vector<double> numbers(const std::string& option, const std::string& text) {
@@ -147,10 +155,28 @@ Options parse(int argc, char** argv) {
       o.sync_samples = static_cast<int>(number(word, value(), 0.0, 1e6));
     } else if (word == "--measured-offset") {
       o.measured_offset = numbers(word, value());
+    } else if (word == "--guide") {
+      o.guide_file = value();
+    } else if (word == "--guide-at") {
+      o.guide_at = number(word, value(), 0.0, 1e6);
     } else if (word == "--expire") {
       o.expire = number(word, value(), 0.0, 10.0);
     } else {
       throw std::runtime_error("unknown argument '" + word + "'");
+    }
+  }
+  if (!o.guide_file.empty()) {
+    o.guide = aldmp::read_csv(o.guide_file);  // errors name the file, line and column
+    if (o.guide.dofs() > 32) {
+      throw std::runtime_error(o.guide_file + ": " + std::to_string(o.guide.dofs()) +
+                               " position columns; at most 32");
+    }
+    const Eigen::VectorXd first = o.guide.positions.row(0);
+    if (o.initial.empty()) o.initial.assign(first.data(), first.data() + first.size());
+    if (o.initial.size() != static_cast<std::size_t>(o.guide.dofs())) {
+      throw std::runtime_error("--initial has " + std::to_string(o.initial.size()) + " values, " +
+                               o.guide_file + " has " + std::to_string(o.guide.dofs()) +
+                               " position columns");
     }
   }
   if (o.initial.empty()) throw std::runtime_error("--initial is required (the robot's start pose)");
@@ -195,6 +221,10 @@ class Robot {
   }
 
   void advance(double now, double dt) {
+    if (!o_.guide_file.empty()) {
+      follow_guide(now, dt);
+      return;
+    }
     const double since = motion_start_ ? now - *motion_start_ : -1.0;
     const bool held = o_.hold_at && since >= *o_.hold_at && since < *o_.hold_at + o_.hold_for;
     const double gain = o_.lag > 0.0 ? 1.0 - std::exp(-dt / o_.lag) : 1.0;
@@ -205,6 +235,22 @@ class Robot {
       velocity_[j] = (position_[j] - before) / dt;
     }
     if (o_.push_at && since >= *o_.push_at) pushed_ = true;
+  }
+
+  // --guide: the guide's positions at now - guide_at, linearly interpolated, held at its ends.
+  void follow_guide(double now, double dt) {
+    const aldmp::Demonstration& g = o_.guide;
+    const double t = g.time[0] + (now - o_.guide_at);
+    while (row_ + 1 < g.samples() && g.time[row_ + 1] <= t) ++row_;
+    const int next = std::min(row_ + 1, g.samples() - 1);
+    const double span = g.time[next] - g.time[row_];
+    const double w = span > 0.0 ? std::clamp((t - g.time[row_]) / span, 0.0, 1.0) : 0.0;
+    for (std::size_t j = 0; j < position_.size(); ++j) {
+      const auto c = static_cast<Eigen::Index>(j);
+      const double before = position_[j];
+      position_[j] = (1.0 - w) * g.positions(row_, c) + w * g.positions(next, c);
+      velocity_[j] = dt > 0.0 ? (position_[j] - before) / dt : 0.0;
+    }
   }
 
   const std::vector<double>& position() const { return position_; }
@@ -220,6 +266,7 @@ class Robot {
   std::vector<double> position_, velocity_, commanded_;
   std::optional<double> motion_start_;
   bool pushed_ = false;
+  int row_ = 0;  // --guide: the row at or before the time
 };
 
 // What the robot says and hears: aldmp's protocol or a Drake driver's. A rule broken by the
