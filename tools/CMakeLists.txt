@@ -23,7 +23,8 @@ target_compile_definitions(aldmp_cli PRIVATE
 aldmp_target_warnings(aldmp_cli)
 
 if(ALDMP_BUILD_LCM AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lcm_client.cpp)
-  target_sources(aldmp_cli PRIVATE lcm_client.cpp)
+  target_sources(aldmp_cli PRIVATE lcm_client.cpp teach.cpp record_command.cpp
+    compare_command.cpp)
   target_link_libraries(aldmp_cli PRIVATE aldmp_lcmtypes lcm aldmp_executive)  # lcm_url.hpp
   target_compile_definitions(aldmp_cli PRIVATE ALDMP_HAVE_LCM_CLIENT=1)
 endif()

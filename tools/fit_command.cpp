@@ -17,12 +17,16 @@
 #include "aldmp/envelope.hpp"
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/lcm_log.hpp"
 #include "aldmp/pose_io.hpp"
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/rollout.hpp"
 #include "cli_common.hpp"
 #include "commands.hpp"
 #include "pose_commands.hpp"
+#if defined(ALDMP_HAVE_LCM_CLIENT)
+#include "teach.hpp"
+#endif
 
 namespace aldmp::cli {
 namespace {
@@ -52,6 +56,9 @@ struct FitSettings {
   const Arguments* args = nullptr;  // for the pose CSV options
   // Batch mode: files go through one AtomicFileBatch (one flush for all, not an fsync each).
   AtomicFileBatch* batch = nullptr;
+  // LCM log inputs (docs/cli.md, "Teach and repeat"): --channel, --from, --to.
+  std::string channel;
+  std::optional<double> from, to;
 };
 
 void append(std::vector<std::string>& to, const std::vector<std::string>& more) {
@@ -118,10 +125,43 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
   return outcome;
 }
 
+// The demonstration of a CSV file, or of an LCM log of a robot driver's statuses (found by its
+// content: the sync word of an event); `origin` gets what was taken from a log.
+Demonstration read_demonstration(const std::string& input, const FitSettings& settings,
+                                 std::string& origin) {
+  if (!is_lcm_log(input)) {
+    if (!settings.channel.empty() || settings.from || settings.to) {
+      throw Error(input + ": --channel, --from and --to are for LCM logs; this is not one (a CSV " +
+                  "is read as it is)");
+    }
+    return read_csv(input, settings.csv);
+  }
+  if (settings.csv.time_column != 0 || settings.csv.time_scale != 1.0) {
+    throw Error(input + ": an LCM log: its time is the statuses' utime (--time-column and " +
+                "--time-scale are for CSV)");
+  }
+#if defined(ALDMP_HAVE_LCM_CLIENT)
+  LogInput log;
+  log.channel = settings.channel;
+  log.from = settings.from;
+  log.to = settings.to;
+  log.columns = settings.csv.columns;
+  Demonstration demo = read_status_log(input, log, origin);
+  validate(demo);
+  return demo;
+#else
+  (void)origin;
+  throw Error(input + ": an LCM log, and this aldmp was built without LCM (ALDMP_BUILD_LCM)");
+#endif
+}
+
 FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
-  if (settings.pose && (!settings.pose_detect || has_pose_columns(job.input)))
+  if (settings.pose && (!settings.pose_detect || has_pose_columns(job.input)) &&
+      !is_lcm_log(job.input)) {
     return fit_pose_one(job, settings);
-  const Demonstration demo = read_csv(job.input, settings.csv);
+  }
+  std::string origin;
+  const Demonstration demo = read_demonstration(job.input, settings, origin);
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
   FitOutcome outcome;
@@ -137,8 +177,9 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   const double length =
       primitive.kind() == Kind::kAlDmp ? primitive.length() : polyline_length(demo);
   std::string summary =
-      job.input + " -> " + job.output + ": " + std::string(to_string(primitive.kind())) + ", " +
-      std::to_string(demo.samples()) + " samples, " + std::to_string(demo.dofs()) +
+      (origin.empty() ? std::string() : origin + "\n") + job.input + " -> " + job.output + ": " +
+      std::string(to_string(primitive.kind())) + ", " + std::to_string(demo.samples()) +
+      " samples, " + std::to_string(demo.dofs()) +
       " dofs, N = " + std::to_string(primitive.basis_count()) +
       (primitive.kind() == Kind::kAlDmp && primitive.timing() == Timing::kTimePhase
            ? ", N_t = " + std::to_string(primitive.timing_basis_count())
@@ -359,6 +400,13 @@ FitSettings settings_from(const Arguments& args, bool batch) {
     throw UsageError("options --assess and --no-assess exclude each other");
   }
   settings.assess = args.has("--assess") || (!batch && !args.has("--no-assess"));
+  settings.channel = args.text("--channel").value_or("");
+  settings.from = args.bounded("--from", 0.0, bounds::kMaxTime);
+  settings.to = args.bounded("--to", 0.0, bounds::kMaxTime);
+  if (settings.from && settings.to && !(*settings.from < *settings.to)) {
+    throw UsageError("options --from and --to: --from must be before --to, got " +
+                     *args.text("--from") + " and " + *args.text("--to"));
+  }
   add_pose_settings(args, settings);
   return settings;
 }
@@ -399,7 +447,8 @@ const CommandSpec& fit_command() {
     CommandSpec c;
     c.name = "fit";
     c.synopsis =
-        "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]";
+        "DEMO.csv -o PRIM.yaml [options]\n       aldmp fit DEMO.csv... --out-dir DIR [options]\n"
+        "       aldmp fit RUN.lcmlog [--channel C] [--from T --to T] -o PRIM.yaml [options]";
     c.summary = "Fit a primitive to each demonstration (CSV) and write it as YAML.";
     c.details =
         "One input: prints a summary (samples, dofs, path length L, duration T, the smoothing\n"
@@ -407,7 +456,10 @@ const CommandSpec& fit_command() {
         "of a rollout at 1 kHz). Warnings (noise, units) go to stderr. Several inputs\n"
         "(--out-dir): fits in parallel, writes DIR/<stem>.yaml per input, reports every failed\n"
         "file by name and exits 1 if any failed; the others are still written. Output files are\n"
-        "written atomically: a failure or a kill never leaves a partial file (docs/cli.md).";
+        "written atomically: a failure or a kill never leaves a partial file (docs/cli.md).\n"
+        "An LCM log (lcm-logger) of a robot driver's statuses (drake.lcmt_iiwa_status,\n"
+        "drake.lcmt_panda_status, aldmp.lcmt_robot_state) is read as a demonstration: time from\n"
+        "the utime, the measured positions, cut from the first movement to the final rest.";
     c.options = {
         {"--output", "-o", "PRIM.yaml", "output file (one input)"},
         {"--out-dir", "", "DIR", "output folder for DIR/<stem>.yaml per input (made if missing)"},
@@ -434,6 +486,11 @@ const CommandSpec& fit_command() {
          "poses: length per radian of the arc-length metric (default " +
              short_number(kDefaultAngularScale) + ")"},
         {"--name", "", "NAME", "primitive name (default: the input's file stem)"},
+        {"--channel", "", "C",
+         "LCM log: the channel of the statuses (default: the only one of a known type)"},
+        {"--from", "", "T",
+         "LCM log: keep from T s after the first status (default: the motion, cut at its rests)"},
+        {"--to", "", "T", "LCM log: keep until T s after the first status"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
         {"--assess", "", "",
          "check the primitive's motion, roll out, report the RMS errors (default for one input)"},

@@ -13,6 +13,7 @@
 
 #if defined(ALDMP_HAVE_LCM_CLIENT)
 #include "lcm_client.hpp"
+#include "teach.hpp"
 #endif
 
 namespace {
@@ -47,6 +48,9 @@ const std::vector<Online>& online_commands() {
   static const std::vector<Online> commands = {
       {"send", "send a command to the aldmp daemon over LCM", aldmp_send_main},
       {"echo", "print the daemon's LCM messages", aldmp_echo_main},
+      {"record", "record a demonstration taught by hand (a driver's status)",
+       aldmp::cli::aldmp_record_main},
+      {"compare", "how far one joint path is from another", aldmp::cli::aldmp_compare_main},
   };
 #else
   static const std::vector<Online> commands;
