@@ -60,6 +60,15 @@ if(ALDMP_BUILD_LCM)
   aldmp_fuzz_target(pose_target aldmp_executive)
   aldmp_fuzz_target(iiwa_status aldmp_executive)
   aldmp_fuzz_target(panda_status aldmp_executive)
+  # LCM log files as `aldmp fit` reads them, with the status decoding of tools/teach.cpp.
+  aldmp_fuzz_target(lcm_log aldmp_executive)
+  if(ALDMP_FUZZ)
+    set(_aldmp_lcm_log_target aldmp_fuzz_lcm_log)
+  else()
+    set(_aldmp_lcm_log_target aldmp_fuzz_replay_lcm_log)
+  endif()
+  target_sources(${_aldmp_lcm_log_target} PRIVATE ${PROJECT_SOURCE_DIR}/tools/teach.cpp)
+  target_include_directories(${_aldmp_lcm_log_target} PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 
   # The LCM seeds, from the generated types of this build (make_lcm_seeds.cpp).
   add_executable(aldmp_make_lcm_seeds make_lcm_seeds.cpp)
