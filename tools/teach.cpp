@@ -239,7 +239,7 @@ std::string channel_list(const std::map<std::string, ChannelCount>& channels) {
                   static_cast<unsigned long long>(count.fingerprint));
     text += (text.empty() ? "" : ", ") + name + " (" +
             (count.type ? std::string(type_name(*count.type)) : std::string(hash)) + ", " +
-            std::to_string(count.messages) + " messages)";
+            std::to_string(count.messages) + (count.messages == 1 ? " message)" : " messages)");
   }
   return text.empty() ? "no events" : text;
 }
@@ -370,9 +370,11 @@ Demonstration read_status_log(const std::string& path, const LogInput& input,
   } else {
     const auto found = find_motion(all);
     if (!found) {
-      throw Error(path + ": channel " + channel + ": no motion (the peak speed is " +
-                  std::to_string(window_speeds(all).maxCoeff()) + " per s, below " +
-                  std::to_string(kMinPeakSpeed) + "); --from and --to take a span anyway");
+      char speeds[96];
+      std::snprintf(speeds, sizeof speeds, "the peak speed is %.3g per s, below %g",
+                    window_speeds(all).maxCoeff(), kMinPeakSpeed);
+      throw Error(path + ": channel " + channel + ": no motion (" + speeds +
+                  "); --from and --to take a span anyway");
     }
     motion = *found;
     summary += "motion " + seconds_text(all.time[motion.first_moving]) + "-" +

@@ -402,7 +402,7 @@ TEST_F(Teach, BadMessagesChannelsAndMotionsAreClearErrors) {
   r = run({"fit", file("other.lcmlog"), "-o", file("x.yaml")});
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("no channel of a known status type: give --channel; the log has COMMAND "
-                       "(fingerprint 0x0102030405060708, 1 messages)"),
+                       "(fingerprint 0x0102030405060708, 1 message)"),
             std::string::npos)
       << r.err;
   // A status that does not decode: the field and value, at its offset.
