@@ -5,6 +5,7 @@
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/generalize.hpp"
+#include "aldmp/lcm_log.hpp"
 #include "aldmp/path.hpp"
 #include "aldmp/pose.hpp"
 #include "aldmp/pose_io.hpp"
