@@ -8,6 +8,7 @@
 // The format (lcm/eventlog.c): each event is, big-endian,
 //   uint32 sync word 0xEDA1DA01, int64 event number, int64 timestamp [us],
 //   int32 channel length, int32 data length, the channel's bytes, the data bytes.
+#include <cstddef>
 #include <cstdint>
 #include <istream>
 #include <memory>
