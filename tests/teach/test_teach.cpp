@@ -455,32 +455,35 @@ class TeachLive : public Teach {
   }
 };
 
-// aldmp record against the guided stand-in: the CSV is the guide (every sample on its path
-// within 1e-9, its ends the guide's ends).
+// aldmp record against the guided stand-in, in each driver's protocol: the CSV is the guide
+// (every sample on its path within 1e-9, its ends the guide's ends).
 TEST_F(TeachLive, RecordWritesTheGuidedMotion) {
   const std::string url = aldmp::test::kUdpmUrl;
-  const pid_t robot = start({ALDMP_SIM_ROBOT, "--driver", "iiwa", "--guide", kArm7, "--guide-at",
-                             "1.5", "--lcm-url", url, "--duration", "8"},
-                            "robot");
-  const Result r = finish(start({ALDMP_CLI, "record", "--driver", "iiwa", "-o", file("demo.csv"),
-                                 "--lcm-url", url, "--timeout", "10"},
-                                "record"),
-                          "record");
-  ::kill(robot, SIGTERM);
-  finish(robot, "robot");
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("channel IIWA_STATUS (drake.lcmt_iiwa_status) -> "), std::string::npos)
-      << r.out;
-  const aldmp::Demonstration recorded = aldmp::read_csv(file("demo.csv"));
   const aldmp::Demonstration guide = aldmp::read_csv(kArm7);
-  EXPECT_EQ(recorded.names, guide.names);
-  EXPECT_LT(largest_distance_to_path(recorded, guide), 1e-9);
-  EXPECT_LT((recorded.positions.row(0) - guide.positions.row(0)).norm(), 1e-12);
-  EXPECT_LT((recorded.positions.bottomRows(1) - guide.positions.bottomRows(1)).norm(), 1e-12);
-  // The motion's 3 s, the 0.1 s kept either side, less what the rest rule takes off its slow
-  // ends (measured: 3.16 s).
-  EXPECT_GT(recorded.time[recorded.samples() - 1], 3.1) << r.out;
-  EXPECT_LT(recorded.time[recorded.samples() - 1], 3.2) << r.out;
+  for (const std::string driver : {"iiwa", "panda", "aldmp"}) {
+    const pid_t robot = start({ALDMP_SIM_ROBOT, "--driver", driver, "--guide", kArm7, "--guide-at",
+                               "1.5", "--lcm-url", url, "--duration", "8"},
+                              "robot");
+    const Result r = finish(start({ALDMP_CLI, "record", "--driver", driver, "-o",
+                                   file(driver + ".csv"), "--lcm-url", url, "--timeout", "10"},
+                                  "record"),
+                            "record");
+    ::kill(robot, SIGTERM);
+    finish(robot, "robot");
+    ASSERT_EQ(r.code, 0) << driver << ": " << r.err;
+    EXPECT_NE(r.out.find(" -> " + file(driver + ".csv") + ": "), std::string::npos) << r.out;
+    const aldmp::Demonstration recorded = aldmp::read_csv(file(driver + ".csv"));
+    EXPECT_EQ(recorded.names, guide.names) << driver;
+    EXPECT_LT(largest_distance_to_path(recorded, guide), 1e-9) << driver;
+    EXPECT_LT((recorded.positions.row(0) - guide.positions.row(0)).norm(), 1e-12) << driver;
+    EXPECT_LT((recorded.positions.bottomRows(1) - guide.positions.bottomRows(1)).norm(), 1e-12)
+        << driver;
+    // The motion's 3 s, the 0.1 s kept either side, less what the rest rule takes off its slow
+    // ends (measured: 3.16 s at the iiwa's 200 Hz).
+    EXPECT_GT(recorded.time[recorded.samples() - 1], 3.1) << driver << ": " << r.out;
+    EXPECT_LT(recorded.time[recorded.samples() - 1], 3.2) << driver << ": " << r.out;
+    std::cout << driver << ": " << r.out;
+  }
 }
 
 // SIGTERM or SIGINT before the arm came to rest: a clear message, exit 1, no file at all.
