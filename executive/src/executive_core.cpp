@@ -460,13 +460,20 @@ void ExecutiveBase::run(Clock& clock, const std::atomic<bool>& stop) noexcept {
   }
 }
 
+namespace {
+// A driver's status period shorter than kDriverPeriodTolerance periods: the motion would run
+// faster than the driver's time allows for the configured period.
+bool shorter_than_allowed(std::int64_t driver_period_ns, std::int64_t period_ns) noexcept {
+  return static_cast<double>(driver_period_ns) <
+         ExecutiveBase::kDriverPeriodTolerance * static_cast<double>(period_ns);
+}
+}  // namespace
+
 void ExecutiveBase::tick_cycles(std::int64_t now, std::int64_t cycles,
                                 std::int64_t driver_period_ns) noexcept {
   Core& s = *core_;
   s.driver_period_ns = driver_period_ns;
-  const bool too_fast =
-      driver_period_ns > 0 && static_cast<double>(driver_period_ns) <
-                                  kDriverPeriodTolerance * static_cast<double>(s.period_ns);
+  const bool too_fast = driver_period_ns > 0 && shorter_than_allowed(driver_period_ns, s.period_ns);
   if (too_fast && !s.driver_too_fast && s.publishing) {
     s.latch(HoldReason::kDriverPeriod, 1e-9 * static_cast<double>(driver_period_ns),
             1e-9 * static_cast<double>(s.period_ns));
@@ -506,8 +513,7 @@ void ExecutiveBase::run_on_driver(Clock& clock, DriverClock& driver,
     // A driver whose period is measured and not shorter than the configured one: a tick per
     // status. Otherwise (not measured yet, or too fast) the wall clock bounds the motion.
     const std::int64_t measured = driver.measured_period();
-    const bool bounded =
-        static_cast<double>(measured) < kDriverPeriodTolerance * static_cast<double>(period);
+    const bool bounded = shorter_than_allowed(measured, period);  // 0: not measured yet
     if (bounded && pending > 0 && woke - motion < early) {  // wait for the motion's next period
       deadline = motion + early;
       continue;
