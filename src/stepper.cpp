@@ -49,10 +49,13 @@ using detail::transition;
 // A seek re-synchronizes the timing clock at the earliest time the fitted arc length is within
 // this fraction of L of the target (0.1 ms early at the mean speed, the fit's own error).
 constexpr double kSeekArcTolerance = 1e-4;
-// A seek whose velocity mismatch (now vs. the motion at the target) exceeds this many velocity
-// bounds in some DOF goes through rest (PendingSeek): blended at speed, an offset of twice the
-// bound plus a pause or a slower nominal would leave the published velocity above it.
-constexpr double kSeekThroughRest = 2.0;
+// A seek from a moving state goes through rest (PendingSeek) unless the offset it leaves blends
+// out within blend_min_time adding at most this share of the acceleration bounds: blended at
+// speed, the offset adds up to A_j to the motion's own acceleration for as long as the blend
+// runs, and carries the old velocity towards the position limits (Stepper::seek_phase).
+constexpr double kSeekAtSpeedShare = 0.05;
+// A pause's or a resume's ramp may exceed the motion's own peak acceleration by this factor.
+constexpr double kRampProfileTolerance = 1.02;
 // Below this executed speed scale a measured velocity is noise (reset_state).
 constexpr double kResetSpeedFloor = 0.02;
 // A standard DMP's phase is flushed to 0 below this (no denormals; F(x) ~ x is 0 to 1e-12).
@@ -138,6 +141,9 @@ struct Stepper::Impl {
   // The state machine (detail::kTransitions).
   Motion motion = Motion::kIdle;
   PendingSeek pending_seek;
+  // While resuming after a seek made at rest, k stays 0 until the move to the path ends: speed
+  // ramps planned meanwhile (a cap, a limit ahead, a speed scale) start there.
+  double held_speed_until = 0.0;
   // Integration.
   detail::OdeSolver solver;
   bool dirty = true;
@@ -177,8 +183,13 @@ struct Stepper::Impl {
   }
   double unit_speed_ratio() noexcept;
   void replan_speed(double base) noexcept {
-    speed.replan(time, period(), base, speed_goal(), [this] { return unit_speed_ratio(); });
+    speed.replan(std::max(time, held_speed_until), period(), base, speed_goal(),
+                 [this] { return unit_speed_ratio(); });
   }
+  // PAUSE's and RESUME's speed ramps (not STOP's, whose time the executive plans with, nor
+  // urgent ones) start at `start` and are lengthened until they fit the profile.
+  void replan_pause_or_resume(double start) noexcept;
+  bool ramp_fits_profile(const Ramp& ramp) const noexcept;
   double lookahead() const noexcept;
   void update_planned_limit() noexcept;
 
@@ -196,6 +207,7 @@ struct Stepper::Impl {
   CommandResult stop() noexcept;
   CommandResult seek(double phase) noexcept;
   double seek_velocity_mismatch(double phase) const noexcept;
+  bool seek_is_small(double phase) noexcept;
   void seek_through_rest(double phase) noexcept;
   void jump_to_path(double phase) noexcept;
   CommandResult reset_state(const double* position, const double* velocity) noexcept;
@@ -351,6 +363,63 @@ double Stepper::Impl::lookahead() const noexcept {
   return look_ahead.smallest(u, k * horizon);
 }
 
+// A pause or a resume is no harsher than the motion: along the ramp's stretch of the profile
+// (the look-ahead's nodes at speed scale 1, the clock advanced by the ramp's k), every DOF's
+// |k^2 a_j + k' v_j| stays within kRampProfileTolerance times the larger of its bound A_j and
+// the motion's own peak |a_j| at kmax, the larger of the ramp's ends; else the ramp is made
+// 1.25 times longer (at most 12 times; not one that begins moving away from its target, nor one
+// that SpeedRamp::replan shortens so as not to undershoot). The
+// tolerance: where the motion is at its peak as the ramp begins, k' v_j grows faster than k^2
+// falls, so that any ramp exceeds the peak there for a moment.
+// Time-phase timing and standard DMPs advance their clock at a rate uniform in k; the arc-phase
+// AL-DMP's rate is taken at its largest (a conservative stretch).
+void Stepper::Impl::replan_pause_or_resume(double start) noexcept {
+  double base = options.speed_ramp_time;
+  for (int attempt = 0; attempt < 12; ++attempt) {
+    speed.replan(start, period(), base, speed_goal(), [this] { return unit_speed_ratio(); });
+    const Ramp& ramp = speed.ramp();
+    // A ramp that begins away from its target (a pause in the start ramp) would overshoot
+    // further the longer it is.
+    const bool away = ramp.slope0 * (ramp.k1 - ramp.k0) < 0.0;
+    if (speed.urgent() || away || ramp_fits_profile(ramp)) return;
+    // Shortened so as not to undershoot (one that begins moving fast towards its target).
+    if (ramp.duration < base - 0.5 * period()) return;
+    base = 1.25 * ramp.duration;
+  }
+}
+
+bool Stepper::Impl::ramp_fits_profile(const Ramp& ramp) const noexcept {
+  const int nodes = look_ahead.samples();
+  if (nodes < 2 || ramp.duration <= 0.0) return true;
+  const double* y = solver.state();
+  double clock = model.time_phase ? y[slots.clock] : model.u_of(y[slots.phase]);
+  const double kmax = std::max(ramp.k0, ramp.k1);
+  constexpr int kChecks = 32;
+  const double dt = ramp.duration / kChecks;
+  double k_before = ramp.k0;
+  for (int i = 1; i <= kChecks; ++i) {
+    double k = 0.0;
+    double slope = 0.0;
+    ramp.evaluate(ramp.t0 + i * dt, k, slope);
+    clock += look_ahead.rate() * 0.5 * (k_before + k) * dt;
+    k_before = k;
+    const double position = std::clamp(clock / look_ahead.step(), 0.0, nodes - 1.0);
+    const int node = std::min(static_cast<int>(position), nodes - 2);
+    const double w = position - node;
+    for (int j = 0; j < model.dofs; ++j) {
+      const double c = model.path_scale(j, dynamics.start.data(), goal.target());
+      const double v = c * ((1 - w) * look_ahead.velocity(node, j) +
+                            w * look_ahead.velocity(node + 1, j));
+      const double a = c * ((1 - w) * look_ahead.acceleration(node, j) +
+                            w * look_ahead.acceleration(node + 1, j));
+      const double allowed =
+          std::max(bounds.acceleration[j], kmax * kmax * look_ahead.peak_acceleration()[j]);
+      if (std::abs(k * k * a + slope * v) > kRampProfileTolerance * allowed) return false;
+    }
+  }
+  return true;
+}
+
 // Follows the look-ahead: a lower limit ahead lowers the ramp's target (C1, never a step: the
 // limit is a ramp's time ahead), a higher one raises it.
 void Stepper::Impl::update_planned_limit() noexcept {
@@ -363,6 +432,7 @@ void Stepper::Impl::update_planned_limit() noexcept {
 
 void Stepper::Impl::enter_hold(const double* position) noexcept {
   pending_seek = PendingSeek{};
+  held_speed_until = 0.0;
   speed.end_urgent();
   look_ahead.planned = kNoLimit;
   motion = Motion::kIdle;
@@ -428,6 +498,10 @@ const Eigen::VectorXd& Stepper::acceleration_bound() const noexcept {
   return impl_->bounds.acceleration;
 }
 long Stepper::solver_errors() const noexcept { return impl_->solver.error_count(); }
+double Stepper::blend_time_left() const noexcept {
+  const Impl& s = *impl_;
+  return s.offset.moving(s.time) ? std::max(0.0, s.offset.end_time() - s.time) : 0.0;
+}
 
 Setpoint Stepper::make_setpoint() const {
   const int d = impl_->model.dofs;
@@ -475,6 +549,7 @@ CommandResult Stepper::Impl::start(const double* position, const double* velocit
   y[slots.clock] = 0.0;  // the timing clock starts with the motion
   motion = next.from(motion);
   pending_seek = PendingSeek{};
+  held_speed_until = 0.0;
   speed.end_urgent();
   dynamics.equations = Equations::kPath;
   offset.clear();
@@ -609,7 +684,8 @@ CommandResult Stepper::Impl::pause() noexcept {
     return CommandResult::kAccepted;
   }
   motion = next.next;
-  replan_speed(options.speed_ramp_time);
+  held_speed_until = 0.0;
+  replan_pause_or_resume(time);
   return CommandResult::kAccepted;
 }
 
@@ -623,8 +699,15 @@ CommandResult Stepper::Impl::resume() noexcept {
     return CommandResult::kAccepted;
   }
   motion = next.from(motion);
-  unfreeze_offset();
-  replan_speed(options.speed_ramp_time);
+  if (offset.held()) {
+    // Paused off the path (a seek): first the move to the path at rest, a straight line within
+    // the bounds, then the speed ramp, which starts where that move ends.
+    unfreeze_offset();
+    held_speed_until = offset.end_time();
+    replan_pause_or_resume(held_speed_until);
+    return CommandResult::kAccepted;
+  }
+  replan_pause_or_resume(time);
   return CommandResult::kAccepted;
 }
 
@@ -636,6 +719,7 @@ CommandResult Stepper::Impl::stop() noexcept {
   if (!next.moves()) return CommandResult::kAccepted;  // idle or stopping: idempotent
   motion = next.next;
   pending_seek = PendingSeek{};
+  held_speed_until = 0.0;
   replan_speed(options.speed_ramp_time);
   return CommandResult::kAccepted;
 }
@@ -662,7 +746,8 @@ CommandResult Stepper::Impl::seek(double phase) noexcept {
     pending_seek.phase = phase;
     return CommandResult::kAccepted;
   }
-  if (motion != Motion::kPaused && seek_velocity_mismatch(phase) > kSeekThroughRest) {
+  const bool moving = seek_velocity_mismatch(phase) > 0.0;  // 0: at rest
+  if (motion != Motion::kPaused && moving && !seek_is_small(phase)) {
     seek_through_rest(phase);
     return CommandResult::kAccepted;
   }
@@ -715,6 +800,36 @@ double Stepper::Impl::seek_velocity_mismatch(double phase) const noexcept {
   return at_rest ? 0.0 : worst;
 }
 
+// The offset a jump to `phase` would leave (what was published against the path there, at the
+// executed speed scale) blends out within blend_min_time adding at most kSeekAtSpeedShare of
+// the acceleration bounds: a seek that small is blended at speed. Uses scratch.pub_p/pub_v (the
+// published state) and nom_p/nom_v.
+bool Stepper::Impl::seek_is_small(double phase) noexcept {
+  if (look_ahead.samples() == 0) return false;
+  Scratch& s = scratch;
+  double k = 0.0;
+  double slope = 0.0;
+  speed.at(time, k, slope);
+  const double u = model.u_of(phase);
+  reference.at(u, dynamics.start.data(), goal.target(), s.nom_p.data(), s.nom_v.data());
+  const double position = model.time_phase
+                              ? timing.clock_of_arc(u - kSeekArcTolerance) / look_ahead.step()
+                              : u / look_ahead.step();
+  const int node =
+      static_cast<int>(std::clamp(std::round(position), 0.0, look_ahead.samples() - 1.0));
+  const double T = options.blend_min_time;
+  for (int j = 0; j < model.dofs; ++j) {
+    const double c = model.path_scale(j, dynamics.start.data(), goal.target());
+    const double dp = s.pub_p[j] - s.nom_p[j];
+    const double dv = s.pub_v[j] - k * c * look_ahead.velocity(node, j);
+    if (detail::OffsetBlend::added_acceleration(dp, dv, T) >
+        kSeekAtSpeedShare * bounds.acceleration[j]) {
+      return false;
+    }
+  }
+  return true;
+}
+
 // Pause now (the table's pause), seek once paused, then resume unless it was pausing already.
 void Stepper::Impl::seek_through_rest(double phase) noexcept {
   pending_seek = PendingSeek{
@@ -723,7 +838,8 @@ void Stepper::Impl::seek_through_rest(double phase) noexcept {
   const Transition pausing = transition(motion, Command::kPause);
   if (pausing.moves()) {
     motion = pausing.next;
-    replan_speed(options.speed_ramp_time);
+    held_speed_until = 0.0;
+    replan_pause_or_resume(time);
   }
 }
 

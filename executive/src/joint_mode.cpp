@@ -318,8 +318,8 @@ void JointMode::halt(CommandKind kind) noexcept {
 }
 
 // The speed ramp of a STOP: along the path at least speed_ramp_time and longer where
-// 1.5 |v_j| / T would exceed the acceleration bound A_j of the ramps (stepper.hpp); during an
-// approach move, the ramp of its time scale.
+// 1.5 |v_j| / T would exceed the acceleration bound A_j of the ramps (stepper.hpp), and no
+// shorter than the blends under way; during an approach move, the ramp of its time scale.
 double JointMode::stop_ramp_time() const noexcept {
   if (approach.active) {  // the approach's own ramp of its time scale to 0 (approach_command)
     if (approach.stopping)
@@ -335,7 +335,7 @@ double JointMode::stop_ramp_time() const noexcept {
         has_guard ? std::min(own, shape_acceleration[static_cast<std::size_t>(j)]) : own;
     if (bound > 0.0) ramp = std::max(ramp, 1.5 * std::abs(velocity[j]) / bound);
   }
-  return ramp;
+  return std::max(ramp, s.blend_time_left());  // a seek's move to the path at rest ends first
 }
 
 bool JointMode::advance() noexcept {

@@ -180,7 +180,8 @@ Rejection PoseMode::set_goal(const Command& command) noexcept {
 // The chart Stepper's speed ramp to rest: at least speed_ramp_time and 1.5 x 1.25 |v_j| / A_j
 // in every chart axis (its replan of the speed scale, stepper.hpp; A_j its acceleration bounds,
 // which are the primitive's own peaks where those are below the shaping share of the limits,
-// and the angular axes' rates |r_dot| >= |omega|), plus a period.
+// and the angular axes' rates |r_dot| >= |omega|), no shorter than the blends under way, plus
+// a period.
 double PoseMode::stop_ramp_time() const noexcept {
   const Eigen::VectorXd& bound = stepper().chart_stepper().acceleration_bound();
   const Eigen::VectorXd& rate = stepper().chart_setpoint().velocity;
@@ -188,7 +189,7 @@ double PoseMode::stop_ramp_time() const noexcept {
   for (Eigen::Index j = 0; j < bound.size() && j < rate.size(); ++j) {
     if (bound[j] > 0.0) ramp = std::max(ramp, 1.875 * std::abs(rate[j]) / bound[j]);
   }
-  return ramp + core_.dt;
+  return std::max(ramp, stepper().chart_stepper().blend_time_left()) + core_.dt;
 }
 
 // The norms of the setpoint as two DOFs of speed_cap (limits.hpp): along a fixed path

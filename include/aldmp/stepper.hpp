@@ -135,6 +135,9 @@ class Stepper {
   // largest entry so that a DOF that does not move still gets finite blend times).
   const Eigen::VectorXd& velocity_bound() const noexcept;
   const Eigen::VectorXd& acceleration_bound() const noexcept;
+  // How long the offsets of seeks, restarts and re-syncs still blend (0 when none does): a stop
+  // or pause comes to rest no earlier (the move to the path of a seek made at rest ends first).
+  double blend_time_left() const noexcept;
   // SUNDIALS errors seen since construction (counted by a silent handler, never printed).
   long solver_errors() const noexcept;
 
@@ -161,14 +164,22 @@ class Stepper {
   // Multiplies sdot; the path stays. Persists across motions (like a speed override). Changes
   // ramp (cubic, C1) over max(speed_ramp_time, 1.5 |dk| max_j peak_v_j / A_j).
   CommandResult set_speed_scale(double scale) noexcept;
-  CommandResult pause() noexcept;   // ramp to 0; idempotent while pausing or paused
-  CommandResult resume() noexcept;  // from pausing or paused: ramp back to the speed scale
+  // Pause: ramp to 0; idempotent while pausing or paused. Resume: from pausing or paused, ramp
+  // back to the speed scale; paused off the path (a seek while paused), first the move to the
+  // path at rest, the ramp from where it ends. Both ramps are planned along the profile: |a_j|
+  // within 1.02 of the larger of acceleration_bound_j and the motion's own peak at the ramp's
+  // top speed scale (docs/design.md, "Pauses and resumes along the profile").
+  CommandResult pause() noexcept;
+  CommandResult resume() noexcept;
   CommandResult stop() noexcept;    // decelerate along the path, then idle; idempotent
-  // Seek: the nominal state jumps at once to the path at the new phase (position and z of the
+  // Seek: the nominal state jumps to the path at the new phase (position and z of the
   // reference table, transformed to this motion's start and goal), and the difference to what
   // was published (position, velocity, acceleration) is an offset blended out by a quintic
-  // within the bounds: nothing jumps and the stiff attractor does not pull. While paused the
-  // offset is held (the robot stays at rest) until resume; the state stays paused. With
+  // within the bounds: nothing jumps and the stiff attractor does not pull. From a moving state
+  // (but a tiny seek, whose offset blends out within blend_min_time adding at most 5 % of the
+  // bounds) the seek goes through rest: a pause along the path, the jump at rest, the move to
+  // the path at rest, the resume. While paused the offset is held (the robot stays at rest)
+  // until resume; the state stays paused. With
   // time-phase timing the timing clock moves to the earliest time at which the fitted timing
   // is within 1e-4 L of that arc length (a seek into a dwell repeats the dwell), so the rest
   // of the motion keeps the demonstration's timing; reset_state keeps both phases.

@@ -26,7 +26,7 @@ void LookAhead::note_node(int i, int j, double velocity, double acceleration) no
   v_[node] = velocity;
   a_[node] = acceleration;
   peak_velocity_[j] = std::max(peak_velocity_[j], std::abs(velocity));
-  peak_acceleration_[j] = std::max(peak_acceleration_[j], acceleration);
+  peak_acceleration_[j] = std::max(peak_acceleration_[j], std::abs(acceleration));
 }
 
 // Along the executed timing: at clock u, s = arc L; y', y'' from the path table.
@@ -48,7 +48,7 @@ void LookAhead::build_time_phase(const ReferenceTable& reference, const TimingTa
       const double z = (1 - w) * reference.z(cell, j) + w * reference.z(cell + 1, j);
       const double dz = (1 - w) * reference.dz(cell, j) + w * reference.dz(cell + 1, j);
       note_node(i, j, sdot / m.length * z,
-                std::abs(sdot * sdot / (m.length * m.length) * dz + sddot / m.length * z));
+                sdot * sdot / (m.length * m.length) * dz + sddot / m.length * z);
     }
   }
 }
@@ -78,9 +78,8 @@ void LookAhead::build_path(const ReferenceTable& reference, Dynamics& dynamics) 
       rate_ = std::max(rate_, sdot / m.length);
     }
     for (int j = 0; j < dofs_; ++j) {
-      note_node(
-          i, j, velocity_factor * reference.z(i, j),
-          std::abs(acceleration_factor * reference.dz(i, j) + tangent_rate * reference.z(i, j)));
+      note_node(i, j, velocity_factor * reference.z(i, j),
+                acceleration_factor * reference.dz(i, j) + tangent_rate * reference.z(i, j));
     }
   }
 }
@@ -113,7 +112,7 @@ void LookAhead::set_limits(const Eigen::VectorXd& velocity, const Eigen::VectorX
     for (int j = 0; j < d; ++j) {
       const std::size_t a = static_cast<std::size_t>(i) * d + j;
       if (v_[a] != 0.0) k = std::min(k, velocity[j] / std::abs(v_[a]));
-      if (a_[a] > 0.0) k = std::min(k, std::sqrt(acceleration[j] / a_[a]));
+      if (a_[a] != 0.0) k = std::min(k, std::sqrt(acceleration[j] / std::abs(a_[a])));
     }
     allowed_[static_cast<std::size_t>(i)] = k;
   }

@@ -27,6 +27,10 @@ class LookAhead {
   double velocity(int i, int j) const noexcept {
     return v_[static_cast<std::size_t>(i) * dofs_ + j];
   }
+  // Signed acceleration of DOF j at node i.
+  double acceleration(int i, int j) const noexcept {
+    return a_[static_cast<std::size_t>(i) * dofs_ + j];
+  }
   const Eigen::VectorXd& peak_velocity() const noexcept { return peak_velocity_; }
   const Eigen::VectorXd& peak_acceleration() const noexcept { return peak_acceleration_; }
 

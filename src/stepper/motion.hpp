@@ -133,9 +133,8 @@ constexpr MotionState reported(Motion state, bool beyond_path) noexcept {
   return MotionState::kIdle;
 }
 
-// A seek from a moving state whose velocity would differ from the motion's at the target by
-// more than kSeekThroughRest velocity bounds is made at rest: the stepper pauses, seeks once
-// paused and then resumes or stays paused. Exists only while pausing.
+// A seek from a moving state (but a tiny one, kSeekAtSpeedShare) is made at rest: the stepper
+// pauses, seeks once paused and then resumes or stays paused. Exists only while pausing.
 struct PendingSeek {
   enum class Then : std::uint8_t { kNone, kStayPaused, kResume };
   Then then = Then::kNone;  // kNone: no seek pending

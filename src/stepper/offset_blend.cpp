@@ -39,6 +39,10 @@ void quintic_acceleration(double u, double& h, double& dh, double& ddh) noexcept
 
 }  // namespace
 
+double OffsetBlend::added_acceleration(double dp, double dv, double T) noexcept {
+  return kPeakH0Acceleration * std::abs(dp) / (T * T) + kPeakH1Acceleration * std::abs(dv) / T;
+}
+
 OffsetBlend::OffsetBlend(int dofs, double period, double min_time, double acceleration_time)
     : dofs_(dofs),
       period_(period),

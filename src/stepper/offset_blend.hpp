@@ -22,6 +22,12 @@ class OffsetBlend {
   void end_if_done(double t) noexcept {
     if (mode_ == Mode::kBlending && !moving(t)) mode_ = Mode::kNone;
   }
+  // The most a blend of a position offset dp and a velocity offset dv over T adds to |a|.
+  static double added_acceleration(double dp, double dv, double T) noexcept;
+  // When a blend started now ends (its start for no offset or a held one).
+  double end_time() const noexcept {
+    return mode_ == Mode::kBlending ? t0_ + std::max(duration_, accel_duration_) : t0_;
+  }
   bool moving(double t) const noexcept {
     return mode_ == Mode::kBlending && t < t0_ + std::max(duration_, accel_duration_) - 1e-12;
   }

@@ -2,6 +2,7 @@
 // The speed scale k of the Stepper: the commanded scale, an outside cap, urgent ramps, and the
 // cubic ramp that follows them (C1, so the acceleration of Eq. (38) stays continuous).
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -93,7 +94,7 @@ class SpeedRamp {
     // 1.25: the unit velocity changes along the ramp.
     const double shaping = 1.5 * change * 1.25 * std::max(unit_ratio(), 0.0);
     double T = round_up(std::max(base, shaping), period);
-    if (slope * (target - k) > 0.0 && slope * T > 3.0 * change) {
+    if (slope * (target - k) > 0.0 && std::abs(slope) * T > 3.0 * change) {
       T = std::max(2.0 * period, std::floor(3.0 * change / std::abs(slope) / period) * period);
     }
     if (T <= 0.0) T = period;

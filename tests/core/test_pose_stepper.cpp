@@ -207,7 +207,11 @@ TEST(PoseStepper, RandomCommandSequencesStaySane) {
     // Spans per group (position, orientation): goal and noise sizes relative to each.
     const double spans[2] = {shift.head<3>().norm() + 1e-3, shift.tail<3>().norm() + 1e-3};
     const Eigen::Quaterniond& reference = primitive->chart_reference();
-    for (unsigned seed : {1u, 2u, 3u, 4u}) {
+    // ALDMP_POSE_SEEDS=N runs seeds 1 to N (4 by default).
+    const char* seeds_text = std::getenv("ALDMP_POSE_SEEDS");
+    const unsigned seeds =
+        seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 4u;
+    for (unsigned seed = 1; seed <= seeds; ++seed) {
       std::mt19937 random(seed);
       std::uniform_real_distribution<double> unit(0.0, 1.0);
       std::normal_distribution<double> normal(0.0, 1.0);

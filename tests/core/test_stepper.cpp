@@ -437,10 +437,11 @@ TEST(Commands, UrgentRampsStopWithinTheirBound) {
   EXPECT_EQ(stepper.set_urgent_ramps(nan), CommandResult::kNonFinite);
 }
 
-// Seek under way: the nominal state jumps to the path at the new phase at once (the published
-// phase jumps in the same tick), the offset to what was published is blended out: every tick
-// continuous, the peak |a| stays near the undisturbed motion's (with the stiff attractor
-// pulling instead it was 74.7 against 9.0 for a seek to 0.5), and the motion finishes.
+// Seek under way: through rest. The motion pauses along its path, the nominal state jumps to
+// the path at the new phase once at rest, the published state moves there at rest (a straight
+// line within the bounds), and the motion resumes from there: every tick continuous, the peak
+// |a| within the undisturbed motion's (blended at speed it was 2x; with the stiff attractor
+// pulling instead, 74.7 against 9.0 for a seek to 0.5), and the motion finishes.
 TEST(Commands, SeekIsContinuousAndFinishes) {
   Stepper reference(curve());
   start(reference);
@@ -449,22 +450,26 @@ TEST(Commands, SeekIsContinuousAndFinishes) {
   start(stepper);
   const int seek_at = 500;
   const double target = std::exp(-curve().gains().alpha_x * 0.6);
-  const Recording r = record(stepper, 6000, [&](int tick, Stepper& s) {
+  const Recording r = record(stepper, 8000, [&](int tick, Stepper& s) {
     if (tick == seek_at) {
       EXPECT_EQ(s.seek_arc_length(0.6 * curve().length()), CommandResult::kAccepted);
     }
   });
   expect_continuous(r, 1, r.samples());
-  EXPECT_GT(r.phase[seek_at - 1], 0.5);         // it was well before the target
-  EXPECT_NEAR(r.phase[seek_at], target, 0.01);  // and jumped in the tick of the command
+  EXPECT_GT(r.phase[seek_at - 1], 0.5);  // it was well before the target
+  EXPECT_GT(r.phase[seek_at], 0.5);      // and pauses first (reported running)
   EXPECT_EQ(r.state[seek_at], MotionState::kRunning);
+  int jumped = seek_at;
+  while (jumped < r.samples() && std::abs(r.phase[jumped] - target) > 0.01) ++jumped;
+  ASSERT_LT(jumped, r.samples()) << "the seek happened";
+  EXPECT_EQ(r.velocity[jumped - 1].norm(), 0.0) << "at rest";
   double peak = 0.0;
   double own = 0.0;
   for (int k = 0; k < r.samples(); ++k) {
     peak = std::max(peak, r.acceleration[k].norm());
     own = std::max(own, undisturbed.acceleration[k].norm());
   }
-  EXPECT_LE(peak, 2.0 * own);
+  EXPECT_LE(peak, 1.05 * own);
   EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
 }
 

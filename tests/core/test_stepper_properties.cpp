@@ -283,10 +283,13 @@ TEST_P(RandomCommands, KeepSetpointsContinuousAndBounded) {
   int trace_primitive = -1, trace_seed = -1, trace_from = -1, trace_span = 0;
   if (trace)
     std::sscanf(trace, "%d,%d,%d,%d", &trace_primitive, &trace_seed, &trace_from, &trace_span);
-  for (unsigned seed : {1u, 2u, 3u, 4u, 5u}) {
+  // ALDMP_STEPPER_SEEDS=N runs seeds 1 to N (5 by default).
+  const char* seeds_text = std::getenv("ALDMP_STEPPER_SEEDS");
+  const unsigned seeds = seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 5u;
+  for (unsigned seed = 1; seed <= seeds; ++seed) {
     const bool traced = trace_primitive == GetParam() && trace_seed == static_cast<int>(seed);
-    // Seed 5 runs CVODE (not re-initialized by cap changes, adaptive inside the period).
-    const Integrator integrator = seed == 5u ? Integrator::kCvode : Integrator::kErk;
+    // Every fifth seed runs CVODE (not re-initialized by cap changes, adaptive inside the period).
+    const Integrator integrator = seed % 5u == 0u ? Integrator::kCvode : Integrator::kErk;
     const Worst w = drive(primitive, seed, 8000, integrator, traced ? trace_from : -1, trace_span);
     SCOPED_TRACE(::testing::Message()
                  << to_string(primitive.kind()) << " #" << GetParam() << " seed " << seed);

@@ -151,23 +151,54 @@ TEST(TimePhase, SeekByArcLengthResynchronizesTheTiming) {
     const Eigen::VectorXd rest = Eigen::VectorXd::Zero(2);
     stepper.start(primitive.data().start.data(), rest.data(), nullptr);
     for (int tick = 0; tick < 200; ++tick) stepper.step(setpoint);
-    // Seek to where the demonstration is at 0.6 s (the dwell's arc length for the dwell).
+    // Seek to where the demonstration is at 0.6 s (the dwell's arc length for the dwell): from
+    // a moving state through rest (a pause along the path, the seek at rest, a move to the path
+    // at rest, the resume ramp).
     const int target = 600;
     ASSERT_EQ(stepper.seek_arc_length(arc.arc_length[target]), CommandResult::kAccepted);
     // The earliest time at which the undisturbed motion is within 1e-4 L of that arc length (the
-    // dwell's beginning): from there on the seeked motion is the undisturbed one.
+    // dwell's beginning): from there on the seeked motion is the undisturbed one, behind it by
+    // half the resume ramp (k = 0 to 1 by a cubic with flat ends lags the clock by T / 2, its
+    // length planned along the profile).
     const Trajectory undisturbed = rollout(primitive);
     int earliest = 0;
     while (undisturbed.arc_length[earliest] < arc.arc_length[target] - 1e-4 * arc.length)
       ++earliest;
+    int ramp_from = -1;
+    int ramp_done = -1;
+    for (int tick = 1; tick <= 3000 && ramp_done < 0; ++tick) {
+      ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
+      if (ramp_from < 0 && setpoint.speed_scale > 0.0 && setpoint.phase < 0.99 &&
+          std::abs(setpoint.arc_length - arc.arc_length[target]) < 1e-3 * arc.length) {
+        ramp_from = tick - 1;  // the last tick at k = 0, on the path at the target
+      }
+      if (ramp_from >= 0 && setpoint.speed_scale == 1.0) ramp_done = tick;
+    }
+    ASSERT_GT(ramp_from, 0) << d.source << ": the resume from the seeked arc length";
+    ASSERT_GT(ramp_done, ramp_from) << d.source;
+    const double lag = 0.5 * (ramp_done - ramp_from);  // ticks
+    // Within 2e-4 L of the timing from the earliest time, and within a tick of it (the resume
+    // ramp's start and end are known to a tick).
+    const auto near_in_time = [&](const Eigen::VectorXd& reference, double at, int samples) {
+      const auto value = [&](double t) {
+        t = std::clamp(t, 0.0, samples - 1.0);
+        const int k = std::min(static_cast<int>(t), samples - 2);
+        return reference[k] + (t - k) * (reference[k + 1] - reference[k]);
+      };
+      return std::pair<double, double>{std::min(value(at - 1.0), value(at + 1.0)),
+                                       std::max(value(at - 1.0), value(at + 1.0))};
+    };
     for (int tick = 1; tick <= 400; ++tick) {
       ASSERT_EQ(stepper.step(setpoint), StepResult::kOk);
-      const int k = std::min(earliest + tick, undisturbed.samples() - 1);
-      ASSERT_NEAR(setpoint.arc_length, undisturbed.arc_length[k], 2e-4 * arc.length)
-          << d.source << ": " << tick << " ms after the seek";
+      const double since = ramp_done + tick - ramp_from - lag;
+      const auto [low, high] =
+          near_in_time(undisturbed.arc_length, earliest + since, undisturbed.samples());
+      ASSERT_GE(setpoint.arc_length, low - 2e-4 * arc.length) << d.source << ": " << tick;
+      ASSERT_LE(setpoint.arc_length, high + 2e-4 * arc.length) << d.source << ": " << tick;
       if (which == 0) {  // and that is the demonstration's timing from the same arc length
-        ASSERT_NEAR(setpoint.arc_length, arc.arc_length[std::min(target + tick, d.samples() - 1)],
-                    5e-4 * arc.length);
+        const auto [first, last] = near_in_time(arc.arc_length, target + since, d.samples());
+        ASSERT_GE(setpoint.arc_length, first - 5e-4 * arc.length) << tick;
+        ASSERT_LE(setpoint.arc_length, last + 5e-4 * arc.length) << tick;
       }
     }
     if (which == 1) {
@@ -403,10 +434,11 @@ TEST(SeekThroughRest, ASecondSeekWhilePendingKeepsTheResume) {
   }
 }
 
-// Seeks that carry no large velocity difference are blended at speed, not taken through rest:
-// a tiny seek of a goal-offset primitive running towards a mirrored goal (its path, and its
-// velocity, scaled by -1), and a seek from rest after the motion finished.
-TEST(SeekThroughRest, OnlyWhenTheVelocityWouldDifferByMuch) {
+// Not taken through rest: a tiny seek (its offset blends out within blend_min_time adding at
+// most 5 % of the bounds) of a goal-offset primitive running towards a mirrored goal (its path,
+// and its velocity, scaled by -1), blended at speed; and a seek from rest after the motion
+// finished, which runs at once.
+TEST(SeekThroughRest, NotForATinySeekNorFromRest) {
   FitOptions options = with_basis(30);
   options.scaling = ForcingScaling::kGoalOffset;
   const Primitive p = fit(timing_demos::curved(), options);

@@ -558,11 +558,13 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
   EXPECT_EQ(rig.violations(), "");
 }
 
-// Defect 14 (measured, not yet fixed: docs/daemon.md, "Limitations"): seeks and restarts
-// mid-motion, at speed scales 1 and 2, against the undisturbed motion's own peak |a_j|. Every
-// one keeps every invariant; one that would leave the position limits, or (a restart at speed
-// 2) need more than twice the acceleration limit, is braked and held by the supervisor. The
-// ratios and the counts are printed.
+// Defect 14: seeks and restarts mid-motion, at speed scales 1 and 2, against the undisturbed
+// motion's own peak |a_j|. A seek goes through rest (a pause along the path planned within the
+// motion's own acceleration, the jump at rest, a straight move to the path, the resume): never
+// braked, within 1.05 of the motion's own peak (it was 1.57, and 6 of 20 braked ahead of a
+// position limit). Restarts (measured, not yet fixed: docs/daemon.md, "Limitations") keep every
+// invariant; one that would leave the position limits, or (at speed 2) need more than twice
+// the acceleration limit, is braked and held by the supervisor. Ratios and counts are printed.
 TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
   int braked = 0, too_fast = 0, transitions = 0;
   for (const double speed : {1.0, 2.0}) {
@@ -597,6 +599,10 @@ TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
         EXPECT_EQ(rig->violations(), "") << what;
         const ExecutiveCounters c = rig->executive.counters();
         ++transitions;
+        if (phase > 0.0) {
+          EXPECT_EQ(c.supervisor_faults, 0) << what;
+          EXPECT_LE(peak_after(from, *rig).cwiseQuotient(own).maxCoeff(), 1.05) << what;
+        }
         if (c.supervisor_faults != 0) {
           // Caught by the supervisor: a limit ahead, or a restart at speed scale 2 whose entry
           // needs more than twice the acceleration limit.
