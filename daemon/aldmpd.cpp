@@ -59,7 +59,7 @@ extern "C" void on_signal(int number) {
 constexpr const char* kUsage =
     "usage: aldmpd [--config FILE] [--lcm-url URL] [--primitive FILE_OR_DIR]... [--library FILE]\n"
     "              [--robot-state] [--driver aldmp|iiwa|panda] [--channel-prefix PREFIX]\n"
-    "              [--robot-id ID] [--check]\n"
+    "              [--robot-id ID] [--auth-key FILE] [--check]\n"
     "\n"
     "The fixed-rate real-time executive of aldmp: loads fitted primitives, takes commands\n"
     "over LCM and publishes a position/velocity/acceleration setpoint every tick.\n"
@@ -86,6 +86,10 @@ constexpr const char* kUsage =
     "  --channel-prefix P     P in front of every channel name (channel_prefix), e.g. ROBOT1_\n"
     "  --robot-id ID          carried by setpoints and statuses (robot_id); robot states\n"
     "                         that name another robot are refused\n"
+    "  --auth-key FILE        authenticate commands with the keys of FILE (auth.key_file;\n"
+    "                         aldmp keygen -o FILE; mode 0600): commands that can move the\n"
+    "                         robot need a valid MAC (docs/daemon.md, \"Authenticated\n"
+    "                         commands\"); without a key, commands are not authenticated\n"
     "  --check                load the configuration and primitives (no network), print a\n"
     "                         summary and exit\n"
     "  -h, --help             this help\n"
@@ -109,6 +113,7 @@ struct CommandLine {
   bool has_robot_id = false;
   std::string robot_id;
   std::optional<aldmp::Driver> driver;
+  std::string auth_key;
 };
 
 class NullSink final : public aldmp::SetpointSink {
@@ -155,6 +160,9 @@ CommandLine parse_command_line(int argc, char** argv) {
       line.primitives.push_back(take());
     } else if (word == "--library") {
       line.library = take();
+    } else if (word == "--auth-key") {
+      line.auth_key = take();
+      if (line.auth_key.empty()) throw UsageError("--auth-key needs a file name");
     } else if (word == "--check") {
       line.check = true;
     } else if (word == "--robot-state") {
@@ -230,6 +238,7 @@ aldmp::DaemonConfig configure(const CommandLine& line, std::vector<std::string>&
   if (line.has_prefix) config.channel_prefix = line.channel_prefix;
   if (line.has_robot_id) config.identity.robot_id = line.robot_id;
   if (line.driver) config.driver.kind = *line.driver;
+  if (!line.auth_key.empty()) config.auth.key_file = line.auth_key;
   aldmp::apply_driver(config);
   config.channels = aldmp::with_prefix(config.channels, config.channel_prefix);
   aldmp::check_channel_names(config);  // before any LCM is opened, and by --check
@@ -268,6 +277,7 @@ struct Loaded {
   std::unique_ptr<aldmp::Generalizer> generalizer;    // null without a library
   std::string library_name;
   std::vector<std::string> names;  // of every primitive loaded
+  aldmp::AuthOptions auth;         // no keys: commands are not authenticated
 };
 
 // The library is loaded and checked before anything runs; queries are generalized on the
@@ -299,6 +309,38 @@ void load_library(const CommandLine& line, Loaded& loaded) {
            " primitives, queries of dimension " + std::to_string(generalizer.query_dimension()));
 }
 
+// The keys, read and checked before anything runs (also by --check); never logged.
+void load_auth(Loaded& loaded) {
+  const aldmp::AuthConfig& auth = loaded.config.auth;
+  loaded.auth.require_for_halts = auth.require_for_halts;
+  if (auth.key_file.empty()) return;
+  const std::string origin = loaded.config.origins.count("auth.key_file") != 0
+                                 ? loaded.config.at("auth.key_file") + ": auth.key_file: "
+                                 : "";
+  try {
+    loaded.auth.keys = aldmp::load_auth_keys(auth.key_file);
+  } catch (const aldmp::Error& e) {
+    throw aldmp::Error(origin + e.what());
+  }
+}
+
+// Whether commands are authenticated, and how (the key ids, never the keys).
+void log_auth(const Loaded& loaded) {
+  const aldmp::AuthOptions& auth = loaded.auth;
+  if (auth.keys.empty()) {
+    log_line(
+        "commands are not authenticated: anything that reaches the LCM group can command the "
+        "robot (--auth-key FILE, auth.key_file; docs/daemon.md, \"Authenticated commands\")");
+    return;
+  }
+  std::string ids;
+  for (const aldmp::AuthKey& key : auth.keys) ids += (ids.empty() ? "" : ", ") + std::to_string(key.id);
+  log_line("commands authenticated (HMAC-SHA-256): " + std::to_string(auth.keys.size()) +
+           " key(s), id(s) " + ids + ", from " + loaded.config.auth.key_file + "; STOP and PAUSE " +
+           (auth.require_for_halts ? "need a MAC too (auth.require_for_halts)"
+                                   : "accepted unsigned (auth.require_for_halts: false)"));
+}
+
 Loaded load(const CommandLine& line) {
   Loaded loaded;
   std::vector<std::string> origins;
@@ -321,6 +363,7 @@ Loaded load(const CommandLine& line) {
     throw aldmp::Error(config.at("joint_names") + ": " + e.what());
   }
   load_library(line, loaded);
+  load_auth(loaded);
   for (const aldmp::Primitive& p : loaded.primitives) loaded.names.push_back(p.name());
   for (const aldmp::PosePrimitive& p : loaded.pose_primitives) loaded.names.push_back(p.name());
   return loaded;
@@ -437,6 +480,7 @@ int check(Loaded& loaded) {
     storage.joint.reset();  // before its sink
   }
   log_robot(loaded);
+  log_auth(loaded);
   log_line("configuration " + loaded.config.source + " is valid");
   return 0;
 }
@@ -735,11 +779,15 @@ int run(const CommandLine& line) {
 
   aldmp::ExecutiveNode node(*transport.command_lcm, executive, config.channels, config.status_rate,
                             realtime);
+  node.set_authentication(loaded.auth);  // before the first message is handled
   node.use_driver(config.driver.kind, on_driver ? &driver_clock : nullptr);
   node.set_setpoint_sender(transport.setpoint_sender);
   node.set_identity(config.identity);
   if (loaded.generalizer) node.set_library(loaded.generalizer.get(), loaded.library_name);
   log_running(config, realtime);
+  log_auth(loaded);
+  log_line("session " + std::to_string(node.intake().session()) +
+           " (signed commands name it; lcmt_status.session)");
 
   const int status = serve(node, executive);
   stop.store(true);

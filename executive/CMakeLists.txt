@@ -3,6 +3,7 @@
 # configuration, limits, real-time setup and tick timing. Its headers are private to this
 # build (they include generated LCM headers); the library is not installed.
 add_library(aldmp_executive STATIC
+  src/auth.cpp
   src/daemon_config.cpp
   src/executive_core.cpp
   src/joint_mode.cpp
@@ -24,7 +25,10 @@ add_library(aldmp_executive STATIC
 target_include_directories(aldmp_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   # The core's header-only YAML value reader (file:line: key: problem), shared with primitive_io.
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# Command authentication (src/auth.cpp): HMAC-SHA-256 and the OS CSPRNG from Debian's libsodium.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium>=1.0.18)
 target_link_libraries(aldmp_executive
   PUBLIC aldmp::aldmp aldmp_lcmtypes lcm Threads::Threads
-  PRIVATE yaml-cpp::yaml-cpp)
+  PRIVATE yaml-cpp::yaml-cpp PkgConfig::SODIUM)
 aldmp_target_warnings(aldmp_executive)

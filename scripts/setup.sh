@@ -10,6 +10,8 @@ if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
 packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libsundials-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
+  # executive/src/auth.cpp: HMAC-SHA-256 of commands, the session id from the OS CSPRNG
+  libsodium-dev
   libglib2.0-0 python3 python3-venv python3-pip default-jdk-headless
   iproute2 rt-tests util-linux procps hyperfine
   # tests/install/verify_unit.cmake: systemd-analyze verify of the installed unit

@@ -1,5 +1,6 @@
 #include "lcm_client.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <climits>
@@ -9,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <iterator>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +18,8 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "aldmp/error.hpp"
+#include "aldmp/executive/auth.hpp"
+#include "aldmp/executive/command.hpp"
 #include "aldmp/executive/lcm_url.hpp"
 #include "aldmp/lcmt_ack.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
@@ -241,6 +245,26 @@ void write(Json& j, const aldmp::lcmt_status& m) {
   j.key("tracking_pause_beyond").number(m.tracking_pause_beyond);
   j.key("tracking_stop_beyond").number(m.tracking_stop_beyond);
   j.key("commander_age").number(m.commander_age);
+  j.key("session").integer(m.session).key("auth_enabled").boolean(m.auth_enabled);
+  j.key("auth_halts").boolean(m.auth_halts).key("auth_keys").integer(m.auth_keys);
+  j.key("auth_no_mac").integer(m.auth_no_mac).key("auth_bad_mac").integer(m.auth_bad_mac);
+  j.key("auth_unknown_key").integer(m.auth_unknown_key);
+  j.key("auth_stale_session").integer(m.auth_stale_session);
+  j.key("auth_sequence").integer(m.auth_sequence);
+}
+
+// The authentication trailer of a command: its session, key id and MAC (hex; "" unsigned).
+template <typename Command>
+void write_auth(Json& j, const Command& m) {
+  std::string mac;
+  if (m.key_id != 0) {
+    static const char* const kDigits = "0123456789abcdef";
+    for (const std::uint8_t byte : m.mac) {
+      mac += kDigits[byte >> 4];
+      mac += kDigits[byte & 15];
+    }
+  }
+  j.key("session").integer(m.session).key("key_id").integer(m.key_id).key("mac").string(mac);
 }
 
 // lcmt_pose_target shares START = 1, SET_GOAL = 2 with lcmt_target_command.
@@ -257,6 +281,8 @@ void write(Json& j, const aldmp::lcmt_target_command& m) {
       .integer(m.sequence);
   j.key("action").string(target_action(m.action)).key("primitive").string(m.primitive);
   j.key("start_position").numbers(m.start_position).key("goal").numbers(m.goal);
+  j.key("query").numbers(m.query);
+  write_auth(j, m);
 }
 
 void write(Json& j, const aldmp::lcmt_pose_setpoint& m) {
@@ -294,6 +320,7 @@ void write(Json& j, const aldmp::lcmt_pose_target& m) {
       .numbers(m.goal_position)
       .key("goal_orientation")
       .numbers(m.goal_orientation);
+  write_auth(j, m);
 }
 
 std::string phase_action(std::int8_t action) {
@@ -308,6 +335,7 @@ void write(Json& j, const aldmp::lcmt_phase_command& m) {
       .key("sequence")
       .integer(m.sequence);
   j.key("action").string(phase_action(m.action)).key("value").number(m.value);
+  write_auth(j, m);
 }
 
 // Decodes `data` as the aldmp type whose fingerprint it carries: false if it is not that
@@ -380,7 +408,11 @@ const CommandSpec& send_spec() {
       "(generalize offline: aldmp generalize --allow-extrapolation).\n"
       "Each run is a new sender (a random id) whose first command has sequence 1; the daemon\n"
       "acknowledges it by sender and sequence. Exit 0 when the command is accepted, 1 when it\n"
-      "is rejected (the reason is printed) or nothing answers.",
+      "is rejected (the reason is printed) or nothing answers.\n"
+      "With a key (--auth-key FILE, or the file named by env ALDMP_AUTH_KEY_FILE; made by\n"
+      "aldmp keygen, mode 0600) the command is signed (HMAC-SHA-256 with the file's first key)\n"
+      "for the daemon's session, read from its first status (also with --no-wait); an aldmpd\n"
+      "restarted in between refuses it as a stale session: send again.",
       {
           {"--start", "", "Y0", "start: start position (the daemon must be at rest)"},
           {"--goal", "", "G", "start, goal: goal position"},
@@ -396,6 +428,7 @@ const CommandSpec& send_spec() {
           {"--pose", "", "", "start, goal: pose mode (start, goal and G are poses)"},
           {"--pose-channel", "", "C", "channel of pose targets (ALDMP_POSE_TARGET)"},
           {"--status-channel", "", "C", "channel of the status (ALDMP_STATUS)"},
+          {"--auth-key", "", "FILE", "sign with this key file (default: env ALDMP_AUTH_KEY_FILE)"},
           {"--quiet", "-q", "", "print nothing on success"},
       },
       1,
@@ -446,9 +479,9 @@ std::int64_t parse_int64(const std::string& text, const char* what, std::int64_t
 struct Outgoing {
   enum class Kind { kTarget, kPoseTarget, kPhase };
   Kind kind = Kind::kPhase;
-  aldmp::lcmt_target_command target_command;
+  aldmp::lcmt_target_command target_command{};
   aldmp::lcmt_pose_target pose_command{};
-  aldmp::lcmt_phase_command phase_command;
+  aldmp::lcmt_phase_command phase_command{};
   std::string description;
 };
 
@@ -621,11 +654,15 @@ class AckWatch {
       return;
     }
     ++statuses;
+    if (statuses == 1) session = status.session;
+    if (status.session != session) restarted_as = status.session;
     for (const aldmp::lcmt_ack& ack : status.acks) {
       if (ack.sender == sender_ && ack.sequence == sequence_) found = ack;
     }
   }
   long long statuses = 0;
+  std::int64_t session = 0;      // of the first status: what a signed command is for
+  std::int64_t restarted_as = 0;  // a later status of another session: aldmpd restarted
   std::optional<aldmp::lcmt_ack> found;
 
  private:
@@ -645,30 +682,56 @@ std::int64_t random_sender() {
   return id == 0 ? 1 : id;
 }
 
-// Stamps `message` as command `sequence` of `sender`, sent at `utime`, and publishes it.
+// The key a command is signed with (none: unsigned) and the session it is for.
+struct Signer {
+  std::optional<aldmp::AuthKey> key;
+  std::int64_t session = 0;
+};
+
+// --auth-key FILE, else the file env ALDMP_AUTH_KEY_FILE names, else none.
+Signer signer_of(const Arguments& args) {
+  Signer signer;
+  std::string file = args.text("--auth-key").value_or("");
+  if (file.empty()) {
+    const char* named = std::getenv("ALDMP_AUTH_KEY_FILE");
+    if (named != nullptr) file = named;
+  }
+  if (!file.empty()) signer.key = aldmp::load_auth_keys(file).front();
+  return signer;
+}
+
+// Stamps `message` as command `sequence` of `sender`, sent at `utime`, signs it (with a key)
+// and publishes its bytes.
 template <typename Message>
 void publish_stamped(lcm::LCM& lcm, const std::string& channel, std::int64_t utime,
-                     std::int64_t sender, std::int64_t sequence, Message& message) {
+                     std::int64_t sender, std::int64_t sequence, const Signer& signer,
+                     Message& message) {
   message.utime = utime;
   message.sender = sender;
   message.sequence = sequence;
-  lcm.publish(channel, &message);
+  message.session = 0;
+  message.key_id = 0;
+  std::fill(std::begin(message.mac), std::end(message.mac), std::uint8_t{0});
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(message.getEncodedSize()));
+  message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  if (signer.key) aldmp::sign_command(bytes.data(), bytes.size(), signer.session, *signer.key);
+  lcm.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
 }
 
 // The command on its kind's channel (the option's, or aldmpd's default).
 void publish(lcm::LCM& lcm, const Arguments& args, std::int64_t sender, std::int64_t sequence,
-             Outgoing& out) {
+             const Signer& signer, Outgoing& out) {
   const std::int64_t now = epoch_microseconds();
   if (out.kind == Outgoing::Kind::kTarget) {
     publish_stamped(lcm, args.text("--target-channel").value_or(std::string(wire::kTargetChannel)),
-                    now, sender, sequence, out.target_command);
+                    now, sender, sequence, signer, out.target_command);
   } else if (out.kind == Outgoing::Kind::kPoseTarget) {
     publish_stamped(lcm,
                     args.text("--pose-channel").value_or(std::string(wire::kPoseTargetChannel)),
-                    now, sender, sequence, out.pose_command);
+                    now, sender, sequence, signer, out.pose_command);
   } else {
     publish_stamped(lcm, args.text("--phase-channel").value_or(std::string(wire::kPhaseChannel)),
-                    now, sender, sequence, out.phase_command);
+                    now, sender, sequence, signer, out.phase_command);
   }
 }
 
@@ -684,7 +747,37 @@ int report_ack(const aldmp::lcmt_ack& ack, std::int64_t sequence, bool quiet) {
   }
   std::cerr << "aldmp send: rejected #" << sequence << " " << ack.command << ": " << ack.reason
             << "\n";
+  if (ack.code == static_cast<std::int8_t>(aldmp::Rejection::kNotSigned)) {
+    std::cerr << "aldmp send: aldmpd authenticates commands: give its key (--auth-key FILE or "
+                 "env ALDMP_AUTH_KEY_FILE)\n";
+  }
   return 1;
+}
+
+// Waits for the acknowledgement of `sequence`; the exit code (0 accepted, 1 otherwise).
+int await_ack(lcm::LCM& lcm, AckWatch& watch, Clock::time_point deadline, std::int64_t sequence,
+              const std::string& description, const std::string& status_channel, bool quiet) {
+  const bool acknowledged = handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
+  if (!acknowledged) {
+    std::cerr << "aldmp send: sent #" << sequence << " " << description << " but "
+              << (watch.statuses == 0
+                      ? "no status came from aldmpd on " + status_channel +
+                            " (is it running, on this LCM URL?)"
+                      : std::string("aldmpd did not acknowledge it within the timeout"))
+              << "\n";
+    if (watch.restarted_as != 0) {
+      std::cerr << "aldmp send: aldmpd restarted meanwhile (session " << watch.session << ", now "
+                << watch.restarted_as << "): send again\n";
+    }
+    return 1;
+  }
+  if (watch.found->code == static_cast<std::int8_t>(aldmp::Rejection::kStaleSession)) {
+    report_ack(*watch.found, sequence, quiet);
+    std::cerr << "aldmp send: aldmpd restarted after its status was read (session "
+              << watch.session << "): send again\n";
+    return 1;
+  }
+  return report_ack(*watch.found, sequence, quiet);
 }
 
 }  // namespace
@@ -699,11 +792,13 @@ int aldmp_send_main(int argc, char** argv) {
   }
   if (args.positional().empty()) throw UsageError("expected an action (start, goal, pause, ...)");
   Outgoing out = build_command(args);
+  Signer signer = signer_of(args);  // the key file checked before anything is sent
   const auto timeout = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(positive_seconds(args, "--timeout", 2.0)));
   const std::string status_channel =
       args.text("--status-channel").value_or(std::string(wire::kStatusChannel));
   const bool quiet = args.has("--quiet");
+  const bool wait = !args.has("--no-wait");
 
   const std::int64_t sender = args.has("--sender")
                                   ? parse_int64(*args.text("--sender"), "--sender", INT64_MIN)
@@ -723,28 +818,26 @@ int aldmp_send_main(int argc, char** argv) {
       },
       &watch);
 
-  // A status first (unless --no-wait): aldmpd is there, and over tcpq its subscriptions have
-  // reached LCM's hub (they precede its statuses on its connection): a command published at once
-  // could be relayed before a freshly started aldmpd listens, and be lost.
+  // A status first (unless --no-wait without a key): aldmpd is there, and over tcpq its
+  // subscriptions have reached LCM's hub (they precede its statuses on its connection): a command
+  // published at once could be relayed before a freshly started aldmpd listens, and be lost.
+  // A signed command needs the session the status names.
   const Clock::time_point deadline = Clock::now() + timeout;
-  if (!args.has("--no-wait")) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
-  publish(lcm, args, sender, sequence, out);
-  if (args.has("--no-wait")) {
+  if (wait || signer.key) handle_until(lcm, deadline, [&] { return watch.statuses > 0; });
+  if (signer.key) {
+    if (watch.statuses == 0) {
+      std::cerr << "aldmp send: no status came from aldmpd on " << status_channel
+                << " within the timeout: a signed command needs its session; nothing sent\n";
+      return 1;
+    }
+    signer.session = watch.session;
+  }
+  publish(lcm, args, sender, sequence, signer, out);
+  if (!wait) {
     if (!quiet) std::cout << "sent #" << sequence << " " << out.description << "\n";
     return 0;
   }
-
-  const bool acknowledged = handle_until(lcm, deadline, [&] { return watch.found.has_value(); });
-  if (!acknowledged) {
-    std::cerr << "aldmp send: sent #" << sequence << " " << out.description << " but "
-              << (watch.statuses == 0
-                      ? "no status came from aldmpd on " + status_channel +
-                            " (is it running, on this LCM URL?)"
-                      : std::string("aldmpd did not acknowledge it within the timeout"))
-              << "\n";
-    return 1;
-  }
-  return report_ack(*watch.found, sequence, quiet);
+  return await_ack(lcm, watch, deadline, sequence, out.description, status_channel, quiet);
 }
 
 // ------------------------------------------------------------------------------------- echo
@@ -815,5 +908,48 @@ int aldmp_echo_main(int argc, char** argv) {
               << " before the timeout\n";
     return 1;
   }
+  return 0;
+}
+
+// ----------------------------------------------------------------------------------- keygen
+namespace {
+
+const CommandSpec& keygen_spec() {
+  static const CommandSpec spec{
+      "keygen",
+      "-o FILE [--key-id N] [--force]",
+      "Write a new random key for authenticated commands (docs/daemon.md).",
+      "32 random bytes from the OS (libsodium), as the line '<key id> <64 hex digits>' with a\n"
+      "comment, in FILE with mode 0600, written atomically; an existing FILE is kept unless\n"
+      "--force. aldmpd --auth-key FILE (auth.key_file) verifies with every key of the file,\n"
+      "aldmp send --auth-key FILE and aldmp.Client(auth_key_file=FILE) sign with its first.\n"
+      "Rotation: a new key with another id (--key-id 2) added to the daemon's file, the senders\n"
+      "moved to it, the old line removed. The key is never printed.",
+      {
+          {"--output", "-o", "FILE", "the key file to write"},
+          {"--key-id", "", "N", "the key's id, 1 .. 2147483647 (default 1)"},
+          {"--force", "", "", "replace an existing FILE"},
+      },
+      0,
+      0};
+  return spec;
+}
+
+}  // namespace
+
+int aldmp_keygen_main(int argc, char** argv) {
+  const CommandSpec& spec = keygen_spec();
+  const Arguments args = Arguments::parse(spec, argc, argv);
+  if (args.help()) {
+    std::cout << aldmp::cli::help_text(spec);
+    return 0;
+  }
+  const std::optional<std::string> output = args.text("--output");
+  if (!output || output->empty()) throw UsageError("-o FILE is needed: where to write the key");
+  const int id = args.integer("--key-id", 1, 2147483647).value_or(1);
+  aldmp::AuthKey key = aldmp::generate_auth_key(id);
+  aldmp::write_auth_key_file(*output, key, args.has("--force"));
+  std::fill(key.bytes.begin(), key.bytes.end(), std::uint8_t{0});
+  std::cout << "wrote key id " << id << " to " << *output << " (mode 0600)\n";
   return 0;
 }

@@ -15,3 +15,8 @@ int aldmp_send_main(int argc, char** argv);
 // One JSON object per message and line (setpoints, pose setpoints, status, commands: any
 // aldmp type).
 int aldmp_echo_main(int argc, char** argv);
+
+// aldmp keygen -o FILE [--key-id N] [--force]
+// A new random key for authenticated commands, in FILE with mode 0600 (atomic; an existing
+// file is kept unless --force).
+int aldmp_keygen_main(int argc, char** argv);

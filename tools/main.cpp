@@ -48,6 +48,7 @@ const std::vector<Online>& online_commands() {
   static const std::vector<Online> commands = {
       {"send", "send a command to the aldmp daemon over LCM", aldmp_send_main},
       {"echo", "print the daemon's LCM messages", aldmp_echo_main},
+      {"keygen", "write a new key for authenticated commands", aldmp_keygen_main},
       {"record", "record a demonstration taught by hand (a driver's status)",
        aldmp::cli::aldmp_record_main},
       {"compare", "how far one joint path is from another", aldmp::cli::aldmp_compare_main},

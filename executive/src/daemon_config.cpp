@@ -133,6 +133,23 @@ std::string channel_name(const Section& section, const YAML::Node& node, const s
   return name;
 }
 
+// Command authentication (docs/daemon.md, "Authenticated commands"): the key file is read by
+// aldmpd (its mode and format checked there), not here.
+void read_auth(Section& top, DaemonConfig& config, const std::string& base_directory) {
+  Section auth = top.section("auth");
+  auth.with("key_file", [&](const YAML::Node& n, const std::string& k) {
+    const fs::path p(auth.text(n, k));
+    if (p.empty()) auth.fail(n, k, "an empty file name (leave the key out for no authentication)");
+    config.auth.key_file = p.is_absolute() || base_directory.empty()
+                               ? p.string()
+                               : (fs::path(base_directory) / p).lexically_normal().string();
+  });
+  auth.with("require_for_halts", [&](const YAML::Node& n, const std::string& k) {
+    config.auth.require_for_halts = auth.boolean(n, k);
+  });
+  auth.finish();
+}
+
 // The keys of the run: rate, files, timing, integrator.
 void read_run(Section& top, DaemonConfig& config, const std::string& base_directory) {
   top.with("rate", [&](const YAML::Node& n, const std::string& k) {
@@ -470,6 +487,7 @@ DaemonConfig daemon_config_from_yaml(const std::string& text, const std::string&
   read_stepper(top, config);
   read_realtime(top, config);
   read_limits(top, config);
+  read_auth(top, config, base_directory);
   check_limit_sizes(config);
   top.finish();
   return config;

@@ -45,6 +45,11 @@ const char* to_string(Rejection rejection) noexcept {
     case Rejection::kShuttingDown: return "aldmpd is shutting down: only stop and pause";
     case Rejection::kDriverPeriod:
       return "the driver's status period is shorter than the configured rate allows";
+    case Rejection::kNotSigned: return "not authenticated: a MAC is needed";
+    case Rejection::kBadMac: return "not authenticated: bad MAC";
+    case Rejection::kUnknownKey: return "not authenticated: unknown key id";
+    case Rejection::kStaleSession: return "not authenticated: stale session";
+    case Rejection::kReplayed: return "not authenticated: replayed or out of sequence";
   }
   return "unknown";
 }

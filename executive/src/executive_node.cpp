@@ -175,7 +175,8 @@ void SenderTable::outcome(std::int64_t sender, std::int64_t sequence, bool accep
 
 // The decoded command messages, in fixed storage.
 struct CommandIntake::Target {
-  std::int64_t utime = 0, sender = 0, sequence = 0;
+  std::int64_t utime = 0, sender = 0, sequence = 0, session = 0;
+  std::int32_t key_id = 0;
   std::int8_t action = 0;
   std::array<char, kMaxNameBytes> primitive{};
   std::size_t primitive_length = 0;
@@ -184,7 +185,8 @@ struct CommandIntake::Target {
   std::string_view name() const noexcept { return {primitive.data(), primitive_length}; }
 };
 struct CommandIntake::Phase {
-  std::int64_t utime = 0, sender = 0, sequence = 0;
+  std::int64_t utime = 0, sender = 0, sequence = 0, session = 0;
+  std::int32_t key_id = 0;
   std::int8_t action = 0;
   double value = 0.0;
 };
@@ -193,8 +195,68 @@ CommandIntake::CommandIntake(ExecutiveBase& executive)
     : executive_(executive),
       target_hash_(lcmt_target_command::getHash()),
       phase_hash_(lcmt_phase_command::getHash()),
-      pose_target_hash_(lcmt_pose_target::getHash()) {
+      pose_target_hash_(lcmt_pose_target::getHash()),
+      session_(random_session_id()) {
   rejections_.reserve(64);
+}
+
+void CommandIntake::set_authentication(const AuthOptions& options) {
+  verifier_ = CommandVerifier(options.keys);
+  auth_halts_ = options.require_for_halts;
+  if (options.session != 0) session_ = options.session;
+}
+
+AuthCheck CommandIntake::verify(const void* data, std::size_t size,
+                                AuthTrailer& trailer) const noexcept {
+  if (!verifier_.enabled()) {
+    trailer = {};
+    return AuthCheck::kUnsigned;
+  }
+  return verifier_.check(data, size, trailer);
+}
+
+bool CommandIntake::authorized(const Command& command, const char* verb, std::string_view name,
+                               AuthCheck check, const AuthTrailer& trailer, bool halt,
+                               bool acknowledge) {
+  if (!verifier_.enabled() || (halt && !auth_halts_)) return true;  // stopping needs no key
+  const auto refuse = [&](std::int64_t& counter, Rejection rejection, const std::string& why) {
+    ++counter;
+    if (acknowledge) reject(command, verb, name, rejection, why);
+    return false;
+  };
+  const auto key = [&] { return "key id " + std::to_string(trailer.key_id); };
+  switch (check) {
+    case AuthCheck::kVerified: break;
+    case AuthCheck::kUnknownKey:
+      return refuse(auth_counters_.unknown_key, Rejection::kUnknownKey, key() + " is not loaded");
+    case AuthCheck::kBadMac:
+      return refuse(auth_counters_.bad_mac, Rejection::kBadMac,
+                    "the MAC does not verify under " + key() + " (another key, or altered bytes)");
+    case AuthCheck::kUnsigned:
+    case AuthCheck::kTooShort:
+      return refuse(auth_counters_.no_mac, Rejection::kNotSigned,
+                    "unsigned (key_id 0); sign it with the daemon's key (aldmp send --auth-key)");
+  }
+  if (trailer.session != session_) {
+    return refuse(auth_counters_.stale_session, Rejection::kStaleSession,
+                  "signed for session " + std::to_string(trailer.session) + ", this is session " +
+                      std::to_string(session_) +
+                      " (aldmpd restarted since the sender read its status: read it again)");
+  }
+  switch (window_.admit(command.sender, command.sequence)) {
+    case ReplayWindow::Verdict::kFresh: return true;
+    case ReplayWindow::Verdict::kReplayed:
+      return refuse(auth_counters_.sequence, Rejection::kReplayed,
+                    "sequence " + std::to_string(command.sequence) +
+                        " is not above the last authenticated one from sender " +
+                        std::to_string(command.sender) + " (" +
+                        std::to_string(window_.last(command.sender)) + ")");
+    case ReplayWindow::Verdict::kFull: break;
+  }
+  return refuse(auth_counters_.sequence, Rejection::kReplayed,
+                "this session holds the sequences of " +
+                    std::to_string(ReplayWindow::kCapacity) +
+                    " senders, no more: reuse a sender id or restart aldmpd");
 }
 
 std::vector<Ack> CommandIntake::take_rejections() {
@@ -485,6 +547,8 @@ void CommandIntake::on_phase(const void* data, std::size_t size) noexcept {
 }
 
 void CommandIntake::handle_target(const void* data, std::size_t size) {
+  AuthTrailer trailer;
+  const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   Target m;
   detail::WireReader in(data, size);
   std::int64_t hash = 0;
@@ -494,7 +558,8 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
   const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
                         in.doubles(m.num_start, m.start_position, kMaxCommandDofs) &&
                         in.doubles(m.num_goal, m.goal, kMaxCommandDofs) &&
-                        in.doubles(m.num_query, m.query, kMaxQueryDimension) && in.finish();
+                        in.doubles(m.num_query, m.query, kMaxQueryDimension) &&
+                        in.auth_trailer(m.session, m.key_id) && in.finish();
   Command command;
   command.sender = m.sender;
   command.sequence = m.sequence;
@@ -505,6 +570,9 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
     return;
   }
   const std::string_view name = m.name();
+  // A literal: NUL-terminated.
+  const char* action = wire::name_of(wire::kTargetActions, m.action).data();
+  if (!authorized(command, action, name, check, trailer, false)) return;
   if (m.action == lcmt_target_command::START) {
     const char* verb = to_string(command.kind);
     if (!sequence_ok(command, verb, name)) return;
@@ -558,13 +626,16 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
 }
 
 void CommandIntake::handle_phase(const void* data, std::size_t size) {
+  AuthTrailer trailer;
+  const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   Phase m;
   detail::WireReader in(data, size);
   std::int64_t hash = 0;
   const bool header = in.i64(hash) &&
                       (hash == phase_hash_ || in.fail(detail::WireError::kFingerprint)) &&
                       in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
-  const bool complete = header && in.i8(m.action) && in.f64(m.value) && in.finish();
+  const bool complete = header && in.i8(m.action) && in.f64(m.value) &&
+                        in.auth_trailer(m.session, m.key_id) && in.finish();
   Command command;
   command.sender = m.sender;
   command.sequence = m.sequence;
@@ -575,10 +646,15 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
     return;
   }
   if (m.action == lcmt_phase_command::HEARTBEAT) {
-    // Alive, if it is a commander: a sender with a command accepted before.
+    // Alive, if it is a commander: a sender with a command accepted before; with authentication
+    // on, only an authentic fresh one (a replayed heartbeat would keep a dead commander alive).
+    if (!authorized(command, "heartbeat", {}, check, trailer, false, false)) return;
     if (senders_.known(m.sender)) executive_.note_command(MonotonicClock().now());
     return;
   }
+  const bool halt = m.action == lcmt_phase_command::STOP || m.action == lcmt_phase_command::PAUSE;
+  const char* action = wire::name_of(wire::kPhaseActions, m.action).data();  // a literal
+  if (!authorized(command, action, {}, check, trailer, halt)) return;
   bool with_value = true;
   switch (m.action) {
     case lcmt_phase_command::PAUSE:
@@ -997,6 +1073,19 @@ void add_motion(lcmt_status& s, const RobotLoopReport& r, const ExecutiveBase::S
   s.tracking_stop_beyond = robot.stop_beyond;
   s.commander_age = r.commander_age;
 }
+// Whether commands are authenticated, this run's session, and what the authentication refused.
+void add_authentication(lcmt_status& s, const CommandIntake& intake) {
+  s.session = intake.session();
+  s.auth_enabled = flag(intake.authentication());
+  s.auth_halts = flag(intake.halts_authenticated());
+  s.auth_keys = static_cast<std::int32_t>(intake.auth_keys());
+  const AuthCounters& a = intake.auth_counters();
+  s.auth_no_mac = a.no_mac;
+  s.auth_bad_mac = a.bad_mac;
+  s.auth_unknown_key = a.unknown_key;
+  s.auth_stale_session = a.stale_session;
+  s.auth_sequence = a.sequence;
+}
 }  // namespace
 
 lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
@@ -1046,6 +1135,7 @@ lcmt_status ExecutiveNode::make_status(bool shutting_down) const {
   s.reason = reason;
   const ExecutiveBase::Summary active = intake_.summary(c.primitive);
   add_motion(s, r, active, robot, dofs);
+  add_authentication(s, intake_);
   s.robot_states_received = intake_.robot_states_received();
   s.robot_states_rejected = intake_.robot_states_rejected();
   s.robot_state_error = intake_.robot_state_error();

@@ -98,6 +98,16 @@ class WireReader {
     for (std::int32_t k = 0; k < count; ++k) f64(out[static_cast<std::size_t>(k)]);
     return true;
   }
+  // `n` bytes passed over (they must be there): the MAC of a signed command, checked before.
+  bool skip(std::size_t n) noexcept {
+    if (!have(n)) return fail(WireError::kTruncated);
+    at_ += n;
+    return true;
+  }
+  // The authentication trailer of a command (auth.hpp): session, key id, MAC.
+  bool auth_trailer(std::int64_t& session, std::int32_t& key_id) noexcept {
+    return i64(session) && i32(key_id) && skip(32);
+  }
   bool finish() noexcept { return at_ == size_ ? true : fail(WireError::kTrailingBytes); }
   bool fail(WireError e) noexcept {
     if (error_ == WireError::kNone) error_ = e;

@@ -14,7 +14,8 @@ namespace aldmp {
 namespace {
 
 struct PoseTargetMessage {
-  std::int64_t utime = 0, sender = 0, sequence = 0;
+  std::int64_t utime = 0, sender = 0, sequence = 0, session = 0;
+  std::int32_t key_id = 0;
   std::int8_t action = 0;
   std::array<char, kMaxNameBytes> primitive{};
   std::size_t primitive_length = 0;
@@ -78,6 +79,8 @@ bool CommandIntake::take_pose(const Command& command, const char* verb, std::str
 }
 
 void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
+  AuthTrailer trailer;
+  const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   PoseTargetMessage m;
   detail::WireReader in(data, size);
   std::int64_t hash = 0;
@@ -88,7 +91,7 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
                         in.i8(m.has_start) && read_fixed(in, m.start_position) &&
                         read_fixed(in, m.start_orientation) && in.i8(m.has_goal) &&
                         read_fixed(in, m.goal_position) && read_fixed(in, m.goal_orientation) &&
-                        in.finish();
+                        in.auth_trailer(m.session, m.key_id) && in.finish();
   Command command;
   command.sender = m.sender;
   command.sequence = m.sequence;
@@ -100,6 +103,10 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
     return;
   }
   const std::string_view name(m.primitive.data(), m.primitive_length);
+  if (!authorized(command, wire::name_of(wire::kTargetActions, m.action).data(), name, check,
+                  trailer, false)) {
+    return;
+  }
   if (m.action == lcmt_pose_target::SET_GOAL) command.kind = CommandKind::kSetGoal;
   const char* verb = to_string(command.kind);
   if (m.action != lcmt_pose_target::START && m.action != lcmt_pose_target::SET_GOAL) {

@@ -7,12 +7,21 @@ number that increases with every command; aldmpd acknowledges each in the lcmt_a
 its next lcmt_status on ALDMP_STATUS, and the client waits for that ack (as `aldmp send`
 does). The types are those of lcm-gen --python, built into this package.
 
+With a key (auth_key_file=FILE, or the file env ALDMP_AUTH_KEY_FILE names; made by `aldmp
+keygen`, mode 0600) every command, heartbeats included, is signed: HMAC-SHA-256 (the standard
+library's hmac) with the file's first key over the encoded message, for the daemon's session as
+its latest status names it (docs/daemon.md, "Authenticated commands").
+
 In pose mode (aldmpd with pose primitives) the setpoints are lcmt_pose_setpoint on
 ALDMP_POSE_SETPOINT (pose_setpoints()) and start/goal go as lcmt_pose_target on
 ALDMP_POSE_TARGET (start_pose(), set_pose_goal()); the phase commands are the same.
 """
 import collections
+import hashlib
+import hmac
 import os
+import stat
+import struct
 import time
 
 import lcm
@@ -34,6 +43,46 @@ LCM_QUEUE_CAPACITY = 1000
 def _random_sender():
     sender = int.from_bytes(os.urandom(8), "little") >> 1
     return sender or 1
+
+
+MAC_BYTES = 32
+KEY_BYTES = 32
+
+
+def load_auth_key(path):
+    """(key id, key bytes) of the first key of an aldmp key file (lines '<id> <64 hex>', '#'
+    comments), refused as aldmpd refuses it: not a regular file, readable or writable by group
+    or others, malformed. The message never contains key material."""
+    info = os.stat(path)
+    if not stat.S_ISREG(info.st_mode):
+        raise ValueError(f"{path}: the key file is not a regular file")
+    if info.st_mode & 0o077:
+        raise ValueError(f"{path}: the key file is readable or writable by group or others "
+                         f"(mode {stat.S_IMODE(info.st_mode):04o}); chmod 600 {path}")
+    with open(path, encoding="ascii", errors="replace") as f:
+        for number, line in enumerate(f, 1):
+            words = line.split()
+            if not words or words[0].startswith("#"):
+                continue
+            where = f"{path}:{number}"
+            if len(words) != 2:
+                raise ValueError(f"{where}: expected '<key id> <64 hex digits>'")
+            if not words[0].isdigit() or not 1 <= int(words[0]) <= 2**31 - 1:
+                raise ValueError(f"{where}: the key id must be an integer in [1, 2147483647]")
+            try:
+                key = bytes.fromhex(words[1])
+            except ValueError:
+                raise ValueError(f"{where}: the key is not hex") from None
+            if len(words[1]) != 2 * KEY_BYTES:
+                raise ValueError(f"{where}: the key must be {2 * KEY_BYTES} hex digits")
+            return int(words[0]), key
+    raise ValueError(f"{path}: no key in the file (aldmp keygen -o FILE makes one)")
+
+
+def sign(data, session, key_id, key):
+    """The encoded command `data` with its trailer (session, key id, MAC) filled in."""
+    head = bytes(data[:-(8 + 4 + MAC_BYTES)]) + struct.pack(">qi", session, key_id)
+    return head + hmac.new(key, head, hashlib.sha256).digest()
 
 
 def _values(array, what):
@@ -61,7 +110,12 @@ class Client:
     its acknowledgement. Each command returns the lcmt_ack (accepted, tick, code, command,
     reason); no ack within the timeout raises TimeoutError. Usable as a context manager."""
 
-    def __init__(self, url=None, *, channel_prefix="", timeout=2.0, sender=None):
+    def __init__(self, url=None, *, channel_prefix="", timeout=2.0, sender=None,
+                 auth_key_file=None):
+        if auth_key_file is None:
+            auth_key_file = os.environ.get("ALDMP_AUTH_KEY_FILE") or None
+        self._key = load_auth_key(auth_key_file) if auth_key_file else None
+        self.session = None  # the daemon's, from its latest status
         self.url = url
         self.lcm = lcm.LCM(url) if url else lcm.LCM()
         self.timeout = timeout
@@ -133,13 +187,17 @@ class Client:
         return self._send_phase(lcmt_phase_command.SEEK_ARC_LENGTH, float(arc_length), timeout)
 
     def heartbeat(self):
-        """'The commander is alive' (not acknowledged; no sequence number used)."""
+        """'The commander is alive' (not acknowledged). Signed, it takes the next sequence
+        number (a replayed heartbeat is ignored); unsigned, the last one sent."""
         message = lcmt_phase_command()
-        message.utime = int(time.time() * 1e6)
-        message.sender = self.sender
-        message.sequence = self.sequence
         message.action = lcmt_phase_command.HEARTBEAT
-        self.lcm.publish(self.channels["phase"], message.encode())
+        if self._key is not None:
+            self._stamp(message)
+        else:
+            message.utime = int(time.time() * 1e6)
+            message.sender = self.sender
+            message.sequence = self.sequence
+        self._publish("phase", message)
 
     # -- what the daemon publishes ---------------------------------------------------------
     def status(self, timeout=None):
@@ -191,6 +249,7 @@ class Client:
     def _on_status(self, channel, data):
         status = lcmt_status.decode(data)
         self._status_count += 1
+        self.session = status.session
         for ack in status.acks:
             if ack.sender == self.sender:
                 self._acks[ack.sequence] = ack
@@ -211,7 +270,7 @@ class Client:
         message.num_goal = len(message.goal)
         message.num_query = len(message.query)
         sequence = self._stamp(message)
-        self.lcm.publish(self.channels["target"], message.encode())
+        self._publish("target", message)
         return self._wait_ack(sequence, timeout)
 
     @staticmethod
@@ -228,7 +287,7 @@ class Client:
 
     def _send_pose_target(self, message, timeout):
         sequence = self._stamp(message)
-        self.lcm.publish(self.channels["pose_target"], message.encode())
+        self._publish("pose_target", message)
         return self._wait_ack(sequence, timeout)
 
     def _send_phase(self, action, value, timeout):
@@ -236,8 +295,26 @@ class Client:
         message.action = action
         message.value = value
         sequence = self._stamp(message)
-        self.lcm.publish(self.channels["phase"], message.encode())
+        self._publish("phase", message)
         return self._wait_ack(sequence, timeout)
+
+    def _publish(self, what, message):
+        """The message's bytes on its channel, signed with a key (for the daemon's session,
+        waiting up to the timeout for a status that names it)."""
+        message.session, message.key_id = 0, 0
+        message.mac = bytes(MAC_BYTES)  # lcm-gen's Python writes as many bytes as it holds
+        data = message.encode()
+        if self._key is not None:
+            if self.session is None:
+                deadline = time.monotonic() + self.timeout
+                while self.session is None and time.monotonic() < deadline:
+                    self.lcm.handle_timeout(10)
+                if self.session is None:
+                    raise TimeoutError(
+                        f"no status from aldmpd on {self.channels['status']} within "
+                        f"{self.timeout} s: a signed command needs its session; nothing sent")
+            data = sign(data, self.session, *self._key)
+        self.lcm.publish(self.channels[what], data)
 
     def _wait_ack(self, sequence, timeout):
         seen = self._status_count

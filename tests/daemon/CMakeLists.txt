@@ -28,6 +28,8 @@ add_executable(aldmp_daemon_tests
   test_wire_names.cpp
   test_drake_wire.cpp
   test_driver_mode.cpp
+  test_auth.cpp
+  test_auth_process.cpp
 )
 target_link_libraries(aldmp_daemon_tests PRIVATE
   aldmp_executive aldmp_allocation_counter GTest::gtest)

@@ -131,7 +131,7 @@ class DaemonRun {
     return m.sequence;
   }
   std::int64_t send_phase(std::int8_t action, double value = 0.0) {
-    lcmt_phase_command m;
+    lcmt_phase_command m{};
     m.utime = 0;
     m.sender = sender_;
     m.sequence = ++sequence_;
@@ -187,7 +187,7 @@ class DaemonRun {
 
  private:
   lcmt_target_command target(std::int8_t action, std::vector<double> goal) {
-    lcmt_target_command m;
+    lcmt_target_command m{};
     m.utime = 0;
     m.sender = sender_;
     m.sequence = ++sequence_;

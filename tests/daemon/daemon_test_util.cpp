@@ -24,6 +24,7 @@
 
 #include "aldmp/demonstration.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/executive/auth.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/lcmt_phase_command.hpp"
 #include "aldmp/lcmt_target_command.hpp"
@@ -338,6 +339,7 @@ std::vector<std::uint8_t> encode(const RawTarget& m) {
   for (const double v : m.goal) put_double(out, v);
   put(out, static_cast<std::uint32_t>(m.num_query), 4);
   for (const double v : m.query) put_double(out, v);
+  out.resize(out.size() + kAuthTrailerBytes, 0);  // unsigned: session, key_id, mac all zero
   out.resize(out.size() - std::min(m.drop_last, out.size()));
   return out;
 }
@@ -353,6 +355,7 @@ std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequenc
   put(out, static_cast<std::uint64_t>(sequence), 8);
   put(out, static_cast<std::uint8_t>(action), 1);
   put_double(out, value);
+  out.resize(out.size() + kAuthTrailerBytes, 0);  // unsigned
   out.resize(out.size() - std::min(drop_last, out.size()));
   return out;
 }

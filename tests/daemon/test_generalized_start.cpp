@@ -32,7 +32,7 @@ Demonstration reach(double a, double b) {
 
 lcmt_target_command start_query(std::int64_t sequence, const std::string& library,
                                 std::vector<double> query) {
-  lcmt_target_command m;
+  lcmt_target_command m{};
   m.utime = 0;
   m.sequence = sequence;
   m.action = lcmt_target_command::START;

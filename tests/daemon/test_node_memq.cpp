@@ -63,7 +63,7 @@ struct Client {
 
 lcmt_target_command target(std::int64_t sequence, std::int8_t action, const std::string& primitive,
                            std::vector<double> goal) {
-  lcmt_target_command m;
+  lcmt_target_command m{};
   m.utime = 0;
   m.sender = kSender;
   m.sequence = sequence;
@@ -77,7 +77,7 @@ lcmt_target_command target(std::int64_t sequence, std::int8_t action, const std:
 }
 
 lcmt_phase_command phase(std::int64_t sequence, std::int8_t action, double value = 0.0) {
-  lcmt_phase_command m;
+  lcmt_phase_command m{};
   m.utime = 0;
   m.sender = kSender;
   m.sequence = sequence;

@@ -61,6 +61,12 @@ enum class Rejection : std::uint8_t {
   kSupervisorHold,   // the safety supervisor brakes after a fault: only stop, pause
   kShuttingDown,     // the daemon brakes to rest before exiting: only stop, pause
   kDriverPeriod,     // the driver's status period is shorter than the configured period allows
+  // Authentication (docs/daemon.md, "Authenticated commands"), checked before anything else.
+  kNotSigned,     // unsigned where a MAC is needed
+  kBadMac,        // the MAC does not verify (another key, altered bytes)
+  kUnknownKey,    // the key id names no loaded key
+  kStaleSession,  // signed for another session of the daemon (recorded before a restart)
+  kReplayed,      // sequence not above the last authenticated one of its sender (a replay)
 };
 const char* to_string(Rejection rejection) noexcept;
 

@@ -39,6 +39,12 @@ inline constexpr double kPandaRate = 1000.0;
 // the first status it receives, later than the driver's first publish, and adds 0.05 s.
 inline constexpr double kIiwaStartGuard = 0.3;
 
+// auth: in the configuration (aldmpd --auth-key wins over key_file).
+struct AuthConfig {
+  std::string key_file;            // "": commands are not authenticated
+  bool require_for_halts = false;  // STOP and PAUSE need a MAC too
+};
+
 struct DaemonConfig {
   std::string source = "<defaults>";  // where it came from, for messages
   std::string lcm_url;                // empty: LCM's default (env LCM_DEFAULT_URL, else udpm)
@@ -56,6 +62,7 @@ struct DaemonConfig {
   RealtimeOptions realtime;
   ExecutiveOptions executive;  // rate, stepper, limits, initial position, ...
   DriverOptions driver;
+  AuthConfig auth;
   // "<source>:<line>" of each key read ("limits", "limits.velocity", "primitives[0]", ...), for
   // the errors found once the primitives are loaded; at(key) falls back to the source.
   std::map<std::string, std::string> origins;

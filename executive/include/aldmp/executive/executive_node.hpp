@@ -14,6 +14,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "aldmp/executive/auth.hpp"
 #include "aldmp/executive/drake_driver.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/realtime.hpp"
@@ -136,6 +137,22 @@ class SenderTable {
   std::uint64_t clock_ = 0;
 };
 
+// Command authentication as configured (auth.key_file / aldmpd --auth-key; docs/daemon.md,
+// "Authenticated commands"). No keys: off, today's behaviour (every command accepted unsigned).
+struct AuthOptions {
+  std::vector<AuthKey> keys;
+  bool require_for_halts = false;  // STOP and PAUSE need a MAC too (default: stopping never does)
+  std::int64_t session = 0;        // 0: a random one (tests and fuzzing fix it)
+};
+// Commands refused by the authentication, by reason (lcmt_status.auth_*).
+struct AuthCounters {
+  std::int64_t no_mac = 0;
+  std::int64_t bad_mac = 0;
+  std::int64_t unknown_key = 0;
+  std::int64_t stale_session = 0;
+  std::int64_t sequence = 0;
+};
+
 // The largest bounded string a command carries (a primitive's name), with its NUL.
 inline constexpr std::size_t kMaxNameBytes = 256;
 // The most task parameters a generalization query carries.
@@ -154,6 +171,18 @@ class CommandIntake {
  public:
   explicit CommandIntake(ExecutiveBase& executive);
   ~CommandIntake();
+  // Authentication on (keys given) or off; before the first message. With it on, every command
+  // that can move the robot (START, SET_GOAL, RESUME, SPEED, SEEK, pose targets) and every
+  // HEARTBEAT must carry a MAC that verifies under a loaded key, this session, and a sequence
+  // above the last authenticated one of its sender; STOP and PAUSE too with require_for_halts.
+  // Checked first, from the message's last bytes, in constant time; refusals are acknowledged
+  // (HEARTBEATs only counted) and change nothing.
+  void set_authentication(const AuthOptions& options);
+  std::int64_t session() const noexcept { return session_; }
+  bool authentication() const noexcept { return verifier_.enabled(); }
+  bool halts_authenticated() const noexcept { return verifier_.enabled() && auth_halts_; }
+  std::size_t auth_keys() const noexcept { return verifier_.key_count(); }
+  const AuthCounters& auth_counters() const noexcept { return auth_counters_; }
   CommandIntake(const CommandIntake&) = delete;
   CommandIntake& operator=(const CommandIntake&) = delete;
 
@@ -224,6 +253,12 @@ class CommandIntake {
   void refuse_robot_state(const char* why);
   template <class Status>
   void take_driver_status(const void* data, std::size_t size) noexcept;
+  // The authentication of a decoded command (`halt`: STOP or PAUSE), from the trailer checked
+  // before decoding: true to go on; false: refused (acknowledged, counted) or, for a HEARTBEAT
+  // (`acknowledge` false), only counted.
+  bool authorized(const Command& command, const char* verb, std::string_view name, AuthCheck check,
+                  const AuthTrailer& trailer, bool halt, bool acknowledge = true);
+  AuthCheck verify(const void* data, std::size_t size, AuthTrailer& trailer) const noexcept;
   // `verb` and `name` say what the command was ("start" "curve2d") in a rejection.
   bool sequence_ok(const Command& command, const char* verb, std::string_view name);
   void reject(const Command& command, const char* verb, std::string_view name, Rejection rejection,
@@ -256,6 +291,11 @@ class CommandIntake {
   std::int64_t phase_hash_ = 0;
   std::int64_t pose_target_hash_ = 0;
   SenderTable senders_;
+  CommandVerifier verifier_;
+  ReplayWindow window_;
+  bool auth_halts_ = false;
+  std::int64_t session_ = 0;
+  AuthCounters auth_counters_;
   std::int64_t decode_errors_target_ = 0;
   std::int64_t decode_errors_phase_ = 0;
   std::int64_t rejections_dropped_ = 0;
@@ -300,6 +340,8 @@ class ExecutiveNode {
   const std::deque<Ack>& acks() const noexcept { return recent_; }
   const CommandIntake& intake() const noexcept { return intake_; }
   std::int64_t statuses_published() const noexcept { return statuses_; }
+  // See CommandIntake::set_authentication: before the first spin_once.
+  void set_authentication(const AuthOptions& options) { intake_.set_authentication(options); }
   // See CommandIntake::set_library.
   void set_library(const Generalizer* generalizer, std::string name) {
     intake_.set_library(generalizer, std::move(name));
