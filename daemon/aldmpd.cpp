@@ -334,7 +334,8 @@ void log_auth(const Loaded& loaded) {
     return;
   }
   std::string ids;
-  for (const aldmp::AuthKey& key : auth.keys) ids += (ids.empty() ? "" : ", ") + std::to_string(key.id);
+  for (const aldmp::AuthKey& key : auth.keys)
+    ids += (ids.empty() ? "" : ", ") + std::to_string(key.id);
   log_line("commands authenticated (HMAC-SHA-256): " + std::to_string(auth.keys.size()) +
            " key(s), id(s) " + ids + ", from " + loaded.config.auth.key_file + "; STOP and PAUSE " +
            (auth.require_for_halts ? "need a MAC too (auth.require_for_halts)"

@@ -661,7 +661,7 @@ class AckWatch {
     }
   }
   long long statuses = 0;
-  std::int64_t session = 0;      // of the first status: what a signed command is for
+  std::int64_t session = 0;       // of the first status: what a signed command is for
   std::int64_t restarted_as = 0;  // a later status of another session: aldmpd restarted
   std::optional<aldmp::lcmt_ack> found;
 
@@ -773,8 +773,8 @@ int await_ack(lcm::LCM& lcm, AckWatch& watch, Clock::time_point deadline, std::i
   }
   if (watch.found->code == static_cast<std::int8_t>(aldmp::Rejection::kStaleSession)) {
     report_ack(*watch.found, sequence, quiet);
-    std::cerr << "aldmp send: aldmpd restarted after its status was read (session "
-              << watch.session << "): send again\n";
+    std::cerr << "aldmp send: aldmpd restarted after its status was read (session " << watch.session
+              << "): send again\n";
     return 1;
   }
   return report_ack(*watch.found, sequence, quiet);

@@ -233,7 +233,8 @@ AuthCheck CommandVerifier::check(const void* data, std::size_t size,
   const auto* bytes = static_cast<const std::uint8_t*>(data);
   const std::uint8_t* end = bytes + size - kAuthTrailerBytes;
   trailer.session = static_cast<std::int64_t>(get_big_endian(end, 8));
-  trailer.key_id = static_cast<std::int32_t>(static_cast<std::uint32_t>(get_big_endian(end + 8, 4)));
+  trailer.key_id =
+      static_cast<std::int32_t>(static_cast<std::uint32_t>(get_big_endian(end + 8, 4)));
   if (trailer.key_id == 0) return AuthCheck::kUnsigned;
   for (std::size_t i = 0; i < count_; ++i) {
     if (keys_[i].id != trailer.key_id) continue;

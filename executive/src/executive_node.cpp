@@ -254,8 +254,7 @@ bool CommandIntake::authorized(const Command& command, const char* verb, std::st
     case ReplayWindow::Verdict::kFull: break;
   }
   return refuse(auth_counters_.sequence, Rejection::kReplayed,
-                "this session holds the sequences of " +
-                    std::to_string(ReplayWindow::kCapacity) +
+                "this session holds the sequences of " + std::to_string(ReplayWindow::kCapacity) +
                     " senders, no more: reuse a sender id or restart aldmpd");
 }
 

@@ -63,8 +63,8 @@ std::vector<std::uint8_t> phase_bytes(std::int8_t action, std::int64_t sequence,
   return bytes;
 }
 
-std::string write_text(const std::string& folder, const std::string& name,
-                       const std::string& text, mode_t mode) {
+std::string write_text(const std::string& folder, const std::string& name, const std::string& text,
+                       mode_t mode) {
   const std::string path = folder + "/" + name;
   std::ofstream(path) << text;
   chmod(path.c_str(), mode);
@@ -119,8 +119,7 @@ TEST(AuthKeys, RefusesFilesOthersCanReadAndMalformedOnesNamingTheFileNotTheKey) 
                                                "or others (mode 0644)"),
             std::string::npos)
       << error_of(readable);
-  EXPECT_NE(error_of(write_text(folder, "group", good, 0640)).find("mode 0640"),
-            std::string::npos);
+  EXPECT_NE(error_of(write_text(folder, "group", good, 0640)).find("mode 0640"), std::string::npos);
   const std::vector<std::pair<std::string, std::string>> bad = {
       {"", "no key in the file"},
       {"1\n", ":1: expected '<key id> <64 hex digits>'"},
@@ -316,7 +315,8 @@ TEST(AuthIntake, HeartbeatsCountOnlySignedAndFreshOnes) {
   Intake in;
   ASSERT_EQ(in.feed_target(signed_start(1, key)), Rejection::kNone);  // sender 5 a commander
   EXPECT_EQ(in.feed_phase(phase_bytes(lcmt_phase_command::HEARTBEAT, 2, nullptr)),
-            Rejection::kUnknownAction) << "ignored, not acknowledged";
+            Rejection::kUnknownAction)
+      << "ignored, not acknowledged";
   EXPECT_EQ(in.intake.auth_counters().no_mac, 1);
   const std::vector<std::uint8_t> beat = phase_bytes(lcmt_phase_command::HEARTBEAT, 3, &key);
   in.feed_phase(beat);

@@ -268,9 +268,9 @@ TEST(AuthProcess, AKeyFileOthersCanReadOrAMalformedOneStopsTheDaemonAtStart) {
   const std::string config = key.folder() + "/aldmpd.yaml";
   std::ofstream(config) << "status_rate: 20\nauth:\n  key_file: malformed.key\n";
   EXPECT_EQ(start_daemon({"--config", config}, output), 1) << output;
-  EXPECT_NE(output.find(config + ":3: auth.key_file: " + malformed +
-                        ":1: the key must be 64 hex digits"),
-            std::string::npos)
+  EXPECT_NE(
+      output.find(config + ":3: auth.key_file: " + malformed + ":1: the key must be 64 hex digits"),
+      std::string::npos)
       << output;
 
   EXPECT_EQ(start_daemon({"--check"}, output), 0) << output;
@@ -305,20 +305,20 @@ TEST(AuthCli, KeygenSendAndEchoWorkWithAKey) {
   EXPECT_NE(output.find("rejected #1 start curve2d: not authenticated: a MAC is needed"),
             std::string::npos)
       << output;
-  EXPECT_EQ(run_command(with(send, {"start", "curve2d", "--auth-key", path}), output), 0)
-      << output;
+  EXPECT_EQ(run_command(with(send, {"start", "curve2d", "--auth-key", path}), output), 0) << output;
   EXPECT_NE(output.find("accepted #1 start curve2d"), std::string::npos) << output;
-  EXPECT_EQ(run_command(with({"/usr/bin/env", "ALDMP_AUTH_KEY_FILE=" + path}, with(send, {"pause"})),
-                        output),
+  EXPECT_EQ(
+      run_command(with({"/usr/bin/env", "ALDMP_AUTH_KEY_FILE=" + path}, with(send, {"pause"})),
+                  output),
+      0)
+      << output;
+  EXPECT_EQ(run_command(
+                with({"/usr/bin/env", "ALDMP_AUTH_KEY_FILE=" + path}, with(send, {"speed", "0.5"})),
+                output),
             0)
       << output;
-  EXPECT_EQ(run_command(with({"/usr/bin/env", "ALDMP_AUTH_KEY_FILE=" + path},
-                             with(send, {"speed", "0.5"})),
-                        output),
-            0)
-      << output;
-  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--lcm-url", kUdpmUrl, "-c", "ALDMP_STATUS", "-n",
-                         "1", "--timeout", "3"},
+  EXPECT_EQ(run_command({ALDMP_CLI, "echo", "--lcm-url", kUdpmUrl, "-c", "ALDMP_STATUS", "-n", "1",
+                         "--timeout", "3"},
                         output),
             0)
       << output;
