@@ -14,7 +14,7 @@ seconds=${1:-20}
 case "$seconds" in ''|*[!0-9]*) echo "fuzz.sh: SECONDS_PER_TARGET must be a whole number, got '$seconds'" >&2; exit 2;; esac
 bash scripts/setup.sh
 build=build/fuzz
-targets=${ALDMP_FUZZ_TARGETS:-"target_command phase_command robot_state pose_target iiwa_status panda_status primitive_yaml daemon_config demonstration_csv library_yaml lcm_log"}
+targets=${ALDMP_FUZZ_TARGETS:-"target_command phase_command signed_command robot_state pose_target iiwa_status panda_status primitive_yaml daemon_config demonstration_csv library_yaml lcm_log"}
 jobs=${ALDMP_FUZZ_JOBS:-$(nproc)}
 out=${ALDMP_FUZZ_OUT:-$build/runs}
 

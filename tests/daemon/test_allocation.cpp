@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include "aldmp/executive/auth.hpp"
 #include "aldmp/executive/driver_clock.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "aldmp/executive/pose_node.hpp"
@@ -133,7 +134,9 @@ std::vector<std::vector<std::uint8_t>> iiwa_statuses(const Primitive& primitive,
 
 // `iiwa`: aldmpd --driver iiwa: the statuses through the intake's bounded decoder, the tick on
 // the driver's clock (one per status), lcmt_iiwa_command encoded beside lcmt_setpoint.
-void count_tick_allocations(bool robot_loop, bool iiwa = false) {
+// `signed_commands`: authentication on, every command signed (verified on the producer thread
+// inside the counted scope too: no allocation there either).
+void count_tick_allocations(bool robot_loop, bool iiwa = false, bool signed_commands = false) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
   const Primitive& curve = fitted("curve2d.csv");
@@ -158,7 +161,14 @@ void count_tick_allocations(bool robot_loop, bool iiwa = false) {
   CommandIntake intake(executive);
   intake.set_robot_id("arm");
   if (iiwa) intake.set_driver_clock(&driver_clock);
-  const std::vector<Encoded> stream = command_stream(curve, 40);
+  std::vector<Encoded> stream = command_stream(curve, 40);
+  if (signed_commands) {
+    AuthOptions auth;
+    auth.keys = {generate_auth_key(1)};
+    auth.session = 77;
+    intake.set_authentication(auth);
+    for (Encoded& e : stream) sign_command(e.bytes.data(), e.bytes.size(), 77, auth.keys[0]);
+  }
   const std::vector<std::vector<std::uint8_t>> states =
       iiwa ? iiwa_statuses(curve, 5 * stream.size()) : robot_states(curve, 5 * stream.size());
   const auto feed = [&](const std::vector<std::uint8_t>& bytes) {
@@ -243,6 +253,10 @@ void count_tick_allocations(bool robot_loop, bool iiwa = false) {
     EXPECT_EQ(driver.sender().failures(), 0);
     EXPECT_EQ(driver.sender().dropped(), 0);
   }
+  if (signed_commands) {
+    const AuthCounters& a = intake.auth_counters();
+    EXPECT_EQ(a.no_mac + a.bad_mac + a.unknown_key + a.stale_session + a.sequence, 0);
+  }
   if (robot_loop) {
     EXPECT_EQ(intake.robot_states_rejected(), 0) << intake.robot_state_error();
     EXPECT_GT(executive.robot_report().received, 100);
@@ -263,6 +277,10 @@ TEST(TickAllocations, NoneOnAnIiwaDriversClock) { count_tick_allocations(true, t
 // Pose mode: PoseExecutive (PoseStepper, the speed cap on the norms, the output guard) and the
 // lcmt_pose_setpoint publisher over udpm, with pose targets and phase commands decoded and
 // validated on another thread as the LCM thread does.
+// Authentication on: every command signed, verified on the LCM side (the producer thread here)
+// before it reaches the tick; the tick is the same, and the whole process allocates nothing.
+TEST(TickAllocations, NoneWithSignedCommands) { count_tick_allocations(false, false, true); }
+
 TEST(TickAllocations, NoneInPoseMode) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();

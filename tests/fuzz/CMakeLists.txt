@@ -58,6 +58,8 @@ if(ALDMP_BUILD_LCM)
   aldmp_fuzz_target(phase_command aldmp_executive)
   aldmp_fuzz_target(robot_state aldmp_executive)
   aldmp_fuzz_target(pose_target aldmp_executive)
+  # The authentication of commands (a key, a session): signed, unsigned, altered, replayed.
+  aldmp_fuzz_target(signed_command aldmp_executive)
   aldmp_fuzz_target(iiwa_status aldmp_executive)
   aldmp_fuzz_target(panda_status aldmp_executive)
   # LCM log files as `aldmp fit` reads them, with the status decoding of tools/teach.cpp.
@@ -72,7 +74,7 @@ if(ALDMP_BUILD_LCM)
 
   # The LCM seeds, from the generated types of this build (make_lcm_seeds.cpp).
   add_executable(aldmp_make_lcm_seeds make_lcm_seeds.cpp)
-  target_link_libraries(aldmp_make_lcm_seeds PRIVATE aldmp_lcmtypes)
+  target_link_libraries(aldmp_make_lcm_seeds PRIVATE aldmp_lcmtypes aldmp_executive)  # signing
   aldmp_target_warnings(aldmp_make_lcm_seeds)
   if(NOT ALDMP_FUZZ)
     add_test(NAME fuzz_lcm_seeds COMMAND aldmp_make_lcm_seeds ${ALDMP_FUZZ_GENERATED})

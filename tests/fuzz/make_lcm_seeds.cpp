@@ -3,6 +3,7 @@
 //   make_lcm_seeds OUT  ->  OUT/target_command/*.bin, OUT/phase_command/*.bin,
 //                           OUT/robot_state/*.bin, OUT/pose_target/*.bin,
 //                           OUT/iiwa_status/*.bin, OUT/panda_status/*.bin (Drake's driver types)
+//                           OUT/signed_command/*.bin (signed with fuzz_auth.hpp's key)
 // Valid commands of every action, commands the intake must refuse (NaN, far goals, unknown
 // names and actions, INT64_MAX sequences) and malformed messages: array counts of -1, 2^30 and
 // 2^31-1 (patched into a valid encoding, found by a marker value in the array), truncations,
@@ -16,6 +17,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "aldmp/lcmt_phase_command.hpp"
@@ -24,6 +26,7 @@
 #include "aldmp/lcmt_target_command.hpp"
 #include "drake/lcmt_iiwa_status.hpp"
 #include "drake/lcmt_panda_status.hpp"
+#include "fuzz_auth.hpp"
 
 namespace fs = std::filesystem;
 using Bytes = std::vector<std::uint8_t>;
@@ -394,6 +397,65 @@ void panda_status_seeds(const fs::path& folder) {
   malformed(folder, "seven", encode(panda_status(7, 1700000000000000, 0.1)));
 }
 
+// The signed_command target's seeds (fuzz_auth.hpp): an options byte, then a command signed
+// with the fuzz key for the fuzz session, or unsigned, signed by another key, for another
+// session, with an unknown key id, or altered in one byte.
+void signed_seeds(const fs::path& folder) {
+  using aldmp::lcmt_phase_command;
+  using aldmp::lcmt_target_command;
+  const aldmp::AuthKey key = aldmp::fuzz::fuzz_key();
+  aldmp::AuthKey other = key;
+  other.bytes.fill(0x33);
+  aldmp::AuthKey unknown = key;
+  unknown.id = 7;
+  const auto seed = [&](const std::string& name, std::uint8_t options, Bytes bytes,
+                        const aldmp::AuthKey* signer, std::int64_t session) {
+    if (signer != nullptr) aldmp::sign_command(bytes.data(), bytes.size(), session, *signer);
+    bytes.insert(bytes.begin(), options);
+    write(folder, name, bytes);
+  };
+  lcmt_target_command start{};
+  start.utime = 1700000000000000;
+  start.sender = 42;
+  start.sequence = 1;
+  start.action = lcmt_target_command::START;
+  start.primitive = "line";
+  const Bytes start_bytes = encode(start);
+  const std::int64_t session = aldmp::fuzz::kFuzzSession;
+  seed("start_signed", 0, start_bytes, &key, session);
+  seed("start_unsigned", 0, start_bytes, nullptr, 0);
+  seed("start_other_key", 0, start_bytes, &other, session);
+  seed("start_unknown_key", 0, start_bytes, &unknown, session);
+  seed("start_stale_session", 0, start_bytes, &key, session + 1);
+  Bytes altered = start_bytes;
+  aldmp::sign_command(altered.data(), altered.size(), session, key);
+  altered[20] ^= 0x01;
+  seed("start_altered", 0, altered, nullptr, 0);
+  start.action = lcmt_target_command::SET_GOAL;
+  start.primitive = "";
+  start.goal = {0.4, -0.2};
+  start.num_goal = 2;
+  seed("set_goal_signed", 0, encode(start), &key, session);
+  lcmt_phase_command phase{};
+  phase.sender = 42;
+  phase.sequence = 2;
+  for (const auto& [name, action, value] :
+       {std::tuple{"speed", lcmt_phase_command::SPEED, 0.5},
+        std::tuple{"resume", lcmt_phase_command::RESUME, 0.0},
+        std::tuple{"seek", lcmt_phase_command::SEEK_PHASE, 0.5},
+        std::tuple{"heartbeat", lcmt_phase_command::HEARTBEAT, 0.0},
+        std::tuple{"stop", lcmt_phase_command::STOP, 0.0}}) {
+    phase.action = action;
+    phase.value = value;
+    seed(std::string(name) + "_signed", aldmp::fuzz::kPhaseChannel, encode(phase), &key, session);
+    seed(std::string(name) + "_unsigned", aldmp::fuzz::kPhaseChannel, encode(phase), nullptr, 0);
+    seed(std::string(name) + "_unsigned_strict",
+         aldmp::fuzz::kPhaseChannel | aldmp::fuzz::kRequireForHalts, encode(phase), nullptr, 0);
+    seed(std::string(name) + "_signed_strict",
+         aldmp::fuzz::kPhaseChannel | aldmp::fuzz::kRequireForHalts, encode(phase), &key, session);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -403,7 +465,7 @@ int main(int argc, char** argv) {
   }
   const fs::path out(argv[1]);
   for (const char* kind : {"target_command", "phase_command", "robot_state", "pose_target",
-                           "iiwa_status", "panda_status"}) {
+                           "iiwa_status", "panda_status", "signed_command"}) {
     fs::create_directories(out / kind);
   }
   target_seeds(out / "target_command");
@@ -412,9 +474,10 @@ int main(int argc, char** argv) {
   pose_target_seeds(out / "pose_target");
   iiwa_status_seeds(out / "iiwa_status");
   panda_status_seeds(out / "panda_status");
+  signed_seeds(out / "signed_command");
   std::printf(
       "make_lcm_seeds: wrote %s/{target_command,phase_command,robot_state,pose_target,iiwa_status,"
-      "panda_status}\n",
+      "panda_status,signed_command}\n",
       out.string().c_str());
   return 0;
 }
