@@ -119,3 +119,11 @@ robot:
     halt_at: 0.05
     pause_beyond: 0.1
     stop_beyond: 0.2
+
+# Authenticated commands (docs/daemon.md, "Authenticated commands"). Without a key (the
+# default) commands are not authenticated: anything that reaches the LCM group can command.
+auth:
+  # key_file: aldmp.key       # example: aldmp keygen -o FILE (mode 0600, relative to this file;
+                              # --auth-key wins): START, SET_GOAL, RESUME, SPEED, SEEK, pose
+                              # targets and HEARTBEAT need a MAC with one of its keys
+  require_for_halts: false    # true: STOP and PAUSE need a MAC too (default: they never do)

@@ -69,12 +69,12 @@ def load_auth_key(path):
                 raise ValueError(f"{where}: expected '<key id> <64 hex digits>'")
             if not words[0].isdigit() or not 1 <= int(words[0]) <= 2**31 - 1:
                 raise ValueError(f"{where}: the key id must be an integer in [1, 2147483647]")
+            if len(words[1]) != 2 * KEY_BYTES:
+                raise ValueError(f"{where}: the key must be {2 * KEY_BYTES} hex digits")
             try:
                 key = bytes.fromhex(words[1])
             except ValueError:
-                raise ValueError(f"{where}: the key is not hex") from None
-            if len(words[1]) != 2 * KEY_BYTES:
-                raise ValueError(f"{where}: the key must be {2 * KEY_BYTES} hex digits")
+                raise ValueError(f"{where}: the key has a character that is not hex") from None
             return int(words[0]), key
     raise ValueError(f"{path}: no key in the file (aldmp keygen -o FILE makes one)")
 

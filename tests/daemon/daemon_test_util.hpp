@@ -182,6 +182,14 @@ std::vector<std::uint8_t> encode_phase(std::int64_t sender, std::int64_t sequenc
                                        std::int8_t action, double value,
                                        bool wrong_fingerprint = false, std::size_t drop_last = 0);
 
+// The bytes of a generated LCM message, as a typed publish sends them.
+template <typename Message>
+std::vector<std::uint8_t> bytes_of(const Message& message) {
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(message.getEncodedSize()));
+  message.encode(out.data(), 0, static_cast<int>(out.size()));
+  return out;
+}
+
 // Peak resident set size of a process now [kB] (VmRSS of /proc/PID/status), -1 if unknown.
 long resident_kb(pid_t pid);
 

@@ -13,6 +13,7 @@
 
 #include "aldmp/error.hpp"
 #include "aldmp/executive/auth.hpp"
+#include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
 #include "daemon_test_util.hpp"
@@ -27,13 +28,6 @@ AuthKey fixed_key(std::int32_t id, std::uint8_t fill) {
   key.id = id;
   key.bytes.fill(fill);
   return key;
-}
-
-template <typename Message>
-std::vector<std::uint8_t> bytes_of(const Message& message) {
-  std::vector<std::uint8_t> out(static_cast<std::size_t>(message.getEncodedSize()));
-  message.encode(out.data(), 0, static_cast<int>(out.size()));
-  return out;
 }
 
 lcmt_target_command start_message(std::int64_t sender, std::int64_t sequence) {
@@ -344,6 +338,29 @@ TEST(AuthIntake, OffIsTodaysBehaviourAndTheSessionIsRandom) {
   int queued = 0;
   while (executive.inbox().pop(command)) ++queued;
   EXPECT_EQ(queued, 2);
+}
+
+}  // namespace
+}  // namespace aldmp::test
+
+namespace aldmp::test {
+namespace {
+
+TEST(AuthConfig, ReadsTheKeyFileRelativeToTheConfigurationAndThePolicy) {
+  const DaemonConfig config = daemon_config_from_yaml(
+      "auth:\n  key_file: keys/aldmp.key\n  require_for_halts: true\n", "cell.yaml", "/etc/aldmp");
+  EXPECT_EQ(config.auth.key_file, "/etc/aldmp/keys/aldmp.key");
+  EXPECT_TRUE(config.auth.require_for_halts);
+  const DaemonConfig none = daemon_config_from_yaml("status_rate: 20\n", "cell.yaml", "/etc");
+  EXPECT_TRUE(none.auth.key_file.empty());
+  EXPECT_FALSE(none.auth.require_for_halts);
+  try {
+    daemon_config_from_yaml("auth:\n  key: x\n", "cell.yaml", "/etc");
+    ADD_FAILURE() << "an unknown key was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cell.yaml:2: auth.key: unknown key"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -38,13 +38,6 @@ class KeyFile {
   AuthKey key_;
 };
 
-template <typename Message>
-std::vector<std::uint8_t> bytes_of(const Message& message) {
-  std::vector<std::uint8_t> out(static_cast<std::size_t>(message.getEncodedSize()));
-  message.encode(out.data(), 0, static_cast<int>(out.size()));
-  return out;
-}
-
 // START curve2d as `run`'s sender with `sequence`; signed with `key` for `session` if given.
 std::vector<std::uint8_t> start_bytes(const DaemonRun& run, std::int64_t sequence,
                                       const AuthKey* key, std::int64_t session) {

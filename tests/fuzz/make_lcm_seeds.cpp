@@ -440,11 +440,11 @@ void signed_seeds(const fs::path& folder) {
   phase.sender = 42;
   phase.sequence = 2;
   for (const auto& [name, action, value] :
-       {std::tuple{"speed", lcmt_phase_command::SPEED, 0.5},
-        std::tuple{"resume", lcmt_phase_command::RESUME, 0.0},
-        std::tuple{"seek", lcmt_phase_command::SEEK_PHASE, 0.5},
-        std::tuple{"heartbeat", lcmt_phase_command::HEARTBEAT, 0.0},
-        std::tuple{"stop", lcmt_phase_command::STOP, 0.0}}) {
+       {std::tuple{"speed", std::int8_t{lcmt_phase_command::SPEED}, 0.5},
+        std::tuple{"resume", std::int8_t{lcmt_phase_command::RESUME}, 0.0},
+        std::tuple{"seek", std::int8_t{lcmt_phase_command::SEEK_PHASE}, 0.5},
+        std::tuple{"heartbeat", std::int8_t{lcmt_phase_command::HEARTBEAT}, 0.0},
+        std::tuple{"stop", std::int8_t{lcmt_phase_command::STOP}, 0.0}}) {
     phase.action = action;
     phase.value = value;
     seed(std::string(name) + "_signed", aldmp::fuzz::kPhaseChannel, encode(phase), &key, session);

@@ -3,6 +3,7 @@
 tcpq needs LCM's hub (lcm.lcm.TCPService from the lcm wheel's lcm.jar) and sends nothing but
 loopback TCP: no multicast, no network namespace needed by this test process itself.
 """
+import contextlib
 import os
 import signal
 import socket
@@ -14,6 +15,8 @@ import numpy as np
 import pytest
 
 import aldmp
+import aldmp.client
+from aldmp.lcmt_phase_command import lcmt_phase_command
 from conftest import curve2d
 
 LCM_JAR = os.path.join(os.path.dirname(os.path.dirname(lcm.__file__)), "share", "java", "lcm.jar")
@@ -52,9 +55,10 @@ def stop(process):
             process.wait()
 
 
-@pytest.fixture(scope="module")
-def daemon(aldmpd, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("aldmpd")
+@contextlib.contextmanager
+def serving(aldmpd, folder, arguments=()):
+    """curve2d fitted into `folder`, LCM's hub on a free port and aldmpd on it (with
+    `arguments`): yields (url, primitive); both processes stop at the end."""
     t, Y = curve2d()
     primitive = aldmp.fit(t, Y, name="curve2d")
     primitive.save(str(folder / "curve2d.yaml"))
@@ -69,11 +73,19 @@ def daemon(aldmpd, tmp_path_factory):
         log = open(folder / "aldmpd.log", "w")
         processes.append(subprocess.Popen(
             [aldmpd, "--config", str(folder / "aldmpd.yaml"), "--primitive",
-             str(folder / "curve2d.yaml"), "--lcm-url", url], stdout=log, stderr=log))
-        yield url, primitive, folder
+             str(folder / "curve2d.yaml"), "--lcm-url", url, *arguments],
+            stdout=log, stderr=log))
+        yield url, primitive
     finally:
         for process in reversed(processes):
             stop(process)
+
+
+@pytest.fixture(scope="module")
+def daemon(aldmpd, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("aldmpd")
+    with serving(aldmpd, folder) as (url, primitive):
+        yield url, primitive, folder
 
 
 def test_commands_acks_setpoints_and_statuses(daemon):
@@ -146,3 +158,63 @@ def test_no_daemon_on_these_channels_times_out(daemon):
             next(client.setpoints(timeout=0.3))
     with pytest.raises(ValueError, match="goal: nan is not finite"):
         aldmp.Client(url=url).set_goal([float("nan"), 0.0])
+
+
+@pytest.fixture(scope="module")
+def signed_daemon(aldmpd, aldmp_cli, tmp_path_factory):
+    """aldmpd with a key (aldmp keygen), on a hub of its own."""
+    folder = tmp_path_factory.mktemp("aldmpd_auth")
+    key = folder / "aldmp.key"
+    subprocess.run([aldmp_cli, "keygen", "-o", str(key)], check=True, capture_output=True)
+    with serving(aldmpd, folder, ["--auth-key", str(key)]) as (url, _):
+        yield url, key, folder
+
+
+def test_a_key_signs_every_command_and_a_replay_is_refused(signed_daemon, monkeypatch):
+    url, key, folder = signed_daemon
+    monkeypatch.delenv("ALDMP_AUTH_KEY_FILE", raising=False)
+    with aldmp.Client(url=url, timeout=10.0) as unsigned:
+        ack = unsigned.start("curve2d")
+        assert not ack.accepted
+        assert "not authenticated: a MAC is needed" in ack.reason
+        assert unsigned.session is not None and unsigned.session != 0
+        assert unsigned.status().auth_enabled
+    with aldmp.Client(url=url, timeout=10.0, auth_key_file=str(key)) as client:
+        ack = client.start("curve2d")
+        assert ack.accepted, ack.reason
+        client.heartbeat()
+        assert client.set_speed_scale(0.5).accepted
+        # The bytes of a signed command, sent twice: the second is a replay.
+        message = lcmt_phase_command()
+        message.action = lcmt_phase_command.SPEED
+        message.value = 0.7
+        client._stamp(message)
+        message.mac = bytes(aldmp.client.MAC_BYTES)
+        data = aldmp.client.sign(message.encode(), client.session,
+                                 *aldmp.client.load_auth_key(str(key)))
+        client.lcm.publish(client.channels["phase"], data)
+        assert client._wait_ack(message.sequence, None).accepted
+        client.lcm.publish(client.channels["phase"], data)
+        replayed = client._wait_ack(message.sequence, None)
+        assert not replayed.accepted
+        assert "replayed" in replayed.reason
+        assert client.stop().accepted
+        status = client.status(timeout=5.0)
+        assert status.auth_no_mac == 1 and status.auth_sequence == 1
+    monkeypatch.setenv("ALDMP_AUTH_KEY_FILE", str(key))
+    with aldmp.Client(url=url, timeout=10.0) as from_environment:
+        assert from_environment.start("curve2d").accepted
+        assert from_environment.stop().accepted
+
+
+def test_a_key_file_others_can_read_is_refused(signed_daemon, tmp_path):
+    _, key, _ = signed_daemon
+    shared = tmp_path / "shared.key"
+    shared.write_bytes(key.read_bytes())
+    os.chmod(shared, 0o644)
+    with pytest.raises(ValueError, match="readable or writable by group or others"):
+        aldmp.Client(auth_key_file=str(shared))
+    os.chmod(shared, 0o600)
+    shared.write_text("1 abc\n")
+    with pytest.raises(ValueError, match="shared.key:1: the key must be 64 hex digits"):
+        aldmp.Client(auth_key_file=str(shared))
