@@ -174,11 +174,11 @@ def test_a_key_signs_every_command_and_a_replay_is_refused(signed_daemon, monkey
     url, key, folder = signed_daemon
     monkeypatch.delenv("ALDMP_AUTH_KEY_FILE", raising=False)
     with aldmp.Client(url=url, timeout=10.0) as unsigned:
+        assert unsigned.status().auth_enabled  # aldmpd is up (over tcpq: it listens)
+        assert unsigned.session is not None and unsigned.session != 0
         ack = unsigned.start("curve2d")
         assert not ack.accepted
         assert "not authenticated: a MAC is needed" in ack.reason
-        assert unsigned.session is not None and unsigned.session != 0
-        assert unsigned.status().auth_enabled
     with aldmp.Client(url=url, timeout=10.0, auth_key_file=str(key)) as client:
         ack = client.start("curve2d")
         assert ack.accepted, ack.reason
