@@ -16,6 +16,7 @@
 #include "aldmp/executive/daemon_config.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/executive/executive_node.hpp"
+#include "aldmp/executive/pose_executive.hpp"
 #include "daemon_test_util.hpp"
 
 namespace aldmp::test {
@@ -317,6 +318,37 @@ TEST(AuthIntake, HeartbeatsCountOnlySignedAndFreshOnes) {
   in.feed_phase(beat);  // replayed
   EXPECT_EQ(in.intake.auth_counters().sequence, 1);
   EXPECT_EQ(in.intake.auth_counters().no_mac, 1);
+}
+
+TEST(AuthIntake, PoseTargetsNeedAMacToo) {
+  RecordingPoseSink sink;
+  PoseExecutive executive({fitted_pose("reach")}, PoseExecutiveOptions{}, sink);
+  CommandIntake intake(executive);
+  AuthOptions options;
+  options.keys = {fixed_key(1, 0x11)};
+  options.session = kSession;
+  intake.set_authentication(options);
+  lcmt_pose_target m{};
+  m.sender = 5;
+  m.sequence = 1;
+  m.action = lcmt_pose_target::START;
+  m.primitive = "reach";
+  m.start_orientation[0] = m.goal_orientation[0] = 1.0;
+  std::vector<std::uint8_t> bytes = bytes_of(m);
+  intake.on_pose_target(bytes.data(), bytes.size());
+  std::vector<Ack> acks = intake.take_rejections();
+  ASSERT_EQ(acks.size(), 1u);
+  EXPECT_EQ(acks[0].code, Rejection::kNotSigned);
+  sign_command(bytes.data(), bytes.size(), kSession, options.keys[0]);
+  intake.on_pose_target(bytes.data(), bytes.size());
+  EXPECT_TRUE(intake.take_rejections().empty());
+  Command command;
+  EXPECT_TRUE(executive.inbox().pop(command));
+  intake.on_pose_target(bytes.data(), bytes.size());  // replayed
+  acks = intake.take_rejections();
+  ASSERT_EQ(acks.size(), 1u);
+  EXPECT_EQ(acks[0].code, Rejection::kReplayed);
+  EXPECT_FALSE(executive.inbox().pop(command));
 }
 
 TEST(AuthIntake, OffIsTodaysBehaviourAndTheSessionIsRandom) {
