@@ -16,6 +16,7 @@ add_library(aldmp
   primitive_io.cpp
   quaternion.cpp
   rollout.cpp
+  spatial_scaling.cpp
   stepper.cpp
   stepper/dynamics.cpp
   stepper/goal_filter.cpp

@@ -127,7 +127,8 @@ Demonstration prepared(const Demonstration& demo, const FitOptions& options, Fit
 Eigen::VectorXd forcing_scale(const Demonstration& demo, const FitOptions& options) {
   const int dofs = demo.dofs();
   Eigen::VectorXd scale = Eigen::VectorXd::Ones(dofs);
-  if (options.scaling == ForcingScaling::kFixed) return scale;
+  // Similarity scaling applies S to the forcing term at execution: its weights are fixed's.
+  if (options.scaling != ForcingScaling::kGoalOffset) return scale;
   for (int j = 0; j < dofs; ++j) {
     const double offset = demo.positions(demo.samples() - 1, j) - demo.positions(0, j);
     const double range = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
@@ -137,7 +138,8 @@ Eigen::VectorXd forcing_scale(const Demonstration& demo, const FitOptions& optio
               << (static_cast<int>(demo.names.size()) > j ? " (" + demo.names[j] + ")" : "")
               << ": g - y0 = " << offset << " (range " << range
               << ") is too small for scaling goal-offset, the weights would explode; use "
-                 "scaling fixed";
+                 "scaling similarity (the whole shape turned and scaled with the start-to-goal "
+                 "vector) or fixed";
       throw Error(message.str());
     }
     scale[j] = offset;

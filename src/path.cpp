@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "aldmp/error.hpp"
+#include "aldmp/spatial_scaling.hpp"
 #include "ode_solver.hpp"
 
 namespace aldmp {
@@ -13,9 +14,12 @@ struct PathSystem {
   const Primitive* primitive;
   int dofs;
   std::vector<double> goal;
-  std::vector<double> forcing_scale;
+  // F = mix (sum w phi): the identity (fixed), diag(g - y0) (goal-offset, Eq. 3) or S of the
+  // similarity scaling (spatial_scaling.hpp); dofs x dofs, row-major.
+  std::vector<double> mix;
   std::vector<double> weights;  // row-major
   std::vector<double> phi;
+  std::vector<double> raw;  // sum w phi per DOF
 
   // Eqs. (9)-(11) divided by L: dy/ds = z / L, dz/ds = (alpha_z (beta_z (g - y) - z) + F) / L,
   // dx/ds = -alpha_x x / L.
@@ -26,9 +30,10 @@ struct PathSystem {
     const double x = y[2 * p.dofs];
     const BasisSpan span = p.primitive->basis().evaluate(x, p.phi.data());
     const double inv_length = 1.0 / d.length;
+    for (int j = 0; j < p.dofs; ++j) p.raw[j] = Basis::dot(span, p.phi.data(), p.weights.data() + j * n);
     for (int j = 0; j < p.dofs; ++j) {
-      const double f =
-          Basis::dot(span, p.phi.data(), p.weights.data() + j * n) * p.forcing_scale[j];
+      double f = 0.0;
+      for (int k = 0; k < p.dofs; ++k) f += p.mix[j * p.dofs + k] * p.raw[k];
       const double z = y[p.dofs + j];
       ydot[p.dofs + j] =
           (d.gains.alpha_z * (d.gains.beta_z * (p.goal[j] - y[j]) - z) + f) * inv_length;
@@ -58,13 +63,24 @@ PathSamples evaluate_path(const Primitive& primitive, int samples, const Eigen::
   PathSystem system{&primitive,
                     dofs,
                     std::vector<double>(g.data(), g.data() + dofs),
-                    std::vector<double>(dofs, 1.0),
+                    std::vector<double>(static_cast<std::size_t>(dofs) * dofs, 0.0),
                     {},
-                    std::vector<double>(primitive.basis_count())};
+                    std::vector<double>(primitive.basis_count()),
+                    std::vector<double>(dofs, 0.0)};
   Eigen::VectorXd tangent0 = d.start_tangent;
+  double ratio = 1.0;  // of the arc length (similarity scaling)
+  if (d.scaling == ForcingScaling::kSimilarity) {
+    const SpatialScaling spatial(primitive);
+    spatial.compute(y0.data(), g.data(), system.mix.data(), &ratio);
+    tangent0 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                              Eigen::RowMajor>>(system.mix.data(), dofs, dofs) *
+               d.start_tangent;
+  } else {
+    for (int j = 0; j < dofs; ++j) system.mix[j * dofs + j] = 1.0;
+  }
   if (d.scaling == ForcingScaling::kGoalOffset) {
     for (int j = 0; j < dofs; ++j) {
-      system.forcing_scale[j] = g[j] - y0[j];
+      system.mix[j * dofs + j] = g[j] - y0[j];
       tangent0[j] *= (g[j] - y0[j]) / (d.goal[j] - d.start[j]);
     }
   }
@@ -93,11 +109,11 @@ PathSamples evaluate_path(const Primitive& primitive, int samples, const Eigen::
   for (int i = 0; i < samples; ++i) {
     const double s = i * interval;
     if (i > 0 && solver.advance(s) != 0) throw Error("evaluate_path: the integrator failed");
-    out.arc_length[i] = s;
+    out.arc_length[i] = ratio * s;  // similarity: the arc length scales with the path
     out.phase[i] = y[2 * dofs];
     for (int j = 0; j < dofs; ++j) {
       out.position(i, j) = y[j];
-      out.tangent(i, j) = y[dofs + j] / d.length;
+      out.tangent(i, j) = y[dofs + j] / (ratio * d.length);
     }
   }
   return out;

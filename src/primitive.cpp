@@ -11,7 +11,15 @@ namespace aldmp {
 
 std::string_view to_string(Kind kind) { return kind == Kind::kAlDmp ? "al-dmp" : "dmp"; }
 std::string_view to_string(ForcingScaling scaling) {
-  return scaling == ForcingScaling::kFixed ? "fixed" : "goal-offset";
+  switch (scaling) {
+    case ForcingScaling::kFixed:
+      return "fixed";
+    case ForcingScaling::kGoalOffset:
+      return "goal-offset";
+    case ForcingScaling::kSimilarity:
+      return "similarity";
+  }
+  return "fixed";
 }
 std::string_view to_string(Timing timing) {
   return timing == Timing::kTimePhase ? "time-phase" : "arc-phase";
@@ -29,6 +37,7 @@ std::optional<Kind> parse_kind(std::string_view text) {
 std::optional<ForcingScaling> parse_scaling(std::string_view text) {
   if (text == "fixed") return ForcingScaling::kFixed;
   if (text == "goal-offset") return ForcingScaling::kGoalOffset;
+  if (text == "similarity") return ForcingScaling::kSimilarity;
   return std::nullopt;
 }
 
@@ -144,7 +153,7 @@ PrimitiveData validated(PrimitiveData d) {
         std::ostringstream message;
         message << "primitive: scaling goal-offset needs goal != start, but goal[" << j
                 << "] = " << d.goal[j] << " and start[" << j << "] = " << d.start[j]
-                << " (use scaling fixed)";
+                << " (use scaling similarity or fixed)";
         throw Error(message.str());
       }
     }

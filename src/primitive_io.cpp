@@ -245,7 +245,7 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   const std::string scaling = r.text(r.required(root, "scaling", ""), "scaling");
   const auto parsed_scaling = parse_scaling(scaling);
   if (!parsed_scaling) {
-    r.fail(root["scaling"], "scaling", "'" + scaling + "' is not fixed or goal-offset");
+    r.fail(root["scaling"], "scaling", "'" + scaling + "' is not fixed, goal-offset or similarity");
   }
   d.scaling = *parsed_scaling;
   d.start = r.reals(r.required(root, "start", ""), "start", dofs);

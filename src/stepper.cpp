@@ -117,8 +117,12 @@ struct Scratch {
         nom_a(dofs),
         off_v(dofs),
         goal(dofs),
-        derivative(state_size) {}
+        derivative(state_size),
+        transform(static_cast<std::size_t>(dofs) * dofs),
+        filtered_goal(dofs) {}
   std::vector<double> pub_p, pub_v, pub_a, nom_p, nom_v, nom_a, off_v, goal, derivative;
+  // S of the spatial scaling (dofs x dofs), for the const queries too.
+  mutable std::vector<double> transform, filtered_goal;
 };
 
 struct Stepper::Impl {
@@ -216,6 +220,7 @@ struct Stepper::Impl {
   void advance_motion(double k, const Eigen::VectorXd& velocity) noexcept;
   bool at_goal(const Eigen::VectorXd& velocity) const noexcept;
   void write_common(Setpoint& out) const noexcept;
+  double length_ratio() const noexcept;
 };
 
 Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
@@ -414,6 +419,7 @@ Stepper::Stepper(Primitive primitive, StepperOptions options) {
 Stepper::~Stepper() = default;
 
 const Primitive& Stepper::primitive() const noexcept { return impl_->primitive; }
+const SpatialScaling& Stepper::spatial_scaling() const noexcept { return impl_->model.spatial; }
 const StepperOptions& Stepper::options() const noexcept { return impl_->options; }
 MotionState Stepper::state() const noexcept { return impl_->public_state(); }
 double Stepper::time() const noexcept { return impl_->time; }
@@ -495,7 +501,7 @@ CommandResult Stepper::Impl::start(const double* position, const double* velocit
   return CommandResult::kAccepted;
 }
 
-// AL-DMP: z = L y'(0) (Eq. 32), scaled like Eq. (3) for goal-offset scaling, and the entry arc
+// AL-DMP: z = L S y'(0) (Eq. 32; S of the spatial scaling, Eq. 3 for goal-offset), and the entry arc
 // speed: the published velocity's component along the start tangent, blended into the
 // primitive's own; from rest, the start ramp.
 void Stepper::Impl::begin_path(double target) noexcept {
@@ -503,9 +509,14 @@ void Stepper::Impl::begin_path(double target) noexcept {
   double* y = solver.state();
   double along = 0.0;
   double norm = 0.0;
+  double* transform = scratch.transform.data();
+  model.path_transform(dynamics.start.data(), goal.target(), transform);
   for (int j = 0; j < model.dofs; ++j) {
-    const double c = model.path_scale(j, dynamics.start.data(), goal.target());
-    y[slots.z + j] = model.length * data.start_tangent[j] * c;
+    const double c = transform[j * model.dofs + j];
+    y[slots.z + j] = model.similarity
+                         ? model.length * model.apply(transform, model.dofs, j,
+                                                      data.start_tangent.data())
+                         : model.length * data.start_tangent[j] * c;
     const double tangent = y[slots.z + j] / model.length;
     along += model.metric[j] * scratch.pub_v[j] * tangent;
     norm += model.metric[j] * tangent * tangent;
@@ -524,10 +535,14 @@ void Stepper::Impl::begin_path(double target) noexcept {
 double Stepper::Impl::entry_speed(double along_tangent) const noexcept {
   const PrimitiveData& data = primitive.data();
   double entry = along_tangent;
+  double* transform = scratch.transform.data();
+  model.path_transform(dynamics.start.data(), goal.target(), transform);
   for (int j = 0; j < model.dofs; ++j) {
-    const double c = model.path_scale(j, dynamics.start.data(), goal.target());
-    const double D =
-        std::abs((dynamics.start[j] - goal.target(j)) - c * (data.start[j] - data.goal[j]));
+    double mapped = 0.0;  // (S (y0_ref - g_ref))_j
+    for (int k = 0; k < model.dofs; ++k) {
+      mapped += transform[j * model.dofs + k] * (data.start[k] - data.goal[k]);
+    }
+    const double D = std::abs((dynamics.start[j] - goal.target(j)) - mapped);
     if (D > 0.0) {
       entry = std::min(entry, model.length * std::sqrt(bounds.acceleration[j] /
                                                        (model.alpha_z * model.beta_z * D)));
@@ -646,8 +661,10 @@ CommandResult Stepper::seek_arc_length(double arc_length) noexcept {
   const detail::Model& m = impl_->model;
   if (!std::isfinite(arc_length)) return CommandResult::kNonFinite;
   if (!m.arc_length_model) return CommandResult::kNotApplicable;
-  if (arc_length < 0.0 || arc_length > m.length) return CommandResult::kOutOfRange;
-  return seek_phase(std::exp(-m.alpha_x * arc_length / m.length));  // Eq. (12)
+  // Similarity scaling: the arc length of the running path, s L long.
+  const double length = m.length * impl_->length_ratio();
+  if (arc_length < 0.0 || arc_length > length) return CommandResult::kOutOfRange;
+  return seek_phase(std::exp(-m.alpha_x * arc_length / length));  // Eq. (12)
 }
 
 CommandResult Stepper::Impl::seek(double phase) noexcept {
@@ -701,10 +718,15 @@ double Stepper::Impl::seek_velocity_mismatch(double phase) const noexcept {
   double worst = 0.0;
   bool at_rest = true;
   const std::vector<double>& published_velocity = scratch.pub_v;
+  double* transform = scratch.transform.data();
+  model.path_transform(dynamics.start.data(), goal.target(), transform);
   for (int j = 0; j < model.dofs; ++j) {
-    // Goal-offset scaling moves the path with c_j (ReferenceTable::at).
-    const double c = model.path_scale(j, dynamics.start.data(), goal.target());
-    const double target = k * c * look_ahead.velocity(node, j);
+    // The spatial scaling moves the path with S (ReferenceTable::at).
+    double mapped = 0.0;
+    for (int i = 0; i < model.dofs; ++i) {
+      mapped += transform[j * model.dofs + i] * look_ahead.velocity(node, i);
+    }
+    const double target = k * mapped;
     const double bound = bounds.velocity[j];
     worst = std::max(worst, std::abs(published_velocity[j] - target) / bound);
     // (finished: ~1e-6 L / T)
@@ -732,11 +754,11 @@ void Stepper::Impl::jump_to_path(double phase) noexcept {
   // The goal filter is complete from now on (what it had left is part of the offset), else the
   // attractor would pull towards g(t).
   goal.complete();
-  if (goal.changed() && !model.offset_scaling) {
+  if (goal.changed() && !model.offset_scaling && !model.similarity) {
     // After a goal change the path is the demonstrated one towards the new goal (translated so
     // that it ends there): the path from the old start would carry the attractor's correction
     // of the start-goal difference, |d2y/du2| ~ alpha_z beta_z |D|, at the path's beginning
-    // (goal-offset scaling has D = 0 by construction).
+    // (goal-offset and similarity scaling have D = 0 by construction).
     const PrimitiveData& data = primitive.data();
     for (int j = 0; j < model.dofs; ++j) {
       dynamics.start[j] = goal.target(j) - (data.goal[j] - data.start[j]);
@@ -993,7 +1015,7 @@ bool Stepper::Impl::write_motion(Setpoint& out) noexcept {
   out.phase = solver.state()[slots.phase];
   out.arc_speed =
       (model.arc_length_model && dynamics.equations == Equations::kPath && !offset.active())
-          ? factor * model.length
+          ? factor * model.length * length_ratio()
           : std::sqrt(speed_squared);
   return true;
 }
@@ -1107,7 +1129,19 @@ void Stepper::Impl::write_common(Setpoint& out) const noexcept {
   // AL-DMP: from the phase (Eq. 12) also at rest, so that a finished stop keeps the arc length
   // where it stopped (the distance travelled, chord_length, is another quantity).
   const double x = solver.state()[slots.phase];
-  out.arc_length = model.arc_length_model ? model.arc_length_of(x) : published.chord_length;
+  out.arc_length = model.arc_length_model ? model.arc_length_of(x) * length_ratio()
+                                          : published.chord_length;
+}
+
+// Similarity scaling: the arc length of the running path over the primitive's (the offset ratio
+// s at the filtered goal); 1 otherwise. The phase is the primitive's, s / L the same.
+double Stepper::Impl::length_ratio() const noexcept {
+  if (!model.similarity) return 1.0;
+  double* g = scratch.filtered_goal.data();
+  goal.at(time, g);
+  double ratio = 1.0;
+  model.spatial.compute(dynamics.start.data(), g, scratch.transform.data(), &ratio);
+  return ratio;
 }
 
 namespace detail {

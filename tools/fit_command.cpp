@@ -328,7 +328,8 @@ FitOptions fit_options_from(const Arguments& args, bool batch) {
   if (const auto scaling = args.text("--scaling")) {
     const auto parsed = parse_scaling(*scaling);
     if (!parsed) {
-      throw UsageError("option --scaling: '" + *scaling + "' is not fixed or goal-offset");
+      throw UsageError("option --scaling: '" + *scaling +
+                       "' is not fixed, goal-offset or similarity");
     }
     fit.scaling = *parsed;
   }
@@ -470,7 +471,8 @@ const CommandSpec& fit_command() {
         {"--alpha-x", "", "A", "phase gain alpha_x (default " + short_number(gains.alpha_x) + ")"},
         {"--min-arc-step", "", "DELTA",
          "smallest arc-length step of derivatives (default 1e-3 L, more for noisy data)"},
-        {"--scaling", "", "fixed|goal-offset", "forcing-term scaling (default fixed)"},
+        {"--scaling", "", "fixed|goal-offset|similarity",
+         "spatial scaling of the shape to new goals (default similarity)"},
         {"--timing", "", "time-phase|arc-phase",
          "AL-DMP speed profile over time or arc length (default time-phase)"},
         {"--timing-basis", "", "auto|N_T",

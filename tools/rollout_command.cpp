@@ -65,6 +65,11 @@ int run_rollout(const Arguments& args) {
   check_rollout_dofs(options, primitive);
   const Trajectory trajectory = checked_rollout(primitive, options, input);
   write_file_atomically(*output, trajectory_csv(trajectory));
+  if ((options.goal.size() != 0 || options.start.size() != 0) &&
+      trajectory.scaling_note != ScalingNote::kExact) {
+    std::cerr << "warning: " << input << ": " << scaling_fallback_message(trajectory.scaling_note)
+              << "\n";
+  }
   if (!args.has("--quiet")) {
     const Eigen::VectorXd goal = options.goal.size() ? options.goal : primitive.data().goal;
     const Eigen::VectorXd last = trajectory.position.row(trajectory.samples() - 1).transpose();

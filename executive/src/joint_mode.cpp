@@ -135,7 +135,10 @@ bool JointMode::in_motion() const noexcept {
 // translation invariant (the forcing term does not depend on y), so the translated start
 // has no attractor jump; started as it is from elsewhere, the spring of Eqs. (1)/(35) would
 // pull towards the demonstrated path with about alpha_z beta_z |y - y0| (sdot / L)^2, e.g.
-// 78 /s^2 for a 1 s standard DMP half a unit away.
+// 78 /s^2 for a 1 s standard DMP half a unit away. Under similarity scaling the start from
+// elsewhere has no attractor jump either (D = 0: the shape is turned and scaled onto the
+// robot's start-to-goal vector), so it starts towards the wanted goal, unshaped; a closed loop
+// falls back to translation and is shaped like fixed scaling.
 Rejection JointMode::start_now(const Command& command) noexcept {
   Stepper& current = stepper();
   Stepper& next = at(command.primitive);
@@ -148,13 +151,16 @@ Rejection JointMode::start_now(const Command& command) noexcept {
   const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
   const double* acceleration = command.has_start ? rest.data() : setpoint.acceleration.data();
   const PrimitiveData& data = next.primitive().data();
+  const bool shape_follows = data.scaling == ForcingScaling::kSimilarity &&
+                             !next.spatial_scaling().closed_loop();
   std::array<double, kMaxCommandDofs> wanted{};
   std::array<double, kMaxCommandDofs> translated{};
   bool shaped = false;
   for (int j = 0; j < dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
     wanted[i] = command.has_goal ? command.goal[i] : data.goal[j];
-    translated[i] = has_guard ? data.goal[j] + (position[j] - data.start[j]) : wanted[i];
+    translated[i] = has_guard && !shape_follows ? data.goal[j] + (position[j] - data.start[j])
+                                                : wanted[i];
     shaped = shaped || translated[i] != wanted[i];
   }
   const Rejection rejection =

@@ -15,4 +15,5 @@
 #include "aldmp/primitive_io.hpp"
 #include "aldmp/quaternion.hpp"
 #include "aldmp/rollout.hpp"
+#include "aldmp/spatial_scaling.hpp"
 #include "aldmp/stepper.hpp"

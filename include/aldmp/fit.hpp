@@ -24,7 +24,8 @@ struct FitOptions {
   Kind kind = Kind::kAlDmp;
   int basis_count = 30;  // N
   Gains gains;
-  ForcingScaling scaling = ForcingScaling::kFixed;
+  // The default by measurement over issue 25's goal grid (docs/design.md, "Spatial scaling").
+  ForcingScaling scaling = ForcingScaling::kSimilarity;
   // delta of Eq. (18), the smallest arc-length step of a numerical derivative, in path units.
   // Unset: 1e-3 L (well above the round-off of clean data), raised to a few times the noise
   // left after smoothing for a noisy recording (preprocess() in demonstration.hpp).

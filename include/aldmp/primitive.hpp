@@ -19,7 +19,11 @@ enum class Kind : std::uint8_t { kAlDmp, kDmp };
 //                motion returns near its start. New goals move the attractor only.
 //   kGoalOffset: F(x) = sum w phi(x) * (g - y0) per degree of freedom, the paper's Eq. (3):
 //                the shape scales with a new start or goal; ill-posed where g ~ y0.
-enum class ForcingScaling : std::uint8_t { kFixed, kGoalOffset };
+//   kSimilarity: F(x) = S sum w phi(x), S = s R: the whole shape turned by the minimal rotation
+//                that takes the demonstrated start-to-goal direction to the new one and scaled
+//                by the ratio of the offset norms (spatial_scaling.hpp); fitted as kFixed, so
+//                it never refuses a small per-DOF offset; a closed loop falls back to kFixed.
+enum class ForcingScaling : std::uint8_t { kFixed, kGoalOffset, kSimilarity };
 
 // What the AL-DMP's arc-length speed is a function of (docs/design.md, "Timing").
 //   kTimePhase: a timing phase x_t = exp(-alpha_x u_t), u_t = (int k dt) / T, with the speed

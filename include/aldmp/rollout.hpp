@@ -6,6 +6,7 @@
 
 #include "aldmp/demonstration.hpp"
 #include "aldmp/primitive.hpp"
+#include "aldmp/spatial_scaling.hpp"
 #include "aldmp/stepper.hpp"
 
 namespace aldmp {
@@ -29,6 +30,11 @@ struct Trajectory {
   double path_end_time = 0.0;
   Eigen::VectorXd path_end_position;
   bool finished = false;
+  // The spatial scaling at the start and goal (spatial_scaling.hpp): kExact, or the fallback
+  // similarity scaling took (a closed-loop demonstration, a new offset near zero, a half turn);
+  // and the ratio of the path's arc length to the primitive's (s of similarity scaling, else 1).
+  ScalingNote scaling_note = ScalingNote::kExact;
+  double length_ratio = 1.0;
   int samples() const { return static_cast<int>(time.size()); }
 };
 

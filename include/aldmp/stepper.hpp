@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "aldmp/primitive.hpp"
+#include "aldmp/spatial_scaling.hpp"
 
 namespace aldmp {
 
@@ -121,6 +122,8 @@ class Stepper {
   Stepper& operator=(const Stepper&) = delete;
 
   const Primitive& primitive() const noexcept;
+  // How the shape follows a new start and goal (its S, its guards; spatial_scaling.hpp).
+  const SpatialScaling& spatial_scaling() const noexcept;
   const StepperOptions& options() const noexcept;
   // A setpoint sized for this primitive (allocates; call outside the tick).
   Setpoint make_setpoint() const;

@@ -276,6 +276,14 @@ void bind_execution(nb::module_& m) {
               "when the phase reached exp(-alpha_x) [s]")
       .def_prop_ro("path_end_position", vector_view<Trajectory, &Trajectory::path_end_position>())
       .def_ro("finished", &Trajectory::finished)
+      .def_prop_ro(
+          "scaling_note",
+          [](const Trajectory& t) { return std::string(to_string(t.scaling_note)); },
+          "the spatial scaling at the start and goal: 'exact', or similarity's fallback "
+          "('closed-loop', 'small-offset': translated only; 'opposite': a half turn in the "
+          "plane of the motion)")
+      .def_ro("length_ratio", &Trajectory::length_ratio,
+              "arc length of the path over the primitive's (similarity: the offset ratio)")
       .def("__len__", &Trajectory::samples);
   m.def(
       "_rollout",

@@ -140,7 +140,7 @@ Kind kind_from(const std::string& text) {
 
 ForcingScaling scaling_from(const std::string& text) {
   const auto scaling = parse_scaling(text);
-  if (!scaling) throw Error("scaling: '" + text + "' is not fixed or goal-offset");
+  if (!scaling) throw Error("scaling: '" + text + "' is not fixed, goal-offset or similarity");
   return *scaling;
 }
 
@@ -190,7 +190,7 @@ void bind_primitive(nb::module_& m) {
       .def_prop_rw(
           "scaling", [](const FitOptions& o) { return std::string(to_string(o.scaling)); },
           [](FitOptions& o, const std::string& v) { o.scaling = scaling_from(v); },
-          "forcing-term scaling: 'fixed' or 'goal-offset' (Eq. 3)")
+          "spatial scaling: 'fixed', 'goal-offset' (Eq. 3) or 'similarity' (turned and scaled)")
       .def_rw("min_arc_step", &FitOptions::min_arc_step,
               "delta of Eq. (18) in path units; None: 1e-3 L")
       .def_rw("smoothing", &FitOptions::smoothing,

@@ -13,7 +13,31 @@ Dynamics::Dynamics(const Model& m, const TimingTable& t, AccelerationSource a)
       settle_tau_run(m.settle_tau),
       start(m.primitive.data().start.data(), m.primitive.data().start.data() + m.dofs),
       phi(static_cast<std::size_t>(std::max(m.basis_count, m.primitive.timing_basis_count())), 0.0),
-      dphi(phi.size(), 0.0) {}
+      dphi(phi.size(), 0.0),
+      transform(static_cast<std::size_t>(m.dofs) * m.dofs, 0.0),
+      raw_forcing(m.dofs, 0.0),
+      forcing(m.dofs, 0.0) {}
+
+// F per DOF into `forcing`: sum w phi, times g - y0 for goal-offset scaling (Eq. 3), mapped by
+// S(y0, g) for similarity scaling (spatial_scaling.hpp; S follows the filtered goal).
+void Dynamics::forcing_terms(const BasisSpan& span, const double* g) noexcept {
+  const Model& m = model;
+  const int dofs = m.dofs;
+  const int basis_count = m.basis_count;
+  const double* weights = m.weights.data();
+  const double* basis = phi.data();
+  const double* y0 = start.data();
+  if (!m.similarity) {
+    for (int j = 0; j < dofs; ++j) {
+      const double scale = m.offset_scaling ? g[j] - y0[j] : 1.0;
+      forcing[j] = Basis::dot(span, basis, weights + j * basis_count) * scale;
+    }
+    return;
+  }
+  for (int j = 0; j < dofs; ++j) raw_forcing[j] = Basis::dot(span, basis, weights + j * basis_count);
+  m.path_transform(y0, g, transform.data());
+  for (int j = 0; j < dofs; ++j) forcing[j] = Model::apply(transform.data(), dofs, j, raw_forcing.data());
+}
 
 namespace {
 
@@ -97,13 +121,13 @@ void Dynamics::rhs(double t, const double* y, double* ydot, double k, double k_r
   double* z_rate = ydot + slots.z;
   double factor = 0.0;
   double factor_rate = 0.0;
-  bool forcing = true;
+  bool with_forcing = true;
   BasisSpan span{};
   ydot[slots.clock] = 0.0;  // the timing clock (set below for time-phase timing)
   if (equations == Equations::kSettle) {
     factor = k / settle_tau_run;
     factor_rate = k_rate / settle_tau_run;
-    forcing = false;
+    with_forcing = false;
     ydot[slots.phase] = 0.0;
   } else if (m.time_phase) {
     span = m.primitive.basis().evaluate(y[slots.phase], phi.data());
@@ -118,19 +142,12 @@ void Dynamics::rhs(double t, const double* y, double* ydot, double k, double k_r
   }
   // Locals: the stores to ydot below could alias the model's members.
   const int dofs = m.dofs;
-  const int basis_count = m.basis_count;
-  const bool offset_scaling = m.offset_scaling;
   const double alpha_z = m.alpha_z;
   const double beta_z = m.beta_z;
-  const double* weights = m.weights.data();
-  const double* basis = phi.data();
-  const double* y0 = start.data();
+  if (with_forcing) forcing_terms(span, g);
+  const double* forcing_term = forcing.data();
   for (int j = 0; j < dofs; ++j) {
-    double f = 0.0;
-    if (forcing) {
-      const double scale = offset_scaling ? g[j] - y0[j] : 1.0;
-      f = Basis::dot(span, basis, weights + j * basis_count) * scale;
-    }
+    const double f = with_forcing ? forcing_term[j] : 0.0;
     // Eq. (35) / (1): L zdot = sdot (alpha_z (beta_z (g - y) - z) + F)
     z_rate[j] = factor * (alpha_z * (beta_z * (g[j] - position[j]) - z[j]) + f);
     position_rate[j] = factor * z[j];  // Eq. (36) / (2)

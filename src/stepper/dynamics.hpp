@@ -33,6 +33,11 @@ struct Dynamics {
   double entry_unit = 0.0;
   std::vector<double> start;      // y0 of the running motion (Eq. 3 scaling)
   std::vector<double> phi, dphi;  // basis values (room for either basis)
+  std::vector<double> transform;  // S of the spatial scaling (dofs x dofs)
+  std::vector<double> raw_forcing, forcing;  // sum w phi, and F
+
+  // F of Eqs. (1) / (35) per DOF into `forcing`, at the basis values in phi.
+  void forcing_terms(const BasisSpan& span, const double* g) noexcept;
 
   // ydot at (t, y) with the speed scale k, dk/dt and the goal g; also the common time factor
   // (sdot / L, k / tau) and, with_rate, its time derivative.

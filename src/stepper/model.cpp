@@ -15,7 +15,9 @@ Model::Model(const Primitive& p)
       basis_count(p.basis_count()),
       arc_length_model(p.kind() == Kind::kAlDmp),
       time_phase(arc_length_model && p.data().timing == Timing::kTimePhase),
-      offset_scaling(p.data().scaling == ForcingScaling::kGoalOffset) {
+      offset_scaling(p.data().scaling == ForcingScaling::kGoalOffset),
+      spatial(p) {
+  similarity = p.data().scaling == ForcingScaling::kSimilarity && !spatial.closed_loop();
   const PrimitiveData& d = p.data();
   length = d.length;
   duration = d.duration;

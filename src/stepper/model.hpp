@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "aldmp/primitive.hpp"
+#include "aldmp/spatial_scaling.hpp"
 
 namespace aldmp::detail {
 
@@ -36,6 +37,9 @@ struct Model {
   bool arc_length_model;
   bool time_phase;  // an AL-DMP with time-phase timing (Timing::kTimePhase)
   bool offset_scaling;
+  // Similarity scaling (not a closed loop): F = S F_ref with a full matrix S (spatial_scaling).
+  bool similarity;
+  SpatialScaling spatial;
   double length, duration, alpha_z, beta_z, alpha_x, end_phase;
   double speed_reference, accel_reference, speed_floor, envelope_width;
   double speed_knee;  // of the clamp of time-phase timing (kSpeedClampFraction v_ref)
@@ -52,10 +56,16 @@ struct Model {
   // Arc length of the AL-DMP from the phase (Eq. 12), and u = s / L.
   double arc_length_of(double x) const noexcept { return -length * std::log(x) / alpha_x; }
   double u_of(double x) const noexcept { return -std::log(x) / alpha_x; }
-  // c_j of goal-offset scaling, (g - y0) / (g_ref - y0_ref); 1 for fixed scaling.
-  double path_scale(int j, const double* start, const double* goal) const noexcept {
-    const PrimitiveData& d = primitive.data();
-    return offset_scaling ? (goal[j] - start[j]) / (d.goal[j] - d.start[j]) : 1.0;
+  // S of the motion from start to goal (dofs x dofs, row-major, into `matrix`): the identity
+  // for fixed scaling, diag((g - y0) / (g_ref - y0_ref)) for goal-offset, s R for similarity.
+  void path_transform(const double* start, const double* goal, double* matrix) const noexcept {
+    spatial.compute(start, goal, matrix);
+  }
+  // (S v)_j for a v in the primitive's own frame.
+  static double apply(const double* matrix, int dofs, int j, const double* v) noexcept {
+    double sum = 0.0;
+    for (int k = 0; k < dofs; ++k) sum += matrix[j * dofs + k] * v[k];
+    return sum;
   }
 };
 

@@ -37,6 +37,9 @@ ReferenceTable::ReferenceTable(const Model& model, std::vector<double>& phi) : m
   y_.assign(size, 0.0);
   z_.assign(size, 0.0);
   dz_.assign(size, 0.0);
+  transform_.assign(static_cast<std::size_t>(model.dofs) * model.dofs, 0.0);
+  offset_.assign(model.dofs, 0.0);
+  velocity_.assign(model.dofs, 0.0);
   integrate(phi);
 }
 
@@ -115,10 +118,24 @@ void ReferenceTable::at(double u, const double* start, const double* goal, doubl
       y = d.goal[j] + tail.m00 * e + tail.m01 * z;
       z = tail.m10 * e + tail.m11 * z;
     }
-    const double c = m.path_scale(j, start, goal);
-    const double D = (start[j] - goal[j]) - c * (d.start[j] - d.goal[j]);
-    y_out[j] = goal[j] + c * (y - d.goal[j]) + flow.m00 * D;
-    z_out[j] = c * z + flow.m10 * D;
+    offset_[j] = y - d.goal[j];
+    velocity_[j] = z;
+  }
+  const int n = m.dofs;
+  m.path_transform(start, goal, transform_.data());
+  for (int j = 0; j < n; ++j) {
+    double mapped_start = 0.0;  // (S (y0_ref - g_ref))_j
+    double mapped_offset = 0.0;
+    double mapped_velocity = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const double s = transform_[j * n + k];
+      mapped_start += s * (d.start[k] - d.goal[k]);
+      mapped_offset += s * offset_[k];
+      mapped_velocity += s * velocity_[k];
+    }
+    const double D = (start[j] - goal[j]) - mapped_start;
+    y_out[j] = goal[j] + mapped_offset + flow.m00 * D;
+    z_out[j] = mapped_velocity + flow.m10 * D;
   }
 }
 

@@ -29,9 +29,9 @@ class ReferenceTable {
 
   // The path of the motion from `start` to `goal` at u: the table (cubic Hermite in u) moved by
   // the linearity of Eqs. (9)-(10) in y0 and g:
-  //   y - g = c (y_ref - g_ref) + [exp(A u) (D, 0)]_0,  z = c z_ref + [exp(A u) (D, 0)]_1,
-  // D = (y0 - g) - c (y0_ref - g_ref), c = (g - y0) / (g_ref - y0_ref) for goal-offset scaling
-  // (also the scale of z0, as in start()) and 1 for fixed scaling.
+  //   y - g = S (y_ref - g_ref) + [exp(A u) (D, 0)]_0,  z = S z_ref + [exp(A u) (D, 0)]_1,
+  // D = (y0 - g) - S (y0_ref - g_ref), S the spatial scaling's matrix (Model::path_transform;
+  // also the map of z0, as in start()): diagonal for fixed and goal-offset scaling.
   void at(double u, const double* start, const double* goal, double* y_out,
           double* z_out) const noexcept;
 
@@ -46,6 +46,8 @@ class ReferenceTable {
   double step_ = 0.0;
   double end_ = 0.0;
   std::vector<double> y_, z_, dz_;
+  // Scratch of at(): S, and the table's y - g_ref and z at u.
+  mutable std::vector<double> transform_, offset_, velocity_;
 };
 
 }  // namespace aldmp::detail

@@ -307,7 +307,7 @@ TEST_F(Cli, InspectSummarizesAValidFileAndRejectsAnInvalidOne) {
   const Result r = run({"inspect", file("arm.yaml")});
   ASSERT_EQ(r.code, 0) << r.err;
   for (const char* expected : {"name:      arm7", "kind:      al-dmp", "dofs:      7", "N = 30",
-                               "alpha_z = 48", "scaling:   fixed", "T = 3 s"}) {
+                               "alpha_z = 48", "scaling:   similarity", "T = 3 s"}) {
     EXPECT_NE(r.out.find(expected), std::string::npos) << expected << " not in\n" << r.out;
   }
   std::string text = slurp(at("arm.yaml"));
@@ -541,7 +541,7 @@ INSTANTIATE_TEST_SUITE_P(
               "option --kind: 'promp' is not al-dmp or dmp"},
         Usage{"bad_scaling",
               {"fit", "@curve2d.csv", "-o", "x.yaml", "--scaling", "auto"},
-              "option --scaling: 'auto' is not fixed or goal-offset"},
+              "option --scaling: 'auto' is not fixed, goal-offset or similarity"},
         Usage{"negative_gain",
               {"fit", "@curve2d.csv", "-o", "x.yaml", "--alpha-z", "-1"},
               "option --alpha-z: must be positive, got '-1'"},

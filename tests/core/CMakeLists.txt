@@ -9,6 +9,7 @@ add_executable(aldmp_core_tests
   test_noise.cpp
   test_pose.cpp
   test_pose_stepper.cpp
+  test_spatial_scaling.cpp
   test_stepper.cpp
   test_stepper_properties.cpp
   test_timing.cpp)

@@ -128,7 +128,7 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"duration: ", "duration: abc", ":14: duration: 'abc' is not a number"},
       {"duration: ", "duration: .nan", "duration: '.nan' is not finite"},
       {"length: ", "", "length: missing (required key)"},
-      {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed or goal-offset"},
+      {"scaling: ", "scaling: sideways", "scaling: 'sideways' is not fixed, goal-offset or similarity"},
       {"goal: ", "goal: [1, 2, 3]", ":13: goal: 3 values, expected 2"},
       {"speed_weights: ", "speed_weights: [1]",
        "speed_weights: expected a list of 2..500 numbers (the timing basis count)"},

@@ -85,6 +85,11 @@ const Primitive& fitted(const std::string& csv, int basis, const std::string& na
   if (!slot) {
     FitOptions options;
     options.basis_count = basis;
+    // The executive's tests start primitives from far poses within limits derived tightly from
+    // the demonstrated motion; they test its translation-invariant start, i.e. fixed scaling
+    // (under the default similarity scaling the turned and scaled shape can leave those limits,
+    // and the supervisor rightly brakes: docs/design.md, "Spatial scaling").
+    options.scaling = ForcingScaling::kFixed;
     options.name = name.empty() ? csv.substr(0, csv.find('.')) : name;
     slot = std::make_unique<Primitive>(fit(read_csv(data_file(csv)), options));
   }

@@ -133,10 +133,15 @@ std::vector<std::vector<std::uint8_t>> iiwa_statuses(const Primitive& primitive,
 
 // `iiwa`: aldmpd --driver iiwa: the statuses through the intake's bounded decoder, the tick on
 // the driver's clock (one per status), lcmt_iiwa_command encoded beside lcmt_setpoint.
-void count_tick_allocations(bool robot_loop, bool iiwa = false) {
+// `scaling`: the primitive's spatial scaling (the command stream's goal changes then turn and
+// scale the forcing term in every tick).
+void count_tick_allocations(bool robot_loop, bool iiwa = false,
+                            ForcingScaling scaling = ForcingScaling::kFixed) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
-  const Primitive& curve = fitted("curve2d.csv");
+  PrimitiveData data = fitted("curve2d.csv").data();
+  data.scaling = scaling;
+  const Primitive curve(data);
   lcm::LCM lcm(kUdpmUrl);
   ASSERT_TRUE(lcm.good());
   RobotIdentity identity;
@@ -256,6 +261,10 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
 // With the robot in the loop: robot states through the intake's decoder and the wait-free
 // mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
 TEST(TickAllocations, NoneWithTheRobotInTheLoop) { count_tick_allocations(true); }
+
+TEST(TickAllocations, NoneUnderSimilarityScaling) {
+  count_tick_allocations(false, false, ForcingScaling::kSimilarity);
+}
 
 // Beside drake-iiwa-driver: its statuses decoded, the tick on its clock, its commands encoded.
 TEST(TickAllocations, NoneOnAnIiwaDriversClock) { count_tick_allocations(true, true); }
