@@ -113,7 +113,7 @@ void grid_table(const std::vector<Demonstration>& demos) {
            {ForcingScaling::kFixed, ForcingScaling::kGoalOffset, ForcingScaling::kSimilarity}) {
         const Cell c = measure(demo, kind, scaling);
         goals = std::max(goals, c.goals);
-        cells += c.refused ? "refused |"
+        cells += c.refused ? " refused |"
                            : " " + percent(c.worst_backwards) + " % / " + percent(c.worst_rms) +
                                  " %" + (c.note.empty() ? "" : " (" + c.note + ")") + " |";
       }
@@ -132,7 +132,9 @@ void issue_table() {
   const std::vector<Eigen::Vector2d> goals{{0.3, 0.0}, {-0.2, 0.0}, {0.0, 1.0}, {0.7, 0.7}};
   for (const Eigen::Vector2d& goal : goals) {
     for (const Kind kind : {Kind::kAlDmp, Kind::kDmp}) {
-      std::string row = "| (" + percent(goal.x()) + ", " + percent(goal.y()) + ") | " +
+      char where[48];
+      std::snprintf(where, sizeof where, "(%g, %g)", goal.x(), goal.y());
+      std::string row = "| " + std::string(where) + " | " +
                         std::string(to_string(kind)) + " |";
       for (const ForcingScaling scaling : {ForcingScaling::kFixed, ForcingScaling::kSimilarity}) {
         FitOptions options;

@@ -73,6 +73,8 @@ Eigen::Quaterniond checked_unit(const Eigen::Quaterniond& q, const char* field) 
 }
 
 PosePrimitiveData validated(PosePrimitiveData d) {
+  require(d.scaling != ForcingScaling::kGoalOffset,
+          "scaling goal-offset is not for poses (fixed or similarity)");
   require(d.start.position.allFinite(), "start position is not finite");
   require(d.goal.position.allFinite(), "goal position is not finite");
   d.start.orientation = checked_unit(d.start.orientation, "start orientation");
@@ -98,7 +100,7 @@ PrimitiveData chart_data(const PosePrimitiveData& d) {
   c.name = d.name;
   c.kind = d.kind;
   c.gains = d.gains;
-  c.scaling = ForcingScaling::kFixed;
+  c.scaling = d.scaling;  // similarity: of the position only (PoseStepper's spatial_dofs)
   c.centers = d.centers;
   c.widths = d.widths;
   c.start = pose_to_chart(d.start, d.goal.orientation);
@@ -235,7 +237,8 @@ bool PosePrimitiveData::operator==(const PosePrimitiveData& o) const {
   const auto same = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     return a.rows() == b.rows() && a.cols() == b.cols() && a == b;
   };
-  return name == o.name && kind == o.kind && gains == o.gains && same(centers, o.centers) &&
+  return name == o.name && kind == o.kind && gains == o.gains && scaling == o.scaling &&
+         same(centers, o.centers) &&
          same(widths, o.widths) && start.position == o.start.position &&
          start.orientation.coeffs() == o.start.orientation.coeffs() &&
          goal.position == o.goal.position &&
@@ -291,6 +294,7 @@ PosePrimitive fit_pose(const PoseDemonstration& input, const PoseFitOptions& opt
   data.name = c.name;
   data.kind = c.kind;
   data.gains = c.gains;
+  data.scaling = options.scaling;
   data.centers = c.centers;
   data.widths = c.widths;
   data.start = pose_from_chart(c.start, reference);

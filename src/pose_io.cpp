@@ -68,6 +68,8 @@ std::string to_yaml(const PosePrimitive& primitive) {
   out << "space: pose\n";
   out << "name: " << quoted(d.name) << "\n";
   out << "kind: " << to_string(d.kind) << "\n";
+  // Only when not fixed: pose files written before (and fixed ones) stay byte for byte.
+  if (d.scaling != ForcingScaling::kFixed) out << "scaling: " << to_string(d.scaling) << "\n";
   detail::write_basis_and_gains(out, chart);
   out << "start: " << pose_yaml(d.start) << "\n";
   out << "goal: " << pose_yaml(d.goal) << "\n";
@@ -99,6 +101,7 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
                                               "space",
                                               "name",
                                               "kind",
+                                              "scaling",
                                               "basis",
                                               "gains",
                                               "start",
@@ -123,6 +126,14 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
   PosePrimitiveData d;
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
   d.kind = detail::read_kind(r, root);
+  if (root["scaling"].IsDefined()) {
+    const std::string scaling = r.text(root["scaling"], "scaling");
+    const auto parsed = parse_scaling(scaling);
+    if (!parsed || *parsed == ForcingScaling::kGoalOffset) {
+      r.fail(root["scaling"], "scaling", "'" + scaling + "' is not fixed or similarity");
+    }
+    d.scaling = *parsed;
+  }
   d.gains = common.gains;
   d.centers = common.centers;
   d.widths = common.widths;

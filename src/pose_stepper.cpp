@@ -37,6 +37,7 @@ StepperOptions chart_options(const PosePrimitive& primitive, const PoseStepperOp
   check_bound(options.angular_velocity_bound, "angular_velocity_bound");
   check_bound(options.angular_acceleration_bound, "angular_acceleration_bound");
   StepperOptions result = options.stepper;
+  result.spatial_dofs = 3;  // similarity scaling turns and scales the position only
   const double given[4] = {options.linear_velocity_bound, options.angular_velocity_bound,
                            options.linear_acceleration_bound, options.angular_acceleration_bound};
   if (given[0] == 0.0 && given[1] == 0.0 && given[2] == 0.0 && given[3] == 0.0) return result;

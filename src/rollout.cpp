@@ -62,7 +62,8 @@ Trajectory rollout(const Primitive& primitive, const RolloutOptions& options) {
                 " samples is too long a rollout (max_time / period)");
   }
   Trajectory out;
-  SpatialScaling(primitive).matrix(start, goal, &out.scaling_note, &out.length_ratio);
+  SpatialScaling(primitive, options.stepper.spatial_dofs)
+      .matrix(start, goal, &out.scaling_note, &out.length_ratio);
   resize(out, capacity, dofs);
   Eigen::Index samples = 0;
   const auto record = [&](const Setpoint& p) {

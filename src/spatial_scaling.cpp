@@ -6,35 +6,32 @@
 
 namespace aldmp {
 
-std::string_view to_string(ScalingNote note) {
-  switch (note) {
-    case ScalingNote::kExact:
-      return "exact";
-    case ScalingNote::kSmallOffset:
-      return "small-offset";
-    case ScalingNote::kClosedLoop:
-      return "closed-loop";
-    case ScalingNote::kOpposite:
-      return "opposite";
-  }
-  return "exact";
-}
+namespace {
 
+// By ScalingNote: its name, and what the fallback did (for a CLI warning).
+struct NoteText {
+  std::string_view name, message;
+};
+constexpr NoteText kNoteTexts[] = {
+    {"exact", "similarity scaling: exact"},
+    {"small-offset",
+     "similarity scaling: the new start-to-goal offset is below 2 % of the demonstrated one, so "
+     "the shape is not turned or scaled (translated only, blended below 2 %)"},
+    {"closed-loop",
+     "similarity scaling: the demonstration's start and goal coincide (a closed loop), so the "
+     "shape is not turned or scaled (translated only)"},
+    {"opposite",
+     "similarity scaling: the new goal is (almost) opposite the demonstrated one; the shape is "
+     "turned by a half turn in the plane of the demonstrated motion"},
+};
+
+}  // namespace
+
+std::string_view to_string(ScalingNote note) {
+  return kNoteTexts[static_cast<std::size_t>(note)].name;
+}
 std::string_view scaling_fallback_message(ScalingNote note) {
-  switch (note) {
-    case ScalingNote::kExact:
-      return "similarity scaling: exact";
-    case ScalingNote::kSmallOffset:
-      return "similarity scaling: the new start-to-goal offset is below 2 % of the demonstrated "
-             "one, so the shape is not turned or scaled (translated only, blended below 2 %)";
-    case ScalingNote::kClosedLoop:
-      return "similarity scaling: the demonstration's start and goal coincide (a closed loop), "
-             "so the shape is not turned or scaled (translated only)";
-    case ScalingNote::kOpposite:
-      return "similarity scaling: the new goal is (almost) opposite the demonstrated one; the "
-             "shape is turned by a half turn in the plane of the demonstrated motion";
-  }
-  return "";
+  return kNoteTexts[static_cast<std::size_t>(note)].message;
 }
 
 namespace {
@@ -96,8 +93,10 @@ double rotation_entry(const A& a, const B& b, double c, int i, int j) noexcept {
 
 }  // namespace
 
-SpatialScaling::SpatialScaling(const Primitive& primitive)
-    : scaling_(primitive.data().scaling), dofs_(primitive.dofs()) {
+SpatialScaling::SpatialScaling(const Primitive& primitive, int spatial_dofs)
+    : scaling_(primitive.data().scaling),
+      dofs_(primitive.dofs()),
+      spatial_dofs_(spatial_dofs > 0 && spatial_dofs < dofs_ ? spatial_dofs : dofs_) {
   const PrimitiveData& d = primitive.data();
   root_.assign(dofs_, 1.0);
   if (d.kind == Kind::kAlDmp) {
@@ -109,26 +108,23 @@ SpatialScaling::SpatialScaling(const Primitive& primitive)
   double norm2 = 0.0;
   for (int j = 0; j < dofs_; ++j) {
     demo_offset_[j] = d.goal[j] - d.start[j];
-    demo_[j] = root_[j] * demo_offset_[j];
+    demo_[j] = j < spatial_dofs_ ? root_[j] * demo_offset_[j] : 0.0;
     norm2 += demo_[j] * demo_[j];
   }
   demo_norm_ = std::sqrt(norm2);
   // The primitive's own path (in the metric's coordinates, from its start): its size (the
   // AL-DMP's L, a standard DMP's travel) tells a closed loop, its largest excursion across the
   // offset is the plane of the motion (the half turn's).
-  const Eigen::MatrixXd path = own_path(primitive, root_);
-  double size = d.length;
-  if (d.kind != Kind::kAlDmp) {
-    size = 0.0;
-    for (Eigen::Index k = 1; k < path.rows(); ++k) size += (path.row(k) - path.row(k - 1)).norm();
-  }
+  const Eigen::MatrixXd path = own_path(primitive, root_).leftCols(spatial_dofs_);
+  double size = 0.0;  // (the AL-DMP's L over all its DOFs)
+  for (Eigen::Index k = 1; k < path.rows(); ++k) size += (path.row(k) - path.row(k - 1)).norm();
   closed_loop_ = !(demo_norm_ > kClosedLoopFraction * size);
   if (closed_loop_) return;
   for (double& value : demo_) value /= demo_norm_;
   double best = 0.0;
   for (Eigen::Index k = 0; k < path.rows(); ++k) {
-    std::vector<double> across(dofs_);
-    for (int j = 0; j < dofs_; ++j) across[j] = path(k, j);
+    std::vector<double> across(dofs_, 0.0);
+    for (int j = 0; j < spatial_dofs_; ++j) across[j] = path(k, j);
     double along = 0.0;
     for (int j = 0; j < dofs_; ++j) along += across[j] * demo_[j];
     double norm = 0.0;
@@ -143,7 +139,7 @@ SpatialScaling::SpatialScaling(const Primitive& primitive)
   }
   if (!(best > 1e-18 * norm2)) {  // a straight motion: the axis least aligned with it
     int axis = 0;
-    for (int j = 1; j < dofs_; ++j) {
+    for (int j = 1; j < spatial_dofs_; ++j) {
       if (std::abs(demo_[j]) < std::abs(demo_[axis])) axis = j;
     }
     plane_.assign(dofs_, 0.0);
@@ -175,8 +171,9 @@ ScalingNote SpatialScaling::compute(const double* start, const double* goal, dou
 ScalingNote SpatialScaling::similarity(const double* start, const double* goal, double* matrix,
                                        double* ratio) const noexcept {
   const int n = dofs_;
+  const int m = spatial_dofs_;  // S is s R on the first m DOFs, the identity on the rest
   double norm2 = 0.0;
-  for (int j = 0; j < n; ++j) {
+  for (int j = 0; j < m; ++j) {
     const double offset = root_[j] * (goal[j] - start[j]);
     norm2 += offset * offset;
   }
@@ -190,20 +187,21 @@ ScalingNote SpatialScaling::similarity(const double* start, const double* goal, 
   const auto b = [&](int j) { return root_[j] * (goal[j] - start[j]) / norm; };
   const auto p = [this](int j) { return plane_[j]; };
   double c = 0.0;
-  for (int j = 0; j < n; ++j) c += a(j) * b(j);
+  for (int j = 0; j < m; ++j) c += a(j) * b(j);
   // Near the half turn the minimal rotation's plane is undefined: a quarter turn to the plane
   // of the motion, then the minimal rotation from there (exactly a -> b; in 2-D the same
   // rotation as the minimal one).
   const bool opposite = 1.0 + c < 1e-6;
   double c_pb = 0.0;
   if (opposite) {
-    for (int j = 0; j < n; ++j) c_pb += p(j) * b(j);
+    for (int j = 0; j < m; ++j) c_pb += p(j) * b(j);
   }
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
+  for (int i = m; i < n; ++i) matrix[i * n + i] = 1.0;
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) {
       double r = 0.0;
       if (opposite) {
-        for (int k = 0; k < n; ++k) {
+        for (int k = 0; k < m; ++k) {
           r += rotation_entry(p, b, c_pb, i, k) * rotation_entry(a, p, 0.0, k, j);
         }
       } else {
@@ -218,8 +216,10 @@ ScalingNote SpatialScaling::similarity(const double* start, const double* goal, 
   ScalingNote note = opposite ? ScalingNote::kOpposite : ScalingNote::kExact;
   if (t < 1.0) {
     const double w = t * t * (3.0 - 2.0 * t);
-    for (int i = 0; i < n * n; ++i) matrix[i] *= w;
-    for (int j = 0; j < n; ++j) matrix[j * n + j] += 1.0 - w;
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j < m; ++j) matrix[i * n + j] *= w;
+      matrix[i * n + i] += 1.0 - w;
+    }
     arc_ratio = (1.0 - w) + w * scale;
     note = ScalingNote::kSmallOffset;
   }

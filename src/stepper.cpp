@@ -226,7 +226,7 @@ struct Stepper::Impl {
 Stepper::Impl::Impl(Primitive p, const StepperOptions& o)
     : primitive(std::move(p)),
       options(o),
-      model(primitive),
+      model(primitive, options.spatial_dofs),
       slots(model.dofs),
       dynamics(model, timing, o.acceleration),
       timing(model, dynamics.phi, dynamics.dphi),

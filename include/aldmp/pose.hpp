@@ -79,6 +79,10 @@ struct PosePrimitiveData {
   std::string name;
   Kind kind = Kind::kAlDmp;
   Gains gains;
+  // How the position's shape follows a new start and goal: kFixed (translated) or kSimilarity
+  // (turned and scaled with the start-to-goal vector of the position; the orientation's chart
+  // is not turned). Not kGoalOffset.
+  ForcingScaling scaling = ForcingScaling::kFixed;
   Eigen::VectorXd centers;  // N
   Eigen::VectorXd widths;   // N
   Pose start;               // of the demonstration (orientation sign as recorded, continuous)
@@ -134,6 +138,8 @@ struct PoseFitOptions {
   int timing_basis_count = 0;                   // time-phase only, as FitOptions (0 = automatic)
   double start_ramp_time = 0.01;                // arc-phase only, as FitOptions
   double angular_scale = kDefaultAngularScale;  // rho [length / rad], > 0
+  // kFixed or kSimilarity of the position (PosePrimitiveData::scaling); the weights are the same.
+  ForcingScaling scaling = ForcingScaling::kFixed;
   std::string name;
 };
 

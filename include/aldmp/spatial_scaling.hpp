@@ -43,8 +43,10 @@ inline constexpr double kClosedLoopFraction = 1e-2;
 
 class SpatialScaling {
  public:
-  // Allocates; reads the primitive's start, goal, metric and weights (the plane of its motion).
-  explicit SpatialScaling(const Primitive& primitive);
+  // Allocates; integrates the primitive's own path once (its size, the plane of its motion).
+  // spatial_dofs > 0: similarity scaling turns and scales only the first spatial_dofs degrees of
+  // freedom (a pose primitive's position, of its 6-DOF chart) and leaves the rest as they are.
+  explicit SpatialScaling(const Primitive& primitive, int spatial_dofs = 0);
 
   ForcingScaling scaling() const noexcept { return scaling_; }
   int dofs() const noexcept { return dofs_; }
@@ -66,6 +68,7 @@ class SpatialScaling {
 
   ForcingScaling scaling_;
   int dofs_;
+  int spatial_dofs_;  // the first spatial_dofs_ DOFs are turned and scaled (similarity)
   bool closed_loop_ = false;
   double demo_norm_ = 0.0;        // |g_ref - y0_ref| in the metric
   std::vector<double> root_;      // sqrt(m_j)

@@ -31,6 +31,9 @@ enum class AccelerationSource : std::uint8_t {
 
 struct StepperOptions {
   double period = 1e-3;  // control period [s]
+  // Similarity scaling: turn and scale only the first spatial_dofs DOFs (0: all); the
+  // PoseStepper's chart sets 3, the position.
+  int spatial_dofs = 0;
   Integrator integrator = Integrator::kErk;
   int erk_order = 4;  // 2..8 (ARKODE's default table of that order)
   double cvode_relative_tolerance = 1e-8;

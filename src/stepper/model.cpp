@@ -9,14 +9,14 @@ double round_up(double duration, double period) noexcept {
   return std::ceil(duration / period - 1e-9) * period;
 }
 
-Model::Model(const Primitive& p)
+Model::Model(const Primitive& p, int spatial_dofs)
     : primitive(p),
       dofs(p.dofs()),
       basis_count(p.basis_count()),
       arc_length_model(p.kind() == Kind::kAlDmp),
       time_phase(arc_length_model && p.data().timing == Timing::kTimePhase),
       offset_scaling(p.data().scaling == ForcingScaling::kGoalOffset),
-      spatial(p) {
+      spatial(p, spatial_dofs) {
   similarity = p.data().scaling == ForcingScaling::kSimilarity && !spatial.closed_loop();
   const PrimitiveData& d = p.data();
   length = d.length;

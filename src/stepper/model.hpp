@@ -51,7 +51,7 @@ struct Model {
   const double* accel_weights;
   std::vector<double> metric;
 
-  explicit Model(const Primitive& p);
+  explicit Model(const Primitive& p, int spatial_dofs = 0);
 
   // Arc length of the AL-DMP from the phase (Eq. 12), and u = s / L.
   double arc_length_of(double x) const noexcept { return -length * std::log(x) / alpha_x; }

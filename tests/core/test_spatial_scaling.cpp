@@ -10,11 +10,15 @@
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/path.hpp"
+#include "aldmp/pose.hpp"
+#include "aldmp/pose_io.hpp"
+#include "aldmp/pose_rollout.hpp"
 #include "aldmp/rollout.hpp"
 #include "aldmp/spatial_scaling.hpp"
 #include "aldmp/stepper.hpp"
 #include "allocation_counter.hpp"
 #include "goal_grid.hpp"
+#include "pose_test_util.hpp"
 #include "test_util.hpp"
 
 namespace aldmp {
@@ -316,6 +320,58 @@ TEST(SpatialScaling, MidMotionGoalChangeIsContinuous) {
     EXPECT_LT(worst_position_step, 1e-5 * std::max(1.0, peak_speed)) << trial;
     EXPECT_LT(worst_velocity_step, 1e-2 * std::max(1.0, peak_speed)) << trial;
   }
+}
+
+}  // namespace
+}  // namespace aldmp
+
+namespace aldmp {
+namespace {
+
+// The position part of a pose primitive under similarity: the position path turned and scaled
+// onto the new start-to-goal vector (the orientation as with fixed scaling), the file records it
+// and a fixed pose file has no scaling key (older files stay byte for byte).
+TEST(SpatialScaling, PosePositionIsTurnedAndScaled) {
+  PoseFitOptions options;
+  options.scaling = ForcingScaling::kSimilarity;
+  const PosePrimitive pose = fit_pose(test::curved_demo(), options);
+  EXPECT_EQ(pose.data().scaling, ForcingScaling::kSimilarity);
+  EXPECT_NE(to_yaml(pose).find("scaling: similarity"), std::string::npos);
+  EXPECT_EQ(pose_primitive_from_yaml(to_yaml(pose), "pose"), pose);
+  PoseFitOptions fixed_options;
+  const PosePrimitive fixed = fit_pose(test::curved_demo(), fixed_options);
+  EXPECT_EQ(to_yaml(fixed).find("scaling"), std::string::npos);
+  EXPECT_EQ(fixed.data().weights, pose.data().weights);
+
+  const PoseRollout own = rollout_pose(pose);
+  PoseRolloutOptions moved;
+  Pose goal = pose.data().goal;
+  const Eigen::Vector3d y0 = pose.data().start.position;
+  const Eigen::Vector3d d_ref = goal.position - y0;
+  goal.position = y0 + 1.7 * Eigen::Vector3d(-d_ref.y(), d_ref.x(), 0.3 * d_ref.norm());
+  moved.goal = goal;
+  const PoseRollout run = rollout_pose(pose, moved);
+  const PoseRollout translated = rollout_pose(fixed, moved);
+  // S of the position: the 3 x 3 block of the chart's transform.
+  Eigen::VectorXd chart_goal = pose.chart_primitive().data().goal;
+  chart_goal.head<3>() = goal.position;
+  const Eigen::MatrixXd S = SpatialScaling(pose.chart_primitive(), 3)
+                                .matrix(pose.chart_primitive().data().start, chart_goal)
+                                .topLeftCorner(3, 3);
+  Eigen::MatrixXd expected(own.samples(), 3);
+  for (int k = 0; k < own.samples(); ++k) {
+    expected.row(k) = (y0 + S * (own.position.row(k).transpose() - y0)).transpose();
+  }
+  const double length = goal_grid::path_length(expected);
+  EXPECT_LT(goal_grid::rms_difference(run.position, expected), 1e-6 * length);
+  EXPECT_GT(goal_grid::rms_difference(translated.position, expected), 1e-2 * length);
+  EXPECT_LT((run.position.row(run.samples() - 1).transpose() - goal.position).norm(), 1e-5);
+  // The orientation is not turned: the same as with fixed scaling.
+  double worst = 0.0;
+  for (int k = 0; k < std::min(run.samples(), translated.samples()); ++k) {
+    worst = std::max(worst, run.orientation[k].angularDistance(translated.orientation[k]));
+  }
+  EXPECT_LT(worst, 1e-9);
 }
 
 }  // namespace

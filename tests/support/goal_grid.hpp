@@ -34,7 +34,7 @@ inline Demonstration bump_reach(int dofs = 2, double rate = 1000.0) {
     demo.positions(k, 1) = 0.3 * std::sin(M_PI * p);
     if (dofs > 2) demo.positions(k, 2) = 0.1 * std::sin(2.0 * M_PI * p);
   }
-  demo.source = "bump reach";
+  demo.source = dofs == 2 ? "2-D reach" : "3-D reach";
   return demo;
 }
 
