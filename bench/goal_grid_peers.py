@@ -14,11 +14,11 @@ length), sample by sample in time.
 A manual comparison, not part of CI: it needs a Python with the aldmp package built from this
 tree and the peers; every peer that is not installed is reported as missing:
 
-    python3 -m venv --system-site-packages /tmp/venv-sim
-    /tmp/venv-sim/bin/pip install movement_primitives==0.9.1 pytransform3d scipy numpy==1.26.4 \\
+    python3 -m venv --system-site-packages /work/venv-mp
+    /work/venv-mp/bin/pip install movement_primitives==0.9.1 pytransform3d scipy numpy==1.26.4 \\
         lcm==1.5.3 scikit-build-core==1.1.2 nanobind==3.1.0
-    /tmp/venv-sim/bin/pip install --no-build-isolation .
-    /tmp/venv-sim/bin/python bench/goal_grid_peers.py
+    /work/venv-mp/bin/pip install --no-build-isolation .
+    /work/venv-mp/bin/python bench/goal_grid_peers.py
 """
 import importlib.util
 

@@ -15,6 +15,7 @@
 #include "aldmp/error.hpp"
 #include "aldmp/executive/executive.hpp"
 #include "aldmp/fit.hpp"
+#include "aldmp/rollout.hpp"
 #include "daemon_test_util.hpp"
 
 namespace aldmp::test {
@@ -168,6 +169,43 @@ TEST(RobotLoop, PublishesNothingUntilAValidStateThenHoldsExactlyThere) {
   }
   EXPECT_FALSE(loop.executive.robot_report().waiting);
   EXPECT_EQ(loop.executive.robot_report().reason, HoldReason::kNone);
+}
+
+// Under similarity scaling (docs/design.md, "Spatial scaling") a start away from the
+// demonstrated one needs no translation and no goal shaping: the demonstrated shape turned and
+// scaled onto the robot's start-to-goal vector, without a jump, within limits that allow it.
+TEST(RobotLoop, ASimilarityPrimitiveStartsTurnedAndScaledTowardsItsGoal) {
+  PrimitiveData data = fitted("curve2d.csv").data();
+  data.scaling = ForcingScaling::kSimilarity;
+  const Primitive primitive(data);
+  const Eigen::Vector2d far = data.start + Eigen::Vector2d(0.5, -0.4);
+  ExecutiveOptions options = loop_options();
+  options.limits.position_min = Eigen::Vector2d(-3.0, -3.0);
+  options.limits.position_max = Eigen::Vector2d(3.0, 3.0);
+  options.limits.velocity = Eigen::Vector2d(10.0, 10.0);
+  options.limits.acceleration = Eigen::Vector2d(100.0, 100.0);
+  Loop loop(options, far, {primitive});
+  loop.run(0.05);
+  const std::size_t begin = loop.sink.size();
+  ASSERT_EQ(loop.start(), Rejection::kNone);
+  loop.run(5.0);
+  EXPECT_EQ(loop.bounded(), "");
+  EXPECT_EQ(loop.state(), MotionState::kFinished);
+  EXPECT_LT((loop.last_position() - data.goal).norm(), 1e-4);
+  // Every setpoint on the offline similarity rollout from `far` (its nearest sample).
+  RolloutOptions offline;
+  offline.start = far;
+  const Trajectory expected = rollout(primitive, offline);
+  double worst = 0.0;
+  for (std::size_t i = begin; i < loop.sink.size(); ++i) {
+    double nearest = 1e9;
+    for (int k = 0; k < expected.samples(); ++k) {
+      nearest = std::min(nearest,
+                         (loop.sink.position(i) - expected.position.row(k).transpose()).norm());
+    }
+    worst = std::max(worst, nearest);
+  }
+  EXPECT_LT(worst, 2e-3) << "off the turned and scaled path";
 }
 
 TEST(RobotLoop, StartsWhereTheRobotIsWithoutAJumpAndReachesTheGoal) {

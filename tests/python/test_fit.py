@@ -23,7 +23,7 @@ def test_fit_keywords_are_the_fit_options():
 def test_fit_al_dmp_fields():
     t, Y = curve2d()
     p = aldmp.fit(t, Y, basis=25, name="curve")
-    assert (p.name, p.kind, p.dofs, p.basis_count, p.scaling) == ("curve", "al-dmp", 2, 25, "fixed")
+    assert (p.name, p.kind, p.dofs, p.basis_count, p.scaling) == ("curve", "al-dmp", 2, 25, "similarity")
     assert p.weights.shape == (2, 25)
     # The timing basis has its own count: automatic, at least 30 (FitOptions.timing_basis).
     n_t = p.timing_basis_count

@@ -64,3 +64,26 @@ def test_evaluate_path(fitted):
     dmp = aldmp.fit(t, Y, kind="dmp", basis=10)
     with pytest.raises(aldmp.Error):
         aldmp.evaluate_path(dmp)
+
+
+def test_similarity_turns_and_scales_the_shape_to_a_new_goal():
+    """The default scaling (docs/design.md, "Spatial scaling"): the issue's reach rolled out to a
+    goal turned by 90 degrees and 1.5 times as far is its own rollout turned and scaled, with the
+    same schedule; its arc length scales with it; a goal at the start is translated only."""
+    t = np.linspace(0.0, 1.0, 1001)
+    p = t ** 3 * (10 - 15 * t + 6 * t ** 2)
+    Y = np.column_stack([p, 0.3 * np.sin(np.pi * p)])
+    primitive = aldmp.fit(t, Y)
+    assert primitive.scaling == "similarity"
+    own = aldmp.rollout(primitive)
+    run = aldmp.rollout(primitive, goal=[0.0, 1.5])
+    assert run.scaling_note == "exact"
+    assert abs(run.length_ratio - 1.5) < 1e-12
+    turned = 1.5 * np.array([[0.0, -1.0], [1.0, 0.0]])
+    expected = own.position @ turned.T
+    n = min(len(own), len(run))
+    assert np.max(np.linalg.norm(run.position[:n] - expected[:n], axis=1)) < 1e-6
+    assert abs(run.path_end_time - own.path_end_time) < 1.5e-3
+    assert abs(run.s[-1] - 1.5 * own.s[-1]) < 1e-6 * own.s[-1]
+    home = aldmp.rollout(primitive, goal=[0.0, 0.0])
+    assert home.scaling_note == "small-offset" and home.length_ratio == 1.0
