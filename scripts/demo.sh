@@ -32,8 +32,12 @@ if [ -z "${ALDMP_DEMO_IN_NETNS:-}" ]; then
     cmake --build "$build" -j "$(nproc)" --target aldmpd aldmp_cli aldmp_sim_robot aldmp_lcmtypes_python
   fi
   mkdir -p "$out"
-  "$build/tools/aldmp" fit data/curve2d.csv -o "$out/curve2d.yaml"
-  "$build/tools/aldmp" fit data/arm7.csv -o "$out/arm7.yaml"
+  # Fixed scaling: the demo shows the start translated to where the robot stands and the goal
+  # shaped (docs/daemon.md), within limits derived from the demonstrated motion; the default
+  # similarity scaling would turn and scale the shape onto the robot's start-to-goal vector
+  # (docs/design.md, "Spatial scaling"), which those tight limits need not allow.
+  "$build/tools/aldmp" fit data/curve2d.csv -o "$out/curve2d.yaml" --scaling fixed
+  "$build/tools/aldmp" fit data/arm7.csv -o "$out/arm7.yaml" --scaling fixed
   # A private network namespace: as root directly, otherwise inside a user namespace.
   if [ "$(id -u)" -eq 0 ]; then ns=(unshare --net); else ns=(unshare --user --map-root-user --net); fi
   ALDMP_DEMO_IN_NETNS=1 exec "${ns[@]}" "$0" "$out"
