@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "aldmp/primitive.hpp"
+#include "aldmp/spatial_scaling.hpp"
 
 namespace aldmp {
 
@@ -30,6 +31,9 @@ enum class AccelerationSource : std::uint8_t {
 
 struct StepperOptions {
   double period = 1e-3;  // control period [s]
+  // Similarity scaling: turn and scale only the first spatial_dofs DOFs (0: all); the
+  // PoseStepper's chart sets 3, the position.
+  int spatial_dofs = 0;
   Integrator integrator = Integrator::kErk;
   int erk_order = 4;  // 2..8 (ARKODE's default table of that order)
   double cvode_relative_tolerance = 1e-8;
@@ -121,6 +125,8 @@ class Stepper {
   Stepper& operator=(const Stepper&) = delete;
 
   const Primitive& primitive() const noexcept;
+  // How the shape follows a new start and goal (its S, its guards; spatial_scaling.hpp).
+  const SpatialScaling& spatial_scaling() const noexcept;
   const StepperOptions& options() const noexcept;
   // A setpoint sized for this primitive (allocates; call outside the tick).
   Setpoint make_setpoint() const;

@@ -136,10 +136,15 @@ std::vector<std::vector<std::uint8_t>> iiwa_statuses(const Primitive& primitive,
 // the driver's clock (one per status), lcmt_iiwa_command encoded beside lcmt_setpoint.
 // `signed_commands`: authentication on, every command signed (verified on the producer thread
 // inside the counted scope too: no allocation there either).
-void count_tick_allocations(bool robot_loop, bool iiwa = false, bool signed_commands = false) {
+// `scaling`: the primitive's spatial scaling (the command stream's goal changes then turn and
+// scale the forcing term in every tick).
+void count_tick_allocations(bool robot_loop, bool iiwa = false, bool signed_commands = false,
+                            ForcingScaling scaling = ForcingScaling::kFixed) {
   if (!allocation_counter_available()) GTEST_SKIP() << "no allocation counter under ASan";
   if (!private_network_ready()) GTEST_SKIP() << "no private network: " << private_network_note();
-  const Primitive& curve = fitted("curve2d.csv");
+  PrimitiveData data = fitted("curve2d.csv").data();
+  data.scaling = scaling;
+  const Primitive curve(data);
   lcm::LCM lcm(kUdpmUrl);
   ASSERT_TRUE(lcm.good());
   RobotIdentity identity;
@@ -270,6 +275,10 @@ TEST(TickAllocations, NoneOverThousandsOfTicksWithCommandsFlowing) {
 // With the robot in the loop: robot states through the intake's decoder and the wait-free
 // mailbox, phase stopping, tracking pauses and stops, the commander watchdog.
 TEST(TickAllocations, NoneWithTheRobotInTheLoop) { count_tick_allocations(true); }
+
+TEST(TickAllocations, NoneUnderSimilarityScaling) {
+  count_tick_allocations(false, false, false, ForcingScaling::kSimilarity);
+}
 
 // Beside drake-iiwa-driver: its statuses decoded, the tick on its clock, its commands encoded.
 TEST(TickAllocations, NoneOnAnIiwaDriversClock) { count_tick_allocations(true, true); }
