@@ -193,7 +193,7 @@ struct Stepper::Impl {
   // PAUSE's and RESUME's speed ramps (not STOP's, whose time the executive plans with, nor
   // urgent ones) start at `start` and are lengthened until they fit the profile.
   void replan_pause_or_resume(double start) noexcept;
-  bool ramp_fits_profile(const Ramp& ramp) const noexcept;
+  bool ramp_fits_profile(const Ramp& ramp) noexcept;
   double lookahead() const noexcept;
   void update_planned_limit() noexcept;
 
@@ -393,9 +393,11 @@ void Stepper::Impl::replan_pause_or_resume(double start) noexcept {
   }
 }
 
-bool Stepper::Impl::ramp_fits_profile(const Ramp& ramp) const noexcept {
+bool Stepper::Impl::ramp_fits_profile(const Ramp& ramp) noexcept {
   const int nodes = look_ahead.samples();
   if (nodes < 2 || ramp.duration <= 0.0) return true;
+  double* transform = scratch.transform.data();  // the spatial scaling moves the path with S
+  model.path_transform(dynamics.start.data(), goal.target(), transform);
   const double* y = solver.state();
   double clock = model.time_phase ? y[slots.clock] : model.u_of(y[slots.phase]);
   const double kmax = std::max(ramp.k0, ramp.k1);
@@ -412,11 +414,14 @@ bool Stepper::Impl::ramp_fits_profile(const Ramp& ramp) const noexcept {
     const int node = std::min(static_cast<int>(position), nodes - 2);
     const double w = position - node;
     for (int j = 0; j < model.dofs; ++j) {
-      const double c = model.path_scale(j, dynamics.start.data(), goal.target());
-      const double v = c * ((1 - w) * look_ahead.velocity(node, j) +
-                            w * look_ahead.velocity(node + 1, j));
-      const double a = c * ((1 - w) * look_ahead.acceleration(node, j) +
-                            w * look_ahead.acceleration(node + 1, j));
+      double v = 0.0;
+      double a = 0.0;
+      for (int m = 0; m < model.dofs; ++m) {
+        const double s = transform[j * model.dofs + m];
+        v += s * ((1 - w) * look_ahead.velocity(node, m) + w * look_ahead.velocity(node + 1, m));
+        a += s * ((1 - w) * look_ahead.acceleration(node, m) +
+                  w * look_ahead.acceleration(node + 1, m));
+      }
       const double allowed =
           std::max(bounds.acceleration[j], kmax * kmax * look_ahead.peak_acceleration()[j]);
       if (std::abs(k * k * a + slope * v) > kRampProfileTolerance * allowed) return false;
@@ -840,10 +845,14 @@ bool Stepper::Impl::seek_is_small(double phase) noexcept {
   const int node =
       static_cast<int>(std::clamp(std::round(position), 0.0, look_ahead.samples() - 1.0));
   const double T = options.blend_min_time;
+  double* transform = s.transform.data();  // the spatial scaling moves the path with S
+  model.path_transform(dynamics.start.data(), goal.target(), transform);
   for (int j = 0; j < model.dofs; ++j) {
-    const double c = model.path_scale(j, dynamics.start.data(), goal.target());
+    double mapped = 0.0;
+    for (int i = 0; i < model.dofs; ++i)
+      mapped += transform[j * model.dofs + i] * look_ahead.velocity(node, i);
     const double dp = s.pub_p[j] - s.nom_p[j];
-    const double dv = s.pub_v[j] - k * c * look_ahead.velocity(node, j);
+    const double dv = s.pub_v[j] - k * mapped;
     if (detail::OffsetBlend::added_acceleration(dp, dv, T) >
         kSeekAtSpeedShare * bounds.acceleration[j]) {
       return false;
