@@ -550,19 +550,13 @@ void CommandIntake::handle_target(const void* data, std::size_t size) {
   const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   Target m;
   detail::WireReader in(data, size);
-  std::int64_t hash = 0;
-  const bool header = in.i64(hash) &&
-                      (hash == target_hash_ || in.fail(detail::WireError::kFingerprint)) &&
-                      in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
+  const bool header = in.command_header(target_hash_, m.utime, m.sender, m.sequence);
   const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
                         in.doubles(m.num_start, m.start_position, kMaxCommandDofs) &&
                         in.doubles(m.num_goal, m.goal, kMaxCommandDofs) &&
                         in.doubles(m.num_query, m.query, kMaxQueryDimension) &&
                         in.auth_trailer(m.session, m.key_id) && in.finish();
-  Command command;
-  command.sender = m.sender;
-  command.sequence = m.sequence;
-  command.kind = CommandKind::kStart;
+  Command command = command_of(m.sender, m.sequence, CommandKind::kStart);
   if (!complete) {
     ++decode_errors_target_;
     if (header) reject(command, "target", {}, Rejection::kMalformed, detail::to_string(in.error()));
@@ -629,10 +623,7 @@ void CommandIntake::handle_phase(const void* data, std::size_t size) {
   const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   Phase m;
   detail::WireReader in(data, size);
-  std::int64_t hash = 0;
-  const bool header = in.i64(hash) &&
-                      (hash == phase_hash_ || in.fail(detail::WireError::kFingerprint)) &&
-                      in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
+  const bool header = in.command_header(phase_hash_, m.utime, m.sender, m.sequence);
   const bool complete = header && in.i8(m.action) && in.f64(m.value) &&
                         in.auth_trailer(m.session, m.key_id) && in.finish();
   Command command;

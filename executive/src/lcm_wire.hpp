@@ -104,6 +104,14 @@ class WireReader {
     at_ += n;
     return true;
   }
+  // The header every command type starts with: the fingerprint (`expected`, else kFingerprint),
+  // utime, sender and sequence.
+  bool command_header(std::int64_t expected, std::int64_t& utime, std::int64_t& sender,
+                      std::int64_t& sequence) noexcept {
+    std::int64_t hash = 0;
+    return i64(hash) && (hash == expected || fail(WireError::kFingerprint)) && i64(utime) &&
+           i64(sender) && i64(sequence);
+  }
   // The authentication trailer of a command (auth.hpp): session, key id, MAC.
   bool auth_trailer(std::int64_t& session, std::int32_t& key_id) noexcept {
     return i64(session) && i32(key_id) && skip(32);

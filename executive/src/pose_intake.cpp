@@ -83,19 +83,13 @@ void CommandIntake::handle_pose_target(const void* data, std::size_t size) {
   const AuthCheck check = verify(data, size, trailer);  // before anything else is read
   PoseTargetMessage m;
   detail::WireReader in(data, size);
-  std::int64_t hash = 0;
-  const bool header = in.i64(hash) &&
-                      (hash == pose_target_hash_ || in.fail(detail::WireError::kFingerprint)) &&
-                      in.i64(m.utime) && in.i64(m.sender) && in.i64(m.sequence);
+  const bool header = in.command_header(pose_target_hash_, m.utime, m.sender, m.sequence);
   const bool complete = header && in.i8(m.action) && in.string(m.primitive, m.primitive_length) &&
                         in.i8(m.has_start) && read_fixed(in, m.start_position) &&
                         read_fixed(in, m.start_orientation) && in.i8(m.has_goal) &&
                         read_fixed(in, m.goal_position) && read_fixed(in, m.goal_orientation) &&
                         in.auth_trailer(m.session, m.key_id) && in.finish();
-  Command command;
-  command.sender = m.sender;
-  command.sequence = m.sequence;
-  command.kind = CommandKind::kStart;
+  Command command = command_of(m.sender, m.sequence, CommandKind::kStart);
   if (!complete) {
     ++decode_errors_target_;
     if (header)

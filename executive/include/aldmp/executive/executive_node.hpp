@@ -243,6 +243,14 @@ class CommandIntake {
  private:
   struct Target;
   struct Phase;
+  // A command of `kind` from the header's sender and sequence (the rest filled in by the caller).
+  static Command command_of(std::int64_t sender, std::int64_t sequence, CommandKind kind) noexcept {
+    Command command;
+    command.sender = sender;
+    command.sequence = sequence;
+    command.kind = kind;
+    return command;
+  }
   void handle_target(const void* data, std::size_t size);
   void handle_phase(const void* data, std::size_t size);
   void handle_pose_target(const void* data, std::size_t size);
