@@ -33,19 +33,16 @@ Demonstration shape(const std::string& name, const std::function<Eigen::Vector2d
 // LASA-like handwriting shapes (synthetic, after the LASA data set's S, angle and C shapes), and
 // a loop that goes backwards along its own offset.
 std::vector<Demonstration> lasa_like() {
-  return {shape("S-shape", [](double p) {
-            return Eigen::Vector2d(0.3 * std::sin(2.0 * M_PI * p), p);
-          }),
-          shape("angle", [](double p) {
-            return Eigen::Vector2d(p, 0.5 - 0.5 * std::sqrt(std::pow(2.0 * p - 1.0, 2) + 0.01));
-          }),
-          shape("C-shape", [](double p) {
-            return Eigen::Vector2d(-0.5 * std::sin(M_PI * p), p);
-          }),
-          shape("loop", [](double p) {
-            return Eigen::Vector2d(p - 0.25 * std::sin(2.0 * M_PI * p),
-                                   0.3 * std::sin(2.0 * M_PI * p));
-          })};
+  return {
+      shape("S-shape", [](double p) { return Eigen::Vector2d(0.3 * std::sin(2.0 * M_PI * p), p); }),
+      shape("angle",
+            [](double p) {
+              return Eigen::Vector2d(p, 0.5 - 0.5 * std::sqrt(std::pow(2.0 * p - 1.0, 2) + 0.01));
+            }),
+      shape("C-shape", [](double p) { return Eigen::Vector2d(-0.5 * std::sin(M_PI * p), p); }),
+      shape("loop", [](double p) {
+        return Eigen::Vector2d(p - 0.25 * std::sin(2.0 * M_PI * p), 0.3 * std::sin(2.0 * M_PI * p));
+      })};
 }
 
 struct Cell {
@@ -83,9 +80,9 @@ Cell measure(const Demonstration& demo, Kind kind, ForcingScaling scaling) {
     const Eigen::MatrixXd expected = goal_grid::transformed(p, own, p.data().start, g.goal);
     cell.worst_backwards = std::max(
         cell.worst_backwards, 100.0 * goal_grid::backwards(run.position, p.data().start, g.goal));
-    cell.worst_rms = std::max(cell.worst_rms, 100.0 *
-                                                  goal_grid::rms_difference(run.position, expected) /
-                                                  goal_grid::path_length(expected));
+    cell.worst_rms =
+        std::max(cell.worst_rms, 100.0 * goal_grid::rms_difference(run.position, expected) /
+                                     goal_grid::path_length(expected));
     if (run.scaling_note != ScalingNote::kExact && run.scaling_note != ScalingNote::kOpposite) {
       cell.note = std::string(to_string(run.scaling_note));
     }
@@ -127,15 +124,15 @@ void grid_table(const std::vector<Demonstration>& demos) {
 // demonstration, in % of the new offset.
 void issue_table() {
   const Demonstration demo = goal_grid::bump_reach(2);
-  std::printf("| new goal | kind | fixed: backwards / RMS | similarity: backwards / RMS |\n"
-              "|---|---|---|---|\n");
+  std::printf(
+      "| new goal | kind | fixed: backwards / RMS | similarity: backwards / RMS |\n"
+      "|---|---|---|---|\n");
   const std::vector<Eigen::Vector2d> goals{{0.3, 0.0}, {-0.2, 0.0}, {0.0, 1.0}, {0.7, 0.7}};
   for (const Eigen::Vector2d& goal : goals) {
     for (const Kind kind : {Kind::kAlDmp, Kind::kDmp}) {
       char where[48];
       std::snprintf(where, sizeof where, "(%g, %g)", goal.x(), goal.y());
-      std::string row = "| " + std::string(where) + " | " +
-                        std::string(to_string(kind)) + " |";
+      std::string row = "| " + std::string(where) + " | " + std::string(to_string(kind)) + " |";
       for (const ForcingScaling scaling : {ForcingScaling::kFixed, ForcingScaling::kSimilarity}) {
         FitOptions options;
         options.kind = kind;
@@ -146,8 +143,8 @@ void issue_table() {
         const Eigen::MatrixXd turned = goal_grid::transformed(p, own, p.data().start, goal);
         const double offset = (goal - p.data().start).norm();
         row += " " + percent(100.0 * goal_grid::backwards(run.position, p.data().start, goal)) +
-               " % / " +
-               percent(100.0 * goal_grid::rms_difference(run.position, turned) / offset) + " % |";
+               " % / " + percent(100.0 * goal_grid::rms_difference(run.position, turned) / offset) +
+               " % |";
       }
       std::printf("%s\n", row.c_str());
     }

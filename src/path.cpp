@@ -30,7 +30,8 @@ struct PathSystem {
     const double x = y[2 * p.dofs];
     const BasisSpan span = p.primitive->basis().evaluate(x, p.phi.data());
     const double inv_length = 1.0 / d.length;
-    for (int j = 0; j < p.dofs; ++j) p.raw[j] = Basis::dot(span, p.phi.data(), p.weights.data() + j * n);
+    for (int j = 0; j < p.dofs; ++j)
+      p.raw[j] = Basis::dot(span, p.phi.data(), p.weights.data() + j * n);
     for (int j = 0; j < p.dofs; ++j) {
       double f = 0.0;
       for (int k = 0; k < p.dofs; ++k) f += p.mix[j * p.dofs + k] * p.raw[k];
@@ -72,9 +73,10 @@ PathSamples evaluate_path(const Primitive& primitive, int samples, const Eigen::
   if (d.scaling == ForcingScaling::kSimilarity) {
     const SpatialScaling spatial(primitive);
     spatial.compute(y0.data(), g.data(), system.mix.data(), &ratio);
-    tangent0 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                              Eigen::RowMajor>>(system.mix.data(), dofs, dofs) *
-               d.start_tangent;
+    tangent0 =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            system.mix.data(), dofs, dofs) *
+        d.start_tangent;
   } else {
     for (int j = 0; j < dofs; ++j) system.mix[j * dofs + j] = 1.0;
   }

@@ -238,8 +238,7 @@ bool PosePrimitiveData::operator==(const PosePrimitiveData& o) const {
     return a.rows() == b.rows() && a.cols() == b.cols() && a == b;
   };
   return name == o.name && kind == o.kind && gains == o.gains && scaling == o.scaling &&
-         same(centers, o.centers) &&
-         same(widths, o.widths) && start.position == o.start.position &&
+         same(centers, o.centers) && same(widths, o.widths) && start.position == o.start.position &&
          start.orientation.coeffs() == o.start.orientation.coeffs() &&
          goal.position == o.goal.position &&
          goal.orientation.coeffs() == o.goal.orientation.coeffs() && duration == o.duration &&

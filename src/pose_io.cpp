@@ -97,26 +97,12 @@ PosePrimitive pose_primitive_from_yaml(const std::string& text, const std::strin
     r.fail(root, "space",
            "missing or joint: a joint-space primitive (load it with load_primitive())");
   }
-  static const std::set<std::string> known = {"format",
-                                              "space",
-                                              "name",
-                                              "kind",
-                                              "scaling",
-                                              "basis",
-                                              "gains",
-                                              "start",
-                                              "goal",
-                                              "duration",
-                                              "weights",
-                                              "length",
-                                              "angular_scale",
-                                              "timing",
-                                              "start_tangent",
-                                              "speed_reference",
-                                              "speed_weights",
-                                              "accel_reference",
-                                              "accel_weights",
-                                              "fit"};
+  static const std::set<std::string> known = {
+      "format",        "space",           "name",          "kind",
+      "scaling",       "basis",           "gains",         "start",
+      "goal",          "duration",        "weights",       "length",
+      "angular_scale", "timing",          "start_tangent", "speed_reference",
+      "speed_weights", "accel_reference", "accel_weights", "fit"};
   for (const auto& entry : root) {
     if (known.count(entry.first.Scalar()) == 0)
       r.fail(entry.first, entry.first.Scalar(), "unknown key");

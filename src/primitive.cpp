@@ -12,12 +12,9 @@ namespace aldmp {
 std::string_view to_string(Kind kind) { return kind == Kind::kAlDmp ? "al-dmp" : "dmp"; }
 std::string_view to_string(ForcingScaling scaling) {
   switch (scaling) {
-    case ForcingScaling::kFixed:
-      return "fixed";
-    case ForcingScaling::kGoalOffset:
-      return "goal-offset";
-    case ForcingScaling::kSimilarity:
-      return "similarity";
+    case ForcingScaling::kFixed: return "fixed";
+    case ForcingScaling::kGoalOffset: return "goal-offset";
+    case ForcingScaling::kSimilarity: return "similarity";
   }
   return "fixed";
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-
 namespace aldmp {
 
 namespace {
@@ -47,7 +46,7 @@ Eigen::MatrixXd own_path(const Primitive& primitive, const std::vector<double>& 
   const int points = 401;
   const int substeps = 4;
   const double h = end / ((points - 1) * substeps);
-    Eigen::VectorXd phi = Eigen::VectorXd::Zero(primitive.basis_count());
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(primitive.basis_count());
   // state: y (n), z (n), x
   const auto rate = [&](const Eigen::VectorXd& s) {
     Eigen::VectorXd out(2 * n + 1);

@@ -581,8 +581,8 @@ CommandResult Stepper::Impl::start(const double* position, const double* velocit
   return CommandResult::kAccepted;
 }
 
-// AL-DMP: z = L S y'(0) (Eq. 32; S of the spatial scaling, Eq. 3 for goal-offset), and the entry arc
-// speed: the published velocity's component along the start tangent, blended into the
+// AL-DMP: z = L S y'(0) (Eq. 32; S of the spatial scaling, Eq. 3 for goal-offset), and the entry
+// arc speed: the published velocity's component along the start tangent, blended into the
 // primitive's own; from rest, the start ramp.
 void Stepper::Impl::begin_path(double target) noexcept {
   const PrimitiveData& data = primitive.data();
@@ -593,10 +593,9 @@ void Stepper::Impl::begin_path(double target) noexcept {
   model.path_transform(dynamics.start.data(), goal.target(), transform);
   for (int j = 0; j < model.dofs; ++j) {
     const double c = transform[j * model.dofs + j];
-    y[slots.z + j] = model.similarity
-                         ? model.length * model.apply(transform, model.dofs, j,
-                                                      data.start_tangent.data())
-                         : model.length * data.start_tangent[j] * c;
+    y[slots.z + j] = model.similarity ? model.length * model.apply(transform, model.dofs, j,
+                                                                   data.start_tangent.data())
+                                      : model.length * data.start_tangent[j] * c;
     const double tangent = y[slots.z + j] / model.length;
     along += model.metric[j] * scratch.pub_v[j] * tangent;
     norm += model.metric[j] * tangent * tangent;
@@ -1254,8 +1253,8 @@ void Stepper::Impl::write_common(Setpoint& out) const noexcept {
   // AL-DMP: from the phase (Eq. 12) also at rest, so that a finished stop keeps the arc length
   // where it stopped (the distance travelled, chord_length, is another quantity).
   const double x = solver.state()[slots.phase];
-  out.arc_length = model.arc_length_model ? model.arc_length_of(x) * length_ratio()
-                                          : published.chord_length;
+  out.arc_length =
+      model.arc_length_model ? model.arc_length_of(x) * length_ratio() : published.chord_length;
 }
 
 // Similarity scaling: the arc length of the running path over the primitive's (the offset ratio

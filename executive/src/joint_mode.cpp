@@ -151,16 +151,16 @@ Rejection JointMode::start_now(const Command& command) noexcept {
   const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();
   const double* acceleration = command.has_start ? rest.data() : setpoint.acceleration.data();
   const PrimitiveData& data = next.primitive().data();
-  const bool shape_follows = data.scaling == ForcingScaling::kSimilarity &&
-                             !next.spatial_scaling().closed_loop();
+  const bool shape_follows =
+      data.scaling == ForcingScaling::kSimilarity && !next.spatial_scaling().closed_loop();
   std::array<double, kMaxCommandDofs> wanted{};
   std::array<double, kMaxCommandDofs> translated{};
   bool shaped = false;
   for (int j = 0; j < dofs; ++j) {
     const std::size_t i = static_cast<std::size_t>(j);
     wanted[i] = command.has_goal ? command.goal[i] : data.goal[j];
-    translated[i] = has_guard && !shape_follows ? data.goal[j] + (position[j] - data.start[j])
-                                                : wanted[i];
+    translated[i] =
+        has_guard && !shape_follows ? data.goal[j] + (position[j] - data.start[j]) : wanted[i];
     shaped = shaped || translated[i] != wanted[i];
   }
   const Rejection rejection =

@@ -70,10 +70,10 @@ class SpatialScaling {
   int dofs_;
   int spatial_dofs_;  // the first spatial_dofs_ DOFs are turned and scaled (similarity)
   bool closed_loop_ = false;
-  double demo_norm_ = 0.0;        // |g_ref - y0_ref| in the metric
-  std::vector<double> root_;      // sqrt(m_j)
-  std::vector<double> demo_;      // a = M^(1/2) (g_ref - y0_ref) / |.|
-  std::vector<double> plane_;     // unit, orthogonal to a: the plane of the demonstrated motion
+  double demo_norm_ = 0.0;           // |g_ref - y0_ref| in the metric
+  std::vector<double> root_;         // sqrt(m_j)
+  std::vector<double> demo_;         // a = M^(1/2) (g_ref - y0_ref) / |.|
+  std::vector<double> plane_;        // unit, orthogonal to a: the plane of the demonstrated motion
   std::vector<double> demo_offset_;  // g_ref - y0_ref (goal-offset)
 };
 

@@ -177,7 +177,7 @@ class Stepper {
   // top speed scale (docs/design.md, "Pauses and resumes along the profile").
   CommandResult pause() noexcept;
   CommandResult resume() noexcept;
-  CommandResult stop() noexcept;    // decelerate along the path, then idle; idempotent
+  CommandResult stop() noexcept;  // decelerate along the path, then idle; idempotent
   // Seek: the nominal state jumps to the path at the new phase (position and z of the
   // reference table, transformed to this motion's start and goal), and the difference to what
   // was published (position, velocity, acceleration) is an offset blended out by a quintic

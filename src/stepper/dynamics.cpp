@@ -34,9 +34,11 @@ void Dynamics::forcing_terms(const BasisSpan& span, const double* g) noexcept {
     }
     return;
   }
-  for (int j = 0; j < dofs; ++j) raw_forcing[j] = Basis::dot(span, basis, weights + j * basis_count);
+  for (int j = 0; j < dofs; ++j)
+    raw_forcing[j] = Basis::dot(span, basis, weights + j * basis_count);
   m.path_transform(y0, g, transform.data());
-  for (int j = 0; j < dofs; ++j) forcing[j] = Model::apply(transform.data(), dofs, j, raw_forcing.data());
+  for (int j = 0; j < dofs; ++j)
+    forcing[j] = Model::apply(transform.data(), dofs, j, raw_forcing.data());
 }
 
 namespace {

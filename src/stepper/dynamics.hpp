@@ -31,9 +31,9 @@ struct Dynamics {
   // b ramping 0 -> 1, so |ydot| starts at the entry speed along the start tangent.
   Ramp entry_blend = Ramp::constant(0.0, 1.0);
   double entry_unit = 0.0;
-  std::vector<double> start;      // y0 of the running motion (Eq. 3 scaling)
-  std::vector<double> phi, dphi;  // basis values (room for either basis)
-  std::vector<double> transform;  // S of the spatial scaling (dofs x dofs)
+  std::vector<double> start;                 // y0 of the running motion (Eq. 3 scaling)
+  std::vector<double> phi, dphi;             // basis values (room for either basis)
+  std::vector<double> transform;             // S of the spatial scaling (dofs x dofs)
   std::vector<double> raw_forcing, forcing;  // sum w phi, and F
 
   // F of Eqs. (1) / (35) per DOF into `forcing`, at the basis values in phi.

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
@@ -48,8 +48,8 @@ Trajectory rollout_to(const Primitive& p, const Eigen::VectorXd& goal) {
 // S maps the demonstrated offset to the new one, preserves the metric up to s^2, is the identity
 // at the primitive's own goal and on the complement of the plane of the two offsets.
 TEST(SpatialScaling, IsTheScaledMinimalRotationInTheMetric) {
-  PrimitiveData d = fitted(goal_grid::bump_reach(3), Kind::kAlDmp, ForcingScaling::kSimilarity)
-                        .data();
+  PrimitiveData d =
+      fitted(goal_grid::bump_reach(3), Kind::kAlDmp, ForcingScaling::kSimilarity).data();
   d.metric = Eigen::Vector3d(1.0, 4.0, 0.25);  // a metric that is not the identity
   const Primitive p(d);
   const SpatialScaling spatial(p);
@@ -65,7 +65,7 @@ TEST(SpatialScaling, IsTheScaledMinimalRotationInTheMetric) {
   EXPECT_NEAR(ratio, s, 1e-14);
   EXPECT_LT((S * demo_offset - offset).norm(), 1e-14);
   EXPECT_LT((S.transpose() * M * S - s * s * M).norm(), 1e-13);  // M-orthogonal up to s
-  EXPECT_NEAR((S / s).determinant(), 1.0, 1e-13);                  // a rotation, no reflection
+  EXPECT_NEAR((S / s).determinant(), 1.0, 1e-13);                // a rotation, no reflection
   // A vector M-orthogonal to both offsets is only scaled.
   const Eigen::Vector3d a = M * demo_offset;
   const Eigen::Vector3d b = M * offset;
@@ -76,8 +76,7 @@ TEST(SpatialScaling, IsTheScaledMinimalRotationInTheMetric) {
 }
 
 TEST(SpatialScaling, HalfTurnIsInThePlaneOfTheMotion) {
-  const Primitive p =
-      fitted(goal_grid::bump_reach(3), Kind::kAlDmp, ForcingScaling::kSimilarity);
+  const Primitive p = fitted(goal_grid::bump_reach(3), Kind::kAlDmp, ForcingScaling::kSimilarity);
   const SpatialScaling spatial(p);
   const Eigen::VectorXd y0 = p.data().start;
   const Eigen::VectorXd back = y0 - 2.0 * (p.data().goal - y0);
@@ -97,8 +96,7 @@ TEST(SpatialScaling, HalfTurnIsInThePlaneOfTheMotion) {
   for (const double tilt : {-1e-4, 0.0, 1e-4}) {
     const Eigen::Vector2d turned(-d.x(), tilt);
     const Eigen::MatrixXd S2 = flat.matrix(start, start + turned);
-    EXPECT_LT((S2 + Eigen::Matrix2d::Identity() * turned.norm() / d.norm()).norm(), 2e-4)
-        << tilt;
+    EXPECT_LT((S2 + Eigen::Matrix2d::Identity() * turned.norm() / d.norm()).norm(), 2e-4) << tilt;
   }
 }
 
@@ -151,8 +149,7 @@ TEST(SpatialScaling, GoalOffsetRefusalSuggestsSimilarity) {
     fitted(demo, Kind::kAlDmp, ForcingScaling::kGoalOffset);
     FAIL() << "goal-offset fitted a demonstration with g - y0 = 0 in y";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("use scaling similarity"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("use scaling similarity"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(fitted(demo, Kind::kAlDmp, ForcingScaling::kSimilarity));
 }
@@ -180,11 +177,10 @@ TEST(SpatialScaling, GridRolloutsAreTheTransformedDemonstration) {
       double worst_rms = 0.0;
       double worst_time = 0.0;
       double worst_away = 0.0;
-      for (const Goal& g : goal_grid::goals(p.data().start, p.data().goal, frame,
-                                            goal_grid::default_ratios())) {
+      for (const Goal& g :
+           goal_grid::goals(p.data().start, p.data().goal, frame, goal_grid::default_ratios())) {
         const Trajectory run = rollout_to(p, g.goal);
-        const Eigen::MatrixXd expected =
-            goal_grid::transformed(p, own, p.data().start, g.goal);
+        const Eigen::MatrixXd expected = goal_grid::transformed(p, own, p.data().start, g.goal);
         const double offset = (g.goal - p.data().start).norm();
         worst_rms = std::max(worst_rms, goal_grid::rms_difference(run.position, expected) /
                                             goal_grid::path_length(expected));
@@ -236,10 +232,10 @@ TEST(SpatialScaling, DefaultScalingNeverGoesBackwards) {
       const Primitive p = fit(goal_grid::bump_reach(dofs), options);
       const goal_grid::Frame frame = goal_grid::frame_of(rollout(p).position);
       double worst = 0.0;
-      for (const Goal& g : goal_grid::goals(p.data().start, p.data().goal, frame,
-                                            goal_grid::default_ratios())) {
-        worst = std::max(worst, goal_grid::backwards(rollout_to(p, g.goal).position,
-                                                     p.data().start, g.goal));
+      for (const Goal& g :
+           goal_grid::goals(p.data().start, p.data().goal, frame, goal_grid::default_ratios())) {
+        worst = std::max(
+            worst, goal_grid::backwards(rollout_to(p, g.goal).position, p.data().start, g.goal));
       }
       EXPECT_LT(worst, 0.05) << dofs << "-D " << to_string(kind);
     }
@@ -303,11 +299,11 @@ TEST(SpatialScaling, MidMotionGoalChangeIsContinuous) {
           (now.velocity - previous.velocity - 0.5 * h * (now.acceleration + previous.acceleration))
               .cwiseAbs()
               .maxCoeff());
-      worst_position_step = std::max(
-          worst_position_step,
-          (now.position - previous.position - 0.5 * h * (now.velocity + previous.velocity))
-              .cwiseAbs()
-              .maxCoeff());
+      worst_position_step =
+          std::max(worst_position_step,
+                   (now.position - previous.position - 0.5 * h * (now.velocity + previous.velocity))
+                       .cwiseAbs()
+                       .maxCoeff());
       peak_speed = std::max(peak_speed, now.velocity.norm());
       finished = now.state == MotionState::kFinished;
       previous = now;

@@ -285,7 +285,8 @@ TEST_P(RandomCommands, KeepSetpointsContinuousAndBounded) {
     std::sscanf(trace, "%d,%d,%d,%d", &trace_primitive, &trace_seed, &trace_from, &trace_span);
   // ALDMP_STEPPER_SEEDS=N runs seeds 1 to N (5 by default).
   const char* seeds_text = std::getenv("ALDMP_STEPPER_SEEDS");
-  const unsigned seeds = seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 5u;
+  const unsigned seeds =
+      seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 5u;
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     const bool traced = trace_primitive == GetParam() && trace_seed == static_cast<int>(seed);
     // Every fifth seed runs CVODE (not re-initialized by cap changes, adaptive inside the period).

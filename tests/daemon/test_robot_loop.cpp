@@ -200,8 +200,8 @@ TEST(RobotLoop, ASimilarityPrimitiveStartsTurnedAndScaledTowardsItsGoal) {
   for (std::size_t i = begin; i < loop.sink.size(); ++i) {
     double nearest = 1e9;
     for (int k = 0; k < expected.samples(); ++k) {
-      nearest = std::min(nearest,
-                         (loop.sink.position(i) - expected.position.row(k).transpose()).norm());
+      nearest =
+          std::min(nearest, (loop.sink.position(i) - expected.position.row(k).transpose()).norm());
     }
     worst = std::max(worst, nearest);
   }

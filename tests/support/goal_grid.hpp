@@ -68,8 +68,8 @@ inline Frame frame_of(const Eigen::MatrixXd& path) {
 }
 
 struct Goal {
-  double ratio;      // |new offset| / |demonstrated offset|
-  double degrees;    // the turn
+  double ratio;       // |new offset| / |demonstrated offset|
+  double degrees;     // the turn
   bool out_of_plane;  // turned towards Frame::out instead of Frame::in
   Eigen::VectorXd goal;
 };
