@@ -98,6 +98,14 @@ void validate(const Demonstration& demo, int min_samples) {
                   shortest(demo.time[k - 1]) + ")");
     }
   }
+  // Time stamps spanning more than this are no unit of time (the preprocessing squares time
+  // differences; a stamp of 1.7e174 made its estimates infinite, found by the fuzz target).
+  constexpr double kMaxSpan = 1e12;
+  const double span = samples >= 2 ? demo.time[samples - 1] - demo.time[0] : 0.0;
+  if (!(span <= kMaxSpan)) {
+    throw Error(where(demo) + ": the time stamps span " + shortest(span) +
+                " s (more than 1e12): they are not seconds; --time-scale converts them");
+  }
 }
 
 namespace {

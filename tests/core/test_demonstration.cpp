@@ -78,6 +78,10 @@ TEST(Csv, BadInputs) {
             std::string::npos);
   EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n").find("2 data rows, at least 3"),
             std::string::npos);
+  // Found by the fuzz target: a stamp of 1.7e174 made the preprocessing's estimates infinite.
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n1.7e174,1,1\n")
+                .find("the time stamps span 1.7e+174 s (more than 1e12)"),
+            std::string::npos);
   CsvOptions unknown;
   unknown.columns = {"z"};
   EXPECT_NE(error_of(header + "0,1,2\n0.1,1,2\n0.2,1,2\n", unknown).find(":1: no column named 'z'"),
