@@ -113,6 +113,7 @@ ExecutiveBase::Core::Core(const ExecutiveOptions& o, CommandInbox& inbox)
 ExecutiveBase::Core::~Core() = default;
 
 void ExecutiveBase::Core::trip(SupervisorFault fault) noexcept {
+  cancel_pending_start();
   supervisor.trip(fault);
   mode->tripped();
 }
@@ -222,12 +223,76 @@ void ExecutiveBase::Core::accepted(const Command& command) noexcept {
       latched != HoldReason::kWaitingForRobot) {
     latched = HoldReason::kNone;
   }
-  if (command.kind == CommandKind::kStart) {
-    stop_watch.cancel();
-    supervisor.release();
-    cap = std::numeric_limits<double>::infinity();
-    if (robot != nullptr) robot->allow_recovery();
+  if (command.kind == CommandKind::kStart && !pending_start.active) started();
+}
+
+// A start made: what a STOP or a fault left behind (the stop's watch, the supervisor's hold,
+// the speed cap, a declined recovery) ends with it.
+void ExecutiveBase::Core::started() noexcept {
+  stop_watch.cancel();
+  supervisor.release();
+  cap = std::numeric_limits<double>::infinity();
+  if (robot != nullptr) robot->allow_recovery();
+}
+
+// A START from rest is made at once; one while the published setpoint moves pauses the
+// motion along its path (a STOP or an approach's ramp under way ends first) and is made from
+// rest, so that it enters within the motion's own acceleration like a start from rest, where
+// one blended in at speed added up to 3.7x the motion's own peak |a| (docs/daemon.md,
+// "Restarts"). One with a start position is refused while moving (the mode's start()). A
+// START that is refused changes nothing, a pending start included.
+Rejection ExecutiveBase::Core::start(const Command& command) noexcept {
+  if (command.has_start || supervisor.at_rest()) {
+    // At rest the speed cap is released (limits.hpp): the start is not made under a cap the
+    // last ticks of a pause left (a ramp to it, then a slow one to the commanded speed).
+    if (supervisor.at_rest()) cap = std::numeric_limits<double>::infinity();
+    const Rejection rejection = mode->start(command);
+    if (rejection == Rejection::kNone) cancel_pending_start();
+    return rejection;
   }
+  const Rejection refused = mode->admit(command);
+  if (refused != Rejection::kNone) {
+    discard(command);
+    return refused;
+  }
+  cancel_pending_start();
+  pending_start.active = true;
+  pending_start.command = command;
+  if (mode->advancing()) mode->path_command(CommandKind::kPause, 0.0);
+  return Rejection::kNone;  // an installed primitive's slot stays busy until the start
+}
+
+// A goal while a start is pending is the goal of that start (it is not the paused motion's).
+Rejection ExecutiveBase::Core::set_goal(const Command& command) noexcept {
+  if (!pending_start.active) return mode->set_goal(command);
+  Command& next = pending_start.command;
+  if (command.primitive >= 0 && command.primitive != next.primitive)
+    return Rejection::kWrongPrimitive;
+  const Rejection rejection = mode->admit(command);
+  if (rejection != Rejection::kNone) return rejection;
+  next.goal = command.goal;
+  next.has_goal = true;
+  return Rejection::kNone;
+}
+
+// The pending start, at rest. It fails only where a start from rest would (a non-finite
+// state): the motion is then held by the supervisor with the step failure as the reason.
+void ExecutiveBase::Core::start_pending() noexcept {
+  pending_start.active = false;
+  cap = std::numeric_limits<double>::infinity();  // at rest (Core::start)
+  const Rejection rejection = mode->start(pending_start.command);
+  if (rejection == Rejection::kNone) {
+    started();
+    return;
+  }
+  bump(step_failures);
+  trip(SupervisorFault::kStepFailure);
+}
+
+void ExecutiveBase::Core::cancel_pending_start() noexcept {
+  if (!pending_start.active) return;
+  pending_start.active = false;
+  discard(pending_start.command);
 }
 
 // Before the first robot state nothing moves: stop and pause are no-ops, the rest waits.
@@ -257,8 +322,8 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
     }
   }
   switch (command.kind) {
-    case CommandKind::kStart: return mode->start(command);
-    case CommandKind::kSetGoal: return mode->set_goal(command);
+    case CommandKind::kStart: return start(command);
+    case CommandKind::kSetGoal: return set_goal(command);
     case CommandKind::kPause: {
       // Idle or already stopping: nothing to pause, and nothing moves on: done.
       const Rejection rejection = mode->path_command(command.kind, command.value);
@@ -277,8 +342,14 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
       return rejection;
     }
     case CommandKind::kResume:
+      // A start under way moves the motion again: a RESUME has nothing left to do.
+      if (pending_start.active) return Rejection::kNone;
+      return mode->path_command(command.kind, command.value);
     case CommandKind::kSeekPhase:
-    case CommandKind::kSeekArcLength: return mode->path_command(command.kind, command.value);
+    case CommandKind::kSeekArcLength:
+      // Of the motion a pending start replaces: a seek is the started motion's, after it.
+      if (pending_start.active) return Rejection::kNotApplicable;
+      return mode->path_command(command.kind, command.value);
   }
   return Rejection::kUnknownAction;
 }
@@ -286,6 +357,7 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
 // STOP or PAUSE, in every state: never refused, and nothing queued before it undoes it. A
 // recovery move is stopped (a pause of it too); a brake ends at rest with no move after it.
 void ExecutiveBase::Core::halt(CommandKind kind) noexcept {
+  cancel_pending_start();
   if (!publishing) return;
   if (robot != nullptr) robot->cancel_recovery();
   if (braking()) return;
@@ -327,6 +399,7 @@ void ExecutiveBase::Core::watch_commander() noexcept {
 
 void ExecutiveBase::Core::advance() noexcept {
   watch_stop();
+  if (pending_start.active && !braking() && supervisor.at_rest()) start_pending();
   // While the supervisor brakes from the published state nothing else moves.
   if (!braking() && !mode->advance()) {
     bump(step_failures);

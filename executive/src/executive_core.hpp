@@ -92,6 +92,10 @@ class ExecutiveMode {
   // The queued commands the core does not apply itself (after its gates).
   virtual Rejection start(const Command& command) noexcept = 0;
   virtual Rejection set_goal(const Command& command) noexcept = 0;
+  // Whether a start or a goal change could be taken, without taking it: a start made later
+  // (Core::pending_start) is refused on receipt what start() or set_goal() would refuse for
+  // its primitive and goal.
+  virtual Rejection admit(const Command& /*command*/) const noexcept { return Rejection::kNone; }
   // Pause, resume, stop, speed (value: the commanded scale) and seeks of the motion in force
   // (mode.cpp's path_command() on its stepper).
   virtual Rejection path_command(CommandKind kind, double value) noexcept = 0;
@@ -149,6 +153,13 @@ struct ExecutiveBase::Core {
   TickSchedule schedule;
   StopWatch stop_watch;  // an accepted STOP at rest in time
   std::int64_t accepted_sequence = 0;
+  // A START accepted while the published setpoint moves: the motion pauses along its path (or
+  // its STOP or approach ramp ends), and the start is made from rest, in advance(). A STOP, a
+  // PAUSE, a fault or a later START ends it (docs/daemon.md, "Restarts").
+  struct PendingStart {
+    bool active = false;
+    Command command;
+  } pending_start;
   std::int64_t now_ns = 0;  // this wake-up
   bool publishing = true;   // false until the robot loop's first state
   // On the driver's clock: its status period as measured (0: unknown), and whether it is
@@ -207,6 +218,11 @@ struct ExecutiveBase::Core {
   void drain_commands() noexcept;
   void take_halts() noexcept;
   Rejection apply(const Command& command) noexcept;
+  Rejection start(const Command& command) noexcept;
+  Rejection set_goal(const Command& command) noexcept;
+  void start_pending() noexcept;
+  void cancel_pending_start() noexcept;
+  void started() noexcept;
   Rejection refuse_while_waiting(const Command& command) noexcept;
   void accepted(const Command& command) noexcept;
   void report(const Command& command, Rejection rejection, MotionState before) noexcept;

@@ -67,11 +67,11 @@ LcmSetpointPublisher::LcmSetpointPublisher(lcm::LCM& lcm, std::string channel,
     : primitives_(std::move(primitives)) {
   if (lcm.getUnderlyingLCM() == nullptr)
     throw Error("setpoint publisher: the LCM instance is not initialized");
-  // The executive's two slots for installed (generalized) primitives come after the loaded
-  // ones; their names change while the tick runs, so setpoints carry a fixed label (the status
-  // names the generalized primitive).
-  primitives_.push_back("generalized-1");
-  primitives_.push_back("generalized-2");
+  // The executive's slots for installed (generalized) primitives come after the loaded ones;
+  // their names change while the tick runs, so setpoints carry a fixed label (the status names
+  // the generalized primitive).
+  for (int slot = 1; slot <= PrimitiveSlots::kSlots; ++slot)
+    primitives_.push_back("generalized-" + std::to_string(slot));
   message_.num_dofs = dofs;
   // Fixed for the run: encoding them in the tick copies bytes, it allocates nothing.
   message_.robot_id = identity.robot_id;
@@ -379,7 +379,7 @@ const std::string& CommandIntake::primitive_name(int index) const {
   static const std::string none;
   const int loaded = executive_.primitive_count();
   if (index >= 0 && index < loaded) return executive_.primitive_name(index);
-  if (index >= loaded && index < loaded + 2)
+  if (index >= loaded && index < loaded + PrimitiveSlots::kSlots)
     return installed_[static_cast<std::size_t>(index - loaded)].name;
   return none;
 }
@@ -387,7 +387,7 @@ const std::string& CommandIntake::primitive_name(int index) const {
 ExecutiveBase::Summary CommandIntake::summary(int index) const {
   const int loaded = executive_.primitive_count();
   if (index >= 0 && index < loaded) return executive_.summary(index);
-  if (index >= loaded && index < loaded + 2)
+  if (index >= loaded && index < loaded + PrimitiveSlots::kSlots)
     return installed_[static_cast<std::size_t>(index - loaded)].summary;
   return {};
 }
@@ -396,7 +396,7 @@ ExecutiveBase::Summary CommandIntake::summary(int index) const {
 // generalizing there took 7.7-9.7 ms, longer than the robot state timeout; building the new
 // Stepper in install() is most of it, 5.1 ms for a 2-DOF reach here). The LCM thread hands it
 // a job and collects the result under the mutex; nothing else is shared. The worker installs
-// (the executive's two slots are made for a thread other than the tick) and reads the name
+// (the executive's slots are made for a thread other than the tick) and reads the name
 // and summary of what it installed; the LCM thread queues the START (the inbox keeps its one
 // producer) and never reads an installed slot itself.
 struct CommandIntake::Worker {
@@ -446,7 +446,9 @@ struct CommandIntake::Worker {
           made.installed = {executive.primitive_name(index), executive.summary(index)};
         } else {
           made.rejection = Rejection::kQueueFull;
-          made.error = "both generalization slots are busy (one running, one queued)";
+          made.error =
+              "every generalization slot is busy (one running, one waiting for the motion to "
+              "pause, one queued)";
         }
       } catch (const std::exception& e) {
         made.rejection = Rejection::kOutOfRange;

@@ -60,7 +60,8 @@ std::unique_ptr<Stepper> JointMode::make_stepper(Primitive primitive) const {
 
 const Primitive& JointMode::primitive(int index) const {
   const int loaded = static_cast<int>(steppers.size());
-  if (index >= loaded && index < loaded + 2 && slots[static_cast<std::size_t>(index - loaded)]) {
+  if (index >= loaded && index < loaded + PrimitiveSlots::kSlots &&
+      slots[static_cast<std::size_t>(index - loaded)]) {
     return slots[static_cast<std::size_t>(index - loaded)]->primitive();
   }
   return steppers.at(static_cast<std::size_t>(index))->primitive();
@@ -79,7 +80,7 @@ int JointMode::install(Primitive primitive) {
                 std::to_string(dofs));
   }
   const int loaded = static_cast<int>(steppers.size());
-  for (int slot = 0; slot < 2; ++slot) {
+  for (int slot = 0; slot < PrimitiveSlots::kSlots; ++slot) {
     const int index = loaded + slot;
     if (slot_busy[static_cast<std::size_t>(slot)].load(std::memory_order_acquire)) continue;
     if (core_.active_primitive.load(std::memory_order_acquire) == index) continue;
@@ -92,7 +93,7 @@ int JointMode::install(Primitive primitive) {
 
 void JointMode::release_slot(int index) noexcept {
   const int slot = index - static_cast<int>(steppers.size());
-  if (slot >= 0 && slot < 2)
+  if (slot >= 0 && slot < PrimitiveSlots::kSlots)
     slot_busy[static_cast<std::size_t>(slot)].store(false, std::memory_order_release);
 }
 
@@ -142,10 +143,8 @@ bool JointMode::in_motion() const noexcept {
 Rejection JointMode::start_now(const Command& command) noexcept {
   Stepper& current = stepper();
   Stepper& next = at(command.primitive);
-  if (&next != &current) {
-    next.set_speed_scale(core_.speed_scale * phase_factor());
-    next.set_speed_cap(core_.cap);
-  }
+  if (&next != &current) next.set_speed_scale(core_.speed_scale * phase_factor());
+  next.set_speed_cap(core_.cap);
   const double* position =
       command.has_start ? command.start_position.data() : setpoint.position.data();
   const double* velocity = command.has_start ? rest.data() : setpoint.velocity.data();

@@ -1,7 +1,8 @@
 #pragma once
 // Joint mode of the executive (private to executive/src): one Stepper per joint-space
 // primitive, per-DOF limits, approach moves to an explicit start position, goal shaping, and
-// two slots for generalized primitives. The robot loop (robot_loop.hpp) works on it.
+// PrimitiveSlots::kSlots slots for generalized primitives. The robot loop (robot_loop.hpp) works on
+// it.
 #include <array>
 #include <atomic>
 #include <memory>
@@ -71,8 +72,8 @@ class JointMode final : public ExecutiveMode {
   bool has_guard = false;  // velocity and acceleration limits for every DOF
   bool has_dynamic_limits = false;
   std::vector<std::unique_ptr<Stepper>> steppers;
-  std::array<std::unique_ptr<Stepper>, 2> slots;
-  std::array<std::atomic<bool>, 2> slot_busy{};
+  std::array<std::unique_ptr<Stepper>, PrimitiveSlots::kSlots> slots;
+  std::array<std::atomic<bool>, PrimitiveSlots::kSlots> slot_busy{};
   Setpoint setpoint;     // what the active stepper (or the approach) made this period
   Eigen::VectorXd rest;  // zeros: the velocity of an explicit start
   Approach approach;

@@ -51,6 +51,15 @@ class PoseMode final : public ExecutiveMode {
   }
   Rejection start(const Command& command) noexcept override;
   Rejection set_goal(const Command& command) noexcept override;
+  Rejection admit(const Command& command) const noexcept override {
+    if (command.kind == CommandKind::kStart &&
+        (command.primitive < 0 || command.primitive >= static_cast<int>(steppers.size()))) {
+      return Rejection::kUnknownPrimitive;
+    }
+    const bool goal = command.kind == CommandKind::kSetGoal || command.has_goal;
+    return goal && !in_workspace(pose_of(command.goal)) ? Rejection::kOutsideLimits
+                                                        : Rejection::kNone;
+  }
   Rejection path_command(CommandKind kind, double value) noexcept override {
     return rejection_of(aldmp::path_command(stepper(), kind, value));
   }
@@ -140,10 +149,8 @@ Rejection PoseMode::start(const Command& command) noexcept {
     }
   }
   PoseStepper& next = *steppers[static_cast<std::size_t>(command.primitive)];
-  if (&next != &stepper()) {
-    next.set_speed_scale(core_.speed_scale);
-    next.set_speed_cap(core_.cap);
-  }
+  if (&next != &stepper()) next.set_speed_scale(core_.speed_scale);
+  next.set_speed_cap(core_.cap);
   Pose from;
   from.position = setpoint.position;
   from.orientation = setpoint.orientation;

@@ -104,9 +104,12 @@ class SpeedRamp {
 
  private:
   // Rising while re-targeted below (slope away from the target), the cubic first overshoots by
-  // up to ~slope T / 4; it should not run into the cap (k would kink there: an acceleration
-  // step). Shorter ramps overshoot less; never shorter than the acceleration bound allows (the
-  // shaping time), at most 12 halvings.
+  // up to ~slope T / 4: a STOP in a start ramp would speed up (and run past its stop time), and
+  // k would kink at the cap (an acceleration step). Shorter ramps overshoot less: halved until
+  // the overshoot is within 5 % of the change and below the cap, never shorter than the
+  // acceleration bound allows (the shaping time) or than 10 periods, at most 12 halvings. (A
+  // ramp falling while re-targeted above, a RESUME in a fast pause, may still dip to 0 and be
+  // clamped there: docs/design.md, "Limitations".)
   double shorter_below_cap(double time, double period, double T, double k, double slope,
                            double target, double shaping) const noexcept;
 

@@ -175,7 +175,8 @@ std::string check(const Recording& r, Summary& summary) {
     }
   }
   if (r.signalled) {
-    if (!r.exit_code) return "no exit within 5 s of SIGTERM";
+    if (!r.exit_code)
+      return "no exit after SIGTERM (waited for the shutdown deadline plus 1 s, at least 5 s)";
     if (*r.exit_code != 0) return "exit code " + std::to_string(*r.exit_code) + " after SIGTERM";
     if (!r.final_status) return "no final status (shutting_down) after SIGTERM";
     if (points.empty()) return "no setpoints";
@@ -372,6 +373,9 @@ class Harness {
     note("SIGTERM (stop_time " + std::to_string(last_status_.stop_time) + " s, brake_time " +
          std::to_string(last_status_.brake_time) + " s)");
     kill(daemon_.pid, SIGTERM);
+    // The exit follows the rest (a stop waits for the blends under way, e.g. 5.4 s for a pose
+    // just past a settle switch): waited for up to the deadline plus a second, at least 5 s.
+    exit_wait = std::max(5.0, allowed + 1.0);
     pump_until(
         [&] {
           int status = 0;
@@ -380,13 +384,14 @@ class Harness {
           recording.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
           return true;
         },
-        5.0);
+        exit_wait);
     pump(0.1);
   }
 
   bool up() const { return statuses_ > 0; }
   const lcmt_status& status() const { return last_status_; }
   double max_stop_time() const { return max_stop_time_; }
+  double exit_wait = 5.0;  // how long terminate() waited for the exit [s]
 
   Recording recording;
   Tally tally;

@@ -265,19 +265,14 @@ TEST(Executive, CommandsAndPrimitiveSwitchesKeepTheMotionContinuous) {
   for (const CommandOutcome& o : outcomes) EXPECT_EQ(o.rejection, Rejection::kNone) << o.sequence;
   std::vector<Sample> run = h.samples();
   const double period = 1e-3;
-  // Position and velocity are continuous across the switch (tick 1900 -> 1901), the
-  // acceleration is not (another primitive, another forcing term): its trapezoid residual is
-  // bounded by the acceleration step, checked apart.
-  const std::vector<Sample> across(run.begin() + 1898, run.begin() + 1901);
-  const Continuity at_switch = continuity(across, period);
-  EXPECT_LE(at_switch.position, 0.02 * at_switch.position_step);
-  const double acceleration_step =
-      (run[1900].acceleration - run[1899].acceleration).cwiseAbs().maxCoeff();
-  // (0.6, not 0.5: the new motion blends its speed in, so the acceleration also bends within
-  // the first tick.)
-  EXPECT_LE(at_switch.velocity, 0.6 * period * acceleration_step + 1e-6);
-  run.erase(run.begin() + 1900);
-  // Elsewhere a jump of a setpoint would show as a residual of its size; the smooth motion
+  // The switch mid-motion (tick 1900) pauses the motion along its path and starts the other
+  // primitive from rest (its phase back at the start), so nothing steps, acceleration neither.
+  std::size_t rest = 1900;
+  while (rest < 2600 && run[rest].velocity.norm() != 0.0) ++rest;
+  ASSERT_LT(rest, 2600u) << "no rest before the switch";
+  EXPECT_LT(run[rest].phase, 0.9) << "the first primitive's phase, paused";
+  EXPECT_GT(run[rest + 2].phase, 0.999) << "the second primitive, started";
+  // A jump of a setpoint would show as a residual of its size; the smooth motion
   // leaves only the O(dt^3 jerk) error of the trapezoidal rule, a few percent of a step.
   const Continuity c = continuity(run, period);
   EXPECT_LE(c.position, 0.02 * c.position_step);

@@ -254,16 +254,14 @@ TEST_P(RandomCommands, KeepEverySetpointSmoothAndWithinTheLimits) {
   const Verdict v = drive(kind, seed, 20000);
   EXPECT_EQ(v.first_failure, "") << "seed " << seed
                                  << "; first guard intervention: " << v.first_intervention;
-  // Smooth: the velocity changes as the published accelerations say, to 15 % of the largest
+  // Smooth: the velocity changes as the published accelerations say, to 5 % of the largest
   // change the limits allow per tick. The trapezoid rule's own error (O(dt^3 jerk)) is far
-  // below that; what comes near it over these 16 runs is a restart while a pause ramps down
-  // (worst 0.139, seed 2: a restart 105 ms into the pause of a seek through rest, a velocity
-  // step of 6e-3 /s; 0.084 before seeks went through rest, which brought more restarts into
-  // pauses) and a standard DMP started from rest at speed 2 (Eq. 1's own initial
-  // acceleration, 1.6 /s^2 in one tick). The Stepper alone restarts in a seek's pause within
-  // 1e-5 /s, so the step comes from the executive's restart (issue 21, defect 14, restarts).
+  // below that; what comes nearest over these 16 runs is a standard DMP started from rest
+  // (Eq. 1's own initial acceleration: 0.024). Restarts mid-motion went up to 0.139 when
+  // blended in at speed (a restart 105 ms into the pause of a seek through rest); they pause
+  // along the path and start from rest now (docs/daemon.md, "Restarts"): 0.0013 at most.
   // The old Stepper gave up to 2 (and guard interventions).
-  EXPECT_LE(v.worst_velocity_residual, 0.15)
+  EXPECT_LE(v.worst_velocity_residual, 0.05)
       << "seed " << seed << " at tick " << v.worst_tick << " after" << v.worst_context;
   EXPECT_LE(v.worst_cap_step_residual, 1.0 + 1e-9)
       << "seed " << seed << " (" << v.cap_steps << " cap steps)";

@@ -450,6 +450,57 @@ TEST(Safety, ASecondPublisherInterleavedWithTheRobotIsAFault) {
   EXPECT_EQ(rig.violations(), "");
 }
 
+// A START while moving is made from rest (docs/daemon.md, "Restarts"): the motion pauses along
+// its path and starts there; until then a goal is the pending start's, a RESUME is accepted and
+// changes nothing, a seek is refused, a refused START leaves the pending one, and a STOP wins
+// (nothing starts after it).
+TEST(Safety, AStartWhileMovingIsMadeFromRest) {
+  const auto mid_motion = [] {
+    auto rig = std::make_unique<Rig>(ExecutiveOptions{});
+    EXPECT_EQ(rig->start(), Rejection::kNone);
+    rig->run(0.4 * rig->executive.primitive(0).duration());
+    return rig;
+  };
+  {
+    auto rig = mid_motion();
+    const Limits& l = rig->executive.limits();
+    const Eigen::VectorXd goal = 0.5 * (l.position_min + l.position_max);
+    const std::size_t from = rig->sink.size();
+    ASSERT_EQ(rig->start(), Rejection::kNone);
+    EXPECT_EQ(rig->command(make_command(CommandKind::kSeekPhase, 0, 0.5)),
+              Rejection::kNotApplicable);
+    EXPECT_EQ(rig->command(make_command(CommandKind::kResume, 0)), Rejection::kNone);
+    Eigen::VectorXd away = rig->last_position();
+    ASSERT_EQ(rig->start(&away), Rejection::kStartWhileMoving);  // refused: the pending one stays
+    ASSERT_EQ(rig->command(make_goal(0, goal)), Rejection::kNone);
+    std::size_t rest = from;
+    for (int k = 0; k < 5000 && rest == from; ++k) {
+      rig->step();
+      if (rig->last_velocity().norm() == 0.0) rest = rig->sink.size() - 1;
+    }
+    ASSERT_GT(rest, from) << "never at rest";
+    EXPECT_LT(rig->sink.phase(rest), 0.9) << "paused along the first motion's path";
+    for (int k = 0; k < 30000 && rig->state() != MotionState::kFinished; ++k) rig->step();
+    EXPECT_EQ(rig->state(), MotionState::kFinished) << "started from rest, to the goal given";
+    EXPECT_LT((rig->last_position() - goal).norm(), 1e-3);
+    EXPECT_EQ(rig->violations(), "");
+    EXPECT_EQ(rig->executive.counters().supervisor_faults, 0);
+  }
+  {
+    auto rig = mid_motion();
+    ASSERT_EQ(rig->start(), Rejection::kNone);
+    rig->run(0.05);
+    ASSERT_EQ(rig->command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
+    rig->run(3.0);
+    EXPECT_EQ(rig->state(), MotionState::kIdle) << "the STOP wins over the pending start";
+    const std::size_t end = rig->sink.size() - 1;
+    for (std::size_t i = end - 1000; i <= end; ++i) {
+      ASSERT_EQ(rig->sink.position(i), rig->sink.position(end)) << "moved at setpoint " << i;
+    }
+    EXPECT_EQ(rig->violations(), "");
+  }
+}
+
 // Defect 3: two restarts 50 ms apart latched the speed cap near zero for good.
 TEST(Safety, RestartsNeverLatchTheSpeedCap) {
   Rig rig{ExecutiveOptions{}};
@@ -459,8 +510,11 @@ TEST(Safety, RestartsNeverLatchTheSpeedCap) {
   ASSERT_EQ(rig.start(), Rejection::kNone);
   rig.run(0.05);
   ASSERT_EQ(rig.start(), Rejection::kNone);
-  rig.run(3.0 * p.duration() + 2.0);
+  // Each restart pauses along the path first (about 1 s from full speed here), and the one
+  // made near the goal settles onto it from the translated path's end (Eqs. 39-40, ~5 s).
+  for (int k = 0; k < 12000 && rig.state() != MotionState::kFinished; ++k) rig.step();
   EXPECT_EQ(rig.state(), MotionState::kFinished) << "the restarted motion ran to its end";
+  rig.run(0.01);  // the cap of a tick is the state's before it
   EXPECT_TRUE(std::isinf(rig.executive.counters().speed_cap)) << "released at rest";
   ASSERT_EQ(rig.command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
   ASSERT_EQ(rig.start(), Rejection::kNone);
@@ -558,73 +612,109 @@ TEST(Safety, AStoppedRecoveryStaysStopped) {
   EXPECT_EQ(rig.violations(), "");
 }
 
-// Defect 14: seeks and restarts mid-motion, at speed scales 1 and 2, against the undisturbed
-// motion's own peak |a_j|. A seek goes through rest (a pause along the path planned within the
-// motion's own acceleration, the jump at rest, a straight move to the path, the resume): never
-// braked, within 1.05 of the motion's own peak (it was 1.57, and 6 of 20 braked ahead of a
-// position limit). Restarts (measured, not yet fixed: docs/daemon.md, "Limitations") keep every
-// invariant; one that would leave the position limits, or (at speed 2) need more than twice
-// the acceleration limit, is braked and held by the supervisor. Ratios and counts are printed.
+// Defect 14: seeks and restarts mid-motion, at speed scales 1 and 2, under fixed and similarity
+// scaling. Both go through rest: a seek pauses along the path (planned within the motion's own
+// acceleration), jumps at rest, moves straight to the path and resumes; a START while moving
+// pauses along the path and is made from rest (docs/daemon.md, "Restarts"). A seek stays within
+// 1.05 of the undisturbed motion's own peak |a_j| (it was 1.57, and 6 of 20 braked ahead of a
+// position limit); a restart within 1.05 of the larger of that and the peak of the same START
+// made from rest at the same place (approach there, then start): it was up to 3.74x, and at
+// speed 2 all five braked. A restart is braked (ahead of a position limit: the primitive
+// translated to where it rests can leave the limits derived from its own path) only where that
+// start from rest is braked too. Ratios and counts are printed.
+struct TransitionCase {
+  const Primitive* primitive;
+  double speed;
+};
+
+Eigen::Vector2d peak_after(const Rig& rig, std::size_t from) {
+  Eigen::Vector2d peak = Eigen::Vector2d::Zero();
+  for (std::size_t i = from; i < rig.sink.size(); ++i)
+    peak = peak.cwiseMax(rig.sink.acceleration(i).cwiseAbs());
+  return peak;
+}
+
+std::unique_ptr<Rig> started_rig(const TransitionCase& c, double seconds,
+                                 const Eigen::VectorXd* at = nullptr) {
+  auto rig = std::make_unique<Rig>(ExecutiveOptions{}, std::vector<Primitive>{*c.primitive});
+  EXPECT_EQ(rig->command(make_command(CommandKind::kSpeed, 0, c.speed)), Rejection::kNone);
+  EXPECT_EQ(rig->start(at), Rejection::kNone);
+  rig->run(seconds);
+  return rig;
+}
+
+// The same START made from rest at `at`: its peak |a_j| once the approach there has ended, and
+// whether it was braked.
+std::pair<Eigen::Vector2d, bool> started_from_rest(const TransitionCase& c,
+                                                   const Eigen::VectorXd& at) {
+  auto rig = started_rig(c, c.primitive->duration() / c.speed + 4.0, &at);
+  std::size_t from = 0;
+  while (from < rig->sink.size() && rig->sink.state(from) != MotionState::kApproaching) ++from;
+  while (from < rig->sink.size() && rig->sink.state(from) == MotionState::kApproaching) ++from;
+  EXPECT_LT(from, rig->sink.size()) << "no approach to the rest position";
+  return {peak_after(*rig, from), rig->executive.counters().supervisor_faults != 0};
+}
+
 TEST(Safety, SeeksAndRestartsKeepEveryInvariant) {
-  int braked = 0, too_fast = 0, transitions = 0;
-  for (const double speed : {1.0, 2.0}) {
-    const auto peak_after = [&](std::size_t from, const Rig& rig) {
-      Eigen::Vector2d peak = Eigen::Vector2d::Zero();
-      for (std::size_t i = from; i < rig.sink.size(); ++i)
-        peak = peak.cwiseMax(rig.sink.acceleration(i).cwiseAbs());
-      return peak;
-    };
-    const auto started = [&](double seconds) {
-      auto rig = std::make_unique<Rig>(ExecutiveOptions{});
-      EXPECT_EQ(rig->command(make_command(CommandKind::kSpeed, 0, speed)), Rejection::kNone);
-      EXPECT_EQ(rig->start(), Rejection::kNone);
-      rig->run(seconds);
-      return rig;
-    };
-    const double duration = fitted("curve2d.csv").duration() / speed;
-    const Eigen::Vector2d own = peak_after(0, *started(duration + 1.0));
-    double worst_seek = 0.0, worst_restart = 0.0;
-    for (const double at : {0.2, 0.35, 0.5, 0.65, 0.8}) {
-      for (const double phase : {0.25, 0.5, 0.9, -1.0}) {  // -1: a restart
-        auto rig = started(at * duration);
-        const std::size_t from = rig->sink.size();
-        const Rejection r = phase > 0.0
-                                ? rig->command(make_command(CommandKind::kSeekPhase, 0, phase))
-                                : rig->start();
-        ASSERT_EQ(r, Rejection::kNone);
-        rig->run(duration + 1.0);
-        const std::string what =
-            (phase > 0.0 ? "seek to " + std::to_string(phase) : std::string("restart")) + " at " +
-            std::to_string(at) + " of the motion, speed " + std::to_string(speed);
-        EXPECT_EQ(rig->violations(), "") << what;
-        const ExecutiveCounters c = rig->executive.counters();
-        ++transitions;
-        if (phase > 0.0) {
-          EXPECT_EQ(c.supervisor_faults, 0) << what;
-          EXPECT_LE(peak_after(from, *rig).cwiseQuotient(own).maxCoeff(), 1.05) << what;
+  FitOptions similar;
+  similar.name = "curve2d";
+  similar.scaling = ForcingScaling::kSimilarity;
+  const Primitive similarity = fit(read_csv(data_file("curve2d.csv")), similar);
+  for (const Primitive* primitive : {&fitted("curve2d.csv"), &similarity}) {
+    int braked = 0, transitions = 0;
+    for (const double speed : {1.0, 2.0}) {
+      const TransitionCase c{primitive, speed};
+      const double duration = primitive->duration() / speed;
+      const Eigen::Vector2d own = peak_after(*started_rig(c, duration + 1.0), 0);
+      double worst_seek = 0.0, worst_restart = 0.0;
+      for (const double at : {0.2, 0.35, 0.5, 0.65, 0.8}) {
+        for (const double phase : {0.25, 0.5, 0.9, -1.0}) {  // -1: a restart
+          auto rig = started_rig(c, at * duration);
+          const std::size_t from = rig->sink.size();
+          const Rejection r = phase > 0.0
+                                  ? rig->command(make_command(CommandKind::kSeekPhase, 0, phase))
+                                  : rig->start();
+          ASSERT_EQ(r, Rejection::kNone);
+          rig->run(duration + 1.0);
+          const std::string what =
+              (phase > 0.0 ? "seek to " + std::to_string(phase) : std::string("restart")) + " at " +
+              std::to_string(at) + " of the motion, speed " + std::to_string(speed) + ", " +
+              std::string(to_string(primitive->data().scaling)) + " scaling";
+          EXPECT_EQ(rig->violations(), "") << what;
+          const bool faulted = rig->executive.counters().supervisor_faults != 0;
+          ++transitions;
+          Eigen::Vector2d reference = own;
+          if (phase < 0.0) {
+            std::size_t rest = from;
+            while (rest < rig->sink.size() && rig->sink.velocity(rest).norm() != 0.0) ++rest;
+            ASSERT_LT(rest, rig->sink.size()) << what << ": never at rest";
+            const auto [peak, reference_braked] = started_from_rest(c, rig->sink.position(rest));
+            reference = reference.cwiseMax(peak);
+            if (faulted) {
+              EXPECT_TRUE(reference_braked) << what << ": braked, the start from rest is not";
+              EXPECT_EQ(static_cast<SupervisorFault>(rig->executive.counters().supervisor_fault),
+                        SupervisorFault::kPositionLimit)
+                  << what;
+              ++braked;
+              continue;
+            }
+          }
+          EXPECT_FALSE(faulted) << what;
+          const double ratio = peak_after(*rig, from).cwiseQuotient(reference).maxCoeff();
+          EXPECT_LE(ratio, 1.05) << what;
+          double& worst = phase > 0.0 ? worst_seek : worst_restart;
+          worst = std::max(worst, ratio);
         }
-        if (c.supervisor_faults != 0) {
-          // Caught by the supervisor: a limit ahead, or a restart at speed scale 2 whose entry
-          // needs more than twice the acceleration limit.
-          const auto fault = static_cast<SupervisorFault>(c.supervisor_fault);
-          EXPECT_EQ(c.supervisor_faults, 1) << what;
-          EXPECT_TRUE(fault == SupervisorFault::kPositionLimit ||
-                      fault == SupervisorFault::kAccelerationLimit)
-              << what << ": " << to_string(fault);
-          ++(fault == SupervisorFault::kPositionLimit ? braked : too_fast);
-          continue;
-        }
-        double& worst = phase > 0.0 ? worst_seek : worst_restart;
-        worst = std::max(worst, peak_after(from, *rig).cwiseQuotient(own).maxCoeff());
       }
+      std::printf(
+          "%s scaling, speed %.0f: own peak |a| %.2f, %.2f; seeks up to %.2fx of it, restarts "
+          "up to %.2fx of it or of the start from rest\n",
+          std::string(to_string(primitive->data().scaling)).c_str(), speed, own[0], own[1],
+          worst_seek, worst_restart);
     }
-    std::printf(
-        "speed %.0f: own peak |a| %.2f, %.2f; seeks up to %.2fx, restarts up to %.2fx of it\n",
-        speed, own[0], own[1], worst_seek, worst_restart);
+    std::printf("%s scaling: of %d transitions %d restarts braked ahead of a position limit\n",
+                std::string(to_string(primitive->data().scaling)).c_str(), transitions, braked);
   }
-  std::printf(
-      "of %d transitions %d braked ahead of a position limit, %d for the acceleration limit\n",
-      transitions, braked, too_fast);
 }
 
 // Defect 13: a fast 2-DOF reach (L 2.91) held still 0.35 s into the motion: the setpoints ran

@@ -202,11 +202,14 @@ struct ExecutiveCounters {
 // made on the command thread, started by the tick.
 class PrimitiveSlots {
  public:
+  // One running, one whose start waits for the motion to pause (ExecutiveBase's pending
+  // start), one queued.
+  static constexpr int kSlots = 3;
   // Command thread: a primitive made outside the tick (by generalization), its Stepper built
-  // here (this allocates, the tick never does) in one of two slots that the tick neither uses
-  // nor has a queued start for. Returns the index to start it with, -1 if both slots are busy
-  // (one running, one queued). The tick frees a slot when a start for it is refused or when it
-  // switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
+  // here (this allocates, the tick never does) in one of kSlots slots that the tick neither
+  // uses nor has a start for. Returns the index to start it with, -1 if all are busy (one
+  // running, one pending, one queued). The tick frees a slot when a start for it is refused or when
+  // it switches to another primitive. Throws aldmp::Error for a primitive of another dof count.
   virtual int install(Primitive primitive) = 0;
   // Command thread (and the tick): frees a slot from install() whose start will not be made.
   virtual void abandon(int index) noexcept = 0;

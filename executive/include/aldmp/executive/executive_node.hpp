@@ -291,10 +291,10 @@ class CommandIntake {
   const Generalizer* generalizer_ = nullptr;
   std::string library_name_;
   std::unique_ptr<Worker> worker_;
-  std::array<Installed, 2> installed_;  // the executive's two slots
-  bool generalizing_ = false;           // a job with the worker, not yet collected
-  bool shutting_down_ = false;          // shut_down(): only halts from now on
-  std::uint64_t halts_submitted_ = 0;   // STOPs and PAUSEs handed to the executive
+  std::array<Installed, PrimitiveSlots::kSlots> installed_;  // the executive's slots
+  bool generalizing_ = false;          // a job with the worker, not yet collected
+  bool shutting_down_ = false;         // shut_down(): only halts from now on
+  std::uint64_t halts_submitted_ = 0;  // STOPs and PAUSEs handed to the executive
   std::int64_t target_hash_ = 0;
   std::int64_t phase_hash_ = 0;
   std::int64_t pose_target_hash_ = 0;
