@@ -13,7 +13,10 @@
 #include <sstream>
 #include <string_view>
 
+#include <Eigen/QR>
+
 #include "aldmp/error.hpp"
+#include "aldmp/plausibility.hpp"
 
 namespace aldmp {
 namespace {
@@ -109,6 +112,74 @@ void validate(const Demonstration& demo, int min_samples) {
 }
 
 namespace {
+
+// Where sample k (and DOF j, or the time stamps for j < 0) is: the file's line and column when
+// read_csv() knows them, else the sample and the degree of freedom.
+struct Locator {
+  const Demonstration& demo;
+  const std::vector<int>* lines = nullptr;    // per sample
+  const std::vector<int>* columns = nullptr;  // 0-based, per DOF
+  int time_column = 0;
+
+  std::string name(int j) const {
+    return j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)]
+                                                   : std::string();
+  }
+  std::string at(int k, int j) const {
+    if (lines == nullptr) {
+      std::string text = where(demo) + ": sample " + std::to_string(k);
+      if (j >= 0) {
+        text += ", degree of freedom " + std::to_string(j);
+        if (!name(j).empty()) text += " (" + name(j) + ")";
+      }
+      return text;
+    }
+    const int column = j >= 0 ? (*columns)[static_cast<std::size_t>(j)] : time_column;
+    return where(demo) + ":" + std::to_string((*lines)[static_cast<std::size_t>(k)]) + ": column " +
+           std::to_string(column + 1) + (j >= 0 ? " (" + name(j) + ")" : "");
+  }
+};
+
+std::string dof_count_error(const std::string& at, int dofs) {
+  return at + ": " + std::to_string(dofs) + " degrees of freedom (position columns), at most " +
+         std::to_string(kMaxDofs) +
+         " (the bound of a primitive's dofs, plausibility.hpp); pick columns with --columns";
+}
+
+// The time scale that takes a span beyond kMaxDuration into the bounds, as a hint.
+std::string time_scale_hint(double span) {
+  for (const auto& [scale, unit] :
+       {std::pair{1e-3, "milliseconds"}, std::pair{1e-6, "microseconds"},
+        std::pair{1e-9, "nanoseconds"}}) {
+    if (span * scale <= kMaxDuration && span * scale >= kMinDuration) {
+      return std::string("; if they are ") + unit + ", give --time-scale " + shortest(scale);
+    }
+  }
+  return "";
+}
+
+void check_bounds_at(const Locator& locate) {
+  const Demonstration& demo = locate.demo;
+  if (demo.dofs() > kMaxDofs) throw Error(dof_count_error(where(demo), demo.dofs()));
+  for (int k = 0; k < demo.samples(); ++k) {
+    for (int j = 0; j < demo.dofs(); ++j) {
+      const double value = demo.positions(k, j);
+      if (!(std::abs(value) <= kMaxPositionMagnitude)) {
+        throw Error(locate.at(k, j) + ": " + shortest(value) + " is beyond +-" +
+                    shortest(kMaxPositionMagnitude) +
+                    ", the bound of a primitive's positions (start, goal and setpoints, m or rad)");
+      }
+    }
+  }
+  const int last = demo.samples() - 1;
+  const double span = last >= 1 ? demo.time[last] - demo.time[0] : 0.0;
+  if (last >= 1 && !(span >= kMinDuration && span <= kMaxDuration)) {
+    throw Error(locate.at(last, -1) + ": the time stamps span " + shortest(span) + " s (from " +
+                shortest(demo.time[0]) + " to " + shortest(demo.time[last]) + "), outside [" +
+                shortest(kMinDuration) + ", " + shortest(kMaxDuration) +
+                "] s, the bound of a primitive's duration" + time_scale_hint(span));
+  }
+}
 
 // The header row: the first line that is neither blank nor a comment, column names that are
 // not numbers, each name once. `line_number` ends at its line.
@@ -261,6 +332,10 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   int line_number = 0;
   const std::vector<std::string> header = read_header(file, path, line_number);
   const std::vector<int> picked = pick_columns(header, options, path, line_number);
+  if (static_cast<int>(picked.size()) > kMaxDofs) {  // before a row is read
+    throw Error(
+        dof_count_error(path + ":" + std::to_string(line_number), static_cast<int>(picked.size())));
+  }
   const CsvRows rows = read_rows(file, header, picked, options, path, line_number);
   Demonstration demo;
   demo.source = path;
@@ -276,7 +351,13 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
                 " data rows, at least 3 are needed to fit a primitive");
   }
   validate(demo);
+  check_bounds_at({demo, &rows.lines, &picked, options.time_column});
   return demo;
+}
+
+void check_bounds(const Demonstration& demo) {
+  validate(demo, 1);
+  check_bounds_at({demo});
 }
 
 namespace {

@@ -115,6 +115,7 @@ void check_options(const Demonstration& demo, const FitOptions& options) {
 // the noise calls for in `resolved` (preprocess(), demonstration.hpp).
 Demonstration prepared(const Demonstration& demo, const FitOptions& options, FitOptions& resolved) {
   validate(demo, 3);
+  check_bounds(demo);  // what loading the primitive would refuse, before the work
   check_options(demo, options);
   resolved = options;
   if (options.smoothing == 0.0) return demo;  // off: preprocess() would return it unchanged

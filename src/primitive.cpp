@@ -130,6 +130,10 @@ PrimitiveData validated(PrimitiveData d) {
   require_positive(d.duration, "duration");
   const Eigen::Index dofs = d.start.size();
   if (dofs < 1) throw Error("primitive: start is empty (at least one degree of freedom)");
+  if (dofs > kMaxDofs) {
+    throw Error("primitive: start has " + std::to_string(dofs) + " degrees of freedom, at most " +
+                std::to_string(kMaxDofs));
+  }
   require_size(d.goal.size(), dofs, "goal");
   require_finite(d.start, "start");
   require_finite(d.goal, "goal");

@@ -240,7 +240,10 @@ Primitive primitive_from_yaml(const std::string& text, const std::string& source
   if (root["name"].IsDefined() && !root["name"].IsNull()) d.name = r.text(root["name"], "name");
   d.kind = detail::read_kind(r, root);
   const int dofs = r.integer(r.required(root, "dofs", ""), "dofs");
-  if (dofs < 1) r.fail(root["dofs"], "dofs", std::to_string(dofs) + " must be at least 1");
+  if (dofs < 1 || dofs > kMaxDofs) {
+    r.fail(root["dofs"], "dofs",
+           std::to_string(dofs) + " is outside [1, " + std::to_string(kMaxDofs) + "]");
+  }
   const int count = detail::read_basis_and_gains(r, root, d);
   const std::string scaling = r.text(r.required(root, "scaling", ""), "scaling");
   const auto parsed_scaling = parse_scaling(scaling);

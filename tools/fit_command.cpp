@@ -84,6 +84,7 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
   PoseFitOptions options = *settings.pose;
   if (options.name.empty()) options.name = file_stem(job.input);
   const PosePrimitive primitive = fit_pose(demo, options);
+  check_plausible(primitive.chart_primitive(), job.input);  // what loading refuses, refused here
   FitOutcome outcome;
   outcome.warnings = demo.warnings;
   std::string summary =
@@ -111,9 +112,6 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
                short_number(r.angle_spatial_rms * kDegrees, 3) + " deg, temporal " +
                of_path(r.position_temporal_rms) + " and " +
                short_number(r.angle_temporal_rms * kDegrees, 3) + " deg";
-    if (!std::isfinite(r.position_spatial_rms) || !std::isfinite(r.angle_spatial_rms)) {
-      check_plausible(primitive.chart_primitive(), job.input);
-    }
   }
   if (settings.batch != nullptr) {
     settings.batch->add(job.output, to_yaml(primitive));
@@ -162,6 +160,7 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   }
   std::string origin;
   const Demonstration demo = read_demonstration(job.input, settings, origin);
+  check_bounds(demo);  // read_csv() did for a CSV; a log's statuses are checked here
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
   FitOutcome outcome;
@@ -186,26 +185,16 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
            : std::string()) +
       ", L = " + short_number(length) + ", T = " + short_number(primitive.duration()) + " s, " +
       preprocessing_summary(pre, length);
+  // What loading refuses (aldmp inspect, aldmpd: the motion's bounds of plausibility.hpp) is
+  // refused here, before the file is written and before the assessment's rollout.
+  check_plausible(primitive, job.input);
   if (settings.assess) {
     // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
     // per T): a recording in ms read as seconds (T = 2000 s) would otherwise take 13 s here.
     RolloutOptions rollout;
     rollout.stepper.period =
         std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
-    // A rollout that fails or strays: the plausibility check aldmpd runs at load says why (an
-    // outlier in a recording can fit a primitive whose motion explodes), naming the input.
-    // Run only then: it costs a rollout of its own.
-    Reproduction r;
-    try {
-      r = assess(primitive, demo, rollout);
-    } catch (const Error&) {
-      check_plausible(primitive, job.input);
-      throw;
-    }
-    if (!std::isfinite(r.spatial_rms) || !std::isfinite(r.temporal_rms) ||
-        !(r.spatial_rms <= 0.05 * length)) {
-      check_plausible(primitive, job.input);
-    }
+    const Reproduction r = assess(primitive, demo, rollout);
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
                percent_of(r.spatial_rms, length) + "), temporal " +
                short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";

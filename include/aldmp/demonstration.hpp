@@ -23,6 +23,14 @@ struct Demonstration {
 // strictly increasing.
 void validate(const Demonstration& demo, int min_samples = 3);
 
+// The plausibility bounds of plausibility.hpp that a demonstration must meet to be fitted, so
+// that the fit writes only what loading accepts: at most kMaxDofs degrees of freedom, every
+// position within +-kMaxPositionMagnitude, a duration (last minus first time stamp) within
+// [kMinDuration, kMaxDuration]. Throws aldmp::Error naming the source, the sample and the degree
+// of freedom, the value and the bound. fit() runs it first; read_csv() runs it with the file's
+// line and column numbers (the DOF count before it reads a row).
+void check_bounds(const Demonstration& demo);
+
 struct CsvOptions {
   int time_column = 0;               // 0-based column of the time stamps
   double time_scale = 1.0;           // multiplies the time column (e.g. 1e-3 for milliseconds)
@@ -31,7 +39,8 @@ struct CsvOptions {
 
 // Reads a CSV file with a header row. Lines starting with '#' and blank lines are skipped.
 // Throws aldmp::Error with file, line and column for: a missing file, no header, an unknown
-// column, a non-numeric cell, a ragged row, NaN/Inf, non-increasing time, too few rows.
+// column, a non-numeric cell, a ragged row, NaN/Inf, non-increasing time, too few rows, and
+// what check_bounds() refuses.
 Demonstration read_csv(const std::string& path, const CsvOptions& options = {});
 
 // Local-linear Gaussian smoothing of the positions in time (sigma in seconds, window +-3 sigma).

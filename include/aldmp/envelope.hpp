@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include "aldmp/plausibility.hpp"
 #include "aldmp/primitive.hpp"
 
 namespace aldmp {
@@ -31,17 +32,7 @@ inline constexpr int kMaxEnvelopeSteps = 50000;
 // Phases at which the AL-DMP's speed profile is sampled for its peak (before the rollout).
 inline constexpr int kEnvelopeSpeedSamples = 400;
 
-// Bounds of check_plausible (reasons and measurements in src/envelope.cpp).
-inline constexpr double kMinDuration = 1e-3;          // [s]
-inline constexpr double kMaxDuration = 1e5;           // [s]
-inline constexpr double kMaxPositionMagnitude = 1e6;  // [m or rad], of start, goal and setpoints
-inline constexpr double kBoxFactor = 10.0;            // margin of the box, in reference lengths
-inline constexpr double kVelocityFactor = 100.0;      // peak |v_j| <= factor L_j / T
-inline constexpr double kAccelerationFactor = 1e4;    // peak |a_j| <= factor L_j / T^2
-inline constexpr double kMinReferenceLength = 1e-4;   // floor of L_j [m or rad]
-// Bound of basis.count in a primitive file (and of `aldmp fit --basis`): the fit grows with
-// N^2 (N = 500 fits and assesses a 2000-sample demonstration in 1.6 s on the 2-core VM).
-inline constexpr int kMaxBasisCount = 500;
+// The bounds of check_plausible are in plausibility.hpp (shared with the fit).
 
 // Per-DOF reference length L_j of a primitive, the scale its bounds are relative to:
 //   AL-DMP: L / sqrt(m_j), the most DOF j can travel along a path of length L in the metric m;
