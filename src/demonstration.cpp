@@ -747,6 +747,81 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   return out;
 }
 
+namespace {
+
+// The part of DOF n's motion that no tilt explains: the RMS residual of the affine
+// least-squares fit y_n ~ c + sum_j a_j y_j over the DOFs j wider than n (columns scaled by
+// their ranges; at most ~2000 evenly spaced samples). Only the wider ones: in a planar motion
+// every coordinate is affine in the other two, but a tilt makes the narrow one follow the wide.
+double off_plane_rms(const Demonstration& demo, int n, const Eigen::VectorXd& range) {
+  const int stride = std::max(1, demo.samples() / 2000);
+  const int rows = (demo.samples() + stride - 1) / stride;
+  std::vector<int> wider;
+  for (int j = 0; j < demo.dofs(); ++j) {
+    if (range[j] > range[n]) wider.push_back(j);
+  }
+  Eigen::MatrixXd design(rows, 1 + static_cast<int>(wider.size()));
+  Eigen::VectorXd target(rows);
+  for (int r = 0; r < rows; ++r) {
+    const int k = r * stride;
+    design(r, 0) = 1.0;
+    for (std::size_t c = 0; c < wider.size(); ++c) {
+      const int j = wider[c];
+      design(r, static_cast<int>(c) + 1) = (demo.positions(k, j) - demo.positions(0, j)) / range[j];
+    }
+    target[r] = (demo.positions(k, n) - demo.positions(0, n)) / range[n];
+  }
+  const Eigen::VectorXd coefficients = design.colPivHouseholderQr().solve(target);
+  return range[n] * (design * coefficients - target).norm() / std::sqrt(double(rows));
+}
+
+double standard_deviation(const Eigen::VectorXd& values) {
+  return std::sqrt((values.array() - values.mean()).square().mean());
+}
+
+struct UnitsSuspect {
+  int wide = -1;
+  int narrow = -1;
+  double noise_ratio = 0.0;  // sigma_wide / sigma_narrow, 0 when not measurable
+};
+
+// docs/design.md, "Units": a pair of DOFs whose ranges differ by kUnitsRangeRatio or more is a
+// units mismatch unless one unit explains it: the narrow DOF's motion is a plane's (a tilt of
+// the others, within kUnitsPlaneFraction of its spread or 3 times its noise), or both DOFs'
+// noise is measurable and agrees within kUnitsNoiseRatio (one sensor, one unit). The largest
+// range ratio among the suspects is reported.
+UnitsSuspect units_suspect(const Demonstration& demo, const Eigen::VectorXd& range) {
+  const int dofs = demo.dofs();
+  const Eigen::VectorXd noise = estimate_noise(demo);
+  std::vector<int> own_motion(static_cast<std::size_t>(dofs), -1);  // -1: not computed yet
+  UnitsSuspect suspect;
+  double worst = 0.0;
+  for (int n = 0; n < dofs; ++n) {
+    for (int w = 0; w < dofs; ++w) {
+      const double ratio = range[w] / range[n];
+      if (w == n || !(range[n] > 0.0) || !(ratio >= kUnitsRangeRatio) || ratio <= worst) continue;
+      int& own = own_motion[static_cast<std::size_t>(n)];
+      if (own < 0) {
+        const double off_plane = off_plane_rms(demo, n, range);
+        own = off_plane > std::max(kUnitsPlaneFraction * standard_deviation(demo.positions.col(n)),
+                                   3.0 * noise[n])
+                  ? 1
+                  : 0;
+      }
+      if (own == 0) continue;
+      const bool measurable =
+          noise[w] >= kNoiseFloor * range[w] && noise[n] >= kNoiseFloor * range[n];
+      const double noise_ratio = measurable ? noise[w] / noise[n] : 0.0;
+      if (measurable && noise_ratio < kUnitsNoiseRatio) continue;
+      worst = ratio;
+      suspect = {w, n, noise_ratio};
+    }
+  }
+  return suspect;
+}
+
+}  // namespace
+
 std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given) {
   validate(demo);
   std::vector<std::string> warnings;
@@ -761,33 +836,32 @@ std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_g
         where(demo) + ": time stamps look like milliseconds (T = " + shortest(duration) +
         " s, median step " + shortest(step) + " s): give --time-scale 1e-3 if they are");
   }
-  if (!metric_given && demo.dofs() > 1) {
-    Eigen::VectorXd range(demo.dofs());
-    for (int j = 0; j < demo.dofs(); ++j) {
-      range[j] = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
-    }
-    Eigen::Index widest = 0;
-    Eigen::Index narrowest = 0;
-    range.maxCoeff(&widest);
-    range.minCoeff(&narrowest);
-    if (range[narrowest] > 0.0 && range[widest] >= 100.0 * range[narrowest]) {
-      const auto name = [&](Eigen::Index j) {
-        return static_cast<Eigen::Index>(demo.names.size()) > j
-                   ? demo.names[static_cast<std::size_t>(j)]
-                   : "dof " + std::to_string(j);
-      };
-      std::string suggestion;
-      for (int j = 0; j < demo.dofs(); ++j) {
-        const double decades = std::round(std::log10(range[narrowest] / range[j]));
-        suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
-      }
-      warnings.push_back(
-          where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
-          shortest(std::round(range[widest] / range[narrowest])) + " (" + name(widest) + " " +
-          shortest(range[widest]) + ", " + name(narrowest) + " " + shortest(range[narrowest]) +
-          "): if their units differ, weigh them with --metric (e.g. --metric " + suggestion + ")");
-    }
+  if (metric_given || demo.dofs() < 2) return warnings;
+  Eigen::VectorXd range(demo.dofs());
+  for (int j = 0; j < demo.dofs(); ++j) {
+    range[j] = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
   }
+  const UnitsSuspect suspect = units_suspect(demo, range);
+  if (suspect.wide < 0) return warnings;
+  const auto name = [&](int j) {
+    return static_cast<int>(demo.names.size()) > j ? demo.names[static_cast<std::size_t>(j)]
+                                                   : "dof " + std::to_string(j);
+  };
+  std::string suggestion;
+  for (int j = 0; j < demo.dofs(); ++j) {
+    const double decades = std::round(std::log10(range[suspect.narrow] / range[j]));
+    suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
+  }
+  const std::string evidence =
+      suspect.noise_ratio > 0.0
+          ? "their noise by a factor " + short_text(suspect.noise_ratio)
+          : "no plane through the others explains " + name(suspect.narrow) + "'s motion";
+  warnings.push_back(
+      where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
+      shortest(std::round(range[suspect.wide] / range[suspect.narrow])) + " (" +
+      name(suspect.wide) + " " + short_text(range[suspect.wide]) + ", " + name(suspect.narrow) +
+      " " + short_text(range[suspect.narrow]) + ") and " + evidence +
+      ": if their units differ, weigh them with --metric (e.g. --metric " + suggestion + ")");
   return warnings;
 }
 

@@ -102,9 +102,23 @@ inline constexpr double kArcStepNoiseFactor = 4.0;
 // Warn when the estimated path inflation exceeds this.
 inline constexpr double kInflationWarning = 0.02;
 
+// The units rule (docs/design.md, "Units"): DOF ranges that differ by this factor or more (half
+// of degrees / radians, 57.3: a degree joint that moved half as far as a radian one still shows)
+// ...
+inline constexpr double kUnitsRangeRatio = 30.0;
+// ... are one unit when the narrow DOF's residual from a plane through the others is within
+// this fraction of its standard deviation (the plane explains 99 % of its variance) or 3 times
+// its noise (a planar or tilted motion, jitter and drift on it) ...
+inline constexpr double kUnitsPlaneFraction = 0.1;
+// ... or, when both DOFs' noise is measurable (kNoiseFloor of their ranges), their noise
+// agrees within this factor: the geometric mean of 1 (one sensor, one unit) and 57.3 (degrees
+// beside radians, the smallest common unit factor; mm beside m is 1000).
+inline constexpr double kUnitsNoiseRatio = 7.57;
+
 // Units warnings for a demonstration read from a file, each naming the option that fixes it:
 // time stamps that look like milliseconds or microseconds (--time-scale), DOF ranges that
-// differ by a factor of 100 or more without a metric (--metric).
+// differ by kUnitsRangeRatio or more where one unit does not explain it (the rule above),
+// without a metric (--metric).
 std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given);
 
 }  // namespace aldmp

@@ -2,6 +2,7 @@
 // fit, units warnings, and the honest spatial error of assess().
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -142,6 +143,69 @@ TEST(Units, MillisecondsAndMixedRangesAreFlagged) {
        {"arm7.csv", "fig1_slow.csv", "fig1_fast.csv", "viapoint3d.csv", "pause2d.csv"}) {
     EXPECT_TRUE(units_warnings(read_csv(data_file(name)), false).empty()) << name;
   }
+}
+
+// A planar symbol in metres (x, y; L ~ 0.25 m) over 3 s at 1 kHz, with z = z_of(x, y, u) and
+// white noise of `noise` m on every axis (seed fixed): issue 24's hand-guided recordings.
+Demonstration planar_symbol(const std::function<double(double, double, double)>& z_of,
+                            double noise) {
+  Demonstration demo = test::sample(
+      [&](double u) {
+        Eigen::VectorXd y(3);
+        y[0] = 0.06 * std::sin(2.0 * M_PI * u) + 0.02 * u;
+        y[1] = 0.15 * u;
+        y[2] = z_of(y[0], y[1], u);
+        return y;
+      },
+      [](double t) { return test::minimum_jerk(t / 3.0); }, 3.0, 1000.0);
+  demo.names = {"x", "y", "z"};
+  return noise > 0.0 ? test::with_noise(demo, noise, 11) : demo;
+}
+
+// Issue 24: one unit (positions in metres of a planar or nearly planar motion, joints in
+// radians) is not flagged whatever the ratio of the ranges; a column in other units is.
+TEST(Units, OnlyUnitsThatDifferAreFlagged) {
+  const auto flat = [](double, double, double) { return 0.3; };
+  const auto tilt = [](double x, double y, double) { return 0.3 + 0.004 * x + 0.006 * y; };
+  // Hand wobble: 1 mm of slow drift off the plane, smooth, not a tilt.
+  const auto wobble = [](double, double, double u) { return 0.3 + 5e-4 * std::sin(3.0 * u); };
+  struct Case {
+    const char* what;
+    Demonstration demo;
+  };
+  std::vector<Case> one_unit = {{"plane + 50 um noise", planar_symbol(flat, 5e-5)},
+                                {"tilted plane, clean", planar_symbol(tilt, 0.0)},
+                                {"tilted plane + 10 um noise", planar_symbol(tilt, 1e-5)},
+                                {"1 mm wobble + 50 um noise", planar_symbol(wobble, 5e-5)},
+                                {"1 mm wobble + 10 um noise", planar_symbol(wobble, 1e-5)}};
+  for (const Case& c : one_unit) {
+    const Eigen::VectorXd range =
+        c.demo.positions.colwise().maxCoeff() - c.demo.positions.colwise().minCoeff();
+    ASSERT_GE(range.maxCoeff() / range.minCoeff(), 100.0) << c.what;  // the old rule warned
+    EXPECT_TRUE(units_warnings(c.demo, false).empty())
+        << c.what << ": " << units_warnings(c.demo, false).at(0);
+  }
+  const auto scaled = [](Demonstration demo, int column, double factor) {
+    demo.positions.col(column) *= factor;
+    return demo;
+  };
+  const Demonstration arm = read_csv(data_file("arm7.csv"));
+  std::vector<Case> mixed = {
+      {"x in mm, clean", scaled(planar_symbol(tilt, 0.0), 0, 1e3)},
+      {"x in mm, 50 um noise", scaled(planar_symbol(flat, 5e-5), 0, 1e3)},
+      {"y in mm beside a curve in m", scaled(read_csv(data_file("curve2d.csv")), 1, 1e3)},
+      {"joint 4 in degrees", scaled(arm, 3, 180.0 / M_PI)},
+      {"joint 1 in degrees, 1e-4 rad noise",
+       scaled(test::with_noise(arm, 1e-4, 3), 0, 180.0 / M_PI)}};
+  for (const Case& c : mixed) {
+    const auto warnings = units_warnings(c.demo, false);
+    ASSERT_EQ(warnings.size(), 1u) << c.what;
+    EXPECT_NE(warnings[0].find("--metric"), std::string::npos) << c.what << ": " << warnings[0];
+    EXPECT_TRUE(units_warnings(c.demo, true).empty()) << c.what;
+  }
+  // Joint recordings in radians, clean and noisy.
+  EXPECT_TRUE(units_warnings(arm, false).empty());
+  EXPECT_TRUE(units_warnings(test::with_noise(arm, 1e-4, 3), false).empty());
 }
 
 // A demonstration that hooks back near its start (a loop of radius 0.03 in the first 5 % of
