@@ -120,6 +120,7 @@ struct Locator {
   const std::vector<int>* lines = nullptr;    // per sample
   const std::vector<int>* columns = nullptr;  // 0-based, per DOF
   int time_column = 0;
+  std::string time_name;
 
   std::string name(int j) const {
     return j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)]
@@ -136,7 +137,7 @@ struct Locator {
     }
     const int column = j >= 0 ? (*columns)[static_cast<std::size_t>(j)] : time_column;
     return where(demo) + ":" + std::to_string((*lines)[static_cast<std::size_t>(k)]) + ": column " +
-           std::to_string(column + 1) + (j >= 0 ? " (" + name(j) + ")" : "");
+           std::to_string(column + 1) + " (" + (j >= 0 ? name(j) : time_name) + ")";
   }
 };
 
@@ -146,13 +147,21 @@ std::string dof_count_error(const std::string& at, int dofs) {
          " (the bound of a primitive's dofs, plausibility.hpp); pick columns with --columns";
 }
 
-// The time scale that takes a span beyond kMaxDuration into the bounds, as a hint.
-std::string time_scale_hint(double span) {
+std::string bound_text(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", value);
+  return buffer;
+}
+
+// The time scale that takes the span into the bounds with a mean step of a sampling rate of
+// 1 Hz to 10 kHz, as a hint ("" when none does).
+std::string time_scale_hint(double span, int samples) {
+  const double step = span / std::max(1, samples - 1);
   for (const auto& [scale, unit] :
        {std::pair{1e-3, "milliseconds"}, std::pair{1e-6, "microseconds"},
         std::pair{1e-9, "nanoseconds"}}) {
-    if (span * scale <= kMaxDuration && span * scale >= kMinDuration) {
-      return std::string("; if they are ") + unit + ", give --time-scale " + shortest(scale);
+    if (span * scale <= kMaxDuration && step * scale >= 1e-4 && step * scale <= 1.0) {
+      return std::string("; if they are ") + unit + ", give --time-scale " + bound_text(scale);
     }
   }
   return "";
@@ -166,7 +175,7 @@ void check_bounds_at(const Locator& locate) {
       const double value = demo.positions(k, j);
       if (!(std::abs(value) <= kMaxPositionMagnitude)) {
         throw Error(locate.at(k, j) + ": " + shortest(value) + " is beyond +-" +
-                    shortest(kMaxPositionMagnitude) +
+                    bound_text(kMaxPositionMagnitude) +
                     ", the bound of a primitive's positions (start, goal and setpoints, m or rad)");
       }
     }
@@ -176,8 +185,8 @@ void check_bounds_at(const Locator& locate) {
   if (last >= 1 && !(span >= kMinDuration && span <= kMaxDuration)) {
     throw Error(locate.at(last, -1) + ": the time stamps span " + shortest(span) + " s (from " +
                 shortest(demo.time[0]) + " to " + shortest(demo.time[last]) + "), outside [" +
-                shortest(kMinDuration) + ", " + shortest(kMaxDuration) +
-                "] s, the bound of a primitive's duration" + time_scale_hint(span));
+                bound_text(kMinDuration) + ", " + bound_text(kMaxDuration) +
+                "] s, the bound of a primitive's duration" + time_scale_hint(span, demo.samples()));
   }
 }
 
@@ -351,13 +360,13 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
                 " data rows, at least 3 are needed to fit a primitive");
   }
   validate(demo);
-  check_bounds_at({demo, &rows.lines, &picked, options.time_column});
+  check_bounds_at({demo, &rows.lines, &picked, options.time_column, header[options.time_column]});
   return demo;
 }
 
 void check_bounds(const Demonstration& demo) {
   validate(demo, 1);
-  check_bounds_at({demo});
+  check_bounds_at({demo, nullptr, nullptr, 0, ""});
 }
 
 namespace {

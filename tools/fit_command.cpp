@@ -447,6 +447,9 @@ const CommandSpec& fit_command() {
         "(--out-dir): fits in parallel, writes DIR/<stem>.yaml per input, reports every failed\n"
         "file by name and exits 1 if any failed; the others are still written. Output files are\n"
         "written atomically: a failure or a kill never leaves a partial file (docs/cli.md).\n"
+        "What aldmp inspect and aldmpd refuse is refused before the file is written: positions\n"
+        "beyond +-1e6, durations outside [0.001, 1e5] s, more than 64 position columns, and a\n"
+        "primitive whose motion leaves the plausibility bounds (include/aldmp/plausibility.hpp).\n"
         "An LCM log (lcm-logger) of a robot driver's statuses (drake.lcmt_iiwa_status,\n"
         "drake.lcmt_panda_status, aldmp.lcmt_robot_state) is read as a demonstration: time from\n"
         "the utime, the measured positions, cut from the first movement to the final rest.";
@@ -483,8 +486,7 @@ const CommandSpec& fit_command() {
          "LCM log: keep from T s after the first status (default: the motion, cut at its rests)"},
         {"--to", "", "T", "LCM log: keep until T s after the first status"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
-        {"--assess", "", "",
-         "check the primitive's motion, roll out, report the RMS errors (default for one input)"},
+        {"--assess", "", "", "roll out, report the RMS errors (default for one input)"},
         {"--no-assess", "", "", "skip the rollout (default for several inputs)"},
         {"--verbose", "-v", "", "several inputs: a summary line per file"},
         {"--quiet", "-q", "", "print nothing on stdout (errors still go to stderr)"},

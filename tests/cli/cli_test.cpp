@@ -8,9 +8,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -990,6 +993,125 @@ TEST_F(Cli, ImplausibleFitIsRefusedAndLongOnesStayQuick) {
   EXPECT_EQ(slow.code, 0) << slow.err;
   EXPECT_NE(slow.out.find("(rollout at 50 Hz)"), std::string::npos) << slow.out;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 3.0);
+}
+
+// A CSV file as its header and rows of numbers (comment lines dropped).
+struct Table {
+  std::string header;
+  std::vector<std::vector<double>> rows;
+};
+
+Table read_csv_table(const std::string& path) {
+  Table table;
+  std::istringstream lines(slurp(path));
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (table.header.empty()) {
+      table.header = line;
+      continue;
+    }
+    std::vector<double> row;
+    for (const auto& cell : split(line, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    table.rows.push_back(std::move(row));
+  }
+  return table;
+}
+
+std::string csv_text(const Table& table) {
+  std::string text = table.header + "\n";
+  char cell[40];
+  for (const auto& row : table.rows) {
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      std::snprintf(cell, sizeof cell, "%s%.17g", c > 0 ? "," : "", row[c]);
+      text += cell;
+    }
+    text += "\n";
+  }
+  return text;
+}
+
+// Issue 24, part 5: fit writes only what load accepts. Mutated recordings (the bundled noisy
+// hook and curve2d, scaled, offset, re-timed, widened, thinned, glitched, or fitted without
+// smoothing or with extreme options): either `aldmp fit` refuses in one line that names the
+// input, and writes nothing, or `aldmp inspect` (the loader and the plausibility check aldmpd
+// runs at load) accepts what it wrote. The issue's cases are refused, naming the bound.
+TEST_F(Cli, FitWritesOnlyWhatLoadAccepts) {
+  const Table hook = read_csv_table(kData + "/noisy/hook_noise05.csv");
+  const Table curve = read_csv_table(kData + "/curve2d.csv");
+  struct Mutation {
+    std::string label;
+    Table table;
+    std::vector<std::string> options;
+    const char* refusal = nullptr;  // must be refused with this in the message (else either way)
+  };
+  const auto mapped = [](Table table, const std::function<void(std::vector<double>&)>& change) {
+    for (auto& row : table.rows) change(row);
+    return table;
+  };
+  std::vector<Mutation> mutations = {
+      {"positions 1e150", mapped(hook, [](auto& r) { r[1] *= 1e150; }), {}, "is beyond +-1e+06"},
+      {"offset 2e6", mapped(hook, [](auto& r) { r[1] += 2e6; }), {}, "is beyond +-1e+06"},
+      {"offset 9e5", mapped(curve, [](auto& r) { r[1] += 9e5; }), {}},
+      {"microseconds", mapped(hook, [](auto& r) { r[0] *= 1e6; }), {}, "outside [0.001, 100000] s"},
+      {"milliseconds", mapped(curve, [](auto& r) { r[0] *= 1e3; }), {}},
+      {"0.1 ms long", mapped(hook, [](auto& r) { r[0] *= 1e-4; }), {}, "outside [0.001, 100000]"},
+      {"noise, smoothing off", hook, {"--smooth", "0"}},
+      {"q1 x 1e5", mapped(curve, [](auto& r) { r[1] *= 1e5; }), {}},
+      {"constant q2", mapped(curve, [](auto& r) { r[2] = 0.25; }), {}},
+      {"basis 500", curve, {"--basis", "500"}},
+      {"stiff gains", curve, {"--alpha-z", "10000", "--beta-z", "2500"}},
+      {"fast phase", hook, {"--alpha-x", "50"}},
+      {"arc-phase timing", hook, {"--timing", "arc-phase"}},
+      {"dmp", hook, {"--kind", "dmp", "--smooth", "0"}},
+  };
+  Table wide;  // 5 rows of 9,999 columns: refused before the rows are read
+  wide.header = "t";
+  for (int c = 1; c < 10000; ++c) wide.header += ",c" + std::to_string(c);
+  for (int k = 0; k < 5; ++k) {
+    wide.rows.emplace_back(10000, 0.001 * k * k);
+    wide.rows.back()[0] = 0.1 * k;
+  }
+  mutations.push_back({"9999 columns", wide, {}, "at most 64"});
+  Table thin = curve;  // every 100th row
+  thin.rows.clear();
+  for (std::size_t k = 0; k < curve.rows.size(); k += 100) thin.rows.push_back(curve.rows[k]);
+  mutations.push_back({"every 100th row", thin, {}});
+  std::mt19937 generator(24);
+  for (int glitch = 0; glitch < 6; ++glitch) {
+    Table glitched = hook;
+    const std::size_t row = generator() % glitched.rows.size();
+    glitched.rows[row][1 + generator() % 2] *= std::pow(10.0, 1 + generator() % 8);
+    mutations.push_back({"glitch " + std::to_string(glitch), glitched, {}});
+  }
+  int refused = 0;
+  for (const Mutation& m : mutations) {
+    write("m.csv", csv_text(m.table));
+    fs::remove(at("m.yaml"));
+    std::vector<std::string> arguments = {"fit", "m.csv", "-o", "m.yaml"};
+    arguments.insert(arguments.end(), m.options.begin(), m.options.end());
+    const auto start = std::chrono::steady_clock::now();
+    const Result r = run(arguments);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (r.code == 0) {
+      EXPECT_EQ(m.refusal, nullptr) << m.label << ": fitted, not refused";
+      const Result inspected = run({"inspect", "m.yaml"});
+      EXPECT_EQ(inspected.code, 0) << m.label << ": fit wrote what load refuses: " << inspected.err;
+      continue;
+    }
+    ++refused;
+    EXPECT_EQ(r.code, 1) << m.label << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("aldmp fit: m.csv", 0), 0u) << m.label << ": " << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << m.label << ": one line: " << r.err;
+    EXPECT_FALSE(fs::exists(at("m.yaml"))) << m.label;
+    if (m.refusal) {
+      EXPECT_NE(r.err.find(m.refusal), std::string::npos) << m.label << ": " << r.err;
+      EXPECT_LT(seconds, 1.0) << m.label << ": refused before the work";
+    }
+    std::printf("%-22s refused in %.2f s: %s", m.label.c_str(), seconds, r.err.c_str());
+  }
+  RecordProperty("refused", refused);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include "aldmp/error.hpp"
+#include "aldmp/fit.hpp"
+#include "aldmp/plausibility.hpp"
 #include "test_util.hpp"
 
 namespace aldmp {
@@ -93,6 +95,53 @@ TEST(Csv, BadInputs) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/demo.csv: cannot open"), std::string::npos);
   }
+}
+
+// Issue 24, part 5: what loading a primitive refuses (plausibility.hpp) is refused when the
+// demonstration is read, with the line, the column, the value and the bound, and by fit().
+TEST(Csv, PlausibilityBoundsOfAPrimitive) {
+  const std::string header = "t,x,y\n";
+  EXPECT_NE(error_of(header + "0,1,2\n0.1,-1e150,3\n0.2,1,1\n")
+                .find(":3: column 2 (x): -1e+150 is beyond +-1e+06, the bound of a primitive's"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n1e5,1,3\n2e5,1,1\n")
+                .find(":4: column 1 (t): the time stamps span 2e+05 s (from 0 to 2e+05), "
+                      "outside [0.001, 100000] s"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "0,1,2\n0.0001,1,3\n0.0002,1,1\n")
+                .find("outside [0.001, 100000] s, the bound of a primitive's duration"),
+            std::string::npos);
+  std::string wide = "t";
+  for (int c = 0; c <= kMaxDofs; ++c) wide += ",c" + std::to_string(c);
+  EXPECT_NE(error_of(wide + "\n0,not read\n")
+                .find(":1: 65 degrees of freedom (position columns), at most 64"),
+            std::string::npos);
+  // 64 are read; the bounds hold at the edge.
+  std::string widest = "t";
+  std::string row;
+  for (int c = 0; c < kMaxDofs; ++c) {
+    widest += ",c" + std::to_string(c);
+    row += ",1e6";
+  }
+  const std::string path =
+      write_temp(widest + "\n0" + row + "\n0.001" + row + "\n1e5" + row + "\n");
+  EXPECT_EQ(read_csv(path).dofs(), kMaxDofs);
+  std::remove(path.c_str());
+  // The library's fit() refuses the same, naming the sample and the degree of freedom.
+  Demonstration demo = read_csv(test::data_file("curve2d.csv"));
+  demo.positions(7, 1) = 2e6;
+  try {
+    fit(demo);
+    FAIL() << "fitted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(": sample 7, degree of freedom 1 (q2): 2e+06 is beyond "
+                                         "+-1e+06"),
+              std::string::npos)
+        << e.what();
+  }
+  demo = read_csv(test::data_file("curve2d.csv"));
+  demo.time *= 1e6;
+  EXPECT_THROW(fit(demo), Error);
 }
 
 TEST(Smoothing, KeepsLinesAndEndPoints) {

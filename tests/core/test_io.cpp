@@ -123,6 +123,7 @@ TEST_F(PrimitiveFiles, BadFilesNameFileLineAndKey) {
       {"format: ", "format: aldmp-primitive/1", "timing: not a key of aldmp-primitive/1"},
       {"kind: ", "kind: spline", ":4: kind: 'spline' is not al-dmp or dmp"},
       {"dofs: ", "dofs: 3", "start: 2 values, expected 3"},
+      {"dofs: ", "dofs: 65", ":5: dofs: 65 is outside [1, 64]"},  // plausibility.hpp, kMaxDofs
       {"  count: ", "  count: 29", "basis.centers: 30 values, expected 29"},
       {"duration: ", "duration: -1", "bad.yaml:14: duration: -1 s is outside [0.001, 100000] s"},
       {"duration: ", "duration: abc", ":14: duration: 'abc' is not a number"},
