@@ -18,33 +18,6 @@ namespace {
 
 using namespace aldmp;
 
-Demonstration shape(const std::string& name, const std::function<Eigen::Vector2d(double)>& path) {
-  const int samples = 501;
-  Demonstration demo;
-  demo.time = Eigen::VectorXd::LinSpaced(samples, 0.0, 1.0);
-  demo.positions.resize(samples, 2);
-  for (int k = 0; k < samples; ++k) {
-    demo.positions.row(k) = path(goal_grid::minimum_jerk(demo.time[k])).transpose();
-  }
-  demo.source = name;
-  return demo;
-}
-
-// LASA-like handwriting shapes (synthetic, after the LASA data set's S, angle and C shapes), and
-// a loop that goes backwards along its own offset.
-std::vector<Demonstration> lasa_like() {
-  return {
-      shape("S-shape", [](double p) { return Eigen::Vector2d(0.3 * std::sin(2.0 * M_PI * p), p); }),
-      shape("angle",
-            [](double p) {
-              return Eigen::Vector2d(p, 0.5 - 0.5 * std::sqrt(std::pow(2.0 * p - 1.0, 2) + 0.01));
-            }),
-      shape("C-shape", [](double p) { return Eigen::Vector2d(-0.5 * std::sin(M_PI * p), p); }),
-      shape("loop", [](double p) {
-        return Eigen::Vector2d(p - 0.25 * std::sin(2.0 * M_PI * p), 0.3 * std::sin(2.0 * M_PI * p));
-      })};
-}
-
 struct Cell {
   bool refused = false;
   std::string note;
@@ -164,7 +137,7 @@ int main(int argc, char** argv) {
       demo.source = std::string(name) + ".csv";
       demos.push_back(demo);
     }
-    for (const Demonstration& demo : lasa_like()) demos.push_back(demo);
+    for (const Demonstration& demo : goal_grid::lasa_like()) demos.push_back(demo);
     grid_table(demos);
   } catch (const Error& e) {
     std::fprintf(stderr, "aldmp_goal_grid: %s\n", e.what());

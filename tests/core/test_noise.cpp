@@ -2,6 +2,7 @@
 // fit, units warnings, and the honest spatial error of assess().
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <random>
@@ -14,6 +15,7 @@
 #include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/rollout.hpp"
+#include "goal_grid.hpp"
 #include "test_util.hpp"
 
 namespace aldmp {
@@ -105,6 +107,43 @@ TEST(Noise, DefaultFitOfNoisyStrokesFollowsTheCleanOne) {
   EXPECT_LE(median(weights), 0.10);
   EXPECT_GE(median(spatial_off), 4.0 * median(spatial));
   RecordProperty("median_spatial_percent", std::to_string(100 * median(spatial)));
+  RecordProperty("median_weights_percent", std::to_string(100 * median(weights)));
+}
+
+// The LASA-like shapes of goal_grid.hpp, rest-to-rest in 2 s at 500 Hz, and the bundled strokes.
+std::vector<Demonstration> lasa_like_shapes() {
+  std::vector<Demonstration> shapes = goal_grid::lasa_like(1001, 2.0);
+  for (const char* stroke : {"scurve", "loops", "hook", "angle", "spiral"})
+    shapes.push_back(read_csv(data_file(std::string("noisy/") + stroke + "_clean.csv")));
+  return shapes;
+}
+
+// Issue 24, part 4 (not met yet): with white noise of 0.5 % of L the default fit's shape weights
+// move 5.3 % from the clean fit's (median over the shapes, 3 noise seeds each; the target is
+// 5 %), the rollouts 0.11 % of L. A guard against worse (6 %), and the measurement the target
+// will be checked with; the regularizations tried are in docs/design.md, "Shape weights under
+// noise".
+TEST(Noise, ShapeWeightsAreStableUnderNoise) {
+  std::vector<double> weights, paths;
+  for (const Demonstration& clean : lasa_like_shapes()) {
+    const Primitive reference = fit(clean);
+    const double length = reference.length();
+    for (const unsigned seed : {1u, 2u, 3u}) {
+      const Primitive noisy = fit(test::with_noise(clean, 5e-3 * length, seed));
+      const double moved =
+          test::relative_difference(reference.data().weights, noisy.data().weights);
+      const Reproduction r = assess(noisy, clean);
+      weights.push_back(moved);
+      paths.push_back(r.spatial_rms / length);
+      std::printf("%-12s seed %u: weights moved %.2f %%, spatial %.3f %% of L\n",
+                  clean.source.substr(clean.source.find_last_of('/') + 1).c_str(), seed,
+                  100.0 * moved, 100.0 * r.spatial_rms / length);
+    }
+  }
+  std::printf("median: weights moved %.2f %%, spatial %.3f %% of L\n", 100.0 * median(weights),
+              100.0 * median(paths));
+  EXPECT_LE(median(weights), 0.06);
+  EXPECT_LE(median(paths), 5e-3);
   RecordProperty("median_weights_percent", std::to_string(100 * median(weights)));
 }
 

@@ -21,6 +21,32 @@ inline double minimum_jerk(double u) {
   return u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
 }
 
+// LASA-like handwriting shapes (synthetic, after the LASA data set's S, angle and C shapes, not
+// its data), and a loop that goes backwards along its own offset: 2-D, rest to rest (minimum
+// jerk) in `duration` s, `samples` samples.
+inline std::vector<Demonstration> lasa_like(int samples = 501, double duration = 1.0) {
+  const auto shape = [&](const char* name, const auto& path) {
+    Demonstration demo;
+    demo.time = Eigen::VectorXd::LinSpaced(samples, 0.0, duration);
+    demo.positions.resize(samples, 2);
+    for (int k = 0; k < samples; ++k) {
+      demo.positions.row(k) = path(minimum_jerk(demo.time[k] / duration)).transpose();
+    }
+    demo.source = name;
+    return demo;
+  };
+  return {
+      shape("S-shape", [](double p) { return Eigen::Vector2d(0.3 * std::sin(2.0 * M_PI * p), p); }),
+      shape("angle",
+            [](double p) {
+              return Eigen::Vector2d(p, 0.5 - 0.5 * std::sqrt(std::pow(2.0 * p - 1.0, 2) + 0.01));
+            }),
+      shape("C-shape", [](double p) { return Eigen::Vector2d(-0.5 * std::sin(M_PI * p), p); }),
+      shape("loop", [](double p) {
+        return Eigen::Vector2d(p - 0.25 * std::sin(2.0 * M_PI * p), 0.3 * std::sin(2.0 * M_PI * p));
+      })};
+}
+
 // The reach: (0, 0) to (1, 0) in 1 s (minimum jerk), a sideways bump of 0.3; with
 // `dofs` = 3 a smaller bump out of the plane too (0.1 sin(2 pi p)).
 inline Demonstration bump_reach(int dofs = 2, double rate = 1000.0) {
