@@ -3,7 +3,8 @@
 // made a run wait on I/O 20 times longer than it computed) and read twice: with the default
 // options and, if that succeeds, taking only its last column with the time in milliseconds.
 // What reads is also preprocessed as `aldmp fit` would (units warnings, noise, smoothing).
-// Accepted demonstrations must be finite with strictly increasing time (what read_csv promises).
+// Accepted demonstrations must be finite with strictly increasing time and within the bounds of a
+// primitive (plausibility.hpp: dofs, positions, duration), what read_csv promises.
 #include <unistd.h>
 
 #include <cmath>
@@ -12,6 +13,7 @@
 
 #include "aldmp/demonstration.hpp"
 #include "aldmp/error.hpp"
+#include "aldmp/plausibility.hpp"
 #include "fuzz_target.hpp"
 
 namespace {
@@ -26,6 +28,12 @@ void require_valid(const aldmp::Demonstration& demo) {
   require(demo.time.allFinite() && demo.positions.allFinite(), "a non-finite value accepted");
   for (int k = 1; k < demo.samples(); ++k)
     require(demo.time[k] > demo.time[k - 1], "time not increasing");
+  require(demo.dofs() <= aldmp::kMaxDofs, "more than kMaxDofs accepted");
+  require(demo.positions.cwiseAbs().maxCoeff() <= aldmp::kMaxPositionMagnitude,
+          "a position beyond kMaxPositionMagnitude accepted");
+  const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+  require(duration >= aldmp::kMinDuration && duration <= aldmp::kMaxDuration,
+          "a duration outside [kMinDuration, kMaxDuration] accepted");
 }
 
 // The file the input goes to, removed at exit.
