@@ -858,7 +858,9 @@ std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_g
   };
   std::string suggestion;
   for (int j = 0; j < demo.dofs(); ++j) {
-    const double decades = std::round(std::log10(range[suspect.narrow] / range[j]));
+    // Only the DOFs as wide as the suspect's are scaled down; narrower ones keep 1.
+    const double ratio = range[j] / range[suspect.narrow];
+    const double decades = ratio >= kUnitsRangeRatio ? std::round(-std::log10(ratio)) : 0.0;
     suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
   }
   const std::string evidence =

@@ -240,6 +240,8 @@ TEST(Units, OnlyUnitsThatDifferAreFlagged) {
     const auto warnings = units_warnings(c.demo, false);
     ASSERT_EQ(warnings.size(), 1u) << c.what;
     EXPECT_NE(warnings[0].find("--metric"), std::string::npos) << c.what << ": " << warnings[0];
+    const std::string suggestion = warnings[0].substr(warnings[0].rfind("--metric ") + 9);
+    EXPECT_EQ(suggestion.find("e+"), std::string::npos) << c.what << ": no DOF weighed up";
     EXPECT_TRUE(units_warnings(c.demo, true).empty()) << c.what;
   }
   // Joint recordings in radians, clean and noisy.
