@@ -13,7 +13,10 @@
 #include <sstream>
 #include <string_view>
 
+#include <Eigen/QR>
+
 #include "aldmp/error.hpp"
+#include "aldmp/plausibility.hpp"
 
 namespace aldmp {
 namespace {
@@ -109,6 +112,83 @@ void validate(const Demonstration& demo, int min_samples) {
 }
 
 namespace {
+
+// Where sample k (and DOF j, or the time stamps for j < 0) is: the file's line and column when
+// read_csv() knows them, else the sample and the degree of freedom.
+struct Locator {
+  const Demonstration& demo;
+  const std::vector<int>* lines = nullptr;    // per sample
+  const std::vector<int>* columns = nullptr;  // 0-based, per DOF
+  int time_column = 0;
+  std::string time_name;
+
+  std::string name(int j) const {
+    return j < static_cast<int>(demo.names.size()) ? demo.names[static_cast<std::size_t>(j)]
+                                                   : std::string();
+  }
+  std::string at(int k, int j) const {
+    if (lines == nullptr) {
+      std::string text = where(demo) + ": sample " + std::to_string(k);
+      if (j >= 0) {
+        text += ", degree of freedom " + std::to_string(j);
+        if (!name(j).empty()) text += " (" + name(j) + ")";
+      }
+      return text;
+    }
+    const int column = j >= 0 ? (*columns)[static_cast<std::size_t>(j)] : time_column;
+    return where(demo) + ":" + std::to_string((*lines)[static_cast<std::size_t>(k)]) + ": column " +
+           std::to_string(column + 1) + " (" + (j >= 0 ? name(j) : time_name) + ")";
+  }
+};
+
+std::string dof_count_error(const std::string& at, int dofs) {
+  return at + ": " + std::to_string(dofs) + " degrees of freedom (position columns), at most " +
+         std::to_string(kMaxDofs) +
+         " (the bound of a primitive's dofs, plausibility.hpp); pick columns with --columns";
+}
+
+std::string bound_text(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", value);
+  return buffer;
+}
+
+// The time scale that takes the span into the bounds with a mean step of a sampling rate of
+// 1 Hz to 10 kHz, as a hint ("" when none does).
+std::string time_scale_hint(double span, int samples) {
+  const double step = span / std::max(1, samples - 1);
+  for (const auto& [scale, unit] :
+       {std::pair{1e-3, "milliseconds"}, std::pair{1e-6, "microseconds"},
+        std::pair{1e-9, "nanoseconds"}}) {
+    if (span * scale <= kMaxDuration && step * scale >= 1e-4 && step * scale <= 1.0) {
+      return std::string("; if they are ") + unit + ", give --time-scale " + bound_text(scale);
+    }
+  }
+  return "";
+}
+
+void check_bounds_at(const Locator& locate) {
+  const Demonstration& demo = locate.demo;
+  if (demo.dofs() > kMaxDofs) throw Error(dof_count_error(where(demo), demo.dofs()));
+  for (int k = 0; k < demo.samples(); ++k) {
+    for (int j = 0; j < demo.dofs(); ++j) {
+      const double value = demo.positions(k, j);
+      if (!(std::abs(value) <= kMaxPositionMagnitude)) {
+        throw Error(locate.at(k, j) + ": " + shortest(value) + " is beyond +-" +
+                    bound_text(kMaxPositionMagnitude) +
+                    ", the bound of a primitive's positions (start, goal and setpoints, m or rad)");
+      }
+    }
+  }
+  const int last = demo.samples() - 1;
+  const double span = last >= 1 ? demo.time[last] - demo.time[0] : 0.0;
+  if (last >= 1 && !(span >= kMinDuration && span <= kMaxDuration)) {
+    throw Error(locate.at(last, -1) + ": the time stamps span " + shortest(span) + " s (from " +
+                shortest(demo.time[0]) + " to " + shortest(demo.time[last]) + "), outside [" +
+                bound_text(kMinDuration) + ", " + bound_text(kMaxDuration) +
+                "] s, the bound of a primitive's duration" + time_scale_hint(span, demo.samples()));
+  }
+}
 
 // The header row: the first line that is neither blank nor a comment, column names that are
 // not numbers, each name once. `line_number` ends at its line.
@@ -261,6 +341,10 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
   int line_number = 0;
   const std::vector<std::string> header = read_header(file, path, line_number);
   const std::vector<int> picked = pick_columns(header, options, path, line_number);
+  if (static_cast<int>(picked.size()) > kMaxDofs) {  // before a row is read
+    throw Error(
+        dof_count_error(path + ":" + std::to_string(line_number), static_cast<int>(picked.size())));
+  }
   const CsvRows rows = read_rows(file, header, picked, options, path, line_number);
   Demonstration demo;
   demo.source = path;
@@ -276,7 +360,13 @@ Demonstration read_csv(const std::string& path, const CsvOptions& options) {
                 " data rows, at least 3 are needed to fit a primitive");
   }
   validate(demo);
+  check_bounds_at({demo, &rows.lines, &picked, options.time_column, header[options.time_column]});
   return demo;
+}
+
+void check_bounds(const Demonstration& demo) {
+  validate(demo, 1);
+  check_bounds_at({demo, nullptr, nullptr, 0, ""});
 }
 
 namespace {
@@ -666,6 +756,81 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   return out;
 }
 
+namespace {
+
+// The part of DOF n's motion that no tilt explains: the RMS residual of the affine
+// least-squares fit y_n ~ c + sum_j a_j y_j over the DOFs j wider than n (columns scaled by
+// their ranges; at most ~2000 evenly spaced samples). Only the wider ones: in a planar motion
+// every coordinate is affine in the other two, but a tilt makes the narrow one follow the wide.
+double off_plane_rms(const Demonstration& demo, int n, const Eigen::VectorXd& range) {
+  const int stride = std::max(1, demo.samples() / 2000);
+  const int rows = (demo.samples() + stride - 1) / stride;
+  std::vector<int> wider;
+  for (int j = 0; j < demo.dofs(); ++j) {
+    if (range[j] > range[n]) wider.push_back(j);
+  }
+  Eigen::MatrixXd design(rows, 1 + static_cast<int>(wider.size()));
+  Eigen::VectorXd target(rows);
+  for (int r = 0; r < rows; ++r) {
+    const int k = r * stride;
+    design(r, 0) = 1.0;
+    for (std::size_t c = 0; c < wider.size(); ++c) {
+      const int j = wider[c];
+      design(r, static_cast<int>(c) + 1) = (demo.positions(k, j) - demo.positions(0, j)) / range[j];
+    }
+    target[r] = (demo.positions(k, n) - demo.positions(0, n)) / range[n];
+  }
+  const Eigen::VectorXd coefficients = design.colPivHouseholderQr().solve(target);
+  return range[n] * (design * coefficients - target).norm() / std::sqrt(double(rows));
+}
+
+double standard_deviation(const Eigen::VectorXd& values) {
+  return std::sqrt((values.array() - values.mean()).square().mean());
+}
+
+struct UnitsSuspect {
+  int wide = -1;
+  int narrow = -1;
+  double noise_ratio = 0.0;  // sigma_wide / sigma_narrow, 0 when not measurable
+};
+
+// docs/design.md, "Units": a pair of DOFs whose ranges differ by kUnitsRangeRatio or more is a
+// units mismatch unless one unit explains it: the narrow DOF's motion is a plane's (a tilt of
+// the others, within kUnitsPlaneFraction of its spread or 3 times its noise), or both DOFs'
+// noise is measurable and agrees within kUnitsNoiseRatio (one sensor, one unit). The largest
+// range ratio among the suspects is reported.
+UnitsSuspect units_suspect(const Demonstration& demo, const Eigen::VectorXd& range) {
+  const int dofs = demo.dofs();
+  const Eigen::VectorXd noise = estimate_noise(demo);
+  std::vector<int> own_motion(static_cast<std::size_t>(dofs), -1);  // -1: not computed yet
+  UnitsSuspect suspect;
+  double worst = 0.0;
+  for (int n = 0; n < dofs; ++n) {
+    for (int w = 0; w < dofs; ++w) {
+      const double ratio = range[w] / range[n];
+      if (w == n || !(range[n] > 0.0) || !(ratio >= kUnitsRangeRatio) || ratio <= worst) continue;
+      int& own = own_motion[static_cast<std::size_t>(n)];
+      if (own < 0) {
+        const double off_plane = off_plane_rms(demo, n, range);
+        own = off_plane > std::max(kUnitsPlaneFraction * standard_deviation(demo.positions.col(n)),
+                                   3.0 * noise[n])
+                  ? 1
+                  : 0;
+      }
+      if (own == 0) continue;
+      const bool measurable =
+          noise[w] >= kNoiseFloor * range[w] && noise[n] >= kNoiseFloor * range[n];
+      const double noise_ratio = measurable ? noise[w] / noise[n] : 0.0;
+      if (measurable && noise_ratio < kUnitsNoiseRatio) continue;
+      worst = ratio;
+      suspect = {w, n, noise_ratio};
+    }
+  }
+  return suspect;
+}
+
+}  // namespace
+
 std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given) {
   validate(demo);
   std::vector<std::string> warnings;
@@ -680,33 +845,34 @@ std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_g
         where(demo) + ": time stamps look like milliseconds (T = " + shortest(duration) +
         " s, median step " + shortest(step) + " s): give --time-scale 1e-3 if they are");
   }
-  if (!metric_given && demo.dofs() > 1) {
-    Eigen::VectorXd range(demo.dofs());
-    for (int j = 0; j < demo.dofs(); ++j) {
-      range[j] = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
-    }
-    Eigen::Index widest = 0;
-    Eigen::Index narrowest = 0;
-    range.maxCoeff(&widest);
-    range.minCoeff(&narrowest);
-    if (range[narrowest] > 0.0 && range[widest] >= 100.0 * range[narrowest]) {
-      const auto name = [&](Eigen::Index j) {
-        return static_cast<Eigen::Index>(demo.names.size()) > j
-                   ? demo.names[static_cast<std::size_t>(j)]
-                   : "dof " + std::to_string(j);
-      };
-      std::string suggestion;
-      for (int j = 0; j < demo.dofs(); ++j) {
-        const double decades = std::round(std::log10(range[narrowest] / range[j]));
-        suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
-      }
-      warnings.push_back(
-          where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
-          shortest(std::round(range[widest] / range[narrowest])) + " (" + name(widest) + " " +
-          shortest(range[widest]) + ", " + name(narrowest) + " " + shortest(range[narrowest]) +
-          "): if their units differ, weigh them with --metric (e.g. --metric " + suggestion + ")");
-    }
+  if (metric_given || demo.dofs() < 2) return warnings;
+  Eigen::VectorXd range(demo.dofs());
+  for (int j = 0; j < demo.dofs(); ++j) {
+    range[j] = demo.positions.col(j).maxCoeff() - demo.positions.col(j).minCoeff();
   }
+  const UnitsSuspect suspect = units_suspect(demo, range);
+  if (suspect.wide < 0) return warnings;
+  const auto name = [&](int j) {
+    return static_cast<int>(demo.names.size()) > j ? demo.names[static_cast<std::size_t>(j)]
+                                                   : "dof " + std::to_string(j);
+  };
+  std::string suggestion;
+  for (int j = 0; j < demo.dofs(); ++j) {
+    // Only the DOFs as wide as the suspect's are scaled down; narrower ones keep 1.
+    const double ratio = range[j] / range[suspect.narrow];
+    const double decades = ratio >= kUnitsRangeRatio ? std::round(-std::log10(ratio)) : 0.0;
+    suggestion += (j > 0 ? "," : "") + shortest(std::pow(10.0, 2.0 * decades));
+  }
+  const std::string evidence =
+      suspect.noise_ratio > 0.0
+          ? "their noise by a factor " + short_text(suspect.noise_ratio)
+          : "no plane through the others explains " + name(suspect.narrow) + "'s motion";
+  warnings.push_back(
+      where(demo) + ": the ranges of the degrees of freedom differ by a factor " +
+      shortest(std::round(range[suspect.wide] / range[suspect.narrow])) + " (" +
+      name(suspect.wide) + " " + short_text(range[suspect.wide]) + ", " + name(suspect.narrow) +
+      " " + short_text(range[suspect.narrow]) + ") and " + evidence +
+      ": if their units differ, weigh them with --metric (e.g. --metric " + suggestion + ")");
   return warnings;
 }
 

@@ -84,6 +84,7 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
   PoseFitOptions options = *settings.pose;
   if (options.name.empty()) options.name = file_stem(job.input);
   const PosePrimitive primitive = fit_pose(demo, options);
+  check_plausible(primitive.chart_primitive(), job.input);  // what loading refuses, refused here
   FitOutcome outcome;
   outcome.warnings = demo.warnings;
   std::string summary =
@@ -111,9 +112,6 @@ FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
                short_number(r.angle_spatial_rms * kDegrees, 3) + " deg, temporal " +
                of_path(r.position_temporal_rms) + " and " +
                short_number(r.angle_temporal_rms * kDegrees, 3) + " deg";
-    if (!std::isfinite(r.position_spatial_rms) || !std::isfinite(r.angle_spatial_rms)) {
-      check_plausible(primitive.chart_primitive(), job.input);
-    }
   }
   if (settings.batch != nullptr) {
     settings.batch->add(job.output, to_yaml(primitive));
@@ -162,6 +160,7 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   }
   std::string origin;
   const Demonstration demo = read_demonstration(job.input, settings, origin);
+  check_bounds(demo);  // read_csv() did for a CSV; a log's statuses are checked here
   FitOptions options = settings.fit;
   if (options.name.empty()) options.name = file_stem(job.input);
   FitOutcome outcome;
@@ -186,26 +185,16 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
            : std::string()) +
       ", L = " + short_number(length) + ", T = " + short_number(primitive.duration()) + " s, " +
       preprocessing_summary(pre, length);
+  // What loading refuses (aldmp inspect, aldmpd: the motion's bounds of plausibility.hpp) is
+  // refused here, before the file is written and before the assessment's rollout.
+  check_plausible(primitive, job.input);
   if (settings.assess) {
     // At 1 kHz, or coarser for a long demonstration (at most kAssessSamplesPerDuration samples
     // per T): a recording in ms read as seconds (T = 2000 s) would otherwise take 13 s here.
     RolloutOptions rollout;
     rollout.stepper.period =
         std::max(rollout.stepper.period, primitive.duration() / kAssessSamplesPerDuration);
-    // A rollout that fails or strays: the plausibility check aldmpd runs at load says why (an
-    // outlier in a recording can fit a primitive whose motion explodes), naming the input.
-    // Run only then: it costs a rollout of its own.
-    Reproduction r;
-    try {
-      r = assess(primitive, demo, rollout);
-    } catch (const Error&) {
-      check_plausible(primitive, job.input);
-      throw;
-    }
-    if (!std::isfinite(r.spatial_rms) || !std::isfinite(r.temporal_rms) ||
-        !(r.spatial_rms <= 0.05 * length)) {
-      check_plausible(primitive, job.input);
-    }
+    const Reproduction r = assess(primitive, demo, rollout);
     summary += ", RMS error spatial " + short_number(r.spatial_rms, 3) + " (" +
                percent_of(r.spatial_rms, length) + "), temporal " +
                short_number(r.temporal_rms, 3) + " (" + percent_of(r.temporal_rms, length) + ")";
@@ -458,6 +447,9 @@ const CommandSpec& fit_command() {
         "(--out-dir): fits in parallel, writes DIR/<stem>.yaml per input, reports every failed\n"
         "file by name and exits 1 if any failed; the others are still written. Output files are\n"
         "written atomically: a failure or a kill never leaves a partial file (docs/cli.md).\n"
+        "What aldmp inspect and aldmpd refuse is refused before the file is written: positions\n"
+        "beyond +-1e6, durations outside [0.001, 1e5] s, more than 64 position columns, and a\n"
+        "primitive whose motion leaves the plausibility bounds (include/aldmp/plausibility.hpp).\n"
         "An LCM log (lcm-logger) of a robot driver's statuses (drake.lcmt_iiwa_status,\n"
         "drake.lcmt_panda_status, aldmp.lcmt_robot_state) is read as a demonstration: time from\n"
         "the utime, the measured positions, cut from the first movement to the final rest.";
@@ -494,8 +486,7 @@ const CommandSpec& fit_command() {
          "LCM log: keep from T s after the first status (default: the motion, cut at its rests)"},
         {"--to", "", "T", "LCM log: keep until T s after the first status"},
         {"--jobs", "-j", "N", "parallel fits (default: the number of hardware threads)"},
-        {"--assess", "", "",
-         "check the primitive's motion, roll out, report the RMS errors (default for one input)"},
+        {"--assess", "", "", "roll out, report the RMS errors (default for one input)"},
         {"--no-assess", "", "", "skip the rollout (default for several inputs)"},
         {"--verbose", "-v", "", "several inputs: a summary line per file"},
         {"--quiet", "-q", "", "print nothing on stdout (errors still go to stderr)"},

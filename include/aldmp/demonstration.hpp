@@ -23,6 +23,14 @@ struct Demonstration {
 // strictly increasing.
 void validate(const Demonstration& demo, int min_samples = 3);
 
+// The plausibility bounds of plausibility.hpp that a demonstration must meet to be fitted, so
+// that the fit writes only what loading accepts: at most kMaxDofs degrees of freedom, every
+// position within +-kMaxPositionMagnitude, a duration (last minus first time stamp) within
+// [kMinDuration, kMaxDuration]. Throws aldmp::Error naming the source, the sample and the degree
+// of freedom, the value and the bound. fit() runs it first; read_csv() runs it with the file's
+// line and column numbers (the DOF count before it reads a row).
+void check_bounds(const Demonstration& demo);
+
 struct CsvOptions {
   int time_column = 0;               // 0-based column of the time stamps
   double time_scale = 1.0;           // multiplies the time column (e.g. 1e-3 for milliseconds)
@@ -31,7 +39,8 @@ struct CsvOptions {
 
 // Reads a CSV file with a header row. Lines starting with '#' and blank lines are skipped.
 // Throws aldmp::Error with file, line and column for: a missing file, no header, an unknown
-// column, a non-numeric cell, a ragged row, NaN/Inf, non-increasing time, too few rows.
+// column, a non-numeric cell, a ragged row, NaN/Inf, non-increasing time, too few rows, and
+// what check_bounds() refuses.
 Demonstration read_csv(const std::string& path, const CsvOptions& options = {});
 
 // Local-linear Gaussian smoothing of the positions in time (sigma in seconds, window +-3 sigma).
@@ -93,9 +102,23 @@ inline constexpr double kArcStepNoiseFactor = 4.0;
 // Warn when the estimated path inflation exceeds this.
 inline constexpr double kInflationWarning = 0.02;
 
+// The units rule (docs/design.md, "Units"): DOF ranges that differ by this factor or more (half
+// of degrees / radians, 57.3: a degree joint that moved half as far as a radian one still shows)
+// ...
+inline constexpr double kUnitsRangeRatio = 30.0;
+// ... are one unit when the narrow DOF's residual from a plane through the others is within
+// this fraction of its standard deviation (the plane explains 99 % of its variance) or 3 times
+// its noise (a planar or tilted motion, jitter and drift on it) ...
+inline constexpr double kUnitsPlaneFraction = 0.1;
+// ... or, when both DOFs' noise is measurable (kNoiseFloor of their ranges), their noise
+// agrees within this factor: the geometric mean of 1 (one sensor, one unit) and 57.3 (degrees
+// beside radians, the smallest common unit factor; mm beside m is 1000).
+inline constexpr double kUnitsNoiseRatio = 7.57;
+
 // Units warnings for a demonstration read from a file, each naming the option that fixes it:
 // time stamps that look like milliseconds or microseconds (--time-scale), DOF ranges that
-// differ by a factor of 100 or more without a metric (--metric).
+// differ by kUnitsRangeRatio or more where one unit does not explain it (the rule above),
+// without a metric (--metric).
 std::vector<std::string> units_warnings(const Demonstration& demo, bool metric_given);
 
 }  // namespace aldmp
