@@ -12,6 +12,11 @@ add_executable(aldmp_timing_accuracy timing_accuracy.cpp)
 target_link_libraries(aldmp_timing_accuracy PRIVATE aldmp::aldmp)
 target_include_directories(aldmp_timing_accuracy PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 aldmp_target_warnings(aldmp_timing_accuracy)
+# Hand-guided-like recordings (issue 24): a report, not a speed benchmark.
+add_executable(aldmp_handguided handguided.cpp)
+target_link_libraries(aldmp_handguided PRIVATE aldmp::aldmp)
+target_include_directories(aldmp_handguided PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+aldmp_target_warnings(aldmp_handguided)
 # Spatial scaling over issue 25's goal grid: a report, not a speed benchmark.
 add_executable(aldmp_goal_grid goal_grid.cpp)
 target_link_libraries(aldmp_goal_grid PRIVATE aldmp::aldmp)

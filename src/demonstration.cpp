@@ -368,7 +368,7 @@ double polyline_length_in(const Demonstration& demo, const Eigen::VectorXd& metr
 // DOF (s: its noise). Evaluated on every stride-th sample (sums over k, so a subset estimates
 // them without bias) to bound the cost on long recordings.
 double mallows_cp(const Demonstration& demo, double sigma, const Eigen::VectorXd& noise,
-                  const Eigen::VectorXd& metric, int stride) {
+                  const Eigen::VectorXd& metric, int stride, const std::vector<char>& at_rest) {
   int lo = 0;
   int hi = 0;
   Eigen::RowVectorXd fitted(demo.dofs());
@@ -376,12 +376,14 @@ double mallows_cp(const Demonstration& demo, double sigma, const Eigen::VectorXd
   double trace = 0.0;
   int count = 0;
   for (int k = 0; k < demo.samples(); k += stride) {
+    if (!at_rest.empty() && at_rest[static_cast<std::size_t>(k)]) continue;  // flattened later
     const LocalWeights weights = local_linear(demo.time, demo.positions, k, sigma, lo, hi, fitted);
     rss += (demo.positions.row(k) - fitted).array().square().matrix().transpose();
     trace += weights.self;
     ++count;
   }
   double cp = 0.0;
+  if (count == 0) return 0.0;
   for (int j = 0; j < demo.dofs(); ++j) {
     const double variance = noise[j] * noise[j];
     cp += metric[j] * (rss[j] / count - variance + 2.0 * variance * trace / count);
@@ -417,26 +419,40 @@ Demonstration smooth(const Demonstration& demo, double sigma) {
   return out;
 }
 
-Eigen::VectorXd estimate_noise(const Demonstration& demo) {
-  validate(demo, 1);
+namespace {
+
+// The robust noise of estimate_noise() over the third differences whose four samples all have
+// `mask[k] == want` (all of them if `mask` is null); 0 where fewer than kMinNoiseDifferences.
+constexpr int kMinNoiseDifferences = 50;
+
+Eigen::VectorXd robust_noise(const Demonstration& demo, const std::vector<char>* mask, char want) {
   const int samples = demo.samples();
   Eigen::VectorXd noise = Eigen::VectorXd::Zero(demo.dofs());
   if (samples < 4) return noise;
   // The third divided difference over four consecutive stamps (any spacing) annihilates
   // quadratics; scaled to unit gain for white noise (sum of squared coefficients 1), it is
   // (1, -3, 3, -1) / sqrt(20) on a uniform grid.
-  std::vector<double> magnitudes(static_cast<std::size_t>(samples - 3));
-  std::vector<std::array<double, 4>> coefficients(static_cast<std::size_t>(samples - 3));
+  std::vector<int> used;
+  used.reserve(static_cast<std::size_t>(samples - 3));
   for (int k = 3; k < samples; ++k) {
-    std::array<double, 4>& c = coefficients[static_cast<std::size_t>(k - 3)];
+    if (mask == nullptr || ((*mask)[k] == want && (*mask)[k - 1] == want &&
+                            (*mask)[k - 2] == want && (*mask)[k - 3] == want)) {
+      used.push_back(k);
+    }
+  }
+  if (mask != nullptr && static_cast<int>(used.size()) < kMinNoiseDifferences) return noise;
+  std::vector<double> magnitudes(used.size());
+  std::vector<std::array<double, 4>> coefficients(used.size());
+  for (std::size_t m = 0; m < used.size(); ++m) {
+    std::array<double, 4>& c = coefficients[m];
     // c_i = 1 / prod_{m != i} (t_i - t_m) / T, T = t_k - t_{k-3} (each factor within [-1, 1]).
-    const double* t = demo.time.data() + (k - 3);
+    const double* t = demo.time.data() + (used[m] - 3);
     const double inverse_span = 1.0 / (t[3] - t[0]);
     double gain = 0.0;
     for (int i = 0; i < 4; ++i) {
       double product = 1.0;
-      for (int m = 0; m < 4; ++m) {
-        if (m != i) product *= (t[i] - t[m]) * inverse_span;
+      for (int n = 0; n < 4; ++n) {
+        if (n != i) product *= (t[i] - t[n]) * inverse_span;
       }
       c[static_cast<std::size_t>(i)] = 1.0 / product;
       gain += c[static_cast<std::size_t>(i)] * c[static_cast<std::size_t>(i)];
@@ -446,14 +462,21 @@ Eigen::VectorXd estimate_noise(const Demonstration& demo) {
   }
   for (int j = 0; j < demo.dofs(); ++j) {
     const auto y = demo.positions.col(j);
-    for (int k = 3; k < samples; ++k) {
-      const std::array<double, 4>& c = coefficients[static_cast<std::size_t>(k - 3)];
-      magnitudes[static_cast<std::size_t>(k - 3)] =
-          std::abs(c[0] * y[k - 3] + c[1] * y[k - 2] + c[2] * y[k - 1] + c[3] * y[k]);
+    for (std::size_t m = 0; m < used.size(); ++m) {
+      const std::array<double, 4>& c = coefficients[m];
+      const int k = used[m];
+      magnitudes[m] = std::abs(c[0] * y[k - 3] + c[1] * y[k - 2] + c[2] * y[k - 1] + c[3] * y[k]);
     }
     noise[j] = 1.4826 * median_of(magnitudes);
   }
   return noise;
+}
+
+}  // namespace
+
+Eigen::VectorXd estimate_noise(const Demonstration& demo) {
+  validate(demo, 1);
+  return robust_noise(demo, nullptr, 0);
 }
 
 namespace {
@@ -538,7 +561,8 @@ void check_preprocess_options(const Demonstration& demo, const PreprocessOptions
 // The automatic sigma: the minimum of C_p over a geometric grid of widths from half a sample to
 // 64 samples (at most an eighth of the duration).
 double automatic_smoothing(const Demonstration& demo, const Eigen::VectorXd& noise,
-                           const Eigen::VectorXd& metric, double step, double duration) {
+                           const Eigen::VectorXd& metric, double step, double duration,
+                           const std::vector<char>& at_rest) {
   double automatic = 0.0;
   // C_p falls while the smoothing removes more noise than it adds bias and then rises; the
   // search stops after two widths in a row above the best (the widest ones cost the most).
@@ -549,7 +573,7 @@ double automatic_smoothing(const Demonstration& demo, const Eigen::VectorXd& noi
        samples_wide *= std::sqrt(2.0)) {
     const double sigma = samples_wide * step;
     if (sigma > duration / 8.0) break;
-    const double cp = mallows_cp(demo, sigma, noise, metric, stride);
+    const double cp = mallows_cp(demo, sigma, noise, metric, stride, at_rest);
     if (cp < best) {
       best = cp;
       automatic = sigma;
@@ -572,12 +596,12 @@ void smooth_in_time(const Demonstration& demo, Preprocessed& out) {
                            out.demo.positions.row(k))
                   .squared;
     }
-    out.residual_noise = out.noise_norm * std::sqrt(gain / demo.samples());
+    out.residual_noise = out.noise_in_motion_norm * std::sqrt(gain / demo.samples());
     if (!out.demo.positions.allFinite()) {
       throw Error(where(demo) + ": smoothing overflowed (positions near the largest double)");
     }
   } else {
-    out.residual_noise = out.noise_norm;
+    out.residual_noise = out.noise_in_motion_norm;
   }
 }
 
@@ -598,13 +622,188 @@ void smooth_in_arc_length(const Demonstration& demo, const Eigen::VectorXd& metr
         arc[k - 1] + step_norm(out.demo.positions.row(k), out.demo.positions.row(k - 1), scale);
   }
   const Eigen::MatrixXd first = out.demo.positions;
-  const double width = kArcLengthBandwidthFactor * out.residual_noise;
+  // The slow stretches this pass acts on have the noise at rest (as much as in motion when no
+  // rest was found).
+  const double at_rest =
+      out.noise_in_motion_norm > 0.0 ? out.noise_at_rest_norm / out.noise_in_motion_norm : 1.0;
+  const double width = kArcLengthBandwidthFactor * out.residual_noise * std::max(1.0, at_rest);
   int lo = 0;
   int hi = 0;
   for (int k = 0; k < samples; ++k) {
     local_linear(arc, first, k, width, lo, hi, out.demo.positions.row(k), false);
   }
   out.length = polyline_length_in(out.demo, metric);
+}
+
+// Rests and pauses (docs/design.md, "Recorded data: rests and pauses"): runs of at least
+// kMinRestDuration where the speed of the recording smoothed at kRestSmoothing (in the metric)
+// is below the rest speed, kRestSpeedFraction of the peak (99th percentile) speed, raised to
+// 4 standard deviations of that smoothed speed's noise for white noise of `noise` (the noise
+// at rest, metric norm): sigma / sqrt(4 sqrt(pi) rate sigma_t^3) for the local-linear slope.
+struct Rests {
+  std::vector<char> mask;                 // 1 for a sample in a run
+  std::vector<std::pair<int, int>> runs;  // first and last sample of each run
+};
+
+Rests find_rests(const Demonstration& demo, const Eigen::VectorXd& metric, double noise,
+                 double step) {
+  const int samples = demo.samples();
+  Rests rests;
+  rests.mask.assign(static_cast<std::size_t>(samples), 0);
+  const Demonstration smoothed = smooth(demo, kRestSmoothing);
+  const Eigen::RowVectorXd scale = metric.cwiseSqrt().transpose();
+  std::vector<double> speed(static_cast<std::size_t>(samples));
+  for (int k = 0; k < samples; ++k) {
+    const int a = std::max(0, k - 1);
+    const int b = std::min(samples - 1, k + 1);
+    speed[static_cast<std::size_t>(k)] =
+        step_norm(smoothed.positions.row(b), smoothed.positions.row(a), scale) /
+        (demo.time[b] - demo.time[a]);
+  }
+  std::vector<double> sorted = speed;
+  const auto p99 = sorted.begin() + static_cast<std::ptrdiff_t>(0.99 * (samples - 1));
+  std::nth_element(sorted.begin(), p99, sorted.end());
+  const double noise_speed =
+      noise / std::sqrt(4.0 * std::sqrt(M_PI) / step * std::pow(kRestSmoothing, 3.0));
+  // Where the noise's speed is above twice the rest speed, a rest cannot be told from a slow
+  // motion (white noise of 0.1-0.5 % of L on the bundled strokes): none is found.
+  if (4.0 * noise_speed > 2.0 * kRestSpeedFraction * *p99) return rests;
+  const double threshold = std::max(kRestSpeedFraction * *p99, 4.0 * noise_speed);
+  for (int k = 0; k < samples;) {
+    if (!(speed[static_cast<std::size_t>(k)] < threshold)) {
+      ++k;
+      continue;
+    }
+    int last = k;
+    while (last + 1 < samples && speed[static_cast<std::size_t>(last + 1)] < threshold) ++last;
+    // The smoother's slope is noisiest within its reach of the ends: a run that starts (ends)
+    // there is a rest from the first (to the last) sample.
+    if (demo.time[k] - demo.time[0] <= 3.0 * kRestSmoothing) k = 0;
+    if (demo.time[samples - 1] - demo.time[last] <= 3.0 * kRestSmoothing) last = samples - 1;
+    if (demo.time[last] - demo.time[k] >= kMinRestDuration) {
+      rests.runs.emplace_back(k, last);
+      std::fill(rests.mask.begin() + k, rests.mask.begin() + last + 1, char{1});
+    }
+    k = last + 1;
+  }
+  return rests;
+}
+
+// Noise per DOF at rest and in motion (robust_noise() over each kind of sample); where one kind
+// has too few samples, the estimate over all of them.
+void noise_by_speed(const Demonstration& demo, const Eigen::VectorXd& metric, const Rests& rests,
+                    Preprocessed& out) {
+  out.noise_at_rest = robust_noise(demo, &rests.mask, 1);
+  out.noise_in_motion = robust_noise(demo, &rests.mask, 0);
+  if (rests.runs.empty() || !(out.noise_at_rest.maxCoeff() > 0.0)) out.noise_at_rest = out.noise;
+  if (rests.runs.empty() || !(out.noise_in_motion.maxCoeff() > 0.0))
+    out.noise_in_motion = out.noise;
+  out.noise_at_rest_norm = out.noise_at_rest.cwiseProduct(metric.cwiseSqrt()).stableNorm();
+  out.noise_in_motion_norm = out.noise_in_motion.cwiseProduct(metric.cwiseSqrt()).stableNorm();
+}
+
+// A pause holds the position: its samples are set on the straight line between the pause's
+// first and last (the drift becomes a segment of that length, the jitter nothing), the leading
+// and trailing rests at the position where the motion starts or ends.
+void flatten_rests(const Rests& rests, Eigen::MatrixXd& positions) {
+  const int last_sample = static_cast<int>(positions.rows()) - 1;
+  for (const auto& [first, last] : rests.runs) {
+    const Eigen::RowVectorXd from = positions.row(first == 0 ? last : first);
+    const Eigen::RowVectorXd to = positions.row(last == last_sample ? first : last);
+    for (int k = first; k <= last; ++k) {
+      const double w = last > first ? double(k - first) / (last - first) : 0.0;
+      positions.row(k) = (1.0 - w) * from + w * to;
+    }
+  }
+}
+
+// The motion enters the trailing rest (at sample `begin`) at the rest speed, not at 0: a speed
+// that steps to 0 there makes the timing basis ring (and the clamp of the fitted speed at 0
+// turns the ringing into arc length: the path then ends early and at speed). So the first
+// kMinRestDuration D of the rest becomes a C2 stop from the velocity v at `begin`,
+// p = p_begin + v D h(u), h(u) = u - u^3 + u^4 / 2 (h' from 1 to 0, h'' 0 at both ends), which
+// adds v D / 2 to the path (40 um for 0.8 mm/s); returns the last sample of the stop.
+int stop_smoothly(int begin, Demonstration& demo) {
+  const int samples = demo.samples();
+  const int before = std::max(0, begin - 10);
+  if (before == begin) return begin;
+  const Eigen::RowVectorXd velocity = (demo.positions.row(begin) - demo.positions.row(before)) /
+                                      (demo.time[begin] - demo.time[before]);
+  const Eigen::RowVectorXd from = demo.positions.row(begin);
+  int last = begin;
+  while (last + 1 < samples && demo.time[last] - demo.time[begin] < kMinRestDuration) ++last;
+  const double span = demo.time[last] - demo.time[begin];
+  for (int k = begin; k <= last; ++k) {
+    const double u = span > 0.0 ? (demo.time[k] - demo.time[begin]) / span : 1.0;
+    demo.positions.row(k) = from + velocity * (span * (u - u * u * u + 0.5 * u * u * u * u));
+  }
+  return last;
+}
+
+// Where a rest at an end of the recording really begins (or ends): the speed it was found with
+// is smoothed over +-3 kRestSmoothing, which at the edge of a rest sees half the window at rest
+// and calls a motion still at several times the rest speed a rest. The edge is moved to the
+// sample nearest the rest, within kRestSmoothing * 6 of it, from which on (back to which) the
+// positions stay within `radius` of the rest's position (their mean over its first or last
+// 0.2 s, away from the edge).
+int refine_rest_edge(const Demonstration& demo, int edge, bool trailing, double radius) {
+  const int samples = demo.samples();
+  const double reach = 6.0 * kRestSmoothing;
+  const int direction = trailing ? 1 : -1;
+  Eigen::RowVectorXd rest = Eigen::RowVectorXd::Zero(demo.dofs());
+  int count = 0;
+  for (int k = edge; k >= 0 && k < samples && std::abs(demo.time[k] - demo.time[edge]) <= 0.2;
+       k += direction) {
+    rest += demo.positions.row(k);
+    ++count;
+  }
+  rest /= count;
+  // From inside the rest outwards, the first sample farther than `radius` from it.
+  int k = edge;
+  while (k - direction >= 0 && k - direction < samples &&
+         std::abs(demo.time[k - direction] - demo.time[edge]) <= reach &&
+         (demo.positions.row(k - direction) - rest).norm() <= radius) {
+    k -= direction;
+  }
+  // Into the rest while the motion has not yet come within `radius`.
+  while (k >= 0 && k < samples && std::abs(demo.time[k] - demo.time[edge]) <= reach &&
+         (demo.positions.row(k) - rest).norm() > radius) {
+    k += direction;
+  }
+  return std::clamp(k, 0, samples - 1);
+}
+
+// The leading rest (unless kept as the start delay) and the trailing rest cut off; a rest is
+// a run that starts at the first sample or ends at the last.
+void refine_end_rests(const Demonstration& demo, double radius, Rests& rests) {
+  const int samples = demo.samples();
+  for (auto& [begin, end] : rests.runs) {
+    const int old_begin = begin;
+    const int old_end = end;
+    if (begin == 0 && end < samples - 1) end = refine_rest_edge(demo, end, false, radius);
+    if (end == samples - 1 && begin > 0) begin = refine_rest_edge(demo, begin, true, radius);
+    std::fill(rests.mask.begin() + std::min(begin, old_begin),
+              rests.mask.begin() + std::max(end, old_end) + 1, char{0});
+    std::fill(rests.mask.begin() + begin, rests.mask.begin() + end + 1, char{1});
+  }
+}
+
+void trim_rests(const Rests& rests, bool keep_start_delay, Preprocessed& out) {
+  const int samples = out.demo.samples();
+  int first = 0;
+  int last = samples - 1;
+  for (const auto& [begin, end] : rests.runs) {
+    if (begin == 0 && end < samples - 1 && !keep_start_delay) first = end;
+    if (end == samples - 1 && begin > 0) last = stop_smoothly(begin, out.demo);
+    if (begin > 0 && end < samples - 1) ++out.pauses;
+  }
+  out.leading_rest = out.demo.time[first] - out.demo.time[0];
+  out.trailing_rest = out.demo.time[samples - 1] - out.demo.time[last];
+  out.first_sample = first;
+  if (first == 0 && last == samples - 1) return;
+  const int count = last - first + 1;
+  out.demo.time = out.demo.time.segment(first, count).eval();
+  out.demo.positions = out.demo.positions.middleRows(first, count).eval();
 }
 
 // The arc step from the noise left, and a warning when the noise still inflates the path.
@@ -642,6 +841,8 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   Preprocessed out;
   out.noise = estimate_noise(demo);
   out.noise_norm = out.noise.cwiseProduct(metric.cwiseSqrt()).stableNorm();
+  out.noise_at_rest = out.noise_in_motion = out.noise;
+  out.noise_at_rest_norm = out.noise_in_motion_norm = out.noise_norm;
   out.min_arc_step = options.min_arc_step;
   const double raw_length = polyline_length_in(demo, metric);
   if (!std::isfinite(raw_length)) {
@@ -653,15 +854,35 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
                      demo.samples() >= 8;
   const double step = median_step(demo);
   const double duration = demo.time[demo.samples() - 1] - demo.time[0];
+  // Rests: found with the noise of the whole recording, then again with the noise at rest.
+  Rests rests;
+  if (noisy && options.smoothing.value_or(1.0) > 0.0) {
+    rests = find_rests(demo, metric, out.noise_norm, step);
+    noise_by_speed(demo, metric, rests, out);
+    if (!rests.runs.empty()) {
+      rests = find_rests(demo, metric, out.noise_at_rest_norm, step);
+      noise_by_speed(demo, metric, rests, out);
+    }
+  }
   const double automatic =
-      noisy ? automatic_smoothing(demo, out.noise, metric, step, duration) : 0.0;
+      noisy ? automatic_smoothing(demo, out.noise_in_motion, metric, step, duration, rests.mask)
+            : 0.0;
   out.automatic = !options.smoothing.has_value();
   out.smoothing = options.smoothing.value_or(automatic);
   out.demo = demo;
   smooth_in_time(demo, out);
   out.length = polyline_length_in(out.demo, metric);
   if (!noisy) return out;
-  if (out.smoothing > 0.0) smooth_in_arc_length(demo, metric, out);
+  if (out.smoothing > 0.0) {
+    // The rest's radius: 3 times the noise the time pass leaves at rest.
+    const double at_rest =
+        out.noise_in_motion_norm > 0.0 ? out.noise_at_rest_norm / out.noise_in_motion_norm : 1.0;
+    refine_end_rests(out.demo, 3.0 * out.residual_noise * std::max(1.0, at_rest), rests);
+    flatten_rests(rests, out.demo.positions);
+    smooth_in_arc_length(demo, metric, out);
+    trim_rests(rests, options.keep_start_delay, out);
+    out.length = polyline_length_in(out.demo, metric);
+  }
   finish_noisy(demo, metric, automatic, out);
   return out;
 }

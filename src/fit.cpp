@@ -118,7 +118,8 @@ Demonstration prepared(const Demonstration& demo, const FitOptions& options, Fit
   check_options(demo, options);
   resolved = options;
   if (options.smoothing == 0.0) return demo;  // off: preprocess() would return it unchanged
-  Preprocessed pre = preprocess(demo, {options.smoothing, options.min_arc_step, options.metric});
+  Preprocessed pre = preprocess(
+      demo, {options.smoothing, options.min_arc_step, options.metric, options.keep_start_delay});
   resolved.min_arc_step = pre.min_arc_step;
   return std::move(pre.demo);
 }

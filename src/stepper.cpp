@@ -60,6 +60,9 @@ constexpr double kRampProfileTolerance = 1.02;
 constexpr double kResetSpeedFloor = 0.02;
 // A standard DMP's phase is flushed to 0 below this (no denormals; F(x) ~ x is 0 to 1e-12).
 constexpr double kPhaseFlush = 1e-12;
+// The settle's rate over the least one that reaches g without crossing it (switch_to_settle).
+constexpr double kSettleApproachMargin = 2.0;
+constexpr double kSettleExcursion = 1e-3;
 constexpr double kNoLimit = std::numeric_limits<double>::infinity();
 
 bool all_finite(const double* values, int count) noexcept {
@@ -1159,11 +1162,36 @@ void Stepper::Impl::switch_to_settle(const Setpoint& out) noexcept {
   double* y = solver.state();
   const double k = out.speed_scale;
   double stiffness = 0.0;
+  double damping = 0.0;  // the damping term's share of the acceleration bound, 2 w |v_j| <= A_j
+  double distance_squared = 0.0;
+  double speed_squared = 0.0;
   for (int j = 0; j < d; ++j) {
-    stiffness = std::max(stiffness, std::abs(goal.target(j) - y[j]) / bounds.acceleration[j]);
+    const double error = y[j] - goal.target(j);
+    stiffness = std::max(stiffness, std::abs(error) / bounds.acceleration[j]);
+    damping = std::max(damping, 2.0 * std::abs(s.nom_v[j]) / bounds.acceleration[j]);
+    distance_squared += model.metric[j] * error * error;
+    speed_squared += model.metric[j] * s.nom_v[j] * s.nom_v[j];
+  }
+  // From (e, v) the critically damped Eqs. (39)-(40), e(t) = (e + (v + w e) t) exp(-w t) with
+  // w = k sqrt(alpha_z beta_z) / tau_s, reach g without crossing it when v heads for g and
+  // w >= |v| / |e|, and a velocity across (e, v) moves the distance by at most about
+  // |v_across| / (e w). A path that ends before its motion has come to rest (a fitted speed that
+  // reaches s = L early) overshot g at the model's tau_s = T and came back slowly (issue 24:
+  // 1.8 mm away at s = L, 3.3 mm 0.4 s later); tau_s is therefore at most the one of
+  // w = kSettleApproachMargin |v| / |e|, and never below what the acceleration bound allows
+  // (the spring alpha_z beta_z |e_j| / tau_s^2 and the damping 2 w |v_j| within A_j).
+  // Only where the model's tau_s would take the motion more than kSettleExcursion L past g
+  // (|v| / (e w) at most): a path that ends at rest keeps its switch as it was.
+  const double root_gain = std::sqrt(model.alpha_z * model.beta_z);
+  double tau = model.settle_tau;
+  const double nominal_speed = std::sqrt(speed_squared);
+  if (k > 1e-9 &&
+      nominal_speed * model.settle_tau / (M_E * k * root_gain) > kSettleExcursion * model.length) {
+    tau = std::min(
+        tau, k * root_gain * std::sqrt(distance_squared) / (kSettleApproachMargin * nominal_speed));
   }
   dynamics.settle_tau_run =
-      std::max(model.settle_tau, std::sqrt(model.alpha_z * model.beta_z * stiffness));
+      std::max({tau, root_gain * std::sqrt(stiffness), k * root_gain * damping});
   for (int j = 0; j < d; ++j) {
     s.pub_p[j] = out.position[j];
     s.pub_v[j] = out.velocity[j];

@@ -75,8 +75,28 @@ std::string preprocessing_summary(const Preprocessed& pre, double length) {
       std::string("smoothing ") + (pre.automatic ? "auto: " : "") + "sigma " +
       (pre.smoothing > 0.0 ? short_number(1e3 * pre.smoothing, 3) + " ms" : std::string("0 (off)"));
   if (pre.min_arc_step) text += ", delta " + short_number(*pre.min_arc_step / length, 2) + " L";
-  text += ", noise " + percent_of(pre.noise_norm, length);
+  if (pre.noise_at_rest_norm != pre.noise_in_motion_norm) {
+    text += ", noise at rest " + percent_of(pre.noise_at_rest_norm, length) + ", in motion " +
+            percent_of(pre.noise_in_motion_norm, length);
+  } else {
+    text += ", noise " + percent_of(pre.noise_norm, length);
+  }
+  if (pre.leading_rest > 0.0 || pre.trailing_rest > 0.0) {
+    text += "; rests trimmed: " + short_number(pre.leading_rest, 3) + " s at the start, " +
+            short_number(pre.trailing_rest, 3) + " s at the end";
+  }
+  if (pre.pauses > 0) text += "; " + std::to_string(pre.pauses) + " pause(s) held";
   return text;
+}
+
+// The input's samples that the preprocessing kept: all but the trimmed rests.
+Demonstration kept_samples(const Demonstration& demo, const Preprocessed& pre) {
+  const int count = pre.demo.samples();
+  if (pre.first_sample == 0 && count == demo.samples()) return demo;
+  Demonstration kept = demo;
+  kept.time = demo.time.segment(pre.first_sample, count);
+  kept.positions = demo.positions.middleRows(pre.first_sample, count);
+  return kept;
 }
 
 FitOutcome fit_pose_one(const FitJob& job, const FitSettings& settings) {
@@ -168,7 +188,8 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
   outcome.warnings = units_warnings(demo, options.metric.size() > 0);
   // The preprocessing once, here, so that the summary can say what it chose; the fit then takes
   // the prepared demonstration as it is.
-  Preprocessed pre = preprocess(demo, {options.smoothing, options.min_arc_step, options.metric});
+  Preprocessed pre = preprocess(
+      demo, {options.smoothing, options.min_arc_step, options.metric, options.keep_start_delay});
   append(outcome.warnings, pre.warnings);
   options.smoothing = 0.0;
   options.min_arc_step = pre.min_arc_step;
@@ -197,7 +218,8 @@ FitOutcome fit_one(const FitJob& job, const FitSettings& settings) {
     // Run only then: it costs a rollout of its own.
     Reproduction r;
     try {
-      r = assess(primitive, demo, rollout);
+      // Against the samples the fit kept (trimmed rests are not part of the motion).
+      r = assess(primitive, kept_samples(demo, pre), rollout);
     } catch (const Error&) {
       check_plausible(primitive, job.input);
       throw;
@@ -348,6 +370,7 @@ FitOptions fit_options_from(const Arguments& args, bool batch) {
       fit.smoothing = *sigma;
   }
   if (const auto metric = args.reals("--metric")) fit.metric = *metric;
+  fit.keep_start_delay = args.has("--keep-start-delay");
   if (const auto name = args.text("--name")) {
     if (batch) throw UsageError("option --name needs a single input (names default to the stems)");
     fit.name = *name;
@@ -481,6 +504,9 @@ const CommandSpec& fit_command() {
         {"--smooth", "", "auto|SIGMA",
          "smoothing: auto (default; from the estimated noise), SIGMA [s] in time, 0 = off"},
         {"--metric", "", "M1,M2,..", "per-DOF weights of the arc-length norm (default all 1)"},
+        {"--keep-start-delay", "", "",
+         "noisy recordings: keep the leading rest (held still) as the start delay (default: the "
+         "rests at both ends are trimmed, pauses mid-path held)"},
         {"--pose", "", "",
          "the inputs are poses t,x,y,z,qw,qx,qy,qz (detected from the header; --columns: 8 names, "
          "time first)"},

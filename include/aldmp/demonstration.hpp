@@ -56,6 +56,9 @@ struct PreprocessOptions {
   std::optional<double> min_arc_step;
   // Per-DOF weights of the arc-length norm; empty = all ones.
   Eigen::VectorXd metric;
+  // Keep the leading rest (flattened: no arc length) as the demonstration's own start delay;
+  // by default it is trimmed like the trailing rest.
+  bool keep_start_delay = false;
 };
 
 struct Preprocessed {
@@ -72,6 +75,19 @@ struct Preprocessed {
   // automatic sigma, minus 1; 0 when no noise was found.
   double path_inflation = 0.0;
   std::vector<std::string> warnings;  // noise that still inflates the path
+  // The noise at rest and in motion (docs/design.md, "Rests and pauses"), per DOF and in the
+  // metric norm; both equal `noise` when no rest was found. The smoothing and delta use the
+  // noise in motion, the rest detection the noise at rest.
+  Eigen::VectorXd noise_at_rest;
+  Eigen::VectorXd noise_in_motion;
+  double noise_at_rest_norm = 0.0;
+  double noise_in_motion_norm = 0.0;
+  // Rests at the ends that were trimmed [s] (0: none found, or kept as the start delay), and
+  // the input's sample that `demo` starts with.
+  double leading_rest = 0.0;
+  double trailing_rest = 0.0;
+  int first_sample = 0;
+  int pauses = 0;  // rests found mid-path (held, with no arc length)
 };
 
 // Estimates the noise and smooths in two passes (docs/design.md, "Noise"): in time, the
@@ -90,6 +106,11 @@ inline constexpr double kNoiseFloor = 1e-5;
 inline constexpr double kArcLengthBandwidthFactor = 5.0;
 // Automatic delta = this times the residual noise (when noise was found).
 inline constexpr double kArcStepNoiseFactor = 4.0;
+// Rests: the smoothing of the speed they are found with [s], their speed (a fraction of the
+// 99th-percentile speed) and their shortest duration [s].
+inline constexpr double kRestSmoothing = 0.05;
+inline constexpr double kRestSpeedFraction = 0.01;
+inline constexpr double kMinRestDuration = 0.1;
 // Warn when the estimated path inflation exceeds this.
 inline constexpr double kInflationWarning = 0.02;
 

@@ -51,6 +51,9 @@ struct FitOptions {
   double start_ramp_time = 0.01;
   // Per-DOF weights of the arc-length norm (Eq. 6); empty = all ones.
   Eigen::VectorXd metric;
+  // Keep a recording's leading rest as its own start delay (PreprocessOptions); by default the
+  // rests at both ends are trimmed.
+  bool keep_start_delay = false;
   std::string name;
 };
 

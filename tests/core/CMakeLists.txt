@@ -4,6 +4,7 @@ add_executable(aldmp_core_tests
   test_envelope.cpp
   test_fit.cpp
   test_generalize.cpp
+  test_handguided.cpp
   test_io.cpp
   test_least_squares.cpp
   test_noise.cpp

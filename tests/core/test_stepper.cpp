@@ -465,10 +465,10 @@ TEST(Commands, SeekIsContinuousAndFinishes) {
   EXPECT_EQ(r.velocity[jumped - 1].norm(), 0.0) << "at rest";
   double peak = 0.0;
   double own = 0.0;
-  for (int k = 0; k < r.samples(); ++k) {
-    peak = std::max(peak, r.acceleration[k].norm());
+  for (int k = 0; k < r.samples(); ++k) peak = std::max(peak, r.acceleration[k].norm());
+  // The reference has fewer ticks than the seeking run (reading past them was undefined).
+  for (int k = 0; k < undisturbed.samples(); ++k)
     own = std::max(own, undisturbed.acceleration[k].norm());
-  }
   EXPECT_LE(peak, 1.05 * own);
   EXPECT_LE((r.position.back() - curve().data().goal).norm(), 1e-6 * curve().length());
 }
