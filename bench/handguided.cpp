@@ -6,7 +6,8 @@
 // the end of the recording: temporal and spatial RMS in % of L, the time after the recorded
 // motion's end at which the rollout is within 1 mm of the recorded goal for good, and the
 // largest growth of the distance to the goal after s = L. Prints a Markdown table for
-// docs/reproduction.md. Usage: aldmp_handguided
+// docs/reproduction.md; with --csv DIR also writes the recordings as DIR/<name>.csv.
+// Usage: aldmp_handguided [--csv DIR]
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -22,6 +23,7 @@ struct Measured {
   double spatial = 0.0;   // % of L
   double arrival = 0.0;   // [ms] after the recorded motion's end, within 1 mm for good
   double growth = 0.0;    // [um] largest increase of |y - g| after s = L (AL-DMP)
+  bool never = false;     // not within 1 mm by the end of the rollout (T + 3 s)
   double trimmed_lead = 0.0;
   double trimmed_trail = 0.0;
 };
@@ -62,12 +64,38 @@ Measured measure(const aldmp::handguided::Recording& rec, aldmp::Kind kind) {
   }
   m.growth *= 1e6;
   m.arrival = 1e3 * (t0 + last_outside - rec.motion_end);
+  m.never = last_outside >= run.time[run.samples() - 1];
   return m;
+}
+
+std::string late(const Measured& m) {
+  if (m.never) return "not by the rollout's end";
+  char text[32];
+  std::snprintf(text, sizeof text, "%+.0f ms", m.arrival);
+  return text;
+}
+
+// DIR/<name>.csv (t, x, y, z) of each recording, for `aldmp fit` (--csv DIR).
+void write_csv(const aldmp::Demonstration& demo, const std::string& dir) {
+  const std::string path = dir + "/" + demo.source + ".csv";
+  std::FILE* file = std::fopen(path.c_str(), "w");
+  if (file == nullptr) throw aldmp::Error(path + ": cannot write");
+  std::fprintf(file, "t,x,y,z\n");
+  for (int k = 0; k < demo.samples(); ++k) {
+    std::fprintf(file, "%.4f,%.9f,%.9f,%.9f\n", demo.time[k], demo.positions(k, 0),
+                 demo.positions(k, 1), demo.positions(k, 2));
+  }
+  std::fclose(file);
 }
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  const std::string csv_dir = argc == 3 && std::string(argv[1]) == "--csv" ? argv[2] : "";
+  if (argc != 1 && csv_dir.empty()) {
+    std::fprintf(stderr, "usage: aldmp_handguided [--csv DIR]\n");
+    return 2;
+  }
   try {
     std::printf(
         "| recording | T | L | rests (lead, trail, pauses) | trimmed (lead, trail) | AL-DMP "
@@ -77,6 +105,7 @@ int main() {
     for (const auto& c : aldmp::handguided::family()) {
       const aldmp::handguided::Recording rec =
           aldmp::handguided::recording(c.seed, c.shape, c.motion);
+      if (!csv_dir.empty()) write_csv(rec.recording, csv_dir);
       const Measured al = measure(rec, aldmp::Kind::kAlDmp);
       const Measured dmp = measure(rec, aldmp::Kind::kDmp);
       std::string pauses;
@@ -88,11 +117,11 @@ int main() {
       const double duration = rec.recording.time[rec.recording.samples() - 1];
       std::printf(
           "| %s | %.1f s | %.3f m | %.2f, %.2f, %s s | %.2f, %.2f s | %.3f %% | %.3f %% | %.3f %% "
-          "| %.3f %% | %+.0f ms | %+.0f ms | %.1f um |\n",
+          "| %.3f %% | %s | %s | %.1f um |\n",
           rec.recording.source.c_str(), duration, rec.length, rec.motion_start,
           duration - rec.motion_end, pauses.empty() ? "none" : pauses.c_str(), al.trimmed_lead,
-          al.trimmed_trail, al.temporal, dmp.temporal, al.spatial, dmp.spatial, al.arrival,
-          dmp.arrival, al.growth);
+          al.trimmed_trail, al.temporal, dmp.temporal, al.spatial, dmp.spatial, late(al).c_str(),
+          late(dmp).c_str(), al.growth);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "aldmp_handguided: %s\n", e.what());

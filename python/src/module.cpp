@@ -207,6 +207,9 @@ void bind_primitive(nb::module_& m) {
       .def_rw("timing_basis", &FitOptions::timing_basis_count,
               "time-phase: number N_t of basis functions of the speed profile; 0: automatic (N, or "
               "more for fast stops and dwells)")
+      .def_rw("keep_start_delay", &FitOptions::keep_start_delay,
+              "keep a noisy recording's leading rest (held still) as the start delay; False: the "
+              "rests at both ends are trimmed")
       .def_rw("name", &FitOptions::name, "the primitive's name");
 
   nb::class_<Primitive>(m, "Primitive",
