@@ -93,11 +93,15 @@ struct Preprocessed {
 // Estimates the noise and smooths in two passes (docs/design.md, "Noise"): in time, the
 // local-linear smooth() with an explicit sigma or the automatic one, the sigma that minimizes
 // Mallows' C_p (the unbiased estimate of the mean squared error of the smoothed positions,
-// given the estimated noise); then, when noise was found and sigma > 0, a Gaussian mean over
-// the arc length of width kArcLengthBandwidthFactor times the residual noise, which removes the
-// noise left where the motion is slow. Nothing is changed when the noise is below kNoiseFloor
-// of the path length (clean data pass unchanged) or sigma is 0. Throws aldmp::Error like
-// validate() and for a negative or non-finite sigma or delta, or a path length that overflows.
+// given the estimated noise; over the moving samples, with the noise in motion); then, when noise
+// was found and sigma > 0, a Gaussian mean over the arc length of width kArcLengthBandwidthFactor
+// times the residual noise (times the ratio of the noise at rest to the noise in motion, when above
+// 1), which removes the noise left where the motion is slow. With sigma > 0 it also finds the rests
+// (docs/design.md, "Rests and pauses"): pauses mid-path are held (no arc length), the rests at the
+// ends trimmed (the leading one kept, held, with keep_start_delay), the trailing one after a 0.1 s
+// C2 stop. Nothing is changed when the noise is below kNoiseFloor of the path length (clean data
+// pass unchanged) or sigma is 0. Throws aldmp::Error like validate() and for a negative or
+// non-finite sigma or delta, or a path length that overflows.
 Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& options = {});
 
 // Below this noise (relative to the path length) a recording counts as clean.
