@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "aldmp/demonstration.hpp"
+#include "aldmp/error.hpp"
 #include "aldmp/fit.hpp"
 #include "aldmp/rollout.hpp"
 #include "handguided_demos.hpp"
@@ -145,6 +146,27 @@ TEST(HandGuided, TheLeadingRestCanBeKeptAsTheStartDelay) {
   const double hand = leaves(rec.truth.time, rec.truth.positions);
   EXPECT_GT(hand, rec.motion_start);
   EXPECT_NEAR(leaves(run.time, run.position), hand, 0.1);
+}
+
+// Degenerate: a recording that only rests (jitter and drift, no motion; its first 1 s) is not
+// trimmed away, and its jitter does not become a path: the prepared path is at most the drift
+// long, and the fit refuses it (an aldmp::Error naming the problem)
+// or fits a path as short.
+TEST(HandGuided, ARecordingThatOnlyRestsHasNoPathOfJitter) {
+  Recording rec = handguided::recording(3, 2, 6.0);
+  const int rest = static_cast<int>(rec.motion_start * 1000.0) - 1;
+  Demonstration still;
+  still.time = rec.recording.time.head(rest);
+  still.positions = rec.recording.positions.topRows(rest);
+  const Preprocessed pre = preprocess(still);
+  EXPECT_EQ(pre.demo.samples(), still.samples());
+  EXPECT_LE(pre.length, 1e-4) << "the drift is at most 2 x 40 um per coordinate";
+  try {
+    const Primitive primitive = fit(still);
+    EXPECT_LE(primitive.length(), 1e-4);
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("path length"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
