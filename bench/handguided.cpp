@@ -6,8 +6,8 @@
 // the end of the recording: temporal and spatial RMS in % of L, the time after the recorded
 // motion's end at which the rollout is within 1 mm of the recorded goal for good, and the
 // largest growth of the distance to the goal after s = L. Prints a Markdown table for
-// docs/reproduction.md; with --csv DIR also writes the recordings as DIR/<name>.csv.
-// Usage: aldmp_handguided [--csv DIR]
+// docs/reproduction.md; --wide: the wider family (seeds 11-30) instead; --csv DIR also writes
+// the recordings as DIR/<name>.csv. Usage: aldmp_handguided [--wide] [--csv DIR]
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -91,10 +91,18 @@ void write_csv(const aldmp::Demonstration& demo, const std::string& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string csv_dir = argc == 3 && std::string(argv[1]) == "--csv" ? argv[2] : "";
-  if (argc != 1 && csv_dir.empty()) {
-    std::fprintf(stderr, "usage: aldmp_handguided [--csv DIR]\n");
-    return 2;
+  std::string csv_dir;
+  bool wide = false;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--csv" && a + 1 < argc) {
+      csv_dir = argv[++a];
+    } else if (arg == "--wide") {
+      wide = true;
+    } else {
+      std::fprintf(stderr, "usage: aldmp_handguided [--wide] [--csv DIR]\n");
+      return 2;
+    }
   }
   try {
     std::printf(
@@ -102,7 +110,7 @@ int main(int argc, char** argv) {
         "temporal | DMP temporal | AL-DMP spatial | DMP spatial | AL-DMP within 1 mm | DMP within "
         "1 mm | growth after s = L |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (const auto& c : aldmp::handguided::family()) {
+    for (const auto& c : wide ? aldmp::handguided::wide_family() : aldmp::handguided::family()) {
       const aldmp::handguided::Recording rec =
           aldmp::handguided::recording(c.seed, c.shape, c.motion);
       if (!csv_dir.empty()) write_csv(rec.recording, csv_dir);

@@ -646,7 +646,7 @@ struct Rests {
 };
 
 Rests find_rests(const Demonstration& demo, const Eigen::VectorXd& metric, double noise,
-                 double step) {
+                 double step, bool first_pass) {
   const int samples = demo.samples();
   Rests rests;
   rests.mask.assign(static_cast<std::size_t>(samples), 0);
@@ -665,9 +665,10 @@ Rests find_rests(const Demonstration& demo, const Eigen::VectorXd& metric, doubl
   std::nth_element(sorted.begin(), p99, sorted.end());
   const double noise_speed =
       noise / std::sqrt(4.0 * std::sqrt(M_PI) / step * std::pow(kRestSmoothing, 3.0));
-  // Where the noise's speed is above twice the rest speed, a rest cannot be told from a slow
-  // motion (white noise of 0.1-0.5 % of L on the bundled strokes): none is found.
-  if (4.0 * noise_speed > 2.0 * kRestSpeedFraction * *p99) return rests;
+  // Where the recording's noise (the first pass) moves faster than twice the rest speed, a rest
+  // cannot be told from a slow motion (white noise of 0.1-0.5 % of L on the bundled strokes):
+  // none is found. The second pass, with the noise at rest, only sets the threshold.
+  if (first_pass && 4.0 * noise_speed > 2.0 * kRestSpeedFraction * *p99) return rests;
   const double threshold = std::max(kRestSpeedFraction * *p99, 4.0 * noise_speed);
   for (int k = 0; k < samples;) {
     if (!(speed[static_cast<std::size_t>(k)] < threshold)) {
@@ -857,10 +858,10 @@ Preprocessed preprocess(const Demonstration& demo, const PreprocessOptions& opti
   // Rests: found with the noise of the whole recording, then again with the noise at rest.
   Rests rests;
   if (noisy && options.smoothing.value_or(1.0) > 0.0) {
-    rests = find_rests(demo, metric, out.noise_norm, step);
+    rests = find_rests(demo, metric, out.noise_norm, step, true);
     noise_by_speed(demo, metric, rests, out);
     if (!rests.runs.empty()) {
-      rests = find_rests(demo, metric, out.noise_at_rest_norm, step);
+      rests = find_rests(demo, metric, out.noise_at_rest_norm, step, false);
       noise_by_speed(demo, metric, rests, out);
     }
   }

@@ -174,5 +174,13 @@ inline std::vector<Case> family() {
   return {{1, 0, 2.0},  {2, 1, 4.0},  {3, 2, 6.0},  {4, 3, 9.0},
           {5, 0, 12.0}, {6, 1, 15.0}, {7, 2, 20.0}, {8, 3, 3.0}};
 }
+// A wider family that the tests do not assert on (a check against tuning to family()): seeds
+// 11-30, the shapes in turn, 2-20 s of motion.
+inline std::vector<Case> wide_family() {
+  std::vector<Case> cases;
+  for (unsigned seed = 11; seed <= 30; ++seed)
+    cases.push_back({seed, static_cast<int>(seed % 4), 2.0 + (seed * 7 % 19)});
+  return cases;
+}
 
 }  // namespace aldmp::handguided
