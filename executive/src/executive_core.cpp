@@ -242,12 +242,17 @@ void ExecutiveBase::Core::started() noexcept {
 // "Restarts"). One with a start position is refused while moving (the mode's start()). A
 // START that is refused changes nothing, a pending start included.
 Rejection ExecutiveBase::Core::start(const Command& command) noexcept {
-  if (command.has_start || supervisor.at_rest()) {
+  if (command.has_start || ready_to_start()) {
     // At rest the speed cap is released (limits.hpp): the start is not made under a cap the
     // last ticks of a pause left (a ramp to it, then a slow one to the commanded speed).
-    if (supervisor.at_rest()) cap = std::numeric_limits<double>::infinity();
+    const double before = cap;
+    if (ready_to_start()) cap = std::numeric_limits<double>::infinity();
     const Rejection rejection = mode->start(command);
-    if (rejection == Rejection::kNone) cancel_pending_start();
+    if (rejection == Rejection::kNone) {
+      cancel_pending_start();
+    } else {
+      cap = before;
+    }
     return rejection;
   }
   const Rejection refused = mode->admit(command);
@@ -278,6 +283,18 @@ Rejection ExecutiveBase::Core::set_goal(const Command& command) noexcept {
 // The pending start, at rest. It fails only where a start from rest would (a non-finite
 // state): the motion is then held by the supervisor with the step failure as the reason.
 void ExecutiveBase::Core::start_pending() noexcept {
+  // What was checked on receipt is checked again now: a robot state gone stale or a tracking
+  // error meanwhile (RobotLoop::gate()), and a commander silent for longer than its timeout
+  // (the watchdog pauses only what advances): the start is not made, the motion stays paused.
+  if (commander.trips(now_ns, true)) {
+    cancel_pending_start();
+    latch(HoldReason::kCommanderSilent, commander.age(now_ns), commander.timeout());
+    return;
+  }
+  if (robot != nullptr && robot->gate(pending_start.command) != Rejection::kNone) {
+    cancel_pending_start();
+    return;
+  }
   pending_start.active = false;
   cap = std::numeric_limits<double>::infinity();  // at rest (Core::start)
   const Rejection rejection = mode->start(pending_start.command);
@@ -321,6 +338,7 @@ Rejection ExecutiveBase::Core::apply(const Command& command) noexcept {
       return gated;
     }
   }
+  if (halting) cancel_pending_start();  // (submit() latches halts: halt() does it there)
   switch (command.kind) {
     case CommandKind::kStart: return start(command);
     case CommandKind::kSetGoal: return set_goal(command);
@@ -399,7 +417,7 @@ void ExecutiveBase::Core::watch_commander() noexcept {
 
 void ExecutiveBase::Core::advance() noexcept {
   watch_stop();
-  if (pending_start.active && !braking() && supervisor.at_rest()) start_pending();
+  if (pending_start.active && !braking() && ready_to_start()) start_pending();
   // While the supervisor brakes from the published state nothing else moves.
   if (!braking() && !mode->advance()) {
     bump(step_failures);
@@ -423,6 +441,7 @@ void ExecutiveBase::Core::supervise_output() noexcept {
   if (fault == SupervisorFault::kNone) return;
   const bool tripped = supervisor.faults() != faults_seen;
   if (tripped) {
+    cancel_pending_start();  // a fault ends it, as trip() does: only a later START moves
     faults_seen = supervisor.faults();
     hold_pending = true;
     bump(supervisor_faults);

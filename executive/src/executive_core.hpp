@@ -200,6 +200,10 @@ struct ExecutiveBase::Core {
   } report_out;
 
   bool braking() const noexcept { return supervisor.braking() || hold_pending; }
+  // A start is made at once (else it is pending): the published setpoint at rest, or a motion
+  // that is over (idle, or finished: a finished Stepper still integrates Eqs. (39)-(40), its
+  // velocity at ~1e-14, never exactly 0).
+  bool ready_to_start() const noexcept { return supervisor.at_rest() || !mode->in_motion(); }
   bool advancing() const noexcept { return !braking() && mode->advancing(); }
   bool in_motion() const noexcept { return braking() || mode->in_motion(); }
   void latch(HoldReason reason, double value, double limit) noexcept {

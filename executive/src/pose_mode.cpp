@@ -56,9 +56,12 @@ class PoseMode final : public ExecutiveMode {
         (command.primitive < 0 || command.primitive >= static_cast<int>(steppers.size()))) {
       return Rejection::kUnknownPrimitive;
     }
-    const bool goal = command.kind == CommandKind::kSetGoal || command.has_goal;
-    return goal && !in_workspace(pose_of(command.goal)) ? Rejection::kOutsideLimits
-                                                        : Rejection::kNone;
+    // The goal the start or goal change would take: its own, or the primitive's.
+    const bool given = command.kind == CommandKind::kSetGoal || command.has_goal;
+    const Pose goal =
+        given ? pose_of(command.goal)
+              : steppers[static_cast<std::size_t>(command.primitive)]->primitive().data().goal;
+    return in_workspace(goal) ? Rejection::kNone : Rejection::kOutsideLimits;
   }
   Rejection path_command(CommandKind kind, double value) noexcept override {
     return rejection_of(aldmp::path_command(stepper(), kind, value));

@@ -8,26 +8,34 @@ double SpeedRamp::shorter_below_cap(double time, double period, double T, double
                                     double target, double shaping) const noexcept {
   // Rising while re-targeted below: e.g. a STOP or a PAUSE in a start ramp.
   if (!(slope > 0.0 && target < k)) return T;
-  // Beyond k by at most kAwayShare of the change (a STOP that speeds up runs past its stop
-  // time), never into the cap; no shorter than the acceleration bound allows (the shaping time)
-  // nor than the start ramp's own time scale (10 periods, StepperOptions::start_ramp_time's
-  // default): faster changes of k step the velocity between ticks.
-  constexpr double kAwayShare = 0.05;
-  const double ceiling = std::min(cap_, k + kAwayShare * (k - target));
-  const double shortest = std::max(10.0 * period, round_up(shaping, period));
-  for (int shorten = 0; shorten < 12 && T > shortest; ++shorten) {
-    const Ramp trial{time, T, k, slope, target};
-    double highest = k;
-    for (int i = 1; i < 16; ++i) {
-      double value = 0.0;
-      double rate = 0.0;
-      trial.evaluate(time + T * i / 48.0, value, rate);  // the overshoot is in the first third
-      highest = std::max(highest, value);
+  // Halved (at most 12 times, never below `shortest`) until the cubic stays below `ceiling`.
+  const auto below = [&](double ceiling, double shortest) {
+    double t = T;
+    for (int shorten = 0; shorten < 12 && t > shortest; ++shorten) {
+      const Ramp trial{time, t, k, slope, target};
+      double highest = k;
+      for (int i = 1; i < 16; ++i) {
+        double value = 0.0;
+        double rate = 0.0;
+        trial.evaluate(time + t * i / 48.0, value, rate);  // the overshoot is in the first third
+        highest = std::max(highest, value);
+      }
+      if (highest <= ceiling) break;
+      t = std::max(shortest, round_up(0.5 * t, period));
     }
-    if (highest <= ceiling) break;
-    T = std::max(shortest, round_up(0.5 * T, period));
-  }
-  return T;
+    return t;
+  };
+  const double shaping_time = round_up(shaping, period);
+  // Never into the cap (k would kink there), as short as two periods if need be.
+  const double under_cap =
+      std::isfinite(cap_) ? below(cap_, std::max(2.0 * period, shaping_time)) : T;
+  // Beyond k by at most kAwayShare of the change (a STOP that speeds up runs past its stop
+  // time), no shorter than the start ramp's own time scale (10 periods, StepperOptions::
+  // start_ramp_time's default): faster changes of k step the velocity between ticks.
+  constexpr double kAwayShare = 0.05;
+  const double overshoot =
+      below(k + kAwayShare * (k - target), std::max(10.0 * period, shaping_time));
+  return std::min(under_cap, overshoot);
 }
 
 }  // namespace aldmp::detail

@@ -452,8 +452,8 @@ TEST(Safety, ASecondPublisherInterleavedWithTheRobotIsAFault) {
 
 // A START while moving is made from rest (docs/daemon.md, "Restarts"): the motion pauses along
 // its path and starts there; until then a goal is the pending start's, a RESUME is accepted and
-// changes nothing, a seek is refused, a refused START leaves the pending one, and a STOP wins
-// (nothing starts after it).
+// changes nothing, a seek is refused, a refused START leaves the pending one, and a STOP, a
+// PAUSE or a fault ends it (nothing starts after them). A finished motion starts at once.
 TEST(Safety, AStartWhileMovingIsMadeFromRest) {
   const auto mid_motion = [] {
     auto rig = std::make_unique<Rig>(ExecutiveOptions{});
@@ -498,6 +498,52 @@ TEST(Safety, AStartWhileMovingIsMadeFromRest) {
       ASSERT_EQ(rig->sink.position(i), rig->sink.position(end)) << "moved at setpoint " << i;
     }
     EXPECT_EQ(rig->violations(), "");
+  }
+  {  // a PAUSE ends the pending start: a RESUME then resumes the first motion
+    auto rig = mid_motion();
+    ASSERT_EQ(rig->start(), Rejection::kNone);
+    rig->run(0.05);
+    ASSERT_EQ(rig->command(make_command(CommandKind::kPause, 0)), Rejection::kNone);
+    rig->run(3.0);
+    ASSERT_EQ(rig->state(), MotionState::kPaused);
+    const double paused_at = rig->sink.phase(rig->sink.size() - 1);
+    ASSERT_EQ(rig->command(make_command(CommandKind::kResume, 0)), Rejection::kNone);
+    rig->run(0.5);
+    EXPECT_LT(rig->sink.phase(rig->sink.size() - 1), paused_at) << "the first motion goes on";
+    EXPECT_EQ(rig->violations(), "");
+  }
+  {  // a finished motion is over: a START is made at once (its velocity is ~1e-14, not 0)
+    Rig rig{ExecutiveOptions{}};
+    ASSERT_EQ(rig.start(), Rejection::kNone);
+    for (int k = 0; k < 20000 && rig.state() != MotionState::kFinished; ++k) rig.step();
+    ASSERT_EQ(rig.state(), MotionState::kFinished);
+    rig.run(1.0);
+    ASSERT_EQ(rig.start(), Rejection::kNone);
+    EXPECT_GT(rig.sink.phase(rig.sink.size() - 1), 0.999) << "started again";
+    rig.run(0.5);
+    EXPECT_EQ(rig.state(), MotionState::kRunning);
+  }
+  {  // a fault the supervisor finds during the pending start's pause ends it
+    ExecutiveOptions options;
+    const Primitive& p = fitted("curve2d.csv");
+    Rig probe{options};
+    ASSERT_EQ(probe.start(), Rejection::kNone);
+    probe.run(p.duration() + 1.0);
+    double lowest = 1e9;
+    for (std::size_t i = 0; i < probe.sink.size(); ++i)
+      lowest = std::min(lowest, probe.sink.position(i)[0]);
+    options.limits.position_min = Eigen::Vector2d(lowest + 0.01, -10.0);
+    options.limits.position_max = Eigen::Vector2d(10.0, 10.0);
+    Rig rig{options};
+    ASSERT_EQ(rig.start(), Rejection::kNone);
+    while (rig.sink.size() < 20000 && rig.last_position()[0] > lowest + 0.3) rig.step();
+    ASSERT_EQ(rig.start(), Rejection::kNone);
+    rig.run(4.0);
+    const ExecutiveCounters c = rig.executive.counters();
+    ASSERT_GE(c.supervisor_faults, 1) << "no fault: the case does not test what it should";
+    EXPECT_EQ(c.supervisor_faults, 1) << "moved again after the brake";
+    EXPECT_EQ(rig.state(), MotionState::kIdle);
+    EXPECT_EQ(rig.violations(), "");
   }
 }
 
