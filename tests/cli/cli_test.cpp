@@ -1107,7 +1107,13 @@ TEST_F(Cli, FitWritesOnlyWhatLoadAccepts) {
     EXPECT_FALSE(fs::exists(at("m.yaml"))) << m.label;
     if (m.refusal) {
       EXPECT_NE(r.err.find(m.refusal), std::string::npos) << m.label << ": " << r.err;
-      EXPECT_LT(seconds, 1.0) << m.label << ": refused before the work";
+      // Before the work: 0.09 s release (the 9,999-column fit took 7.6 s), 1.3 s under ASan.
+#if defined(__SANITIZE_ADDRESS__)
+      constexpr double kRefusedWithin = 5.0;
+#else
+      constexpr double kRefusedWithin = 1.0;
+#endif
+      EXPECT_LT(seconds, kRefusedWithin) << m.label << ": refused before the work";
     }
     std::printf("%-22s refused in %.2f s: %s", m.label.c_str(), seconds, r.err.c_str());
   }

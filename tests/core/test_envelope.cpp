@@ -248,8 +248,14 @@ TEST(Envelope, CheckIsFast) {
   const double each =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count() / repeats;
   std::printf("check_plausible(arm7): %.2f ms\n", each * 1e3);
-  // 5 ms is the aim on an idle machine; the bound leaves room for sanitizers and shared cores.
-  EXPECT_LT(each, 0.1);
+  // 5 ms is the aim on an idle machine; the bound leaves room for shared cores, and ten times
+  // that for AddressSanitizer (125 ms measured there).
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr double kBound = 1.0;
+#else
+  constexpr double kBound = 0.1;
+#endif
+  EXPECT_LT(each, kBound);
 }
 
 }  // namespace
