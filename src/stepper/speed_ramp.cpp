@@ -32,10 +32,21 @@ double SpeedRamp::shorter_below_cap(double time, double period, double T, double
   // Beyond k by at most kAwayShare of the change (a STOP that speeds up runs past its stop
   // time), no shorter than the start ramp's own time scale (10 periods, StepperOptions::
   // start_ramp_time's default): faster changes of k step the velocity between ticks.
-  constexpr double kAwayShare = 0.05;
   const double overshoot =
       below(k + kAwayShare * (k - target), std::max(10.0 * period, shaping_time));
   return std::min(under_cap, overshoot);
+}
+
+bool SpeedRamp::dips(double time, double T, double k, double slope, double target) noexcept {
+  const Ramp trial{time, T, k, slope, target};
+  double lowest = k;
+  for (int i = 1; i < 16; ++i) {
+    double value = 0.0;
+    double rate = 0.0;
+    trial.evaluate(time + T * i / 48.0, value, rate);  // the dip is in the first third
+    lowest = std::min(lowest, value);
+  }
+  return lowest < k - kAwayShare * (target - k) || lowest <= 0.0;
 }
 
 }  // namespace aldmp::detail

@@ -49,7 +49,7 @@ class SpeedRamp {
 
   // The executed speed scale k = min(ramp, cap) and dk/dt at t.
   void at(double t, double& k, double& slope) const noexcept {
-    ramp_.evaluate(t, k, slope);
+    active(t).evaluate(t, k, slope);
     if (k > cap_) {
       k = cap_;
       slope = 0.0;
@@ -60,8 +60,12 @@ class SpeedRamp {
   void command(double scale) noexcept { commanded_ = scale; }
   double cap() const noexcept { return cap_; }
   void set_cap(double cap) noexcept { cap_ = cap; }
+  // The ramp to the target (after the reversal, if there is one).
   const Ramp& ramp() const noexcept { return ramp_; }
-  void set_ramp(const Ramp& ramp) noexcept { ramp_ = ramp; }
+  void set_ramp(const Ramp& ramp) noexcept {
+    ramp_ = ramp;
+    reversing_ = false;
+  }
   bool done(double t) const noexcept { return ramp_.done(t); }
 
   bool urgent() const noexcept { return urgent_; }
@@ -88,7 +92,7 @@ class SpeedRamp {
     at(time, k, slope);
     const double change = std::abs(target - k);
     if (change == 0.0 && slope == 0.0) {
-      ramp_ = Ramp::constant(time, target);
+      set_ramp(Ramp::constant(time, target));
       return;
     }
     // 1.25: the unit velocity changes along the ramp.
@@ -98,24 +102,62 @@ class SpeedRamp {
       T = std::max(2.0 * period, std::floor(3.0 * change / std::abs(slope) / period) * period);
     }
     if (T <= 0.0) T = period;
+    const Ramp under_way = active(time);
+    reversing_ = false;
+    if (!urgent_ && slope < 0.0 && target > k && dips(time, T, k, slope, target)) {
+      reverse_first(under_way, time, period, base, k, slope, target, unit_ratio());
+      return;
+    }
     ramp_ =
         Ramp{time, shorter_below_cap(time, period, T, k, slope, target, shaping), k, slope, target};
   }
 
  private:
+  // The piece of the ramp that sets k at t.
+  const Ramp& active(double t) const noexcept {
+    return reversing_ && !reversal_.done(t) ? reversal_ : ramp_;
+  }
   // Rising while re-targeted below (slope away from the target), the cubic first overshoots by
   // up to ~slope T / 4: a STOP in a start ramp would speed up (and run past its stop time), and
   // k would kink at the cap (an acceleration step). Shorter ramps overshoot less: halved until
   // the overshoot is within 5 % of the change and below the cap, never shorter than the
-  // acceleration bound allows (the shaping time) or than 10 periods, at most 12 halvings. (A
-  // ramp falling while re-targeted above, a RESUME in a fast pause, may still dip to 0 and be
-  // clamped there: docs/design.md, "Limitations".)
+  // acceleration bound allows (the shaping time) or than 10 periods, at most 12 halvings.
   double shorter_below_cap(double time, double period, double T, double k, double slope,
                            double target, double shaping) const noexcept;
+  // Falling while re-targeted above (a RESUME in a fast pause), the cubic first dips by up to
+  // ~|slope| T / 4, to k = 0 and a clamp there (an acceleration step) when the pause is far
+  // along. True when the cubic over T dips below k by more than kAwayShare of the change.
+  static bool dips(double time, double T, double k, double slope, double target) noexcept;
+  // Such a ramp in two pieces: first the fall is reversed, a cubic from (k, slope) to (k_m, 0)
+  // over kReversalPeriods periods that falls monotonically (k_m = k - |slope| T1 / 3), then the
+  // ramp from (k_m, 0) to the target. Where k_m would fall below a quarter of k (the fall is
+  // nearly over), the ramp under way is kept to its end instead, and the ramp to the target
+  // starts from its end (k1, 0). Either way k stays C1 and never reaches 0 in between.
+  void reverse_first(const Ramp& under_way, double time, double period, double base, double k,
+                     double slope, double target, double unit_ratio) noexcept {
+    const double reversal_time = round_up(kReversalPeriods * period, period);
+    const double lowest = k - std::abs(slope) * reversal_time / 3.0;
+    if (lowest >= 0.25 * k) {
+      reversal_ = Ramp{time, reversal_time, k, slope, lowest};
+    } else {
+      reversal_ = under_way;  // to its end
+    }
+    reversing_ = true;
+    const double from = reversal_.k1;
+    const double begin = reversal_.t0 + std::max(reversal_.duration, 0.0);
+    const double shaping = 1.5 * std::abs(target - from) * 1.25 * std::max(unit_ratio, 0.0);
+    const double T = std::max(round_up(std::max(base, shaping), period), period);
+    ramp_ = Ramp{begin, T, from, 0.0, target};
+  }
+  static constexpr double kAwayShare = 0.05;
+  static constexpr double kReversalPeriods = 20.0;
 
   double commanded_ = 1.0;  // the commanded speed scale (kept while paused or idle)
   double cap_ = std::numeric_limits<double>::infinity();
   Ramp ramp_;  // the planned speed scale; executed k = min(ramp, cap)
+  // While reversing_: the first piece of a two-piece ramp (reverse_first), then ramp_.
+  bool reversing_ = false;
+  Ramp reversal_;
   // Urgent speed ramps (set_urgent_ramps): their per-DOF bound instead of the acceleration
   // bound, and no floor of speed_ramp_time.
   bool urgent_ = false;

@@ -283,10 +283,10 @@ TEST_P(RandomCommands, KeepSetpointsContinuousAndBounded) {
   int trace_primitive = -1, trace_seed = -1, trace_from = -1, trace_span = 0;
   if (trace)
     std::sscanf(trace, "%d,%d,%d,%d", &trace_primitive, &trace_seed, &trace_from, &trace_span);
-  // ALDMP_STEPPER_SEEDS=N runs seeds 1 to N (5 by default).
+  // ALDMP_STEPPER_SEEDS=N runs seeds 1 to N (20 by default).
   const char* seeds_text = std::getenv("ALDMP_STEPPER_SEEDS");
   const unsigned seeds =
-      seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 5u;
+      seeds_text ? static_cast<unsigned>(std::max(1, std::atoi(seeds_text))) : 20u;
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     const bool traced = trace_primitive == GetParam() && trace_seed == static_cast<int>(seed);
     // Every fifth seed runs CVODE (not re-initialized by cap changes, adaptive inside the period).
@@ -399,6 +399,27 @@ TEST(Transitions, SettleSwitchKeepsTheVelocityAtAnySpeedScale) {
                 r[end - 1].velocity.norm(), r[end].velocity.norm(), residual);
     EXPECT_LE(residual, tolerance(curve_al(), k)) << "k = " << k;
     EXPECT_EQ(r.back().state, MotionState::kFinished) << "k = " << k;
+  }
+}
+
+// A RESUME late in a fast pause: the single cubic from (k, k' < 0) up to the speed dipped by
+// ~|k'| T / 4, to k = 0, and was clamped there: an acceleration step of 15 unit/s^2 at k 0.24
+// (velocity residual 5.8 times its tolerance, primitive #0, seed 18), up to 19 times on
+// others. Now the fall is reversed first (SpeedRamp::reverse_first). The random command
+// sequences where the first 40 seeds found it, checked as in KeepSetpointsContinuousAndBounded.
+TEST(Transitions, ResumeLateInAFastPauseNeverDipsToZero) {
+  struct Case {
+    int primitive;
+    unsigned seed;
+  };
+  for (const Case c : {Case{0, 18}, Case{0, 28}, Case{2, 18}, Case{2, 20}, Case{2, 28}, Case{3, 20},
+                       Case{4, 20}, Case{4, 28}}) {
+    const Integrator integrator = c.seed % 5u == 0u ? Integrator::kCvode : Integrator::kErk;
+    const Worst w =
+        drive(primitives()[static_cast<std::size_t>(c.primitive)], c.seed, 8000, integrator);
+    EXPECT_EQ(w.failures, 0) << "#" << c.primitive << " seed " << c.seed;
+    EXPECT_LE(w.velocity_residual, 1.0) << "#" << c.primitive << " seed " << c.seed;
+    EXPECT_LE(w.position_residual, 1.0) << "#" << c.primitive << " seed " << c.seed;
   }
 }
 
