@@ -68,6 +68,7 @@ const char* to_string(HoldReason reason) noexcept {
     case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
     case HoldReason::kExternalTorque: return "slowed by phase stopping on the external torque";
     case HoldReason::kDriverPeriod: return "stopped: the driver's status period";
+    case HoldReason::kStartFromRest: return "pausing: the accepted START is made from rest";
   }
   return "unknown";
 }
@@ -480,6 +481,10 @@ void ExecutiveBase::Core::store_report() noexcept {
     reason = HoldReason::kPhaseStopping;
     value = robot->tracking_error();
     limit = options.robot.slow_from;
+  } else if (reason == HoldReason::kNone && pending_start.active) {
+    reason = HoldReason::kStartFromRest;
+    value = 0.0;
+    limit = 0.0;
   } else if (reason == HoldReason::kNone && cap < 0.99 * speed_scale && in_motion()) {
     reason = HoldReason::kSpeedCap;
     value = cap;

@@ -1021,6 +1021,7 @@ std::string hold_reason(const RobotLoopReport& r, const ExecutiveCounters& c) {
     case HoldReason::kExternalTorque:
       reason += ": " + number(r.reason_value) + " N m > " + number(r.reason_limit) + " N m";
       break;
+    case HoldReason::kStartFromRest: reason += "; STOP or PAUSE cancels it"; break;
     case HoldReason::kDriverPeriod:
       reason += " " + number(1e3 * r.reason_value) + " ms is shorter than the configured " +
                 number(1e3 * r.reason_limit) + " ms (rate: the driver's rate); START again";

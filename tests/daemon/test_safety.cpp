@@ -473,6 +473,9 @@ TEST(Safety, AStartWhileMovingIsMadeFromRest) {
     Eigen::VectorXd away = rig->last_position();
     ASSERT_EQ(rig->start(&away), Rejection::kStartWhileMoving);  // refused: the pending one stays
     ASSERT_EQ(rig->command(make_goal(0, goal)), Rejection::kNone);
+    rig->step();
+    EXPECT_EQ(rig->executive.robot_report().reason, HoldReason::kStartFromRest)
+        << "the status says why the motion pauses";
     std::size_t rest = from;
     for (int k = 0; k < 5000 && rest == from; ++k) {
       rig->step();
@@ -482,6 +485,7 @@ TEST(Safety, AStartWhileMovingIsMadeFromRest) {
     EXPECT_LT(rig->sink.phase(rest), 0.9) << "paused along the first motion's path";
     for (int k = 0; k < 30000 && rig->state() != MotionState::kFinished; ++k) rig->step();
     EXPECT_EQ(rig->state(), MotionState::kFinished) << "started from rest, to the goal given";
+    EXPECT_EQ(rig->executive.robot_report().reason, HoldReason::kNone);
     EXPECT_LT((rig->last_position() - goal).norm(), 1e-3);
     EXPECT_EQ(rig->violations(), "");
     EXPECT_EQ(rig->executive.counters().supervisor_faults, 0);
@@ -493,6 +497,7 @@ TEST(Safety, AStartWhileMovingIsMadeFromRest) {
     ASSERT_EQ(rig->command(make_command(CommandKind::kStop, 0)), Rejection::kNone);
     rig->run(3.0);
     EXPECT_EQ(rig->state(), MotionState::kIdle) << "the STOP wins over the pending start";
+    EXPECT_EQ(rig->executive.robot_report().reason, HoldReason::kNone);
     const std::size_t end = rig->sink.size() - 1;
     for (std::size_t i = end - 1000; i <= end; ++i) {
       ASSERT_EQ(rig->sink.position(i), rig->sink.position(end)) << "moved at setpoint " << i;

@@ -99,6 +99,8 @@ enum class HoldReason : std::uint8_t {
                      // torque [N m], limit: torque_slow_from)
   kDriverPeriod,     // stopped: the driver's status period (value [s]) is shorter than the
                      // configured period (limit [s]) allows
+  kStartFromRest,    // pausing along the path: an accepted START is made once at rest (not
+                     // latched)
 };
 const char* to_string(HoldReason reason) noexcept;
 
