@@ -52,6 +52,8 @@ struct Verdict {
   std::string first_intervention;  // the tick and the last commands before it
   std::int64_t worst_tick = 0;     // of the worst velocity residual
   std::string worst_context;
+  int longest_pending_start = 0;  // ticks in a row that a START waited to be made from rest
+  int pending_starts = 0;         // times a START waited
 };
 
 Verdict drive(Kind kind, unsigned seed, int ticks) {
@@ -78,6 +80,7 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
   std::vector<std::pair<std::int64_t, std::string>> sent;
   std::vector<bool> supervised;  // per tick: the supervisor braked or held
   std::vector<double> caps;      // per tick: the speed cap in force after it
+  int pending = 0;               // ticks in a row with a pending start
   for (std::int64_t tick = 1; tick <= ticks; ++tick) {
     if (tick == next_command) {
       next_command += static_cast<std::int64_t>(uniform(20.0, 400.0));
@@ -130,6 +133,12 @@ Verdict drive(Kind kind, unsigned seed, int ticks) {
     const std::int64_t before = executive.counters().limit_interventions;
     const std::int64_t faults_before = executive.counters().supervisor_faults;
     executive.tick(tick * executive.period_ns());
+    if (executive.robot_report().reason == HoldReason::kStartFromRest) {
+      verdict.pending_starts += pending == 0;
+      verdict.longest_pending_start = std::max(verdict.longest_pending_start, ++pending);
+    } else {
+      pending = 0;
+    }
     const ExecutiveCounters after = executive.counters();
     // The supervisor's brake (supervisor.hpp) is not smooth in the sense below: it starts with
     // an acceleration step and its accelerations are backward differences. Its ticks are
@@ -274,6 +283,12 @@ TEST_P(RandomCommands, KeepEverySetpointSmoothAndWithinTheLimits) {
       v.cap_steps, v.worst_cap_step_residual);
   EXPECT_GE(v.commands, 60);
   EXPECT_GE(v.accepted, 20) << "the commands must mostly do something";
+  // A START accepted while moving is made once the pause along the path is at rest: never
+  // longer than that pause (about 1 s from full speed on these primitives, within 2 s at the
+  // largest speed scale), whatever came between.
+  std::printf("seed %u: %d starts waited for rest (made or ended), the longest %.3f s\n", seed,
+              v.pending_starts, 1e-3 * v.longest_pending_start);
+  EXPECT_LE(v.longest_pending_start, 3000) << "seed " << seed << ": a START waited too long";
 }
 
 INSTANTIATE_TEST_SUITE_P(BothKinds, RandomCommands,
