@@ -62,6 +62,9 @@ constexpr double kResetSpeedFloor = 0.02;
 constexpr double kPhaseFlush = 1e-12;
 // The settle's rate over the least one that reaches g without crossing it (switch_to_settle).
 constexpr double kSettleApproachMargin = 2.0;
+// Ticks before s = L at which an arc-phase path switches to Eqs. (39)-(40)
+// (path_ends_within_tick).
+constexpr double kEarlySwitchTicks = 3.0;
 constexpr double kSettleExcursion = 1e-3;
 constexpr double kNoLimit = std::numeric_limits<double>::infinity();
 
@@ -230,6 +233,8 @@ struct Stepper::Impl {
   void write_hold(Setpoint& out) const noexcept;
   bool write_motion(Setpoint& out) noexcept;
   bool path_done() const noexcept;
+  bool path_ends_within_tick() const noexcept;
+  double path_factor = 0.0;  // sdot / L of the last setpoint (write_motion)
   void switch_to_settle(const Setpoint& out) noexcept;
   void flush_phase() noexcept;
   void advance_motion(double k, const Eigen::VectorXd& velocity) noexcept;
@@ -1044,7 +1049,7 @@ StepResult Stepper::step(Setpoint& out) noexcept {
     s.hold_last_good(s.scratch.pub_p.data());
     s.write_hold(out);
   } else {
-    if (s.path_done()) s.switch_to_settle(out);
+    if (s.path_done() || s.path_ends_within_tick()) s.switch_to_settle(out);
     s.flush_phase();
     s.advance_motion(out.speed_scale, out.velocity);
   }
@@ -1106,6 +1111,7 @@ bool Stepper::Impl::write_motion(Setpoint& out) noexcept {
   std::vector<double>& last_position = published.last_position;
   std::copy(last_position.begin(), last_position.end(), s.pub_p.begin());  // last published
   const double factor = nominal_now(s.nom_p.data(), s.nom_v.data(), s.nom_a.data());
+  path_factor = factor;
   offset.end_if_done(time);
   double speed_squared = 0.0;
   double chord = 0.0;
@@ -1152,6 +1158,27 @@ bool Stepper::Impl::path_done() const noexcept {
   const double* y = solver.state();
   return model.arc_length_model && dynamics.equations == Equations::kPath &&
          (y[slots.phase] <= model.end_phase || timing.done(y[slots.clock]));
+}
+
+// The arc-phase speed's terminal envelope E = (u (2 - u))^(2/3) (primitive.cpp) has an infinite
+// slope at s = L: the path's sddot has an integrable spike there, and its acceleration
+// setpoint a term sddot z / L that z != 0 (a goal shaped late, a restart's offset blending out)
+// makes large. A tick that integrated across s = L sampled both sides of it: at speed scale 3,
+// 12.5 then 1.3 unit/s^2 in one tick, a velocity residual 14 times the property test's
+// tolerance. So the switch is made kEarlySwitchTicks ticks early, where the path would reach
+// s = L within them at its present speed (the spike's trapezoid error falls as u^(-7/3): 3^(7/3)
+// = 13 times smaller three ticks out); the acceleration mismatch is then blended as at any
+// switch. Only where z can be far from 0 at s = L: an offset blending out or a goal changed. A
+// path that runs undisturbed arrives with z ~ 0 and switches at s = L as it always did (three
+// ticks early, the fits' goal errors at the end triple: 3.3e-4 L against 1.2e-4 L).
+bool Stepper::Impl::path_ends_within_tick() const noexcept {
+  if (!model.arc_length_model || model.time_phase || dynamics.equations != Equations::kPath)
+    return false;
+  if (!offset.active() && !goal.changed()) return false;
+  const double x = solver.state()[slots.phase];
+  if (!(x > 0.0)) return false;
+  const double s = -model.length * std::log(x) / model.alpha_x;  // Eq. (12)
+  return model.length - s <= kEarlySwitchTicks * path_factor * model.length * period();
 }
 
 // Eqs. (39)-(40) from here, z = tau ydot / k so that the velocity (k / tau) z is kept; the

@@ -423,6 +423,38 @@ TEST(Transitions, ResumeLateInAFastPauseNeverDipsToZero) {
   }
 }
 
+// The arc-phase speed's terminal envelope has an infinite slope at s = L; where z is far from 0
+// there (a goal changed late), a tick across s = L sampled both sides of the spike it makes in
+// the acceleration: velocity residuals 0.011-0.013 at speed scale 1, 0.05-0.10 at 3 around the
+// switch to Eqs. (39)-(40), 4 to 30 times those of the same switch three ticks before s = L
+// (Stepper::Impl::path_ends_within_tick). The bound 0.005 k + 0.001 fails for all 18 before.
+TEST(Transitions, APathWithALateGoalSwitchesBeforeTheEndOfItsSpeedProfile) {
+  for (const Primitive* primitive : {&primitives()[0], &primitives()[1]}) {
+    for (double scale : {1.0, 2.0, 3.0}) {
+      for (double late : {0.8, 0.9, 0.95}) {
+        Stepper stepper(*primitive);
+        stepper.set_speed_scale(scale);
+        start_at_rest(stepper);
+        const double duration = primitive->duration() / scale;
+        const int at = static_cast<int>(late * duration / kPeriod);
+        const auto r = run(stepper, static_cast<int>(3.0 * duration / kPeriod),
+                           [&](int tick, Stepper& s, const Setpoint&) {
+                             if (tick != at) return;
+                             Eigen::VectorXd goal = primitive->data().goal;
+                             goal[0] += 0.05 * primitive->length();
+                             EXPECT_EQ(s.set_goal(goal.data()), CommandResult::kAccepted);
+                           });
+        int end = 1;
+        while (end < static_cast<int>(r.size()) && r[end].state != MotionState::kSettling) ++end;
+        ASSERT_LT(end + 20, static_cast<int>(r.size()));
+        const double residual = velocity_residual(r, end - 20, static_cast<std::size_t>(end + 20));
+        EXPECT_LE(residual, 0.005 * scale + 0.001)
+            << primitive->name() << " k " << scale << " goal at " << late;
+      }
+    }
+  }
+}
+
 // Issue 16: a standard DMP restarted while moving stepped its velocity (z = tau v / target
 // ignored the executed min(target, cap) and was 0 at target 0): 1.13 m/s in one tick.
 TEST(Transitions, StandardDmpRestartWhileMovingKeepsTheVelocity) {
