@@ -207,6 +207,7 @@ struct Stepper::Impl {
   double entry_speed(double along_tangent) const noexcept;
   void begin_entry_blend(double entry, double target) noexcept;
   void begin_from_rest(double target) noexcept;
+  void begin_catch_up(double clock, double first) noexcept;
   CommandResult set_goal(const double* goal) noexcept;
   CommandResult set_speed_scale(double scale) noexcept;
   CommandResult pause() noexcept;
@@ -663,10 +664,66 @@ void Stepper::Impl::begin_from_rest(double target) noexcept {
     // from 0), and from the ramp's end on it is where the fit put it.
     const double extra = 0.5 * (speed.ramp().duration - options.start_ramp_time);
     if (extra > 0.0) {
-      solver.state()[slots.clock] =
-          std::min(1.0, first * extra * model.speed_reference / model.length);
+      const double clock = std::min(1.0, first * extra * model.speed_reference / model.length);
+      solver.state()[slots.clock] = clock;
+      begin_catch_up(clock, first);
     }
   }
+}
+
+// The clock started ahead at u_0 leaves s behind the fitted s(u_t) by the fitted arc length at
+// u_0, D, for the whole motion (s = L (s_fit(u_t) - s_fit(u_0)) / L whatever k does). The
+// catch-up makes it up over the clock from u_0 on, overlapping the start ramp (which scales it
+// from 0): Delta s = D h(w), w = tau / T_c, tau the time at the ramp's speed scale k1 (d tau /
+// dt = k / k1). T_c is the shortest for which the catch-up's own sddot, D (h'' (k / k1)^2 /
+// T_c^2 + h' k' / (k1 T_c)), stays within min_j A_j / |y'_j(0)| along the planned ramp and
+// after it (the start tangent; a few fixed-point steps from 6 D / T_c^2, the peak at constant
+// speed). Done within the first half of the rest of the clock.
+void Stepper::Impl::begin_catch_up(double clock, double first) noexcept {
+  const double arc = timing.arc_at(clock);
+  if (!(arc > 0.0) || !(first > 0.0)) return;
+  const double* y = solver.state();
+  double allowed = kNoLimit;  // |sddot| that adds at most A_j along the start tangent
+  for (int j = 0; j < model.dofs; ++j) {
+    const double tangent = std::abs(y[slots.z + j] / model.length);
+    if (tangent > 0.0) {
+      allowed = std::min(allowed, speed.ramp_bound(j, bounds.acceleration) / tangent);
+    }
+  }
+  if (!std::isfinite(allowed)) return;
+  const double distance = arc * model.length;
+  const Ramp& ramp = speed.ramp();
+  double duration = std::sqrt(6.0 * distance / allowed);
+  for (int iteration = 0; iteration < 6; ++iteration) {
+    constexpr int kChecks = 128;
+    const double dt = (ramp.duration + duration) / kChecks;
+    double tau = 0.0;
+    double k_before = 0.0;
+    double peak = 0.0;
+    for (int i = 1; i <= kChecks; ++i) {
+      double k = 0.0;
+      double slope = 0.0;
+      ramp.evaluate(ramp.t0 + i * dt, k, slope);
+      tau += 0.5 * (k_before + k) / first * dt;
+      k_before = k;
+      const double w = std::min(tau / duration, 1.0);
+      double h1 = 0.0;
+      double h2 = 0.0;
+      detail::Dynamics::CatchUp::shape(w, h1, h2);
+      if (w >= 1.0) {
+        h1 = 0.0;
+        h2 = 0.0;
+      }
+      const double ratio = k / first;
+      peak = std::max(peak, distance * std::abs(h2 * ratio * ratio / (duration * duration) +
+                                                h1 * slope / (first * duration)));
+    }
+    if (!(peak > 0.0)) break;
+    duration *= std::sqrt(peak / allowed);
+  }
+  const double span = first * duration * model.speed_reference / model.length;
+  dynamics.catch_up = detail::Dynamics::CatchUp{arc, clock, std::min(span, 0.5 * (1.0 - clock))};
+  if (!(dynamics.catch_up.span > 0.0)) dynamics.catch_up = detail::Dynamics::CatchUp{};
 }
 
 CommandResult Stepper::set_goal(const double* goal) noexcept { return impl_->set_goal(goal); }
@@ -900,6 +957,7 @@ void Stepper::Impl::jump_to_path(double phase) noexcept {
   // the clock must land at the dwell's beginning), so that the rest of the motion keeps the
   // demonstration's timing from there.
   if (model.time_phase) y[slots.clock] = timing.clock_of_arc(model.u_of(phase) - kSeekArcTolerance);
+  dynamics.catch_up = detail::Dynamics::CatchUp{};  // s is on the fitted s(u_t) again
   dynamics.equations = Equations::kPath;
   dirty = true;
 }

@@ -63,7 +63,15 @@ double time_phase_factor(Dynamics& dynamics, double t, const double* y, double* 
   double b = 1.0;
   double b_rate = 0.0;
   dynamics.entry_blend.evaluate(t, b, b_rate);
-  const double unit = (1.0 - b) * entry_unit + b * speed;
+  double unit = (1.0 - b) * entry_unit + b * speed;
+  double catch_up_rate = 0.0;  // d/dt of the catch-up's speed
+  if (dynamics.catch_up.active()) {
+    double catch_up_unit = 0.0;
+    double catch_up_rate_u = 0.0;
+    dynamics.catch_up.at(y[slots.clock], catch_up_unit, catch_up_rate_u);
+    unit += m.speed_reference * catch_up_unit;
+    catch_up_rate = m.speed_reference * catch_up_rate_u * clock_rate;
+  }
   const double factor = k * unit / m.length;
   ydot[slots.phase] = -factor * m.alpha_x * y[slots.phase];  // Eq. (37)
   if (with_rate) {
@@ -75,7 +83,9 @@ double time_phase_factor(Dynamics& dynamics, double t, const double* y, double* 
       const BasisSpan timing_span = m.primitive.timing_basis().evaluate(x_t, dphi.data());
       speed_rate = k * m.accel_reference * Basis::dot(timing_span, dphi.data(), m.accel_weights);
     }
-    factor_rate = (k_rate * unit + k * (b_rate * (speed - entry_unit) + b * speed_rate)) / m.length;
+    factor_rate =
+        (k_rate * unit + k * (b_rate * (speed - entry_unit) + b * speed_rate + catch_up_rate)) /
+        m.length;
   }
   return factor;
 }
@@ -165,7 +175,13 @@ double Dynamics::unit_rate(const double* y) noexcept {
     double fitted = 0.0;
     double rate_u = 0.0;
     timing.at(y[slots.clock], fitted, rate_u);
-    return speed_clamp(fitted, m.speed_knee, nullptr) / m.length;
+    double unit = speed_clamp(fitted, m.speed_knee, nullptr);
+    if (catch_up.active()) {
+      double catch_up_unit = 0.0;
+      catch_up.at(y[slots.clock], catch_up_unit, rate_u);
+      unit += m.speed_reference * catch_up_unit;
+    }
+    return unit / m.length;
   }
   if (m.arc_length_model) {
     const double x = y[slots.phase];

@@ -31,6 +31,41 @@ struct Dynamics {
   // b ramping 0 -> 1, so |ydot| starts at the entry speed along the start tangent.
   Ramp entry_blend = Ramp::constant(0.0, 1.0);
   double entry_unit = 0.0;
+  // Time-phase timing, a start from rest with the clock started ahead (a demonstration that
+  // starts moving, Stepper::Impl::begin_from_rest): s lags the fitted s(u_t) by the fitted arc
+  // length at the starting clock, arc L, for good. The catch-up adds arc L h(w) to s over the
+  // clock, w = (u_t - begin) / span, h(w) = 1 - (1 - w)^3, i.e. v_ref arc h'(w) / span to the
+  // speed at k = 1. h' and h'' are 0 at w = 1, and it begins with the motion, where k = k' = 0
+  // make sdot and sddot 0 whatever it adds: velocity and acceleration stay continuous. Front-
+  // loaded, it makes up most of the distance while the start ramp is still speeding up (LASA's
+  // worst temporal RMS 0.59 % of L; 0.91 % with h'(0) = 0 too, 1.08 % with the quintic
+  // smoothstep). On the clock, so it scales with k and stops with a pause. arc = 0: none.
+  struct CatchUp {
+    double arc = 0.0;  // [L]
+    double begin = 0.0;
+    double span = 1.0;
+    bool active() const noexcept { return arc != 0.0; }
+    // The added speed over v_ref at clock u and its d/du.
+    void at(double u, double& unit, double& rate_u) const noexcept {
+      const double w = (u - begin) / span;
+      if (!(w >= 0.0 && w < 1.0)) {
+        unit = 0.0;
+        rate_u = 0.0;
+        return;
+      }
+      double slope = 0.0;
+      double curvature = 0.0;
+      shape(w, slope, curvature);
+      unit = arc * slope / span;
+      rate_u = arc * curvature / (span * span);
+    }
+    // h'(w) and h''(w) on [0, 1].
+    static void shape(double w, double& slope, double& curvature) noexcept {
+      const double rest = 1.0 - w;
+      slope = 3.0 * rest * rest;
+      curvature = -6.0 * rest;
+    }
+  } catch_up;
   std::vector<double> start;                 // y0 of the running motion (Eq. 3 scaling)
   std::vector<double> phi, dphi;             // basis values (room for either basis)
   std::vector<double> transform;             // S of the spatial scaling (dofs x dofs)
@@ -66,6 +101,7 @@ struct Dynamics {
   void end_entry(double t) noexcept {
     entry_blend = Ramp::constant(t, 1.0);
     entry_unit = 0.0;
+    catch_up = CatchUp{};
   }
 };
 

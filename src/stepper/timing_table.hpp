@@ -53,6 +53,14 @@ class TimingTable {
 
   // The earliest clock at which the executed motion reaches s = sigma L (a seek).
   double clock_of_arc(double sigma) const noexcept;
+  // s / L of the executed motion started at clock 0, at clock u in [0, 1] (linear between the
+  // nodes, a catch-up's distance).
+  double arc_at(double u) const noexcept {
+    const double position = std::clamp(u, 0.0, 1.0) / step_;
+    const int i = std::min(static_cast<int>(position), samples_ - 2);
+    const double w = position - i;
+    return (1.0 - w) * arc_[i] + w * arc_[i + 1];
+  }
 
  private:
   bool enabled_;

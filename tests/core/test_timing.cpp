@@ -265,15 +265,11 @@ TEST(TimePhase, ClockFollowsTheSpeedReference) {
 namespace aldmp {
 namespace {
 
-// A demonstration that starts moving (the curved path entered at 30 % of its mean speed, then
-// minimum jerk to rest): the Stepper starts from rest and its speed ramp (~100 ms, within the
-// primitive's own acceleration) is longer than the 10 ms the fit models. The clock starts ahead
-// by the extra lag, so the motion is not late by it all along: the distance lost while speeding
-// up from rest stays what it was at the ramp's end instead of growing with the speed (it grew
-// 6-fold on the bundled viapoint3d: temporal RMS 1.8 % of L, 0.42 % now).
-TEST(TimePhase, AStartAtSpeedDoesNotDelayTheWholeMotion) {
-  const double entry = 0.3;  // the path parameter's initial rate, in units of 1 / T
-  const auto parameter = [&](double t) {
+// The curved path entered at `entry` times its mean speed (v_ref = L / T), then minimum jerk to
+// rest in 1 s: the Stepper starts from rest and its speed ramp (within the primitive's own
+// acceleration) is longer than the 10 ms the fit models.
+Demonstration entered_at_speed(double entry) {
+  const auto parameter = [entry](double t) {
     // p(0) = 0, p'(0) = entry, p''(0) = 0, p(1) = 1, p'(1) = p''(1) = 0.
     const double a3 = 10.0 - 6.0 * entry;
     const double a4 = -15.0 + 8.0 * entry;
@@ -281,21 +277,109 @@ TEST(TimePhase, AStartAtSpeedDoesNotDelayTheWholeMotion) {
     const double u = std::clamp(t, 0.0, 1.0);
     return u * (entry + u * u * (a3 + u * (a4 + u * a5)));
   };
-  const Demonstration d =
-      timing_demos::sampled(timing_demos::curved_path, parameter, 1.0, 1000.0, "entered at speed");
-  const Primitive primitive = fit(d, with_basis(30));
-  const Trajectory run = rollout(primitive);
-  const ArcLengthSamples arc = arc_length_samples(d, {});
-  const auto lag = [&](int k) { return arc.arc_length[k] - run.arc_length[k]; };  // 1 kHz both
-  const double after_ramp = lag(150);
-  EXPECT_GT(after_ramp, 0.0) << "from rest the motion lags a demonstration that starts moving";
-  // The ramp to the entry speed v0 = 0.3 L / T lasts R ~ 0.1 s: lost ~ v0 R / 2 (2 % of L here).
-  EXPECT_LE(after_ramp, 0.3 * arc.length * 0.12) << "lost while speeding up";
-  for (int k : {300, 500, 700, 900}) {
-    EXPECT_LE(lag(k), 1.1 * after_ramp) << "at " << k << " ms the lag grew (a late clock)";
-    EXPECT_GE(lag(k), 0.8 * after_ramp) << "at " << k << " ms";
+  return timing_demos::sampled(timing_demos::curved_path, parameter, 1.0, 1000.0,
+                               "entered at " + std::to_string(entry) + " v_ref");
+}
+
+// A demonstration that starts moving (issue 24's LASA tail: the worst recordings start at
+// 0.5-1.4 v_ref). The clock starts ahead by the extra ramp lag (so the motion is not late by it
+// all along) and the distance lost while speeding up from rest, ~v0 R / 2, is made up by the
+// catch-up over the clock: from half of T on the rollout is on the demonstration again (the
+// distance is made up within ~0.3 T at 0.3 v_ref, ~0.45 T at 0.6 v_ref, where the ramp takes
+// 0.1-0.2 T). Before the catch-up the lag stayed constant (~1.9 % of L at 0.3 v_ref), and so
+// did the temporal RMS (0.30 % and 2.5 % of L now).
+TEST(TimePhase, AStartAtSpeedMakesUpTheDistanceLost) {
+  for (double entry : {0.3, 0.6}) {
+    const Demonstration d = entered_at_speed(entry);
+    const Primitive primitive = fit(d, with_basis(30));
+    const Trajectory run = rollout(primitive);
+    const ArcLengthSamples arc = arc_length_samples(d, {});
+    const auto lag = [&](int k) { return arc.arc_length[k] - run.arc_length[k]; };  // 1 kHz both
+    double lost = 0.0;
+    for (int k = 0; k < 300; ++k) lost = std::max(lost, lag(k));
+    EXPECT_GT(lost, 0.0) << "from rest the motion lags a demonstration that starts moving";
+    // The ramp to the entry speed v0 lasts R ~ 0.1-0.2 s: lost at most ~ v0 R / 2.
+    EXPECT_LE(lost, entry * arc.length * 0.12) << entry;
+    for (int k = 500; k <= 900; k += 100) {
+      EXPECT_LE(std::abs(lag(k)), 2e-4 * arc.length) << "at " << k << " ms, entry " << entry;
+    }
+    const Reproduction r = assess(primitive, d);
+    EXPECT_LE(r.temporal_rms, 0.5 * lost) << entry;
+    if (entry < 0.5) {
+      EXPECT_LE(r.temporal_rms, 5e-3 * r.length);
+    }
+    EXPECT_LE(std::abs(r.duration_error), 0.002) << entry;
+    // Velocity and acceleration continuous through the catch-up (the acceleration is the
+    // chain rule's, factor_rate): the central difference of the velocity is the acceleration
+    // but for the jerk steps where the start ramp and the catch-up end (~h / 4 of them: 0.9 %
+    // of the peak at 1 v_ref; an acceleration step of 2 % would show), and within the bounds it
+    // was planned for: the start ramp and the catch-up each add at most A_j, the primitive's own
+    // peak with the default bounds (measured: 2.2 times it at 0.3 v_ref, in the first 60 ms).
+    Stepper stepper(primitive);
+    double peak = 0.0;
+    for (int k = 0; k < run.samples(); ++k) peak = std::max(peak, run.acceleration.row(k).norm());
+    for (int k = 20; k + 1 < run.samples() && run.arc_length[k + 1] < 0.99 * arc.length; ++k) {
+      const Eigen::VectorXd numeric =
+          (run.velocity.row(k + 1) - run.velocity.row(k - 1)).transpose() / 2e-3;
+      ASSERT_LE((numeric - run.acceleration.row(k).transpose()).norm(), 1e-2 * peak)
+          << "tick " << k << ", entry " << entry;
+    }
+    for (int j = 0; j < primitive.dofs(); ++j) {
+      EXPECT_LE(run.acceleration.col(j).cwiseAbs().maxCoeff(), 3.0 * stepper.peak_acceleration()[j])
+          << "DOF " << j << ", entry " << entry;
+    }
+    RecordProperty("temporal_rms_percent_of_L_entry_" + std::to_string(entry),
+                   std::to_string(100 * r.temporal_rms / r.length));
   }
-  RecordProperty("lag_percent_of_L", std::to_string(100 * after_ramp / arc.length));
+}
+
+// The catch-up runs on the timing clock: at half speed the rollout makes up the same distance
+// in twice the time, and a pause in the middle of it neither loses nor gains any.
+TEST(TimePhase, TheCatchUpScalesWithTheSpeedScaleAndStopsInAPause) {
+  const Demonstration d = entered_at_speed(0.6);
+  const Primitive primitive = fit(d, with_basis(30));
+  const ArcLengthSamples arc = arc_length_samples(d, {});
+  RolloutOptions slow;
+  slow.speed_scale = 0.5;
+  const Trajectory half = rollout(primitive, slow);
+  for (int k = 1005; k <= 1805; k += 200) {
+    // The fit models the 10 ms start ramp's lag at k = 1 (5 ms); at k = 0.5 the demonstration's
+    // time (k - 5 ms) / 2 + 5 ms.
+    const int demo_k = (k - 5) / 2 + 5;
+    EXPECT_LE(std::abs(arc.arc_length[demo_k] - half.arc_length[k]), 2e-4 * arc.length)
+        << "at " << k << " ms at half speed";
+  }
+  // Paused at 80 ms (in the start ramp and the catch-up), resumed at 600 ms: once the resume's
+  // ramp is over (~0.7 s: planned along the profile) the rollout is the uninterrupted one, late
+  // by the pause and the ramps' lag (0.83 s).
+  Stepper stepper(primitive);
+  Setpoint sp = stepper.make_setpoint();
+  ASSERT_EQ(stepper.start(nullptr, nullptr, nullptr), CommandResult::kAccepted);
+  std::vector<double> s_paused;
+  for (int k = 1; k <= 2500; ++k) {
+    if (k == 80) {
+      ASSERT_EQ(stepper.pause(), CommandResult::kAccepted);
+    }
+    if (k == 600) {
+      ASSERT_EQ(stepper.resume(), CommandResult::kAccepted);
+    }
+    ASSERT_EQ(stepper.step(sp), StepResult::kOk);
+    s_paused.push_back(sp.arc_length);
+  }
+  EXPECT_EQ(s_paused[450], s_paused[598]) << "the catch-up moves nothing while paused";
+  // Where the paused rollout is at 1.5 s, the demonstration was a fixed delay earlier: find it.
+  const double s_match = s_paused[1500 - 1];
+  int demo_k = 0;
+  while (demo_k + 1 < static_cast<int>(arc.arc_length.size()) && arc.arc_length[demo_k] < s_match)
+    ++demo_k;
+  const int delay = 1500 - demo_k;
+  EXPECT_GT(delay, 500) << "the pause delays the motion";
+  for (int k = 1350; k <= 1700; k += 50) {
+    // Within a tick's travel (~1.5e-3 L, the delay is found to the tick); without the catch-up
+    // ~6 % of L.
+    EXPECT_LE(std::abs(arc.arc_length[k - delay] - s_paused[k - 1]), 3e-3 * arc.length)
+        << "at " << k << " ms after a pause";
+  }
 }
 
 // Planning limits (Stepper::set_planning_limits): a motion whose own peaks exceed them slows
