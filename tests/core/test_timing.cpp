@@ -286,8 +286,9 @@ Demonstration entered_at_speed(double entry) {
 // all along) and the distance lost while speeding up from rest, ~v0 R / 2, is made up by the
 // catch-up over the clock: from half of T on the rollout is on the demonstration again (the
 // distance is made up within ~0.3 T at 0.3 v_ref, ~0.45 T at 0.6 v_ref, where the ramp takes
-// 0.1-0.2 T). Before the catch-up the lag stayed constant (~1.9 % of L at 0.3 v_ref), and so
-// did the temporal RMS (0.30 % and 2.5 % of L now).
+// 0.1-0.2 T). Before the catch-up the lag stayed what it was at the ramp's end (~2 % of L at
+// 0.3 v_ref, AStartAtSpeedDoesNotDelayTheWholeMotion, which this test replaces), and the
+// temporal RMS with it; now 0.30 % and 2.5 % of L at 0.3 and 0.6 v_ref.
 TEST(TimePhase, AStartAtSpeedMakesUpTheDistanceLost) {
   for (double entry : {0.3, 0.6}) {
     const Demonstration d = entered_at_speed(entry);
