@@ -1107,7 +1107,10 @@ StepResult Stepper::step(Setpoint& out) noexcept {
     s.hold_last_good(s.scratch.pub_p.data());
     s.write_hold(out);
   } else {
-    if (s.path_done() || s.path_ends_within_tick()) s.switch_to_settle(out);
+    if (s.path_done() || s.path_ends_within_tick()) {
+      s.switch_to_settle(out);
+      out.phase = s.solver.state()[s.slots.phase];  // the path is complete (early: x > end)
+    }
     s.flush_phase();
     s.advance_motion(out.speed_scale, out.velocity);
   }
@@ -1233,6 +1236,8 @@ bool Stepper::Impl::path_ends_within_tick() const noexcept {
   if (!model.arc_length_model || model.time_phase || dynamics.equations != Equations::kPath)
     return false;
   if (!offset.active() && !goal.changed()) return false;
+  // A pause or a stop may come to rest within those ticks, short of s = L.
+  if (motion == Motion::kPausing || motion == Motion::kStopping) return false;
   const double x = solver.state()[slots.phase];
   if (!(x > 0.0)) return false;
   const double s = -model.length * std::log(x) / model.alpha_x;  // Eq. (12)

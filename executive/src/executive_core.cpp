@@ -68,7 +68,8 @@ const char* to_string(HoldReason reason) noexcept {
     case HoldReason::kSpeedCap: return "slowed by the speed cap (limits)";
     case HoldReason::kExternalTorque: return "slowed by phase stopping on the external torque";
     case HoldReason::kDriverPeriod: return "stopped: the driver's status period";
-    case HoldReason::kStartFromRest: return "pausing: the accepted START is made from rest";
+    case HoldReason::kStartFromRest:
+      return "waiting for rest: the accepted START is made from rest";
   }
   return "unknown";
 }

@@ -37,15 +37,15 @@ double SpeedRamp::shorter_below_cap(double time, double period, double T, double
   return std::min(under_cap, overshoot);
 }
 
-bool SpeedRamp::dips(double time, double T, double k, double slope, double target) noexcept {
-  const Ramp trial{time, T, k, slope, target};
-  double lowest = k;
-  for (int i = 1; i < 16; ++i) {
-    double value = 0.0;
-    double rate = 0.0;
-    trial.evaluate(time + T * i / 48.0, value, rate);  // the dip is in the first third
-    lowest = std::min(lowest, value);
-  }
+bool SpeedRamp::dips(double T, double k, double slope, double target) noexcept {
+  // The cubic's minimum (end slope 0) is at u* = |slope| T / (3 |slope| T + 6 (target - k)),
+  // evaluated without Ramp::evaluate's clamp at 0 (a short stretch below 0 is what it finds).
+  const double fall = std::abs(slope) * T;
+  const double u = fall / (3.0 * fall + 6.0 * (target - k));
+  const double u2 = u * u;
+  const double u3 = u2 * u;
+  const double lowest =
+      (2 * u3 - 3 * u2 + 1) * k + (u3 - 2 * u2 + u) * T * slope + (3 * u2 - 2 * u3) * target;
   return lowest < k - kAwayShare * (target - k) || lowest <= 0.0;
 }
 

@@ -104,7 +104,7 @@ class SpeedRamp {
     if (T <= 0.0) T = period;
     const Ramp under_way = active(time);
     reversing_ = false;
-    if (!urgent_ && slope < 0.0 && target > k && dips(time, T, k, slope, target)) {
+    if (!urgent_ && slope < 0.0 && target > k && dips(T, k, slope, target)) {
       reverse_first(under_way, time, period, base, k, slope, target, unit_ratio());
       return;
     }
@@ -127,18 +127,22 @@ class SpeedRamp {
   // Falling while re-targeted above (a RESUME in a fast pause), the cubic first dips by up to
   // ~|slope| T / 4, to k = 0 and a clamp there (an acceleration step) when the pause is far
   // along. True when the cubic over T dips below k by more than kAwayShare of the change.
-  static bool dips(double time, double T, double k, double slope, double target) noexcept;
+  static bool dips(double T, double k, double slope, double target) noexcept;
   // Such a ramp in two pieces: first the fall is reversed, a cubic from (k, slope) to (k_m, 0)
-  // over kReversalPeriods periods that falls monotonically (k_m = k - |slope| T1 / 3), then the
-  // ramp from (k_m, 0) to the target. Where k_m would fall below a quarter of k (the fall is
-  // nearly over), the ramp under way is kept to its end instead, and the ramp to the target
-  // starts from its end (k1, 0). Either way k stays C1 and never reaches 0 in between.
+  // over T1 = kReversalPeriods periods that falls monotonically (k_m = k - |slope| T1 / 3), then
+  // the ramp from (k_m, 0) to the target. Where k_m would fall below a quarter of k (the fall is
+  // nearly over), T1 is shortened to the whole periods within 2.25 k / |slope| (k_m >= k / 4;
+  // its k'' ~ 10.7 / T1^2 of the change against a pause's 6 / T^2); below two periods, the ramp
+  // under way is kept to its end (a pause's: k = 0 for an instant, with k' = 0) and the ramp to
+  // the target starts from there. k stays C1 throughout.
   void reverse_first(const Ramp& under_way, double time, double period, double base, double k,
                      double slope, double target, double unit_ratio) noexcept {
-    const double reversal_time = round_up(kReversalPeriods * period, period);
-    const double lowest = k - std::abs(slope) * reversal_time / 3.0;
-    if (lowest >= 0.25 * k) {
-      reversal_ = Ramp{time, reversal_time, k, slope, lowest};
+    double reversal_time = round_up(kReversalPeriods * period, period);
+    if (k - std::abs(slope) * reversal_time / 3.0 < 0.25 * k) {
+      reversal_time = std::floor(2.25 * k / std::abs(slope) / period) * period;
+    }
+    if (reversal_time >= 2.0 * period) {
+      reversal_ = Ramp{time, reversal_time, k, slope, k - std::abs(slope) * reversal_time / 3.0};
     } else {
       reversal_ = under_way;  // to its end
     }
