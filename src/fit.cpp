@@ -22,6 +22,43 @@ namespace {
 // largest, h = 2 / gap^2: about 10), for reserving the least-squares rows.
 constexpr int kTypicalSpan = 12;
 
+// The shape fit's smoothness penalty (issue 24, part 4; docs/design.md, "Shape weights under
+// noise"): second differences of c_i w_i ~ f(c_i), the forcing term at the centers (uniform in
+// arc length), kShapeSmoothness of the mean diagonal of A^T W A, spared where the unpenalized
+// forcing is rougher than kShapeCornerRoughness times its median (a corner, a pause, the end of
+// a path that stops at speed), as (that / roughness)^2, and not on the last basis function.
+// Under 0.5 % of L of noise the weights move 4.9 % instead of 5.3 % (median, LASA-like shapes).
+// Without the sparing, or at 0.3, the hand-guided fits' spatial error and growth after s = L
+// exceed their bounds.
+constexpr double kShapeSmoothness = 0.1;
+constexpr double kShapeCornerRoughness = 2.0;
+
+// The penalty's row weights from the unpenalized weights (n x dofs): 1 where the second
+// difference of scale_i w_i (its norm over the DOFs) is at most kShapeCornerRoughness x the
+// median, (that / it)^2 above, 0 for the last.
+Eigen::VectorXd smoothness_row_weights(const Eigen::MatrixXd& unpenalized,
+                                       const Eigen::VectorXd& scale) {
+  const int n = static_cast<int>(unpenalized.rows());
+  Eigen::VectorXd roughness(n - 2);
+  for (int i = 0; i + 2 < n; ++i) {
+    roughness[i] = (scale[i] * unpenalized.row(i) - 2.0 * scale[i + 1] * unpenalized.row(i + 1) +
+                    scale[i + 2] * unpenalized.row(i + 2))
+                       .norm();
+  }
+  std::vector<double> sorted(roughness.data(), roughness.data() + roughness.size());
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
+  const double corner = kShapeCornerRoughness * sorted[sorted.size() / 2];
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(n - 2);
+  for (int i = 0; i + 2 < n; ++i) {
+    if (roughness[i] > corner) weights[i] = (corner / roughness[i]) * (corner / roughness[i]);
+  }
+  // The last row holds the basis function centered at s = L, which sets the approach to the
+  // goal: penalized, arm7's rollout finished 171 ms later (4.114 s), spared 24 ms (3.967 s).
+  weights[n - 3] = 0.0;
+  return weights;
+}
+
 std::string where(const Demonstration& demo) {
   return demo.source.empty() ? std::string("demonstration") : demo.source;
 }
@@ -630,6 +667,10 @@ void fit_shape(const Demonstration& demo, const ArcLengthSamples& arc, const Bas
                                        speed_rate(k, 0) / data.accel_reference};
       timing.add_row(span, phi.data(), timing_target, time_weights[k]);
     }
+  }
+  if (n >= 3) {
+    shape.penalize_second_differences(kShapeSmoothness, basis.centers(),
+                                      smoothness_row_weights(shape.solve(), basis.centers()));
   }
   data.weights = shape.solve().transpose();
   if (arc_phase) *timing_weights = timing.solve();

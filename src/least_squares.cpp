@@ -45,6 +45,21 @@ void BandedLeastSquares::add_row(const BasisSpan& span, const double* row, const
   }
 }
 
+void BandedLeastSquares::penalize_second_differences(double relative, const Eigen::VectorXd& scale,
+                                                     const Eigen::VectorXd& row_weight) {
+  if (!(relative > 0.0) || n_ < 3 || spans_.empty()) return;
+  const double weight = relative * normal_.diagonal().mean();
+  const std::vector<double> zeros(static_cast<std::size_t>(m_), 0.0);
+  Eigen::VectorXd row = Eigen::VectorXd::Zero(n_);
+  for (int i = 0; i + 2 < n_; ++i) {
+    row[i] = scale[i];
+    row[i + 1] = -2.0 * scale[i + 1];
+    row[i + 2] = scale[i + 2];
+    add_row(BasisSpan{i, i + 2}, row.data(), zeros.data(),
+            row_weight.size() == 0 ? weight : weight * row_weight[i]);
+  }
+}
+
 Eigen::MatrixXd BandedLeastSquares::solve(bool* by_normal_equations) const {
   if (by_normal_equations != nullptr) *by_normal_equations = false;
   if (spans_.empty()) return Eigen::MatrixXd::Zero(n_, m_);

@@ -22,6 +22,12 @@ class BandedLeastSquares {
   void reserve(int rows, int width);
   // Adds the row sqrt(weight) * [row(span) | rhs]; entries of `row` outside span are ignored.
   void add_row(const BasisSpan& span, const double* row, const double* rhs, double weight);
+  // Adds, as rows after the data rows, the penalty relative x mean(diag A^T W A) x
+  // sum_i row_weight_i (D S w)_i^2 for each right-hand side: D the N - 2 second differences,
+  // S = diag(scale) (a P-spline penalty on scale_i w_i; row_weight empty: all 1). Relative to the
+  // rows' own scale, so independent of their count and size.
+  void penalize_second_differences(double relative, const Eigen::VectorXd& scale,
+                                   const Eigen::VectorXd& row_weight = Eigen::VectorXd());
   // N x m solution; *by_normal_equations (if given) tells which path it took.
   Eigen::MatrixXd solve(bool* by_normal_equations = nullptr) const;
   // Below this reciprocal condition estimate of A^T W A the orthogonal path is taken: the normal

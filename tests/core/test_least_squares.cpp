@@ -79,6 +79,47 @@ TEST(BandedLeastSquares, AnUncoveredPhaseRangeFallsBackToTheMinimumNormSolution)
   }
 }
 
+// The smoothness penalty of the shape fit: the same solution as the dense rows stacked with the
+// penalty rows, and none of it on weights whose scale_i w_i are linear in i (data they fit
+// exactly are not biased).
+TEST(BandedLeastSquares, SecondDifferencePenaltyMatchesADenseSolveAndSparesLinearWeights) {
+  std::vector<double> arc;
+  for (int k = 0; k <= 2000; ++k) arc.push_back(k / 2000.0);
+  const int n = 30;
+  const Eigen::VectorXd scale = Basis::paper_layout(n, 2.0).centers();
+  Problem p = problem_at(arc, n, 5u);
+  const double relative = 0.1;
+  p.banded.penalize_second_differences(relative, scale);
+  const double weight = relative * (p.a.transpose() * p.a).diagonal().mean();
+  Eigen::MatrixXd stacked = Eigen::MatrixXd::Zero(p.a.rows() + n - 2, n);
+  stacked.topRows(p.a.rows()) = p.a;
+  for (int i = 0; i + 2 < n; ++i) {
+    stacked(p.a.rows() + i, i) = std::sqrt(weight) * scale[i];
+    stacked(p.a.rows() + i, i + 1) = -2.0 * std::sqrt(weight) * scale[i + 1];
+    stacked(p.a.rows() + i, i + 2) = std::sqrt(weight) * scale[i + 2];
+  }
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(stacked.rows(), 3);
+  rhs.topRows(p.a.rows()) = p.b;
+  const Eigen::MatrixXd reference = stacked.colPivHouseholderQr().solve(rhs);
+  const Eigen::MatrixXd got = p.banded.solve();
+  EXPECT_LE((got - reference).norm(), 1e-10 * reference.norm());
+
+  // Weights with scale_i w_i = 3 - 2 i / n, and rows that they fit exactly.
+  const Basis basis = Basis::paper_layout(n, 2.0);
+  Eigen::VectorXd linear(n);
+  for (int i = 0; i < n; ++i) linear[i] = (3.0 - 2.0 * i / n) / scale[i];
+  detail::BandedLeastSquares exact(n, 1);
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(n);
+  for (const double s : arc) {
+    phi.setZero();
+    const BasisSpan span = basis.evaluate(std::exp(-2.0 * s), phi.data());
+    const double value = Basis::dot(span, phi.data(), linear.data());
+    exact.add_row(span, phi.data(), &value, 1.0 / static_cast<double>(arc.size()));
+  }
+  exact.penalize_second_differences(10.0, scale);
+  EXPECT_LE((exact.solve().col(0) - linear).norm(), 1e-9 * linear.norm());
+}
+
 TEST(BandedLeastSquares, NoRowsGiveZeroWeights) {
   detail::BandedLeastSquares empty(5, 2);
   const Eigen::MatrixXd w = empty.solve();

@@ -118,11 +118,11 @@ std::vector<Demonstration> lasa_like_shapes() {
   return shapes;
 }
 
-// Issue 24, part 4 (not met yet): with white noise of 0.5 % of L the default fit's shape weights
-// move 5.3 % from the clean fit's (median over the shapes, 3 noise seeds each; the target is
-// 5 %), the rollouts 0.11 % of L. A guard against worse (6 %), and the measurement the target
-// will be checked with; the regularizations tried are in docs/design.md, "Shape weights under
-// noise".
+// Issue 24, part 4: with white noise of 0.5 % of L the default fit's shape weights move at most
+// 5 % from the clean fit's (median over the shapes, 3 noise seeds each): 4.88 % with the shape
+// fit's smoothness penalty (5.32 % without), the rollouts 0.110 % of L. The real LASA
+// recordings move far more (scripts/lasa_weights.py: 17.8 %, nearly all of it the last weight
+// per DOF); see docs/design.md, "Shape weights under noise".
 TEST(Noise, ShapeWeightsAreStableUnderNoise) {
   std::vector<double> weights, paths;
   for (const Demonstration& clean : lasa_like_shapes()) {
@@ -142,7 +142,7 @@ TEST(Noise, ShapeWeightsAreStableUnderNoise) {
   }
   std::printf("median: weights moved %.2f %%, spatial %.3f %% of L\n", 100.0 * median(weights),
               100.0 * median(paths));
-  EXPECT_LE(median(weights), 0.06);
+  EXPECT_LE(median(weights), 0.05);
   EXPECT_LE(median(paths), 5e-3);
   RecordProperty("median_weights_percent", std::to_string(100 * median(weights)));
 }
