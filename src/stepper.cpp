@@ -1224,14 +1224,14 @@ bool Stepper::Impl::path_done() const noexcept {
 // The arc-phase speed's terminal envelope E = (u (2 - u))^(2/3) (primitive.cpp) has an infinite
 // slope at s = L: the path's sddot has an integrable spike there, and its acceleration
 // setpoint a term sddot z / L that z != 0 (a goal shaped late, a restart's offset blending out)
-// makes large. A tick that integrated across s = L sampled both sides of it: at speed scale 3,
-// 12.5 then 1.3 unit/s^2 in one tick, a velocity residual 14 times the property test's
-// tolerance. So the switch is made kEarlySwitchTicks ticks early, where the path would reach
-// s = L within them at its present speed (the spike's trapezoid error falls as u^(-7/3): 3^(7/3)
-// = 13 times smaller three ticks out); the acceleration mismatch is then blended as at any
-// switch. Only where z can be far from 0 at s = L: an offset blending out or a goal changed. A
-// path that runs undisturbed arrives with z ~ 0 and switches at s = L as it always did (three
-// ticks early, the fits' goal errors at the end triple: 3.3e-4 L against 1.2e-4 L).
+// makes large. A tick that integrated across s = L sampled both sides of it (a velocity
+// residual 4 times the property test's tolerance after a resume at speed scale 2.8; with a goal
+// changed late, 0.05-0.10 at k = 3). So the switch is made kEarlySwitchTicks ticks early, where the
+// path would reach s = L within them at its present speed (the spike's trapezoid error falls as
+// u^(-7/3): 3^(7/3) = 13 times smaller three ticks out); the acceleration mismatch is then blended
+// as at any switch. Only where z can be far from 0 at s = L: an offset blending out or a goal
+// changed. A path that runs undisturbed arrives with z ~ 0 and switches at s = L as it always did
+// (three ticks early, the fits' goal errors at the end triple: 3.3e-4 L against 1.2e-4 L).
 bool Stepper::Impl::path_ends_within_tick() const noexcept {
   if (!model.arc_length_model || model.time_phase || dynamics.equations != Equations::kPath)
     return false;

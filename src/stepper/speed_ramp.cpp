@@ -41,11 +41,8 @@ bool SpeedRamp::dips(double T, double k, double slope, double target) noexcept {
   // The cubic's minimum (end slope 0) is at u* = |slope| T / (3 |slope| T + 6 (target - k)),
   // evaluated without Ramp::evaluate's clamp at 0 (a short stretch below 0 is what it finds).
   const double fall = std::abs(slope) * T;
-  const double u = fall / (3.0 * fall + 6.0 * (target - k));
-  const double u2 = u * u;
-  const double u3 = u2 * u;
   const double lowest =
-      (2 * u3 - 3 * u2 + 1) * k + (u3 - 2 * u2 + u) * T * slope + (3 * u2 - 2 * u3) * target;
+      Ramp{0.0, T, k, slope, target}.value(fall / (3.0 * fall + 6.0 * (target - k)));
   return lowest < k - kAwayShare * (target - k) || lowest <= 0.0;
 }
 

@@ -24,6 +24,13 @@ struct Ramp {
   static Ramp constant(double t, double value) noexcept { return Ramp{t, 0.0, value, 0.0, value}; }
 
   bool done(double t) const noexcept { return duration <= 0.0 || t >= t0 + duration - 1e-12; }
+  // The cubic at u = (t - t0) / duration in [0, 1], without evaluate()'s clamp at 0.
+  double value(double u) const noexcept {
+    const double u2 = u * u;
+    const double u3 = u2 * u;
+    return (2 * u3 - 3 * u2 + 1) * k0 + (u3 - 2 * u2 + u) * duration * slope0 +
+           (3 * u2 - 2 * u3) * k1;
+  }
   void evaluate(double t, double& k, double& slope) const noexcept {
     if (done(t)) {
       k = k1;
@@ -32,8 +39,7 @@ struct Ramp {
     }
     const double u = std::max(0.0, (t - t0) / duration);
     const double u2 = u * u;
-    const double u3 = u2 * u;
-    k = (2 * u3 - 3 * u2 + 1) * k0 + (u3 - 2 * u2 + u) * duration * slope0 + (3 * u2 - 2 * u3) * k1;
+    k = value(u);
     slope =
         ((6 * u2 - 6 * u) * k0 + (6 * u2 - 6 * u) * -k1) / duration + (3 * u2 - 4 * u + 1) * slope0;
     if (k < 0.0) {  // only after a retarget while already decelerating fast
@@ -95,8 +101,8 @@ class SpeedRamp {
       set_ramp(Ramp::constant(time, target));
       return;
     }
-    // 1.25: the unit velocity changes along the ramp.
-    const double shaping = 1.5 * change * 1.25 * std::max(unit_ratio(), 0.0);
+    const double ratio = unit_ratio();
+    const double shaping = shaping_time(change, ratio);
     double T = round_up(std::max(base, shaping), period);
     if (slope * (target - k) > 0.0 && std::abs(slope) * T > 3.0 * change) {
       T = std::max(2.0 * period, std::floor(3.0 * change / std::abs(slope) / period) * period);
@@ -105,7 +111,7 @@ class SpeedRamp {
     const Ramp under_way = active(time);
     reversing_ = false;
     if (!urgent_ && slope < 0.0 && target > k && dips(T, k, slope, target)) {
-      reverse_first(under_way, time, period, base, k, slope, target, unit_ratio());
+      reverse_first(under_way, time, period, base, k, slope, target, ratio);
       return;
     }
     ramp_ =
@@ -113,6 +119,11 @@ class SpeedRamp {
   }
 
  private:
+  // The time within which a change of k keeps its k' ydot / k term within the bound (1.25: the
+  // unit velocity changes along the ramp).
+  static double shaping_time(double change, double unit_ratio) noexcept {
+    return 1.5 * change * 1.25 * std::max(unit_ratio, 0.0);
+  }
   // The piece of the ramp that sets k at t.
   const Ramp& active(double t) const noexcept {
     return reversing_ && !reversal_.done(t) ? reversal_ : ramp_;
@@ -149,8 +160,9 @@ class SpeedRamp {
     reversing_ = true;
     const double from = reversal_.k1;
     const double begin = reversal_.t0 + std::max(reversal_.duration, 0.0);
-    const double shaping = 1.5 * std::abs(target - from) * 1.25 * std::max(unit_ratio, 0.0);
-    const double T = std::max(round_up(std::max(base, shaping), period), period);
+    const double T = std::max(
+        round_up(std::max(base, shaping_time(std::abs(target - from), unit_ratio)), period),
+        period);
     ramp_ = Ramp{begin, T, from, 0.0, target};
   }
   static constexpr double kAwayShare = 0.05;
